@@ -1,0 +1,11 @@
+# The two commands of the README: `make demo` (the main job) and `make test` (the test suite).
+.PHONY: demo test setup bench
+
+setup:
+	bash scripts/setup.sh
+
+demo: setup
+	cargo run --release --locked --bin reindiffuse -- demo --out out
+
+test:
+	bash scripts/test.sh

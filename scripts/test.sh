@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# The test suite: installs what it needs, builds with network, then runs every test inside a
+# private network namespace with only loopback, so DDS discovery traffic never leaves the machine.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+cd "$root"
+bash scripts/setup.sh
+bash scripts/setup-test.sh
+export REINDIFFUSE_PYTHON="$root/.deps/pyenv/bin/python"
+cargo build --tests --bins --locked
+ns='ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo; exec "$@"'
+if [ "$(id -u)" = 0 ]; then un=(unshare -n); else un=(unshare -rn); fi
+"${un[@]}" bash -c "$ns" netns cargo test --locked --offline "$@"

@@ -1,0 +1,2 @@
+//! Motion representation: the floor every other module builds on.
+pub mod skeleton;
