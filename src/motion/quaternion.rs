@@ -33,19 +33,17 @@ pub fn qmul(q: &Tensor, r: &Tensor) -> Tensor {
 pub fn qrot(q: &Tensor, v: &Tensor) -> Tensor {
     let w = q.narrow(-1, 0, 1);
     let u = q.narrow(-1, 1, 3);
-    let (u, v) = broadcast(&u, v);
-    let uv = u.linalg_cross(&v, -1);
-    let uuv = u.linalg_cross(&uv, -1);
-    &v + (w * &uv + uuv) * 2.0
+    let uv = cross(&u, v);
+    let uuv = cross(&u, &uv);
+    v + (w * &uv + uuv) * 2.0
 }
 
 /// The shortest-arc rotation taking direction `v0` to direction `v1` (HumanML3D `qbetween`):
 /// `normalize([|v0||v1| + v0·v1, v0 × v1])`. Its `w` is never negative.
 pub fn qbetween(v0: &Tensor, v1: &Tensor) -> Tensor {
-    let (v0, v1) = broadcast(v0, v1);
-    let v = v0.linalg_cross(&v1, -1);
+    let v = cross(v0, v1);
     let sq = |t: &Tensor| (t * t).sum_dim_intlist(-1, true, None);
-    let w = (sq(&v0) * sq(&v1)).sqrt() + (&v0 * &v1).sum_dim_intlist(-1, true, None);
+    let w = (sq(v0) * sq(v1)).sqrt() + (v0 * v1).sum_dim_intlist(-1, true, None);
     qnormalize(&Tensor::cat(&[w, v], -1))
 }
 
@@ -91,17 +89,16 @@ pub fn cont6d_to_matrix(c: &Tensor) -> Tensor {
     let unit = |t: &Tensor| t / t.norm_scalaropt_dim(2, [-1i64].as_slice(), true);
     let x = unit(&c.narrow(-1, 0, 3));
     let y_raw = c.narrow(-1, 3, 3);
-    let z = unit(&x.linalg_cross(&y_raw, -1));
-    let y = z.linalg_cross(&x, -1);
+    let z = unit(&cross(&x, &y_raw));
+    let y = cross(&z, &x);
     Tensor::stack(&[x, y, z], -1)
 }
 
-/// Broadcasts two `[..., 3]` tensors to one shape (`linalg_cross` wants equal shapes on old
-/// libtorch builds, and it keeps autograd simple).
-fn broadcast(a: &Tensor, b: &Tensor) -> (Tensor, Tensor) {
-    let shape = Tensor::broadcast_tensors(&[a, b]);
-    let mut it = shape.into_iter();
-    (it.next().unwrap(), it.next().unwrap())
+/// Cross product over the last dimension of two `[..., 3]` tensors, broadcasting the leading
+/// dimensions (libtorch's `linalg_cross` wants equal ranks).
+pub fn cross(a: &Tensor, b: &Tensor) -> Tensor {
+    let [a, b]: [Tensor; 2] = Tensor::broadcast_tensors(&[a, b]).try_into().expect("two tensors");
+    a.linalg_cross(&b, -1)
 }
 
 #[cfg(test)]
