@@ -7,7 +7,9 @@
 //! - [`process`]: joints -> features (`process_file`).
 //! - [`normalize`]: Mean/Std normalisation.
 //! - [`padding`]: padding/masking to at most 196 frames.
+//! - [`dataset`]: the HumanML3D / KIT-ML reader.
 //! - [`io`]: `.npy` read/write.
+pub mod dataset;
 pub mod features;
 pub mod io;
 pub mod normalize;
