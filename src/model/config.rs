@@ -1,0 +1,153 @@
+//! MDM architecture sizes, stored as `config.json` next to `model.safetensors`.
+use anyhow::Context;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Sizes and training options of an MDM `trans_enc` model (MDM `model/mdm.py` constructor arguments,
+/// plus the loss weights of `diffusion/gaussian_diffusion.py` `training_losses`).
+///
+/// Unknown JSON keys (e.g. the fixture's `notes`) are ignored so configs written by the reference
+/// tooling load unchanged; missing keys take the official HumanML3D values.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Config {
+    /// Width of the transformer (`latent_dim`, 512 in the official HumanML3D model).
+    pub latent_dim: i64,
+    /// Hidden width of the feed-forward block (`ff_size`).
+    pub ff_size: i64,
+    /// Number of post-norm encoder layers.
+    pub num_layers: i64,
+    /// Attention heads per layer.
+    pub num_heads: i64,
+    /// Width of the text embedding fed to `embed_text` (`clip_dim`: 512 for CLIP, 384 for MiniLM).
+    pub text_dim: i64,
+    /// Dropout of the positional encoding and the encoder layers.
+    pub dropout: f64,
+    /// Feed-forward activation; only `gelu` (PyTorch's exact erf GELU) is supported.
+    pub activation: String,
+    /// Architecture; only `trans_enc` is implemented.
+    pub arch: String,
+    /// Feature rows of the `[bs, njoints, nfeats, T]` input (263 for HumanML3D `hml_vec`).
+    pub njoints: i64,
+    /// Feature columns of the input (1 for `hml_vec`).
+    pub nfeats: i64,
+    /// Probability that training drops the text condition (classifier-free guidance).
+    pub cond_mask_prob: f64,
+    /// Length of the sinusoidal table (PyTorch reference: 5000).
+    pub max_len: i64,
+    /// Mask padded frames out of attention (newer MDM `--mask_frames`). The official
+    /// HumanML3D checkpoint was trained without it, so the `mdm` preset leaves it off.
+    pub mask_frames: bool,
+    /// Number of diffusion steps the model is trained with.
+    pub diffusion_steps: usize,
+    /// Name of the text encoder whose embeddings the model was trained on (`minilm`, `clip`).
+    pub text_encoder: String,
+    /// Weight of the joint-position loss (MDM `lambda_rcxyz`).
+    pub lambda_rcxyz: f64,
+    /// Weight of the joint-velocity loss (MDM `lambda_vel`).
+    pub lambda_vel: f64,
+    /// Weight of the foot-contact loss (MDM `lambda_fc`).
+    pub lambda_fc: f64,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self::mdm()
+    }
+}
+
+impl Config {
+    /// The official HumanML3D MDM (trans_enc, latent 512, 8 layers, 4 heads, ff 1024, CLIP 512).
+    pub fn mdm() -> Self {
+        Config {
+            latent_dim: 512,
+            ff_size: 1024,
+            num_layers: 8,
+            num_heads: 4,
+            text_dim: 512,
+            dropout: 0.1,
+            activation: "gelu".into(),
+            arch: "trans_enc".into(),
+            njoints: 263,
+            nfeats: 1,
+            cond_mask_prob: 0.1,
+            max_len: 5000,
+            mask_frames: false,
+            diffusion_steps: 1000,
+            text_encoder: "clip".into(),
+            lambda_rcxyz: 0.0,
+            lambda_vel: 0.0,
+            lambda_fc: 0.0,
+        }
+    }
+
+    /// A CPU-trainable model on MiniLM text embeddings: latent 128, 4 layers, ff 256, 100 diffusion steps
+    /// (about 0.6 M parameters: 20k steps of batch 64 on the synthetic corpus fit in ~1 h on 2 cores).
+    pub fn small() -> Self {
+        Config {
+            latent_dim: 128,
+            ff_size: 256,
+            num_layers: 4,
+            text_dim: 384,
+            mask_frames: true,
+            diffusion_steps: 100,
+            text_encoder: "minilm".into(),
+            ..Self::mdm()
+        }
+    }
+
+    /// A preset by name (`small`, `mdm`) or a JSON file path.
+    pub fn from_name_or_file(s: &str) -> anyhow::Result<Self> {
+        match s {
+            "small" => Ok(Self::small()),
+            "mdm" => Ok(Self::mdm()),
+            path => Self::load(path),
+        }
+    }
+
+    /// Reads a `config.json`.
+    pub fn load(path: impl AsRef<Path>) -> anyhow::Result<Self> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("reading MDM config {}", path.display()))?;
+        let cfg: Config = serde_json::from_str(&text)
+            .with_context(|| format!("parsing MDM config {}", path.display()))?;
+        cfg.validate().with_context(|| format!("invalid MDM config {}", path.display()))?;
+        Ok(cfg)
+    }
+
+    /// Writes this config as pretty JSON (atomically: temp file then rename).
+    pub fn save(&self, path: impl AsRef<Path>) -> anyhow::Result<()> {
+        let path = path.as_ref();
+        let tmp = path.with_extension("json.tmp");
+        std::fs::write(&tmp, serde_json::to_string_pretty(self)?)
+            .with_context(|| format!("writing {}", tmp.display()))?;
+        std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))?;
+        Ok(())
+    }
+
+    /// Input feature count per frame (`njoints * nfeats`).
+    pub fn input_feats(&self) -> i64 {
+        self.njoints * self.nfeats
+    }
+
+    /// Checks the sizes are consistent.
+    pub fn validate(&self) -> anyhow::Result<()> {
+        anyhow::ensure!(self.arch == "trans_enc", "arch {:?}: only trans_enc is implemented", self.arch);
+        anyhow::ensure!(self.activation == "gelu", "activation {:?}: only gelu is implemented", self.activation);
+        anyhow::ensure!(self.latent_dim > 0 && self.num_heads > 0, "latent_dim and num_heads must be positive");
+        anyhow::ensure!(
+            self.latent_dim % self.num_heads == 0,
+            "latent_dim {} not divisible by num_heads {}",
+            self.latent_dim,
+            self.num_heads
+        );
+        anyhow::ensure!(self.latent_dim % 2 == 0, "latent_dim must be even (sinusoidal encoding)");
+        anyhow::ensure!(self.ff_size > 0 && self.num_layers > 0 && self.text_dim > 0, "sizes must be positive");
+        anyhow::ensure!(self.njoints > 0 && self.nfeats > 0, "njoints and nfeats must be positive");
+        anyhow::ensure!((0.0..1.0).contains(&self.cond_mask_prob), "cond_mask_prob must be in [0, 1)");
+        anyhow::ensure!((0.0..1.0).contains(&self.dropout), "dropout must be in [0, 1)");
+        anyhow::ensure!(self.diffusion_steps > 0, "diffusion_steps must be positive");
+        Ok(())
+    }
+}

@@ -1,0 +1,140 @@
+//! The MDM `trans_enc` network (MDM `model/mdm.py`, `MDM.forward`).
+use super::layers::{PositionalEncoding, TimestepEmbedder};
+use super::transformer::TransformerEncoder;
+use super::Config;
+use tch::{nn, nn::Module, Kind, Tensor};
+
+/// The MDM denoiser: predicts x0 from `x_t`, the timestep and a text embedding.
+///
+/// Token sequence: `[t_emb + embed_text(text), poseEmbedding(x_1..x_T)] + pe`, through the post-norm
+/// encoder; the first output token is dropped and the rest go through `poseFinal`.
+#[derive(Debug)]
+pub struct MdmNet {
+    cfg: Config,
+    pose_embedding: nn::Linear,
+    sequence_pos_encoder: PositionalEncoding,
+    embed_timestep: TimestepEmbedder,
+    embed_text: nn::Linear,
+    seq_trans_encoder: TransformerEncoder,
+    pose_final: nn::Linear,
+}
+
+impl MdmNet {
+    /// Registers every parameter under the reference names (`input_process.poseEmbedding`,
+    /// `sequence_pos_encoder.pe`, `embed_timestep.*`, `embed_text`, `seqTransEncoder.layers.N.*`,
+    /// `output_process.poseFinal`).
+    pub fn new(vs: &nn::Path, cfg: &Config) -> anyhow::Result<Self> {
+        cfg.validate()?;
+        let d = cfg.latent_dim;
+        let f = cfg.input_feats();
+        Ok(MdmNet {
+            cfg: cfg.clone(),
+            pose_embedding: nn::linear(vs / "input_process" / "poseEmbedding", f, d, Default::default()),
+            sequence_pos_encoder: PositionalEncoding::new(vs / "sequence_pos_encoder", d, cfg.max_len, cfg.dropout),
+            embed_timestep: TimestepEmbedder::new(vs / "embed_timestep", d, cfg.max_len),
+            embed_text: nn::linear(vs / "embed_text", cfg.text_dim, d, Default::default()),
+            seq_trans_encoder: TransformerEncoder::new(
+                vs / "seqTransEncoder",
+                cfg.num_layers,
+                d,
+                cfg.num_heads,
+                cfg.ff_size,
+                cfg.dropout,
+            ),
+            pose_final: nn::linear(vs / "output_process" / "poseFinal", d, f, Default::default()),
+        })
+    }
+
+    /// The architecture.
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    /// Per-sample text keep factors for classifier-free training: 0 with probability
+    /// `cond_mask_prob`, else 1 (MDM `mask_cond` in training mode). `[B]` float.
+    pub fn random_cond_keep(&self, batch: i64, device: tch::Device) -> Tensor {
+        Tensor::full([batch], 1.0 - self.cfg.cond_mask_prob, (Kind::Float, device)).bernoulli()
+    }
+
+    /// Batch-first forward. `x` [B, T, F] (normalised features at step t), `timesteps` [B] int64,
+    /// `text` [B, text_dim] (or the reference's `[1, B, text_dim]`), `cond_keep` [B] multiplies the
+    /// text embedding (0 = unconditioned, MDM `mask_cond`; `None` keeps it), `frame_mask` [B, T] bool
+    /// true on real frames (used for attention only when `config.mask_frames`). Returns x0 [B, T, F].
+    pub fn forward_btf(
+        &self,
+        x: &Tensor,
+        timesteps: &Tensor,
+        text: &Tensor,
+        cond_keep: Option<&Tensor>,
+        frame_mask: Option<&Tensor>,
+        train: bool,
+    ) -> Tensor {
+        let (b, _t, _f) = x.size3().expect("x must be [B, T, F]");
+        let text = if text.dim() == 3 { text.squeeze_dim(0) } else { text.shallow_clone() };
+        let text = match cond_keep {
+            Some(k) => {
+                let k = k.to_kind(text.kind()).view([b, 1]);
+                text * k
+            }
+            None => text,
+        };
+        let emb = self.embed_timestep.forward(timesteps) + self.embed_text.forward(&text); // [B, d]
+        let xs = self.pose_embedding.forward(x); // [B, T, d]
+        let seq = Tensor::cat(&[emb.unsqueeze(1), xs], 1);
+        let seq = self.sequence_pos_encoder.forward_bsd(&seq, train);
+        let keep = match (self.cfg.mask_frames, frame_mask) {
+            (true, Some(m)) => {
+                let first = Tensor::ones([b, 1], (Kind::Bool, m.device()));
+                Some(Tensor::cat(&[first, m.to_kind(Kind::Bool)], 1))
+            }
+            _ => None,
+        };
+        let out = self.seq_trans_encoder.forward(&seq, keep.as_ref(), train);
+        let s = out.size()[1];
+        self.pose_final.forward(&out.narrow(1, 1, s - 1))
+    }
+
+    /// Reference-layout forward: `x` [B, njoints, nfeats, T] -> [B, njoints, nfeats, T]; `uncond`
+    /// zeroes the text embedding (MDM `y['uncond']`).
+    pub fn forward(
+        &self,
+        x: &Tensor,
+        timesteps: &Tensor,
+        text: &Tensor,
+        uncond: bool,
+        frame_mask: Option<&Tensor>,
+        train: bool,
+    ) -> Tensor {
+        let (b, j, nf, t) = x.size4().expect("x must be [B, njoints, nfeats, T]");
+        let xb = x.permute([0, 3, 1, 2]).reshape([b, t, j * nf]);
+        let keep = if uncond { Some(Tensor::zeros([b], (Kind::Float, x.device()))) } else { None };
+        let out = self.forward_btf(&xb, timesteps, text, keep.as_ref(), frame_mask, train);
+        out.reshape([b, t, j, nf]).permute([0, 2, 3, 1])
+    }
+
+    /// Classifier-free guided x0 in eval mode (MDM `ClassifierFreeSampleModel`): the conditioned and
+    /// unconditioned passes run as ONE batch of 2B, then `uncond + s * (cond - uncond)`.
+    /// `x` [B, T, F]; `guidance` s (1.0 = conditioned only, computed without the extra batch).
+    pub fn forward_cfg_btf(
+        &self,
+        x: &Tensor,
+        timesteps: &Tensor,
+        text: &Tensor,
+        guidance: f64,
+        frame_mask: Option<&Tensor>,
+    ) -> Tensor {
+        let text = if text.dim() == 3 { text.squeeze_dim(0) } else { text.shallow_clone() };
+        if (guidance - 1.0).abs() < 1e-12 {
+            return self.forward_btf(x, timesteps, &text, None, frame_mask, false);
+        }
+        let b = x.size()[0];
+        let x2 = Tensor::cat(&[x, x], 0);
+        let t2 = Tensor::cat(&[timesteps, timesteps], 0);
+        let text2 = Tensor::cat(&[&text, &text.zeros_like()], 0);
+        let m2 = frame_mask.map(|m| Tensor::cat(&[m, m], 0));
+        let out = self.forward_btf(&x2, &t2, &text2, None, m2.as_ref(), false);
+        let cond = out.narrow(0, 0, b);
+        let uncond = out.narrow(0, b, b);
+        &uncond + (cond - &uncond) * guidance
+    }
+}
