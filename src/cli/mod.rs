@@ -2,6 +2,8 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+pub mod fid;
+
 /// ReinDiffuse: physically plausible text-to-motion for robots.
 #[derive(Parser, Debug)]
 #[command(name = "reindiffuse", version, about)]
@@ -11,12 +13,17 @@ pub struct Cli {
 }
 
 #[derive(Subcommand, Debug)]
-pub enum Command {}
+pub enum Command {
+    /// FID between two [N, D] embedding sets (.npy).
+    Fid(fid::Args),
+}
 
 /// Runs `reindiffuse`; errors are printed as one clear message and exit code 1.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
-    report(match cli.command {})
+    report(match cli.command {
+        Command::Fid(a) => fid::run(a),
+    })
 }
 
 /// Runs the `finetune` binary.
