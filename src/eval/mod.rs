@@ -1,3 +1,5 @@
 //! Evaluation: the paper's metrics.
 //! - [`physical`]: skate ratio, float, penetrate, clip (Table 1).
+//! - [`stats`]: FID, R-precision, matching score, diversity, multimodality, confidence intervals.
 pub mod physical;
+pub mod stats;

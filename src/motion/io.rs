@@ -33,6 +33,15 @@ pub fn read_npy(path: impl AsRef<Path>) -> Result<ArrayD<f32>> {
     })
 }
 
+/// Reads a `[N, D]` matrix (float32 or float64) such as a set of embeddings.
+pub fn read_matrix(path: impl AsRef<Path>) -> Result<ndarray::Array2<f32>> {
+    let path = path.as_ref();
+    let a = read_npy(path)?;
+    let shape = a.shape().to_vec();
+    a.into_dimensionality::<ndarray::Ix2>()
+        .map_err(|_| anyhow::anyhow!("{}: expected a 2-d [N, D] array, got shape {shape:?}", path.display()))
+}
+
 /// Writes `array` as a float32 `.npy` file: to a temporary file next to `path`, then renamed, so a
 /// reader never sees a half-written file.
 pub fn write_npy(path: impl AsRef<Path>, array: &ArrayD<f32>) -> Result<()> {
