@@ -1,0 +1,199 @@
+//! Hyper-parameters of ReinDiffuse fine-tuning, as a serde config file (JSON or YAML) whose
+//! every field can also be set by a `finetune` flag. Defaults are the paper's (Sec. 5.2).
+use super::rewards::RewardConfig;
+use anyhow::{ensure, Context};
+use serde::{Deserialize, Serialize};
+use std::{fmt, path::Path, str::FromStr};
+
+/// Which policy samples the actions that the RL policy is updated on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Behaviour {
+    /// The frozen pretrained policy samples all actions (the paper's importance sampling).
+    Frozen,
+    /// Standard PPO: the behaviour policy is refreshed from the RL policy every N steps.
+    RefreshEvery(u64),
+    /// Ablation without importance sampling: the RL policy samples its own actions and is
+    /// updated by the plain policy gradient `-E[log pi(a) R]` (no ratio, no clipping).
+    Single,
+}
+
+impl FromStr for Behaviour {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let s = s.trim();
+        match s {
+            "frozen" => Ok(Behaviour::Frozen),
+            "single" => Ok(Behaviour::Single),
+            _ => match s
+                .strip_prefix("refresh-every")
+                .map(|n| n.trim_start_matches([' ', '=', ':']).parse::<u64>())
+            {
+                Some(Ok(n)) if n > 0 => Ok(Behaviour::RefreshEvery(n)),
+                _ => Err(format!(
+                    "bad behaviour policy {s:?}: expected frozen, single or refresh-every N"
+                )),
+            },
+        }
+    }
+}
+
+impl fmt::Display for Behaviour {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Behaviour::Frozen => write!(f, "frozen"),
+            Behaviour::Single => write!(f, "single"),
+            Behaviour::RefreshEvery(n) => write!(f, "refresh-every {n}"),
+        }
+    }
+}
+
+/// Everything that shapes a fine-tuning run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FinetuneConfig {
+    /// Policy standard deviation over the normalised features (Eq. 3; paper 0.15).
+    pub sigma: f64,
+    /// PPO clip range gamma (Eq. 8; paper 0.2).
+    pub gamma: f64,
+    /// Weight lambda of L_simple in `L = L_PPO + lambda L_simple` (paper 0.4).
+    pub lambda: f64,
+    /// AdamW learning rate (paper 1e-7).
+    pub lr: f64,
+    /// AdamW defaults (PyTorch): betas, eps, weight decay.
+    pub betas: (f64, f64),
+    pub eps: f64,
+    pub weight_decay: f64,
+    /// Inner PPO epochs over each batch of samples (paper 4).
+    pub inner_epochs: usize,
+    /// Motions per batch (paper 32).
+    pub batch_size: usize,
+    /// Outer steps (paper 50k).
+    pub steps: u64,
+    /// Diffusion timesteps sampled uniformly from `[t_min, t_max]` (inclusive; `t_max` is
+    /// clamped to the model's schedule).
+    pub t_min: i64,
+    pub t_max: i64,
+    pub behaviour: Behaviour,
+    /// Standardise rewards per batch (an advantage); off in the paper.
+    pub normalise_rewards: bool,
+    /// Global gradient-norm clip (0 disables).
+    pub grad_clip: f64,
+    pub rewards: RewardConfig,
+    pub seed: u64,
+}
+
+impl Default for FinetuneConfig {
+    fn default() -> Self {
+        Self {
+            sigma: 0.15,
+            gamma: 0.2,
+            lambda: 0.4,
+            lr: 1e-7,
+            betas: (0.9, 0.999),
+            eps: 1e-8,
+            weight_decay: 0.01,
+            inner_epochs: 4,
+            batch_size: 32,
+            steps: 50_000,
+            t_min: 0,
+            t_max: 999,
+            behaviour: Behaviour::Frozen,
+            normalise_rewards: false,
+            grad_clip: 1.0,
+            rewards: RewardConfig::default(),
+            seed: 0,
+        }
+    }
+}
+
+impl FinetuneConfig {
+    /// Reads a JSON or YAML config file (unknown keys are errors).
+    pub fn load(path: &Path) -> anyhow::Result<Self> {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let cfg: Self = match path.extension().and_then(|e| e.to_str()) {
+            Some("yaml" | "yml") => serde_yaml::from_str(&text)
+                .with_context(|| format!("parsing {}", path.display()))?,
+            _ => serde_json::from_str(&text)
+                .with_context(|| format!("parsing {}", path.display()))?,
+        };
+        cfg.validate()
+            .with_context(|| format!("in {}", path.display()))?;
+        Ok(cfg)
+    }
+
+    /// Rejects values that cannot train.
+    pub fn validate(&self) -> anyhow::Result<()> {
+        ensure!(
+            self.sigma > 0.0 && self.sigma.is_finite(),
+            "sigma must be > 0, got {}",
+            self.sigma
+        );
+        ensure!(
+            (0.0..1.0).contains(&self.gamma),
+            "gamma must be in [0, 1), got {}",
+            self.gamma
+        );
+        ensure!(
+            self.lambda >= 0.0,
+            "lambda must be >= 0, got {}",
+            self.lambda
+        );
+        ensure!(
+            self.lr > 0.0 && self.lr.is_finite(),
+            "lr must be > 0, got {}",
+            self.lr
+        );
+        ensure!(self.inner_epochs > 0, "inner_epochs must be > 0");
+        ensure!(self.batch_size > 0, "batch_size must be > 0");
+        ensure!(
+            0 <= self.t_min && self.t_min <= self.t_max,
+            "need 0 <= t_min <= t_max, got {}..{}",
+            self.t_min,
+            self.t_max
+        );
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_papers() {
+        let c = FinetuneConfig::default();
+        assert_eq!((c.sigma, c.gamma, c.lambda, c.lr), (0.15, 0.2, 0.4, 1e-7));
+        assert_eq!((c.inner_epochs, c.batch_size, c.steps), (4, 32, 50_000));
+        assert_eq!(c.behaviour, Behaviour::Frozen);
+        c.validate().unwrap();
+    }
+
+    #[test]
+    fn behaviour_parses_and_config_files_reject_unknown_keys() {
+        assert_eq!(
+            "refresh-every 10".parse::<Behaviour>().unwrap(),
+            Behaviour::RefreshEvery(10)
+        );
+        assert_eq!("single".parse::<Behaviour>().unwrap(), Behaviour::Single);
+        assert!("refresh-every 0".parse::<Behaviour>().is_err());
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("c.yaml");
+        std::fs::write(
+            &p,
+            "sigma: 0.25\nbehaviour: !refresh-every 5\nrewards:\n  clipping_weight: 2.0\n",
+        )
+        .unwrap();
+        let c = FinetuneConfig::load(&p).unwrap();
+        assert_eq!(
+            (c.sigma, c.behaviour, c.rewards.clipping_weight),
+            (0.25, Behaviour::RefreshEvery(5), 2.0)
+        );
+        std::fs::write(&p, "sigmaa: 0.25\n").unwrap();
+        let e = format!("{:#}", FinetuneConfig::load(&p).unwrap_err());
+        assert!(e.contains("sigmaa") && e.contains("c.yaml"), "{e}");
+        std::fs::write(&p, "sigma: -1\n").unwrap();
+        assert!(format!("{:#}", FinetuneConfig::load(&p).unwrap_err()).contains("sigma must be"));
+    }
+}
