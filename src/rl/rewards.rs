@@ -6,10 +6,8 @@ use crate::motion::skeleton::Skeleton;
 use serde::{Deserialize, Serialize};
 use tch::{Kind, Tensor};
 
-/// Foot height under which a foot joint counts as in contact (GMD / the paper: 5 cm).
-pub const CONTACT_HEIGHT_M: f64 = 0.05;
-/// Feet closer than this clip (the paper's clip threshold: 5 cm).
-pub const CLIP_DISTANCE_M: f64 = 0.05;
+// The paper's thresholds, shared with the metrics: contact below 5 cm, clipping under 5 cm.
+use crate::eval::physical::{CLIP_DISTANCE_M, CONTACT_HEIGHT_M};
 
 /// Where contact labels `f_S` come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
