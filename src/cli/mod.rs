@@ -2,6 +2,10 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+pub mod features;
+pub mod joints;
+pub mod metrics;
+
 /// ReinDiffuse: physically plausible text-to-motion for robots.
 #[derive(Parser, Debug)]
 #[command(name = "reindiffuse", version, about)]
@@ -11,12 +15,23 @@ pub struct Cli {
 }
 
 #[derive(Subcommand, Debug)]
-pub enum Command {}
+pub enum Command {
+    /// Physical metrics (skate ratio, float, penetrate, clip) of motion files.
+    Metrics(metrics::Args),
+    /// HumanML3D features -> joint positions.
+    Joints(joints::Args),
+    /// Joint positions -> HumanML3D features.
+    Features(features::Args),
+}
 
 /// Runs `reindiffuse`; errors are printed as one clear message and exit code 1.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
-    report(match cli.command {})
+    report(match cli.command {
+        Command::Metrics(a) => metrics::run(a),
+        Command::Joints(a) => joints::run(a),
+        Command::Features(a) => features::run(a),
+    })
 }
 
 /// Runs the `finetune` binary.

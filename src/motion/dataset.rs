@@ -41,7 +41,11 @@ impl FromStr for Split {
             "test" => Split::Test,
             "train_val" => Split::TrainVal,
             "all" => Split::All,
-            _ => return Err(format!("bad split {s:?}: expected train, val, test, train_val or all")),
+            _ => {
+                return Err(format!(
+                    "bad split {s:?}: expected train, val, test, train_val or all"
+                ))
+            }
         })
     }
 }
@@ -96,7 +100,10 @@ pub struct LengthLimits {
 impl LengthLimits {
     /// MDM's limits: at least 40 frames (24 for KIT), fewer than 200.
     pub fn mdm(skel: &Skeleton) -> Self {
-        LengthLimits { min_frames: if skel.name == "kit" { 24 } else { 40 }, max_frames: 200 }
+        LengthLimits {
+            min_frames: if skel.name == "kit" { 24 } else { 40 },
+            max_frames: 200,
+        }
     }
 }
 
@@ -120,7 +127,12 @@ impl Dataset {
     }
 
     /// Reads `split` of the dataset at `root`, keeping motions within `limits`.
-    pub fn open_with(root: impl AsRef<Path>, split: Split, skel: &'static Skeleton, limits: LengthLimits) -> Result<Self> {
+    pub fn open_with(
+        root: impl AsRef<Path>,
+        split: Split,
+        skel: &'static Skeleton,
+        limits: LengthLimits,
+    ) -> Result<Self> {
         let root = root.as_ref().to_path_buf();
         let normalizer = Normalizer::from_dir(&root)?;
         ensure!(
@@ -132,16 +144,23 @@ impl Dataset {
             skel.feature_dim()
         );
         let split_path = root.join(split.file_name());
-        let list = std::fs::read_to_string(&split_path).with_context(|| format!("{}: cannot read the split file", split_path.display()))?;
-        let names: Vec<(usize, &str)> =
-            list.lines().enumerate().map(|(i, l)| (i + 1, l.trim())).filter(|(_, l)| !l.is_empty()).collect();
+        let list = std::fs::read_to_string(&split_path)
+            .with_context(|| format!("{}: cannot read the split file", split_path.display()))?;
+        let names: Vec<(usize, &str)> = list
+            .lines()
+            .enumerate()
+            .map(|(i, l)| (i + 1, l.trim()))
+            .filter(|(_, l)| !l.is_empty())
+            .collect();
 
-        let bar = indicatif::ProgressBar::new(names.len() as u64).with_message(format!("reading {}", split_path.display()));
+        let bar = indicatif::ProgressBar::new(names.len() as u64)
+            .with_message(format!("reading {}", split_path.display()));
         let (mut samples, mut skipped) = (Vec::new(), 0);
         for (line, name) in names {
             bar.inc(1);
             let feat_path = root.join("new_joint_vecs").join(format!("{name}.npy"));
-            let motion = read_features(&feat_path, skel).with_context(|| format!("{}:{line}: motion {name:?}", split_path.display()))?;
+            let motion = read_features(&feat_path, skel)
+                .with_context(|| format!("{}:{line}: motion {name:?}", split_path.display()))?;
             let captions = read_captions(&root.join("texts").join(format!("{name}.txt")))?;
             let t = motion.nrows();
             if !(limits.min_frames..limits.max_frames).contains(&t) {
@@ -156,20 +175,38 @@ impl Dataset {
                     continue;
                 }
                 // int(start * fps) : int(end * fps), as MDM.
-                let frames = ((c.start_s * skel.fps) as usize).min(t)..((c.end_s * skel.fps) as usize).min(t);
+                let frames = ((c.start_s * skel.fps) as usize).min(t)
+                    ..((c.end_s * skel.fps) as usize).min(t);
                 if !(limits.min_frames..limits.max_frames).contains(&frames.len()) {
                     skipped += 1;
                     continue;
                 }
                 let name = format!("{name}#{}-{}", frames.start, frames.end);
-                samples.push(Sample { name, motion: motion.clone(), frames, captions: vec![c] });
+                samples.push(Sample {
+                    name,
+                    motion: motion.clone(),
+                    frames,
+                    captions: vec![c],
+                });
             }
             if !whole.is_empty() {
-                samples.push(Sample { name: name.to_string(), motion, frames: 0..t, captions: whole });
+                samples.push(Sample {
+                    name: name.to_string(),
+                    motion,
+                    frames: 0..t,
+                    captions: whole,
+                });
             }
         }
         bar.finish_and_clear();
-        Ok(Dataset { root, skeleton: skel, split, samples, normalizer, skipped })
+        Ok(Dataset {
+            root,
+            skeleton: skel,
+            split,
+            samples,
+            normalizer,
+            skipped,
+        })
     }
 
     pub fn len(&self) -> usize {
@@ -184,22 +221,41 @@ impl Dataset {
 fn read_features(path: &Path, skel: &Skeleton) -> Result<Array2<f32>> {
     let a = read_npy(path)?;
     let shape = a.shape().to_vec();
-    let a = a.into_dimensionality::<Ix2>().map_err(|_| anyhow::anyhow!("{}: expected features [T, {}], got shape {shape:?}", path.display(), skel.feature_dim()))?;
-    ensure!(a.ncols() == skel.feature_dim(), "{}: expected features [T, {}], got shape {shape:?}", path.display(), skel.feature_dim());
-    ensure!(a.iter().all(|x| x.is_finite()), "{}: features contain NaN or infinite values", path.display());
+    let a = a.into_dimensionality::<Ix2>().map_err(|_| {
+        anyhow::anyhow!(
+            "{}: expected features [T, {}], got shape {shape:?}",
+            path.display(),
+            skel.feature_dim()
+        )
+    })?;
+    ensure!(
+        a.ncols() == skel.feature_dim(),
+        "{}: expected features [T, {}], got shape {shape:?}",
+        path.display(),
+        skel.feature_dim()
+    );
+    ensure!(
+        a.iter().all(|x| x.is_finite()),
+        "{}: features contain NaN or infinite values",
+        path.display()
+    );
     Ok(a)
 }
 
 /// Parses `texts/NAME.txt`; errors name the file and the line.
 pub fn read_captions(path: &Path) -> Result<Vec<Caption>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read the captions", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read the captions", path.display()))?;
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let line = line.trim();
         if line.is_empty() {
             continue;
         }
-        out.push(parse_caption(line).with_context(|| format!("{}:{}: {line:?}", path.display(), i + 1))?);
+        out.push(
+            parse_caption(line)
+                .with_context(|| format!("{}:{}: {line:?}", path.display(), i + 1))?,
+        );
     }
     ensure!(!out.is_empty(), "{}: no captions", path.display());
     Ok(out)
@@ -209,11 +265,16 @@ pub fn read_captions(path: &Path) -> Result<Vec<Caption>> {
 pub fn parse_caption(line: &str) -> Result<Caption> {
     // From the right, so that a '#' inside the caption cannot shift the fields.
     let mut fields = line.rsplitn(4, '#');
-    let (Some(end), Some(start), Some(tokens), Some(text)) = (fields.next(), fields.next(), fields.next(), fields.next()) else {
+    let (Some(end), Some(start), Some(tokens), Some(text)) =
+        (fields.next(), fields.next(), fields.next(), fields.next())
+    else {
         bail!("expected caption#tokens#start#end");
     };
     let time = |s: &str, what: &str| -> Result<f32> {
-        let v: f32 = s.trim().parse().with_context(|| format!("bad {what} time {s:?}"))?;
+        let v: f32 = s
+            .trim()
+            .parse()
+            .with_context(|| format!("bad {what} time {s:?}"))?;
         ensure!(v.is_nan() || v >= 0.0, "negative {what} time {v}");
         Ok(if v.is_nan() { 0.0 } else { v })
     };
@@ -266,7 +327,10 @@ mod tests {
         let ds = Dataset::open(dir.path(), Split::Train, &T2M).unwrap();
         let names: Vec<&str> = ds.samples.iter().map(|s| s.name.as_str()).collect();
         assert_eq!(names, ["a", "b#20-70", "b"]);
-        assert_eq!(ds.skipped, 2, "the 10-frame motion and the 10-frame sub-clip");
+        assert_eq!(
+            ds.skipped, 2,
+            "the 10-frame motion and the 10-frame sub-clip"
+        );
         let a = &ds.samples[0];
         assert_eq!(a.len(), 60);
         assert_eq!(a.captions.len(), 2);
@@ -275,10 +339,23 @@ mod tests {
         let clip = &ds.samples[1];
         assert_eq!(clip.captions[0].text, "turns #1 around");
         assert_eq!(clip.features().dim(), (50, 263));
-        assert_eq!(clip.features()[[0, 0]], 20.0, "the sub-clip starts at frame 1.0 s * 20 fps");
+        assert_eq!(
+            clip.features()[[0, 0]],
+            20.0,
+            "the sub-clip starts at frame 1.0 s * 20 fps"
+        );
         assert_eq!(ds.normalizer.dim(), 263);
         // Relaxed limits keep the short motion.
-        let all = Dataset::open_with(dir.path(), Split::Train, &T2M, LengthLimits { min_frames: 1, max_frames: 196 }).unwrap();
+        let all = Dataset::open_with(
+            dir.path(),
+            Split::Train,
+            &T2M,
+            LengthLimits {
+                min_frames: 1,
+                max_frames: 196,
+            },
+        )
+        .unwrap();
         assert_eq!(all.len(), 5);
     }
 
@@ -291,9 +368,16 @@ mod tests {
         let e = err(Split::Test);
         assert!(e.contains("test.txt") && e.contains("cannot read"), "{e}");
 
-        std::fs::write(root.join("texts/b.txt"), "jumps#jump/VERB#0.0#0.0\nbroken line\n").unwrap();
+        std::fs::write(
+            root.join("texts/b.txt"),
+            "jumps#jump/VERB#0.0#0.0\nbroken line\n",
+        )
+        .unwrap();
         let e = err(Split::Train);
-        assert!(e.contains("b.txt:2") && e.contains("caption#tokens#start#end"), "{e}");
+        assert!(
+            e.contains("b.txt:2") && e.contains("caption#tokens#start#end"),
+            "{e}"
+        );
         std::fs::write(root.join("texts/b.txt"), "jumps#jump/VERB#zero#0.0\n").unwrap();
         let e = err(Split::Train);
         assert!(e.contains("b.txt:1") && e.contains("bad start time"), "{e}");
@@ -301,10 +385,17 @@ mod tests {
 
         std::fs::write(root.join("train.txt"), "a\nmissing\n").unwrap();
         let e = err(Split::Train);
-        assert!(e.contains("train.txt:2") && e.contains("missing.npy"), "{e}");
+        assert!(
+            e.contains("train.txt:2") && e.contains("missing.npy"),
+            "{e}"
+        );
 
         std::fs::write(root.join("train.txt"), "a\n").unwrap();
-        write_npy(root.join("new_joint_vecs/a.npy"), &ArrayD::zeros(ndarray::IxDyn(&[60, 251]))).unwrap();
+        write_npy(
+            root.join("new_joint_vecs/a.npy"),
+            &ArrayD::zeros(ndarray::IxDyn(&[60, 251])),
+        )
+        .unwrap();
         let e = err(Split::Train);
         assert!(e.contains("a.npy") && e.contains("[T, 263]"), "{e}");
 

@@ -1,10 +1,11 @@
 //! `.npy` input/output through `ndarray-npy` (no hand parser). Reads accept float32 and float64
 //! (HumanML3D ships both); writes are float32 and atomic (temporary file, then rename).
-use anyhow::{bail, Context, Result};
-use ndarray::ArrayD;
+use super::{normalize::Normalizer, recover::recover_from_ric, skeleton::Skeleton};
+use anyhow::{bail, ensure, Context, Result};
+use ndarray::{Array2, Array3, ArrayD, Ix2, Ix3};
 use ndarray_npy::{ReadNpyError, ReadNpyExt, WriteNpyExt};
 use std::io::{BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Reads an `.npy` file of float32 or float64 values as `f32`.
 ///
@@ -17,7 +18,10 @@ pub fn read_npy(path: impl AsRef<Path>) -> Result<ArrayD<f32>> {
         bail!("{}: empty file (expected an .npy array)", path.display());
     }
     if !bytes.starts_with(b"\x93NUMPY") {
-        bail!("{}: not an .npy file (missing the \\x93NUMPY magic)", path.display());
+        bail!(
+            "{}: not an .npy file (missing the \\x93NUMPY magic)",
+            path.display()
+        );
     }
     let parsed = match ArrayD::<f32>::read_npy(&bytes[..]) {
         Err(ReadNpyError::WrongDescriptor(_)) => {
@@ -27,7 +31,10 @@ pub fn read_npy(path: impl AsRef<Path>) -> Result<ArrayD<f32>> {
     };
     parsed.map_err(|e| match e {
         ReadNpyError::WrongDescriptor(d) => {
-            anyhow::anyhow!("{}: unsupported dtype {d} (expected float32 or float64)", path.display())
+            anyhow::anyhow!(
+                "{}: unsupported dtype {d} (expected float32 or float64)",
+                path.display()
+            )
         }
         e => anyhow::anyhow!("{}: malformed .npy file: {e}", path.display()),
     })
@@ -41,8 +48,13 @@ pub fn write_npy(path: impl AsRef<Path>, array: &ArrayD<f32>) -> Result<()> {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
-    let tmp = tempfile::NamedTempFile::new_in(dir)
-        .with_context(|| format!("{}: cannot create a temporary file in {}", path.display(), dir.display()))?;
+    let tmp = tempfile::NamedTempFile::new_in(dir).with_context(|| {
+        format!(
+            "{}: cannot create a temporary file in {}",
+            path.display(),
+            dir.display()
+        )
+    })?;
     {
         let mut w = BufWriter::new(tmp.as_file());
         // `write_npy` needs standard layout; `as_standard_layout` copies only when needed.
@@ -50,10 +62,112 @@ pub fn write_npy(path: impl AsRef<Path>, array: &ArrayD<f32>) -> Result<()> {
             .as_standard_layout()
             .write_npy(&mut w)
             .with_context(|| format!("{}: cannot write npy data", path.display()))?;
-        w.flush().with_context(|| format!("{}: cannot write", path.display()))?;
+        w.flush()
+            .with_context(|| format!("{}: cannot write", path.display()))?;
     }
-    tmp.persist(path).with_context(|| format!("{}: cannot rename the temporary file into place", path.display()))?;
+    tmp.persist(path).with_context(|| {
+        format!(
+            "{}: cannot rename the temporary file into place",
+            path.display()
+        )
+    })?;
     Ok(())
+}
+
+/// What a motion file holds, told apart by its shape.
+#[derive(Debug, Clone)]
+pub enum MotionData {
+    /// Joint positions `[T, J, 3]`, metres, y up.
+    Joints(Array3<f32>),
+    /// HumanML3D features `[T, F]` (normalised or not: the file does not say).
+    Features(Array2<f32>),
+}
+
+/// A validated motion file: at least one frame, finite values, a known skeleton.
+#[derive(Debug, Clone)]
+pub struct MotionFile {
+    pub path: PathBuf,
+    pub skeleton: &'static Skeleton,
+    pub data: MotionData,
+}
+
+/// Reads joints (`[T, 22, 3]` t2m, `[T, 21, 3]` KIT) or features (`[T, 263]`, `[T, 251]`).
+/// Errors name the file and the problem (shape, no frames, NaN).
+pub fn read_motion(path: impl AsRef<Path>) -> Result<MotionFile> {
+    let path = path.as_ref();
+    let a = read_npy(path)?;
+    let shape = a.shape().to_vec();
+    let skeleton = match shape[..] {
+        [_, j, 3] => Skeleton::for_num_joints(j),
+        [_, f] => Skeleton::for_feature_dim(f),
+        _ => None,
+    }
+    .with_context(|| {
+        format!(
+            "{}: shape {shape:?} is neither joints [T, 22, 3] / [T, 21, 3] nor features [T, 263] / [T, 251]",
+            path.display()
+        )
+    })?;
+    ensure!(
+        shape[0] > 0,
+        "{}: no frames (shape {shape:?})",
+        path.display()
+    );
+    if let Some(i) = a.iter().position(|x| !x.is_finite()) {
+        bail!(
+            "{}: contains NaN or infinite values (first at flat index {i})",
+            path.display()
+        );
+    }
+    let data = if shape.len() == 3 {
+        MotionData::Joints(a.into_dimensionality::<Ix3>()?)
+    } else {
+        MotionData::Features(a.into_dimensionality::<Ix2>()?)
+    };
+    Ok(MotionFile {
+        path: path.to_path_buf(),
+        skeleton,
+        data,
+    })
+}
+
+impl MotionFile {
+    /// Number of frames.
+    pub fn frames(&self) -> usize {
+        match &self.data {
+            MotionData::Joints(j) => j.dim().0,
+            MotionData::Features(f) => f.nrows(),
+        }
+    }
+
+    /// Joint positions `[T, J, 3]`: as stored, or recovered from the features
+    /// (`recover_from_ric`), de-normalised first when `norm` is given (joint files ignore it).
+    pub fn into_joints(self, norm: Option<&Normalizer>) -> Result<Array3<f32>> {
+        let feats = match self.data {
+            MotionData::Joints(j) => return Ok(j),
+            MotionData::Features(f) => f,
+        };
+        let mut x = tch::Tensor::try_from(&feats)?;
+        if let Some(n) = norm {
+            ensure!(
+                n.dim() == feats.ncols(),
+                "{}: {} features but the mean/std have {}",
+                self.path.display(),
+                feats.ncols(),
+                n.dim()
+            );
+            x = n.denormalize(&x);
+        }
+        let joints = recover_from_ric(&x, self.skeleton);
+        let joints: ArrayD<f32> = (&joints.contiguous()).try_into()?;
+        let joints = joints.into_dimensionality::<Ix3>()?;
+        ensure!(
+            joints.iter().all(|v| v.is_finite()),
+            "{}: recovered joints are not finite (normalised features read without --mean/--std?)",
+            self.path.display()
+        );
+        Ok(joints)
+    }
 }
 
 #[cfg(test)]
@@ -94,10 +208,46 @@ mod tests {
             assert!(e.contains(name) && e.contains(want), "{e}");
         }
         let p = dir.path().join("ints.npy");
-        ArrayD::<i64>::zeros(IxDyn(&[2])).write_npy(std::fs::File::create(&p).unwrap()).unwrap();
+        ArrayD::<i64>::zeros(IxDyn(&[2]))
+            .write_npy(std::fs::File::create(&p).unwrap())
+            .unwrap();
         let e = format!("{:#}", read_npy(&p).unwrap_err());
-        assert!(e.contains("ints.npy") && e.contains("unsupported dtype"), "{e}");
-        let e = format!("{:#}", read_npy(dir.path().join("missing.npy")).unwrap_err());
-        assert!(e.contains("missing.npy") && e.contains("cannot read"), "{e}");
+        assert!(
+            e.contains("ints.npy") && e.contains("unsupported dtype"),
+            "{e}"
+        );
+        let e = format!(
+            "{:#}",
+            read_npy(dir.path().join("missing.npy")).unwrap_err()
+        );
+        assert!(
+            e.contains("missing.npy") && e.contains("cannot read"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn motion_files_are_told_apart_by_shape() {
+        let dir = tempfile::tempdir().unwrap();
+        let write = |name: &str, shape: &[usize], fill: f32| {
+            let p = dir.path().join(name);
+            write_npy(&p, &ArrayD::from_elem(ndarray::IxDyn(shape), fill)).unwrap();
+            p
+        };
+        let m = read_motion(write("j.npy", &[4, 22, 3], 0.0)).unwrap();
+        assert!(
+            matches!(m.data, MotionData::Joints(_)) && m.skeleton.name == "t2m" && m.frames() == 4
+        );
+        let m = read_motion(write("k.npy", &[5, 251], 0.0)).unwrap();
+        assert!(matches!(m.data, MotionData::Features(_)) && m.skeleton.name == "kit");
+        assert_eq!(m.into_joints(None).unwrap().dim(), (5, 21, 3));
+        for (name, shape, fill, want) in [
+            ("bad.npy", &[4, 20, 3][..], 0.0, "neither joints"),
+            ("none.npy", &[0, 263][..], 0.0, "no frames"),
+            ("nan.npy", &[3, 263][..], f32::NAN, "NaN"),
+        ] {
+            let e = format!("{:#}", read_motion(write(name, shape, fill)).unwrap_err());
+            assert!(e.contains(name) && e.contains(want), "{e}");
+        }
     }
 }

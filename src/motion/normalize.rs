@@ -14,7 +14,10 @@ pub struct Normalizer {
 
 impl Clone for Normalizer {
     fn clone(&self) -> Self {
-        Normalizer { mean: self.mean.copy(), std: self.std.copy() }
+        Normalizer {
+            mean: self.mean.copy(),
+            std: self.std.copy(),
+        }
     }
 }
 
@@ -22,12 +25,23 @@ impl Normalizer {
     /// From vectors; both must have the same length, finite values and a positive std.
     pub fn new(mean: &[f32], std: &[f32]) -> Result<Self> {
         ensure!(!mean.is_empty(), "mean is empty");
-        ensure!(mean.len() == std.len(), "mean has {} values but std has {}", mean.len(), std.len());
-        ensure!(mean.iter().all(|x| x.is_finite()), "mean has non-finite values");
+        ensure!(
+            mean.len() == std.len(),
+            "mean has {} values but std has {}",
+            mean.len(),
+            std.len()
+        );
+        ensure!(
+            mean.iter().all(|x| x.is_finite()),
+            "mean has non-finite values"
+        );
         if let Some(i) = std.iter().position(|&s| !(s.is_finite() && s > 0.0)) {
             anyhow::bail!("std[{i}] = {} (must be finite and > 0)", std[i]);
         }
-        Ok(Normalizer { mean: Tensor::from_slice(mean), std: Tensor::from_slice(std) })
+        Ok(Normalizer {
+            mean: Tensor::from_slice(mean),
+            std: Tensor::from_slice(std),
+        })
     }
 
     /// Loads `[F]` mean and std `.npy` files (float32 or float64).
@@ -35,7 +49,12 @@ impl Normalizer {
         let (mp, sp) = (mean_path.as_ref(), std_path.as_ref());
         let vec = |p: &Path| -> Result<Vec<f32>> {
             let a = read_npy(p)?;
-            ensure!(a.ndim() == 1, "{}: expected a 1-D array, got shape {:?}", p.display(), a.shape());
+            ensure!(
+                a.ndim() == 1,
+                "{}: expected a 1-D array, got shape {:?}",
+                p.display(),
+                a.shape()
+            );
             Ok(a.iter().copied().collect())
         };
         let (m, s) = (vec(mp)?, vec(sp)?);
@@ -66,7 +85,11 @@ impl Normalizer {
     }
 
     fn on(&self, x: &Tensor) -> (Tensor, Tensor) {
-        assert_eq!(x.size().last().copied(), Some(self.dim() as i64), "normalizer: feature size mismatch");
+        assert_eq!(
+            x.size().last().copied(),
+            Some(self.dim() as i64),
+            "normalizer: feature size mismatch"
+        );
         let to = |t: &Tensor| t.to_device(x.device()).to_kind(x.kind());
         (to(&self.mean), to(&self.std))
     }
@@ -81,16 +104,23 @@ mod tests {
         let n = Normalizer::new(&[1.0, -2.0], &[0.5, 4.0]).unwrap();
         let x = Tensor::from_slice(&[2.0f32, 2.0, 0.0, -2.0]).reshape([2, 2]);
         let z = n.normalize(&x);
-        assert_eq!(Vec::<f32>::try_from(z.reshape([-1])).unwrap(), vec![2.0, 1.0, -2.0, 0.0]);
+        assert_eq!(
+            Vec::<f32>::try_from(z.reshape([-1])).unwrap(),
+            vec![2.0, 1.0, -2.0, 0.0]
+        );
         let back = n.denormalize(&z);
         assert!((back - &x).abs().max().double_value(&[]) < 1e-6);
-        assert!(Normalizer::new(&[0.0], &[0.0]).unwrap_err().to_string().contains("std[0]"));
+        assert!(Normalizer::new(&[0.0], &[0.0])
+            .unwrap_err()
+            .to_string()
+            .contains("std[0]"));
         assert!(Normalizer::new(&[0.0, 1.0], &[1.0]).is_err());
     }
 
     #[test]
     fn loads_humanml3d_stats() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/humanml3d");
+        let dir =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/humanml3d");
         if !dir.exists() {
             eprintln!("skipping: {} is absent", dir.display());
             return;
@@ -101,6 +131,9 @@ mod tests {
         let k = Normalizer::load(dir.join("kit_mean.npy"), dir.join("kit_std.npy")).unwrap();
         assert_eq!(k.dim(), 251);
         let e = Normalizer::load(dir.join("Mean.npy"), dir.join("kit_std.npy")).unwrap_err();
-        assert!(format!("{e:#}").contains("263 values but std has 251"), "{e:#}");
+        assert!(
+            format!("{e:#}").contains("263 values but std has 251"),
+            "{e:#}"
+        );
     }
 }

@@ -7,7 +7,8 @@ pub const MAX_FRAMES: usize = 196;
 
 /// `[B, L]` boolean mask, true on the first `lengths[b]` frames of each row.
 pub fn length_mask(lengths: &[usize], max_len: usize, device: Device) -> Tensor {
-    let len = Tensor::from_slice(&lengths.iter().map(|&l| l as i64).collect::<Vec<_>>()).to_device(device);
+    let len = Tensor::from_slice(&lengths.iter().map(|&l| l as i64).collect::<Vec<_>>())
+        .to_device(device);
     let frames = Tensor::arange(max_len as i64, (Kind::Int64, device));
     frames.unsqueeze(0).lt_tensor(&len.unsqueeze(1))
 }
@@ -17,7 +18,10 @@ pub fn length_mask(lengths: &[usize], max_len: usize, device: Device) -> Tensor 
 /// batch, the mask `[B, L]` and the lengths after cropping.
 pub fn pad_batch(motions: &[Tensor], max_len: usize) -> (Tensor, Tensor, Vec<usize>) {
     assert!(!motions.is_empty(), "pad_batch: no motions");
-    let lengths: Vec<usize> = motions.iter().map(|m| (m.size()[0] as usize).min(max_len)).collect();
+    let lengths: Vec<usize> = motions
+        .iter()
+        .map(|m| (m.size()[0] as usize).min(max_len))
+        .collect();
     let l = *lengths.iter().max().unwrap() as i64;
     let rows: Vec<Tensor> = motions
         .iter()
@@ -25,7 +29,11 @@ pub fn pad_batch(motions: &[Tensor], max_len: usize) -> (Tensor, Tensor, Vec<usi
         .map(|(m, &n)| pad_to(&m.narrow(0, 0, n as i64), l))
         .collect();
     let device = motions[0].device();
-    (Tensor::stack(&rows, 0), length_mask(&lengths, l as usize, device), lengths)
+    (
+        Tensor::stack(&rows, 0),
+        length_mask(&lengths, l as usize, device),
+        lengths,
+    )
 }
 
 /// `[T, ...]` -> `[len, ...]`: zero-padded at the end, or cropped.
@@ -36,7 +44,13 @@ pub fn pad_to(x: &Tensor, len: i64) -> Tensor {
     }
     let mut shape = x.size();
     shape[0] = len - t;
-    Tensor::cat(&[x.shallow_clone(), Tensor::zeros(shape, (x.kind(), x.device()))], 0)
+    Tensor::cat(
+        &[
+            x.shallow_clone(),
+            Tensor::zeros(shape, (x.kind(), x.device())),
+        ],
+        0,
+    )
 }
 
 #[cfg(test)]
@@ -58,6 +72,9 @@ mod tests {
         let nonzero = batch.ne(0.0).all_dim(-1, false);
         assert!(nonzero.eq_tensor(&mask).all().int64_value(&[]) == 1);
         let m = length_mask(&[0, 2], 3, Device::Cpu);
-        assert_eq!(Vec::<bool>::try_from(m.reshape([-1])).unwrap(), vec![false, false, false, true, true, false]);
+        assert_eq!(
+            Vec::<bool>::try_from(m.reshape([-1])).unwrap(),
+            vec![false, false, false, true, true, false]
+        );
     }
 }

@@ -50,7 +50,10 @@ fn canonical_tensor(joints: &Array3<f32>, skel: &Skeleton) -> Result<Tensor> {
         skel.name
     );
     ensure!(t >= 2, "need at least 2 frames, got {t}");
-    ensure!(joints.iter().all(|x| x.is_finite()), "joints contain NaN or infinite values");
+    ensure!(
+        joints.iter().all(|x| x.is_finite()),
+        "joints contain NaN or infinite values"
+    );
     let p = Tensor::from_slice(joints.as_standard_layout().as_slice().unwrap())
         .reshape([t as i64, j as i64, 3])
         .to_kind(Kind::Double);
@@ -79,7 +82,10 @@ pub fn features_of_canonical(p: &Tensor, skel: &Skeleton) -> Tensor {
         let idx = Tensor::from_slice(&feet.map(|f| f as i64));
         let f = p.index_select(1, &idx);
         let d = tail(&f) - head(&f);
-        (&d * &d).sum_dim_intlist(-1, false, None).lt(FOOT_CONTACT_THRESHOLD).to_kind(Kind::Double)
+        (&d * &d)
+            .sum_dim_intlist(-1, false, None)
+            .lt(FOOT_CONTACT_THRESHOLD)
+            .to_kind(Kind::Double)
     };
 
     // Local rotations with the smoothed heading; r_rot is the root (heading) quaternion.
@@ -124,7 +130,9 @@ pub fn features_of_canonical(p: &Tensor, skel: &Skeleton) -> Tensor {
 fn uniform_skeleton(p: &Tensor, skel: &Skeleton) -> Tensor {
     let bone = |j: usize| {
         let parent = skel.parents[j].unwrap_or(0);
-        (p.get(0).get(j as i64) - p.get(0).get(parent as i64)).norm().double_value(&[])
+        (p.get(0).get(j as i64) - p.get(0).get(parent as i64))
+            .norm()
+            .double_value(&[])
     };
     let [a, b] = skel.scale_joints;
     let scale = (skel.bone_lengths_m[a] + skel.bone_lengths_m[b]) as f64 / (bone(a) + bone(b));
@@ -187,7 +195,9 @@ pub fn forward_kinematics(quat: &Tensor, root: &Tensor, skel: &Skeleton) -> Tens
 /// `[T, C]` f64 tensor.
 fn gaussian_filter1d_nearest(x: &Tensor, sigma: f64) -> Tensor {
     let radius = (4.0 * sigma + 0.5) as i64;
-    let w: Vec<f64> = (-radius..=radius).map(|k| (-0.5 * (k as f64 / sigma).powi(2)).exp()).collect();
+    let w: Vec<f64> = (-radius..=radius)
+        .map(|k| (-0.5 * (k as f64 / sigma).powi(2)).exp())
+        .collect();
     let total: f64 = w.iter().sum();
     let (t, c) = (x.size()[0], x.size()[1]);
     let v = Vec::<f64>::try_from(x.contiguous().reshape([-1])).expect("f64 tensor");
@@ -220,12 +230,16 @@ fn to_array2(t: &Tensor) -> Result<Array2<f32>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::motion::{features::FeatureLayout, io::read_npy, recover::recover_from_ric, skeleton::T2M};
+    use crate::motion::{
+        features::FeatureLayout, io::read_npy, recover::recover_from_ric, skeleton::T2M,
+    };
     use ndarray::{s, Ix2, Ix3};
     use std::path::{Path, PathBuf};
 
     fn shared(rel: &str) -> Option<PathBuf> {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference").join(rel);
+        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../shared/reference")
+            .join(rel);
         p.exists().then_some(p).or_else(|| {
             eprintln!("skipping: {rel} is absent from ../shared/reference");
             None
@@ -236,8 +250,13 @@ mod tests {
         read_npy(p).unwrap().into_dimensionality::<Ix3>().unwrap()
     }
 
-    fn max_abs(a: ndarray::ArrayView<f32, impl ndarray::Dimension>, b: ndarray::ArrayView<f32, impl ndarray::Dimension>) -> f32 {
-        a.iter().zip(b.iter()).fold(0.0, |m, (x, y)| m.max((x - y).abs()))
+    fn max_abs(
+        a: ndarray::ArrayView<f32, impl ndarray::Dimension>,
+        b: ndarray::ArrayView<f32, impl ndarray::Dimension>,
+    ) -> f32 {
+        a.iter()
+            .zip(b.iter())
+            .fold(0.0, |m, (x, y)| m.max((x - y).abs()))
     }
 
     /// joints -> features -> joints reproduces the canonical joints (all `T-1` frames).
@@ -245,14 +264,19 @@ mod tests {
         let feats = joints_to_features(j, &T2M).unwrap();
         assert_eq!(feats.dim(), (j.dim().0 - 1, 263));
         let rec = recover_from_ric(&Tensor::try_from(&feats).unwrap(), &T2M);
-        let rec: Array3<f32> = (&rec).try_into().map(|a: ndarray::ArrayD<f32>| a.into_dimensionality().unwrap()).unwrap();
+        let rec: Array3<f32> = (&rec)
+            .try_into()
+            .map(|a: ndarray::ArrayD<f32>| a.into_dimensionality().unwrap())
+            .unwrap();
         let canon = canonicalize(j, &T2M).unwrap();
         max_abs(rec.view(), canon.slice(s![..-1, .., ..]))
     }
 
     #[test]
     fn round_trip_on_real_humanml3d_motion() {
-        let Some(p) = shared("humanml3d/new_joints/012314.npy") else { return };
+        let Some(p) = shared("humanml3d/new_joints/012314.npy") else {
+            return;
+        };
         let j = joints(&p);
         let err = round_trip_error(&j);
         assert!(err < 1e-3, "round trip error {err} m");
@@ -268,7 +292,10 @@ mod tests {
 
     #[test]
     fn features_match_humanml3d_processing() {
-        let (Some(jp), Some(fp)) = (shared("humanml3d/new_joints/012314.npy"), shared("humanml3d/new_joint_vecs/012314.npy")) else {
+        let (Some(jp), Some(fp)) = (
+            shared("humanml3d/new_joints/012314.npy"),
+            shared("humanml3d/new_joint_vecs/012314.npy"),
+        ) else {
             return;
         };
         let ours = joints_to_features(&joints(&jp), &T2M).unwrap();
@@ -277,7 +304,8 @@ mod tests {
         // HumanML3D processed one more frame (lost on recovery), which shifts the floor and the
         // end of the smoothed heading: compare away from the end and heights up to the shift.
         let n = ours.nrows() - 40;
-        let part = |a: &Array2<f32>, r: &std::ops::Range<usize>| a.slice(s![..n, r.clone()]).to_owned();
+        let part =
+            |a: &Array2<f32>, r: &std::ops::Range<usize>| a.slice(s![..n, r.clone()]).to_owned();
         for (name, r, tol) in [
             ("root_rot_vel", &l.root_rot_vel, 1e-4),
             ("root_lin_vel", &l.root_lin_vel, 1e-4),
@@ -289,21 +317,40 @@ mod tests {
             assert!(err < tol, "{name}: max abs difference {err}");
         }
         let dy = ours[[0, 3]] - theirs[[0, 3]];
-        let ric = |a: &Array2<f32>| a.slice(s![..n, l.ric.clone()]).to_owned().into_shape_with_order((n, 21, 3)).unwrap();
+        let ric = |a: &Array2<f32>| {
+            a.slice(s![..n, l.ric.clone()])
+                .to_owned()
+                .into_shape_with_order((n, 21, 3))
+                .unwrap()
+        };
         let (mut a, b) = (ric(&ours), ric(&theirs));
         a.slice_mut(s![.., .., 1]).mapv_inplace(|y| y - dy);
         let err = max_abs(a.view(), b.view());
         eprintln!("ric: {err} (floor shift {dy})");
         assert!(err < 1e-3, "ric: {err}");
         let contacts = part(&ours, &l.foot_contact);
-        let agree = contacts.iter().zip(part(&theirs, &l.foot_contact).iter()).filter(|(a, b)| a == b).count();
-        assert!(agree as f32 >= 0.97 * contacts.len() as f32, "foot contacts agree on {agree}/{}", contacts.len());
+        let agree = contacts
+            .iter()
+            .zip(part(&theirs, &l.foot_contact).iter())
+            .filter(|(a, b)| a == b)
+            .count();
+        assert!(
+            agree as f32 >= 0.97 * contacts.len() as f32,
+            "foot contacts agree on {agree}/{}",
+            contacts.len()
+        );
     }
 
     #[test]
     fn round_trip_on_mdm_outputs() {
-        let Some(dir) = shared("mdm_outputs") else { return };
-        let mut files: Vec<_> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "npy")).collect();
+        let Some(dir) = shared("mdm_outputs") else {
+            return;
+        };
+        let mut files: Vec<_> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "npy"))
+            .collect();
         files.sort();
         assert!(!files.is_empty());
         for f in files {
@@ -315,11 +362,19 @@ mod tests {
 
     #[test]
     fn rejects_bad_joints() {
-        let e = joints_to_features(&Array3::zeros((5, 21, 3)), &T2M).unwrap_err().to_string();
+        let e = joints_to_features(&Array3::zeros((5, 21, 3)), &T2M)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("[T, 22, 3]"), "{e}");
-        assert!(joints_to_features(&Array3::zeros((1, 22, 3)), &T2M).unwrap_err().to_string().contains("2 frames"));
+        assert!(joints_to_features(&Array3::zeros((1, 22, 3)), &T2M)
+            .unwrap_err()
+            .to_string()
+            .contains("2 frames"));
         let mut j = Array3::<f32>::ones((4, 22, 3));
         j[[2, 3, 1]] = f32::NAN;
-        assert!(joints_to_features(&j, &T2M).unwrap_err().to_string().contains("NaN"));
+        assert!(joints_to_features(&j, &T2M)
+            .unwrap_err()
+            .to_string()
+            .contains("NaN"));
     }
 }

@@ -9,7 +9,9 @@ fn wxyz(q: &Tensor) -> [Tensor; 4] {
 
 /// Inverse of a unit quaternion (its conjugate): `q * [1, -1, -1, -1]`.
 pub fn qinv(q: &Tensor) -> Tensor {
-    let sign = Tensor::from_slice(&[1.0f32, -1.0, -1.0, -1.0]).to_kind(q.kind()).to_device(q.device());
+    let sign = Tensor::from_slice(&[1.0f32, -1.0, -1.0, -1.0])
+        .to_kind(q.kind())
+        .to_device(q.device());
     q * sign
 }
 
@@ -97,7 +99,9 @@ pub fn cont6d_to_matrix(c: &Tensor) -> Tensor {
 /// Cross product over the last dimension of two `[..., 3]` tensors, broadcasting the leading
 /// dimensions (libtorch's `linalg_cross` wants equal ranks).
 pub fn cross(a: &Tensor, b: &Tensor) -> Tensor {
-    let [a, b]: [Tensor; 2] = Tensor::broadcast_tensors(&[a, b]).try_into().expect("two tensors");
+    let [a, b]: [Tensor; 2] = Tensor::broadcast_tensors(&[a, b])
+        .try_into()
+        .expect("two tensors");
     a.linalg_cross(&b, -1)
 }
 
@@ -117,15 +121,27 @@ mod tests {
         let r = qnormalize(&Tensor::randn([5, 7, 4], (Kind::Double, Device::Cpu)));
         let v = Tensor::randn([5, 7, 3], (Kind::Double, Device::Cpu));
         // (q ⊗ r) v == q (r v)
-        assert!(close(&qrot(&qmul(&q, &r), &v), &qrot(&q, &qrot(&r, &v)), 1e-12));
+        assert!(close(
+            &qrot(&qmul(&q, &r), &v),
+            &qrot(&q, &qrot(&r, &v)),
+            1e-12
+        ));
         // q⁻¹ (q v) == v, and rotations keep lengths.
         assert!(close(&qrot(&qinv(&q), &qrot(&q, &v)), &v, 1e-12));
         let n = |t: &Tensor| t.norm_scalaropt_dim(2, [-1i64].as_slice(), false);
         assert!(close(&n(&qrot(&q, &v)), &n(&v), 1e-12));
         // The matrix form agrees with qrot, and cont6d -> matrix recovers it.
         let m = quaternion_to_matrix(&q);
-        assert!(close(&m.matmul(&v.unsqueeze(-1)).squeeze_dim(-1), &qrot(&q, &v), 1e-12));
-        assert!(close(&cont6d_to_matrix(&quaternion_to_cont6d(&q)), &m, 1e-12));
+        assert!(close(
+            &m.matmul(&v.unsqueeze(-1)).squeeze_dim(-1),
+            &qrot(&q, &v),
+            1e-12
+        ));
+        assert!(close(
+            &cont6d_to_matrix(&quaternion_to_cont6d(&q)),
+            &m,
+            1e-12
+        ));
     }
 
     #[test]

@@ -15,15 +15,35 @@ use tch::Tensor;
 pub fn recover_root_rot_pos(data: &Tensor) -> (Tensor, Tensor) {
     let t = data.size()[data.dim() - 2];
     // Shift by one frame: frame i gets the velocities of frames 0..i-1.
-    let prev = |x: &Tensor| Tensor::cat(&[x.narrow(-2, 0, 1).zeros_like(), x.narrow(-2, 0, t - 1)], -2);
+    let prev = |x: &Tensor| {
+        Tensor::cat(
+            &[x.narrow(-2, 0, 1).zeros_like(), x.narrow(-2, 0, t - 1)],
+            -2,
+        )
+    };
     let ang = prev(&data.narrow(-1, 0, 1)).cumsum(-2, None);
     let zero = ang.zeros_like();
-    let quat = Tensor::cat(&[ang.cos(), zero.shallow_clone(), ang.sin(), zero.shallow_clone()], -1);
+    let quat = Tensor::cat(
+        &[
+            ang.cos(),
+            zero.shallow_clone(),
+            ang.sin(),
+            zero.shallow_clone(),
+        ],
+        -1,
+    );
 
     let vel = prev(&data.narrow(-1, 1, 2));
     let vel = Tensor::cat(&[vel.narrow(-1, 0, 1), zero, vel.narrow(-1, 1, 1)], -1);
     let xz = qrot(&qinv(&quat), &vel).cumsum(-2, None);
-    let pos = Tensor::cat(&[xz.narrow(-1, 0, 1), data.narrow(-1, 3, 1), xz.narrow(-1, 2, 1)], -1);
+    let pos = Tensor::cat(
+        &[
+            xz.narrow(-1, 0, 1),
+            data.narrow(-1, 3, 1),
+            xz.narrow(-1, 2, 1),
+        ],
+        -1,
+    );
     (quat, pos)
 }
 
@@ -44,10 +64,14 @@ pub fn recover_from_ric(features: &Tensor, skel: &Skeleton) -> Tensor {
     let (quat, root) = recover_root_rot_pos(features);
     let mut shape = size[..size.len() - 1].to_vec();
     shape.extend([skel.num_joints() as i64 - 1, 3]);
-    let ric = features.narrow(-1, layout.ric.start as i64, layout.ric.len() as i64).reshape(shape);
+    let ric = features
+        .narrow(-1, layout.ric.start as i64, layout.ric.len() as i64)
+        .reshape(shape);
     let rotated = qrot(&qinv(&quat).unsqueeze(-2), &ric);
     // Add the root's xz (not its y: ric heights are absolute).
-    let xz_mask = Tensor::from_slice(&[1.0f32, 0.0, 1.0]).to_kind(root.kind()).to_device(root.device());
+    let xz_mask = Tensor::from_slice(&[1.0f32, 0.0, 1.0])
+        .to_kind(root.kind())
+        .to_device(root.device());
     let joints = rotated + (&root * xz_mask).unsqueeze(-2);
     Tensor::cat(&[root.unsqueeze(-2), joints], -2)
 }
@@ -61,7 +85,9 @@ mod tests {
     use tch::Kind;
 
     fn shared(rel: &str) -> Option<PathBuf> {
-        let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared").join(rel);
+        let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../shared")
+            .join(rel);
         if p.exists() {
             Some(p)
         } else {
@@ -89,14 +115,20 @@ mod tests {
         let batch = Tensor::stack(&[&feats, &feats], 0).to_kind(Kind::Double);
         let b = recover_from_ric(&batch, &T2M);
         assert_eq!(b.size(), vec![2, 170, 22, 3]);
-        let err = (b.select(0, 1) - &want.to_kind(Kind::Double)).abs().max().double_value(&[]);
+        let err = (b.select(0, 1) - &want.to_kind(Kind::Double))
+            .abs()
+            .max()
+            .double_value(&[]);
         assert!(err < 1e-4, "batched max abs error {err} m");
     }
 
     #[test]
     fn is_differentiable() {
         tch::manual_seed(1);
-        let x = (Tensor::randn([2, 8, T2M.feature_dim() as i64], (Kind::Float, tch::Device::Cpu)) * 0.1)
+        let x = (Tensor::randn(
+            [2, 8, T2M.feature_dim() as i64],
+            (Kind::Float, tch::Device::Cpu),
+        ) * 0.1)
             .set_requires_grad(true);
         let joints = recover_from_ric(&x, &T2M);
         joints.select(-1, 1).sum(None).backward();
