@@ -3,6 +3,9 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 pub mod fid;
+pub mod features;
+pub mod joints;
+pub mod metrics;
 
 /// ReinDiffuse: physically plausible text-to-motion for robots.
 #[derive(Parser, Debug)]
@@ -16,6 +19,12 @@ pub struct Cli {
 pub enum Command {
     /// FID between two [N, D] embedding sets (.npy).
     Fid(fid::Args),
+    /// Physical metrics (skate ratio, float, penetrate, clip) of motion files.
+    Metrics(metrics::Args),
+    /// HumanML3D features -> joint positions.
+    Joints(joints::Args),
+    /// Joint positions -> HumanML3D features.
+    Features(features::Args),
 }
 
 /// Runs `reindiffuse`; errors are printed as one clear message and exit code 1.
@@ -23,6 +32,9 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     report(match cli.command {
         Command::Fid(a) => fid::run(a),
+        Command::Metrics(a) => metrics::run(a),
+        Command::Joints(a) => joints::run(a),
+        Command::Features(a) => features::run(a),
     })
 }
 
