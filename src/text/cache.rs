@@ -1,0 +1,54 @@
+//! Embeddings cached per distinct text (the encoders are frozen, so an embedding never changes).
+use super::TextEncoder;
+use std::collections::HashMap;
+use std::sync::Mutex;
+use tch::Tensor;
+
+/// Wraps an encoder and remembers each text's embedding; only unseen texts reach the encoder.
+pub struct CachedEncoder {
+    inner: Box<dyn TextEncoder>,
+    cache: Mutex<HashMap<String, Tensor>>,
+}
+
+impl CachedEncoder {
+    /// Wraps `inner`.
+    pub fn new(inner: Box<dyn TextEncoder>) -> Self {
+        CachedEncoder { inner, cache: Mutex::new(HashMap::new()) }
+    }
+
+    /// Number of distinct texts embedded so far.
+    pub fn len(&self) -> usize {
+        self.cache.lock().unwrap().len()
+    }
+
+    /// True before the first text.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+impl TextEncoder for CachedEncoder {
+    fn encode(&self, texts: &[&str]) -> anyhow::Result<Tensor> {
+        let mut cache = self.cache.lock().unwrap();
+        let mut missing: Vec<&str> = Vec::new();
+        for t in texts {
+            if !cache.contains_key(*t) && !missing.contains(t) {
+                missing.push(t);
+            }
+        }
+        if !missing.is_empty() {
+            let e = tch::no_grad(|| self.inner.encode(&missing))?;
+            for (i, t) in missing.iter().enumerate() {
+                cache.insert((*t).to_string(), e.get(i as i64));
+            }
+        }
+        let rows: Vec<Tensor> = texts.iter().map(|t| cache[*t].shallow_clone()).collect();
+        Ok(Tensor::stack(&rows, 0))
+    }
+    fn dim(&self) -> i64 {
+        self.inner.dim()
+    }
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+}
