@@ -2,3 +2,4 @@
 //! multimodality, and the paper's Table 1 (`reindiffuse evaluate`).
 pub mod npyio;
 pub mod stats;
+pub mod evaluator;
