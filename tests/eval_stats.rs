@@ -1,7 +1,7 @@
 //! Parity of FID, R-precision and matching score with the reference (numpy/scipy) numbers in
 //! `../shared/fixtures/stats_shared.*`. The file stem comes from `REINDIFFUSE_STATS_FIXTURE` so the
 //! test passes on any fixture set made the same way.
-use reindiffuse::eval::{npyio, stats};
+use reindiffuse::{eval::stats, motion::io::read_matrix};
 use std::path::{Path, PathBuf};
 
 fn fixture_stem() -> PathBuf {
@@ -34,8 +34,8 @@ fn load() -> Option<(PathBuf, serde_json::Value)> {
 #[test]
 fn fid_matches_reference() {
     let Some((stem, v)) = load() else { return };
-    let a = npyio::read_matrix(&with_suffix(&stem, "_a.npy")).unwrap();
-    let b = npyio::read_matrix(&with_suffix(&stem, "_b.npy")).unwrap();
+    let a = read_matrix(&with_suffix(&stem, "_a.npy")).unwrap();
+    let b = read_matrix(&with_suffix(&stem, "_b.npy")).unwrap();
     let want = v["fid_a_b"].as_f64().unwrap();
     let got = stats::fid(a.view(), b.view()).unwrap();
     assert!(
@@ -56,8 +56,8 @@ fn fid_matches_reference() {
 #[test]
 fn r_precision_and_matching_score_match_reference() {
     let Some((stem, v)) = load() else { return };
-    let text = npyio::read_matrix(&with_suffix(&stem, "_text_emb.npy")).unwrap();
-    let motion = npyio::read_matrix(&with_suffix(&stem, "_motion_emb.npy")).unwrap();
+    let text = read_matrix(&with_suffix(&stem, "_text_emb.npy")).unwrap();
+    let motion = read_matrix(&with_suffix(&stem, "_motion_emb.npy")).unwrap();
     let r = stats::retrieval(text.view(), motion.view()).unwrap();
     let want: Vec<f64> = v["r_precision_top1_2_3"]
         .as_array()

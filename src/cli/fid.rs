@@ -1,5 +1,5 @@
 //! `reindiffuse fid A.npy B.npy`: the Frechet distance between two `[N, D]` embedding sets.
-use crate::eval::{npyio, stats};
+use crate::{eval::stats, motion::io::read_matrix};
 use std::path::PathBuf;
 
 /// Arguments of `reindiffuse fid`.
@@ -13,8 +13,8 @@ pub struct Args {
 
 /// Prints the FID between the two sets.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let a = npyio::read_matrix(&args.a)?;
-    let b = npyio::read_matrix(&args.b)?;
+    let a = read_matrix(&args.a)?;
+    let b = read_matrix(&args.b)?;
     anyhow::ensure!(
         a.ncols() == b.ncols(),
         "{} has {} columns but {} has {}",

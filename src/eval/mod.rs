@@ -1,5 +1,6 @@
-//! Text-to-motion evaluation: the T2M evaluator (Guo et al. 2022), FID, R-precision, diversity,
-//! multimodality, and the paper's Table 1 (`reindiffuse evaluate`).
-pub mod npyio;
+//! Evaluation: the paper's metrics.
+//! - [`physical`]: skate ratio, float, penetrate, clip (Table 1).
+//! - [`stats`]: FID, R-precision, matching score, diversity, multimodality, confidence intervals.
+pub mod physical;
 pub mod stats;
 pub mod evaluator;
