@@ -3,3 +3,4 @@
 //! - [`stats`]: FID, R-precision, matching score, diversity, multimodality, confidence intervals.
 pub mod physical;
 pub mod stats;
+pub mod evaluator;
