@@ -53,33 +53,35 @@ pub fn read_matrix(path: impl AsRef<Path>) -> Result<ndarray::Array2<f32>> {
 /// reader never sees a half-written file.
 pub fn write_npy(path: impl AsRef<Path>, array: &ArrayD<f32>) -> Result<()> {
     let path = path.as_ref();
+    write_atomic_with(path, |w| {
+        // `write_npy` needs standard layout; `as_standard_layout` copies only when needed.
+        array
+            .as_standard_layout()
+            .write_npy(w)
+            .with_context(|| format!("{}: cannot write npy data", path.display()))
+    })
+}
+
+/// Writes `bytes` to `path` atomically (temporary file in the same folder, then rename).
+pub fn write_atomic(path: impl AsRef<Path>, bytes: &[u8]) -> Result<()> {
+    write_atomic_with(path.as_ref(), |w| Ok(w.write_all(bytes)?))
+}
+
+/// Runs `write` on a buffered temporary file next to `path`, then renames it into place: a reader
+/// never sees a half-written file, and a failed write leaves the old file untouched.
+pub fn write_atomic_with(path: &Path, write: impl FnOnce(&mut BufWriter<&std::fs::File>) -> Result<()>) -> Result<()> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
-    let tmp = tempfile::NamedTempFile::new_in(dir).with_context(|| {
-        format!(
-            "{}: cannot create a temporary file in {}",
-            path.display(),
-            dir.display()
-        )
-    })?;
+    let tmp = tempfile::NamedTempFile::new_in(dir)
+        .with_context(|| format!("{}: cannot create a temporary file in {}", path.display(), dir.display()))?;
     {
         let mut w = BufWriter::new(tmp.as_file());
-        // `write_npy` needs standard layout; `as_standard_layout` copies only when needed.
-        array
-            .as_standard_layout()
-            .write_npy(&mut w)
-            .with_context(|| format!("{}: cannot write npy data", path.display()))?;
-        w.flush()
-            .with_context(|| format!("{}: cannot write", path.display()))?;
+        write(&mut w)?;
+        w.flush().with_context(|| format!("{}: cannot write", path.display()))?;
     }
-    tmp.persist(path).with_context(|| {
-        format!(
-            "{}: cannot rename the temporary file into place",
-            path.display()
-        )
-    })?;
+    tmp.persist(path).with_context(|| format!("{}: cannot rename the temporary file into place", path.display()))?;
     Ok(())
 }
 

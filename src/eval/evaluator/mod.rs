@@ -19,7 +19,7 @@ pub use encoders::{MotionEncoderBiGRUCo, TextEncoderBiGRUCo};
 pub use movement::{MovementConvDecoder, MovementConvEncoder};
 pub use words::{WordVectors, WordVectorsSpec, POS_ENUMERATOR};
 
-use crate::eval::npyio;
+use crate::motion::io;
 use anyhow::{bail, ensure, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -219,7 +219,7 @@ impl Evaluator {
             .with_context(|| format!("in {}", cfg_path.display()))?;
         let stat = |name: &str| -> Result<Tensor> {
             let p = dir.join(name);
-            let a = npyio::read_f32(&p)?;
+            let a = io::read_npy(&p)?;
             ensure!(
                 a.shape() == [config.dim_pose as usize],
                 "{} has shape {:?} but the evaluator's dim_pose is {}",
@@ -280,12 +280,12 @@ impl Evaluator {
         std::fs::rename(&tmp, &st).with_context(|| format!("renaming to {}", st.display()))?;
         for (name, t) in [("mean.npy", &self.mean), ("std.npy", &self.std)] {
             let v = Vec::<f32>::try_from(t.to_device(Device::Cpu))?;
-            npyio::write_f32(
+            io::write_npy(
                 &dir.join(name),
                 &ndarray::ArrayD::from_shape_vec(vec![v.len()], v)?,
             )?;
         }
-        npyio::write_atomic(
+        io::write_atomic(
             &dir.join("config.json"),
             serde_json::to_string_pretty(&self.config)?.as_bytes(),
         )
@@ -395,7 +395,7 @@ mod tests {
     fn glove_stub(dir: &Path, dim: usize) {
         let v = ndarray::Array2::from_shape_fn((4, dim), |(i, j)| ((i * 7 + j) % 5) as f32 - 2.0)
             .into_dyn();
-        npyio::write_f32(&dir.join("glove/our_vab_data.npy"), &v).unwrap();
+        io::write_npy(&dir.join("glove/our_vab_data.npy"), &v).unwrap();
         std::fs::write(
             dir.join("glove/our_vab_idx.json"),
             r#"{"unk":0,"sos":1,"eos":2,"walk":3}"#,
