@@ -7,8 +7,9 @@
 //! - [`process`]: joints -> features (`process_file`).
 //! - [`normalize`]: Mean/Std normalisation.
 //! - [`padding`]: padding/masking to at most 196 frames.
-//! - [`dataset`]: the HumanML3D / KIT-ML reader.
+//! - [`dataset`]: the HumanML3D / KIT-ML reader; [`batch`]: random padded training batches.
 //! - [`io`]: `.npy` read/write.
+pub mod batch;
 pub mod dataset;
 pub mod features;
 pub mod io;
