@@ -5,3 +5,4 @@ pub mod config;
 pub mod policy;
 pub mod ppo;
 pub mod rewards;
+pub mod trainer;

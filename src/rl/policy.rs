@@ -20,10 +20,10 @@ impl GaussianPolicy {
         Self { sigma }
     }
 
-    /// Samples actions `a = mean + sigma * v` (no gradient flows into the sample).
-    pub fn sample(&self, mean: &Tensor) -> Tensor {
+    /// Actions `a = mean + sigma * v` for standard-normal `v` (no gradient flows into them).
+    pub fn sample(&self, mean: &Tensor, v: &Tensor) -> Tensor {
         let _guard = tch::no_grad_guard();
-        mean + mean.randn_like() * self.sigma
+        mean + v * self.sigma
     }
 
     /// Per-frame log-likelihood of `actions` under `N(mean, sigma^2 I)`: the sum over the feature
@@ -63,11 +63,11 @@ mod tests {
 
     #[test]
     fn samples_have_the_policy_spread() {
-        tch::manual_seed(7);
         let p = GaussianPolicy::new(0.2);
-        let mean = Tensor::ones([64, 50, 263], (Kind::Float, tch::Device::Cpu));
-        let a = p.sample(&mean);
-        let std = (&a - &mean).std(true).double_value(&[]);
+        let mean = Tensor::ones([64, 50, 263], (Kind::Float, tch::Device::Cpu)).set_requires_grad(true);
+        let v = crate::diffusion::NoiseRng::new(7).randn(&[64, 50, 263], tch::Device::Cpu);
+        let a = p.sample(&mean, &v);
+        let std = (&a - mean.detach()).std(true).double_value(&[]);
         assert!((std - 0.2).abs() < 0.005, "{std}");
         assert!(!a.requires_grad());
     }

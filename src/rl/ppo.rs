@@ -77,14 +77,6 @@ pub fn normalise_rewards(reward: &Tensor, mask: &Tensor) -> Tensor {
     (reward - mean) / (var.sqrt() + 1e-6) * mask
 }
 
-/// `L_simple` (Eq. 1): masked mean squared error between the RL policy's x0 and the data,
-/// averaged over valid frames and feature dimensions. `[B, T, F]` inputs, `[B, T]` mask.
-pub fn masked_mse(pred: &Tensor, target: &Tensor, mask: &Tensor) -> Tensor {
-    let f = pred.size()[2] as f64;
-    let m = mask.to_kind(Kind::Float).unsqueeze(-1);
-    ((pred - target).square() * &m).sum(Kind::Float) / (m.sum(Kind::Float) * f).clamp_min(1.0)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -140,13 +132,5 @@ mod tests {
             "{v:?}"
         );
         assert!((v[2] - 1.2247).abs() < 1e-3);
-    }
-
-    #[test]
-    fn masked_mse_ignores_padding() {
-        let p = Tensor::zeros([1, 2, 3], (Kind::Float, tch::Device::Cpu));
-        let y = Tensor::from_slice(&[1.0f32, 1.0, 1.0, 5.0, 5.0, 5.0]).view([1, 2, 3]);
-        let m = t(&[1.0, 0.0]);
-        assert!((masked_mse(&p, &y, &m).double_value(&[]) - 1.0).abs() < 1e-6);
     }
 }

@@ -1,0 +1,191 @@
+//! One ReinDiffuse update (paper, Fig. 2 and Sec. 4.2-4.4).
+//!
+//! For a data batch: sample `t`, `x_t = q_sample(x0, t)`; the behaviour policy (the frozen
+//! pretrained MDM) predicts the mean and samples actions `a = mu + sigma v`; frame rewards are
+//! computed on the joints of `a`; then the RL policy is updated for `inner_epochs` on those
+//! samples with `L = L_PPO(r_i = pi_RL(a_i) / pi_PT(a_i)) + lambda L_simple`.
+//!
+//! Both policies run without dropout, so the ratio is exactly 1 while their weights agree.
+use super::config::{Behaviour, FinetuneConfig};
+use super::policy::GaussianPolicy;
+use super::ppo::{normalise_rewards, ppo_clip_loss, PpoStats};
+use super::rewards::frame_rewards;
+use crate::diffusion::{masked_l2, GaussianDiffusion, NoiseRng};
+use crate::eval::physical::{physical_metrics, PhysicalMetrics};
+use crate::model::{checkpoint::Checkpoint, AdamW, Mdm};
+use crate::motion::{batch::sample_batch, dataset::Dataset, padding::MAX_FRAMES, recover::recover_from_ric};
+use crate::text::TextEncoder;
+use anyhow::{ensure, Context};
+use serde::Serialize;
+use std::path::Path;
+use tch::{Kind, Tensor};
+
+/// What one outer step measured (means over valid frames; losses of the last inner epoch).
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct StepStats {
+    pub step: u64,
+    pub reward_sliding: f64,
+    pub reward_floating: f64,
+    pub reward_penetration: f64,
+    pub reward_clipping: f64,
+    pub reward_total: f64,
+    pub loss: f64,
+    pub l_ppo: f64,
+    pub l_simple: f64,
+    #[serde(flatten)]
+    pub ppo: PpoStats,
+}
+
+/// The fine-tuning state: RL policy (with its data statistics and text encoder), behaviour
+/// policy, optimizer and schedule.
+pub struct ReinDiffuse {
+    /// The RL policy being updated, with its normaliser, text encoder and skeleton.
+    pub rl: Checkpoint,
+    /// The behaviour policy that samples actions (the frozen pretrained MDM).
+    pub behaviour: Mdm,
+    pub opt: AdamW,
+    pub diffusion: GaussianDiffusion,
+    pub policy: GaussianPolicy,
+    pub cfg: FinetuneConfig,
+    /// Outer steps completed.
+    pub step: u64,
+}
+
+impl ReinDiffuse {
+    /// Starts from the pretrained checkpoint `dir`: the RL policy and the frozen behaviour policy
+    /// both load its weights.
+    pub fn new(dir: &Path, cfg: FinetuneConfig, device: tch::Device) -> anyhow::Result<Self> {
+        cfg.validate()?;
+        let rl = Checkpoint::load(dir, device)?;
+        let mut behaviour = Mdm::load(dir, device).with_context(|| format!("loading the behaviour policy from {}", dir.display()))?;
+        behaviour.vs.freeze();
+        let mut opt = AdamW::new(&rl.model.vs, cfg.lr, cfg.weight_decay);
+        opt.betas = cfg.betas;
+        opt.eps = cfg.eps;
+        let diffusion = GaussianDiffusion::cosine(rl.model.config().diffusion_steps);
+        let policy = GaussianPolicy::new(cfg.sigma);
+        Ok(ReinDiffuse { rl, behaviour, opt, diffusion, policy, cfg, step: 0 })
+    }
+
+    /// The random stream of outer step `step`: batches, timesteps and action noise depend only on
+    /// the seed and the step, so `--resume` continues exactly.
+    fn rng_for_step(&self, step: u64) -> NoiseRng {
+        NoiseRng::new(self.cfg.seed ^ step.wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15))
+    }
+
+    /// One outer step on a random batch of `data`: sample actions, score them, and update the
+    /// RL policy for `inner_epochs`. Fails (changing nothing more) if a loss is not finite.
+    pub fn train_step(&mut self, data: &Dataset) -> anyhow::Result<StepStats> {
+        let device = self.rl.model.device();
+        let mut rng = self.rng_for_step(self.step);
+        let cfg = self.cfg.clone();
+        let batch = sample_batch(data, &self.rl.normalizer, cfg.batch_size, MAX_FRAMES, || rng.uniform(), device)?;
+        let (x0, mask) = (&batch.x0, &batch.mask);
+        let b = x0.size()[0];
+        let texts: Vec<&str> = batch.texts.iter().map(String::as_str).collect();
+        let emb = self.rl.text.encode(&texts)?.to_device(device);
+
+        let t_hi = (cfg.t_max as usize).min(self.diffusion.num_steps() - 1) as i64;
+        let t_lo = cfg.t_min.min(t_hi);
+        let t = rng.randint(t_hi - t_lo + 1, b as usize, device) + t_lo;
+        let noise = rng.randn(&x0.size(), device);
+        let x_t = self.diffusion.q_sample(x0, &t, &noise);
+        let tm = self.diffusion.model_timesteps(&t);
+        // Conditioning dropped as in MDM training (same draw for both policies).
+        let keep = self.rl.model.net.random_cond_keep(b, device);
+        let maskf = mask.to_kind(Kind::Float);
+
+        // Behaviour policy: mean, actions, their log-likelihoods (Eq. 3). `Single` samples from
+        // the RL policy itself (the ablation without importance sampling).
+        let (actions, logp_b) = tch::no_grad(|| {
+            let sampler = if cfg.behaviour == Behaviour::Single { &self.rl.model } else { &self.behaviour };
+            let mu = sampler.forward_btf(&x_t, &tm, &emb, Some(&keep), Some(mask), false);
+            let v = rng.randn(&mu.size(), device);
+            let a = self.policy.sample(&mu, &v);
+            let lp = self.policy.frame_log_prob(&a, &mu, &maskf);
+            (a, lp)
+        });
+
+        // Rewards on the joints of the actions (Eqs. 4-7).
+        let skel = self.rl.skeleton;
+        let (rewards, means) = tch::no_grad(|| {
+            let feats = self.rl.normalizer.denormalize(&actions);
+            let joints = recover_from_ric(&feats, skel);
+            let fc = skel.feature_dim() as i64;
+            let contacts = feats.narrow(-1, fc - 4, 4);
+            let parts = frame_rewards(&joints, Some(&contacts), &maskf, skel, &cfg.rewards);
+            let means = parts.means(&maskf);
+            let r = if cfg.normalise_rewards { normalise_rewards(&parts.total, &maskf) } else { parts.total };
+            (r, means)
+        });
+
+        let epochs = if cfg.behaviour == Behaviour::Single { 1 } else { cfg.inner_epochs };
+        let mut stats = StepStats { step: self.step + 1, ..Default::default() };
+        [stats.reward_sliding, stats.reward_floating, stats.reward_penetration, stats.reward_clipping, stats.reward_total] = means;
+        for _ in 0..epochs {
+            let mu = self.rl.model.forward_btf(&x_t, &tm, &emb, Some(&keep), Some(mask), false);
+            let logp = self.policy.frame_log_prob(&actions, &mu, &maskf);
+            let (l_rl, ppo) = if cfg.behaviour == Behaviour::Single {
+                // Plain policy gradient: -E[log pi(a) R] over valid frames.
+                let n = maskf.sum(Kind::Float).clamp_min(1.0);
+                let l = -(&logp * &rewards * &maskf).sum(Kind::Float) / n;
+                (l, PpoStats { ratio_mean: 1.0, ratio_min: 1.0, ratio_max: 1.0, ..Default::default() })
+            } else {
+                ppo_clip_loss(&logp, &logp_b, &rewards, &maskf, cfg.gamma)
+            };
+            let l_simple = masked_l2(&mu, x0, mask).mean(Kind::Float);
+            let loss = &l_rl + &l_simple * cfg.lambda;
+            let value = loss.double_value(&[]);
+            ensure!(value.is_finite(), "loss became {value} at step {} (L_PPO {}, L_simple {})", self.step + 1, l_rl.double_value(&[]), l_simple.double_value(&[]));
+            self.opt.zero_grad();
+            loss.backward();
+            if cfg.grad_clip > 0.0 {
+                clip_grad_norm(&self.rl.model.vs, cfg.grad_clip);
+            }
+            self.opt.step();
+            stats.loss = value;
+            stats.l_ppo = l_rl.double_value(&[]);
+            stats.l_simple = l_simple.double_value(&[]);
+            stats.ppo = ppo;
+        }
+        self.step += 1;
+        if let Behaviour::RefreshEvery(n) = cfg.behaviour {
+            if self.step % n == 0 {
+                tch::no_grad(|| self.behaviour.vs.copy(&self.rl.model.vs)).context("refreshing the behaviour policy")?;
+            }
+        }
+        Ok(stats)
+    }
+
+    /// Physical metrics of motions generated by the RL policy with full ancestral sampling
+    /// (plain x0 predictions, as at inference): the mean over one motion per `(text, length)`.
+    pub fn evaluate_physics(&self, texts: &[&str], lengths: &[usize], seed: u64, steps: usize, guidance: f64) -> anyhow::Result<PhysicalMetrics> {
+        let x = self.rl.sampler().sample(texts, lengths, seed, steps, guidance)?;
+        let joints = recover_from_ric(&self.rl.normalizer.denormalize(&x), self.rl.skeleton).to_device(tch::Device::Cpu);
+        let mut all = Vec::with_capacity(texts.len());
+        for (i, &len) in lengths.iter().enumerate() {
+            let j = joints.get(i as i64).narrow(0, 0, len as i64);
+            let arr: ndarray::ArrayD<f32> = (&j).try_into()?;
+            let arr = arr.into_dimensionality::<ndarray::Ix3>()?;
+            all.push(physical_metrics(arr.view(), self.rl.skeleton));
+        }
+        Ok(PhysicalMetrics::mean(&all))
+    }
+}
+
+/// Scales all gradients of `vs` so that their global L2 norm is at most `max_norm`.
+fn clip_grad_norm(vs: &tch::nn::VarStore, max_norm: f64) {
+    tch::no_grad(|| {
+        let grads: Vec<Tensor> = vs.trainable_variables().iter().map(|p| p.grad()).filter(|g| g.defined()).collect();
+        if grads.is_empty() {
+            return;
+        }
+        let total = grads.iter().map(|g| g.square().sum(Kind::Float)).fold(Tensor::from(0f32), |a, b| a + b).sqrt().double_value(&[]);
+        if total > max_norm {
+            let scale = max_norm / (total + 1e-6);
+            for mut g in grads {
+                let _ = g.g_mul_scalar_(scale);
+            }
+        }
+    });
+}
