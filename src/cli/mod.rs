@@ -2,6 +2,7 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+pub mod bench_motion;
 pub mod features;
 pub mod joints;
 pub mod metrics;
@@ -22,6 +23,8 @@ pub enum Command {
     Joints(joints::Args),
     /// Joint positions -> HumanML3D features.
     Features(features::Args),
+    /// Benchmark features -> joints and the physical metrics against NumPy.
+    BenchMotion(bench_motion::Args),
 }
 
 /// Runs `reindiffuse`; errors are printed as one clear message and exit code 1.
@@ -31,6 +34,7 @@ pub fn main() -> ExitCode {
         Command::Metrics(a) => metrics::run(a),
         Command::Joints(a) => joints::run(a),
         Command::Features(a) => features::run(a),
+        Command::BenchMotion(a) => bench_motion::run(a),
     })
 }
 

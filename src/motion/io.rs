@@ -1,6 +1,6 @@
 //! `.npy` input/output through `ndarray-npy` (no hand parser). Reads accept float32 and float64
 //! (HumanML3D ships both); writes are float32 and atomic (temporary file, then rename).
-use super::{normalize::Normalizer, recover::recover_from_ric, skeleton::Skeleton};
+use super::{normalize::Normalizer, recover::recover_from_ric_array, skeleton::Skeleton};
 use anyhow::{bail, ensure, Context, Result};
 use ndarray::{Array2, Array3, ArrayD, Ix2, Ix3};
 use ndarray_npy::{ReadNpyError, ReadNpyExt, WriteNpyExt};
@@ -147,20 +147,22 @@ impl MotionFile {
             MotionData::Joints(j) => return Ok(j),
             MotionData::Features(f) => f,
         };
-        let mut x = tch::Tensor::try_from(&feats)?;
-        if let Some(n) = norm {
-            ensure!(
-                n.dim() == feats.ncols(),
-                "{}: {} features but the mean/std have {}",
-                self.path.display(),
-                feats.ncols(),
-                n.dim()
-            );
-            x = n.denormalize(&x);
-        }
-        let joints = recover_from_ric(&x, self.skeleton);
-        let joints: ArrayD<f32> = (&joints.contiguous()).try_into()?;
-        let joints = joints.into_dimensionality::<Ix3>()?;
+        let feats = match norm {
+            None => feats,
+            Some(n) => {
+                ensure!(
+                    n.dim() == feats.ncols(),
+                    "{}: {} features but the mean/std have {}",
+                    self.path.display(),
+                    feats.ncols(),
+                    n.dim()
+                );
+                let x = n.denormalize(&tch::Tensor::try_from(&feats)?);
+                let x: ArrayD<f32> = (&x).try_into()?;
+                x.into_dimensionality::<Ix2>()?
+            }
+        };
+        let joints = recover_from_ric_array(feats.view(), self.skeleton);
         ensure!(
             joints.iter().all(|v| v.is_finite()),
             "{}: recovered joints are not finite (normalised features read without --mean/--std?)",

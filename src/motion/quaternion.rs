@@ -97,12 +97,20 @@ pub fn cont6d_to_matrix(c: &Tensor) -> Tensor {
 }
 
 /// Cross product over the last dimension of two `[..., 3]` tensors, broadcasting the leading
-/// dimensions (libtorch's `linalg_cross` wants equal ranks).
+/// dimensions. Written out by component: libtorch's `linalg_cross` is an order of magnitude
+/// slower on CPU for many short vectors.
 pub fn cross(a: &Tensor, b: &Tensor) -> Tensor {
-    let [a, b]: [Tensor; 2] = Tensor::broadcast_tensors(&[a, b])
-        .try_into()
-        .expect("two tensors");
-    a.linalg_cross(&b, -1)
+    let c = |t: &Tensor, i| t.narrow(-1, i, 1);
+    let (a0, a1, a2) = (c(a, 0), c(a, 1), c(a, 2));
+    let (b0, b1, b2) = (c(b, 0), c(b, 1), c(b, 2));
+    Tensor::cat(
+        &[
+            &a1 * &b2 - &a2 * &b1,
+            &a2 * &b0 - &a0 * &b2,
+            &a0 * &b1 - &a1 * &b0,
+        ],
+        -1,
+    )
 }
 
 #[cfg(test)]
