@@ -2,6 +2,10 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+pub mod generate;
+pub mod plot;
+pub mod pretrain;
+
 /// ReinDiffuse: physically plausible text-to-motion for robots.
 #[derive(Parser, Debug)]
 #[command(name = "reindiffuse", version, about)]
@@ -11,12 +15,20 @@ pub struct Cli {
 }
 
 #[derive(Subcommand, Debug)]
-pub enum Command {}
+pub enum Command {
+    /// Train an MDM from scratch on a HumanML3D-layout folder.
+    Pretrain(pretrain::Args),
+    /// Generate motions from text with a checkpoint.
+    Generate(generate::Args),
+}
 
 /// Runs `reindiffuse`; errors are printed as one clear message and exit code 1.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
-    report(match cli.command {})
+    report(match cli.command {
+        Command::Pretrain(a) => pretrain::run(a),
+        Command::Generate(a) => generate::run(a),
+    })
 }
 
 /// Runs the `finetune` binary.

@@ -3,13 +3,17 @@
 //! Numerically the reference `model/mdm.py` (parity test `tests/mdm_parity.rs`); parameter names
 //! match the reference state dict, so a converted official checkpoint (`tools/convert_mdm.py`)
 //! loads unchanged. A checkpoint folder holds `model.safetensors` + `config.json`.
+pub mod checkpoint;
 mod config;
 pub mod layers;
 mod net;
+pub mod train;
 pub mod transformer;
 
 pub use config::Config;
+pub use checkpoint::{Checkpoint, Sampler};
 pub use net::MdmNet;
+pub use train::{AdamW, LossTerms, TrainOptions, Trainer};
 
 use anyhow::Context;
 use std::path::Path;

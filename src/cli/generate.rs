@@ -1,0 +1,104 @@
+//! `reindiffuse generate`: text -> motion with a pretrained checkpoint.
+use crate::device::DeviceSpec;
+use crate::model::Checkpoint;
+use crate::motion::{io::write_npy, padding::MAX_FRAMES, recover::recover_from_ric};
+use anyhow::Context;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `reindiffuse generate`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Checkpoint folder (model.safetensors, config.json, Mean.npy, Std.npy).
+    #[arg(long)]
+    pub checkpoint: PathBuf,
+    /// What the motion should show.
+    #[arg(long)]
+    pub text: String,
+    /// Duration in seconds, in (0, 9.8] (HumanML3D's 196 frames at 20 fps).
+    #[arg(long, default_value_t = 4.0)]
+    pub seconds: f64,
+    /// Number of motions to sample for the text.
+    #[arg(long, default_value_t = 3)]
+    pub num: usize,
+    /// Seed of the sampling noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Denoising steps (the trained schedule respaced).
+    #[arg(long, default_value_t = 50)]
+    pub steps: usize,
+    /// Classifier-free guidance scale.
+    #[arg(long, default_value_t = 2.5)]
+    pub guidance: f64,
+    /// Output joints `[N, T, 22, 3]` (.npy); features go to `OUT.features.npy`, metadata to `OUT.json`.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// auto, cpu, cuda or cuda:N.
+    #[arg(long, default_value = "auto")]
+    pub device: DeviceSpec,
+}
+
+/// Checks the arguments before anything is loaded.
+pub fn validate(args: &Args) -> anyhow::Result<()> {
+    anyhow::ensure!(!args.text.trim().is_empty(), "--text is empty: say what the motion should show");
+    let max_s = MAX_FRAMES as f64 / 20.0;
+    anyhow::ensure!(
+        args.seconds.is_finite() && args.seconds > 0.0 && args.seconds <= max_s + 1e-9,
+        "--seconds {} is outside (0, {max_s}]",
+        args.seconds
+    );
+    anyhow::ensure!(args.steps > 0, "--steps must be at least 1");
+    anyhow::ensure!(args.num > 0, "--num must be at least 1");
+    anyhow::ensure!(args.guidance.is_finite(), "--guidance must be a finite number");
+    Ok(())
+}
+
+fn sibling(out: &Path, suffix: &str) -> PathBuf {
+    let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "motion".into());
+    out.with_file_name(format!("{stem}{suffix}"))
+}
+
+/// Runs the command.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    validate(&args)?;
+    let device = args.device.resolve()?;
+    let ck = Checkpoint::load(&args.checkpoint, device)?;
+    let fps = ck.skeleton.fps as f64;
+    anyhow::ensure!(args.seconds * fps <= MAX_FRAMES as f64 + 1e-6, "--seconds {} exceeds {} frames at {fps} fps", args.seconds, MAX_FRAMES);
+    let len = ((args.seconds * fps).round() as usize).clamp(1, MAX_FRAMES);
+    let texts: Vec<&str> = vec![args.text.as_str(); args.num];
+    let lengths = vec![len; args.num];
+    let bar = indicatif::ProgressBar::new(args.steps as u64).with_message("denoising");
+    let feats = ck.sampler().sample_with_progress(&texts, &lengths, args.seed, args.steps, args.guidance, |i| bar.set_position(i as u64))?;
+    bar.finish_and_clear();
+    let feats = ck.normalizer.denormalize(&feats.to_device(tch::Device::Cpu));
+    let joints = tch::no_grad(|| recover_from_ric(&feats, ck.skeleton));
+    let to_nd = |t: &tch::Tensor| -> anyhow::Result<ndarray::ArrayD<f32>> {
+        let t = t.to_kind(tch::Kind::Float).contiguous();
+        let shape: Vec<usize> = t.size().iter().map(|&d| d as usize).collect();
+        let v: Vec<f32> = Vec::try_from(t.flatten(0, -1))?;
+        Ok(ndarray::ArrayD::from_shape_vec(shape, v)?)
+    };
+    if let Some(parent) = args.output.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+    }
+    write_npy(&args.output, &to_nd(&joints)?)?;
+    let fpath = sibling(&args.output, ".features.npy");
+    write_npy(&fpath, &to_nd(&feats)?)?;
+    let meta = serde_json::json!({
+        "texts": texts,
+        "lengths": lengths,
+        "fps": fps,
+        "seed": args.seed,
+        "steps": args.steps,
+        "guidance": args.guidance,
+        "checkpoint": args.checkpoint.display().to_string(),
+        "joints": args.output.display().to_string(),
+        "features": fpath.display().to_string(),
+    });
+    let jpath = sibling(&args.output, ".json");
+    let tmp = jpath.with_extension("json.tmp");
+    std::fs::write(&tmp, serde_json::to_string_pretty(&meta)?).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, &jpath)?;
+    eprintln!("generate: {} motion(s) of {len} frames -> {}", args.num, args.output.display());
+    Ok(())
+}

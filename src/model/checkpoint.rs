@@ -1,0 +1,128 @@
+//! A self-contained checkpoint folder: `model.safetensors` + `config.json` (with the text encoder's
+//! name) + `Mean.npy`/`Std.npy`, plus `optimizer.safetensors` and `train_state.json` when written by
+//! training. [`Checkpoint`] loads the lot and samples motions from text ([`Sampler`]).
+use super::{Config, Mdm};
+use crate::diffusion::{GaussianDiffusion, NoiseRng};
+use crate::motion::{normalize::Normalizer, skeleton::Skeleton};
+use crate::text::{load_encoder, CachedEncoder, TextEncoder};
+use anyhow::Context;
+use std::path::Path;
+use tch::{Device, Kind, Tensor};
+
+/// Normalisation statistics inside a checkpoint.
+pub const MEAN_FILE: &str = "Mean.npy";
+/// See [`MEAN_FILE`].
+pub const STD_FILE: &str = "Std.npy";
+
+/// Model, statistics and text encoder of a checkpoint folder.
+pub struct Checkpoint {
+    /// The denoiser.
+    pub model: Mdm,
+    /// The statistics the model was trained with.
+    pub normalizer: Normalizer,
+    /// The text encoder named in `config.json`, cached per text.
+    pub text: CachedEncoder,
+    /// The skeleton of the feature layout (from the feature count).
+    pub skeleton: &'static Skeleton,
+}
+
+impl Checkpoint {
+    /// Loads `dir` onto `device`; the text encoder is `config.text_encoder` (`minilm`, `clip`, or a
+    /// `kind:DIR` spec; see [`crate::text::load_encoder`]).
+    pub fn load(dir: impl AsRef<Path>, device: Device) -> anyhow::Result<Self> {
+        let dir = dir.as_ref();
+        anyhow::ensure!(dir.is_dir(), "checkpoint folder {} does not exist", dir.display());
+        let model = Mdm::load(dir, device)?;
+        let normalizer = Normalizer::load(dir.join(MEAN_FILE), dir.join(STD_FILE))
+            .with_context(|| format!("checkpoint {} lacks its Mean/Std", dir.display()))?;
+        let text = load_encoder(&model.config().text_encoder, device)?;
+        Self::from_parts(model, normalizer, text)
+    }
+
+    /// Assembles a checkpoint from its parts, checking they agree.
+    pub fn from_parts(model: Mdm, normalizer: Normalizer, text: Box<dyn TextEncoder>) -> anyhow::Result<Self> {
+        let cfg = model.config();
+        anyhow::ensure!(
+            normalizer.dim() as i64 == cfg.input_feats(),
+            "Mean/Std have {} features, the model {}",
+            normalizer.dim(),
+            cfg.input_feats()
+        );
+        anyhow::ensure!(
+            text.dim() == cfg.text_dim,
+            "text encoder {} gives {}-d embeddings, the model expects {}",
+            text.name(),
+            text.dim(),
+            cfg.text_dim
+        );
+        let skeleton = Skeleton::for_feature_dim(normalizer.dim())
+            .with_context(|| format!("no skeleton has {} features", normalizer.dim()))?;
+        Ok(Checkpoint { model, normalizer, text: CachedEncoder::new(text), skeleton })
+    }
+
+    /// A sampler over this checkpoint.
+    pub fn sampler(&self) -> Sampler<'_> {
+        Sampler { model: &self.model, text: &self.text }
+    }
+}
+
+/// Writes `Mean.npy`/`Std.npy` of `norm` into `dir`.
+pub fn save_normalizer(norm: &Normalizer, dir: &Path) -> anyhow::Result<()> {
+    for (t, name) in [(&norm.mean, MEAN_FILE), (&norm.std, STD_FILE)] {
+        let v: Vec<f32> = Vec::try_from(t.to_kind(Kind::Float).to_device(Device::Cpu))?;
+        let a = ndarray::Array1::from(v).into_dyn();
+        crate::motion::io::write_npy(dir.join(name), &a)?;
+    }
+    Ok(())
+}
+
+/// Text-to-motion sampling: classifier-free guided ancestral sampling of the x0-predicting MDM.
+pub struct Sampler<'a> {
+    /// The denoiser.
+    pub model: &'a Mdm,
+    /// The text encoder matching the model's `text_dim`.
+    pub text: &'a dyn TextEncoder,
+}
+
+impl Sampler<'_> {
+    /// Samples one motion per text: normalised features `[N, max(lengths), F]` (frames past a
+    /// motion's length are padding). `steps` respaces the trained schedule (MDM samples 1000-step
+    /// models in 50 or 1000 steps); `guidance` is the CFG scale (1 = conditioned only).
+    pub fn sample(&self, texts: &[&str], lengths: &[usize], seed: u64, steps: usize, guidance: f64) -> anyhow::Result<Tensor> {
+        self.sample_with_progress(texts, lengths, seed, steps, guidance, |_| {})
+    }
+
+    /// [`Sampler::sample`] with a callback after each denoising step.
+    pub fn sample_with_progress(
+        &self,
+        texts: &[&str],
+        lengths: &[usize],
+        seed: u64,
+        steps: usize,
+        guidance: f64,
+        on_step: impl FnMut(usize),
+    ) -> anyhow::Result<Tensor> {
+        anyhow::ensure!(!texts.is_empty(), "no texts to sample");
+        anyhow::ensure!(texts.len() == lengths.len(), "{} texts but {} lengths", texts.len(), lengths.len());
+        anyhow::ensure!(lengths.iter().all(|&l| l > 0), "motion lengths must be positive");
+        let cfg: &Config = self.model.config();
+        let diffusion = GaussianDiffusion::cosine_respaced(cfg.diffusion_steps, steps)?;
+        let device = self.model.device();
+        let emb = self.text.encode(texts)?.to_device(device);
+        let t_max = *lengths.iter().max().unwrap() as i64;
+        let mask = super::lengths_to_mask(&lengths.iter().map(|&l| l as i64).collect::<Vec<_>>(), t_max, device);
+        let n = texts.len() as i64;
+        let mut rng = NoiseRng::new(seed);
+        let out = tch::no_grad(|| {
+            diffusion.p_sample_loop(
+                |x, t| self.model.forward_cfg_btf(x, t, &emb, guidance, Some(&mask)),
+                &[n, t_max, cfg.input_feats()],
+                device,
+                &mut rng,
+                on_step,
+            )
+        });
+        // Zero the padding so callers see clean tails.
+        Ok(out * mask.unsqueeze(-1).to_kind(Kind::Float))
+    }
+}

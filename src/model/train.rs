@@ -1,0 +1,277 @@
+//! Training of the MDM from scratch (MDM `train/training_loop.py` + `GaussianDiffusion.training_losses`):
+//! uniform timesteps, `x_t = q_sample(x0)`, x0 prediction, L_simple = masked MSE, optional
+//! geometric losses (joint positions, velocities, foot contact) through the differentiable
+//! features -> joints, AdamW, conditioning dropped with `cond_mask_prob` for classifier-free guidance.
+use super::{Config, Mdm};
+use crate::diffusion::{masked_l2, GaussianDiffusion, NoiseRng};
+use crate::motion::{dataset::Dataset, normalize::Normalizer, recover::recover_from_ric, skeleton::Skeleton};
+use crate::text::{CachedEncoder, TextEncoder};
+use anyhow::Context;
+use std::collections::HashMap;
+use std::path::Path;
+use tch::{nn, Device, Kind, Tensor};
+
+/// AdamW with decoupled weight decay (PyTorch `torch.optim.AdamW` update), whose moments can be
+/// saved (`m.NAME`, `v.NAME`, `step` in a safetensors file) for `--resume`.
+pub struct AdamW {
+    /// Learning rate.
+    pub lr: f64,
+    /// `(beta1, beta2)`.
+    pub betas: (f64, f64),
+    /// Denominator epsilon.
+    pub eps: f64,
+    /// Decoupled weight decay.
+    pub weight_decay: f64,
+    /// Updates taken so far.
+    pub step: i64,
+    params: Vec<(String, Tensor, Tensor, Tensor)>, // name, param, m, v
+}
+
+impl AdamW {
+    /// Moments for every trainable variable of `vs`.
+    pub fn new(vs: &nn::VarStore, lr: f64, weight_decay: f64) -> Self {
+        let mut vars: Vec<(String, Tensor)> = vs.variables().into_iter().filter(|(_, t)| t.requires_grad()).collect();
+        vars.sort_by(|a, b| a.0.cmp(&b.0));
+        let params = vars.into_iter().map(|(n, p)| {
+            let (m, v) = (p.zeros_like(), p.zeros_like());
+            (n, p, m, v)
+        });
+        AdamW { lr, betas: (0.9, 0.999), eps: 1e-8, weight_decay, step: 0, params: params.collect() }
+    }
+
+    /// Zeroes the parameters' gradients.
+    pub fn zero_grad(&mut self) {
+        for (_, p, _, _) in &mut self.params {
+            let mut g = p.grad();
+            if g.defined() {
+                let _ = g.zero_();
+            }
+        }
+    }
+
+    /// One update from the accumulated gradients.
+    pub fn step(&mut self) {
+        self.step += 1;
+        let (b1, b2) = self.betas;
+        let bc1 = 1.0 - b1.powi(self.step as i32);
+        let bc2 = 1.0 - b2.powi(self.step as i32);
+        let step_size = self.lr / bc1;
+        tch::no_grad(|| {
+            for (_, p, m, v) in &mut self.params {
+                let g = p.grad();
+                if !g.defined() {
+                    continue;
+                }
+                if self.weight_decay != 0.0 {
+                    let _ = p.g_mul_scalar_(1.0 - self.lr * self.weight_decay);
+                }
+                let _ = m.g_mul_scalar_(b1).g_add_(&(&g * (1.0 - b1)));
+                let _ = v.g_mul_scalar_(b2).g_add_(&(g.square() * (1.0 - b2)));
+                let denom = (v.sqrt() / bc2.sqrt()) + self.eps;
+                let _ = p.g_sub_(&(&*m / denom * step_size));
+            }
+        });
+    }
+
+    /// Writes the moments and the step count.
+    pub fn save(&self, path: &Path) -> anyhow::Result<()> {
+        let mut named: Vec<(String, Tensor)> = Vec::new();
+        for (n, _, m, v) in &self.params {
+            named.push((format!("m.{n}"), m.shallow_clone()));
+            named.push((format!("v.{n}"), v.shallow_clone()));
+        }
+        named.push(("step".into(), Tensor::from_slice(&[self.step])));
+        Tensor::write_safetensors(&named, path).with_context(|| format!("writing {}", path.display()))
+    }
+
+    /// Restores the moments and the step count written by [`AdamW::save`].
+    pub fn load(&mut self, path: &Path) -> anyhow::Result<()> {
+        let t: HashMap<String, Tensor> = Tensor::read_safetensors(path)
+            .with_context(|| format!("reading optimizer state {}", path.display()))?
+            .into_iter()
+            .collect();
+        tch::no_grad(|| -> anyhow::Result<()> {
+            for (n, _, m, v) in &mut self.params {
+                let sm = t.get(&format!("m.{n}")).with_context(|| format!("{}: no m.{n}", path.display()))?;
+                let sv = t.get(&format!("v.{n}")).with_context(|| format!("{}: no v.{n}", path.display()))?;
+                m.copy_(sm);
+                v.copy_(sv);
+            }
+            Ok(())
+        })?;
+        self.step = t.get("step").with_context(|| format!("{}: no step", path.display()))?.int64_value(&[0]);
+        Ok(())
+    }
+}
+
+/// Per-step losses (batch means).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct LossTerms {
+    /// Weighted total.
+    pub loss: f64,
+    /// Masked MSE on x0 (normalised features).
+    pub simple: f64,
+    /// Joint-position MSE (m^2), 0 when its lambda is 0.
+    pub xyz: f64,
+    /// Joint-velocity MSE.
+    pub vel: f64,
+    /// Foot-contact velocity MSE.
+    pub fc: f64,
+}
+
+/// Options of a training run.
+#[derive(Debug, Clone)]
+pub struct TrainOptions {
+    /// Motions per step.
+    pub batch: usize,
+    /// AdamW learning rate.
+    pub lr: f64,
+    /// AdamW weight decay (MDM: 0).
+    pub weight_decay: f64,
+    /// Longer motions are randomly cropped to this many frames (HumanML3D: 196).
+    pub max_frames: usize,
+    /// Seed of batch sampling, timesteps and noise.
+    pub seed: u64,
+}
+
+impl Default for TrainOptions {
+    fn default() -> Self {
+        TrainOptions { batch: 64, lr: 1e-4, weight_decay: 0.0, max_frames: crate::motion::padding::MAX_FRAMES, seed: 0 }
+    }
+}
+
+/// MDM foot joints (ankles 7, 8 and toes 10, 11 of the t2m skeleton) for the contact loss.
+pub fn foot_joints(skel: &Skeleton) -> [usize; 4] {
+    skel.feet()
+}
+
+/// Model + optimizer + data plumbing for pre-training.
+pub struct Trainer {
+    /// The model being trained.
+    pub model: Mdm,
+    /// Its optimizer.
+    pub opt: AdamW,
+    /// The training diffusion (`config.diffusion_steps`, cosine).
+    pub diffusion: GaussianDiffusion,
+    /// Cached frozen text encoder.
+    pub text: CachedEncoder,
+    /// Dataset statistics.
+    pub normalizer: Normalizer,
+    /// Skeleton of the features.
+    pub skeleton: &'static Skeleton,
+    /// Options.
+    pub opts: TrainOptions,
+    rng: NoiseRng,
+}
+
+impl Trainer {
+    /// A trainer over a fresh (or already loaded) model.
+    pub fn new(model: Mdm, text: Box<dyn TextEncoder>, normalizer: Normalizer, skeleton: &'static Skeleton, opts: TrainOptions) -> anyhow::Result<Self> {
+        let cfg: Config = model.config().clone();
+        anyhow::ensure!(text.dim() == cfg.text_dim, "text encoder gives {}-d, model expects {}", text.dim(), cfg.text_dim);
+        anyhow::ensure!(normalizer.dim() as i64 == cfg.input_feats(), "data has {} features, model {}", normalizer.dim(), cfg.input_feats());
+        anyhow::ensure!(opts.batch > 0 && opts.max_frames > 0, "batch and max_frames must be positive");
+        let opt = AdamW::new(&model.vs, opts.lr, opts.weight_decay);
+        let diffusion = GaussianDiffusion::cosine(cfg.diffusion_steps);
+        let rng = NoiseRng::new(opts.seed);
+        Ok(Trainer { model, opt, diffusion, text: CachedEncoder::new(text), normalizer, skeleton, opts, rng })
+    }
+
+    /// Re-seeds the batch/noise stream for `step` (so a resumed run continues deterministically).
+    pub fn reseed_for_step(&mut self, step: i64) {
+        self.rng = NoiseRng::new(self.opts.seed ^ (step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    }
+
+    /// A random batch: normalised features `[B, L, F]`, mask `[B, L]`, captions.
+    pub fn batch(&mut self, data: &Dataset) -> anyhow::Result<(Tensor, Tensor, Vec<String>)> {
+        anyhow::ensure!(!data.is_empty(), "the dataset has no usable motions");
+        let device = self.model.device();
+        let mut motions = Vec::with_capacity(self.opts.batch);
+        let mut texts = Vec::with_capacity(self.opts.batch);
+        for _ in 0..self.opts.batch {
+            let s = &data.samples[(self.rng.uniform() * data.len() as f64) as usize % data.len()];
+            let c = &s.captions[(self.rng.uniform() * s.captions.len() as f64) as usize % s.captions.len()];
+            texts.push(c.text.clone());
+            let f = s.features();
+            let len = f.nrows().min(self.opts.max_frames);
+            let start = ((self.rng.uniform() * (f.nrows() - len + 1) as f64) as usize).min(f.nrows() - len);
+            let crop = f.slice(ndarray::s![start..start + len, ..]).to_owned();
+            let t = Tensor::try_from(crop)?;
+            motions.push(self.normalizer.normalize(&t));
+        }
+        let (x, mask, _) = crate::motion::padding::pad_batch(&motions, self.opts.max_frames);
+        Ok((x.to_device(device), mask.to_device(device), texts))
+    }
+
+    /// The losses of one batch (with gradients), MDM `training_losses`.
+    pub fn losses(&mut self, x0: &Tensor, mask: &Tensor, texts: &[String]) -> anyhow::Result<(Tensor, LossTerms)> {
+        let device = self.model.device();
+        let b = x0.size()[0];
+        let refs: Vec<&str> = texts.iter().map(String::as_str).collect();
+        let emb = self.text.encode(&refs)?.to_device(device);
+        let t = self.rng.randint(self.diffusion.num_steps() as i64, b as usize, device);
+        let noise = self.rng.randn(&x0.size(), device);
+        let x_t = self.diffusion.q_sample(x0, &t, &noise);
+        let keep = self.model.net.random_cond_keep(b, device);
+        let pred = self.model.forward_btf(&x_t, &self.diffusion.model_timesteps(&t), &emb, Some(&keep), Some(mask), true);
+        let simple = masked_l2(x0, &pred, mask).mean(Kind::Float);
+        let cfg = self.model.config().clone();
+        let mut total = simple.shallow_clone();
+        let mut terms = LossTerms { simple: simple.double_value(&[]), ..Default::default() };
+        if cfg.lambda_rcxyz > 0.0 || cfg.lambda_vel > 0.0 || cfg.lambda_fc > 0.0 {
+            let (bb, tt, _) = x0.size3()?;
+            let j = self.skeleton.num_joints() as i64;
+            let gt = recover_from_ric(&self.normalizer.denormalize(x0), self.skeleton); // [B, T, J, 3]
+            let pr = recover_from_ric(&self.normalizer.denormalize(&pred), self.skeleton);
+            if cfg.lambda_rcxyz > 0.0 {
+                let l = masked_l2(&gt.reshape([bb, tt, j * 3]), &pr.reshape([bb, tt, j * 3]), mask).mean(Kind::Float);
+                terms.xyz = l.double_value(&[]);
+                total = total + l * cfg.lambda_rcxyz;
+            }
+            if tt > 1 {
+                let m1 = mask.narrow(1, 1, tt - 1);
+                let vel = |x: &Tensor| x.narrow(1, 1, tt - 1) - x.narrow(1, 0, tt - 1);
+                let (gv, pv) = (vel(&gt), vel(&pr)); // [B, T-1, J, 3]
+                if cfg.lambda_vel > 0.0 {
+                    let l = masked_l2(&gv.reshape([bb, tt - 1, j * 3]), &pv.reshape([bb, tt - 1, j * 3]), &m1).mean(Kind::Float);
+                    terms.vel = l.double_value(&[]);
+                    total = total + l * cfg.lambda_vel;
+                }
+                if cfg.lambda_fc > 0.0 {
+                    // Feet that the ground truth keeps still (speed <= 1 cm/frame) must not move.
+                    let feet = Tensor::from_slice(&foot_joints(self.skeleton).map(|i| i as i64)).to_device(device);
+                    let gf = gv.index_select(2, &feet);
+                    let pf = pv.index_select(2, &feet);
+                    let contact = gf.norm_scalaropt_dim(2.0, [3], true).le(0.01).to_kind(Kind::Float);
+                    let pf = (pf * contact).reshape([bb, tt - 1, 12]);
+                    let l = masked_l2(&pf, &pf.zeros_like(), &m1).mean(Kind::Float);
+                    terms.fc = l.double_value(&[]);
+                    total = total + l * cfg.lambda_fc;
+                }
+            }
+        }
+        terms.loss = total.double_value(&[]);
+        Ok((total, terms))
+    }
+
+    /// One optimisation step on a random batch.
+    pub fn train_step(&mut self, data: &Dataset) -> anyhow::Result<LossTerms> {
+        let (x0, mask, texts) = self.batch(data)?;
+        let (loss, terms) = self.losses(&x0, &mask, &texts)?;
+        anyhow::ensure!(terms.loss.is_finite(), "loss became {} at step {}", terms.loss, self.opt.step);
+        self.opt.zero_grad();
+        loss.backward();
+        self.opt.step();
+        Ok(terms)
+    }
+
+    /// Steps taken so far.
+    pub fn step(&self) -> i64 {
+        self.opt.step
+    }
+
+    /// Device of the model.
+    pub fn device(&self) -> Device {
+        self.model.device()
+    }
+}

@@ -1,0 +1,151 @@
+//! End-to-end: `reindiffuse pretrain` on a tiny dataset the test writes, `--resume`, then
+//! `reindiffuse generate`, and the argument checks of `generate`.
+use ndarray::{Array1, Array2};
+use reindiffuse::model::{Checkpoint, Config};
+use reindiffuse::motion::io::write_npy;
+use std::path::Path;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
+}
+
+fn minilm_present() -> bool {
+    let ok = reindiffuse::text::default_minilm_dir().join("model.safetensors").exists();
+    if !ok {
+        eprintln!("skipping: MiniLM not installed (scripts/setup.sh)");
+    }
+    ok
+}
+
+/// Four smooth pseudo-motions (40..70 frames) in the HumanML3D layout.
+fn write_dataset(root: &Path) {
+    for d in ["new_joint_vecs", "texts"] {
+        std::fs::create_dir_all(root.join(d)).unwrap();
+    }
+    let texts = ["a person walks forward", "someone jumps", "a man waves his hand", "a person turns around"];
+    let mut names = String::new();
+    for (i, text) in texts.iter().enumerate() {
+        let t = 40 + 10 * i;
+        let f = Array2::from_shape_fn((t, 263), |(r, c)| (r as f32 * 0.1 + c as f32 * 0.37 + i as f32).sin() * 0.1);
+        write_npy(root.join(format!("new_joint_vecs/m{i}.npy")), &f.into_dyn()).unwrap();
+        std::fs::write(root.join(format!("texts/m{i}.txt")), format!("{text}#{text}#0.0#0.0\n")).unwrap();
+        names.push_str(&format!("m{i}\n"));
+    }
+    std::fs::write(root.join("train.txt"), names).unwrap();
+    write_npy(root.join("Mean.npy"), &Array1::<f32>::zeros(263).into_dyn()).unwrap();
+    write_npy(root.join("Std.npy"), &Array1::<f32>::from_elem(263, 0.1).into_dyn()).unwrap();
+}
+
+fn run_ok(cmd: &mut Command) -> String {
+    let out = cmd.output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "command failed: {err}");
+    err
+}
+
+#[test]
+fn pretrain_resume_and_generate() {
+    if !minilm_present() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    write_dataset(&data);
+    let cfg = Config {
+        latent_dim: 32,
+        ff_size: 64,
+        num_layers: 1,
+        diffusion_steps: 20,
+        lambda_rcxyz: 1.0,
+        lambda_vel: 1.0,
+        lambda_fc: 1.0,
+        ..Config::small()
+    };
+    let cfg_path = tmp.path().join("tiny.json");
+    cfg.save(&cfg_path).unwrap();
+    let ck = tmp.path().join("ck");
+    let common = |c: &mut Command| {
+        c.args(["--data", data.to_str().unwrap(), "--out", ck.to_str().unwrap(), "--batch", "4", "--device", "cpu"]);
+    };
+    let mut c = bin();
+    c.args(["pretrain", "--config", cfg_path.to_str().unwrap(), "--steps", "3", "--save-every", "2"]);
+    common(&mut c);
+    run_ok(&mut c);
+    for f in ["model.safetensors", "config.json", "Mean.npy", "Std.npy", "optimizer.safetensors", "train_state.json", "log.csv", "loss.png"] {
+        assert!(ck.join(f).exists(), "checkpoint lacks {f}");
+    }
+    assert!(!tmp.path().join("ck.tmp").exists());
+    let state: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ck.join("train_state.json")).unwrap()).unwrap();
+    assert_eq!(state["step"], 3);
+    let log = std::fs::read_to_string(ck.join("log.csv")).unwrap();
+    assert_eq!(log.lines().count(), 1 + 3);
+    // every loss term is finite and the geometric ones were computed
+    let last: Vec<f64> = log.lines().last().unwrap().split(',').map(|v| v.parse().unwrap()).collect();
+    assert!(last[1..6].iter().all(|v| v.is_finite()) && last[3] > 0.0 && last[4] > 0.0);
+    let loaded = Checkpoint::load(&ck, tch::Device::Cpu).unwrap();
+    assert_eq!(loaded.model.config(), &cfg);
+    let w1 = std::fs::read(ck.join("model.safetensors")).unwrap();
+
+    // --resume continues the step count (3 -> 5) and the log.
+    let mut c = bin();
+    c.args(["pretrain", "--resume", "--steps", "5"]);
+    common(&mut c);
+    let err = run_ok(&mut c);
+    assert!(err.contains("resuming at step 3"), "{err}");
+    let state: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ck.join("train_state.json")).unwrap()).unwrap();
+    assert_eq!(state["step"], 5);
+    let log = std::fs::read_to_string(ck.join("log.csv")).unwrap();
+    let steps: Vec<i64> = log.lines().skip(1).map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
+    assert_eq!(steps, vec![1, 2, 3, 4, 5]);
+    assert_ne!(w1, std::fs::read(ck.join("model.safetensors")).unwrap(), "weights did not change");
+
+    // generate: joints [N, T, 22, 3], features and sidecar; same seed -> same motion.
+    let out = tmp.path().join("gen/motion.npy");
+    let gen = |seed: &str| {
+        let mut c = bin();
+        c.args(["generate", "--checkpoint", ck.to_str().unwrap(), "--text", "a person walks forward", "--seconds", "2"]);
+        c.args(["--num", "2", "--seed", seed, "--steps", "5", "--guidance", "2.5", "-o", out.to_str().unwrap(), "--device", "cpu"]);
+        run_ok(&mut c);
+        reindiffuse::motion::io::read_npy(&out).unwrap()
+    };
+    let j = gen("1");
+    assert_eq!(j.shape(), &[2, 40, 22, 3]);
+    assert!(j.iter().all(|v| v.is_finite()));
+    let f = reindiffuse::motion::io::read_npy(tmp.path().join("gen/motion.features.npy")).unwrap();
+    assert_eq!(f.shape(), &[2, 40, 263]);
+    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(tmp.path().join("gen/motion.json")).unwrap()).unwrap();
+    assert_eq!(meta["lengths"], serde_json::json!([40, 40]));
+    assert_eq!(meta["texts"][1], "a person walks forward");
+    assert_eq!(gen("1"), j);
+    assert_ne!(gen("2"), j);
+}
+
+#[test]
+fn generate_rejects_bad_arguments() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ck = tmp.path().join("none");
+    for (flag, value, expect) in [
+        ("--text", "  ", "--text is empty"),
+        ("--seconds", "0", "outside (0, 9.8]"),
+        ("--seconds", "9.9", "outside (0, 9.8]"),
+        ("--seconds", "-1", "outside (0, 9.8]"),
+        ("--steps", "0", "--steps must be at least 1"),
+    ] {
+        let mut c = bin();
+        c.args(["generate", "--checkpoint", ck.to_str().unwrap(), "-o", tmp.path().join("o.npy").to_str().unwrap()]);
+        if flag != "--text" {
+            c.args(["--text", "walk"]);
+        }
+        c.arg(format!("{flag}={value}"));
+        let out = c.output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{flag} {value} accepted");
+        assert!(err.contains(expect), "{flag} {value}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    // A missing checkpoint is a clear error too.
+    let out = bin().args(["generate", "--checkpoint", ck.to_str().unwrap(), "--text", "walk", "-o", "x.npy", "--device", "cpu"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("does not exist"));
+}
