@@ -7,6 +7,9 @@ pub mod bench_motion;
 pub mod features;
 pub mod joints;
 pub mod metrics;
+pub mod generate;
+pub mod plot;
+pub mod pretrain;
 
 /// ReinDiffuse: physically plausible text-to-motion for robots.
 #[derive(Parser, Debug)]
@@ -28,6 +31,10 @@ pub enum Command {
     Features(features::Args),
     /// Benchmark features -> joints and the physical metrics against NumPy.
     BenchMotion(bench_motion::Args),
+    /// Train an MDM from scratch on a HumanML3D-layout folder.
+    Pretrain(pretrain::Args),
+    /// Generate motions from text with a checkpoint.
+    Generate(generate::Args),
 }
 
 /// Runs `reindiffuse`; errors are printed as one clear message and exit code 1.
@@ -39,6 +46,8 @@ pub fn main() -> ExitCode {
         Command::Joints(a) => joints::run(a),
         Command::Features(a) => features::run(a),
         Command::BenchMotion(a) => bench_motion::run(a),
+        Command::Pretrain(a) => pretrain::run(a),
+        Command::Generate(a) => generate::run(a),
     })
 }
 
