@@ -226,7 +226,7 @@ impl WordVectors {
     /// GloVe vectors `<prefix>_data.npy` and the word -> row map `<prefix>_idx.json`.
     pub fn load_glove(dir: &Path, prefix: &str) -> Result<WordVectors> {
         let data = dir.join(format!("{prefix}_data.npy"));
-        let vectors = crate::eval::npyio::read_matrix(&data)?;
+        let vectors = crate::motion::io::read_matrix(&data)?;
         let idx_path = dir.join(format!("{prefix}_idx.json"));
         let text = std::fs::read_to_string(&idx_path).with_context(|| {
             format!(
@@ -388,7 +388,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let vectors =
             ndarray::Array2::from_shape_fn((5, 3), |(i, j)| (i * 10 + j) as f32).into_dyn();
-        crate::eval::npyio::write_f32(&dir.path().join("v_data.npy"), &vectors).unwrap();
+        crate::motion::io::write_npy(&dir.path().join("v_data.npy"), &vectors).unwrap();
         std::fs::write(
             dir.path().join("v_idx.json"),
             r#"{"unk": 0, "sos": 1, "eos": 2, "walk": 3, "man": 4}"#,
