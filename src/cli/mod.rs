@@ -3,6 +3,8 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 pub mod fid;
+pub mod render;
+pub mod synth;
 
 /// ReinDiffuse: physically plausible text-to-motion for robots.
 #[derive(Parser, Debug)]
@@ -16,6 +18,10 @@ pub struct Cli {
 pub enum Command {
     /// FID between two [N, D] embedding sets (.npy).
     Fid(fid::Args),
+    /// Generate a procedural text-annotated motion corpus in HumanML3D layout.
+    Synth(synth::Args),
+    /// Render joints (.npy) as a stick-figure GIF or PNG.
+    Render(render::Args),
 }
 
 /// Runs `reindiffuse`; errors are printed as one clear message and exit code 1.
@@ -23,6 +29,8 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     report(match cli.command {
         Command::Fid(a) => fid::run(a),
+        Command::Synth(a) => synth::run(a),
+        Command::Render(a) => render::run(a),
     })
 }
 

@@ -1,0 +1,61 @@
+//! `reindiffuse synth`: write a procedural text-annotated motion corpus in HumanML3D layout.
+use crate::synth::corpus::{parse_families, write_corpus, CorpusOptions};
+use anyhow::Result;
+use std::path::PathBuf;
+
+/// Generate a procedural motion corpus (HumanML3D layout).
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Output directory (must be absent or empty unless --force).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Number of motions.
+    #[arg(long, default_value_t = 1000)]
+    pub count: usize,
+    /// Corpus seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Comma-separated families (default: all). See `synth --list-families`.
+    #[arg(long)]
+    pub families: Option<String>,
+    /// Replace an existing non-empty output directory.
+    #[arg(long)]
+    pub force: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+/// Runs `synth`.
+pub fn run(args: Args) -> Result<()> {
+    let families = parse_families(args.families.as_deref())?;
+    let opts = CorpusOptions {
+        out: args.out.clone(),
+        count: args.count,
+        seed: args.seed,
+        families,
+        force: args.force,
+        progress: true,
+    };
+    let t0 = std::time::Instant::now();
+    let manifest = match args.threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build()?
+            .install(|| write_corpus(&opts))?,
+        None => write_corpus(&opts)?,
+    };
+    let q = &manifest.quality;
+    eprintln!(
+        "wrote {} motions ({} frames) to {} in {:.1} s; skate {:.4}, penetrate {:.4} m, clip {:.4} m, max speed {:.2} m/s",
+        manifest.count,
+        manifest.total_frames,
+        args.out.display(),
+        t0.elapsed().as_secs_f64(),
+        q.physical_mean.skate_ratio,
+        q.penetrate_total_m,
+        q.clip_total_m,
+        q.max_joint_speed_m_s
+    );
+    Ok(())
+}

@@ -1,0 +1,336 @@
+//! Writing a generated corpus in exactly the HumanML3D on-disk layout:
+//! `new_joints/NAME.npy` `[T, 22, 3]`, `new_joint_vecs/NAME.npy` `[T, 263]`,
+//! `texts/NAME.txt`, `train.txt` / `val.txt` / `test.txt` / `all.txt`, `Mean.npy` / `Std.npy`
+//! over the train split (HumanML3D `cal_mean_variance.ipynb` group weighting) and
+//! `manifest.json`. Everything goes to a temporary sibling directory that is renamed into place
+//! at the end, so a failed run leaves nothing behind.
+use super::{generate, Family, GENERATOR_VERSION};
+use crate::eval::physical::{physical_metrics, PhysicalMetrics};
+use crate::motion::features::FeatureLayout;
+use crate::motion::io::write_npy;
+use crate::motion::process::joints_to_features;
+use crate::motion::skeleton::{Skeleton, T2M};
+use anyhow::{bail, ensure, Context, Result};
+use ndarray::{s, Array1, Array3};
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+/// Fractions of the corpus in train / val (the rest is test), close to HumanML3D's
+/// 23384 / 1460 / 4384 motions.
+pub const SPLIT_TRAIN: f64 = 0.80;
+/// See [`SPLIT_TRAIN`].
+pub const SPLIT_VAL: f64 = 0.05;
+
+/// What to write.
+#[derive(Debug, Clone)]
+pub struct CorpusOptions {
+    /// Output directory (created; must be absent or empty unless `force`).
+    pub out: PathBuf,
+    /// Number of motions.
+    pub count: usize,
+    /// Corpus seed.
+    pub seed: u64,
+    /// Families to draw from (uniformly).
+    pub families: Vec<Family>,
+    /// Replace an existing non-empty directory.
+    pub force: bool,
+    /// Show a progress bar.
+    pub progress: bool,
+}
+
+/// Quality summary written to the manifest.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct QualitySummary {
+    /// Mean of the physical metrics over all motions.
+    pub physical_mean: PhysicalMetrics,
+    /// Largest skate ratio of any motion.
+    pub skate_ratio_max: f64,
+    /// Total penetration over the corpus, metres.
+    pub penetrate_total_m: f64,
+    /// Total clip over the corpus, metres.
+    pub clip_total_m: f64,
+    /// Largest bone-length standard deviation over time, metres.
+    pub bone_std_max_m: f64,
+    /// Fastest joint, m/s.
+    pub max_joint_speed_m_s: f64,
+}
+
+/// `manifest.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Manifest {
+    /// Generator version.
+    pub generator: String,
+    /// Corpus seed.
+    pub seed: u64,
+    /// Number of motions.
+    pub count: usize,
+    /// Skeleton name (`t2m`).
+    pub skeleton: String,
+    /// Frames per second.
+    pub fps: f32,
+    /// Motions per family.
+    pub family_counts: BTreeMap<String, usize>,
+    /// Family of each motion, by name.
+    pub families: BTreeMap<String, String>,
+    /// Split sizes.
+    pub splits: BTreeMap<String, usize>,
+    /// Total feature frames.
+    pub total_frames: usize,
+    /// Quality of the corpus.
+    pub quality: QualitySummary,
+}
+
+/// HumanML3D's Std weighting (`cal_mean_variance.ipynb`): each feature group's std replaced by
+/// the group's mean std, divided by `feat_bias` for the root groups and foot contacts
+/// (HumanML3D's shipped `Std.npy` uses 1; the T2M evaluator's `t2m_std.npy` 25).
+pub fn group_std(std: &Array1<f32>, skel: &Skeleton, feat_bias: f32) -> Array1<f32> {
+    let l = FeatureLayout::of(skel);
+    let mut out = std.clone();
+    for (r, bias) in [
+        (l.root_rot_vel, feat_bias),
+        (l.root_lin_vel, feat_bias),
+        (l.root_y, feat_bias),
+        (l.ric, 1.0),
+        (l.rot6d, 1.0),
+        (l.local_vel, 1.0),
+        (l.foot_contact, feat_bias),
+    ] {
+        let m = std.slice(s![r.clone()]).mean().unwrap_or(0.0);
+        out.slice_mut(s![r]).fill(m / bias);
+    }
+    out
+}
+
+/// Name of motion `i` (HumanML3D style: six digits).
+pub fn motion_name(i: usize) -> String {
+    format!("{i:06}")
+}
+
+/// Removes a directory on drop unless disarmed.
+struct TempDir(Option<PathBuf>);
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        if let Some(p) = self.0.take() {
+            let _ = fs::remove_dir_all(p);
+        }
+    }
+}
+
+fn check_out(opts: &CorpusOptions) -> Result<()> {
+    ensure!(opts.count > 0, "--count must be at least 1");
+    ensure!(!opts.families.is_empty(), "no families selected");
+    let out = &opts.out;
+    if out.exists() {
+        ensure!(out.is_dir(), "{} exists and is not a directory", out.display());
+        let non_empty = fs::read_dir(out)
+            .with_context(|| format!("cannot read {}", out.display()))?
+            .next()
+            .is_some();
+        if non_empty && !opts.force {
+            bail!("{} exists and is not empty (use --force to replace it)", out.display());
+        }
+    }
+    Ok(())
+}
+
+/// Generate and write a corpus; returns its manifest.
+pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
+    check_out(opts)?;
+    let out = opts.out.clone();
+    let parent = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    fs::create_dir_all(&parent)
+        .with_context(|| format!("cannot create the parent directory {}", parent.display()))?;
+    let base = out.file_name().map(|s| s.to_string_lossy().to_string()).unwrap_or("corpus".into());
+    let tmp_path = parent.join(format!(".{base}.tmp-{}", std::process::id()));
+    if tmp_path.exists() {
+        fs::remove_dir_all(&tmp_path).ok();
+    }
+    fs::create_dir(&tmp_path)
+        .with_context(|| format!("cannot write to {} (creating {})", parent.display(), tmp_path.display()))?;
+    let mut guard = TempDir(Some(tmp_path.clone()));
+    for d in ["new_joints", "new_joint_vecs", "texts"] {
+        fs::create_dir(tmp_path.join(d)).with_context(|| format!("cannot create {d} in {}", tmp_path.display()))?;
+    }
+
+    // Splits: a seeded permutation.
+    let n = opts.count;
+    let mut order: Vec<usize> = (0..n).collect();
+    order.shuffle(&mut rand::rngs::StdRng::seed_from_u64(opts.seed ^ 0x5EED_5EED));
+    let n_train = ((n as f64 * SPLIT_TRAIN).round() as usize).clamp(1, n);
+    let n_val = ((n as f64 * SPLIT_VAL).round() as usize).min(n - n_train);
+    let mut split = vec![2u8; n];
+    for (k, &i) in order.iter().enumerate() {
+        split[i] = if k < n_train { 0 } else if k < n_train + n_val { 1 } else { 2 };
+    }
+
+    let bar = if opts.progress {
+        let b = indicatif::ProgressBar::new(n as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} synth [{bar:40}] {pos}/{len} {per_sec} eta {eta}")
+                .unwrap()
+                .progress_chars("=> "),
+        );
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    // libtorch threads would fight rayon's.
+    tch::set_num_threads(1);
+    let dim = T2M.feature_dim();
+    struct Acc {
+        sum: Vec<f64>,
+        sq: Vec<f64>,
+        frames: usize,
+    }
+    let acc = Mutex::new(Acc { sum: vec![0.0; dim], sq: vec![0.0; dim], frames: 0 });
+    let done = AtomicUsize::new(0);
+    let results: Vec<Result<(Family, usize, PhysicalMetrics, super::quality::Kinematics)>> = (0..n)
+        .into_par_iter()
+        .map(|i| -> Result<_> {
+            let m = generate(opts.seed, i as u64, &opts.families);
+            let name = motion_name(i);
+            let feats = joints_to_features(&m.joints, &T2M)
+                .with_context(|| format!("features of motion {name}"))?;
+            let t = feats.nrows();
+            let joints: Array3<f32> = m.joints.slice(s![..t, .., ..]).to_owned();
+            let phys = physical_metrics(m.joints.view(), &T2M);
+            let kin = super::quality::kinematics(m.joints.view(), &T2M);
+            write_npy(tmp_path.join("new_joints").join(format!("{name}.npy")), &joints.into_dyn())?;
+            write_npy(tmp_path.join("new_joint_vecs").join(format!("{name}.npy")), &feats.clone().into_dyn())?;
+            let text: String = m.captions.iter().map(|c| c.to_line() + "\n").collect();
+            let tp = tmp_path.join("texts").join(format!("{name}.txt"));
+            fs::write(&tp, text).with_context(|| format!("cannot write {}", tp.display()))?;
+            if split[i] == 0 {
+                let mut s = vec![0.0; dim];
+                let mut q = vec![0.0; dim];
+                for row in feats.rows() {
+                    for (k, &x) in row.iter().enumerate() {
+                        s[k] += x as f64;
+                        q[k] += (x as f64) * (x as f64);
+                    }
+                }
+                let mut a = acc.lock().unwrap();
+                for k in 0..dim {
+                    a.sum[k] += s[k];
+                    a.sq[k] += q[k];
+                }
+                a.frames += t;
+            }
+            done.fetch_add(1, Ordering::Relaxed);
+            bar.inc(1);
+            Ok((m.family, t, phys, kin))
+        })
+        .collect();
+    bar.finish_and_clear();
+
+    let mut family_counts = BTreeMap::new();
+    let mut families = BTreeMap::new();
+    let mut phys_all = Vec::with_capacity(n);
+    let mut q = QualitySummary::default();
+    let mut total_frames = 0;
+    for (i, r) in results.into_iter().enumerate() {
+        let (fam, t, phys, kin) = r?;
+        *family_counts.entry(fam.name().to_string()).or_insert(0) += 1;
+        families.insert(motion_name(i), fam.name().to_string());
+        q.skate_ratio_max = q.skate_ratio_max.max(phys.skate_ratio);
+        q.penetrate_total_m += phys.penetrate_m;
+        q.clip_total_m += phys.clip_m;
+        q.bone_std_max_m = q.bone_std_max_m.max(kin.bone_std_max_m);
+        q.max_joint_speed_m_s = q.max_joint_speed_m_s.max(kin.max_speed_m_s);
+        phys_all.push(phys);
+        total_frames += t;
+    }
+    q.physical_mean = PhysicalMetrics::mean(&phys_all);
+
+    // Mean / Std over train (HumanML3D cal_mean_variance).
+    let a = acc.into_inner().unwrap();
+    let nf = a.frames.max(1) as f64;
+    let mean: Array1<f32> = a.sum.iter().map(|s| (s / nf) as f32).collect();
+    let std: Array1<f32> = a
+        .sum
+        .iter()
+        .zip(&a.sq)
+        .map(|(s, q)| ((q / nf - (s / nf).powi(2)).max(0.0)).sqrt() as f32)
+        .collect();
+    let std = group_std(&std, &T2M, 1.0);
+    write_npy(tmp_path.join("Mean.npy"), &mean.into_dyn())?;
+    write_npy(tmp_path.join("Std.npy"), &std.into_dyn())?;
+
+    let names = |which: Option<u8>| -> String {
+        (0..n)
+            .filter(|&i| which.is_none_or(|w| split[i] == w))
+            .map(|i| motion_name(i) + "\n")
+            .collect()
+    };
+    let mut splits = BTreeMap::new();
+    for (file, which) in [("train", Some(0)), ("val", Some(1)), ("test", Some(2)), ("all", None)] {
+        let body = names(which);
+        splits.insert(file.to_string(), body.lines().count());
+        let p = tmp_path.join(format!("{file}.txt"));
+        fs::write(&p, body).with_context(|| format!("cannot write {}", p.display()))?;
+    }
+    let manifest = Manifest {
+        generator: GENERATOR_VERSION.into(),
+        seed: opts.seed,
+        count: n,
+        skeleton: T2M.name.into(),
+        fps: T2M.fps,
+        family_counts,
+        families,
+        splits,
+        total_frames,
+        quality: q,
+    };
+    let mp = tmp_path.join("manifest.json");
+    let mut f = fs::File::create(&mp).with_context(|| format!("cannot write {}", mp.display()))?;
+    f.write_all(serde_json::to_string_pretty(&manifest)?.as_bytes())?;
+    drop(f);
+
+    // Into place.
+    if out.exists() {
+        fs::remove_dir_all(&out).with_context(|| format!("cannot replace {}", out.display()))?;
+    }
+    fs::rename(&tmp_path, &out)
+        .with_context(|| format!("cannot move {} to {}", tmp_path.display(), out.display()))?;
+    guard.0 = None;
+    Ok(manifest)
+}
+
+/// Parse a comma-separated family list (`None` or empty = all).
+pub fn parse_families(list: Option<&str>) -> Result<Vec<Family>> {
+    let Some(list) = list.filter(|s| !s.trim().is_empty()) else {
+        return Ok(Family::ALL.to_vec());
+    };
+    let mut out = Vec::new();
+    for name in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        match Family::from_name(name) {
+            Some(f) => {
+                if !out.contains(&f) {
+                    out.push(f)
+                }
+            }
+            None => bail!(
+                "unknown family '{name}' (known: {})",
+                Family::ALL.iter().map(|f| f.name()).collect::<Vec<_>>().join(", ")
+            ),
+        }
+    }
+    ensure!(!out.is_empty(), "no families given");
+    Ok(out)
+}
+
+/// Check whether `dir` looks like a finished corpus (has `manifest.json`).
+pub fn is_corpus(dir: &Path) -> bool {
+    dir.join("manifest.json").is_file()
+}
