@@ -10,6 +10,8 @@ pub mod metrics;
 pub mod generate;
 pub mod plot;
 pub mod pretrain;
+pub mod render;
+pub mod synth;
 
 /// ReinDiffuse: physically plausible text-to-motion for robots.
 #[derive(Parser, Debug)]
@@ -35,6 +37,10 @@ pub enum Command {
     Pretrain(pretrain::Args),
     /// Generate motions from text with a checkpoint.
     Generate(generate::Args),
+    /// Generate a procedural text-annotated motion corpus in HumanML3D layout.
+    Synth(synth::Args),
+    /// Render joints (.npy) as a stick-figure GIF or PNG.
+    Render(render::Args),
 }
 
 /// Runs `reindiffuse`; errors are printed as one clear message and exit code 1.
@@ -48,6 +54,8 @@ pub fn main() -> ExitCode {
         Command::BenchMotion(a) => bench_motion::run(a),
         Command::Pretrain(a) => pretrain::run(a),
         Command::Generate(a) => generate::run(a),
+        Command::Synth(a) => synth::run(a),
+        Command::Render(a) => render::run(a),
     })
 }
 
