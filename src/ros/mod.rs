@@ -1,1 +1,40 @@
-//! (in progress)
+//! The ROS 2 node `motion_node`: text goals in (`/motion_goal` std_msgs/String,
+//! `/motion_goal_ex` reindiffuse_msgs/MotionGoal), checked joint trajectories out
+//! (`/motion_trajectory`, `/motion_result`), plus `/diagnostics`, a latched `/robot_description`
+//! and, with `playback: true`, real-time `/joint_states` and `/tf`.
+//!
+//! - [`msgs`]: serde wire structs matching the `.msg` files field for field; [`schema`] checks that.
+//! - [`params`]: ROS 2 params-file / `--ros-args` parsing with strict validation.
+//! - [`source`]: the seams ([`source::MotionSource`], [`source::Retargeter`],
+//!   [`source::MotionChecker`]) and their clearly labelled stand-ins.
+//! - [`service`]: goal validation and the generate -> retarget -> check -> pick loop, DDS-free.
+//! - [`node`]: the ros2-client node, worker thread, bounded queue, signals.
+pub mod msgs;
+pub mod node;
+pub mod params;
+pub mod schema;
+pub mod service;
+pub mod source;
+
+/// Usage text of the `motion_node` binary.
+pub const USAGE: &str = "\
+motion_node: ReinDiffuse text-to-motion ROS 2 node
+
+usage: motion_node [--ros-args [--params-file FILE] [-p NAME:=VALUE]... [-r __node:=NAME] [-r __ns:=NS]]
+
+Subscribes /motion_goal (std_msgs/String) and /motion_goal_ex (reindiffuse_msgs/MotionGoal);
+publishes /motion_trajectory (trajectory_msgs/JointTrajectory), /motion_result
+(reindiffuse_msgs/MotionResult), /diagnostics, /robot_description (latched) and, with
+playback:=true, /joint_states and /tf. Parameters: params/motion_node.yaml.
+Environment: ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, ROS_LOCALHOST_ONLY=1.";
+
+/// Entry point of the `motion_node` binary: parses the ROS arguments and runs the node.
+pub fn main_with_args(args: &[String]) -> anyhow::Result<()> {
+    let launch = params::parse_command_line(args)?;
+    if launch.help {
+        println!("{USAGE}");
+        return Ok(());
+    }
+    let p = params::NodeParams::from_launch(&launch)?;
+    node::run(p, None)
+}

@@ -1,0 +1,53 @@
+# Parameters of motion_node (ROS 2 parameter-file format). Start with
+#   motion_node --ros-args --params-file params/motion_node.yaml -p queue_size:=8
+# An unknown name or a bad value stops start-up with a message naming it.
+motion_node:
+  ros__parameters:
+    # Model checkpoint directory; "" runs the labelled stand-in generator (no model loaded).
+    model_path: ""
+    # auto | cpu | cuda | cuda:N (auto: the first GPU when libtorch sees one).
+    device: auto
+    # Diffusion sampling steps (1..1000).
+    steps: 50
+    # Classifier-free guidance scale for goals that do not set one.
+    guidance: 2.5
+    # Candidates generated per goal at most; the first that passes the gate is sent, else the best.
+    num_candidates: 3
+    # Length of motions asked for on /motion_goal (plain text), seconds (<= 9.8).
+    default_duration_s: 4.0
+    # Physics gate: a candidate passes when every metric is within these.
+    gate:
+      max_skate_ratio: 0.2
+      max_float_m: 0.05
+      max_penetrate_m: 0.05
+      max_clip_m: 0.02
+      max_rapier_penetration_m: 0.05
+      # Also publish on /motion_trajectory when no candidate passed (always in /motion_result).
+      publish_failed: false
+    # Goals waiting for the generator at most; more get a BUSY result.
+    queue_size: 4
+    # The humanoid URDF (published on /robot_description; its movable joints name the trajectory).
+    urdf_path: urdf/humanoid.urdf
+    # Frame of the root poses, the trajectories' headers and the /tf parent.
+    world_frame: world
+    topics:
+      goal: /motion_goal
+      goal_ex: /motion_goal_ex
+      trajectory: /motion_trajectory
+      result: /motion_result
+      diagnostics: /diagnostics
+      robot_description: /robot_description
+      joint_states: /joint_states
+      tf: /tf
+    qos:
+      # reliable | best_effort (the node's goal readers and result writers).
+      reliability: reliable
+      depth: 10
+    # Replay each new trajectory in real time on /joint_states and /tf (for RViz).
+    playback: false
+    # Period of /diagnostics, seconds.
+    diagnostics_period_s: 1.0
+    # DDS domain; -1: ROS_DOMAIN_ID, else 0.
+    domain_id: -1
+    # Discovery on loopback only; also on with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST or ROS_LOCALHOST_ONLY=1.
+    localhost_only: false

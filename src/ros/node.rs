@@ -1,0 +1,406 @@
+//! The DDS side of `motion_node`: one ros2-client node on a tokio current-thread executor that
+//! reads goals, answers REJECTED/BUSY at once, hands accepted goals to a worker thread through a
+//! bounded queue, and publishes what comes back. Generation never runs on the executor thread.
+use super::msgs::{
+    DiagnosticArray, DiagnosticStatus, Header, JointState, JointTrajectory, KeyValue, MotionGoal, MotionResult, Pose,
+    RosMsg, StringMsg, TfMessage, Time, Transform, TransformStamped, Vector3,
+};
+use super::params::{NodeParams, Reliability};
+use super::service::{empty_result, goal_from_text, validate_goal, MotionService, Outcome};
+use super::source::{Gate, Goal, RobotModel, StandInChecker, StandInGenerator, StandInRetargeter, FPS};
+use anyhow::{Context as _, Result};
+use futures::StreamExt;
+use ros2_client::{
+    qos::{Durability, History, WhenFull},
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
+};
+use std::net::Ipv4Addr;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{mpsc, Arc};
+use std::time::{Duration, Instant};
+
+/// Prints one ROS-style log line to stderr.
+pub fn log(level: &str, node: &str, msg: impl std::fmt::Display) {
+    let t = Time::now();
+    eprintln!("[{level}] [{}.{:09}] [{node}]: {msg}", t.sec, t.nanosec);
+}
+
+/// The QoS of goals, results and trajectories: reliable (or best-effort), keep-last depth.
+pub fn topic_qos(params: &NodeParams) -> QosProfile {
+    let q = QosProfile::publisher_default().history(History::KeepLast { depth: params.qos_depth as usize });
+    match params.qos_reliability {
+        Reliability::Reliable => q.reliability_reliable(WhenFull::Wait(Duration::from_millis(200))),
+        Reliability::BestEffort => q.reliability_best_effort(),
+    }
+}
+
+/// A DDS context on `domain`, restricted to loopback when `localhost_only`.
+pub fn make_context(domain: u16, localhost_only: bool) -> Result<Context> {
+    let mut b = rustdds::DomainParticipantBuilder::new(domain);
+    if localhost_only {
+        b = b.with_only_networks([Ipv4Addr::LOCALHOST]);
+    }
+    let dp = b.build().with_context(|| format!("cannot create a DDS participant on domain {domain}"))?;
+    Context::from_domain_participant(dp).context("cannot create the ROS 2 context")
+}
+
+/// Creates a topic of message type `M` on `node`.
+pub fn topic<M: RosMsg>(node: &Node, name: &str, qos: &QosProfile) -> Result<rustdds::Topic> {
+    let n = Name::parse(name).map_err(|e| anyhow::anyhow!("bad topic name {name:?}: {e:?}"))?;
+    node.create_topic(&n, MessageTypeName::new(M::PACKAGE, M::NAME), qos)
+        .with_context(|| format!("cannot create topic {name}"))
+}
+
+/// Builds the motion pipeline the node runs. Today: the labelled stand-ins; the integrator swaps
+/// in the MDM sampler, `robot::retarget` and `physics::GroundScene::check` here.
+pub fn build_service(params: &NodeParams, robot: &RobotModel) -> Result<MotionService> {
+    if !params.model_path.is_empty() {
+        anyhow::bail!(
+            "parameter model_path = {:?}: loading a model is not wired into motion_node yet; \
+             set model_path to \"\" to run the stand-in generator",
+            params.model_path
+        );
+    }
+    Ok(MotionService {
+        source: Box::new(StandInGenerator),
+        retargeter: Box::new(StandInRetargeter::new(robot)),
+        checker: Box::new(StandInChecker),
+        gate: Gate {
+            max_skate_ratio: params.gate_max_skate_ratio as f32,
+            max_float_m: params.gate_max_float_m as f32,
+            max_penetrate_m: params.gate_max_penetrate_m as f32,
+            max_clip_m: params.gate_max_clip_m as f32,
+            max_rapier_penetration_m: params.gate_max_rapier_penetration_m as f32,
+        },
+        world_frame: params.world_frame.clone(),
+    })
+}
+
+struct Job {
+    goal: Goal,
+    received: Instant,
+}
+
+#[derive(Default)]
+struct Stats {
+    received: usize,
+    ok: usize,
+    gate_failed: usize,
+    rejected: usize,
+    busy: usize,
+    failed: usize,
+    last_latency_s: f64,
+}
+
+/// What the current `/joint_states` playback shows.
+struct Playback {
+    names: Vec<String>,
+    frames: Vec<(Vec<f64>, Pose)>,
+    started: Instant,
+}
+
+/// Runs the node until SIGINT/SIGTERM (or `stop` is set). Start-up errors (URDF, model, DDS)
+/// come back as `Err` before any goal is read.
+pub fn run(params: NodeParams, stop: Option<Arc<AtomicBool>>) -> Result<()> {
+    let robot = RobotModel::load(Path::new(&params.urdf_path))?;
+    let service = build_service(&params, &robot)?;
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .context("cannot start the tokio runtime")?;
+    let local = tokio::task::LocalSet::new();
+    local.block_on(&rt, serve(params, robot, service, stop))
+}
+
+async fn serve(params: NodeParams, robot: RobotModel, service: MotionService, stop: Option<Arc<AtomicBool>>) -> Result<()> {
+    let name = params.node_name.clone();
+    let domain = params.effective_domain_id()?;
+    let localhost = params.effective_localhost_only();
+    let ctx = make_context(domain, localhost)?;
+    let mut node = ctx
+        .new_node(
+            NodeName::new(&params.namespace, &params.node_name).map_err(|e| anyhow::anyhow!("bad node name: {e:?}"))?,
+            NodeOptions::new().enable_rosout(true),
+        )
+        .context("cannot create the ROS 2 node")?;
+    let spinner = node.spinner().context("cannot create the node spinner")?;
+    tokio::task::spawn_local(async move {
+        if let Err(e) = spinner.spin().await {
+            log("ERROR", "motion_node", format!("spinner stopped: {e:?}"));
+        }
+    });
+
+    let qos = topic_qos(&params);
+    let latched = QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 1 });
+    let stream_qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
+
+    let t_goal = topic::<StringMsg>(&node, &params.topic_goal, &qos)?;
+    let t_goal_ex = topic::<MotionGoal>(&node, &params.topic_goal_ex, &qos)?;
+    let t_traj = topic::<JointTrajectory>(&node, &params.topic_trajectory, &qos)?;
+    let t_result = topic::<MotionResult>(&node, &params.topic_result, &qos)?;
+    let t_diag = topic::<DiagnosticArray>(&node, &params.topic_diagnostics, &stream_qos)?;
+    let t_desc = topic::<StringMsg>(&node, &params.topic_robot_description, &latched)?;
+    let sub_goal = node.create_subscription::<StringMsg>(&t_goal, Some(qos.clone()))?;
+    let sub_goal_ex = node.create_subscription::<MotionGoal>(&t_goal_ex, Some(qos.clone()))?;
+    let pub_traj: Publisher<JointTrajectory> = node.create_publisher(&t_traj, Some(qos.clone()))?;
+    let pub_result: Publisher<MotionResult> = node.create_publisher(&t_result, Some(qos.clone()))?;
+    let pub_diag: Publisher<DiagnosticArray> = node.create_publisher(&t_diag, Some(stream_qos.clone()))?;
+    let pub_desc: Publisher<StringMsg> = node.create_publisher(&t_desc, Some(latched.clone()))?;
+    let playback_pubs = if params.playback {
+        let t_js = topic::<JointState>(&node, &params.topic_joint_states, &stream_qos)?;
+        let t_tf = topic::<TfMessage>(&node, &params.topic_tf, &stream_qos)?;
+        Some((
+            node.create_publisher::<JointState>(&t_js, Some(stream_qos.clone()))?,
+            node.create_publisher::<TfMessage>(&t_tf, Some(stream_qos.clone()))?,
+        ))
+    } else {
+        None
+    };
+    pub_desc
+        .publish(StringMsg { data: robot.urdf_xml.clone() })
+        .map_err(|e| anyhow::anyhow!("cannot publish the robot description: {e:?}"))?;
+
+    let generator = service.source.name();
+    let device = service.source.device();
+    let retargeter = service.retargeter.name();
+    let checker = service.checker.name();
+    log(
+        "INFO",
+        &name,
+        format!(
+            "ready on domain {domain}{}: generator: {generator}; {retargeter}; {checker}; robot {} ({} joints); queue {}",
+            if localhost { " (localhost only)" } else { "" },
+            robot.robot_name,
+            robot.joints.len(),
+            params.queue_size
+        ),
+    );
+
+    // Worker thread: owns the pipeline, drains the bounded queue.
+    let (job_tx, job_rx) = mpsc::sync_channel::<Job>(params.queue_size as usize);
+    let (out_tx, mut out_rx) = tokio::sync::mpsc::unbounded_channel::<(Outcome, Instant)>();
+    let queued = Arc::new(AtomicUsize::new(0));
+    let in_progress = Arc::new(AtomicBool::new(false));
+    let shutting_down = Arc::new(AtomicBool::new(false));
+    let worker = {
+        let (queued, in_progress, shutting_down) = (queued.clone(), in_progress.clone(), shutting_down.clone());
+        let mut service = service;
+        let publish_failed = params.gate_publish_failed;
+        let world = params.world_frame.clone();
+        std::thread::Builder::new().name("motion-worker".into()).spawn(move || {
+            let generator = service.source.name();
+            for job in job_rx {
+                queued.fetch_sub(1, Ordering::SeqCst);
+                let outcome = if shutting_down.load(Ordering::SeqCst) {
+                    let r = empty_result(&job.goal.goal_id, &job.goal.text, MotionResult::STATUS_FAILED,
+                        "node shutting down before this goal ran".into(), &generator, &world);
+                    Outcome { result: r, publish_trajectory: false }
+                } else {
+                    in_progress.store(true, Ordering::SeqCst);
+                    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                        service.process(&job.goal, job.received, publish_failed)
+                    }));
+                    in_progress.store(false, Ordering::SeqCst);
+                    r.unwrap_or_else(|_| Outcome {
+                        result: empty_result(&job.goal.goal_id, &job.goal.text, MotionResult::STATUS_FAILED,
+                            "internal error: the motion pipeline panicked".into(), &generator, &world),
+                        publish_trajectory: false,
+                    })
+                };
+                if out_tx.send((outcome, job.received)).is_err() {
+                    break;
+                }
+            }
+        })?
+    };
+
+    let mut stats = Stats::default();
+    let mut counter: u64 = 0;
+    let mut job_tx = Some(job_tx);
+    let goal_stream = sub_goal.async_stream();
+    let goal_ex_stream = sub_goal_ex.async_stream();
+    futures::pin_mut!(goal_stream, goal_ex_stream);
+    let mut diag_tick = tokio::time::interval(Duration::from_secs_f64(params.diagnostics_period_s));
+    let mut play_tick = tokio::time::interval(Duration::from_secs_f64(1.0 / FPS as f64));
+    play_tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let mut stop_tick = tokio::time::interval(Duration::from_millis(100));
+    let mut sigterm = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
+    let mut sigint = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::interrupt())?;
+    let mut playback = Playback {
+        names: robot.joints.iter().map(|j| j.name.clone()).collect(),
+        frames: vec![(vec![0.0; robot.joints.len()], Pose::default())],
+        started: Instant::now(),
+    };
+
+    let answer = |r: MotionResult, stats: &mut Stats| {
+        match r.status {
+            MotionResult::STATUS_REJECTED => stats.rejected += 1,
+            MotionResult::STATUS_BUSY => stats.busy += 1,
+            _ => {}
+        }
+        log("WARN", &name, format!("goal {} {}: {}", r.goal_id, MotionResult::status_name(r.status), r.status_message));
+        if let Err(e) = pub_result.publish(r) {
+            log("ERROR", &name, format!("cannot publish a result: {e:?}"));
+        }
+    };
+
+    // Handles one incoming goal: REJECTED/BUSY at once, else queued.
+    let mut on_goal = |raw: MotionGoal, stats: &mut Stats, job_tx: &Option<mpsc::SyncSender<Job>>| {
+        stats.received += 1;
+        counter += 1;
+        let fallback_id = format!("goal-{counter}");
+        let id = if raw.goal_id.is_empty() { fallback_id.clone() } else { raw.goal_id.clone() };
+        let text_echo: String = raw.text.chars().take(1000).collect();
+        match validate_goal(&raw, &params, &fallback_id, counter) {
+            Err(reason) => answer(
+                empty_result(&id, &text_echo, MotionResult::STATUS_REJECTED, reason, &generator, &params.world_frame),
+                stats,
+            ),
+            Ok(goal) => {
+                let Some(tx) = job_tx else {
+                    answer(empty_result(&id, &text_echo, MotionResult::STATUS_FAILED, "node shutting down".into(), &generator, &params.world_frame), stats);
+                    return;
+                };
+                queued.fetch_add(1, Ordering::SeqCst);
+                match tx.try_send(Job { goal, received: Instant::now() }) {
+                    Ok(()) => log("INFO", &name, format!("goal {id} queued: {text_echo:?}")),
+                    Err(e) => {
+                        queued.fetch_sub(1, Ordering::SeqCst);
+                        let msg = match e {
+                            mpsc::TrySendError::Full(_) => format!("queue full ({} goals waiting); resend later", params.queue_size),
+                            mpsc::TrySendError::Disconnected(_) => "generator worker stopped".to_string(),
+                        };
+                        let status = if matches!(e, mpsc::TrySendError::Full(_)) { MotionResult::STATUS_BUSY } else { MotionResult::STATUS_FAILED };
+                        answer(empty_result(&id, &text_echo, status, msg, &generator, &params.world_frame), stats);
+                    }
+                }
+            }
+        }
+    };
+
+    loop {
+        tokio::select! {
+            Some(m) = goal_stream.next(), if job_tx.is_some() => match m {
+                Ok((s, _)) => on_goal(goal_from_text(&s.data, &params), &mut stats, &job_tx),
+                Err(e) => log("WARN", &name, format!("undecodable /motion_goal sample: {e:?}")),
+            },
+            Some(m) = goal_ex_stream.next(), if job_tx.is_some() => match m {
+                Ok((g, _)) => on_goal(g, &mut stats, &job_tx),
+                Err(e) => log("WARN", &name, format!("undecodable MotionGoal sample: {e:?}")),
+            },
+            out = out_rx.recv() => {
+                let Some((outcome, received)) = out else { break };
+                let r = outcome.result;
+                stats.last_latency_s = received.elapsed().as_secs_f64();
+                match r.status {
+                    MotionResult::STATUS_OK => stats.ok += 1,
+                    MotionResult::STATUS_GATE_FAILED => stats.gate_failed += 1,
+                    _ => stats.failed += 1,
+                }
+                if outcome.publish_trajectory {
+                    if let Err(e) = pub_traj.publish(r.trajectory.clone()) {
+                        log("ERROR", &name, format!("cannot publish a trajectory: {e:?}"));
+                    }
+                    if playback_pubs.is_some() {
+                        playback = Playback {
+                            names: r.trajectory.joint_names.clone(),
+                            frames: r.trajectory.points.iter().map(|p| p.positions.clone()).zip(r.root_poses.iter().copied()).collect(),
+                            started: Instant::now(),
+                        };
+                    }
+                }
+                log("INFO", &name, format!(
+                    "goal {} {} in {:.3} s ({} points, {} candidates): {}",
+                    r.goal_id, MotionResult::status_name(r.status), stats.last_latency_s,
+                    r.trajectory.points.len(), r.candidates_tried, r.status_message
+                ));
+                if let Err(e) = pub_result.publish(r) {
+                    log("ERROR", &name, format!("cannot publish a result: {e:?}"));
+                }
+            },
+            _ = diag_tick.tick() => {
+                let level = if generator.contains("stand-in") { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
+                let kv = |k: &str, v: String| KeyValue { key: k.into(), value: v };
+                let msg = DiagnosticArray {
+                    header: Header { stamp: Time::now(), frame_id: String::new() },
+                    status: vec![DiagnosticStatus {
+                        level,
+                        name: format!("{}: motion generation", name),
+                        message: generator.clone(),
+                        hardware_id: device.clone(),
+                        values: vec![
+                            kv("device", device.clone()),
+                            kv("model", generator.clone()),
+                            kv("retargeter", retargeter.clone()),
+                            kv("checker", checker.clone()),
+                            kv("queue_depth", queued.load(Ordering::SeqCst).to_string()),
+                            kv("queue_size", params.queue_size.to_string()),
+                            kv("in_progress", in_progress.load(Ordering::SeqCst).to_string()),
+                            kv("goals_received", stats.received.to_string()),
+                            kv("results_ok", stats.ok.to_string()),
+                            kv("results_gate_failed", stats.gate_failed.to_string()),
+                            kv("results_rejected", stats.rejected.to_string()),
+                            kv("results_busy", stats.busy.to_string()),
+                            kv("results_failed", stats.failed.to_string()),
+                            kv("last_latency_s", format!("{:.4}", stats.last_latency_s)),
+                        ],
+                    }],
+                };
+                let _ = pub_diag.publish(msg);
+            },
+            _ = play_tick.tick(), if playback_pubs.is_some() => {
+                let (pub_js, pub_tf) = playback_pubs.as_ref().expect("checked");
+                let i = ((playback.started.elapsed().as_secs_f64() * FPS as f64) as usize).min(playback.frames.len() - 1);
+                let (pos, pose) = &playback.frames[i];
+                let stamp = Time::now();
+                let _ = pub_js.publish(JointState {
+                    header: Header { stamp, frame_id: String::new() },
+                    name: playback.names.clone(),
+                    position: pos.clone(),
+                    velocity: vec![],
+                    effort: vec![],
+                });
+                let _ = pub_tf.publish(TfMessage { transforms: vec![TransformStamped {
+                    header: Header { stamp, frame_id: params.world_frame.clone() },
+                    child_frame_id: robot.root_link.clone(),
+                    transform: Transform {
+                        translation: Vector3 { x: pose.position.x, y: pose.position.y, z: pose.position.z },
+                        rotation: pose.orientation,
+                    },
+                }]});
+            },
+            _ = sigint.recv(), if job_tx.is_some() => {
+                log("INFO", &name, "SIGINT: finishing the goal in progress, failing queued ones, then exiting");
+                shutting_down.store(true, Ordering::SeqCst);
+                job_tx = None;
+            },
+            _ = sigterm.recv(), if job_tx.is_some() => {
+                log("INFO", &name, "SIGTERM: finishing the goal in progress, failing queued ones, then exiting");
+                shutting_down.store(true, Ordering::SeqCst);
+                job_tx = None;
+            },
+            _ = stop_tick.tick(), if job_tx.is_some() && stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst)) => {
+                shutting_down.store(true, Ordering::SeqCst);
+                job_tx = None;
+            },
+        }
+    }
+    let _ = worker.join();
+    log(
+        "INFO",
+        &name,
+        format!(
+            "shut down: {} goals, {} ok, {} gate-failed, {} rejected, {} busy, {} failed",
+            stats.received, stats.ok, stats.gate_failed, stats.rejected, stats.busy, stats.failed
+        ),
+    );
+    // Dropping the node and context here (on this thread) lets RustDDS announce that we leave.
+    drop(goal_stream);
+    drop(goal_ex_stream);
+    node.stop_spinner();
+    Ok(())
+}

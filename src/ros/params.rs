@@ -1,0 +1,452 @@
+//! The node's parameters, read as ROS 2 reads them: defaults, then `--params-file FILE` (the
+//! `node_name: ros__parameters: {...}` format, also `/**` and `/node_name`), then `-p key:=value`.
+//! Nested YAML maps become dotted names (`gate: {max_skate_ratio: 0.1}` = `gate.max_skate_ratio`).
+//! An unknown name or a value of the wrong type or range stops start-up with a message naming the
+//! parameter (and the file).
+use anyhow::{bail, Context, Result};
+use serde_yaml::Value;
+use std::path::{Path, PathBuf};
+
+/// Longest goal text accepted, characters.
+pub const MAX_TEXT_CHARS: usize = 1000;
+/// Longest motion, seconds: MDM's 196 frames at 20 fps.
+pub const MAX_DURATION_S: f32 = 9.8;
+
+/// Reliability of the node's topics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reliability {
+    Reliable,
+    BestEffort,
+}
+
+/// Every parameter of `motion_node` (see `params/motion_node.yaml` for the documented defaults).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodeParams {
+    pub node_name: String,
+    pub namespace: String,
+    pub model_path: String,
+    pub device: String,
+    pub steps: i64,
+    pub guidance: f64,
+    pub num_candidates: i64,
+    pub default_duration_s: f64,
+    pub gate_max_skate_ratio: f64,
+    pub gate_max_float_m: f64,
+    pub gate_max_penetrate_m: f64,
+    pub gate_max_clip_m: f64,
+    pub gate_max_rapier_penetration_m: f64,
+    pub gate_publish_failed: bool,
+    pub queue_size: i64,
+    pub urdf_path: String,
+    pub world_frame: String,
+    pub topic_goal: String,
+    pub topic_goal_ex: String,
+    pub topic_trajectory: String,
+    pub topic_result: String,
+    pub topic_diagnostics: String,
+    pub topic_robot_description: String,
+    pub topic_joint_states: String,
+    pub topic_tf: String,
+    pub qos_reliability: Reliability,
+    pub qos_depth: i64,
+    pub playback: bool,
+    pub diagnostics_period_s: f64,
+    /// -1: `ROS_DOMAIN_ID` from the environment, else 0.
+    pub domain_id: i64,
+    /// Also honoured: `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`, `ROS_LOCALHOST_ONLY=1`.
+    pub localhost_only: bool,
+}
+
+impl Default for NodeParams {
+    fn default() -> Self {
+        NodeParams {
+            node_name: "motion_node".into(),
+            namespace: "/".into(),
+            model_path: String::new(),
+            device: "auto".into(),
+            steps: 50,
+            guidance: 2.5,
+            num_candidates: 3,
+            default_duration_s: 4.0,
+            gate_max_skate_ratio: 0.2,
+            gate_max_float_m: 0.05,
+            gate_max_penetrate_m: 0.05,
+            gate_max_clip_m: 0.02,
+            gate_max_rapier_penetration_m: 0.05,
+            gate_publish_failed: false,
+            queue_size: 4,
+            urdf_path: "urdf/humanoid.urdf".into(),
+            world_frame: "world".into(),
+            topic_goal: "/motion_goal".into(),
+            topic_goal_ex: "/motion_goal_ex".into(),
+            topic_trajectory: "/motion_trajectory".into(),
+            topic_result: "/motion_result".into(),
+            topic_diagnostics: "/diagnostics".into(),
+            topic_robot_description: "/robot_description".into(),
+            topic_joint_states: "/joint_states".into(),
+            topic_tf: "/tf".into(),
+            qos_reliability: Reliability::Reliable,
+            qos_depth: 10,
+            playback: false,
+            diagnostics_period_s: 1.0,
+            domain_id: -1,
+            localhost_only: false,
+        }
+    }
+}
+
+/// What the command line asked for besides parameters.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct LaunchArgs {
+    pub params_files: Vec<PathBuf>,
+    /// `(name, value text)` from `-p name:=value`, in order.
+    pub overrides: Vec<(String, String)>,
+    pub help: bool,
+}
+
+/// Parses `motion_node [--help] [--ros-args (--params-file FILE | -p k:=v | -r __node:=N |
+/// -r __ns:=NS | --log-level L)... [--]]`.
+pub fn parse_command_line(args: &[String]) -> Result<LaunchArgs> {
+    let mut out = LaunchArgs::default();
+    let mut in_ros = false;
+    let mut i = 0;
+    let need = |i: usize, flag: &str| -> Result<String> {
+        args.get(i + 1).cloned().with_context(|| format!("{flag} needs a value"))
+    };
+    while i < args.len() {
+        let a = args[i].as_str();
+        if !in_ros {
+            match a {
+                "--ros-args" => in_ros = true,
+                "-h" | "--help" => out.help = true,
+                other => bail!("unexpected argument {other:?}: parameters go after --ros-args (see --help)"),
+            }
+            i += 1;
+            continue;
+        }
+        match a {
+            "--" => in_ros = false,
+            "--ros-args" => {}
+            "--params-file" => {
+                out.params_files.push(PathBuf::from(need(i, a)?));
+                i += 1;
+            }
+            "-p" | "--param" => {
+                let kv = need(i, a)?;
+                let (k, v) = kv
+                    .split_once(":=")
+                    .with_context(|| format!("{a} {kv:?}: expected name:=value"))?;
+                out.overrides.push((k.trim().to_string(), v.to_string()));
+                i += 1;
+            }
+            "-r" | "--remap" => {
+                let kv = need(i, a)?;
+                match kv.split_once(":=") {
+                    Some(("__node" | "__name", v)) => out.overrides.push(("__node".into(), v.into())),
+                    Some(("__ns", v)) => out.overrides.push(("__ns".into(), v.into())),
+                    _ => bail!("remapping {kv:?} is not supported: set the topics.* parameters instead"),
+                }
+                i += 1;
+            }
+            "--log-level" => i += 1,
+            other => bail!("unknown ROS argument {other:?} (supported: --params-file, -p, -r __node/__ns, --log-level)"),
+        }
+        i += 1;
+    }
+    Ok(out)
+}
+
+impl NodeParams {
+    /// Defaults, then each params file, then each `-p` override.
+    pub fn from_launch(launch: &LaunchArgs) -> Result<NodeParams> {
+        let mut p = NodeParams::default();
+        // Node-name remaps come first: they decide which section of a params file applies.
+        for (k, v) in &launch.overrides {
+            match k.as_str() {
+                "__node" => p.node_name = v.clone(),
+                "__ns" => p.namespace = v.clone(),
+                _ => {}
+            }
+        }
+        for file in &launch.params_files {
+            p.apply_file(file)?;
+        }
+        for (k, v) in &launch.overrides {
+            if k.starts_with("__") {
+                continue;
+            }
+            let value: Value = serde_yaml::from_str(v).unwrap_or_else(|_| Value::String(v.clone()));
+            p.set(k, &value).with_context(|| format!("-p {k}:={v}"))?;
+        }
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// Applies the sections of a ROS 2 params file that name this node.
+    pub fn apply_file(&mut self, path: &Path) -> Result<()> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read params file {}", path.display()))?;
+        self.apply_yaml(&text).with_context(|| format!("params file {}", path.display()))
+    }
+
+    /// Applies ROS 2 params-file text.
+    pub fn apply_yaml(&mut self, text: &str) -> Result<()> {
+        let doc: Value = serde_yaml::from_str(text).context("not valid YAML")?;
+        let Value::Mapping(top) = doc else { bail!("expected `node_name: ros__parameters: ...` at the top") };
+        let fq = if self.namespace == "/" {
+            format!("/{}", self.node_name)
+        } else {
+            format!("{}/{}", self.namespace.trim_end_matches('/'), self.node_name)
+        };
+        let mut matched = false;
+        let mut seen = Vec::new();
+        for (k, v) in &top {
+            let key = k.as_str().context("section names must be strings")?;
+            seen.push(key.to_string());
+            let applies = key == "/**"
+                || key == self.node_name
+                || key == fq
+                || key == format!("/**/{}", self.node_name);
+            if !applies {
+                continue;
+            }
+            matched = true;
+            let params = v
+                .get("ros__parameters")
+                .with_context(|| format!("section {key:?} has no ros__parameters"))?;
+            let Value::Mapping(_) = params else { bail!("{key}.ros__parameters must be a mapping") };
+            let mut flat = Vec::new();
+            flatten("", params, &mut flat);
+            for (name, value) in flat {
+                self.set(&name, &value).with_context(|| format!("section {key:?}"))?;
+            }
+        }
+        if !matched {
+            bail!("no section for node {fq} (sections: {seen:?}; expected `{}:` or `/**:`)", self.node_name);
+        }
+        Ok(())
+    }
+
+    /// Sets one parameter by its dotted name.
+    pub fn set(&mut self, name: &str, v: &Value) -> Result<()> {
+        match name {
+            "model_path" => self.model_path = string(name, v)?,
+            "device" => {
+                let d = string(name, v)?;
+                d.parse::<crate::device::DeviceSpec>().map_err(|e| anyhow::anyhow!("parameter device: {e}"))?;
+                self.device = d;
+            }
+            "steps" => self.steps = int(name, v, 1, 1000)?,
+            "guidance" => self.guidance = float(name, v, 0.0, 100.0)?,
+            "num_candidates" => self.num_candidates = int(name, v, 1, 64)?,
+            "default_duration_s" => self.default_duration_s = float(name, v, 0.05, MAX_DURATION_S as f64)?,
+            "gate.max_skate_ratio" => self.gate_max_skate_ratio = float(name, v, 0.0, 1.0)?,
+            "gate.max_float_m" => self.gate_max_float_m = float(name, v, 0.0, 10.0)?,
+            "gate.max_penetrate_m" => self.gate_max_penetrate_m = float(name, v, 0.0, 10.0)?,
+            "gate.max_clip_m" => self.gate_max_clip_m = float(name, v, 0.0, 10.0)?,
+            "gate.max_rapier_penetration_m" => self.gate_max_rapier_penetration_m = float(name, v, 0.0, 10.0)?,
+            "gate.publish_failed" => self.gate_publish_failed = boolean(name, v)?,
+            "queue_size" => self.queue_size = int(name, v, 1, 10_000)?,
+            "urdf_path" => self.urdf_path = string(name, v)?,
+            "world_frame" => self.world_frame = frame(name, v)?,
+            "topics.goal" => self.topic_goal = topic(name, v)?,
+            "topics.goal_ex" => self.topic_goal_ex = topic(name, v)?,
+            "topics.trajectory" => self.topic_trajectory = topic(name, v)?,
+            "topics.result" => self.topic_result = topic(name, v)?,
+            "topics.diagnostics" => self.topic_diagnostics = topic(name, v)?,
+            "topics.robot_description" => self.topic_robot_description = topic(name, v)?,
+            "topics.joint_states" => self.topic_joint_states = topic(name, v)?,
+            "topics.tf" => self.topic_tf = topic(name, v)?,
+            "qos.reliability" => {
+                self.qos_reliability = match string(name, v)?.as_str() {
+                    "reliable" => Reliability::Reliable,
+                    "best_effort" => Reliability::BestEffort,
+                    o => bail!("parameter {name}: {o:?} is not reliable or best_effort"),
+                }
+            }
+            "qos.depth" => self.qos_depth = int(name, v, 1, 10_000)?,
+            "playback" => self.playback = boolean(name, v)?,
+            "diagnostics_period_s" => self.diagnostics_period_s = float(name, v, 0.05, 3600.0)?,
+            "domain_id" => self.domain_id = int(name, v, -1, 232)?,
+            "localhost_only" => self.localhost_only = boolean(name, v)?,
+            "use_sim_time" => {
+                if boolean(name, v)? {
+                    bail!("parameter use_sim_time: true is not supported (the node stamps with the wall clock)");
+                }
+            }
+            other => bail!("unknown parameter {other:?} (see params/motion_node.yaml for the list)"),
+        }
+        Ok(())
+    }
+
+    /// Cross-parameter checks.
+    pub fn validate(&self) -> Result<()> {
+        let topics = [
+            &self.topic_goal, &self.topic_goal_ex, &self.topic_trajectory, &self.topic_result,
+            &self.topic_diagnostics, &self.topic_robot_description, &self.topic_joint_states, &self.topic_tf,
+        ];
+        for (i, a) in topics.iter().enumerate() {
+            if topics[i + 1..].contains(a) {
+                bail!("topic {a} is used for two topics.* parameters");
+            }
+        }
+        ros2_client::NodeName::new(&self.namespace, &self.node_name)
+            .map_err(|e| anyhow::anyhow!("bad node name {:?} / namespace {:?}: {e:?}", self.node_name, self.namespace))?;
+        Ok(())
+    }
+
+    /// The DDS domain: the parameter, else `ROS_DOMAIN_ID`, else 0.
+    pub fn effective_domain_id(&self) -> Result<u16> {
+        if self.domain_id >= 0 {
+            return Ok(self.domain_id as u16);
+        }
+        domain_from_env()
+    }
+
+    /// Localhost-only discovery: the parameter or the ROS 2 environment variables.
+    pub fn effective_localhost_only(&self) -> bool {
+        self.localhost_only || localhost_only_from_env()
+    }
+}
+
+/// `ROS_DOMAIN_ID` (0..=232), default 0.
+pub fn domain_from_env() -> Result<u16> {
+    match std::env::var("ROS_DOMAIN_ID") {
+        Ok(s) if !s.trim().is_empty() => {
+            let d: u16 = s.trim().parse().with_context(|| format!("ROS_DOMAIN_ID={s:?} is not a number"))?;
+            anyhow::ensure!(d <= 232, "ROS_DOMAIN_ID={d} is out of range 0..=232");
+            Ok(d)
+        }
+        _ => Ok(0),
+    }
+}
+
+/// `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` (Iron and later) or `ROS_LOCALHOST_ONLY=1` (older).
+pub fn localhost_only_from_env() -> bool {
+    let range = std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE").unwrap_or_default();
+    range.trim().eq_ignore_ascii_case("LOCALHOST")
+        || std::env::var("ROS_LOCALHOST_ONLY").map(|v| v.trim() == "1").unwrap_or(false)
+}
+
+fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
+    match v {
+        Value::Mapping(m) => {
+            for (k, v) in m {
+                let k = match k {
+                    Value::String(s) => s.clone(),
+                    other => serde_yaml::to_string(other).unwrap_or_default().trim().to_string(),
+                };
+                let name = if prefix.is_empty() { k } else { format!("{prefix}.{k}") };
+                flatten(&name, v, out);
+            }
+        }
+        other => out.push((prefix.to_string(), other.clone())),
+    }
+}
+
+fn describe(v: &Value) -> String {
+    serde_yaml::to_string(v).unwrap_or_default().trim().to_string()
+}
+
+fn string(name: &str, v: &Value) -> Result<String> {
+    match v {
+        Value::String(s) => Ok(s.clone()),
+        other => bail!("parameter {name} must be a string, got {}", describe(other)),
+    }
+}
+
+fn boolean(name: &str, v: &Value) -> Result<bool> {
+    match v {
+        Value::Bool(b) => Ok(*b),
+        other => bail!("parameter {name} must be true or false, got {}", describe(other)),
+    }
+}
+
+fn int(name: &str, v: &Value, lo: i64, hi: i64) -> Result<i64> {
+    let Some(i) = v.as_i64() else { bail!("parameter {name} must be an integer, got {}", describe(v)) };
+    anyhow::ensure!((lo..=hi).contains(&i), "parameter {name} = {i} is out of range {lo}..={hi}");
+    Ok(i)
+}
+
+fn float(name: &str, v: &Value, lo: f64, hi: f64) -> Result<f64> {
+    let Some(f) = v.as_f64() else { bail!("parameter {name} must be a number, got {}", describe(v)) };
+    anyhow::ensure!(f.is_finite() && f >= lo && f <= hi, "parameter {name} = {f} is out of range {lo}..={hi}");
+    Ok(f)
+}
+
+fn topic(name: &str, v: &Value) -> Result<String> {
+    let s = string(name, v)?;
+    ros2_client::Name::parse(&s).map_err(|e| anyhow::anyhow!("parameter {name}: bad topic name {s:?}: {e:?}"))?;
+    anyhow::ensure!(s.starts_with('/'), "parameter {name}: topic {s:?} must be absolute (start with /)");
+    Ok(s)
+}
+
+fn frame(name: &str, v: &Value) -> Result<String> {
+    let s = string(name, v)?;
+    anyhow::ensure!(!s.is_empty() && !s.contains(char::is_whitespace), "parameter {name}: bad frame id {s:?}");
+    Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(s: &str) -> Vec<String> {
+        s.split_whitespace().map(String::from).collect()
+    }
+
+    #[test]
+    fn shipped_params_file_parses_to_the_defaults() {
+        let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("params/motion_node.yaml");
+        let mut p = NodeParams::default();
+        p.apply_file(&file).unwrap();
+        assert_eq!(p, NodeParams::default(), "params/motion_node.yaml and NodeParams::default() disagree");
+    }
+
+    #[test]
+    fn file_then_overrides() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("p.yaml");
+        std::fs::write(&f, "/**:\n  ros__parameters:\n    queue_size: 7\n    gate:\n      max_clip_m: 0.5\nother_node:\n  ros__parameters:\n    bogus: 1\n").unwrap();
+        let la = parse_command_line(&args(&format!(
+            "--ros-args --params-file {} -p queue_size:=9 -p playback:=true -p topics.goal:=/g2", f.display()
+        )))
+        .unwrap();
+        let p = NodeParams::from_launch(&la).unwrap();
+        assert_eq!(p.queue_size, 9);
+        assert_eq!(p.gate_max_clip_m, 0.5);
+        assert!(p.playback);
+        assert_eq!(p.topic_goal, "/g2");
+    }
+
+    #[test]
+    fn unknown_or_bad_values_are_clear_errors() {
+        let bad = |s: &str| {
+            let la = parse_command_line(&args(s)).unwrap();
+            format!("{:#}", NodeParams::from_launch(&la).unwrap_err())
+        };
+        assert!(bad("--ros-args -p queue_sise:=3").contains("unknown parameter \"queue_sise\""));
+        assert!(bad("--ros-args -p queue_size:=0").contains("out of range"));
+        assert!(bad("--ros-args -p queue_size:=abc").contains("must be an integer"));
+        assert!(bad("--ros-args -p playback:=yes_please").contains("true or false"));
+        assert!(bad("--ros-args -p device:=tpu").contains("bad device"));
+        assert!(bad("--ros-args -p topics.goal:=/motion_result").contains("used for two"));
+        assert!(bad("--ros-args -p guidance:=.nan").contains("out of range"));
+        assert!(parse_command_line(&args("--bogus")).is_err());
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("p.yaml");
+        std::fs::write(&f, "someone_else:\n  ros__parameters: {a: 1}\n").unwrap();
+        let msg = bad(&format!("--ros-args --params-file {}", f.display()));
+        assert!(msg.contains("no section for node /motion_node") && msg.contains("p.yaml"), "{msg}");
+    }
+
+    #[test]
+    fn node_remap_selects_section() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("p.yaml");
+        std::fs::write(&f, "mover:\n  ros__parameters:\n    queue_size: 2\n").unwrap();
+        let la = parse_command_line(&args(&format!("--ros-args -r __node:=mover --params-file {}", f.display()))).unwrap();
+        let p = NodeParams::from_launch(&la).unwrap();
+        assert_eq!((p.node_name.as_str(), p.queue_size), ("mover", 2));
+    }
+}

@@ -1,0 +1,307 @@
+//! What the node does with one goal, without any DDS: validation ([`validate_goal`]) and the
+//! generate -> retarget -> check -> pick loop ([`MotionService::process`]) that turns a goal into
+//! a `MotionResult` and its `JointTrajectory`.
+use super::msgs::{self, Duration, Header, JointTrajectory, JointTrajectoryPoint, MotionGoal, MotionResult, Pose, Time};
+use super::params::{NodeParams, MAX_DURATION_S, MAX_TEXT_CHARS};
+use super::source::{Candidate, CheckReport, Gate, Goal, MotionChecker, MotionSource, Retargeter, RobotMotion};
+use std::time::Instant;
+
+/// Checks a goal and fills in the node's defaults; `Err` is the REJECTED reason.
+pub fn validate_goal(raw: &MotionGoal, params: &NodeParams, fallback_id: &str, fallback_seed: u64) -> Result<Goal, String> {
+    let text = raw.text.trim();
+    if text.is_empty() {
+        return Err("text is empty".into());
+    }
+    let chars = raw.text.chars().count();
+    if chars > MAX_TEXT_CHARS {
+        return Err(format!("text has {chars} characters, more than {MAX_TEXT_CHARS}"));
+    }
+    if let Some(c) = raw.text.chars().find(|c| c.is_control()) {
+        return Err(format!("text contains the control character U+{:04X}", c as u32));
+    }
+    let d = raw.duration_s;
+    if !d.is_finite() || d <= 0.0 || d > MAX_DURATION_S {
+        return Err(format!("duration_s = {d} is not in (0, {MAX_DURATION_S}]"));
+    }
+    if !raw.guidance.is_finite() || raw.guidance < 0.0 {
+        return Err(format!("guidance = {} must be >= 0 (0: the node's default)", raw.guidance));
+    }
+    if raw.num_candidates > 64 {
+        return Err(format!("num_candidates = {} is more than 64", raw.num_candidates));
+    }
+    if raw.goal_id.chars().count() > 256 || raw.goal_id.chars().any(|c| c.is_control()) {
+        return Err("goal_id is longer than 256 characters or contains control characters".into());
+    }
+    Ok(Goal {
+        goal_id: if raw.goal_id.is_empty() { fallback_id.to_string() } else { raw.goal_id.clone() },
+        text: text.to_string(),
+        duration_s: d,
+        seed: if raw.seed < 0 { fallback_seed } else { raw.seed as u64 },
+        num_candidates: if raw.num_candidates == 0 { params.num_candidates as u32 } else { raw.num_candidates },
+        guidance: if raw.guidance == 0.0 { params.guidance as f32 } else { raw.guidance },
+    })
+}
+
+/// A plain-text goal as a `MotionGoal` with the node's default duration.
+pub fn goal_from_text(text: &str, params: &NodeParams) -> MotionGoal {
+    MotionGoal {
+        goal_id: String::new(),
+        text: text.to_string(),
+        duration_s: params.default_duration_s as f32,
+        seed: -1,
+        num_candidates: 0,
+        guidance: 0.0,
+    }
+}
+
+/// A result that carries no motion (REJECTED, BUSY, FAILED).
+pub fn empty_result(goal_id: &str, text: &str, status: u8, message: String, generator: &str, frame: &str) -> MotionResult {
+    MotionResult {
+        header: Header { stamp: Time::now(), frame_id: frame.to_string() },
+        goal_id: goal_id.to_string(),
+        text: text.to_string(),
+        status,
+        status_message: message,
+        generator: generator.to_string(),
+        ..Default::default()
+    }
+}
+
+/// The generator, retargeter and checker, and the gate between them.
+pub struct MotionService {
+    pub source: Box<dyn MotionSource>,
+    pub retargeter: Box<dyn Retargeter>,
+    pub checker: Box<dyn MotionChecker>,
+    pub gate: Gate,
+    pub world_frame: String,
+}
+
+/// One processed goal: the result (always) and whether its trajectory should also go out on
+/// `/motion_trajectory`.
+pub struct Outcome {
+    pub result: MotionResult,
+    pub publish_trajectory: bool,
+}
+
+impl MotionService {
+    /// Generates up to `goal.num_candidates` candidates, stopping at the first that passes the
+    /// gate, and returns the best by reward. `received` is when the goal arrived (for timings).
+    pub fn process(&mut self, goal: &Goal, received: Instant, publish_failed: bool) -> Outcome {
+        let started = Instant::now();
+        let generator = self.source.name();
+        let mut timings = msgs::Timings { queue_s: (started - received).as_secs_f64(), ..Default::default() };
+        let mut best: Option<(Candidate, RobotMotion, CheckReport, bool)> = None;
+        let mut tried = 0u32;
+        let mut last_err = None;
+        for attempt in 0..goal.num_candidates.max(1) {
+            tried += 1;
+            let t0 = Instant::now();
+            let cand = self.source.generate(goal, attempt);
+            timings.generate_s += t0.elapsed().as_secs_f64();
+            let cand = match cand {
+                Ok(c) => c,
+                Err(e) => {
+                    last_err = Some(format!("generation failed: {e:#}"));
+                    continue;
+                }
+            };
+            let t1 = Instant::now();
+            let robot = self.retargeter.retarget(&cand);
+            timings.retarget_s += t1.elapsed().as_secs_f64();
+            let robot = match robot {
+                Ok(r) => r,
+                Err(e) => {
+                    last_err = Some(format!("retargeting failed: {e:#}"));
+                    continue;
+                }
+            };
+            let t2 = Instant::now();
+            let report = self.checker.check(&cand, &robot);
+            timings.check_s += t2.elapsed().as_secs_f64();
+            let report = match report {
+                Ok(r) => r,
+                Err(e) => {
+                    last_err = Some(format!("physics check failed: {e:#}"));
+                    continue;
+                }
+            };
+            let passed = self.gate.passes(&report);
+            let better = best.as_ref().is_none_or(|(_, _, b, _)| report.reward > b.reward);
+            if better {
+                best = Some((cand, robot, report, passed));
+            }
+            if passed {
+                break;
+            }
+        }
+        timings.total_s = received.elapsed().as_secs_f64();
+        let Some((cand, robot, report, passed)) = best else {
+            let mut r = empty_result(
+                &goal.goal_id,
+                &goal.text,
+                MotionResult::STATUS_FAILED,
+                last_err.unwrap_or_else(|| "no candidate".into()),
+                &generator,
+                &self.world_frame,
+            );
+            r.candidates_tried = tried;
+            r.timings = timings;
+            return Outcome { result: r, publish_trajectory: false };
+        };
+        let stamp = Time::now();
+        let trajectory = to_trajectory(&robot, cand.fps, stamp, &self.world_frame);
+        let root_poses = robot
+            .root_translation_m
+            .iter()
+            .zip(&robot.root_rotation_xyzw)
+            .map(|(t, q)| Pose {
+                position: msgs::Point { x: t[0], y: t[1], z: t[2] },
+                orientation: msgs::Quaternion { x: q[0], y: q[1], z: q[2], w: q[3] },
+            })
+            .collect();
+        let (status, message) = if passed {
+            (MotionResult::STATUS_OK, format!("ok: {} frames at {} fps, {generator}", robot.positions.len(), cand.fps))
+        } else {
+            (
+                MotionResult::STATUS_GATE_FAILED,
+                format!("no candidate of {tried} passed the physics gate; best reward {:.3} attached", report.reward),
+            )
+        };
+        timings.total_s = received.elapsed().as_secs_f64();
+        let result = MotionResult {
+            header: Header { stamp, frame_id: self.world_frame.clone() },
+            goal_id: goal.goal_id.clone(),
+            text: goal.text.clone(),
+            status,
+            status_message: message,
+            generator,
+            candidates_tried: tried,
+            trajectory,
+            root_poses,
+            physics: msgs::PhysicsReport {
+                skate_ratio: report.skate_ratio,
+                float_m: report.float_m,
+                penetrate_m: report.penetrate_m,
+                clip_m: report.clip_m,
+                rapier_checked: report.rapier_checked,
+                rapier_penetrating_frames: report.rapier_penetrating_frames,
+                rapier_max_penetration_m: report.rapier_max_penetration_m,
+                rapier_self_collision_frames: report.rapier_self_collision_frames,
+                passed,
+                reward: report.reward,
+                checker: self.checker.name(),
+            },
+            timings,
+        };
+        Outcome { result, publish_trajectory: passed || publish_failed }
+    }
+}
+
+/// Joint positions to a `JointTrajectory`: one point per frame at `i / fps`, velocities by
+/// central differences (one-sided at the ends).
+pub fn to_trajectory(robot: &RobotMotion, fps: f32, stamp: Time, frame: &str) -> JointTrajectory {
+    let n = robot.positions.len();
+    let dt = 1.0 / fps as f64;
+    let points = (0..n)
+        .map(|i| {
+            let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
+            let span = (b - a).max(1) as f64 * dt;
+            let velocities = robot.positions[b]
+                .iter()
+                .zip(&robot.positions[a])
+                .map(|(pb, pa)| if b == a { 0.0 } else { (pb - pa) / span })
+                .collect();
+            JointTrajectoryPoint {
+                positions: robot.positions[i].clone(),
+                velocities,
+                accelerations: vec![],
+                effort: vec![],
+                time_from_start: Duration::from_secs_f64(i as f64 * dt),
+            }
+        })
+        .collect();
+    JointTrajectory { header: Header { stamp, frame_id: frame.to_string() }, joint_names: robot.joint_names.clone(), points }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ros::source::*;
+
+    fn params() -> NodeParams {
+        NodeParams::default()
+    }
+
+    fn raw(text: &str, d: f32) -> MotionGoal {
+        MotionGoal { text: text.into(), duration_s: d, seed: 3, ..Default::default() }
+    }
+
+    #[test]
+    fn rejects_bad_goals_with_reasons() {
+        let p = params();
+        let v = |g: MotionGoal| validate_goal(&g, &p, "goal-1", 0);
+        assert!(v(raw("", 4.0)).unwrap_err().contains("empty"));
+        assert!(v(raw(" \t ", 4.0)).unwrap_err().contains("empty"));
+        assert!(v(raw(&"a".repeat(1001), 4.0)).unwrap_err().contains("1001 characters"));
+        assert!(v(raw(&"é".repeat(1000), 4.0)).is_ok(), "1000 characters (not bytes) are fine");
+        assert!(v(raw("walk\u{7}", 4.0)).unwrap_err().contains("U+0007"));
+        assert!(v(raw("walk\nforward", 4.0)).unwrap_err().contains("control"));
+        for d in [0.0, -1.0, 9.81, f32::NAN, f32::INFINITY] {
+            assert!(v(raw("walk", d)).unwrap_err().contains("duration_s"), "{d}");
+        }
+        assert!(v(raw("walk", 9.8)).is_ok());
+        let mut g = raw("walk", 2.0);
+        g.guidance = f32::NAN;
+        assert!(v(g).unwrap_err().contains("guidance"));
+        let ok = v(raw("  a person walks  ", 2.0)).unwrap();
+        assert_eq!((ok.goal_id.as_str(), ok.text.as_str(), ok.num_candidates), ("goal-1", "a person walks", 3));
+    }
+
+    fn service(num_ok: bool) -> MotionService {
+        let robot = RobotModel::from_xml(
+            r#"<robot name="t"><link name="b"/><link name="c"/>
+            <joint name="left_knee" type="revolute"><parent link="b"/><child link="c"/>
+            <limit lower="0" upper="2.5" effort="1" velocity="1"/></joint></robot>"#,
+        )
+        .unwrap();
+        let lim = if num_ok { 1.0 } else { -1.0 };
+        MotionService {
+            source: Box::new(StandInGenerator),
+            retargeter: Box::new(StandInRetargeter::new(&robot)),
+            checker: Box::new(StandInChecker),
+            gate: Gate { max_skate_ratio: lim, max_float_m: 1.0, max_penetrate_m: 1.0, max_clip_m: 1.0, max_rapier_penetration_m: 1.0 },
+            world_frame: "world".into(),
+        }
+    }
+
+    #[test]
+    fn process_builds_a_20fps_trajectory() {
+        let goal = validate_goal(&raw("walk", 4.0), &params(), "g", 0).unwrap();
+        let out = service(true).process(&goal, Instant::now(), false);
+        let r = &out.result;
+        assert_eq!(r.status, MotionResult::STATUS_OK, "{}", r.status_message);
+        assert!(out.publish_trajectory);
+        assert_eq!(r.candidates_tried, 1);
+        assert_eq!(r.trajectory.points.len(), 80);
+        assert_eq!(r.root_poses.len(), 80);
+        assert_eq!(r.trajectory.joint_names, vec!["left_knee".to_string()]);
+        let t: Vec<f64> = r.trajectory.points.iter().map(|p| p.time_from_start.as_secs_f64()).collect();
+        assert!((t[1] - 0.05).abs() < 1e-9 && (t[79] - 3.95).abs() < 1e-9);
+        assert!(r.generator.contains("stand-in"));
+        // Velocity is the derivative of position.
+        let p = &r.trajectory.points;
+        let fd = (p[11].positions[0] - p[9].positions[0]) / 0.1;
+        assert!((p[10].velocities[0] - fd).abs() < 1e-9);
+    }
+
+    #[test]
+    fn gate_failure_regenerates_and_attaches_the_best() {
+        let goal = validate_goal(&raw("walk", 2.0), &params(), "g", 0).unwrap();
+        let out = service(false).process(&goal, Instant::now(), false);
+        assert_eq!(out.result.status, MotionResult::STATUS_GATE_FAILED);
+        assert_eq!(out.result.candidates_tried, 3);
+        assert!(!out.publish_trajectory);
+        assert_eq!(out.result.trajectory.points.len(), 40);
+        assert!(!out.result.physics.passed);
+    }
+}
