@@ -12,6 +12,7 @@ pub mod plot;
 pub mod pretrain;
 pub mod render;
 pub mod synth;
+pub mod goal;
 
 /// ReinDiffuse: physically plausible text-to-motion for robots.
 #[derive(Parser, Debug)]
@@ -41,6 +42,8 @@ pub enum Command {
     Synth(synth::Args),
     /// Render joints (.npy) as a stick-figure GIF or PNG.
     Render(render::Args),
+    /// Publish a text goal to a running motion_node and (with --wait) print its result.
+    Goal(goal::Args),
 }
 
 /// Runs `reindiffuse`; errors are printed as one clear message and exit code 1.
@@ -56,6 +59,7 @@ pub fn main() -> ExitCode {
         Command::Generate(a) => generate::run(a),
         Command::Synth(a) => synth::run(a),
         Command::Render(a) => render::run(a),
+        Command::Goal(a) => goal::run(a),
     })
 }
 
@@ -67,8 +71,8 @@ pub fn finetune_main() -> ExitCode {
 
 /// Runs the `motion_node` binary.
 pub fn motion_node_main() -> ExitCode {
-    eprintln!("motion_node: not built yet");
-    ExitCode::from(2)
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    report(crate::ros::main_with_args(&args))
 }
 
 /// Prints an error chain as `error: a: b: c` and maps it to an exit code.
