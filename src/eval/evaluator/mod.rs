@@ -19,8 +19,7 @@ pub use encoders::{MotionEncoderBiGRUCo, TextEncoderBiGRUCo};
 pub use movement::{MovementConvDecoder, MovementConvEncoder};
 pub use words::{WordVectors, WordVectorsSpec, POS_ENUMERATOR};
 
-use crate::motion::io;
-use crate::motion::io::{read_npy, write_npy};
+use crate::motion::io::{read_npy, write_atomic, write_npy};
 use anyhow::{bail, ensure, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -220,7 +219,6 @@ impl Evaluator {
             .with_context(|| format!("in {}", cfg_path.display()))?;
         let stat = |name: &str| -> Result<Tensor> {
             let p = dir.join(name);
-            let a = io::read_npy(&p)?;
             let a = read_npy(&p)?;
             ensure!(
                 a.shape() == [config.dim_pose as usize],
@@ -282,13 +280,11 @@ impl Evaluator {
         std::fs::rename(&tmp, &st).with_context(|| format!("renaming to {}", st.display()))?;
         for (name, t) in [("mean.npy", &self.mean), ("std.npy", &self.std)] {
             let v = Vec::<f32>::try_from(t.to_device(Device::Cpu))?;
-            io::write_npy(
             write_npy(
                 &dir.join(name),
                 &ndarray::ArrayD::from_shape_vec(vec![v.len()], v)?,
             )?;
         }
-        io::write_atomic(
         write_atomic(
             &dir.join("config.json"),
             serde_json::to_string_pretty(&self.config)?.as_bytes(),
@@ -380,15 +376,6 @@ impl Evaluator {
     }
 }
 
-/// Writes bytes to `path` through a temporary sibling and a rename.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
-    name.push(format!(".tmp{}", std::process::id()));
-    let tmp = path.with_file_name(name);
-    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
-}
-
 /// Tensor `[rows, cols]` to an ndarray matrix on the CPU.
 pub fn to_matrix(t: &Tensor) -> Result<ndarray::Array2<f32>> {
     let t = t.to_device(Device::Cpu).to_kind(Kind::Float).contiguous();
@@ -408,7 +395,6 @@ mod tests {
     fn glove_stub(dir: &Path, dim: usize) {
         let v = ndarray::Array2::from_shape_fn((4, dim), |(i, j)| ((i * 7 + j) % 5) as f32 - 2.0)
             .into_dyn();
-        io::write_npy(&dir.join("glove/our_vab_data.npy"), &v).unwrap();
         write_npy(&dir.join("glove/our_vab_data.npy"), &v).unwrap();
         std::fs::write(
             dir.join("glove/our_vab_idx.json"),
