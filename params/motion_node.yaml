@@ -51,3 +51,6 @@ motion_node:
     domain_id: -1
     # Discovery on loopback only; also on with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST or ROS_LOCALHOST_ONLY=1.
     localhost_only: false
+    stand_in:
+      # Seconds the stand-in generator sleeps per candidate, to mimic a model (tests, benchmarks).
+      delay_s: 0.0

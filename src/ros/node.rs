@@ -63,7 +63,7 @@ pub fn build_service(params: &NodeParams, robot: &RobotModel) -> Result<MotionSe
         );
     }
     Ok(MotionService {
-        source: Box::new(StandInGenerator),
+        source: Box::new(StandInGenerator { delay: Duration::from_secs_f64(params.stand_in_delay_s) }),
         retargeter: Box::new(StandInRetargeter::new(robot)),
         checker: Box::new(StandInChecker),
         gate: Gate {

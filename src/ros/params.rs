@@ -55,6 +55,8 @@ pub struct NodeParams {
     pub domain_id: i64,
     /// Also honoured: `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`, `ROS_LOCALHOST_ONLY=1`.
     pub localhost_only: bool,
+    /// Seconds the stand-in generator sleeps per candidate, to mimic a model's latency.
+    pub stand_in_delay_s: f64,
 }
 
 impl Default for NodeParams {
@@ -91,6 +93,7 @@ impl Default for NodeParams {
             diagnostics_period_s: 1.0,
             domain_id: -1,
             localhost_only: false,
+            stand_in_delay_s: 0.0,
         }
     }
 }
@@ -269,6 +272,7 @@ impl NodeParams {
             "diagnostics_period_s" => self.diagnostics_period_s = float(name, v, 0.05, 3600.0)?,
             "domain_id" => self.domain_id = int(name, v, -1, 232)?,
             "localhost_only" => self.localhost_only = boolean(name, v)?,
+            "stand_in.delay_s" => self.stand_in_delay_s = float(name, v, 0.0, 60.0)?,
             "use_sim_time" => {
                 if boolean(name, v)? {
                     bail!("parameter use_sim_time: true is not supported (the node stamps with the wall clock)");

@@ -266,7 +266,7 @@ mod tests {
         .unwrap();
         let lim = if num_ok { 1.0 } else { -1.0 };
         MotionService {
-            source: Box::new(StandInGenerator),
+            source: Box::new(StandInGenerator::default()),
             retargeter: Box::new(StandInRetargeter::new(&robot)),
             checker: Box::new(StandInChecker),
             gate: Gate { max_skate_ratio: lim, max_float_m: 1.0, max_penetrate_m: 1.0, max_clip_m: 1.0, max_rapier_penetration_m: 1.0 },

@@ -118,7 +118,10 @@ pub trait MotionChecker: Send {
 /// `stand`/`idle`/`wave`); the seed varies stride and phase slightly. The stance foot is pinned to
 /// the ground (the root moves by the stance foot's displacement), so it does not skate.
 #[derive(Debug, Clone, Default)]
-pub struct StandInGenerator;
+pub struct StandInGenerator {
+    /// Sleep per candidate, mimicking a model's latency (parameter `stand_in.delay_s`).
+    pub delay: std::time::Duration,
+}
 
 /// The label the node shows for [`StandInGenerator`].
 pub const STAND_IN_GENERATOR: &str = "stand-in generator, no model loaded";
@@ -185,6 +188,9 @@ impl MotionSource for StandInGenerator {
     }
 
     fn generate(&mut self, goal: &Goal, attempt: u32) -> Result<Candidate> {
+        if !self.delay.is_zero() {
+            std::thread::sleep(self.delay);
+        }
         let skel = &T2M;
         let frames = ((goal.duration_s * FPS).round() as usize).max(1);
         let h = fnv(&goal.text, goal.seed.wrapping_add(attempt as u64));
@@ -587,7 +593,7 @@ mod tests {
 
     #[test]
     fn stand_in_walk_is_deterministic_grounded_and_moves_forward() {
-        let mut g = StandInGenerator;
+        let mut g = StandInGenerator::default();
         let a = g.generate(&goal("a person walks forward", 4.0), 0).unwrap();
         let b = g.generate(&goal("a person walks forward", 4.0), 0).unwrap();
         assert_eq!(a.joints_m, b.joints_m);
@@ -610,7 +616,7 @@ mod tests {
 
     #[test]
     fn checker_sees_floating_and_penetration() {
-        let mut a = StandInGenerator.generate(&goal("walk", 2.0), 0).unwrap();
+        let mut a = StandInGenerator::default().generate(&goal("walk", 2.0), 0).unwrap();
         a.joints_m.index_axis_mut(ndarray::Axis(2), 1).mapv_inplace(|v| v + 0.3);
         let r = StandInChecker.check(&a, &dummy_robot()).unwrap();
         assert!((r.float_m - 0.25).abs() < 1e-3, "{r:?}");
@@ -625,7 +631,7 @@ mod tests {
         assert_eq!(robot.root_link, "base");
         assert_eq!(robot.joints.len(), 3);
         let rt = StandInRetargeter::new(&robot);
-        let c = StandInGenerator.generate(&goal("walk", 3.0), 0).unwrap();
+        let c = StandInGenerator::default().generate(&goal("walk", 3.0), 0).unwrap();
         let m = rt.retarget(&c).unwrap();
         assert_eq!(m.positions.len(), 60);
         let knee: Vec<f64> = m.positions.iter().map(|r| r[1]).collect();

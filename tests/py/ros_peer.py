@@ -1,0 +1,313 @@
+#!/usr/bin/env python3
+"""Real ROS 2 peers of motion_node for tests/ros_node.rs (run inside a loopback-only netns).
+
+rclpy (ROS 2 Kilted from PyPI, Fast DDS) plays `ros2 topic pub` / `ros2 topic echo`; the custom
+reindiffuse_msgs are decoded by Cyclone DDS (Python) with types built here from the .msg files
+(the repository's msg/msg/ and the ROS packages' share/*/msg/), independently of the Rust structs.
+Every wait is for discovery/matching or for data, never a fixed sleep. Prints one JSON object.
+"""
+import argparse
+import json
+import math
+import os
+import re
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(os.path.dirname(HERE))
+
+
+def out(obj):
+    print(json.dumps(obj), flush=True)
+
+
+def deadline_loop(timeout_s, step):
+    """Calls step() until it returns True or the time is up; returns whether it succeeded."""
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if step():
+            return True
+    return False
+
+
+# ---------------------------------------------------------------------------------------------
+# .msg -> Cyclone DDS types
+
+def msg_path(pkg, name):
+    if pkg == "reindiffuse_msgs":
+        return os.path.join(REPO, "msg", "msg", name + ".msg")
+    return os.path.join(sys.prefix, "share", pkg, "msg", name + ".msg")
+
+
+_TYPES = {}
+
+
+def idl_type(pkg, name):
+    """An IdlStruct for pkg/msg/name, built from its .msg file (recursively)."""
+    from cyclonedds.idl import make_idl_struct
+    from cyclonedds.idl import types as t
+
+    key = (pkg, name)
+    if key in _TYPES:
+        return _TYPES[key]
+    prim = {
+        "bool": bool, "byte": t.uint8, "char": t.uint8, "uint8": t.uint8, "int8": t.int8,
+        "uint16": t.uint16, "int16": t.int16, "uint32": t.uint32, "int32": t.int32,
+        "uint64": t.uint64, "int64": t.int64, "float32": t.float32, "float64": t.float64,
+        "string": str,
+    }
+    fields = {}
+    with open(msg_path(pkg, name)) as f:
+        for raw in f:
+            line = raw.split("#", 1)[0].strip()
+            if not line:
+                continue
+            parts = line.split()
+            ty, fname = parts[0], parts[1]
+            if "=" in fname or (len(parts) > 2 and parts[2].startswith("=")):
+                continue  # constant
+            m = re.match(r"^([\w/]+?)(?:<=\d+)?(\[(<=)?(\d*)\])?$", ty)
+            base, arr, bounded, n = m.group(1), m.group(2), m.group(3), m.group(4)
+            if base in prim:
+                bt = prim[base]
+            else:
+                p, _, nm = base.rpartition("/")
+                if base == "Header":
+                    p = "std_msgs"
+                bt = idl_type(p or pkg, nm)
+            if arr and n and not bounded:
+                bt = t.array[bt, int(n)]
+            elif arr:
+                bt = t.sequence[bt]
+            fields[fname] = bt
+    cls = make_idl_struct(name, f"{pkg}::msg::dds_::{name}_", fields)
+    _TYPES[key] = cls
+    return cls
+
+
+def cyclone_participant(domain):
+    from cyclonedds.domain import DomainParticipant
+    return DomainParticipant(domain)
+
+
+def cyclone_qos(depth=10):
+    from cyclonedds.core import Policy, Qos
+    from cyclonedds.util import duration
+    return Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(depth),
+               Policy.DataRepresentation(use_cdrv0_representation=True))
+
+
+def cyclone_reader(dp, topic, cls, depth=100):
+    from cyclonedds.sub import DataReader
+    from cyclonedds.topic import Topic
+    return DataReader(dp, Topic(dp, "rt" + topic, cls), qos=cyclone_qos(depth))
+
+
+def cyclone_writer(dp, topic, cls):
+    from cyclonedds.pub import DataWriter
+    from cyclonedds.topic import Topic
+    return DataWriter(dp, Topic(dp, "rt" + topic, cls), qos=cyclone_qos())
+
+
+def result_summary(r):
+    tr = r.trajectory
+    return {
+        "goal_id": r.goal_id, "text": r.text, "status": int(r.status),
+        "status_message": r.status_message, "generator": r.generator,
+        "candidates_tried": int(r.candidates_tried), "frame_id": r.header.frame_id,
+        "joint_names": list(tr.joint_names), "points": len(tr.points),
+        "times": [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in tr.points],
+        "finite": all(math.isfinite(v) for p in tr.points for v in list(p.positions) + list(p.velocities)),
+        "root_poses": len(r.root_poses),
+        "physics": {"skate_ratio": r.physics.skate_ratio, "float_m": r.physics.float_m,
+                    "penetrate_m": r.physics.penetrate_m, "clip_m": r.physics.clip_m,
+                    "passed": bool(r.physics.passed), "reward": r.physics.reward,
+                    "rapier_checked": bool(r.physics.rapier_checked), "checker": r.physics.checker},
+        "timings": {"queue_s": r.timings.queue_s, "total_s": r.timings.total_s},
+    }
+
+
+# ---------------------------------------------------------------------------------------------
+# rclpy
+
+def rclpy_node(name):
+    import rclpy
+    rclpy.init()
+    return rclpy, rclpy.create_node(name)
+
+
+def reliable(depth=10, latched=False):
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+def wait_graph(rclpy, node, pubs, subs, timeout_s, node_name="motion_node"):
+    """Waits until motion_node is in the graph and every publisher/subscription is matched."""
+    def ok():
+        rclpy.spin_once(node, timeout_sec=0.05)
+        names = [n for n, _ in node.get_node_names_and_namespaces()]
+        return (node_name in names and all(p.get_subscription_count() > 0 for p in pubs)
+                and all(s.get_publisher_count() > 0 for s in subs))
+    if not deadline_loop(timeout_s, ok):
+        names = node.get_node_names_and_namespaces()
+        raise SystemExit(f"timed out waiting for {node_name} and matching; graph nodes: {names}")
+
+
+def cmd_trajectory(a):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from std_msgs.msg import String
+    from trajectory_msgs.msg import JointTrajectory
+    rclpy, node = rclpy_node("ros_peer_trajectory")
+    got = {}
+    pub = node.create_publisher(String, "/motion_goal", reliable())
+    sub = node.create_subscription(JointTrajectory, "/motion_trajectory", lambda m: got.setdefault("traj", m), reliable())
+    desc = node.create_subscription(String, "/robot_description", lambda m: got.setdefault("desc", m.data), reliable(1, True))
+    diag = node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: got.setdefault("diag", m), reliable())
+    wait_graph(rclpy, node, [pub], [sub, desc, diag], a.timeout)
+    t0 = time.monotonic()
+    pub.publish(String(data=a.text))  # what `ros2 topic pub --once /motion_goal std_msgs/msg/String` sends
+
+    def done():
+        rclpy.spin_once(node, timeout_sec=0.05)
+        return "traj" in got and "desc" in got and "diag" in got
+    if not deadline_loop(a.timeout, done):
+        raise SystemExit(f"timed out; got {sorted(got)}")
+    latency = time.monotonic() - t0
+    tr = got["traj"]
+    types = {n: t for n, t in node.get_topic_names_and_types()}
+    d = got["diag"].status[0]
+    out({
+        "latency_s": latency,
+        "joint_names": list(tr.joint_names),
+        "points": len(tr.points),
+        "frame_id": tr.header.frame_id,
+        "stamp_s": tr.header.stamp.sec + tr.header.stamp.nanosec * 1e-9,
+        "times": [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in tr.points],
+        "n_positions": [len(p.positions) for p in tr.points],
+        "n_velocities": [len(p.velocities) for p in tr.points],
+        "finite": all(math.isfinite(v) for p in tr.points for v in list(p.positions) + list(p.velocities)),
+        "robot_description": got["desc"],
+        "diagnostics": {"name": d.name, "message": d.message, "level": int.from_bytes(d.level, "little") if isinstance(d.level, bytes) else int(d.level),
+                        "values": {kv.key: kv.value for kv in d.values}},
+        "nodes": [n for n, _ in node.get_node_names_and_namespaces()],
+        "topic_types": types,
+    })
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+def cmd_flood(a):
+    """Bad goals and a flood through rclpy; every answer read back with Cyclone DDS."""
+    from std_msgs.msg import String
+    Result = idl_type("reindiffuse_msgs", "MotionResult")
+    dp = cyclone_participant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
+    reader = cyclone_reader(dp, "/motion_result", Result, depth=1000)
+    rclpy, node = rclpy_node("ros_peer_flood")
+    pub = node.create_publisher(String, "/motion_goal", reliable(depth=1000))
+    sub_match = lambda: reader.get_subscription_matched_status().current_count > 0
+    wait_graph(rclpy, node, [pub], [], a.timeout)
+    if not deadline_loop(a.timeout, lambda: sub_match() or time.sleep(0.02)):
+        raise SystemExit("cyclone reader never matched /motion_result")
+    bad = ["", "   \t ", "x" * 1001, "walk\x07 forward", "line\nbreak"]
+    goals = bad + [f"flood goal {i}" for i in range(a.n)]
+    for g in goals:
+        pub.publish(String(data=g))
+    results = []
+
+    def collect():
+        rclpy.spin_once(node, timeout_sec=0.0)
+        for s in reader.take(N=100):
+            results.append(result_summary(s))
+        if len(results) < len(goals):
+            time.sleep(0.01)
+        return len(results) >= len(goals)
+    deadline_loop(a.timeout, collect)
+    flood_results = list(results)
+    # The node keeps serving after the flood.
+    results.clear()
+    pub.publish(String(data="a person walks forward after the flood"))
+    goals = [None]
+    deadline_loop(a.timeout, collect)
+    out({"sent": len(bad) + a.n, "bad": bad, "results": flood_results, "after": results})
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+def cmd_goal_ex(a):
+    """MotionGoal written and MotionResult read with Cyclone DDS only (types from the .msg files)."""
+    Goal = idl_type("reindiffuse_msgs", "MotionGoal")
+    Result = idl_type("reindiffuse_msgs", "MotionResult")
+    dp = cyclone_participant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
+    reader = cyclone_reader(dp, "/motion_result", Result)
+    writer = cyclone_writer(dp, "/motion_goal_ex", Goal)
+    matched = lambda: (reader.get_subscription_matched_status().current_count > 0
+                       and writer.get_publication_matched_status().current_count > 0)
+    if not deadline_loop(a.timeout, lambda: matched() or time.sleep(0.02)):
+        raise SystemExit("cyclone never matched motion_node")
+    cases = [("cyc-zero", "walk", 0.0), ("cyc-neg", "walk", -1.0), ("cyc-long", "walk", 9.81),
+             ("cyc-nan", "walk", float("nan")), ("cyc-empty", "", 2.0), ("cyc-ok", "a person runs", 2.0)]
+    for gid, text, d in cases:
+        writer.write(Goal(goal_id=gid, text=text, duration_s=d, seed=7, num_candidates=0, guidance=0.0))
+    results = {}
+
+    def collect():
+        for s in reader.take(N=50):
+            results[s.goal_id] = result_summary(s)
+        if len(results) < len(cases):
+            time.sleep(0.01)
+        return len(results) >= len(cases)
+    deadline_loop(a.timeout, collect)
+    out({"results": results})
+
+
+def cmd_playback(a):
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+    rclpy, node = rclpy_node("ros_peer_playback")
+    states = []
+    pub = node.create_publisher(String, "/motion_goal", reliable())
+    sub = node.create_subscription(JointState, "/joint_states",
+                                   lambda m: states.append((time.monotonic(), list(m.name), list(m.position))), reliable())
+    wait_graph(rclpy, node, [pub], [sub], a.timeout)
+    pub.publish(String(data="a person walks forward"))
+
+    # Wait until the motion starts (positions change), then record one second of it.
+    def moving():
+        rclpy.spin_once(node, timeout_sec=0.05)
+        return len(states) > 2 and any(abs(v) > 1e-6 for v in states[-1][2])
+    if not deadline_loop(a.timeout, moving):
+        raise SystemExit(f"playback never moved ({len(states)} joint states)")
+    start = len(states) - 1
+    t_start = states[start][0]
+    deadline_loop(a.timeout, lambda: (rclpy.spin_once(node, timeout_sec=0.05), states[-1][0] - t_start >= 1.0)[1])
+    window = states[start:]
+    types = {n: t for n, t in node.get_topic_names_and_types()}
+    out({"count": len(window), "span_s": window[-1][0] - window[0][0], "names": window[-1][1],
+         "distinct_positions": len({tuple(round(v, 6) for v in s[2]) for s in window}),
+         "topic_types": types})
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__)
+    sp = ap.add_subparsers(dest="cmd", required=True)
+    p = sp.add_parser("trajectory")
+    p.add_argument("--text", default="a person walks forward")
+    p.add_argument("--timeout", type=float, default=60)
+    p = sp.add_parser("flood")
+    p.add_argument("--n", type=int, default=40)
+    p.add_argument("--timeout", type=float, default=60)
+    p = sp.add_parser("goal_ex")
+    p.add_argument("--timeout", type=float, default=60)
+    p = sp.add_parser("playback")
+    p.add_argument("--timeout", type=float, default=60)
+    a = ap.parse_args()
+    {"trajectory": cmd_trajectory, "flood": cmd_flood, "goal_ex": cmd_goal_ex, "playback": cmd_playback}[a.cmd](a)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,313 @@
+//! `motion_node` against real ROS 2 peers: rclpy (Kilted, Fast DDS) and Cyclone DDS, from
+//! `tests/py/ros_peer.py`. Run inside a loopback-only network namespace:
+//! `bash scripts/test.sh --test ros_node`. Each test uses its own ROS_DOMAIN_ID, so they can run
+//! in parallel. The peers wait for discovery and matching, never a fixed sleep. Tests needing the
+//! Python peers skip (with a message) when REINDIFFUSE_PYTHON is unset.
+use serde_json::Value;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+
+/// A small humanoid-ish URDF (the stand-in retargeter matches joints by name).
+const URDF: &str = r#"<robot name="test_humanoid">
+  <link name="base_link"/><link name="l_thigh"/><link name="l_shin"/><link name="r_thigh"/>
+  <link name="r_shin"/><link name="l_upper_arm"/><link name="r_upper_arm"/><link name="head"/>
+  <joint name="left_hip_pitch" type="revolute"><parent link="base_link"/><child link="l_thigh"/>
+    <axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="10" velocity="5"/></joint>
+  <joint name="left_knee" type="revolute"><parent link="l_thigh"/><child link="l_shin"/>
+    <axis xyz="0 1 0"/><limit lower="0" upper="2.5" effort="10" velocity="5"/></joint>
+  <joint name="right_hip_pitch" type="revolute"><parent link="base_link"/><child link="r_thigh"/>
+    <axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="10" velocity="5"/></joint>
+  <joint name="right_knee" type="revolute"><parent link="r_thigh"/><child link="r_shin"/>
+    <axis xyz="0 1 0"/><limit lower="0" upper="2.5" effort="10" velocity="5"/></joint>
+  <joint name="left_shoulder_pitch" type="continuous"><parent link="base_link"/><child link="l_upper_arm"/>
+    <axis xyz="0 1 0"/></joint>
+  <joint name="right_shoulder_pitch" type="continuous"><parent link="base_link"/><child link="r_upper_arm"/>
+    <axis xyz="0 1 0"/></joint>
+  <joint name="neck_fixed" type="fixed"><parent link="base_link"/><child link="head"/></joint>
+</robot>
+"#;
+const MOVABLE: [&str; 6] =
+    ["left_hip_pitch", "left_knee", "right_hip_pitch", "right_knee", "left_shoulder_pitch", "right_shoulder_pitch"];
+
+fn python() -> Option<String> {
+    match std::env::var("REINDIFFUSE_PYTHON") {
+        Ok(p) if !p.is_empty() => Some(p),
+        _ => {
+            eprintln!("skipped: REINDIFFUSE_PYTHON is unset (the rclpy/cyclonedds peers run in that venv)");
+            None
+        }
+    }
+}
+
+/// True when this process has no network interface but loopback (the test netns). DDS tests
+/// refuse to run elsewhere so discovery traffic never leaves the machine.
+fn in_loopback_netns() -> bool {
+    let Ok(dev) = std::fs::read_to_string("/proc/net/dev") else { return false };
+    let ifaces: Vec<&str> = dev.lines().skip(2).filter_map(|l| l.split(':').next()).map(str::trim).collect();
+    ifaces.iter().all(|i| *i == "lo")
+}
+
+fn guard() -> bool {
+    if !in_loopback_netns() {
+        eprintln!("skipped: not inside a loopback-only network namespace (run `bash scripts/test.sh --test ros_node`)");
+        return false;
+    }
+    true
+}
+
+struct NodeProc {
+    child: Child,
+    _dir: tempfile::TempDir,
+    stderr_path: PathBuf,
+}
+
+impl NodeProc {
+    fn start(domain: u32, extra: &[&str]) -> NodeProc {
+        let dir = tempfile::tempdir().unwrap();
+        let urdf = dir.path().join("humanoid.urdf");
+        std::fs::write(&urdf, URDF).unwrap();
+        let stderr_path = dir.path().join("node.err");
+        let mut args = vec![
+            "--ros-args".to_string(),
+            "--params-file".into(),
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("params/motion_node.yaml").display().to_string(),
+            "-p".into(),
+            format!("urdf_path:={}", urdf.display()),
+        ];
+        for e in extra {
+            args.push("-p".into());
+            args.push(e.to_string());
+        }
+        let child = Command::new(env!("CARGO_BIN_EXE_motion_node"))
+            .args(&args)
+            .env("ROS_DOMAIN_ID", domain.to_string())
+            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(&stderr_path).unwrap())
+            .spawn()
+            .expect("start motion_node");
+        NodeProc { child, _dir: dir, stderr_path }
+    }
+
+    /// SIGTERM, then the exit status and the node's log.
+    fn stop(mut self) -> (std::process::ExitStatus, String) {
+        let pid = self.child.id().to_string();
+        Command::new("kill").args(["-TERM", &pid]).status().unwrap();
+        let status = self.child.wait().unwrap();
+        let mut log = String::new();
+        std::fs::File::open(&self.stderr_path).unwrap().read_to_string(&mut log).unwrap();
+        (status, log)
+    }
+}
+
+impl Drop for NodeProc {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn peer(py: &str, domain: u32, args: &[&str]) -> Value {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/py/ros_peer.py");
+    let out = Command::new(py)
+        .arg(&script)
+        .args(args)
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .output()
+        .expect("run the python peer");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "peer {args:?} failed: {}\n{stdout}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_str(stdout.lines().last().unwrap_or("")).unwrap_or_else(|e| panic!("peer output {stdout}: {e}"))
+}
+
+fn times_ok(times: &[Value], points: usize) {
+    assert_eq!(times.len(), points);
+    for (i, t) in times.iter().enumerate() {
+        let t = t.as_f64().unwrap();
+        assert!((t - i as f64 / 20.0).abs() < 1e-6, "point {i} at {t} s, not {} (20 fps)", i as f64 / 20.0);
+    }
+}
+
+#[test]
+fn rclpy_goal_gives_a_checked_trajectory_and_the_graph_shows_the_node() {
+    let Some(py) = python() else { return };
+    if !guard() {
+        return;
+    }
+    let node = NodeProc::start(61, &[]);
+    let v = peer(&py, 61, &["trajectory", "--text", "a person walks forward", "--timeout", "60"]);
+    let names: Vec<&str> = v["joint_names"].as_array().unwrap().iter().map(|n| n.as_str().unwrap()).collect();
+    assert_eq!(names, MOVABLE, "trajectory joints are the URDF's movable joints, in order");
+    // Default duration 4 s at 20 fps.
+    let points = v["points"].as_u64().unwrap() as usize;
+    assert_eq!(points, 80);
+    times_ok(v["times"].as_array().unwrap(), points);
+    assert!(v["n_positions"].as_array().unwrap().iter().all(|n| n.as_u64() == Some(6)));
+    assert!(v["n_velocities"].as_array().unwrap().iter().all(|n| n.as_u64() == Some(6)));
+    assert_eq!(v["finite"], Value::Bool(true));
+    assert_eq!(v["frame_id"], "world");
+    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs_f64();
+    assert!((now - v["stamp_s"].as_f64().unwrap()).abs() < 120.0, "header stamp is wall-clock time");
+    assert_eq!(v["robot_description"].as_str().unwrap(), URDF, "latched /robot_description is the URDF");
+    let d = &v["diagnostics"];
+    assert_eq!(d["message"], "stand-in generator, no model loaded");
+    for k in ["device", "model", "queue_depth", "last_latency_s"] {
+        assert!(d["values"].get(k).is_some(), "diagnostics lack {k}: {d}");
+    }
+    assert!(v["nodes"].as_array().unwrap().iter().any(|n| n == "motion_node"));
+    let types = &v["topic_types"];
+    for (topic, ty) in [
+        ("/motion_goal", "std_msgs/msg/String"),
+        ("/motion_goal_ex", "reindiffuse_msgs/msg/MotionGoal"),
+        ("/motion_trajectory", "trajectory_msgs/msg/JointTrajectory"),
+        ("/motion_result", "reindiffuse_msgs/msg/MotionResult"),
+        ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
+        ("/robot_description", "std_msgs/msg/String"),
+    ] {
+        assert_eq!(types[topic][0], ty, "graph type of {topic}: {types}");
+    }
+    let (status, log) = node.stop();
+    assert!(status.success(), "motion_node exit {status}: {log}");
+    assert!(log.contains("SIGTERM") && log.contains("shut down: 1 goals, 1 ok"), "{log}");
+}
+
+#[test]
+fn cyclone_decodes_results_and_bad_goals_are_rejected() {
+    let Some(py) = python() else { return };
+    if !guard() {
+        return;
+    }
+    let node = NodeProc::start(62, &[]);
+    let v = peer(&py, 62, &["goal_ex", "--timeout", "60"]);
+    let r = &v["results"];
+    for (id, why) in [
+        ("cyc-zero", "duration_s = 0"),
+        ("cyc-neg", "duration_s = -1"),
+        ("cyc-long", "duration_s = 9.81"),
+        ("cyc-nan", "duration_s = NaN"),
+        ("cyc-empty", "text is empty"),
+    ] {
+        assert_eq!(r[id]["status"], 1, "{id} not REJECTED: {}", r[id]);
+        assert!(r[id]["status_message"].as_str().unwrap().contains(why), "{id}: {}", r[id]["status_message"]);
+        assert_eq!(r[id]["points"], 0);
+    }
+    let ok = &r["cyc-ok"];
+    assert_eq!(ok["status"], 0, "{ok}");
+    assert_eq!(ok["text"], "a person runs");
+    assert_eq!(ok["points"], 40, "2 s at 20 fps");
+    assert_eq!(ok["root_poses"], 40);
+    times_ok(ok["times"].as_array().unwrap(), 40);
+    assert_eq!(ok["finite"], Value::Bool(true));
+    assert_eq!(ok["generator"], "stand-in generator, no model loaded");
+    assert!(ok["physics"]["checker"].as_str().unwrap().contains("stand-in checker"));
+    assert_eq!(ok["physics"]["passed"], Value::Bool(true));
+    assert!(ok["timings"]["total_s"].as_f64().unwrap() >= ok["timings"]["queue_s"].as_f64().unwrap());
+    let (status, log) = node.stop();
+    assert!(status.success(), "{log}");
+}
+
+#[test]
+fn flood_gets_busy_answers_every_goal_one_result_and_the_node_keeps_serving() {
+    let Some(py) = python() else { return };
+    if !guard() {
+        return;
+    }
+    // 50 ms per candidate and a queue of 2: a burst of 40 must overflow.
+    let node = NodeProc::start(63, &["queue_size:=2", "stand_in.delay_s:=0.05"]);
+    let v = peer(&py, 63, &["flood", "--n", "40", "--timeout", "60"]);
+    let results = v["results"].as_array().unwrap();
+    let sent = v["sent"].as_u64().unwrap() as usize;
+    assert_eq!(results.len(), sent, "one result per goal");
+    let mut texts: Vec<&str> = results.iter().map(|r| r["text"].as_str().unwrap()).collect();
+    texts.sort();
+    texts.dedup();
+    assert_eq!(texts.len(), sent, "every goal answered once (texts are distinct)");
+    let count = |s: u64| results.iter().filter(|r| r["status"] == s).count();
+    assert_eq!(count(1), 5, "the five bad texts are REJECTED");
+    assert!(count(2) >= 20, "BUSY answers when the queue is full: {}", count(2));
+    assert!(count(0) >= 2, "queued goals are served: {}", count(0));
+    assert_eq!(count(0) + count(1) + count(2), sent, "no FAILED or GATE_FAILED");
+    for r in results.iter().filter(|r| r["status"] == 2) {
+        assert!(r["status_message"].as_str().unwrap().contains("queue full"));
+    }
+    let after = v["after"].as_array().unwrap();
+    assert_eq!(after.len(), 1);
+    assert_eq!(after[0]["status"], 0, "the node keeps serving after the flood: {}", after[0]);
+    let (status, log) = node.stop();
+    assert!(status.success(), "{log}");
+}
+
+#[test]
+fn playback_publishes_real_time_joint_states_and_tf() {
+    let Some(py) = python() else { return };
+    if !guard() {
+        return;
+    }
+    let node = NodeProc::start(64, &["playback:=true"]);
+    let v = peer(&py, 64, &["playback", "--timeout", "60"]);
+    let count = v["count"].as_u64().unwrap();
+    let span = v["span_s"].as_f64().unwrap();
+    let rate = (count - 1) as f64 / span;
+    assert!((12.0..=28.0).contains(&rate), "joint_states at {rate:.1} Hz, expected ~20 (real time)");
+    assert!(v["distinct_positions"].as_u64().unwrap() > 5, "the replay moves");
+    let names: Vec<&str> = v["names"].as_array().unwrap().iter().map(|n| n.as_str().unwrap()).collect();
+    assert_eq!(names, MOVABLE);
+    assert_eq!(v["topic_types"]["/tf"][0], "tf2_msgs/msg/TFMessage");
+    assert_eq!(v["topic_types"]["/joint_states"][0], "sensor_msgs/msg/JointState");
+    let (status, _) = node.stop();
+    assert!(status.success());
+}
+
+#[test]
+fn goal_cli_waits_for_the_result() {
+    if !guard() {
+        return;
+    }
+    let node = NodeProc::start(65, &[]);
+    let out = Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
+        .args(["goal", "a person walks forward", "--wait", "--json", "--duration-s", "3", "--goal-id", "cli-1"])
+        .env("ROS_DOMAIN_ID", "65")
+        .env("ROS_LOCALHOST_ONLY", "1")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "goal CLI failed: {}", String::from_utf8_lossy(&out.stderr));
+    let r: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r["goal_id"], "cli-1");
+    assert_eq!(r["status"], 0);
+    assert_eq!(r["trajectory"]["points"].as_array().unwrap().len(), 60);
+    // A rejected goal makes the CLI fail with the reason.
+    let bad = Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
+        .args(["goal", "walk", "--wait", "--duration-s", "20"])
+        .env("ROS_DOMAIN_ID", "65")
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("REJECTED"), "{}", String::from_utf8_lossy(&bad.stderr));
+    let (status, _) = node.stop();
+    assert!(status.success());
+}
+
+#[test]
+fn bad_start_up_stops_with_a_clear_message() {
+    // These fail before any DDS participant is created, so they need no network namespace.
+    let run = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_motion_node")).args(args).output().unwrap();
+        (out.status.code(), String::from_utf8_lossy(&out.stderr).to_string())
+    };
+    let (code, err) = run(&["--ros-args", "-p", "queue_sise:=3"]);
+    assert_eq!(code, Some(1));
+    assert!(err.contains("unknown parameter \"queue_sise\""), "{err}");
+    let (code, err) = run(&["--ros-args", "-p", "num_candidates:=0"]);
+    assert_eq!(code, Some(1));
+    assert!(err.contains("num_candidates") && err.contains("out of range"), "{err}");
+    let (code, err) = run(&["--ros-args", "-p", "urdf_path:=/nonexistent/humanoid.urdf"]);
+    assert_eq!(code, Some(1));
+    assert!(err.contains("cannot read the robot URDF /nonexistent/humanoid.urdf"), "{err}");
+    let (code, err) = run(&["--ros-args", "--params-file", "/nonexistent.yaml"]);
+    assert_eq!(code, Some(1));
+    assert!(err.contains("cannot read params file /nonexistent.yaml"), "{err}");
+    let (code, out) = run(&["--help"]);
+    assert_eq!(code, Some(0), "{out}");
+}
