@@ -67,11 +67,10 @@ fn qos() -> QosProfile {
 async fn send(args: Args) -> Result<()> {
     let domain = params::domain_from_env()?;
     let ctx = make_context(domain, params::localhost_only_from_env())?;
+    let node_name =
+        NodeName::new("/", &format!("reindiffuse_goal_{}", std::process::id())).map_err(|e| anyhow::anyhow!("{e:?}"))?;
     let mut node = ctx
-        .new_node(
-            NodeName::new("/", &format!("reindiffuse_goal_{}", std::process::id())).map_err(|e| anyhow::anyhow!("{e:?}"))?,
-            NodeOptions::new().enable_rosout(false).start_parameter_services(false),
-        )
+        .new_node(node_name.clone(), NodeOptions::new().enable_rosout(false).start_parameter_services(false))
         .context("cannot create the ROS 2 node")?;
     let spinner = node.spinner()?;
     tokio::task::spawn_local(async move {
@@ -83,10 +82,10 @@ async fn send(args: Args) -> Result<()> {
     });
     let q = qos();
     // Subscribe to results before sending, so a fast answer is not missed.
-    let t_result = topic::<MotionResult>(&node, &args.result_topic, &q)?;
+    let t_result = topic::<MotionResult>(&ctx, &node_name, &args.result_topic, &q)?;
     let results = node.create_subscription::<MotionResult>(&t_result, Some(q.clone()))?;
     // A raw RustDDS writer: it can wait for the node's acknowledgement before we exit.
-    let t_goal = topic::<MotionGoal>(&node, &args.goal_topic, &q)?;
+    let t_goal = topic::<MotionGoal>(&ctx, &node_name, &args.goal_topic, &q)?;
     let dds_pub = ctx.domain_participant().create_publisher(&(&q).into())?;
     let writer = dds_pub.create_datawriter_no_key_cdr::<MotionGoal>(&t_goal, None)?;
 

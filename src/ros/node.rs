@@ -12,7 +12,7 @@ use anyhow::{Context as _, Result};
 use futures::StreamExt;
 use ros2_client::{
     qos::{Durability, History, WhenFull},
-    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
+    Context, MessageTypeName, Name, NodeName, NodeOptions, Publisher, QosProfile,
 };
 use std::net::Ipv4Addr;
 use std::path::Path;
@@ -45,10 +45,24 @@ pub fn make_context(domain: u16, localhost_only: bool) -> Result<Context> {
     Context::from_domain_participant(dp).context("cannot create the ROS 2 context")
 }
 
-/// Creates a topic of message type `M` on `node`.
-pub fn topic<M: RosMsg>(node: &Node, name: &str, qos: &QosProfile) -> Result<rustdds::Topic> {
+/// Creates a topic of message type `M` for `node`. Its DDS QoS also caps the samples a writer
+/// keeps (ResourceLimits max_samples = the history depth): RustDDS 0.15 otherwise keeps up to 8192
+/// samples of a reliable writer that has no matched reader, which grows memory by every result.
+pub fn topic<M: RosMsg>(ctx: &Context, node_name: &NodeName, name: &str, qos: &QosProfile) -> Result<rustdds::Topic> {
     let n = Name::parse(name).map_err(|e| anyhow::anyhow!("bad topic name {name:?}: {e:?}"))?;
-    node.create_topic(&n, MessageTypeName::new(M::PACKAGE, M::NAME), qos)
+    let mut policies: rustdds::QosPolicies = qos.into();
+    if let History::KeepLast { depth } = qos.history {
+        let d = depth.max(1) as i32;
+        let limits = rustdds::policy::ResourceLimits { max_samples: d, max_instances: 1, max_samples_per_instance: d };
+        policies = policies.modify_by(&rustdds::QosPolicyBuilder::new().resource_limits(limits).build());
+    }
+    ctx.domain_participant()
+        .create_topic(
+            n.to_dds_name("rt", node_name, ""),
+            MessageTypeName::new(M::PACKAGE, M::NAME).dds_msg_type(),
+            &policies,
+            rustdds::TopicKind::NoKey,
+        )
         .with_context(|| format!("cannot create topic {name}"))
 }
 
@@ -118,11 +132,10 @@ async fn serve(params: NodeParams, robot: RobotModel, service: MotionService, st
     let domain = params.effective_domain_id()?;
     let localhost = params.effective_localhost_only();
     let ctx = make_context(domain, localhost)?;
+    let node_name =
+        NodeName::new(&params.namespace, &params.node_name).map_err(|e| anyhow::anyhow!("bad node name: {e:?}"))?;
     let mut node = ctx
-        .new_node(
-            NodeName::new(&params.namespace, &params.node_name).map_err(|e| anyhow::anyhow!("bad node name: {e:?}"))?,
-            NodeOptions::new().enable_rosout(true),
-        )
+        .new_node(node_name.clone(), NodeOptions::new().enable_rosout(true))
         .context("cannot create the ROS 2 node")?;
     let spinner = node.spinner().context("cannot create the node spinner")?;
     tokio::task::spawn_local(async move {
@@ -138,12 +151,12 @@ async fn serve(params: NodeParams, robot: RobotModel, service: MotionService, st
         .history(History::KeepLast { depth: 1 });
     let stream_qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
 
-    let t_goal = topic::<StringMsg>(&node, &params.topic_goal, &qos)?;
-    let t_goal_ex = topic::<MotionGoal>(&node, &params.topic_goal_ex, &qos)?;
-    let t_traj = topic::<JointTrajectory>(&node, &params.topic_trajectory, &qos)?;
-    let t_result = topic::<MotionResult>(&node, &params.topic_result, &qos)?;
-    let t_diag = topic::<DiagnosticArray>(&node, &params.topic_diagnostics, &stream_qos)?;
-    let t_desc = topic::<StringMsg>(&node, &params.topic_robot_description, &latched)?;
+    let t_goal = topic::<StringMsg>(&ctx, &node_name, &params.topic_goal, &qos)?;
+    let t_goal_ex = topic::<MotionGoal>(&ctx, &node_name, &params.topic_goal_ex, &qos)?;
+    let t_traj = topic::<JointTrajectory>(&ctx, &node_name, &params.topic_trajectory, &qos)?;
+    let t_result = topic::<MotionResult>(&ctx, &node_name, &params.topic_result, &qos)?;
+    let t_diag = topic::<DiagnosticArray>(&ctx, &node_name, &params.topic_diagnostics, &stream_qos)?;
+    let t_desc = topic::<StringMsg>(&ctx, &node_name, &params.topic_robot_description, &latched)?;
     let sub_goal = node.create_subscription::<StringMsg>(&t_goal, Some(qos.clone()))?;
     let sub_goal_ex = node.create_subscription::<MotionGoal>(&t_goal_ex, Some(qos.clone()))?;
     let pub_traj: Publisher<JointTrajectory> = node.create_publisher(&t_traj, Some(qos.clone()))?;
@@ -151,8 +164,8 @@ async fn serve(params: NodeParams, robot: RobotModel, service: MotionService, st
     let pub_diag: Publisher<DiagnosticArray> = node.create_publisher(&t_diag, Some(stream_qos.clone()))?;
     let pub_desc: Publisher<StringMsg> = node.create_publisher(&t_desc, Some(latched.clone()))?;
     let playback_pubs = if params.playback {
-        let t_js = topic::<JointState>(&node, &params.topic_joint_states, &stream_qos)?;
-        let t_tf = topic::<TfMessage>(&node, &params.topic_tf, &stream_qos)?;
+        let t_js = topic::<JointState>(&ctx, &node_name, &params.topic_joint_states, &stream_qos)?;
+        let t_tf = topic::<TfMessage>(&ctx, &node_name, &params.topic_tf, &stream_qos)?;
         Some((
             node.create_publisher::<JointState>(&t_js, Some(stream_qos.clone()))?,
             node.create_publisher::<TfMessage>(&t_tf, Some(stream_qos.clone()))?,
