@@ -44,7 +44,7 @@ impl Default for RenderOptions {
             frame_step: 2,
             azimuth_deg: 35.0,
             elevation_deg: 20.0,
-            distance_m: 4.2,
+            distance_m: 3.3,
             fov_deg: 40.0,
             strip_frames: 6,
         }
@@ -162,7 +162,7 @@ fn targets(joints: &ArrayView3<f32>, fps: f32) -> Vec<V> {
                 s += joint(joints, g, 0);
             }
             s /= (b - a) as f32;
-            V::new(s.x, 0.85, s.z)
+            V::new(s.x, 0.8, s.z)
         })
         .collect()
 }
@@ -243,7 +243,8 @@ fn draw(joints: &ArrayView3<f32>, skel: &Skeleton, t: usize, target: V, contacts
     // Feet by contact: green planted, orange in the air.
     for (k, &j) in skel.feet().iter().enumerate() {
         if let Some(q) = cam.project(joint(joints, t, j)) {
-            let c = if contacts[k] { [30, 170, 60] } else { [245, 150, 20] };
+            // A foot (ankle + toe) is planted when its toe joint (the metrics' foot) touches.
+            let c = if contacts[k | 1] { [30, 170, 60] } else { [245, 150, 20] };
             disc(&mut img, (q.0, q.1), 3.2 * scale, c);
         }
     }

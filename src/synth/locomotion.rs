@@ -340,7 +340,7 @@ pub fn locomote(
         let base = if flight {
             stand_y - 0.02 * e + e * ballistic(t)
         } else {
-            stand_y - 0.01 * e
+            stand_y + 0.01 - 0.01 * e
         };
         pose.pelvis.y = base;
         y_des.push(base);
@@ -360,22 +360,37 @@ pub fn locomote(
         steps += list.iter().filter(|s| s.on >= 0.0 && s.on < n as f64 * dt).count();
     }
 
-    // Pelvis height: lower it where a leg cannot reach, smoothly (sliding max then mean over a
-    // cycle), never above the reach limit.
+    // Pelvis height, never above the reach limit. Flight gaits keep their ballistic shape by
+    // lowering it by a cycle-smoothed offset; walking follows the limit with a short smoothing,
+    // which gives the natural dip at double support.
     let excess: Vec<f64> = (0..n).map(|i| (y_des[i] - y_max[i]).max(0.0)).collect();
-    let w = ((tc * fps) as usize / 2).max(2);
-    let slide_max: Vec<f64> = (0..n)
-        .map(|i| excess[i.saturating_sub(w)..(i + w + 1).min(n)].iter().cloned().fold(0.0, f64::max))
-        .collect();
-    let smooth: Vec<f64> = (0..n)
-        .map(|i| {
-            let s = &slide_max[i.saturating_sub(w)..(i + w + 1).min(n)];
-            s.iter().sum::<f64>() / s.len() as f64
-        })
-        .collect();
-    for i in 0..n {
-        poses[i].pelvis.y = (y_des[i] - smooth[i].max(excess[i])).min(y_max[i]);
-        // Sink slightly with knee bend when fast.
+    if flight {
+        let w = ((tc * fps) as usize / 2).max(2);
+        let slide_max: Vec<f64> = (0..n)
+            .map(|i| excess[i.saturating_sub(w)..(i + w + 1).min(n)].iter().cloned().fold(0.0, f64::max))
+            .collect();
+        let smooth: Vec<f64> = (0..n)
+            .map(|i| {
+                let s = &slide_max[i.saturating_sub(w)..(i + w + 1).min(n)];
+                s.iter().sum::<f64>() / s.len() as f64
+            })
+            .collect();
+        for i in 0..n {
+            poses[i].pelvis.y = (y_des[i] - smooth[i].max(excess[i])).min(y_max[i]);
+        }
+    } else {
+        let mut y: Vec<f64> = (0..n).map(|i| y_des[i].min(y_max[i])).collect();
+        for _ in 0..6 {
+            let prev = y.clone();
+            for i in 0..n {
+                let (a, b) = (i.saturating_sub(2), (i + 3).min(n));
+                let m = prev[a..b].iter().sum::<f64>() / (b - a) as f64;
+                y[i] = m.min(y_max[i]);
+            }
+        }
+        for i in 0..n {
+            poses[i].pelvis.y = y[i];
+        }
     }
 
     let (end_root, end_yaw) = path.at((n - 1) as f64 * dt);
