@@ -111,3 +111,17 @@ fn save_load_roundtrip_keeps_outputs() {
     let err = Mdm::load_with_config(&bad, dir.path().join("model.safetensors"), Device::Cpu).unwrap_err();
     assert!(format!("{err:#}").contains("model.safetensors"), "{err:#}");
 }
+
+#[test]
+fn positional_tables_are_buffers_not_parameters() {
+    let cfg = Config::small();
+    let m = Mdm::new(&cfg, Device::Cpu).unwrap();
+    let (d, f, ff, l) = (cfg.latent_dim, cfg.input_feats(), cfg.ff_size, cfg.num_layers);
+    // input + output + text + two time linears + layers (in_proj, out_proj, ff, 2 norms)
+    let expected = (f * d + d) + (d * f + f) + (cfg.text_dim * d + d) + 2 * (d * d + d)
+        + l * ((3 * d * d + 3 * d) + (d * d + d) + (d * ff + ff) + (ff * d + d) + 4 * d);
+    assert_eq!(m.num_parameters(), expected);
+    // but both tables are saved, as in the reference state dict
+    let names = m.vs.variables();
+    assert!(names.contains_key("sequence_pos_encoder.pe") && names.contains_key("embed_timestep.sequence_pos_encoder.pe"));
+}

@@ -99,12 +99,12 @@ fn clip_tower_layout_truncation_and_pooling() {
     assert!((&e2.get(0) - e2.get(1)).abs().max().double_value(&[]) == 0.0);
 
     // Causal mask + EOT pooling: whatever follows the EOT token cannot change the output.
-    let mut ids2 = ids.copy();
+    let ids2 = ids.copy();
     let _ = ids2.get(0).narrow(0, 6, 71).fill_(7);
     let (a, b) = tch::no_grad(|| (m.forward_tokens(&ids), m.forward_tokens(&ids2)));
     assert!((&a - &b).abs().max().double_value(&[]) < 1e-6);
     // ... but tokens before it do.
-    let mut ids3 = ids.copy();
+    let ids3 = ids.copy();
     let _ = ids3.get(0).narrow(0, 2, 1).fill_(9);
     let c = tch::no_grad(|| m.forward_tokens(&ids3));
     assert!((&a.get(0) - c.get(0)).abs().max().double_value(&[]) > 1e-5);

@@ -81,13 +81,15 @@ impl Config {
         }
     }
 
-    /// A CPU-trainable model on MiniLM text embeddings: latent 128, 4 layers, ff 256, 100 diffusion steps
-    /// (about 0.6 M parameters: 20k steps of batch 64 on the synthetic corpus fit in ~1 h on 2 cores).
+    /// A CPU-trainable model on MiniLM text embeddings: latent 64, 3 layers, ff 128, 4 heads,
+    /// 100 diffusion steps, padded frames masked out of attention (about 0.16 M parameters, ~6 GFLOP
+    /// per batch-64 step of ~80-frame motions: sized for 20k steps in about an hour on 2 idle cores;
+    /// measurements in docs/benchmarks-mdm.md).
     pub fn small() -> Self {
         Config {
-            latent_dim: 128,
-            ff_size: 256,
-            num_layers: 4,
+            latent_dim: 64,
+            ff_size: 128,
+            num_layers: 3,
             text_dim: 384,
             mask_frames: true,
             diffusion_steps: 100,

@@ -26,8 +26,8 @@ pub fn sinusoid_table(max_len: i64, d: i64, device: tch::Device) -> Tensor {
 impl PositionalEncoding {
     /// Registers `pe` under `vs` (e.g. `sequence_pos_encoder.pe`).
     pub fn new(vs: nn::Path, d: i64, max_len: i64, dropout: f64) -> Self {
-        let pe = vs.var_copy("pe", &sinusoid_table(max_len, d, vs.device()));
-        let pe = pe.set_requires_grad(false);
+        // A buffer, not a parameter: saved and loaded, never trained.
+        let pe = vs.add("pe", sinusoid_table(max_len, d, vs.device()), false);
         PositionalEncoding { pe, dropout }
     }
 
