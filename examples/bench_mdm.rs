@@ -39,8 +39,8 @@ fn main() -> anyhow::Result<()> {
     let frames = 196i64;
     println!("config {name}: {} parameters, device {device:?}, threads {}", m.num_parameters(), tch::get_num_threads());
 
-    // Training step: batch 64, 196 frames.
-    let b = 64i64;
+    // Training step: batch 64 (BENCH_TRAIN_BATCH), 196 frames.
+    let b: i64 = std::env::var("BENCH_TRAIN_BATCH").ok().and_then(|s| s.parse().ok()).unwrap_or(64);
     let d = GaussianDiffusion::cosine(cfg.diffusion_steps);
     let mut rng = NoiseRng::new(0);
     let x0 = Tensor::randn([b, frames, f], (Kind::Float, device));
@@ -65,11 +65,18 @@ fn main() -> anyhow::Result<()> {
         step();
     }
     let train_ms = t0.elapsed().as_secs_f64() * 1e3 / reps as f64;
-    println!("train step (B=64, T=196, fwd+bwd+AdamW): {train_ms:.1} ms");
+    println!("train step (B={b}, T=196, fwd+bwd+AdamW): {train_ms:.1} ms");
 
     // 50-step CFG sampling (cond + uncond in one batch), 196 frames.
     let sd = GaussianDiffusion::cosine_respaced(cfg.diffusion_steps, 50.min(cfg.diffusion_steps))?;
-    for bs in [1i64, 32] {
+    let sizes: &[i64] = if std::env::var_os("BENCH_SKIP_SAMPLE").is_some() {
+        &[]
+    } else if std::env::var_os("BENCH_SKIP_B32").is_some() {
+        &[1]
+    } else {
+        &[1, 32]
+    };
+    for &bs in sizes {
         let text = Tensor::randn([bs, cfg.text_dim], (Kind::Float, device));
         let mask = lengths_to_mask(&vec![frames; bs as usize], frames, device);
         let run = || {
@@ -81,7 +88,7 @@ fn main() -> anyhow::Result<()> {
             x
         };
         let _ = run();
-        let n = if bs == 1 { reps.max(3) } else { reps.min(3).max(1) };
+        let n = reps.max(1);
         let t0 = Instant::now();
         for _ in 0..n {
             let _ = run();

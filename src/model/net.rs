@@ -83,6 +83,8 @@ impl MdmNet {
         let seq = Tensor::cat(&[emb.unsqueeze(1), xs], 1);
         let seq = self.sequence_pos_encoder.forward_bsd(&seq, train);
         let keep = match (self.cfg.mask_frames, frame_mask) {
+            // No padding at all: the unmasked attention is identical and takes the fused kernel.
+            (true, Some(m)) if m.to_kind(Kind::Bool).all().int64_value(&[]) == 1 => None,
             (true, Some(m)) => {
                 let first = Tensor::ones([b, 1], (Kind::Bool, m.device()));
                 Some(Tensor::cat(&[first, m.to_kind(Kind::Bool)], 1))
