@@ -2,7 +2,9 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+pub mod evaluate;
 pub mod fid;
+pub mod train_evaluator;
 
 /// ReinDiffuse: physically plausible text-to-motion for robots.
 #[derive(Parser, Debug)]
@@ -16,6 +18,10 @@ pub struct Cli {
 pub enum Command {
     /// FID between two [N, D] embedding sets (.npy).
     Fid(fid::Args),
+    /// The paper's Table 1: FID, R-precision, physical metrics of Real and each model.
+    Evaluate(evaluate::Args),
+    /// Train the T2M text-motion evaluator on a HumanML3D-layout dataset.
+    TrainEvaluator(train_evaluator::Args),
 }
 
 /// Runs `reindiffuse`; errors are printed as one clear message and exit code 1.
@@ -23,6 +29,8 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     report(match cli.command {
         Command::Fid(a) => fid::run(a),
+        Command::Evaluate(a) => evaluate::run(a),
+        Command::TrainEvaluator(a) => train_evaluator::run(a),
     })
 }
 

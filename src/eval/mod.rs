@@ -1,6 +1,9 @@
 //! Evaluation: the paper's metrics.
 //! - [`physical`]: skate ratio, float, penetrate, clip (Table 1).
 //! - [`stats`]: FID, R-precision, matching score, diversity, multimodality, confidence intervals.
-pub mod physical;
-pub mod stats;
+pub mod data;
 pub mod evaluator;
+pub mod physical;
+pub mod protocol;
+pub mod stats;
+pub mod train;

@@ -68,7 +68,9 @@ pub fn physical_metrics(joints: ArrayView3<f32>, skel: &Skeleton) -> PhysicalMet
     let mut skating = vec![false; t.saturating_sub(1)];
     for &f in &feet {
         let speed: Vec<f64> = (1..t)
-            .map(|i| (p(i, f, 0) - p(i - 1, f, 0)).hypot(p(i, f, 2) - p(i - 1, f, 2)) * skel.fps as f64)
+            .map(|i| {
+                (p(i, f, 0) - p(i - 1, f, 0)).hypot(p(i, f, 2) - p(i - 1, f, 2)) * skel.fps as f64
+            })
             .collect();
         let avg = uniform_filter1d_constant(&speed, SKATE_WINDOW_FRAMES);
         for (i, s) in skating.iter_mut().enumerate() {
@@ -84,18 +86,29 @@ pub fn physical_metrics(joints: ArrayView3<f32>, skel: &Skeleton) -> PhysicalMet
 
     let (mut float_m, mut penetrate_m, mut clip_m) = (0.0, 0.0, 0.0);
     for frame in joints.outer_iter() {
-        let h = frame.column(1).iter().fold(f64::INFINITY, |m, &y| m.min(y as f64));
+        let h = frame
+            .column(1)
+            .iter()
+            .fold(f64::INFINITY, |m, &y| m.min(y as f64));
         if h > FLOAT_HEIGHT_M {
             float_m += h;
         } else if h < 0.0 {
             penetrate_m -= h;
         }
-        let d = (0..3).map(|c| (frame[[feet[0], c]] as f64 - frame[[feet[1], c]] as f64).powi(2)).sum::<f64>().sqrt();
+        let d = (0..3)
+            .map(|c| (frame[[feet[0], c]] as f64 - frame[[feet[1], c]] as f64).powi(2))
+            .sum::<f64>()
+            .sqrt();
         if d < CLIP_DISTANCE_M {
             clip_m += d;
         }
     }
-    PhysicalMetrics { skate_ratio, float_m, penetrate_m, clip_m }
+    PhysicalMetrics {
+        skate_ratio,
+        float_m,
+        penetrate_m,
+        clip_m,
+    }
 }
 
 /// `scipy.ndimage.uniform_filter1d(x, size, mode="constant", cval=0, origin=0)`: the mean over a
@@ -156,11 +169,15 @@ mod tests {
         let want_clip = 9.0 * 0.03 + (0.03f64.powi(2) + 0.03f64.powi(2)).sqrt();
         assert!((m.clip_m - want_clip).abs() < 1e-6, "{m:?}");
         // Lift everything by 1 m: it now floats in every frame and nothing touches the ground.
-        j.slice_mut(ndarray::s![.., .., 1]).mapv_inplace(|y| y + 1.0);
+        j.slice_mut(ndarray::s![.., .., 1])
+            .mapv_inplace(|y| y + 1.0);
         let m = physical_metrics(j.view(), &T2M);
         assert_eq!(m.skate_ratio, 0.0);
         assert!((m.float_m - (9.0 * 1.01 + 0.98)).abs() < 1e-5, "{m:?}");
-        assert_eq!(physical_metrics(j.slice(ndarray::s![..1, .., ..]), &T2M).skate_ratio, 0.0);
+        assert_eq!(
+            physical_metrics(j.slice(ndarray::s![..1, .., ..]), &T2M).skate_ratio,
+            0.0
+        );
     }
 
     #[test]
@@ -176,7 +193,10 @@ mod tests {
         let mut all = Vec::new();
         for m in motions {
             let file = m["file"].as_str().unwrap();
-            let joints = read_npy(root.join(file)).unwrap().into_dimensionality::<Ix3>().unwrap();
+            let joints = read_npy(root.join(file))
+                .unwrap()
+                .into_dimensionality::<Ix3>()
+                .unwrap();
             assert_eq!(joints.shape()[0] as u64, m["frames"].as_u64().unwrap());
             let got = physical_metrics(joints.view(), &T2M);
             for (name, v) in [
@@ -186,12 +206,19 @@ mod tests {
                 ("clip_m", got.clip_m),
             ] {
                 let want = m[name].as_f64().unwrap();
-                assert!((v - want).abs() < 1e-4, "{file} {name}: got {v}, reference {want}");
+                assert!(
+                    (v - want).abs() < 1e-4,
+                    "{file} {name}: got {v}, reference {want}"
+                );
             }
             all.push(got);
         }
         let mean = PhysicalMetrics::mean(&all);
-        let want: f64 = motions.iter().map(|m| m["float_m"].as_f64().unwrap()).sum::<f64>() / motions.len() as f64;
+        let want: f64 = motions
+            .iter()
+            .map(|m| m["float_m"].as_f64().unwrap())
+            .sum::<f64>()
+            / motions.len() as f64;
         assert!((mean.float_m - want).abs() < 1e-4);
     }
 }

@@ -4,7 +4,9 @@
 //! - [`WordVectors::MiniLm`] (our default): rows of the frozen all-MiniLM-L6-v2 token embedding
 //!   table (`embeddings.word_embeddings.weight`, 384-d); a word is split into word pieces by the
 //!   MiniLM tokenizer and its vector is the mean of its pieces' rows. `sos`/`eos`/`unk` map to
-//!   `[CLS]`/`[SEP]`/`[UNK]`.
+//!   `[CLS]`/`[SEP]`/`[UNK]`. The table is scaled by one global factor so that its mean row norm
+//!   is [`MINILM_ROW_NORM`] (about a GloVe-300 vector's; MiniLM's rows have norm ~1, which left the
+//!   words too faint beside the POS one-hots for the text encoder to learn quickly).
 //! - [`WordVectors::Glove`]: the official GloVe vocabulary (`our_vab_data.npy` `[V, 300]` plus the
 //!   word -> row map `our_vab_idx.pkl`, converted to `our_vab_idx.json` by
 //!   `tools/convert_t2m_evaluator.py --glove`).
@@ -69,6 +71,9 @@ const DESC_LIST: &[&str] = &[
     "angrily",
     "sadly",
 ];
+
+/// Mean row norm the MiniLM token table is scaled to.
+pub const MINILM_ROW_NORM: f32 = 6.0;
 
 /// Index of a POS tag in [`POS_ENUMERATOR`]; unknown tags are `OTHER`.
 pub fn pos_index(pos: &str) -> usize {
@@ -207,7 +212,16 @@ impl WordVectors {
             st.display()
         );
         let t = t.to_kind(tch::Kind::Float).contiguous();
-        let table = Vec::<f32>::try_from(t.view([-1]))?;
+        let mut table = Vec::<f32>::try_from(t.view([-1]))?;
+        let dim = size[1] as usize;
+        let mean_norm = table
+            .chunks(dim)
+            .map(|r| r.iter().map(|x| x * x).sum::<f32>().sqrt())
+            .sum::<f32>()
+            / size[0] as f32;
+        ensure!(mean_norm > 0.0, "{}: {name} is all zeros", st.display());
+        let scale = MINILM_ROW_NORM / mean_norm;
+        table.iter_mut().for_each(|x| *x *= scale);
         let id = |s: &str| {
             tokenizer
                 .token_to_id(s)
@@ -219,7 +233,7 @@ impl WordVectors {
             unk: id("[UNK]")?,
             tokenizer: Box::new(tokenizer),
             table,
-            dim: size[1] as usize,
+            dim,
         })
     }
 
