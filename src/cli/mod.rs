@@ -2,17 +2,19 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
-pub mod fid;
 pub mod bench_motion;
+pub mod evaluate;
 pub mod features;
+pub mod fid;
+pub mod generate;
+pub mod goal;
 pub mod joints;
 pub mod metrics;
-pub mod generate;
 pub mod plot;
 pub mod pretrain;
 pub mod render;
 pub mod synth;
-pub mod goal;
+pub mod train_evaluator;
 
 /// ReinDiffuse: physically plausible text-to-motion for robots.
 #[derive(Parser, Debug)]
@@ -44,6 +46,10 @@ pub enum Command {
     Render(render::Args),
     /// Publish a text goal to a running motion_node and (with --wait) print its result.
     Goal(goal::Args),
+    /// The paper's Table 1: FID, R-precision, physical metrics of Real and each model.
+    Evaluate(evaluate::Args),
+    /// Train the T2M text-motion evaluator on a HumanML3D-layout dataset.
+    TrainEvaluator(train_evaluator::Args),
 }
 
 /// Runs `reindiffuse`; errors are printed as one clear message and exit code 1.
@@ -60,6 +66,8 @@ pub fn main() -> ExitCode {
         Command::Synth(a) => synth::run(a),
         Command::Render(a) => render::run(a),
         Command::Goal(a) => goal::run(a),
+        Command::Evaluate(a) => evaluate::run(a),
+        Command::TrainEvaluator(a) => train_evaluator::run(a),
     })
 }
 
