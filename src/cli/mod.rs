@@ -6,6 +6,7 @@ pub mod bench_motion;
 pub mod evaluate;
 pub mod features;
 pub mod fid;
+pub mod finetune;
 pub mod generate;
 pub mod goal;
 pub mod joints;
@@ -73,8 +74,7 @@ pub fn main() -> ExitCode {
 
 /// Runs the `finetune` binary.
 pub fn finetune_main() -> ExitCode {
-    eprintln!("finetune: not built yet");
-    ExitCode::from(2)
+    finetune::main()
 }
 
 /// Runs the `motion_node` binary.

@@ -171,34 +171,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 /// Writes the whole checkpoint into `OUT.tmp`, then swaps it into place.
 fn save_checkpoint(out: &Path, tr: &Trainer, log: &[LogRow], state: &TrainState) -> anyhow::Result<()> {
-    let name = out.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "ckpt".into());
-    let tmp = out.with_file_name(format!("{name}.tmp"));
-    let old = out.with_file_name(format!("{name}.old"));
-    if tmp.exists() {
-        std::fs::remove_dir_all(&tmp).with_context(|| format!("removing stale {}", tmp.display()))?;
-    }
-    std::fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-    tr.model.save(&tmp)?;
-    save_normalizer(&tr.normalizer, &tmp)?;
-    tr.opt.save(&tmp.join("optimizer.safetensors"))?;
-    std::fs::write(tmp.join("train_state.json"), serde_json::to_string_pretty(state)?)?;
-    let mut csv = String::from(LOG_HEADER);
-    csv.push('\n');
-    for r in log {
-        csv.push_str(&format!("{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.3}\n", r.step, r.loss, r.simple, r.xyz, r.vel, r.fc, r.secs));
-    }
-    std::fs::write(tmp.join("log.csv"), csv)?;
-    let losses: Vec<(f64, f64)> = log.iter().map(|r| (r.step as f64, r.loss)).collect();
-    crate::cli::plot::loss_curve_png(&losses, &tmp.join("loss.png"))?;
-    if out.exists() {
-        if old.exists() {
-            std::fs::remove_dir_all(&old)?;
+    crate::motion::io::write_dir_atomic(out, |tmp| {
+        tr.model.save(tmp)?;
+        save_normalizer(&tr.normalizer, tmp)?;
+        tr.opt.save(&tmp.join("optimizer.safetensors"))?;
+        std::fs::write(tmp.join("train_state.json"), serde_json::to_string_pretty(state)?)?;
+        let mut csv = String::from(LOG_HEADER);
+        csv.push('\n');
+        for r in log {
+            csv.push_str(&format!("{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.3}\n", r.step, r.loss, r.simple, r.xyz, r.vel, r.fc, r.secs));
         }
-        std::fs::rename(out, &old).with_context(|| format!("moving {} aside", out.display()))?;
-    }
-    std::fs::rename(&tmp, out).with_context(|| format!("renaming {} to {}", tmp.display(), out.display()))?;
-    if old.exists() {
-        std::fs::remove_dir_all(&old)?;
-    }
-    Ok(())
+        std::fs::write(tmp.join("log.csv"), csv)?;
+        let losses: Vec<(f64, f64)> = log.iter().map(|r| (r.step as f64, r.loss)).collect();
+        crate::cli::plot::loss_curve_png(&losses, &tmp.join("loss.png"))?;
+        Ok(())
+    })
 }

@@ -85,6 +85,42 @@ pub fn write_atomic_with(path: &Path, write: impl FnOnce(&mut BufWriter<&std::fs
     Ok(())
 }
 
+/// Builds a whole folder atomically: `fill` writes into `DIR.tmp`, which then replaces `dir`
+/// (the previous `dir` is moved to `DIR.old` for the instant of the swap). A failure or crash in
+/// `fill` leaves the previous folder untouched: the last good checkpoint survives.
+pub fn write_dir_atomic(dir: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let name = dir.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    let tmp = dir.with_file_name(format!("{name}.tmp"));
+    let old = dir.with_file_name(format!("{name}.old"));
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp).with_context(|| format!("removing stale {}", tmp.display()))?;
+    }
+    std::fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+    fill(&tmp)?;
+    if dir.exists() {
+        if old.exists() {
+            std::fs::remove_dir_all(&old).with_context(|| format!("removing {}", old.display()))?;
+        }
+        std::fs::rename(dir, &old).with_context(|| format!("moving {} aside", dir.display()))?;
+    }
+    std::fs::rename(&tmp, dir).with_context(|| format!("renaming {} to {}", tmp.display(), dir.display()))?;
+    if old.exists() {
+        std::fs::remove_dir_all(&old).with_context(|| format!("removing {}", old.display()))?;
+    }
+    Ok(())
+}
+
+/// The folder a crash during [`write_dir_atomic`]'s swap left behind: `dir` itself, or `DIR.old`
+/// when the crash fell between its two renames.
+pub fn recover_dir(dir: &Path) -> Option<PathBuf> {
+    if dir.is_dir() {
+        return Some(dir.to_path_buf());
+    }
+    let name = dir.file_name()?.to_string_lossy().into_owned();
+    let old = dir.with_file_name(format!("{name}.old"));
+    old.is_dir().then_some(old)
+}
+
 /// What a motion file holds, told apart by its shape.
 #[derive(Debug, Clone)]
 pub enum MotionData {

@@ -64,7 +64,8 @@ mod tests {
     #[test]
     fn samples_have_the_policy_spread() {
         let p = GaussianPolicy::new(0.2);
-        let mean = Tensor::ones([64, 50, 263], (Kind::Float, tch::Device::Cpu)).set_requires_grad(true);
+        let mean =
+            Tensor::ones([64, 50, 263], (Kind::Float, tch::Device::Cpu)).set_requires_grad(true);
         let v = crate::diffusion::NoiseRng::new(7).randn(&[64, 50, 263], tch::Device::Cpu);
         let a = p.sample(&mean, &v);
         let std = (&a - mean.detach()).std(true).double_value(&[]);

@@ -12,16 +12,20 @@ use super::ppo::{normalise_rewards, ppo_clip_loss, PpoStats};
 use super::rewards::frame_rewards;
 use crate::diffusion::{masked_l2, GaussianDiffusion, NoiseRng};
 use crate::eval::physical::{physical_metrics, PhysicalMetrics};
-use crate::model::{checkpoint::Checkpoint, AdamW, Mdm};
-use crate::motion::{batch::sample_batch, dataset::Dataset, padding::MAX_FRAMES, recover::recover_from_ric};
+use crate::model::checkpoint::{save_normalizer, Checkpoint};
+use crate::model::{AdamW, Mdm};
+use crate::motion::io::write_atomic;
+use crate::motion::{
+    batch::sample_batch, dataset::Dataset, padding::MAX_FRAMES, recover::recover_from_ric,
+};
 use crate::text::TextEncoder;
 use anyhow::{ensure, Context};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 use tch::{Kind, Tensor};
 
 /// What one outer step measured (means over valid frames; losses of the last inner epoch).
-#[derive(Debug, Clone, Copy, Default, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct StepStats {
     pub step: u64,
     pub reward_sliding: f64,
@@ -35,6 +39,85 @@ pub struct StepStats {
     #[serde(flatten)]
     pub ppo: PpoStats,
 }
+
+impl StepStats {
+    /// Column names of `log.csv`, in [`StepStats::values`] order.
+    pub const COLUMNS: [&'static str; 14] = [
+        "step",
+        "reward_sliding",
+        "reward_floating",
+        "reward_penetration",
+        "reward_clipping",
+        "reward_total",
+        "loss",
+        "l_ppo",
+        "l_simple",
+        "clip_fraction",
+        "approx_kl",
+        "ratio_mean",
+        "ratio_min",
+        "ratio_max",
+    ];
+
+    /// The row of `log.csv`.
+    pub fn values(&self) -> [f64; 14] {
+        let p = &self.ppo;
+        [
+            self.step as f64,
+            self.reward_sliding,
+            self.reward_floating,
+            self.reward_penetration,
+            self.reward_clipping,
+            self.reward_total,
+            self.loss,
+            self.l_ppo,
+            self.l_simple,
+            p.clip_fraction,
+            p.approx_kl,
+            p.ratio_mean,
+            p.ratio_min,
+            p.ratio_max,
+        ]
+    }
+
+    /// Inverse of [`StepStats::values`].
+    pub fn from_values(v: &[f64; 14]) -> Self {
+        let ppo = PpoStats {
+            clip_fraction: v[9],
+            approx_kl: v[10],
+            ratio_mean: v[11],
+            ratio_min: v[12],
+            ratio_max: v[13],
+        };
+        StepStats {
+            step: v[0] as u64,
+            reward_sliding: v[1],
+            reward_floating: v[2],
+            reward_penetration: v[3],
+            reward_clipping: v[4],
+            reward_total: v[5],
+            loss: v[6],
+            l_ppo: v[7],
+            l_simple: v[8],
+            ppo,
+        }
+    }
+}
+
+/// `finetune_state.json`: where a run stands, so `--resume` continues exactly.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct FinetuneState {
+    pub step: u64,
+    /// The pretrained checkpoint the behaviour policy comes from.
+    pub pretrained: String,
+    pub config: FinetuneConfig,
+}
+
+/// File names inside a fine-tuning checkpoint (besides the model's own files).
+pub const STATE_FILE: &str = "finetune_state.json";
+pub const OPTIMIZER_FILE: &str = "optimizer.safetensors";
+/// The behaviour policy's weights, saved when it is refreshed (not `frozen`).
+pub const BEHAVIOUR_FILE: &str = "behaviour.safetensors";
 
 /// The fine-tuning state: RL policy (with its data statistics and text encoder), behaviour
 /// policy, optimizer and schedule.
@@ -55,16 +138,99 @@ impl ReinDiffuse {
     /// Starts from the pretrained checkpoint `dir`: the RL policy and the frozen behaviour policy
     /// both load its weights.
     pub fn new(dir: &Path, cfg: FinetuneConfig, device: tch::Device) -> anyhow::Result<Self> {
-        cfg.validate()?;
         let rl = Checkpoint::load(dir, device)?;
-        let mut behaviour = Mdm::load(dir, device).with_context(|| format!("loading the behaviour policy from {}", dir.display()))?;
+        let behaviour = Mdm::load(dir, device)
+            .with_context(|| format!("loading the behaviour policy from {}", dir.display()))?;
+        Self::from_parts(rl, behaviour, cfg)
+    }
+
+    /// Continues the run saved in `out` (RL weights, optimizer moments, step, and the behaviour
+    /// policy: `pretrained` when frozen, the saved refresh otherwise).
+    pub fn resume(
+        out: &Path,
+        pretrained: &Path,
+        cfg: FinetuneConfig,
+        device: tch::Device,
+    ) -> anyhow::Result<Self> {
+        let state_path = out.join(STATE_FILE);
+        let state: FinetuneState = serde_json::from_str(
+            &std::fs::read_to_string(&state_path)
+                .with_context(|| format!("--resume: reading {}", state_path.display()))?,
+        )
+        .with_context(|| format!("parsing {}", state_path.display()))?;
+        let rl = Checkpoint::load(out, device)?;
+        let mut behaviour = Mdm::load(pretrained, device)?;
+        let saved = out.join(BEHAVIOUR_FILE);
+        if cfg.behaviour != Behaviour::Frozen && saved.exists() {
+            behaviour
+                .vs
+                .load(&saved)
+                .with_context(|| format!("loading {}", saved.display()))?;
+        }
+        let mut me = Self::from_parts(rl, behaviour, cfg)?;
+        me.opt.load(&out.join(OPTIMIZER_FILE))?;
+        me.step = state.step;
+        Ok(me)
+    }
+
+    fn from_parts(rl: Checkpoint, mut behaviour: Mdm, cfg: FinetuneConfig) -> anyhow::Result<Self> {
+        cfg.validate()?;
+        ensure!(
+            behaviour.config() == rl.model.config(),
+            "the behaviour and RL policies have different architectures"
+        );
         behaviour.vs.freeze();
         let mut opt = AdamW::new(&rl.model.vs, cfg.lr, cfg.weight_decay);
         opt.betas = cfg.betas;
         opt.eps = cfg.eps;
         let diffusion = GaussianDiffusion::cosine(rl.model.config().diffusion_steps);
         let policy = GaussianPolicy::new(cfg.sigma);
-        Ok(ReinDiffuse { rl, behaviour, opt, diffusion, policy, cfg, step: 0 })
+        Ok(ReinDiffuse {
+            rl,
+            behaviour,
+            opt,
+            diffusion,
+            policy,
+            cfg,
+            step: 0,
+        })
+    }
+
+    /// Writes a complete checkpoint into `dir` (a fresh folder: use it inside
+    /// [`crate::motion::io::write_dir_atomic`]). Refuses to save non-finite weights.
+    pub fn save(&self, dir: &Path, pretrained: &Path) -> anyhow::Result<()> {
+        ensure!(
+            self.weights_finite(),
+            "refusing to save non-finite weights at step {}",
+            self.step
+        );
+        self.rl.model.save(dir)?;
+        save_normalizer(&self.rl.normalizer, dir)?;
+        self.opt.save(&dir.join(OPTIMIZER_FILE))?;
+        if self.cfg.behaviour != Behaviour::Frozen {
+            self.behaviour.vs.save(dir.join(BEHAVIOUR_FILE))?;
+        }
+        let state = FinetuneState {
+            step: self.step,
+            pretrained: pretrained.display().to_string(),
+            config: self.cfg.clone(),
+        };
+        write_atomic(
+            dir.join(STATE_FILE),
+            serde_json::to_string_pretty(&state)?.as_bytes(),
+        )
+    }
+
+    /// Whether every RL weight is finite.
+    pub fn weights_finite(&self) -> bool {
+        tch::no_grad(|| {
+            self.rl
+                .model
+                .vs
+                .trainable_variables()
+                .iter()
+                .all(|p| p.isfinite().all().int64_value(&[]) != 0)
+        })
     }
 
     /// The random stream of outer step `step`: batches, timesteps and action noise depend only on
@@ -79,7 +245,14 @@ impl ReinDiffuse {
         let device = self.rl.model.device();
         let mut rng = self.rng_for_step(self.step);
         let cfg = self.cfg.clone();
-        let batch = sample_batch(data, &self.rl.normalizer, cfg.batch_size, MAX_FRAMES, || rng.uniform(), device)?;
+        let batch = sample_batch(
+            data,
+            &self.rl.normalizer,
+            cfg.batch_size,
+            MAX_FRAMES,
+            || rng.uniform(),
+            device,
+        )?;
         let (x0, mask) = (&batch.x0, &batch.mask);
         let b = x0.size()[0];
         let texts: Vec<&str> = batch.texts.iter().map(String::as_str).collect();
@@ -91,14 +264,23 @@ impl ReinDiffuse {
         let noise = rng.randn(&x0.size(), device);
         let x_t = self.diffusion.q_sample(x0, &t, &noise);
         let tm = self.diffusion.model_timesteps(&t);
-        // Conditioning dropped as in MDM training (same draw for both policies).
-        let keep = self.rl.model.net.random_cond_keep(b, device);
+        // Conditioning dropped as in MDM training (same draw for both policies), drawn from the
+        // step's stream rather than libtorch's global generator so that resuming is exact.
+        let p_drop = self.rl.model.config().cond_mask_prob;
+        let keep: Vec<f32> = (0..b)
+            .map(|_| if rng.uniform() < p_drop { 0.0 } else { 1.0 })
+            .collect();
+        let keep = Tensor::from_slice(&keep).to_device(device);
         let maskf = mask.to_kind(Kind::Float);
 
         // Behaviour policy: mean, actions, their log-likelihoods (Eq. 3). `Single` samples from
         // the RL policy itself (the ablation without importance sampling).
         let (actions, logp_b) = tch::no_grad(|| {
-            let sampler = if cfg.behaviour == Behaviour::Single { &self.rl.model } else { &self.behaviour };
+            let sampler = if cfg.behaviour == Behaviour::Single {
+                &self.rl.model
+            } else {
+                &self.behaviour
+            };
             let mu = sampler.forward_btf(&x_t, &tm, &emb, Some(&keep), Some(mask), false);
             let v = rng.randn(&mu.size(), device);
             let a = self.policy.sample(&mu, &v);
@@ -115,28 +297,62 @@ impl ReinDiffuse {
             let contacts = feats.narrow(-1, fc - 4, 4);
             let parts = frame_rewards(&joints, Some(&contacts), &maskf, skel, &cfg.rewards);
             let means = parts.means(&maskf);
-            let r = if cfg.normalise_rewards { normalise_rewards(&parts.total, &maskf) } else { parts.total };
+            let r = if cfg.normalise_rewards {
+                normalise_rewards(&parts.total, &maskf)
+            } else {
+                parts.total
+            };
             (r, means)
         });
 
-        let epochs = if cfg.behaviour == Behaviour::Single { 1 } else { cfg.inner_epochs };
-        let mut stats = StepStats { step: self.step + 1, ..Default::default() };
-        [stats.reward_sliding, stats.reward_floating, stats.reward_penetration, stats.reward_clipping, stats.reward_total] = means;
+        let epochs = if cfg.behaviour == Behaviour::Single {
+            1
+        } else {
+            cfg.inner_epochs
+        };
+        let mut stats = StepStats {
+            step: self.step + 1,
+            ..Default::default()
+        };
+        [
+            stats.reward_sliding,
+            stats.reward_floating,
+            stats.reward_penetration,
+            stats.reward_clipping,
+            stats.reward_total,
+        ] = means;
         for _ in 0..epochs {
-            let mu = self.rl.model.forward_btf(&x_t, &tm, &emb, Some(&keep), Some(mask), false);
+            let mu = self
+                .rl
+                .model
+                .forward_btf(&x_t, &tm, &emb, Some(&keep), Some(mask), false);
             let logp = self.policy.frame_log_prob(&actions, &mu, &maskf);
             let (l_rl, ppo) = if cfg.behaviour == Behaviour::Single {
                 // Plain policy gradient: -E[log pi(a) R] over valid frames.
                 let n = maskf.sum(Kind::Float).clamp_min(1.0);
                 let l = -(&logp * &rewards * &maskf).sum(Kind::Float) / n;
-                (l, PpoStats { ratio_mean: 1.0, ratio_min: 1.0, ratio_max: 1.0, ..Default::default() })
+                (
+                    l,
+                    PpoStats {
+                        ratio_mean: 1.0,
+                        ratio_min: 1.0,
+                        ratio_max: 1.0,
+                        ..Default::default()
+                    },
+                )
             } else {
                 ppo_clip_loss(&logp, &logp_b, &rewards, &maskf, cfg.gamma)
             };
             let l_simple = masked_l2(&mu, x0, mask).mean(Kind::Float);
             let loss = &l_rl + &l_simple * cfg.lambda;
             let value = loss.double_value(&[]);
-            ensure!(value.is_finite(), "loss became {value} at step {} (L_PPO {}, L_simple {})", self.step + 1, l_rl.double_value(&[]), l_simple.double_value(&[]));
+            ensure!(
+                value.is_finite(),
+                "loss became {value} at step {} (L_PPO {}, L_simple {})",
+                self.step + 1,
+                l_rl.double_value(&[]),
+                l_simple.double_value(&[])
+            );
             self.opt.zero_grad();
             loss.backward();
             if cfg.grad_clip > 0.0 {
@@ -151,7 +367,8 @@ impl ReinDiffuse {
         self.step += 1;
         if let Behaviour::RefreshEvery(n) = cfg.behaviour {
             if self.step % n == 0 {
-                tch::no_grad(|| self.behaviour.vs.copy(&self.rl.model.vs)).context("refreshing the behaviour policy")?;
+                tch::no_grad(|| self.behaviour.vs.copy(&self.rl.model.vs))
+                    .context("refreshing the behaviour policy")?;
             }
         }
         Ok(stats)
@@ -159,9 +376,20 @@ impl ReinDiffuse {
 
     /// Physical metrics of motions generated by the RL policy with full ancestral sampling
     /// (plain x0 predictions, as at inference): the mean over one motion per `(text, length)`.
-    pub fn evaluate_physics(&self, texts: &[&str], lengths: &[usize], seed: u64, steps: usize, guidance: f64) -> anyhow::Result<PhysicalMetrics> {
-        let x = self.rl.sampler().sample(texts, lengths, seed, steps, guidance)?;
-        let joints = recover_from_ric(&self.rl.normalizer.denormalize(&x), self.rl.skeleton).to_device(tch::Device::Cpu);
+    pub fn evaluate_physics(
+        &self,
+        texts: &[&str],
+        lengths: &[usize],
+        seed: u64,
+        steps: usize,
+        guidance: f64,
+    ) -> anyhow::Result<PhysicalMetrics> {
+        let x = self
+            .rl
+            .sampler()
+            .sample(texts, lengths, seed, steps, guidance)?;
+        let joints = recover_from_ric(&self.rl.normalizer.denormalize(&x), self.rl.skeleton)
+            .to_device(tch::Device::Cpu);
         let mut all = Vec::with_capacity(texts.len());
         for (i, &len) in lengths.iter().enumerate() {
             let j = joints.get(i as i64).narrow(0, 0, len as i64);
@@ -176,11 +404,21 @@ impl ReinDiffuse {
 /// Scales all gradients of `vs` so that their global L2 norm is at most `max_norm`.
 fn clip_grad_norm(vs: &tch::nn::VarStore, max_norm: f64) {
     tch::no_grad(|| {
-        let grads: Vec<Tensor> = vs.trainable_variables().iter().map(|p| p.grad()).filter(|g| g.defined()).collect();
+        let grads: Vec<Tensor> = vs
+            .trainable_variables()
+            .iter()
+            .map(|p| p.grad())
+            .filter(|g| g.defined())
+            .collect();
         if grads.is_empty() {
             return;
         }
-        let total = grads.iter().map(|g| g.square().sum(Kind::Float)).fold(Tensor::from(0f32), |a, b| a + b).sqrt().double_value(&[]);
+        let total = grads
+            .iter()
+            .map(|g| g.square().sum(Kind::Float))
+            .fold(Tensor::from(0f32), |a, b| a + b)
+            .sqrt()
+            .double_value(&[]);
         if total > max_norm {
             let scale = max_norm / (total + 1e-6);
             for mut g in grads {

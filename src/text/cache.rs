@@ -36,11 +36,12 @@ impl TextEncoder for CachedEncoder {
                 missing.push(t);
             }
         }
-        if !missing.is_empty() {
-            let e = tch::no_grad(|| self.inner.encode(&missing))?;
-            for (i, t) in missing.iter().enumerate() {
-                cache.insert((*t).to_string(), e.get(i as i64));
-            }
+        // One text per forward: a padded batch changes the float result in the last bits, and
+        // an embedding must not depend on which texts it happened to be batched with (exact
+        // `--resume`, reproducible runs).
+        for t in missing {
+            let e = tch::no_grad(|| self.inner.encode(&[t]))?;
+            cache.insert(t.to_string(), e.get(0));
         }
         let rows: Vec<Tensor> = texts.iter().map(|t| cache[*t].shallow_clone()).collect();
         Ok(Tensor::stack(&rows, 0))

@@ -1,0 +1,315 @@
+//! ReinDiffuse fine-tuning end to end on a tiny model and a dataset of real-skeleton motions:
+//! the importance ratio starts at exactly 1, a `finetune` run changes the weights and writes a
+//! loadable checkpoint, and `--resume` continues exactly where an uninterrupted run would be.
+use ndarray::{Array1, Array3};
+use reindiffuse::model::checkpoint::save_normalizer;
+use reindiffuse::model::{Checkpoint, Config, Mdm};
+use reindiffuse::motion::dataset::{Dataset, Split};
+use reindiffuse::motion::{
+    io::write_npy, normalize::Normalizer, process::joints_to_features, skeleton::T2M,
+};
+use reindiffuse::rl::config::FinetuneConfig;
+use reindiffuse::rl::trainer::ReinDiffuse;
+use std::collections::HashMap;
+use std::path::Path;
+use std::process::Command;
+use tch::{Device, Tensor};
+
+fn minilm_present() -> bool {
+    let ok = reindiffuse::text::default_minilm_dir()
+        .join("model.safetensors")
+        .exists();
+    if !ok {
+        eprintln!("skipping: MiniLM not installed (scripts/setup.sh)");
+    }
+    ok
+}
+
+/// A rest pose of the t2m skeleton swaying and drifting: real bone lengths, feet near the floor.
+fn motion(frames: usize, drift: f32) -> Array3<f32> {
+    let off = T2M.offsets_m();
+    let mut j = Array3::<f32>::zeros((frames, 22, 3));
+    for t in 0..frames {
+        let phase = t as f32 * 0.2;
+        for i in 0..22 {
+            let p = T2M.parents[i]
+                .map(|p| [j[[t, p, 0]], j[[t, p, 1]], j[[t, p, 2]]])
+                .unwrap_or([drift * t as f32, 0.93, 0.0]);
+            let sway = if i == 0 {
+                0.0
+            } else {
+                0.02 * (phase + i as f32).sin()
+            };
+            for k in 0..3 {
+                j[[t, i, k]] = p[k] + off[i][k] + if k == 0 { sway } else { 0.0 };
+            }
+        }
+    }
+    j
+}
+
+/// A HumanML3D-layout dataset of 4 motions with statistics computed over them.
+fn write_dataset(root: &Path) -> Normalizer {
+    for d in ["new_joint_vecs", "texts"] {
+        std::fs::create_dir_all(root.join(d)).unwrap();
+    }
+    let texts = [
+        "a person walks forward",
+        "someone sways",
+        "a man drifts left",
+        "a person stands still",
+    ];
+    let mut names = String::new();
+    let mut all = Vec::new();
+    for (i, text) in texts.iter().enumerate() {
+        let f = joints_to_features(&motion(45 + 5 * i, 0.01 * i as f32), &T2M).unwrap();
+        all.push(f.clone());
+        write_npy(root.join(format!("new_joint_vecs/m{i}.npy")), &f.into_dyn()).unwrap();
+        std::fs::write(
+            root.join(format!("texts/m{i}.txt")),
+            format!("{text}#{text}#0.0#0.0\n"),
+        )
+        .unwrap();
+        names.push_str(&format!("m{i}\n"));
+    }
+    std::fs::write(root.join("train.txt"), &names).unwrap();
+    std::fs::write(root.join("val.txt"), &names).unwrap();
+    let rows = ndarray::concatenate(
+        ndarray::Axis(0),
+        &all.iter().map(|a| a.view()).collect::<Vec<_>>(),
+    )
+    .unwrap();
+    let mean = rows.mean_axis(ndarray::Axis(0)).unwrap();
+    let std = rows.std_axis(ndarray::Axis(0), 0.0).mapv(|s| s.max(1e-2));
+    write_npy(root.join("Mean.npy"), &mean.clone().into_dyn()).unwrap();
+    write_npy(root.join("Std.npy"), &std.clone().into_dyn()).unwrap();
+    Normalizer::new(mean.as_slice().unwrap(), std.as_slice().unwrap()).unwrap()
+}
+
+/// A tiny randomly initialised MDM saved as a self-contained checkpoint.
+fn write_pretrained(dir: &Path, norm: &Normalizer) {
+    tch::manual_seed(3);
+    let cfg = Config {
+        latent_dim: 32,
+        ff_size: 64,
+        num_layers: 1,
+        diffusion_steps: 20,
+        text_encoder: "minilm".into(),
+        ..Config::small()
+    };
+    let m = Mdm::new(&cfg, Device::Cpu).unwrap();
+    m.save(dir).unwrap();
+    save_normalizer(norm, dir).unwrap();
+}
+
+fn weights(dir: &Path) -> HashMap<String, Tensor> {
+    Tensor::read_safetensors(dir.join("model.safetensors"))
+        .unwrap()
+        .into_iter()
+        .collect()
+}
+
+fn max_diff(a: &HashMap<String, Tensor>, b: &HashMap<String, Tensor>) -> f64 {
+    a.iter()
+        .map(|(k, v)| (v - &b[k]).abs().max().double_value(&[]))
+        .fold(0.0, f64::max)
+}
+
+fn setup() -> (tempfile::TempDir, std::path::PathBuf, std::path::PathBuf) {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    let norm = write_dataset(&data);
+    let pre = tmp.path().join("pretrained");
+    write_pretrained(&pre, &norm);
+    (tmp, data, pre)
+}
+
+#[test]
+fn identical_policies_start_with_unit_ratio() {
+    if !minilm_present() {
+        return;
+    }
+    let (_tmp, data, pre) = setup();
+    let cfg = FinetuneConfig {
+        batch_size: 4,
+        inner_epochs: 1,
+        lr: 1e-3,
+        ..Default::default()
+    };
+    let mut rd = ReinDiffuse::new(&pre, cfg, Device::Cpu).unwrap();
+    let ds = Dataset::open(&data, Split::Train, &T2M).unwrap();
+    let s = rd.train_step(&ds).unwrap();
+    assert_eq!((s.ppo.ratio_min, s.ppo.ratio_max), (1.0, 1.0), "{s:?}");
+    assert!(s.ppo.approx_kl.abs() < 1e-12 && s.ppo.clip_fraction == 0.0);
+    // Rewards are means of four terms in (0, 1] each.
+    assert!(
+        s.reward_total > 0.0 && s.reward_total <= 4.0 + 1e-9,
+        "{s:?}"
+    );
+    // After one update with a large step the next batch's ratios move off 1.
+    let s2 = rd.train_step(&ds).unwrap();
+    assert!(s2.ppo.ratio_max > 1.0 || s2.ppo.ratio_min < 1.0, "{s2:?}");
+}
+
+fn finetune(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_finetune"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn finetune_writes_a_loadable_checkpoint_and_resumes_exactly() {
+    if !minilm_present() {
+        return;
+    }
+    let (tmp, data, pre) = setup();
+    let (d, p) = (data.to_str().unwrap(), pre.to_str().unwrap());
+    let run = |out: &Path, steps: &str, extra: &[&str]| {
+        let mut a = vec![
+            "--pretrained",
+            p,
+            "--data",
+            d,
+            "--out",
+            out.to_str().unwrap(),
+            "--steps",
+            steps,
+        ];
+        a.extend_from_slice(&[
+            "--batch",
+            "4",
+            "--lr",
+            "1e-3",
+            "--device",
+            "cpu",
+            "--save-every",
+            "1",
+            "--eval-every",
+            "2",
+            "--eval-num",
+            "2",
+            "--eval-steps",
+            "4",
+        ]);
+        a.extend_from_slice(extra);
+        let o = finetune(&a);
+        assert!(
+            o.status.success(),
+            "finetune failed: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        o
+    };
+    let a = tmp.path().join("a");
+    run(&a, "2", &[]);
+    for f in [
+        "model.safetensors",
+        "config.json",
+        "Mean.npy",
+        "Std.npy",
+        "optimizer.safetensors",
+        "finetune_state.json",
+        "log.csv",
+        "eval.csv",
+        "reward.png",
+    ] {
+        assert!(a.join(f).exists(), "checkpoint lacks {f}");
+    }
+    assert!(!tmp.path().join("a.tmp").exists() && !tmp.path().join("a.old").exists());
+    assert!(
+        max_diff(&weights(&a), &weights(&pre)) > 0.0,
+        "fine-tuning changed no weight"
+    );
+    let log = std::fs::read_to_string(a.join("log.csv")).unwrap();
+    assert_eq!(log.lines().count(), 3, "{log}");
+    let eval = std::fs::read_to_string(a.join("eval.csv")).unwrap();
+    assert!(
+        eval.lines().nth(1).unwrap().starts_with("0,")
+            && eval.lines().nth(2).unwrap().starts_with("2,"),
+        "{eval}"
+    );
+    Checkpoint::load(&a, Device::Cpu).expect("the fine-tuned checkpoint loads for generation");
+
+    // A run interrupted after 2 steps and resumed to 3 equals an uninterrupted 3-step run.
+    run(&a, "3", &["--resume"]);
+    let b = tmp.path().join("b");
+    run(&b, "3", &[]);
+    assert_eq!(
+        max_diff(&weights(&a), &weights(&b)),
+        0.0,
+        "resume diverged from the uninterrupted run"
+    );
+    assert_eq!(
+        std::fs::read_to_string(a.join("log.csv"))
+            .unwrap()
+            .lines()
+            .count(),
+        4
+    );
+
+    // An existing run is never overwritten by a fresh one.
+    let o = finetune(&[
+        "--pretrained",
+        p,
+        "--data",
+        d,
+        "--out",
+        a.to_str().unwrap(),
+        "--steps",
+        "1",
+        "--device",
+        "cpu",
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("--resume"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+#[test]
+fn bad_configs_and_mismatched_data_are_clear_errors() {
+    if !minilm_present() {
+        return;
+    }
+    let (tmp, data, pre) = setup();
+    let out = tmp.path().join("o");
+    let common = [
+        "--pretrained",
+        pre.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--device",
+        "cpu",
+        "--steps",
+        "1",
+    ];
+    let o = finetune(
+        &[
+            &common[..],
+            &["--data", data.to_str().unwrap(), "--sigma=-1"],
+        ]
+        .concat(),
+    );
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("sigma must be"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // Statistics that differ from the checkpoint's.
+    write_npy(
+        data.join("Std.npy"),
+        &Array1::<f32>::from_elem(263, 7.0).into_dyn(),
+    )
+    .unwrap();
+    let o = finetune(&[&common[..], &["--data", data.to_str().unwrap()]].concat());
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("Mean/Std differ"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(!out.exists(), "nothing written on a failed start");
+}
