@@ -1,1 +1,22 @@
-//! (in progress)
+//! The humanoid robot: its URDF (generated from the t2m skeleton), forward kinematics, and the
+//! retargeting of HumanML3D joint positions to its joint angles.
+//!
+//! ```no_run
+//! use reindiffuse::robot::{Humanoid, retarget};
+//! let h = Humanoid::load("urdf/humanoid.urdf")?;
+//! # let joints = ndarray::Array3::<f32>::zeros((1, 22, 3));
+//! let traj = retarget(&h, joints.view(), 20.0)?;
+//! println!("FK error {:.4} m", traj.fk_error.mean_m);
+//! # anyhow::Ok(())
+//! ```
+pub mod design;
+pub mod humanoid;
+pub mod retarget;
+pub mod urdf_gen;
+
+pub use humanoid::{Humanoid, JointKind, Shape};
+pub use retarget::{retarget, FkError, RootPose, TrajFrame, Trajectory};
+pub use urdf_gen::generate_urdf;
+
+/// Path of the committed URDF, relative to the crate root.
+pub const URDF_PATH: &str = "urdf/humanoid.urdf";

@@ -1,0 +1,528 @@
+//! Retargeting: HumanML3D joint positions `[T, 22, 3]` (y up) to the humanoid's root pose and
+//! joint values per frame, solved analytically joint by joint from the root outwards.
+//!
+//! For each skeleton joint, in tree order:
+//! - an offset mount (hips, collars) puts the joint centre exactly on its target;
+//! - a ball joint turns its link so that the bone to its primary child points at the child's
+//!   target (aimed from the joint's *reached* position, so errors never accumulate down a
+//!   chain), with the twist about the bone taken from neighbouring joints (see [`twist_ref`]);
+//!   the link rotation relative to its parent is split into the three revolute angles
+//!   (Tait-Bryan, [`euler_decompose`]), choosing among the two Euler solutions and their 2*pi
+//!   aliases the one inside the limits and nearest the previous frame (continuity), then
+//!   clamping to the limits.
+//!
+//! The fitted configuration is checked by running FK from the URDF model and comparing with
+//! the input positions ([`FkError`]).
+
+use anyhow::{bail, Result};
+use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use ndarray::ArrayView3;
+use serde::ser::{SerializeMap, SerializeStruct};
+use serde::{Serialize, Serializer};
+
+use super::design::hml_to_ros;
+use super::humanoid::{Humanoid, JointKind};
+
+/// Root pose of one frame (REP 103 world frame).
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct RootPose {
+    /// Pelvis position, metres.
+    pub position: [f64; 3],
+    /// Pelvis orientation, quaternion `[x, y, z, w]`.
+    pub orientation: [f64; 4],
+}
+
+impl RootPose {
+    /// As an isometry.
+    pub fn isometry(&self) -> Isometry3<f64> {
+        let [x, y, z, w] = self.orientation;
+        Isometry3::from_parts(
+            Translation3::new(self.position[0], self.position[1], self.position[2]),
+            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)),
+        )
+    }
+}
+
+/// One frame of a trajectory.
+#[derive(Debug, Clone)]
+pub struct TrajFrame {
+    /// Time from the start, seconds.
+    pub t_s: f64,
+    /// Root pose.
+    pub root: RootPose,
+    /// Joint values in [`Trajectory::joint_names`] order (rad, or m for prismatic joints).
+    pub positions: Vec<f64>,
+    /// FK positions of the skeleton links, in skeleton order (REP 103, metres).
+    pub links: Vec<[f64; 3]>,
+}
+
+/// How well FK from the fitted configuration reproduces the input joints.
+#[derive(Debug, Clone, Serialize)]
+pub struct FkError {
+    /// Mean over frames and joints, metres.
+    pub mean_m: f64,
+    /// Maximum over frames and joints, metres.
+    pub max_m: f64,
+    /// Frame and skeleton joint of the maximum.
+    pub max_at: (usize, String),
+    /// Mean per skeleton joint, metres.
+    pub per_joint_mean_m: Vec<(String, f64)>,
+    /// Fraction of joint values that had to be clamped to a limit.
+    pub clamped_fraction: f64,
+}
+
+/// A retargeted motion.
+#[derive(Debug, Clone)]
+pub struct Trajectory {
+    /// Movable URDF joints, in the order of [`TrajFrame::positions`].
+    pub joint_names: Vec<String>,
+    /// Skeleton joint (= link) names, in the order of [`TrajFrame::links`].
+    pub link_names: Vec<String>,
+    /// Frames per second.
+    pub fps: f64,
+    /// The frames.
+    pub frames: Vec<TrajFrame>,
+    /// FK reproduction error.
+    pub fk_error: FkError,
+}
+
+struct FrameView<'a>(&'a Trajectory, &'a TrajFrame);
+struct NamedValues<'a, T: Serialize>(&'a [String], &'a [T]);
+
+impl<T: Serialize> Serialize for NamedValues<'_, T> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for (k, v) in self.0.iter().zip(self.1) {
+            m.serialize_entry(k, v)?;
+        }
+        m.end()
+    }
+}
+
+impl Serialize for FrameView<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut st = s.serialize_struct("Frame", 4)?;
+        st.serialize_field("t", &self.1.t_s)?;
+        st.serialize_field("root", &self.1.root)?;
+        st.serialize_field("positions", &NamedValues(&self.0.joint_names, &self.1.positions))?;
+        st.serialize_field("links", &NamedValues(&self.0.link_names, &self.1.links))?;
+        st.end()
+    }
+}
+
+/// JSON layout: `joint_names`, `link_names`, `fps`, `frames` (each `t`, `root` {`position`,
+/// `orientation` [x,y,z,w]}, `positions` {joint: value}, `links` {link: [x,y,z]}), `fk_error`.
+impl Serialize for Trajectory {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let frames: Vec<FrameView> = self.frames.iter().map(|f| FrameView(self, f)).collect();
+        let mut st = s.serialize_struct("Trajectory", 6)?;
+        st.serialize_field("frame", "REP 103 (x forward, y left, z up), metres, radians")?;
+        st.serialize_field("joint_names", &self.joint_names)?;
+        st.serialize_field("link_names", &self.link_names)?;
+        st.serialize_field("fps", &self.fps)?;
+        st.serialize_field("frames", &frames)?;
+        st.serialize_field("fk_error", &self.fk_error)?;
+        st.end()
+    }
+}
+
+/// Checks a joints array: `[T, 22, 3]`, T > 0, finite.
+pub fn validate_joints(joints: &ArrayView3<f32>, num_joints: usize) -> Result<()> {
+    let sh = joints.shape();
+    if sh[1] != num_joints || sh[2] != 3 {
+        bail!("expected joints of shape [T, {num_joints}, 3], got {sh:?}");
+    }
+    if sh[0] == 0 {
+        bail!("the motion has zero frames");
+    }
+    if let Some((i, _)) = joints.indexed_iter().find(|(_, v)| !v.is_finite()) {
+        bail!("non-finite joint coordinate at [frame {}, joint {}, axis {}]", i.0, i.1, i.2);
+    }
+    Ok(())
+}
+
+/// Splits `r` into `R_i(a) R_j(b) R_k(c)` for distinct principal axes `(i, j, k)`; returns
+/// candidate solutions: `(a, b, c)` and its twin `(a + pi, pi - b, c + pi)`, where near gimbal
+/// lock (`|cos b| < 1e-3`) `a` is taken from `a_hint` (the previous frame), plus the plain
+/// solutions; `c` is always solved from the remainder so each candidate reproduces `r`.
+pub fn euler_decompose(r: &Matrix3<f64>, ax: [usize; 3], a_hint: f64) -> [[f64; 3]; 4] {
+    let [i, j, k] = ax;
+    let eps = if j == (i + 1) % 3 { 1.0 } else { -1.0 };
+    let sb = (eps * r[(i, k)]).clamp(-1.0, 1.0);
+    let b = sb.asin();
+    // At gimbal lock only a +- c is defined: take a from the previous frame there. Blending any
+    // wider would trade accuracy (the remainder is then not a pure twist) for continuity.
+    let a_reg = (-eps * r[(j, k)]).atan2(r[(k, k)]);
+    let w = smoothstep(b.cos(), 1e-4, 1e-3);
+    let pi = std::f64::consts::PI;
+    let mut diff = (a_reg - a_hint).rem_euclid(2.0 * pi);
+    if diff > pi {
+        diff -= 2.0 * pi;
+    }
+    let (k1, k2) = ((k + 1) % 3, (k + 2) % 3);
+    // c from the remainder once a and b are fixed: exact whatever a is.
+    let solve_c = |a: f64, b: f64| {
+        let n = axis_rot(j, b).transpose() * axis_rot(i, a).transpose() * r;
+        n[(k2, k1)].atan2(n[(k1, k1)])
+    };
+    let a = a_hint + w * diff;
+    let b2 = pi - b;
+    // Hinted solutions (continuity) and the regular ones (in case the hint pushes c out of its
+    // limits), each with its mirrored twin.
+    [
+        [a, b, solve_c(a, b)],
+        [a + pi, b2, solve_c(a + pi, b2)],
+        [a_reg, b, solve_c(a_reg, b)],
+        [a_reg + pi, b2, solve_c(a_reg + pi, b2)],
+    ]
+}
+
+/// Rotation about principal axis `k` by `t`.
+pub fn axis_rot(k: usize, t: f64) -> Matrix3<f64> {
+    let mut a = Vector3::zeros();
+    a[k] = 1.0;
+    *Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(a), t).matrix()
+}
+
+/// The rotation taking the local pair (bone axis `b0`, reference `r0`) to the world pair
+/// (`d`, `r`), each reference made orthogonal to its axis. `None` if `r` is parallel to `d`.
+fn frame(b0: &Vector3<f64>, r0: &Vector3<f64>, d: &Vector3<f64>, r: &Vector3<f64>) -> Option<Matrix3<f64>> {
+    let basis = |a: &Vector3<f64>, b: &Vector3<f64>| -> Option<Matrix3<f64>> {
+        let x = a.normalize();
+        let y = b - x * x.dot(b);
+        if y.norm() < 1e-9 {
+            return None;
+        }
+        let y = y.normalize();
+        Some(Matrix3::from_columns(&[x, y, x.cross(&y)]))
+    };
+    Some(basis(d, r)? * basis(b0, r0)?.transpose())
+}
+
+fn smoothstep(x: f64, lo: f64, hi: f64) -> f64 {
+    let t = ((x - lo) / (hi - lo)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+/// Unit vector of the component of `v` perpendicular to `axis` (zero if parallel).
+fn perp(v: &Vector3<f64>, axis: &Vector3<f64>) -> Vector3<f64> {
+    let a = axis.normalize();
+    let p = v - a * a.dot(v);
+    if p.norm() < 1e-9 { Vector3::zeros() } else { p.normalize() }
+}
+
+/// Per skeleton joint: how it is solved.
+#[derive(Debug, Clone)]
+struct Plan {
+    /// Prismatic links of an offset mount (outermost first).
+    prismatic: Vec<usize>,
+    /// The three revolute links of the ball (outermost first), with their axis index and sign.
+    revolute: Vec<(usize, usize, f64)>,
+    /// Primary child (skeleton index) and the rest bone direction to it in this link's frame.
+    child: Option<(usize, Vector3<f64>)>,
+}
+
+fn principal(axis: &Vector3<f64>) -> Option<(usize, f64)> {
+    (0..3).find(|&k| (axis[k].abs() - 1.0).abs() < 1e-9).map(|k| (k, axis[k].signum()))
+}
+
+fn plans(h: &Humanoid) -> Result<Vec<Plan>> {
+    let sk = h.skeleton;
+    let zero = vec![0.0; h.num_dofs()];
+    let mut rest = Vec::new();
+    h.forward_kinematics(&Isometry3::identity(), &zero, &mut rest);
+    let mut out = Vec::new();
+    for c in 0..sk.num_joints() {
+        let me = h.skeleton_links[c];
+        let mut plan = Plan { prismatic: vec![], revolute: vec![], child: None };
+        if let Some(p) = sk.parents[c] {
+            let chain = h
+                .chain(h.skeleton_links[p], me)
+                .ok_or_else(|| anyhow::anyhow!("link {} is not below {}", sk.joint_names[c], sk.joint_names[p]))?;
+            for (n, &l) in chain.iter().enumerate() {
+                let link = &h.links[l];
+                let first_moving = plan.prismatic.is_empty() && plan.revolute.is_empty();
+                if !first_moving && link.kind != JointKind::Fixed && link.origin != Isometry3::identity() {
+                    bail!("joint {}: joints of one skeleton joint must share their origin", link.joint_name);
+                }
+                if n > 0 && link.kind == JointKind::Fixed {
+                    bail!("joint {}: fixed joint inside the chain of {}", link.joint_name, sk.joint_names[c]);
+                }
+                match link.kind {
+                    JointKind::Fixed => {}
+                    JointKind::Prismatic if plan.revolute.is_empty() => plan.prismatic.push(l),
+                    JointKind::Revolute => {
+                        let (k, s) = principal(&link.axis)
+                            .ok_or_else(|| anyhow::anyhow!("joint {}: axis must be x, y or z", link.joint_name))?;
+                        plan.revolute.push((l, k, s));
+                    }
+                    JointKind::Prismatic => bail!("joint {}: prismatic after revolute", link.joint_name),
+                }
+            }
+            if !(plan.prismatic.is_empty() || plan.prismatic.len() == 3) || !(plan.revolute.is_empty() || plan.revolute.len() == 3) {
+                bail!("skeleton joint {}: expected 0 or 3 prismatic and 0 or 3 revolute joints", sk.joint_names[c]);
+            }
+            let ks: Vec<usize> = plan.revolute.iter().map(|r| r.1).collect();
+            if ks.len() == 3 && (ks[0] == ks[1] || ks[1] == ks[2] || ks[0] == ks[2]) {
+                bail!("skeleton joint {}: ball axes must be distinct", sk.joint_names[c]);
+            }
+        }
+        if let Some(k) = super::design::primary_child(sk, c) {
+            let rel = rest[me].inverse() * rest[h.skeleton_links[k]];
+            let v = rel.translation.vector;
+            if v.norm() < 1e-6 {
+                bail!("link {} coincides with its child", sk.joint_names[c]);
+            }
+            plan.child = Some((k, v.normalize()));
+        }
+        if plan.revolute.is_empty() && c != 0 && super::design::primary_child(sk, c).is_some() {
+            bail!("skeleton joint {} has children but no ball joint", sk.joint_names[c]);
+        }
+        out.push(plan);
+    }
+    Ok(out)
+}
+
+/// World reference for the twist of skeleton joint `c`'s link, as (local axis, world vector):
+/// the local axis of the link frame that should point along the world vector, as far as the
+/// bone direction allows.
+/// - spine: the lateral axis follows the hips (low) blending into the collars (high);
+/// - upper arm / thigh: the front follows the elbow / knee bend plane (robust fallback when the
+///   limb is straight: the parent's front for arms, the foot's direction for legs);
+/// - shank: the front follows the foot; foot: the lateral axis stays level (unobservable roll);
+/// - neck, collars, forearms: minimal twist from the parent link.
+fn twist_ref(c: usize, p: &[Vector3<f64>], parent: &Matrix3<f64>, b0: &Vector3<f64>, bone: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let x = Vector3::x();
+    let y = Vector3::y();
+    let px = parent.column(0).into_owned();
+    let py = parent.column(1).into_owned();
+    let lat_hips = p[1] - p[2];
+    let lat_collars = p[13] - p[14];
+    let bend_front = |a: usize, b: usize, cc: usize, sign: f64, fallback: Vector3<f64>| {
+        let u = p[b] - p[a];
+        let s = p[cc] - p[b];
+        let bend = u.angle(&s);
+        let w = smoothstep(bend, 10f64.to_radians(), 30f64.to_radians());
+        let f = perp(&fallback, bone);
+        let plane = perp(&(s * sign), bone);
+        let v = plane * w + f * (1.0 - w);
+        if v.norm() < 1e-6 { f } else { v }
+    };
+    match c {
+        3 => (y, lat_hips.normalize() * (2.0 / 3.0) + lat_collars.normalize() / 3.0),
+        6 => (y, lat_hips.normalize() / 3.0 + lat_collars.normalize() * (2.0 / 3.0)),
+        9 => (y, lat_collars),
+        1 | 2 => {
+            let (hip, knee, ankle, toe) = if c == 1 { (1, 4, 7, 10) } else { (2, 5, 8, 11) };
+            let foot = p[toe] - p[ankle];
+            let fb = if perp(&foot, bone).norm() > 0.0 { foot } else { px };
+            (x, bend_front(hip, knee, ankle, -1.0, fb))
+        }
+        4 | 5 => {
+            // sin of the foot-shank angle measures how well the foot defines the twist.
+            let (ankle, toe) = if c == 4 { (7, 10) } else { (8, 11) };
+            let foot = p[toe] - p[ankle];
+            let s = foot.normalize().cross(&bone.normalize()).norm();
+            let w = smoothstep(s, 0.1, 0.4);
+            (x, perp(&foot, bone) * w + perp(&px, bone) * (1.0 - w) + px * 1e-3)
+        }
+        7 | 8 => {
+            // Level sole when the foot is near horizontal (stance), the shank's lateral axis
+            // (minimal twist) when it points steeply up or down.
+            let level = Vector3::z().cross(&bone.normalize());
+            let w = smoothstep(level.norm(), 0.6, 0.9);
+            (y, perp(&level, bone) * w + perp(&py, bone) * (1.0 - w) + py * 1e-3)
+        }
+        16 | 17 => {
+            let (sh, el, wr) = if c == 16 { (16, 18, 20) } else { (17, 19, 21) };
+            (x, bend_front(sh, el, wr, 1.0, px))
+        }
+        _ => minimal_twist(parent, b0, bone),
+    }
+}
+
+/// Minimal twist: keep the parent's axis that is most perpendicular both to the rest bone (in
+/// the link) and to the bone (in the world). Rest frames are aligned with the parent's.
+fn minimal_twist(parent: &Matrix3<f64>, b0: &Vector3<f64>, bone: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let bn = bone.normalize();
+    let k = (0..3)
+        .max_by(|&a, &b| {
+            let score = |k: usize| (1.0 - b0[k].abs()) * (1.0 - parent.column(k).dot(&bn).abs());
+            score(a).total_cmp(&score(b))
+        })
+        .unwrap();
+    let mut e = Vector3::zeros();
+    e[k] = 1.0;
+    (e, parent.column(k).into_owned())
+}
+
+/// State carried between frames for continuity.
+struct Prev {
+    q: Vec<f64>,
+    quat: Option<UnitQuaternion<f64>>,
+}
+
+/// Retargets joint positions `[T, 22, 3]` (HumanML3D: metres, y up, facing +Z) at `fps`.
+pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Trajectory> {
+    validate_joints(&joints, h.skeleton.num_joints())?;
+    if !(fps > 0.0) {
+        bail!("fps must be positive, got {fps}");
+    }
+    let plans = plans(h)?;
+    let sk = h.skeleton;
+    let n = sk.num_joints();
+    let mut prev = Prev { q: vec![0.0; h.num_dofs()], quat: None };
+    let mut frames = Vec::with_capacity(joints.shape()[0]);
+    let mut poses = vec![Isometry3::identity(); h.links.len()];
+    let mut fk = Vec::new();
+    let (mut sum, mut max, mut max_at) = (0.0, 0.0f64, (0, 0));
+    let mut per_joint = vec![0.0; n];
+    let mut clamped = 0usize;
+    for (t, frame) in joints.outer_iter().enumerate() {
+        let p: Vec<Vector3<f64>> = (0..n)
+            .map(|j| {
+                let r = hml_to_ros([frame[[j, 0]], frame[[j, 1]], frame[[j, 2]]]);
+                Vector3::new(r[0] as f64, r[1] as f64, r[2] as f64)
+            })
+            .collect();
+        let mut q = prev.q.clone();
+        // Root: the spine1 bone sets the up axis, the hip line the lateral one.
+        let (_, b0) = plans[0].child.clone().expect("pelvis has children");
+        let rot = frame_or(&b0, &Vector3::y(), &(p[3] - p[0]), &(p[1] - p[2]), &Matrix3::identity());
+        let mut quat = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rot));
+        if let Some(pq) = prev.quat {
+            if pq.coords.dot(&quat.coords) < 0.0 {
+                quat = UnitQuaternion::new_unchecked(-quat.into_inner());
+            }
+        }
+        let root = Isometry3::from_parts(Translation3::from(p[0]), quat);
+        poses[0] = root;
+        for c in 1..n {
+            let plan = &plans[c];
+            let parent_link = h.skeleton_links[sk.parents[c].unwrap()];
+            let mut cur = poses[parent_link];
+            if let Some(&first) = plan.prismatic.first() {
+                // Offset mount: place the joint centre on its target.
+                let pre = cur * h.links[first].origin;
+                let local = pre.inverse_transform_point(&Point3::from(p[c]));
+                for &l in &plan.prismatic {
+                    let link = &h.links[l];
+                    let d = link.dof.unwrap();
+                    let v = local.coords.dot(&link.axis);
+                    let vc = v.clamp(link.limits[0], link.limits[1]);
+                    clamped += (vc != v) as usize;
+                    q[d] = vc;
+                    cur = h.link_pose_from_parent(l, &cur, &q);
+                }
+            }
+            if plan.revolute.len() == 3 {
+                let (l0, _, _) = plan.revolute[0];
+                let pre = cur * h.links[l0].origin;
+                let (child, b0) = plan.child.clone().expect("ball joints have a child");
+                let bone = p[child] - pre.translation.vector;
+                let parent_rot = *pre.rotation.to_rotation_matrix().matrix();
+                let (r0, r) = twist_ref(c, &p, &parent_rot, &b0, &bone);
+                let target = frame_or(&b0, &r0, &bone, &r, &parent_rot);
+                let rel = parent_rot.transpose() * target;
+                let ax = [plan.revolute[0].1, plan.revolute[1].1, plan.revolute[2].1];
+                let dofs: Vec<usize> = plan.revolute.iter().map(|r| h.links[r.0].dof.unwrap()).collect();
+                let signs: Vec<f64> = plan.revolute.iter().map(|r| r.2).collect();
+                let limits: Vec<[f64; 2]> = plan.revolute.iter().map(|r| h.links[r.0].limits).collect();
+                let prev_vals: Vec<f64> = (0..3).map(|m| prev.q[dofs[m]] * signs[m]).collect();
+                let sols = euler_decompose(&rel, ax, prev_vals[0]);
+                let best = choose(&sols, &prev_vals, &signs, &limits);
+                for m in 0..3 {
+                    let v = best[m];
+                    let vc = v.clamp(limits[m][0], limits[m][1]);
+                    clamped += (vc != v) as usize;
+                    q[dofs[m]] = vc;
+                }
+                for &(l, _, _) in &plan.revolute {
+                    cur = h.link_pose_from_parent(l, &cur, &q);
+                }
+            } else {
+                // Fixed frame (a leaf): follow the chain.
+                for l in h.chain(parent_link, h.skeleton_links[c]).unwrap() {
+                    cur = h.link_pose_from_parent(l, &cur, &q);
+                }
+            }
+            poses[h.skeleton_links[c]] = cur;
+        }
+        h.forward_kinematics(&root, &q, &mut fk);
+        let links = h.skeleton_positions(&fk);
+        for j in 0..n {
+            let e = (Vector3::from(links[j]) - p[j]).norm();
+            sum += e;
+            per_joint[j] += e;
+            if e > max {
+                max = e;
+                max_at = (t, j);
+            }
+        }
+        let qc = quat.coords;
+        frames.push(TrajFrame {
+            t_s: t as f64 / fps,
+            root: RootPose { position: [p[0].x, p[0].y, p[0].z], orientation: [qc.x, qc.y, qc.z, qc.w] },
+            positions: q.clone(),
+            links,
+        });
+        prev = Prev { q, quat: Some(quat) };
+    }
+    let tn = frames.len() as f64;
+    Ok(Trajectory {
+        joint_names: h.joint_names.clone(),
+        link_names: sk.joint_names.iter().map(|s| s.to_string()).collect(),
+        fps,
+        fk_error: FkError {
+            mean_m: sum / (tn * n as f64),
+            max_m: max,
+            max_at: (max_at.0, sk.joint_names[max_at.1].to_string()),
+            per_joint_mean_m: (0..n).map(|j| (sk.joint_names[j].to_string(), per_joint[j] / tn)).collect(),
+            clamped_fraction: clamped as f64 / (tn * h.num_dofs() as f64),
+        },
+        frames,
+    })
+}
+
+fn frame_or(b0: &Vector3<f64>, r0: &Vector3<f64>, d: &Vector3<f64>, r: &Vector3<f64>, fallback: &Matrix3<f64>) -> Matrix3<f64> {
+    if d.norm() < 1e-9 {
+        return *fallback;
+    }
+    frame(b0, r0, d, r)
+        .or_else(|| frame(b0, r0, d, &fallback.column(0).into_owned()))
+        .or_else(|| frame(b0, r0, d, &fallback.column(1).into_owned()))
+        .unwrap_or(*fallback)
+}
+
+/// Picks, among the Euler solutions and their 2*pi aliases, the one with the least limit
+/// violation, then nearest the previous values. Values are returned in joint convention
+/// (axis sign applied).
+fn choose(sols: &[[f64; 3]], prev: &[f64], signs: &[f64], limits: &[[f64; 2]]) -> [f64; 3] {
+    let tau = std::f64::consts::TAU;
+    let mut best = ([0.0; 3], f64::INFINITY);
+    for s in sols {
+        let mut cand = [0.0; 3];
+        let mut cost = 0.0;
+        for m in 0..3 {
+            // Joint value = axis sign * Euler angle; the previous value is in Euler convention.
+            let base = s[m];
+            let mut bm = (f64::INFINITY, 0.0);
+            for k in -2..=2 {
+                let e = base + k as f64 * tau;
+                let v = e * signs[m];
+                let [lo, hi] = limits[m];
+                let viol = (lo - v).max(0.0) + (v - hi).max(0.0);
+                let c = 1000.0 * viol + (e - prev[m]).abs();
+                if c < bm.0 {
+                    bm = (c, v);
+                }
+            }
+            cand[m] = bm.1;
+            cost += bm.0;
+        }
+        if cost < best.1 {
+            best = (cand, cost);
+        }
+    }
+    best.0
+}

@@ -1,0 +1,153 @@
+//! Retargeting reproduces HumanML3D joints through FK from the URDF (mean < 1 cm, max < 3 cm),
+//! continuously and within limits.
+use ndarray::Array3;
+use reindiffuse::robot::{retarget, Humanoid};
+use std::path::PathBuf;
+
+fn shared() -> Option<PathBuf> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared");
+    if p.exists() {
+        return Some(p);
+    }
+    std::env::var_os("REINDIFFUSE_SHARED").map(PathBuf::from).filter(|p| p.exists())
+}
+
+fn reference_motions() -> Option<Vec<(String, Array3<f32>)>> {
+    let Some(s) = shared() else {
+        eprintln!("skipping: ../shared is absent");
+        return None;
+    };
+    let mut files = vec![s.join("reference/humanml3d/new_joints/012314.npy")];
+    let mut mdm: Vec<_> = std::fs::read_dir(s.join("reference/mdm_outputs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "npy"))
+        .collect();
+    mdm.sort();
+    files.extend(mdm);
+    Some(
+        files
+            .into_iter()
+            .map(|f| (f.display().to_string(), ndarray_npy::read_npy::<_, Array3<f32>>(&f).unwrap()))
+            .collect(),
+    )
+}
+
+/// The motion with each bone rescaled to the t2m length (directions kept): what a rigid robot can
+/// reproduce. MDM's outputs come from `recover_from_ric`, which does not keep bone lengths.
+fn with_t2m_bones(j: &Array3<f32>) -> Array3<f32> {
+    let sk = &reindiffuse::motion::skeleton::T2M;
+    let mut out = j.clone();
+    for t in 0..j.shape()[0] {
+        for c in 1..22 {
+            let p = sk.parents[c].unwrap();
+            let d: Vec<f32> = (0..3).map(|k| j[[t, c, k]] - j[[t, p, k]]).collect();
+            let n = d.iter().map(|x| x * x).sum::<f32>().sqrt().max(1e-9);
+            for k in 0..3 {
+                out[[t, c, k]] = out[[t, p, k]] + d[k] / n * sk.bone_lengths_m[c];
+            }
+        }
+    }
+    out
+}
+
+/// Largest bone-length deviation from t2m accumulated from the root to each joint, per frame.
+fn chain_length_deviation(j: &Array3<f32>, t: usize, c: usize) -> f64 {
+    let sk = &reindiffuse::motion::skeleton::T2M;
+    let mut s = 0.0;
+    let mut i = c;
+    while let Some(p) = sk.parents[i] {
+        let n = (0..3).map(|k| (j[[t, i, k]] - j[[t, p, k]]).powi(2)).sum::<f32>().sqrt();
+        s += (n - sk.bone_lengths_m[i]).abs() as f64;
+        i = p;
+    }
+    s
+}
+
+#[test]
+fn fk_reproduces_reference_motions() {
+    let Some(motions) = reference_motions() else { return };
+    let h = Humanoid::t2m();
+    for (name, raw) in &motions {
+        // Real HumanML3D motions have t2m's bone lengths exactly; MDM outputs are projected
+        // onto them first (the raw outputs are checked below).
+        let j = with_t2m_bones(raw);
+        let tr = retarget(&h, j.view(), 20.0).unwrap();
+        let e = &tr.fk_error;
+        eprintln!("{name}: mean {:.5} m max {:.5} m at {:?} clamped {:.4}", e.mean_m, e.max_m, e.max_at, e.clamped_fraction);
+        assert!(e.mean_m < 0.01, "{name}: mean {}", e.mean_m);
+        assert!(e.max_m < 0.03, "{name}: max {}", e.max_m);
+        // The raw motion: FK error bounded by the bone-length mismatch along the chain.
+        let tr_raw = retarget(&h, raw.view(), 20.0).unwrap();
+        let er = &tr_raw.fk_error;
+        eprintln!("{name} (raw bones): mean {:.4} m max {:.4} m at {:?}", er.mean_m, er.max_m, er.max_at);
+        for (t, f) in tr_raw.frames.iter().enumerate() {
+            for c in 0..22 {
+                let want = reindiffuse::robot::design::hml_to_ros([raw[[t, c, 0]], raw[[t, c, 1]], raw[[t, c, 2]]]);
+                let err = (0..3).map(|k| (f.links[c][k] - want[k] as f64).powi(2)).sum::<f64>().sqrt();
+                assert!(err < chain_length_deviation(raw, t, c) + 0.03, "{name} frame {t} joint {c}: {err}");
+            }
+        }
+        // Continuity: no 2 pi jumps, and fast changes (> 0.5 rad in 50 ms) are rare: they only
+        // happen passing gimbal lock (an arm held out sideways), where pitch and yaw swap.
+        let (mut fast, mut total) = (0usize, 0usize);
+        for w in tr.frames.windows(2) {
+            for (k, (a, b)) in w[0].positions.iter().zip(&w[1].positions).enumerate() {
+                assert!((a - b).abs() < std::f64::consts::PI, "{name}: {} jumps {a} -> {b} at t={}", tr.joint_names[k], w[1].t_s);
+                fast += ((a - b).abs() > 0.5) as usize;
+                total += 1;
+            }
+            let (q0, q1) = (w[0].root.orientation, w[1].root.orientation);
+            let dot: f64 = (0..4).map(|i| q0[i] * q1[i]).sum();
+            assert!(dot > 0.9, "{name}: root quaternion flips");
+        }
+        assert!((fast as f64) < 0.002 * total as f64, "{name}: {fast} fast changes of {total}");
+        // Within limits.
+        for f in &tr.frames {
+            for (k, v) in f.positions.iter().enumerate() {
+                let [lo, hi] = h.links[h.dof_links[k]].limits;
+                assert!(*v >= lo - 1e-9 && *v <= hi + 1e-9);
+            }
+        }
+    }
+}
+
+#[test]
+fn rotated_and_shifted_motion_gives_the_same_joint_angles() {
+    // Retargeting is equivariant: yawing the whole motion about the vertical and shifting it
+    // changes the root pose only.
+    let Some(motions) = reference_motions() else { return };
+    let (_, j) = &motions[0];
+    let h = Humanoid::t2m();
+    let a = retarget(&h, j.view(), 20.0).unwrap();
+    let (s, c) = 0.7f32.sin_cos();
+    let mut r = j.clone();
+    for mut f in r.outer_iter_mut() {
+        for mut p in f.outer_iter_mut() {
+            let (x, z) = (p[0], p[2]);
+            p[0] = c * x + s * z + 1.5;
+            p[2] = -s * x + c * z - 0.3;
+        }
+    }
+    let b = retarget(&h, r.view(), 20.0).unwrap();
+    for (fa, fb) in a.frames.iter().zip(&b.frames) {
+        for (x, y) in fa.positions.iter().zip(&fb.positions) {
+            assert!((x - y).abs() < 1e-3, "{x} vs {y}");
+        }
+    }
+}
+
+#[test]
+fn bad_joints_are_errors_not_panics() {
+    let h = Humanoid::t2m();
+    assert!(retarget(&h, Array3::<f32>::zeros((0, 22, 3)).view(), 20.0).is_err());
+    assert!(retarget(&h, Array3::<f32>::zeros((5, 21, 3)).view(), 20.0).is_err());
+    let mut j = Array3::<f32>::ones((5, 22, 3));
+    j[[2, 3, 1]] = f32::NAN;
+    let e = retarget(&h, j.view(), 20.0).unwrap_err().to_string();
+    assert!(e.contains("non-finite"), "{e}");
+    // Degenerate (all joints at one point) input does not panic either.
+    let _ = retarget(&h, Array3::<f32>::zeros((3, 22, 3)).view(), 20.0);
+}
+
+
