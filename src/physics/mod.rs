@@ -1,1 +1,396 @@
-//! (in progress)
+//! The ground scene: a rapier3d world with a ground collider and the humanoid's collision shapes
+//! as kinematic bodies placed per frame from FK, queried with parry3d contacts.
+//!
+//! Per frame it reports, per foot, the penetration depth of the foot box into the ground, its
+//! clearance above it and a contact state; the whole body's lowest point; the penetration depth
+//! between the two foot boxes (the geometric version of the paper's foot-foot clipping); and
+//! limb-limb self-intersection (hands / forearms through the torso or head, leg through leg),
+//! which the paper's joint-based rewards cannot see. The same frames are scored with the
+//! joint-based signals ([`joint_signals`]) and the two are cross-validated ([`Agreement`]).
+//!
+//! Math types: the robot side is nalgebra (f64); rapier / parry 0.36 / 0.31 use glamx (f32):
+//! conversion happens in [`to_pose`] only.
+
+pub mod joint_signals;
+
+use anyhow::Result;
+use nalgebra::Isometry3;
+use ndarray::ArrayView3;
+use rapier3d::prelude::*;
+use rapier3d::parry::query;
+use serde::Serialize;
+
+use crate::robot::{retarget, Humanoid, Shape as RShape, Trajectory};
+use joint_signals::{JointFrame, CLIP_DISTANCE_M, CONTACT_HEIGHT_M};
+
+/// Ground penetration deeper than this counts (HumanML3D floors motions on their lowest joint,
+/// so FK round-off alone gives micrometres).
+pub const PENETRATION_TOLERANCE_M: f32 = 0.001;
+/// Limb-limb overlap deeper than this is a self-intersection (touching, e.g. a hand resting on
+/// the belly, overlaps the simplified capsules by up to a centimetre or two).
+pub const SELF_INTERSECTION_DEPTH_M: f32 = 0.02;
+
+/// Half the side of the ground slab, metres (it follows the pelvis, so this is the reach).
+pub const GROUND_HALF_SIZE_M: f32 = 3.0;
+
+/// Ground parameters.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct GroundParams {
+    /// Height of the ground plane (REP 103 z), metres.
+    pub height_m: f32,
+    /// Friction coefficient of the ground collider.
+    pub friction: f32,
+}
+
+impl Default for GroundParams {
+    fn default() -> Self {
+        GroundParams { height_m: 0.0, friction: 0.8 }
+    }
+}
+
+/// One foot in one frame.
+#[derive(Debug, Clone, Copy, Serialize, Default)]
+pub struct FootState {
+    /// Depth of the foot box below the ground (0 if above), metres.
+    pub penetration_m: f32,
+    /// Distance of the foot box above the ground (0 if touching / below), metres.
+    pub clearance_m: f32,
+    /// Geometric contact: the sole within `CONTACT_HEIGHT_M` of the ground.
+    pub contact: bool,
+}
+
+/// A self-intersection between two links.
+#[derive(Debug, Clone, Serialize)]
+pub struct SelfIntersection {
+    /// First link.
+    pub a: String,
+    /// Second link.
+    pub b: String,
+    /// Penetration depth, metres.
+    pub depth_m: f32,
+}
+
+/// Geometric and joint-based results of one frame.
+#[derive(Debug, Clone, Serialize)]
+pub struct FramePhysics {
+    /// Frame index.
+    pub frame: usize,
+    /// Left and right foot.
+    pub feet: [FootState; 2],
+    /// Signed height of the body's lowest point above the ground, metres.
+    pub lowest_m: f32,
+    /// Penetration depth between the two foot boxes (0 if apart), metres.
+    pub foot_foot_penetration_m: f32,
+    /// Self-intersections deeper than [`SELF_INTERSECTION_DEPTH_M`].
+    pub self_intersections: Vec<SelfIntersection>,
+    /// The joint-based signals of the same frame.
+    pub joints: JointFrame,
+}
+
+/// A frame where the geometric and joint-based checks disagree.
+#[derive(Debug, Clone, Serialize)]
+pub struct Disagreement {
+    /// Frame index.
+    pub frame: usize,
+    /// `contact_left`, `contact_right`, `penetration`, `float` or `clipping`.
+    pub kind: String,
+    /// The geometric verdict.
+    pub geometric: bool,
+    /// The joint-based verdict.
+    pub joint_based: bool,
+}
+
+/// Cross-validation of the geometric checks against the joint-based metrics.
+#[derive(Debug, Clone, Serialize)]
+pub struct Agreement {
+    /// Fraction of foot-frames where geometric and joint contact agree.
+    pub contact: f32,
+    /// Fraction of frames agreeing on ground penetration.
+    pub penetration: f32,
+    /// Fraction of frames agreeing on floating.
+    pub float: f32,
+    /// Fraction of frames agreeing on foot-foot clipping.
+    pub clipping: f32,
+    /// Mean of the four.
+    pub overall: f32,
+    /// Pearson correlation of the body's lowest point (geometric) with the lowest joint, over
+    /// frames (`None` if either is constant).
+    pub depth_correlation: Option<f32>,
+    /// The disagreeing frames.
+    pub disagreements: Vec<Disagreement>,
+}
+
+/// The check of one motion.
+#[derive(Debug, Clone, Serialize)]
+pub struct PhysicsReport {
+    /// Number of frames.
+    pub frames: usize,
+    /// Ground parameters used.
+    pub ground: GroundParams,
+    /// Deepest ground penetration of any body shape, metres.
+    pub ground_penetration_max_m: f32,
+    /// Frames with any shape deeper than [`PENETRATION_TOLERANCE_M`] into the ground.
+    pub ground_penetration_frames: usize,
+    /// Frames whose lowest point is higher than `CONTACT_HEIGHT_M` above the ground.
+    pub float_frames: usize,
+    /// Deepest foot-foot penetration, metres.
+    pub foot_foot_penetration_max_m: f32,
+    /// Frames with the foot boxes intersecting.
+    pub foot_foot_frames: usize,
+    /// Frames with at least one self-intersection.
+    pub self_intersection_frames: usize,
+    /// Deepest self-intersection, metres.
+    pub self_intersection_max_m: f32,
+    /// Cross-validation against the joint-based metrics.
+    pub agreement: Agreement,
+    /// Per-frame results.
+    pub per_frame: Vec<FramePhysics>,
+}
+
+/// A collider of the humanoid, with the link it rides on.
+struct Part {
+    link: usize,
+    body: RigidBodyHandle,
+    collider: ColliderHandle,
+    local: Isometry3<f64>,
+}
+
+/// The rapier world: ground + the humanoid's kinematic bodies.
+pub struct GroundScene {
+    params: GroundParams,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    ground: ColliderHandle,
+    built_for: Option<(String, usize)>,
+    parts: Vec<Part>,
+    /// Part indices: left foot, right foot.
+    feet: [usize; 2],
+    /// Self-intersection pairs (part indices).
+    pairs: Vec<(usize, usize)>,
+}
+
+/// nalgebra (f64) -> glamx pose (f32), the one conversion between the two math worlds.
+pub fn to_pose(iso: &Isometry3<f64>) -> Pose {
+    let t = iso.translation.vector;
+    let q = iso.rotation.coords;
+    Pose::from_parts(
+        Vector::new(t.x as f32, t.y as f32, t.z as f32),
+        Rotation::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32).normalize(),
+    )
+}
+
+fn shared_shape(s: &RShape) -> SharedShape {
+    match *s {
+        RShape::Capsule { half_height_m, radius_m } => SharedShape::capsule_z(half_height_m as f32, radius_m as f32),
+        RShape::Cuboid { half_extents_m: h } => SharedShape::cuboid(h[0] as f32, h[1] as f32, h[2] as f32),
+        RShape::Ball { radius_m } => SharedShape::ball(radius_m as f32),
+        RShape::Cylinder { half_height_m, radius_m } => {
+            // parry's cylinder is along y: the URDF's along z.
+            SharedShape::capsule_z(half_height_m as f32, radius_m as f32)
+        }
+    }
+}
+
+impl GroundScene {
+    /// A world holding only the ground (a slab, top face at `height_m`).
+    pub fn new(params: GroundParams) -> Self {
+        let mut bodies = RigidBodySet::new();
+        let mut colliders = ColliderSet::new();
+        let fixed = bodies.insert(RigidBodyBuilder::fixed().build());
+        let ground = colliders.insert_with_parent(
+            // A slab 1 m thick, its top face at height_m, re-centred under the pelvis each frame
+            // (a small slab keeps parry's GJK/EPA depths accurate to ~0.1 mm in f32).
+            ColliderBuilder::cuboid(GROUND_HALF_SIZE_M, GROUND_HALF_SIZE_M, 0.5)
+                .position(Pose::from_translation(Vector::new(0.0, 0.0, params.height_m - 0.5)))
+                .friction(params.friction)
+                .build(),
+            fixed,
+            &mut bodies,
+        );
+        GroundScene { params, bodies, colliders, ground, built_for: None, parts: vec![], feet: [0, 0], pairs: vec![] }
+    }
+
+    /// The ground parameters.
+    pub fn params(&self) -> GroundParams {
+        self.params
+    }
+
+    fn build(&mut self, h: &Humanoid) -> Result<()> {
+        let key = (h.name.clone(), h.links.len());
+        if self.built_for.as_ref() == Some(&key) {
+            return Ok(());
+        }
+        if self.built_for.is_some() {
+            *self = GroundScene::new(self.params); // another humanoid: start from the bare ground
+        }
+        for (li, l) in h.links.iter().enumerate() {
+            for c in &l.collisions {
+                let body = self.bodies.insert(RigidBodyBuilder::kinematic_position_based().build());
+                let collider = self.colliders.insert_with_parent(ColliderBuilder::new(shared_shape(&c.shape)).build(), body, &mut self.bodies);
+                self.parts.push(Part { link: li, body, collider, local: c.origin });
+            }
+        }
+        let part_of = |name: &str| -> Result<usize> {
+            let li = h.link_index(name).ok_or_else(|| anyhow::anyhow!("URDF has no link {name}"))?;
+            self.parts.iter().position(|p| p.link == li).ok_or_else(|| anyhow::anyhow!("link {name} has no collision shape"))
+        };
+        self.feet = [part_of("left_ankle")?, part_of("right_ankle")?];
+        // Self-intersection pairs: forearms / hands against the torso and head; each leg's
+        // thigh and shank against the other leg's (the feet have their own clipping check).
+        let arms = ["left_elbow", "left_wrist", "right_elbow", "right_wrist"];
+        let torso = ["pelvis", "spine1", "spine2", "spine3", "head"];
+        let legs = [["left_hip", "left_knee", "left_ankle"], ["right_hip", "right_knee", "right_ankle"]];
+        let mut pairs = vec![];
+        for a in arms {
+            for t in torso {
+                pairs.push((part_of(a)?, part_of(t)?));
+            }
+        }
+        for (i, l) in legs[0].iter().enumerate() {
+            for (k, r) in legs[1].iter().enumerate() {
+                if !(i == 2 && k == 2) {
+                    pairs.push((part_of(l)?, part_of(r)?));
+                }
+            }
+        }
+        self.pairs = pairs;
+        self.built_for = Some(key);
+        Ok(())
+    }
+
+    /// Retargets `joints` `[T, 22, 3]` (HumanML3D, y up) and checks the result.
+    pub fn check_joints(&mut self, h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<PhysicsReport> {
+        let traj = retarget(h, joints, fps)?;
+        self.check(h, &traj)
+    }
+
+    /// Checks a trajectory: FK per frame, colliders placed, all queries.
+    pub fn check(&mut self, h: &Humanoid, traj: &Trajectory) -> Result<PhysicsReport> {
+        self.build(h)?;
+        let ground_shape = self.colliders[self.ground].shared_shape().clone();
+        let mut poses = Vec::new();
+        let mut per_frame = Vec::with_capacity(traj.frames.len());
+        for (fi, f) in traj.frames.iter().enumerate() {
+            h.forward_kinematics(&f.root.isometry(), &f.positions, &mut poses);
+            for p in &self.parts {
+                let pose = to_pose(&(poses[p.link] * p.local));
+                self.bodies[p.body].set_position(pose, false);
+            }
+            self.bodies.propagate_modified_body_positions_to_colliders(&mut self.colliders);
+            let root = f.root.position;
+            let ground_pose = Pose::from_translation(Vector::new(root[0] as f32, root[1] as f32, self.params.height_m - 0.5));
+            self.colliders[self.ground].set_position(ground_pose);
+            // Signed distance of each part to the ground (negative: penetration).
+            let mut lowest = f32::INFINITY;
+            let mut foot_d = [0f32; 2];
+            for (pi, p) in self.parts.iter().enumerate() {
+                let c = &self.colliders[p.collider];
+                let d = query::contact(c.position(), c.shape(), &ground_pose, ground_shape.as_ref(), 100.0)
+                    .ok()
+                    .flatten()
+                    .map(|ct| ct.dist)
+                    .unwrap_or(100.0);
+                lowest = lowest.min(d);
+                if let Some(k) = self.feet.iter().position(|&x| x == pi) {
+                    foot_d[k] = d;
+                }
+            }
+            let feet = foot_d.map(|d| FootState {
+                penetration_m: (-d).max(0.0),
+                clearance_m: d.max(0.0),
+                contact: d < CONTACT_HEIGHT_M,
+            });
+            let depth = |a: usize, b: usize| -> f32 {
+                let (ca, cb) = (&self.colliders[self.parts[a].collider], &self.colliders[self.parts[b].collider]);
+                query::contact(ca.position(), ca.shape(), cb.position(), cb.shape(), 0.0)
+                    .ok()
+                    .flatten()
+                    .map(|ct| (-ct.dist).max(0.0))
+                    .unwrap_or(0.0)
+            };
+            let foot_foot = depth(self.feet[0], self.feet[1]);
+            let mut selfx = vec![];
+            for &(a, b) in &self.pairs {
+                let d = depth(a, b);
+                if d > SELF_INTERSECTION_DEPTH_M {
+                    selfx.push(SelfIntersection {
+                        a: h.links[self.parts[a].link].name.clone(),
+                        b: h.links[self.parts[b].link].name.clone(),
+                        depth_m: d,
+                    });
+                }
+            }
+            let joints = JointFrame::from_links(&h.skeleton_positions(&poses), h.skeleton, self.params.height_m);
+            per_frame.push(FramePhysics { frame: fi, feet, lowest_m: lowest, foot_foot_penetration_m: foot_foot, self_intersections: selfx, joints });
+        }
+        Ok(summarize(self.params, per_frame))
+    }
+}
+
+fn pearson(a: &[f32], b: &[f32]) -> Option<f32> {
+    let n = a.len() as f64;
+    if n < 2.0 {
+        return None;
+    }
+    let ma = a.iter().map(|&x| x as f64).sum::<f64>() / n;
+    let mb = b.iter().map(|&x| x as f64).sum::<f64>() / n;
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (&x, &y) in a.iter().zip(b) {
+        let (dx, dy) = (x as f64 - ma, y as f64 - mb);
+        sab += dx * dy;
+        saa += dx * dx;
+        sbb += dy * dy;
+    }
+    if saa < 1e-12 || sbb < 1e-12 {
+        return None;
+    }
+    Some((sab / (saa * sbb).sqrt()) as f32)
+}
+
+fn summarize(ground: GroundParams, per_frame: Vec<FramePhysics>) -> PhysicsReport {
+    let n = per_frame.len();
+    let mut dis = vec![];
+    let (mut ac, mut ap, mut af, mut al) = (0usize, 0usize, 0usize, 0usize);
+    for f in &per_frame {
+        let mut cmp = |kind: &str, g: bool, j: bool, count: &mut usize| {
+            if g == j {
+                *count += 1;
+            } else {
+                dis.push(Disagreement { frame: f.frame, kind: kind.into(), geometric: g, joint_based: j });
+            }
+        };
+        cmp("contact_left", f.feet[0].contact, f.joints.contact[0], &mut ac);
+        cmp("contact_right", f.feet[1].contact, f.joints.contact[1], &mut ac);
+        cmp("penetration", f.lowest_m < -PENETRATION_TOLERANCE_M, f.joints.lowest_m < 0.0, &mut ap);
+        cmp("float", f.lowest_m > CONTACT_HEIGHT_M, f.joints.lowest_m > CONTACT_HEIGHT_M, &mut af);
+        cmp("clipping", f.foot_foot_penetration_m > 0.0, f.joints.foot_foot_distance_m < CLIP_DISTANCE_M, &mut al);
+    }
+    let nf = n.max(1) as f32;
+    let contact = ac as f32 / (2.0 * nf);
+    let (penetration, float, clipping) = (ap as f32 / nf, af as f32 / nf, al as f32 / nf);
+    let geo: Vec<f32> = per_frame.iter().map(|f| f.lowest_m).collect();
+    let jnt: Vec<f32> = per_frame.iter().map(|f| f.joints.lowest_m).collect();
+    let agreement = Agreement {
+        contact,
+        penetration,
+        float,
+        clipping,
+        overall: (contact + penetration + float + clipping) / 4.0,
+        depth_correlation: pearson(&geo, &jnt),
+        disagreements: dis,
+    };
+    let maxf = |it: &mut dyn Iterator<Item = f32>| it.fold(0f32, f32::max);
+    PhysicsReport {
+        frames: n,
+        ground,
+        ground_penetration_max_m: maxf(&mut per_frame.iter().map(|f| (-f.lowest_m).max(0.0))),
+        ground_penetration_frames: per_frame.iter().filter(|f| f.lowest_m < -PENETRATION_TOLERANCE_M).count(),
+        float_frames: per_frame.iter().filter(|f| f.lowest_m > CONTACT_HEIGHT_M).count(),
+        foot_foot_penetration_max_m: maxf(&mut per_frame.iter().map(|f| f.foot_foot_penetration_m)),
+        foot_foot_frames: per_frame.iter().filter(|f| f.foot_foot_penetration_m > 0.0).count(),
+        self_intersection_frames: per_frame.iter().filter(|f| !f.self_intersections.is_empty()).count(),
+        self_intersection_max_m: maxf(&mut per_frame.iter().flat_map(|f| f.self_intersections.iter().map(|s| s.depth_m))),
+        agreement,
+        per_frame,
+    }
+}

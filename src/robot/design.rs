@@ -161,9 +161,10 @@ pub enum Primitive {
 /// sole passes through the toe joint and below the ankle by this much.
 pub const ANKLE_ABOVE_SOLE_M: f64 = 0.05;
 
-/// Foot box: heel behind the ankle, toe tip ahead of the toe joint, width, thickness above ankle.
-const HEEL_BEHIND_ANKLE_M: f64 = 0.06;
-const TIP_AHEAD_OF_TOE_M: f64 = 0.05;
+/// Foot box: heel behind the ankle, front ahead of the toe joint, width, top above the ankle.
+const HEEL_BEHIND_ANKLE_M: f64 = 0.04;
+// The box ends at the toe joint: real toes bend at push-off, a rigid toe tip would dig in.
+const TIP_AHEAD_OF_TOE_M: f64 = 0.0;
 const FOOT_WIDTH_M: f64 = 0.10;
 const FOOT_TOP_ABOVE_ANKLE_M: f64 = 0.02;
 
@@ -188,7 +189,8 @@ pub fn t2m_geometry(skel: &Skeleton, joint: usize, child_offset: Option<[f64; 3]
         6 => vec![along(0.0, 1.0, 0.10)],
         // Chest: a lateral capsule between the shoulder joints' medial sides.
         9 => vec![Primitive::Capsule { a: [0.0, -0.07, 0.08], b: [0.0, 0.07, 0.08], radius_m: 0.10 }],
-        4 | 5 => vec![along(0.0, 1.0, 0.045)],
+        // Shanks stop short of the ankle so that the foot box, not the shin, meets the floor.
+        4 | 5 => vec![along(0.0, 0.85, 0.045)],
         7 | 8 => {
             // The foot box lies level when the ankle is ANKLE_ABOVE_SOLE_M above the toe joint:
             // the link's x axis (ankle -> toe) is then pitched down by alpha.

@@ -1,0 +1,36 @@
+//! Per-frame joint-based signals (the quantities behind the paper's float / penetrate / clip
+//! metrics, `crate::eval::physical`), for cross-validating the geometric checks frame by frame.
+//!
+//! The thresholds are `crate::eval::physical`'s; until that module is merged they are mirrored
+//! here (same names, same values: `../shared/reference/physics_metrics.json` definitions).
+// TODO(merge): replace with `pub use crate::eval::physical::{CONTACT_HEIGHT_M, CLIP_DISTANCE_M};`
+use serde::Serialize;
+
+use crate::motion::skeleton::Skeleton;
+
+/// Foot joint height below which a foot is in contact, metres (`eval::physical`).
+pub const CONTACT_HEIGHT_M: f32 = 0.05;
+/// Toe-toe distance below which the feet clip, metres (`eval::physical`).
+pub const CLIP_DISTANCE_M: f32 = 0.05;
+
+/// Joint-based signals of one frame.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct JointFrame {
+    /// Lowest joint height above the ground, metres (`h_i`).
+    pub lowest_m: f32,
+    /// Foot joint (t2m `left_foot` / `right_foot`, joints 10 / 11) below `CONTACT_HEIGHT_M`.
+    pub contact: [bool; 2],
+    /// `|j10 - j11|`, metres.
+    pub foot_foot_distance_m: f32,
+}
+
+impl JointFrame {
+    /// From joint positions in REP 103 (z up), skeleton order, and the ground height.
+    pub fn from_links(links: &[[f64; 3]], skel: &Skeleton, ground_m: f32) -> Self {
+        let h = |j: usize| links[j][2] as f32 - ground_m;
+        let lowest_m = (0..links.len()).map(h).fold(f32::INFINITY, f32::min);
+        let (l, r) = (skel.left_foot[1], skel.right_foot[1]);
+        let d = (0..3).map(|k| (links[l][k] - links[r][k]).powi(2)).sum::<f64>().sqrt() as f32;
+        JointFrame { lowest_m, contact: [h(l) < CONTACT_HEIGHT_M, h(r) < CONTACT_HEIGHT_M], foot_foot_distance_m: d }
+    }
+}

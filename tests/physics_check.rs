@@ -1,0 +1,173 @@
+//! The ground scene on real motions and planted faults.
+use ndarray::Array3;
+use reindiffuse::physics::{GroundParams, GroundScene};
+use reindiffuse::robot::{retarget, Humanoid};
+use std::path::PathBuf;
+
+fn shared() -> Option<PathBuf> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared");
+    if p.exists() {
+        return Some(p);
+    }
+    std::env::var_os("REINDIFFUSE_SHARED").map(PathBuf::from).filter(|p| p.exists())
+}
+
+fn load(rel: &str) -> Option<Array3<f32>> {
+    let Some(s) = shared() else {
+        eprintln!("skipping: ../shared is absent");
+        return None;
+    };
+    Some(ndarray_npy::read_npy(s.join(rel)).unwrap())
+}
+
+const REAL: &str = "reference/humanml3d/new_joints/012314.npy";
+
+#[test]
+fn real_motion_is_clean_and_agrees_with_joint_metrics() {
+    let Some(j) = load(REAL) else { return };
+    let h = Humanoid::t2m();
+    let mut scene = GroundScene::new(GroundParams::default());
+    let r = scene.check_joints(&h, j.view(), 20.0).unwrap();
+    eprintln!(
+        "pen max {:.4} frames {} float {} ff {:.4} self {} agreement {:?}",
+        r.ground_penetration_max_m, r.ground_penetration_frames, r.float_frames, r.foot_foot_penetration_max_m,
+        r.self_intersection_frames, (r.agreement.contact, r.agreement.penetration, r.agreement.float, r.agreement.clipping, r.agreement.depth_correlation)
+    );
+    assert_eq!(r.frames, 170);
+    // A real capture: no self-intersection, no foot clipping, the floor touched but not pierced.
+    assert_eq!(r.self_intersection_frames, 0, "{:?}", r.per_frame.iter().flat_map(|f| f.self_intersections.clone()).take(5).collect::<Vec<_>>());
+    assert_eq!(r.foot_foot_penetration_max_m, 0.0);
+    // The sole box is rigid: at heel strike / push-off its corners dip below the joints by up
+    // to ~1 cm (the joint metric cannot see this; docs/robot.md).
+    assert!(r.ground_penetration_max_m < 0.015, "{}", r.ground_penetration_max_m);
+    // Geometry and joints see the same floor: the lowest points correlate, contact mostly agrees.
+    assert!(r.agreement.depth_correlation.unwrap() > 0.8, "{:?}", r.agreement.depth_correlation);
+    assert!(r.agreement.contact > 0.8, "{}", r.agreement.contact);
+    assert!(r.agreement.penetration > 0.85 && r.agreement.clipping == 1.0);
+    // The joint metric's float frames (lowest joint > 5 cm) are floating geometrically too.
+    let jf = r.per_frame.iter().filter(|f| f.joints.lowest_m > 0.05).count();
+    assert!((r.float_frames as i64 - jf as i64).abs() <= (jf as i64 / 5).max(2), "{} vs {jf}", r.float_frames);
+}
+
+#[test]
+fn lowered_motion_penetrates_by_the_shift_on_stance_frames() {
+    let Some(j) = load(REAL) else { return };
+    let h = Humanoid::t2m();
+    let mut scene = GroundScene::new(GroundParams::default());
+    let base = scene.check_joints(&h, j.view(), 20.0).unwrap();
+    let mut low = j.clone();
+    low.slice_mut(ndarray::s![.., .., 1]).mapv_inplace(|y| y - 0.03);
+    let r = scene.check_joints(&h, low.view(), 20.0).unwrap();
+    let mut stance = 0;
+    for (a, b) in base.per_frame.iter().zip(&r.per_frame) {
+        for k in 0..2 {
+            if a.feet[k].clearance_m < 0.005 && a.feet[k].penetration_m == 0.0 {
+                stance += 1;
+                let want = 0.03 - a.feet[k].clearance_m;
+                assert!((b.feet[k].penetration_m - want).abs() < 1e-3, "frame {} foot {k}: {} vs {want}", a.frame, b.feet[k].penetration_m);
+                assert!(b.feet[k].penetration_m > 0.025);
+            }
+        }
+    }
+    assert!(stance > 20, "{stance} stance foot-frames");
+    assert!(r.ground_penetration_frames > base.ground_penetration_frames + 20);
+    assert!((r.ground_penetration_max_m - 0.03 - base.ground_penetration_max_m).abs() < 0.005);
+    // The joint metric sees it too.
+    assert!(r.agreement.penetration > 0.8, "{}", r.agreement.penetration);
+}
+
+#[test]
+fn feet_pushed_into_each_other_clip() {
+    let Some(j) = load("reference/mdm_outputs/walk_pick_up_toolbox_0.npy") else { return };
+    // Slide each whole leg (hip to toe) half-way towards the other until the toes are 3 cm
+    // apart, on every frame where they are within 25 cm (the hip offsets absorb the shift).
+    let mut bad = j.clone();
+    let mut pushed = vec![];
+    for t in 0..j.shape()[0] {
+        let d: Vec<f32> = (0..3).map(|k| j[[t, 10, k]] - j[[t, 11, k]]).collect();
+        let n = (d[0] * d[0] + d[2] * d[2]).sqrt();
+        if n > 0.25 || n < 0.05 {
+            continue;
+        }
+        pushed.push(t);
+        let shift = (n - 0.03) / 2.0;
+        for (leg, sign) in [([1, 4, 7, 10], -1.0f32), ([2, 5, 8, 11], 1.0)] {
+            for i in leg {
+                bad[[t, i, 0]] += sign * d[0] / n * shift;
+                bad[[t, i, 2]] += sign * d[2] / n * shift;
+            }
+        }
+    }
+    assert!(pushed.len() >= 10, "{} frames", pushed.len());
+    let h = Humanoid::t2m();
+    let mut scene = GroundScene::new(GroundParams::default());
+    let clean = scene.check_joints(&h, j.view(), 20.0).unwrap();
+    let r = scene.check_joints(&h, bad.view(), 20.0).unwrap();
+    // Frames where the pushed toes are within the joint metric's clip distance in 3-D (a foot in
+    // swing stays above the other one): the foot boxes must intersect there.
+    let close: Vec<usize> = pushed.iter().copied().filter(|&t| r.per_frame[t].joints.foot_foot_distance_m < 0.05).collect();
+    let clipped = close.iter().filter(|&&t| r.per_frame[t].foot_foot_penetration_m > 0.0).count();
+    eprintln!("pushed {} close {} clipped {clipped} max {:.4} (clean max {:.4})", pushed.len(), close.len(), r.foot_foot_penetration_max_m, clean.foot_foot_penetration_max_m);
+    assert!(close.len() >= 6, "{}", close.len());
+    assert!(clipped as f32 >= 0.9 * close.len() as f32, "{clipped} of {}", close.len());
+    assert!(r.foot_foot_penetration_max_m > 0.03);
+    let clip_frames = |rep: &reindiffuse::physics::PhysicsReport| rep.per_frame.iter().filter(|f| f.foot_foot_penetration_m > 0.0).count();
+    assert!(clip_frames(&r) >= clip_frames(&clean) + close.len() / 2);
+}
+
+#[test]
+fn hand_in_chest_is_a_self_intersection() {
+    let Some(j) = load(REAL) else { return };
+    let sk = &reindiffuse::motion::skeleton::T2M;
+    let mut bad = j.clone();
+    // Frames 100..120: put the left wrist inside the chest (2-bone IK keeps the arm's lengths).
+    for t in 100..120 {
+        let v = |i: usize| nalgebra::Vector3::new(j[[t, i, 0]], j[[t, i, 1]], j[[t, i, 2]]);
+        let up = nalgebra::Vector3::y();
+        let fwd = (v(1) - v(2)).cross(&up).normalize();
+        let chest = (v(9) + v(12)) * 0.5 + fwd * 0.02;
+        let s = v(16);
+        let (l1, l2) = (sk.bone_lengths_m[18], sk.bone_lengths_m[20]);
+        let d = (chest - s).norm().min(l1 + l2 - 1e-3);
+        let dir = (chest - s).normalize();
+        let w = s + dir * d;
+        // Elbow: in the plane of the arm and "down", at the law-of-cosines angle.
+        let a = ((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d)).clamp(-1.0, 1.0).acos();
+        let pole = (-up - dir * dir.dot(&-up)).normalize();
+        let e = s + (dir * a.cos() + pole * a.sin()) * l1;
+        for k in 0..3 {
+            bad[[t, 18, k]] = e[k];
+            bad[[t, 20, k]] = w[k];
+        }
+    }
+    let h = Humanoid::t2m();
+    let mut scene = GroundScene::new(GroundParams::default());
+    let r = scene.check_joints(&h, bad.view(), 20.0).unwrap();
+    let hit: Vec<_> = r.per_frame[100..120].iter().filter(|f| f.self_intersections.iter().any(|s| s.a.starts_with("left_") && ["spine3", "spine2", "spine1"].contains(&s.b.as_str()))).collect();
+    assert!(hit.len() >= 18, "{} frames", hit.len());
+    assert!(r.per_frame[..90].iter().all(|f| f.self_intersections.is_empty()));
+    // The joint-based metrics cannot see it: no penetration / clipping change.
+    assert!(r.per_frame[100..120].iter().all(|f| f.joints.foot_foot_distance_m > 0.05));
+}
+
+#[test]
+fn ground_height_is_a_parameter() {
+    let Some(j) = load(REAL) else { return };
+    let h = Humanoid::t2m();
+    let a = GroundScene::new(GroundParams::default()).check_joints(&h, j.view(), 20.0).unwrap();
+    let b = GroundScene::new(GroundParams { height_m: 0.03, friction: 0.5 }).check_joints(&h, j.view(), 20.0).unwrap();
+    for (x, y) in a.per_frame.iter().zip(&b.per_frame) {
+        assert!((x.lowest_m - 0.03 - y.lowest_m).abs() < 5e-4, "{} {}", x.lowest_m, y.lowest_m);
+    }
+}
+
+#[test]
+fn bad_input_is_an_error() {
+    let h = Humanoid::t2m();
+    let mut scene = GroundScene::new(GroundParams::default());
+    assert!(scene.check_joints(&h, Array3::<f32>::zeros((0, 22, 3)).view(), 20.0).is_err());
+    assert!(scene.check_joints(&h, Array3::<f32>::zeros((4, 22, 2)).view(), 20.0).is_err());
+    let mut n = Array3::<f32>::zeros((4, 22, 3));
+    n[[1, 1, 1]] = f32::INFINITY;
+    assert!(scene.check_joints(&h, n.view(), 20.0).is_err());
+}
