@@ -374,13 +374,13 @@
   </joint>
   <link name="left_knee">
     <inertial>
-      <origin xyz="0.000000 0.000000 -0.216217" rpy="0 0 0"/>
+      <origin xyz="0.000000 0.000000 -0.183784" rpy="0 0 0"/>
       <mass value="3.000000"/>
-      <inertia ixx="0.069753" ixy="0" ixz="0" iyy="0.069753" iyz="0" izz="0.003038"/>
+      <inertia ixx="0.053861" ixy="0" ixz="0" iyy="0.053861" iyz="0" izz="0.003038"/>
     </inertial>
     <visual name="left_knee_capsule">
-      <origin xyz="0.000000 0.000000 -0.216217" rpy="0.000000 0.000000 0.000000"/>
-      <geometry><cylinder radius="0.045000" length="0.432433"/></geometry>
+      <origin xyz="0.000000 0.000000 -0.183784" rpy="0.000000 0.000000 0.000000"/>
+      <geometry><cylinder radius="0.045000" length="0.367568"/></geometry>
       <material name="suit"/>
     </visual>
     <visual name="left_knee_capsule_cap0">
@@ -389,20 +389,20 @@
       <material name="suit"/>
     </visual>
     <visual name="left_knee_capsule_cap1">
-      <origin xyz="0.000000 0.000000 -0.432433" rpy="0 0 0"/>
+      <origin xyz="0.000000 0.000000 -0.367568" rpy="0 0 0"/>
       <geometry><sphere radius="0.045000"/></geometry>
       <material name="suit"/>
     </visual>
     <collision name="left_knee_capsule">
-      <origin xyz="0.000000 0.000000 -0.216217" rpy="0.000000 0.000000 0.000000"/>
-      <geometry><cylinder radius="0.045000" length="0.432433"/></geometry>
+      <origin xyz="0.000000 0.000000 -0.183784" rpy="0.000000 0.000000 0.000000"/>
+      <geometry><cylinder radius="0.045000" length="0.367568"/></geometry>
     </collision>
     <collision name="left_knee_capsule_cap0">
       <origin xyz="0.000000 0.000000 0.000000" rpy="0 0 0"/>
       <geometry><sphere radius="0.045000"/></geometry>
     </collision>
     <collision name="left_knee_capsule_cap1">
-      <origin xyz="0.000000 0.000000 -0.432433" rpy="0 0 0"/>
+      <origin xyz="0.000000 0.000000 -0.367568" rpy="0 0 0"/>
       <geometry><sphere radius="0.045000"/></geometry>
     </collision>
   </link>
@@ -443,13 +443,13 @@
   </joint>
   <link name="right_knee">
     <inertial>
-      <origin xyz="0.000000 0.000000 -0.212821" rpy="0 0 0"/>
+      <origin xyz="0.000000 0.000000 -0.180898" rpy="0 0 0"/>
       <mass value="3.000000"/>
-      <inertia ixx="0.067991" ixy="0" ixz="0" iyy="0.067991" iyz="0" izz="0.003038"/>
+      <inertia ixx="0.052549" ixy="0" ixz="0" iyy="0.052549" iyz="0" izz="0.003038"/>
     </inertial>
     <visual name="right_knee_capsule">
-      <origin xyz="0.000000 0.000000 -0.212821" rpy="0.000000 0.000000 0.000000"/>
-      <geometry><cylinder radius="0.045000" length="0.425643"/></geometry>
+      <origin xyz="0.000000 0.000000 -0.180898" rpy="0.000000 0.000000 0.000000"/>
+      <geometry><cylinder radius="0.045000" length="0.361797"/></geometry>
       <material name="suit"/>
     </visual>
     <visual name="right_knee_capsule_cap0">
@@ -458,20 +458,20 @@
       <material name="suit"/>
     </visual>
     <visual name="right_knee_capsule_cap1">
-      <origin xyz="0.000000 0.000000 -0.425643" rpy="0 0 0"/>
+      <origin xyz="0.000000 0.000000 -0.361797" rpy="0 0 0"/>
       <geometry><sphere radius="0.045000"/></geometry>
       <material name="suit"/>
     </visual>
     <collision name="right_knee_capsule">
-      <origin xyz="0.000000 0.000000 -0.212821" rpy="0.000000 0.000000 0.000000"/>
-      <geometry><cylinder radius="0.045000" length="0.425643"/></geometry>
+      <origin xyz="0.000000 0.000000 -0.180898" rpy="0.000000 0.000000 0.000000"/>
+      <geometry><cylinder radius="0.045000" length="0.361797"/></geometry>
     </collision>
     <collision name="right_knee_capsule_cap0">
       <origin xyz="0.000000 0.000000 0.000000" rpy="0 0 0"/>
       <geometry><sphere radius="0.045000"/></geometry>
     </collision>
     <collision name="right_knee_capsule_cap1">
-      <origin xyz="0.000000 0.000000 -0.425643" rpy="0 0 0"/>
+      <origin xyz="0.000000 0.000000 -0.361797" rpy="0 0 0"/>
       <geometry><sphere radius="0.045000"/></geometry>
     </collision>
   </link>
@@ -581,18 +581,18 @@
   </joint>
   <link name="left_ankle">
     <inertial>
-      <origin xyz="0.063518 0.000000 0.007629" rpy="0 0 0"/>
+      <origin xyz="0.049459 0.000000 0.002398" rpy="0 0 0"/>
       <mass value="1.000000"/>
-      <inertia ixx="0.001242" ixy="0" ixz="0" iyy="0.005385" iyz="0" izz="0.005810"/>
+      <inertia ixx="0.001242" ixy="0" ixz="0" iyy="0.002942" iyz="0" izz="0.003367"/>
     </inertial>
     <visual name="left_ankle_sole_box">
-      <origin xyz="0.063518 0.000000 0.007629" rpy="0 -0.356204 0"/>
-      <geometry><box size="0.244382 0.100000 0.070000"/></geometry>
+      <origin xyz="0.049459 0.000000 0.002398" rpy="0 -0.356204 0"/>
+      <geometry><box size="0.174382 0.100000 0.070000"/></geometry>
       <material name="sole"/>
     </visual>
     <collision name="left_ankle_sole_box">
-      <origin xyz="0.063518 0.000000 0.007629" rpy="0 -0.356204 0"/>
-      <geometry><box size="0.244382 0.100000 0.070000"/></geometry>
+      <origin xyz="0.049459 0.000000 0.002398" rpy="0 -0.356204 0"/>
+      <geometry><box size="0.174382 0.100000 0.070000"/></geometry>
     </collision>
   </link>
   <link name="right_ankle_pitch_link">
@@ -632,18 +632,18 @@
   </joint>
   <link name="right_ankle">
     <inertial>
-      <origin xyz="0.066651 0.000000 0.007750" rpy="0 0 0"/>
+      <origin xyz="0.052516 0.000000 0.002731" rpy="0 0 0"/>
       <mass value="1.000000"/>
-      <inertia ixx="0.001242" ixy="0" ixz="0" iyy="0.005650" iyz="0" izz="0.006075"/>
+      <inertia ixx="0.001242" ixy="0" ixz="0" iyy="0.003133" iyz="0" izz="0.003558"/>
     </inertial>
     <visual name="right_ankle_sole_box">
-      <origin xyz="0.066651 0.000000 0.007750" rpy="0 -0.341212 0"/>
-      <geometry><box size="0.250805 0.100000 0.070000"/></geometry>
+      <origin xyz="0.052516 0.000000 0.002731" rpy="0 -0.341212 0"/>
+      <geometry><box size="0.180805 0.100000 0.070000"/></geometry>
       <material name="sole"/>
     </visual>
     <collision name="right_ankle_sole_box">
-      <origin xyz="0.066651 0.000000 0.007750" rpy="0 -0.341212 0"/>
-      <geometry><box size="0.250805 0.100000 0.070000"/></geometry>
+      <origin xyz="0.052516 0.000000 0.002731" rpy="0 -0.341212 0"/>
+      <geometry><box size="0.180805 0.100000 0.070000"/></geometry>
     </collision>
   </link>
   <link name="spine3_pitch_link">
