@@ -2,6 +2,9 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+pub mod check;
+pub mod retarget;
+
 /// ReinDiffuse: physically plausible text-to-motion for robots.
 #[derive(Parser, Debug)]
 #[command(name = "reindiffuse", version, about)]
@@ -11,12 +14,20 @@ pub struct Cli {
 }
 
 #[derive(Subcommand, Debug)]
-pub enum Command {}
+pub enum Command {
+    /// Retarget joint positions to the humanoid URDF (TRAJ.json).
+    Retarget(retarget::Args),
+    /// Check a motion against the ground scene (rapier/parry) and the joint metrics.
+    Check(check::Args),
+}
 
 /// Runs `reindiffuse`; errors are printed as one clear message and exit code 1.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
-    report(match cli.command {})
+    report(match cli.command {
+        Command::Retarget(a) => retarget::run(a),
+        Command::Check(a) => check::run(a),
+    })
 }
 
 /// Runs the `finetune` binary.
