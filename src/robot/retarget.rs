@@ -526,3 +526,30 @@ fn choose(sols: &[[f64; 3]], prev: &[f64], signs: &[f64], limits: &[[f64; 2]]) -
     }
     best.0
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn euler_decompose_round_trips_every_axis_order() {
+        let orders = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+        let mut seed = 1u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 6.0 - 3.0
+        };
+        for ax in orders {
+            for n in 0..200 {
+                // Include exact gimbal lock (b = +-pi/2) every few samples.
+                let (a, c) = (rnd(), rnd());
+                let b = if n % 7 == 0 { std::f64::consts::FRAC_PI_2 * if n % 2 == 0 { 1.0 } else { -1.0 } } else { rnd() / 2.0 };
+                let r = axis_rot(ax[0], a) * axis_rot(ax[1], b) * axis_rot(ax[2], c);
+                for s in euler_decompose(&r, ax, 0.3) {
+                    let back = axis_rot(ax[0], s[0]) * axis_rot(ax[1], s[1]) * axis_rot(ax[2], s[2]);
+                    assert!((back - r).abs().max() < 1e-6, "{ax:?} {a} {b} {c} -> {s:?}");
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,54 @@
+//! Benchmark: retargeting and the full ground-scene check (FK, collider placement, all queries)
+//! of a 196-frame motion on one core. `cargo bench --bench robot_physics`; results in
+//! docs/robot.md. Uses ../shared's MDM output when present, else a synthetic walk.
+use reindiffuse::physics::{GroundParams, GroundScene};
+use reindiffuse::robot::{retarget, Humanoid};
+use std::time::Instant;
+
+fn motion() -> ndarray::Array3<f32> {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/mdm_outputs/running_in_circle_0.npy");
+    if let Ok(a) = ndarray_npy::read_npy::<_, ndarray::Array3<f32>>(&p) {
+        return a;
+    }
+    eprintln!("(../shared absent: using the rest pose swaying, 196 frames)");
+    let sk = &reindiffuse::motion::skeleton::T2M;
+    let off = sk.offsets_m();
+    let mut a = ndarray::Array3::<f32>::zeros((196, 22, 3));
+    for t in 0..196 {
+        for c in 0..22 {
+            let base = match sk.parents[c] { Some(p) => [a[[t, p, 0]], a[[t, p, 1]], a[[t, p, 2]]], None => [0.0, 0.92, 0.02 * t as f32] };
+            let s = (t as f32 * 0.3).sin() * 0.05;
+            for k in 0..3 {
+                a[[t, c, k]] = base[k] + off[c][k] + if k == 2 && c > 0 { s * off[c][1].abs() } else { 0.0 };
+            }
+        }
+    }
+    a
+}
+
+fn time<F: FnMut()>(name: &str, reps: usize, mut f: F) {
+    f();
+    let t0 = Instant::now();
+    for _ in 0..reps {
+        f();
+    }
+    let dt = t0.elapsed().as_secs_f64() / reps as f64;
+    println!("{name}: {:.3} ms per 196-frame motion ({reps} reps)", dt * 1e3);
+}
+
+fn main() {
+    let j = motion();
+    assert_eq!(j.shape()[0], 196);
+    let h = Humanoid::t2m();
+    let traj = retarget(&h, j.view(), 20.0).unwrap();
+    let mut scene = GroundScene::new(GroundParams::default());
+    time("retarget (analytic IK + FK check)", 50, || {
+        std::hint::black_box(retarget(&h, j.view(), 20.0).unwrap());
+    });
+    time("check (FK + collider placement + all parry queries)", 50, || {
+        std::hint::black_box(scene.check(&h, &traj).unwrap());
+    });
+    time("check_joints (retarget + check)", 50, || {
+        std::hint::black_box(scene.check_joints(&h, j.view(), 20.0).unwrap());
+    });
+}
