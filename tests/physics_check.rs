@@ -1,7 +1,7 @@
 //! The ground scene on real motions and planted faults.
 use ndarray::Array3;
 use reindiffuse::physics::{GroundParams, GroundScene};
-use reindiffuse::robot::{retarget, Humanoid};
+use reindiffuse::robot::Humanoid;
 use std::path::PathBuf;
 
 fn shared() -> Option<PathBuf> {
