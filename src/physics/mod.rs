@@ -153,6 +153,8 @@ struct Part {
     body: RigidBodyHandle,
     collider: ColliderHandle,
     local: Isometry3<f64>,
+    /// Bounding sphere in the shape frame (centre, radius): culls queries that cannot hit.
+    bound: (Vector, f32),
 }
 
 /// The rapier world: ground + the humanoid's kinematic bodies.
@@ -225,9 +227,11 @@ impl GroundScene {
         }
         for (li, l) in h.links.iter().enumerate() {
             for c in &l.collisions {
+                let shape = shared_shape(&c.shape);
+                let bs = shape.compute_local_bounding_sphere();
                 let body = self.bodies.insert(RigidBodyBuilder::kinematic_position_based().build());
-                let collider = self.colliders.insert_with_parent(ColliderBuilder::new(shared_shape(&c.shape)).build(), body, &mut self.bodies);
-                self.parts.push(Part { link: li, body, collider, local: c.origin });
+                let collider = self.colliders.insert_with_parent(ColliderBuilder::new(shape).build(), body, &mut self.bodies);
+                self.parts.push(Part { link: li, body, collider, local: c.origin, bound: (bs.center(), bs.radius()) });
             }
         }
         let part_of = |name: &str| -> Result<usize> {
@@ -280,20 +284,37 @@ impl GroundScene {
             let root = f.root.position;
             let ground_pose = Pose::from_translation(Vector::new(root[0] as f32, root[1] as f32, self.params.height_m - 0.5));
             self.colliders[self.ground].set_position(ground_pose);
-            // Signed distance of each part to the ground (negative: penetration).
-            let mut lowest = f32::INFINITY;
-            let mut foot_d = [0f32; 2];
-            for (pi, p) in self.parts.iter().enumerate() {
-                let c = &self.colliders[p.collider];
-                let d = query::contact(c.position(), c.shape(), &ground_pose, ground_shape.as_ref(), 100.0)
+            // World bounding spheres, for culling.
+            let spheres: Vec<(Vector, f32)> = self
+                .parts
+                .iter()
+                .map(|p| (self.colliders[p.collider].position().transform_point(p.bound.0), p.bound.1))
+                .collect();
+            // Signed distance to the ground (negative: penetration): the feet always; the other
+            // parts in order of their bounding sphere's lowest point, stopping when that is above
+            // the lowest distance found (exact, and most parts are never queried).
+            let ground_d = |pi: usize| -> f32 {
+                let c = &self.colliders[self.parts[pi].collider];
+                query::contact(c.position(), c.shape(), &ground_pose, ground_shape.as_ref(), 100.0)
                     .ok()
                     .flatten()
                     .map(|ct| ct.dist)
-                    .unwrap_or(100.0);
-                lowest = lowest.min(d);
-                if let Some(k) = self.feet.iter().position(|&x| x == pi) {
-                    foot_d[k] = d;
+                    .unwrap_or(100.0)
+            };
+            let foot_d = [ground_d(self.feet[0]), ground_d(self.feet[1])];
+            let mut lowest = foot_d[0].min(foot_d[1]);
+            let mut order: Vec<(f32, usize)> = spheres
+                .iter()
+                .enumerate()
+                .filter(|(pi, _)| !self.feet.contains(pi))
+                .map(|(pi, (c, r))| (c.z - r - self.params.height_m, pi))
+                .collect();
+            order.sort_by(|a, b| a.0.total_cmp(&b.0));
+            for (lb, pi) in order {
+                if lb >= lowest {
+                    break;
                 }
+                lowest = lowest.min(ground_d(pi));
             }
             let feet = foot_d.map(|d| FootState {
                 penetration_m: (-d).max(0.0),
@@ -301,6 +322,10 @@ impl GroundScene {
                 contact: d < CONTACT_HEIGHT_M,
             });
             let depth = |a: usize, b: usize| -> f32 {
+                let (sa, sb) = (spheres[a], spheres[b]);
+                if (sa.0 - sb.0).length() > sa.1 + sb.1 {
+                    return 0.0; // bounding spheres apart
+                }
                 let (ca, cb) = (&self.colliders[self.parts[a].collider], &self.colliders[self.parts[b].collider]);
                 query::contact(ca.position(), ca.shape(), cb.position(), cb.shape(), 0.0)
                     .ok()
