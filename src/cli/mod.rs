@@ -2,6 +2,17 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+pub mod fid;
+pub mod bench_motion;
+pub mod features;
+pub mod joints;
+pub mod metrics;
+pub mod generate;
+pub mod plot;
+pub mod pretrain;
+pub mod render;
+pub mod synth;
+pub mod goal;
 pub mod check;
 pub mod retarget;
 
@@ -15,6 +26,26 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// FID between two [N, D] embedding sets (.npy).
+    Fid(fid::Args),
+    /// Physical metrics (skate ratio, float, penetrate, clip) of motion files.
+    Metrics(metrics::Args),
+    /// HumanML3D features -> joint positions.
+    Joints(joints::Args),
+    /// Joint positions -> HumanML3D features.
+    Features(features::Args),
+    /// Benchmark features -> joints and the physical metrics against NumPy.
+    BenchMotion(bench_motion::Args),
+    /// Train an MDM from scratch on a HumanML3D-layout folder.
+    Pretrain(pretrain::Args),
+    /// Generate motions from text with a checkpoint.
+    Generate(generate::Args),
+    /// Generate a procedural text-annotated motion corpus in HumanML3D layout.
+    Synth(synth::Args),
+    /// Render joints (.npy) as a stick-figure GIF or PNG.
+    Render(render::Args),
+    /// Publish a text goal to a running motion_node and (with --wait) print its result.
+    Goal(goal::Args),
     /// Retarget joint positions to the humanoid URDF (TRAJ.json).
     Retarget(retarget::Args),
     /// Check a motion against the ground scene (rapier/parry) and the joint metrics.
@@ -25,6 +56,16 @@ pub enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     report(match cli.command {
+        Command::Fid(a) => fid::run(a),
+        Command::Metrics(a) => metrics::run(a),
+        Command::Joints(a) => joints::run(a),
+        Command::Features(a) => features::run(a),
+        Command::BenchMotion(a) => bench_motion::run(a),
+        Command::Pretrain(a) => pretrain::run(a),
+        Command::Generate(a) => generate::run(a),
+        Command::Synth(a) => synth::run(a),
+        Command::Render(a) => render::run(a),
+        Command::Goal(a) => goal::run(a),
         Command::Retarget(a) => retarget::run(a),
         Command::Check(a) => check::run(a),
     })
@@ -38,8 +79,8 @@ pub fn finetune_main() -> ExitCode {
 
 /// Runs the `motion_node` binary.
 pub fn motion_node_main() -> ExitCode {
-    eprintln!("motion_node: not built yet");
-    ExitCode::from(2)
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    report(crate::ros::main_with_args(&args))
 }
 
 /// Prints an error chain as `error: a: b: c` and maps it to an exit code.

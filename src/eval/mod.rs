@@ -1,1 +1,6 @@
-//! (in progress)
+//! Evaluation: the paper's metrics.
+//! - [`physical`]: skate ratio, float, penetrate, clip (Table 1).
+//! - [`stats`]: FID, R-precision, matching score, diversity, multimodality, confidence intervals.
+pub mod physical;
+pub mod stats;
+pub mod evaluator;

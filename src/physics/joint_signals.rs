@@ -1,17 +1,18 @@
 //! Per-frame joint-based signals (the quantities behind the paper's float / penetrate / clip
 //! metrics, `crate::eval::physical`), for cross-validating the geometric checks frame by frame.
 //!
-//! The thresholds are `crate::eval::physical`'s; until that module is merged they are mirrored
-//! here (same names, same values: `../shared/reference/physics_metrics.json` definitions).
-// TODO(merge): replace with `pub use crate::eval::physical::{CONTACT_HEIGHT_M, CLIP_DISTANCE_M};`
+//! The thresholds are `crate::eval::physical`'s (not restated here).
 use serde::Serialize;
 
+use crate::eval::physical;
 use crate::motion::skeleton::Skeleton;
 
-/// Foot joint height below which a foot is in contact, metres (`eval::physical`).
-pub const CONTACT_HEIGHT_M: f32 = 0.05;
-/// Toe-toe distance below which the feet clip, metres (`eval::physical`).
-pub const CLIP_DISTANCE_M: f32 = 0.05;
+/// Foot joint height below which a foot is in contact, metres ([`physical::CONTACT_HEIGHT_M`]).
+pub const CONTACT_HEIGHT_M: f32 = physical::CONTACT_HEIGHT_M as f32;
+/// Lowest-joint height above which a frame floats, metres ([`physical::FLOAT_HEIGHT_M`]).
+pub const FLOAT_HEIGHT_M: f32 = physical::FLOAT_HEIGHT_M as f32;
+/// Toe-toe distance below which the feet clip, metres ([`physical::CLIP_DISTANCE_M`]).
+pub const CLIP_DISTANCE_M: f32 = physical::CLIP_DISTANCE_M as f32;
 
 /// Joint-based signals of one frame.
 #[derive(Debug, Clone, Copy, Serialize)]

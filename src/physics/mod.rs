@@ -21,7 +21,7 @@ use rapier3d::parry::query;
 use serde::Serialize;
 
 use crate::robot::{retarget, Humanoid, Shape as RShape, Trajectory};
-use joint_signals::{JointFrame, CLIP_DISTANCE_M, CONTACT_HEIGHT_M};
+use joint_signals::{JointFrame, CLIP_DISTANCE_M, CONTACT_HEIGHT_M, FLOAT_HEIGHT_M};
 
 /// Ground penetration deeper than this counts (HumanML3D floors motions on their lowest joint,
 /// so FK round-off alone gives micrometres).
@@ -131,7 +131,7 @@ pub struct PhysicsReport {
     pub ground_penetration_max_m: f32,
     /// Frames with any shape deeper than [`PENETRATION_TOLERANCE_M`] into the ground.
     pub ground_penetration_frames: usize,
-    /// Frames whose lowest point is higher than `CONTACT_HEIGHT_M` above the ground.
+    /// Frames whose lowest point is higher than `FLOAT_HEIGHT_M` above the ground.
     pub float_frames: usize,
     /// Deepest foot-foot penetration, metres.
     pub foot_foot_penetration_max_m: f32,
@@ -387,7 +387,7 @@ fn summarize(ground: GroundParams, per_frame: Vec<FramePhysics>) -> PhysicsRepor
         cmp("contact_left", f.feet[0].contact, f.joints.contact[0], &mut ac);
         cmp("contact_right", f.feet[1].contact, f.joints.contact[1], &mut ac);
         cmp("penetration", f.lowest_m < -PENETRATION_TOLERANCE_M, f.joints.lowest_m < 0.0, &mut ap);
-        cmp("float", f.lowest_m > CONTACT_HEIGHT_M, f.joints.lowest_m > CONTACT_HEIGHT_M, &mut af);
+        cmp("float", f.lowest_m > FLOAT_HEIGHT_M, f.joints.lowest_m > FLOAT_HEIGHT_M, &mut af);
         cmp("clipping", f.foot_foot_penetration_m > 0.0, f.joints.foot_foot_distance_m < CLIP_DISTANCE_M, &mut al);
     }
     let nf = n.max(1) as f32;
@@ -410,7 +410,7 @@ fn summarize(ground: GroundParams, per_frame: Vec<FramePhysics>) -> PhysicsRepor
         ground,
         ground_penetration_max_m: maxf(&mut per_frame.iter().map(|f| (-f.lowest_m).max(0.0))),
         ground_penetration_frames: per_frame.iter().filter(|f| f.lowest_m < -PENETRATION_TOLERANCE_M).count(),
-        float_frames: per_frame.iter().filter(|f| f.lowest_m > CONTACT_HEIGHT_M).count(),
+        float_frames: per_frame.iter().filter(|f| f.lowest_m > FLOAT_HEIGHT_M).count(),
         foot_foot_penetration_max_m: maxf(&mut per_frame.iter().map(|f| f.foot_foot_penetration_m)),
         foot_foot_frames: per_frame.iter().filter(|f| f.foot_foot_penetration_m > 0.0).count(),
         self_intersection_frames: per_frame.iter().filter(|f| !f.self_intersections.is_empty()).count(),

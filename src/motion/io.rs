@@ -1,0 +1,266 @@
+//! `.npy` input/output through `ndarray-npy` (no hand parser). Reads accept float32 and float64
+//! (HumanML3D ships both); writes are float32 and atomic (temporary file, then rename).
+use super::{normalize::Normalizer, recover::recover_from_ric_array, skeleton::Skeleton};
+use anyhow::{bail, ensure, Context, Result};
+use ndarray::{Array2, Array3, ArrayD, Ix2, Ix3};
+use ndarray_npy::{ReadNpyError, ReadNpyExt, WriteNpyExt};
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// Reads an `.npy` file of float32 or float64 values as `f32`.
+///
+/// Errors name the file and the problem: missing, empty, not an npy file, a dtype that is not
+/// a float, or a truncated payload.
+pub fn read_npy(path: impl AsRef<Path>) -> Result<ArrayD<f32>> {
+    let path = path.as_ref();
+    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    if bytes.is_empty() {
+        bail!("{}: empty file (expected an .npy array)", path.display());
+    }
+    if !bytes.starts_with(b"\x93NUMPY") {
+        bail!(
+            "{}: not an .npy file (missing the \\x93NUMPY magic)",
+            path.display()
+        );
+    }
+    let parsed = match ArrayD::<f32>::read_npy(&bytes[..]) {
+        Err(ReadNpyError::WrongDescriptor(_)) => {
+            ArrayD::<f64>::read_npy(&bytes[..]).map(|a| a.mapv(|x| x as f32))
+        }
+        other => other,
+    };
+    parsed.map_err(|e| match e {
+        ReadNpyError::WrongDescriptor(d) => {
+            anyhow::anyhow!(
+                "{}: unsupported dtype {d} (expected float32 or float64)",
+                path.display()
+            )
+        }
+        e => anyhow::anyhow!("{}: malformed .npy file: {e}", path.display()),
+    })
+}
+
+/// Reads a `[N, D]` matrix (float32 or float64) such as a set of embeddings.
+pub fn read_matrix(path: impl AsRef<Path>) -> Result<ndarray::Array2<f32>> {
+    let path = path.as_ref();
+    let a = read_npy(path)?;
+    let shape = a.shape().to_vec();
+    a.into_dimensionality::<ndarray::Ix2>()
+        .map_err(|_| anyhow::anyhow!("{}: expected a 2-d [N, D] array, got shape {shape:?}", path.display()))
+}
+
+/// Writes `array` as a float32 `.npy` file: to a temporary file next to `path`, then renamed, so a
+/// reader never sees a half-written file.
+pub fn write_npy(path: impl AsRef<Path>, array: &ArrayD<f32>) -> Result<()> {
+    let path = path.as_ref();
+    write_atomic_with(path, |w| {
+        // `write_npy` needs standard layout; `as_standard_layout` copies only when needed.
+        array
+            .as_standard_layout()
+            .write_npy(w)
+            .with_context(|| format!("{}: cannot write npy data", path.display()))
+    })
+}
+
+/// Writes `bytes` to `path` atomically (temporary file in the same folder, then rename).
+pub fn write_atomic(path: impl AsRef<Path>, bytes: &[u8]) -> Result<()> {
+    write_atomic_with(path.as_ref(), |w| Ok(w.write_all(bytes)?))
+}
+
+/// Runs `write` on a buffered temporary file next to `path`, then renames it into place: a reader
+/// never sees a half-written file, and a failed write leaves the old file untouched.
+pub fn write_atomic_with(path: &Path, write: impl FnOnce(&mut BufWriter<&std::fs::File>) -> Result<()>) -> Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let tmp = tempfile::NamedTempFile::new_in(dir)
+        .with_context(|| format!("{}: cannot create a temporary file in {}", path.display(), dir.display()))?;
+    {
+        let mut w = BufWriter::new(tmp.as_file());
+        write(&mut w)?;
+        w.flush().with_context(|| format!("{}: cannot write", path.display()))?;
+    }
+    tmp.persist(path).with_context(|| format!("{}: cannot rename the temporary file into place", path.display()))?;
+    Ok(())
+}
+
+/// What a motion file holds, told apart by its shape.
+#[derive(Debug, Clone)]
+pub enum MotionData {
+    /// Joint positions `[T, J, 3]`, metres, y up.
+    Joints(Array3<f32>),
+    /// HumanML3D features `[T, F]` (normalised or not: the file does not say).
+    Features(Array2<f32>),
+}
+
+/// A validated motion file: at least one frame, finite values, a known skeleton.
+#[derive(Debug, Clone)]
+pub struct MotionFile {
+    pub path: PathBuf,
+    pub skeleton: &'static Skeleton,
+    pub data: MotionData,
+}
+
+/// Reads joints (`[T, 22, 3]` t2m, `[T, 21, 3]` KIT) or features (`[T, 263]`, `[T, 251]`).
+/// Errors name the file and the problem (shape, no frames, NaN).
+pub fn read_motion(path: impl AsRef<Path>) -> Result<MotionFile> {
+    let path = path.as_ref();
+    let a = read_npy(path)?;
+    let shape = a.shape().to_vec();
+    let skeleton = match shape[..] {
+        [_, j, 3] => Skeleton::for_num_joints(j),
+        [_, f] => Skeleton::for_feature_dim(f),
+        _ => None,
+    }
+    .with_context(|| {
+        format!(
+            "{}: shape {shape:?} is neither joints [T, 22, 3] / [T, 21, 3] nor features [T, 263] / [T, 251]",
+            path.display()
+        )
+    })?;
+    ensure!(
+        shape[0] > 0,
+        "{}: no frames (shape {shape:?})",
+        path.display()
+    );
+    if let Some(i) = a.iter().position(|x| !x.is_finite()) {
+        bail!(
+            "{}: contains NaN or infinite values (first at flat index {i})",
+            path.display()
+        );
+    }
+    let data = if shape.len() == 3 {
+        MotionData::Joints(a.into_dimensionality::<Ix3>()?)
+    } else {
+        MotionData::Features(a.into_dimensionality::<Ix2>()?)
+    };
+    Ok(MotionFile {
+        path: path.to_path_buf(),
+        skeleton,
+        data,
+    })
+}
+
+impl MotionFile {
+    /// Number of frames.
+    pub fn frames(&self) -> usize {
+        match &self.data {
+            MotionData::Joints(j) => j.dim().0,
+            MotionData::Features(f) => f.nrows(),
+        }
+    }
+
+    /// Joint positions `[T, J, 3]`: as stored, or recovered from the features
+    /// (`recover_from_ric`), de-normalised first when `norm` is given (joint files ignore it).
+    pub fn into_joints(self, norm: Option<&Normalizer>) -> Result<Array3<f32>> {
+        let feats = match self.data {
+            MotionData::Joints(j) => return Ok(j),
+            MotionData::Features(f) => f,
+        };
+        let feats = match norm {
+            None => feats,
+            Some(n) => {
+                ensure!(
+                    n.dim() == feats.ncols(),
+                    "{}: {} features but the mean/std have {}",
+                    self.path.display(),
+                    feats.ncols(),
+                    n.dim()
+                );
+                let x = n.denormalize(&tch::Tensor::try_from(&feats)?);
+                let x: ArrayD<f32> = (&x).try_into()?;
+                x.into_dimensionality::<Ix2>()?
+            }
+        };
+        let joints = recover_from_ric_array(feats.view(), self.skeleton);
+        ensure!(
+            joints.iter().all(|v| v.is_finite()),
+            "{}: recovered joints are not finite (normalised features read without --mean/--std?)",
+            self.path.display()
+        );
+        Ok(joints)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::{array, IxDyn};
+
+    #[test]
+    fn round_trips_and_reads_f64() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.npy");
+        let a = array![[1.5f32, -2.0], [3.0, 4.25]].into_dyn();
+        write_npy(&p, &a).unwrap();
+        assert_eq!(read_npy(&p).unwrap(), a);
+        // Only the target file remains (the temporary one was renamed).
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+
+        let p64 = dir.path().join("b.npy");
+        let b = ArrayD::<f64>::from_shape_vec(IxDyn(&[3]), vec![0.1, 0.2, 1e10]).unwrap();
+        b.write_npy(std::fs::File::create(&p64).unwrap()).unwrap();
+        let r = read_npy(&p64).unwrap();
+        assert_eq!(r.shape(), &[3]);
+        assert!((r[1] - 0.2).abs() < 1e-7 && r[2] == 1e10);
+    }
+
+    #[test]
+    fn bad_files_are_named_and_explained() {
+        let dir = tempfile::tempdir().unwrap();
+        let cases: [(&str, &[u8], &str); 3] = [
+            ("empty.npy", b"", "empty file"),
+            ("text.npy", b"hello world", "not an .npy file"),
+            ("trunc.npy", b"\x93NUMPY\x01\x00", "malformed"),
+        ];
+        for (name, bytes, want) in cases {
+            let p = dir.path().join(name);
+            std::fs::write(&p, bytes).unwrap();
+            let e = format!("{:#}", read_npy(&p).unwrap_err());
+            assert!(e.contains(name) && e.contains(want), "{e}");
+        }
+        let p = dir.path().join("ints.npy");
+        ArrayD::<i64>::zeros(IxDyn(&[2]))
+            .write_npy(std::fs::File::create(&p).unwrap())
+            .unwrap();
+        let e = format!("{:#}", read_npy(&p).unwrap_err());
+        assert!(
+            e.contains("ints.npy") && e.contains("unsupported dtype"),
+            "{e}"
+        );
+        let e = format!(
+            "{:#}",
+            read_npy(dir.path().join("missing.npy")).unwrap_err()
+        );
+        assert!(
+            e.contains("missing.npy") && e.contains("cannot read"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn motion_files_are_told_apart_by_shape() {
+        let dir = tempfile::tempdir().unwrap();
+        let write = |name: &str, shape: &[usize], fill: f32| {
+            let p = dir.path().join(name);
+            write_npy(&p, &ArrayD::from_elem(ndarray::IxDyn(shape), fill)).unwrap();
+            p
+        };
+        let m = read_motion(write("j.npy", &[4, 22, 3], 0.0)).unwrap();
+        assert!(
+            matches!(m.data, MotionData::Joints(_)) && m.skeleton.name == "t2m" && m.frames() == 4
+        );
+        let m = read_motion(write("k.npy", &[5, 251], 0.0)).unwrap();
+        assert!(matches!(m.data, MotionData::Features(_)) && m.skeleton.name == "kit");
+        assert_eq!(m.into_joints(None).unwrap().dim(), (5, 21, 3));
+        for (name, shape, fill, want) in [
+            ("bad.npy", &[4, 20, 3][..], 0.0, "neither joints"),
+            ("none.npy", &[0, 263][..], 0.0, "no frames"),
+            ("nan.npy", &[3, 263][..], f32::NAN, "NaN"),
+        ] {
+            let e = format!("{:#}", read_motion(write(name, shape, fill)).unwrap_err());
+            assert!(e.contains(name) && e.contains(want), "{e}");
+        }
+    }
+}
