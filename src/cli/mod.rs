@@ -3,6 +3,7 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 pub mod bench_motion;
+pub mod check;
 pub mod evaluate;
 pub mod features;
 pub mod fid;
@@ -14,6 +15,7 @@ pub mod metrics;
 pub mod plot;
 pub mod pretrain;
 pub mod render;
+pub mod retarget;
 pub mod synth;
 pub mod train_evaluator;
 
@@ -51,6 +53,10 @@ pub enum Command {
     Evaluate(evaluate::Args),
     /// Train the T2M text-motion evaluator on a HumanML3D-layout dataset.
     TrainEvaluator(train_evaluator::Args),
+    /// Retarget joint positions to the humanoid URDF (TRAJ.json).
+    Retarget(retarget::Args),
+    /// Check a motion against the ground scene (rapier/parry) and the joint metrics.
+    Check(check::Args),
 }
 
 /// Runs `reindiffuse`; errors are printed as one clear message and exit code 1.
@@ -69,6 +75,8 @@ pub fn main() -> ExitCode {
         Command::Goal(a) => goal::run(a),
         Command::Evaluate(a) => evaluate::run(a),
         Command::TrainEvaluator(a) => train_evaluator::run(a),
+        Command::Retarget(a) => retarget::run(a),
+        Command::Check(a) => check::run(a),
     })
 }
 
