@@ -130,7 +130,7 @@ pub fn jump(start: &Start, n: usize, fps: f64, spec: &JumpSpec) -> (Vec<Pose>, S
     let base0 = stand(start);
     let v0 = (2.0 * GRAVITY_M_S2 * spec.height_m).sqrt();
     let tau = 2.0 * v0 / GRAVITY_M_S2;
-    let (t_crouch, t_push, t_abs, t_rec) = (0.45, 0.22, 0.3, 0.45);
+    let (t_crouch, t_push, t_abs, t_rec) = (0.45, 0.26, 0.3, 0.45);
     let heel = 1.05;
     // Timeline of jumps (start time, start state).
     let mut jumps = Vec::new();
@@ -187,7 +187,7 @@ pub fn jump(start: &Start, n: usize, fps: f64, spec: &JumpSpec) -> (Vec<Pose>, S
             x = hermite(-0.06, 0.0, 0.1 * d, vx, t_push, u);
             y = hermite(y_low, 0.0, y_to, v0, t_push, u);
             bend = 0.55 * (1.0 - smoothstep(u));
-            arm_flex = lerp(-0.6, 1.9, smoothstep(u));
+            arm_flex = lerp(-0.6, 1.5, smoothstep(u));
             elbow = 0.25;
             let h = smoothstep((u - 0.3) / 0.7);
             for s in [LEFT, RIGHT] {
@@ -199,7 +199,7 @@ pub fn jump(start: &Start, n: usize, fps: f64, spec: &JumpSpec) -> (Vec<Pose>, S
             x = 0.1 * d + vx * s;
             y = y_to + v0 * s - 0.5 * GRAVITY_M_S2 * s * s;
             bend = 0.15 * (std::f64::consts::PI * u).sin();
-            arm_flex = lerp(1.9, 0.6, smoothstep(u));
+            arm_flex = lerp(1.5, 0.6, smoothstep(u));
             elbow = 0.3;
             for side in [LEFT, RIGHT] {
                 let a = s0.feet[side].toe;

@@ -105,7 +105,7 @@ pub fn tag(text: &str) -> Vec<(String, &'static str)> {
         .map(|w| w.trim_matches(|c: char| !c.is_alphanumeric() && c != '-').to_lowercase())
         .filter(|w| !w.is_empty())
         .collect();
-    let mut out = Vec::with_capacity(words.len());
+    let mut out: Vec<(String, &'static str)> = Vec::with_capacity(words.len());
     for (i, w) in words.iter().enumerate() {
         let next = words.get(i + 1).map(|s| s.as_str()).unwrap_or("");
         let prev = if i > 0 { words[i - 1].as_str() } else { "" };
@@ -122,11 +122,18 @@ pub fn tag(text: &str) -> Vec<(String, &'static str)> {
             "forward" | "forwards" | "backward" | "backwards" | "slowly" | "quickly"
             | "briskly" | "then" | "again" | "up" | "down" | "around" | "ahead" | "back"
             | "sideways" | "twice" | "once" | "still" | "slightly" | "steadily" | "leisurely"
-            | "carefully" | "counterclockwise" | "clockwise" | "first" | "finally" | "repeatedly"
+            | "carefully" | "first" | "finally" | "repeatedly"
             | "gently" | "rapidly" | "fast" | "casually" | "away" | "high" | "briefly"
             | "continuously" | "off" | "together" | "quick" | "here" | "lightly" | "thrice"
             | "afterwards" | "very" | "hello" => {
                 (w, "ADV")
+            }
+            "counterclockwise" | "clockwise" => {
+                if plural_noun(next).is_some() {
+                    (w, "ADJ")
+                } else {
+                    (w, "ADV")
+                }
             }
             "left" | "right" => {
                 if plural_noun(next).is_some() && next != "left" && next != "right" {
@@ -151,14 +158,12 @@ pub fn tag(text: &str) -> Vec<(String, &'static str)> {
             _ if w.chars().all(|c| c.is_ascii_digit()) => (w, "NUM"),
             _ => {
                 if let Some(v) = lemma_verb(w) {
-                    // "a kick", "the jump", "two steps": nouns after determiners / numbers.
-                    let det_before = matches!(
-                        prev,
-                        "a" | "an" | "the" | "his" | "her" | "their" | "two" | "three" | "four"
-                            | "five" | "few" | "several" | "single" | "front" | "high" | "small"
-                            | "light" | "deep" | "big" | "broad" | "quick" | "some"
-                    );
-                    if det_before && plural_noun(w).is_some() {
+                    // "a kick", "the jump", "two steps", "a clockwise circle": nouns after
+                    // determiners, numbers and adjectives.
+                    let prev_tag = out.last().map(|(_, t): &(String, &str)| *t).unwrap_or("");
+                    let nominal = matches!(prev_tag, "DET" | "NUM" | "ADJ")
+                        || (prev == "counterclockwise" || prev == "clockwise");
+                    if nominal && plural_noun(w).is_some() {
                         (plural_noun(w).unwrap(), "NOUN")
                     } else {
                         (v, "VERB")

@@ -1,6 +1,6 @@
 //! Writing a generated corpus in exactly the HumanML3D on-disk layout:
 //! `new_joints/NAME.npy` `[T, 22, 3]`, `new_joint_vecs/NAME.npy` `[T, 263]`,
-//! `texts/NAME.txt`, `train.txt` / `val.txt` / `test.txt` / `all.txt`, `Mean.npy` / `Std.npy`
+//! `texts/NAME.txt`, `train.txt` / `val.txt` / `test.txt` / `train_val.txt` / `all.txt`, `Mean.npy` / `Std.npy`
 //! over the train split (HumanML3D `cal_mean_variance.ipynb` group weighting) and
 //! `manifest.json`. Everything goes to a temporary sibling directory that is renamed into place
 //! at the end, so a failed run leaves nothing behind.
@@ -269,12 +269,16 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
 
     let names = |which: Option<u8>| -> String {
         (0..n)
-            .filter(|&i| which.is_none_or(|w| split[i] == w))
+            .filter(|&i| match which {
+                None => true,
+                Some(3) => split[i] <= 1,
+                Some(w) => split[i] == w,
+            })
             .map(|i| motion_name(i) + "\n")
             .collect()
     };
     let mut splits = BTreeMap::new();
-    for (file, which) in [("train", Some(0)), ("val", Some(1)), ("test", Some(2)), ("all", None)] {
+    for (file, which) in [("train", Some(0)), ("val", Some(1)), ("test", Some(2)), ("train_val", Some(3)), ("all", None)] {
         let body = names(which);
         splits.insert(file.to_string(), body.lines().count());
         let p = tmp_path.join(format!("{file}.txt"));

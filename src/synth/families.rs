@@ -365,10 +365,12 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
             let deg = [60.0, 90.0, 90.0, 135.0, 180.0, 180.0][rng.random_range(0..6)] * rng.random_range(0.95..1.05);
             let to_left = rng.random_bool(0.5);
             let sg = if to_left { 1.0 } else { -1.0 };
-            let len = rng.random_range(1.2..2.0) * (deg / 120.0f64).max(0.8);
+            let len = rng.random_range(1.4..2.0) * (deg / 90.0f64).max(0.9);
             let t0 = lead + 0.3;
             let ang = sg * f64::to_radians(deg);
-            let mut gait = Gait::walk(rng.random_range(0.9..1.1), if to_left { LEFT } else { RIGHT });
+            let mut gait = Gait::walk(rng.random_range(0.75..0.9), if to_left { LEFT } else { RIGHT });
+            gait.arc_swing = true;
+            gait.width_m = 0.12;
             gait.clearance_m = 0.08;
             gait.arm_swing = 0.1;
             gait.sway_m = 0.015;
@@ -414,7 +416,7 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
         }
         Family::JumpInPlace | Family::JumpForward => {
             let fwd_jump = family == Family::JumpForward;
-            let per = 0.45 + 0.22 + 0.3 + 0.45;
+            let per = 0.45 + 0.26 + 0.3 + 0.45;
             let height = rng.random_range(0.12..0.32);
             let tau = 2.0 * (2.0 * 9.81 * height as f64).sqrt() / 9.81;
             let max_count = (((max_s - lead - 0.4) / (per + tau)).floor() as usize).clamp(1, 4);

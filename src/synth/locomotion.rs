@@ -60,6 +60,9 @@ pub struct Gait {
     pub lean: f64,
     /// Foot that steps first.
     pub lead: usize,
+    /// Swing feet along arcs around the root instead of straight lines (turning in place:
+    /// keeps the swinging foot clear of the planted one).
+    pub arc_swing: bool,
 }
 
 impl Gait {
@@ -78,6 +81,7 @@ impl Gait {
             elbow: 0.3,
             lean: 0.04,
             lead,
+            arc_swing: false,
         }
     }
     /// A running gait with flight phases.
@@ -95,6 +99,7 @@ impl Gait {
             elbow: 1.45,
             lean: 0.15,
             lead,
+            arc_swing: false,
         }
     }
 }
@@ -250,7 +255,17 @@ pub fn locomote(
                     }
                 }
                 let bump = (4.0 * u * (1.0 - u)).max(0.0).powf(0.6);
-                let xz = a.toe.lerp(&b.toe, h);
+                let xz = if gait.arc_swing {
+                    // Polar interpolation about the root.
+                    let (c, _) = path.at(t);
+                    let (ra, rb) = (a.toe - c, b.toe - c);
+                    let (aa, ab) = (ra.x.atan2(ra.z), rb.x.atan2(rb.z));
+                    let ang = lerp_angle(aa, ab, h);
+                    let r = lerp(ra.xz().norm(), rb.xz().norm(), h);
+                    c + V3::new(r * ang.sin(), 0.0, r * ang.cos())
+                } else {
+                    a.toe.lerp(&b.toe, h)
+                };
                 let f = FootPose {
                     toe: V3::new(xz.x, clear * bump, xz.z),
                     yaw: lerp_angle(a.yaw, b.yaw, h),
