@@ -458,7 +458,8 @@ mod tests {
         // Left is +x, the figure faces +z, the head is the highest joint at a human height.
         assert!(p[j::HIP[LEFT]].x > p[j::HIP[RIGHT]].x);
         assert!(p[j::TOE[LEFT]].z > p[j::ANKLE[LEFT]].z);
-        assert!((1.5..1.8).contains(&p[j::HEAD].y), "head {}", p[j::HEAD].y);
+        // t2m "head" is the base of the skull: ~1.45 m on a standing HumanML3D subject.
+        assert!((1.35..1.6).contains(&p[j::HEAD].y), "head {}", p[j::HEAD].y);
         assert!((0.85..0.98).contains(&p[0].y), "pelvis {}", p[0].y);
     }
 }
