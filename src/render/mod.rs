@@ -46,7 +46,7 @@ impl Default for RenderOptions {
             elevation_deg: 20.0,
             distance_m: 3.3,
             fov_deg: 40.0,
-            strip_frames: 6,
+            strip_frames: 5,
         }
     }
 }
@@ -122,6 +122,18 @@ fn line(img: &mut RgbImage, a: (f32, f32), b: (f32, f32), c: [u8; 3], width: f32
     }
 }
 
+/// A 1-pixel line without anti-aliasing (DDA).
+fn hard_line(img: &mut RgbImage, a: (f32, f32), b: (f32, f32), c: Rgb<u8>) {
+    let n = (b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil().max(1.0) as i32;
+    for k in 0..=n {
+        let u = k as f32 / n as f32;
+        let (x, y) = (a.0 + (b.0 - a.0) * u, a.1 + (b.1 - a.1) * u);
+        if x >= 0.0 && y >= 0.0 && (x as u32) < img.width() && (y as u32) < img.height() {
+            img.put_pixel(x as u32, y as u32, c);
+        }
+    }
+}
+
 fn disc(img: &mut RgbImage, p: (f32, f32), r: f32, c: [u8; 3]) {
     line(img, p, p, c, 2.0 * r, 1.0);
 }
@@ -150,18 +162,27 @@ fn joint(j: &ArrayView3<f32>, t: usize, i: usize) -> V {
     V::new(j[[t, i, 0]], j[[t, i, 1]], j[[t, i, 2]])
 }
 
-/// Camera targets: the root's x/z smoothed over a second, at chest height.
+/// Camera targets at chest height: a lazy follow of the root (still while the root stays
+/// within a dead zone, so in-place motions get a fixed camera and small GIFs), then smoothed.
 fn targets(joints: &ArrayView3<f32>, fps: f32) -> Vec<V> {
     let t = joints.shape()[0];
+    let dead_m = 0.5;
+    let mut raw = Vec::with_capacity(t);
+    let r0 = joint(joints, 0, 0);
+    let mut c = V::new(r0.x, 0.0, r0.z);
+    for f in 0..t {
+        let r = joint(joints, f, 0);
+        let d = V::new(r.x, 0.0, r.z) - c;
+        if d.norm() > dead_m {
+            c += d * (1.0 - dead_m / d.norm());
+        }
+        raw.push(c);
+    }
     let w = fps as usize / 2;
     (0..t)
         .map(|f| {
             let (a, b) = (f.saturating_sub(w), (f + w + 1).min(t));
-            let mut s = V::zeros();
-            for g in a..b {
-                s += joint(joints, g, 0);
-            }
-            s /= (b - a) as f32;
+            let s: V = raw[a..b].iter().sum::<V>() / (b - a) as f32;
             V::new(s.x, 0.8, s.z)
         })
         .collect()
@@ -191,9 +212,12 @@ fn draw(joints: &ArrayView3<f32>, skel: &Skeleton, t: usize, target: V, contacts
                 let p = a + (b - a) * (s as f32 / pieces as f32);
                 let q = a + (b - a) * ((s + 1) as f32 / pieces as f32);
                 let mid = (p + q) * 0.5;
-                let fade = (1.0 - ((mid - V::new(target.x, 0.0, target.z)).norm() / reach)).clamp(0.0, 1.0);
+                // Hard one-colour grid lines: few colours keep GIFs small.
+                if (mid - V::new(target.x, 0.0, target.z)).norm() > reach {
+                    continue;
+                }
                 if let (Some(pp), Some(qq)) = (cam.project(p), cam.project(q)) {
-                    line(&mut img, (pp.0, pp.1), (qq.0, qq.1), [150, 150, 140], 1.0, 0.8 * fade);
+                    hard_line(&mut img, (pp.0, pp.1), (qq.0, qq.1), Rgb([200, 200, 192]));
                 }
             }
         }
@@ -205,7 +229,7 @@ fn draw(joints: &ArrayView3<f32>, skel: &Skeleton, t: usize, target: V, contacts
         let (a, b) = (joint(joints, t, p), joint(joints, t, i));
         let (a, b) = (V::new(a.x, 0.0, a.z), V::new(b.x, 0.0, b.z));
         if let (Some(pa), Some(pb)) = (cam.project(a), cam.project(b)) {
-            line(&mut img, (pa.0, pa.1), (pb.0, pb.1), [200, 200, 195], 3.0, 0.9);
+            line(&mut img, (pa.0, pa.1), (pb.0, pb.1), [215, 215, 210], 3.0, 1.0);
         }
     }
     // Bones, far first.
@@ -286,10 +310,19 @@ pub fn render_gif(joints: ArrayView3<f32>, path: &Path, opts: &RenderOptions) ->
         let file = std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
         let mut enc = GifEncoder::new_with_speed(std::io::BufWriter::new(file), 10);
         enc.set_repeat(Repeat::Infinite)?;
+        // Each frame after the first only carries the rectangle that changed (GIF frames
+        // are drawn over the previous one), which keeps fixed-camera renders small.
+        let mut prev: Option<RgbImage> = None;
         for img in imgs {
-            let rgba: RgbaImage = image::DynamicImage::ImageRgb8(img).to_rgba8();
-            enc.encode_frame(Frame::from_parts(rgba, 0, 0, Delay::from_numer_denom_ms(delay_ms, 1)))
+            let (x0, y0, x1, y1) = match &prev {
+                None => (0, 0, img.width(), img.height()),
+                Some(p) => changed_rect(p, &img),
+            };
+            let sub = image::imageops::crop_imm(&img, x0, y0, x1 - x0, y1 - y0).to_image();
+            let rgba: RgbaImage = image::DynamicImage::ImageRgb8(sub).to_rgba8();
+            enc.encode_frame(Frame::from_parts(rgba, x0, y0, Delay::from_numer_denom_ms(delay_ms, 1)))
                 .with_context(|| format!("encoding {}", path.display()))?;
+            prev = Some(img);
         }
         Ok(())
     })();
@@ -321,6 +354,24 @@ pub fn render_png(joints: ArrayView3<f32>, path: &Path, opts: &RenderOptions, fr
         .save_with_format(&tmp, image::ImageFormat::Png)
         .with_context(|| format!("cannot write {}", tmp.display()));
     finish(res, &tmp, path)
+}
+
+/// Bounding box `[x0, x1) x [y0, y1)` of the pixels that differ (at least 1x1).
+fn changed_rect(a: &RgbImage, b: &RgbImage) -> (u32, u32, u32, u32) {
+    let (mut x0, mut y0, mut x1, mut y1) = (u32::MAX, u32::MAX, 0, 0);
+    for (x, y, p) in b.enumerate_pixels() {
+        if a.get_pixel(x, y) != p {
+            x0 = x0.min(x);
+            y0 = y0.min(y);
+            x1 = x1.max(x + 1);
+            y1 = y1.max(y + 1);
+        }
+    }
+    if x1 == 0 {
+        (0, 0, 1, 1)
+    } else {
+        (x0, y0, x1, y1)
+    }
 }
 
 fn tmp_path(path: &Path) -> std::path::PathBuf {
