@@ -2,9 +2,19 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+pub mod bench_motion;
+pub mod evaluate;
+pub mod features;
 pub mod fid;
+pub mod generate;
+pub mod goal;
+pub mod joints;
+pub mod metrics;
+pub mod plot;
+pub mod pretrain;
 pub mod render;
 pub mod synth;
+pub mod train_evaluator;
 
 /// ReinDiffuse: physically plausible text-to-motion for robots.
 #[derive(Parser, Debug)]
@@ -18,10 +28,28 @@ pub struct Cli {
 pub enum Command {
     /// FID between two [N, D] embedding sets (.npy).
     Fid(fid::Args),
+    /// Physical metrics (skate ratio, float, penetrate, clip) of motion files.
+    Metrics(metrics::Args),
+    /// HumanML3D features -> joint positions.
+    Joints(joints::Args),
+    /// Joint positions -> HumanML3D features.
+    Features(features::Args),
+    /// Benchmark features -> joints and the physical metrics against NumPy.
+    BenchMotion(bench_motion::Args),
+    /// Train an MDM from scratch on a HumanML3D-layout folder.
+    Pretrain(pretrain::Args),
+    /// Generate motions from text with a checkpoint.
+    Generate(generate::Args),
     /// Generate a procedural text-annotated motion corpus in HumanML3D layout.
     Synth(synth::Args),
     /// Render joints (.npy) as a stick-figure GIF or PNG.
     Render(render::Args),
+    /// Publish a text goal to a running motion_node and (with --wait) print its result.
+    Goal(goal::Args),
+    /// The paper's Table 1: FID, R-precision, physical metrics of Real and each model.
+    Evaluate(evaluate::Args),
+    /// Train the T2M text-motion evaluator on a HumanML3D-layout dataset.
+    TrainEvaluator(train_evaluator::Args),
 }
 
 /// Runs `reindiffuse`; errors are printed as one clear message and exit code 1.
@@ -29,8 +57,17 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     report(match cli.command {
         Command::Fid(a) => fid::run(a),
+        Command::Metrics(a) => metrics::run(a),
+        Command::Joints(a) => joints::run(a),
+        Command::Features(a) => features::run(a),
+        Command::BenchMotion(a) => bench_motion::run(a),
+        Command::Pretrain(a) => pretrain::run(a),
+        Command::Generate(a) => generate::run(a),
         Command::Synth(a) => synth::run(a),
         Command::Render(a) => render::run(a),
+        Command::Goal(a) => goal::run(a),
+        Command::Evaluate(a) => evaluate::run(a),
+        Command::TrainEvaluator(a) => train_evaluator::run(a),
     })
 }
 
@@ -42,8 +79,8 @@ pub fn finetune_main() -> ExitCode {
 
 /// Runs the `motion_node` binary.
 pub fn motion_node_main() -> ExitCode {
-    eprintln!("motion_node: not built yet");
-    ExitCode::from(2)
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    report(crate::ros::main_with_args(&args))
 }
 
 /// Prints an error chain as `error: a: b: c` and maps it to an exit code.
