@@ -29,7 +29,8 @@ const VERBS: &[&str] = &[
     "do", "perform", "box", "rotate", "spin", "face", "sway", "shift", "look", "wait", "move",
     "change", "circle", "go", "get", "put", "lower", "stretch", "hold", "stop", "shuffle",
     "start", "lean", "sprint", "return", "swing", "rest", "grab", "set", "bounce", "pivot",
-    "come", "keep", "head", "strike", "fight", "idle", "begin", "continue", "proceed",
+    "come", "keep", "head", "strike", "fight", "idle", "begin", "continue", "proceed", "jab",
+    "curve",
 ];
 
 /// Third-person and -ing forms of a base verb.
@@ -68,6 +69,7 @@ fn lemma_verb(w: &str) -> Option<&'static str> {
         "threw" => Some("throw"),
         "sat" => Some("sit"),
         "stood" => Some("stand"),
+        "stretched" => Some("stretch"),
         "made" => Some("make"),
         _ => None,
     }
@@ -80,7 +82,8 @@ fn plural_noun(w: &str) -> Option<&'static str> {
         "punch", "kick", "jump", "obstacle", "box", "line", "direction", "head", "pace", "weight",
         "place", "side", "combination", "air", "way", "arc", "curve", "item", "thing", "stride",
         "body", "position", "speed", "hello", "goodbye", "row", "spot", "lap", "front", "height",
-        "motion", "bar", "hip", "hurdle", "loop", "left", "right",
+        "motion", "bar", "hip", "hurdle", "loop", "left", "right", "fist", "shoulder", "moment",
+        "greeting",
     ];
     if NOUNS.contains(&w) {
         return NOUNS.iter().find(|n| **n == w).copied();
@@ -116,6 +119,7 @@ pub fn tag(text: &str) -> Vec<(String, &'static str)> {
             | "he" | "she" => (w, "PRON"),
             "is" | "are" | "was" => ("be", "AUX"),
             "and" | "or" | "but" => (w, "CCONJ"),
+            "while" | "as" => (w, "SCONJ"),
             "in" | "on" | "to" | "with" | "over" | "at" | "into" | "from" | "toward"
             | "towards" | "of" | "above" | "along" | "behind" | "across" | "by" | "like"
             | "onto" | "for" | "after" | "before" => (w, "ADP"),
@@ -146,7 +150,7 @@ pub fn tag(text: &str) -> Vec<(String, &'static str)> {
             | "other" | "small" | "big" | "short" | "long" | "large" | "relaxed" | "steady"
             | "brisk" | "several" | "few" | "half" | "front" | "single" | "consecutive"
             | "opposite" | "new" | "alternating" | "tall" | "same" | "both" | "upright"
-            | "standing" | "seated" | "idle" => {
+            | "standing" | "seated" | "idle" | "shallow" => {
                 if *w == "front" && (prev == "in" || prev == "the") {
                     (w, "NOUN")
                 } else {
