@@ -29,7 +29,8 @@ const VERBS: &[&str] = &[
     "do", "perform", "box", "rotate", "spin", "face", "sway", "shift", "look", "wait", "move",
     "change", "circle", "go", "get", "put", "lower", "stretch", "hold", "stop", "shuffle",
     "start", "lean", "sprint", "return", "swing", "rest", "grab", "set", "bounce", "pivot",
-    "come", "keep", "head", "strike", "fight", "idle", "begin", "continue", "proceed",
+    "come", "keep", "head", "strike", "fight", "idle", "begin", "continue", "proceed", "jab",
+    "curve",
 ];
 
 /// Third-person and -ing forms of a base verb.
@@ -68,6 +69,7 @@ fn lemma_verb(w: &str) -> Option<&'static str> {
         "threw" => Some("throw"),
         "sat" => Some("sit"),
         "stood" => Some("stand"),
+        "stretched" => Some("stretch"),
         "made" => Some("make"),
         _ => None,
     }
@@ -80,7 +82,8 @@ fn plural_noun(w: &str) -> Option<&'static str> {
         "punch", "kick", "jump", "obstacle", "box", "line", "direction", "head", "pace", "weight",
         "place", "side", "combination", "air", "way", "arc", "curve", "item", "thing", "stride",
         "body", "position", "speed", "hello", "goodbye", "row", "spot", "lap", "front", "height",
-        "motion", "bar", "hip", "hurdle", "loop", "left", "right",
+        "motion", "bar", "hip", "hurdle", "loop", "left", "right", "fist", "shoulder", "moment",
+        "greeting",
     ];
     if NOUNS.contains(&w) {
         return NOUNS.iter().find(|n| **n == w).copied();
@@ -105,7 +108,7 @@ pub fn tag(text: &str) -> Vec<(String, &'static str)> {
         .map(|w| w.trim_matches(|c: char| !c.is_alphanumeric() && c != '-').to_lowercase())
         .filter(|w| !w.is_empty())
         .collect();
-    let mut out = Vec::with_capacity(words.len());
+    let mut out: Vec<(String, &'static str)> = Vec::with_capacity(words.len());
     for (i, w) in words.iter().enumerate() {
         let next = words.get(i + 1).map(|s| s.as_str()).unwrap_or("");
         let prev = if i > 0 { words[i - 1].as_str() } else { "" };
@@ -116,17 +119,25 @@ pub fn tag(text: &str) -> Vec<(String, &'static str)> {
             | "he" | "she" => (w, "PRON"),
             "is" | "are" | "was" => ("be", "AUX"),
             "and" | "or" | "but" => (w, "CCONJ"),
+            "while" | "as" => (w, "SCONJ"),
             "in" | "on" | "to" | "with" | "over" | "at" | "into" | "from" | "toward"
             | "towards" | "of" | "above" | "along" | "behind" | "across" | "by" | "like"
             | "onto" | "for" | "after" | "before" => (w, "ADP"),
             "forward" | "forwards" | "backward" | "backwards" | "slowly" | "quickly"
             | "briskly" | "then" | "again" | "up" | "down" | "around" | "ahead" | "back"
             | "sideways" | "twice" | "once" | "still" | "slightly" | "steadily" | "leisurely"
-            | "carefully" | "counterclockwise" | "clockwise" | "first" | "finally" | "repeatedly"
+            | "carefully" | "first" | "finally" | "repeatedly"
             | "gently" | "rapidly" | "fast" | "casually" | "away" | "high" | "briefly"
             | "continuously" | "off" | "together" | "quick" | "here" | "lightly" | "thrice"
             | "afterwards" | "very" | "hello" => {
                 (w, "ADV")
+            }
+            "counterclockwise" | "clockwise" => {
+                if plural_noun(next).is_some() {
+                    (w, "ADJ")
+                } else {
+                    (w, "ADV")
+                }
             }
             "left" | "right" => {
                 if plural_noun(next).is_some() && next != "left" && next != "right" {
@@ -139,7 +150,7 @@ pub fn tag(text: &str) -> Vec<(String, &'static str)> {
             | "other" | "small" | "big" | "short" | "long" | "large" | "relaxed" | "steady"
             | "brisk" | "several" | "few" | "half" | "front" | "single" | "consecutive"
             | "opposite" | "new" | "alternating" | "tall" | "same" | "both" | "upright"
-            | "standing" | "seated" | "idle" => {
+            | "standing" | "seated" | "idle" | "shallow" => {
                 if *w == "front" && (prev == "in" || prev == "the") {
                     (w, "NOUN")
                 } else {
@@ -151,14 +162,12 @@ pub fn tag(text: &str) -> Vec<(String, &'static str)> {
             _ if w.chars().all(|c| c.is_ascii_digit()) => (w, "NUM"),
             _ => {
                 if let Some(v) = lemma_verb(w) {
-                    // "a kick", "the jump", "two steps": nouns after determiners / numbers.
-                    let det_before = matches!(
-                        prev,
-                        "a" | "an" | "the" | "his" | "her" | "their" | "two" | "three" | "four"
-                            | "five" | "few" | "several" | "single" | "front" | "high" | "small"
-                            | "light" | "deep" | "big" | "broad" | "quick" | "some"
-                    );
-                    if det_before && plural_noun(w).is_some() {
+                    // "a kick", "the jump", "two steps", "a clockwise circle": nouns after
+                    // determiners, numbers and adjectives.
+                    let prev_tag = out.last().map(|(_, t): &(String, &str)| *t).unwrap_or("");
+                    let nominal = matches!(prev_tag, "DET" | "NUM" | "ADJ")
+                        || (prev == "counterclockwise" || prev == "clockwise");
+                    if nominal && plural_noun(w).is_some() {
                         (plural_noun(w).unwrap(), "NOUN")
                     } else {
                         (v, "VERB")
