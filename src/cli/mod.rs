@@ -4,6 +4,7 @@ use std::process::ExitCode;
 
 pub mod bench_motion;
 pub mod check;
+pub mod demo;
 pub mod evaluate;
 pub mod features;
 pub mod fid;
@@ -29,6 +30,8 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// The main job: prompts -> motions -> physics check -> URDF retargeting -> files + summary.
+    Demo(demo::Args),
     /// FID between two [N, D] embedding sets (.npy).
     Fid(fid::Args),
     /// Physical metrics (skate ratio, float, penetrate, clip) of motion files.
@@ -63,6 +66,7 @@ pub enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     report(match cli.command {
+        Command::Demo(a) => demo::run(a),
         Command::Fid(a) => fid::run(a),
         Command::Metrics(a) => metrics::run(a),
         Command::Joints(a) => joints::run(a),

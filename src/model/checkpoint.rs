@@ -64,6 +64,23 @@ impl Checkpoint {
     pub fn sampler(&self) -> Sampler<'_> {
         Sampler { model: &self.model, text: &self.text }
     }
+
+    /// Generates one motion per `(text, length)` and returns its joints `[length, J, 3]`
+    /// (metres, y up) on the CPU: sampling, de-normalisation and features -> joints in one call.
+    pub fn sample_joints(&self, texts: &[&str], lengths: &[usize], seed: u64, steps: usize, guidance: f64) -> anyhow::Result<Vec<ndarray::Array3<f32>>> {
+        let x = self.sampler().sample(texts, lengths, seed, steps, guidance)?;
+        let feats = self.normalizer.denormalize(&x.to_device(Device::Cpu));
+        let joints = tch::no_grad(|| crate::motion::recover::recover_from_ric(&feats, self.skeleton));
+        lengths
+            .iter()
+            .enumerate()
+            .map(|(i, &len)| {
+                let j = joints.get(i as i64).narrow(0, 0, len as i64).to_kind(Kind::Float).contiguous();
+                let v: Vec<f32> = Vec::try_from(j.flatten(0, -1))?;
+                Ok(ndarray::Array3::from_shape_vec((len, self.skeleton.num_joints(), 3), v)?)
+            })
+            .collect()
+    }
 }
 
 /// Writes `Mean.npy`/`Std.npy` of `norm` into `dir`.

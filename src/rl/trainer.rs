@@ -384,19 +384,9 @@ impl ReinDiffuse {
         steps: usize,
         guidance: f64,
     ) -> anyhow::Result<PhysicalMetrics> {
-        let x = self
-            .rl
-            .sampler()
-            .sample(texts, lengths, seed, steps, guidance)?;
-        let joints = recover_from_ric(&self.rl.normalizer.denormalize(&x), self.rl.skeleton)
-            .to_device(tch::Device::Cpu);
-        let mut all = Vec::with_capacity(texts.len());
-        for (i, &len) in lengths.iter().enumerate() {
-            let j = joints.get(i as i64).narrow(0, 0, len as i64);
-            let arr: ndarray::ArrayD<f32> = (&j).try_into()?;
-            let arr = arr.into_dimensionality::<ndarray::Ix3>()?;
-            all.push(physical_metrics(arr.view(), self.rl.skeleton));
-        }
+        let joints = self.rl.sample_joints(texts, lengths, seed, steps, guidance)?;
+        let all: Vec<PhysicalMetrics> =
+            joints.iter().map(|j| physical_metrics(j.view(), self.rl.skeleton)).collect();
         Ok(PhysicalMetrics::mean(&all))
     }
 }

@@ -1,0 +1,190 @@
+//! `reindiffuse demo`: the main job. Text prompts -> motions (the default model, or a given
+//! checkpoint) -> joint-based physical metrics + rapier ground check -> retargeting to the humanoid
+//! URDF -> files under `--out` and a summary table.
+//!
+//! Without a model (none shipped yet, or `--procedural`), the motions come from the procedural
+//! corpus generator (`src/synth`), one per prompt's family, and every output says so.
+use crate::device::DeviceSpec;
+use crate::eval::physical::{physical_metrics, PhysicalMetrics};
+use crate::model::Checkpoint;
+use crate::motion::io::{write_atomic, write_npy};
+use crate::motion::skeleton::T2M;
+use crate::physics::{GroundParams, GroundScene};
+use crate::render::{render_gif, RenderOptions};
+use crate::robot::{retarget, Humanoid};
+use crate::synth::{families::Family, generate_family};
+use anyhow::Context;
+use rand::SeedableRng;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The prompts of the demo, with the corpus family that stands in for each without a model.
+pub const DEFAULT_PROMPTS: [(&str, Family); 4] = [
+    ("a person walks forward", Family::Walk),
+    ("someone jumps in place", Family::JumpInPlace),
+    ("a person waves with the right hand", Family::Wave),
+    ("a man kicks with his left leg", Family::Kick),
+];
+
+/// Arguments of `reindiffuse demo`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Output folder (created; files in it are replaced).
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+    /// Model checkpoint folder (default: `models/default` when it exists).
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
+    /// Use the procedural generator even when a model exists.
+    #[arg(long)]
+    pub procedural: bool,
+    /// Prompts (default: four covering walking, jumping, waving, kicking).
+    #[arg(long = "prompt")]
+    pub prompts: Vec<String>,
+    /// Motion length, seconds.
+    #[arg(long, default_value_t = 4.0)]
+    pub seconds: f64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long, default_value_t = 50)]
+    pub steps: usize,
+    #[arg(long, default_value_t = 2.5)]
+    pub guidance: f64,
+    /// auto, cpu, cuda or cuda:N.
+    #[arg(long, default_value = "auto")]
+    pub device: DeviceSpec,
+}
+
+/// The default model shipped in the repository (absent until it is trained).
+pub fn default_model_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default")
+}
+
+struct Row {
+    name: String,
+    text: String,
+    frames: usize,
+    gen_s: f64,
+    metrics: PhysicalMetrics,
+    ground_pen_max_m: f32,
+    foot_foot_max_m: f32,
+    self_frames: usize,
+    agreement: f64,
+    fk_mean_m: f64,
+}
+
+/// Runs the demo.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    anyhow::ensure!(args.seconds > 0.0 && args.seconds <= 9.8, "--seconds must be in (0, 9.8], got {}", args.seconds);
+    let t_start = Instant::now();
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    let prompts: Vec<(String, Option<Family>)> = if args.prompts.is_empty() {
+        DEFAULT_PROMPTS.iter().map(|(t, f)| (t.to_string(), Some(*f))).collect()
+    } else {
+        args.prompts.iter().map(|t| (t.clone(), None)).collect()
+    };
+    anyhow::ensure!(prompts.iter().all(|p| !p.0.trim().is_empty()), "empty --prompt");
+    let fps = T2M.fps as f64;
+    let frames = ((args.seconds * fps).round() as usize).max(1);
+
+    let model_dir = args.checkpoint.clone().or_else(|| Some(default_model_dir()).filter(|d| d.join("model.safetensors").exists()));
+    let (source, motions) = match model_dir.filter(|_| !args.procedural) {
+        Some(dir) => {
+            let device = args.device.resolve()?;
+            let ck = Checkpoint::load(&dir, device)?;
+            let mut out = Vec::new();
+            let bar = indicatif::ProgressBar::new(prompts.len() as u64).with_message("generating");
+            for (i, (text, _)) in prompts.iter().enumerate() {
+                let t0 = Instant::now();
+                let j = ck.sample_joints(&[text.as_str()], &[frames], args.seed + i as u64, args.steps, args.guidance)?.remove(0);
+                out.push((text.clone(), j, t0.elapsed().as_secs_f64()));
+                bar.inc(1);
+            }
+            bar.finish_and_clear();
+            (format!("model {}", dir.display()), out)
+        }
+        None => {
+            eprintln!(
+                "demo: no model (models/default is not shipped yet; pass --checkpoint DIR): motions come from the \
+                 procedural corpus generator, one per prompt's family"
+            );
+            let mut out = Vec::new();
+            for (i, (text, fam)) in prompts.iter().enumerate() {
+                let fam = fam.with_context(|| format!("prompt {text:?}: without a model only the default prompts have a family"))?;
+                let t0 = Instant::now();
+                let mut rng = rand::rngs::StdRng::seed_from_u64(args.seed + i as u64);
+                let m = generate_family(fam, &mut rng);
+                // The generator's own caption says what this motion does (side, speed, direction).
+                let caption = m.captions.first().map(|c| c.text.clone()).unwrap_or_else(|| text.clone());
+                out.push((format!("[{}] {caption}", fam.name()), m.joints, t0.elapsed().as_secs_f64()));
+            }
+            ("procedural generator (src/synth), no model".to_string(), out)
+        }
+    };
+
+    let humanoid = Humanoid::t2m();
+    let mut scene = GroundScene::new(GroundParams::default());
+    let mut rows = Vec::new();
+    let bar = indicatif::ProgressBar::new(motions.len() as u64).with_message("checking, retargeting, rendering");
+    for (i, (text, joints, gen_s)) in motions.iter().enumerate() {
+        let name = format!("{:02}_{}", i, slug(text));
+        let path = |ext: &str| args.out.join(format!("{name}{ext}"));
+        write_npy(path(".npy"), &joints.clone().into_dyn())?;
+        let metrics = physical_metrics(joints.view(), &T2M);
+        let report = scene.check_joints(&humanoid, joints.view(), fps).with_context(|| format!("checking {name}"))?;
+        write_atomic(path(".physics.json"), serde_json::to_string_pretty(&serde_json::json!({
+            "text": text, "source": source, "metrics": metrics, "rapier": report,
+        }))?.as_bytes())?;
+        let traj = retarget(&humanoid, joints.view(), fps).with_context(|| format!("retargeting {name}"))?;
+        write_atomic(path(".traj.json"), serde_json::to_string(&traj)?.as_bytes())?;
+        render_gif(joints.view(), &path(".gif"), &RenderOptions::default())?;
+        rows.push(Row {
+            name,
+            text: text.clone(),
+            frames: joints.shape()[0],
+            gen_s: *gen_s,
+            metrics,
+            ground_pen_max_m: report.ground_penetration_max_m,
+            foot_foot_max_m: report.foot_foot_penetration_max_m,
+            self_frames: report.self_intersection_frames,
+            agreement: report.agreement.overall as f64,
+            fk_mean_m: traj.fk_error.mean_m,
+        });
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+
+    let table = summary(&rows, &source);
+    println!("{table}");
+    write_atomic(args.out.join("summary.md"), table.as_bytes())?;
+    println!("demo: {} motions in {:.1} s -> {}/ (joints .npy, .traj.json, .physics.json, .gif, summary.md)", rows.len(), t_start.elapsed().as_secs_f64(), args.out.display());
+    println!(
+        "demo: to serve robots, run the ROS 2 node: `cargo run --release --bin motion_node -- --ros-args --params-file params/motion_node.yaml` \
+         and send `ros2 topic pub --once /motion_goal std_msgs/msg/String \"data: 'a person walks forward'\"` (or `reindiffuse goal \"...\" --wait`)"
+    );
+    Ok(())
+}
+
+fn slug(text: &str) -> String {
+    let s: String = text.chars().map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '_' }).collect();
+    let s = s.split('_').filter(|w| !w.is_empty()).take(6).collect::<Vec<_>>().join("_");
+    if s.is_empty() { "motion".into() } else { s }
+}
+
+fn summary(rows: &[Row], source: &str) -> String {
+    let mut t = String::new();
+    let _ = writeln!(t, "Motions from: {source}\n");
+    let _ = writeln!(t, "| motion | text | frames | gen (s) | skate ratio | float (m) | penetrate (m) | clip (m) | rapier ground pen. max (m) | foot-foot max (m) | self-int. frames | rapier/joint agreement | FK err (m) |");
+    let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for r in rows {
+        let m = &r.metrics;
+        let _ = writeln!(
+            t,
+            "| {} | {} | {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.2} | {:.4} |",
+            r.name, r.text, r.frames, r.gen_s, m.skate_ratio, m.float_m, m.penetrate_m, m.clip_m,
+            r.ground_pen_max_m, r.foot_foot_max_m, r.self_frames, r.agreement, r.fk_mean_m
+        );
+    }
+    t
+}
