@@ -26,14 +26,19 @@ fn motion() -> ndarray::Array3<f32> {
     a
 }
 
+/// Times `reps` runs; prints the minimum (least disturbed by other load on a shared machine)
+/// and the median.
 fn time<F: FnMut()>(name: &str, reps: usize, mut f: F) {
     f();
-    let t0 = Instant::now();
-    for _ in 0..reps {
-        f();
-    }
-    let dt = t0.elapsed().as_secs_f64() / reps as f64;
-    println!("{name}: {:.3} ms per 196-frame motion ({reps} reps)", dt * 1e3);
+    let mut t: Vec<f64> = (0..reps)
+        .map(|_| {
+            let t0 = Instant::now();
+            f();
+            t0.elapsed().as_secs_f64()
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    println!("{name}: min {:.3} ms, median {:.3} ms per 196-frame motion ({reps} reps)", t[0] * 1e3, t[reps / 2] * 1e3);
 }
 
 fn main() {
@@ -42,13 +47,23 @@ fn main() {
     let h = Humanoid::t2m();
     let traj = retarget(&h, j.view(), 20.0).unwrap();
     let mut scene = GroundScene::new(GroundParams::default());
-    time("retarget (analytic IK + FK check)", 50, || {
+    time("retarget (analytic IK + FK check)", 200, || {
         std::hint::black_box(retarget(&h, j.view(), 20.0).unwrap());
     });
-    time("check (FK + collider placement + all parry queries)", 50, || {
+    time("check (FK + collider placement + all parry queries)", 200, || {
         std::hint::black_box(scene.check(&h, &traj).unwrap());
     });
-    time("check_joints (retarget + check)", 50, || {
+    time("  of which FK alone", 200, || fk_only(&h, &traj));
+    time("check_joints (retarget + check)", 200, || {
         std::hint::black_box(scene.check_joints(&h, j.view(), 20.0).unwrap());
     });
+}
+
+#[allow(dead_code)]
+fn fk_only(h: &Humanoid, traj: &reindiffuse::robot::Trajectory) {
+    let mut poses = Vec::new();
+    for f in &traj.frames {
+        h.forward_kinematics(&f.root.isometry(), &f.positions, &mut poses);
+        std::hint::black_box(&poses);
+    }
 }

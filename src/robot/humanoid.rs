@@ -56,6 +56,8 @@ pub struct Link {
     pub kind: JointKind,
     /// Joint origin in the parent frame.
     pub origin: Isometry3<f64>,
+    /// Whether `origin` is the identity (saves a product in FK).
+    pub origin_is_identity: bool,
     /// Joint axis (in the joint frame).
     pub axis: Unit<Vector3<f64>>,
     /// Limits `[lower, upper]` (rad or m); infinite for continuous joints.
@@ -175,6 +177,7 @@ impl Humanoid {
                 parent,
                 joint_name,
                 kind,
+                origin_is_identity: origin == Isometry3::identity(),
                 origin,
                 axis,
                 limits,
@@ -243,8 +246,12 @@ impl Humanoid {
     /// Pose of link `i` given its parent's pose and the configuration.
     pub fn link_pose_from_parent(&self, i: usize, parent: &Isometry3<f64>, q: &[f64]) -> Isometry3<f64> {
         let l = &self.links[i];
-        let m = l.dof.map(|d| self.joint_motion(i, q[d])).unwrap_or_else(Isometry3::identity);
-        parent * l.origin * m
+        // Most joints (inner revolutes of a ball) have an identity origin: skip that product.
+        let base = if l.origin_is_identity { *parent } else { parent * l.origin };
+        match l.dof {
+            Some(d) => base * self.joint_motion(i, q[d]),
+            None => base,
+        }
     }
 
     /// Forward kinematics: world pose of every link for a root pose and configuration.
