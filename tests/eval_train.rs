@@ -61,35 +61,43 @@ fn trained_evaluator_retrieves_held_out_motions() {
     assert!(Path::new(&out.path().join("train_report.json")).exists());
 }
 
-/// Open issue: with these settings held-out top-3 stays near chance (0.08 measured); the
-/// target is >= 0.5 here and >= 0.7 on the synthetic corpus. Run with `--ignored`.
+/// Held-out retrieval of the small evaluator on 6 caption classes (4 test motions each): with
+/// perfect class separation but no way to tell a class's motions apart, top-3 is about 3/4;
+/// chance is 3/24. (It stayed at chance while the MiniLM tokenizer padded every word to 128
+/// pieces.)
 #[test]
-#[ignore]
 fn trained_evaluator_separates_held_out_classes() {
-    let Some(minilm) = minilm() else { return };
+    let Some(minilm) = minilm() else {
+        eprintln!("skipping: no MiniLM (run scripts/setup.sh)");
+        return;
+    };
+    tch::set_num_threads(1);
     let data = tempfile::tempdir().unwrap();
     let out = tempfile::tempdir().unwrap();
     eval_common::build(data.path(), 8, 2, 4, 1);
     let opts = train::TrainOptions {
-        steps: 1000,
-        ae_steps: 100,
+        steps: STEPS,
+        ae_steps: 50,
         batch_size: 16,
         lr: 1e-3,
         ae_lr: 1e-3,
         margin: 3.0,
-        eval_every: 1000,
+        eval_every: STEPS,
         size: train::Size::Small,
         words: WordVectorsSpec::MiniLm { dir: Some(minilm) },
         progress: false,
         ..Default::default()
     };
     let r = train::train(data.path(), out.path(), &opts).unwrap();
+    eprintln!("{r:?}");
     assert!(
         r.test.r_precision[2] >= 0.5,
         "top-3 {:?}",
         r.test.r_precision
     );
 }
+
+const STEPS: usize = 150;
 
 #[test]
 fn bad_dataset_is_a_clear_error() {

@@ -193,8 +193,15 @@ impl WordVectors {
     /// MiniLM's tokenizer and token embedding table from `dir`.
     pub fn load_minilm(dir: &Path) -> Result<WordVectors> {
         let tok_path = dir.join("tokenizer.json");
-        let tokenizer = tokenizers::Tokenizer::from_file(&tok_path)
+        let mut tokenizer = tokenizers::Tokenizer::from_file(&tok_path)
             .map_err(|e| anyhow::anyhow!("loading {}: {e}", tok_path.display()))?;
+        // The sentence-transformers tokenizer.json pads every encoding to 128 with [PAD] (and
+        // truncates): left on, each "word vector" would be the mean of its pieces and ~127 [PAD]
+        // rows, i.e. nearly the same vector for every word.
+        tokenizer.with_padding(None);
+        tokenizer
+            .with_truncation(None)
+            .map_err(|e| anyhow::anyhow!("{}: disabling truncation: {e}", tok_path.display()))?;
         let st = dir.join("model.safetensors");
         let tensors = tch::Tensor::read_safetensors(&st)
             .with_context(|| format!("reading {}", st.display()))?;
@@ -473,7 +480,12 @@ mod tests {
             .unwrap()
             .get_ids()
             .to_vec();
-        assert!(ids.len() > 1, "{ids:?}");
+        assert!(ids.len() > 1 && ids.len() < 6, "{ids:?}");
+        // One word is one piece (no [PAD] rows mixed in), and words differ clearly.
+        assert_eq!(tokenizer.encode("walk", false).unwrap().get_ids().len(), 1);
+        let cos = walk.iter().zip(&jog).map(|(a, b)| a * b).sum::<f32>()
+            / (walk.iter().map(|a| a * a).sum::<f32>() * jog.iter().map(|b| b * b).sum::<f32>()).sqrt();
+        assert!(cos < 0.9, "walk and jog vectors have cosine {cos}");
         let want: Vec<f32> = (0..*dim)
             .map(|j| {
                 ids.iter()
