@@ -15,7 +15,9 @@ motion_node:
     num_candidates: 3
     # Length of motions asked for on /motion_goal (plain text), seconds (<= 9.8).
     default_duration_s: 4.0
-    # Physics gate: a candidate passes when every metric is within these.
+    # Physics gate: a candidate passes when every metric is within these. The joint metrics are
+    # eval::physical's (skate ratio; float, penetrate, clip summed over frames), compared per frame
+    # (sum / frames); max_rapier_penetration_m bounds the deepest robot link in the rapier ground.
     gate:
       max_skate_ratio: 0.2
       max_float_m: 0.05

@@ -8,27 +8,16 @@ use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 
-/// A small humanoid-ish URDF (the stand-in retargeter matches joints by name).
-const URDF: &str = r#"<robot name="test_humanoid">
-  <link name="base_link"/><link name="l_thigh"/><link name="l_shin"/><link name="r_thigh"/>
-  <link name="r_shin"/><link name="l_upper_arm"/><link name="r_upper_arm"/><link name="head"/>
-  <joint name="left_hip_pitch" type="revolute"><parent link="base_link"/><child link="l_thigh"/>
-    <axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="10" velocity="5"/></joint>
-  <joint name="left_knee" type="revolute"><parent link="l_thigh"/><child link="l_shin"/>
-    <axis xyz="0 1 0"/><limit lower="0" upper="2.5" effort="10" velocity="5"/></joint>
-  <joint name="right_hip_pitch" type="revolute"><parent link="base_link"/><child link="r_thigh"/>
-    <axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="10" velocity="5"/></joint>
-  <joint name="right_knee" type="revolute"><parent link="r_thigh"/><child link="r_shin"/>
-    <axis xyz="0 1 0"/><limit lower="0" upper="2.5" effort="10" velocity="5"/></joint>
-  <joint name="left_shoulder_pitch" type="continuous"><parent link="base_link"/><child link="l_upper_arm"/>
-    <axis xyz="0 1 0"/></joint>
-  <joint name="right_shoulder_pitch" type="continuous"><parent link="base_link"/><child link="r_upper_arm"/>
-    <axis xyz="0 1 0"/></joint>
-  <joint name="neck_fixed" type="fixed"><parent link="base_link"/><child link="head"/></joint>
-</robot>
-"#;
-const MOVABLE: [&str; 6] =
-    ["left_hip_pitch", "left_knee", "right_hip_pitch", "right_knee", "left_shoulder_pitch", "right_shoulder_pitch"];
+/// The committed humanoid URDF the node drives by default.
+fn urdf_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/humanoid.urdf")
+}
+
+/// The URDF's movable (non-fixed) joints in file order, read independently of the node.
+fn movable_joints() -> Vec<String> {
+    let robot = urdf_rs::read_file(urdf_path()).expect("urdf/humanoid.urdf parses");
+    robot.joints.iter().filter(|j| !matches!(j.joint_type, urdf_rs::JointType::Fixed)).map(|j| j.name.clone()).collect()
+}
 
 fn python() -> Option<String> {
     match std::env::var("REINDIFFUSE_PYTHON") {
@@ -65,8 +54,7 @@ struct NodeProc {
 impl NodeProc {
     fn start(domain: u32, extra: &[&str]) -> NodeProc {
         let dir = tempfile::tempdir().unwrap();
-        let urdf = dir.path().join("humanoid.urdf");
-        std::fs::write(&urdf, URDF).unwrap();
+        let urdf = urdf_path();
         let stderr_path = dir.path().join("node.err");
         let mut args = vec![
             "--ros-args".to_string(),
@@ -139,18 +127,21 @@ fn rclpy_goal_gives_a_checked_trajectory_and_the_graph_shows_the_node() {
     let node = NodeProc::start(61, &[]);
     let v = peer(&py, 61, &["trajectory", "--text", "a person walks forward", "--timeout", "60"]);
     let names: Vec<&str> = v["joint_names"].as_array().unwrap().iter().map(|n| n.as_str().unwrap()).collect();
-    assert_eq!(names, MOVABLE, "trajectory joints are the URDF's movable joints, in order");
+    let movable = movable_joints();
+    assert_eq!(names, movable, "trajectory joints are the URDF's movable joints, in order");
     // Default duration 4 s at 20 fps.
     let points = v["points"].as_u64().unwrap() as usize;
     assert_eq!(points, 80);
     times_ok(v["times"].as_array().unwrap(), points);
-    assert!(v["n_positions"].as_array().unwrap().iter().all(|n| n.as_u64() == Some(6)));
-    assert!(v["n_velocities"].as_array().unwrap().iter().all(|n| n.as_u64() == Some(6)));
+    let dofs = Some(movable.len() as u64);
+    assert!(v["n_positions"].as_array().unwrap().iter().all(|n| n.as_u64() == dofs));
+    assert!(v["n_velocities"].as_array().unwrap().iter().all(|n| n.as_u64() == dofs));
     assert_eq!(v["finite"], Value::Bool(true));
     assert_eq!(v["frame_id"], "world");
     let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs_f64();
     assert!((now - v["stamp_s"].as_f64().unwrap()).abs() < 120.0, "header stamp is wall-clock time");
-    assert_eq!(v["robot_description"].as_str().unwrap(), URDF, "latched /robot_description is the URDF");
+    let urdf = std::fs::read_to_string(urdf_path()).unwrap();
+    assert_eq!(v["robot_description"].as_str().unwrap(), urdf, "latched /robot_description is the URDF");
     let d = &v["diagnostics"];
     assert_eq!(d["message"], "stand-in generator, no model loaded");
     for k in ["device", "model", "queue_depth", "last_latency_s"] {
@@ -201,7 +192,8 @@ fn cyclone_decodes_results_and_bad_goals_are_rejected() {
     times_ok(ok["times"].as_array().unwrap(), 40);
     assert_eq!(ok["finite"], Value::Bool(true));
     assert_eq!(ok["generator"], "stand-in generator, no model loaded");
-    assert!(ok["physics"]["checker"].as_str().unwrap().contains("stand-in checker"));
+    assert!(ok["physics"]["checker"].as_str().unwrap().contains("rapier"), "{ok}");
+    assert_eq!(ok["physics"]["rapier_checked"], Value::Bool(true), "{ok}");
     assert_eq!(ok["physics"]["passed"], Value::Bool(true));
     assert!(ok["timings"]["total_s"].as_f64().unwrap() >= ok["timings"]["queue_s"].as_f64().unwrap());
     let (status, log) = node.stop();
@@ -253,7 +245,7 @@ fn playback_publishes_real_time_joint_states_and_tf() {
     assert!((12.0..=28.0).contains(&rate), "joint_states at {rate:.1} Hz, expected ~20 (real time)");
     assert!(v["distinct_positions"].as_u64().unwrap() > 5, "the replay moves");
     let names: Vec<&str> = v["names"].as_array().unwrap().iter().map(|n| n.as_str().unwrap()).collect();
-    assert_eq!(names, MOVABLE);
+    assert_eq!(names, movable_joints());
     assert_eq!(v["topic_types"]["/tf"][0], "tf2_msgs/msg/TFMessage");
     assert_eq!(v["topic_types"]["/joint_states"][0], "sensor_msgs/msg/JointState");
     let (status, _) = node.stop();

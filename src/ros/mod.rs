@@ -6,7 +6,8 @@
 //! - [`msgs`]: serde wire structs matching the `.msg` files field for field; [`schema`] checks that.
 //! - [`params`]: ROS 2 params-file / `--ros-args` parsing with strict validation.
 //! - [`source`]: the seams ([`source::MotionSource`], [`source::Retargeter`],
-//!   [`source::MotionChecker`]) and their clearly labelled stand-ins.
+//!   [`source::MotionChecker`]), the real retargeter (`robot::retarget`) and checker (rapier
+//!   ground scene + `eval::physical`), and the labelled stand-in generator used without a model.
 //! - [`service`]: goal validation and the generate -> retarget -> check -> pick loop, DDS-free.
 //! - [`node`]: the ros2-client node, worker thread, bounded queue, signals.
 pub mod msgs;

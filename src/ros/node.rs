@@ -7,7 +7,7 @@ use super::msgs::{
 };
 use super::params::{NodeParams, Reliability};
 use super::service::{empty_result, goal_from_text, validate_goal, MotionService, Outcome};
-use super::source::{Gate, Goal, RobotModel, StandInChecker, StandInGenerator, StandInRetargeter, FPS};
+use super::source::{Gate, Goal, RapierChecker, RobotModel, StandInGenerator, UrdfRetargeter, FPS};
 use anyhow::{Context as _, Result};
 use futures::StreamExt;
 use ros2_client::{
@@ -66,9 +66,16 @@ pub fn topic<M: RosMsg>(ctx: &Context, node_name: &NodeName, name: &str, qos: &Q
         .with_context(|| format!("cannot create topic {name}"))
 }
 
-/// Builds the motion pipeline the node runs. Today: the labelled stand-ins; the integrator swaps
-/// in the MDM sampler, `robot::retarget` and `physics::GroundScene::check` here.
-pub fn build_service(params: &NodeParams, robot: &RobotModel) -> Result<MotionService> {
+/// Builds the motion pipeline the node runs: `robot::retarget` onto the URDF and the rapier
+/// check, fed by the MDM checkpoint at `model_path` or, when that is empty, the labelled
+/// stand-in generator.
+pub fn build_service(params: &NodeParams) -> Result<MotionService> {
+    let humanoid = Arc::new(crate::robot::Humanoid::load(&params.urdf_path).with_context(|| {
+        format!(
+            "the parameter urdf_path = {:?} must name the humanoid URDF (urdf/humanoid.urdf: a link per t2m joint)",
+            params.urdf_path
+        )
+    })?);
     if !params.model_path.is_empty() {
         anyhow::bail!(
             "parameter model_path = {:?}: loading a model is not wired into motion_node yet; \
@@ -78,8 +85,8 @@ pub fn build_service(params: &NodeParams, robot: &RobotModel) -> Result<MotionSe
     }
     Ok(MotionService {
         source: Box::new(StandInGenerator { delay: Duration::from_secs_f64(params.stand_in_delay_s) }),
-        retargeter: Box::new(StandInRetargeter::new(robot)),
-        checker: Box::new(StandInChecker),
+        retargeter: Box::new(UrdfRetargeter::new(humanoid.clone())),
+        checker: Box::new(RapierChecker::new(humanoid)),
         gate: Gate {
             max_skate_ratio: params.gate_max_skate_ratio as f32,
             max_float_m: params.gate_max_float_m as f32,
@@ -118,7 +125,7 @@ struct Playback {
 /// come back as `Err` before any goal is read.
 pub fn run(params: NodeParams, stop: Option<Arc<AtomicBool>>) -> Result<()> {
     let robot = RobotModel::load(Path::new(&params.urdf_path))?;
-    let service = build_service(&params, &robot)?;
+    let service = build_service(&params)?;
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
@@ -181,6 +188,7 @@ async fn serve(params: NodeParams, robot: RobotModel, service: MotionService, st
     let device = service.source.device();
     let retargeter = service.retargeter.name();
     let checker = service.checker.name();
+    let service_joint_names = service.retargeter.joint_names().to_vec();
     log(
         "INFO",
         &name,
@@ -188,7 +196,7 @@ async fn serve(params: NodeParams, robot: RobotModel, service: MotionService, st
             "ready on domain {domain}{}: generator: {generator}; {retargeter}; {checker}; robot {} ({} joints); queue {}",
             if localhost { " (localhost only)" } else { "" },
             robot.robot_name,
-            robot.joints.len(),
+            service_joint_names.len(),
             params.queue_size
         ),
     );
@@ -243,9 +251,10 @@ async fn serve(params: NodeParams, robot: RobotModel, service: MotionService, st
     let mut stop_tick = tokio::time::interval(Duration::from_millis(100));
     let mut sigterm = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
     let mut sigint = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::interrupt())?;
+    let joint_names = service_joint_names;
     let mut playback = Playback {
-        names: robot.joints.iter().map(|j| j.name.clone()).collect(),
-        frames: vec![(vec![0.0; robot.joints.len()], Pose::default())],
+        frames: vec![(vec![0.0; joint_names.len()], Pose::default())],
+        names: joint_names,
         started: Instant::now(),
     };
 

@@ -151,16 +151,18 @@ impl MotionService {
         let stamp = Time::now();
         let trajectory = to_trajectory(&robot, cand.fps, stamp, &self.world_frame);
         let root_poses = robot
-            .root_translation_m
+            .frames
             .iter()
-            .zip(&robot.root_rotation_xyzw)
-            .map(|(t, q)| Pose {
-                position: msgs::Point { x: t[0], y: t[1], z: t[2] },
-                orientation: msgs::Quaternion { x: q[0], y: q[1], z: q[2], w: q[3] },
+            .map(|f| {
+                let (t, q) = (f.root.position, f.root.orientation);
+                Pose {
+                    position: msgs::Point { x: t[0], y: t[1], z: t[2] },
+                    orientation: msgs::Quaternion { x: q[0], y: q[1], z: q[2], w: q[3] },
+                }
             })
             .collect();
         let (status, message) = if passed {
-            (MotionResult::STATUS_OK, format!("ok: {} frames at {} fps, {generator}", robot.positions.len(), cand.fps))
+            (MotionResult::STATUS_OK, format!("ok: {} frames at {} fps, {generator}", robot.frames.len(), cand.fps))
         } else {
             (
                 MotionResult::STATUS_GATE_FAILED,
@@ -200,19 +202,17 @@ impl MotionService {
 /// Joint positions to a `JointTrajectory`: one point per frame at `i / fps`, velocities by
 /// central differences (one-sided at the ends).
 pub fn to_trajectory(robot: &RobotMotion, fps: f32, stamp: Time, frame: &str) -> JointTrajectory {
-    let n = robot.positions.len();
+    let n = robot.frames.len();
     let dt = 1.0 / fps as f64;
+    let q = |i: usize| &robot.frames[i].positions;
     let points = (0..n)
         .map(|i| {
             let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
             let span = (b - a).max(1) as f64 * dt;
-            let velocities = robot.positions[b]
-                .iter()
-                .zip(&robot.positions[a])
-                .map(|(pb, pa)| if b == a { 0.0 } else { (pb - pa) / span })
-                .collect();
+            let velocities =
+                q(b).iter().zip(q(a)).map(|(pb, pa)| if b == a { 0.0 } else { (pb - pa) / span }).collect();
             JointTrajectoryPoint {
-                positions: robot.positions[i].clone(),
+                positions: q(i).clone(),
                 velocities,
                 accelerations: vec![],
                 effort: vec![],
@@ -258,17 +258,15 @@ mod tests {
     }
 
     fn service(num_ok: bool) -> MotionService {
-        let robot = RobotModel::from_xml(
-            r#"<robot name="t"><link name="b"/><link name="c"/>
-            <joint name="left_knee" type="revolute"><parent link="b"/><child link="c"/>
-            <limit lower="0" upper="2.5" effort="1" velocity="1"/></joint></robot>"#,
-        )
-        .unwrap();
+        let h = std::sync::Arc::new(
+            crate::robot::Humanoid::load(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(crate::robot::URDF_PATH))
+                .unwrap(),
+        );
         let lim = if num_ok { 1.0 } else { -1.0 };
         MotionService {
             source: Box::new(StandInGenerator::default()),
-            retargeter: Box::new(StandInRetargeter::new(&robot)),
-            checker: Box::new(StandInChecker),
+            retargeter: Box::new(UrdfRetargeter::new(h.clone())),
+            checker: Box::new(RapierChecker::new(h)),
             gate: Gate { max_skate_ratio: lim, max_float_m: 1.0, max_penetrate_m: 1.0, max_clip_m: 1.0, max_rapier_penetration_m: 1.0 },
             world_frame: "world".into(),
         }
@@ -284,7 +282,9 @@ mod tests {
         assert_eq!(r.candidates_tried, 1);
         assert_eq!(r.trajectory.points.len(), 80);
         assert_eq!(r.root_poses.len(), 80);
-        assert_eq!(r.trajectory.joint_names, vec!["left_knee".to_string()]);
+        let h = crate::robot::Humanoid::t2m();
+        assert_eq!(r.trajectory.joint_names, h.joint_names);
+        assert!(r.physics.rapier_checked && r.physics.checker.contains("rapier"));
         let t: Vec<f64> = r.trajectory.points.iter().map(|p| p.time_from_start.as_secs_f64()).collect();
         assert!((t[1] - 0.05).abs() < 1e-9 && (t[79] - 3.95).abs() < 1e-9);
         assert!(r.generator.contains("stand-in"));

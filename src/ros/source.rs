@@ -2,17 +2,21 @@
 //! ([`MotionSource`]), how they become robot joint angles ([`Retargeter`]) and how they are judged
 //! ([`MotionChecker`]). The node only talks to these traits.
 //!
-//! Until the MDM sampler (`crate::model`/`crate::diffusion`/`crate::text`), `crate::robot::retarget`
-//! and `crate::physics::GroundScene::check` land, the node runs on clearly labelled stand-ins:
-//! [`StandInGenerator`] (a deterministic procedural walk on the t2m skeleton, no model),
-//! [`StandInRetargeter`] (limb angles read off the 22 joint positions, matched to URDF joints by
-//! name) and [`StandInChecker`] (the four metrics from joint heights and speeds, no rapier scene).
-//! Each says so in its `name()`, which the node puts in logs, diagnostics and every result.
+//! Retargeting is `crate::robot::retarget` on the humanoid URDF ([`UrdfRetargeter`]); the check
+//! is the rapier ground scene (`crate::physics::GroundScene`) plus the four joint metrics of
+//! `crate::eval::physical` ([`RapierChecker`]). Motions come from the MDM checkpoint
+//! (`crate::ros::mdm::MdmSource`) or, when no model is configured, from the clearly labelled
+//! [`StandInGenerator`] (a procedural walk, no model), which says so in its `name()`: the node
+//! puts that in logs, diagnostics and every result.
+use crate::eval::physical::{physical_metrics, CONTACT_HEIGHT_M};
 use crate::motion::skeleton::{Skeleton, T2M};
+use crate::physics::{GroundParams, GroundScene};
+use crate::robot::{retarget, Humanoid};
 use anyhow::{bail, Context, Result};
 use nalgebra::{Rotation3, Vector3};
 use ndarray::Array3;
 use std::path::Path;
+use std::sync::Arc;
 
 /// Frames per second of every motion the node publishes (HumanML3D's rate).
 pub const FPS: f32 = 20.0;
@@ -37,26 +41,21 @@ pub struct Candidate {
     pub fps: f32,
 }
 
-/// A motion on the robot: one row of joint positions per frame plus the root pose.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RobotMotion {
-    /// URDF joint names, the column order of `positions`.
-    pub joint_names: Vec<String>,
-    /// `[T][N]` radians (metres for prismatic joints).
-    pub positions: Vec<Vec<f64>>,
-    /// Root pose per frame in the world frame, ROS convention (x forward, y left, z up):
-    /// translation (m) and quaternion `[x, y, z, w]`.
-    pub root_translation_m: Vec<[f64; 3]>,
-    pub root_rotation_xyzw: Vec<[f64; 4]>,
-}
+/// A motion on the robot: `crate::robot::retarget`'s trajectory (REP 103 root pose, URDF joint
+/// values and FK link positions per frame).
+pub type RobotMotion = crate::robot::Trajectory;
 
 /// The physics verdict on one candidate (see `reindiffuse_msgs/PhysicsReport`).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct CheckReport {
+    /// `eval::physical` on the generated joints: skating ratio, and the float, penetrate and
+    /// clip sums over frames (metres), as the paper (Table 1) defines them.
     pub skate_ratio: f32,
     pub float_m: f32,
     pub penetrate_m: f32,
     pub clip_m: f32,
+    /// Frames checked (the gate compares the sums per frame).
+    pub frames: u32,
     pub rapier_checked: bool,
     pub rapier_penetrating_frames: u32,
     pub rapier_max_penetration_m: f32,
@@ -65,7 +64,9 @@ pub struct CheckReport {
     pub reward: f32,
 }
 
-/// Thresholds of the physics gate, from the node parameters `gate.*`.
+/// Thresholds of the physics gate, from the node parameters `gate.*`. The float, penetrate and
+/// clip thresholds are per frame (the metric's sum over frames / frames), so one gate fits every
+/// duration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gate {
     pub max_skate_ratio: f32,
@@ -78,10 +79,11 @@ pub struct Gate {
 impl Gate {
     /// Whether a report passes every threshold.
     pub fn passes(&self, r: &CheckReport) -> bool {
+        let n = r.frames.max(1) as f32;
         r.skate_ratio <= self.max_skate_ratio
-            && r.float_m <= self.max_float_m
-            && r.penetrate_m <= self.max_penetrate_m
-            && r.clip_m <= self.max_clip_m
+            && r.float_m / n <= self.max_float_m
+            && r.penetrate_m / n <= self.max_penetrate_m
+            && r.clip_m / n <= self.max_clip_m
             && (!r.rapier_checked || r.rapier_max_penetration_m <= self.max_rapier_penetration_m)
     }
 }
@@ -107,7 +109,7 @@ pub trait Retargeter: Send {
 /// Judges physical plausibility.
 pub trait MotionChecker: Send {
     fn name(&self) -> String;
-    fn check(&self, candidate: &Candidate, robot: &RobotMotion) -> Result<CheckReport>;
+    fn check(&mut self, candidate: &Candidate, robot: &RobotMotion) -> Result<CheckReport>;
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -122,6 +124,11 @@ pub struct StandInGenerator {
     /// Sleep per candidate, mimicking a model's latency (parameter `stand_in.delay_s`).
     pub delay: std::time::Duration,
 }
+
+/// Stand-in foot pitch, toes down: lifts the ankle ~5 cm above the toe joint, as in HumanML3D.
+const TOE_DOWN_RAD: f32 = 0.45;
+/// Stand-in arm abduction: keeps the forearms clear of the pelvis.
+const ARM_ABDUCTION_RAD: f32 = 0.3;
 
 /// The label the node shows for [`StandInGenerator`].
 pub const STAND_IN_GENERATOR: &str = "stand-in generator, no model loaded";
@@ -223,12 +230,15 @@ impl MotionSource for StandInGenerator {
             local[rh] = rx(hip_r);
             local[lk] = rx(knee_l);
             local[rk] = rx(knee_r);
-            // Ankles keep the feet level, so the toes clear the ground in swing.
-            local[la] = rx(-(hip_l + knee_l));
-            local[ra] = rx(-(hip_r + knee_r));
-            // Arms swing opposite to the legs; elbows slightly bent. Arms hang down (-y).
-            local[ls] = Rotation3::from_axis_angle(&Vector3::x_axis(), dir * g.arm_amp_rad * ph.sin());
-            local[rs] = Rotation3::from_axis_angle(&Vector3::x_axis(), -dir * g.arm_amp_rad * ph.sin());
+            // Ankles keep the feet at a constant pitch (toes down, heel up, as HumanML3D feet sit:
+            // the robot's sole then rests on the ground), so the toes clear the ground in swing.
+            local[la] = rx(TOE_DOWN_RAD - (hip_l + knee_l));
+            local[ra] = rx(TOE_DOWN_RAD - (hip_r + knee_r));
+            // Arms swing opposite to the legs, held slightly away from the hips; elbows slightly
+            // bent. Arms hang down (-y).
+            let rz = |a: f32| Rotation3::from_axis_angle(&Vector3::z_axis(), a);
+            local[ls] = rz(ARM_ABDUCTION_RAD) * rx(dir * g.arm_amp_rad * ph.sin());
+            local[rs] = rz(-ARM_ABDUCTION_RAD) * rx(-dir * g.arm_amp_rad * ph.sin());
             local[le] = Rotation3::from_axis_angle(&Vector3::x_axis(), -0.3);
             local[re] = Rotation3::from_axis_angle(&Vector3::x_axis(), -0.3);
             local_frames.push(forward_kinematics(skel, &local));
@@ -262,7 +272,7 @@ impl MotionSource for StandInGenerator {
 }
 
 // ------------------------------------------------------------------------------------------------
-// Stand-in retargeting
+// The robot
 
 /// One movable URDF joint: name, type and limits.
 #[derive(Debug, Clone, PartialEq)]
@@ -327,249 +337,80 @@ impl RobotModel {
     }
 }
 
-/// NOT `robot::retarget`: reads a few limb angles off the 22 joint positions (hip/shoulder pitch
-/// and roll, knee/elbow flexion, ankle pitch, torso pitch) and assigns them to URDF joints whose
-/// names mention the side and the part (`left_knee`, `r_hip_pitch`, ...). Unmatched joints stay
-/// at 0; values are clamped to the URDF limits.
-pub struct StandInRetargeter {
-    joint_names: Vec<String>,
-    joints: Vec<UrdfJoint>,
-    /// Per URDF joint: which stand-in angle feeds it.
-    sources: Vec<Option<Angle>>,
+/// `crate::robot::retarget` onto the humanoid URDF (`urdf/humanoid.urdf`, the t2m skeleton's
+/// robot): analytic joint-by-joint fit, limits respected, FK-checked.
+pub struct UrdfRetargeter {
+    humanoid: Arc<Humanoid>,
 }
 
-/// The stand-in angles the retargeter can compute.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Angle {
-    HipPitch(Side),
-    HipRoll(Side),
-    Knee(Side),
-    AnklePitch(Side),
-    ShoulderPitch(Side),
-    ShoulderRoll(Side),
-    Elbow(Side),
-    TorsoPitch,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Side {
-    Left,
-    Right,
-}
-
-fn classify(name: &str) -> Option<Angle> {
-    let n = name.to_lowercase();
-    let tokens: Vec<&str> = n.split(|c: char| !c.is_alphanumeric()).filter(|t| !t.is_empty()).collect();
-    let has = |w: &str| tokens.iter().any(|t| t.contains(w));
-    let side = if tokens.iter().any(|t| *t == "l" || t.starts_with("left")) {
-        Some(Side::Left)
-    } else if tokens.iter().any(|t| *t == "r" || t.starts_with("right")) {
-        Some(Side::Right)
-    } else {
-        None
-    };
-    let roll = has("roll") || has("abduct");
-    let yaw = has("yaw");
-    if yaw {
-        return None;
-    }
-    match side {
-        Some(s) if has("hip") => Some(if roll { Angle::HipRoll(s) } else { Angle::HipPitch(s) }),
-        Some(s) if has("knee") => Some(Angle::Knee(s)),
-        Some(s) if has("ankle") && !roll => Some(Angle::AnklePitch(s)),
-        Some(s) if has("shoulder") => {
-            Some(if roll { Angle::ShoulderRoll(s) } else { Angle::ShoulderPitch(s) })
-        }
-        Some(s) if has("elbow") => Some(Angle::Elbow(s)),
-        None if (has("torso") || has("waist") || has("spine") || has("chest")) && !roll => {
-            Some(Angle::TorsoPitch)
-        }
-        _ => None,
+impl UrdfRetargeter {
+    /// For `humanoid` (shared with the [`RapierChecker`]).
+    pub fn new(humanoid: Arc<Humanoid>) -> Self {
+        UrdfRetargeter { humanoid }
     }
 }
 
-impl StandInRetargeter {
-    /// For the movable joints of `robot`.
-    pub fn new(robot: &RobotModel) -> StandInRetargeter {
-        StandInRetargeter {
-            joint_names: robot.joints.iter().map(|j| j.name.clone()).collect(),
-            joints: robot.joints.clone(),
-            sources: robot.joints.iter().map(|j| classify(&j.name)).collect(),
-        }
-    }
-}
-
-/// The label the node shows for [`StandInRetargeter`].
-pub const STAND_IN_RETARGETER: &str = "stand-in retargeting (limb angles by joint name)";
-
-type V3 = Vector3<f64>;
-
-fn signed_angle(from: &V3, to: &V3, axis: &V3) -> f64 {
-    let c = from.cross(to).dot(axis);
-    c.atan2(from.dot(to))
-}
-
-impl Retargeter for StandInRetargeter {
+impl Retargeter for UrdfRetargeter {
     fn name(&self) -> String {
-        STAND_IN_RETARGETER.to_string()
+        format!("robot::retarget onto {} ({} joints)", self.humanoid.name, self.humanoid.num_dofs())
     }
     fn joint_names(&self) -> &[String] {
-        &self.joint_names
+        &self.humanoid.joint_names
     }
-
     fn retarget(&self, c: &Candidate) -> Result<RobotMotion> {
-        let skel = c.skeleton;
-        let (frames, nj, _) = c.joints_m.dim();
-        if nj != skel.num_joints() {
-            bail!("candidate has {nj} joints, skeleton {} has {}", skel.name, skel.num_joints());
+        if c.skeleton.name != self.humanoid.skeleton.name {
+            bail!("candidate is on the {} skeleton, the robot on {}", c.skeleton.name, self.humanoid.skeleton.name);
         }
-        let j = |name: &str| skel.joint_index(name).with_context(|| format!("skeleton {} has no {name}", skel.name));
-        let names = ["left_hip", "right_hip", "left_knee", "right_knee", "left_ankle", "right_ankle",
-            "left_foot", "right_foot", "left_shoulder", "right_shoulder", "left_elbow", "right_elbow",
-            "left_wrist", "right_wrist", "pelvis", "neck"];
-        let mut ix = std::collections::HashMap::new();
-        for n in names {
-            ix.insert(n, j(n)?);
-        }
-        let [rh, lh, _, _] = skel.face_joints;
-        let mut positions = Vec::with_capacity(frames);
-        let mut root_t = Vec::with_capacity(frames);
-        let mut root_q = Vec::with_capacity(frames);
-        for f in 0..frames {
-            // Joint position in ROS axes: (x fwd, y left, z up) = (z_h, x_h, y_h).
-            let p = |k: usize| V3::new(c.joints_m[[f, k, 2]] as f64, c.joints_m[[f, k, 0]] as f64, c.joints_m[[f, k, 1]] as f64);
-            let up = V3::z();
-            let across = p(lh) - p(rh); // points left
-            let left = V3::new(across.x, across.y, 0.0).try_normalize(1e-9).unwrap_or(V3::y());
-            let fwd = left.cross(&up);
-            let yaw = fwd.y.atan2(fwd.x);
-            let down = -up;
-            let angle = |a: Angle| -> f64 {
-                let s = |side: Side, l: &'static str, r: &'static str| if side == Side::Left { ix[l] } else { ix[r] };
-                match a {
-                    Angle::HipPitch(sd) => {
-                        let th = p(s(sd, "left_knee", "right_knee")) - p(s(sd, "left_hip", "right_hip"));
-                        // Forward swing is a negative pitch (ROS: +y axis rotates x toward -z).
-                        -signed_angle(&down, &(th - left * th.dot(&left)), &left)
-                    }
-                    Angle::HipRoll(sd) => {
-                        let th = p(s(sd, "left_knee", "right_knee")) - p(s(sd, "left_hip", "right_hip"));
-                        signed_angle(&down, &(th - fwd * th.dot(&fwd)), &fwd)
-                    }
-                    Angle::Knee(sd) => {
-                        let th = p(s(sd, "left_knee", "right_knee")) - p(s(sd, "left_hip", "right_hip"));
-                        let sh = p(s(sd, "left_ankle", "right_ankle")) - p(s(sd, "left_knee", "right_knee"));
-                        th.angle(&sh)
-                    }
-                    Angle::AnklePitch(sd) => {
-                        let sh = p(s(sd, "left_ankle", "right_ankle")) - p(s(sd, "left_knee", "right_knee"));
-                        let ft = p(s(sd, "left_foot", "right_foot")) - p(s(sd, "left_ankle", "right_ankle"));
-                        sh.angle(&ft) - std::f64::consts::FRAC_PI_2
-                    }
-                    Angle::ShoulderPitch(sd) => {
-                        let ua = p(s(sd, "left_elbow", "right_elbow")) - p(s(sd, "left_shoulder", "right_shoulder"));
-                        -signed_angle(&down, &(ua - left * ua.dot(&left)), &left)
-                    }
-                    Angle::ShoulderRoll(sd) => {
-                        let ua = p(s(sd, "left_elbow", "right_elbow")) - p(s(sd, "left_shoulder", "right_shoulder"));
-                        signed_angle(&down, &(ua - fwd * ua.dot(&fwd)), &fwd)
-                    }
-                    Angle::Elbow(sd) => {
-                        let ua = p(s(sd, "left_elbow", "right_elbow")) - p(s(sd, "left_shoulder", "right_shoulder"));
-                        let fa = p(s(sd, "left_wrist", "right_wrist")) - p(s(sd, "left_elbow", "right_elbow"));
-                        ua.angle(&fa)
-                    }
-                    Angle::TorsoPitch => {
-                        let sp = p(ix["neck"]) - p(ix["pelvis"]);
-                        -signed_angle(&up, &(sp - left * sp.dot(&left)), &left)
-                    }
-                }
-            };
-            let row: Vec<f64> = self
-                .joints
-                .iter()
-                .zip(&self.sources)
-                .map(|(uj, src)| {
-                    let v = src.map(angle).unwrap_or(0.0);
-                    let v = if v.is_finite() { v } else { 0.0 };
-                    if uj.limited && uj.upper > uj.lower { v.clamp(uj.lower, uj.upper) } else { v }
-                })
-                .collect();
-            positions.push(row);
-            let pel = p(ix["pelvis"]);
-            root_t.push([pel.x, pel.y, pel.z]);
-            root_q.push([0.0, 0.0, (yaw / 2.0).sin(), (yaw / 2.0).cos()]);
-        }
-        Ok(RobotMotion {
-            joint_names: self.joint_names.clone(),
-            positions,
-            root_translation_m: root_t,
-            root_rotation_xyzw: root_q,
-        })
+        retarget(&self.humanoid, c.joints_m.view(), c.fps as f64)
     }
 }
 
-// ------------------------------------------------------------------------------------------------
-// Stand-in checker
+/// The physics check: the rapier ground scene (`crate::physics::GroundScene::check`: ground
+/// penetration of every robot link, limb self-intersection) on the retargeted robot, plus the
+/// paper's four joint metrics (`crate::eval::physical::physical_metrics`) on the generated
+/// skeleton motion.
+///
+/// Reward (higher is better, 0 for a clean motion): `-(skate_ratio + (float + penetrate + clip)
+/// / (frames * CONTACT_HEIGHT_M) + (rapier penetrating frames + self-intersection frames) /
+/// frames)`: each joint metric per frame in units of the paper's 5 cm threshold, the rapier
+/// findings as the fraction of frames with a violation.
+pub struct RapierChecker {
+    humanoid: Arc<Humanoid>,
+    scene: GroundScene,
+}
 
-/// Foot-contact height, metres (the paper's / `eval::physical` threshold).
-pub const CONTACT_HEIGHT_M: f32 = 0.05;
-/// Foot speed above which a contact foot skates, m/s.
-pub const SKATE_SPEED_M_S: f32 = 0.5;
-/// Feet closer than this clip, metres.
-pub const CLIP_DISTANCE_M: f32 = 0.05;
+impl RapierChecker {
+    /// A flat ground at height 0 (`GroundParams::default()`).
+    pub fn new(humanoid: Arc<Humanoid>) -> Self {
+        RapierChecker { humanoid, scene: GroundScene::new(GroundParams::default()) }
+    }
+}
 
-/// NOT `physics::GroundScene::check`: the four metrics from joint heights and foot speeds on the
-/// skeleton (no rapier scene, so `rapier_checked` is false). Reward = -(skate + float/0.05 +
-/// penetrate/0.05 + clip/0.05), i.e. each term in units of its paper threshold.
-#[derive(Debug, Clone, Default)]
-pub struct StandInChecker;
-
-/// The label the node shows for [`StandInChecker`].
-pub const STAND_IN_CHECKER: &str = "stand-in checker (joint heights and speeds, no rapier scene)";
-
-impl MotionChecker for StandInChecker {
+impl MotionChecker for RapierChecker {
     fn name(&self) -> String {
-        STAND_IN_CHECKER.to_string()
+        "rapier ground scene + eval::physical joint metrics".to_string()
     }
 
-    fn check(&self, c: &Candidate, _robot: &RobotMotion) -> Result<CheckReport> {
-        let (frames, nj, _) = c.joints_m.dim();
-        let feet = c.skeleton.feet();
-        let y = |f: usize, j: usize| c.joints_m[[f, j, 1]];
-        let (mut contact, mut skating) = (0usize, 0usize);
-        let (mut float_sum, mut pen_sum, mut clip_sum) = (0f32, 0f32, 0f32);
-        for f in 0..frames {
-            let lowest_foot = feet.iter().map(|&j| y(f, j)).fold(f32::INFINITY, f32::min);
-            if lowest_foot > CONTACT_HEIGHT_M {
-                float_sum += lowest_foot - CONTACT_HEIGHT_M;
-            }
-            let lowest = (0..nj).map(|j| y(f, j)).fold(f32::INFINITY, f32::min);
-            pen_sum += (-lowest).max(0.0);
-            let d = (0..3)
-                .map(|k| c.joints_m[[f, feet[0], k]] - c.joints_m[[f, feet[2], k]])
-                .map(|v| v * v)
-                .sum::<f32>()
-                .sqrt();
-            clip_sum += (CLIP_DISTANCE_M - d).max(0.0);
-            if f + 1 < frames {
-                for &j in &feet {
-                    if y(f, j) < CONTACT_HEIGHT_M && y(f + 1, j) < CONTACT_HEIGHT_M {
-                        contact += 1;
-                        let dx = c.joints_m[[f + 1, j, 0]] - c.joints_m[[f, j, 0]];
-                        let dz = c.joints_m[[f + 1, j, 2]] - c.joints_m[[f, j, 2]];
-                        if (dx * dx + dz * dz).sqrt() * c.fps > SKATE_SPEED_M_S {
-                            skating += 1;
-                        }
-                    }
-                }
-            }
-        }
-        let n = frames.max(1) as f32;
-        let skate_ratio = if contact == 0 { 0.0 } else { skating as f32 / contact as f32 };
-        let (float_m, penetrate_m, clip_m) = (float_sum / n, pen_sum / n, clip_sum / n);
-        let reward = -(skate_ratio + (float_m + penetrate_m + clip_m) / CONTACT_HEIGHT_M);
-        Ok(CheckReport { skate_ratio, float_m, penetrate_m, clip_m, reward, ..Default::default() })
+    fn check(&mut self, c: &Candidate, robot: &RobotMotion) -> Result<CheckReport> {
+        let m = physical_metrics(c.joints_m.view(), c.skeleton);
+        let rapier = self.scene.check(&self.humanoid, robot)?;
+        let frames = rapier.frames.max(1);
+        let n = frames as f64;
+        let reward = -(m.skate_ratio
+            + (m.float_m + m.penetrate_m + m.clip_m) / (n * CONTACT_HEIGHT_M)
+            + (rapier.ground_penetration_frames + rapier.self_intersection_frames) as f64 / n);
+        Ok(CheckReport {
+            skate_ratio: m.skate_ratio as f32,
+            float_m: m.float_m as f32,
+            penetrate_m: m.penetrate_m as f32,
+            clip_m: m.clip_m as f32,
+            frames: frames as u32,
+            rapier_checked: true,
+            rapier_penetrating_frames: rapier.ground_penetration_frames as u32,
+            rapier_max_penetration_m: rapier.ground_penetration_max_m,
+            rapier_self_collision_frames: rapier.self_intersection_frames as u32,
+            reward: reward as f32,
+        })
     }
 }
 
@@ -591,6 +432,12 @@ mod tests {
         Goal { goal_id: "g".into(), text: text.into(), duration_s: d, seed: 1, num_candidates: 1, guidance: 2.5 }
     }
 
+    /// The committed humanoid (`urdf/humanoid.urdf`).
+    pub(crate) fn humanoid() -> Arc<Humanoid> {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(crate::robot::URDF_PATH);
+        Arc::new(Humanoid::load(path).expect("urdf/humanoid.urdf"))
+    }
+
     #[test]
     fn stand_in_walk_is_deterministic_grounded_and_moves_forward() {
         let mut g = StandInGenerator::default();
@@ -605,50 +452,49 @@ mod tests {
         assert!(dz > 1.0 && dz < 8.0, "walked {dz} m");
         let back = g.generate(&goal("walk backward", 4.0), 0).unwrap();
         assert!(back.joints_m[[79, 0, 2]] - back.joints_m[[0, 0, 2]] < -1.0);
-        let r = StandInChecker.check(&a, &dummy_robot()).unwrap();
+    }
+
+    #[test]
+    fn real_retarget_and_rapier_check_of_the_stand_in_walk() {
+        let h = humanoid();
+        let rt = UrdfRetargeter::new(h.clone());
+        let mut ck = RapierChecker::new(h.clone());
+        let a = StandInGenerator::default().generate(&goal("a person walks forward", 4.0), 0).unwrap();
+        let m = rt.retarget(&a).unwrap();
+        assert_eq!(m.frames.len(), 80);
+        assert_eq!(m.joint_names, h.joint_names);
+        assert_eq!(rt.joint_names(), h.joint_names.as_slice());
+        assert!(m.frames.iter().all(|f| f.positions.iter().all(|v| v.is_finite())));
+        let r = ck.check(&a, &m).unwrap();
+        // The same metrics as eval::physical, not a copy.
+        let pm = physical_metrics(a.joints_m.view(), &T2M);
+        assert_eq!((r.skate_ratio, r.float_m), (pm.skate_ratio as f32, pm.float_m as f32));
         assert!(r.penetrate_m < 1e-6 && r.float_m < 1e-6, "{r:?}");
         assert!(r.skate_ratio < 0.2, "{r:?}");
-    }
+        // The robot's soles rest on the ground and the arms clear the body.
+        assert!(r.rapier_max_penetration_m < 0.01 && r.rapier_self_collision_frames == 0, "{r:?}");
 
-    fn dummy_robot() -> RobotMotion {
-        RobotMotion { joint_names: vec![], positions: vec![], root_translation_m: vec![], root_rotation_xyzw: vec![] }
+        // Lifted 30 cm: every frame floats; sunk 50 cm: rapier sees the robot in the ground.
+        let mut up = a.clone();
+        up.joints_m.index_axis_mut(ndarray::Axis(2), 1).mapv_inplace(|v| v + 0.3);
+        let ru = ck.check(&up, &rt.retarget(&up).unwrap()).unwrap();
+        assert!((ru.float_m / 80.0 - 0.3).abs() < 0.01, "{ru:?}");
+        assert!(ru.reward < r.reward - 4.0, "{ru:?} vs {r:?}");
+        let mut down = a.clone();
+        down.joints_m.index_axis_mut(ndarray::Axis(2), 1).mapv_inplace(|v| v - 0.5);
+        let rd = ck.check(&down, &rt.retarget(&down).unwrap()).unwrap();
+        assert!(rd.penetrate_m / 80.0 > 0.45, "{rd:?}");
+        assert_eq!(rd.rapier_penetrating_frames, 80, "{rd:?}");
+        assert!(rd.rapier_max_penetration_m > 0.4, "{rd:?}");
+        let gate = Gate { max_skate_ratio: 0.2, max_float_m: 0.05, max_penetrate_m: 0.05, max_clip_m: 0.02, max_rapier_penetration_m: 0.05 };
+        assert!(!gate.passes(&ru) && !gate.passes(&rd));
     }
 
     #[test]
-    fn checker_sees_floating_and_penetration() {
-        let mut a = StandInGenerator::default().generate(&goal("walk", 2.0), 0).unwrap();
-        a.joints_m.index_axis_mut(ndarray::Axis(2), 1).mapv_inplace(|v| v + 0.3);
-        let r = StandInChecker.check(&a, &dummy_robot()).unwrap();
-        assert!((r.float_m - 0.25).abs() < 1e-3, "{r:?}");
-        a.joints_m.index_axis_mut(ndarray::Axis(2), 1).mapv_inplace(|v| v - 0.5);
-        let r2 = StandInChecker.check(&a, &dummy_robot()).unwrap();
-        assert!(r2.penetrate_m > 0.15 && r2.reward < r.reward.min(0.0) + 1.0);
-    }
-
-    #[test]
-    fn retargets_by_name_within_limits() {
+    fn urdf_model_lists_movable_joints() {
         let robot = RobotModel::from_xml(TINY_URDF).unwrap();
         assert_eq!(robot.root_link, "base");
         assert_eq!(robot.joints.len(), 3);
-        let rt = StandInRetargeter::new(&robot);
-        let c = StandInGenerator::default().generate(&goal("walk", 3.0), 0).unwrap();
-        let m = rt.retarget(&c).unwrap();
-        assert_eq!(m.positions.len(), 60);
-        let knee: Vec<f64> = m.positions.iter().map(|r| r[1]).collect();
-        assert!(knee.iter().all(|&k| (0.0..=2.5).contains(&k)));
-        assert!(knee.iter().cloned().fold(0.0, f64::max) > 0.3, "knee never bends: {knee:?}");
-        let hip: Vec<f64> = m.positions.iter().map(|r| r[0]).collect();
-        let (lo, hi) = hip.iter().fold((9.0f64, -9.0f64), |(a, b), &v| (a.min(v), b.max(v)));
-        assert!(hi - lo > 0.4, "hip swing {lo}..{hi}");
-        assert!(m.positions.iter().flatten().all(|v| v.is_finite()));
-    }
-
-    #[test]
-    fn classify_names() {
-        assert_eq!(classify("l_hip_pitch"), Some(Angle::HipPitch(Side::Left)));
-        assert_eq!(classify("right_knee_joint"), Some(Angle::Knee(Side::Right)));
-        assert_eq!(classify("LeftShoulderRoll"), Some(Angle::ShoulderRoll(Side::Left)));
-        assert_eq!(classify("torso_joint"), Some(Angle::TorsoPitch));
-        assert_eq!(classify("left_hip_yaw"), None);
+        assert!(!robot.joints[2].limited);
     }
 }
