@@ -3,11 +3,12 @@
 # An unknown name or a bad value stops start-up with a message naming it.
 motion_node:
   ros__parameters:
-    # Model checkpoint directory; "" runs the labelled stand-in generator (no model loaded).
+    # Model checkpoint directory (model.safetensors, config.json, Mean.npy, Std.npy), loaded once at
+    # start-up; "" runs the labelled stand-in generator (no model loaded).
     model_path: ""
     # auto | cpu | cuda | cuda:N (auto: the first GPU when libtorch sees one).
     device: auto
-    # Diffusion sampling steps (1..1000).
+    # Diffusion sampling steps (1..the checkpoint's diffusion_steps).
     steps: 50
     # Classifier-free guidance scale for goals that do not set one.
     guidance: 2.5

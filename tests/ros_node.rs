@@ -297,9 +297,70 @@ fn bad_start_up_stops_with_a_clear_message() {
     let (code, err) = run(&["--ros-args", "-p", "urdf_path:=/nonexistent/humanoid.urdf"]);
     assert_eq!(code, Some(1));
     assert!(err.contains("cannot read the robot URDF /nonexistent/humanoid.urdf"), "{err}");
+    let (code, err) = run(&["--ros-args", "-p", "model_path:=/nonexistent/ckpt", "-p", "device:=cpu"]);
+    assert_eq!(code, Some(1));
+    assert!(err.contains("cannot load the model checkpoint /nonexistent/ckpt"), "{err}");
     let (code, err) = run(&["--ros-args", "--params-file", "/nonexistent.yaml"]);
     assert_eq!(code, Some(1));
     assert!(err.contains("cannot read params file /nonexistent.yaml"), "{err}");
     let (code, out) = run(&["--help"]);
     assert_eq!(code, Some(0), "{out}");
+}
+
+/// A tiny random-weight MDM checkpoint (MiniLM text encoder) with unit statistics, written by
+/// the test itself (as `tests/rl_finetune.rs` does); `None` when MiniLM is not installed.
+fn write_tiny_checkpoint(dir: &Path) -> Option<()> {
+    use reindiffuse::model::{checkpoint::save_normalizer, Config, Mdm};
+    if !reindiffuse::text::default_minilm_dir().join("model.safetensors").exists() {
+        eprintln!("skipped: MiniLM not installed (scripts/setup.sh)");
+        return None;
+    }
+    tch::manual_seed(5);
+    let cfg = Config { latent_dim: 32, ff_size: 64, num_layers: 1, diffusion_steps: 20, text_encoder: "minilm".into(), ..Config::small() };
+    let m = Mdm::new(&cfg, tch::Device::Cpu).unwrap();
+    m.save(dir).unwrap();
+    let f = cfg.input_feats() as usize;
+    let norm = reindiffuse::motion::normalize::Normalizer::new(&vec![0.0; f], &vec![1.0; f]).unwrap();
+    save_normalizer(&norm, dir).unwrap();
+    Some(())
+}
+
+#[test]
+fn mdm_checkpoint_goal_gives_a_urdf_trajectory_to_rclpy() {
+    let Some(py) = python() else { return };
+    if !guard() {
+        return;
+    }
+    let ck = tempfile::tempdir().unwrap();
+    if write_tiny_checkpoint(ck.path()).is_none() {
+        return;
+    }
+    let model = format!("model_path:={}", ck.path().display());
+    // More sampling steps than the model was trained with stop start-up, naming both.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_motion_node"))
+        .args(["--ros-args", "-p", &model, "-p", "device:=cpu", "-p", "steps:=50"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("steps = 50") && err.contains("20 diffusion steps"), "{err}");
+    // Random weights rarely pass the gate: publish the best candidate anyway.
+    let node = NodeProc::start(
+        66,
+        &[&model, "device:=cpu", "steps:=10", "num_candidates:=2", "default_duration_s:=3.0", "gate.publish_failed:=true"],
+    );
+    let v = peer(&py, 66, &["trajectory", "--text", "a person jumps in place", "--timeout", "120"]);
+    let names: Vec<String> = v["joint_names"].as_array().unwrap().iter().map(|n| n.as_str().unwrap().to_string()).collect();
+    assert_eq!(names, movable_joints(), "trajectory joints are the URDF's movable joints, in order");
+    let points = v["points"].as_u64().unwrap() as usize;
+    assert_eq!(points, 60, "3 s at 20 fps");
+    times_ok(v["times"].as_array().unwrap(), points);
+    assert_eq!(v["finite"], Value::Bool(true));
+    let d = &v["diagnostics"];
+    assert!(d["message"].as_str().unwrap().starts_with("MDM "), "{d}");
+    assert!(d["values"]["device"].as_str().unwrap().starts_with("cpu"), "{d}");
+    assert_eq!(d["level"], 0, "a loaded model is diagnostics level OK: {d}");
+    let (status, log) = node.stop();
+    assert!(status.success(), "motion_node exit {status}: {log}");
+    assert!(log.contains("loaded MDM") && log.contains("shut down: 1 goals"), "{log}");
 }

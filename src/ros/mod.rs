@@ -8,8 +8,10 @@
 //! - [`source`]: the seams ([`source::MotionSource`], [`source::Retargeter`],
 //!   [`source::MotionChecker`]), the real retargeter (`robot::retarget`) and checker (rapier
 //!   ground scene + `eval::physical`), and the labelled stand-in generator used without a model.
+//! - [`mdm`]: the MDM checkpoint as the motion source (`model_path`).
 //! - [`service`]: goal validation and the generate -> retarget -> check -> pick loop, DDS-free.
 //! - [`node`]: the ros2-client node, worker thread, bounded queue, signals.
+pub mod mdm;
 pub mod msgs;
 pub mod node;
 pub mod params;

@@ -7,7 +7,7 @@ use super::msgs::{
 };
 use super::params::{NodeParams, Reliability};
 use super::service::{empty_result, goal_from_text, validate_goal, MotionService, Outcome};
-use super::source::{Gate, Goal, RapierChecker, RobotModel, StandInGenerator, UrdfRetargeter, FPS};
+use super::source::{Gate, Goal, MotionSource, RapierChecker, RobotModel, StandInGenerator, UrdfRetargeter, FPS};
 use anyhow::{Context as _, Result};
 use futures::StreamExt;
 use ros2_client::{
@@ -76,15 +76,18 @@ pub fn build_service(params: &NodeParams) -> Result<MotionService> {
             params.urdf_path
         )
     })?);
-    if !params.model_path.is_empty() {
-        anyhow::bail!(
-            "parameter model_path = {:?}: loading a model is not wired into motion_node yet; \
-             set model_path to \"\" to run the stand-in generator",
-            params.model_path
-        );
-    }
+    let source: Box<dyn MotionSource> = if params.model_path.is_empty() {
+        Box::new(StandInGenerator { delay: Duration::from_secs_f64(params.stand_in_delay_s) })
+    } else {
+        let device: crate::device::DeviceSpec =
+            params.device.parse().map_err(|e| anyhow::anyhow!("parameter device: {e}"))?;
+        let t0 = Instant::now();
+        let mdm = super::mdm::MdmSource::load(Path::new(&params.model_path), device, params.steps as usize)?;
+        log("INFO", &params.node_name, format!("loaded {} on {} in {:.2} s", mdm.name(), mdm.device(), t0.elapsed().as_secs_f64()));
+        Box::new(mdm)
+    };
     Ok(MotionService {
-        source: Box::new(StandInGenerator { delay: Duration::from_secs_f64(params.stand_in_delay_s) }),
+        source,
         retargeter: Box::new(UrdfRetargeter::new(humanoid.clone())),
         checker: Box::new(RapierChecker::new(humanoid)),
         gate: Gate {

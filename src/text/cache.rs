@@ -21,6 +21,11 @@ impl CachedEncoder {
         self.cache.lock().unwrap().len()
     }
 
+    /// Forgets every cached embedding (long-running services bound the cache with it).
+    pub fn clear(&self) {
+        self.cache.lock().unwrap().clear();
+    }
+
     /// True before the first text.
     pub fn is_empty(&self) -> bool {
         self.len() == 0

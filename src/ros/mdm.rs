@@ -1,0 +1,89 @@
+//! The real motion source of `motion_node`: an MDM checkpoint (`crate::model::checkpoint`),
+//! loaded once at start-up on the configured device and sampled on the node's worker thread.
+//!
+//! Per candidate: classifier-free guided sampling of `duration_s * 20` frames
+//! ([`crate::model::checkpoint::Sampler::sample`], normalised features), de-normalisation with
+//! the checkpoint's Mean/Std, and HumanML3D `recover_from_ric` on the CPU
+//! ([`crate::motion::recover::recover_from_ric_array`]) to joint positions `[T, 22, 3]`.
+use super::source::{Candidate, Goal, MotionSource, FPS};
+use crate::device::{describe, DeviceSpec};
+use crate::model::checkpoint::Checkpoint;
+use crate::motion::recover::recover_from_ric_array;
+use anyhow::{bail, ensure, Context, Result};
+use std::path::{Path, PathBuf};
+use tch::{Device, Kind};
+
+/// Distinct goal texts whose embeddings stay cached; the cache is emptied beyond this, so a
+/// node fed ever-new texts does not grow without bound (an embedding is ~1.5 KB).
+pub const TEXT_CACHE_MAX: usize = 256;
+
+/// Multiplier spreading the seeds of regenerated candidates (a goal's seed `s` gives candidates
+/// `s`, `s + K`, `s + 2K`, ...; distinct from the neighbouring goal seeds `s + 1`, ...).
+const ATTEMPT_SEED_STRIDE: u64 = 0x9E37_79B9;
+
+/// An MDM checkpoint as a [`MotionSource`].
+pub struct MdmSource {
+    checkpoint: Checkpoint,
+    dir: PathBuf,
+    device: Device,
+    steps: usize,
+}
+
+impl MdmSource {
+    /// Loads the checkpoint folder `dir` (model.safetensors, config.json, Mean.npy, Std.npy) on
+    /// `device`, to sample with `steps` denoising steps (at most the model's `diffusion_steps`).
+    pub fn load(dir: &Path, device: DeviceSpec, steps: usize) -> Result<MdmSource> {
+        let device = device.resolve().context("parameter device")?;
+        let checkpoint = Checkpoint::load(dir, device)
+            .with_context(|| format!("cannot load the model checkpoint {} (parameter model_path)", dir.display()))?;
+        let trained = checkpoint.model.config().diffusion_steps;
+        ensure!(
+            steps >= 1 && steps <= trained,
+            "parameter steps = {steps}: the checkpoint {} was trained with {trained} diffusion steps; use 1..={trained}",
+            dir.display()
+        );
+        Ok(MdmSource { checkpoint, dir: dir.to_path_buf(), device, steps })
+    }
+
+    /// The loaded checkpoint.
+    pub fn checkpoint(&self) -> &Checkpoint {
+        &self.checkpoint
+    }
+}
+
+impl MotionSource for MdmSource {
+    fn name(&self) -> String {
+        let cfg = self.checkpoint.model.config();
+        format!(
+            "MDM {} ({} layers, latent {}, text {}, {} sampling steps)",
+            self.dir.display(),
+            cfg.num_layers,
+            cfg.latent_dim,
+            cfg.text_encoder,
+            self.steps
+        )
+    }
+
+    fn device(&self) -> String {
+        describe(self.device)
+    }
+
+    fn generate(&mut self, goal: &Goal, attempt: u32) -> Result<Candidate> {
+        let frames = ((goal.duration_s * FPS).round() as usize).max(1);
+        let seed = goal.seed.wrapping_add(attempt as u64 * ATTEMPT_SEED_STRIDE);
+        if self.checkpoint.text.len() >= TEXT_CACHE_MAX {
+            self.checkpoint.text.clear();
+        }
+        let ck = &self.checkpoint;
+        let x = ck.sampler().sample(&[goal.text.as_str()], &[frames], seed, self.steps, goal.guidance as f64)?;
+        // [1, T, F] normalised -> [T, F] features on the CPU.
+        let feats = ck.normalizer.denormalize(&x).get(0).to_device(Device::Cpu).to_kind(Kind::Float).contiguous();
+        let feats: ndarray::ArrayD<f32> = (&feats).try_into().context("features to ndarray")?;
+        let feats = feats.into_dimensionality::<ndarray::Ix2>().context("features are not [T, F]")?;
+        let joints = recover_from_ric_array(feats.view(), ck.skeleton);
+        if joints.iter().any(|v| !v.is_finite()) {
+            bail!("the model produced non-finite joints for {:?} (seed {seed})", goal.text);
+        }
+        Ok(Candidate { joints_m: joints, skeleton: ck.skeleton, fps: FPS })
+    }
+}
