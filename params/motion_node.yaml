@@ -3,11 +3,12 @@
 # An unknown name or a bad value stops start-up with a message naming it.
 motion_node:
   ros__parameters:
-    # Model checkpoint directory; "" runs the labelled stand-in generator (no model loaded).
+    # Model checkpoint directory (model.safetensors, config.json, Mean.npy, Std.npy), loaded once at
+    # start-up; "" runs the labelled stand-in generator (no model loaded).
     model_path: ""
     # auto | cpu | cuda | cuda:N (auto: the first GPU when libtorch sees one).
     device: auto
-    # Diffusion sampling steps (1..1000).
+    # Diffusion sampling steps (1..the checkpoint's diffusion_steps).
     steps: 50
     # Classifier-free guidance scale for goals that do not set one.
     guidance: 2.5
@@ -15,7 +16,9 @@ motion_node:
     num_candidates: 3
     # Length of motions asked for on /motion_goal (plain text), seconds (<= 9.8).
     default_duration_s: 4.0
-    # Physics gate: a candidate passes when every metric is within these.
+    # Physics gate: a candidate passes when every metric is within these. The joint metrics are
+    # eval::physical's (skate ratio; float, penetrate, clip summed over frames), compared per frame
+    # (sum / frames); max_rapier_penetration_m bounds the deepest robot link in the rapier ground.
     gate:
       max_skate_ratio: 0.2
       max_float_m: 0.05
