@@ -30,6 +30,10 @@ def main():
     ap.add_argument("--n", type=int, default=int(os.environ.get("BENCH_N", "1000")))
     ap.add_argument("--inflight", type=int, default=3)
     ap.add_argument("--timeout", type=float, default=60)
+    # Pause between goals in the memory phase (0: as fast as --inflight allows), and idle seconds
+    # after it before the last RSS sample (RustDDS evicts acknowledged samples every 4-6 s).
+    ap.add_argument("--pace-ms", type=float, default=float(os.environ.get("BENCH_PACE_MS", "0")))
+    ap.add_argument("--idle-s", type=float, default=float(os.environ.get("BENCH_IDLE_S", "0")))
     a = ap.parse_args()
     rclpy.init()
     node = rclpy.create_node("ros_bench")
@@ -72,6 +76,8 @@ def main():
         while sent < a.n and sent - (len(arrived) - base) < a.inflight:
             pub.publish(String(data=f"a person walks in a circle {sent}"))
             sent += 1
+            if a.pace_ms > 0:
+                time.sleep(a.pace_ms / 1000)
         rclpy.spin_once(node, timeout_sec=0.01)
         done = len(arrived) - base
         if done >= 250 * (len(rss_curve) + 1):
@@ -80,12 +86,16 @@ def main():
             raise SystemExit("throughput phase timed out")
     span = time.monotonic() - t0
     rss_end = rss_kib(a.pid)
+    idle_end = time.monotonic() + a.idle_s
+    while time.monotonic() < idle_end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    rss_idle = rss_kib(a.pid)
     lat.sort()
     q = lambda p: lat[min(len(lat) - 1, int(round(p * (len(lat) - 1))))]
     print(json.dumps({
         "latency_goals": len(lat), "p50_ms": 1000 * statistics.median(lat), "p95_ms": 1000 * q(0.95),
         "max_ms": 1000 * lat[-1], "throughput_goals": a.n, "throughput_s": span,
-        "goals_per_min": 60 * a.n / span, "rss_start_kib": rss_start, "rss_end_kib": rss_end, "rss_curve_kib": rss_curve,
+        "goals_per_min": 60 * a.n / span, "rss_start_kib": rss_start, "rss_end_kib": rss_end, "idle_s": a.idle_s, "rss_after_idle_kib": rss_idle, "pace_ms": a.pace_ms, "rss_curve_kib": rss_curve,
         "goals_total": 10 + len(lat) + a.n,
     }))
     node.destroy_node()
