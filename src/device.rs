@@ -54,6 +54,17 @@ impl fmt::Display for DeviceSpec {
     }
 }
 
+/// Sets libtorch's CPU intra-op threads; `0` keeps libtorch's default (one per core).
+///
+/// The CLI defaults to 1: libtorch's OpenMP workers spin-wait between ops, so on a small shared
+/// CPU the default made the `small` MDM's 50-step sampling 20x slower (10-30 s instead of 0.55 s
+/// with 1 thread on the oversubscribed 2-core box; docs/benchmarks-mdm.md).
+pub fn set_cpu_threads(n: usize) {
+    if n > 0 {
+        tch::set_num_threads(n as i32);
+    }
+}
+
 /// Human-readable name of a resolved device, for logs and diagnostics.
 pub fn describe(device: tch::Device) -> String {
     match device {

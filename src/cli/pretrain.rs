@@ -4,7 +4,7 @@ use crate::model::checkpoint::save_normalizer;
 use crate::model::{Config, Mdm, TrainOptions, Trainer};
 use crate::motion::dataset::{Dataset, Split};
 use crate::motion::skeleton::Skeleton;
-use crate::text::load_encoder;
+use crate::text::{load_encoder, TextEncoder};
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -31,12 +31,20 @@ pub struct Args {
     /// AdamW learning rate.
     #[arg(long, default_value_t = 1e-4)]
     pub lr: f64,
+    /// Motions per forward/backward pass (length-sorted micro-batches, gradients accumulated;
+    /// 0: the whole batch at once). Same gradient, less padding computed.
+    #[arg(long, default_value_t = 16)]
+    pub micro_batch: usize,
     /// Continue from the checkpoint in --out.
     #[arg(long)]
     pub resume: bool,
     /// auto, cpu, cuda or cuda:N.
     #[arg(long, default_value = "auto")]
     pub device: DeviceSpec,
+    /// libtorch CPU threads (0: one per core). 1 by default: more threads spin-wait and ran many
+    /// times slower on the shared 2-core box (docs/benchmarks-mdm.md).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
     /// Dataset split to train on.
     #[arg(long, default_value = "train")]
     pub split: String,
@@ -96,6 +104,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     anyhow::ensure!(args.batch > 0, "--batch must be positive");
     anyhow::ensure!(args.lr > 0.0 && args.lr.is_finite(), "--lr must be positive");
     anyhow::ensure!(args.save_every > 0, "--save-every must be positive");
+    crate::device::set_cpu_threads(args.threads);
     let device = args.device.resolve()?;
     let split: Split = args.split.parse().map_err(anyhow::Error::msg)?;
 
@@ -123,7 +132,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     eprintln!("pretrain: {} samples ({} skipped) from {}, device {}", data.len(), data.skipped, args.data.display(), crate::device::describe(device));
 
     let model = if args.resume { Mdm::load(&args.out, device)? } else { Mdm::new(&cfg, device)? };
-    let opts = TrainOptions { batch: args.batch, lr: args.lr, seed: args.seed, ..Default::default() };
+    let opts = TrainOptions { batch: args.batch, lr: args.lr, seed: args.seed, micro_batch: args.micro_batch, ..Default::default() };
     let mut trainer = Trainer::new(model, text, data.normalizer.clone(), skel, opts)?;
     let mut log = Vec::new();
     if args.resume {
@@ -133,6 +142,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         eprintln!("pretrain: resuming at step {}", trainer.step());
     }
     eprintln!("pretrain: {} parameters", trainer.model.num_parameters());
+    let tbar = indicatif::ProgressBar::new(0).with_message("embedding captions");
+    let n = trainer.warm_text(&data, |done, total| {
+        tbar.set_length(total as u64);
+        tbar.set_position(done as u64);
+    })?;
+    tbar.finish_and_clear();
+    eprintln!("pretrain: {n} distinct captions embedded with {}", trainer.text.name());
     let start_step = trainer.step();
     let t0 = Instant::now();
     let secs0 = log.last().map(|r| r.secs).unwrap_or(0.0);

@@ -23,6 +23,10 @@ pub struct Config {
     pub text_dim: i64,
     /// Dropout of the positional encoding and the encoder layers.
     pub dropout: f64,
+    /// Dropout of the attention weights (PyTorch `nn.MultiheadAttention(dropout=...)`; the
+    /// reference uses `dropout`). Any value above 0 forces libtorch's unfused "math" attention
+    /// (scores materialised, ~6x slower forward + backward on the CPU), so `small` sets 0.
+    pub attention_dropout: f64,
     /// Feed-forward activation; only `gelu` (PyTorch's exact erf GELU) is supported.
     pub activation: String,
     /// Architecture; only `trans_enc` is implemented.
@@ -66,6 +70,7 @@ impl Config {
             num_heads: 4,
             text_dim: 512,
             dropout: 0.1,
+            attention_dropout: 0.1,
             activation: "gelu".into(),
             arch: "trans_enc".into(),
             njoints: 263,
@@ -91,6 +96,7 @@ impl Config {
             ff_size: 128,
             num_layers: 3,
             text_dim: 384,
+            attention_dropout: 0.0,
             mask_frames: true,
             diffusion_steps: 100,
             text_encoder: "minilm".into(),
@@ -149,6 +155,7 @@ impl Config {
         anyhow::ensure!(self.njoints > 0 && self.nfeats > 0, "njoints and nfeats must be positive");
         anyhow::ensure!((0.0..1.0).contains(&self.cond_mask_prob), "cond_mask_prob must be in [0, 1)");
         anyhow::ensure!((0.0..1.0).contains(&self.dropout), "dropout must be in [0, 1)");
+        anyhow::ensure!((0.0..1.0).contains(&self.attention_dropout), "attention_dropout must be in [0, 1)");
         anyhow::ensure!(self.diffusion_steps > 0, "diffusion_steps must be positive");
         Ok(())
     }

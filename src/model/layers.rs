@@ -1,6 +1,39 @@
 //! The small blocks of MDM (`model/mdm.py`): sinusoidal positional encoding, timestep embedder,
 //! input and output projections.
-use tch::{nn, nn::Module, Kind, Tensor};
+use rand::{rngs::SmallRng, RngCore, SeedableRng};
+use tch::{nn, nn::Module, Device, Kind, Tensor};
+
+/// Inverted dropout (`F.dropout`): in training, zeroes each element with probability `p` and
+/// scales the rest by `1 / (1 - p)`; the identity otherwise.
+///
+/// On the CPU the keep mask is drawn by a xoshiro generator (16 random bits per element), because
+/// libtorch's CPU `bernoulli_` draws serially at ~20 ns per element: the 13 dropouts of a
+/// batch-64 `small` step cost ~0.3 s that way (docs/benchmarks-mdm.md). The generator is seeded
+/// from libtorch's, so `tch::manual_seed` still decides the masks. Other devices use libtorch's
+/// fused kernel.
+pub fn dropout(x: &Tensor, p: f64, train: bool) -> Tensor {
+    if !train || p <= 0.0 {
+        return x.shallow_clone();
+    }
+    if x.device() != Device::Cpu || p >= 1.0 {
+        return x.dropout(p, train);
+    }
+    let seed = Tensor::randint(i64::MAX, [1], (Kind::Int64, Device::Cpu)).int64_value(&[0]) as u64;
+    let mut rng = SmallRng::seed_from_u64(seed);
+    // Keep when a uniform 16-bit draw is >= p * 2^16 (P(keep) = 1 - p to within 2^-17).
+    let threshold = (p * 65536.0).round() as u64;
+    let scale = (1.0 / (1.0 - p)) as f32;
+    let mut mask = vec![0f32; x.numel()];
+    for chunk in mask.chunks_mut(4) {
+        let r = rng.next_u64();
+        for (i, m) in chunk.iter_mut().enumerate() {
+            if (r >> (16 * i)) & 0xFFFF >= threshold {
+                *m = scale;
+            }
+        }
+    }
+    x * Tensor::from_slice(&mask).view(x.size().as_slice()).to_kind(x.kind())
+}
 
 /// Sinusoidal table `pe[pos, 0, 2i] = sin(pos / 10000^(2i/d))`, `pe[pos, 0, 2i+1] = cos(...)`
 /// (MDM `PositionalEncoding`), stored as the non-trainable buffer `pe` [max_len, 1, d] so the
@@ -35,7 +68,7 @@ impl PositionalEncoding {
     pub fn forward_bsd(&self, x: &Tensor, train: bool) -> Tensor {
         let s = x.size()[1];
         let pe = self.pe.narrow(0, 0, s).squeeze_dim(1); // [S, d]
-        (x + pe.unsqueeze(0)).dropout(self.dropout, train)
+        dropout(&(x + pe.unsqueeze(0)), self.dropout, train)
     }
 }
 
@@ -62,5 +95,26 @@ impl TimestepEmbedder {
     pub fn forward(&self, t: &Tensor) -> Tensor {
         let e = self.pe.pe.index_select(0, t).squeeze_dim(1);
         self.lin2.forward(&self.lin0.forward(&e).silu())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cpu_dropout_keeps_one_minus_p_scaled_and_follows_the_seed() {
+        let x = Tensor::ones([200, 500], (Kind::Float, Device::Cpu));
+        assert!(dropout(&x, 0.3, false).equal(&x), "identity outside training");
+        tch::manual_seed(5);
+        let y = dropout(&x, 0.3, true);
+        let kept = y.ne(0.0).to_kind(Kind::Float).mean(Kind::Float).double_value(&[]);
+        assert!((kept - 0.7).abs() < 0.005, "kept fraction {kept}");
+        let nonzero = y.masked_select(&y.ne(0.0));
+        assert!((nonzero - 1.0 / 0.7).abs().max().double_value(&[]) < 1e-5, "kept values are scaled by 1/(1-p)");
+        assert!((y.mean(Kind::Float).double_value(&[]) - 1.0).abs() < 0.01, "expectation preserved");
+        tch::manual_seed(5);
+        assert!(dropout(&x, 0.3, true).equal(&y), "tch::manual_seed decides the mask");
+        assert!(!dropout(&x, 0.3, true).equal(&y), "a new mask each call");
     }
 }

@@ -13,7 +13,7 @@ pub mod transformer;
 pub use config::Config;
 pub use checkpoint::{Checkpoint, Sampler};
 pub use net::MdmNet;
-pub use train::{AdamW, LossTerms, TrainOptions, Trainer};
+pub use train::{AdamW, Draws, LossTerms, TrainOptions, Trainer};
 
 use anyhow::Context;
 use std::path::Path;

@@ -40,6 +40,7 @@ impl MdmNet {
                 cfg.num_heads,
                 cfg.ff_size,
                 cfg.dropout,
+                cfg.attention_dropout,
             ),
             pose_final: nn::linear(vs / "output_process" / "poseFinal", d, f, Default::default()),
         })

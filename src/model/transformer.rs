@@ -3,6 +3,7 @@
 //! token or per sequence, so only the layout differs). Parameter names follow the PyTorch state dict:
 //! `self_attn.in_proj_weight`, `self_attn.in_proj_bias`, `self_attn.out_proj`, `linear1`, `linear2`,
 //! `norm1`, `norm2`.
+use super::layers::dropout;
 use tch::{nn, nn::Module, Tensor};
 
 /// `nn.MultiheadAttention` with packed `in_proj` weights.
@@ -16,7 +17,8 @@ pub struct MultiheadAttention {
 }
 
 impl MultiheadAttention {
-    /// PyTorch initialisation: xavier-uniform `in_proj_weight`, zero biases.
+    /// PyTorch initialisation: xavier-uniform `in_proj_weight`, zero biases. `dropout` applies to
+    /// the attention weights in training (0 lets libtorch use its fused attention kernel).
     pub fn new(vs: nn::Path, d: i64, num_heads: i64, dropout: f64) -> Self {
         let bound = (6.0 / (d + 3 * d) as f64).sqrt();
         let in_proj_weight = vs.var("in_proj_weight", &[3 * d, d], nn::Init::Uniform { lo: -bound, up: bound });
@@ -60,11 +62,13 @@ pub struct EncoderLayer {
 }
 
 impl EncoderLayer {
-    /// Registers one layer's parameters under `vs` (e.g. `seqTransEncoder.layers.3`).
-    pub fn new(vs: nn::Path, d: i64, num_heads: i64, ff: i64, dropout: f64) -> Self {
+    /// Registers one layer's parameters under `vs` (e.g. `seqTransEncoder.layers.3`); `dropout`
+    /// is that of the residual branches and the feed-forward block, `attention_dropout` that of
+    /// the attention weights.
+    pub fn new(vs: nn::Path, d: i64, num_heads: i64, ff: i64, dropout: f64, attention_dropout: f64) -> Self {
         let ln = nn::LayerNormConfig { eps: 1e-5, ..Default::default() };
         EncoderLayer {
-            self_attn: MultiheadAttention::new(vs.sub("self_attn"), d, num_heads, dropout),
+            self_attn: MultiheadAttention::new(vs.sub("self_attn"), d, num_heads, attention_dropout),
             linear1: nn::linear(vs.sub("linear1"), d, ff, Default::default()),
             linear2: nn::linear(vs.sub("linear2"), ff, d, Default::default()),
             norm1: nn::layer_norm(vs.sub("norm1"), vec![d], ln),
@@ -75,10 +79,10 @@ impl EncoderLayer {
 
     /// `x` [B, S, d] -> [B, S, d].
     pub fn forward(&self, x: &Tensor, keep: Option<&Tensor>, train: bool) -> Tensor {
-        let a = self.self_attn.forward(x, keep, train).dropout(self.dropout, train);
+        let a = dropout(&self.self_attn.forward(x, keep, train), self.dropout, train);
         let x = self.norm1.forward(&(x + a));
-        let f = self.linear1.forward(&x).gelu("none").dropout(self.dropout, train);
-        let f = self.linear2.forward(&f).dropout(self.dropout, train);
+        let f = dropout(&self.linear1.forward(&x).gelu("none"), self.dropout, train);
+        let f = dropout(&self.linear2.forward(&f), self.dropout, train);
         self.norm2.forward(&(x + f))
     }
 }
@@ -90,10 +94,10 @@ pub struct TransformerEncoder {
 }
 
 impl TransformerEncoder {
-    /// Registers `layers.0 .. layers.{n-1}` under `vs`.
-    pub fn new(vs: nn::Path, n: i64, d: i64, num_heads: i64, ff: i64, dropout: f64) -> Self {
+    /// Registers `layers.0 .. layers.{n-1}` under `vs` (dropouts as in [`EncoderLayer::new`]).
+    pub fn new(vs: nn::Path, n: i64, d: i64, num_heads: i64, ff: i64, dropout: f64, attention_dropout: f64) -> Self {
         let l = vs.sub("layers");
-        let layers = (0..n).map(|i| EncoderLayer::new(l.sub(i), d, num_heads, ff, dropout)).collect();
+        let layers = (0..n).map(|i| EncoderLayer::new(l.sub(i), d, num_heads, ff, dropout, attention_dropout)).collect();
         TransformerEncoder { layers }
     }
 

@@ -21,6 +21,26 @@ impl CachedEncoder {
         self.cache.lock().unwrap().len()
     }
 
+    /// Embeds every text of `texts` that is not cached yet, `chunk` texts per encoder call, shortest
+    /// first (so each call pads little); `on_chunk(done, total)` reports progress. Training calls
+    /// this once over the corpus' captions so that no step pays for the encoder (a cold batch of
+    /// 64 MiniLM captions costs about as much as a `small` training step). Returns how many texts
+    /// were embedded.
+    pub fn warm(&self, texts: &[&str], chunk: usize, mut on_chunk: impl FnMut(usize, usize)) -> anyhow::Result<usize> {
+        let mut todo: Vec<&str> = {
+            let cache = self.cache.lock().unwrap();
+            texts.iter().copied().filter(|t| !cache.contains_key(*t)).collect()
+        };
+        todo.sort_unstable_by(|a, b| a.len().cmp(&b.len()).then(a.cmp(b)));
+        todo.dedup();
+        let total = todo.len();
+        for (i, part) in todo.chunks(chunk.max(1)).enumerate() {
+            let _ = self.encode(part)?;
+            on_chunk((i * chunk.max(1) + part.len()).min(total), total);
+        }
+        Ok(total)
+    }
+
     /// True before the first text.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
