@@ -4,7 +4,8 @@
 //! sampling of 196 frames at batch 1 and 32; prints the peak resident memory (VmHWM).
 //! `BENCH_THREADS` sets libtorch's intra-op threads, `BENCH_REPS` the repetitions.
 use reindiffuse::diffusion::{masked_l2, GaussianDiffusion, NoiseRng};
-use reindiffuse::model::{lengths_to_mask, AdamW, Config, Mdm};
+use reindiffuse::model::{AdamW, Config, Mdm};
+use reindiffuse::motion::padding::length_mask;
 use std::time::Instant;
 use tch::{Device, Kind, Tensor};
 
@@ -45,7 +46,7 @@ fn main() -> anyhow::Result<()> {
     let mut rng = NoiseRng::new(0);
     let x0 = Tensor::randn([b, frames, f], (Kind::Float, device));
     let text = Tensor::randn([b, cfg.text_dim], (Kind::Float, device));
-    let mask = lengths_to_mask(&vec![frames; b as usize], frames, device);
+    let mask = length_mask(&vec![frames as usize; b as usize], frames as usize, device);
     let mut opt = AdamW::new(&m.vs, 1e-4, 0.0);
     let mut step = || {
         let t = rng.randint(d.num_steps() as i64, b as usize, device);
@@ -78,7 +79,7 @@ fn main() -> anyhow::Result<()> {
     };
     for &bs in sizes {
         let text = Tensor::randn([bs, cfg.text_dim], (Kind::Float, device));
-        let mask = lengths_to_mask(&vec![frames; bs as usize], frames, device);
+        let mask = length_mask(&vec![frames as usize; bs as usize], frames as usize, device);
         let run = || {
             let mut rng = NoiseRng::new(1);
             let x = tch::no_grad(|| {

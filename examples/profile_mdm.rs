@@ -80,7 +80,7 @@ fn main() -> anyhow::Result<()> {
     }
     let mut frames = Vec::new();
     for rep in 0..=reps {
-        let (x0, mask, texts) = tm.time("1 batch assembly", || tr.batch(&data))?;
+        let reindiffuse::motion::batch::Batch { x0, mask, texts, .. } = tm.time("1 batch assembly", || tr.batch(&data))?;
         frames.push(x0.size()[1]);
         let refs: Vec<&str> = texts.iter().map(String::as_str).collect();
         if rep == 0 {

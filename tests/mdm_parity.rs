@@ -76,7 +76,7 @@ fn frame_mask_isolates_padding_when_enabled() {
     let x = Tensor::randn([2, 10, 263], (Kind::Float, Device::Cpu));
     let t = Tensor::from_slice(&[3i64, 7]);
     let text = Tensor::randn([2, 16], (Kind::Float, Device::Cpu));
-    let mask = reindiffuse::model::lengths_to_mask(&[6, 10], 10, Device::Cpu);
+    let mask = reindiffuse::motion::padding::length_mask(&[6, 10], 10, Device::Cpu);
     let x2 = x.copy();
     let _ = x2.narrow(1, 6, 4).get(0).fill_(5.0); // change sample 0's padding
     tch::no_grad(|| {

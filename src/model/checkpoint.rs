@@ -110,7 +110,7 @@ impl Sampler<'_> {
         let device = self.model.device();
         let emb = self.text.encode(texts)?.to_device(device);
         let t_max = *lengths.iter().max().unwrap() as i64;
-        let mask = super::lengths_to_mask(&lengths.iter().map(|&l| l as i64).collect::<Vec<_>>(), t_max, device);
+        let mask = crate::motion::padding::length_mask(lengths, t_max as usize, device);
         let n = texts.len() as i64;
         let mut rng = NoiseRng::new(seed);
         let out = tch::no_grad(|| {

@@ -102,9 +102,3 @@ impl Mdm {
         self.net.forward_cfg_btf(x, t, text, guidance, frame_mask)
     }
 }
-
-/// Boolean `[B, T]` mask, true where `frame < lengths[b]`.
-pub fn lengths_to_mask(lengths: &[i64], max_len: i64, device: Device) -> Tensor {
-    let l = Tensor::from_slice(lengths).to_device(device);
-    Tensor::arange(max_len, (tch::Kind::Int64, device)).unsqueeze(0).lt_tensor(&l.unsqueeze(1))
-}

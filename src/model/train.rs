@@ -4,6 +4,7 @@
 //! features -> joints, AdamW, conditioning dropped with `cond_mask_prob` for classifier-free guidance.
 use super::{Config, Mdm};
 use crate::diffusion::{masked_l2, GaussianDiffusion, NoiseRng};
+use crate::motion::batch::{sample_batch, Batch};
 use crate::motion::{dataset::Dataset, normalize::Normalizer, recover::recover_from_ric, skeleton::Skeleton};
 use crate::text::{CachedEncoder, TextEncoder};
 use anyhow::Context;
@@ -216,25 +217,12 @@ impl Trainer {
         self.rng = NoiseRng::new(self.opts.seed ^ (step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
     }
 
-    /// A random batch: normalised features `[B, L, F]`, mask `[B, L]`, captions.
-    pub fn batch(&mut self, data: &Dataset) -> anyhow::Result<(Tensor, Tensor, Vec<String>)> {
-        anyhow::ensure!(!data.is_empty(), "the dataset has no usable motions");
+    /// A random batch (`crate::motion::batch::sample_batch` driven by this trainer's seeded
+    /// stream): normalised features `[B, L, F]`, mask `[B, L]`, lengths, captions.
+    pub fn batch(&mut self, data: &Dataset) -> anyhow::Result<Batch> {
         let device = self.model.device();
-        let mut motions = Vec::with_capacity(self.opts.batch);
-        let mut texts = Vec::with_capacity(self.opts.batch);
-        for _ in 0..self.opts.batch {
-            let s = &data.samples[(self.rng.uniform() * data.len() as f64) as usize % data.len()];
-            let c = &s.captions[(self.rng.uniform() * s.captions.len() as f64) as usize % s.captions.len()];
-            texts.push(c.text.clone());
-            let f = s.features();
-            let len = f.nrows().min(self.opts.max_frames);
-            let start = ((self.rng.uniform() * (f.nrows() - len + 1) as f64) as usize).min(f.nrows() - len);
-            let crop = f.slice(ndarray::s![start..start + len, ..]).to_owned();
-            let t = Tensor::try_from(crop)?;
-            motions.push(self.normalizer.normalize(&t));
-        }
-        let (x, mask, _) = crate::motion::padding::pad_batch(&motions, self.opts.max_frames);
-        Ok((x.to_device(device), mask.to_device(device), texts))
+        let rng = &mut self.rng;
+        sample_batch(data, &self.normalizer, self.opts.batch, self.opts.max_frames, || rng.uniform(), device)
     }
 
     /// The losses of one batch (with gradients), MDM `training_losses`: draws the timesteps, the
@@ -308,11 +296,10 @@ impl Trainer {
     /// [`TrainOptions::micro_batch`]; the draws are made for the whole batch first, so the split
     /// changes nothing but rounding). Returns the batch-mean losses.
     pub fn train_step(&mut self, data: &Dataset) -> anyhow::Result<LossTerms> {
-        let (x0, mask, texts) = self.batch(data)?;
+        let Batch { x0, mask, lengths, texts } = self.batch(data)?;
         let refs: Vec<&str> = texts.iter().map(String::as_str).collect();
         let emb = self.text.encode(&refs)?.to_device(self.model.device());
         let draws = self.draw(&x0);
-        let lengths: Vec<i64> = Vec::try_from(mask.sum_dim_intlist(1, false, Kind::Int64).to_device(Device::Cpu))?;
         let b = lengths.len();
         let split = self.opts.micro_batch > 0 && self.opts.micro_batch < b && self.model.config().mask_frames;
         self.opt.zero_grad();
@@ -327,7 +314,7 @@ impl Trainer {
         order.sort_by_key(|&i| (lengths[i], i));
         let mut total = LossTerms::default();
         for idx in order.chunks(self.opts.micro_batch) {
-            let len = idx.iter().map(|&i| lengths[i]).max().unwrap_or(1).max(1);
+            let len = idx.iter().map(|&i| lengths[i]).max().unwrap_or(1).max(1) as i64;
             let it = Tensor::from_slice(&idx.iter().map(|&i| i as i64).collect::<Vec<_>>()).to_device(x0.device());
             let xc = x0.index_select(0, &it).narrow(1, 0, len);
             let mc = mask.index_select(0, &it).narrow(1, 0, len);
