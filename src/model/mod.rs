@@ -13,7 +13,7 @@ pub mod transformer;
 pub use config::Config;
 pub use checkpoint::{Checkpoint, Sampler};
 pub use net::MdmNet;
-pub use train::{AdamW, LossTerms, TrainOptions, Trainer};
+pub use train::{AdamW, Draws, LossTerms, TrainOptions, Trainer};
 
 use anyhow::Context;
 use std::path::Path;
@@ -101,10 +101,4 @@ impl Mdm {
     pub fn forward_cfg_btf(&self, x: &Tensor, t: &Tensor, text: &Tensor, guidance: f64, frame_mask: Option<&Tensor>) -> Tensor {
         self.net.forward_cfg_btf(x, t, text, guidance, frame_mask)
     }
-}
-
-/// Boolean `[B, T]` mask, true where `frame < lengths[b]`.
-pub fn lengths_to_mask(lengths: &[i64], max_len: i64, device: Device) -> Tensor {
-    let l = Tensor::from_slice(lengths).to_device(device);
-    Tensor::arange(max_len, (tch::Kind::Int64, device)).unsqueeze(0).lt_tensor(&l.unsqueeze(1))
 }
