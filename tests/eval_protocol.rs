@@ -22,6 +22,20 @@ impl protocol::MotionGenerator for Noise {
     }
 }
 
+struct Wrong;
+impl protocol::MotionGenerator for Wrong {
+    fn name(&self) -> String {
+        "Wrong".into()
+    }
+    fn generate(&mut self, texts: &[String], lengths: &[usize]) -> anyhow::Result<Tensor> {
+        let t = *lengths.iter().max().unwrap() as i64;
+        Ok(Tensor::zeros(
+            [texts.len() as i64, t, 251],
+            (Kind::Float, Device::Cpu),
+        ))
+    }
+}
+
 #[test]
 fn real_row_beats_noise_and_table_has_both_rows() {
     let dir = reindiffuse::eval::evaluator::words::default_minilm_dir();
@@ -58,6 +72,9 @@ fn real_row_beats_noise_and_table_has_both_rows() {
         batch: 16,
         seed: 0,
         diversity_times: 10,
+        mm_texts: 4,
+        mm_generations: 3,
+        mm_times: 3,
     };
     let real = protocol::real_stats(&ev, &ds, &opts).unwrap();
     let pb = indicatif::ProgressBar::hidden();
@@ -72,6 +89,17 @@ fn real_row_beats_noise_and_table_has_both_rows() {
     );
     assert!(r.fid.ci95.is_finite() && r.skate_ratio.mean.is_finite() && n.clip_m.mean.is_finite());
     assert!(r.diversity.is_some());
+    // Multimodality only for generators: noise generations of one caption are far apart.
+    assert!(r.multimodality.is_none());
+    let mm = n.multimodality.expect("noise row multimodality");
+    assert!(mm.mean > 1e-3 && mm.mean.is_finite(), "{mm:?}");
+    // A generator with the wrong feature size is a clear error.
+    let mut w = Wrong;
+    let err = format!(
+        "{:#}",
+        protocol::evaluate_row(&ev, &ds, &real, Some(&mut w), &opts, &pb).unwrap_err()
+    );
+    assert!(err.contains("251") && err.contains("263"), "{err}");
     let md = protocol::markdown_table(&[r, n]);
     assert!(
         md.lines().nth(2).unwrap().starts_with("| Real |") && md.contains("| Noise |"),

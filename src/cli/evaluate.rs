@@ -3,13 +3,15 @@
 //! markdown and JSON.
 use crate::device::DeviceSpec;
 use crate::eval::{evaluator::Evaluator, protocol};
+use crate::model::checkpoint::Checkpoint;
 use crate::motion::{
     dataset::{Dataset, Split},
     normalize::Normalizer,
     skeleton::Skeleton,
 };
-use anyhow::{bail, ensure, Context};
-use std::path::PathBuf;
+use anyhow::{ensure, Context};
+use std::path::{Path, PathBuf};
+use tch::{Device, Tensor};
 
 /// Arguments of `reindiffuse evaluate`.
 #[derive(clap::Args, Debug)]
@@ -33,8 +35,120 @@ pub struct Args {
     /// Output stem: writes STEM.md and STEM.json.
     #[arg(long, default_value = "evaluation")]
     pub out: PathBuf,
+    /// Denoising steps of the MDM sampler (the trained schedule respaced).
+    #[arg(long, default_value_t = 50)]
+    pub steps: usize,
+    /// Classifier-free guidance scale of the MDM sampler.
+    #[arg(long, default_value_t = 2.5)]
+    pub guidance: f64,
+    /// Multimodality: generations per caption (0 skips multimodality).
+    #[arg(long, default_value_t = 10)]
+    pub mm_generations: usize,
+    /// Multimodality: captions per repetition (MDM's mm_num_samples).
+    #[arg(long, default_value_t = 100)]
+    pub mm_texts: usize,
+    /// Evaluate a model whose Mean/Std differ from the dataset's (normally a model trained on
+    /// another dataset: an error).
+    #[arg(long)]
+    pub allow_stats_mismatch: bool,
     #[arg(long, default_value = "auto")]
     pub device: DeviceSpec,
+}
+
+/// An MDM checkpoint as a [`protocol::MotionGenerator`]: guided sampling, then the model's own
+/// Mean/Std undone so the protocol sees dataset-space features. Each call uses the next seed, so
+/// repeated captions (multimodality) get different noise.
+pub struct MdmGenerator {
+    pub name: String,
+    pub checkpoint: Checkpoint,
+    pub steps: usize,
+    pub guidance: f64,
+    pub seed: u64,
+}
+
+impl protocol::MotionGenerator for MdmGenerator {
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+    fn generate(&mut self, texts: &[String], lengths: &[usize]) -> anyhow::Result<Tensor> {
+        let refs: Vec<&str> = texts.iter().map(String::as_str).collect();
+        let x = self.checkpoint.sampler().sample(
+            &refs,
+            lengths,
+            self.seed,
+            self.steps,
+            self.guidance,
+        )?;
+        self.seed = self.seed.wrapping_add(1);
+        Ok(self
+            .checkpoint
+            .normalizer
+            .denormalize(&x.to_device(Device::Cpu)))
+    }
+}
+
+/// Largest |a - b| between two statistics vectors.
+fn max_abs_diff(a: &Tensor, b: &Tensor) -> f64 {
+    (a.to_device(Device::Cpu) - b.to_device(Device::Cpu))
+        .abs()
+        .max()
+        .double_value(&[])
+}
+
+/// Loads a checkpoint and checks it against the dataset: same skeleton and feature size, and
+/// (unless allowed) the same Mean/Std.
+pub fn load_generator(
+    path: &Path,
+    ds: &Dataset,
+    a: &Args,
+    device: Device,
+) -> anyhow::Result<MdmGenerator> {
+    let ck = Checkpoint::load(path, device)
+        .with_context(|| format!("loading model {}", path.display()))?;
+    let (fm, fd) = (ck.normalizer.dim(), ds.normalizer.dim());
+    ensure!(
+        fm == fd,
+        "model {} generates {fm}-d features ({} skeleton) but dataset {} has {fd}-d ({} skeleton)",
+        path.display(),
+        ck.skeleton.name,
+        ds.root.display(),
+        ds.skeleton.name
+    );
+    ensure!(
+        ck.skeleton.num_joints() == ds.skeleton.num_joints(),
+        "model {} uses the {} skeleton ({} joints), dataset {} the {} ({} joints)",
+        path.display(),
+        ck.skeleton.name,
+        ck.skeleton.num_joints(),
+        ds.root.display(),
+        ds.skeleton.name,
+        ds.skeleton.num_joints()
+    );
+    let dm = max_abs_diff(&ck.normalizer.mean, &ds.normalizer.mean);
+    let dsd = max_abs_diff(&ck.normalizer.std, &ds.normalizer.std);
+    if dm > 1e-4 || dsd > 1e-4 {
+        let msg = format!(
+            "model {} was trained with other Mean/Std than dataset {} (max |diff| mean {dm:.3e}, std {dsd:.3e})",
+            path.display(),
+            ds.root.display()
+        );
+        ensure!(
+            a.allow_stats_mismatch,
+            "{msg}: is it a model of another dataset? (--allow-stats-mismatch evaluates it anyway)"
+        );
+        eprintln!("warning: {msg}");
+    }
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| path.display().to_string());
+    Ok(MdmGenerator {
+        name,
+        checkpoint: ck,
+        steps: a.steps,
+        guidance: a.guidance,
+        seed: a.seed,
+    })
 }
 
 /// Runs the protocol and writes the table.
@@ -55,18 +169,33 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         &format!("dataset {} (Mean.npy)", a.data.display()),
         norm.dim() as i64,
     )?;
-    if !a.model.is_empty() {
-        // The seam is protocol::MotionGenerator; the MDM sampler needs crate::text (the frozen
-        // text encoder), which is not on main yet.
-        bail!(
-            "--model: the MDM sampler is not wired into `evaluate` yet (needs the text encoder on main); \
-             run without --model for the Real row, or implement eval::protocol::MotionGenerator"
-        );
-    }
+    ensure!(a.steps > 0, "--steps must be at least 1");
+    ensure!(a.guidance.is_finite(), "--guidance must be a finite number");
+    ensure!(
+        a.mm_generations != 1,
+        "--mm-generations must be 0 (skip) or at least 2"
+    );
+    ensure!(
+        ev.config.dim_pose as usize == ds.skeleton.feature_dim(),
+        "evaluator {} reads {}-d features, the dataset's {} skeleton has {}",
+        a.evaluator.display(),
+        ev.config.dim_pose,
+        ds.skeleton.name,
+        ds.skeleton.feature_dim()
+    );
+    // Every model is loaded (and checked) before any time is spent evaluating.
+    let mut gens = a
+        .model
+        .iter()
+        .map(|m| load_generator(m, &ds, &a, device))
+        .collect::<anyhow::Result<Vec<_>>>()?;
     let opts = protocol::ProtocolOptions {
         reps: a.reps,
         batch: a.batch,
         seed: a.seed,
+        mm_texts: a.mm_texts,
+        mm_generations: a.mm_generations,
+        mm_times: crate::eval::stats::MULTIMODALITY_TIMES.min(a.mm_generations),
         ..Default::default()
     };
     let rows_total = 1 + a.model.len();
@@ -78,18 +207,26 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         .unwrap(),
     );
     let real = protocol::real_stats(&ev, &ds, &opts)?;
-    let rows = vec![protocol::evaluate_row(&ev, &ds, &real, None, &opts, &pb)?];
+    let mut rows = vec![protocol::evaluate_row(&ev, &ds, &real, None, &opts, &pb)?];
+    for g in gens.iter_mut() {
+        rows.push(protocol::evaluate_row(
+            &ev,
+            &ds,
+            &real,
+            Some(g as &mut dyn protocol::MotionGenerator),
+            &opts,
+            &pb,
+        )?);
+    }
     pb.finish_and_clear();
     let md = protocol::markdown_table(&rows);
     print!("{md}");
     let json = serde_json::json!({
         "data": a.data, "evaluator": a.evaluator, "test_motions": ds.len(), "options": opts, "rows": rows,
+        "models": a.model, "steps": a.steps, "guidance": a.guidance,
     });
     let stem = a.out.to_string_lossy().to_string();
-    crate::motion::io::write_atomic(
-        std::path::Path::new(&format!("{stem}.md")),
-        md.as_bytes(),
-    )?;
+    crate::motion::io::write_atomic(std::path::Path::new(&format!("{stem}.md")), md.as_bytes())?;
     crate::motion::io::write_atomic(
         std::path::Path::new(&format!("{stem}.json")),
         serde_json::to_string_pretty(&json)?.as_bytes(),

@@ -6,11 +6,11 @@
 use super::data::{normalize_padded, pairs, raw_batch, Pair};
 use super::evaluator::{to_matrix, Evaluator};
 use super::physical::{physical_metrics, PhysicalMetrics};
-use super::stats::{self, MeanCi, DIVERSITY_TIMES};
+use super::stats::{self, MeanCi, DIVERSITY_TIMES, MULTIMODALITY_TIMES};
 use crate::motion::{dataset::Dataset, recover::recover_from_ric};
 use anyhow::{ensure, Context, Result};
 use ndarray::{Array2, Array3};
-use rand::{rngs::StdRng, SeedableRng};
+use rand::{rngs::StdRng, Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 use tch::{Device, Kind, Tensor};
@@ -31,6 +31,12 @@ pub struct ProtocolOptions {
     pub batch: usize,
     pub seed: u64,
     pub diversity_times: usize,
+    /// Multimodality: captions drawn per repetition (MDM's `mm_num_samples` = 100; capped at the
+    /// test set), each generated `mm_generations` times; 0 generations skips it.
+    pub mm_texts: usize,
+    pub mm_generations: usize,
+    /// Random pairs per caption (`mm_num_times` = 10; at most `mm_generations`).
+    pub mm_times: usize,
 }
 
 impl Default for ProtocolOptions {
@@ -40,6 +46,9 @@ impl Default for ProtocolOptions {
             batch: 32,
             seed: 0,
             diversity_times: DIVERSITY_TIMES,
+            mm_texts: 100,
+            mm_generations: 10,
+            mm_times: MULTIMODALITY_TIMES,
         }
     }
 }
@@ -61,6 +70,8 @@ pub struct Row {
     pub matching_score: MeanCi,
     /// `None` when the test set has no more than `diversity_times` motions.
     pub diversity: Option<MeanCi>,
+    /// Generator rows with `mm_generations > 0` only.
+    pub multimodality: Option<MeanCi>,
     pub skate_ratio: MeanCi,
     pub float_m: MeanCi,
     pub penetrate_m: MeanCi,
@@ -107,6 +118,69 @@ fn joints_of(features: &Tensor, lens: &[usize], ds: &Dataset) -> Result<Vec<Phys
     Ok(out)
 }
 
+/// Checks a generator's output `[B, T >= max(lens), F]` and crops it to the longest length.
+fn checked_output(name: &str, out: Tensor, lens: &[usize], f: i64) -> Result<Tensor> {
+    let s = out.size();
+    ensure!(
+        s.len() == 3 && s[0] == lens.len() as i64 && s[2] == f,
+        "{name} returned motions of shape {s:?}; the dataset and evaluator need [{}, T, {f}]",
+        lens.len()
+    );
+    let lmax = *lens.iter().max().unwrap() as i64;
+    ensure!(
+        s[1] >= lmax,
+        "{name} returned {} frames, the longest requested is {lmax}",
+        s[1]
+    );
+    Ok(out.narrow(1, 0, lmax).to_kind(Kind::Float))
+}
+
+/// One repetition's multimodality (MDM `get_mm_loader` + T2M `calculate_multimodality`):
+/// `mm_texts` random pairs of this repetition, each caption generated `mm_generations` times at
+/// its length; the mean distance between `mm_times` random pairs of a caption's generations.
+fn multimodality_rep(
+    ev: &Evaluator,
+    g: &mut dyn MotionGenerator,
+    ps: &[Pair],
+    opts: &ProtocolOptions,
+    rng: &mut StdRng,
+    timing: &mut Timing,
+) -> Result<f64> {
+    let gens = opts.mm_generations;
+    ensure!(
+        gens >= 2 && opts.mm_times >= 1 && opts.mm_times <= gens,
+        "multimodality needs at least 2 generations per caption and 1..=generations pairs \
+         (got {gens} generations, {} pairs)",
+        opts.mm_times
+    );
+    let n = opts.mm_texts.min(ps.len()).max(1);
+    let chosen = rand::seq::index::sample(rng, ps.len(), n);
+    // Every caption repeated `gens` times, generated and embedded `batch` at a time.
+    let jobs: Vec<&Pair> = chosen
+        .iter()
+        .flat_map(|i| std::iter::repeat_n(&ps[i], gens))
+        .collect();
+    let f = ev.config.dim_pose;
+    let mut embs = Vec::new();
+    for chunk in jobs.chunks(opts.batch.max(1)) {
+        let caps: Vec<String> = chunk.iter().map(|p| p.caption.clone()).collect();
+        let lens: Vec<usize> = chunk.iter().map(|p| p.len).collect();
+        let t0 = Instant::now();
+        let raw = checked_output(&g.name(), g.generate(&caps, &lens)?, &lens, f)?;
+        timing.sampling_s += t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+        embs.push(ev.motion_embeddings(&normalize_padded(ev, &raw, &lens), &lens));
+        timing.embedding_s += t1.elapsed().as_secs_f64();
+    }
+    let t2 = Instant::now();
+    let e = to_matrix(&Tensor::cat(&embs, 0))?;
+    let d = e.ncols();
+    let e = e.into_shape_with_order((n, gens, d))?;
+    let v = stats::multimodality(e.view(), opts.mm_times, rng.random())?;
+    timing.metrics_s += t2.elapsed().as_secs_f64();
+    Ok(v)
+}
+
 /// Evaluates one row. `generator = None` is the Real row (the dataset's own motions).
 pub fn evaluate_row(
     ev: &Evaluator,
@@ -126,6 +200,7 @@ pub fn evaluate_row(
     let mut timing = Timing::default();
     let (mut fid, mut r, mut ms, mut div) = (vec![], [vec![], vec![], vec![]], vec![], vec![]);
     let (mut sk, mut fl, mut pe, mut cl) = (vec![], vec![], vec![], vec![]);
+    let mut mm = vec![];
     for rep in 0..opts.reps {
         let mut rng = StdRng::seed_from_u64(opts.seed.wrapping_add(1 + rep as u64));
         let ps = pairs(ds, unit, &mut rng, true)?;
@@ -141,19 +216,7 @@ pub fn evaluate_row(
                     let out = g
                         .generate(&caps, &lens)
                         .with_context(|| format!("generating with {name}"))?;
-                    let s = out.size();
-                    ensure!(
-                        s.len() == 3 && s[0] == chunk.len() as i64 && s[2] == f,
-                        "{name} returned motions of shape {s:?}; the dataset and evaluator need [{}, T, {f}]",
-                        chunk.len()
-                    );
-                    let lmax = *lens.iter().max().unwrap() as i64;
-                    ensure!(
-                        s[1] >= lmax,
-                        "{name} returned {} frames, the longest requested is {lmax}",
-                        s[1]
-                    );
-                    out.narrow(1, 0, lmax).to_kind(Kind::Float)
+                    checked_output(&name, out, &lens, f)?
                 }
             };
             timing.sampling_s += t0.elapsed().as_secs_f64();
@@ -190,6 +253,14 @@ pub fn evaluate_row(
         pe.push(pm.penetrate_m);
         cl.push(pm.clip_m);
         timing.metrics_s += t2.elapsed().as_secs_f64();
+        if let Some(g) = generator.as_mut() {
+            if opts.mm_generations > 0 {
+                let mut rng = StdRng::seed_from_u64(opts.seed ^ 0x6d6d ^ rep as u64);
+                let v = multimodality_rep(ev, *g, &ps, opts, &mut rng, &mut timing)
+                    .with_context(|| format!("multimodality of {name}"))?;
+                mm.push(v);
+            }
+        }
         progress.inc(1);
     }
     Ok(Row {
@@ -201,6 +272,11 @@ pub fn evaluate_row(
             None
         } else {
             Some(MeanCi::of(&div))
+        },
+        multimodality: if mm.is_empty() {
+            None
+        } else {
+            Some(MeanCi::of(&mm))
         },
         skate_ratio: MeanCi::of(&sk),
         float_m: MeanCi::of(&fl),

@@ -213,9 +213,10 @@ pub fn diversity(x: ArrayView2<f32>, times: usize, seed: u64) -> Result<f64> {
 /// the mean distance between `times` random pairs of generations of the same text.
 pub fn multimodality(x: ArrayView3<f32>, times: usize, seed: u64) -> Result<f64> {
     let (texts, per, _) = x.dim();
+    // `np.random.choice(per, times, replace=False)`: at least `times` generations.
     ensure!(
-        per > times,
-        "multimodality needs more than {times} generations per text, got {per}"
+        per >= times && times > 0,
+        "multimodality needs at least {times} (> 0) generations per text, got {per}"
     );
     ensure!(texts > 0, "multimodality needs at least one text");
     let mut rng = StdRng::seed_from_u64(seed);

@@ -484,7 +484,8 @@ mod tests {
         // One word is one piece (no [PAD] rows mixed in), and words differ clearly.
         assert_eq!(tokenizer.encode("walk", false).unwrap().get_ids().len(), 1);
         let cos = walk.iter().zip(&jog).map(|(a, b)| a * b).sum::<f32>()
-            / (walk.iter().map(|a| a * a).sum::<f32>() * jog.iter().map(|b| b * b).sum::<f32>()).sqrt();
+            / (walk.iter().map(|a| a * a).sum::<f32>() * jog.iter().map(|b| b * b).sum::<f32>())
+                .sqrt();
         assert!(cos < 0.9, "walk and jog vectors have cosine {cos}");
         let want: Vec<f32> = (0..*dim)
             .map(|j| {

@@ -1,0 +1,131 @@
+//! `reindiffuse evaluate --model`: a 1-step tiny MDM from `reindiffuse pretrain` evaluated with a
+//! random tiny evaluator (Real row + model row with multimodality), and the clear error when the
+//! model's Mean/Std are not the dataset's.
+mod eval_common;
+use reindiffuse::eval::evaluator::{Config, Evaluator, WordVectors, WordVectorsSpec};
+use reindiffuse::motion::io::write_npy;
+use std::path::Path;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
+}
+
+fn run(cmd: &mut Command) -> (bool, String) {
+    let out = cmd.output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    (out.status.success(), err)
+}
+
+fn tiny_evaluator(dir: &Path, data: &Path) {
+    let spec = WordVectorsSpec::MiniLm { dir: None };
+    let cfg = Config {
+        dim_movement_enc_hidden: 16,
+        dim_movement_latent: 16,
+        dim_text_hidden: 16,
+        dim_motion_hidden: 16,
+        dim_coemb_hidden: 8,
+        word_vectors: spec.clone(),
+        ..Config::default()
+    };
+    let norm = reindiffuse::motion::normalize::Normalizer::from_dir(data).unwrap();
+    let words = WordVectors::load(&spec, dir).unwrap();
+    Evaluator::new(cfg, norm.mean, norm.std, words, tch::Device::Cpu)
+        .unwrap()
+        .save(dir)
+        .unwrap();
+}
+
+#[test]
+fn evaluate_a_pretrained_model_with_multimodality() {
+    let minilm = reindiffuse::eval::evaluator::words::default_minilm_dir();
+    if !minilm.join("model.safetensors").exists() {
+        eprintln!("skipping: no MiniLM (run scripts/setup.sh)");
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let (data, ev, ck) = (
+        tmp.path().join("data"),
+        tmp.path().join("ev"),
+        tmp.path().join("ck"),
+    );
+    eval_common::build(&data, 2, 0, 2, 5);
+    tiny_evaluator(&ev, &data);
+    let cfg = reindiffuse::model::Config {
+        latent_dim: 32,
+        ff_size: 64,
+        num_layers: 1,
+        diffusion_steps: 10,
+        ..reindiffuse::model::Config::small()
+    };
+    let cfg_path = tmp.path().join("tiny.json");
+    cfg.save(&cfg_path).unwrap();
+    let (ok, err) = run(bin().args([
+        "pretrain",
+        "--config",
+        cfg_path.to_str().unwrap(),
+        "--steps",
+        "1",
+        "--batch",
+        "4",
+        "--device",
+        "cpu",
+        "--data",
+        data.to_str().unwrap(),
+        "--out",
+        ck.to_str().unwrap(),
+    ]));
+    assert!(ok, "pretrain failed: {err}");
+    let stem = tmp.path().join("table");
+    let evaluate = |data: &Path| {
+        let mut c = bin();
+        c.args([
+            "evaluate",
+            "--data",
+            data.to_str().unwrap(),
+            "--evaluator",
+            ev.to_str().unwrap(),
+            "--model",
+            ck.to_str().unwrap(),
+            "--reps",
+            "2",
+            "--steps",
+            "2",
+            "--mm-texts",
+            "3",
+            "--mm-generations",
+            "2",
+            "--device",
+            "cpu",
+            "--out",
+            stem.to_str().unwrap(),
+        ]);
+        run(&mut c)
+    };
+    let (ok, err) = evaluate(&data);
+    assert!(ok, "evaluate failed: {err}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("table.json")).unwrap())
+            .unwrap();
+    let rows = json["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2, "{json}");
+    assert_eq!(rows[0]["name"], "Real");
+    assert_eq!(rows[1]["name"], "ck");
+    assert!(rows[0]["multimodality"].is_null());
+    let mm = rows[1]["multimodality"]["mean"].as_f64().unwrap();
+    assert!(mm.is_finite() && mm > 0.0, "{mm}");
+    assert!(rows[1]["timing"]["sampling_s"].as_f64().unwrap() > 0.0);
+    let md = std::fs::read_to_string(tmp.path().join("table.md")).unwrap();
+    assert!(md.contains("| Real |") && md.contains("| ck |"), "{md}");
+
+    // The same model against a dataset with other statistics: refused before any sampling.
+    let other = tmp.path().join("other");
+    eval_common::build(&other, 2, 0, 2, 5);
+    write_npy(
+        other.join("Std.npy"),
+        &ndarray::Array1::<f32>::from_elem(263, 2.0).into_dyn(),
+    )
+    .unwrap();
+    let (ok, err) = evaluate(&other);
+    assert!(!ok && err.contains("Mean/Std"), "{err}");
+}
