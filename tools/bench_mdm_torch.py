@@ -13,13 +13,13 @@ import torch
 from torch import nn
 
 CONFIGS = {
-    "small": dict(latent_dim=64, ff_size=128, num_layers=3, text_dim=384, steps=100),
-    "mdm": dict(latent_dim=512, ff_size=1024, num_layers=8, text_dim=512, steps=1000),
+    "small": dict(latent_dim=64, ff_size=128, num_layers=3, text_dim=384, steps=100, attention_dropout=0.0),
+    "mdm": dict(latent_dim=512, ff_size=1024, num_layers=8, text_dim=512, steps=1000, attention_dropout=0.1),
 }
 
 
 class Mdm(nn.Module):
-    def __init__(self, d, ff, layers, text_dim, feats=263, heads=4, dropout=0.1, max_len=5000):
+    def __init__(self, d, ff, layers, text_dim, feats=263, heads=4, dropout=0.1, max_len=5000, attention_dropout=0.1):
         super().__init__()
         pos = torch.arange(max_len).float()[:, None]
         div = torch.exp(torch.arange(0, d, 2).float() * (-math.log(10000.0) / d))
@@ -31,6 +31,8 @@ class Mdm(nn.Module):
         self.text = nn.Linear(text_dim, d)
         layer = nn.TransformerEncoderLayer(d, heads, ff, dropout, activation="gelu", batch_first=True)
         self.enc = nn.TransformerEncoder(layer, layers, enable_nested_tensor=False)
+        for l in self.enc.layers:  # the Rust Config's attention_dropout (0 in small: fused attention)
+            l.self_attn.dropout = attention_dropout
         self.out = nn.Linear(d, feats)
         self.drop = nn.Dropout(dropout)
 
@@ -69,7 +71,7 @@ def main():
     torch.set_num_threads(a.threads)
     c = CONFIGS[a.config]
     torch.manual_seed(0)
-    m = Mdm(c["latent_dim"], c["ff_size"], c["num_layers"], c["text_dim"])
+    m = Mdm(c["latent_dim"], c["ff_size"], c["num_layers"], c["text_dim"], attention_dropout=c["attention_dropout"])
     n_par = sum(p.numel() for p in m.parameters())
     print(f"config {a.config}: {n_par} parameters, torch {torch.__version__}, threads {torch.get_num_threads()}")
     B, T, F = a.train_batch, 196, 263

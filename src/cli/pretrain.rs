@@ -22,15 +22,16 @@ pub struct Args {
     /// Architecture: `small`, `mdm` or a config.json path (ignored with --resume).
     #[arg(long, default_value = "small")]
     pub config: String,
-    /// Total number of optimisation steps (with --resume: the step to reach).
-    #[arg(long, default_value_t = 20_000)]
+    /// Total number of optimisation steps (with --resume: the step to reach). 4000 batch-64 steps
+    /// of `small` take ~30 min on 2 CPU cores (docs/benchmarks-mdm.md).
+    #[arg(long, default_value_t = 4_000)]
     pub steps: i64,
     /// Motions per step.
     #[arg(long, default_value_t = 64)]
     pub batch: usize,
-    /// AdamW learning rate.
-    #[arg(long, default_value_t = 1e-4)]
-    pub lr: f64,
+    /// AdamW learning rate (default: the config's `lr`, 5e-4 for `small`, 1e-4 for `mdm`).
+    #[arg(long)]
+    pub lr: Option<f64>,
     /// Motions per forward/backward pass (length-sorted micro-batches, gradients accumulated;
     /// 0: the whole batch at once). Same gradient, less padding computed.
     #[arg(long, default_value_t = 16)]
@@ -102,7 +103,7 @@ fn read_log(path: &Path) -> anyhow::Result<Vec<LogRow>> {
 pub fn run(args: Args) -> anyhow::Result<()> {
     anyhow::ensure!(args.steps > 0, "--steps must be positive");
     anyhow::ensure!(args.batch > 0, "--batch must be positive");
-    anyhow::ensure!(args.lr > 0.0 && args.lr.is_finite(), "--lr must be positive");
+    anyhow::ensure!(args.lr.is_none_or(|lr| lr > 0.0 && lr.is_finite()), "--lr must be positive");
     anyhow::ensure!(args.save_every > 0, "--save-every must be positive");
     crate::device::set_cpu_threads(args.threads);
     let device = args.device.resolve()?;
@@ -115,6 +116,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     if let Some(t) = &args.text_encoder {
         cfg.text_encoder = t.clone();
+    }
+    if let Some(lr) = args.lr {
+        cfg.lr = lr;
     }
     let text = load_encoder(&cfg.text_encoder, device)?;
     anyhow::ensure!(
@@ -132,7 +136,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     eprintln!("pretrain: {} samples ({} skipped) from {}, device {}", data.len(), data.skipped, args.data.display(), crate::device::describe(device));
 
     let model = if args.resume { Mdm::load(&args.out, device)? } else { Mdm::new(&cfg, device)? };
-    let opts = TrainOptions { batch: args.batch, lr: args.lr, seed: args.seed, micro_batch: args.micro_batch, ..Default::default() };
+    let opts = TrainOptions { batch: args.batch, lr: cfg.lr, seed: args.seed, micro_batch: args.micro_batch, ..Default::default() };
     let mut trainer = Trainer::new(model, text, data.normalizer.clone(), skel, opts)?;
     let mut log = Vec::new();
     if args.resume {
@@ -172,7 +176,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 step,
                 seed: args.seed,
                 batch: args.batch,
-                lr: args.lr,
+                lr: cfg.lr,
                 data: args.data.display().to_string(),
             })?;
         }

@@ -46,6 +46,8 @@ pub struct Config {
     pub diffusion_steps: usize,
     /// Name of the text encoder whose embeddings the model was trained on (`minilm`, `clip`).
     pub text_encoder: String,
+    /// AdamW learning rate of pre-training (MDM: 1e-4; `pretrain --lr` overrides it).
+    pub lr: f64,
     /// Weight of the joint-position loss (MDM `lambda_rcxyz`).
     pub lambda_rcxyz: f64,
     /// Weight of the joint-velocity loss (MDM `lambda_vel`).
@@ -80,6 +82,7 @@ impl Config {
             mask_frames: false,
             diffusion_steps: 1000,
             text_encoder: "clip".into(),
+            lr: 1e-4,
             lambda_rcxyz: 0.0,
             lambda_vel: 0.0,
             lambda_fc: 0.0,
@@ -87,9 +90,10 @@ impl Config {
     }
 
     /// A CPU-trainable model on MiniLM text embeddings: latent 64, 3 layers, ff 128, 4 heads,
-    /// 100 diffusion steps, padded frames masked out of attention (about 0.16 M parameters, ~6 GFLOP
-    /// per batch-64 step of ~80-frame motions: sized for 20k steps in about an hour on 2 idle cores;
-    /// measurements in docs/benchmarks-mdm.md).
+    /// 100 diffusion steps, padded frames masked out of attention, no attention dropout (keeps
+    /// libtorch's fused attention kernel), lr 5e-4 (about 0.17 M parameters; ~10 GFLOP per
+    /// batch-64 step on the synthetic corpus, 0.2-0.45 s on the shared 2-core CPU: 4000 steps in
+    /// ~30 min; measurements in docs/benchmarks-mdm.md).
     pub fn small() -> Self {
         Config {
             latent_dim: 64,
@@ -100,6 +104,7 @@ impl Config {
             mask_frames: true,
             diffusion_steps: 100,
             text_encoder: "minilm".into(),
+            lr: 5e-4,
             ..Self::mdm()
         }
     }
@@ -157,6 +162,7 @@ impl Config {
         anyhow::ensure!((0.0..1.0).contains(&self.dropout), "dropout must be in [0, 1)");
         anyhow::ensure!((0.0..1.0).contains(&self.attention_dropout), "attention_dropout must be in [0, 1)");
         anyhow::ensure!(self.diffusion_steps > 0, "diffusion_steps must be positive");
+        anyhow::ensure!(self.lr > 0.0 && self.lr.is_finite(), "lr must be a positive number");
         Ok(())
     }
 }
