@@ -129,3 +129,31 @@ fn evaluate_a_pretrained_model_with_multimodality() {
     let (ok, err) = evaluate(&other);
     assert!(!ok && err.contains("Mean/Std"), "{err}");
 }
+
+/// The shipped `models/evaluator` (float16 weights) loads with the small sizes and embeds text
+/// and motion to finite vectors (its retrieval numbers are in docs/evaluation.md).
+#[test]
+fn shipped_evaluator_loads() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/evaluator");
+    let minilm = reindiffuse::eval::evaluator::words::default_minilm_dir();
+    if !dir.join("model.safetensors").exists() || !minilm.join("model.safetensors").exists() {
+        eprintln!("skipping: no models/evaluator or no MiniLM");
+        return;
+    }
+    let ev = Evaluator::load(&dir, tch::Device::Cpu).unwrap();
+    assert_eq!((ev.config.dim_pose, ev.config.dim_coemb_hidden), (263, 128));
+    let toks = vec![vec![
+        "a/DET".to_string(),
+        "person/NOUN".into(),
+        "walk/VERB".into(),
+    ]];
+    let t = ev.text_embeddings(&toks);
+    assert_eq!(t.size(), [1, 128]);
+    let m = ev.motion_embeddings(
+        &tch::Tensor::zeros([1, 40, 263], (tch::Kind::Float, tch::Device::Cpu)),
+        &[40],
+    );
+    assert!(
+        bool::try_from(t.isfinite().all()).unwrap() && bool::try_from(m.isfinite().all()).unwrap()
+    );
+}
