@@ -62,6 +62,20 @@ pub fn lift_air_foot(p: &mut Pose, side: usize) {
     }
 }
 
+/// `n` frames of a key-pose timeline at `fps`, with `weight` of the body sway, pelvis kept low
+/// enough for both legs to reach their feet.
+fn play(keys: &[(f64, Pose)], n: usize, fps: f64, sway: &Sway, weight: f64) -> Vec<Pose> {
+    (0..n)
+        .map(|i| {
+            let t = i as f64 / fps;
+            let mut p = keyframes(keys, t);
+            sway.apply(&mut p, t, weight);
+            clamp_reach(&mut p, &[LEFT, RIGHT]);
+            p
+        })
+        .collect()
+}
+
 /// Interpolate a key-pose timeline with ease-in/out per segment (holds the ends).
 pub fn keyframes(keys: &[(f64, Pose)], t: f64) -> Pose {
     if t <= keys[0].0 {
@@ -321,15 +335,7 @@ pub fn squat(start: &Start, n: usize, fps: f64, spec: &SquatSpec, sway: &Sway) -
     let mut end = up;
     end.arms = uarm;
     keys.push((t + 0.5, end));
-    (0..n)
-        .map(|i| {
-            let t = i as f64 / fps;
-            let mut p = keyframes(&keys, t);
-            sway.apply(&mut p, t, 0.5);
-            clamp_reach(&mut p, &[LEFT, RIGHT]);
-            p
-        })
-        .collect()
+    play(&keys, n, fps, sway, 0.5)
 }
 
 /// Sitting down on an (invisible) seat behind the figure and optionally standing up again.
@@ -377,15 +383,7 @@ pub fn sit(start: &Start, n: usize, fps: f64, spec: &SitSpec, sway: &Sway) -> Ve
         keys.push((t2 + 0.45 * spec.move_s, mid));
         keys.push((t2 + spec.move_s, up));
     }
-    (0..n)
-        .map(|i| {
-            let t = i as f64 / fps;
-            let mut p = keyframes(&keys, t);
-            sway.apply(&mut p, t, 0.3);
-            clamp_reach(&mut p, &[LEFT, RIGHT]);
-            p
-        })
-        .collect()
+    play(&keys, n, fps, sway, 0.3)
 }
 
 /// Which hand(s).
@@ -485,15 +483,7 @@ pub fn pick_up(start: &Start, n: usize, fps: f64, spec: &PickSpec, sway: &Sway) 
         keys.push((t2 + 0.95 + spec.move_s, down));
         keys.push((t2 + 0.95 + 2.0 * spec.move_s, up));
     }
-    (0..n)
-        .map(|i| {
-            let t = i as f64 / fps;
-            let mut p = keyframes(&keys, t);
-            sway.apply(&mut p, t, 0.4);
-            clamp_reach(&mut p, &[LEFT, RIGHT]);
-            p
-        })
-        .collect()
+    play(&keys, n, fps, sway, 0.4)
 }
 
 /// Waving.
@@ -665,13 +655,5 @@ pub fn punch(start: &Start, n: usize, fps: f64, spec: &PunchSpec, sway: &Sway) -
         keys.push((t, guard));
     }
     keys.push((t + 0.5, base));
-    (0..n)
-        .map(|i| {
-            let t = i as f64 / fps;
-            let mut p = keyframes(&keys, t);
-            sway.apply(&mut p, t, 0.4);
-            clamp_reach(&mut p, &[LEFT, RIGHT]);
-            p
-        })
-        .collect()
+    play(&keys, n, fps, sway, 0.4)
 }
