@@ -4,10 +4,14 @@
 motion_node:
   ros__parameters:
     # Model checkpoint directory (model.safetensors, config.json, Mean.npy, Std.npy), loaded once at
-    # start-up; "" runs the labelled stand-in generator (no model loaded).
-    model_path: ""
+    # start-up. Relative paths are from the working directory, like urdf_path: models/default is the
+    # shipped fine-tuned model (models/README.md). '' runs the labelled stand-in generator instead.
+    model_path: models/default
     # auto | cpu | cuda | cuda:N (auto: the first GPU when libtorch sees one).
     device: auto
+    # libtorch CPU threads (0: one per core). 1: the small model's many tiny ops ran several times
+    # slower with more threads on a shared 2-core CPU (docs/benchmarks-mdm.md).
+    cpu_threads: 1
     # Diffusion sampling steps (1..the checkpoint's diffusion_steps).
     steps: 50
     # Classifier-free guidance scale for goals that do not set one.

@@ -14,7 +14,7 @@ fn demo_writes_every_artefact_for_every_motion() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(stdout.contains("| motion |") && stdout.contains("motion_node"), "{stdout}");
     let names: Vec<String> = std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
-    let stems: Vec<&String> = names.iter().filter(|n| n.ends_with(".npy")).collect();
+    let stems: Vec<&String> = names.iter().filter(|n| n.ends_with(".npy") && *n != "results.npy").collect();
     assert_eq!(stems.len(), 4, "{names:?}");
     for s in stems {
         let stem = s.trim_end_matches(".npy");
@@ -28,5 +28,45 @@ fn demo_writes_every_artefact_for_every_motion() {
         assert_eq!(phys["metrics"]["penetrate_m"].as_f64().unwrap(), 0.0, "{stem}");
         assert_eq!(phys["metrics"]["clip_m"].as_f64().unwrap(), 0.0, "{stem}");
     }
-    assert!(std::fs::read_to_string(out.join("summary.md")).unwrap().contains("procedural generator"));
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(summary.contains("procedural generator"));
+    // The kinematic classifier recognises each prompt's procedural family (sides are random).
+    for kind in ["| walk |", "| jump |", "| wave (", "| kick ("] {
+        assert!(summary.contains(kind), "{kind} missing from\n{summary}");
+    }
+    // MDM's results layout: [N, J, 3, T] plus the dictionary's other fields.
+    let all = reindiffuse::motion::io::read_npy(out.join("results.npy")).unwrap();
+    let meta: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(all.shape()[..3], [4, 22, 3]);
+    assert_eq!(meta["text"].as_array().unwrap().len(), 4);
+    let len0 = meta["lengths"][0].as_u64().unwrap() as usize;
+    let first = reindiffuse::motion::io::read_npy(out.join(&stems_sorted(&names)[0])).unwrap();
+    assert_eq!(first.shape()[0], len0);
+    assert_eq!(all[[0, 15, 1, 0]], first[[0, 15, 1]], "results.npy is not [N, J, 3, T]");
+}
+
+fn stems_sorted(names: &[String]) -> Vec<String> {
+    let mut v: Vec<String> = names.iter().filter(|n| n.ends_with(".npy") && *n != "results.npy").cloned().collect();
+    v.sort();
+    v
+}
+
+/// With the shipped default model (no flag): motions come from the model, and the summary says so.
+#[test]
+fn demo_runs_the_default_model() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
+        .args(["demo", "--out", out.to_str().unwrap(), "--device", "cpu", "--seconds", "3"])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.contains("models/default"), "{stdout}");
+    let all = reindiffuse::motion::io::read_npy(out.join("results.npy")).unwrap();
+    assert_eq!(all.shape(), [4, 22, 3, 60]);
+    assert!(all.iter().all(|v| v.is_finite()));
+    for n in stems_sorted(&std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect::<Vec<_>>()) {
+        assert!(out.join(n.replace(".npy", ".gif")).exists());
+    }
 }

@@ -62,6 +62,9 @@ impl NodeProc {
             Path::new(env!("CARGO_MANIFEST_DIR")).join("params/motion_node.yaml").display().to_string(),
             "-p".into(),
             format!("urdf_path:={}", urdf.display()),
+            // The stand-in generator unless a test names a model (a later -p wins).
+            "-p".into(),
+            "model_path:=''".into(),
         ];
         for e in extra {
             args.push("-p".into());

@@ -5,6 +5,7 @@
 //! Without a model (none shipped yet, or `--procedural`), the motions come from the procedural
 //! corpus generator (`src/synth`), one per prompt's family, and every output says so.
 use crate::device::DeviceSpec;
+use crate::eval::kinematic::classify_joints;
 use crate::eval::physical::{physical_metrics, PhysicalMetrics};
 use crate::model::Checkpoint;
 use crate::motion::io::{write_atomic, write_npy};
@@ -54,9 +55,11 @@ pub struct Args {
     /// auto, cpu, cuda or cuda:N.
     #[arg(long, default_value = "auto")]
     pub device: DeviceSpec,
+    #[command(flatten)]
+    pub threads: super::ThreadsArg,
 }
 
-/// The default model shipped in the repository (absent until it is trained).
+/// The default model shipped in the repository (`models/README.md`).
 pub fn default_model_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default")
 }
@@ -65,6 +68,7 @@ struct Row {
     name: String,
     text: String,
     frames: usize,
+    kind: String,
     gen_s: f64,
     metrics: PhysicalMetrics,
     ground_pen_max_m: f32,
@@ -78,6 +82,7 @@ struct Row {
 pub fn run(args: Args) -> anyhow::Result<()> {
     anyhow::ensure!(args.seconds > 0.0 && args.seconds <= 9.8, "--seconds must be in (0, 9.8], got {}", args.seconds);
     let t_start = Instant::now();
+    args.threads.apply();
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let prompts: Vec<(String, Option<Family>)> = if args.prompts.is_empty() {
         DEFAULT_PROMPTS.iter().map(|(t, f)| (t.to_string(), Some(*f))).collect()
@@ -106,7 +111,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         None => {
             eprintln!(
-                "demo: no model (models/default is not shipped yet; pass --checkpoint DIR): motions come from the \
+                "demo: no model (none at models/default and no --checkpoint DIR, or --procedural): motions come from the \
                  procedural corpus generator, one per prompt's family"
             );
             let mut out = Vec::new();
@@ -143,6 +148,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             name,
             text: text.clone(),
             frames: joints.shape()[0],
+            kind: classify_joints(joints.view(), &T2M).map_or_else(|e| format!("? ({e})"), |c| c.to_string()),
             gen_s: *gen_s,
             metrics,
             ground_pen_max_m: report.ground_penetration_max_m,
@@ -154,15 +160,41 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bar.inc(1);
     }
     bar.finish_and_clear();
+    write_results(&args.out, &motions)?;
 
     let table = summary(&rows, &source);
     println!("{table}");
     write_atomic(args.out.join("summary.md"), table.as_bytes())?;
-    println!("demo: {} motions in {:.1} s -> {}/ (joints .npy, .traj.json, .physics.json, .gif, summary.md)", rows.len(), t_start.elapsed().as_secs_f64(), args.out.display());
+    println!("demo: {} motions in {:.1} s -> {}/ (per motion: joints .npy, .traj.json, .physics.json, .gif; all: results.npy + results.json in MDM's layout, summary.md)", rows.len(), t_start.elapsed().as_secs_f64(), args.out.display());
     println!(
         "demo: to serve robots, run the ROS 2 node: `cargo run --release --bin motion_node -- --ros-args --params-file params/motion_node.yaml` \
          and send `ros2 topic pub --once /motion_goal std_msgs/msg/String \"data: 'a person walks forward'\"` (or `reindiffuse goal \"...\" --wait`)"
     );
+    Ok(())
+}
+
+/// All motions in the array layout of MDM's `results.npy` (`motion` `[N, J, 3, T]`, padded with
+/// zeros past each length, as `sample/generate.py` saves it) plus `results.json` with the rest of
+/// that dictionary (`text`, `lengths`, `num_samples`, `num_repetitions`): a pickle-free equivalent
+/// that MDM's visualisation and evaluation scripts can be pointed at with two lines of NumPy.
+fn write_results(out: &Path, motions: &[(String, ndarray::Array3<f32>, f64)]) -> anyhow::Result<()> {
+    let t_max = motions.iter().map(|m| m.1.shape()[0]).max().unwrap_or(0);
+    let j = T2M.num_joints();
+    let mut all = ndarray::Array4::<f32>::zeros((motions.len(), j, 3, t_max));
+    for (n, (_, m, _)) in motions.iter().enumerate() {
+        // [T, J, 3] -> [J, 3, T]
+        all.slice_mut(ndarray::s![n, .., .., ..m.shape()[0]]).assign(&m.view().permuted_axes([1, 2, 0]));
+    }
+    write_npy(out.join("results.npy"), &all.into_dyn())?;
+    let meta = serde_json::json!({
+        "layout": "results.npy holds MDM's results['motion']: joints [N, J, 3, T], metres, y up, zero past each length",
+        "text": motions.iter().map(|m| m.0.clone()).collect::<Vec<_>>(),
+        "lengths": motions.iter().map(|m| m.1.shape()[0]).collect::<Vec<_>>(),
+        "num_samples": motions.len(),
+        "num_repetitions": 1,
+        "fps": T2M.fps,
+    });
+    write_atomic(out.join("results.json"), serde_json::to_string_pretty(&meta)?.as_bytes())?;
     Ok(())
 }
 
@@ -175,14 +207,14 @@ fn slug(text: &str) -> String {
 fn summary(rows: &[Row], source: &str) -> String {
     let mut t = String::new();
     let _ = writeln!(t, "Motions from: {source}\n");
-    let _ = writeln!(t, "| motion | text | frames | gen (s) | skate ratio | float (m) | penetrate (m) | clip (m) | rapier ground pen. max (m) | foot-foot max (m) | self-int. frames | rapier/joint agreement | FK err (m) |");
-    let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(t, "| motion | text | frames | kind (kinematic) | gen (s) | skate ratio | float (m) | penetrate (m) | clip (m) | rapier ground pen. max (m) | foot-foot max (m) | self-int. frames | rapier/joint agreement | FK err (m) |");
+    let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in rows {
         let m = &r.metrics;
         let _ = writeln!(
             t,
-            "| {} | {} | {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.2} | {:.4} |",
-            r.name, r.text, r.frames, r.gen_s, m.skate_ratio, m.float_m, m.penetrate_m, m.clip_m,
+            "| {} | {} | {} | {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.2} | {:.4} |",
+            r.name, r.text, r.frames, r.kind, r.gen_s, m.skate_ratio, m.float_m, m.penetrate_m, m.clip_m,
             r.ground_pen_max_m, r.foot_foot_max_m, r.self_frames, r.agreement, r.fk_mean_m
         );
     }

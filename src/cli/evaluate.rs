@@ -53,6 +53,8 @@ pub struct Args {
     pub allow_stats_mismatch: bool,
     #[arg(long, default_value = "auto")]
     pub device: DeviceSpec,
+    #[command(flatten)]
+    pub threads: super::ThreadsArg,
 }
 
 /// An MDM checkpoint as a [`protocol::MotionGenerator`]: guided sampling, then the model's own
@@ -154,6 +156,7 @@ pub fn load_generator(
 /// Runs the protocol and writes the table.
 pub fn run(a: Args) -> anyhow::Result<()> {
     ensure!(a.reps > 0, "--reps must be at least 1");
+    a.threads.apply();
     let device = a.device.resolve()?;
     let norm = Normalizer::from_dir(&a.data)?;
     let skel = Skeleton::for_feature_dim(norm.dim()).with_context(|| {

@@ -55,6 +55,8 @@ pub struct Args {
     /// auto, cpu, cuda or cuda:N.
     #[arg(long, default_value = "auto")]
     pub device: DeviceSpec,
+    #[command(flatten)]
+    pub threads: super::ThreadsArg,
     /// Dataset split to train on.
     #[arg(long, default_value = "train")]
     pub split: String,
@@ -133,6 +135,7 @@ pub fn main() -> std::process::ExitCode {
 pub fn run(args: Args) -> anyhow::Result<()> {
     ensure!(args.save_every > 0, "--save-every must be positive");
     let cfg = args.config()?;
+    args.threads.apply();
     let device = args.device.resolve()?;
     let split: Split = args.split.parse().map_err(anyhow::Error::msg)?;
     let mut rd = if args.resume {
@@ -198,13 +201,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if rd.step == 0 && args.eval_every > 0 {
         evals.push(evaluate(&rd, &prompts, &args)?);
     }
+    let (t0, secs0) = (std::time::Instant::now(), log.last().map_or(0.0, |s: &StepStats| s.secs));
     while rd.step < total {
         if stop.load(Ordering::SeqCst) {
             bar.println(format!("finetune: interrupted at step {}; saving", rd.step));
             break;
         }
         let s = match rd.train_step(&data) {
-            Ok(s) => s,
+            Ok(s) => StepStats { secs: secs0 + t0.elapsed().as_secs_f64(), ..s },
             Err(e) => {
                 bar.abandon();
                 return Err(e.context(format!(
@@ -348,9 +352,14 @@ fn read_log(path: &Path, step: u64) -> anyhow::Result<Vec<StepStats>> {
             .map(|x| x.trim().parse::<f64>())
             .collect::<Result<_, _>>()
             .with_context(|| format!("{}:{}: bad row", path.display(), i + 2))?;
-        let v: [f64; 14] = v
-            .try_into()
-            .map_err(|_| anyhow::anyhow!("{}:{}: expected 14 columns", path.display(), i + 2))?;
+        ensure!(
+            v.len() == 14 || v.len() == StepStats::COLUMNS.len(),
+            "{}:{}: expected {} columns, got {}",
+            path.display(),
+            i + 2,
+            StepStats::COLUMNS.len(),
+            v.len()
+        );
         let s = StepStats::from_values(&v);
         if s.step <= step {
             out.push(s);

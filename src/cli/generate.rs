@@ -35,10 +35,8 @@ pub struct Args {
     /// auto, cpu, cuda or cuda:N.
     #[arg(long, default_value = "auto")]
     pub device: DeviceSpec,
-    /// libtorch CPU threads (0: one per core). 1 by default: more threads spin-wait and ran many
-    /// times slower on the shared 2-core box (docs/benchmarks-mdm.md).
-    #[arg(long, default_value_t = 1)]
-    pub threads: usize,
+    #[command(flatten)]
+    pub threads: super::ThreadsArg,
 }
 
 /// Checks the arguments before anything is loaded.
@@ -64,7 +62,7 @@ fn sibling(out: &Path, suffix: &str) -> PathBuf {
 /// Runs the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
     validate(&args)?;
-    crate::device::set_cpu_threads(args.threads);
+    args.threads.apply();
     let device = args.device.resolve()?;
     let ck = Checkpoint::load(&args.checkpoint, device)?;
     let fps = ck.skeleton.fps as f64;

@@ -96,6 +96,23 @@ pub fn motion_node_main() -> ExitCode {
 }
 
 /// Prints an error chain as `error: a: b: c` and maps it to an exit code.
+/// `--threads N`: libtorch's CPU intra-op threads, shared by every command that runs a model.
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct ThreadsArg {
+    /// libtorch CPU threads (0: one per core). 1 by default: with more, libtorch's workers
+    /// spin-wait between the small model's many tiny ops and ran many times slower on a shared
+    /// 2-core CPU (docs/benchmarks-mdm.md).
+    #[arg(long = "threads", default_value_t = 1)]
+    pub threads: usize,
+}
+
+impl ThreadsArg {
+    /// Sets libtorch's thread count (a no-op for 0).
+    pub fn apply(&self) {
+        crate::device::set_cpu_threads(self.threads);
+    }
+}
+
 pub fn report(result: anyhow::Result<()>) -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,

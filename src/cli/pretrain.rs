@@ -42,10 +42,8 @@ pub struct Args {
     /// auto, cpu, cuda or cuda:N.
     #[arg(long, default_value = "auto")]
     pub device: DeviceSpec,
-    /// libtorch CPU threads (0: one per core). 1 by default: more threads spin-wait and ran many
-    /// times slower on the shared 2-core box (docs/benchmarks-mdm.md).
-    #[arg(long, default_value_t = 1)]
-    pub threads: usize,
+    #[command(flatten)]
+    pub threads: super::ThreadsArg,
     /// Dataset split to train on.
     #[arg(long, default_value = "train")]
     pub split: String,
@@ -105,7 +103,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     anyhow::ensure!(args.batch > 0, "--batch must be positive");
     anyhow::ensure!(args.lr.is_none_or(|lr| lr > 0.0 && lr.is_finite()), "--lr must be positive");
     anyhow::ensure!(args.save_every > 0, "--save-every must be positive");
-    crate::device::set_cpu_threads(args.threads);
+    args.threads.apply();
     let device = args.device.resolve()?;
     let split: Split = args.split.parse().map_err(anyhow::Error::msg)?;
 

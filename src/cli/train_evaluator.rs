@@ -47,6 +47,8 @@ pub struct Args {
     pub seed: u64,
     #[arg(long, default_value = "auto")]
     pub device: DeviceSpec,
+    #[command(flatten)]
+    pub threads: super::ThreadsArg,
 }
 
 /// Trains, writes the evaluator folder and prints the held-out retrieval report.
@@ -61,6 +63,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             dir: m.as_ref().map(std::fs::canonicalize).transpose()?,
         },
     };
+    a.threads.apply();
     let device = a.device.resolve()?;
     eprintln!(
         "training the evaluator on {} ({})",

@@ -38,11 +38,13 @@ pub struct StepStats {
     pub l_simple: f64,
     #[serde(flatten)]
     pub ppo: PpoStats,
+    /// Wall-clock seconds of the run when the step ended (over resumes; set by the caller).
+    pub secs: f64,
 }
 
 impl StepStats {
     /// Column names of `log.csv`, in [`StepStats::values`] order.
-    pub const COLUMNS: [&'static str; 14] = [
+    pub const COLUMNS: [&'static str; 15] = [
         "step",
         "reward_sliding",
         "reward_floating",
@@ -57,10 +59,11 @@ impl StepStats {
         "ratio_mean",
         "ratio_min",
         "ratio_max",
+        "secs",
     ];
 
     /// The row of `log.csv`.
-    pub fn values(&self) -> [f64; 14] {
+    pub fn values(&self) -> [f64; 15] {
         let p = &self.ppo;
         [
             self.step as f64,
@@ -77,11 +80,14 @@ impl StepStats {
             p.ratio_mean,
             p.ratio_min,
             p.ratio_max,
+            self.secs,
         ]
     }
 
     /// Inverse of [`StepStats::values`].
-    pub fn from_values(v: &[f64; 14]) -> Self {
+    /// The inverse of [`StepStats::values`]; logs written before the `secs` column read as 0 s.
+    pub fn from_values(v: &[f64]) -> Self {
+        let v: [f64; 15] = std::array::from_fn(|i| v.get(i).copied().unwrap_or(0.0));
         let ppo = PpoStats {
             clip_fraction: v[9],
             approx_kl: v[10],
@@ -100,6 +106,7 @@ impl StepStats {
             l_ppo: v[7],
             l_simple: v[8],
             ppo,
+            secs: v[14],
         }
     }
 }

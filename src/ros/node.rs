@@ -81,6 +81,7 @@ pub fn build_service(params: &NodeParams) -> Result<MotionService> {
     } else {
         let device: crate::device::DeviceSpec =
             params.device.parse().map_err(|e| anyhow::anyhow!("parameter device: {e}"))?;
+        crate::device::set_cpu_threads(params.cpu_threads as usize);
         let t0 = Instant::now();
         let mdm = super::mdm::MdmSource::load(Path::new(&params.model_path), device, params.steps as usize)?;
         log("INFO", &params.node_name, format!("loaded {} on {} in {:.2} s", mdm.name(), mdm.device(), t0.elapsed().as_secs_f64()));

@@ -26,6 +26,8 @@ pub struct NodeParams {
     pub namespace: String,
     pub model_path: String,
     pub device: String,
+    /// libtorch CPU threads (0: libtorch's default, one per core).
+    pub cpu_threads: i64,
     pub steps: i64,
     pub guidance: f64,
     pub num_candidates: i64,
@@ -64,8 +66,9 @@ impl Default for NodeParams {
         NodeParams {
             node_name: "motion_node".into(),
             namespace: "/".into(),
-            model_path: String::new(),
+            model_path: "models/default".into(),
             device: "auto".into(),
+            cpu_threads: 1,
             steps: 50,
             guidance: 2.5,
             num_candidates: 3,
@@ -239,6 +242,7 @@ impl NodeParams {
                 d.parse::<crate::device::DeviceSpec>().map_err(|e| anyhow::anyhow!("parameter device: {e}"))?;
                 self.device = d;
             }
+            "cpu_threads" => self.cpu_threads = int(name, v, 0, 1024)?,
             "steps" => self.steps = int(name, v, 1, 1000)?,
             "guidance" => self.guidance = float(name, v, 0.0, 100.0)?,
             "num_candidates" => self.num_candidates = int(name, v, 1, 64)?,

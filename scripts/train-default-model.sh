@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# Regenerates the shipped default model (models/default, models/default/pretrained) end to end:
+#   synthetic corpus -> `small` MDM pre-training -> ReinDiffuse fine-tuning -> evaluation -> copy.
+# On the 2-core CPU box this takes about an hour (docs/results.md has the measured times).
+#   WORK=dir     where the corpus and the runs go (default ~/.cache/reindiffuse/default-model)
+#   PRE_STEPS=n  pre-training steps (default 6000), FT_STEPS=n fine-tuning steps (default: the
+#                config's), INSTALL=0 keeps models/ untouched (train and evaluate only)
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+cd "$root"
+work=${WORK:-$HOME/.cache/reindiffuse/default-model}
+pre_steps=${PRE_STEPS:-6000}
+bash scripts/setup.sh
+cargo build --release --locked --bins
+bin=target/release
+mkdir -p "$work"
+
+# 1. The corpus the shipped evaluator and model were trained on.
+[ -f "$work/corpus/manifest.json" ] || $bin/reindiffuse synth --out "$work/corpus" --count 3000 --seed 1
+
+# 2. The held-out paraphrases of tests/default_model.rs must not be training captions.
+grep -v '^#' tests/data/paraphrases.tsv | cut -f1 | while read -r p; do
+  [ -z "$p" ] && continue
+  if cut -d'#' -f1 "$work"/corpus/texts/*.txt | grep -qixF -- "$p" ; then
+    echo "held-out prompt \"$p\" is a training caption" >&2; exit 1
+  fi
+done
+
+# 3. Pre-training (resumable: rerunning continues the checkpoint in $work/pretrained).
+resume=(); [ -f "$work/pretrained/model.safetensors" ] && resume=(--resume)
+$bin/reindiffuse pretrain --data "$work/corpus" --out "$work/pretrained" --config small \
+  --steps "$pre_steps" --seed 0 "${resume[@]}"
+
+# 4. ReinDiffuse fine-tuning with the shipped config (models/finetune-default.yaml).
+resume=(); [ -f "$work/finetuned/model.safetensors" ] && resume=(--resume)
+steps=(); [ -n "${FT_STEPS:-}" ] && steps=(--steps "$FT_STEPS")
+$bin/finetune --pretrained "$work/pretrained" --data "$work/corpus" --out "$work/finetuned" \
+  --config models/finetune-default.yaml --eval-every 250 --eval-num 32 --save-every 250 \
+  "${steps[@]}" "${resume[@]}"
+
+# 5. Table 1 (real corpus, pretrained, fine-tuned) on the test split with the shipped evaluator.
+$bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator \
+  --model "$work/pretrained" --model "$work/finetuned" --reps 1 --mm-generations 0 \
+  --device cpu --out "$work/metrics"
+
+# 6. Install: weights, config, statistics and logs (no optimizer state) into models/default.
+if [ "${INSTALL:-1}" = 1 ]; then
+  install_ck() {
+    local src=$1 dst=$2; shift 2
+    rm -rf "$dst.tmp" && mkdir -p "$dst.tmp"
+    cp "$src"/{model.safetensors,config.json,Mean.npy,Std.npy,log.csv} "$@" "$dst.tmp"/
+    rm -rf "$dst" && mv "$dst.tmp" "$dst"
+  }
+  install_ck "$work/finetuned" models/default "$work/finetuned"/{eval.csv,reward.png,l_simple.png,finetune_state.json}
+  install_ck "$work/pretrained" models/default/pretrained "$work/pretrained"/{loss.png,train_state.json}
+  cp "$work/metrics.md" models/default/metrics.md
+  cp "$work/metrics.json" models/default/metrics.json
+  echo "installed models/default (see models/README.md); metrics:"
+  cat models/default/metrics.md
+fi

@@ -1,0 +1,76 @@
+//! The kinematic motion classifier on motions whose kind is known: every procedural family
+//! (several seeds, the side read from the caption) and the real MDM output in `../shared`.
+use rand::SeedableRng;
+use reindiffuse::eval::kinematic::{classify, kinematic_features, MotionClass, Side};
+use reindiffuse::motion::io::read_npy;
+use reindiffuse::motion::skeleton::T2M;
+use reindiffuse::synth::{generate_family, Family};
+
+/// The side a caption names (`None` if it names none or both).
+fn caption_side(captions: &[String]) -> Side {
+    let all = captions.join(" ").to_lowercase();
+    match (all.contains("left"), all.contains("right"), all.contains("both")) {
+        (_, _, true) | (true, true, _) => Side::Both,
+        (true, false, _) => Side::Left,
+        _ => Side::Right,
+    }
+}
+
+/// The classes a family's motions may get (jogging is slow running: walk or run).
+fn expected(fam: Family, side: Side) -> Option<Vec<MotionClass>> {
+    use MotionClass::*;
+    Some(match fam {
+        Family::Walk | Family::WalkBackward | Family::WalkSideways | Family::WalkTurn | Family::WalkCircle
+        | Family::StepOver => vec![Walk],
+        Family::Jog => vec![Walk, Run],
+        Family::Run => vec![Run],
+        Family::JumpInPlace | Family::JumpForward => vec![Jump],
+        Family::Squat | Family::SitStand | Family::PickUp => vec![Crouch],
+        Family::Wave => vec![Wave(side)],
+        Family::Kick => vec![Kick(side)],
+        Family::Punch | Family::TurnInPlace | Family::Idle => vec![Other],
+        Family::Sequence => return None,
+    })
+}
+
+#[test]
+fn classifies_every_procedural_family() {
+    let mut wrong = Vec::new();
+    let mut n = 0;
+    for fam in Family::ALL {
+        for seed in 0..6u64 {
+            let mut rng = rand::rngs::StdRng::seed_from_u64(1000 * seed + fam as u64);
+            let m = generate_family(fam, &mut rng);
+            let texts: Vec<String> = m.captions.iter().map(|c| c.text.clone()).collect();
+            let Some(ok) = expected(fam, caption_side(&texts)) else { continue };
+            let k = kinematic_features(m.joints.view(), &T2M).unwrap();
+            let got = classify(&k);
+            n += 1;
+            if !ok.contains(&got) {
+                wrong.push(format!("{} seed {seed}: {got} (want {ok:?}) {k:?} {:?}", fam.name(), texts.first()));
+            }
+        }
+    }
+    assert!(n >= 100, "only {n} motions classified");
+    assert!(wrong.is_empty(), "{} of {n} misclassified:\n{}", wrong.len(), wrong.join("\n"));
+}
+
+#[test]
+fn real_mdm_running_motion_is_locomotion() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/reference/mdm_outputs/running_in_circle_0.npy");
+    let j = read_npy(std::path::Path::new(path)).unwrap();
+    let j = j.into_dimensionality::<ndarray::Ix3>().unwrap();
+    let got = classify(&kinematic_features(j.view(), &T2M).unwrap());
+    assert!(matches!(got, MotionClass::Run | MotionClass::Walk), "running in a circle classified as {got}");
+}
+
+#[test]
+fn bad_input_is_an_error() {
+    let one = ndarray::Array3::<f32>::zeros((1, 22, 3));
+    assert!(kinematic_features(one.view(), &T2M).is_err());
+    let mut nan = ndarray::Array3::<f32>::zeros((10, 22, 3));
+    nan[[3, 4, 1]] = f32::NAN;
+    assert!(kinematic_features(nan.view(), &T2M).unwrap_err().to_string().contains("NaN"));
+    let wrong = ndarray::Array3::<f32>::zeros((10, 21, 3));
+    assert!(kinematic_features(wrong.view(), &T2M).is_err());
+}
