@@ -37,6 +37,7 @@ for s in 0.1 0.15 0.2 0.3; do finetune "$runs/sigma_$s" "$steps" "${variant[@]}"
 finetune "$runs/frozen_600" $((2 * steps)) "${variant[@]}"
 finetune "$runs/refresh_10" "$steps" "${variant[@]}" --behaviour "refresh-every 10"
 finetune "$runs/single_policy" "$steps" "${variant[@]}" --behaviour single
+finetune "$runs/default_sigma_0.3" "$steps" --config models/finetune-default.yaml --sigma 0.3
 ln -sfn "$work/pretrained" "$runs/pretrained"
 ln -sfn "$work/finetuned" "$runs/default"
 
@@ -46,7 +47,7 @@ evaluate() {
   $bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator "${models[@]}" \
     --reps "$reps" --mm-generations 0 --device cpu --out "$out"
 }
-evaluate docs/results/table1 pretrained frozen_600 refresh_10 default single_policy
+evaluate docs/results/table1 pretrained frozen_600 refresh_10 default single_policy default_sigma_0.3
 evaluate docs/results/sigma sigma_0.1 sigma_0.15 sigma_0.2 sigma_0.3
 
 # Learning-rate range from the paper's defaults: raw rewards (the paper) and normalised.
