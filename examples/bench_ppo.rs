@@ -1,0 +1,240 @@
+//! Benchmark of one ReinDiffuse PPO step in tch (results in docs/benchmarks-ppo.md):
+//! `cargo run --release --example bench_ppo -- CONFIG DATA` with CONFIG `small` or `mdm` and DATA
+//! a HumanML3D-layout folder (e.g. `reindiffuse synth --out /tmp/ppo-corpus --count 300 --seed 1`).
+//!
+//! Saves a freshly initialised MDM of CONFIG (with DATA's Mean/Std) as the "pretrained"
+//! checkpoint in a temp dir, builds `rl::trainer::ReinDiffuse` on it with the paper's defaults
+//! (batch 32, 4 inner epochs, sigma 0.15, frozen behaviour policy) and times
+//! `ReinDiffuse::train_step`: 1 warm-up, then `BENCH_REPS` (default 5) reps; prints min/median
+//! seconds per step, steps/s and the peak resident memory (VmHWM). `BENCH_THREADS` sets libtorch's
+//! intra-op threads (the CLI default is 1). The captions are embedded before timing (as `pretrain`
+//! does with `warm_text`), so the steps measure the PPO update and not MiniLM; `BENCH_COLD_TEXT=1`
+//! skips that, so each step also embeds its captions that are not cached yet.
+//!
+//! `mdm` is the official architecture except for the text encoder: its CLIP (512-d) has no
+//! weights here, so the bench uses MiniLM (`text_dim` 384), which changes only `embed_text`
+//! (384x512 instead of 512x512 weights).
+//!
+//! `BENCH_PROFILE=1` additionally times the parts of the step (batch + text, draws, behaviour
+//! forward, rewards, and per inner epoch forward, backward, grad clip, AdamW) with the same calls
+//! `train_step` makes.
+use reindiffuse::diffusion::{masked_l2, NoiseRng};
+use reindiffuse::model::checkpoint::save_normalizer;
+use reindiffuse::model::{Config, Mdm};
+use reindiffuse::motion::batch::sample_batch;
+use reindiffuse::motion::dataset::{Dataset, Split};
+use reindiffuse::motion::padding::MAX_FRAMES;
+use reindiffuse::motion::recover::recover_from_ric;
+use reindiffuse::motion::skeleton::T2M;
+use reindiffuse::rl::config::FinetuneConfig;
+use reindiffuse::rl::ppo::ppo_clip_loss;
+use reindiffuse::rl::rewards::frame_rewards;
+use reindiffuse::rl::trainer::ReinDiffuse;
+use reindiffuse::text::TextEncoder;
+use std::path::PathBuf;
+use std::time::Instant;
+use tch::{Device, Kind, Tensor};
+
+/// `VmHWM` (peak) or `VmRSS` (now) of this process, MiB.
+fn rss_mib(key: &str) -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with(key))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
+        })
+        .map(|kib| kib / 1024.0)
+        .unwrap_or(f64::NAN)
+}
+
+fn min_median(v: &[f64]) -> (f64, f64) {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    let med = if n % 2 == 1 { s[n / 2] } else { 0.5 * (s[n / 2 - 1] + s[n / 2]) };
+    (s[0], med)
+}
+
+fn env<T: std::str::FromStr>(name: &str) -> Option<T> {
+    std::env::var(name).ok().and_then(|s| s.parse().ok())
+}
+
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().collect();
+    anyhow::ensure!(args.len() >= 3, "usage: bench_ppo small|mdm DATA");
+    let name = args[1].as_str();
+    let data_dir = PathBuf::from(&args[2]);
+    if let Some(n) = env::<i32>("BENCH_THREADS") {
+        tch::set_num_threads(n);
+    }
+    let reps: usize = env("BENCH_REPS").unwrap_or(5).max(1);
+
+    let mut cfg = Config::from_name_or_file(name)?;
+    if cfg.text_encoder == "clip" {
+        // No CLIP weights here: MiniLM instead (only embed_text's input width changes).
+        cfg.text_encoder = "minilm".into();
+        cfg.text_dim = 384;
+    }
+    let data = Dataset::open(&data_dir, Split::Train, &T2M)?;
+    anyhow::ensure!(!data.is_empty(), "{}: no usable motions", data_dir.display());
+
+    // A random-init "pretrained" checkpoint: timing does not depend on the weights' values.
+    let tmp = tempfile::tempdir()?;
+    tch::manual_seed(0);
+    let m = Mdm::new(&cfg, Device::Cpu)?;
+    let n_par = m.num_parameters();
+    m.save(tmp.path())?;
+    save_normalizer(&data.normalizer, tmp.path())?;
+    drop(m);
+
+    let fcfg = FinetuneConfig::default(); // batch 32, 4 inner epochs, sigma 0.15, frozen
+    let mut rd = ReinDiffuse::new(tmp.path(), fcfg.clone(), Device::Cpu)?;
+    let captions: Vec<&str> = data
+        .samples
+        .iter()
+        .flat_map(|s| s.captions.iter().map(|c| c.text.as_str()))
+        .collect();
+    let t0 = Instant::now();
+    // BENCH_COLD_TEXT: leave the cache empty, as `finetune` does: steps then embed the captions
+    // they have not seen yet.
+    let n_txt = if std::env::var_os("BENCH_COLD_TEXT").is_some() {
+        0
+    } else {
+        rd.rl.text.warm(&captions, 64, |_, _| {})?
+    };
+    println!(
+        "config {name}: {n_par} parameters, {} motions, {n_txt} captions embedded in {:.1} s, threads {}",
+        data.len(),
+        t0.elapsed().as_secs_f64(),
+        tch::get_num_threads()
+    );
+    println!(
+        "PPO step: batch {}, T={MAX_FRAMES}, {} inner epochs, sigma {}, behaviour {}",
+        fcfg.batch_size, fcfg.inner_epochs, fcfg.sigma, fcfg.behaviour
+    );
+
+    // Model, optimizer state, MiniLM and the corpus, before any step (the PyTorch anchor holds
+    // neither MiniLM nor the corpus).
+    println!("RSS before the first step: {:.0} MiB", rss_mib("VmRSS"));
+    let s = rd.train_step(&data)?; // warm-up
+    println!("warm-up: reward_total {:.3}, loss {:.4}", s.reward_total, s.loss);
+    let mut times = Vec::with_capacity(reps);
+    for _ in 0..reps {
+        let t0 = Instant::now();
+        rd.train_step(&data)?;
+        times.push(t0.elapsed().as_secs_f64());
+    }
+    let (min, med) = min_median(&times);
+    let all: Vec<String> = times.iter().map(|t| format!("{t:.3}")).collect();
+    println!("train_step x{reps}: [{}] s", all.join(", "));
+    println!(
+        "min {min:.3} s/step, median {med:.3} s/step, {:.3} steps/s (from min)",
+        1.0 / min
+    );
+
+    if std::env::var_os("BENCH_PROFILE").is_some() {
+        profile(&mut rd, &data, reps)?;
+    }
+    println!("peak RSS: {:.0} MiB", rss_mib("VmHWM"));
+    Ok(())
+}
+
+/// The parts of `ReinDiffuse::train_step`, timed separately with the calls it makes (run after
+/// the timed steps; the AdamW updates it applies change nothing about the cost).
+fn profile(rd: &mut ReinDiffuse, data: &Dataset, reps: usize) -> anyhow::Result<()> {
+    let cfg = &rd.cfg;
+    let dev = Device::Cpu;
+    let mut best = [f64::INFINITY; 8];
+    let names = [
+        "batch + text lookup",
+        "q_sample + draws",
+        "behaviour forward + log-prob",
+        "rewards (denormalise, recover_from_ric, frame_rewards)",
+        "one inner epoch: forward + losses",
+        "one inner epoch: zero_grad + backward",
+        "one inner epoch: grad-norm clip (as trainer::clip_grad_norm)",
+        "one inner epoch: AdamW step",
+    ];
+    for r in 0..reps {
+        let mut rng = NoiseRng::new(1000 + r as u64);
+        let mut lap = {
+            let mut t = Instant::now();
+            move || {
+                let e = t.elapsed().as_secs_f64();
+                t = Instant::now();
+                e
+            }
+        };
+        let mut tick = |i: usize, e: f64| best[i] = best[i].min(e);
+        let batch = sample_batch(data, &rd.rl.normalizer, cfg.batch_size, MAX_FRAMES, || rng.uniform(), dev)?;
+        let texts: Vec<&str> = batch.texts.iter().map(String::as_str).collect();
+        let emb = rd.rl.text.encode(&texts)?;
+        let (x0, mask) = (&batch.x0, &batch.mask);
+        let b = x0.size()[0];
+        tick(0, lap());
+        let t = rng.randint(rd.diffusion.num_steps() as i64, b as usize, dev);
+        let noise = rng.randn(&x0.size(), dev);
+        let x_t = rd.diffusion.q_sample(x0, &t, &noise);
+        let tm = rd.diffusion.model_timesteps(&t);
+        let keep = Tensor::ones([b], (Kind::Float, dev));
+        let maskf = mask.to_kind(Kind::Float);
+        tick(1, lap());
+        let (actions, logp_b) = tch::no_grad(|| {
+            let mu = rd.behaviour.forward_btf(&x_t, &tm, &emb, Some(&keep), Some(mask), false);
+            let v = rng.randn(&mu.size(), dev);
+            let a = rd.policy.sample(&mu, &v);
+            let lp = rd.policy.frame_log_prob(&a, &mu, &maskf);
+            (a, lp)
+        });
+        tick(2, lap());
+        let rewards = tch::no_grad(|| {
+            let feats = rd.rl.normalizer.denormalize(&actions);
+            let joints = recover_from_ric(&feats, rd.rl.skeleton);
+            let contacts = feats.narrow(-1, 263 - 4, 4);
+            let parts = frame_rewards(&joints, Some(&contacts), &maskf, rd.rl.skeleton, &cfg.rewards);
+            let _ = parts.means(&maskf);
+            parts.total
+        });
+        tick(3, lap());
+        let mu = rd.rl.model.forward_btf(&x_t, &tm, &emb, Some(&keep), Some(mask), false);
+        let logp = rd.policy.frame_log_prob(&actions, &mu, &maskf);
+        let (l_rl, _) = ppo_clip_loss(&logp, &logp_b, &rewards, &maskf, cfg.gamma);
+        let l_simple = masked_l2(&mu, x0, mask).mean(Kind::Float);
+        let loss = &l_rl + &l_simple * cfg.lambda;
+        let _ = loss.double_value(&[]);
+        tick(4, lap());
+        rd.opt.zero_grad();
+        loss.backward();
+        tick(5, lap());
+        clip_grad_norm(&rd.rl.model.vs, cfg.grad_clip);
+        tick(6, lap());
+        rd.opt.step();
+        tick(7, lap());
+    }
+    println!("profile (min of {reps}):");
+    for (n, t) in names.iter().zip(best) {
+        println!("  {n}: {:.1} ms", t * 1e3);
+    }
+    Ok(())
+}
+
+/// A copy of the private `rl::trainer::clip_grad_norm`, to time it on its own.
+fn clip_grad_norm(vs: &tch::nn::VarStore, max_norm: f64) {
+    tch::no_grad(|| {
+        let grads: Vec<Tensor> =
+            vs.trainable_variables().iter().map(|p| p.grad()).filter(|g| g.defined()).collect();
+        let total = grads
+            .iter()
+            .map(|g| g.square().sum(Kind::Float))
+            .fold(Tensor::from(0f32), |a, b| a + b)
+            .sqrt()
+            .double_value(&[]);
+        if total > max_norm {
+            let scale = max_norm / (total + 1e-6);
+            for mut g in grads {
+                let _ = g.g_mul_scalar_(scale);
+            }
+        }
+    });
+}
