@@ -29,7 +29,7 @@ use reindiffuse::motion::skeleton::T2M;
 use reindiffuse::rl::config::FinetuneConfig;
 use reindiffuse::rl::ppo::ppo_clip_loss;
 use reindiffuse::rl::rewards::frame_rewards;
-use reindiffuse::rl::trainer::ReinDiffuse;
+use reindiffuse::rl::trainer::{clip_grad_norm, ReinDiffuse};
 use reindiffuse::text::TextEncoder;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -153,7 +153,7 @@ fn profile(rd: &mut ReinDiffuse, data: &Dataset, reps: usize) -> anyhow::Result<
         "rewards (denormalise, recover_from_ric, frame_rewards)",
         "one inner epoch: forward + losses",
         "one inner epoch: zero_grad + backward",
-        "one inner epoch: grad-norm clip (as trainer::clip_grad_norm)",
+        "one inner epoch: grad-norm clip (trainer::clip_grad_norm)",
         "one inner epoch: AdamW step",
     ];
     for r in 0..reps {
@@ -191,7 +191,7 @@ fn profile(rd: &mut ReinDiffuse, data: &Dataset, reps: usize) -> anyhow::Result<
         let rewards = tch::no_grad(|| {
             let feats = rd.rl.normalizer.denormalize(&actions);
             let joints = recover_from_ric(&feats, rd.rl.skeleton);
-            let contacts = feats.narrow(-1, 263 - 4, 4);
+            let contacts = feats.narrow(-1, rd.rl.skeleton.feature_dim() as i64 - 4, 4);
             let parts = frame_rewards(&joints, Some(&contacts), &maskf, rd.rl.skeleton, &cfg.rewards);
             let _ = parts.means(&maskf);
             parts.total
@@ -217,24 +217,4 @@ fn profile(rd: &mut ReinDiffuse, data: &Dataset, reps: usize) -> anyhow::Result<
         println!("  {n}: {:.1} ms", t * 1e3);
     }
     Ok(())
-}
-
-/// A copy of the private `rl::trainer::clip_grad_norm`, to time it on its own.
-fn clip_grad_norm(vs: &tch::nn::VarStore, max_norm: f64) {
-    tch::no_grad(|| {
-        let grads: Vec<Tensor> =
-            vs.trainable_variables().iter().map(|p| p.grad()).filter(|g| g.defined()).collect();
-        let total = grads
-            .iter()
-            .map(|g| g.square().sum(Kind::Float))
-            .fold(Tensor::from(0f32), |a, b| a + b)
-            .sqrt()
-            .double_value(&[]);
-        if total > max_norm {
-            let scale = max_norm / (total + 1e-6);
-            for mut g in grads {
-                let _ = g.g_mul_scalar_(scale);
-            }
-        }
-    });
 }

@@ -13,10 +13,9 @@ fn demo_writes_every_artefact_for_every_motion() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(stdout.contains("| motion |") && stdout.contains("motion_node"), "{stdout}");
-    let names: Vec<String> = std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
-    let stems: Vec<&String> = names.iter().filter(|n| n.ends_with(".npy") && *n != "results.npy").collect();
-    assert_eq!(stems.len(), 4, "{names:?}");
-    for s in stems {
+    let stems = motion_npys(&out);
+    assert_eq!(stems.len(), 4, "{stems:?}");
+    for s in &stems {
         let stem = s.trim_end_matches(".npy");
         for ext in [".traj.json", ".physics.json", ".gif"] {
             assert!(out.join(format!("{stem}{ext}")).exists(), "{stem}{ext} missing");
@@ -40,13 +39,18 @@ fn demo_writes_every_artefact_for_every_motion() {
     assert_eq!(all.shape()[..3], [4, 22, 3]);
     assert_eq!(meta["text"].as_array().unwrap().len(), 4);
     let len0 = meta["lengths"][0].as_u64().unwrap() as usize;
-    let first = reindiffuse::motion::io::read_npy(out.join(&stems_sorted(&names)[0])).unwrap();
+    let first = reindiffuse::motion::io::read_npy(out.join(&stems[0])).unwrap();
     assert_eq!(first.shape()[0], len0);
     assert_eq!(all[[0, 15, 1, 0]], first[[0, 15, 1]], "results.npy is not [N, J, 3, T]");
 }
 
-fn stems_sorted(names: &[String]) -> Vec<String> {
-    let mut v: Vec<String> = names.iter().filter(|n| n.ends_with(".npy") && *n != "results.npy").cloned().collect();
+/// The per-motion joint files in `out` (every `.npy` but `results.npy`), sorted.
+fn motion_npys(out: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".npy") && n != "results.npy")
+        .collect();
     v.sort();
     v
 }
@@ -66,7 +70,7 @@ fn demo_runs_the_default_model() {
     let all = reindiffuse::motion::io::read_npy(out.join("results.npy")).unwrap();
     assert_eq!(all.shape(), [4, 22, 3, 60]);
     assert!(all.iter().all(|v| v.is_finite()));
-    for n in stems_sorted(&std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect::<Vec<_>>()) {
+    for n in motion_npys(&out) {
         assert!(out.join(n.replace(".npy", ".gif")).exists());
     }
 }

@@ -6,7 +6,7 @@ use reindiffuse::motion::io::read_npy;
 use reindiffuse::motion::skeleton::T2M;
 use reindiffuse::synth::{generate_family, Family};
 
-/// The side a caption names (`None` if it names none or both).
+/// The side the captions name (`Both` for both or "both", `Right` when they name none).
 fn caption_side(captions: &[String]) -> Side {
     let all = captions.join(" ").to_lowercase();
     match (all.contains("left"), all.contains("right"), all.contains("both")) {

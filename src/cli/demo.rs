@@ -2,7 +2,7 @@
 //! checkpoint) -> joint-based physical metrics + rapier ground check -> retargeting to the humanoid
 //! URDF -> files under `--out` and a summary table.
 //!
-//! Without a model (none shipped yet, or `--procedural`), the motions come from the procedural
+//! Without a model (no `models/default` and no `--checkpoint`, or `--procedural`), the motions come from the procedural
 //! corpus generator (`src/synth`), one per prompt's family, and every output says so.
 use crate::device::DeviceSpec;
 use crate::eval::kinematic::classify_joints;

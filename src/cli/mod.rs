@@ -95,7 +95,6 @@ pub fn motion_node_main() -> ExitCode {
     report(crate::ros::main_with_args(&args))
 }
 
-/// Prints an error chain as `error: a: b: c` and maps it to an exit code.
 /// `--threads N`: libtorch's CPU intra-op threads, shared by every command that runs a model.
 #[derive(clap::Args, Debug, Clone, Copy)]
 pub struct ThreadsArg {
@@ -113,6 +112,7 @@ impl ThreadsArg {
     }
 }
 
+/// Prints an error chain as `error: a: b: c` and maps it to an exit code.
 pub fn report(result: anyhow::Result<()>) -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,

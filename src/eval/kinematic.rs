@@ -3,8 +3,8 @@
 //! A model-free check that a text-to-motion model made the *kind* of motion a prompt asked for
 //! ("someone hops twice" -> a jump, "the person waves with his right arm" -> a right-hand wave):
 //! interpretable where the learned evaluator's retrieval is a black box, and independent of it.
-//! Thresholds are set on the procedural corpus's families (`tests/eval_kinematic.rs`) and hold
-//! for real HumanML3D motions of the same kinds (the shared walking sample is a `Walk`).
+//! Thresholds are set on the procedural corpus's families (`tests/eval_kinematic.rs`); the real
+//! MDM output in `../shared` ("a person is running in circle") is locomotion too.
 use crate::motion::skeleton::Skeleton;
 use ndarray::ArrayView3;
 use serde::{Deserialize, Serialize};
@@ -20,9 +20,11 @@ pub const JUMP_MIN_RISE_M: f32 = 0.12;
 pub const AIRBORNE_FOOT_HEIGHT_M: f32 = 0.08;
 /// An ankle raised this far above its lowest height while the other stays down: a kick.
 pub const KICK_MIN_ANKLE_RISE_M: f32 = 0.35;
+/// An ankle within this of its lowest height counts as down (the standing leg of a kick).
+pub const ANKLE_DOWN_TOLERANCE_M: f32 = 0.05;
 /// The pelvis drops this far below its starting height in a squat, sit or pick-up.
 pub const CROUCH_MIN_DROP_M: f32 = 0.25;
-/// Net horizontal travel of the pelvis above which a motion is locomotion.
+/// Largest horizontal distance of the pelvis from its start above which a motion is locomotion.
 pub const LOCOMOTION_MIN_TRAVEL_M: f32 = 0.5;
 /// Mean pelvis speed separating walking from jogging and running.
 pub const RUN_MIN_SPEED_M_S: f32 = 2.0;
@@ -105,7 +107,7 @@ pub struct KinematicFeatures {
     pub left_hand_raised_fraction: f32,
     pub right_hand_raised_fraction: f32,
     /// Highest rise of the left / right ankle above its own lowest height, in frames where the
-    /// other ankle is within 5 cm of its lowest height, metres.
+    /// other ankle is down ([`ANKLE_DOWN_TOLERANCE_M`]), metres.
     pub left_ankle_rise_m: f32,
     pub right_ankle_rise_m: f32,
 }
@@ -143,7 +145,7 @@ pub fn kinematic_features(joints: ArrayView3<f32>, skel: &Skeleton) -> anyhow::R
     let floor = |k: usize| (0..t).map(|f| y(f, k)).fold(f32::INFINITY, f32::min);
     let (la_floor, ra_floor) = (floor(la), floor(ra));
     let rise = |a: usize, a_floor: f32, other: usize, o_floor: f32| {
-        (0..t).filter(|&f| y(f, other) - o_floor < 0.05).map(|f| y(f, a) - a_floor).fold(0.0f32, f32::max)
+        (0..t).filter(|&f| y(f, other) - o_floor < ANKLE_DOWN_TOLERANCE_M).map(|f| y(f, a) - a_floor).fold(0.0f32, f32::max)
     };
     Ok(KinematicFeatures {
         travel_m,

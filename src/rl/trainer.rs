@@ -84,7 +84,6 @@ impl StepStats {
         ]
     }
 
-    /// Inverse of [`StepStats::values`].
     /// The inverse of [`StepStats::values`]; logs written before the `secs` column read as 0 s.
     pub fn from_values(v: &[f64]) -> Self {
         let v: [f64; 15] = std::array::from_fn(|i| v.get(i).copied().unwrap_or(0.0));
@@ -399,7 +398,7 @@ impl ReinDiffuse {
 }
 
 /// Scales all gradients of `vs` so that their global L2 norm is at most `max_norm`.
-fn clip_grad_norm(vs: &tch::nn::VarStore, max_norm: f64) {
+pub fn clip_grad_norm(vs: &tch::nn::VarStore, max_norm: f64) {
     tch::no_grad(|| {
         let grads: Vec<Tensor> = vs
             .trainable_variables()
