@@ -20,3 +20,8 @@ behaviour: frozen
 rewards:
   contact_source: predicted
 seed: 0
+# The fine-tuned model samples at guidance 1.5 by default (config.json `guidance_param`), not
+# MDM's 2.5: at 2.5 CFG's extrapolation overshoots its captions' walking speed by 65 % (1.70 vs
+# 1.03 m/s; walks read as runs), at 1.5 it matches (1.10 m/s) at equal FID (10.95 vs 10.88) and
+# 15-28 % lower skate / float / penetrate (docs/results.md, guidance sweep).
+guidance_param: 1.5

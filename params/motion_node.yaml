@@ -14,8 +14,9 @@ motion_node:
     cpu_threads: 1
     # Diffusion sampling steps (1..the checkpoint's diffusion_steps).
     steps: 50
-    # Classifier-free guidance scale for goals that do not set one.
-    guidance: 2.5
+    # Classifier-free guidance scale for goals that do not set one; 0: the model's own
+    # `guidance_param` (config.json; 1.5 for models/default, 2.5 for models without one).
+    guidance: 0.0
     # Candidates generated per goal at most; the first that passes the gate is sent, else the best.
     num_candidates: 3
     # Length of motions asked for on /motion_goal (plain text), seconds (<= 9.8).

@@ -4,6 +4,8 @@
 #   docs/results/table1.{md,json}  real corpus, pretrained, the PPO variants, the ablation
 #   docs/results/sigma.{md,json}   sigma sweep (the paper's Table 3)
 #   docs/results/lr.md             learning-rate range: physical metrics of short runs
+#   docs/results/guidance_S.{md,json}, speed.md   sampling-guidance sweep, walking speed per scale
+#   docs/results/variants_S.{md,json}             seed repetition and variants at guidance S
 # Runs resume and are skipped when complete. ~2.5 h of CPU on 2 cores (two runs at a time would
 # halve it; kept sequential for clarity). Knobs: WORK, STEPS (300), LR_STEPS (120), REPS (1).
 set -euo pipefail
@@ -49,6 +51,28 @@ evaluate() {
 }
 evaluate docs/results/table1 pretrained frozen_600 refresh_10 default single_policy default_sigma_0.3
 evaluate docs/results/sigma sigma_0.1 sigma_0.15 sigma_0.2 sigma_0.3
+
+# Sampling guidance: both models per scale, and locomotion speed against the data per scale.
+for g in 1.0 1.5 2.0 2.5 3.0; do
+  $bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator \
+    --model "$runs/pretrained" --model "$runs/default" --reps "$reps" --mm-generations 0 \
+    --device cpu --guidance "$g" --out "docs/results/guidance_$g"
+done
+cargo build --release --locked --example guidance_speed
+target/release/examples/guidance_speed "$runs/default" "$work/corpus" 1.0,1.5,2.0,2.5,3.0 > docs/results/speed.md
+
+# Repetitions and more variants of the default config, evaluated at 2.5 and at 1.5.
+finetune "$runs/default_seed_1" "$steps" --config models/finetune-default.yaml --seed 1
+finetune "$runs/default_w_floating_4" "$steps" --config models/finetune-default.yaml --w-floating 4
+finetune "$runs/default_sigma_0.05" "$steps" --config models/finetune-default.yaml --sigma 0.05
+finetune "$runs/default_sigma_0.1" "$steps" --config models/finetune-default.yaml --sigma 0.1
+finetune "$runs/policy_guidance_2.5" "$steps" --config models/finetune-default.yaml --policy-guidance 2.5 --guidance 2.5
+finetune "$runs/policy_guidance_1.5" "$steps" --config models/finetune-default.yaml --policy-guidance 1.5 --guidance 1.5
+for g in 2.5 1.5; do
+  models=(); for m in default_seed_1 default_w_floating_4 default_sigma_0.05 default_sigma_0.1 "policy_guidance_$g"; do models+=(--model "$runs/$m"); done
+  $bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator "${models[@]}" \
+    --reps "$reps" --mm-generations 0 --device cpu --guidance "$g" --out "docs/results/variants_$g"
+done
 
 # Learning-rate range from the paper's defaults: raw rewards (the paper) and normalised.
 {

@@ -38,10 +38,18 @@ $bin/finetune --pretrained "$work/pretrained" --data "$work/corpus" --out "$work
   --config models/finetune-default.yaml --eval-every 250 --eval-num 32 --save-every 250 \
   "${steps[@]}" "${resume[@]}"
 
-# 5. Table 1 (real corpus, pretrained, fine-tuned) on the test split with the shipped evaluator.
+# 5. Table 1 (real corpus, pretrained, fine-tuned) on the test split with the shipped evaluator,
+#    at MDM's guidance 2.5 (the protocol of docs/results.md).
 $bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator \
   --model "$work/pretrained" --model "$work/finetuned" --reps 1 --mm-generations 0 \
   --device cpu --out "$work/metrics"
+
+# 5b. The same at the scale the fine-tuned model samples with by default (its guidance_param,
+#     set by the finetune config; models/README.md says why it is not MDM's 2.5).
+g=$(grep -o '"guidance_param": [0-9.]*' "$work/finetuned/config.json" | awk '{print $2}')
+$bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator \
+  --model "$work/pretrained" --model "$work/finetuned" --reps 1 --mm-generations 0 \
+  --device cpu --guidance "${g:-2.5}" --out "$work/metrics_guidance_param"
 
 # 6. Install: weights, config, statistics and logs (no optimizer state) into models/default.
 if [ "${INSTALL:-1}" = 1 ]; then
@@ -55,6 +63,8 @@ if [ "${INSTALL:-1}" = 1 ]; then
   install_ck "$work/pretrained" models/default/pretrained "$work/pretrained"/{loss.png,train_state.json}
   cp "$work/metrics.md" models/default/metrics.md
   cp "$work/metrics.json" models/default/metrics.json
+  cp "$work/metrics_guidance_param.md" models/default/metrics_guidance_param.md
+  cp "$work/metrics_guidance_param.json" models/default/metrics_guidance_param.json
   echo "installed models/default (see models/README.md); metrics:"
   cat models/default/metrics.md
 fi

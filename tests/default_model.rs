@@ -1,7 +1,8 @@
 //! The shipped default model (`models/default`): it loads, and paraphrases it never saw in
 //! training (`tests/data/paraphrases.tsv`) give motions of the right kind, judged by the
-//! model-free kinematic classifier (`eval::kinematic`). The family is checked, not the side: the
-//! small model does not follow "left" / "right" (models/README.md, known limits).
+//! model-free kinematic classifier (`eval::kinematic`), sampled as users sample it: with the
+//! model's own guidance scale (`guidance_param` in config.json). The family is checked, not the
+//! side: the small model does not follow "left" / "right" (models/README.md, known limits).
 use reindiffuse::eval::kinematic::{classify, kinematic_features};
 use reindiffuse::eval::physical::physical_metrics;
 use reindiffuse::model::Checkpoint;
@@ -11,10 +12,6 @@ use tch::Device;
 const SECONDS: f64 = 4.0;
 /// Motions per prompt (different seeds); a prompt is right when most of them are.
 const TRIES: usize = 3;
-/// Prompts that must be right. The shipped model gets the jumps and waves but turns both walking
-/// paraphrases ("strolls", "paces") into runs (models/README.md, known limits): the bar is what it
-/// does, so that a worse model fails.
-const MIN_RIGHT: usize = 4;
 
 fn default_model() -> Checkpoint {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default");
@@ -43,7 +40,7 @@ fn held_out_paraphrases_give_the_right_kind_of_motion() {
     let frames = (SECONDS * ck.skeleton.fps as f64).round() as usize;
     let texts: Vec<&str> = list.iter().flat_map(|(p, _)| std::iter::repeat_n(p.as_str(), TRIES)).collect();
     let lengths = vec![frames; texts.len()];
-    let joints = ck.sample_joints(&texts, &lengths, 7, 50, 2.5).unwrap();
+    let joints = ck.sample_joints(&texts, &lengths, 7, 50, ck.guidance(None)).unwrap();
     let mut report = Vec::new();
     let mut right_prompts = 0;
     for (k, (prompt, want)) in list.iter().enumerate() {
@@ -63,8 +60,8 @@ fn held_out_paraphrases_give_the_right_kind_of_motion() {
     }
     eprintln!("{}", report.join("\n"));
     assert!(
-        right_prompts >= MIN_RIGHT,
-        "only {right_prompts} of {} paraphrases gave the right kind of motion (need {MIN_RIGHT}):\n{}",
+        right_prompts == list.len(),
+        "only {right_prompts} of {} paraphrases gave the right kind of motion:\n{}",
         list.len(),
         report.join("\n")
     );
@@ -75,7 +72,7 @@ fn default_model_motions_are_physically_sane() {
     let ck = default_model();
     let texts = ["a person walks forward", "someone jumps in place"];
     let lengths = [80, 80];
-    let joints = ck.sample_joints(&texts, &lengths, 1, 50, 2.5).unwrap();
+    let joints = ck.sample_joints(&texts, &lengths, 1, 50, ck.guidance(None)).unwrap();
     for (t, j) in texts.iter().zip(&joints) {
         assert!(j.iter().all(|v| v.is_finite()), "{t}: non-finite joints");
         let m = physical_metrics(j.view(), ck.skeleton);

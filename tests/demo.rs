@@ -1,5 +1,6 @@
 //! The README's main job end to end (procedural motions, so it needs no model): every prompt
 //! gets joints, a trajectory for the URDF, a physics report, a GIF, and the summary table.
+use std::path::Path;
 use std::process::Command;
 
 #[test]
@@ -67,6 +68,9 @@ fn demo_runs_the_default_model() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(stdout.contains("models/default"), "{stdout}");
+    // Sampled at the model's own guidance scale (config.json), and the summary says which.
+    let cfg = reindiffuse::model::Config::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default/config.json")).unwrap();
+    assert!(stdout.contains(&format!("(guidance {},", cfg.guidance_param)), "{stdout}");
     let all = reindiffuse::motion::io::read_npy(out.join("results.npy")).unwrap();
     assert_eq!(all.shape(), [4, 22, 3, 60]);
     assert!(all.iter().all(|v| v.is_finite()));

@@ -102,13 +102,17 @@ fn pretrain_resume_and_generate() {
 
     // generate: joints [N, T, 22, 3], features and sidecar; same seed -> same motion.
     let out = tmp.path().join("gen/motion.npy");
-    let gen = |seed: &str| {
+    let gen_with = |seed: &str, guidance: Option<&str>| {
         let mut c = bin();
         c.args(["generate", "--checkpoint", ck.to_str().unwrap(), "--text", "a person walks forward", "--seconds", "2"]);
-        c.args(["--num", "2", "--seed", seed, "--steps", "5", "--guidance", "2.5", "-o", out.to_str().unwrap(), "--device", "cpu"]);
+        c.args(["--num", "2", "--seed", seed, "--steps", "5", "-o", out.to_str().unwrap(), "--device", "cpu"]);
+        if let Some(g) = guidance {
+            c.args(["--guidance", g]);
+        }
         run_ok(&mut c);
         reindiffuse::motion::io::read_npy(&out).unwrap()
     };
+    let gen = |seed: &str| gen_with(seed, Some("2.5"));
     let j = gen("1");
     assert_eq!(j.shape(), &[2, 40, 22, 3]);
     assert!(j.iter().all(|v| v.is_finite()));
@@ -119,6 +123,18 @@ fn pretrain_resume_and_generate() {
     assert_eq!(meta["texts"][1], "a person walks forward");
     assert_eq!(gen("1"), j);
     assert_ne!(gen("2"), j);
+
+    // Without --guidance the checkpoint's own guidance_param is used (and recorded).
+    let cfg_path = ck.join("config.json");
+    let mut cfg: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&cfg_path).unwrap()).unwrap();
+    assert_eq!(cfg["guidance_param"], 2.5, "pretrain writes MDM's default");
+    cfg["guidance_param"] = serde_json::json!(1.25);
+    std::fs::write(&cfg_path, serde_json::to_string(&cfg).unwrap()).unwrap();
+    let own = gen_with("1", None);
+    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(tmp.path().join("gen/motion.json")).unwrap()).unwrap();
+    assert_eq!(meta["guidance"], 1.25);
+    assert_ne!(own, j, "guidance 1.25 sampled like 2.5");
+    assert_eq!(gen_with("1", Some("1.25")), own);
 }
 
 #[test]

@@ -130,25 +130,29 @@ fn identical_policies_start_with_unit_ratio() {
         return;
     }
     let (_tmp, data, pre) = setup();
-    let cfg = FinetuneConfig {
-        batch_size: 4,
-        inner_epochs: 1,
-        lr: 1e-3,
-        ..Default::default()
-    };
-    let mut rd = ReinDiffuse::new(&pre, cfg, Device::Cpu).unwrap();
     let ds = Dataset::open(&data, Split::Train, &T2M).unwrap();
-    let s = rd.train_step(&ds).unwrap();
-    assert_eq!((s.ppo.ratio_min, s.ppo.ratio_max), (1.0, 1.0), "{s:?}");
-    assert!(s.ppo.approx_kl.abs() < 1e-12 && s.ppo.clip_fraction == 0.0);
-    // Rewards are means of four terms in (0, 1] each.
-    assert!(
-        s.reward_total > 0.0 && s.reward_total <= 4.0 + 1e-9,
-        "{s:?}"
-    );
-    // After one update with a large step the next batch's ratios move off 1.
-    let s2 = rd.train_step(&ds).unwrap();
-    assert!(s2.ppo.ratio_max > 1.0 || s2.ppo.ratio_min < 1.0, "{s2:?}");
+    // The paper's conditioned mean and the guided mean of sampling alike.
+    for policy_guidance in [1.0, 2.5] {
+        let cfg = FinetuneConfig {
+            batch_size: 4,
+            inner_epochs: 1,
+            lr: 1e-3,
+            policy_guidance,
+            ..Default::default()
+        };
+        let mut rd = ReinDiffuse::new(&pre, cfg, Device::Cpu).unwrap();
+        let s = rd.train_step(&ds).unwrap();
+        assert_eq!((s.ppo.ratio_min, s.ppo.ratio_max), (1.0, 1.0), "guidance {policy_guidance}: {s:?}");
+        assert!(s.ppo.approx_kl.abs() < 1e-12 && s.ppo.clip_fraction == 0.0);
+        // Rewards are means of four terms in (0, 1] each.
+        assert!(
+            s.reward_total > 0.0 && s.reward_total <= 4.0 + 1e-9,
+            "{s:?}"
+        );
+        // After one update with a large step the next batch's ratios move off 1.
+        let s2 = rd.train_step(&ds).unwrap();
+        assert!(s2.ppo.ratio_max > 1.0 || s2.ppo.ratio_min < 1.0, "guidance {policy_guidance}: {s2:?}");
+    }
 }
 
 fn finetune(args: &[&str]) -> std::process::Output {
@@ -247,6 +251,19 @@ fn finetune_writes_a_loadable_checkpoint_and_resumes_exactly() {
             .count(),
         4
     );
+    let guidance_of = |dir: &Path| Config::load(dir.join("config.json")).unwrap().guidance_param;
+    assert_eq!(guidance_of(&a), guidance_of(&pre), "the paper's mean keeps the pretrained default");
+
+    // Tuned for the guided sampler: the checkpoint samples at that scale by default, and resumes.
+    let g = tmp.path().join("guided");
+    run(&g, "1", &["--policy-guidance", "1.5"]);
+    assert_eq!(guidance_of(&g), 1.5);
+    run(&g, "2", &["--policy-guidance", "1.5", "--resume"]);
+    assert_eq!(guidance_of(&g), 1.5);
+    // Or any scale the user names for it (the model card's choice).
+    let n = tmp.path().join("named");
+    run(&n, "1", &["--guidance-param", "1.75"]);
+    assert_eq!(guidance_of(&n), 1.75);
 
     // An existing run is never overwritten by a fresh one.
     let o = finetune(&[

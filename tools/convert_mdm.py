@@ -91,6 +91,7 @@ def main():
         "lambda_rcxyz": float(margs.get("lambda_rcxyz", 0.0)),
         "lambda_vel": float(margs.get("lambda_vel", 0.0)),
         "lambda_fc": float(margs.get("lambda_fc", 0.0)),
+        "guidance_param": float(margs.get("guidance_param", 2.5)),
     }
     if margs.get("noise_schedule", "cosine") != "cosine":
         sys.exit(f"{args_path}: noise_schedule {margs.get('noise_schedule')!r} is not supported (only cosine)")

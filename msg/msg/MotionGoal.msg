@@ -11,5 +11,6 @@ float32 duration_s
 int64 seed
 # How many candidates may be generated before the best is sent; 0: the node's num_candidates.
 uint32 num_candidates
-# Classifier-free guidance scale; 0: the node's guidance. Negative or NaN is rejected.
+# Classifier-free guidance scale; 0: the node's `guidance` parameter (whose own 0 means the
+# model's guidance_param). Negative or NaN is rejected.
 float32 guidance

@@ -50,8 +50,9 @@ pub struct Args {
     pub seed: u64,
     #[arg(long, default_value_t = 50)]
     pub steps: usize,
-    #[arg(long, default_value_t = 2.5)]
-    pub guidance: f64,
+    /// Classifier-free guidance scale [default: the model's `guidance_param`].
+    #[arg(long)]
+    pub guidance: Option<f64>,
     /// auto, cpu, cuda or cuda:N.
     #[arg(long, default_value = "auto")]
     pub device: DeviceSpec,
@@ -98,16 +99,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Some(dir) => {
             let device = args.device.resolve()?;
             let ck = Checkpoint::load(&dir, device)?;
+            let guidance = ck.guidance(args.guidance);
+            anyhow::ensure!(guidance.is_finite(), "--guidance must be a finite number");
             let mut out = Vec::new();
             let bar = indicatif::ProgressBar::new(prompts.len() as u64).with_message("generating");
             for (i, (text, _)) in prompts.iter().enumerate() {
                 let t0 = Instant::now();
-                let j = ck.sample_joints(&[text.as_str()], &[frames], args.seed + i as u64, args.steps, args.guidance)?.remove(0);
+                let j = ck.sample_joints(&[text.as_str()], &[frames], args.seed + i as u64, args.steps, guidance)?.remove(0);
                 out.push((text.clone(), j, t0.elapsed().as_secs_f64()));
                 bar.inc(1);
             }
             bar.finish_and_clear();
-            (format!("model {}", dir.display()), out)
+            (format!("model {} (guidance {guidance}, {} steps)", dir.display(), args.steps), out)
         }
         None => {
             eprintln!(

@@ -93,6 +93,14 @@ pub struct Args {
     /// `height` (foot below 5 cm, default) or `predicted` (the action's contact channels).
     #[arg(long)]
     pub contact_source: Option<String>,
+    /// Guidance scale of the policy mean: 1 = the paper's conditioned x0; above 1 = the
+    /// classifier-free-guided x0 the sampler uses.
+    #[arg(long)]
+    pub policy_guidance: Option<f64>,
+    /// Guidance scale the fine-tuned checkpoint samples with by default (its config.json
+    /// `guidance_param`) [default: --policy-guidance when above 1, else the pretrained model's].
+    #[arg(long)]
+    pub guidance_param: Option<f64>,
     #[arg(long)]
     pub seed: Option<u64>,
 }
@@ -110,7 +118,11 @@ impl Args {
         set!(sigma => sigma, gamma => gamma, lambda => lambda, lr => lr, inner_epochs => inner_epochs,
              batch => batch_size, behaviour => behaviour, t_min => t_min, t_max => t_max, seed => seed,
              steps => steps, w_sliding => rewards.sliding_weight, w_floating => rewards.floating_weight,
-             w_penetration => rewards.penetration_weight, w_clipping => rewards.clipping_weight);
+             w_penetration => rewards.penetration_weight, w_clipping => rewards.clipping_weight,
+             policy_guidance => policy_guidance);
+        if self.guidance_param.is_some() {
+            c.guidance_param = self.guidance_param;
+        }
         if self.normalise_rewards {
             c.normalise_rewards = true;
         }

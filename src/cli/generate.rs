@@ -26,9 +26,10 @@ pub struct Args {
     /// Denoising steps (the trained schedule respaced).
     #[arg(long, default_value_t = 50)]
     pub steps: usize,
-    /// Classifier-free guidance scale.
-    #[arg(long, default_value_t = 2.5)]
-    pub guidance: f64,
+    /// Classifier-free guidance scale [default: the checkpoint's `guidance_param`, 2.5 when its
+    /// config.json has none].
+    #[arg(long)]
+    pub guidance: Option<f64>,
     /// Output joints `[N, T, 22, 3]` (.npy); features go to `OUT.features.npy`, metadata to `OUT.json`.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -50,7 +51,7 @@ pub fn validate(args: &Args) -> anyhow::Result<()> {
     );
     anyhow::ensure!(args.steps > 0, "--steps must be at least 1");
     anyhow::ensure!(args.num > 0, "--num must be at least 1");
-    anyhow::ensure!(args.guidance.is_finite(), "--guidance must be a finite number");
+    anyhow::ensure!(args.guidance.is_none_or(f64::is_finite), "--guidance must be a finite number");
     Ok(())
 }
 
@@ -70,8 +71,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let len = ((args.seconds * fps).round() as usize).clamp(1, MAX_FRAMES);
     let texts: Vec<&str> = vec![args.text.as_str(); args.num];
     let lengths = vec![len; args.num];
+    let guidance = ck.guidance(args.guidance);
     let bar = indicatif::ProgressBar::new(args.steps as u64).with_message("denoising");
-    let feats = ck.sampler().sample_with_progress(&texts, &lengths, args.seed, args.steps, args.guidance, |i| bar.set_position(i as u64))?;
+    let feats = ck.sampler().sample_with_progress(&texts, &lengths, args.seed, args.steps, guidance, |i| bar.set_position(i as u64))?;
     bar.finish_and_clear();
     let feats = ck.normalizer.denormalize(&feats.to_device(tch::Device::Cpu));
     let joints = tch::no_grad(|| recover_from_ric(&feats, ck.skeleton));
@@ -93,7 +95,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "fps": fps,
         "seed": args.seed,
         "steps": args.steps,
-        "guidance": args.guidance,
+        "guidance": guidance,
         "checkpoint": args.checkpoint.display().to_string(),
         "joints": args.output.display().to_string(),
         "features": fpath.display().to_string(),

@@ -60,6 +60,11 @@ impl Checkpoint {
         Ok(Checkpoint { model, normalizer, text: CachedEncoder::new(text), skeleton })
     }
 
+    /// The guidance scale to sample with: the caller's, else the model's `guidance_param`.
+    pub fn guidance(&self, requested: Option<f64>) -> f64 {
+        requested.unwrap_or(self.model.config().guidance_param)
+    }
+
     /// A sampler over this checkpoint.
     pub fn sampler(&self) -> Sampler<'_> {
         Sampler { model: &self.model, text: &self.text }

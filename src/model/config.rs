@@ -54,6 +54,11 @@ pub struct Config {
     pub lambda_vel: f64,
     /// Weight of the foot-contact loss (MDM `lambda_fc`).
     pub lambda_fc: f64,
+    /// Classifier-free guidance scale this model samples with when the caller names none (MDM's
+    /// `guidance_param`, 2.5). A sampling setting of the trained model, like MDM's own default:
+    /// CFG's `u + s (c - u)` extrapolates the root velocity too, so a small model can overshoot
+    /// its captions' speeds at 2.5 (models/README.md measures the shipped model's choice).
+    pub guidance_param: f64,
 }
 
 impl Default for Config {
@@ -86,6 +91,7 @@ impl Config {
             lambda_rcxyz: 0.0,
             lambda_vel: 0.0,
             lambda_fc: 0.0,
+            guidance_param: 2.5,
         }
     }
 
@@ -139,6 +145,12 @@ impl Config {
         Ok(())
     }
 
+    /// Whether `other` describes the same network (everything but the sampling default
+    /// `guidance_param`): a fine-tuned model and its pretrained start may differ only there.
+    pub fn same_network(&self, other: &Config) -> bool {
+        Config { guidance_param: other.guidance_param, ..self.clone() } == *other
+    }
+
     /// Input feature count per frame (`njoints * nfeats`).
     pub fn input_feats(&self) -> i64 {
         self.njoints * self.nfeats
@@ -163,6 +175,27 @@ impl Config {
         anyhow::ensure!((0.0..1.0).contains(&self.attention_dropout), "attention_dropout must be in [0, 1)");
         anyhow::ensure!(self.diffusion_steps > 0, "diffusion_steps must be positive");
         anyhow::ensure!(self.lr > 0.0 && self.lr.is_finite(), "lr must be a positive number");
+        anyhow::ensure!(
+            self.guidance_param >= 0.0 && self.guidance_param.is_finite(),
+            "guidance_param must be a finite number >= 0"
+        );
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn guidance_param_defaults_to_mdms_and_is_validated() {
+        // Configs written before the field existed (and the parity fixture's) sample at MDM's 2.5.
+        let old: Config = serde_json::from_str(r#"{"latent_dim": 64, "num_layers": 2}"#).unwrap();
+        assert_eq!(old.guidance_param, 2.5);
+        let set: Config = serde_json::from_str(r#"{"guidance_param": 1.5}"#).unwrap();
+        assert_eq!(set.guidance_param, 1.5);
+        set.validate().unwrap();
+        let bad = Config { guidance_param: -1.0, ..Config::small() };
+        assert!(bad.validate().unwrap_err().to_string().contains("guidance_param"));
     }
 }

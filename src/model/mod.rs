@@ -101,4 +101,9 @@ impl Mdm {
     pub fn forward_cfg_btf(&self, x: &Tensor, t: &Tensor, text: &Tensor, guidance: f64, frame_mask: Option<&Tensor>) -> Tensor {
         self.net.forward_cfg_btf(x, t, text, guidance, frame_mask)
     }
+
+    /// See [`MdmNet::forward_cond_uncond_btf`].
+    pub fn forward_cond_uncond_btf(&self, x: &Tensor, t: &Tensor, text: &Tensor, frame_mask: Option<&Tensor>) -> (Tensor, Tensor) {
+        self.net.forward_cond_uncond_btf(x, t, text, frame_mask)
+    }
 }

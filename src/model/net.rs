@@ -130,14 +130,26 @@ impl MdmNet {
         if (guidance - 1.0).abs() < 1e-12 {
             return self.forward_btf(x, timesteps, &text, None, frame_mask, false);
         }
+        let (cond, uncond) = self.forward_cond_uncond_btf(x, timesteps, &text, frame_mask);
+        &uncond + (cond - &uncond) * guidance
+    }
+
+    /// The conditioned and the unconditioned x0 of the same input, as one `2B` batch (the two
+    /// branches of classifier-free guidance; differentiable, no dropout).
+    pub fn forward_cond_uncond_btf(
+        &self,
+        x: &Tensor,
+        timesteps: &Tensor,
+        text: &Tensor,
+        frame_mask: Option<&Tensor>,
+    ) -> (Tensor, Tensor) {
+        let text = if text.dim() == 3 { text.squeeze_dim(0) } else { text.shallow_clone() };
         let b = x.size()[0];
         let x2 = Tensor::cat(&[x, x], 0);
         let t2 = Tensor::cat(&[timesteps, timesteps], 0);
         let text2 = Tensor::cat(&[&text, &text.zeros_like()], 0);
         let m2 = frame_mask.map(|m| Tensor::cat(&[m, m], 0));
         let out = self.forward_btf(&x2, &t2, &text2, None, m2.as_ref(), false);
-        let cond = out.narrow(0, 0, b);
-        let uncond = out.narrow(0, b, b);
-        &uncond + (cond - &uncond) * guidance
+        (out.narrow(0, 0, b), out.narrow(0, b, b))
     }
 }

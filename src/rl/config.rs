@@ -79,6 +79,17 @@ pub struct FinetuneConfig {
     pub normalise_rewards: bool,
     /// Global gradient-norm clip (0 disables).
     pub grad_clip: f64,
+    /// Guidance scale of the policy mean. 1 (the paper): the mean is the model's conditioned x0,
+    /// with MDM's condition dropout. Above 1: the mean is the classifier-free-guided x0
+    /// `u + s (c - u)` that sampling uses (both branches for every sample, no dropout), so the
+    /// rewards score, and PPO shapes, what the guided sampler produces; L_simple stays on `c`.
+    /// Why: with the paper's mean, PPO moves `c` and guidance amplifies the move s-fold at
+    /// sampling (docs/results.md, guidance section).
+    pub policy_guidance: f64,
+    /// `guidance_param` written into the fine-tuned checkpoint's config.json (the scale it
+    /// samples with by default). None: `policy_guidance` when above 1, else the pretrained
+    /// model's.
+    pub guidance_param: Option<f64>,
     pub rewards: RewardConfig,
     pub seed: u64,
 }
@@ -101,6 +112,8 @@ impl Default for FinetuneConfig {
             behaviour: Behaviour::Frozen,
             normalise_rewards: false,
             grad_clip: 1.0,
+            policy_guidance: 1.0,
+            guidance_param: None,
             rewards: RewardConfig::default(),
             seed: 0,
         }
@@ -144,6 +157,15 @@ impl FinetuneConfig {
             self.lr > 0.0 && self.lr.is_finite(),
             "lr must be > 0, got {}",
             self.lr
+        );
+        ensure!(
+            self.policy_guidance >= 1.0 && self.policy_guidance.is_finite(),
+            "policy_guidance must be a finite number >= 1, got {}",
+            self.policy_guidance
+        );
+        ensure!(
+            self.guidance_param.is_none_or(|g| g >= 0.0 && g.is_finite()),
+            "guidance_param must be a finite number >= 0"
         );
         ensure!(self.inner_epochs > 0, "inner_epochs must be > 0");
         ensure!(self.batch_size > 0, "batch_size must be > 0");

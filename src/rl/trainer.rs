@@ -13,7 +13,7 @@ use super::rewards::frame_rewards;
 use crate::diffusion::{masked_l2, GaussianDiffusion, NoiseRng};
 use crate::eval::physical::{physical_metrics, PhysicalMetrics};
 use crate::model::checkpoint::{save_normalizer, Checkpoint};
-use crate::model::{AdamW, Mdm};
+use crate::model::{AdamW, Config, Mdm};
 use crate::motion::io::write_atomic;
 use crate::motion::{
     batch::sample_batch, dataset::Dataset, padding::MAX_FRAMES, recover::recover_from_ric,
@@ -182,7 +182,7 @@ impl ReinDiffuse {
     fn from_parts(rl: Checkpoint, mut behaviour: Mdm, cfg: FinetuneConfig) -> anyhow::Result<Self> {
         cfg.validate()?;
         ensure!(
-            behaviour.config() == rl.model.config(),
+            behaviour.config().same_network(rl.model.config()),
             "the behaviour and RL policies have different architectures"
         );
         behaviour.vs.freeze();
@@ -211,6 +211,12 @@ impl ReinDiffuse {
             self.step
         );
         self.rl.model.save(dir)?;
+        // Tuned for the guided sampler at `policy_guidance`: that is the checkpoint's default.
+        let guidance = self.cfg.guidance_param.or((self.cfg.policy_guidance != 1.0).then_some(self.cfg.policy_guidance));
+        if let Some(g) = guidance {
+            let cfg = Config { guidance_param: g, ..self.rl.model.config().clone() };
+            cfg.save(dir.join(crate::model::CONFIG_FILE))?;
+        }
         save_normalizer(&self.rl.normalizer, dir)?;
         self.opt.save(&dir.join(OPTIMIZER_FILE))?;
         if self.cfg.behaviour != Behaviour::Frozen {
@@ -287,7 +293,7 @@ impl ReinDiffuse {
             } else {
                 &self.behaviour
             };
-            let mu = sampler.forward_btf(&x_t, &tm, &emb, Some(&keep), Some(mask), false);
+            let (mu, _) = policy_mean(sampler, &x_t, &tm, &emb, &keep, mask, cfg.policy_guidance);
             let v = rng.randn(&mu.size(), device);
             let a = self.policy.sample(&mu, &v);
             let lp = self.policy.frame_log_prob(&a, &mu, &maskf);
@@ -328,10 +334,7 @@ impl ReinDiffuse {
             stats.reward_total,
         ] = means;
         for _ in 0..epochs {
-            let mu = self
-                .rl
-                .model
-                .forward_btf(&x_t, &tm, &emb, Some(&keep), Some(mask), false);
+            let (mu, x0_cond) = policy_mean(&self.rl.model, &x_t, &tm, &emb, &keep, mask, cfg.policy_guidance);
             let logp = self.policy.frame_log_prob(&actions, &mu, &maskf);
             let (l_rl, ppo) = if cfg.behaviour == Behaviour::Single {
                 // Plain policy gradient: -E[log pi(a) R] over valid frames.
@@ -349,7 +352,7 @@ impl ReinDiffuse {
             } else {
                 ppo_clip_loss(&logp, &logp_b, &rewards, &maskf, cfg.gamma)
             };
-            let l_simple = masked_l2(&mu, x0, mask).mean(Kind::Float);
+            let l_simple = masked_l2(&x0_cond, x0, mask).mean(Kind::Float);
             let loss = &l_rl + &l_simple * cfg.lambda;
             let value = loss.double_value(&[]);
             ensure!(
@@ -397,6 +400,27 @@ impl ReinDiffuse {
     }
 }
 
+/// The policy mean (Eq. 3's x0) of `model` and its conditioned x0 (for L_simple). At guidance 1
+/// (the paper) both are the conditioned x0 with the step's condition-dropout draw `keep`; above 1
+/// the mean is the guided `u + s (c - u)` of sampling ([`FinetuneConfig::policy_guidance`]).
+fn policy_mean(
+    model: &Mdm,
+    x_t: &Tensor,
+    t: &Tensor,
+    emb: &Tensor,
+    keep: &Tensor,
+    mask: &Tensor,
+    guidance: f64,
+) -> (Tensor, Tensor) {
+    if guidance == 1.0 {
+        let mu = model.forward_btf(x_t, t, emb, Some(keep), Some(mask), false);
+        (mu.shallow_clone(), mu)
+    } else {
+        let (c, u) = model.forward_cond_uncond_btf(x_t, t, emb, Some(mask));
+        (&u + (&c - &u) * guidance, c)
+    }
+}
+
 /// Scales all gradients of `vs` so that their global L2 norm is at most `max_norm`.
 pub fn clip_grad_norm(vs: &tch::nn::VarStore, max_norm: f64) {
     tch::no_grad(|| {
@@ -422,4 +446,34 @@ pub fn clip_grad_norm(vs: &tch::nn::VarStore, max_norm: f64) {
             }
         }
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tch::Device;
+
+    #[test]
+    fn the_guided_policy_mean_is_the_samplers_guided_x0() {
+        tch::manual_seed(3);
+        let cfg = Config { latent_dim: 16, ff_size: 32, num_layers: 1, text_dim: 8, ..Config::small() };
+        let m = Mdm::new(&cfg, Device::Cpu).unwrap();
+        let (b, t, f) = (2, 5, cfg.input_feats());
+        let x = Tensor::randn([b, t, f], (Kind::Float, Device::Cpu));
+        let ts = Tensor::from_slice(&[3i64, 40]);
+        let emb = Tensor::randn([b, 8], (Kind::Float, Device::Cpu));
+        let keep = Tensor::from_slice(&[1f32, 0.0]);
+        let mask = Tensor::ones([b, t], (Kind::Bool, Device::Cpu));
+        let close = |a: &Tensor, b: &Tensor| (a - b).abs().max().double_value(&[]) < 1e-5;
+
+        // Guidance 1: the conditioned x0 with the dropout draw (the second sample unconditioned).
+        let (mu, c) = policy_mean(&m, &x, &ts, &emb, &keep, &mask, 1.0);
+        assert!(close(&mu, &m.forward_btf(&x, &ts, &emb, Some(&keep), Some(&mask), false)));
+        assert!(close(&mu, &c));
+        // Guidance 2.5: exactly what the sampler denoises with; L_simple's x0 is the conditioned one.
+        let (mu, c) = policy_mean(&m, &x, &ts, &emb, &keep, &mask, 2.5);
+        assert!(close(&mu, &m.forward_cfg_btf(&x, &ts, &emb, 2.5, Some(&mask))));
+        assert!(close(&c, &m.forward_btf(&x, &ts, &emb, None, Some(&mask), false)));
+        assert!(!close(&mu, &c));
+    }
 }

@@ -75,7 +75,9 @@ impl MotionSource for MdmSource {
             self.checkpoint.text.clear();
         }
         let ck = &self.checkpoint;
-        let x = ck.sampler().sample(&[goal.text.as_str()], &[frames], seed, self.steps, goal.guidance as f64)?;
+        // 0 (neither the goal nor the node's `guidance` parameter set one): the model's own scale.
+        let guidance = ck.guidance((goal.guidance > 0.0).then_some(goal.guidance as f64));
+        let x = ck.sampler().sample(&[goal.text.as_str()], &[frames], seed, self.steps, guidance)?;
         // [1, T, F] normalised -> [T, F] features on the CPU.
         let feats = ck.normalizer.denormalize(&x).get(0).to_device(Device::Cpu).to_kind(Kind::Float).contiguous();
         let feats: ndarray::ArrayD<f32> = (&feats).try_into().context("features to ndarray")?;

@@ -29,6 +29,7 @@ pub struct NodeParams {
     /// libtorch CPU threads (0: libtorch's default, one per core).
     pub cpu_threads: i64,
     pub steps: i64,
+    /// Guidance for goals that set none; 0: the model's `guidance_param`.
     pub guidance: f64,
     pub num_candidates: i64,
     pub default_duration_s: f64,
@@ -70,7 +71,7 @@ impl Default for NodeParams {
             device: "auto".into(),
             cpu_threads: 1,
             steps: 50,
-            guidance: 2.5,
+            guidance: 0.0,
             num_candidates: 3,
             default_duration_s: 4.0,
             gate_max_skate_ratio: 0.2,
