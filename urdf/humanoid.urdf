@@ -1051,40 +1051,40 @@
       <geometry><sphere radius="0.100000"/></geometry>
     </collision>
   </link>
-  <link name="left_shoulder_pitch_link">
+  <link name="left_shoulder_oblique_link">
     <inertial>
       <origin xyz="0.000000 0.000000 0.000000" rpy="0 0 0"/>
       <mass value="0.001000"/>
       <inertia ixx="0.000001" ixy="0" ixz="0" iyy="0.000001" iyz="0" izz="0.000001"/>
     </inertial>
   </link>
-  <joint name="left_shoulder_pitch" type="revolute">
+  <joint name="left_shoulder_oblique" type="revolute">
     <parent link="left_collar"/>
-    <child link="left_shoulder_pitch_link"/>
+    <child link="left_shoulder_oblique_link"/>
     <origin xyz="0.000000 0.131614 0.000000" rpy="0 0 0"/>
-    <axis xyz="0.000000 1.000000 0.000000"/>
-    <limit lower="-3.490659" upper="1.570796" effort="300.000000" velocity="20.000000"/>
+    <axis xyz="0.577350 -0.577350 -0.577350"/>
+    <limit lower="-1.745329" upper="4.014257" effort="300.000000" velocity="20.000000"/>
   </joint>
-  <link name="left_shoulder_roll_link">
+  <link name="left_shoulder_swing_link">
     <inertial>
       <origin xyz="0.000000 0.000000 0.000000" rpy="0 0 0"/>
       <mass value="0.001000"/>
       <inertia ixx="0.000001" ixy="0" ixz="0" iyy="0.000001" iyz="0" izz="0.000001"/>
     </inertial>
   </link>
-  <joint name="left_shoulder_roll" type="revolute">
-    <parent link="left_shoulder_pitch_link"/>
-    <child link="left_shoulder_roll_link"/>
+  <joint name="left_shoulder_swing" type="revolute">
+    <parent link="left_shoulder_oblique_link"/>
+    <child link="left_shoulder_swing_link"/>
     <origin xyz="0.000000 0.000000 0.000000" rpy="0 0 0"/>
-    <axis xyz="1.000000 0.000000 0.000000"/>
-    <limit lower="-1.308997" upper="3.141593" effort="300.000000" velocity="20.000000"/>
+    <axis xyz="0.707107 0.707107 0.000000"/>
+    <limit lower="-0.872665" upper="2.094395" effort="300.000000" velocity="20.000000"/>
   </joint>
   <joint name="left_shoulder_yaw" type="revolute">
-    <parent link="left_shoulder_roll_link"/>
+    <parent link="left_shoulder_swing_link"/>
     <child link="left_shoulder"/>
     <origin xyz="0.000000 0.000000 0.000000" rpy="0 0 0"/>
     <axis xyz="0.000000 0.000000 1.000000"/>
-    <limit lower="-2.094395" upper="2.094395" effort="300.000000" velocity="20.000000"/>
+    <limit lower="-2.617994" upper="2.617994" effort="300.000000" velocity="20.000000"/>
   </joint>
   <link name="left_shoulder">
     <inertial>
@@ -1120,40 +1120,40 @@
       <geometry><sphere radius="0.045000"/></geometry>
     </collision>
   </link>
-  <link name="right_shoulder_pitch_link">
+  <link name="right_shoulder_oblique_link">
     <inertial>
       <origin xyz="0.000000 0.000000 0.000000" rpy="0 0 0"/>
       <mass value="0.001000"/>
       <inertia ixx="0.000001" ixy="0" ixz="0" iyy="0.000001" iyz="0" izz="0.000001"/>
     </inertial>
   </link>
-  <joint name="right_shoulder_pitch" type="revolute">
+  <joint name="right_shoulder_oblique" type="revolute">
     <parent link="right_collar"/>
-    <child link="right_shoulder_pitch_link"/>
+    <child link="right_shoulder_oblique_link"/>
     <origin xyz="0.000000 -0.122984 0.000000" rpy="0 0 0"/>
-    <axis xyz="0.000000 1.000000 0.000000"/>
-    <limit lower="-3.490659" upper="1.570796" effort="300.000000" velocity="20.000000"/>
+    <axis xyz="-0.577350 -0.577350 0.577350"/>
+    <limit lower="-1.745329" upper="4.014257" effort="300.000000" velocity="20.000000"/>
   </joint>
-  <link name="right_shoulder_roll_link">
+  <link name="right_shoulder_swing_link">
     <inertial>
       <origin xyz="0.000000 0.000000 0.000000" rpy="0 0 0"/>
       <mass value="0.001000"/>
       <inertia ixx="0.000001" ixy="0" ixz="0" iyy="0.000001" iyz="0" izz="0.000001"/>
     </inertial>
   </link>
-  <joint name="right_shoulder_roll" type="revolute">
-    <parent link="right_shoulder_pitch_link"/>
-    <child link="right_shoulder_roll_link"/>
+  <joint name="right_shoulder_swing" type="revolute">
+    <parent link="right_shoulder_oblique_link"/>
+    <child link="right_shoulder_swing_link"/>
     <origin xyz="0.000000 0.000000 0.000000" rpy="0 0 0"/>
-    <axis xyz="1.000000 0.000000 0.000000"/>
-    <limit lower="-3.141593" upper="1.308997" effort="300.000000" velocity="20.000000"/>
+    <axis xyz="-0.707107 0.707107 0.000000"/>
+    <limit lower="-0.872665" upper="2.094395" effort="300.000000" velocity="20.000000"/>
   </joint>
   <joint name="right_shoulder_yaw" type="revolute">
-    <parent link="right_shoulder_roll_link"/>
+    <parent link="right_shoulder_swing_link"/>
     <child link="right_shoulder"/>
     <origin xyz="0.000000 0.000000 0.000000" rpy="0 0 0"/>
     <axis xyz="0.000000 0.000000 1.000000"/>
-    <limit lower="-2.094395" upper="2.094395" effort="300.000000" velocity="20.000000"/>
+    <limit lower="-2.617994" upper="2.617994" effort="300.000000" velocity="20.000000"/>
   </joint>
   <link name="right_shoulder">
     <inertial>

@@ -32,14 +32,42 @@ pub enum Mount {
     Offset,
 }
 
-/// The three revolute axes of a ball joint, outermost first, and their limits (degrees,
-/// left-side values; the right side mirrors roll and yaw).
-#[derive(Debug, Clone, Copy)]
+/// The three revolute joints of a ball joint, outermost first (left-side values; the right side
+/// is the mirror image, [`Ball::mirrored`]). The last axis is the bone's own (twist); the middle
+/// one is perpendicular to the other two, so every rotation has a decomposition, and the ball is
+/// in gimbal lock where the bone lies along the first axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ball {
-    /// Axis index per revolute joint (0 = x roll, 1 = y pitch, 2 = z yaw), outermost first.
-    pub axes: [usize; 3],
-    /// `[lower, upper]` in degrees for the joint about x, y and z (indexed by axis, not order).
+    /// Unit axis per revolute joint, in the parent link's frame at rest (joint origins have
+    /// identity rotation).
+    pub axes: [[f64; 3]; 3],
+    /// URDF joint name suffix per revolute joint (`<joint>_<name>`).
+    pub names: [&'static str; 3],
+    /// `[lower, upper]` in degrees per revolute joint.
     pub limits_deg: [[f64; 2]; 3],
+}
+
+impl Ball {
+    /// The right-side ball: the mirror image in the sagittal plane (y -> -y). Mirroring turns an
+    /// axis `a` into `-(a_x, -a_y, a_z)` (axes are pseudo-vectors) with the same limits; an axis
+    /// that comes out as a negative principal axis is written positive with negated limits, so
+    /// principal balls mirror as "roll and yaw negated, pitch kept".
+    pub fn mirrored(&self) -> Ball {
+        let mut out = *self;
+        for m in 0..3 {
+            let [x, y, z] = self.axes[m];
+            let a = [-x, y, -z];
+            let negative_principal = a.iter().filter(|v| v.abs() < 1e-12).count() == 2 && a.iter().sum::<f64>() < 0.0;
+            if negative_principal {
+                out.axes[m] = a.map(|v| if v == 0.0 { 0.0 } else { -v });
+                let [lo, hi] = self.limits_deg[m];
+                out.limits_deg[m] = [-hi, -lo];
+            } else {
+                out.axes[m] = a;
+            }
+        }
+        out
+    }
 }
 
 /// Names of the rotation about each axis.
@@ -59,17 +87,51 @@ pub struct JointDesign {
     pub mass_kg: f64,
 }
 
+/// A ball of principal axes in the order `axes` (0 = x roll, 1 = y pitch, 2 = z yaw) with the
+/// limits of the joint about x, y and z (degrees, indexed by axis, not order).
 const fn ball(axes: [usize; 3], x: [f64; 2], y: [f64; 2], z: [f64; 2]) -> Option<Ball> {
-    Some(Ball { axes, limits_deg: [x, y, z] })
+    const E: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let lim = [x, y, z];
+    Some(Ball {
+        axes: [E[axes[0]], E[axes[1]], E[axes[2]]],
+        names: [AXIS_NAMES[axes[0]], AXIS_NAMES[axes[1]], AXIS_NAMES[axes[2]]],
+        limits_deg: [lim[axes[0]], lim[axes[1]], lim[axes[2]]],
+    })
 }
 
 // Axis orders: the bone axis turns last (twist), so the first two are the anatomical swings.
-// Limb and spine bones lie along z: pitch, roll, yaw (as humanoid robots do; the shoulder's
-// gimbal lock is then the arm held out sideways, where pitch and yaw swap quickly). Lateral bones (collars) along y: roll, yaw,
-// pitch. The foot along x: pitch, yaw, roll.
+// Limb and spine bones lie along z: pitch, roll, yaw (as humanoid robots do). Lateral bones
+// (collars) along y: roll, yaw, pitch. The foot along x: pitch, yaw, roll. The shoulders have
+// an oblique first axis instead ([`SHOULDER_BALL`]).
 const ZB: [usize; 3] = [1, 0, 2];
 const YB: [usize; 3] = [0, 2, 1];
 const XB: [usize; 3] = [1, 2, 0];
+
+/// `1 / sqrt(3)` and `1 / sqrt(2)`.
+const INV_SQRT3: f64 = 0.577_350_269_189_625_8;
+const INV_SQRT2: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
+/// The left shoulder: a chain with an oblique first axis, so that its gimbal lock (the upper arm
+/// along the first axis) lies where arms do not go. A pitch-roll-yaw shoulder locks with the arm
+/// held out sideways (and a roll-pitch-yaw one with the arm forward), common poses where pitch
+/// and yaw then spin by up to pi within a few frames. Here the lock axis is
+/// `(1, -1, -1) / sqrt(3)`: the arm reaching forward, across and down to the other hip (through
+/// the body) or its opposite, back, out and up; 54.7 degrees from hanging, forward and sideways
+/// alike. On HumanML3D 012314, the MDM outputs and the synthetic corpus the upper arm never comes
+/// within 18.7 degrees of it (docs/robot.md, "Continuity").
+/// - `oblique` turns about that axis (the arm sweeps a cone through hanging, forward and across),
+///   0 hanging, 120 degrees forward, 60 sideways, 180 overhead, -60 back;
+/// - `swing` about `(1, 1, 0) / sqrt(2)` (horizontal, forward-out) tilts the arm away from the
+///   lock axis (positive: out and back), 0 hanging, 70.5 degrees sideways / overhead / back;
+/// - `yaw` about the bone (humeral rotation).
+/// Limits cover every direction an arm reaches (the lock's neighbourhood of 5 degrees and, for
+/// `oblique`, the wedge between overhead and behind the head across, 230..260 degrees, excluded),
+/// and keep the decomposition on one branch.
+pub const SHOULDER_BALL: Ball = Ball {
+    axes: [[INV_SQRT3, -INV_SQRT3, -INV_SQRT3], [INV_SQRT2, INV_SQRT2, 0.0], [0.0, 0.0, 1.0]],
+    names: ["oblique", "swing", "yaw"],
+    limits_deg: [[-100.0, 230.0], [-50.0, 120.0], [-150.0, 150.0]],
+};
 
 /// Rest direction of the bone from joint `c`'s parent to `c` (HumanML3D axes): t2m's raw offset,
 /// except the collar -> shoulder bones, which t2m's raw offsets point down (`[0, -1, 0]`) but
@@ -82,7 +144,8 @@ pub fn rest_direction_hml(skel: &Skeleton, c: usize) -> [f32; 3] {
     }
 }
 
-/// Design per t2m joint, in skeleton order (left-side limits; right side mirrored).
+/// Design per t2m joint, in skeleton order (left-side balls; the right side uses
+/// [`Ball::mirrored`]).
 /// Pitch sign conventions (REP 103, right hand rule about +y): positive pitch moves a downward
 /// bone backwards (hip extension, knee flexion, shoulder extension), an upward bone forwards
 /// (spine flexion), and the toe down (plantar flexion).
@@ -114,9 +177,8 @@ pub fn t2m_design(joint: usize) -> JointDesign {
         // collars (sterno-clavicular; the collar -> shoulder bone is lateral, see
         // [`rest_direction_hml`]): elevation / depression, protraction / retraction, twist: 60.
         13 | 14 => (Offset, ball(YB, [-60.0, 60.0], [-60.0, 60.0], [-60.0, 60.0]), 0.8),
-        // shoulders: flexion 180 (200: overhead past vertical), extension 90, abduction 180 /
-        // adduction 75, rotation 120.
-        16 | 17 => (Fixed, ball(ZB, [-75.0, 180.0], [-200.0, 90.0], [-120.0, 120.0]), 1.9),
+        // shoulders: the oblique chain of SHOULDER_BALL.
+        16 | 17 => (Fixed, Some(SHOULDER_BALL), 1.9),
         // elbows: flexion 160 (negative pitch: the forearm swings forward), carrying angle,
         // pronation / supination 100.
         18 | 19 => (Fixed, ball(ZB, [-45.0, 45.0], [-160.0, 15.0], [-100.0, 100.0]), 1.1),

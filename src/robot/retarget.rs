@@ -7,9 +7,9 @@
 //!   target (aimed from the joint's *reached* position, so errors never accumulate down a
 //!   chain), with the twist about the bone taken from neighbouring joints (see [`twist_ref`]);
 //!   the link rotation relative to its parent is split into the three revolute angles
-//!   (Tait-Bryan, [`euler_decompose`]), choosing among the two Euler solutions and their 2*pi
-//!   aliases the one inside the limits and nearest the previous frame (continuity), then
-//!   clamping to the limits.
+//!   ([`ball_decompose`]: Tait-Bryan angles for principal axes, generalised ones for the
+//!   shoulders' oblique chain), choosing among the two solutions and their 2*pi aliases the one
+//!   inside the limits and nearest the previous frame (continuity), then clamping to the limits.
 //!
 //! The fitted configuration is checked by running FK from the URDF model and comparing with
 //! the input positions ([`FkError`]).
@@ -141,47 +141,62 @@ pub fn validate_joints(joints: &ArrayView3<f32>, num_joints: usize) -> Result<()
     Ok(())
 }
 
-/// Splits `r` into `R_i(a) R_j(b) R_k(c)` for distinct principal axes `(i, j, k)`; returns
-/// candidate solutions: `(a, b, c)` and its twin `(a + pi, pi - b, c + pi)`, where near gimbal
-/// lock (`|cos b| < 1e-3`) `a` is taken from `a_hint` (the previous frame), plus the plain
-/// solutions; `c` is always solved from the remainder so each candidate reproduces `r`.
-pub fn euler_decompose(r: &Matrix3<f64>, ax: [usize; 3], a_hint: f64) -> [[f64; 3]; 4] {
-    let [i, j, k] = ax;
-    let eps = if j == (i + 1) % 3 { 1.0 } else { -1.0 };
-    let sb = (eps * r[(i, k)]).clamp(-1.0, 1.0);
-    let b = sb.asin();
-    // At gimbal lock only a +- c is defined: take a from the previous frame there. Blending any
-    // wider would trade accuracy (the remainder is then not a pure twist) for continuity.
-    let a_reg = (-eps * r[(j, k)]).atan2(r[(k, k)]);
-    let w = smoothstep(b.cos(), 1e-4, 1e-3);
-    let pi = std::f64::consts::PI;
-    let mut diff = (a_reg - a_hint).rem_euclid(2.0 * pi);
-    if diff > pi {
-        diff -= 2.0 * pi;
-    }
-    let (k1, k2) = ((k + 1) % 3, (k + 2) % 3);
-    // c from the remainder once a and b are fixed: exact whatever a is.
-    let solve_c = |a: f64, b: f64| {
-        let n = axis_rot(j, b).transpose() * axis_rot(i, a).transpose() * r;
-        n[(k2, k1)].atan2(n[(k1, k1)])
-    };
-    let a = a_hint + w * diff;
-    let b2 = pi - b;
-    // Hinted solutions (continuity) and the regular ones (in case the hint pushes c out of its
-    // limits), each with its mirrored twin.
-    [
-        [a, b, solve_c(a, b)],
-        [a + pi, b2, solve_c(a + pi, b2)],
-        [a_reg, b, solve_c(a_reg, b)],
-        [a_reg + pi, b2, solve_c(a_reg + pi, b2)],
-    ]
+/// Rotation by `t` about the unit axis `a`.
+pub fn axis_angle(a: &Vector3<f64>, t: f64) -> Matrix3<f64> {
+    *Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(*a), t).matrix()
 }
 
-/// Rotation about principal axis `k` by `t`.
-pub fn axis_rot(k: usize, t: f64) -> Matrix3<f64> {
-    let mut a = Vector3::zeros();
-    a[k] = 1.0;
-    *Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(a), t).matrix()
+/// Splits `r` into `R(a1, t1) R(a2, t2) R(a3, t3)` for unit axes `ax = [a1, a2, a3]` (a ball's
+/// three revolute axes, outermost first, in the parent frame; principal axes give Tait-Bryan
+/// angles, the shoulders' oblique first axis generalised "Davenport" angles). Requires `a1` and
+/// `a3` not parallel, and the middle axis about perpendicular to both so that every rotation
+/// has a solution. Returns four candidates: the two solutions of `t2` (twins), each once with
+/// `t1` solved from `r` and once pulled towards `t1_hint` (the previous frame) where `r a3` is
+/// within ~0.06 degrees of `a1` (gimbal lock, only `t1 + t3` defined there); `t3` is always
+/// solved from the remainder, so each candidate reproduces `r` (exactly away from the lock).
+pub fn ball_decompose(r: &Matrix3<f64>, ax: &[Vector3<f64>; 3], t1_hint: f64) -> [[f64; 3]; 4] {
+    let [a1, a2, a3] = ax;
+    let v = r * a3;
+    // a1 . R(a2, t) a3 = c0 + ca cos t + sb sin t (Rodrigues), and it must equal a1 . v, since
+    // R(a1, t1) leaves a1 and R(a3, t3) leaves a3 in place.
+    let c0 = a1.dot(a2) * a2.dot(a3);
+    let ca = a1.dot(a3) - c0;
+    let sb = a1.dot(&a2.cross(a3));
+    let rho = ca.hypot(sb);
+    let phi = sb.atan2(ca);
+    let half = ((a1.dot(&v) - c0) / rho).clamp(-1.0, 1.0).acos();
+    // How far r a3 is from the lock axis a1 (sine of the angle).
+    let off_lock = a1.cross(&v).norm();
+    let w = smoothstep(off_lock, 1e-4, 1e-3);
+    let pi = std::f64::consts::PI;
+    let t1_of = |t2: f64| {
+        // R(a1, t1) must turn u = R(a2, t2) a3 onto v: the angle between their parts normal to a1.
+        let u = axis_angle(a2, t2) * a3;
+        let (up, vp) = (u - a1 * a1.dot(&u), v - a1 * a1.dot(&v));
+        a1.dot(&up.cross(&vp)).atan2(up.dot(&vp))
+    };
+    let hinted = |t1: f64| {
+        let mut diff = (t1 - t1_hint).rem_euclid(2.0 * pi);
+        if diff > pi {
+            diff -= 2.0 * pi;
+        }
+        t1_hint + w * diff
+    };
+    // The unit vector normal to a3 that stays closest to a2 (a2 itself for orthogonal axes).
+    let e = (a2 - a3 * a3.dot(a2)).normalize();
+    let t3_of = |t1: f64, t2: f64| {
+        let n = axis_angle(a2, t2).transpose() * axis_angle(a1, t1).transpose() * r;
+        let ne = n * e;
+        a3.dot(&e.cross(&ne)).atan2(e.dot(&ne))
+    };
+    let mut out = [[0.0; 3]; 4];
+    for (i, t2) in [phi + half, phi - half].into_iter().enumerate() {
+        let t1 = t1_of(t2);
+        let th = hinted(t1);
+        out[2 * i] = [th, t2, t3_of(th, t2)];
+        out[2 * i + 1] = [t1, t2, t3_of(t1, t2)];
+    }
+    out
 }
 
 /// The rotation taking the local pair (bone axis `b0`, reference `r0`) to the world pair
@@ -216,14 +231,10 @@ fn perp(v: &Vector3<f64>, axis: &Vector3<f64>) -> Vector3<f64> {
 struct Plan {
     /// Prismatic links of an offset mount (outermost first).
     prismatic: Vec<usize>,
-    /// The three revolute links of the ball (outermost first), with their axis index and sign.
-    revolute: Vec<(usize, usize, f64)>,
+    /// The three revolute links of the ball (outermost first), with their unit axes.
+    revolute: Vec<(usize, Vector3<f64>)>,
     /// Primary child (skeleton index) and the rest bone direction to it in this link's frame.
     child: Option<(usize, Vector3<f64>)>,
-}
-
-fn principal(axis: &Vector3<f64>) -> Option<(usize, f64)> {
-    (0..3).find(|&k| (axis[k].abs() - 1.0).abs() < 1e-9).map(|k| (k, axis[k].signum()))
 }
 
 fn plans(h: &Humanoid) -> Result<Vec<Plan>> {
@@ -251,20 +262,19 @@ fn plans(h: &Humanoid) -> Result<Vec<Plan>> {
                 match link.kind {
                     JointKind::Fixed => {}
                     JointKind::Prismatic if plan.revolute.is_empty() => plan.prismatic.push(l),
-                    JointKind::Revolute => {
-                        let (k, s) = principal(&link.axis)
-                            .ok_or_else(|| anyhow::anyhow!("joint {}: axis must be x, y or z", link.joint_name))?;
-                        plan.revolute.push((l, k, s));
-                    }
+                    JointKind::Revolute => plan.revolute.push((l, link.axis.into_inner())),
                     JointKind::Prismatic => bail!("joint {}: prismatic after revolute", link.joint_name),
                 }
             }
             if !(plan.prismatic.is_empty() || plan.prismatic.len() == 3) || !(plan.revolute.is_empty() || plan.revolute.len() == 3) {
                 bail!("skeleton joint {}: expected 0 or 3 prismatic and 0 or 3 revolute joints", sk.joint_names[c]);
             }
-            let ks: Vec<usize> = plan.revolute.iter().map(|r| r.1).collect();
-            if ks.len() == 3 && (ks[0] == ks[1] || ks[1] == ks[2] || ks[0] == ks[2]) {
-                bail!("skeleton joint {}: ball axes must be distinct", sk.joint_names[c]);
+            if let [(_, a1), (_, a2), (_, a3)] = plan.revolute[..] {
+                // ball_decompose covers every rotation when the middle axis is perpendicular to
+                // the outer ones (URDF files round axes to 6 decimals: allow for that).
+                if a1.cross(&a3).norm() < 1e-3 || a2.dot(&a1).abs() > 1e-4 || a2.dot(&a3).abs() > 1e-4 {
+                    bail!("skeleton joint {}: ball axes must have the middle one perpendicular to the outer two, which must differ", sk.joint_names[c]);
+                }
             }
         }
         if let Some(k) = super::design::primary_child(sk, c) {
@@ -416,7 +426,7 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
                 }
             }
             if plan.revolute.len() == 3 {
-                let (l0, _, _) = plan.revolute[0];
+                let (l0, _) = plan.revolute[0];
                 let pre = cur * h.links[l0].origin;
                 let (child, b0) = plan.child.clone().expect("ball joints have a child");
                 let bone = p[child] - pre.translation.vector;
@@ -426,18 +436,17 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
                 let rel = parent_rot.transpose() * target;
                 let ax = [plan.revolute[0].1, plan.revolute[1].1, plan.revolute[2].1];
                 let dofs: Vec<usize> = plan.revolute.iter().map(|r| h.links[r.0].dof.unwrap()).collect();
-                let signs: Vec<f64> = plan.revolute.iter().map(|r| r.2).collect();
                 let limits: Vec<[f64; 2]> = plan.revolute.iter().map(|r| h.links[r.0].limits).collect();
-                let prev_vals: Vec<f64> = (0..3).map(|m| prev.q[dofs[m]] * signs[m]).collect();
-                let sols = euler_decompose(&rel, ax, prev_vals[0]);
-                let best = choose(&sols, &prev_vals, &signs, &limits);
+                let prev_vals: Vec<f64> = (0..3).map(|m| prev.q[dofs[m]]).collect();
+                let sols = ball_decompose(&rel, &ax, prev_vals[0]);
+                let best = choose(&sols, &prev_vals, &limits);
                 for m in 0..3 {
                     let v = best[m];
                     let vc = v.clamp(limits[m][0], limits[m][1]);
                     clamped += (vc != v) as usize;
                     q[dofs[m]] = vc;
                 }
-                for &(l, _, _) in &plan.revolute {
+                for &(l, _) in &plan.revolute {
                     cur = h.link_pose_from_parent(l, &cur, &q);
                 }
             } else {
@@ -494,25 +503,21 @@ fn frame_or(b0: &Vector3<f64>, r0: &Vector3<f64>, d: &Vector3<f64>, r: &Vector3<
         .unwrap_or(*fallback)
 }
 
-/// Picks, among the Euler solutions and their 2*pi aliases, the one with the least limit
-/// violation, then nearest the previous values. Values are returned in joint convention
-/// (axis sign applied).
-fn choose(sols: &[[f64; 3]], prev: &[f64], signs: &[f64], limits: &[[f64; 2]]) -> [f64; 3] {
+/// Picks, among the ball's solutions and their 2*pi aliases, the one with the least limit
+/// violation, then nearest the previous values.
+fn choose(sols: &[[f64; 3]], prev: &[f64], limits: &[[f64; 2]]) -> [f64; 3] {
     let tau = std::f64::consts::TAU;
     let mut best = ([0.0; 3], f64::INFINITY);
     for s in sols {
         let mut cand = [0.0; 3];
         let mut cost = 0.0;
         for m in 0..3 {
-            // Joint value = axis sign * Euler angle; the previous value is in Euler convention.
-            let base = s[m];
             let mut bm = (f64::INFINITY, 0.0);
             for k in -2..=2 {
-                let e = base + k as f64 * tau;
-                let v = e * signs[m];
+                let v = s[m] + k as f64 * tau;
                 let [lo, hi] = limits[m];
                 let viol = (lo - v).max(0.0) + (v - hi).max(0.0);
-                let c = 1000.0 * viol + (e - prev[m]).abs();
+                let c = 1000.0 * viol + (v - prev[m]).abs();
                 if c < bm.0 {
                     bm = (c, v);
                 }
@@ -532,21 +537,38 @@ mod tests {
     use super::*;
 
     #[test]
-    fn euler_decompose_round_trips_every_axis_order() {
-        let orders = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+    fn ball_decompose_round_trips_principal_and_oblique_axes() {
+        let e = [Vector3::x(), Vector3::y(), Vector3::z()];
+        let mut axes: Vec<[Vector3<f64>; 3]> = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]]
+            .iter()
+            .map(|o| [e[o[0]], e[o[1]], -e[o[2]]])
+            .collect();
+        // The shoulder's oblique chain (design::SHOULDER_AXES) and a lopsided one.
+        for a1 in [Vector3::new(1.0, -1.0, -1.0), Vector3::new(0.3, 0.9, -0.2)] {
+            let a1 = a1.normalize();
+            let a2 = a1.cross(&Vector3::z()).normalize();
+            axes.push([a1, a2, Vector3::z()]);
+        }
         let mut seed = 1u64;
         let mut rnd = || {
             seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             ((seed >> 11) as f64 / (1u64 << 53) as f64) * 6.0 - 3.0
         };
-        for ax in orders {
-            for n in 0..200 {
-                // Include exact gimbal lock (b = +-pi/2) every few samples.
+        for ax in &axes {
+            for n in 0..300 {
                 let (a, c) = (rnd(), rnd());
-                let b = if n % 7 == 0 { std::f64::consts::FRAC_PI_2 * if n % 2 == 0 { 1.0 } else { -1.0 } } else { rnd() / 2.0 };
-                let r = axis_rot(ax[0], a) * axis_rot(ax[1], b) * axis_rot(ax[2], c);
-                for s in euler_decompose(&r, ax, 0.3) {
-                    let back = axis_rot(ax[0], s[0]) * axis_rot(ax[1], s[1]) * axis_rot(ax[2], s[2]);
+                let b = rnd();
+                let r0 = axis_angle(&ax[0], a) * axis_angle(&ax[1], b) * axis_angle(&ax[2], c);
+                // Every seventh: exact gimbal lock (turned so that r a3 = a1).
+                let r = if n % 7 == 0 {
+                    let v = r0 * ax[2];
+                    let fix = Rotation3::rotation_between(&v, &ax[0]).map(|q| *q.matrix()).unwrap_or(Matrix3::identity());
+                    fix * r0
+                } else {
+                    r0
+                };
+                for s in ball_decompose(&r, ax, 0.3) {
+                    let back = axis_angle(&ax[0], s[0]) * axis_angle(&ax[1], s[1]) * axis_angle(&ax[2], s[2]);
                     assert!((back - r).abs().max() < 1e-6, "{ax:?} {a} {b} {c} -> {s:?}");
                 }
             }

@@ -8,12 +8,13 @@
 //!   (identity), for ROS tools that expect one, and carries the pelvis mass (KDL ignores the
 //!   root link's inertia).
 //! - every skeleton joint has a link named after it whose origin is at the joint;
-//! - a ball joint is three revolute joints `<joint>_{pitch,roll,yaw}` (in the order of
-//!   [`super::design::Ball::axes`]) through massless intermediate links `<joint>_<axis>_link`;
+//! - a ball joint is three revolute joints `<joint>_{pitch,roll,yaw}` (the shoulders:
+//!   `<joint>_{oblique,swing,yaw}`; in the order of [`super::design::Ball::axes`]) through
+//!   massless intermediate links `<joint>_<name>_link`;
 //! - hips and collars sit on three prismatic joints `<joint>_offset_{x,y,z}` (see
 //!   [`super::design::Mount::Offset`]); leaves (toes, head, wrists) are fixed frames.
 
-use super::design::{self, Mount, Primitive, AXIS_NAMES, OFFSET_RANGE_M};
+use super::design::{self, Mount, Primitive, OFFSET_RANGE_M};
 use crate::motion::skeleton::Skeleton;
 use std::fmt::Write;
 
@@ -127,16 +128,14 @@ fn joint_xml(
     parent: &str,
     child: &str,
     xyz: [f64; 3],
-    axis: Option<(usize, f64, f64)>,
+    axis: Option<([f64; 3], f64, f64)>,
 ) {
     let _ = write!(
         out,
         "  <joint name=\"{name}\" type=\"{kind}\">\n    <parent link=\"{parent}\"/>\n    <child link=\"{child}\"/>\n    <origin xyz=\"{}\" rpy=\"0 0 0\"/>\n",
         v3(xyz)
     );
-    if let Some((k, lo, hi)) = axis {
-        let mut a = [0.0; 3];
-        a[k] = 1.0;
+    if let Some((a, lo, hi)) = axis {
         let (effort, vel) = if kind == "prismatic" { (1000.0, 1.0) } else { (300.0, 20.0) };
         let _ = write!(
             out,
@@ -182,7 +181,9 @@ pub fn generate_urdf(skel: &Skeleton) -> String {
                     let j = format!("{name}_offset_{ax}");
                     let l = format!("{j}_link");
                     dummy_link(&l, &mut out);
-                    joint_xml(&mut out, &j, "prismatic", &prev, &l, origin, Some((k, -OFFSET_RANGE_M, OFFSET_RANGE_M)));
+                    let mut a = [0.0; 3];
+                    a[k] = 1.0;
+                    joint_xml(&mut out, &j, "prismatic", &prev, &l, origin, Some((a, -OFFSET_RANGE_M, OFFSET_RANGE_M)));
                     prev = l;
                     origin = [0.0; 3];
                 }
@@ -190,17 +191,15 @@ pub fn generate_urdf(skel: &Skeleton) -> String {
             match d.ball {
                 None => joint_xml(&mut out, &format!("{name}_joint"), "fixed", &prev, name, origin, None),
                 Some(b) => {
-                    for (i, &k) in b.axes.iter().enumerate() {
-                        let j = format!("{name}_{}", AXIS_NAMES[k]);
+                    let b = if design::is_right(name) { b.mirrored() } else { b };
+                    for i in 0..3 {
+                        let j = format!("{name}_{}", b.names[i]);
                         let child = if i == 2 { name.to_string() } else { format!("{j}_link") };
                         if i < 2 {
                             dummy_link(&child, &mut out);
                         }
-                        let [mut lo, mut hi] = b.limits_deg[k];
-                        if design::is_right(name) && k != 1 {
-                            (lo, hi) = (-hi, -lo);
-                        }
-                        joint_xml(&mut out, &j, "revolute", &prev, &child, origin, Some((k, lo.to_radians(), hi.to_radians())));
+                        let [lo, hi] = b.limits_deg[i];
+                        joint_xml(&mut out, &j, "revolute", &prev, &child, origin, Some((b.axes[i], lo.to_radians(), hi.to_radians())));
                         prev = child;
                         origin = [0.0; 3];
                     }
