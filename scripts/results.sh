@@ -66,10 +66,15 @@ finetune "$runs/default_seed_1" "$steps" --config models/finetune-default.yaml -
 finetune "$runs/default_w_floating_4" "$steps" --config models/finetune-default.yaml --w-floating 4
 finetune "$runs/default_sigma_0.05" "$steps" --config models/finetune-default.yaml --sigma 0.05
 finetune "$runs/default_sigma_0.1" "$steps" --config models/finetune-default.yaml --sigma 0.1
+finetune "$runs/sigma_0.1_lambda_1" "$steps" --config models/finetune-default.yaml --sigma 0.1 --lambda 1
+finetune "$runs/physics" "$steps" --config models/finetune-physics.yaml
+finetune "$runs/physics_seed_1" "$steps" --config models/finetune-physics.yaml --seed 1
+finetune "$runs/sigma_0.1_lambda_4" "$steps" --config models/finetune-physics.yaml --lambda 4
 finetune "$runs/policy_guidance_2.5" "$steps" --config models/finetune-default.yaml --policy-guidance 2.5 --guidance 2.5
 finetune "$runs/policy_guidance_1.5" "$steps" --config models/finetune-default.yaml --policy-guidance 1.5 --guidance 1.5
 for g in 2.5 1.5; do
-  models=(); for m in default_seed_1 default_w_floating_4 default_sigma_0.05 default_sigma_0.1 "policy_guidance_$g"; do models+=(--model "$runs/$m"); done
+  models=(); for m in default_seed_1 default_w_floating_4 default_sigma_0.05 default_sigma_0.1 \
+      sigma_0.1_lambda_1 physics physics_seed_1 sigma_0.1_lambda_4 "policy_guidance_$g"; do models+=(--model "$runs/$m"); done
   $bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator "${models[@]}" \
     --reps "$reps" --mm-generations 0 --device cpu --guidance "$g" --out "docs/results/variants_$g"
 done

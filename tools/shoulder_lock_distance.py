@@ -1,6 +1,7 @@
 # How close the upper arms come to candidate shoulder lock axes (chest frame, right arm mirrored):
-# python tools/shoulder_lock_distance.py (reads ../shared/reference and a synth corpus in /tmp/c).
-import numpy as np, glob, sys
+# python tools/shoulder_lock_distance.py [SHARED_DIR [CORPUS_DIR]] (defaults: ../shared, and a
+# corpus made by `reindiffuse synth --out /tmp/c --count 200 --seed 3`); numbers in docs/robot.md.
+import numpy as np, glob, os, sys
 def ros(v): return np.stack([v[...,2],v[...,0],v[...,1]],-1)
 def load(paths):
     out=[]
@@ -15,10 +16,12 @@ def load(paths):
             l=np.einsum('tij,ti->tj',R,d); l[:,1]*=sign  # mirror right arm to left
             out.append(l)
     return np.concatenate(out)
-sets={'real':['/work/shared/reference/humanml3d/new_joints/012314.npy'],
-'mdm':sorted(glob.glob('/work/shared/reference/mdm_outputs/*.npy')),
-'synth':sorted(glob.glob('/tmp/c/new_joints/*.npy'))}
-cands={'+-y (lateral, current)':[0,1,0],'+-x (forward)':[1,0,0],'(-1,-1,1)/sqrt3':[-1,-1,1],'(1,-1,-1) fwd-med-down (new)':[1,-1,-1],'(-1,1,1) back-lat-up':[-1,1,1],'(-1,0,1) back-up':[-1,0,1],'(0,-1,1) med-up':[0,-1,1]}
+shared=sys.argv[1] if len(sys.argv)>1 else os.path.join(os.path.dirname(__file__),'..','..','shared')
+corpus=sys.argv[2] if len(sys.argv)>2 else '/tmp/c'
+sets={'real':[os.path.join(shared,'reference/humanml3d/new_joints/012314.npy')],
+'mdm':sorted(glob.glob(os.path.join(shared,'reference/mdm_outputs/*.npy'))),
+'synth':sorted(glob.glob(os.path.join(corpus,'new_joints/*.npy')))}
+cands={'+-y (lateral, before)':[0,1,0],'+-x (forward)':[1,0,0],'(-1,-1,1)/sqrt3':[-1,-1,1],'(1,-1,-1) fwd-med-down (now)':[1,-1,-1],'(-1,1,1) back-lat-up':[-1,1,1],'(-1,0,1) back-up':[-1,0,1],'(0,-1,1) med-up':[0,-1,1]}
 for name,ps in sets.items():
     d=load(ps)
     print(name,len(d),'mean dir',d.mean(0).round(2))

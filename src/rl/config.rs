@@ -193,6 +193,18 @@ mod tests {
     }
 
     #[test]
+    fn the_shipped_configs_load() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+        let default = FinetuneConfig::load(&dir.join("finetune-default.yaml")).unwrap();
+        assert_eq!(default.guidance_param, Some(1.5));
+        let physics = FinetuneConfig::load(&dir.join("finetune-physics.yaml")).unwrap();
+        assert_eq!((physics.sigma, physics.lambda), (0.1, 2.0));
+        // The two differ only where docs/results.md says they do.
+        let same = FinetuneConfig { sigma: 0.1, lambda: 2.0, guidance_param: None, ..default };
+        assert_eq!(same, physics);
+    }
+
+    #[test]
     fn behaviour_parses_and_config_files_reject_unknown_keys() {
         assert_eq!(
             "refresh-every 10".parse::<Behaviour>().unwrap(),
