@@ -97,3 +97,29 @@ mod tests {
         assert!(err.contains("requested"), "{err}");
     }
 }
+
+/// Keeps freed CPU tensor memory in the process (glibc `mallopt`): every buffer below 32 MiB
+/// comes from the heap instead of its own `mmap`, and freed memory is not handed back to the
+/// kernel until 512 MiB are free. A training step allocates and frees thousands of
+/// megabyte-sized tensors; with glibc's defaults each one is fresh pages (page faults), and with
+/// several worker threads those faults serialise on the process's address-space lock: two
+/// `pretrain --workers 2` threads ran at 0.21 s per `small` step, at 0.15 s with this
+/// (docs/benchmarks-mdm.md). No-op off glibc.
+pub fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        // glibc malloc.h parameter numbers.
+        const M_TRIM_THRESHOLD: i32 = -1;
+        const M_TOP_PAD: i32 = -2;
+        const M_MMAP_THRESHOLD: i32 = -3;
+        extern "C" {
+            fn mallopt(param: i32, value: i32) -> i32;
+        }
+        // SAFETY: mallopt only changes allocator tunables; called before the worker threads start.
+        unsafe {
+            mallopt(M_MMAP_THRESHOLD, 32 << 20);
+            mallopt(M_TRIM_THRESHOLD, 512 << 20);
+            mallopt(M_TOP_PAD, 64 << 20);
+        }
+    }
+}

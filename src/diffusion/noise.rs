@@ -33,4 +33,9 @@ impl NoiseRng {
     pub fn uniform(&mut self) -> f64 {
         self.rng.random::<f64>()
     }
+
+    /// A seed for a derived generator (e.g. one per worker's share of a batch).
+    pub fn seed(&mut self) -> u64 {
+        self.rng.random::<u64>()
+    }
 }

@@ -3,6 +3,26 @@
 use rand::{rngs::SmallRng, RngCore, SeedableRng};
 use tch::{nn, nn::Module, Device, Kind, Tensor};
 
+thread_local! {
+    /// Where [`dropout`] takes its mask seeds on this thread (see [`with_dropout_seed`]).
+    static DROPOUT_SEEDS: std::cell::RefCell<Option<SmallRng>> = const { std::cell::RefCell::new(None) };
+}
+
+/// A seed from libtorch's CPU generator (so `tch::manual_seed` decides it).
+pub fn draw_seed() -> u64 {
+    Tensor::randint(i64::MAX, [1], (Kind::Int64, Device::Cpu)).int64_value(&[0]) as u64
+}
+
+/// Runs `f` with this thread's dropout masks drawn from a stream seeded by `seed` instead of
+/// libtorch's global generator: worker threads that share the generator would otherwise take
+/// its draws in a racy order, so the same seed would not give the same step.
+pub fn with_dropout_seed<R>(seed: u64, f: impl FnOnce() -> R) -> R {
+    let previous = DROPOUT_SEEDS.with(|r| r.replace(Some(SmallRng::seed_from_u64(seed))));
+    let out = f();
+    DROPOUT_SEEDS.with(|r| *r.borrow_mut() = previous);
+    out
+}
+
 /// Inverted dropout (`F.dropout`): in training, zeroes each element with probability `p` and
 /// scales the rest by `1 / (1 - p)`; the identity otherwise.
 ///
@@ -18,7 +38,7 @@ pub fn dropout(x: &Tensor, p: f64, train: bool) -> Tensor {
     if x.device() != Device::Cpu || p >= 1.0 {
         return x.dropout(p, train);
     }
-    let seed = Tensor::randint(i64::MAX, [1], (Kind::Int64, Device::Cpu)).int64_value(&[0]) as u64;
+    let seed = DROPOUT_SEEDS.with(|r| r.borrow_mut().as_mut().map(|g| g.next_u64())).unwrap_or_else(draw_seed);
     let mut rng = SmallRng::seed_from_u64(seed);
     // Keep when a uniform 16-bit draw is >= p * 2^16 (P(keep) = 1 - p to within 2^-17).
     let threshold = (p * 65536.0).round() as u64;

@@ -50,23 +50,35 @@ impl AdamW {
         }
     }
 
+    /// The optimised parameters (shallow handles), in the order [`AdamW::step_with`] takes
+    /// their gradients.
+    pub fn parameters(&self) -> Vec<Tensor> {
+        self.params.iter().map(|(_, p, _, _)| p.shallow_clone()).collect()
+    }
+
     /// One update from the accumulated gradients.
     pub fn step(&mut self) {
+        let grads: Vec<Tensor> = self.params.iter().map(|(_, p, _, _)| p.grad()).collect();
+        self.step_with(&grads);
+    }
+
+    /// One update from explicit gradients, one per [`AdamW::parameters`] (undefined: skipped).
+    pub fn step_with(&mut self, grads: &[Tensor]) {
+        assert_eq!(grads.len(), self.params.len(), "one gradient per parameter");
         self.step += 1;
         let (b1, b2) = self.betas;
         let bc1 = 1.0 - b1.powi(self.step as i32);
         let bc2 = 1.0 - b2.powi(self.step as i32);
         let step_size = self.lr / bc1;
         tch::no_grad(|| {
-            for (_, p, m, v) in &mut self.params {
-                let g = p.grad();
+            for ((_, p, m, v), g) in self.params.iter_mut().zip(grads) {
                 if !g.defined() {
                     continue;
                 }
                 if self.weight_decay != 0.0 {
                     let _ = p.g_mul_scalar_(1.0 - self.lr * self.weight_decay);
                 }
-                let _ = m.g_mul_scalar_(b1).g_add_(&(&g * (1.0 - b1)));
+                let _ = m.g_mul_scalar_(b1).g_add_(&(g * (1.0 - b1)));
                 let _ = v.g_mul_scalar_(b2).g_add_(&(g.square() * (1.0 - b2)));
                 let denom = (v.sqrt() / bc2.sqrt()) + self.eps;
                 let _ = p.g_sub_(&(&*m / denom * step_size));
@@ -159,17 +171,54 @@ pub struct TrainOptions {
     /// frames take part in attention otherwise. On the synthetic corpus this cuts the frames a
     /// batch-64 step computes by ~35% and the attention work by ~50%.
     pub micro_batch: usize,
+    /// Threads that run the micro-batches side by side (data parallel, each with libtorch's
+    /// one intra-op thread; gradients summed in a fixed order, dropout masks from per-micro-batch
+    /// seeds, so a step is reproducible). 1: one after the other on the calling thread. The
+    /// small model's ops are too small for libtorch's own threads: two workers on two cores
+    /// run ~1.9x one, two intra-op threads 1.5x (docs/benchmarks-mdm.md).
+    pub workers: usize,
 }
 
 impl Default for TrainOptions {
     fn default() -> Self {
-        TrainOptions { batch: 64, lr: 1e-4, weight_decay: 0.0, max_frames: crate::motion::padding::MAX_FRAMES, seed: 0, micro_batch: 16 }
+        TrainOptions { batch: 64, lr: 1e-4, weight_decay: 0.0, max_frames: crate::motion::padding::MAX_FRAMES, seed: 0, micro_batch: 16, workers: 1 }
     }
 }
 
 /// MDM foot joints (ankles 7, 8 and toes 10, 11 of the t2m skeleton) for the contact loss.
 pub fn foot_joints(skel: &Skeleton) -> [usize; 4] {
     skel.feet()
+}
+
+/// One micro-batch of a parallel step, cut and drawn on the calling thread.
+struct MicroBatch {
+    x0: Tensor,
+    mask: Tensor,
+    emb: Tensor,
+    t: Tensor,
+    keep: Tensor,
+    noise_seed: u64,
+    dropout_seed: u64,
+    /// Share of the batch (its loss is its own mean).
+    weight: f64,
+}
+
+/// A shared reference handed to scoped worker threads. tch's `Tensor` is `Send` but not `Sync`;
+/// the workers only read the shared tensors (parameters, inputs) and build their own graphs,
+/// which libtorch supports from several threads (its autograd engine is thread-safe, and
+/// `run_backward` returns gradients instead of accumulating into the shared parameters).
+struct Shared<'a, T>(&'a T);
+// SAFETY: see the type's doc: shared tensors are only read while the scope runs.
+unsafe impl<T> Sync for Shared<'_, T> {}
+
+impl LossTerms {
+    fn add_weighted(&mut self, t: &LossTerms, w: f64) {
+        self.loss += w * t.loss;
+        self.simple += w * t.simple;
+        self.xyz += w * t.xyz;
+        self.vel += w * t.vel;
+        self.fc += w * t.fc;
+    }
 }
 
 /// Model + optimizer + data plumbing for pre-training.
@@ -299,9 +348,12 @@ impl Trainer {
         let Batch { x0, mask, lengths, texts } = self.batch(data)?;
         let refs: Vec<&str> = texts.iter().map(String::as_str).collect();
         let emb = self.text.encode(&refs)?.to_device(self.model.device());
-        let draws = self.draw(&x0);
         let b = lengths.len();
         let split = self.opts.micro_batch > 0 && self.opts.micro_batch < b && self.model.config().mask_frames;
+        if split && self.opts.workers > 1 {
+            return self.step_in_parallel(&x0, &mask, &lengths, &emb);
+        }
+        let draws = self.draw(&x0);
         self.opt.zero_grad();
         if !split {
             let (loss, terms) = self.losses_given(&x0, &mask, &emb, &draws)?;
@@ -323,13 +375,81 @@ impl Trainer {
             // Each pass's loss is its own mean: weight it by its share of the batch.
             let w = idx.len() as f64 / b as f64;
             (loss * w).backward();
-            total.loss += w * terms.loss;
-            total.simple += w * terms.simple;
-            total.xyz += w * terms.xyz;
-            total.vel += w * terms.vel;
-            total.fc += w * terms.fc;
+            total.add_weighted(&terms, w);
         }
         self.opt.step();
+        Ok(total)
+    }
+
+    /// [`TrainOptions::workers`] threads take the micro-batches round-robin; each returns the
+    /// gradient of its weighted losses (`run_backward`, nothing accumulated into the shared
+    /// parameters), and the update sums them in worker order.
+    /// The draws differ from the serial path's: timesteps and text keep come from the step's
+    /// stream as there, the noise from one seed per micro-batch (drawn by its worker, for its own
+    /// frames only), the dropout masks from one seed per micro-batch.
+    fn step_in_parallel(&mut self, x0: &Tensor, mask: &Tensor, lengths: &[usize], emb: &Tensor) -> anyhow::Result<LossTerms> {
+        let device = self.model.device();
+        let b = lengths.len();
+        let t = self.rng.randint(self.diffusion.num_steps() as i64, b, device);
+        let keep = self.model.net.random_cond_keep(b as i64, device);
+        let mut order: Vec<usize> = (0..b).collect();
+        order.sort_by_key(|&i| (lengths[i], i));
+        let parts: Vec<MicroBatch> = order
+            .chunks(self.opts.micro_batch)
+            .map(|idx| {
+                let len = idx.iter().map(|&i| lengths[i]).max().unwrap_or(1).max(1) as i64;
+                let it = Tensor::from_slice(&idx.iter().map(|&i| i as i64).collect::<Vec<_>>()).to_device(device);
+                MicroBatch {
+                    x0: x0.index_select(0, &it).narrow(1, 0, len),
+                    mask: mask.index_select(0, &it).narrow(1, 0, len),
+                    emb: emb.index_select(0, &it),
+                    t: t.index_select(0, &it),
+                    keep: keep.index_select(0, &it),
+                    noise_seed: self.rng.seed(),
+                    dropout_seed: crate::model::layers::draw_seed(),
+                    weight: idx.len() as f64 / b as f64,
+                }
+            })
+            .collect();
+        let params = self.opt.parameters();
+        let workers = self.opts.workers.min(parts.len()).max(1);
+        let step = self.opt.step;
+        let (me, parts_ref, params_ref) = (Shared(&*self), Shared(&parts), Shared(&params));
+        let results: Vec<anyhow::Result<(Vec<Tensor>, LossTerms)>> = std::thread::scope(|s| {
+            let handles: Vec<_> = (0..workers)
+                .map(|k| {
+                    let (me, parts, params) = (&me, &parts_ref, &params_ref);
+                    s.spawn(move || -> anyhow::Result<(Vec<Tensor>, LossTerms)> {
+                        let mut grads: Option<Vec<Tensor>> = None;
+                        let mut terms = LossTerms::default();
+                        for part in parts.0.iter().skip(k).step_by(workers) {
+                            let noise = NoiseRng::new(part.noise_seed).randn(&part.x0.size(), part.x0.device());
+                            let draws = Draws { t: part.t.shallow_clone(), noise, keep: part.keep.shallow_clone() };
+                            let (loss, t) = crate::model::layers::with_dropout_seed(part.dropout_seed, || {
+                                me.0.losses_given(&part.x0, &part.mask, &part.emb, &draws)
+                            })?;
+                            anyhow::ensure!(t.loss.is_finite(), "loss became {} at step {step}", t.loss);
+                            let g = Tensor::run_backward(&[loss * part.weight], &params.0, false, false);
+                            grads = Some(match grads {
+                                None => g,
+                                Some(acc) => acc.iter().zip(&g).map(|(a, b)| a + b).collect(),
+                            });
+                            terms.add_weighted(&t, part.weight);
+                        }
+                        Ok((grads.unwrap_or_default(), terms))
+                    })
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().expect("a training worker panicked")).collect()
+        });
+        let mut total = LossTerms::default();
+        let mut grads: Vec<Tensor> = Vec::new();
+        for r in results {
+            let (g, t) = r?;
+            total.add_weighted(&t, 1.0);
+            grads = if grads.is_empty() { g } else { grads.iter().zip(&g).map(|(a, b)| a + b).collect() };
+        }
+        self.opt.step_with(&grads);
         Ok(total)
     }
 
@@ -393,9 +513,48 @@ mod tests {
     }
 
     fn trainer(model: Mdm, micro_batch: usize) -> Trainer {
+        trainer_with(model, micro_batch, 1)
+    }
+
+    fn trainer_with(model: Mdm, micro_batch: usize, workers: usize) -> Trainer {
         let data = dataset();
-        let opts = TrainOptions { batch: 8, micro_batch, seed: 3, ..Default::default() };
+        let opts = TrainOptions { batch: 8, micro_batch, seed: 3, workers, ..Default::default() };
         Trainer::new(model, Box::new(HashText), data.normalizer.clone(), &T2M, opts).unwrap()
+    }
+
+    #[test]
+    fn parallel_workers_are_reproducible_and_sum_every_micro_batch() {
+        // Dropout on, so the per-micro-batch mask seeds are exercised.
+        let cfg = Config { latent_dim: 16, ff_size: 32, num_layers: 2, text_dim: 8, diffusion_steps: 10, ..Config::small() };
+        tch::manual_seed(0);
+        let init = Mdm::new(&cfg, Device::Cpu).unwrap();
+        let data = dataset();
+        // Same chunks (micro-batches of 2: four of them) and draws; 2 or 4 threads take them.
+        let run = |workers: usize| {
+            let mut m = Mdm::new(&cfg, Device::Cpu).unwrap();
+            m.vs.copy(&init.vs).unwrap();
+            let mut tr = trainer_with(m, 2, workers);
+            for step in 0..2 {
+                tch::manual_seed(100 + step);
+                tr.train_step(&data).unwrap();
+            }
+            let mut w = tr.model.vs.variables().into_iter().collect::<Vec<_>>();
+            w.sort_by(|a, b| a.0.cmp(&b.0));
+            w
+        };
+        let (a, b, c) = (run(2), run(2), run(4));
+        let mut moved = 0;
+        for (((name, wa), (_, wb)), (_, wc)) in a.iter().zip(&b).zip(&c) {
+            assert_eq!(wa, wb, "{name}: two runs with the same seeds differ");
+            // Only the summation order differs; AdamW turns rounding of near-zero gradients into
+            // updates of up to ~lr (1e-4), so the bound is a fifth of one step's move (a dropped
+            // or doubled micro-batch moves weights by ~lr).
+            let diff = (wa - wc).abs().max().double_value(&[]);
+            assert!(diff <= 2e-5, "{name}: 2 and 4 workers differ by {diff}");
+            let init_w = &init.vs.variables()[name];
+            moved += ((wa - init_w).abs().max().double_value(&[]) > 0.0) as usize;
+        }
+        assert!(moved > 10, "only {moved} parameters moved");
     }
 
     #[test]
