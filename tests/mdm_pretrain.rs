@@ -100,6 +100,25 @@ fn pretrain_resume_and_generate() {
     assert_eq!(steps, vec![1, 2, 3, 4, 5]);
     assert_ne!(w1, std::fs::read(ck.join("model.safetensors")).unwrap(), "weights did not change");
 
+    // --workers 2: micro-batches on two threads train and write a checkpoint (that a step is
+    // reproducible is model::train's unit test; two pretrain processes are not bit-identical
+    // even serially).
+    let parallel = |dir: &str, extra: &[&str]| {
+        let mut c = bin();
+        c.args(["pretrain", "--config", cfg_path.to_str().unwrap(), "--steps", "2", "--micro-batch", "2", "--workers", "2"]);
+        c.args(["--data", data.to_str().unwrap(), "--out", tmp.path().join(dir).to_str().unwrap(), "--batch", "4", "--device", "cpu"]);
+        c.args(extra);
+        c.output().unwrap()
+    };
+    let o = parallel("w1", &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let log = std::fs::read_to_string(tmp.path().join("w1/log.csv")).unwrap();
+    assert_eq!(log.lines().count(), 1 + 2);
+    assert!(log.lines().skip(1).all(|l| l.split(',').skip(1).all(|v| v.parse::<f64>().unwrap().is_finite())), "{log}");
+    Checkpoint::load(tmp.path().join("w1"), tch::Device::Cpu).expect("the --workers checkpoint loads");
+    let o = parallel("w3", &["--threads", "2"]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("leave --threads at 1"));
+
     // generate: joints [N, T, 22, 3], features and sidecar; same seed -> same motion.
     let out = tmp.path().join("gen/motion.npy");
     let gen_with = |seed: &str, guidance: Option<&str>| {

@@ -420,6 +420,8 @@ impl Trainer {
                 .map(|k| {
                     let (me, parts, params) = (&me, &parts_ref, &params_ref);
                     s.spawn(move || -> anyhow::Result<(Vec<Tensor>, LossTerms)> {
+                        // OpenMP's thread count is per thread: a new thread would get one per core.
+                        tch::set_num_threads(1);
                         let mut grads: Option<Vec<Tensor>> = None;
                         let mut terms = LossTerms::default();
                         for part in parts.0.iter().skip(k).step_by(workers) {
