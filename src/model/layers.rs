@@ -136,5 +136,21 @@ mod tests {
         tch::manual_seed(5);
         assert!(dropout(&x, 0.3, true).equal(&y), "tch::manual_seed decides the mask");
         assert!(!dropout(&x, 0.3, true).equal(&y), "a new mask each call");
+        // A worker thread's masks follow its own seed, whatever the global generator does.
+        let on_thread = |seed: u64, global: i64| {
+            std::thread::scope(|s| {
+                s.spawn(|| {
+                    with_dropout_seed(seed, || {
+                        tch::manual_seed(global);
+                        let m: Vec<f32> = Vec::try_from(dropout(&Tensor::ones([256], (Kind::Float, Device::Cpu)), 0.3, true)).unwrap();
+                        m
+                    })
+                })
+                .join()
+                .unwrap()
+            })
+        };
+        assert_eq!(on_thread(5, 1), on_thread(5, 2));
+        assert_ne!(on_thread(5, 1), on_thread(6, 1));
     }
 }

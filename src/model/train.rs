@@ -526,8 +526,19 @@ mod tests {
 
     #[test]
     fn parallel_workers_are_reproducible_and_sum_every_micro_batch() {
-        // Dropout on, so the per-micro-batch mask seeds are exercised.
-        let cfg = Config { latent_dim: 16, ff_size: 32, num_layers: 2, text_dim: 8, diffusion_steps: 10, ..Config::small() };
+        // No dropout and no dropped captions: those draw from libtorch's global generator, which
+        // the tests running beside this one use too (the per-thread mask seeds are tested in
+        // model::layers).
+        let cfg = Config {
+            latent_dim: 16,
+            ff_size: 32,
+            num_layers: 2,
+            text_dim: 8,
+            diffusion_steps: 10,
+            dropout: 0.0,
+            cond_mask_prob: 0.0,
+            ..Config::small()
+        };
         tch::manual_seed(0);
         let init = Mdm::new(&cfg, Device::Cpu).unwrap();
         let data = dataset();
