@@ -69,6 +69,11 @@ impl Mdm {
         self.config().save(dir.join(CONFIG_FILE))
     }
 
+    /// See [`MdmNet::set_guidance_param`].
+    pub fn set_guidance_param(&mut self, guidance: f64) {
+        self.net.set_guidance_param(guidance);
+    }
+
     /// The architecture.
     pub fn config(&self) -> &Config {
         self.net.config()

@@ -51,6 +51,11 @@ impl MdmNet {
         &self.cfg
     }
 
+    /// Sets the sampling default [`Config::guidance_param`] (not part of the network).
+    pub fn set_guidance_param(&mut self, guidance: f64) {
+        self.cfg.guidance_param = guidance;
+    }
+
     /// Per-sample text keep factors for classifier-free training: 0 with probability
     /// `cond_mask_prob`, else 1 (MDM `mask_cond` in training mode). `[B]` float.
     pub fn random_cond_keep(&self, batch: i64, device: tch::Device) -> Tensor {

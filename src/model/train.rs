@@ -203,6 +203,38 @@ struct MicroBatch {
     weight: f64,
 }
 
+/// Motions `idx` (int64 indices into the batch) of one micro-batch, padded to `len` frames, and
+/// their share of the batch (`weight`: each pass's loss is its own mean).
+struct Chunk {
+    idx: Tensor,
+    len: i64,
+    weight: f64,
+}
+
+/// The batch sorted by length and cut into micro-batches of `size` (see
+/// [`TrainOptions::micro_batch`]).
+fn length_sorted_chunks(lengths: &[usize], size: usize, device: Device) -> Vec<Chunk> {
+    let b = lengths.len();
+    let mut order: Vec<usize> = (0..b).collect();
+    order.sort_by_key(|&i| (lengths[i], i));
+    order
+        .chunks(size)
+        .map(|idx| Chunk {
+            idx: Tensor::from_slice(&idx.iter().map(|&i| i as i64).collect::<Vec<_>>()).to_device(device),
+            len: idx.iter().map(|&i| lengths[i]).max().unwrap_or(1).max(1) as i64,
+            weight: idx.len() as f64 / b as f64,
+        })
+        .collect()
+}
+
+/// `acc + g` per parameter (`acc` empty: `g`), in this order so that sums are reproducible.
+fn add_grads(acc: Vec<Tensor>, g: Vec<Tensor>) -> Vec<Tensor> {
+    if acc.is_empty() {
+        return g;
+    }
+    acc.iter().zip(&g).map(|(a, b)| a + b).collect()
+}
+
 /// A shared reference handed to scoped worker threads. tch's `Tensor` is `Send` but not `Sync`;
 /// the workers only read the shared tensors (parameters, inputs) and build their own graphs,
 /// which libtorch supports from several threads (its autograd engine is thread-safe, and
@@ -362,18 +394,12 @@ impl Trainer {
             self.opt.step();
             return Ok(terms);
         }
-        let mut order: Vec<usize> = (0..b).collect();
-        order.sort_by_key(|&i| (lengths[i], i));
         let mut total = LossTerms::default();
-        for idx in order.chunks(self.opts.micro_batch) {
-            let len = idx.iter().map(|&i| lengths[i]).max().unwrap_or(1).max(1) as i64;
-            let it = Tensor::from_slice(&idx.iter().map(|&i| i as i64).collect::<Vec<_>>()).to_device(x0.device());
+        for Chunk { idx: it, len, weight: w } in length_sorted_chunks(lengths.as_slice(), self.opts.micro_batch, x0.device()) {
             let xc = x0.index_select(0, &it).narrow(1, 0, len);
             let mc = mask.index_select(0, &it).narrow(1, 0, len);
             let (loss, terms) = self.losses_given(&xc, &mc, &emb.index_select(0, &it), &draws.select(&it))?;
             anyhow::ensure!(terms.loss.is_finite(), "loss became {} at step {}", terms.loss, self.opt.step);
-            // Each pass's loss is its own mean: weight it by its share of the batch.
-            let w = idx.len() as f64 / b as f64;
             (loss * w).backward();
             total.add_weighted(&terms, w);
         }
@@ -392,23 +418,17 @@ impl Trainer {
         let b = lengths.len();
         let t = self.rng.randint(self.diffusion.num_steps() as i64, b, device);
         let keep = self.model.net.random_cond_keep(b as i64, device);
-        let mut order: Vec<usize> = (0..b).collect();
-        order.sort_by_key(|&i| (lengths[i], i));
-        let parts: Vec<MicroBatch> = order
-            .chunks(self.opts.micro_batch)
-            .map(|idx| {
-                let len = idx.iter().map(|&i| lengths[i]).max().unwrap_or(1).max(1) as i64;
-                let it = Tensor::from_slice(&idx.iter().map(|&i| i as i64).collect::<Vec<_>>()).to_device(device);
-                MicroBatch {
-                    x0: x0.index_select(0, &it).narrow(1, 0, len),
-                    mask: mask.index_select(0, &it).narrow(1, 0, len),
-                    emb: emb.index_select(0, &it),
-                    t: t.index_select(0, &it),
-                    keep: keep.index_select(0, &it),
-                    noise_seed: self.rng.seed(),
-                    dropout_seed: crate::model::layers::draw_seed(),
-                    weight: idx.len() as f64 / b as f64,
-                }
+        let parts: Vec<MicroBatch> = length_sorted_chunks(lengths, self.opts.micro_batch, device)
+            .into_iter()
+            .map(|Chunk { idx: it, len, weight }| MicroBatch {
+                x0: x0.index_select(0, &it).narrow(1, 0, len),
+                mask: mask.index_select(0, &it).narrow(1, 0, len),
+                emb: emb.index_select(0, &it),
+                t: t.index_select(0, &it),
+                keep: keep.index_select(0, &it),
+                noise_seed: self.rng.seed(),
+                dropout_seed: crate::model::layers::draw_seed(),
+                weight,
             })
             .collect();
         let params = self.opt.parameters();
@@ -422,7 +442,7 @@ impl Trainer {
                     s.spawn(move || -> anyhow::Result<(Vec<Tensor>, LossTerms)> {
                         // OpenMP's thread count is per thread: a new thread would get one per core.
                         tch::set_num_threads(1);
-                        let mut grads: Option<Vec<Tensor>> = None;
+                        let mut grads = Vec::new();
                         let mut terms = LossTerms::default();
                         for part in parts.0.iter().skip(k).step_by(workers) {
                             let noise = NoiseRng::new(part.noise_seed).randn(&part.x0.size(), part.x0.device());
@@ -432,13 +452,10 @@ impl Trainer {
                             })?;
                             anyhow::ensure!(t.loss.is_finite(), "loss became {} at step {step}", t.loss);
                             let g = Tensor::run_backward(&[loss * part.weight], &params.0, false, false);
-                            grads = Some(match grads {
-                                None => g,
-                                Some(acc) => acc.iter().zip(&g).map(|(a, b)| a + b).collect(),
-                            });
+                            grads = add_grads(grads, g);
                             terms.add_weighted(&t, part.weight);
                         }
-                        Ok((grads.unwrap_or_default(), terms))
+                        Ok((grads, terms))
                     })
                 })
                 .collect();
@@ -449,7 +466,7 @@ impl Trainer {
         for r in results {
             let (g, t) = r?;
             total.add_weighted(&t, 1.0);
-            grads = if grads.is_empty() { g } else { grads.iter().zip(&g).map(|(a, b)| a + b).collect() };
+            grads = add_grads(grads, g);
         }
         self.opt.step_with(&grads);
         Ok(total)
@@ -524,21 +541,26 @@ mod tests {
         Trainer::new(model, Box::new(HashText), data.normalizer.clone(), &T2M, opts).unwrap()
     }
 
-    #[test]
-    fn parallel_workers_are_reproducible_and_sum_every_micro_batch() {
-        // No dropout and no dropped captions: those draw from libtorch's global generator, which
-        // the tests running beside this one use too (the per-thread mask seeds are tested in
-        // model::layers).
-        let cfg = Config {
+    /// A tiny `small`-like model without random draws from libtorch's global generator (no
+    /// dropout, no dropped captions): the tests running beside these use it too.
+    fn tiny_config() -> Config {
+        Config {
             latent_dim: 16,
             ff_size: 32,
             num_layers: 2,
             text_dim: 8,
-            diffusion_steps: 10,
             dropout: 0.0,
+            attention_dropout: 0.0,
             cond_mask_prob: 0.0,
+            diffusion_steps: 10,
             ..Config::small()
-        };
+        }
+    }
+
+    #[test]
+    fn parallel_workers_are_reproducible_and_sum_every_micro_batch() {
+        // The per-thread dropout mask seeds are tested in model::layers.
+        let cfg = tiny_config();
         tch::manual_seed(0);
         let init = Mdm::new(&cfg, Device::Cpu).unwrap();
         let data = dataset();
@@ -572,20 +594,7 @@ mod tests {
 
     #[test]
     fn micro_batches_give_the_whole_batch_gradient() {
-        let cfg = Config {
-            latent_dim: 16,
-            ff_size: 32,
-            num_layers: 2,
-            text_dim: 8,
-            dropout: 0.0,
-            attention_dropout: 0.0,
-            cond_mask_prob: 0.0,
-            diffusion_steps: 10,
-            lambda_rcxyz: 1.0,
-            lambda_vel: 1.0,
-            lambda_fc: 1.0,
-            ..Config::small()
-        };
+        let cfg = Config { lambda_rcxyz: 1.0, lambda_vel: 1.0, lambda_fc: 1.0, ..tiny_config() };
         tch::manual_seed(0);
         let a = Mdm::new(&cfg, Device::Cpu).unwrap();
         let mut b = Mdm::new(&cfg, Device::Cpu).unwrap();

@@ -13,7 +13,7 @@ use super::rewards::frame_rewards;
 use crate::diffusion::{masked_l2, GaussianDiffusion, NoiseRng};
 use crate::eval::physical::{physical_metrics, PhysicalMetrics};
 use crate::model::checkpoint::{save_normalizer, Checkpoint};
-use crate::model::{AdamW, Config, Mdm};
+use crate::model::{AdamW, Mdm};
 use crate::motion::io::write_atomic;
 use crate::motion::{
     batch::sample_batch, dataset::Dataset, padding::MAX_FRAMES, recover::recover_from_ric,
@@ -179,8 +179,14 @@ impl ReinDiffuse {
         Ok(me)
     }
 
-    fn from_parts(rl: Checkpoint, mut behaviour: Mdm, cfg: FinetuneConfig) -> anyhow::Result<Self> {
+    fn from_parts(mut rl: Checkpoint, mut behaviour: Mdm, cfg: FinetuneConfig) -> anyhow::Result<Self> {
         cfg.validate()?;
+        // Tuned for the guided sampler at `policy_guidance`: that is the checkpoint's default
+        // (saved with its config).
+        let guidance = cfg.guidance_param.or((cfg.policy_guidance != 1.0).then_some(cfg.policy_guidance));
+        if let Some(g) = guidance {
+            rl.model.set_guidance_param(g);
+        }
         ensure!(
             behaviour.config().same_network(rl.model.config()),
             "the behaviour and RL policies have different architectures"
@@ -211,12 +217,6 @@ impl ReinDiffuse {
             self.step
         );
         self.rl.model.save(dir)?;
-        // Tuned for the guided sampler at `policy_guidance`: that is the checkpoint's default.
-        let guidance = self.cfg.guidance_param.or((self.cfg.policy_guidance != 1.0).then_some(self.cfg.policy_guidance));
-        if let Some(g) = guidance {
-            let cfg = Config { guidance_param: g, ..self.rl.model.config().clone() };
-            cfg.save(dir.join(crate::model::CONFIG_FILE))?;
-        }
         save_normalizer(&self.rl.normalizer, dir)?;
         self.opt.save(&dir.join(OPTIMIZER_FILE))?;
         if self.cfg.behaviour != Behaviour::Frozen {
@@ -451,6 +451,7 @@ pub fn clip_grad_norm(vs: &tch::nn::VarStore, max_norm: f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::Config;
     use tch::Device;
 
     #[test]
