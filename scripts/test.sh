@@ -11,3 +11,14 @@ cargo build --tests --bins --locked
 ns='ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo; exec "$@"'
 if [ "$(id -u)" = 0 ]; then un=(unshare -n); else un=(unshare -rn); fi
 "${un[@]}" bash -c "$ns" netns cargo test --locked --offline "$@"
+# A fresh clone has no ../shared beside it: the tests that read it must skip, not fail. The same
+# test crates again with the reference folder pointed at an empty one (skipped when a filter or
+# test selection was passed).
+if [ $# -eq 0 ]; then
+  empty=$(mktemp -d)
+  echo "test.sh: the tests that read ../shared, again without it (REINDIFFUSE_SHARED=$empty)"
+  REINDIFFUSE_SHARED=$empty "${un[@]}" bash -c "$ns" netns cargo test --locked --offline \
+    --test eval_kinematic --test cli_motion --test physics_check --test robot_retarget \
+    --test mdm_parity --test mdm_diffusion --test text_minilm --test eval_stats
+  rmdir "$empty"
+fi

@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # Regenerates the shipped default model (models/default, models/default/pretrained) end to end:
 #   synthetic corpus -> `small` MDM pre-training -> ReinDiffuse fine-tuning -> evaluation -> copy.
+#   Same seed, same checkpoints: every random draw is seeded (tests/mdm_pretrain.rs, tests/rl_finetune.rs check it across processes).
 # On the 2-core CPU box this takes about an hour (docs/results.md has the measured times).
 #   WORK=dir     where the corpus and the runs go (default ~/.cache/reindiffuse/default-model)
 #   PRE_STEPS=n  pre-training steps (default 6000), FT_STEPS=n fine-tuning steps (default: the
-#                config's), INSTALL=0 keeps models/ untouched (train and evaluate only)
+#                config's), REPS=n sampling repetitions of the evaluation (3), FT_CONFIG=file,
+#                INSTALL=0 keeps models/ untouched (train and evaluate only)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
@@ -31,24 +33,26 @@ resume=(); [ -f "$work/pretrained/model.safetensors" ] && resume=(--resume)
 $bin/reindiffuse pretrain --data "$work/corpus" --out "$work/pretrained" --config small \
   --steps "$pre_steps" --seed 0 "${resume[@]}"
 
-# 4. ReinDiffuse fine-tuning with the shipped config (models/finetune-default.yaml).
+# 4. ReinDiffuse fine-tuning with the shipped config (models/finetune-default.yaml;
+#    FT_CONFIG=models/finetune-ppo.yaml: the effective PPO of docs/results.md,
+#    FT_CONFIG=models/finetune-reward-grad.yaml: the rewards' gradient).
 resume=(); [ -f "$work/finetuned/model.safetensors" ] && resume=(--resume)
 steps=(); [ -n "${FT_STEPS:-}" ] && steps=(--steps "$FT_STEPS")
 $bin/finetune --pretrained "$work/pretrained" --data "$work/corpus" --out "$work/finetuned" \
-  --config models/finetune-default.yaml --eval-every 250 --eval-num 32 --save-every 250 \
+  --config "${FT_CONFIG:-models/finetune-default.yaml}" --eval-every 250 --eval-num 32 --save-every 250 \
   "${steps[@]}" "${resume[@]}"
 
 # 5. Table 1 (real corpus, pretrained, fine-tuned) on the test split with the shipped evaluator,
 #    at MDM's guidance 2.5 (the protocol of docs/results.md).
 $bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator \
-  --model "$work/pretrained" --model "$work/finetuned" --reps 1 --mm-generations 0 \
+  --model "$work/pretrained" --model "$work/finetuned" --reps "${REPS:-3}" --mm-generations 0 \
   --device cpu --out "$work/metrics"
 
 # 5b. The same at the scale the fine-tuned model samples with by default (its guidance_param,
 #     set by the finetune config; models/README.md says why it is not MDM's 2.5).
 g=$(grep -o '"guidance_param": [0-9.]*' "$work/finetuned/config.json" | awk '{print $2}')
 $bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator \
-  --model "$work/pretrained" --model "$work/finetuned" --reps 1 --mm-generations 0 \
+  --model "$work/pretrained" --model "$work/finetuned" --reps "${REPS:-3}" --mm-generations 0 \
   --device cpu --guidance "${g:-2.5}" --out "$work/metrics_guidance_param"
 
 # 6. Install: weights, config, statistics and logs (no optimizer state) into models/default.

@@ -1,5 +1,6 @@
 //! The motion CLI end to end: `reindiffuse metrics`, `joints`, `features` on the real shared
 //! files and on bad files made here.
+mod common;
 use ndarray::{ArrayD, Ix3, IxDyn};
 use reindiffuse::motion::io::{read_npy, write_npy};
 use std::path::{Path, PathBuf};
@@ -13,11 +14,7 @@ fn bin(args: &[&str]) -> Output {
 }
 
 fn shared() -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference");
-    p.exists().then_some(p).or_else(|| {
-        eprintln!("skipping: ../shared/reference is absent");
-        None
-    })
+    common::shared("reference")
 }
 
 fn json_lines(out: &Output) -> Vec<serde_json::Value> {

@@ -1,5 +1,6 @@
 //! The kinematic motion classifier on motions whose kind is known: every procedural family
 //! (several seeds, the side read from the caption) and the real MDM output in `../shared`.
+mod common;
 use rand::SeedableRng;
 use reindiffuse::eval::kinematic::{classify, kinematic_features, MotionClass, Side};
 use reindiffuse::motion::io::read_npy;
@@ -57,8 +58,8 @@ fn classifies_every_procedural_family() {
 
 #[test]
 fn real_mdm_running_motion_is_locomotion() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/reference/mdm_outputs/running_in_circle_0.npy");
-    let j = read_npy(std::path::Path::new(path)).unwrap();
+    let Some(path) = common::shared("reference/mdm_outputs/running_in_circle_0.npy") else { return };
+    let j = read_npy(&path).unwrap();
     let j = j.into_dimensionality::<ndarray::Ix3>().unwrap();
     let got = classify(&kinematic_features(j.view(), &T2M).unwrap());
     assert!(matches!(got, MotionClass::Run | MotionClass::Walk), "running in a circle classified as {got}");

@@ -1,13 +1,14 @@
 //! Parity of FID, R-precision and matching score with the reference (numpy/scipy) numbers in
 //! `../shared/fixtures/stats_shared.*`. The file stem comes from `REINDIFFUSE_STATS_FIXTURE` so the
 //! test passes on any fixture set made the same way.
+mod common;
 use reindiffuse::{eval::stats, motion::io::read_matrix};
 use std::path::{Path, PathBuf};
 
 fn fixture_stem() -> PathBuf {
     match std::env::var_os("REINDIFFUSE_STATS_FIXTURE") {
         Some(s) => PathBuf::from(s),
-        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/fixtures/stats_shared"),
+        None => common::shared_root().join("fixtures/stats_shared"),
     }
 }
 

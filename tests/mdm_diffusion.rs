@@ -1,5 +1,6 @@
 //! Diffusion parity with the reference `GaussianDiffusion`/`SpacedDiffusion` (fixture
 //! `diffusion.safetensors`, keys `T{steps}[_respaced{n}].{quantity}`), and seeded sampling.
+mod common;
 use reindiffuse::diffusion::{GaussianDiffusion, NoiseRng};
 use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
@@ -8,7 +9,7 @@ use tch::{Device, Kind, Tensor};
 fn fixture() -> Option<PathBuf> {
     let dir = std::env::var_os("REINDIFFUSE_MDM_FIXTURE")
         .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/fixtures/mdm_parity_small"));
+        .unwrap_or_else(|| common::shared_root().join("fixtures/mdm_parity_small"));
     let f = dir.join("diffusion.safetensors");
     if f.exists() {
         Some(f)

@@ -1,5 +1,6 @@
 //! MDM trans_enc parity with the reference PyTorch model (fixture made with the reference code).
 //! Folder from `REINDIFFUSE_MDM_FIXTURE`, default `../shared/fixtures/mdm_parity_small`.
+mod common;
 use reindiffuse::model::{Config, Mdm};
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -8,7 +9,7 @@ use tch::{Device, Kind, Tensor};
 fn fixture_dir() -> Option<PathBuf> {
     let dir = std::env::var_os("REINDIFFUSE_MDM_FIXTURE")
         .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/fixtures/mdm_parity_small"));
+        .unwrap_or_else(|| common::shared_root().join("fixtures/mdm_parity_small"));
     if dir.join("model.safetensors").exists() {
         Some(dir)
     } else {

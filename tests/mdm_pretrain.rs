@@ -100,9 +100,8 @@ fn pretrain_resume_and_generate() {
     assert_eq!(steps, vec![1, 2, 3, 4, 5]);
     assert_ne!(w1, std::fs::read(ck.join("model.safetensors")).unwrap(), "weights did not change");
 
-    // --workers 2: micro-batches on two threads train and write a checkpoint (that a step is
-    // reproducible is model::train's unit test; two pretrain processes are not bit-identical
-    // even serially).
+    // --workers 2: micro-batches on two threads train and write a checkpoint (reproducibility:
+    // the test below).
     let parallel = |dir: &str, extra: &[&str]| {
         let mut c = bin();
         c.args(["pretrain", "--config", cfg_path.to_str().unwrap(), "--steps", "2", "--micro-batch", "2", "--workers", "2"]);
@@ -154,6 +153,40 @@ fn pretrain_resume_and_generate() {
     assert_eq!(meta["guidance"], 1.25);
     assert_ne!(own, j, "guidance 1.25 sampled like 2.5");
     assert_eq!(gen_with("1", Some("1.25")), own);
+}
+
+/// Two `pretrain` processes with the same seed write bit-identical weights (serial and with
+/// `--workers 2`), and a run stopped after 2 steps and resumed to 4 equals an uninterrupted
+/// 4-step run: what a shipped model's script must reproduce. Dropout and condition dropping on,
+/// so the global generator's state matters (the initial weights and the masks once came from an
+/// unseeded generator).
+#[test]
+fn pretrain_is_reproducible_across_processes_and_resumes() {
+    if !minilm_present() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    write_dataset(&data);
+    let cfg = Config { latent_dim: 32, ff_size: 64, num_layers: 1, diffusion_steps: 20, ..Config::small() };
+    assert!(cfg.dropout > 0.0 && cfg.cond_mask_prob > 0.0);
+    let cfg_path = tmp.path().join("tiny.json");
+    cfg.save(&cfg_path).unwrap();
+    let run = |dir: &str, steps: &str, extra: &[&str]| {
+        let mut c = bin();
+        c.args(["pretrain", "--config", cfg_path.to_str().unwrap(), "--steps", steps, "--seed", "7"]);
+        c.args(["--data", data.to_str().unwrap(), "--out", tmp.path().join(dir).to_str().unwrap(), "--batch", "4", "--device", "cpu"]);
+        c.args(extra);
+        run_ok(&mut c);
+        std::fs::read(tmp.path().join(dir).join("model.safetensors")).unwrap()
+    };
+    let a = run("a", "4", &[]);
+    // (assert! rather than assert_eq!: a failure would print the whole file.)
+    assert!(a == run("b", "4", &[]), "two processes with the same seed differ");
+    run("c", "2", &[]);
+    assert!(a == run("c", "4", &["--resume"]), "2 steps + resume to 4 differ from 4 steps");
+    let par = ["--micro-batch", "2", "--workers", "2"];
+    assert!(run("p", "3", &par) == run("q", "3", &par), "--workers 2 runs with the same seed differ");
 }
 
 #[test]

@@ -1,22 +1,16 @@
 //! The ground scene on real motions and planted faults.
+mod common;
 use ndarray::Array3;
 use reindiffuse::physics::{GroundParams, GroundScene};
 use reindiffuse::robot::Humanoid;
 use std::path::PathBuf;
 
 fn shared() -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared");
-    if p.exists() {
-        return Some(p);
-    }
-    std::env::var_os("REINDIFFUSE_SHARED").map(PathBuf::from).filter(|p| p.exists())
+    common::shared("")
 }
 
 fn load(rel: &str) -> Option<Array3<f32>> {
-    let Some(s) = shared() else {
-        eprintln!("skipping: ../shared is absent");
-        return None;
-    };
+    let s = shared()?;
     Some(ndarray_npy::read_npy(s.join(rel)).unwrap())
 }
 

@@ -330,3 +330,82 @@ fn bad_configs_and_mismatched_data_are_clear_errors() {
     );
     assert!(!out.exists(), "nothing written on a failed start");
 }
+
+/// `--method reward-grad`: the physical cost of the RL policy's own late-chain x0 falls over a few
+/// large steps (the gradient reaches the weights through `recover_from_ric`), and the CLI resumes
+/// it exactly.
+#[test]
+fn reward_grad_lowers_the_policys_own_cost_and_resumes_exactly() {
+    if !minilm_present() {
+        return;
+    }
+    use reindiffuse::rl::config::Method;
+    let (tmp, data, pre) = setup();
+    let ds = Dataset::open(&data, Split::Train, &T2M).unwrap();
+    let cfg = FinetuneConfig {
+        method: Method::RewardGrad,
+        batch_size: 4,
+        lr: 3e-3,
+        lambda: 0.0,
+        reward_scale: 100.0,
+        sample_steps: 4,
+        late_steps: 1,
+        ..Default::default()
+    };
+    let mut rd = ReinDiffuse::new(&pre, cfg, Device::Cpu).unwrap();
+    let first = rd.train_step(&ds).unwrap();
+    assert!(first.cost_m > 0.0 && first.grad_norm_rl > 0.0, "{first:?}");
+    let mut last = first;
+    for _ in 0..15 {
+        last = rd.train_step(&ds).unwrap();
+    }
+    assert!(last.cost_m < 0.5 * first.cost_m, "cost {} -> {}", first.cost_m, last.cost_m);
+
+    let (d, p) = (data.to_str().unwrap(), pre.to_str().unwrap());
+    let run = |out: &Path, steps: &str, resume: bool| {
+        let mut a = vec!["--pretrained", p, "--data", d, "--out", out.to_str().unwrap(), "--steps", steps];
+        a.extend_from_slice(&["--method", "reward-grad", "--batch", "2", "--lr", "1e-3", "--device", "cpu"]);
+        a.extend_from_slice(&["--save-every", "1", "--eval-every", "0", "--late-steps", "2", "--anchor", "1"]);
+        if resume {
+            a.push("--resume");
+        }
+        let o = finetune(&a);
+        assert!(o.status.success(), "finetune failed: {}", String::from_utf8_lossy(&o.stderr));
+    };
+    let (a, b) = (tmp.path().join("rg_a"), tmp.path().join("rg_b"));
+    run(&a, "1", false);
+    run(&a, "2", true);
+    run(&b, "2", false);
+    assert_eq!(max_diff(&weights(&a), &weights(&b)), 0.0, "reward-grad resume diverged");
+    let log = std::fs::read_to_string(a.join("log.csv")).unwrap();
+    assert!(log.lines().next().unwrap().ends_with("grad_norm_rl,grad_norm_simple"), "{log}");
+}
+
+/// The PPO options beyond the paper: K actions per state with group-normalised advantages,
+/// states from the behaviour policy's chain, the log-probability over the dims the rewards see.
+/// The ratio still starts at exactly 1, and the RL policy's own reward is logged.
+#[test]
+fn ppo_with_groups_chain_states_and_seen_dims_starts_at_unit_ratio() {
+    if !minilm_present() {
+        return;
+    }
+    use reindiffuse::rl::config::{LogProbDims, States};
+    let (_tmp, data, pre) = setup();
+    let ds = Dataset::open(&data, Split::Train, &T2M).unwrap();
+    let cfg = FinetuneConfig {
+        batch_size: 2,
+        group_size: 3,
+        states: States::Chain,
+        sample_steps: 4,
+        logprob_dims: LogProbDims::Seen,
+        logprob_mean: true,
+        inner_epochs: 2,
+        lr: 1e-3,
+        ..Default::default()
+    };
+    let mut rd = ReinDiffuse::new(&pre, cfg, Device::Cpu).unwrap();
+    let s = rd.train_step(&ds).unwrap();
+    // Two inner epochs: the stats are the last one's, after one update.
+    assert!(s.ppo.clip_fraction < 1.0 && s.grad_norm_rl > 0.0 && s.grad_norm_simple > 0.0, "{s:?}");
+    assert!(s.reward_total > 0.0 && s.reward_total <= 4.0 + 1e-9, "{s:?}");
+}

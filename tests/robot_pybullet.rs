@@ -1,5 +1,6 @@
 //! A second engine: pybullet loads urdf/humanoid.urdf, is posed from `reindiffuse retarget`'s
 //! TRAJ.json, and must put every skeleton link where our FK does.
+mod common;
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -10,8 +11,7 @@ fn pybullet_agrees_with_our_fk() {
         return;
     };
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let shared = root.join("../shared/reference/mdm_outputs/walk_pick_up_toolbox_0.npy");
-    let input = if shared.exists() {
+    let input = if let Some(shared) = common::shared("reference/mdm_outputs/walk_pick_up_toolbox_0.npy") {
         shared
     } else {
         eprintln!("../shared absent: using the real-motion-free fallback (rest pose)");

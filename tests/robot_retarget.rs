@@ -1,22 +1,16 @@
 //! Retargeting reproduces HumanML3D joints through FK from the URDF (mean < 1 cm, max < 3 cm),
 //! continuously and within limits.
+mod common;
 use ndarray::Array3;
 use reindiffuse::robot::{retarget, Humanoid};
 use std::path::PathBuf;
 
 fn shared() -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared");
-    if p.exists() {
-        return Some(p);
-    }
-    std::env::var_os("REINDIFFUSE_SHARED").map(PathBuf::from).filter(|p| p.exists())
+    common::shared("")
 }
 
 fn reference_motions() -> Option<Vec<(String, Array3<f32>)>> {
-    let Some(s) = shared() else {
-        eprintln!("skipping: ../shared is absent");
-        return None;
-    };
+    let s = shared()?;
     let mut files = vec![s.join("reference/humanml3d/new_joints/012314.npy")];
     let mut mdm: Vec<_> = std::fs::read_dir(s.join("reference/mdm_outputs"))
         .unwrap()

@@ -12,7 +12,7 @@ use std::path::Path;
 use tch::{Kind, Tensor};
 
 fn opts(out: &Path, count: usize, seed: u64) -> CorpusOptions {
-    CorpusOptions { out: out.to_path_buf(), count, seed, families: Family::ALL.to_vec(), force: false, progress: false }
+    CorpusOptions { out: out.to_path_buf(), count, seed, families: Family::ALL.to_vec(), force: false, progress: false, mirror: false }
 }
 
 fn leftovers(dir: &Path) -> Vec<String> {
@@ -135,4 +135,55 @@ fn bad_input_fails_cleanly() {
     let e = write_corpus(&opts(&file.join("corpus"), 2, 1)).unwrap_err();
     assert!(format!("{e:#}").contains("afile"), "{e:#}");
     assert!(leftovers(tmp.path()).is_empty());
+}
+
+/// `--mirror` writes a twin `M<name>` of every motion into the same split, the same family, the
+/// other side: the classifier sees the twin of a left wave wave right, and its captions say so.
+#[test]
+fn mirrored_twins_take_the_other_side_in_the_same_split() {
+    use rand::SeedableRng;
+    use reindiffuse::eval::kinematic::{classify_joints, MotionClass, Side};
+    use reindiffuse::synth::generate_family_mirrored;
+    let mut checked = 0;
+    for fam in [Family::Wave, Family::Kick] {
+        for seed in 0..8u64 {
+            let gen = |mirror| generate_family_mirrored(fam, &mut rand::rngs::StdRng::seed_from_u64(seed), mirror);
+            let (a, b) = (gen(false), gen(true));
+            let side = |m: &reindiffuse::synth::SynthMotion| match classify_joints(m.joints.view(), &reindiffuse::motion::skeleton::T2M).unwrap() {
+                MotionClass::Wave(s) | MotionClass::Kick(s) => s,
+                other => panic!("{} seed {seed}: classified {other}", fam.name()),
+            };
+            let (sa, sb) = (side(&a), side(&b));
+            let text = |m: &reindiffuse::synth::SynthMotion| m.captions.iter().map(|c| c.text.clone()).collect::<Vec<_>>().join(" ");
+            match sa {
+                Side::Both => assert_eq!(sb, Side::Both, "{} seed {seed}", fam.name()),
+                Side::Left => {
+                    assert_eq!(sb, Side::Right, "{} seed {seed}: {}", fam.name(), text(&b));
+                    assert!(text(&a).contains("left") && text(&b).contains("right") && !text(&b).contains("left"), "{} / {}", text(&a), text(&b));
+                    checked += 1;
+                }
+                Side::Right => {
+                    assert_eq!(sb, Side::Left, "{} seed {seed}: {}", fam.name(), text(&b));
+                    assert!(text(&a).contains("right") && text(&b).contains("left") && !text(&b).contains("right"), "{} / {}", text(&a), text(&b));
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked >= 8, "only {checked} one-sided pairs");
+
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("c");
+    let m = write_corpus(&CorpusOptions { mirror: true, ..opts(&out, 10, 4) }).unwrap();
+    assert_eq!(m.count, 20);
+    for split in ["train", "val", "test"] {
+        let names = std::fs::read_to_string(out.join(format!("{split}.txt"))).unwrap();
+        let names: Vec<&str> = names.lines().collect();
+        for n in &names {
+            let twin = n.strip_prefix('M').map(str::to_string).unwrap_or(format!("M{n}"));
+            assert!(names.contains(&twin.as_str()), "{split}: {n} without its twin {twin}");
+            assert_eq!(m.families[*n], m.families[&twin]);
+        }
+    }
+    assert!(out.join("new_joint_vecs/M000003.npy").exists());
 }

@@ -1,5 +1,6 @@
 //! all-MiniLM-L6-v2 parity with the reference sentence-transformers embeddings
 //! (`REINDIFFUSE_MINILM_FIXTURE` = file stem, default `../shared/fixtures/minilm_shared`).
+mod common;
 use reindiffuse::text::{default_minilm_dir, CachedEncoder, MiniLm, TextEncoder};
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -8,7 +9,7 @@ use tch::{Device, Tensor};
 fn setup() -> Option<(MiniLm, Vec<String>, HashMap<String, Tensor>)> {
     let stem = std::env::var_os("REINDIFFUSE_MINILM_FIXTURE")
         .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/fixtures/minilm_shared"));
+        .unwrap_or_else(|| common::shared_root().join("fixtures/minilm_shared"));
     let (json, st) = (stem.with_extension("json"), stem.with_extension("safetensors"));
     if !json.exists() || !st.exists() {
         eprintln!("skipping: MiniLM fixture {} not found", stem.display());

@@ -103,6 +103,32 @@ pub struct Args {
     pub guidance_param: Option<f64>,
     #[arg(long)]
     pub seed: Option<u64>,
+    /// `ppo` (the paper's PPO with importance sampling) or `reward-grad` (the rewards'
+    /// gradient through the sampler's last step; docs/rl.md).
+    #[arg(long, value_enum)]
+    pub method: Option<crate::rl::config::Method>,
+    /// reward-grad: weight of the L2 to the frozen model's x0.
+    #[arg(long)]
+    pub anchor: Option<f64>,
+    /// reward-grad: weight of the physical cost (per metre).
+    #[arg(long)]
+    pub reward_scale: Option<f64>,
+    /// reward-grad and PPO with --states chain: states from the chain's last K steps.
+    #[arg(long)]
+    pub late_steps: Option<usize>,
+    /// PPO: `data` (q_sample of data, the paper) or `chain` (the behaviour policy's own guided
+    /// chain).
+    #[arg(long, value_enum)]
+    pub states: Option<crate::rl::config::States>,
+    /// PPO: actions per state, advantages normalised within each state's group.
+    #[arg(long)]
+    pub group_size: Option<usize>,
+    /// PPO: log-probability over `all` feature dimensions or the `seen` ones.
+    #[arg(long, value_enum)]
+    pub logprob_dims: Option<crate::rl::config::LogProbDims>,
+    /// PPO: average the log-probability over its dimensions.
+    #[arg(long)]
+    pub logprob_mean: bool,
 }
 
 impl Args {
@@ -119,7 +145,12 @@ impl Args {
              batch => batch_size, behaviour => behaviour, t_min => t_min, t_max => t_max, seed => seed,
              steps => steps, w_sliding => rewards.sliding_weight, w_floating => rewards.floating_weight,
              w_penetration => rewards.penetration_weight, w_clipping => rewards.clipping_weight,
-             policy_guidance => policy_guidance);
+             policy_guidance => policy_guidance, method => method, anchor => anchor,
+             reward_scale => reward_scale, late_steps => late_steps, states => states,
+             group_size => group_size, logprob_dims => logprob_dims);
+        if self.logprob_mean {
+            c.logprob_mean = true;
+        }
         if self.guidance_param.is_some() {
             c.guidance_param = self.guidance_param;
         }
@@ -184,8 +215,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Vec::new()
     };
     eprintln!(
-        "finetune: {} samples, device {}, sigma {} gamma {} lambda {} lr {:e}, behaviour {}, from step {}",
-        data.len(), crate::device::describe(device), rd.cfg.sigma, rd.cfg.gamma, rd.cfg.lambda, rd.cfg.lr, rd.cfg.behaviour, rd.step
+        "finetune: {} samples, device {}, method {:?}, sigma {} gamma {} lambda {} lr {:e}, behaviour {}, from step {}",
+        data.len(), crate::device::describe(device), rd.cfg.method, rd.cfg.sigma, rd.cfg.gamma, rd.cfg.lambda, rd.cfg.lr, rd.cfg.behaviour, rd.step
     );
 
     let stop = Arc::new(AtomicBool::new(false));
@@ -231,11 +262,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         };
         log.push(s);
         bar.set_position(rd.step);
-        bar.set_message(format!(
-            "R {:.3} (slide {:.3} float {:.3} pen {:.3} clip {:.3}) clip% {:.2} kl {:.1e} r [{:.2},{:.2}] Lsimple {:.4}",
-            s.reward_total, s.reward_sliding, s.reward_floating, s.reward_penetration, s.reward_clipping,
-            s.ppo.clip_fraction, s.ppo.approx_kl, s.ppo.ratio_min, s.ppo.ratio_max, s.l_simple
-        ));
+        bar.set_message(match rd.cfg.method {
+            crate::rl::config::Method::Ppo => format!(
+                "R {:.3} (slide {:.3} float {:.3} pen {:.3} clip {:.3}) clip% {:.2} kl {:.1e} r [{:.2},{:.2}] Lsimple {:.4}",
+                s.reward_total, s.reward_sliding, s.reward_floating, s.reward_penetration, s.reward_clipping,
+                s.ppo.clip_fraction, s.ppo.approx_kl, s.ppo.ratio_min, s.ppo.ratio_max, s.l_simple
+            ),
+            crate::rl::config::Method::RewardGrad => format!(
+                "cost {:.2} mm/frame (slide {:.3} float {:.3} pen {:.3}) anchor {:.4} Lsimple {:.4} |g| rl {:.2e} simple {:.2e}",
+                s.cost_m * 1e3, s.reward_sliding, s.reward_floating, s.reward_penetration, s.l_anchor, s.l_simple,
+                s.grad_norm_rl, s.grad_norm_simple
+            ),
+        });
         if args.eval_every > 0 && rd.step % args.eval_every == 0 {
             let line = evaluate(&rd, &prompts, &args)?;
             bar.println(format!("finetune: step {} eval {}", rd.step, line));
@@ -365,7 +403,7 @@ fn read_log(path: &Path, step: u64) -> anyhow::Result<Vec<StepStats>> {
             .collect::<Result<_, _>>()
             .with_context(|| format!("{}:{}: bad row", path.display(), i + 2))?;
         ensure!(
-            v.len() == 14 || v.len() == StepStats::COLUMNS.len(),
+            v.len() == 14 || v.len() == 15 || v.len() == StepStats::COLUMNS.len(),
             "{}:{}: expected {} columns, got {}",
             path.display(),
             i + 2,

@@ -145,6 +145,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     anyhow::ensure!(!data.is_empty(), "{}: no motions of usable length in split {}", args.data.display(), args.split);
     eprintln!("pretrain: {} samples ({} skipped) from {}, device {}", data.len(), data.skipped, args.data.display(), crate::device::describe(device));
 
+    // The initial weights come from libtorch's global generator: seeded, so the same --seed gives
+    // the same checkpoint in every process.
+    tch::manual_seed(args.seed as i64);
     let model = if args.resume { Mdm::load(&args.out, device)? } else { Mdm::new(&cfg, device)? };
     let opts = TrainOptions { batch: args.batch, lr: cfg.lr, seed: args.seed, micro_batch: args.micro_batch, workers: args.workers, ..Default::default() };
     let mut trainer = Trainer::new(model, text, data.normalizer.clone(), skel, opts)?;

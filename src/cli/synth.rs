@@ -21,6 +21,10 @@ pub struct Args {
     /// Replace an existing non-empty output directory.
     #[arg(long)]
     pub force: bool,
+    /// Also write each motion's mirrored twin `M<name>` (the other side, same split): HumanML3D's
+    /// mirror augmentation, so every sided caption comes with its counterpart.
+    #[arg(long)]
+    pub mirror: bool,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -36,6 +40,7 @@ pub fn run(args: Args) -> Result<()> {
         families,
         force: args.force,
         progress: true,
+        mirror: args.mirror,
     };
     let t0 = std::time::Instant::now();
     let manifest = match args.threads {

@@ -293,9 +293,14 @@ impl Trainer {
         self.text.warm(&texts, 64, on_chunk)
     }
 
-    /// Re-seeds the batch/noise stream for `step` (so a resumed run continues deterministically).
+    /// Re-seeds the batch/noise stream for `step`, and libtorch's global generator (condition
+    /// dropping, dropout-mask seeds) from the same value, so that a step depends only on the seed
+    /// and the step: a resumed run continues exactly, and two processes with the same seed give
+    /// bit-identical weights (the global generator used to carry its unseeded state across steps).
     pub fn reseed_for_step(&mut self, step: i64) {
-        self.rng = NoiseRng::new(self.opts.seed ^ (step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let seed = self.opts.seed ^ (step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        self.rng = NoiseRng::new(seed);
+        tch::manual_seed((seed >> 1) as i64);
     }
 
     /// A random batch (`crate::motion::batch::sample_batch` driven by this trainer's seeded

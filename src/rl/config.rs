@@ -48,10 +48,47 @@ impl fmt::Display for Behaviour {
     }
 }
 
+/// How the RL policy is updated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// The paper's PPO with importance sampling (Sec. 4.4, Eq. 8).
+    #[default]
+    Ppo,
+    /// The rewards' gradient through `recover_from_ric` into the guided x0 at late states of the
+    /// model's own sampling chain, anchored to the frozen model (`rl::reward_grad`).
+    RewardGrad,
+}
+
+/// Where the states `x_t` that PPO updates on come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum States {
+    /// `q_sample` of data motions at a uniform timestep (the paper, Fig. 2).
+    #[default]
+    Data,
+    /// A late state of the behaviour policy's own guided sampling chain (what inference sees).
+    Chain,
+}
+
+/// The feature dimensions of the PPO log-probability.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum LogProbDims {
+    /// All 263 (the paper).
+    #[default]
+    All,
+    /// The 67 the rewards see through `recover_from_ric` (root, joint positions): the other 196
+    /// add only noise to the ratio.
+    Seen,
+}
+
 /// Everything that shapes a fine-tuning run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FinetuneConfig {
+    /// `ppo` (the paper) or `reward-grad`.
+    pub method: Method,
     /// Policy standard deviation over the normalised features (Eq. 3; paper 0.15).
     pub sigma: f64,
     /// PPO clip range gamma (Eq. 8; paper 0.2).
@@ -92,6 +129,24 @@ pub struct FinetuneConfig {
     pub guidance_param: Option<f64>,
     pub rewards: RewardConfig,
     pub seed: u64,
+    /// PPO: where the states come from.
+    pub states: States,
+    /// PPO: actions sampled per state; above 1, advantages are normalised within each state's
+    /// group (DDPO) instead of over the batch.
+    pub group_size: usize,
+    /// PPO: dimensions of the log-probability.
+    pub logprob_dims: LogProbDims,
+    /// PPO: average the log-probability over its dimensions instead of summing (keeps the
+    /// ratio of 263 dimensions from saturating the clip).
+    pub logprob_mean: bool,
+    /// `reward-grad`: respaced sampling steps of the chain the states come from (inference's 50).
+    pub sample_steps: usize,
+    /// `reward-grad`: the state is drawn uniformly among the chain's last `late_steps` steps.
+    pub late_steps: usize,
+    /// `reward-grad`: weight of the physical cost (metres per frame, [`RewardConfig`] weights).
+    pub reward_scale: f64,
+    /// `reward-grad`: weight of the L2 between the RL and the frozen policy's x0 at the state.
+    pub anchor: f64,
 }
 
 impl Default for FinetuneConfig {
@@ -116,6 +171,15 @@ impl Default for FinetuneConfig {
             guidance_param: None,
             rewards: RewardConfig::default(),
             seed: 0,
+            method: Method::Ppo,
+            states: States::Data,
+            group_size: 1,
+            logprob_dims: LogProbDims::All,
+            logprob_mean: false,
+            sample_steps: 50,
+            late_steps: 10,
+            reward_scale: 1.0,
+            anchor: 0.0,
         }
     }
 }
@@ -168,6 +232,9 @@ impl FinetuneConfig {
             "guidance_param must be a finite number >= 0"
         );
         ensure!(self.inner_epochs > 0, "inner_epochs must be > 0");
+        ensure!(self.group_size > 0, "group_size must be > 0");
+        ensure!(self.sample_steps > 0 && self.late_steps > 0, "sample_steps and late_steps must be > 0");
+        ensure!(self.reward_scale >= 0.0 && self.anchor >= 0.0, "reward_scale and anchor must be >= 0");
         ensure!(self.batch_size > 0, "batch_size must be > 0");
         ensure!(
             0 <= self.t_min && self.t_min <= self.t_max,
@@ -202,6 +269,10 @@ mod tests {
         // The two differ only where docs/results.md says they do.
         let same = FinetuneConfig { sigma: 0.1, lambda: 2.0, guidance_param: None, ..default };
         assert_eq!(same, physics);
+        let rg = FinetuneConfig::load(&dir.join("finetune-reward-grad.yaml")).unwrap();
+        assert_eq!((rg.method, rg.guidance_param, rg.policy_guidance), (Method::RewardGrad, Some(1.5), 1.5));
+        let ppo = FinetuneConfig::load(&dir.join("finetune-ppo.yaml")).unwrap();
+        assert_eq!((ppo.method, ppo.states, ppo.group_size, ppo.logprob_dims), (Method::Ppo, States::Chain, 4, LogProbDims::Seen));
     }
 
     #[test]

@@ -1,13 +1,40 @@
 //! Frame-wise physical rewards (paper, Sec. 4.3, Eqs. 4-7), computed on the joints of sampled
-//! actions. Each term is `exp(-||violation||_2)`, so a clean frame scores 1 per term.
+//! actions. Each term is `exp(-c)` of a non-negative cost `c` in metres that is **zero on clean
+//! motion**: the optimum of the rewards is the data (jumps and runs included), which the test in
+//! `tests/rl_rewards.rs` checks on every motion of a corpus test split.
 //!
-//! Where the paper is ambiguous the choice is documented at the term.
+//! The costs are differentiable in the joints ([`frame_costs`]; the contact gates are not), so
+//! the `reward-grad` method back-propagates them through `recover_from_ric`; PPO uses the
+//! rewards [`frame_rewards`]. How each term reads the paper's equation:
+//! - **Sliding (Eq. 4)**: the horizontal displacement of each foot joint between frames `i-1`
+//!   and `i` beyond [`SLIDE_TOLERANCE_M`], for joints in contact in both frames (`f_S`: below the
+//!   contact height, or the action's contact channels), summed over the feet. Horizontal: a
+//!   planted foot rising is lift-off, not sliding.
+//! - **Floating (Eq. 5)**: only where a foot should be planted, i.e. the frame's lowest joint
+//!   hovers near the ground (below the 5 cm float height of the metrics, in the frame and both its
+//!   neighbours) but not on it: its height above [`SNAP_TOLERANCE_M`]. Frames whose lowest joint
+//!   is higher are flight (jumps, runs) and cost nothing, and so do the single frames in which a
+//!   take-off or a landing crosses the band (penalising them taught the model to stop jumping);
+//!   Eq. 5 read literally (any height above 0) punishes every jump.
+//! - **Penetration (Eq. 6)**: one-sided, every joint below the ground, summed (not only the
+//!   lowest joint, so that two sinking toes both get a gradient).
+//! - **Clipping (Eq. 7)**: read literally, `exp(-||(lf - rf) f_C||)` is largest when the feet
+//!   overlap completely; the overlap is penalised instead, `max(0, d_clip - ||lf - rf||)`.
 use crate::motion::skeleton::Skeleton;
 use serde::{Deserialize, Serialize};
 use tch::{Kind, Tensor};
 
-// The paper's thresholds, shared with the metrics: contact below 5 cm, clipping under 5 cm.
-use crate::eval::physical::{CLIP_DISTANCE_M, CONTACT_HEIGHT_M};
+// The paper's thresholds, shared with the metrics: contact below 5 cm, clipping under 5 cm,
+// floating above 5 cm.
+use crate::eval::physical::{CLIP_DISTANCE_M, CONTACT_HEIGHT_M, FLOAT_HEIGHT_M};
+
+/// Horizontal displacement per frame that a planted foot joint may have without sliding: 5 mm
+/// (0.1 m/s at 20 fps; the skate metric counts 2.5 cm). The corpus's planted joints move less;
+/// the rotation of a foot about its planted toe moves the ankle by a few millimetres.
+pub const SLIDE_TOLERANCE_M: f64 = 0.005;
+/// Height of the lowest joint that still counts as standing on the ground (floating only above
+/// it): 1 cm.
+pub const SNAP_TOLERANCE_M: f64 = 0.01;
 
 /// Where contact labels `f_S` come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -32,6 +59,10 @@ pub struct RewardConfig {
     pub ground_height_m: f64,
     pub contact_height_m: f64,
     pub clip_distance_m: f64,
+    /// See [`SLIDE_TOLERANCE_M`].
+    pub slide_tolerance_m: f64,
+    /// See [`SNAP_TOLERANCE_M`].
+    pub snap_tolerance_m: f64,
     pub contact_source: ContactSource,
 }
 
@@ -45,12 +76,15 @@ impl Default for RewardConfig {
             ground_height_m: 0.0,
             contact_height_m: CONTACT_HEIGHT_M,
             clip_distance_m: CLIP_DISTANCE_M,
+            slide_tolerance_m: SLIDE_TOLERANCE_M,
+            snap_tolerance_m: SNAP_TOLERANCE_M,
             contact_source: ContactSource::Height,
         }
     }
 }
 
-/// The four reward terms and their weighted sum, each `[B, T]`, zero on padded frames.
+/// The four terms and their weighted sum, each `[B, T]`, zero on padded frames: rewards
+/// (`exp(-cost)`, [`frame_rewards`]) or costs in metres ([`frame_costs`]).
 #[derive(Debug)]
 pub struct RewardParts {
     pub sliding: Tensor,
@@ -65,87 +99,84 @@ impl RewardParts {
     pub fn means(&self, mask: &Tensor) -> [f64; 5] {
         let m = mask.to_kind(Kind::Float);
         let n = m.sum(Kind::Float).double_value(&[]).max(1.0);
-        [
-            &self.sliding,
-            &self.floating,
-            &self.penetration,
-            &self.clipping,
-            &self.total,
-        ]
-        .map(|r| (r * &m).sum(Kind::Float).double_value(&[]) / n)
+        [&self.sliding, &self.floating, &self.penetration, &self.clipping, &self.total]
+            .map(|r| (r * &m).sum(Kind::Float).double_value(&[]) / n)
+    }
+
+    fn weighted(sliding: Tensor, floating: Tensor, penetration: Tensor, clipping: Tensor, mask: &Tensor, cfg: &RewardConfig) -> Self {
+        let (sliding, floating, penetration, clipping) = (sliding * mask, floating * mask, penetration * mask, clipping * mask);
+        let total = &sliding * cfg.sliding_weight
+            + &floating * cfg.floating_weight
+            + &penetration * cfg.penetration_weight
+            + &clipping * cfg.clipping_weight;
+        RewardParts { sliding, floating, penetration, clipping, total }
     }
 }
 
-/// Frame rewards of joint sequences `joints` `[B, T, J, 3]` (metres, y up).
+/// Frame rewards `exp(-cost)` of joint sequences `joints` `[B, T, J, 3]` (metres, y up), no
+/// gradient: a clean frame scores 1 per term.
 ///
 /// `contacts` `[B, T, 4]` are the action's foot-contact channels (order `skel.feet()`), used
 /// when `cfg.contact_source` is `Predicted`. `mask` `[B, T]` marks valid frames.
-pub fn frame_rewards(
-    joints: &Tensor,
-    contacts: Option<&Tensor>,
-    mask: &Tensor,
-    skel: &Skeleton,
-    cfg: &RewardConfig,
-) -> RewardParts {
+pub fn frame_rewards(joints: &Tensor, contacts: Option<&Tensor>, mask: &Tensor, skel: &Skeleton, cfg: &RewardConfig) -> RewardParts {
     let _guard = tch::no_grad_guard();
+    let c = frame_costs(joints, contacts, mask, skel, cfg);
+    let mask = mask.to_kind(Kind::Float);
+    RewardParts::weighted((-c.sliding).exp(), (-c.floating).exp(), (-c.penetration).exp(), (-c.clipping).exp(), &mask, cfg)
+}
+
+/// The costs (metres, >= 0, zero on clean motion) behind [`frame_rewards`], differentiable in
+/// `joints` (the contact gates are not); `total` is their weighted sum. Arguments as there.
+pub fn frame_costs(joints: &Tensor, contacts: Option<&Tensor>, mask: &Tensor, skel: &Skeleton, cfg: &RewardConfig) -> RewardParts {
     let joints = joints.to_kind(Kind::Float);
     let mask = mask.to_kind(Kind::Float);
     let (b, t) = (joints.size()[0], joints.size()[1]);
     let device = joints.device();
-    let y = joints.select(-1, 1);
+    let y = joints.select(-1, 1) - cfg.ground_height_m; // [B, T, J]
 
-    // Sliding (Eq. 4): foot displacement between frames i-1 and i, kept only where the foot is in
-    // contact in both frames; norm over the four foot joints. Frame 0 has no predecessor: reward 1.
+    // Sliding (Eq. 4). Frame 0 has no predecessor: no cost.
     let feet = Tensor::from_slice(&skel.feet().map(|i| i as i64)).to(device);
     let foot_pos = joints.index_select(2, &feet); // [B, T, 4, 3]
-    let contact = match (cfg.contact_source, contacts) {
-        (ContactSource::Predicted, Some(c)) => c.to_kind(Kind::Float).gt(0.5),
-        _ => foot_pos.select(-1, 1).lt(cfg.contact_height_m),
-    }
-    .to_kind(Kind::Float); // [B, T, 4]
-    let both = contact.narrow(1, 1, t - 1) * contact.narrow(1, 0, t - 1);
-    let disp = (foot_pos.narrow(1, 1, t - 1) - foot_pos.narrow(1, 0, t - 1)) * both.unsqueeze(-1);
-    let slide_norm = Tensor::cat(
-        &[
-            Tensor::zeros([b, 1], (Kind::Float, device)),
-            disp.square()
-                .sum_dim_intlist([-1, -2].as_slice(), false, Kind::Float)
-                .sqrt(),
-        ],
-        1,
-    );
-    let sliding = (-slide_norm).exp();
+    let contact = tch::no_grad(|| {
+        match (cfg.contact_source, contacts) {
+            (ContactSource::Predicted, Some(c)) => c.to_kind(Kind::Float).gt(0.5),
+            _ => (foot_pos.select(-1, 1) - cfg.ground_height_m).lt(cfg.contact_height_m),
+        }
+        .to_kind(Kind::Float)
+    }); // [B, T, 4]
+    let sliding = if t > 1 {
+        let both = contact.narrow(1, 1, t - 1) * contact.narrow(1, 0, t - 1);
+        let d = foot_pos.narrow(1, 1, t - 1) - foot_pos.narrow(1, 0, t - 1);
+        // sqrt with an epsilon: differentiable at a foot that does not move at all.
+        let dxz = (d.select(-1, 0).square() + d.select(-1, 2).square() + 1e-12).sqrt();
+        let excess = (dxz - cfg.slide_tolerance_m).clamp_min(0.0) * both;
+        Tensor::cat(&[Tensor::zeros([b, 1], (Kind::Float, device)), excess.sum_dim_intlist(-1, false, Kind::Float)], 1)
+    } else {
+        Tensor::zeros([b, t], (Kind::Float, device))
+    };
 
-    // Floating (Eq. 5) and penetration (Eq. 6) on the lowest joint height of the frame.
-    let lowest = y.amin(-1, false) - cfg.ground_height_m; // [B, T]
-    let floating = (-lowest.clamp_min(0.0)).exp();
-    let penetration = (-(-&lowest).clamp_min(0.0)).exp();
+    // Floating (Eq. 5): the lowest joint hovering between the snap tolerance and flight height,
+    // in this frame and both its neighbours (a take-off or landing crosses the band in a frame).
+    let lowest = y.amin(-1, false); // [B, T]
+    let near = tch::no_grad(|| {
+        let n = lowest.lt(FLOAT_HEIGHT_M).to_kind(Kind::Float);
+        if t < 3 {
+            return n;
+        }
+        let pad = Tensor::zeros([b, 1], (Kind::Float, device));
+        let prev = Tensor::cat(&[pad.shallow_clone(), n.narrow(1, 0, t - 1)], 1);
+        let next = Tensor::cat(&[n.narrow(1, 1, t - 1), pad], 1);
+        &n * prev * next
+    });
+    let floating = (&lowest - cfg.snap_tolerance_m).clamp_min(0.0) * near;
+    // Penetration (Eq. 6): every joint below the ground.
+    let penetration = (-&y).clamp_min(0.0).sum_dim_intlist(-1, false, Kind::Float);
 
-    // Foot clipping (Eq. 7). Read literally, exp(-||(lf - rf) f_C||) is largest when the feet
-    // overlap completely; we penalise the overlap instead, exp(-max(0, d_clip - ||lf - rf||)),
-    // which is 1 at the threshold and decreases as the feet move into each other.
+    // Foot clipping (Eq. 7) on the toes, as the clip metric.
     let (lf, rf) = (skel.left_foot[1] as i64, skel.right_foot[1] as i64);
-    let dist = (joints.select(2, lf) - joints.select(2, rf))
-        .square()
-        .sum_dim_intlist(-1, false, Kind::Float)
-        .sqrt();
-    let clipping = (-(cfg.clip_distance_m - dist).clamp_min(0.0)).exp();
-
-    let sliding = sliding * &mask;
-    let floating = floating * &mask;
-    let penetration = penetration * &mask;
-    let clipping = clipping * &mask;
-    let total = &sliding * cfg.sliding_weight
-        + &floating * cfg.floating_weight
-        + &penetration * cfg.penetration_weight
-        + &clipping * cfg.clipping_weight;
-    RewardParts {
-        sliding,
-        floating,
-        penetration,
-        clipping,
-        total,
-    }
+    let dist = ((joints.select(2, lf) - joints.select(2, rf)).square().sum_dim_intlist(-1, false, Kind::Float) + 1e-12).sqrt();
+    let clipping = (cfg.clip_distance_m - dist).clamp_min(0.0);
+    RewardParts::weighted(sliding, floating, penetration, clipping, &mask, cfg)
 }
 
 #[cfg(test)]
@@ -195,31 +226,51 @@ mod tests {
         let r = rewards(&j);
         assert!((at(&r.sliding, 0) - 1.0).abs() < 1e-6);
         for i in 1..4 {
-            assert!(
-                (at(&r.sliding, i) - (-0.02f64).exp()).abs() < 1e-5,
-                "{}",
-                r.sliding
-            );
+            let want = (-(0.02 - SLIDE_TOLERANCE_M)).exp();
+            assert!((at(&r.sliding, i) - want).abs() < 1e-5, "{}", r.sliding);
         }
+        // Within the tolerance (a planted foot rolling about its toe) it does not slide.
+        let still = standing(2);
+        let _ = still.select(2, 10).select(-1, 0).g_add_(&Tensor::from_slice(&[0.0f32, 0.004]).view([1, 2]));
+        assert!((at(&rewards(&still).sliding, 1) - 1.0).abs() < 1e-6);
         // A foot in the air moving the same way does not count.
         let _ = j.select(2, 10).select(-1, 1).fill_(0.2);
         assert!((at(&rewards(&j).sliding, 2) - 1.0).abs() < 1e-6);
     }
 
     #[test]
-    fn floating_and_penetration_follow_the_lowest_joint() {
-        let up = standing(2) + Tensor::from_slice(&[0.0f32, 0.1, 0.0]);
+    fn floating_near_the_ground_is_penalised_flight_and_penetration_as_their_own() {
+        // Hovering 3 cm for three frames: 2 cm above the snap tolerance, in the middle frame
+        // (the first and last have no hovering neighbour on one side).
+        let up = standing(3) + Tensor::from_slice(&[0.0f32, 0.03, 0.0]);
         let r = rewards(&up);
-        assert!((at(&r.floating, 0) - (-0.1f64).exp()).abs() < 1e-5);
-        assert!((at(&r.penetration, 0) - 1.0).abs() < 1e-6);
+        assert!((at(&r.floating, 1) - (-(0.03 - SNAP_TOLERANCE_M)).exp()).abs() < 1e-5);
+        assert!((at(&r.penetration, 1) - 1.0).abs() < 1e-6);
+        // A take-off: on the ground, 3 cm (crossing the band), then 10 cm up: no floating cost.
+        let takeoff = standing(3);
+        let _ = takeoff.select(-1, 1).g_add_(&Tensor::from_slice(&[0.0f32, 0.03, 0.1]).view([1, 3, 1]));
+        let r = rewards(&takeoff);
+        assert!((0..3).all(|i| (at(&r.floating, i) - 1.0).abs() < 1e-6), "{}", r.floating);
+        // 10 cm up is flight (a jump): no floating cost.
+        let flight = standing(2) + Tensor::from_slice(&[0.0f32, 0.1, 0.0]);
+        assert!((at(&rewards(&flight).floating, 0) - 1.0).abs() < 1e-6);
+        // 3 cm down: the four foot joints (all on the floor) each 3 cm below it.
         let down = standing(2) - Tensor::from_slice(&[0.0f32, 0.03, 0.0]);
         let r = rewards(&down);
-        assert!(
-            (at(&r.penetration, 1) - (-0.03f64).exp()).abs() < 1e-5,
-            "{}",
-            r.penetration
-        );
+        assert!((at(&r.penetration, 1) - (-0.12f64).exp()).abs() < 1e-5, "{}", r.penetration);
         assert!((at(&r.floating, 1) - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn costs_have_gradients_that_lift_sinking_joints() {
+        let j = (standing(2) - Tensor::from_slice(&[0.0f32, 0.02, 0.0])).set_requires_grad(true);
+        let mask = Tensor::ones([1, 2], (Kind::Float, tch::Device::Cpu));
+        let c = frame_costs(&j, None, &mask, &T2M, &RewardConfig::default());
+        c.total.sum(Kind::Float).backward();
+        let g = j.grad();
+        // d cost / d y of a sinking foot joint is -1 (raising it lowers the cost); others 0.
+        assert!((g.double_value(&[0, 0, 10, 1]) + 1.0).abs() < 1e-6, "{g}");
+        assert_eq!(g.double_value(&[0, 0, 15, 1]), 0.0);
     }
 
     #[test]
@@ -263,6 +314,6 @@ mod tests {
         );
         let all = Tensor::ones([1, 3, 4], (Kind::Float, tch::Device::Cpu));
         let r = frame_rewards(&j, Some(&all), &mask, &T2M, &cfg);
-        assert!((at(&r.sliding, 1) - (-0.1f64).exp()).abs() < 1e-5);
+        assert!((at(&r.sliding, 1) - (-(0.1 - SLIDE_TOLERANCE_M)).exp()).abs() < 1e-5);
     }
 }

@@ -6,7 +6,7 @@
 //! samples with `L = L_PPO(r_i = pi_RL(a_i) / pi_PT(a_i)) + lambda L_simple`.
 //!
 //! Both policies run without dropout, so the ratio is exactly 1 while their weights agree.
-use super::config::{Behaviour, FinetuneConfig};
+use super::config::{Behaviour, FinetuneConfig, LogProbDims, Method, States};
 use super::policy::GaussianPolicy;
 use super::ppo::{normalise_rewards, ppo_clip_loss, PpoStats};
 use super::rewards::frame_rewards;
@@ -40,11 +40,19 @@ pub struct StepStats {
     pub ppo: PpoStats,
     /// Wall-clock seconds of the run when the step ended (over resumes; set by the caller).
     pub secs: f64,
+    /// `reward-grad`: the L2 between the RL and the frozen policy means (0 for PPO).
+    pub l_anchor: f64,
+    /// `reward-grad`: the physical cost of the RL policy's x0, metres per frame (0 for PPO).
+    pub cost_m: f64,
+    /// Gradient norm of the RL term (PPO surrogate, or reward-grad cost + anchor) and of
+    /// `lambda * L_simple`, before clipping: their ratio is what lambda trades.
+    pub grad_norm_rl: f64,
+    pub grad_norm_simple: f64,
 }
 
 impl StepStats {
     /// Column names of `log.csv`, in [`StepStats::values`] order.
-    pub const COLUMNS: [&'static str; 15] = [
+    pub const COLUMNS: [&'static str; 19] = [
         "step",
         "reward_sliding",
         "reward_floating",
@@ -60,10 +68,14 @@ impl StepStats {
         "ratio_min",
         "ratio_max",
         "secs",
+        "l_anchor",
+        "cost_m",
+        "grad_norm_rl",
+        "grad_norm_simple",
     ];
 
     /// The row of `log.csv`.
-    pub fn values(&self) -> [f64; 15] {
+    pub fn values(&self) -> [f64; 19] {
         let p = &self.ppo;
         [
             self.step as f64,
@@ -81,12 +93,16 @@ impl StepStats {
             p.ratio_min,
             p.ratio_max,
             self.secs,
+            self.l_anchor,
+            self.cost_m,
+            self.grad_norm_rl,
+            self.grad_norm_simple,
         ]
     }
 
-    /// The inverse of [`StepStats::values`]; logs written before the `secs` column read as 0 s.
+    /// The inverse of [`StepStats::values`]; columns missing from older logs read as 0.
     pub fn from_values(v: &[f64]) -> Self {
-        let v: [f64; 15] = std::array::from_fn(|i| v.get(i).copied().unwrap_or(0.0));
+        let v: [f64; 19] = std::array::from_fn(|i| v.get(i).copied().unwrap_or(0.0));
         let ppo = PpoStats {
             clip_fraction: v[9],
             approx_kl: v[10],
@@ -106,6 +122,10 @@ impl StepStats {
             l_simple: v[8],
             ppo,
             secs: v[14],
+            l_anchor: v[15],
+            cost_m: v[16],
+            grad_norm_rl: v[17],
+            grad_norm_simple: v[18],
         }
     }
 }
@@ -247,131 +267,105 @@ impl ReinDiffuse {
 
     /// The random stream of outer step `step`: batches, timesteps and action noise depend only on
     /// the seed and the step, so `--resume` continues exactly.
-    fn rng_for_step(&self, step: u64) -> NoiseRng {
+    pub(super) fn rng_for_step(&self, step: u64) -> NoiseRng {
         NoiseRng::new(self.cfg.seed ^ step.wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15))
     }
 
     /// One outer step on a random batch of `data`: sample actions, score them, and update the
     /// RL policy for `inner_epochs`. Fails (changing nothing more) if a loss is not finite.
     pub fn train_step(&mut self, data: &Dataset) -> anyhow::Result<StepStats> {
+        if self.cfg.method == Method::RewardGrad {
+            return self.reward_grad_step(data);
+        }
         let device = self.rl.model.device();
         let mut rng = self.rng_for_step(self.step);
         let cfg = self.cfg.clone();
-        let batch = sample_batch(
-            data,
-            &self.rl.normalizer,
-            cfg.batch_size,
-            MAX_FRAMES,
-            || rng.uniform(),
-            device,
-        )?;
+        let (batch, emb) = self.draw_batch(data, &mut rng)?;
         let (x0, mask) = (&batch.x0, &batch.mask);
-        let b = x0.size()[0];
-        let texts: Vec<&str> = batch.texts.iter().map(String::as_str).collect();
-        let emb = self.rl.text.encode(&texts)?.to_device(device);
+        // L_simple always learns from the data's noised x0; the RL states are those or a late
+        // state of the behaviour policy's own guided chain (`states: chain`).
+        let (xd_t, td) = self.draw_noised(x0, &mut rng);
+        let (x_t, tm) = match cfg.states {
+            States::Data => (xd_t.shallow_clone(), td.shallow_clone()),
+            States::Chain => {
+                let sampler = if cfg.behaviour == Behaviour::Single { &self.rl.model } else { &self.behaviour };
+                self.draw_late_state(sampler, &emb, mask, &mut rng)?
+            }
+        };
+        let keep = self.draw_keep(x0.size()[0], &mut rng);
 
-        let t_hi = (cfg.t_max as usize).min(self.diffusion.num_steps() - 1) as i64;
-        let t_lo = cfg.t_min.min(t_hi);
-        let t = rng.randint(t_hi - t_lo + 1, b as usize, device) + t_lo;
-        let noise = rng.randn(&x0.size(), device);
-        let x_t = self.diffusion.q_sample(x0, &t, &noise);
-        let tm = self.diffusion.model_timesteps(&t);
-        // Conditioning dropped as in MDM training (same draw for both policies), drawn from the
-        // step's stream rather than libtorch's global generator so that resuming is exact.
-        let p_drop = self.rl.model.config().cond_mask_prob;
-        let keep: Vec<f32> = (0..b)
-            .map(|_| if rng.uniform() < p_drop { 0.0 } else { 1.0 })
-            .collect();
-        let keep = Tensor::from_slice(&keep).to_device(device);
-        let maskf = mask.to_kind(Kind::Float);
+        // `group_size` actions per state (DDPO-style groups): every per-state tensor repeated.
+        let k = cfg.group_size.max(1) as i64;
+        let rep = |x: &Tensor| x.repeat_interleave_self_int(k, 0, None);
+        let (xg, tg, eg, kg, mg) = (rep(&x_t), rep(&tm), rep(&emb), rep(&keep), rep(mask));
+        let mgf = mg.to_kind(Kind::Float);
+        let dims = self.logprob_dims();
 
         // Behaviour policy: mean, actions, their log-likelihoods (Eq. 3). `Single` samples from
         // the RL policy itself (the ablation without importance sampling).
         let (actions, logp_b) = tch::no_grad(|| {
-            let sampler = if cfg.behaviour == Behaviour::Single {
-                &self.rl.model
-            } else {
-                &self.behaviour
-            };
-            let (mu, _) = policy_mean(sampler, &x_t, &tm, &emb, &keep, mask, cfg.policy_guidance);
+            let sampler = if cfg.behaviour == Behaviour::Single { &self.rl.model } else { &self.behaviour };
+            let (mu, _) = policy_mean(sampler, &xg, &tg, &eg, &kg, &mg, cfg.policy_guidance);
             let v = rng.randn(&mu.size(), device);
             let a = self.policy.sample(&mu, &v);
-            let lp = self.policy.frame_log_prob(&a, &mu, &maskf);
+            let lp = self.log_prob(&a, &mu, &mgf, &dims);
             (a, lp)
         });
 
         // Rewards on the joints of the actions (Eqs. 4-7).
         let skel = self.rl.skeleton;
-        let (rewards, means) = tch::no_grad(|| {
-            let feats = self.rl.normalizer.denormalize(&actions);
+        let score = |x: &Tensor, m: &Tensor| {
+            let feats = self.rl.normalizer.denormalize(x);
             let joints = recover_from_ric(&feats, skel);
             let fc = skel.feature_dim() as i64;
             let contacts = feats.narrow(-1, fc - 4, 4);
-            let parts = frame_rewards(&joints, Some(&contacts), &maskf, skel, &cfg.rewards);
-            let means = parts.means(&maskf);
-            let r = if cfg.normalise_rewards {
-                normalise_rewards(&parts.total, &maskf)
+            frame_rewards(&joints, Some(&contacts), m, skel, &cfg.rewards)
+        };
+        let rewards = tch::no_grad(|| {
+            let parts = score(&actions, &mgf);
+            if k > 1 {
+                group_advantages(&parts.total, &mgf, k)
+            } else if cfg.normalise_rewards {
+                normalise_rewards(&parts.total, &mgf)
             } else {
                 parts.total
-            };
-            (r, means)
+            }
         });
 
-        let epochs = if cfg.behaviour == Behaviour::Single {
-            1
-        } else {
-            cfg.inner_epochs
-        };
-        let mut stats = StepStats {
-            step: self.step + 1,
-            ..Default::default()
-        };
-        [
-            stats.reward_sliding,
-            stats.reward_floating,
-            stats.reward_penetration,
-            stats.reward_clipping,
-            stats.reward_total,
-        ] = means;
-        for _ in 0..epochs {
-            let (mu, x0_cond) = policy_mean(&self.rl.model, &x_t, &tm, &emb, &keep, mask, cfg.policy_guidance);
-            let logp = self.policy.frame_log_prob(&actions, &mu, &maskf);
+        let epochs = if cfg.behaviour == Behaviour::Single { 1 } else { cfg.inner_epochs };
+        let mut stats = StepStats { step: self.step + 1, ..Default::default() };
+        for epoch in 0..epochs {
+            let (mu, _) = policy_mean(&self.rl.model, &xg, &tg, &eg, &kg, &mg, cfg.policy_guidance);
+            if epoch == 0 {
+                // The RL policy's own reward: its mean before this step's update.
+                let own = tch::no_grad(|| score(&mu.detach(), &mgf).means(&mgf));
+                [stats.reward_sliding, stats.reward_floating, stats.reward_penetration, stats.reward_clipping, stats.reward_total] = own;
+            }
+            let logp = self.log_prob(&actions, &mu, &mgf, &dims);
             let (l_rl, ppo) = if cfg.behaviour == Behaviour::Single {
                 // Plain policy gradient: -E[log pi(a) R] over valid frames.
-                let n = maskf.sum(Kind::Float).clamp_min(1.0);
-                let l = -(&logp * &rewards * &maskf).sum(Kind::Float) / n;
-                (
-                    l,
-                    PpoStats {
-                        ratio_mean: 1.0,
-                        ratio_min: 1.0,
-                        ratio_max: 1.0,
-                        ..Default::default()
-                    },
-                )
+                let n = mgf.sum(Kind::Float).clamp_min(1.0);
+                let l = -(&logp * &rewards * &mgf).sum(Kind::Float) / n;
+                (l, PpoStats { ratio_mean: 1.0, ratio_min: 1.0, ratio_max: 1.0, ..Default::default() })
             } else {
-                ppo_clip_loss(&logp, &logp_b, &rewards, &maskf, cfg.gamma)
+                ppo_clip_loss(&logp, &logp_b, &rewards, &mgf, cfg.gamma)
             };
+            let x0_cond = self.rl.model.forward_btf(&xd_t, &td, &emb, Some(&keep), Some(mask), false);
             let l_simple = masked_l2(&x0_cond, x0, mask).mean(Kind::Float);
-            let loss = &l_rl + &l_simple * cfg.lambda;
-            let value = loss.double_value(&[]);
-            ensure!(
-                value.is_finite(),
-                "loss became {value} at step {} (L_PPO {}, L_simple {})",
-                self.step + 1,
-                l_rl.double_value(&[]),
-                l_simple.double_value(&[])
-            );
-            self.opt.zero_grad();
-            loss.backward();
+            let (v_rl, v_simple) = (l_rl.double_value(&[]), l_simple.double_value(&[]));
+            let value = v_rl + cfg.lambda * v_simple;
+            ensure!(value.is_finite(), "loss became {value} at step {} (L_PPO {v_rl}, L_simple {v_simple})", self.step + 1);
+            let (g_rl, g_simple) = backward_two(&mut self.opt, &self.rl.model.vs, &l_rl, &(&l_simple * cfg.lambda));
             if cfg.grad_clip > 0.0 {
                 clip_grad_norm(&self.rl.model.vs, cfg.grad_clip);
             }
             self.opt.step();
             stats.loss = value;
-            stats.l_ppo = l_rl.double_value(&[]);
-            stats.l_simple = l_simple.double_value(&[]);
+            stats.l_ppo = v_rl;
+            stats.l_simple = v_simple;
             stats.ppo = ppo;
+            stats.grad_norm_rl = g_rl;
+            stats.grad_norm_simple = g_simple;
         }
         self.step += 1;
         if let Behaviour::RefreshEvery(n) = cfg.behaviour {
@@ -381,6 +375,72 @@ impl ReinDiffuse {
             }
         }
         Ok(stats)
+    }
+
+    /// A training batch of `data` (the step's stream) and its captions' embeddings.
+    pub(super) fn draw_batch(&self, data: &Dataset, rng: &mut NoiseRng) -> anyhow::Result<(crate::motion::batch::Batch, Tensor)> {
+        let device = self.rl.model.device();
+        let batch = sample_batch(data, &self.rl.normalizer, self.cfg.batch_size, MAX_FRAMES, || rng.uniform(), device)?;
+        let texts: Vec<&str> = batch.texts.iter().map(String::as_str).collect();
+        let emb = self.rl.text.encode(&texts)?.to_device(device);
+        Ok((batch, emb))
+    }
+
+    /// `q_sample(x0, t)` at timesteps uniform in `[t_min, t_max]`, and the model-facing `t`.
+    pub(super) fn draw_noised(&self, x0: &Tensor, rng: &mut NoiseRng) -> (Tensor, Tensor) {
+        let t_hi = (self.cfg.t_max as usize).min(self.diffusion.num_steps() - 1) as i64;
+        let t_lo = self.cfg.t_min.min(t_hi);
+        let t = rng.randint(t_hi - t_lo + 1, x0.size()[0] as usize, x0.device()) + t_lo;
+        let noise = rng.randn(&x0.size(), x0.device());
+        (self.diffusion.q_sample(x0, &t, &noise), self.diffusion.model_timesteps(&t))
+    }
+
+    /// Text keep factors `[B]`: conditioning dropped as in MDM training (the same draw for both
+    /// policies), from the step's stream rather than libtorch's global generator so that
+    /// resuming is exact.
+    pub(super) fn draw_keep(&self, b: i64, rng: &mut NoiseRng) -> Tensor {
+        let p_drop = self.rl.model.config().cond_mask_prob;
+        let keep: Vec<f32> = (0..b).map(|_| if rng.uniform() < p_drop { 0.0 } else { 1.0 }).collect();
+        Tensor::from_slice(&keep).to_device(self.rl.model.device())
+    }
+
+    /// A late state of `model`'s guided chain (`sample_steps` respaced steps at the sampling
+    /// guidance), stopped at a step uniform among the last `late_steps`: `(x_k, model t_k)`.
+    pub(super) fn draw_late_state(&self, model: &Mdm, emb: &Tensor, mask: &Tensor, rng: &mut NoiseRng) -> anyhow::Result<(Tensor, Tensor)> {
+        let trained = model.config().diffusion_steps;
+        let chain = GaussianDiffusion::cosine_respaced(trained, self.cfg.sample_steps.min(trained))?;
+        let late = self.cfg.late_steps.clamp(1, chain.num_steps());
+        let k = ((rng.uniform() * late as f64) as usize).min(late - 1);
+        let shape = [mask.size()[0], mask.size()[1], model.config().input_feats()];
+        let x = super::reward_grad::chain_state(model, &chain, emb, mask, &shape, self.sampling_guidance(), k, rng);
+        Ok((x, chain.model_timesteps(&Tensor::full([shape[0]], k as i64, (Kind::Int64, model.device())))))
+    }
+
+    /// The guidance the fine-tuned model samples with (`guidance_param`, else `policy_guidance`).
+    pub(super) fn sampling_guidance(&self) -> f64 {
+        self.cfg.guidance_param.unwrap_or(self.cfg.policy_guidance.max(self.rl.model.config().guidance_param))
+    }
+
+    /// The feature dimensions the log-probability runs over: all, or the ones the rewards see
+    /// (root rotation and linear velocity, root height, joint positions: what `recover_from_ric`
+    /// reads), `[start, end)`.
+    fn logprob_dims(&self) -> (i64, i64) {
+        let l = crate::motion::features::FeatureLayout::of(self.rl.skeleton);
+        match self.cfg.logprob_dims {
+            LogProbDims::All => (0, l.dim as i64),
+            LogProbDims::Seen => (l.root_rot_vel.start as i64, l.ric.end as i64),
+        }
+    }
+
+    /// Per-frame log-probability over `dims`, summed (the paper) or averaged over them.
+    fn log_prob(&self, a: &Tensor, mu: &Tensor, mask: &Tensor, dims: &(i64, i64)) -> Tensor {
+        let (s, e) = *dims;
+        let lp = self.policy.frame_log_prob(&a.narrow(-1, s, e - s), &mu.narrow(-1, s, e - s), mask);
+        if self.cfg.logprob_mean {
+            lp / (e - s) as f64
+        } else {
+            lp
+        }
     }
 
     /// Physical metrics of motions generated by the RL policy with full ancestral sampling
@@ -421,6 +481,36 @@ fn policy_mean(
     }
 }
 
+/// Per-frame advantages within groups of `k` consecutive samples (the actions of one state):
+/// `(R - mean_group) / (std_group + eps)` on valid frames (DDPO's per-prompt normalisation).
+/// `reward`, `mask` `[G k, T]`.
+pub fn group_advantages(reward: &Tensor, mask: &Tensor, k: i64) -> Tensor {
+    let (n, t) = (reward.size()[0], reward.size()[1]);
+    let r = reward.view([n / k, k, t]);
+    let m = mask.to_kind(Kind::Float).view([n / k, k, t]);
+    let cnt = m.sum_dim_intlist(1, true, Kind::Float).clamp_min(1.0);
+    let mean = (&r * &m).sum_dim_intlist(1, true, Kind::Float) / &cnt;
+    let var = ((&r - &mean).square() * &m).sum_dim_intlist(1, true, Kind::Float) / &cnt;
+    ((r - mean) / (var.sqrt() + 1e-4) * m).view([n, t])
+}
+
+/// Backward of two loss terms into the same gradients, returning each term's gradient norm
+/// (the measured ratio that sets lambda). Zeroes the gradients first.
+pub(super) fn backward_two(opt: &mut AdamW, vs: &tch::nn::VarStore, a: &Tensor, b: &Tensor) -> (f64, f64) {
+    opt.zero_grad();
+    a.backward();
+    let vars = vs.trainable_variables();
+    let grads = || -> Vec<Tensor> { vars.iter().map(|p| if p.grad().defined() { p.grad().copy() } else { p.zeros_like() }).collect() };
+    let ga = tch::no_grad(grads);
+    b.backward();
+    tch::no_grad(|| {
+        let gb = grads();
+        let na: f64 = ga.iter().map(|g| g.square().sum(Kind::Float).double_value(&[])).sum();
+        let nb: f64 = gb.iter().zip(&ga).map(|(g, g0)| (g - g0).square().sum(Kind::Float).double_value(&[])).sum();
+        (na.sqrt(), nb.sqrt())
+    })
+}
+
 /// Scales all gradients of `vs` so that their global L2 norm is at most `max_norm`.
 pub fn clip_grad_norm(vs: &tch::nn::VarStore, max_norm: f64) {
     tch::no_grad(|| {
@@ -453,6 +543,22 @@ mod tests {
     use super::*;
     use crate::model::Config;
     use tch::Device;
+
+    #[test]
+    fn group_advantages_rank_actions_within_their_state() {
+        // Two states, three actions each, two frames; the second frame of the last action padded.
+        let r = Tensor::from_slice(&[1f32, 1.0, 2.0, 2.0, 3.0, 0.0, 10.0, 10.0, 11.0, 11.0, 12.0, 12.0]).view([6, 2]);
+        let mut m = vec![1f32; 12];
+        m[5] = 0.0;
+        let mask = Tensor::from_slice(&m).view([6, 2]);
+        let a = group_advantages(&r, &mask, 3);
+        let v = |i: i64, t: i64| a.double_value(&[i, t]);
+        // State 1, frame 0: rewards 1, 2, 3 -> -1.22, 0, 1.22; state 2 the same ranking at 10+.
+        assert!(v(0, 0) < 0.0 && v(1, 0).abs() < 1e-4 && v(2, 0) > 0.0);
+        assert!((v(3, 0) - v(0, 0)).abs() < 1e-3 && (v(5, 0) - v(2, 0)).abs() < 1e-3);
+        // Frame 1 of state 1 has two valid actions (1, 2): +-1; the padded one is 0.
+        assert!((v(0, 1) + 1.0).abs() < 1e-3 && (v(1, 1) - 1.0).abs() < 1e-3 && v(2, 1) == 0.0);
+    }
 
     #[test]
     fn the_guided_policy_mean_is_the_samplers_guided_x0() {

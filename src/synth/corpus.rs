@@ -4,7 +4,7 @@
 //! over the train split (HumanML3D `cal_mean_variance.ipynb` group weighting) and
 //! `manifest.json`. Everything goes to a temporary sibling directory that is renamed into place
 //! at the end, so a failed run leaves nothing behind.
-use super::{generate, Family, GENERATOR_VERSION};
+use super::{generate_twin, Family, GENERATOR_VERSION};
 use crate::eval::physical::{physical_metrics, PhysicalMetrics};
 use crate::motion::features::FeatureLayout;
 use crate::motion::io::write_npy;
@@ -44,6 +44,9 @@ pub struct CorpusOptions {
     pub force: bool,
     /// Show a progress bar.
     pub progress: bool,
+    /// Also write each motion's mirrored twin as `M<name>` (HumanML3D's mirror augmentation:
+    /// the other side, captions saying so) in the same split.
+    pub mirror: bool,
 }
 
 /// Quality summary written to the manifest.
@@ -114,6 +117,11 @@ pub fn motion_name(i: usize) -> String {
     format!("{i:06}")
 }
 
+/// Name of the mirrored twin of motion `i` (HumanML3D's `M` prefix).
+pub fn mirrored_name(i: usize) -> String {
+    format!("M{i:06}")
+}
+
 /// Removes a directory on drop unless disarmed.
 struct TempDir(Option<PathBuf>);
 impl Drop for TempDir {
@@ -174,8 +182,11 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
         split[i] = if k < n_train { 0 } else if k < n_train + n_val { 1 } else { 2 };
     }
 
+    // Item k < n is motion k; item n + k its mirrored twin (same split).
+    let items = if opts.mirror { 2 * n } else { n };
+    let item_name = |k: usize| if k < n { motion_name(k) } else { mirrored_name(k - n) };
     let bar = if opts.progress {
-        let b = indicatif::ProgressBar::new(n as u64);
+        let b = indicatif::ProgressBar::new(items as u64);
         b.set_style(
             indicatif::ProgressStyle::with_template("{spinner} synth [{bar:40}] {pos}/{len} {per_sec} eta {eta}")
                 .unwrap()
@@ -195,11 +206,12 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
     }
     let acc = Mutex::new(Acc { sum: vec![0.0; dim], sq: vec![0.0; dim], frames: 0 });
     let done = AtomicUsize::new(0);
-    let results: Vec<Result<(Family, usize, PhysicalMetrics, super::quality::Kinematics)>> = (0..n)
+    let results: Vec<Result<(Family, usize, PhysicalMetrics, super::quality::Kinematics)>> = (0..items)
         .into_par_iter()
-        .map(|i| -> Result<_> {
-            let m = generate(opts.seed, i as u64, &opts.families);
-            let name = motion_name(i);
+        .map(|k| -> Result<_> {
+            let i = k % n;
+            let m = generate_twin(opts.seed, i as u64, &opts.families, k >= n);
+            let name = item_name(k);
             let feats = joints_to_features(&m.joints, &T2M)
                 .with_context(|| format!("features of motion {name}"))?;
             let t = feats.nrows();
@@ -236,13 +248,13 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
 
     let mut family_counts = BTreeMap::new();
     let mut families = BTreeMap::new();
-    let mut phys_all = Vec::with_capacity(n);
+    let mut phys_all = Vec::with_capacity(items);
     let mut q = QualitySummary::default();
     let mut total_frames = 0;
     for (i, r) in results.into_iter().enumerate() {
         let (fam, t, phys, kin) = r?;
         *family_counts.entry(fam.name().to_string()).or_insert(0) += 1;
-        families.insert(motion_name(i), fam.name().to_string());
+        families.insert(item_name(i), fam.name().to_string());
         q.skate_ratio_max = q.skate_ratio_max.max(phys.skate_ratio);
         q.penetrate_total_m += phys.penetrate_m;
         q.clip_total_m += phys.clip_m;
@@ -268,13 +280,13 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
     write_npy(tmp_path.join("Std.npy"), &std.into_dyn())?;
 
     let names = |which: Option<u8>| -> String {
-        (0..n)
-            .filter(|&i| match which {
+        (0..items)
+            .filter(|&k| match which {
                 None => true,
-                Some(3) => split[i] <= 1,
-                Some(w) => split[i] == w,
+                Some(3) => split[k % n] <= 1,
+                Some(w) => split[k % n] == w,
             })
-            .map(|i| motion_name(i) + "\n")
+            .map(|k| item_name(k) + "\n")
             .collect()
     };
     let mut splits = BTreeMap::new();
@@ -287,7 +299,7 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
     let manifest = Manifest {
         generator: GENERATOR_VERSION.into(),
         seed: opts.seed,
-        count: n,
+        count: items,
         skeleton: T2M.name.into(),
         fps: T2M.fps,
         family_counts,

@@ -149,6 +149,30 @@ fn choose<'a>(rng: &mut impl Rng, xs: &[&'a str]) -> &'a str {
     xs.choose(rng).copied().unwrap_or("")
 }
 
+/// A fair left/right draw. `mirror` swaps the outcome: a mirrored twin takes exactly the same
+/// random draws as its original and so differs only in the side (`synth --mirror`).
+fn draw_left(rng: &mut impl Rng, mirror: bool) -> bool {
+    rng.random_bool(0.5) != mirror
+}
+
+/// [`draw_left`] as a side index.
+fn draw_side(rng: &mut impl Rng, mirror: bool) -> usize {
+    if draw_left(rng, mirror) {
+        LEFT
+    } else {
+        RIGHT
+    }
+}
+
+/// A draw of one hand or both; `mirror` swaps left and right as in [`draw_left`].
+fn draw_hands(rng: &mut impl Rng, mirror: bool) -> Hands {
+    match [Hands::Left, Hands::Right, Hands::Both][rng.random_range(0..3)] {
+        Hands::Left if mirror => Hands::Right,
+        Hands::Right if mirror => Hands::Left,
+        h => h,
+    }
+}
+
 fn lr(side: usize) -> &'static str {
     if side == LEFT {
         "left"
@@ -175,11 +199,13 @@ fn ramp(t: f64, t0: f64, ramp_s: f64) -> f64 {
 
 /// Build a motion segment of `family` from `start`. `budget` caps its frames; `stop` asks
 /// locomotion to come to rest with both feet planted (needed before a second segment).
-pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, stop: bool) -> Segment {
+/// `mirror` swaps every left/right choice (limb, turn, side step, circle direction) and nothing
+/// else.
+pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, stop: bool, mirror: bool) -> Segment {
     let budget = budget.clamp(MIN_FRAMES, MAX_FRAMES);
     let max_s = (budget - 1) as f64 / FPS;
     let lead = rng.random_range(0.0..0.5f64);
-    let lead_side = if rng.random_bool(0.5) { LEFT } else { RIGHT };
+    let lead_side = draw_side(rng, mirror);
     match family {
         Family::Walk | Family::WalkBackward | Family::WalkSideways | Family::Jog | Family::Run => {
             let (v, gait, dir_fwd, dir_left) = match family {
@@ -197,7 +223,7 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
                 }
                 Family::WalkSideways => {
                     let v = rng.random_range(0.25..0.38);
-                    let to_left = rng.random_bool(0.5);
+                    let to_left = draw_left(rng, mirror);
                     let mut g = Gait::walk(rng.random_range(0.95..1.1), if to_left { LEFT } else { RIGHT });
                     g.width_m = 0.15;
                     g.arm_swing = 0.15;
@@ -281,7 +307,7 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
             let v = if family == Family::StepOver { rng.random_range(0.8..1.1) } else { rng.random_range(0.8..1.45) };
             let mut gait = Gait::walk(1.25 - 0.2 * v, lead_side);
             let t0 = lead;
-            let to_left = rng.random_bool(0.5);
+            let to_left = draw_left(rng, mirror);
             let sg = if to_left { 1.0 } else { -1.0 };
             let d = if to_left { "left" } else { "right" };
             let (dur, omega_fn, obstacle): (f64, Box<dyn Fn(f64) -> f64>, Option<Obstacle>) = match family {
@@ -363,7 +389,7 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
         }
         Family::TurnInPlace => {
             let deg = [60.0, 90.0, 90.0, 135.0, 180.0, 180.0][rng.random_range(0..6)] * rng.random_range(0.95..1.05);
-            let to_left = rng.random_bool(0.5);
+            let to_left = draw_left(rng, mirror);
             let sg = if to_left { 1.0 } else { -1.0 };
             let len = rng.random_range(1.4..2.0) * (deg / 90.0f64).max(0.9);
             let t0 = lead + 0.3;
@@ -516,7 +542,7 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
             seg(poses, preds, *start)
         }
         Family::PickUp => {
-            let hands = [Hands::Left, Hands::Right, Hands::Both][rng.random_range(0..3)];
+            let hands = draw_hands(rng, mirror);
             let mv = rng.random_range(0.9..1.4);
             let put_back = !stop && rng.random_bool(0.3);
             let spec = actions::PickSpec {
@@ -544,7 +570,7 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
             seg(poses, preds, *start)
         }
         Family::Wave => {
-            let hands = [Hands::Left, Hands::Right, Hands::Both][rng.random_range(0..3)];
+            let hands = draw_hands(rng, mirror);
             let high = rng.random_bool(0.5);
             let wave_s = rng.random_range(1.2..(max_s - lead - 0.8).clamp(1.3, 4.0));
             let spec = actions::WaveSpec { hands, high, freq_hz: rng.random_range(1.2..2.2), dur_s: wave_s, lead_s: lead + 0.2 };
@@ -571,7 +597,7 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
             seg(poses, preds, *start)
         }
         Family::Kick => {
-            let side = if rng.random_bool(0.5) { LEFT } else { RIGHT };
+            let side = draw_side(rng, mirror);
             let snap = rng.random_range(0.15..0.25);
             let per = 0.7 + snap;
             let max_count = (((max_s - lead - 1.6) / per).floor() as usize).clamp(1, 3);
@@ -605,12 +631,12 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
             let max_count = (((max_s - lead - 1.0) / per).floor() as usize).clamp(1, 6);
             let count = rng.random_range(1..=max_count);
             let kind = rng.random_range(0..3); // 0 one hand, 1 alternating, 2 random
-            let first = if rng.random_bool(0.5) { LEFT } else { RIGHT };
+            let first = draw_side(rng, mirror);
             let pattern: Vec<usize> = (0..count)
                 .map(|i| match kind {
                     0 => first,
                     1 => (first + i) % 2,
-                    _ => if i == 0 { first } else { rng.random_range(0..2) },
+                    _ => if i == 0 { first } else { rng.random_range(0..2) ^ mirror as usize },
                 })
                 .collect();
             let spec = actions::PunchSpec { pattern: pattern.clone(), snap_s: snap, gap_s: gap, lead_s: lead };
@@ -656,9 +682,9 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
                 b_fam = *SECOND.choose(rng).unwrap();
             }
             let a_budget = (budget / 2).max(MIN_FRAMES + 10);
-            let a = build(a_fam, start, a_budget, rng, true);
+            let a = build(a_fam, start, a_budget, rng, true, mirror);
             let rest = budget.saturating_sub(a.poses.len()).max(MIN_FRAMES);
-            let b = build(b_fam, &a.end, rest, rng, stop);
+            let b = build(b_fam, &a.end, rest, rng, stop, mirror);
             let na = a.poses.len();
             let mut poses = a.poses.clone();
             // Cross-fade the first frames of B from A's last pose (both stand on the same feet).

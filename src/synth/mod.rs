@@ -71,20 +71,33 @@ pub fn motion_seed(seed: u64, index: u64) -> u64 {
 /// Generate motion `index` of a corpus: the family is drawn from `families` (uniformly), then
 /// its parameters; the same `(seed, index, families)` always gives the same motion.
 pub fn generate(seed: u64, index: u64, families: &[Family]) -> SynthMotion {
+    generate_twin(seed, index, families, false)
+}
+
+/// [`generate`], or with `mirror` its mirrored twin: the same draws with every left/right
+/// choice swapped (the wave of the other hand, the turn the other way; captions say so).
+/// Generated rather than reflected: reflecting the joints would put the left leg's pose on the
+/// right leg's bones (t2m's legs differ by 1 cm), lifting or sinking the planted feet.
+pub fn generate_twin(seed: u64, index: u64, families: &[Family], mirror: bool) -> SynthMotion {
     let mut rng = rand::rngs::StdRng::seed_from_u64(motion_seed(seed, index));
     let family = families[rng.random_range(0..families.len())];
-    generate_family(family, &mut rng)
+    generate_family_mirrored(family, &mut rng, mirror)
 }
 
 /// Generate one motion of `family` with `rng`.
 pub fn generate_family(family: Family, rng: &mut impl Rng) -> SynthMotion {
+    generate_family_mirrored(family, rng, false)
+}
+
+/// [`generate_family`] with every left/right choice swapped when `mirror`.
+pub fn generate_family_mirrored(family: Family, rng: &mut impl Rng, mirror: bool) -> SynthMotion {
     let start = Start::neutral(
         V3::zeros(),
         rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
         rng.random_range(0.085..0.115),
         rng.random_range(0.08..0.25),
     );
-    let seg = families::build(family, &start, families::MAX_FRAMES, rng, false);
+    let seg = families::build(family, &start, families::MAX_FRAMES, rng, false, mirror);
     let joints = canonical_joints(&seg.poses);
     let mut preds = seg.preds.clone();
     preds.shuffle(rng);
