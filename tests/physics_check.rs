@@ -5,8 +5,9 @@ use reindiffuse::physics::{GroundParams, GroundScene};
 use reindiffuse::robot::Humanoid;
 use std::path::PathBuf;
 
+/// The reference-data root, when it holds the reference motions.
 fn shared() -> Option<PathBuf> {
-    common::shared("")
+    common::shared("reference").map(|_| common::shared_root())
 }
 
 fn load(rel: &str) -> Option<Array3<f32>> {

@@ -5,8 +5,9 @@ use ndarray::Array3;
 use reindiffuse::robot::{retarget, Humanoid};
 use std::path::PathBuf;
 
+/// The reference-data root, when it holds the reference motions.
 fn shared() -> Option<PathBuf> {
-    common::shared("")
+    common::shared("reference").map(|_| common::shared_root())
 }
 
 fn reference_motions() -> Option<Vec<(String, Array3<f32>)>> {
