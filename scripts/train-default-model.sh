@@ -20,10 +20,11 @@ mkdir -p "$work"
 # 1. The corpus the shipped evaluator and model were trained on.
 [ -f "$work/corpus/manifest.json" ] || $bin/reindiffuse synth --out "$work/corpus" --count 3000 --seed 1
 
-# 2. The held-out paraphrases of tests/default_model.rs must not be training captions.
-grep -v '^#' tests/data/paraphrases.tsv | cut -f1 | while read -r p; do
+# 2. The held-out prompts of tests/default_model.rs must not be training captions.
+cut -d'#' -f1 "$work"/corpus/texts/*.txt | sed 's/\.$//' > "$work/captions.txt"
+grep -hv '^#' tests/data/paraphrases.tsv tests/data/heldout_sides.tsv | cut -f1 | while read -r p; do
   [ -z "$p" ] && continue
-  if cut -d'#' -f1 "$work"/corpus/texts/*.txt | grep -qixF -- "$p" ; then
+  if grep -qixF -- "$p" "$work/captions.txt"; then
     echo "held-out prompt \"$p\" is a training caption" >&2; exit 1
   fi
 done

@@ -1,9 +1,10 @@
 //! The shipped default model (`models/default`): it loads, and paraphrases it never saw in
 //! training (`tests/data/paraphrases.tsv`) give motions of the right kind, judged by the
 //! model-free kinematic classifier (`eval::kinematic`), sampled as users sample it: with the
-//! model's own guidance scale (`guidance_param` in config.json). The family is checked, not the
-//! side: the small model does not follow "left" / "right" (models/README.md, known limits).
-use reindiffuse::eval::kinematic::{classify, kinematic_features};
+//! model's own guidance scale (`guidance_param` in config.json). `tests/data/heldout_sides.tsv`
+//! adds the side: wave / kick / punch with either hand or leg, turns, side steps and circles both
+//! ways, walking backwards.
+use reindiffuse::eval::kinematic::{classify, kinematic_features, Expectation};
 use reindiffuse::eval::physical::physical_metrics;
 use reindiffuse::model::Checkpoint;
 use std::path::Path;
@@ -12,6 +13,10 @@ use tch::Device;
 const SECONDS: f64 = 4.0;
 /// Motions per prompt (different seeds); a prompt is right when most of them are.
 const TRIES: usize = 3;
+/// Fraction of held-out side-prompt (prompt, seed) pairs the shipped model must get right, family
+/// and side: a floor under what it reaches (13 of 48 today, models/README.md), not the 90 % the
+/// side-following work aims at (models/pretraining/README.md measures the candidates).
+const MIN_SIDE_PAIRS_RIGHT: f64 = 0.25;
 
 fn default_model() -> Checkpoint {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default");
@@ -19,17 +24,98 @@ fn default_model() -> Checkpoint {
     Checkpoint::load(&dir, Device::Cpu).expect("models/default loads")
 }
 
-fn paraphrases() -> Vec<(String, String)> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/paraphrases.tsv");
+/// The tab-separated rows of `tests/data/NAME` (comments and blank lines skipped).
+fn rows(name: &str) -> Vec<Vec<String>> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name);
     std::fs::read_to_string(path)
         .unwrap()
         .lines()
         .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
-        .map(|l| {
-            let (p, c) = l.split_once('\t').expect("prompt<TAB>class");
-            (p.to_string(), c.to_string())
+        .map(|l| l.split('\t').map(str::to_string).collect())
+        .collect()
+}
+
+fn paraphrases() -> Vec<(String, String)> {
+    rows("paraphrases.tsv")
+        .into_iter()
+        .map(|r| (r[0].clone(), r[1].clone()))
+        .collect()
+}
+
+/// The lower-cased captions (final period dropped) of the corpus the default model was trained
+/// on, `synth --count 3000 --seed 1` (scripts/train-default-model.sh), regenerated with every
+/// mirrored twin (`--mirror`, the corpus of models/pretraining) as well.
+fn training_captions() -> std::collections::HashSet<String> {
+    use reindiffuse::synth::{generate_twin, Family};
+    (0..3000u64)
+        .flat_map(|i| [false, true].map(|m| generate_twin(1, i, &Family::ALL, m)))
+        .flat_map(|m| {
+            m.captions
+                .into_iter()
+                .map(|c| c.text.to_lowercase().trim_end_matches('.').to_string())
         })
         .collect()
+}
+
+/// Held-out prompts of every side-bearing family, both sides, 3 seeds each (one batch of
+/// different noise): the family and the side must both be right.
+#[test]
+fn held_out_prompts_follow_the_side_they_name() {
+    let list = rows("heldout_sides.tsv");
+    assert!(
+        list.len() >= 16 && list.iter().all(|r| r.len() == 3),
+        "heldout_sides.tsv: 16+ rows of 3 columns"
+    );
+    let captions = training_captions();
+    assert!(
+        captions.len() > 2000,
+        "only {} training captions regenerated",
+        captions.len()
+    );
+    for r in &list {
+        assert!(
+            !captions.contains(&r[0].to_lowercase()),
+            "held-out prompt {:?} is a training caption",
+            r[0]
+        );
+    }
+    let ck = default_model();
+    let frames = (SECONDS * ck.skeleton.fps as f64).round() as usize;
+    let texts: Vec<&str> = list
+        .iter()
+        .flat_map(|r| std::iter::repeat_n(r[0].as_str(), TRIES))
+        .collect();
+    let joints = ck
+        .sample_joints(&texts, &vec![frames; texts.len()], 7, 50, ck.guidance(None))
+        .unwrap();
+    let (mut right, mut report) = (0, Vec::new());
+    for (i, r) in list.iter().enumerate() {
+        let want = Expectation::parse(&r[1], &r[2]).unwrap();
+        let mut got = Vec::new();
+        for j in &joints[i * TRIES..(i + 1) * TRIES] {
+            let k = kinematic_features(j.view(), ck.skeleton).unwrap();
+            let c = classify(&k);
+            let ok = want.is_met(c, &k);
+            right += ok as usize;
+            got.push(format!(
+                "{}{c} turn {:.0} deg fwd {:.2} left {:.2}",
+                if ok { "ok " } else { "NO " },
+                k.heading_change_rad.to_degrees(),
+                k.forward_m,
+                k.leftward_m
+            ));
+        }
+        report.push(format!("{:?} want {} {}: {got:?}", r[0], r[1], r[2]));
+    }
+    let n = list.len() * TRIES;
+    eprintln!("{right} of {n} right\n{}", report.join("\n"));
+    assert!(
+        right as f64 >= MIN_SIDE_PAIRS_RIGHT * n as f64,
+        "{right} of {n} (prompt, seed) pairs right:\n{}",
+        report.join("\n")
+    );
 }
 
 #[test]
@@ -38,9 +124,14 @@ fn held_out_paraphrases_give_the_right_kind_of_motion() {
     let list = paraphrases();
     assert!(list.len() >= 3, "paraphrase list too short");
     let frames = (SECONDS * ck.skeleton.fps as f64).round() as usize;
-    let texts: Vec<&str> = list.iter().flat_map(|(p, _)| std::iter::repeat_n(p.as_str(), TRIES)).collect();
+    let texts: Vec<&str> = list
+        .iter()
+        .flat_map(|(p, _)| std::iter::repeat_n(p.as_str(), TRIES))
+        .collect();
     let lengths = vec![frames; texts.len()];
-    let joints = ck.sample_joints(&texts, &lengths, 7, 50, ck.guidance(None)).unwrap();
+    let joints = ck
+        .sample_joints(&texts, &lengths, 7, 50, ck.guidance(None))
+        .unwrap();
     let mut report = Vec::new();
     let mut right_prompts = 0;
     for (k, (prompt, want)) in list.iter().enumerate() {
@@ -72,13 +163,19 @@ fn default_model_motions_are_physically_sane() {
     let ck = default_model();
     let texts = ["a person walks forward", "someone jumps in place"];
     let lengths = [80, 80];
-    let joints = ck.sample_joints(&texts, &lengths, 1, 50, ck.guidance(None)).unwrap();
+    let joints = ck
+        .sample_joints(&texts, &lengths, 1, 50, ck.guidance(None))
+        .unwrap();
     for (t, j) in texts.iter().zip(&joints) {
         assert!(j.iter().all(|v| v.is_finite()), "{t}: non-finite joints");
         let m = physical_metrics(j.view(), ck.skeleton);
         // Loose bounds: a broken model (wrong Mean/Std, untrained weights) is metres off.
         assert!(m.penetrate_m < 2.0 && m.float_m < 10.0, "{t}: {m:?}");
-        let height = j.slice(ndarray::s![.., 15, 1]).iter().copied().fold(f32::MIN, f32::max);
+        let height = j
+            .slice(ndarray::s![.., 15, 1])
+            .iter()
+            .copied()
+            .fold(f32::MIN, f32::max);
         assert!((1.2..2.2).contains(&height), "{t}: head at {height} m");
     }
 }

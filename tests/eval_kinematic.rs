@@ -2,15 +2,25 @@
 //! (several seeds, the side read from the caption) and the real MDM output in `../shared`.
 mod common;
 use rand::SeedableRng;
-use reindiffuse::eval::kinematic::{classify, kinematic_features, MotionClass, Side};
+use reindiffuse::eval::kinematic::{
+    classify, kinematic_features, Direction, KinematicFeatures, MotionClass, Side,
+};
 use reindiffuse::motion::io::read_npy;
 use reindiffuse::motion::skeleton::T2M;
 use reindiffuse::synth::{generate_family, Family};
 
-/// The side the captions name (`Both` for both or "both", `Right` when they name none).
+/// The side the captions name (`Both` for both hands or alternating, `Right` when they name none).
 fn caption_side(captions: &[String]) -> Side {
-    let all = captions.join(" ").to_lowercase();
-    match (all.contains("left"), all.contains("right"), all.contains("both")) {
+    let all = captions
+        .join(" ")
+        .to_lowercase()
+        .replace("counterclockwise", "left")
+        .replace("clockwise", "right");
+    match (
+        all.contains("left"),
+        all.contains("right"),
+        all.contains("both") || all.contains("alternating"),
+    ) {
         (_, _, true) | (true, true, _) => Side::Both,
         (true, false, _) => Side::Left,
         _ => Side::Right,
@@ -21,7 +31,11 @@ fn caption_side(captions: &[String]) -> Side {
 fn expected(fam: Family, side: Side) -> Option<Vec<MotionClass>> {
     use MotionClass::*;
     Some(match fam {
-        Family::Walk | Family::WalkBackward | Family::WalkSideways | Family::WalkTurn | Family::WalkCircle
+        Family::Walk
+        | Family::WalkBackward
+        | Family::WalkSideways
+        | Family::WalkTurn
+        | Family::WalkCircle
         | Family::StepOver => vec![Walk],
         Family::Jog => vec![Walk, Run],
         Family::Run => vec![Run],
@@ -29,9 +43,40 @@ fn expected(fam: Family, side: Side) -> Option<Vec<MotionClass>> {
         Family::Squat | Family::SitStand | Family::PickUp => vec![Crouch],
         Family::Wave => vec![Wave(side)],
         Family::Kick => vec![Kick(side)],
-        Family::Punch | Family::TurnInPlace | Family::Idle => vec![Other],
+        Family::Punch => vec![Punch(side)],
+        Family::TurnInPlace => vec![Turn(side)],
+        Family::Idle => vec![Other],
         Family::Sequence => return None,
     })
+}
+
+/// The locomotion families' direction and turn: walking backwards goes backwards, side steps go
+/// to the side the caption names, turns and circles turn to it, straight walks do not turn.
+fn direction_ok(fam: Family, side: Side, k: &KinematicFeatures) -> Result<(), String> {
+    let lr = |s: Side| {
+        if s == Side::Left {
+            Direction::Left
+        } else {
+            Direction::Right
+        }
+    };
+    let (dir, turn) = (k.travel_direction(), k.turn_side());
+    let ok = match fam {
+        Family::Walk | Family::Jog | Family::Run => {
+            dir == Some(Direction::Forward) && turn.is_none()
+        }
+        Family::WalkBackward => dir == Some(Direction::Backward) && turn.is_none(),
+        Family::WalkSideways => dir == Some(lr(side)) && turn.is_none(),
+        Family::WalkTurn | Family::WalkCircle => turn == Some(side),
+        _ => true,
+    };
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "travel {dir:?}, turn {turn:?} (caption side {side:?})"
+        ))
+    }
 }
 
 #[test]
@@ -43,26 +88,49 @@ fn classifies_every_procedural_family() {
             let mut rng = rand::rngs::StdRng::seed_from_u64(1000 * seed + fam as u64);
             let m = generate_family(fam, &mut rng);
             let texts: Vec<String> = m.captions.iter().map(|c| c.text.clone()).collect();
-            let Some(ok) = expected(fam, caption_side(&texts)) else { continue };
+            let Some(ok) = expected(fam, caption_side(&texts)) else {
+                continue;
+            };
             let k = kinematic_features(m.joints.view(), &T2M).unwrap();
             let got = classify(&k);
             n += 1;
             if !ok.contains(&got) {
-                wrong.push(format!("{} seed {seed}: {got} (want {ok:?}) {k:?} {:?}", fam.name(), texts.first()));
+                wrong.push(format!(
+                    "{} seed {seed}: {got} (want {ok:?}) {k:?} {:?}",
+                    fam.name(),
+                    texts.first()
+                ));
+            }
+            if let Err(e) = direction_ok(fam, caption_side(&texts), &k) {
+                wrong.push(format!(
+                    "{} seed {seed}: {e} {k:?} {:?}",
+                    fam.name(),
+                    texts.first()
+                ));
             }
         }
     }
     assert!(n >= 100, "only {n} motions classified");
-    assert!(wrong.is_empty(), "{} of {n} misclassified:\n{}", wrong.len(), wrong.join("\n"));
+    assert!(
+        wrong.is_empty(),
+        "{} of {n} misclassified:\n{}",
+        wrong.len(),
+        wrong.join("\n")
+    );
 }
 
 #[test]
 fn real_mdm_running_motion_is_locomotion() {
-    let Some(path) = common::shared("reference/mdm_outputs/running_in_circle_0.npy") else { return };
+    let Some(path) = common::shared("reference/mdm_outputs/running_in_circle_0.npy") else {
+        return;
+    };
     let j = read_npy(&path).unwrap();
     let j = j.into_dimensionality::<ndarray::Ix3>().unwrap();
     let got = classify(&kinematic_features(j.view(), &T2M).unwrap());
-    assert!(matches!(got, MotionClass::Run | MotionClass::Walk), "running in a circle classified as {got}");
+    assert!(
+        matches!(got, MotionClass::Run | MotionClass::Walk),
+        "running in a circle classified as {got}"
+    );
 }
 
 #[test]
@@ -71,7 +139,10 @@ fn bad_input_is_an_error() {
     assert!(kinematic_features(one.view(), &T2M).is_err());
     let mut nan = ndarray::Array3::<f32>::zeros((10, 22, 3));
     nan[[3, 4, 1]] = f32::NAN;
-    assert!(kinematic_features(nan.view(), &T2M).unwrap_err().to_string().contains("NaN"));
+    assert!(kinematic_features(nan.view(), &T2M)
+        .unwrap_err()
+        .to_string()
+        .contains("NaN"));
     let wrong = ndarray::Array3::<f32>::zeros((10, 21, 3));
     assert!(kinematic_features(wrong.view(), &T2M).is_err());
 }

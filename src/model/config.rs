@@ -19,8 +19,15 @@ pub struct Config {
     pub num_layers: i64,
     /// Attention heads per layer.
     pub num_heads: i64,
-    /// Width of the text embedding fed to `embed_text` (`clip_dim`: 512 for CLIP, 384 for MiniLM).
+    /// Width of the text embedding fed to `embed_text` (`clip_dim`: 512 for CLIP, 384 for MiniLM);
+    /// with `text_queries`, the width of the whole token vector (`text_tokens` x token width).
     pub text_dim: i64,
+    /// Learned queries that attention-pool the encoder's token features into as many extra
+    /// transformer tokens (0: one pooled sentence embedding added to the timestep token, as MDM).
+    /// Needs a token encoder (`minilm-tokens`).
+    pub text_queries: i64,
+    /// Token slots of the text vector when `text_queries` > 0 (`text::bert::TOKEN_SLOTS`).
+    pub text_tokens: i64,
     /// Dropout of the positional encoding and the encoder layers.
     pub dropout: f64,
     /// Dropout of the attention weights (PyTorch `nn.MultiheadAttention(dropout=...)`; the
@@ -68,6 +75,29 @@ impl Default for Config {
 }
 
 impl Config {
+    /// `small` conditioned on MiniLM's token features through 4 learned attention-pooling
+    /// queries (`text_queries`): the side words ("left", "right") that mean pooling blurs keep
+    /// their own features (docs/text.md).
+    pub fn small_tokens() -> Self {
+        let slots = crate::text::bert::TOKEN_SLOTS;
+        Config {
+            text_dim: slots * 384,
+            text_tokens: slots,
+            text_queries: 4,
+            text_encoder: "minilm-tokens".into(),
+            ..Self::small()
+        }
+    }
+
+    /// Width of one text token fed to `embed_text` (the whole vector without `text_queries`).
+    pub fn text_token_dim(&self) -> i64 {
+        if self.text_queries > 0 {
+            self.text_dim / self.text_tokens
+        } else {
+            self.text_dim
+        }
+    }
+
     /// The official HumanML3D MDM (trans_enc, latent 512, 8 layers, 4 heads, ff 1024, CLIP 512).
     pub fn mdm() -> Self {
         Config {
@@ -76,6 +106,8 @@ impl Config {
             num_layers: 8,
             num_heads: 4,
             text_dim: 512,
+            text_queries: 0,
+            text_tokens: 0,
             dropout: 0.1,
             attention_dropout: 0.1,
             activation: "gelu".into(),
@@ -115,10 +147,11 @@ impl Config {
         }
     }
 
-    /// A preset by name (`small`, `mdm`) or a JSON file path.
+    /// A preset by name (`small`, `small-tokens`, `mdm`) or a JSON file path.
     pub fn from_name_or_file(s: &str) -> anyhow::Result<Self> {
         match s {
             "small" => Ok(Self::small()),
+            "small-tokens" => Ok(Self::small_tokens()),
             "mdm" => Ok(Self::mdm()),
             path => Self::load(path),
         }
@@ -131,7 +164,8 @@ impl Config {
             .with_context(|| format!("reading MDM config {}", path.display()))?;
         let cfg: Config = serde_json::from_str(&text)
             .with_context(|| format!("parsing MDM config {}", path.display()))?;
-        cfg.validate().with_context(|| format!("invalid MDM config {}", path.display()))?;
+        cfg.validate()
+            .with_context(|| format!("invalid MDM config {}", path.display()))?;
         Ok(cfg)
     }
 
@@ -148,7 +182,10 @@ impl Config {
     /// Whether `other` describes the same network (everything but the sampling default
     /// `guidance_param`): a fine-tuned model and its pretrained start may differ only there.
     pub fn same_network(&self, other: &Config) -> bool {
-        Config { guidance_param: other.guidance_param, ..self.clone() } == *other
+        Config {
+            guidance_param: other.guidance_param,
+            ..self.clone()
+        } == *other
     }
 
     /// Input feature count per frame (`njoints * nfeats`).
@@ -158,23 +195,63 @@ impl Config {
 
     /// Checks the sizes are consistent.
     pub fn validate(&self) -> anyhow::Result<()> {
-        anyhow::ensure!(self.arch == "trans_enc", "arch {:?}: only trans_enc is implemented", self.arch);
-        anyhow::ensure!(self.activation == "gelu", "activation {:?}: only gelu is implemented", self.activation);
-        anyhow::ensure!(self.latent_dim > 0 && self.num_heads > 0, "latent_dim and num_heads must be positive");
+        anyhow::ensure!(
+            self.arch == "trans_enc",
+            "arch {:?}: only trans_enc is implemented",
+            self.arch
+        );
+        anyhow::ensure!(
+            self.activation == "gelu",
+            "activation {:?}: only gelu is implemented",
+            self.activation
+        );
+        anyhow::ensure!(
+            self.latent_dim > 0 && self.num_heads > 0,
+            "latent_dim and num_heads must be positive"
+        );
         anyhow::ensure!(
             self.latent_dim % self.num_heads == 0,
             "latent_dim {} not divisible by num_heads {}",
             self.latent_dim,
             self.num_heads
         );
-        anyhow::ensure!(self.latent_dim % 2 == 0, "latent_dim must be even (sinusoidal encoding)");
-        anyhow::ensure!(self.ff_size > 0 && self.num_layers > 0 && self.text_dim > 0, "sizes must be positive");
-        anyhow::ensure!(self.njoints > 0 && self.nfeats > 0, "njoints and nfeats must be positive");
-        anyhow::ensure!((0.0..1.0).contains(&self.cond_mask_prob), "cond_mask_prob must be in [0, 1)");
-        anyhow::ensure!((0.0..1.0).contains(&self.dropout), "dropout must be in [0, 1)");
-        anyhow::ensure!((0.0..1.0).contains(&self.attention_dropout), "attention_dropout must be in [0, 1)");
+        anyhow::ensure!(
+            self.latent_dim % 2 == 0,
+            "latent_dim must be even (sinusoidal encoding)"
+        );
+        anyhow::ensure!(
+            self.ff_size > 0 && self.num_layers > 0 && self.text_dim > 0,
+            "sizes must be positive"
+        );
+        anyhow::ensure!(
+            self.njoints > 0 && self.nfeats > 0,
+            "njoints and nfeats must be positive"
+        );
+        anyhow::ensure!(self.text_queries >= 0, "text_queries must be >= 0");
+        if self.text_queries > 0 {
+            anyhow::ensure!(
+                self.text_tokens > 0 && self.text_dim % self.text_tokens == 0,
+                "text_queries needs text_tokens > 0 dividing text_dim {}",
+                self.text_dim
+            );
+        }
+        anyhow::ensure!(
+            (0.0..1.0).contains(&self.cond_mask_prob),
+            "cond_mask_prob must be in [0, 1)"
+        );
+        anyhow::ensure!(
+            (0.0..1.0).contains(&self.dropout),
+            "dropout must be in [0, 1)"
+        );
+        anyhow::ensure!(
+            (0.0..1.0).contains(&self.attention_dropout),
+            "attention_dropout must be in [0, 1)"
+        );
         anyhow::ensure!(self.diffusion_steps > 0, "diffusion_steps must be positive");
-        anyhow::ensure!(self.lr > 0.0 && self.lr.is_finite(), "lr must be a positive number");
+        anyhow::ensure!(
+            self.lr > 0.0 && self.lr.is_finite(),
+            "lr must be a positive number"
+        );
         anyhow::ensure!(
             self.guidance_param >= 0.0 && self.guidance_param.is_finite(),
             "guidance_param must be a finite number >= 0"
@@ -195,7 +272,14 @@ mod tests {
         let set: Config = serde_json::from_str(r#"{"guidance_param": 1.5}"#).unwrap();
         assert_eq!(set.guidance_param, 1.5);
         set.validate().unwrap();
-        let bad = Config { guidance_param: -1.0, ..Config::small() };
-        assert!(bad.validate().unwrap_err().to_string().contains("guidance_param"));
+        let bad = Config {
+            guidance_param: -1.0,
+            ..Config::small()
+        };
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("guidance_param"));
     }
 }

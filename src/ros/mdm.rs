@@ -1,7 +1,8 @@
 //! The real motion source of `motion_node`: an MDM checkpoint (`crate::model::checkpoint`),
 //! loaded once at start-up on the configured device and sampled on the node's worker thread.
 //!
-//! Per candidate: classifier-free guided sampling of `duration_s * 20` frames
+//! A goal's candidates are sampled as one batch (the seed is the goal's, every candidate its own
+//! noise). Per candidate: classifier-free guided sampling of `duration_s * 20` frames
 //! ([`crate::model::checkpoint::Sampler::sample`], normalised features), de-normalisation with
 //! the checkpoint's Mean/Std, and HumanML3D `recover_from_ric` on the CPU
 //! ([`crate::motion::recover::recover_from_ric_array`]) to joint positions `[T, 22, 3]`.
@@ -34,15 +35,24 @@ impl MdmSource {
     /// `device`, to sample with `steps` denoising steps (at most the model's `diffusion_steps`).
     pub fn load(dir: &Path, device: DeviceSpec, steps: usize) -> Result<MdmSource> {
         let device = device.resolve().context("parameter device")?;
-        let checkpoint = Checkpoint::load(dir, device)
-            .with_context(|| format!("cannot load the model checkpoint {} (parameter model_path)", dir.display()))?;
+        let checkpoint = Checkpoint::load(dir, device).with_context(|| {
+            format!(
+                "cannot load the model checkpoint {} (parameter model_path)",
+                dir.display()
+            )
+        })?;
         let trained = checkpoint.model.config().diffusion_steps;
         ensure!(
             steps >= 1 && steps <= trained,
             "parameter steps = {steps}: the checkpoint {} was trained with {trained} diffusion steps; use 1..={trained}",
             dir.display()
         );
-        Ok(MdmSource { checkpoint, dir: dir.to_path_buf(), device, steps })
+        Ok(MdmSource {
+            checkpoint,
+            dir: dir.to_path_buf(),
+            device,
+            steps,
+        })
     }
 
     /// The loaded checkpoint.
@@ -69,23 +79,60 @@ impl MotionSource for MdmSource {
     }
 
     fn generate(&mut self, goal: &Goal, attempt: u32) -> Result<Candidate> {
-        let frames = ((goal.duration_s * FPS).round() as usize).max(1);
         let seed = goal.seed.wrapping_add(attempt as u64 * ATTEMPT_SEED_STRIDE);
+        self.sample(goal, 1, seed)?
+            .pop()
+            .context("no candidate sampled")?
+    }
+
+    fn generate_batch(&mut self, goal: &Goal, count: u32) -> Vec<Result<Candidate>> {
+        match self.sample(goal, count.max(1), goal.seed) {
+            Ok(c) => c,
+            Err(e) => vec![Err(e)],
+        }
+    }
+}
+
+impl MdmSource {
+    /// `count` candidates of `goal` as one batch with noise seed `seed`; a candidate whose joints
+    /// are not finite is an error of its own.
+    fn sample(&mut self, goal: &Goal, count: u32, seed: u64) -> Result<Vec<Result<Candidate>>> {
+        let frames = ((goal.duration_s * FPS).round() as usize).max(1);
         if self.checkpoint.text.len() >= TEXT_CACHE_MAX {
             self.checkpoint.text.clear();
         }
         let ck = &self.checkpoint;
         // 0 (neither the goal nor the node's `guidance` parameter set one): the model's own scale.
         let guidance = ck.guidance((goal.guidance > 0.0).then_some(goal.guidance as f64));
-        let x = ck.sampler().sample(&[goal.text.as_str()], &[frames], seed, self.steps, guidance)?;
-        // [1, T, F] normalised -> [T, F] features on the CPU.
-        let feats = ck.normalizer.denormalize(&x).get(0).to_device(Device::Cpu).to_kind(Kind::Float).contiguous();
+        let n = count as usize;
+        let x = ck.sampler().sample(
+            &vec![goal.text.as_str(); n],
+            &vec![frames; n],
+            seed,
+            self.steps,
+            guidance,
+        )?;
+        // [N, T, F] normalised -> N x [T, F] features on the CPU.
+        let feats = ck
+            .normalizer
+            .denormalize(&x)
+            .to_device(Device::Cpu)
+            .to_kind(Kind::Float)
+            .contiguous();
         let feats: ndarray::ArrayD<f32> = (&feats).try_into().context("features to ndarray")?;
-        let feats = feats.into_dimensionality::<ndarray::Ix2>().context("features are not [T, F]")?;
-        let joints = recover_from_ric_array(feats.view(), ck.skeleton);
-        if joints.iter().any(|v| !v.is_finite()) {
-            bail!("the model produced non-finite joints for {:?} (seed {seed})", goal.text);
-        }
-        Ok(Candidate { joints_m: joints, skeleton: ck.skeleton, fps: FPS })
+        let feats = feats
+            .into_dimensionality::<ndarray::Ix3>()
+            .context("features are not [N, T, F]")?;
+        Ok(feats
+            .outer_iter()
+            .enumerate()
+            .map(|(k, f)| {
+                let joints = recover_from_ric_array(f, ck.skeleton);
+                if joints.iter().any(|v| !v.is_finite()) {
+                    bail!("the model produced non-finite joints for {:?} (seed {seed}, candidate {k})", goal.text);
+                }
+                Ok(Candidate { joints_m: joints, skeleton: ck.skeleton, fps: FPS })
+            })
+            .collect())
     }
 }

@@ -1,44 +1,81 @@
 //! What the node does with one goal, without any DDS: validation ([`validate_goal`]) and the
 //! generate -> retarget -> check -> pick loop ([`MotionService::process`]) that turns a goal into
 //! a `MotionResult` and its `JointTrajectory`.
-use super::msgs::{self, Duration, Header, JointTrajectory, JointTrajectoryPoint, MotionGoal, MotionResult, Pose, Time};
+use super::msgs::{
+    self, Duration, Header, JointTrajectory, JointTrajectoryPoint, MotionGoal, MotionResult, Pose,
+    Time,
+};
 use super::params::{NodeParams, MAX_DURATION_S, MAX_TEXT_CHARS};
-use super::source::{Candidate, CheckReport, Gate, Goal, MotionChecker, MotionSource, Retargeter, RobotMotion};
+use super::source::{
+    Candidate, CheckReport, Gate, Goal, MotionChecker, MotionSource, Retargeter, RobotMotion,
+};
 use std::time::Instant;
 
 /// Checks a goal and fills in the node's defaults; `Err` is the REJECTED reason.
-pub fn validate_goal(raw: &MotionGoal, params: &NodeParams, fallback_id: &str, fallback_seed: u64) -> Result<Goal, String> {
+pub fn validate_goal(
+    raw: &MotionGoal,
+    params: &NodeParams,
+    fallback_id: &str,
+    fallback_seed: u64,
+) -> Result<Goal, String> {
     let text = raw.text.trim();
     if text.is_empty() {
         return Err("text is empty".into());
     }
     let chars = raw.text.chars().count();
     if chars > MAX_TEXT_CHARS {
-        return Err(format!("text has {chars} characters, more than {MAX_TEXT_CHARS}"));
+        return Err(format!(
+            "text has {chars} characters, more than {MAX_TEXT_CHARS}"
+        ));
     }
     if let Some(c) = raw.text.chars().find(|c| c.is_control()) {
-        return Err(format!("text contains the control character U+{:04X}", c as u32));
+        return Err(format!(
+            "text contains the control character U+{:04X}",
+            c as u32
+        ));
     }
     let d = raw.duration_s;
     if !d.is_finite() || d <= 0.0 || d > MAX_DURATION_S {
         return Err(format!("duration_s = {d} is not in (0, {MAX_DURATION_S}]"));
     }
     if !raw.guidance.is_finite() || raw.guidance < 0.0 {
-        return Err(format!("guidance = {} must be >= 0 (0: the node's default)", raw.guidance));
+        return Err(format!(
+            "guidance = {} must be >= 0 (0: the node's default)",
+            raw.guidance
+        ));
     }
     if raw.num_candidates > 64 {
-        return Err(format!("num_candidates = {} is more than 64", raw.num_candidates));
+        return Err(format!(
+            "num_candidates = {} is more than 64",
+            raw.num_candidates
+        ));
     }
     if raw.goal_id.chars().count() > 256 || raw.goal_id.chars().any(|c| c.is_control()) {
         return Err("goal_id is longer than 256 characters or contains control characters".into());
     }
     Ok(Goal {
-        goal_id: if raw.goal_id.is_empty() { fallback_id.to_string() } else { raw.goal_id.clone() },
+        goal_id: if raw.goal_id.is_empty() {
+            fallback_id.to_string()
+        } else {
+            raw.goal_id.clone()
+        },
         text: text.to_string(),
         duration_s: d,
-        seed: if raw.seed < 0 { fallback_seed } else { raw.seed as u64 },
-        num_candidates: if raw.num_candidates == 0 { params.num_candidates as u32 } else { raw.num_candidates },
-        guidance: if raw.guidance == 0.0 { params.guidance as f32 } else { raw.guidance },
+        seed: if raw.seed < 0 {
+            fallback_seed
+        } else {
+            raw.seed as u64
+        },
+        num_candidates: if raw.num_candidates == 0 {
+            params.num_candidates as u32
+        } else {
+            raw.num_candidates
+        },
+        guidance: if raw.guidance == 0.0 {
+            params.guidance as f32
+        } else {
+            raw.guidance
+        },
     })
 }
 
@@ -55,9 +92,19 @@ pub fn goal_from_text(text: &str, params: &NodeParams) -> MotionGoal {
 }
 
 /// A result that carries no motion (REJECTED, BUSY, FAILED).
-pub fn empty_result(goal_id: &str, text: &str, status: u8, message: String, generator: &str, frame: &str) -> MotionResult {
+pub fn empty_result(
+    goal_id: &str,
+    text: &str,
+    status: u8,
+    message: String,
+    generator: &str,
+    frame: &str,
+) -> MotionResult {
     MotionResult {
-        header: Header { stamp: Time::now(), frame_id: frame.to_string() },
+        header: Header {
+            stamp: Time::now(),
+            frame_id: frame.to_string(),
+        },
         goal_id: goal_id.to_string(),
         text: text.to_string(),
         status,
@@ -89,15 +136,20 @@ impl MotionService {
     pub fn process(&mut self, goal: &Goal, received: Instant, publish_failed: bool) -> Outcome {
         let started = Instant::now();
         let generator = self.source.name();
-        let mut timings = msgs::Timings { queue_s: (started - received).as_secs_f64(), ..Default::default() };
+        let mut timings = msgs::Timings {
+            queue_s: (started - received).as_secs_f64(),
+            ..Default::default()
+        };
         let mut best: Option<(Candidate, RobotMotion, CheckReport, bool)> = None;
         let mut tried = 0u32;
         let mut last_err = None;
-        for attempt in 0..goal.num_candidates.max(1) {
+        // All candidates in one batch (`MotionSource::generate_batch`), then checked in order
+        // until one passes the gate.
+        let t0 = Instant::now();
+        let candidates = self.source.generate_batch(goal, goal.num_candidates.max(1));
+        timings.generate_s += t0.elapsed().as_secs_f64();
+        for cand in candidates {
             tried += 1;
-            let t0 = Instant::now();
-            let cand = self.source.generate(goal, attempt);
-            timings.generate_s += t0.elapsed().as_secs_f64();
             let cand = match cand {
                 Ok(c) => c,
                 Err(e) => {
@@ -126,7 +178,9 @@ impl MotionService {
                 }
             };
             let passed = self.gate.passes(&report);
-            let better = best.as_ref().is_none_or(|(_, _, b, _)| report.reward > b.reward);
+            let better = best
+                .as_ref()
+                .is_none_or(|(_, _, b, _)| report.reward > b.reward);
             if better {
                 best = Some((cand, robot, report, passed));
             }
@@ -146,7 +200,10 @@ impl MotionService {
             );
             r.candidates_tried = tried;
             r.timings = timings;
-            return Outcome { result: r, publish_trajectory: false };
+            return Outcome {
+                result: r,
+                publish_trajectory: false,
+            };
         };
         let stamp = Time::now();
         let trajectory = to_trajectory(&robot, cand.fps, stamp, &self.world_frame);
@@ -156,22 +213,44 @@ impl MotionService {
             .map(|f| {
                 let (t, q) = (f.root.position, f.root.orientation);
                 Pose {
-                    position: msgs::Point { x: t[0], y: t[1], z: t[2] },
-                    orientation: msgs::Quaternion { x: q[0], y: q[1], z: q[2], w: q[3] },
+                    position: msgs::Point {
+                        x: t[0],
+                        y: t[1],
+                        z: t[2],
+                    },
+                    orientation: msgs::Quaternion {
+                        x: q[0],
+                        y: q[1],
+                        z: q[2],
+                        w: q[3],
+                    },
                 }
             })
             .collect();
         let (status, message) = if passed {
-            (MotionResult::STATUS_OK, format!("ok: {} frames at {} fps, {generator}", robot.frames.len(), cand.fps))
+            (
+                MotionResult::STATUS_OK,
+                format!(
+                    "ok: {} frames at {} fps, {generator}",
+                    robot.frames.len(),
+                    cand.fps
+                ),
+            )
         } else {
             (
                 MotionResult::STATUS_GATE_FAILED,
-                format!("no candidate of {tried} passed the physics gate; best reward {:.3} attached", report.reward),
+                format!(
+                    "no candidate of {tried} passed the physics gate; best reward {:.3} attached",
+                    report.reward
+                ),
             )
         };
         timings.total_s = received.elapsed().as_secs_f64();
         let result = MotionResult {
-            header: Header { stamp, frame_id: self.world_frame.clone() },
+            header: Header {
+                stamp,
+                frame_id: self.world_frame.clone(),
+            },
             goal_id: goal.goal_id.clone(),
             text: goal.text.clone(),
             status,
@@ -195,7 +274,10 @@ impl MotionService {
             },
             timings,
         };
-        Outcome { result, publish_trajectory: passed || publish_failed }
+        Outcome {
+            result,
+            publish_trajectory: passed || publish_failed,
+        }
     }
 }
 
@@ -209,8 +291,11 @@ pub fn to_trajectory(robot: &RobotMotion, fps: f32, stamp: Time, frame: &str) ->
         .map(|i| {
             let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
             let span = (b - a).max(1) as f64 * dt;
-            let velocities =
-                q(b).iter().zip(q(a)).map(|(pb, pa)| if b == a { 0.0 } else { (pb - pa) / span }).collect();
+            let velocities = q(b)
+                .iter()
+                .zip(q(a))
+                .map(|(pb, pa)| if b == a { 0.0 } else { (pb - pa) / span })
+                .collect();
             JointTrajectoryPoint {
                 positions: q(i).clone(),
                 velocities,
@@ -220,7 +305,14 @@ pub fn to_trajectory(robot: &RobotMotion, fps: f32, stamp: Time, frame: &str) ->
             }
         })
         .collect();
-    JointTrajectory { header: Header { stamp, frame_id: frame.to_string() }, joint_names: robot.joint_names.clone(), points }
+    JointTrajectory {
+        header: Header {
+            stamp,
+            frame_id: frame.to_string(),
+        },
+        joint_names: robot.joint_names.clone(),
+        points,
+    }
 }
 
 #[cfg(test)]
@@ -233,7 +325,12 @@ mod tests {
     }
 
     fn raw(text: &str, d: f32) -> MotionGoal {
-        MotionGoal { text: text.into(), duration_s: d, seed: 3, ..Default::default() }
+        MotionGoal {
+            text: text.into(),
+            duration_s: d,
+            seed: 3,
+            ..Default::default()
+        }
     }
 
     #[test]
@@ -242,10 +339,17 @@ mod tests {
         let v = |g: MotionGoal| validate_goal(&g, &p, "goal-1", 0);
         assert!(v(raw("", 4.0)).unwrap_err().contains("empty"));
         assert!(v(raw(" \t ", 4.0)).unwrap_err().contains("empty"));
-        assert!(v(raw(&"a".repeat(1001), 4.0)).unwrap_err().contains("1001 characters"));
-        assert!(v(raw(&"é".repeat(1000), 4.0)).is_ok(), "1000 characters (not bytes) are fine");
+        assert!(v(raw(&"a".repeat(1001), 4.0))
+            .unwrap_err()
+            .contains("1001 characters"));
+        assert!(
+            v(raw(&"é".repeat(1000), 4.0)).is_ok(),
+            "1000 characters (not bytes) are fine"
+        );
         assert!(v(raw("walk\u{7}", 4.0)).unwrap_err().contains("U+0007"));
-        assert!(v(raw("walk\nforward", 4.0)).unwrap_err().contains("control"));
+        assert!(v(raw("walk\nforward", 4.0))
+            .unwrap_err()
+            .contains("control"));
         for d in [0.0, -1.0, 9.81, f32::NAN, f32::INFINITY] {
             assert!(v(raw("walk", d)).unwrap_err().contains("duration_s"), "{d}");
         }
@@ -254,20 +358,31 @@ mod tests {
         g.guidance = f32::NAN;
         assert!(v(g).unwrap_err().contains("guidance"));
         let ok = v(raw("  a person walks  ", 2.0)).unwrap();
-        assert_eq!((ok.goal_id.as_str(), ok.text.as_str(), ok.num_candidates), ("goal-1", "a person walks", 3));
+        assert_eq!(
+            (ok.goal_id.as_str(), ok.text.as_str(), ok.num_candidates),
+            ("goal-1", "a person walks", 3)
+        );
     }
 
     fn service(num_ok: bool) -> MotionService {
         let h = std::sync::Arc::new(
-            crate::robot::Humanoid::load(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(crate::robot::URDF_PATH))
-                .unwrap(),
+            crate::robot::Humanoid::load(
+                std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(crate::robot::URDF_PATH),
+            )
+            .unwrap(),
         );
         let lim = if num_ok { 1.0 } else { -1.0 };
         MotionService {
             source: Box::new(StandInGenerator::default()),
             retargeter: Box::new(UrdfRetargeter::new(h.clone())),
             checker: Box::new(RapierChecker::new(h)),
-            gate: Gate { max_skate_ratio: lim, max_float_m: 1.0, max_penetrate_m: 1.0, max_clip_m: 1.0, max_rapier_penetration_m: 1.0 },
+            gate: Gate {
+                max_skate_ratio: lim,
+                max_float_m: 1.0,
+                max_penetrate_m: 1.0,
+                max_clip_m: 1.0,
+                max_rapier_penetration_m: 1.0,
+            },
             world_frame: "world".into(),
         }
     }
@@ -285,7 +400,12 @@ mod tests {
         let h = crate::robot::Humanoid::t2m();
         assert_eq!(r.trajectory.joint_names, h.joint_names);
         assert!(r.physics.rapier_checked && r.physics.checker.contains("rapier"));
-        let t: Vec<f64> = r.trajectory.points.iter().map(|p| p.time_from_start.as_secs_f64()).collect();
+        let t: Vec<f64> = r
+            .trajectory
+            .points
+            .iter()
+            .map(|p| p.time_from_start.as_secs_f64())
+            .collect();
         assert!((t[1] - 0.05).abs() < 1e-9 && (t[79] - 3.95).abs() < 1e-9);
         assert!(r.generator.contains("stand-in"));
         // Velocity is the derivative of position.

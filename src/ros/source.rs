@@ -96,6 +96,14 @@ pub trait MotionSource: Send {
     /// Where it runs (`"cpu"`, `"cuda:0"`, `"none"` for procedural stand-ins).
     fn device(&self) -> String;
     fn generate(&mut self, goal: &Goal, attempt: u32) -> Result<Candidate>;
+    /// `count` candidates for one goal. A source that can sample them side by side (one batch:
+    /// about the cost of one on a GPU or a many-core CPU) overrides this; the default generates
+    /// attempts `0..count` one after another.
+    fn generate_batch(&mut self, goal: &Goal, count: u32) -> Vec<Result<Candidate>> {
+        (0..count)
+            .map(|attempt| self.generate(goal, attempt))
+            .collect()
+    }
 }
 
 /// Maps a skeleton motion to the robot's joints.
@@ -146,14 +154,39 @@ struct Gait {
 
 fn gait_for(text: &str) -> Gait {
     let t = text.to_lowercase();
-    let has = |w: &str| t.split(|c: char| !c.is_alphanumeric()).any(|x| x.starts_with(w));
+    let has = |w: &str| {
+        t.split(|c: char| !c.is_alphanumeric())
+            .any(|x| x.starts_with(w))
+    };
     if has("stand") || has("idle") || has("wave") || has("still") {
-        Gait { freq_hz: 0.5, hip_amp_rad: 0.0, knee_amp_rad: 0.0, arm_amp_rad: 0.15, direction: 0.0 }
+        Gait {
+            freq_hz: 0.5,
+            hip_amp_rad: 0.0,
+            knee_amp_rad: 0.0,
+            arm_amp_rad: 0.15,
+            direction: 0.0,
+        }
     } else if has("run") || has("jog") || has("sprint") {
-        Gait { freq_hz: 1.4, hip_amp_rad: 0.6, knee_amp_rad: 1.4, arm_amp_rad: 0.7, direction: 1.0 }
+        Gait {
+            freq_hz: 1.4,
+            hip_amp_rad: 0.6,
+            knee_amp_rad: 1.4,
+            arm_amp_rad: 0.7,
+            direction: 1.0,
+        }
     } else {
-        let direction = if has("backward") || has("back") { -1.0 } else { 1.0 };
-        Gait { freq_hz: 0.9, hip_amp_rad: 0.4, knee_amp_rad: 1.0, arm_amp_rad: 0.35, direction }
+        let direction = if has("backward") || has("back") {
+            -1.0
+        } else {
+            1.0
+        };
+        Gait {
+            freq_hz: 0.9,
+            hip_amp_rad: 0.4,
+            knee_amp_rad: 1.0,
+            arm_amp_rad: 0.35,
+            direction,
+        }
     }
 }
 
@@ -207,10 +240,19 @@ impl MotionSource for StandInGenerator {
         g.hip_amp_rad *= 1.0 + 0.1 * jitter(1);
         let phase0 = std::f32::consts::PI * jitter(2);
         let idx = |name: &str| skel.joint_index(name).expect("t2m joint");
-        let (lh, rh, lk, rk) = (idx("left_hip"), idx("right_hip"), idx("left_knee"), idx("right_knee"));
+        let (lh, rh, lk, rk) = (
+            idx("left_hip"),
+            idx("right_hip"),
+            idx("left_knee"),
+            idx("right_knee"),
+        );
         let (la, ra) = (idx("left_ankle"), idx("right_ankle"));
-        let (ls, rs, le, re) =
-            (idx("left_shoulder"), idx("right_shoulder"), idx("left_elbow"), idx("right_elbow"));
+        let (ls, rs, le, re) = (
+            idx("left_shoulder"),
+            idx("right_shoulder"),
+            idx("left_elbow"),
+            idx("right_elbow"),
+        );
         let feet = skel.feet();
 
         let mut local_frames = Vec::with_capacity(frames);
@@ -221,10 +263,16 @@ impl MotionSource for StandInGenerator {
             let mut local = vec![Rotation3::identity(); skel.num_joints()];
             // Hip pitch about +x: negative swings the leg forward (+z). Legs in anti-phase.
             let dir = if g.direction == 0.0 { 1.0 } else { g.direction };
-            let (hip_l, hip_r) = (-dir * g.hip_amp_rad * ph.sin(), dir * g.hip_amp_rad * ph.sin());
+            let (hip_l, hip_r) = (
+                -dir * g.hip_amp_rad * ph.sin(),
+                dir * g.hip_amp_rad * ph.sin(),
+            );
             // Knees flex (shank backwards, +x rotation) during each leg's swing half.
             // A full bump (cube root) so the swing foot leaves the contact band early.
-            let (knee_l, knee_r) = (g.knee_amp_rad * ph.cos().max(0.0).cbrt(), g.knee_amp_rad * (-ph.cos()).max(0.0).cbrt());
+            let (knee_l, knee_r) = (
+                g.knee_amp_rad * ph.cos().max(0.0).cbrt(),
+                g.knee_amp_rad * (-ph.cos()).max(0.0).cbrt(),
+            );
             let rx = |a: f32| Rotation3::from_axis_angle(&Vector3::x_axis(), a);
             local[lh] = rx(hip_l);
             local[rh] = rx(hip_r);
@@ -265,9 +313,16 @@ impl MotionSource for StandInGenerator {
             }
         }
         if joints.iter().any(|v| !v.is_finite()) {
-            bail!("stand-in generator produced non-finite joints for {:?}", goal.text);
+            bail!(
+                "stand-in generator produced non-finite joints for {:?}",
+                goal.text
+            );
         }
-        Ok(Candidate { joints_m: joints, skeleton: skel, fps: FPS })
+        Ok(Candidate {
+            joints_m: joints,
+            skeleton: skel,
+            fps: FPS,
+        })
     }
 }
 
@@ -327,13 +382,23 @@ impl RobotModel {
                     urdf_rs::JointType::Continuous => false,
                     _ => return None,
                 };
-                Some(UrdfJoint { name: j.name.clone(), lower: j.limit.lower, upper: j.limit.upper, limited })
+                Some(UrdfJoint {
+                    name: j.name.clone(),
+                    lower: j.limit.lower,
+                    upper: j.limit.upper,
+                    limited,
+                })
             })
             .collect();
         if joints.is_empty() {
             bail!("URDF has no movable (revolute, continuous or prismatic) joints");
         }
-        Ok(RobotModel { urdf_xml: xml.to_string(), robot_name: robot.name, root_link, joints })
+        Ok(RobotModel {
+            urdf_xml: xml.to_string(),
+            robot_name: robot.name,
+            root_link,
+            joints,
+        })
     }
 }
 
@@ -352,14 +417,22 @@ impl UrdfRetargeter {
 
 impl Retargeter for UrdfRetargeter {
     fn name(&self) -> String {
-        format!("robot::retarget onto {} ({} joints)", self.humanoid.name, self.humanoid.num_dofs())
+        format!(
+            "robot::retarget onto {} ({} joints)",
+            self.humanoid.name,
+            self.humanoid.num_dofs()
+        )
     }
     fn joint_names(&self) -> &[String] {
         &self.humanoid.joint_names
     }
     fn retarget(&self, c: &Candidate) -> Result<RobotMotion> {
         if c.skeleton.name != self.humanoid.skeleton.name {
-            bail!("candidate is on the {} skeleton, the robot on {}", c.skeleton.name, self.humanoid.skeleton.name);
+            bail!(
+                "candidate is on the {} skeleton, the robot on {}",
+                c.skeleton.name,
+                self.humanoid.skeleton.name
+            );
         }
         retarget(&self.humanoid, c.joints_m.view(), c.fps as f64)
     }
@@ -382,7 +455,10 @@ pub struct RapierChecker {
 impl RapierChecker {
     /// A flat ground at height 0 (`GroundParams::default()`).
     pub fn new(humanoid: Arc<Humanoid>) -> Self {
-        RapierChecker { humanoid, scene: GroundScene::new(GroundParams::default()) }
+        RapierChecker {
+            humanoid,
+            scene: GroundScene::new(GroundParams::default()),
+        }
     }
 }
 
@@ -429,7 +505,14 @@ mod tests {
     </robot>"#;
 
     fn goal(text: &str, d: f32) -> Goal {
-        Goal { goal_id: "g".into(), text: text.into(), duration_s: d, seed: 1, num_candidates: 1, guidance: 2.5 }
+        Goal {
+            goal_id: "g".into(),
+            text: text.into(),
+            duration_s: d,
+            seed: 1,
+            num_candidates: 1,
+            guidance: 2.5,
+        }
     }
 
     /// The committed humanoid (`urdf/humanoid.urdf`).
@@ -459,34 +542,55 @@ mod tests {
         let h = humanoid();
         let rt = UrdfRetargeter::new(h.clone());
         let mut ck = RapierChecker::new(h.clone());
-        let a = StandInGenerator::default().generate(&goal("a person walks forward", 4.0), 0).unwrap();
+        let a = StandInGenerator::default()
+            .generate(&goal("a person walks forward", 4.0), 0)
+            .unwrap();
         let m = rt.retarget(&a).unwrap();
         assert_eq!(m.frames.len(), 80);
         assert_eq!(m.joint_names, h.joint_names);
         assert_eq!(rt.joint_names(), h.joint_names.as_slice());
-        assert!(m.frames.iter().all(|f| f.positions.iter().all(|v| v.is_finite())));
+        assert!(m
+            .frames
+            .iter()
+            .all(|f| f.positions.iter().all(|v| v.is_finite())));
         let r = ck.check(&a, &m).unwrap();
         // The same metrics as eval::physical, not a copy.
         let pm = physical_metrics(a.joints_m.view(), &T2M);
-        assert_eq!((r.skate_ratio, r.float_m), (pm.skate_ratio as f32, pm.float_m as f32));
+        assert_eq!(
+            (r.skate_ratio, r.float_m),
+            (pm.skate_ratio as f32, pm.float_m as f32)
+        );
         assert!(r.penetrate_m < 1e-6 && r.float_m < 1e-6, "{r:?}");
         assert!(r.skate_ratio < 0.2, "{r:?}");
         // The robot's soles rest on the ground and the arms clear the body.
-        assert!(r.rapier_max_penetration_m < 0.01 && r.rapier_self_collision_frames == 0, "{r:?}");
+        assert!(
+            r.rapier_max_penetration_m < 0.01 && r.rapier_self_collision_frames == 0,
+            "{r:?}"
+        );
 
         // Lifted 30 cm: every frame floats; sunk 50 cm: rapier sees the robot in the ground.
         let mut up = a.clone();
-        up.joints_m.index_axis_mut(ndarray::Axis(2), 1).mapv_inplace(|v| v + 0.3);
+        up.joints_m
+            .index_axis_mut(ndarray::Axis(2), 1)
+            .mapv_inplace(|v| v + 0.3);
         let ru = ck.check(&up, &rt.retarget(&up).unwrap()).unwrap();
         assert!((ru.float_m / 80.0 - 0.3).abs() < 0.01, "{ru:?}");
         assert!(ru.reward < r.reward - 4.0, "{ru:?} vs {r:?}");
         let mut down = a.clone();
-        down.joints_m.index_axis_mut(ndarray::Axis(2), 1).mapv_inplace(|v| v - 0.5);
+        down.joints_m
+            .index_axis_mut(ndarray::Axis(2), 1)
+            .mapv_inplace(|v| v - 0.5);
         let rd = ck.check(&down, &rt.retarget(&down).unwrap()).unwrap();
         assert!(rd.penetrate_m / 80.0 > 0.45, "{rd:?}");
         assert_eq!(rd.rapier_penetrating_frames, 80, "{rd:?}");
         assert!(rd.rapier_max_penetration_m > 0.4, "{rd:?}");
-        let gate = Gate { max_skate_ratio: 0.2, max_float_m: 0.05, max_penetrate_m: 0.05, max_clip_m: 0.02, max_rapier_penetration_m: 0.05 };
+        let gate = Gate {
+            max_skate_ratio: 0.2,
+            max_float_m: 0.05,
+            max_penetrate_m: 0.05,
+            max_clip_m: 0.02,
+            max_rapier_penetration_m: 0.05,
+        };
         assert!(!gate.passes(&ru) && !gate.passes(&rd));
     }
 

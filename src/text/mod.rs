@@ -4,7 +4,7 @@ pub mod bert;
 pub mod cache;
 pub mod clip;
 
-pub use bert::MiniLm;
+pub use bert::{MiniLm, MiniLmTokens};
 pub use cache::CachedEncoder;
 pub use clip::ClipText;
 
@@ -28,7 +28,8 @@ pub fn default_minilm_dir() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".deps/minilm"))
 }
 
-/// Loads an encoder by name: `minilm` (default folder), `minilm:DIR`, `clip:DIR` (a Hugging Face
+/// Loads an encoder by name: `minilm` (default folder), `minilm:DIR`, `minilm-tokens[:DIR]` (its
+/// per-token features, [`MiniLmTokens`]), `clip:DIR` (a Hugging Face
 /// `openai/clip-vit-base-patch32` folder), or `clip` with the folder in `$REINDIFFUSE_CLIP`.
 pub fn load_encoder(spec: &str, device: Device) -> anyhow::Result<Box<dyn TextEncoder>> {
     let (kind, dir) = match spec.split_once(':') {
@@ -36,7 +37,14 @@ pub fn load_encoder(spec: &str, device: Device) -> anyhow::Result<Box<dyn TextEn
         None => (spec, None),
     };
     match kind {
-        "minilm" => Ok(Box::new(MiniLm::load(dir.unwrap_or_else(default_minilm_dir), device)?)),
+        "minilm" => Ok(Box::new(MiniLm::load(
+            dir.unwrap_or_else(default_minilm_dir),
+            device,
+        )?)),
+        "minilm-tokens" => Ok(Box::new(MiniLmTokens::load(
+            dir.unwrap_or_else(default_minilm_dir),
+            device,
+        )?)),
         "clip" => {
             let dir = match dir.or_else(|| std::env::var_os("REINDIFFUSE_CLIP").map(PathBuf::from)) {
                 Some(d) => d,
@@ -47,6 +55,8 @@ pub fn load_encoder(spec: &str, device: Device) -> anyhow::Result<Box<dyn TextEn
             };
             Ok(Box::new(ClipText::load(dir, device)?))
         }
-        other => anyhow::bail!("unknown text encoder {other:?} (expected minilm or clip)"),
+        other => {
+            anyhow::bail!("unknown text encoder {other:?} (expected minilm, minilm-tokens or clip)")
+        }
     }
 }
