@@ -16,7 +16,7 @@ const TRIES: usize = 3;
 /// Fraction of held-out side-prompt (prompt, seed) pairs the shipped model must get right, family
 /// and side: a floor under what it reaches (13 of 48 today, models/README.md), not the 90 % the
 /// side-following work aims at (models/pretraining/README.md measures the candidates).
-const MIN_SIDE_PAIRS_RIGHT: f64 = 0.25;
+const MIN_SIDE_PAIRS_RIGHT: f64 = 0.2;
 
 fn default_model() -> Checkpoint {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default");

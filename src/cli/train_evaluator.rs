@@ -40,7 +40,7 @@ pub struct Args {
     pub glove: Option<PathBuf>,
     #[arg(long, default_value = "our_vab")]
     pub glove_prefix: String,
-    /// MiniLM folder (default: $REINDIFFUSE_MINILM_DIR or .deps/minilm).
+    /// MiniLM folder (default: `text::default_minilm_dir`, $REINDIFFUSE_MINILM or .deps/minilm).
     #[arg(long)]
     pub minilm: Option<PathBuf>,
     #[arg(long, default_value_t = 0)]

@@ -21,11 +21,19 @@ pub trait TextEncoder: Send {
     fn name(&self) -> &str;
 }
 
-/// Where MiniLM lives: `$REINDIFFUSE_MINILM`, else `.deps/minilm` in this crate.
+/// Where MiniLM lives: `$REINDIFFUSE_MINILM` (or its older spelling `$REINDIFFUSE_MINILM_DIR`),
+/// else `.deps/minilm` under the working directory when it holds the weights, else this crate's
+/// `.deps/minilm` (where `scripts/setup.sh` puts it). The one place every MiniLM user (the MDM's
+/// text encoder, the evaluator's word vectors, the tests) asks.
 pub fn default_minilm_dir() -> PathBuf {
-    std::env::var_os("REINDIFFUSE_MINILM")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".deps/minilm"))
+    if let Some(d) = std::env::var_os("REINDIFFUSE_MINILM").or_else(|| std::env::var_os("REINDIFFUSE_MINILM_DIR")) {
+        return PathBuf::from(d);
+    }
+    let local = PathBuf::from(".deps/minilm");
+    if local.join("model.safetensors").exists() {
+        return local;
+    }
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".deps/minilm")
 }
 
 /// Loads an encoder by name: `minilm` (default folder), `minilm:DIR`, `minilm-tokens[:DIR]` (its

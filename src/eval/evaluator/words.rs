@@ -113,8 +113,7 @@ pub fn tokens_from_caption(caption: &str) -> Vec<String> {
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum WordVectorsSpec {
     /// MiniLM token embeddings. `dir` (holding `model.safetensors`, `tokenizer.json`) defaults to
-    /// `$REINDIFFUSE_MINILM_DIR`, then `.deps/minilm` under the working directory, then the
-    /// crate's own `.deps/minilm`.
+    /// [`default_minilm_dir`].
     #[serde(rename = "minilm")]
     MiniLm {
         #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -131,17 +130,7 @@ impl Default for WordVectorsSpec {
     }
 }
 
-/// The MiniLM folder to use when none is configured.
-pub fn default_minilm_dir() -> PathBuf {
-    if let Some(d) = std::env::var_os("REINDIFFUSE_MINILM_DIR") {
-        return PathBuf::from(d);
-    }
-    let local = PathBuf::from(".deps/minilm");
-    if local.join("model.safetensors").exists() {
-        return local;
-    }
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(".deps/minilm")
-}
+pub use crate::text::default_minilm_dir;
 
 /// A word -> vector table.
 pub enum WordVectors {
