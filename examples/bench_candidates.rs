@@ -14,7 +14,7 @@ fn main() -> anyhow::Result<()> {
     let ck = Checkpoint::load(dir, tch::Device::Cpu)?;
     let (text, frames, g) = ("a person walks forward", 80, ck.guidance(None));
     let sampler = ck.sampler();
-    sampler.sample(&[text], &[frames], 0, 50, g)?; // warm-up (and the text cache)
+    let _ = sampler.sample(&[text], &[frames], 0, 50, g)?; // warm-up (and the text cache)
     let median = |mut v: Vec<f64>| {
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
@@ -23,11 +23,11 @@ fn main() -> anyhow::Result<()> {
     for r in 0..reps {
         let t = Instant::now();
         for k in 0..n {
-            sampler.sample(&[text], &[frames], (r * n + k) as u64, 50, g)?;
+            let _ = sampler.sample(&[text], &[frames], (r * n + k) as u64, 50, g)?;
         }
         one_by_one.push(t.elapsed().as_secs_f64());
         let t = Instant::now();
-        sampler.sample(&vec![text; n], &vec![frames; n], r as u64, 50, g)?;
+        let _ = sampler.sample(&vec![text; n], &vec![frames; n], r as u64, 50, g)?;
         batched.push(t.elapsed().as_secs_f64());
     }
     let (s, b) = (median(one_by_one), median(batched));

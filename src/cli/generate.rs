@@ -43,7 +43,7 @@ pub struct Args {
 /// Checks the arguments before anything is loaded.
 pub fn validate(args: &Args) -> anyhow::Result<()> {
     anyhow::ensure!(!args.text.trim().is_empty(), "--text is empty: say what the motion should show");
-    let max_s = MAX_FRAMES as f64 / 20.0;
+    let max_s = MAX_FRAMES as f64 / crate::motion::skeleton::T2M_FPS as f64;
     anyhow::ensure!(
         args.seconds.is_finite() && args.seconds > 0.0 && args.seconds <= max_s + 1e-9,
         "--seconds {} is outside (0, {max_s}]",

@@ -112,8 +112,11 @@ pub const T2M: Skeleton = Skeleton {
     right_foot: [8, 11],
     face_joints: [2, 1, 17, 16],
     scale_joints: [5, 8],
-    fps: 20.0,
+    fps: T2M_FPS,
 };
+
+/// HumanML3D's (t2m) frame rate: the one rate of the corpus, the models and the node's output.
+pub const T2M_FPS: f32 = 20.0;
 
 /// KIT-ML's 21-joint skeleton (MMM), 12.5 fps, 251-d features. Its raw offsets put the right side
 /// at +x. Bone lengths are those of a 1.7 m adult (KIT's own target skeleton is not shipped here);

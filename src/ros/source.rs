@@ -19,7 +19,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 /// Frames per second of every motion the node publishes (HumanML3D's rate).
-pub const FPS: f32 = 20.0;
+pub const FPS: f32 = crate::motion::skeleton::T2M_FPS;
 
 /// One validated goal, with the node's defaults filled in.
 #[derive(Debug, Clone, PartialEq)]

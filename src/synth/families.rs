@@ -9,9 +9,10 @@ use rand::Rng;
 use std::f64::consts::PI;
 
 /// Frames per second of the corpus (t2m).
-pub const FPS: f64 = 20.0;
-/// Longest motion in frames (HumanML3D clips are at most 196 feature frames, ~10 s).
-pub const MAX_FRAMES: usize = 197;
+pub const FPS: f64 = crate::motion::skeleton::T2M_FPS as f64;
+/// Longest motion in joint frames: HumanML3D clips are at most
+/// [`crate::motion::padding::MAX_FRAMES`] = 196 feature frames, and features drop one frame.
+pub const MAX_FRAMES: usize = crate::motion::padding::MAX_FRAMES + 1;
 /// Shortest motion in frames (2 s).
 pub const MIN_FRAMES: usize = 41;
 
