@@ -1,7 +1,7 @@
 //! `reindiffuse evaluate --model`: a 1-step tiny MDM from `reindiffuse pretrain` evaluated with a
 //! random tiny evaluator (Real row + model row with multimodality), and the clear error when the
 //! model's Mean/Std are not the dataset's.
-mod eval_common;
+mod common;
 use reindiffuse::eval::evaluator::{Config, Evaluator, WordVectors, WordVectorsSpec};
 use reindiffuse::motion::io::write_npy;
 use std::path::Path;
@@ -49,7 +49,7 @@ fn evaluate_a_pretrained_model_with_multimodality() {
         tmp.path().join("ev"),
         tmp.path().join("ck"),
     );
-    eval_common::build(&data, 2, 0, 2, 5);
+    common::eval_data::build(&data, 2, 0, 2, 5);
     tiny_evaluator(&ev, &data);
     let cfg = reindiffuse::model::Config {
         latent_dim: 32,
@@ -120,7 +120,7 @@ fn evaluate_a_pretrained_model_with_multimodality() {
 
     // The same model against a dataset with other statistics: refused before any sampling.
     let other = tmp.path().join("other");
-    eval_common::build(&other, 2, 0, 2, 5);
+    common::eval_data::build(&other, 2, 0, 2, 5);
     write_npy(
         other.join("Std.npy"),
         &ndarray::Array1::<f32>::from_elem(263, 2.0).into_dyn(),

@@ -1,6 +1,6 @@
 //! The evaluation protocol on a tiny dataset with a random tiny evaluator: the Real row scores
 //! better than a generator that returns noise, and the table lists both.
-mod eval_common;
+mod common;
 use reindiffuse::eval::{
     evaluator::{Config, Evaluator, WordVectors, WordVectorsSpec},
     protocol,
@@ -46,7 +46,7 @@ fn real_row_beats_noise_and_table_has_both_rows() {
     tch::set_num_threads(1);
     tch::manual_seed(0);
     let data = tempfile::tempdir().unwrap();
-    eval_common::build(data.path(), 1, 0, 6, 3);
+    common::eval_data::build(data.path(), 1, 0, 6, 3);
     let ds = Dataset::open(data.path(), Split::Test, &T2M).unwrap();
     let spec = WordVectorsSpec::MiniLm { dir: Some(dir) };
     let cfg = Config {

@@ -1,6 +1,6 @@
 //! Training a (tiny) evaluator separates the caption classes of a small dataset: held-out
 //! R-precision far above chance, a loadable evaluator folder and a report.
-mod eval_common;
+mod common;
 use reindiffuse::eval::{
     evaluator::{Config, Evaluator, WordVectorsSpec},
     train,
@@ -25,7 +25,7 @@ fn trained_evaluator_retrieves_held_out_motions() {
     tch::set_num_threads(1);
     let data = tempfile::tempdir().unwrap();
     let out = tempfile::tempdir().unwrap();
-    eval_common::build(data.path(), 8, 2, 4, 1);
+    common::eval_data::build(data.path(), 8, 2, 4, 1);
     let tiny = Config {
         dim_movement_enc_hidden: 32,
         dim_movement_latent: 32,
@@ -74,7 +74,7 @@ fn trained_evaluator_separates_held_out_classes() {
     tch::set_num_threads(1);
     let data = tempfile::tempdir().unwrap();
     let out = tempfile::tempdir().unwrap();
-    eval_common::build(data.path(), 8, 2, 4, 1);
+    common::eval_data::build(data.path(), 8, 2, 4, 1);
     let opts = train::TrainOptions {
         steps: STEPS,
         ae_steps: 50,
@@ -103,7 +103,7 @@ const STEPS: usize = 150;
 fn bad_dataset_is_a_clear_error() {
     let data = tempfile::tempdir().unwrap();
     let out = tempfile::tempdir().unwrap();
-    eval_common::build(data.path(), 1, 0, 1, 2);
+    common::eval_data::build(data.path(), 1, 0, 1, 2);
     std::fs::remove_file(data.path().join("test.txt")).unwrap();
     let err = format!(
         "{:#}",

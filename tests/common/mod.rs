@@ -1,5 +1,7 @@
 //! Support shared by the integration tests (`mod common;` in each test crate that needs it).
 #![allow(dead_code)]
+pub mod eval_data;
+
 use std::path::PathBuf;
 
 /// The reference-data folder (`../shared` beside the crate; `$REINDIFFUSE_SHARED` names another,

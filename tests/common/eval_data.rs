@@ -1,6 +1,5 @@
 //! A tiny HumanML3D-layout dataset for the evaluation tests: 6 captioned classes (walk / jump /
 //! spin x slowly / quickly), each a distinct pattern in the 263-d features plus noise.
-#![allow(dead_code)]
 use ndarray::{Array1, Array2};
 use rand::{rngs::StdRng, Rng, SeedableRng};
 use reindiffuse::motion::io::write_npy;
