@@ -4,10 +4,10 @@ mod common;
 use ndarray::{ArrayD, Ix3, IxDyn};
 use reindiffuse::motion::io::{read_npy, write_npy};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn bin(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
+    common::reindiffuse()
         .args(args)
         .output()
         .expect("run reindiffuse")

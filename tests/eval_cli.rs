@@ -7,9 +7,7 @@ use reindiffuse::motion::io::write_npy;
 use std::path::Path;
 use std::process::Command;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
-}
+use common::reindiffuse as bin;
 
 fn run(cmd: &mut Command) -> (bool, String) {
     let out = cmd.output().unwrap();
@@ -38,9 +36,7 @@ fn tiny_evaluator(dir: &Path, data: &Path) {
 
 #[test]
 fn evaluate_a_pretrained_model_with_multimodality() {
-    let minilm = reindiffuse::eval::evaluator::words::default_minilm_dir();
-    if !minilm.join("model.safetensors").exists() {
-        eprintln!("skipping: no MiniLM (run scripts/setup.sh)");
+    if common::minilm().is_none() {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
@@ -135,9 +131,11 @@ fn evaluate_a_pretrained_model_with_multimodality() {
 #[test]
 fn shipped_evaluator_loads() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/evaluator");
-    let minilm = reindiffuse::eval::evaluator::words::default_minilm_dir();
-    if !dir.join("model.safetensors").exists() || !minilm.join("model.safetensors").exists() {
-        eprintln!("skipping: no models/evaluator or no MiniLM");
+    if common::minilm().is_none() {
+        return;
+    }
+    if !dir.join("model.safetensors").exists() {
+        eprintln!("skipping: no models/evaluator");
         return;
     }
     let ev = Evaluator::load(&dir, tch::Device::Cpu).unwrap();

@@ -7,21 +7,10 @@ use reindiffuse::eval::{
 };
 use std::path::Path;
 
-fn minilm() -> Option<std::path::PathBuf> {
-    let d = reindiffuse::eval::evaluator::words::default_minilm_dir();
-    if d.join("model.safetensors").exists() {
-        Some(d)
-    } else {
-        None
-    }
-}
 
 #[test]
 fn trained_evaluator_retrieves_held_out_motions() {
-    let Some(minilm) = minilm() else {
-        eprintln!("skipping: no MiniLM (run scripts/setup.sh)");
-        return;
-    };
+    let Some(minilm) = common::minilm() else { return };
     tch::set_num_threads(1);
     let data = tempfile::tempdir().unwrap();
     let out = tempfile::tempdir().unwrap();
@@ -67,10 +56,7 @@ fn trained_evaluator_retrieves_held_out_motions() {
 /// pieces.)
 #[test]
 fn trained_evaluator_separates_held_out_classes() {
-    let Some(minilm) = minilm() else {
-        eprintln!("skipping: no MiniLM (run scripts/setup.sh)");
-        return;
-    };
+    let Some(minilm) = common::minilm() else { return };
     tch::set_num_threads(1);
     let data = tempfile::tempdir().unwrap();
     let out = tempfile::tempdir().unwrap();

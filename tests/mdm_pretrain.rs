@@ -1,21 +1,16 @@
 //! End-to-end: `reindiffuse pretrain` on a tiny dataset the test writes, `--resume`, then
 //! `reindiffuse generate`, and the argument checks of `generate`.
+mod common;
 use ndarray::{Array1, Array2};
 use reindiffuse::model::{Checkpoint, Config};
 use reindiffuse::motion::io::write_npy;
 use std::path::Path;
 use std::process::Command;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
-}
+use common::reindiffuse as bin;
 
 fn minilm_present() -> bool {
-    let ok = reindiffuse::text::default_minilm_dir().join("model.safetensors").exists();
-    if !ok {
-        eprintln!("skipping: MiniLM not installed (scripts/setup.sh)");
-    }
-    ok
+    common::minilm().is_some()
 }
 
 /// Four smooth pseudo-motions (40..70 frames) in the HumanML3D layout.

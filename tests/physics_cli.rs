@@ -1,10 +1,8 @@
 //! `reindiffuse check` / `retarget` end to end: JSON summary fields, per-frame output, clear
 //! errors on bad input.
-use std::process::Command;
+mod common;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
-}
+use common::reindiffuse as bin;
 
 fn write(dir: &std::path::Path, name: &str, a: &ndarray::ArrayD<f32>) -> std::path::PathBuf {
     let p = dir.join(name);

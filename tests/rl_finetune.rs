@@ -1,6 +1,7 @@
 //! ReinDiffuse fine-tuning end to end on a tiny model and a dataset of real-skeleton motions:
 //! the importance ratio starts at exactly 1, a `finetune` run changes the weights and writes a
 //! loadable checkpoint, and `--resume` continues exactly where an uninterrupted run would be.
+mod common;
 use ndarray::{Array1, Array3};
 use reindiffuse::model::checkpoint::save_normalizer;
 use reindiffuse::model::{Checkpoint, Config, Mdm};
@@ -16,13 +17,7 @@ use std::process::Command;
 use tch::{Device, Tensor};
 
 fn minilm_present() -> bool {
-    let ok = reindiffuse::text::default_minilm_dir()
-        .join("model.safetensors")
-        .exists();
-    if !ok {
-        eprintln!("skipping: MiniLM not installed (scripts/setup.sh)");
-    }
-    ok
+    common::minilm().is_some()
 }
 
 /// A rest pose of the t2m skeleton swaying and drifting: real bone lengths, feet near the floor.

@@ -3,6 +3,7 @@
 //! `bash scripts/test.sh --test ros_node`. Each test uses its own ROS_DOMAIN_ID, so they can run
 //! in parallel. The peers wait for discovery and matching, never a fixed sleep. Tests needing the
 //! Python peers skip (with a message) when REINDIFFUSE_PYTHON is unset.
+mod common;
 use serde_json::Value;
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -314,10 +315,7 @@ fn bad_start_up_stops_with_a_clear_message() {
 /// the test itself (as `tests/rl_finetune.rs` does); `None` when MiniLM is not installed.
 fn write_tiny_checkpoint(dir: &Path) -> Option<()> {
     use reindiffuse::model::{checkpoint::save_normalizer, Config, Mdm};
-    if !reindiffuse::text::default_minilm_dir().join("model.safetensors").exists() {
-        eprintln!("skipped: MiniLM not installed (scripts/setup.sh)");
-        return None;
-    }
+    common::minilm()?;
     tch::manual_seed(5);
     let cfg = Config { latent_dim: 32, ff_size: 64, num_layers: 1, diffusion_steps: 20, text_encoder: "minilm".into(), ..Config::small() };
     let m = Mdm::new(&cfg, tch::Device::Cpu).unwrap();

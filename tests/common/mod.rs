@@ -3,6 +3,24 @@
 pub mod eval_data;
 
 use std::path::PathBuf;
+use std::process::Command;
+
+/// The crate's `reindiffuse` binary (built by cargo for the integration tests).
+pub fn reindiffuse() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
+}
+
+/// The MiniLM folder (`text::default_minilm_dir`), or `None` with the reason printed: a test that
+/// needs it returns early (skips) on a machine where `scripts/setup.sh` has not run.
+pub fn minilm() -> Option<PathBuf> {
+    let d = reindiffuse::text::default_minilm_dir();
+    if d.join("model.safetensors").exists() {
+        Some(d)
+    } else {
+        eprintln!("skipping: MiniLM not installed at {} (run scripts/setup.sh)", d.display());
+        None
+    }
+}
 
 /// The reference-data folder (`../shared` beside the crate; `$REINDIFFUSE_SHARED` names another,
 /// and an empty one simulates a fresh clone without it: `scripts/test.sh` runs the tests that
