@@ -259,19 +259,7 @@ impl MotionService {
             candidates_tried: tried,
             trajectory,
             root_poses,
-            physics: msgs::PhysicsReport {
-                skate_ratio: report.skate_ratio,
-                float_m: report.float_m,
-                penetrate_m: report.penetrate_m,
-                clip_m: report.clip_m,
-                rapier_checked: report.rapier_checked,
-                rapier_penetrating_frames: report.rapier_penetrating_frames,
-                rapier_max_penetration_m: report.rapier_max_penetration_m,
-                rapier_self_collision_frames: report.rapier_self_collision_frames,
-                passed,
-                reward: report.reward,
-                checker: self.checker.name(),
-            },
+            physics: report.to_msg(passed, self.checker.name()),
             timings,
         };
         Outcome {

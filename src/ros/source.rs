@@ -64,6 +64,25 @@ pub struct CheckReport {
     pub reward: f32,
 }
 
+impl CheckReport {
+    /// The `reindiffuse_msgs/PhysicsReport` of this verdict: the one conversion between the two.
+    pub fn to_msg(&self, passed: bool, checker: String) -> super::msgs::PhysicsReport {
+        super::msgs::PhysicsReport {
+            skate_ratio: self.skate_ratio,
+            float_m: self.float_m,
+            penetrate_m: self.penetrate_m,
+            clip_m: self.clip_m,
+            rapier_checked: self.rapier_checked,
+            rapier_penetrating_frames: self.rapier_penetrating_frames,
+            rapier_max_penetration_m: self.rapier_max_penetration_m,
+            rapier_self_collision_frames: self.rapier_self_collision_frames,
+            passed,
+            reward: self.reward,
+            checker,
+        }
+    }
+}
+
 /// Thresholds of the physics gate, from the node parameters `gate.*`. The float, penetrate and
 /// clip thresholds are per frame (the metric's sum over frames / frames), so one gate fits every
 /// duration.
