@@ -106,7 +106,7 @@ fn feet_pushed_into_each_other_clip() {
     assert!(close.len() >= 6, "{}", close.len());
     assert!(clipped as f32 >= 0.9 * close.len() as f32, "{clipped} of {}", close.len());
     assert!(r.foot_foot_penetration_max_m > 0.03);
-    let clip_frames = |rep: &reindiffuse::physics::PhysicsReport| rep.per_frame.iter().filter(|f| f.foot_foot_penetration_m > 0.0).count();
+    let clip_frames = |rep: &reindiffuse::physics::ContactReport| rep.per_frame.iter().filter(|f| f.foot_foot_penetration_m > 0.0).count();
     assert!(clip_frames(&r) >= clip_frames(&clean) + close.len() / 2);
 }
 

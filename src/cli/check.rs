@@ -5,7 +5,7 @@ use clap::Args as ClapArgs;
 use std::path::PathBuf;
 
 use super::retarget::{humanoid, read_joints};
-use crate::physics::{GroundParams, GroundScene, PhysicsReport};
+use crate::physics::{GroundParams, GroundScene, ContactReport};
 
 /// Arguments of `reindiffuse check`.
 #[derive(ClapArgs, Debug)]
@@ -37,7 +37,7 @@ pub fn run(args: Args) -> Result<()> {
     let joints = read_joints(&args.joints)?;
     let h = humanoid(&args.urdf)?;
     let mut scene = GroundScene::new(GroundParams { height_m: args.ground_height, friction: args.friction });
-    let mut r: PhysicsReport = scene.check_joints(&h, joints.view(), args.fps).with_context(|| format!("checking {}", args.joints.display()))?;
+    let mut r: ContactReport = scene.check_joints(&h, joints.view(), args.fps).with_context(|| format!("checking {}", args.joints.display()))?;
     if !args.frames {
         r.per_frame.clear();
     }

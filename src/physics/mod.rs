@@ -120,9 +120,10 @@ pub struct Agreement {
     pub disagreements: Vec<Disagreement>,
 }
 
-/// The check of one motion.
+/// The rapier contact check of one motion (ground and foot-foot contacts per frame); the node's
+/// verdict on a candidate is `ros::source::CheckReport`, its message `reindiffuse_msgs/PhysicsReport`.
 #[derive(Debug, Clone, Serialize)]
-pub struct PhysicsReport {
+pub struct ContactReport {
     /// Number of frames.
     pub frames: usize,
     /// Ground parameters used.
@@ -263,13 +264,13 @@ impl GroundScene {
     }
 
     /// Retargets `joints` `[T, 22, 3]` (HumanML3D, y up) and checks the result.
-    pub fn check_joints(&mut self, h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<PhysicsReport> {
+    pub fn check_joints(&mut self, h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<ContactReport> {
         let traj = retarget(h, joints, fps)?;
         self.check(h, &traj)
     }
 
     /// Checks a trajectory: FK per frame, colliders placed, all queries.
-    pub fn check(&mut self, h: &Humanoid, traj: &Trajectory) -> Result<PhysicsReport> {
+    pub fn check(&mut self, h: &Humanoid, traj: &Trajectory) -> Result<ContactReport> {
         self.build(h)?;
         let ground_shape = self.colliders[self.ground].shared_shape().clone();
         let mut poses = Vec::new();
@@ -372,7 +373,7 @@ fn pearson(a: &[f32], b: &[f32]) -> Option<f32> {
     Some((sab / (saa * sbb).sqrt()) as f32)
 }
 
-fn summarize(ground: GroundParams, per_frame: Vec<FramePhysics>) -> PhysicsReport {
+fn summarize(ground: GroundParams, per_frame: Vec<FramePhysics>) -> ContactReport {
     let n = per_frame.len();
     let mut dis = vec![];
     let (mut ac, mut ap, mut af, mut al) = (0usize, 0usize, 0usize, 0usize);
@@ -405,7 +406,7 @@ fn summarize(ground: GroundParams, per_frame: Vec<FramePhysics>) -> PhysicsRepor
         disagreements: dis,
     };
     let maxf = |it: &mut dyn Iterator<Item = f32>| it.fold(0f32, f32::max);
-    PhysicsReport {
+    ContactReport {
         frames: n,
         ground,
         ground_penetration_max_m: maxf(&mut per_frame.iter().map(|f| (-f.lowest_m).max(0.0))),
