@@ -190,7 +190,7 @@ impl FinetuneConfig {
         let text =
             std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
         let cfg: Self = match path.extension().and_then(|e| e.to_str()) {
-            Some("yaml" | "yml") => serde_yaml::from_str(&text)
+            Some("yaml" | "yml") => serde_yaml_ng::from_str(&text)
                 .with_context(|| format!("parsing {}", path.display()))?,
             _ => serde_json::from_str(&text)
                 .with_context(|| format!("parsing {}", path.display()))?,

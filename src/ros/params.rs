@@ -4,7 +4,7 @@
 //! An unknown name or a value of the wrong type or range stops start-up with a message naming the
 //! parameter (and the file).
 use anyhow::{bail, Context, Result};
-use serde_yaml::Value;
+use serde_yaml_ng::Value;
 use std::path::{Path, PathBuf};
 
 /// Longest goal text accepted, characters.
@@ -182,7 +182,7 @@ impl NodeParams {
             if k.starts_with("__") {
                 continue;
             }
-            let value: Value = serde_yaml::from_str(v).unwrap_or_else(|_| Value::String(v.clone()));
+            let value: Value = serde_yaml_ng::from_str(v).unwrap_or_else(|_| Value::String(v.clone()));
             p.set(k, &value).with_context(|| format!("-p {k}:={v}"))?;
         }
         p.validate()?;
@@ -198,7 +198,7 @@ impl NodeParams {
 
     /// Applies ROS 2 params-file text.
     pub fn apply_yaml(&mut self, text: &str) -> Result<()> {
-        let doc: Value = serde_yaml::from_str(text).context("not valid YAML")?;
+        let doc: Value = serde_yaml_ng::from_str(text).context("not valid YAML")?;
         let Value::Mapping(top) = doc else { bail!("expected `node_name: ros__parameters: ...` at the top") };
         let fq = if self.namespace == "/" {
             format!("/{}", self.node_name)
@@ -343,7 +343,7 @@ fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
             for (k, v) in m {
                 let k = match k {
                     Value::String(s) => s.clone(),
-                    other => serde_yaml::to_string(other).unwrap_or_default().trim().to_string(),
+                    other => serde_yaml_ng::to_string(other).unwrap_or_default().trim().to_string(),
                 };
                 let name = if prefix.is_empty() { k } else { format!("{prefix}.{k}") };
                 flatten(&name, v, out);
@@ -354,7 +354,7 @@ fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
 }
 
 fn describe(v: &Value) -> String {
-    serde_yaml::to_string(v).unwrap_or_default().trim().to_string()
+    serde_yaml_ng::to_string(v).unwrap_or_default().trim().to_string()
 }
 
 fn string(name: &str, v: &Value) -> Result<String> {
