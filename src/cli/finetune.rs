@@ -1,7 +1,7 @@
 //! `finetune`: ReinDiffuse PPO fine-tuning of a pretrained MDM (paper, Sec. 4).
 //!
 //! Writes a self-contained checkpoint folder (loadable by `reindiffuse generate`) with
-//! `log.csv`, `eval.csv` and `curves.png`; checkpoints are swapped in atomically, so a crash or a
+//! `log.csv`, `eval.csv`, `reward.png` and `l_simple.png`; checkpoints are swapped in atomically, so a crash or a
 //! NaN keeps the last good one. Ctrl-C saves and exits.
 use crate::device::DeviceSpec;
 use crate::motion::dataset::{Dataset, Split};

@@ -153,7 +153,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut trainer = Trainer::new(model, text, data.normalizer.clone(), skel, opts)?;
     let mut log = Vec::new();
     if args.resume {
-        trainer.opt.load(&args.out.join("optimizer.safetensors"))?;
+        trainer.opt.load(&args.out.join(crate::model::OPTIMIZER_FILE))?;
         log = read_log(&args.out.join("log.csv"))?;
         log.retain(|r| r.step <= trainer.step());
         eprintln!("pretrain: resuming at step {}", trainer.step());
@@ -207,7 +207,7 @@ fn save_checkpoint(out: &Path, tr: &Trainer, log: &[LogRow], state: &TrainState)
     crate::motion::io::write_dir_atomic(out, |tmp| {
         tr.model.save(tmp)?;
         save_normalizer(&tr.normalizer, tmp)?;
-        tr.opt.save(&tmp.join("optimizer.safetensors"))?;
+        tr.opt.save(&tmp.join(crate::model::OPTIMIZER_FILE))?;
         std::fs::write(tmp.join("train_state.json"), serde_json::to_string_pretty(state)?)?;
         let mut csv = String::from(LOG_HEADER);
         csv.push('\n');

@@ -23,6 +23,9 @@ use tch::{nn, Device, Tensor};
 pub const WEIGHTS_FILE: &str = "model.safetensors";
 /// The architecture file next to the weights.
 pub const CONFIG_FILE: &str = "config.json";
+/// AdamW state next to the weights of a checkpoint that training can resume (pre-training and
+/// fine-tuning alike).
+pub const OPTIMIZER_FILE: &str = "optimizer.safetensors";
 
 /// An MDM with its own `VarStore` (weights) and `Config`.
 #[derive(Debug)]

@@ -141,7 +141,7 @@ pub struct FinetuneState {
 
 /// File names inside a fine-tuning checkpoint (besides the model's own files).
 pub const STATE_FILE: &str = "finetune_state.json";
-pub const OPTIMIZER_FILE: &str = "optimizer.safetensors";
+pub use crate::model::OPTIMIZER_FILE;
 /// The behaviour policy's weights, saved when it is refreshed (not `frozen`).
 pub const BEHAVIOUR_FILE: &str = "behaviour.safetensors";
 
