@@ -3,7 +3,7 @@
 //! `cargo run --release --example classify_prompts -- CKPT TRIES "prompt" ...`, or with a
 //! `prompt<TAB>family[<TAB>check]` file (tests/data/heldout_sides.tsv, paraphrases.tsv) in place of the prompts:
 //! then each motion is judged (`eval::kinematic::Expectation`) and the right ones counted.
-use reindiffuse::eval::kinematic::{classify, kinematic_features, Expectation};
+use reindiffuse::eval::kinematic::{classify, kinematic_features, read_prompt_list, Expectation};
 use reindiffuse::model::Checkpoint;
 
 fn main() -> anyhow::Result<()> {
@@ -16,26 +16,11 @@ fn main() -> anyhow::Result<()> {
     let ck = Checkpoint::load(&a[1], tch::Device::Cpu)?;
     let tries: usize = a[2].parse()?;
     let guidance = ck.guidance(std::env::var("G").ok().map(|g| g.parse()).transpose()?);
-    let mut prompts: Vec<(String, Option<Expectation>)> = Vec::new();
-    if a.len() == 4 && a[3].ends_with(".tsv") {
-        for l in std::fs::read_to_string(&a[3])?
-            .lines()
-            .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
-        {
-            let c: Vec<&str> = l.split('\t').collect();
-            anyhow::ensure!(
-                c.len() >= 2,
-                "{}: expected prompt<TAB>family[<TAB>check]: {l:?}",
-                a[3]
-            );
-            prompts.push((
-                c[0].to_string(),
-                Some(Expectation::parse(c[1], c.get(2).unwrap_or(&"-"))?),
-            ));
-        }
+    let prompts: Vec<(String, Option<Expectation>)> = if a.len() == 4 && a[3].ends_with(".tsv") {
+        read_prompt_list(&a[3])?.into_iter().map(|(p, e)| (p, Some(e))).collect()
     } else {
-        prompts = a[3..].iter().map(|p| (p.clone(), None)).collect();
-    }
+        a[3..].iter().map(|p| (p.clone(), None)).collect()
+    };
     let texts: Vec<&str> = prompts
         .iter()
         .flat_map(|(p, _)| std::iter::repeat_n(p.as_str(), tries))

@@ -4,7 +4,7 @@
 //! model's own guidance scale (`guidance_param` in config.json). `tests/data/heldout_sides.tsv`
 //! adds the side: wave / kick / punch with either hand or leg, turns, side steps and circles both
 //! ways, walking backwards.
-use reindiffuse::eval::kinematic::{classify, kinematic_features, Expectation};
+use reindiffuse::eval::kinematic::{classify, kinematic_features, read_prompt_list, Expectation};
 use reindiffuse::eval::physical::physical_metrics;
 use reindiffuse::model::Checkpoint;
 use std::path::Path;
@@ -24,24 +24,17 @@ fn default_model() -> Checkpoint {
     Checkpoint::load(&dir, Device::Cpu).expect("models/default loads")
 }
 
-/// The tab-separated rows of `tests/data/NAME` (comments and blank lines skipped).
-fn rows(name: &str) -> Vec<Vec<String>> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data")
-        .join(name);
-    std::fs::read_to_string(path)
-        .unwrap()
-        .lines()
-        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
-        .map(|l| l.split('\t').map(str::to_string).collect())
-        .collect()
+/// A prompt list of `tests/data` (`eval::kinematic::read_prompt_list`).
+fn prompt_list(name: &str) -> Vec<(String, Expectation)> {
+    read_prompt_list(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)).unwrap()
 }
 
-fn paraphrases() -> Vec<(String, String)> {
-    rows("paraphrases.tsv")
-        .into_iter()
-        .map(|r| (r[0].clone(), r[1].clone()))
-        .collect()
+/// `TRIES` motions of `SECONDS` per prompt, as one batch (seed 7) at the model's own guidance:
+/// prompt `i`'s motions are `[i * TRIES, (i + 1) * TRIES)`.
+fn sample_each(ck: &Checkpoint, list: &[(String, Expectation)]) -> Vec<ndarray::Array3<f32>> {
+    let frames = (SECONDS * ck.skeleton.fps as f64).round() as usize;
+    let texts: Vec<&str> = list.iter().flat_map(|(p, _)| std::iter::repeat_n(p.as_str(), TRIES)).collect();
+    ck.sample_joints(&texts, &vec![frames; texts.len()], 7, 50, ck.guidance(None)).unwrap()
 }
 
 /// The lower-cased captions (final period dropped) of the corpus the default model was trained
@@ -63,10 +56,10 @@ fn training_captions() -> std::collections::HashSet<String> {
 /// different noise): the family and the side must both be right.
 #[test]
 fn held_out_prompts_follow_the_side_they_name() {
-    let list = rows("heldout_sides.tsv");
+    let list = prompt_list("heldout_sides.tsv");
     assert!(
-        list.len() >= 16 && list.iter().all(|r| r.len() == 3),
-        "heldout_sides.tsv: 16+ rows of 3 columns"
+        list.len() >= 16 && list.iter().all(|(_, e)| e.check.is_some()),
+        "heldout_sides.tsv: 16+ rows, each with a check"
     );
     let captions = training_captions();
     assert!(
@@ -74,25 +67,16 @@ fn held_out_prompts_follow_the_side_they_name() {
         "only {} training captions regenerated",
         captions.len()
     );
-    for r in &list {
+    for (prompt, _) in &list {
         assert!(
-            !captions.contains(&r[0].to_lowercase()),
-            "held-out prompt {:?} is a training caption",
-            r[0]
+            !captions.contains(&prompt.to_lowercase()),
+            "held-out prompt {prompt:?} is a training caption"
         );
     }
     let ck = default_model();
-    let frames = (SECONDS * ck.skeleton.fps as f64).round() as usize;
-    let texts: Vec<&str> = list
-        .iter()
-        .flat_map(|r| std::iter::repeat_n(r[0].as_str(), TRIES))
-        .collect();
-    let joints = ck
-        .sample_joints(&texts, &vec![frames; texts.len()], 7, 50, ck.guidance(None))
-        .unwrap();
+    let joints = sample_each(&ck, &list);
     let (mut right, mut report) = (0, Vec::new());
-    for (i, r) in list.iter().enumerate() {
-        let want = Expectation::parse(&r[1], &r[2]).unwrap();
+    for (i, (prompt, want)) in list.iter().enumerate() {
         let mut got = Vec::new();
         for j in &joints[i * TRIES..(i + 1) * TRIES] {
             let k = kinematic_features(j.view(), ck.skeleton).unwrap();
@@ -107,7 +91,7 @@ fn held_out_prompts_follow_the_side_they_name() {
                 k.leftward_m
             ));
         }
-        report.push(format!("{:?} want {} {}: {got:?}", r[0], r[1], r[2]));
+        report.push(format!("{prompt:?} want {want:?}: {got:?}"));
     }
     let n = list.len() * TRIES;
     eprintln!("{right} of {n} right\n{}", report.join("\n"));
@@ -121,17 +105,9 @@ fn held_out_prompts_follow_the_side_they_name() {
 #[test]
 fn held_out_paraphrases_give_the_right_kind_of_motion() {
     let ck = default_model();
-    let list = paraphrases();
+    let list = prompt_list("paraphrases.tsv");
     assert!(list.len() >= 3, "paraphrase list too short");
-    let frames = (SECONDS * ck.skeleton.fps as f64).round() as usize;
-    let texts: Vec<&str> = list
-        .iter()
-        .flat_map(|(p, _)| std::iter::repeat_n(p.as_str(), TRIES))
-        .collect();
-    let lengths = vec![frames; texts.len()];
-    let joints = ck
-        .sample_joints(&texts, &lengths, 7, 50, ck.guidance(None))
-        .unwrap();
+    let joints = sample_each(&ck, &list);
     let mut report = Vec::new();
     let mut right_prompts = 0;
     for (k, (prompt, want)) in list.iter().enumerate() {
@@ -140,9 +116,9 @@ fn held_out_paraphrases_give_the_right_kind_of_motion() {
             .map(|j| kinematic_features(j.view(), ck.skeleton).unwrap())
             .collect();
         let got: Vec<_> = feats.iter().map(classify).collect();
-        let right = got.iter().filter(|g| g.family() == want.as_str()).count();
+        let right = got.iter().filter(|g| g.family() == want.family).count();
         let names: Vec<String> = got.iter().map(|g| g.to_string()).collect();
-        report.push(format!("{prompt:?}: want {want}, got {names:?}"));
+        report.push(format!("{prompt:?}: want {}, got {names:?}", want.family));
         if 2 * right > TRIES {
             right_prompts += 1;
         } else {

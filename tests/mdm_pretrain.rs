@@ -9,9 +9,6 @@ use std::process::Command;
 
 use common::reindiffuse as bin;
 
-fn minilm_present() -> bool {
-    common::minilm().is_some()
-}
 
 /// Four smooth pseudo-motions (40..70 frames) in the HumanML3D layout.
 fn write_dataset(root: &Path) {
@@ -41,7 +38,7 @@ fn run_ok(cmd: &mut Command) -> String {
 
 #[test]
 fn pretrain_resume_and_generate() {
-    if !minilm_present() {
+    if common::minilm().is_none() {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
@@ -157,7 +154,7 @@ fn pretrain_resume_and_generate() {
 /// unseeded generator).
 #[test]
 fn pretrain_is_reproducible_across_processes_and_resumes() {
-    if !minilm_present() {
+    if common::minilm().is_none() {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();

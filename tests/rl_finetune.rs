@@ -16,9 +16,6 @@ use std::path::Path;
 use std::process::Command;
 use tch::{Device, Tensor};
 
-fn minilm_present() -> bool {
-    common::minilm().is_some()
-}
 
 /// A rest pose of the t2m skeleton swaying and drifting: real bone lengths, feet near the floor.
 fn motion(frames: usize, drift: f32) -> Array3<f32> {
@@ -121,7 +118,7 @@ fn setup() -> (tempfile::TempDir, std::path::PathBuf, std::path::PathBuf) {
 
 #[test]
 fn identical_policies_start_with_unit_ratio() {
-    if !minilm_present() {
+    if common::minilm().is_none() {
         return;
     }
     let (_tmp, data, pre) = setup();
@@ -159,7 +156,7 @@ fn finetune(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn finetune_writes_a_loadable_checkpoint_and_resumes_exactly() {
-    if !minilm_present() {
+    if common::minilm().is_none() {
         return;
     }
     let (tmp, data, pre) = setup();
@@ -283,7 +280,7 @@ fn finetune_writes_a_loadable_checkpoint_and_resumes_exactly() {
 
 #[test]
 fn bad_configs_and_mismatched_data_are_clear_errors() {
-    if !minilm_present() {
+    if common::minilm().is_none() {
         return;
     }
     let (tmp, data, pre) = setup();
@@ -331,7 +328,7 @@ fn bad_configs_and_mismatched_data_are_clear_errors() {
 /// it exactly.
 #[test]
 fn reward_grad_lowers_the_policys_own_cost_and_resumes_exactly() {
-    if !minilm_present() {
+    if common::minilm().is_none() {
         return;
     }
     use reindiffuse::rl::config::Method;
@@ -381,7 +378,7 @@ fn reward_grad_lowers_the_policys_own_cost_and_resumes_exactly() {
 /// The ratio still starts at exactly 1, and the RL policy's own reward is logged.
 #[test]
 fn ppo_with_groups_chain_states_and_seen_dims_starts_at_unit_ratio() {
-    if !minilm_present() {
+    if common::minilm().is_none() {
         return;
     }
     use reindiffuse::rl::config::{LogProbDims, States};
