@@ -6,7 +6,8 @@ use reindiffuse::robot::{retarget, Humanoid};
 use std::time::Instant;
 
 fn motion() -> ndarray::Array3<f32> {
-    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/mdm_outputs/running_in_circle_0.npy");
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/reference/mdm_outputs/running_in_circle_0.npy");
     if let Ok(a) = ndarray_npy::read_npy::<_, ndarray::Array3<f32>>(&p) {
         return a;
     }
@@ -16,10 +17,19 @@ fn motion() -> ndarray::Array3<f32> {
     let mut a = ndarray::Array3::<f32>::zeros((196, 22, 3));
     for t in 0..196 {
         for c in 0..22 {
-            let base = match sk.parents[c] { Some(p) => [a[[t, p, 0]], a[[t, p, 1]], a[[t, p, 2]]], None => [0.0, 0.92, 0.02 * t as f32] };
+            let base = match sk.parents[c] {
+                Some(p) => [a[[t, p, 0]], a[[t, p, 1]], a[[t, p, 2]]],
+                None => [0.0, 0.92, 0.02 * t as f32],
+            };
             let s = (t as f32 * 0.3).sin() * 0.05;
             for k in 0..3 {
-                a[[t, c, k]] = base[k] + off[c][k] + if k == 2 && c > 0 { s * off[c][1].abs() } else { 0.0 };
+                a[[t, c, k]] = base[k]
+                    + off[c][k]
+                    + if k == 2 && c > 0 {
+                        s * off[c][1].abs()
+                    } else {
+                        0.0
+                    };
             }
         }
     }
@@ -38,7 +48,11 @@ fn time<F: FnMut()>(name: &str, reps: usize, mut f: F) {
         })
         .collect();
     t.sort_by(f64::total_cmp);
-    println!("{name}: min {:.3} ms, median {:.3} ms per 196-frame motion ({reps} reps)", t[0] * 1e3, t[reps / 2] * 1e3);
+    println!(
+        "{name}: min {:.3} ms, median {:.3} ms per 196-frame motion ({reps} reps)",
+        t[0] * 1e3,
+        t[reps / 2] * 1e3
+    );
 }
 
 fn main() {
@@ -50,9 +64,13 @@ fn main() {
     time("retarget (analytic IK + FK check)", 200, || {
         std::hint::black_box(retarget(&h, j.view(), 20.0).unwrap());
     });
-    time("check (FK + collider placement + all parry queries)", 200, || {
-        std::hint::black_box(scene.check(&h, &traj).unwrap());
-    });
+    time(
+        "check (FK + collider placement + all parry queries)",
+        200,
+        || {
+            std::hint::black_box(scene.check(&h, &traj).unwrap());
+        },
+    );
     time("  of which FK alone", 200, || fk_only(&h, &traj));
     time("check_joints (retarget + check)", 200, || {
         std::hint::black_box(scene.check_joints(&h, j.view(), 20.0).unwrap());

@@ -12,7 +12,11 @@ use tch::{Device, Kind, Tensor};
 fn peak_rss_mib() -> f64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM")).map(|l| l.split_whitespace().nth(1).unwrap().parse::<f64>().unwrap() / 1024.0))
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM"))
+                .map(|l| l.split_whitespace().nth(1).unwrap().parse::<f64>().unwrap() / 1024.0)
+        })
         .unwrap_or(f64::NAN)
 }
 
@@ -29,19 +33,32 @@ fn main() -> anyhow::Result<()> {
         Some("cuda") => Device::Cuda(0),
         _ => Device::Cpu,
     };
-    if let Some(n) = std::env::var("BENCH_THREADS").ok().and_then(|s| s.parse::<i32>().ok()) {
+    if let Some(n) = std::env::var("BENCH_THREADS")
+        .ok()
+        .and_then(|s| s.parse::<i32>().ok())
+    {
         tch::set_num_threads(n);
     }
-    let reps: usize = std::env::var("BENCH_REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(5);
+    let reps: usize = std::env::var("BENCH_REPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(5);
     let cfg = Config::from_name_or_file(name)?;
     tch::manual_seed(0);
     let m = Mdm::new(&cfg, device)?;
     let f = cfg.input_feats();
     let frames = 196i64;
-    println!("config {name}: {} parameters, device {device:?}, threads {}", m.num_parameters(), tch::get_num_threads());
+    println!(
+        "config {name}: {} parameters, device {device:?}, threads {}",
+        m.num_parameters(),
+        tch::get_num_threads()
+    );
 
     // Training step: batch 64 (BENCH_TRAIN_BATCH), 196 frames.
-    let b: i64 = std::env::var("BENCH_TRAIN_BATCH").ok().and_then(|s| s.parse().ok()).unwrap_or(64);
+    let b: i64 = std::env::var("BENCH_TRAIN_BATCH")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(64);
     let d = GaussianDiffusion::cosine(cfg.diffusion_steps);
     let mut rng = NoiseRng::new(0);
     let x0 = Tensor::randn([b, frames, f], (Kind::Float, device));
@@ -83,7 +100,13 @@ fn main() -> anyhow::Result<()> {
         let run = || {
             let mut rng = NoiseRng::new(1);
             let x = tch::no_grad(|| {
-                sd.p_sample_loop(|x, t| m.forward_cfg_btf(x, t, &text, 2.5, Some(&mask)), &[bs, frames, f], device, &mut rng, |_| {})
+                sd.p_sample_loop(
+                    |x, t| m.forward_cfg_btf(x, t, &text, 2.5, Some(&mask)),
+                    &[bs, frames, f],
+                    device,
+                    &mut rng,
+                    |_| {},
+                )
             });
             sync(device);
             x

@@ -52,7 +52,11 @@ fn min_median(v: &[f64]) -> (f64, f64) {
     let mut s = v.to_vec();
     s.sort_by(f64::total_cmp);
     let n = s.len();
-    let med = if n % 2 == 1 { s[n / 2] } else { 0.5 * (s[n / 2 - 1] + s[n / 2]) };
+    let med = if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    };
     (s[0], med)
 }
 
@@ -77,7 +81,11 @@ fn main() -> anyhow::Result<()> {
         cfg.text_dim = 384;
     }
     let data = Dataset::open(&data_dir, Split::Train, &T2M)?;
-    anyhow::ensure!(!data.is_empty(), "{}: no usable motions", data_dir.display());
+    anyhow::ensure!(
+        !data.is_empty(),
+        "{}: no usable motions",
+        data_dir.display()
+    );
 
     // A random-init "pretrained" checkpoint: timing does not depend on the weights' values.
     let tmp = tempfile::tempdir()?;
@@ -118,7 +126,10 @@ fn main() -> anyhow::Result<()> {
     // neither MiniLM nor the corpus).
     println!("RSS before the first step: {:.0} MiB", rss_mib("VmRSS"));
     let s = rd.train_step(&data)?; // warm-up
-    println!("warm-up: reward_total {:.3}, loss {:.4}", s.reward_total, s.loss);
+    println!(
+        "warm-up: reward_total {:.3}, loss {:.4}",
+        s.reward_total, s.loss
+    );
     let mut times = Vec::with_capacity(reps);
     for _ in 0..reps {
         let t0 = Instant::now();
@@ -167,7 +178,14 @@ fn profile(rd: &mut ReinDiffuse, data: &Dataset, reps: usize) -> anyhow::Result<
             }
         };
         let mut tick = |i: usize, e: f64| best[i] = best[i].min(e);
-        let batch = sample_batch(data, &rd.rl.normalizer, cfg.batch_size, MAX_FRAMES, || rng.uniform(), dev)?;
+        let batch = sample_batch(
+            data,
+            &rd.rl.normalizer,
+            cfg.batch_size,
+            MAX_FRAMES,
+            || rng.uniform(),
+            dev,
+        )?;
         let texts: Vec<&str> = batch.texts.iter().map(String::as_str).collect();
         let emb = rd.rl.text.encode(&texts)?;
         let (x0, mask) = (&batch.x0, &batch.mask);
@@ -181,7 +199,9 @@ fn profile(rd: &mut ReinDiffuse, data: &Dataset, reps: usize) -> anyhow::Result<
         let maskf = mask.to_kind(Kind::Float);
         tick(1, lap());
         let (actions, logp_b) = tch::no_grad(|| {
-            let mu = rd.behaviour.forward_btf(&x_t, &tm, &emb, Some(&keep), Some(mask), false);
+            let mu = rd
+                .behaviour
+                .forward_btf(&x_t, &tm, &emb, Some(&keep), Some(mask), false);
             let v = rng.randn(&mu.size(), dev);
             let a = rd.policy.sample(&mu, &v);
             let lp = rd.policy.frame_log_prob(&a, &mu, &maskf);
@@ -192,12 +212,21 @@ fn profile(rd: &mut ReinDiffuse, data: &Dataset, reps: usize) -> anyhow::Result<
             let feats = rd.rl.normalizer.denormalize(&actions);
             let joints = recover_from_ric(&feats, rd.rl.skeleton);
             let contacts = feats.narrow(-1, rd.rl.skeleton.feature_dim() as i64 - 4, 4);
-            let parts = frame_rewards(&joints, Some(&contacts), &maskf, rd.rl.skeleton, &cfg.rewards);
+            let parts = frame_rewards(
+                &joints,
+                Some(&contacts),
+                &maskf,
+                rd.rl.skeleton,
+                &cfg.rewards,
+            );
             let _ = parts.means(&maskf);
             parts.total
         });
         tick(3, lap());
-        let mu = rd.rl.model.forward_btf(&x_t, &tm, &emb, Some(&keep), Some(mask), false);
+        let mu = rd
+            .rl
+            .model
+            .forward_btf(&x_t, &tm, &emb, Some(&keep), Some(mask), false);
         let logp = rd.policy.frame_log_prob(&actions, &mu, &maskf);
         let (l_rl, _) = ppo_clip_loss(&logp, &logp_b, &rewards, &maskf, cfg.gamma);
         let l_simple = masked_l2(&mu, x0, mask).mean(Kind::Float);

@@ -17,7 +17,10 @@ fn main() -> anyhow::Result<()> {
     let tries: usize = a[2].parse()?;
     let guidance = ck.guidance(std::env::var("G").ok().map(|g| g.parse()).transpose()?);
     let prompts: Vec<(String, Option<Expectation>)> = if a.len() == 4 && a[3].ends_with(".tsv") {
-        read_prompt_list(&a[3])?.into_iter().map(|(p, e)| (p, Some(e))).collect()
+        read_prompt_list(&a[3])?
+            .into_iter()
+            .map(|(p, e)| (p, Some(e)))
+            .collect()
     } else {
         a[3..].iter().map(|p| (p.clone(), None)).collect()
     };

@@ -24,10 +24,19 @@ fn main() -> anyhow::Result<()> {
     let all = tch::Tensor::cat(&chunks, 0);
     for p in &args[2..] {
         let q = enc.encode(&[p.as_str()])?;
-        let (v, i) = all.matmul(&q.transpose(0, 1)).squeeze_dim(1).topk(SHOWN.min(caps.len() as i64), 0, true, true);
+        let (v, i) = all.matmul(&q.transpose(0, 1)).squeeze_dim(1).topk(
+            SHOWN.min(caps.len() as i64),
+            0,
+            true,
+            true,
+        );
         println!("== {p}");
         for k in 0..v.size()[0] {
-            println!("  {:.3} {}", v.double_value(&[k]), caps[i.int64_value(&[k]) as usize]);
+            println!(
+                "  {:.3} {}",
+                v.double_value(&[k]),
+                caps[i.int64_value(&[k]) as usize]
+            );
         }
     }
     Ok(())

@@ -38,7 +38,9 @@ impl FromStr for DeviceSpec {
             "cuda" | "gpu" => Ok(DeviceSpec::Cuda(0)),
             other => match other.strip_prefix("cuda:").map(str::parse::<usize>) {
                 Some(Ok(n)) => Ok(DeviceSpec::Cuda(n)),
-                _ => Err(format!("bad device {s:?}: expected auto, cpu, cuda or cuda:N")),
+                _ => Err(format!(
+                    "bad device {s:?}: expected auto, cpu, cuda or cuda:N"
+                )),
             },
         }
     }

@@ -26,15 +26,24 @@ fn default_model() -> Checkpoint {
 
 /// A prompt list of `tests/data` (`eval::kinematic::read_prompt_list`).
 fn prompt_list(name: &str) -> Vec<(String, Expectation)> {
-    read_prompt_list(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)).unwrap()
+    read_prompt_list(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data")
+            .join(name),
+    )
+    .unwrap()
 }
 
 /// `TRIES` motions of `SECONDS` per prompt, as one batch (seed 7) at the model's own guidance:
 /// prompt `i`'s motions are `[i * TRIES, (i + 1) * TRIES)`.
 fn sample_each(ck: &Checkpoint, list: &[(String, Expectation)]) -> Vec<ndarray::Array3<f32>> {
     let frames = (SECONDS * ck.skeleton.fps as f64).round() as usize;
-    let texts: Vec<&str> = list.iter().flat_map(|(p, _)| std::iter::repeat_n(p.as_str(), TRIES)).collect();
-    ck.sample_joints(&texts, &vec![frames; texts.len()], 7, 50, ck.guidance(None)).unwrap()
+    let texts: Vec<&str> = list
+        .iter()
+        .flat_map(|(p, _)| std::iter::repeat_n(p.as_str(), TRIES))
+        .collect();
+    ck.sample_joints(&texts, &vec![frames; texts.len()], 7, 50, ck.guidance(None))
+        .unwrap()
 }
 
 /// The lower-cased captions (final period dropped) of the corpus the default model was trained

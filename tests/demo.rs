@@ -8,24 +8,49 @@ fn demo_writes_every_artefact_for_every_motion() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("out");
     let o = Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
-        .args(["demo", "--procedural", "--out", out.to_str().unwrap(), "--device", "cpu"])
+        .args([
+            "demo",
+            "--procedural",
+            "--out",
+            out.to_str().unwrap(),
+            "--device",
+            "cpu",
+        ])
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(stdout.contains("| motion |") && stdout.contains("motion_node"), "{stdout}");
+    assert!(
+        stdout.contains("| motion |") && stdout.contains("motion_node"),
+        "{stdout}"
+    );
     let stems = motion_npys(&out);
     assert_eq!(stems.len(), 4, "{stems:?}");
     for s in &stems {
         let stem = s.trim_end_matches(".npy");
         for ext in [".traj.json", ".physics.json", ".gif"] {
-            assert!(out.join(format!("{stem}{ext}")).exists(), "{stem}{ext} missing");
+            assert!(
+                out.join(format!("{stem}{ext}")).exists(),
+                "{stem}{ext} missing"
+            );
         }
-        let traj: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join(format!("{stem}.traj.json"))).unwrap()).unwrap();
-        assert!(traj["fk_error"]["mean_m"].as_f64().unwrap() < 0.01, "{stem}: FK error");
-        let phys: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join(format!("{stem}.physics.json"))).unwrap()).unwrap();
+        let traj: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join(format!("{stem}.traj.json"))).unwrap())
+                .unwrap();
+        assert!(
+            traj["fk_error"]["mean_m"].as_f64().unwrap() < 0.01,
+            "{stem}: FK error"
+        );
+        let phys: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(out.join(format!("{stem}.physics.json"))).unwrap(),
+        )
+        .unwrap();
         // The corpus motions are physically clean: no penetration, no clipping.
-        assert_eq!(phys["metrics"]["penetrate_m"].as_f64().unwrap(), 0.0, "{stem}");
+        assert_eq!(
+            phys["metrics"]["penetrate_m"].as_f64().unwrap(),
+            0.0,
+            "{stem}"
+        );
         assert_eq!(phys["metrics"]["clip_m"].as_f64().unwrap(), 0.0, "{stem}");
     }
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
@@ -36,13 +61,18 @@ fn demo_writes_every_artefact_for_every_motion() {
     }
     // MDM's results layout: [N, J, 3, T] plus the dictionary's other fields.
     let all = reindiffuse::motion::io::read_npy(out.join("results.npy")).unwrap();
-    let meta: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap()).unwrap();
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap()).unwrap();
     assert_eq!(all.shape()[..3], [4, 22, 3]);
     assert_eq!(meta["text"].as_array().unwrap().len(), 4);
     let len0 = meta["lengths"][0].as_u64().unwrap() as usize;
     let first = reindiffuse::motion::io::read_npy(out.join(&stems[0])).unwrap();
     assert_eq!(first.shape()[0], len0);
-    assert_eq!(all[[0, 15, 1, 0]], first[[0, 15, 1]], "results.npy is not [N, J, 3, T]");
+    assert_eq!(
+        all[[0, 15, 1, 0]],
+        first[[0, 15, 1]],
+        "results.npy is not [N, J, 3, T]"
+    );
 }
 
 /// The per-motion joint files in `out` (every `.npy` but `results.npy`), sorted.
@@ -62,15 +92,29 @@ fn demo_runs_the_default_model() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("out");
     let o = Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
-        .args(["demo", "--out", out.to_str().unwrap(), "--device", "cpu", "--seconds", "3"])
+        .args([
+            "demo",
+            "--out",
+            out.to_str().unwrap(),
+            "--device",
+            "cpu",
+            "--seconds",
+            "3",
+        ])
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(stdout.contains("models/default"), "{stdout}");
     // Sampled at the model's own guidance scale (config.json), and the summary says which.
-    let cfg = reindiffuse::model::Config::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default/config.json")).unwrap();
-    assert!(stdout.contains(&format!("(guidance {},", cfg.guidance_param)), "{stdout}");
+    let cfg = reindiffuse::model::Config::load(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default/config.json"),
+    )
+    .unwrap();
+    assert!(
+        stdout.contains(&format!("(guidance {},", cfg.guidance_param)),
+        "{stdout}"
+    );
     let all = reindiffuse::motion::io::read_npy(out.join("results.npy")).unwrap();
     assert_eq!(all.shape(), [4, 22, 3, 60]);
     assert!(all.iter().all(|v| v.is_finite()));

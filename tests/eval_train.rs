@@ -7,10 +7,11 @@ use reindiffuse::eval::{
 };
 use std::path::Path;
 
-
 #[test]
 fn trained_evaluator_retrieves_held_out_motions() {
-    let Some(minilm) = common::minilm() else { return };
+    let Some(minilm) = common::minilm() else {
+        return;
+    };
     tch::set_num_threads(1);
     let data = tempfile::tempdir().unwrap();
     let out = tempfile::tempdir().unwrap();
@@ -56,7 +57,9 @@ fn trained_evaluator_retrieves_held_out_motions() {
 /// pieces.)
 #[test]
 fn trained_evaluator_separates_held_out_classes() {
-    let Some(minilm) = common::minilm() else { return };
+    let Some(minilm) = common::minilm() else {
+        return;
+    };
     tch::set_num_threads(1);
     let data = tempfile::tempdir().unwrap();
     let out = tempfile::tempdir().unwrap();

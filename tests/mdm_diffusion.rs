@@ -21,7 +21,9 @@ fn fixture() -> Option<PathBuf> {
 
 /// Parses `T1000_respaced50` into (1000, Some(50)).
 fn parse_schedule(name: &str) -> (usize, Option<usize>) {
-    let rest = name.strip_prefix('T').unwrap_or_else(|| panic!("unexpected key prefix {name}"));
+    let rest = name
+        .strip_prefix('T')
+        .unwrap_or_else(|| panic!("unexpected key prefix {name}"));
     match rest.split_once("_respaced") {
         Some((a, b)) => (a.parse().unwrap(), Some(b.parse().unwrap())),
         None => (rest.parse().unwrap(), None),
@@ -40,11 +42,19 @@ fn rel_err(a: &Tensor, b: &Tensor) -> f64 {
 #[test]
 fn schedules_and_posteriors_match_reference() {
     let Some(path) = fixture() else { return };
-    let all: HashMap<String, Tensor> = Tensor::read_safetensors(&path).unwrap().into_iter().collect();
+    let all: HashMap<String, Tensor> = Tensor::read_safetensors(&path)
+        .unwrap()
+        .into_iter()
+        .collect();
     let mut groups: BTreeMap<String, HashMap<String, Tensor>> = BTreeMap::new();
     for (k, v) in all {
-        let (g, q) = k.split_once('.').unwrap_or_else(|| panic!("key {k} has no quantity"));
-        groups.entry(g.to_string()).or_default().insert(q.to_string(), v);
+        let (g, q) = k
+            .split_once('.')
+            .unwrap_or_else(|| panic!("key {k} has no quantity"));
+        groups
+            .entry(g.to_string())
+            .or_default()
+            .insert(q.to_string(), v);
     }
     assert!(!groups.is_empty());
     for (name, q) in &groups {
@@ -57,7 +67,10 @@ fn schedules_and_posteriors_match_reference() {
             ("betas", &d.betas),
             ("alphas_cumprod", &d.alphas_cumprod),
             ("posterior_variance", &d.posterior_variance),
-            ("posterior_log_variance_clipped", &d.posterior_log_variance_clipped),
+            (
+                "posterior_log_variance_clipped",
+                &d.posterior_log_variance_clipped,
+            ),
             ("posterior_mean_coef1", &d.posterior_mean_coef1),
             ("posterior_mean_coef2", &d.posterior_mean_coef2),
         ];
@@ -70,7 +83,11 @@ fn schedules_and_posteriors_match_reference() {
             }
         }
         if let Some(m) = q.get("timestep_map") {
-            assert_eq!(Tensor::from_slice(&d.timestep_map), *m, "{name}.timestep_map");
+            assert_eq!(
+                Tensor::from_slice(&d.timestep_map),
+                *m,
+                "{name}.timestep_map"
+            );
             checked += 1;
         }
         if let (Some(x0), Some(noise), Some(t)) = (q.get("x0"), q.get("noise"), q.get("t")) {
@@ -93,8 +110,17 @@ fn schedules_and_posteriors_match_reference() {
             }
         }
         // Every quantity in the group was understood.
-        let known = checked + ["x0", "noise", "t"].iter().filter(|k| q.contains_key(**k)).count();
-        assert_eq!(known, q.len(), "{name}: unchecked quantities in {:?}", q.keys().collect::<Vec<_>>());
+        let known = checked
+            + ["x0", "noise", "t"]
+                .iter()
+                .filter(|k| q.contains_key(**k))
+                .count();
+        assert_eq!(
+            known,
+            q.len(),
+            "{name}: unchecked quantities in {:?}",
+            q.keys().collect::<Vec<_>>()
+        );
         eprintln!("{name}: {checked} quantities match");
     }
 }
@@ -136,7 +162,10 @@ fn seeded_sampling_is_reproducible() {
     assert_eq!(a, b);
     assert!((&a - &c).abs().max().double_value(&[]) > 1e-3);
     // The model saw the trained-process timesteps in descending order, ending at 0.
-    assert_eq!(seen[..10].to_vec(), d.timestep_map.iter().rev().copied().collect::<Vec<_>>());
+    assert_eq!(
+        seen[..10].to_vec(),
+        d.timestep_map.iter().rev().copied().collect::<Vec<_>>()
+    );
     assert_eq!(seen[9], 0);
     // Samples approach the denoiser's fixed point (x = target).
     let err = (&a.get(0) - target.get(0)).abs().max().double_value(&[]);

@@ -19,7 +19,10 @@ fn fixture_dir() -> Option<PathBuf> {
 }
 
 fn read(path: PathBuf) -> HashMap<String, Tensor> {
-    Tensor::read_safetensors(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())).into_iter().collect()
+    Tensor::read_safetensors(&path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .into_iter()
+        .collect()
 }
 
 fn max_abs(a: &Tensor, b: &Tensor) -> f64 {
@@ -36,7 +39,10 @@ fn mdm_matches_reference_outputs() {
     let sd = read(dir.join("model.safetensors"));
     let ours = model.vs.variables();
     for k in sd.keys() {
-        assert!(ours.contains_key(k), "reference parameter {k} has no counterpart");
+        assert!(
+            ours.contains_key(k),
+            "reference parameter {k} has no counterpart"
+        );
     }
     assert_eq!(ours.len(), sd.len());
     let io = read(dir.join("io.safetensors"));
@@ -49,7 +55,10 @@ fn mdm_matches_reference_outputs() {
     tch::no_grad(|| {
         let cond = model.net.forward(x, t, text, false, None, false);
         let uncond = model.net.forward(x, t, text, true, None, false);
-        let (ec, eu) = (max_abs(&cond, &io["out_cond"]), max_abs(&uncond, &io["out_uncond"]));
+        let (ec, eu) = (
+            max_abs(&cond, &io["out_cond"]),
+            max_abs(&uncond, &io["out_uncond"]),
+        );
         eprintln!("max |diff| cond {ec:e} uncond {eu:e}");
         assert!(ec < 1e-5, "out_cond differs by {ec}");
         assert!(eu < 1e-5, "out_uncond differs by {eu}");
@@ -71,7 +80,14 @@ fn mdm_matches_reference_outputs() {
 #[test]
 fn frame_mask_isolates_padding_when_enabled() {
     // With mask_frames, frames beyond a sample's length cannot change its valid outputs.
-    let cfg = Config { latent_dim: 32, ff_size: 64, num_layers: 2, text_dim: 16, mask_frames: true, ..Config::small() };
+    let cfg = Config {
+        latent_dim: 32,
+        ff_size: 64,
+        num_layers: 2,
+        text_dim: 16,
+        mask_frames: true,
+        ..Config::small()
+    };
     tch::manual_seed(0);
     let m = Mdm::new(&cfg, Device::Cpu).unwrap();
     let x = Tensor::randn([2, 10, 263], (Kind::Float, Device::Cpu));
@@ -93,7 +109,13 @@ fn frame_mask_isolates_padding_when_enabled() {
 
 #[test]
 fn save_load_roundtrip_keeps_outputs() {
-    let cfg = Config { latent_dim: 32, ff_size: 64, num_layers: 1, text_dim: 8, ..Config::small() };
+    let cfg = Config {
+        latent_dim: 32,
+        ff_size: 64,
+        num_layers: 1,
+        text_dim: 8,
+        ..Config::small()
+    };
     let m = Mdm::new(&cfg, Device::Cpu).unwrap();
     let dir = tempfile::tempdir().unwrap();
     m.save(dir.path()).unwrap();
@@ -108,8 +130,12 @@ fn save_load_roundtrip_keeps_outputs() {
         assert!(max_abs(&a, &b) == 0.0);
     });
     // A config whose sizes do not match the weights is a clear error, not a panic.
-    let bad = Config { latent_dim: 64, ..cfg };
-    let err = Mdm::load_with_config(&bad, dir.path().join("model.safetensors"), Device::Cpu).unwrap_err();
+    let bad = Config {
+        latent_dim: 64,
+        ..cfg
+    };
+    let err =
+        Mdm::load_with_config(&bad, dir.path().join("model.safetensors"), Device::Cpu).unwrap_err();
     assert!(format!("{err:#}").contains("model.safetensors"), "{err:#}");
 }
 
@@ -117,12 +143,23 @@ fn save_load_roundtrip_keeps_outputs() {
 fn positional_tables_are_buffers_not_parameters() {
     let cfg = Config::small();
     let m = Mdm::new(&cfg, Device::Cpu).unwrap();
-    let (d, f, ff, l) = (cfg.latent_dim, cfg.input_feats(), cfg.ff_size, cfg.num_layers);
+    let (d, f, ff, l) = (
+        cfg.latent_dim,
+        cfg.input_feats(),
+        cfg.ff_size,
+        cfg.num_layers,
+    );
     // input + output + text + two time linears + layers (in_proj, out_proj, ff, 2 norms)
-    let expected = (f * d + d) + (d * f + f) + (cfg.text_dim * d + d) + 2 * (d * d + d)
+    let expected = (f * d + d)
+        + (d * f + f)
+        + (cfg.text_dim * d + d)
+        + 2 * (d * d + d)
         + l * ((3 * d * d + 3 * d) + (d * d + d) + (d * ff + ff) + (ff * d + d) + 4 * d);
     assert_eq!(m.num_parameters(), expected);
     // but both tables are saved, as in the reference state dict
     let names = m.vs.variables();
-    assert!(names.contains_key("sequence_pos_encoder.pe") && names.contains_key("embed_timestep.sequence_pos_encoder.pe"));
+    assert!(
+        names.contains_key("sequence_pos_encoder.pe")
+            && names.contains_key("embed_timestep.sequence_pos_encoder.pe")
+    );
 }

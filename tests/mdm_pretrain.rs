@@ -9,24 +9,38 @@ use std::process::Command;
 
 use common::reindiffuse as bin;
 
-
 /// Four smooth pseudo-motions (40..70 frames) in the HumanML3D layout.
 fn write_dataset(root: &Path) {
     for d in ["new_joint_vecs", "texts"] {
         std::fs::create_dir_all(root.join(d)).unwrap();
     }
-    let texts = ["a person walks forward", "someone jumps", "a man waves his hand", "a person turns around"];
+    let texts = [
+        "a person walks forward",
+        "someone jumps",
+        "a man waves his hand",
+        "a person turns around",
+    ];
     let mut names = String::new();
     for (i, text) in texts.iter().enumerate() {
         let t = 40 + 10 * i;
-        let f = Array2::from_shape_fn((t, 263), |(r, c)| (r as f32 * 0.1 + c as f32 * 0.37 + i as f32).sin() * 0.1);
+        let f = Array2::from_shape_fn((t, 263), |(r, c)| {
+            (r as f32 * 0.1 + c as f32 * 0.37 + i as f32).sin() * 0.1
+        });
         write_npy(root.join(format!("new_joint_vecs/m{i}.npy")), &f.into_dyn()).unwrap();
-        std::fs::write(root.join(format!("texts/m{i}.txt")), format!("{text}#{text}#0.0#0.0\n")).unwrap();
+        std::fs::write(
+            root.join(format!("texts/m{i}.txt")),
+            format!("{text}#{text}#0.0#0.0\n"),
+        )
+        .unwrap();
         names.push_str(&format!("m{i}\n"));
     }
     std::fs::write(root.join("train.txt"), names).unwrap();
     write_npy(root.join("Mean.npy"), &Array1::<f32>::zeros(263).into_dyn()).unwrap();
-    write_npy(root.join("Std.npy"), &Array1::<f32>::from_elem(263, 0.1).into_dyn()).unwrap();
+    write_npy(
+        root.join("Std.npy"),
+        &Array1::<f32>::from_elem(263, 0.1).into_dyn(),
+    )
+    .unwrap();
 }
 
 fn run_ok(cmd: &mut Command) -> String {
@@ -58,22 +72,56 @@ fn pretrain_resume_and_generate() {
     cfg.save(&cfg_path).unwrap();
     let ck = tmp.path().join("ck");
     let common = |c: &mut Command| {
-        c.args(["--data", data.to_str().unwrap(), "--out", ck.to_str().unwrap(), "--batch", "4", "--device", "cpu"]);
+        c.args([
+            "--data",
+            data.to_str().unwrap(),
+            "--out",
+            ck.to_str().unwrap(),
+            "--batch",
+            "4",
+            "--device",
+            "cpu",
+        ]);
     };
     let mut c = bin();
-    c.args(["pretrain", "--config", cfg_path.to_str().unwrap(), "--steps", "3", "--save-every", "2"]);
+    c.args([
+        "pretrain",
+        "--config",
+        cfg_path.to_str().unwrap(),
+        "--steps",
+        "3",
+        "--save-every",
+        "2",
+    ]);
     common(&mut c);
     run_ok(&mut c);
-    for f in ["model.safetensors", "config.json", "Mean.npy", "Std.npy", "optimizer.safetensors", "train_state.json", "log.csv", "loss.png"] {
+    for f in [
+        "model.safetensors",
+        "config.json",
+        "Mean.npy",
+        "Std.npy",
+        "optimizer.safetensors",
+        "train_state.json",
+        "log.csv",
+        "loss.png",
+    ] {
         assert!(ck.join(f).exists(), "checkpoint lacks {f}");
     }
     assert!(!tmp.path().join("ck.tmp").exists());
-    let state: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ck.join("train_state.json")).unwrap()).unwrap();
+    let state: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ck.join("train_state.json")).unwrap())
+            .unwrap();
     assert_eq!(state["step"], 3);
     let log = std::fs::read_to_string(ck.join("log.csv")).unwrap();
     assert_eq!(log.lines().count(), 1 + 3);
     // every loss term is finite and the geometric ones were computed
-    let last: Vec<f64> = log.lines().last().unwrap().split(',').map(|v| v.parse().unwrap()).collect();
+    let last: Vec<f64> = log
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
     assert!(last[1..6].iter().all(|v| v.is_finite()) && last[3] > 0.0 && last[4] > 0.0);
     let loaded = Checkpoint::load(&ck, tch::Device::Cpu).unwrap();
     assert_eq!(loaded.model.config(), &cfg);
@@ -85,19 +133,48 @@ fn pretrain_resume_and_generate() {
     common(&mut c);
     let err = run_ok(&mut c);
     assert!(err.contains("resuming at step 3"), "{err}");
-    let state: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ck.join("train_state.json")).unwrap()).unwrap();
+    let state: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ck.join("train_state.json")).unwrap())
+            .unwrap();
     assert_eq!(state["step"], 5);
     let log = std::fs::read_to_string(ck.join("log.csv")).unwrap();
-    let steps: Vec<i64> = log.lines().skip(1).map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
+    let steps: Vec<i64> = log
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
     assert_eq!(steps, vec![1, 2, 3, 4, 5]);
-    assert_ne!(w1, std::fs::read(ck.join("model.safetensors")).unwrap(), "weights did not change");
+    assert_ne!(
+        w1,
+        std::fs::read(ck.join("model.safetensors")).unwrap(),
+        "weights did not change"
+    );
 
     // --workers 2: micro-batches on two threads train and write a checkpoint (reproducibility:
     // the test below).
     let parallel = |dir: &str, extra: &[&str]| {
         let mut c = bin();
-        c.args(["pretrain", "--config", cfg_path.to_str().unwrap(), "--steps", "2", "--micro-batch", "2", "--workers", "2"]);
-        c.args(["--data", data.to_str().unwrap(), "--out", tmp.path().join(dir).to_str().unwrap(), "--batch", "4", "--device", "cpu"]);
+        c.args([
+            "pretrain",
+            "--config",
+            cfg_path.to_str().unwrap(),
+            "--steps",
+            "2",
+            "--micro-batch",
+            "2",
+            "--workers",
+            "2",
+        ]);
+        c.args([
+            "--data",
+            data.to_str().unwrap(),
+            "--out",
+            tmp.path().join(dir).to_str().unwrap(),
+            "--batch",
+            "4",
+            "--device",
+            "cpu",
+        ]);
         c.args(extra);
         c.output().unwrap()
     };
@@ -105,17 +182,45 @@ fn pretrain_resume_and_generate() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let log = std::fs::read_to_string(tmp.path().join("w1/log.csv")).unwrap();
     assert_eq!(log.lines().count(), 1 + 2);
-    assert!(log.lines().skip(1).all(|l| l.split(',').skip(1).all(|v| v.parse::<f64>().unwrap().is_finite())), "{log}");
-    Checkpoint::load(tmp.path().join("w1"), tch::Device::Cpu).expect("the --workers checkpoint loads");
+    assert!(
+        log.lines().skip(1).all(|l| l
+            .split(',')
+            .skip(1)
+            .all(|v| v.parse::<f64>().unwrap().is_finite())),
+        "{log}"
+    );
+    Checkpoint::load(tmp.path().join("w1"), tch::Device::Cpu)
+        .expect("the --workers checkpoint loads");
     let o = parallel("w3", &["--threads", "2"]);
-    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("leave --threads at 1"));
+    assert!(
+        !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("leave --threads at 1")
+    );
 
     // generate: joints [N, T, 22, 3], features and sidecar; same seed -> same motion.
     let out = tmp.path().join("gen/motion.npy");
     let gen_with = |seed: &str, guidance: Option<&str>| {
         let mut c = bin();
-        c.args(["generate", "--checkpoint", ck.to_str().unwrap(), "--text", "a person walks forward", "--seconds", "2"]);
-        c.args(["--num", "2", "--seed", seed, "--steps", "5", "-o", out.to_str().unwrap(), "--device", "cpu"]);
+        c.args([
+            "generate",
+            "--checkpoint",
+            ck.to_str().unwrap(),
+            "--text",
+            "a person walks forward",
+            "--seconds",
+            "2",
+        ]);
+        c.args([
+            "--num",
+            "2",
+            "--seed",
+            seed,
+            "--steps",
+            "5",
+            "-o",
+            out.to_str().unwrap(),
+            "--device",
+            "cpu",
+        ]);
         if let Some(g) = guidance {
             c.args(["--guidance", g]);
         }
@@ -128,7 +233,9 @@ fn pretrain_resume_and_generate() {
     assert!(j.iter().all(|v| v.is_finite()));
     let f = reindiffuse::motion::io::read_npy(tmp.path().join("gen/motion.features.npy")).unwrap();
     assert_eq!(f.shape(), &[2, 40, 263]);
-    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(tmp.path().join("gen/motion.json")).unwrap()).unwrap();
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("gen/motion.json")).unwrap())
+            .unwrap();
     assert_eq!(meta["lengths"], serde_json::json!([40, 40]));
     assert_eq!(meta["texts"][1], "a person walks forward");
     assert_eq!(gen("1"), j);
@@ -136,12 +243,15 @@ fn pretrain_resume_and_generate() {
 
     // Without --guidance the checkpoint's own guidance_param is used (and recorded).
     let cfg_path = ck.join("config.json");
-    let mut cfg: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&cfg_path).unwrap()).unwrap();
+    let mut cfg: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&cfg_path).unwrap()).unwrap();
     assert_eq!(cfg["guidance_param"], 2.5, "pretrain writes MDM's default");
     cfg["guidance_param"] = serde_json::json!(1.25);
     std::fs::write(&cfg_path, serde_json::to_string(&cfg).unwrap()).unwrap();
     let own = gen_with("1", None);
-    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(tmp.path().join("gen/motion.json")).unwrap()).unwrap();
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("gen/motion.json")).unwrap())
+            .unwrap();
     assert_eq!(meta["guidance"], 1.25);
     assert_ne!(own, j, "guidance 1.25 sampled like 2.5");
     assert_eq!(gen_with("1", Some("1.25")), own);
@@ -160,25 +270,57 @@ fn pretrain_is_reproducible_across_processes_and_resumes() {
     let tmp = tempfile::tempdir().unwrap();
     let data = tmp.path().join("data");
     write_dataset(&data);
-    let cfg = Config { latent_dim: 32, ff_size: 64, num_layers: 1, diffusion_steps: 20, ..Config::small() };
+    let cfg = Config {
+        latent_dim: 32,
+        ff_size: 64,
+        num_layers: 1,
+        diffusion_steps: 20,
+        ..Config::small()
+    };
     assert!(cfg.dropout > 0.0 && cfg.cond_mask_prob > 0.0);
     let cfg_path = tmp.path().join("tiny.json");
     cfg.save(&cfg_path).unwrap();
     let run = |dir: &str, steps: &str, extra: &[&str]| {
         let mut c = bin();
-        c.args(["pretrain", "--config", cfg_path.to_str().unwrap(), "--steps", steps, "--seed", "7"]);
-        c.args(["--data", data.to_str().unwrap(), "--out", tmp.path().join(dir).to_str().unwrap(), "--batch", "4", "--device", "cpu"]);
+        c.args([
+            "pretrain",
+            "--config",
+            cfg_path.to_str().unwrap(),
+            "--steps",
+            steps,
+            "--seed",
+            "7",
+        ]);
+        c.args([
+            "--data",
+            data.to_str().unwrap(),
+            "--out",
+            tmp.path().join(dir).to_str().unwrap(),
+            "--batch",
+            "4",
+            "--device",
+            "cpu",
+        ]);
         c.args(extra);
         run_ok(&mut c);
         std::fs::read(tmp.path().join(dir).join("model.safetensors")).unwrap()
     };
     let a = run("a", "4", &[]);
     // (assert! rather than assert_eq!: a failure would print the whole file.)
-    assert!(a == run("b", "4", &[]), "two processes with the same seed differ");
+    assert!(
+        a == run("b", "4", &[]),
+        "two processes with the same seed differ"
+    );
     run("c", "2", &[]);
-    assert!(a == run("c", "4", &["--resume"]), "2 steps + resume to 4 differ from 4 steps");
+    assert!(
+        a == run("c", "4", &["--resume"]),
+        "2 steps + resume to 4 differ from 4 steps"
+    );
     let par = ["--micro-batch", "2", "--workers", "2"];
-    assert!(run("p", "3", &par) == run("q", "3", &par), "--workers 2 runs with the same seed differ");
+    assert!(
+        run("p", "3", &par) == run("q", "3", &par),
+        "--workers 2 runs with the same seed differ"
+    );
 }
 
 #[test]
@@ -193,7 +335,13 @@ fn generate_rejects_bad_arguments() {
         ("--steps", "0", "--steps must be at least 1"),
     ] {
         let mut c = bin();
-        c.args(["generate", "--checkpoint", ck.to_str().unwrap(), "-o", tmp.path().join("o.npy").to_str().unwrap()]);
+        c.args([
+            "generate",
+            "--checkpoint",
+            ck.to_str().unwrap(),
+            "-o",
+            tmp.path().join("o.npy").to_str().unwrap(),
+        ]);
         if flag != "--text" {
             c.args(["--text", "walk"]);
         }
@@ -205,7 +353,20 @@ fn generate_rejects_bad_arguments() {
         assert!(!err.contains("panicked"), "{err}");
     }
     // A missing checkpoint is a clear error too.
-    let out = bin().args(["generate", "--checkpoint", ck.to_str().unwrap(), "--text", "walk", "-o", "x.npy", "--device", "cpu"]).output().unwrap();
+    let out = bin()
+        .args([
+            "generate",
+            "--checkpoint",
+            ck.to_str().unwrap(),
+            "--text",
+            "walk",
+            "-o",
+            "x.npy",
+            "--device",
+            "cpu",
+        ])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("does not exist"));
 }

@@ -25,23 +25,58 @@ fn real_motion_is_clean_and_agrees_with_joint_metrics() {
     let r = scene.check_joints(&h, j.view(), 20.0).unwrap();
     eprintln!(
         "pen max {:.4} frames {} float {} ff {:.4} self {} agreement {:?}",
-        r.ground_penetration_max_m, r.ground_penetration_frames, r.float_frames, r.foot_foot_penetration_max_m,
-        r.self_intersection_frames, (r.agreement.contact, r.agreement.penetration, r.agreement.float, r.agreement.clipping, r.agreement.depth_correlation)
+        r.ground_penetration_max_m,
+        r.ground_penetration_frames,
+        r.float_frames,
+        r.foot_foot_penetration_max_m,
+        r.self_intersection_frames,
+        (
+            r.agreement.contact,
+            r.agreement.penetration,
+            r.agreement.float,
+            r.agreement.clipping,
+            r.agreement.depth_correlation
+        )
     );
     assert_eq!(r.frames, 170);
     // A real capture: no self-intersection, no foot clipping, the floor touched but not pierced.
-    assert_eq!(r.self_intersection_frames, 0, "{:?}", r.per_frame.iter().flat_map(|f| f.self_intersections.clone()).take(5).collect::<Vec<_>>());
+    assert_eq!(
+        r.self_intersection_frames,
+        0,
+        "{:?}",
+        r.per_frame
+            .iter()
+            .flat_map(|f| f.self_intersections.clone())
+            .take(5)
+            .collect::<Vec<_>>()
+    );
     assert_eq!(r.foot_foot_penetration_max_m, 0.0);
     // The sole box is rigid: at heel strike / push-off its corners dip below the joints by up
     // to ~1 cm (the joint metric cannot see this; docs/robot.md).
-    assert!(r.ground_penetration_max_m < 0.015, "{}", r.ground_penetration_max_m);
+    assert!(
+        r.ground_penetration_max_m < 0.015,
+        "{}",
+        r.ground_penetration_max_m
+    );
     // Geometry and joints see the same floor: the lowest points correlate, contact mostly agrees.
-    assert!(r.agreement.depth_correlation.unwrap() > 0.8, "{:?}", r.agreement.depth_correlation);
+    assert!(
+        r.agreement.depth_correlation.unwrap() > 0.8,
+        "{:?}",
+        r.agreement.depth_correlation
+    );
     assert!(r.agreement.contact > 0.8, "{}", r.agreement.contact);
     assert!(r.agreement.penetration > 0.85 && r.agreement.clipping == 1.0);
     // The joint metric's float frames (lowest joint > 5 cm) are floating geometrically too.
-    let jf = r.per_frame.iter().filter(|f| f.joints.lowest_m > 0.05).count();
-    assert!((r.float_frames as i64 - jf as i64).abs() <= (jf as i64 / 5).max(2), "{} vs {jf}", r.float_frames);
+    let jf = r
+        .per_frame
+        .iter()
+        .filter(|f| f.joints.lowest_m > 0.05)
+        .count();
+    assert!(
+        (r.float_frames as i64 - jf as i64).abs() <= (jf as i64 / 5).max(2),
+        "{} vs {jf}",
+        r.float_frames
+    );
 }
 
 #[test]
@@ -51,7 +86,8 @@ fn lowered_motion_penetrates_by_the_shift_on_stance_frames() {
     let mut scene = GroundScene::new(GroundParams::default());
     let base = scene.check_joints(&h, j.view(), 20.0).unwrap();
     let mut low = j.clone();
-    low.slice_mut(ndarray::s![.., .., 1]).mapv_inplace(|y| y - 0.03);
+    low.slice_mut(ndarray::s![.., .., 1])
+        .mapv_inplace(|y| y - 0.03);
     let r = scene.check_joints(&h, low.view(), 20.0).unwrap();
     let mut stance = 0;
     for (a, b) in base.per_frame.iter().zip(&r.per_frame) {
@@ -59,7 +95,12 @@ fn lowered_motion_penetrates_by_the_shift_on_stance_frames() {
             if a.feet[k].clearance_m < 0.005 && a.feet[k].penetration_m == 0.0 {
                 stance += 1;
                 let want = 0.03 - a.feet[k].clearance_m;
-                assert!((b.feet[k].penetration_m - want).abs() < 1e-3, "frame {} foot {k}: {} vs {want}", a.frame, b.feet[k].penetration_m);
+                assert!(
+                    (b.feet[k].penetration_m - want).abs() < 1e-3,
+                    "frame {} foot {k}: {} vs {want}",
+                    a.frame,
+                    b.feet[k].penetration_m
+                );
                 assert!(b.feet[k].penetration_m > 0.025);
             }
         }
@@ -73,7 +114,9 @@ fn lowered_motion_penetrates_by_the_shift_on_stance_frames() {
 
 #[test]
 fn feet_pushed_into_each_other_clip() {
-    let Some(j) = load("reference/mdm_outputs/walk_pick_up_toolbox_0.npy") else { return };
+    let Some(j) = load("reference/mdm_outputs/walk_pick_up_toolbox_0.npy") else {
+        return;
+    };
     // Slide each whole leg (hip to toe) half-way towards the other until the toes are 3 cm
     // apart, on every frame where they are within 25 cm (the hip offsets absorb the shift).
     let mut bad = j.clone();
@@ -100,13 +143,35 @@ fn feet_pushed_into_each_other_clip() {
     let r = scene.check_joints(&h, bad.view(), 20.0).unwrap();
     // Frames where the pushed toes are within the joint metric's clip distance in 3-D (a foot in
     // swing stays above the other one): the foot boxes must intersect there.
-    let close: Vec<usize> = pushed.iter().copied().filter(|&t| r.per_frame[t].joints.foot_foot_distance_m < 0.05).collect();
-    let clipped = close.iter().filter(|&&t| r.per_frame[t].foot_foot_penetration_m > 0.0).count();
-    eprintln!("pushed {} close {} clipped {clipped} max {:.4} (clean max {:.4})", pushed.len(), close.len(), r.foot_foot_penetration_max_m, clean.foot_foot_penetration_max_m);
+    let close: Vec<usize> = pushed
+        .iter()
+        .copied()
+        .filter(|&t| r.per_frame[t].joints.foot_foot_distance_m < 0.05)
+        .collect();
+    let clipped = close
+        .iter()
+        .filter(|&&t| r.per_frame[t].foot_foot_penetration_m > 0.0)
+        .count();
+    eprintln!(
+        "pushed {} close {} clipped {clipped} max {:.4} (clean max {:.4})",
+        pushed.len(),
+        close.len(),
+        r.foot_foot_penetration_max_m,
+        clean.foot_foot_penetration_max_m
+    );
     assert!(close.len() >= 6, "{}", close.len());
-    assert!(clipped as f32 >= 0.9 * close.len() as f32, "{clipped} of {}", close.len());
+    assert!(
+        clipped as f32 >= 0.9 * close.len() as f32,
+        "{clipped} of {}",
+        close.len()
+    );
     assert!(r.foot_foot_penetration_max_m > 0.03);
-    let clip_frames = |rep: &reindiffuse::physics::ContactReport| rep.per_frame.iter().filter(|f| f.foot_foot_penetration_m > 0.0).count();
+    let clip_frames = |rep: &reindiffuse::physics::ContactReport| {
+        rep.per_frame
+            .iter()
+            .filter(|f| f.foot_foot_penetration_m > 0.0)
+            .count()
+    };
     assert!(clip_frames(&r) >= clip_frames(&clean) + close.len() / 2);
 }
 
@@ -127,7 +192,9 @@ fn hand_in_chest_is_a_self_intersection() {
         let dir = (chest - s).normalize();
         let w = s + dir * d;
         // Elbow: in the plane of the arm and "down", at the law-of-cosines angle.
-        let a = ((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d)).clamp(-1.0, 1.0).acos();
+        let a = ((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d))
+            .clamp(-1.0, 1.0)
+            .acos();
         let pole = (-up - dir * dir.dot(&-up)).normalize();
         let e = s + (dir * a.cos() + pole * a.sin()) * l1;
         for k in 0..3 {
@@ -138,21 +205,44 @@ fn hand_in_chest_is_a_self_intersection() {
     let h = Humanoid::t2m();
     let mut scene = GroundScene::new(GroundParams::default());
     let r = scene.check_joints(&h, bad.view(), 20.0).unwrap();
-    let hit: Vec<_> = r.per_frame[100..120].iter().filter(|f| f.self_intersections.iter().any(|s| s.a.starts_with("left_") && ["spine3", "spine2", "spine1"].contains(&s.b.as_str()))).collect();
+    let hit: Vec<_> = r.per_frame[100..120]
+        .iter()
+        .filter(|f| {
+            f.self_intersections.iter().any(|s| {
+                s.a.starts_with("left_") && ["spine3", "spine2", "spine1"].contains(&s.b.as_str())
+            })
+        })
+        .collect();
     assert!(hit.len() >= 18, "{} frames", hit.len());
-    assert!(r.per_frame[..90].iter().all(|f| f.self_intersections.is_empty()));
+    assert!(r.per_frame[..90]
+        .iter()
+        .all(|f| f.self_intersections.is_empty()));
     // The joint-based metrics cannot see it: no penetration / clipping change.
-    assert!(r.per_frame[100..120].iter().all(|f| f.joints.foot_foot_distance_m > 0.05));
+    assert!(r.per_frame[100..120]
+        .iter()
+        .all(|f| f.joints.foot_foot_distance_m > 0.05));
 }
 
 #[test]
 fn ground_height_is_a_parameter() {
     let Some(j) = load(REAL) else { return };
     let h = Humanoid::t2m();
-    let a = GroundScene::new(GroundParams::default()).check_joints(&h, j.view(), 20.0).unwrap();
-    let b = GroundScene::new(GroundParams { height_m: 0.03, friction: 0.5 }).check_joints(&h, j.view(), 20.0).unwrap();
+    let a = GroundScene::new(GroundParams::default())
+        .check_joints(&h, j.view(), 20.0)
+        .unwrap();
+    let b = GroundScene::new(GroundParams {
+        height_m: 0.03,
+        friction: 0.5,
+    })
+    .check_joints(&h, j.view(), 20.0)
+    .unwrap();
     for (x, y) in a.per_frame.iter().zip(&b.per_frame) {
-        assert!((x.lowest_m - 0.03 - y.lowest_m).abs() < 5e-4, "{} {}", x.lowest_m, y.lowest_m);
+        assert!(
+            (x.lowest_m - 0.03 - y.lowest_m).abs() < 5e-4,
+            "{} {}",
+            x.lowest_m,
+            y.lowest_m
+        );
     }
 }
 
@@ -160,8 +250,12 @@ fn ground_height_is_a_parameter() {
 fn bad_input_is_an_error() {
     let h = Humanoid::t2m();
     let mut scene = GroundScene::new(GroundParams::default());
-    assert!(scene.check_joints(&h, Array3::<f32>::zeros((0, 22, 3)).view(), 20.0).is_err());
-    assert!(scene.check_joints(&h, Array3::<f32>::zeros((4, 22, 2)).view(), 20.0).is_err());
+    assert!(scene
+        .check_joints(&h, Array3::<f32>::zeros((0, 22, 3)).view(), 20.0)
+        .is_err());
+    assert!(scene
+        .check_joints(&h, Array3::<f32>::zeros((4, 22, 2)).view(), 20.0)
+        .is_err());
     let mut n = Array3::<f32>::zeros((4, 22, 3));
     n[[1, 1, 1]] = f32::INFINITY;
     assert!(scene.check_joints(&h, n.view(), 20.0).is_err());

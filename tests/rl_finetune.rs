@@ -16,7 +16,6 @@ use std::path::Path;
 use std::process::Command;
 use tch::{Device, Tensor};
 
-
 /// A rest pose of the t2m skeleton swaying and drifting: real bone lengths, feet near the floor.
 fn motion(frames: usize, drift: f32) -> Array3<f32> {
     let off = T2M.offsets_m();
@@ -134,7 +133,11 @@ fn identical_policies_start_with_unit_ratio() {
         };
         let mut rd = ReinDiffuse::new(&pre, cfg, Device::Cpu).unwrap();
         let s = rd.train_step(&ds).unwrap();
-        assert_eq!((s.ppo.ratio_min, s.ppo.ratio_max), (1.0, 1.0), "guidance {policy_guidance}: {s:?}");
+        assert_eq!(
+            (s.ppo.ratio_min, s.ppo.ratio_max),
+            (1.0, 1.0),
+            "guidance {policy_guidance}: {s:?}"
+        );
         assert!(s.ppo.approx_kl.abs() < 1e-12 && s.ppo.clip_fraction == 0.0);
         // Rewards are means of four terms in (0, 1] each.
         assert!(
@@ -143,7 +146,10 @@ fn identical_policies_start_with_unit_ratio() {
         );
         // After one update with a large step the next batch's ratios move off 1.
         let s2 = rd.train_step(&ds).unwrap();
-        assert!(s2.ppo.ratio_max > 1.0 || s2.ppo.ratio_min < 1.0, "guidance {policy_guidance}: {s2:?}");
+        assert!(
+            s2.ppo.ratio_max > 1.0 || s2.ppo.ratio_min < 1.0,
+            "guidance {policy_guidance}: {s2:?}"
+        );
     }
 }
 
@@ -243,8 +249,16 @@ fn finetune_writes_a_loadable_checkpoint_and_resumes_exactly() {
             .count(),
         4
     );
-    let guidance_of = |dir: &Path| Config::load(dir.join("config.json")).unwrap().guidance_param;
-    assert_eq!(guidance_of(&a), guidance_of(&pre), "the paper's mean keeps the pretrained default");
+    let guidance_of = |dir: &Path| {
+        Config::load(dir.join("config.json"))
+            .unwrap()
+            .guidance_param
+    };
+    assert_eq!(
+        guidance_of(&a),
+        guidance_of(&pre),
+        "the paper's mean keeps the pretrained default"
+    );
 
     // Tuned for the guided sampler: the checkpoint samples at that scale by default, and resumes.
     let g = tmp.path().join("guided");
@@ -351,26 +365,72 @@ fn reward_grad_lowers_the_policys_own_cost_and_resumes_exactly() {
     for _ in 0..15 {
         last = rd.train_step(&ds).unwrap();
     }
-    assert!(last.cost_m < 0.5 * first.cost_m, "cost {} -> {}", first.cost_m, last.cost_m);
+    assert!(
+        last.cost_m < 0.5 * first.cost_m,
+        "cost {} -> {}",
+        first.cost_m,
+        last.cost_m
+    );
 
     let (d, p) = (data.to_str().unwrap(), pre.to_str().unwrap());
     let run = |out: &Path, steps: &str, resume: bool| {
-        let mut a = vec!["--pretrained", p, "--data", d, "--out", out.to_str().unwrap(), "--steps", steps];
-        a.extend_from_slice(&["--method", "reward-grad", "--batch", "2", "--lr", "1e-3", "--device", "cpu"]);
-        a.extend_from_slice(&["--save-every", "1", "--eval-every", "0", "--late-steps", "2", "--anchor", "1"]);
+        let mut a = vec![
+            "--pretrained",
+            p,
+            "--data",
+            d,
+            "--out",
+            out.to_str().unwrap(),
+            "--steps",
+            steps,
+        ];
+        a.extend_from_slice(&[
+            "--method",
+            "reward-grad",
+            "--batch",
+            "2",
+            "--lr",
+            "1e-3",
+            "--device",
+            "cpu",
+        ]);
+        a.extend_from_slice(&[
+            "--save-every",
+            "1",
+            "--eval-every",
+            "0",
+            "--late-steps",
+            "2",
+            "--anchor",
+            "1",
+        ]);
         if resume {
             a.push("--resume");
         }
         let o = finetune(&a);
-        assert!(o.status.success(), "finetune failed: {}", String::from_utf8_lossy(&o.stderr));
+        assert!(
+            o.status.success(),
+            "finetune failed: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
     };
     let (a, b) = (tmp.path().join("rg_a"), tmp.path().join("rg_b"));
     run(&a, "1", false);
     run(&a, "2", true);
     run(&b, "2", false);
-    assert_eq!(max_diff(&weights(&a), &weights(&b)), 0.0, "reward-grad resume diverged");
+    assert_eq!(
+        max_diff(&weights(&a), &weights(&b)),
+        0.0,
+        "reward-grad resume diverged"
+    );
     let log = std::fs::read_to_string(a.join("log.csv")).unwrap();
-    assert!(log.lines().next().unwrap().ends_with("grad_norm_rl,grad_norm_simple"), "{log}");
+    assert!(
+        log.lines()
+            .next()
+            .unwrap()
+            .ends_with("grad_norm_rl,grad_norm_simple"),
+        "{log}"
+    );
 }
 
 /// The PPO options beyond the paper: K actions per state with group-normalised advantages,
@@ -398,6 +458,12 @@ fn ppo_with_groups_chain_states_and_seen_dims_starts_at_unit_ratio() {
     let mut rd = ReinDiffuse::new(&pre, cfg, Device::Cpu).unwrap();
     let s = rd.train_step(&ds).unwrap();
     // Two inner epochs: the stats are the last one's, after one update.
-    assert!(s.ppo.clip_fraction < 1.0 && s.grad_norm_rl > 0.0 && s.grad_norm_simple > 0.0, "{s:?}");
-    assert!(s.reward_total > 0.0 && s.reward_total <= 4.0 + 1e-9, "{s:?}");
+    assert!(
+        s.ppo.clip_fraction < 1.0 && s.grad_norm_rl > 0.0 && s.grad_norm_simple > 0.0,
+        "{s:?}"
+    );
+    assert!(
+        s.reward_total > 0.0 && s.reward_total <= 4.0 + 1e-9,
+        "{s:?}"
+    );
 }

@@ -12,7 +12,8 @@ use tch::{Device, Kind, Tensor};
 /// Mean reward per term (sliding, floating, penetration, clipping) of joints `[T, 22, 3]`.
 fn term_means(joints: &ndarray::Array3<f32>) -> [f64; 4] {
     let (t, j, _) = joints.dim();
-    let x = Tensor::from_slice(joints.as_standard_layout().as_slice().unwrap()).view([1, t as i64, j as i64, 3]);
+    let x = Tensor::from_slice(joints.as_standard_layout().as_slice().unwrap())
+        .view([1, t as i64, j as i64, 3]);
     let mask = Tensor::ones([1, t as i64], (Kind::Float, Device::Cpu));
     let m = frame_rewards(&x, None, &mask, &T2M, &RewardConfig::default()).means(&mask);
     [m[0], m[1], m[2], m[3]]
@@ -25,7 +26,11 @@ fn every_corpus_motion_scores_the_maximum_on_every_term() {
     for fam in Family::ALL {
         for seed in 0..6u64 {
             for mirror in [false, true] {
-                let m = generate_family_mirrored(fam, &mut rand::rngs::StdRng::seed_from_u64(77 + seed), mirror);
+                let m = generate_family_mirrored(
+                    fam,
+                    &mut rand::rngs::StdRng::seed_from_u64(77 + seed),
+                    mirror,
+                );
                 for (w, r) in worst.iter_mut().zip(term_means(&m.joints)) {
                     *w = w.min(r);
                 }
@@ -34,7 +39,10 @@ fn every_corpus_motion_scores_the_maximum_on_every_term() {
         }
     }
     assert!(n >= 200);
-    for (name, w) in ["sliding", "floating", "penetration", "clipping"].iter().zip(worst) {
+    for (name, w) in ["sliding", "floating", "penetration", "clipping"]
+        .iter()
+        .zip(worst)
+    {
         assert!(w >= 0.99, "a corpus motion scores {w:.4} on {name} (max 1)");
     }
 }
@@ -44,8 +52,15 @@ fn samples_of_the_pretrained_model_score_lower_than_the_data() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default/pretrained");
     tch::set_num_threads(1);
     let ck = Checkpoint::load(&dir, Device::Cpu).expect("models/default/pretrained loads");
-    let texts = ["a person walks forward", "someone jogs in a straight line", "a man walks backwards", "a person runs forward"];
-    let joints = ck.sample_joints(&texts, &[80; 4], 5, 50, ck.guidance(None)).unwrap();
+    let texts = [
+        "a person walks forward",
+        "someone jogs in a straight line",
+        "a man walks backwards",
+        "a person runs forward",
+    ];
+    let joints = ck
+        .sample_joints(&texts, &[80; 4], 5, 50, ck.guidance(None))
+        .unwrap();
     let mut model = [0.0f64; 4];
     for j in &joints {
         for (acc, r) in model.iter_mut().zip(term_means(j)) {
@@ -55,5 +70,8 @@ fn samples_of_the_pretrained_model_score_lower_than_the_data() {
     // The data scores 1 on every term (>= 0.99 in the test above, exactly 1 on penetration); the
     // model loses measurably on sliding and penetration, the artifacts fine-tuning has to remove
     // (measured: 0.90 and 0.996).
-    assert!(model[0] < 0.98 && model[2] < 0.999, "pretrained samples score {model:?}");
+    assert!(
+        model[0] < 0.98 && model[2] < 0.999,
+        "pretrained samples score {model:?}"
+    );
 }

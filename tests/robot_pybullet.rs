@@ -11,30 +11,40 @@ fn pybullet_agrees_with_our_fk() {
         return;
     };
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let input = if let Some(shared) = common::shared("reference/mdm_outputs/walk_pick_up_toolbox_0.npy") {
-        shared
-    } else {
-        eprintln!("../shared absent: using the real-motion-free fallback (rest pose)");
-        let d = tempfile::tempdir().unwrap().keep();
-        let sk = &reindiffuse::motion::skeleton::T2M;
-        let off = sk.offsets_m();
-        let mut a = ndarray::Array3::<f32>::zeros((4, 22, 3));
-        for t in 0..4 {
-            for c in 0..22 {
-                let base = match sk.parents[c] { Some(p) => [a[[t, p, 0]], a[[t, p, 1]], a[[t, p, 2]]], None => [0.0, 0.9, 0.1 * t as f32] };
-                for k in 0..3 {
-                    a[[t, c, k]] = base[k] + off[c][k];
+    let input =
+        if let Some(shared) = common::shared("reference/mdm_outputs/walk_pick_up_toolbox_0.npy") {
+            shared
+        } else {
+            eprintln!("../shared absent: using the real-motion-free fallback (rest pose)");
+            let d = tempfile::tempdir().unwrap().keep();
+            let sk = &reindiffuse::motion::skeleton::T2M;
+            let off = sk.offsets_m();
+            let mut a = ndarray::Array3::<f32>::zeros((4, 22, 3));
+            for t in 0..4 {
+                for c in 0..22 {
+                    let base = match sk.parents[c] {
+                        Some(p) => [a[[t, p, 0]], a[[t, p, 1]], a[[t, p, 2]]],
+                        None => [0.0, 0.9, 0.1 * t as f32],
+                    };
+                    for k in 0..3 {
+                        a[[t, c, k]] = base[k] + off[c][k];
+                    }
                 }
             }
-        }
-        let p = d.join("rest.npy");
-        ndarray_npy::write_npy(&p, &a).unwrap();
-        p
-    };
+            let p = d.join("rest.npy");
+            ndarray_npy::write_npy(&p, &a).unwrap();
+            p
+        };
     let dir = tempfile::tempdir().unwrap();
     let traj = dir.path().join("traj.json");
     let bin = env!("CARGO_BIN_EXE_reindiffuse");
-    let st = Command::new(bin).arg("retarget").arg(&input).arg("-o").arg(&traj).status().unwrap();
+    let st = Command::new(bin)
+        .arg("retarget")
+        .arg(&input)
+        .arg("-o")
+        .arg(&traj)
+        .status()
+        .unwrap();
     assert!(st.success());
     let out = Command::new(py)
         .arg(root.join("scripts/pybullet_pose.py"))
@@ -42,10 +52,17 @@ fn pybullet_agrees_with_our_fk() {
         .arg(&traj)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     // pybullet prints banners and warnings on stdout: the result is the `RESULT` line.
     let stdout = String::from_utf8_lossy(&out.stdout);
-    let line = stdout.lines().find_map(|l| l.strip_prefix("RESULT ")).expect("a RESULT line");
+    let line = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("RESULT "))
+        .expect("a RESULT line");
     let v: serde_json::Value = serde_json::from_str(line).unwrap();
     eprintln!("pybullet vs reindiffuse FK: {v}");
     assert!(v["frames"].as_u64().unwrap() > 0);

@@ -12,7 +12,14 @@ fn fk_reproduces_every_corpus_family() {
         let m = generate_family(fam, &mut rng);
         let traj = retarget(&h, m.joints.view(), 20.0).unwrap();
         let e = &traj.fk_error;
-        assert!(e.mean_m < 0.01 && e.max_m < 0.03, "{}: FK error mean {:.4} m, max {:.4} m at {:?}", fam.name(), e.mean_m, e.max_m, e.max_at);
+        assert!(
+            e.mean_m < 0.01 && e.max_m < 0.03,
+            "{}: FK error mean {:.4} m, max {:.4} m at {:?}",
+            fam.name(),
+            e.mean_m,
+            e.max_m,
+            e.max_at
+        );
         assert_eq!(traj.frames.len(), m.joints.shape()[0]);
     }
 }

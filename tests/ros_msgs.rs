@@ -25,14 +25,29 @@ fn reindiffuse_msgs_match_the_msg_files() {
     let cmake = std::fs::read_to_string(dir.parent().unwrap().join("CMakeLists.txt")).unwrap();
     for e in std::fs::read_dir(&dir).unwrap() {
         let name = e.unwrap().file_name().into_string().unwrap();
-        assert!(["MotionGoal.msg", "MotionResult.msg", "PhysicsReport.msg", "Timings.msg"].contains(&name.as_str()), "{name} has no Rust struct");
-        assert!(cmake.contains(&format!("\"msg/{name}\"")), "{name} missing from CMakeLists.txt");
+        assert!(
+            [
+                "MotionGoal.msg",
+                "MotionResult.msg",
+                "PhysicsReport.msg",
+                "Timings.msg"
+            ]
+            .contains(&name.as_str()),
+            "{name} has no Rust struct"
+        );
+        assert!(
+            cmake.contains(&format!("\"msg/{name}\"")),
+            "{name} missing from CMakeLists.txt"
+        );
     }
 }
 
 #[test]
 fn result_status_constants_match_the_msg_file() {
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("msg/msg/MotionResult.msg")).unwrap();
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("msg/msg/MotionResult.msg"),
+    )
+    .unwrap();
     for (name, code) in [
         ("STATUS_OK", MotionResult::STATUS_OK),
         ("STATUS_REJECTED", MotionResult::STATUS_REJECTED),
@@ -40,7 +55,10 @@ fn result_status_constants_match_the_msg_file() {
         ("STATUS_FAILED", MotionResult::STATUS_FAILED),
         ("STATUS_GATE_FAILED", MotionResult::STATUS_GATE_FAILED),
     ] {
-        assert!(text.contains(&format!("uint8 {name}={code}\n")), "{name}={code} not in MotionResult.msg");
+        assert!(
+            text.contains(&format!("uint8 {name}={code}\n")),
+            "{name}={code} not in MotionResult.msg"
+        );
     }
 }
 
@@ -53,7 +71,9 @@ fn ros_share() -> Option<PathBuf> {
 #[test]
 fn standard_msgs_match_the_installed_ros_packages() {
     let Some(share) = ros_share() else {
-        eprintln!("skipped: REINDIFFUSE_PYTHON is unset (the ROS message packages live in its venv)");
+        eprintln!(
+            "skipped: REINDIFFUSE_PYTHON is unset (the ROS message packages live in its venv)"
+        );
         return;
     };
     if !share.join("std_msgs/msg").is_dir() {

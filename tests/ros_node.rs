@@ -17,7 +17,12 @@ fn urdf_path() -> PathBuf {
 /// The URDF's movable (non-fixed) joints in file order, read independently of the node.
 fn movable_joints() -> Vec<String> {
     let robot = urdf_rs::read_file(urdf_path()).expect("urdf/humanoid.urdf parses");
-    robot.joints.iter().filter(|j| !matches!(j.joint_type, urdf_rs::JointType::Fixed)).map(|j| j.name.clone()).collect()
+    robot
+        .joints
+        .iter()
+        .filter(|j| !matches!(j.joint_type, urdf_rs::JointType::Fixed))
+        .map(|j| j.name.clone())
+        .collect()
 }
 
 fn python() -> Option<String> {
@@ -33,8 +38,15 @@ fn python() -> Option<String> {
 /// True when this process has no network interface but loopback (the test netns). DDS tests
 /// refuse to run elsewhere so discovery traffic never leaves the machine.
 fn in_loopback_netns() -> bool {
-    let Ok(dev) = std::fs::read_to_string("/proc/net/dev") else { return false };
-    let ifaces: Vec<&str> = dev.lines().skip(2).filter_map(|l| l.split(':').next()).map(str::trim).collect();
+    let Ok(dev) = std::fs::read_to_string("/proc/net/dev") else {
+        return false;
+    };
+    let ifaces: Vec<&str> = dev
+        .lines()
+        .skip(2)
+        .filter_map(|l| l.split(':').next())
+        .map(str::trim)
+        .collect();
     ifaces.iter().all(|i| *i == "lo")
 }
 
@@ -60,7 +72,10 @@ impl NodeProc {
         let mut args = vec![
             "--ros-args".to_string(),
             "--params-file".into(),
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("params/motion_node.yaml").display().to_string(),
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("params/motion_node.yaml")
+                .display()
+                .to_string(),
             "-p".into(),
             format!("urdf_path:={}", urdf.display()),
             // The stand-in generator unless a test names a model (a later -p wins).
@@ -79,7 +94,11 @@ impl NodeProc {
             .stderr(std::fs::File::create(&stderr_path).unwrap())
             .spawn()
             .expect("start motion_node");
-        NodeProc { child, _dir: dir, stderr_path }
+        NodeProc {
+            child,
+            _dir: dir,
+            stderr_path,
+        }
     }
 
     /// SIGTERM, then the exit status and the node's log.
@@ -88,7 +107,10 @@ impl NodeProc {
         Command::new("kill").args(["-TERM", &pid]).status().unwrap();
         let status = self.child.wait().unwrap();
         let mut log = String::new();
-        std::fs::File::open(&self.stderr_path).unwrap().read_to_string(&mut log).unwrap();
+        std::fs::File::open(&self.stderr_path)
+            .unwrap()
+            .read_to_string(&mut log)
+            .unwrap();
         (status, log)
     }
 }
@@ -110,15 +132,24 @@ fn peer(py: &str, domain: u32, args: &[&str]) -> Value {
         .output()
         .expect("run the python peer");
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "peer {args:?} failed: {}\n{stdout}", String::from_utf8_lossy(&out.stderr));
-    serde_json::from_str(stdout.lines().last().unwrap_or("")).unwrap_or_else(|e| panic!("peer output {stdout}: {e}"))
+    assert!(
+        out.status.success(),
+        "peer {args:?} failed: {}\n{stdout}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_str(stdout.lines().last().unwrap_or(""))
+        .unwrap_or_else(|e| panic!("peer output {stdout}: {e}"))
 }
 
 fn times_ok(times: &[Value], points: usize) {
     assert_eq!(times.len(), points);
     for (i, t) in times.iter().enumerate() {
         let t = t.as_f64().unwrap();
-        assert!((t - i as f64 / 20.0).abs() < 1e-6, "point {i} at {t} s, not {} (20 fps)", i as f64 / 20.0);
+        assert!(
+            (t - i as f64 / 20.0).abs() < 1e-6,
+            "point {i} at {t} s, not {} (20 fps)",
+            i as f64 / 20.0
+        );
     }
 }
 
@@ -129,29 +160,69 @@ fn rclpy_goal_gives_a_checked_trajectory_and_the_graph_shows_the_node() {
         return;
     }
     let node = NodeProc::start(61, &[]);
-    let v = peer(&py, 61, &["trajectory", "--text", "a person walks forward", "--timeout", "60"]);
-    let names: Vec<&str> = v["joint_names"].as_array().unwrap().iter().map(|n| n.as_str().unwrap()).collect();
+    let v = peer(
+        &py,
+        61,
+        &[
+            "trajectory",
+            "--text",
+            "a person walks forward",
+            "--timeout",
+            "60",
+        ],
+    );
+    let names: Vec<&str> = v["joint_names"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap())
+        .collect();
     let movable = movable_joints();
-    assert_eq!(names, movable, "trajectory joints are the URDF's movable joints, in order");
+    assert_eq!(
+        names, movable,
+        "trajectory joints are the URDF's movable joints, in order"
+    );
     // Default duration 4 s at 20 fps.
     let points = v["points"].as_u64().unwrap() as usize;
     assert_eq!(points, 80);
     times_ok(v["times"].as_array().unwrap(), points);
     let dofs = Some(movable.len() as u64);
-    assert!(v["n_positions"].as_array().unwrap().iter().all(|n| n.as_u64() == dofs));
-    assert!(v["n_velocities"].as_array().unwrap().iter().all(|n| n.as_u64() == dofs));
+    assert!(v["n_positions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|n| n.as_u64() == dofs));
+    assert!(v["n_velocities"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|n| n.as_u64() == dofs));
     assert_eq!(v["finite"], Value::Bool(true));
     assert_eq!(v["frame_id"], "world");
-    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs_f64();
-    assert!((now - v["stamp_s"].as_f64().unwrap()).abs() < 120.0, "header stamp is wall-clock time");
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64();
+    assert!(
+        (now - v["stamp_s"].as_f64().unwrap()).abs() < 120.0,
+        "header stamp is wall-clock time"
+    );
     let urdf = std::fs::read_to_string(urdf_path()).unwrap();
-    assert_eq!(v["robot_description"].as_str().unwrap(), urdf, "latched /robot_description is the URDF");
+    assert_eq!(
+        v["robot_description"].as_str().unwrap(),
+        urdf,
+        "latched /robot_description is the URDF"
+    );
     let d = &v["diagnostics"];
     assert_eq!(d["message"], "stand-in generator, no model loaded");
     for k in ["device", "model", "queue_depth", "last_latency_s"] {
         assert!(d["values"].get(k).is_some(), "diagnostics lack {k}: {d}");
     }
-    assert!(v["nodes"].as_array().unwrap().iter().any(|n| n == "motion_node"));
+    assert!(v["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|n| n == "motion_node"));
     let types = &v["topic_types"];
     for (topic, ty) in [
         ("/motion_goal", "std_msgs/msg/String"),
@@ -165,7 +236,10 @@ fn rclpy_goal_gives_a_checked_trajectory_and_the_graph_shows_the_node() {
     }
     let (status, log) = node.stop();
     assert!(status.success(), "motion_node exit {status}: {log}");
-    assert!(log.contains("SIGTERM") && log.contains("shut down: 1 goals, 1 ok"), "{log}");
+    assert!(
+        log.contains("SIGTERM") && log.contains("shut down: 1 goals, 1 ok"),
+        "{log}"
+    );
 }
 
 #[test]
@@ -185,7 +259,11 @@ fn cyclone_decodes_results_and_bad_goals_are_rejected() {
         ("cyc-empty", "text is empty"),
     ] {
         assert_eq!(r[id]["status"], 1, "{id} not REJECTED: {}", r[id]);
-        assert!(r[id]["status_message"].as_str().unwrap().contains(why), "{id}: {}", r[id]["status_message"]);
+        assert!(
+            r[id]["status_message"].as_str().unwrap().contains(why),
+            "{id}: {}",
+            r[id]["status_message"]
+        );
         assert_eq!(r[id]["points"], 0);
     }
     let ok = &r["cyc-ok"];
@@ -196,10 +274,18 @@ fn cyclone_decodes_results_and_bad_goals_are_rejected() {
     times_ok(ok["times"].as_array().unwrap(), 40);
     assert_eq!(ok["finite"], Value::Bool(true));
     assert_eq!(ok["generator"], "stand-in generator, no model loaded");
-    assert!(ok["physics"]["checker"].as_str().unwrap().contains("rapier"), "{ok}");
+    assert!(
+        ok["physics"]["checker"]
+            .as_str()
+            .unwrap()
+            .contains("rapier"),
+        "{ok}"
+    );
     assert_eq!(ok["physics"]["rapier_checked"], Value::Bool(true), "{ok}");
     assert_eq!(ok["physics"]["passed"], Value::Bool(true));
-    assert!(ok["timings"]["total_s"].as_f64().unwrap() >= ok["timings"]["queue_s"].as_f64().unwrap());
+    assert!(
+        ok["timings"]["total_s"].as_f64().unwrap() >= ok["timings"]["queue_s"].as_f64().unwrap()
+    );
     let (status, log) = node.stop();
     assert!(status.success(), "{log}");
 }
@@ -216,21 +302,40 @@ fn flood_gets_busy_answers_every_goal_one_result_and_the_node_keeps_serving() {
     let results = v["results"].as_array().unwrap();
     let sent = v["sent"].as_u64().unwrap() as usize;
     assert_eq!(results.len(), sent, "one result per goal");
-    let mut texts: Vec<&str> = results.iter().map(|r| r["text"].as_str().unwrap()).collect();
+    let mut texts: Vec<&str> = results
+        .iter()
+        .map(|r| r["text"].as_str().unwrap())
+        .collect();
     texts.sort();
     texts.dedup();
-    assert_eq!(texts.len(), sent, "every goal answered once (texts are distinct)");
+    assert_eq!(
+        texts.len(),
+        sent,
+        "every goal answered once (texts are distinct)"
+    );
     let count = |s: u64| results.iter().filter(|r| r["status"] == s).count();
     assert_eq!(count(1), 5, "the five bad texts are REJECTED");
-    assert!(count(2) >= 20, "BUSY answers when the queue is full: {}", count(2));
+    assert!(
+        count(2) >= 20,
+        "BUSY answers when the queue is full: {}",
+        count(2)
+    );
     assert!(count(0) >= 2, "queued goals are served: {}", count(0));
-    assert_eq!(count(0) + count(1) + count(2), sent, "no FAILED or GATE_FAILED");
+    assert_eq!(
+        count(0) + count(1) + count(2),
+        sent,
+        "no FAILED or GATE_FAILED"
+    );
     for r in results.iter().filter(|r| r["status"] == 2) {
         assert!(r["status_message"].as_str().unwrap().contains("queue full"));
     }
     let after = v["after"].as_array().unwrap();
     assert_eq!(after.len(), 1);
-    assert_eq!(after[0]["status"], 0, "the node keeps serving after the flood: {}", after[0]);
+    assert_eq!(
+        after[0]["status"], 0,
+        "the node keeps serving after the flood: {}",
+        after[0]
+    );
     let (status, log) = node.stop();
     assert!(status.success(), "{log}");
 }
@@ -246,12 +351,26 @@ fn playback_publishes_real_time_joint_states_and_tf() {
     let count = v["count"].as_u64().unwrap();
     let span = v["span_s"].as_f64().unwrap();
     let rate = (count - 1) as f64 / span;
-    assert!((12.0..=28.0).contains(&rate), "joint_states at {rate:.1} Hz, expected ~20 (real time)");
-    assert!(v["distinct_positions"].as_u64().unwrap() > 5, "the replay moves");
-    let names: Vec<&str> = v["names"].as_array().unwrap().iter().map(|n| n.as_str().unwrap()).collect();
+    assert!(
+        (12.0..=28.0).contains(&rate),
+        "joint_states at {rate:.1} Hz, expected ~20 (real time)"
+    );
+    assert!(
+        v["distinct_positions"].as_u64().unwrap() > 5,
+        "the replay moves"
+    );
+    let names: Vec<&str> = v["names"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap())
+        .collect();
     assert_eq!(names, movable_joints());
     assert_eq!(v["topic_types"]["/tf"][0], "tf2_msgs/msg/TFMessage");
-    assert_eq!(v["topic_types"]["/joint_states"][0], "sensor_msgs/msg/JointState");
+    assert_eq!(
+        v["topic_types"]["/joint_states"][0],
+        "sensor_msgs/msg/JointState"
+    );
     let (status, _) = node.stop();
     assert!(status.success());
 }
@@ -263,12 +382,25 @@ fn goal_cli_waits_for_the_result() {
     }
     let node = NodeProc::start(65, &[]);
     let out = Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
-        .args(["goal", "a person walks forward", "--wait", "--json", "--duration-s", "3", "--goal-id", "cli-1"])
+        .args([
+            "goal",
+            "a person walks forward",
+            "--wait",
+            "--json",
+            "--duration-s",
+            "3",
+            "--goal-id",
+            "cli-1",
+        ])
         .env("ROS_DOMAIN_ID", "65")
         .env("ROS_LOCALHOST_ONLY", "1")
         .output()
         .unwrap();
-    assert!(out.status.success(), "goal CLI failed: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "goal CLI failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let r: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(r["goal_id"], "cli-1");
     assert_eq!(r["status"], 0);
@@ -280,7 +412,11 @@ fn goal_cli_waits_for_the_result() {
         .output()
         .unwrap();
     assert!(!bad.status.success());
-    assert!(String::from_utf8_lossy(&bad.stderr).contains("REJECTED"), "{}", String::from_utf8_lossy(&bad.stderr));
+    assert!(
+        String::from_utf8_lossy(&bad.stderr).contains("REJECTED"),
+        "{}",
+        String::from_utf8_lossy(&bad.stderr)
+    );
     let (status, _) = node.stop();
     assert!(status.success());
 }
@@ -289,24 +425,48 @@ fn goal_cli_waits_for_the_result() {
 fn bad_start_up_stops_with_a_clear_message() {
     // These fail before any DDS participant is created, so they need no network namespace.
     let run = |args: &[&str]| {
-        let out = Command::new(env!("CARGO_BIN_EXE_motion_node")).args(args).output().unwrap();
-        (out.status.code(), String::from_utf8_lossy(&out.stderr).to_string())
+        let out = Command::new(env!("CARGO_BIN_EXE_motion_node"))
+            .args(args)
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).to_string(),
+        )
     };
     let (code, err) = run(&["--ros-args", "-p", "queue_sise:=3"]);
     assert_eq!(code, Some(1));
     assert!(err.contains("unknown parameter \"queue_sise\""), "{err}");
     let (code, err) = run(&["--ros-args", "-p", "num_candidates:=0"]);
     assert_eq!(code, Some(1));
-    assert!(err.contains("num_candidates") && err.contains("out of range"), "{err}");
+    assert!(
+        err.contains("num_candidates") && err.contains("out of range"),
+        "{err}"
+    );
     let (code, err) = run(&["--ros-args", "-p", "urdf_path:=/nonexistent/humanoid.urdf"]);
     assert_eq!(code, Some(1));
-    assert!(err.contains("cannot read the robot URDF /nonexistent/humanoid.urdf"), "{err}");
-    let (code, err) = run(&["--ros-args", "-p", "model_path:=/nonexistent/ckpt", "-p", "device:=cpu"]);
+    assert!(
+        err.contains("cannot read the robot URDF /nonexistent/humanoid.urdf"),
+        "{err}"
+    );
+    let (code, err) = run(&[
+        "--ros-args",
+        "-p",
+        "model_path:=/nonexistent/ckpt",
+        "-p",
+        "device:=cpu",
+    ]);
     assert_eq!(code, Some(1));
-    assert!(err.contains("cannot load the model checkpoint /nonexistent/ckpt"), "{err}");
+    assert!(
+        err.contains("cannot load the model checkpoint /nonexistent/ckpt"),
+        "{err}"
+    );
     let (code, err) = run(&["--ros-args", "--params-file", "/nonexistent.yaml"]);
     assert_eq!(code, Some(1));
-    assert!(err.contains("cannot read params file /nonexistent.yaml"), "{err}");
+    assert!(
+        err.contains("cannot read params file /nonexistent.yaml"),
+        "{err}"
+    );
     let (code, out) = run(&["--help"]);
     assert_eq!(code, Some(0), "{out}");
 }
@@ -317,11 +477,19 @@ fn write_tiny_checkpoint(dir: &Path) -> Option<()> {
     use reindiffuse::model::{checkpoint::save_normalizer, Config, Mdm};
     common::minilm()?;
     tch::manual_seed(5);
-    let cfg = Config { latent_dim: 32, ff_size: 64, num_layers: 1, diffusion_steps: 20, text_encoder: "minilm".into(), ..Config::small() };
+    let cfg = Config {
+        latent_dim: 32,
+        ff_size: 64,
+        num_layers: 1,
+        diffusion_steps: 20,
+        text_encoder: "minilm".into(),
+        ..Config::small()
+    };
     let m = Mdm::new(&cfg, tch::Device::Cpu).unwrap();
     m.save(dir).unwrap();
     let f = cfg.input_feats() as usize;
-    let norm = reindiffuse::motion::normalize::Normalizer::new(&vec![0.0; f], &vec![1.0; f]).unwrap();
+    let norm =
+        reindiffuse::motion::normalize::Normalizer::new(&vec![0.0; f], &vec![1.0; f]).unwrap();
     save_normalizer(&norm, dir).unwrap();
     Some(())
 }
@@ -339,29 +507,72 @@ fn mdm_checkpoint_goal_gives_a_urdf_trajectory_to_rclpy() {
     let model = format!("model_path:={}", ck.path().display());
     // More sampling steps than the model was trained with stop start-up, naming both.
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_motion_node"))
-        .args(["--ros-args", "-p", &model, "-p", "device:=cpu", "-p", "steps:=50"])
+        .args([
+            "--ros-args",
+            "-p",
+            &model,
+            "-p",
+            "device:=cpu",
+            "-p",
+            "steps:=50",
+        ])
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
-    assert!(err.contains("steps = 50") && err.contains("20 diffusion steps"), "{err}");
+    assert!(
+        err.contains("steps = 50") && err.contains("20 diffusion steps"),
+        "{err}"
+    );
     // Random weights rarely pass the gate: publish the best candidate anyway.
     let node = NodeProc::start(
         66,
-        &[&model, "device:=cpu", "steps:=10", "num_candidates:=2", "default_duration_s:=3.0", "gate.publish_failed:=true"],
+        &[
+            &model,
+            "device:=cpu",
+            "steps:=10",
+            "num_candidates:=2",
+            "default_duration_s:=3.0",
+            "gate.publish_failed:=true",
+        ],
     );
-    let v = peer(&py, 66, &["trajectory", "--text", "a person jumps in place", "--timeout", "120"]);
-    let names: Vec<String> = v["joint_names"].as_array().unwrap().iter().map(|n| n.as_str().unwrap().to_string()).collect();
-    assert_eq!(names, movable_joints(), "trajectory joints are the URDF's movable joints, in order");
+    let v = peer(
+        &py,
+        66,
+        &[
+            "trajectory",
+            "--text",
+            "a person jumps in place",
+            "--timeout",
+            "120",
+        ],
+    );
+    let names: Vec<String> = v["joint_names"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(
+        names,
+        movable_joints(),
+        "trajectory joints are the URDF's movable joints, in order"
+    );
     let points = v["points"].as_u64().unwrap() as usize;
     assert_eq!(points, 60, "3 s at 20 fps");
     times_ok(v["times"].as_array().unwrap(), points);
     assert_eq!(v["finite"], Value::Bool(true));
     let d = &v["diagnostics"];
     assert!(d["message"].as_str().unwrap().starts_with("MDM "), "{d}");
-    assert!(d["values"]["device"].as_str().unwrap().starts_with("cpu"), "{d}");
+    assert!(
+        d["values"]["device"].as_str().unwrap().starts_with("cpu"),
+        "{d}"
+    );
     assert_eq!(d["level"], 0, "a loaded model is diagnostics level OK: {d}");
     let (status, log) = node.stop();
     assert!(status.success(), "motion_node exit {status}: {log}");
-    assert!(log.contains("loaded MDM") && log.contains("shut down: 1 goals"), "{log}");
+    assert!(
+        log.contains("loaded MDM") && log.contains("shut down: 1 goals"),
+        "{log}"
+    );
 }

@@ -12,7 +12,15 @@ use std::path::Path;
 use tch::{Kind, Tensor};
 
 fn opts(out: &Path, count: usize, seed: u64) -> CorpusOptions {
-    CorpusOptions { out: out.to_path_buf(), count, seed, families: Family::ALL.to_vec(), force: false, progress: false, mirror: false }
+    CorpusOptions {
+        out: out.to_path_buf(),
+        count,
+        seed,
+        families: Family::ALL.to_vec(),
+        force: false,
+        progress: false,
+        mirror: false,
+    }
 }
 
 fn leftovers(dir: &Path) -> Vec<String> {
@@ -29,14 +37,19 @@ fn corpus_has_humanml3d_layout_and_round_trips() {
     let out = tmp.path().join("corpus");
     let m = write_corpus(&opts(&out, 40, 7)).unwrap();
     assert!(leftovers(tmp.path()).is_empty());
-    let manifest: Manifest = serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    let manifest: Manifest =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(manifest.count, 40);
     assert_eq!(manifest.family_counts.values().sum::<usize>(), 40);
     assert_eq!(m.splits["all"], 40);
     assert_eq!(m.splits["train"] + m.splits["val"] + m.splits["test"], 40);
     assert_eq!(m.splits["train_val"], m.splits["train"] + m.splits["val"]);
     assert!(manifest.quality.bone_std_max_m < 1e-3);
-    assert!(manifest.quality.max_joint_speed_m_s < 12.0, "{}", manifest.quality.max_joint_speed_m_s);
+    assert!(
+        manifest.quality.max_joint_speed_m_s < 12.0,
+        "{}",
+        manifest.quality.max_joint_speed_m_s
+    );
     assert_eq!(manifest.quality.penetrate_total_m, 0.0);
     assert_eq!(manifest.quality.clip_total_m, 0.0);
     assert!(manifest.quality.physical_mean.skate_ratio <= 0.06);
@@ -51,13 +64,26 @@ fn corpus_has_humanml3d_layout_and_round_trips() {
         assert_eq!(j.shape()[0], f.shape()[0], "{name}");
         let t = f.shape()[0] as i64;
         let x = Tensor::from_slice(f.as_slice().unwrap()).reshape([t, 263]);
-        let r = Vec::<f32>::try_from(recover_from_ric(&x, &T2M).to_kind(Kind::Float).reshape([-1])).unwrap();
-        let err = j.iter().zip(&r).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+        let r = Vec::<f32>::try_from(
+            recover_from_ric(&x, &T2M)
+                .to_kind(Kind::Float)
+                .reshape([-1]),
+        )
+        .unwrap();
+        let err = j
+            .iter()
+            .zip(&r)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
         assert!(err < 1e-3, "{name}: round trip {err}");
         let caps = read_captions(&out.join("texts").join(format!("{name}.txt"))).unwrap();
         assert!(caps.len() >= 3, "{name}");
         for c in &caps {
-            assert!(!c.tokens.is_empty() && c.tokens.iter().all(|t| t.contains('/')), "{name}: {:?}", c.tokens);
+            assert!(
+                !c.tokens.is_empty() && c.tokens.iter().all(|t| t.contains('/')),
+                "{name}: {:?}",
+                c.tokens
+            );
         }
     }
 
@@ -67,9 +93,20 @@ fn corpus_has_humanml3d_layout_and_round_trips() {
     assert_eq!(std.shape(), [263]);
     assert_eq!(mean.shape(), [263]);
     let l = FeatureLayout::of(&T2M);
-    for r in [l.root_rot_vel, l.root_lin_vel, l.root_y, l.ric, l.rot6d, l.local_vel, l.foot_contact] {
+    for r in [
+        l.root_rot_vel,
+        l.root_lin_vel,
+        l.root_y,
+        l.ric,
+        l.rot6d,
+        l.local_vel,
+        l.foot_contact,
+    ] {
         let v: Vec<f32> = std.as_slice().unwrap()[r.clone()].to_vec();
-        assert!(v.iter().all(|x| *x == v[0] && *x > 0.0), "group {r:?}: {v:?}");
+        assert!(
+            v.iter().all(|x| *x == v[0] && *x > 0.0),
+            "group {r:?}: {v:?}"
+        );
     }
 
     // The project's reader takes it unchanged.
@@ -81,15 +118,28 @@ fn corpus_has_humanml3d_layout_and_round_trips() {
 #[test]
 fn same_seed_same_corpus_other_seed_differs() {
     let tmp = tempfile::tempdir().unwrap();
-    let (a, b, c) = (tmp.path().join("a"), tmp.path().join("b"), tmp.path().join("c"));
+    let (a, b, c) = (
+        tmp.path().join("a"),
+        tmp.path().join("b"),
+        tmp.path().join("c"),
+    );
     write_corpus(&opts(&a, 6, 3)).unwrap();
     write_corpus(&opts(&b, 6, 3)).unwrap();
     write_corpus(&opts(&c, 6, 4)).unwrap();
     let read = |d: &Path, f: &str| std::fs::read(d.join(f)).unwrap();
-    for f in ["new_joints/000003.npy", "new_joint_vecs/000005.npy", "texts/000001.txt", "Std.npy", "train.txt"] {
+    for f in [
+        "new_joints/000003.npy",
+        "new_joint_vecs/000005.npy",
+        "texts/000001.txt",
+        "Std.npy",
+        "train.txt",
+    ] {
         assert_eq!(read(&a, f), read(&b, f), "{f}");
     }
-    assert_ne!(read(&a, "new_joints/000003.npy"), read(&c, "new_joints/000003.npy"));
+    assert_ne!(
+        read(&a, "new_joints/000003.npy"),
+        read(&c, "new_joints/000003.npy")
+    );
 }
 
 #[test]
@@ -99,10 +149,19 @@ fn family_selection_is_respected() {
     let mut o = opts(&out, 5, 1);
     o.families = parse_families(Some("kick,wave")).unwrap();
     let m = write_corpus(&o).unwrap();
-    assert!(m.family_counts.keys().all(|k| k == "kick" || k == "wave"), "{:?}", m.family_counts);
+    assert!(
+        m.family_counts.keys().all(|k| k == "kick" || k == "wave"),
+        "{:?}",
+        m.family_counts
+    );
     for name in ["000000", "000004"] {
         let caps = read_captions(&out.join("texts").join(format!("{name}.txt"))).unwrap();
-        assert!(caps.iter().all(|c| c.text.contains("kick") || c.text.contains("wav")), "{:?}", caps);
+        assert!(
+            caps.iter()
+                .all(|c| c.text.contains("kick") || c.text.contains("wav")),
+            "{:?}",
+            caps
+        );
     }
 }
 
@@ -110,7 +169,10 @@ fn family_selection_is_respected() {
 fn bad_input_fails_cleanly() {
     let tmp = tempfile::tempdir().unwrap();
     let e = parse_families(Some("walk,moonwalk")).unwrap_err();
-    assert!(format!("{e:#}").contains("unknown family 'moonwalk'"), "{e:#}");
+    assert!(
+        format!("{e:#}").contains("unknown family 'moonwalk'"),
+        "{e:#}"
+    );
 
     let out = tmp.path().join("zero");
     let e = write_corpus(&opts(&out, 0, 1)).unwrap_err();
@@ -147,24 +209,51 @@ fn mirrored_twins_take_the_other_side_in_the_same_split() {
     let mut checked = 0;
     for fam in [Family::Wave, Family::Kick] {
         for seed in 0..8u64 {
-            let gen = |mirror| generate_family_mirrored(fam, &mut rand::rngs::StdRng::seed_from_u64(seed), mirror);
+            let gen = |mirror| {
+                generate_family_mirrored(fam, &mut rand::rngs::StdRng::seed_from_u64(seed), mirror)
+            };
             let (a, b) = (gen(false), gen(true));
-            let side = |m: &reindiffuse::synth::SynthMotion| match classify_joints(m.joints.view(), &reindiffuse::motion::skeleton::T2M).unwrap() {
+            let side = |m: &reindiffuse::synth::SynthMotion| match classify_joints(
+                m.joints.view(),
+                &reindiffuse::motion::skeleton::T2M,
+            )
+            .unwrap()
+            {
                 MotionClass::Wave(s) | MotionClass::Kick(s) => s,
                 other => panic!("{} seed {seed}: classified {other}", fam.name()),
             };
             let (sa, sb) = (side(&a), side(&b));
-            let text = |m: &reindiffuse::synth::SynthMotion| m.captions.iter().map(|c| c.text.clone()).collect::<Vec<_>>().join(" ");
+            let text = |m: &reindiffuse::synth::SynthMotion| {
+                m.captions
+                    .iter()
+                    .map(|c| c.text.clone())
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            };
             match sa {
                 Side::Both => assert_eq!(sb, Side::Both, "{} seed {seed}", fam.name()),
                 Side::Left => {
                     assert_eq!(sb, Side::Right, "{} seed {seed}: {}", fam.name(), text(&b));
-                    assert!(text(&a).contains("left") && text(&b).contains("right") && !text(&b).contains("left"), "{} / {}", text(&a), text(&b));
+                    assert!(
+                        text(&a).contains("left")
+                            && text(&b).contains("right")
+                            && !text(&b).contains("left"),
+                        "{} / {}",
+                        text(&a),
+                        text(&b)
+                    );
                     checked += 1;
                 }
                 Side::Right => {
                     assert_eq!(sb, Side::Left, "{} seed {seed}: {}", fam.name(), text(&b));
-                    assert!(text(&a).contains("right") && text(&b).contains("left") && !text(&b).contains("right"), "{} / {}", text(&a), text(&b));
+                    assert!(
+                        text(&a).contains("right")
+                            && text(&b).contains("left")
+                            && !text(&b).contains("right"),
+                        "{} / {}",
+                        text(&a),
+                        text(&b)
+                    );
                     checked += 1;
                 }
             }
@@ -174,14 +263,24 @@ fn mirrored_twins_take_the_other_side_in_the_same_split() {
 
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("c");
-    let m = write_corpus(&CorpusOptions { mirror: true, ..opts(&out, 10, 4) }).unwrap();
+    let m = write_corpus(&CorpusOptions {
+        mirror: true,
+        ..opts(&out, 10, 4)
+    })
+    .unwrap();
     assert_eq!(m.count, 20);
     for split in ["train", "val", "test"] {
         let names = std::fs::read_to_string(out.join(format!("{split}.txt"))).unwrap();
         let names: Vec<&str> = names.lines().collect();
         for n in &names {
-            let twin = n.strip_prefix('M').map(str::to_string).unwrap_or(format!("M{n}"));
-            assert!(names.contains(&twin.as_str()), "{split}: {n} without its twin {twin}");
+            let twin = n
+                .strip_prefix('M')
+                .map(str::to_string)
+                .unwrap_or(format!("M{n}"));
+            assert!(
+                names.contains(&twin.as_str()),
+                "{split}: {n} without its twin {twin}"
+            );
             assert_eq!(m.families[*n], m.families[&twin]);
         }
     }

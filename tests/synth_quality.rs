@@ -15,10 +15,15 @@ fn round_trip_err(joints: &Array3<f32>) -> f64 {
     let f = joints_to_features(joints, &T2M).unwrap();
     let (t, d) = f.dim();
     let x = Tensor::from_slice(f.as_slice().unwrap()).reshape([t as i64, d as i64]);
-    let r = recover_from_ric(&x, &T2M).to_kind(Kind::Float).reshape([-1]);
+    let r = recover_from_ric(&x, &T2M)
+        .to_kind(Kind::Float)
+        .reshape([-1]);
     let r = Vec::<f32>::try_from(r).unwrap();
     let orig = joints.slice(s![..t, .., ..]);
-    orig.iter().zip(&r).map(|(a, b)| (a - b).abs() as f64).fold(0.0, f64::max)
+    orig.iter()
+        .zip(&r)
+        .map(|(a, b)| (a - b).abs() as f64)
+        .fold(0.0, f64::max)
 }
 
 #[test]
@@ -41,12 +46,32 @@ fn every_family_meets_the_quality_bar() {
                 fam.name(), kin.bone_err_max_m, kin.max_speed_m_s, kin.min_y_m, phys.skate_ratio,
                 phys.penetrate_m, phys.clip_m, phys.float_m, rt, m.captions[0].text
             );
-            assert!(kin.bone_std_max_m < 1e-3, "{}: bone std {}", fam.name(), kin.bone_std_max_m);
-            assert!(kin.bone_err_max_m < 1e-4, "{}: bone error {}", fam.name(), kin.bone_err_max_m);
-            assert!(kin.max_speed_m_s < 12.0, "{}: speed {}", fam.name(), kin.max_speed_m_s);
+            assert!(
+                kin.bone_std_max_m < 1e-3,
+                "{}: bone std {}",
+                fam.name(),
+                kin.bone_std_max_m
+            );
+            assert!(
+                kin.bone_err_max_m < 1e-4,
+                "{}: bone error {}",
+                fam.name(),
+                kin.bone_err_max_m
+            );
+            assert!(
+                kin.max_speed_m_s < 12.0,
+                "{}: speed {}",
+                fam.name(),
+                kin.max_speed_m_s
+            );
             assert_eq!(phys.penetrate_m, 0.0, "{}", fam.name());
             assert_eq!(phys.clip_m, 0.0, "{}", fam.name());
-            assert!(phys.skate_ratio <= 0.15, "{}: skate {}", fam.name(), phys.skate_ratio);
+            assert!(
+                phys.skate_ratio <= 0.15,
+                "{}: skate {}",
+                fam.name(),
+                phys.skate_ratio
+            );
             assert!(rt < 1e-3, "{}: round trip {rt}", fam.name());
             assert!(m.captions.len() >= 3);
             skate_sum += phys.skate_ratio;

@@ -54,7 +54,10 @@ fn write_folder(dir: &std::path::Path) -> usize {
     });
     std::fs::write(dir.join("config.json"), cfg.to_string()).unwrap();
     let c: clip::ClipTextConfig = serde_json::from_value(cfg["text_config"].clone()).unwrap();
-    let c = clip::ClipTextConfig { projection_dim: Some(24), ..c };
+    let c = clip::ClipTextConfig {
+        projection_dim: Some(24),
+        ..c
+    };
     let t = tokenizers::Tokenizer::from_bytes(tok.as_bytes()).unwrap();
     tch::manual_seed(3);
     let m = ClipText::random(&c, t, Device::Cpu).unwrap();
@@ -71,7 +74,12 @@ fn clip_tower_layout_truncation_and_pooling() {
     let (sot, eot) = (vocab as i64 - 2, vocab as i64 - 1);
 
     // Tokens: sot, BPE pieces, eot, zero padding to 77.
-    let ids = m.tokenize(&["The cat", "a b c d e f g h i j k l m n o p q r s t u v w x y z"]).unwrap();
+    let ids = m
+        .tokenize(&[
+            "The cat",
+            "a b c d e f g h i j k l m n o p q r s t u v w x y z",
+        ])
+        .unwrap();
     assert_eq!(ids.size(), vec![2, 77]);
     let row0: Vec<i64> = Vec::try_from(ids.get(0)).unwrap();
     // "the" -> the</w> (two merges), "cat" -> c a t</w>

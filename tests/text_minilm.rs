@@ -10,25 +10,39 @@ fn setup() -> Option<(MiniLm, Vec<String>, HashMap<String, Tensor>)> {
     let stem = std::env::var_os("REINDIFFUSE_MINILM_FIXTURE")
         .map(PathBuf::from)
         .unwrap_or_else(|| common::shared_root().join("fixtures/minilm_shared"));
-    let (json, st) = (stem.with_extension("json"), stem.with_extension("safetensors"));
+    let (json, st) = (
+        stem.with_extension("json"),
+        stem.with_extension("safetensors"),
+    );
     if !json.exists() || !st.exists() {
         eprintln!("skipping: MiniLM fixture {} not found", stem.display());
         return None;
     }
     let dir = default_minilm_dir();
     if !dir.join("model.safetensors").exists() {
-        eprintln!("skipping: MiniLM not installed at {} (scripts/setup.sh)", dir.display());
+        eprintln!(
+            "skipping: MiniLM not installed at {} (scripts/setup.sh)",
+            dir.display()
+        );
         return None;
     }
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-    let sentences = v["sentences"].as_array().unwrap().iter().map(|s| s.as_str().unwrap().to_string()).collect();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let sentences = v["sentences"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_str().unwrap().to_string())
+        .collect();
     let tensors = Tensor::read_safetensors(&st).unwrap().into_iter().collect();
     Some((MiniLm::load(&dir, Device::Cpu).unwrap(), sentences, tensors))
 }
 
 #[test]
 fn minilm_matches_reference() {
-    let Some((m, sentences, r)) = setup() else { return };
+    let Some((m, sentences, r)) = setup() else {
+        return;
+    };
     let s: Vec<&str> = sentences.iter().map(String::as_str).collect();
     let (ids, mask) = m.tokenize(&s).unwrap();
     assert_eq!(ids, r["input_ids"], "token ids differ");
@@ -42,7 +56,9 @@ fn minilm_matches_reference() {
 
 #[test]
 fn cache_returns_the_same_embeddings_and_encodes_each_text_once() {
-    let Some((m, sentences, r)) = setup() else { return };
+    let Some((m, sentences, r)) = setup() else {
+        return;
+    };
     let c = CachedEncoder::new(Box::new(m));
     let s: Vec<&str> = sentences.iter().map(String::as_str).collect();
     let a = c.encode(&s).unwrap();
@@ -67,7 +83,11 @@ fn token_features_fill_one_slot_per_token() {
     let pooled = MiniLm::load(&dir, Device::Cpu).unwrap();
     assert_eq!(tok.dim(), TOKEN_SLOTS * 384);
     assert_eq!(tok.name(), "minilm-tokens");
-    let texts = ["a man waves with his left hand", "a man waves with his right hand", "a person walks forward and then turns around slowly"];
+    let texts = [
+        "a man waves with his left hand",
+        "a man waves with his right hand",
+        "a person walks forward and then turns around slowly",
+    ];
     let t = tok.encode(&texts).unwrap().view([3, TOKEN_SLOTS, 384]);
     let norms = t.norm_scalaropt_dim(2.0, [2], false); // [3, slots]
     let (ids, mask) = pooled.tokenize(&texts).unwrap();
@@ -89,8 +109,21 @@ fn token_features_fill_one_slot_per_token() {
     let id = |i: i64, s: i64| ids.int64_value(&[i, s]);
     let n = mask.get(0).sum(tch::Kind::Int64).int64_value(&[]);
     let differing: Vec<i64> = (0..n).filter(|&s| id(0, s) != id(1, s)).collect();
-    assert_eq!(differing.len(), 1, "left/right should differ in one word piece");
-    let cos = (t.get(0) * t.get(1)).sum_dim_intlist(-1, false, tch::Kind::Float).narrow(0, 0, n);
-    assert_eq!(cos.argmin(0, false).int64_value(&[]), differing[0], "token cosines {cos:?}");
-    assert!(cos.double_value(&[differing[0]]) < 0.95, "token cosines {cos:?}");
+    assert_eq!(
+        differing.len(),
+        1,
+        "left/right should differ in one word piece"
+    );
+    let cos = (t.get(0) * t.get(1))
+        .sum_dim_intlist(-1, false, tch::Kind::Float)
+        .narrow(0, 0, n);
+    assert_eq!(
+        cos.argmin(0, false).int64_value(&[]),
+        differing[0],
+        "token cosines {cos:?}"
+    );
+    assert!(
+        cos.double_value(&[differing[0]]) < 0.95,
+        "token cosines {cos:?}"
+    );
 }

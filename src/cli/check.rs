@@ -5,7 +5,7 @@ use clap::Args as ClapArgs;
 use std::path::PathBuf;
 
 use super::retarget::{humanoid, read_joints};
-use crate::physics::{GroundParams, GroundScene, ContactReport};
+use crate::physics::{ContactReport, GroundParams, GroundScene};
 
 /// Arguments of `reindiffuse check`.
 #[derive(ClapArgs, Debug)]
@@ -36,8 +36,13 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let joints = read_joints(&args.joints)?;
     let h = humanoid(&args.urdf)?;
-    let mut scene = GroundScene::new(GroundParams { height_m: args.ground_height, friction: args.friction });
-    let mut r: ContactReport = scene.check_joints(&h, joints.view(), args.fps).with_context(|| format!("checking {}", args.joints.display()))?;
+    let mut scene = GroundScene::new(GroundParams {
+        height_m: args.ground_height,
+        friction: args.friction,
+    });
+    let mut r: ContactReport = scene
+        .check_joints(&h, joints.view(), args.fps)
+        .with_context(|| format!("checking {}", args.joints.display()))?;
     if !args.frames {
         r.per_frame.clear();
     }
@@ -46,11 +51,23 @@ pub fn run(args: Args) -> Result<()> {
         return Ok(());
     }
     println!("{}: {} frames", args.joints.display(), r.frames);
-    println!("ground_penetration_max_m     {:.4}", r.ground_penetration_max_m);
-    println!("ground_penetration_frames    {}", r.ground_penetration_frames);
+    println!(
+        "ground_penetration_max_m     {:.4}",
+        r.ground_penetration_max_m
+    );
+    println!(
+        "ground_penetration_frames    {}",
+        r.ground_penetration_frames
+    );
     println!("float_frames                 {}", r.float_frames);
-    println!("foot_foot_penetration_max_m  {:.4}", r.foot_foot_penetration_max_m);
-    println!("self_intersection_frames     {}", r.self_intersection_frames);
+    println!(
+        "foot_foot_penetration_max_m  {:.4}",
+        r.foot_foot_penetration_max_m
+    );
+    println!(
+        "self_intersection_frames     {}",
+        r.self_intersection_frames
+    );
     let a = &r.agreement;
     println!(
         "agreement                    {:.3} (contact {:.3}, penetration {:.3}, float {:.3}, clipping {:.3}, depth correlation {})",

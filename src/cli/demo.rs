@@ -81,20 +81,34 @@ struct Row {
 
 /// Runs the demo.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    anyhow::ensure!(args.seconds > 0.0 && args.seconds <= 9.8, "--seconds must be in (0, 9.8], got {}", args.seconds);
+    anyhow::ensure!(
+        args.seconds > 0.0 && args.seconds <= 9.8,
+        "--seconds must be in (0, 9.8], got {}",
+        args.seconds
+    );
     let t_start = Instant::now();
     args.threads.apply();
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
     let prompts: Vec<(String, Option<Family>)> = if args.prompts.is_empty() {
-        DEFAULT_PROMPTS.iter().map(|(t, f)| (t.to_string(), Some(*f))).collect()
+        DEFAULT_PROMPTS
+            .iter()
+            .map(|(t, f)| (t.to_string(), Some(*f)))
+            .collect()
     } else {
         args.prompts.iter().map(|t| (t.clone(), None)).collect()
     };
-    anyhow::ensure!(prompts.iter().all(|p| !p.0.trim().is_empty()), "empty --prompt");
+    anyhow::ensure!(
+        prompts.iter().all(|p| !p.0.trim().is_empty()),
+        "empty --prompt"
+    );
     let fps = T2M.fps as f64;
     let frames = ((args.seconds * fps).round() as usize).max(1);
 
-    let model_dir = args.checkpoint.clone().or_else(|| Some(default_model_dir()).filter(|d| d.join("model.safetensors").exists()));
+    let model_dir = args
+        .checkpoint
+        .clone()
+        .or_else(|| Some(default_model_dir()).filter(|d| d.join("model.safetensors").exists()));
     let (source, motions) = match model_dir.filter(|_| !args.procedural) {
         Some(dir) => {
             let device = args.device.resolve()?;
@@ -105,12 +119,27 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let bar = indicatif::ProgressBar::new(prompts.len() as u64).with_message("generating");
             for (i, (text, _)) in prompts.iter().enumerate() {
                 let t0 = Instant::now();
-                let j = ck.sample_joints(&[text.as_str()], &[frames], args.seed + i as u64, args.steps, guidance)?.remove(0);
+                let j = ck
+                    .sample_joints(
+                        &[text.as_str()],
+                        &[frames],
+                        args.seed + i as u64,
+                        args.steps,
+                        guidance,
+                    )?
+                    .remove(0);
                 out.push((text.clone(), j, t0.elapsed().as_secs_f64()));
                 bar.inc(1);
             }
             bar.finish_and_clear();
-            (format!("model {} (guidance {guidance}, {} steps)", dir.display(), args.steps), out)
+            (
+                format!(
+                    "model {} (guidance {guidance}, {} steps)",
+                    dir.display(),
+                    args.steps
+                ),
+                out,
+            )
         }
         None => {
             eprintln!(
@@ -119,39 +148,63 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             );
             let mut out = Vec::new();
             for (i, (text, fam)) in prompts.iter().enumerate() {
-                let fam = fam.with_context(|| format!("prompt {text:?}: without a model only the default prompts have a family"))?;
+                let fam = fam.with_context(|| {
+                    format!(
+                        "prompt {text:?}: without a model only the default prompts have a family"
+                    )
+                })?;
                 let t0 = Instant::now();
                 let mut rng = rand::rngs::StdRng::seed_from_u64(args.seed + i as u64);
                 let m = generate_family(fam, &mut rng);
                 // The generator's own caption says what this motion does (side, speed, direction).
-                let caption = m.captions.first().map(|c| c.text.clone()).unwrap_or_else(|| text.clone());
-                out.push((format!("[{}] {caption}", fam.name()), m.joints, t0.elapsed().as_secs_f64()));
+                let caption = m
+                    .captions
+                    .first()
+                    .map(|c| c.text.clone())
+                    .unwrap_or_else(|| text.clone());
+                out.push((
+                    format!("[{}] {caption}", fam.name()),
+                    m.joints,
+                    t0.elapsed().as_secs_f64(),
+                ));
             }
-            ("procedural generator (src/synth), no model".to_string(), out)
+            (
+                "procedural generator (src/synth), no model".to_string(),
+                out,
+            )
         }
     };
 
     let humanoid = Humanoid::t2m();
     let mut scene = GroundScene::new(GroundParams::default());
     let mut rows = Vec::new();
-    let bar = indicatif::ProgressBar::new(motions.len() as u64).with_message("checking, retargeting, rendering");
+    let bar = indicatif::ProgressBar::new(motions.len() as u64)
+        .with_message("checking, retargeting, rendering");
     for (i, (text, joints, gen_s)) in motions.iter().enumerate() {
         let name = format!("{:02}_{}", i, slug(text));
         let path = |ext: &str| args.out.join(format!("{name}{ext}"));
         write_npy(path(".npy"), &joints.clone().into_dyn())?;
         let metrics = physical_metrics(joints.view(), &T2M);
-        let report = scene.check_joints(&humanoid, joints.view(), fps).with_context(|| format!("checking {name}"))?;
-        write_atomic(path(".physics.json"), serde_json::to_string_pretty(&serde_json::json!({
-            "text": text, "source": source, "metrics": metrics, "rapier": report,
-        }))?.as_bytes())?;
-        let traj = retarget(&humanoid, joints.view(), fps).with_context(|| format!("retargeting {name}"))?;
+        let report = scene
+            .check_joints(&humanoid, joints.view(), fps)
+            .with_context(|| format!("checking {name}"))?;
+        write_atomic(
+            path(".physics.json"),
+            serde_json::to_string_pretty(&serde_json::json!({
+                "text": text, "source": source, "metrics": metrics, "rapier": report,
+            }))?
+            .as_bytes(),
+        )?;
+        let traj = retarget(&humanoid, joints.view(), fps)
+            .with_context(|| format!("retargeting {name}"))?;
         write_atomic(path(".traj.json"), serde_json::to_string(&traj)?.as_bytes())?;
         render_gif(joints.view(), &path(".gif"), &RenderOptions::default())?;
         rows.push(Row {
             name,
             text: text.clone(),
             frames: joints.shape()[0],
-            kind: classify_joints(joints.view(), &T2M).map_or_else(|e| format!("? ({e})"), |c| c.to_string()),
+            kind: classify_joints(joints.view(), &T2M)
+                .map_or_else(|e| format!("? ({e})"), |c| c.to_string()),
             gen_s: *gen_s,
             metrics,
             ground_pen_max_m: report.ground_penetration_max_m,
@@ -180,13 +233,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 /// zeros past each length, as `sample/generate.py` saves it) plus `results.json` with the rest of
 /// that dictionary (`text`, `lengths`, `num_samples`, `num_repetitions`): a pickle-free equivalent
 /// that MDM's visualisation and evaluation scripts can be pointed at with two lines of NumPy.
-fn write_results(out: &Path, motions: &[(String, ndarray::Array3<f32>, f64)]) -> anyhow::Result<()> {
+fn write_results(
+    out: &Path,
+    motions: &[(String, ndarray::Array3<f32>, f64)],
+) -> anyhow::Result<()> {
     let t_max = motions.iter().map(|m| m.1.shape()[0]).max().unwrap_or(0);
     let j = T2M.num_joints();
     let mut all = ndarray::Array4::<f32>::zeros((motions.len(), j, 3, t_max));
     for (n, (_, m, _)) in motions.iter().enumerate() {
         // [T, J, 3] -> [J, 3, T]
-        all.slice_mut(ndarray::s![n, .., .., ..m.shape()[0]]).assign(&m.view().permuted_axes([1, 2, 0]));
+        all.slice_mut(ndarray::s![n, .., .., ..m.shape()[0]])
+            .assign(&m.view().permuted_axes([1, 2, 0]));
     }
     write_npy(out.join("results.npy"), &all.into_dyn())?;
     let meta = serde_json::json!({
@@ -197,21 +254,45 @@ fn write_results(out: &Path, motions: &[(String, ndarray::Array3<f32>, f64)]) ->
         "num_repetitions": 1,
         "fps": T2M.fps,
     });
-    write_atomic(out.join("results.json"), serde_json::to_string_pretty(&meta)?.as_bytes())?;
+    write_atomic(
+        out.join("results.json"),
+        serde_json::to_string_pretty(&meta)?.as_bytes(),
+    )?;
     Ok(())
 }
 
 fn slug(text: &str) -> String {
-    let s: String = text.chars().map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '_' }).collect();
-    let s = s.split('_').filter(|w| !w.is_empty()).take(6).collect::<Vec<_>>().join("_");
-    if s.is_empty() { "motion".into() } else { s }
+    let s: String = text
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let s = s
+        .split('_')
+        .filter(|w| !w.is_empty())
+        .take(6)
+        .collect::<Vec<_>>()
+        .join("_");
+    if s.is_empty() {
+        "motion".into()
+    } else {
+        s
+    }
 }
 
 fn summary(rows: &[Row], source: &str) -> String {
     let mut t = String::new();
     let _ = writeln!(t, "Motions from: {source}\n");
     let _ = writeln!(t, "| motion | text | frames | kind (kinematic) | gen (s) | skate ratio | float (m) | penetrate (m) | clip (m) | rapier ground pen. max (m) | foot-foot max (m) | self-int. frames | rapier/joint agreement | FK err (m) |");
-    let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        t,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
     for r in rows {
         let m = &r.metrics;
         let _ = writeln!(

@@ -42,7 +42,10 @@ pub struct Args {
 
 /// Checks the arguments before anything is loaded.
 pub fn validate(args: &Args) -> anyhow::Result<()> {
-    anyhow::ensure!(!args.text.trim().is_empty(), "--text is empty: say what the motion should show");
+    anyhow::ensure!(
+        !args.text.trim().is_empty(),
+        "--text is empty: say what the motion should show"
+    );
     let max_s = MAX_FRAMES as f64 / crate::motion::skeleton::T2M_FPS as f64;
     anyhow::ensure!(
         args.seconds.is_finite() && args.seconds > 0.0 && args.seconds <= max_s + 1e-9,
@@ -51,12 +54,18 @@ pub fn validate(args: &Args) -> anyhow::Result<()> {
     );
     anyhow::ensure!(args.steps > 0, "--steps must be at least 1");
     anyhow::ensure!(args.num > 0, "--num must be at least 1");
-    anyhow::ensure!(args.guidance.is_none_or(f64::is_finite), "--guidance must be a finite number");
+    anyhow::ensure!(
+        args.guidance.is_none_or(f64::is_finite),
+        "--guidance must be a finite number"
+    );
     Ok(())
 }
 
 fn sibling(out: &Path, suffix: &str) -> PathBuf {
-    let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "motion".into());
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "motion".into());
     out.with_file_name(format!("{stem}{suffix}"))
 }
 
@@ -67,15 +76,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let device = args.device.resolve()?;
     let ck = Checkpoint::load(&args.checkpoint, device)?;
     let fps = ck.skeleton.fps as f64;
-    anyhow::ensure!(args.seconds * fps <= MAX_FRAMES as f64 + 1e-6, "--seconds {} exceeds {} frames at {fps} fps", args.seconds, MAX_FRAMES);
+    anyhow::ensure!(
+        args.seconds * fps <= MAX_FRAMES as f64 + 1e-6,
+        "--seconds {} exceeds {} frames at {fps} fps",
+        args.seconds,
+        MAX_FRAMES
+    );
     let len = ((args.seconds * fps).round() as usize).clamp(1, MAX_FRAMES);
     let texts: Vec<&str> = vec![args.text.as_str(); args.num];
     let lengths = vec![len; args.num];
     let guidance = ck.guidance(args.guidance);
     let bar = indicatif::ProgressBar::new(args.steps as u64).with_message("denoising");
-    let feats = ck.sampler().sample_with_progress(&texts, &lengths, args.seed, args.steps, guidance, |i| bar.set_position(i as u64))?;
+    let feats = ck.sampler().sample_with_progress(
+        &texts,
+        &lengths,
+        args.seed,
+        args.steps,
+        guidance,
+        |i| bar.set_position(i as u64),
+    )?;
     bar.finish_and_clear();
-    let feats = ck.normalizer.denormalize(&feats.to_device(tch::Device::Cpu));
+    let feats = ck
+        .normalizer
+        .denormalize(&feats.to_device(tch::Device::Cpu));
     let joints = tch::no_grad(|| recover_from_ric(&feats, ck.skeleton));
     let to_nd = |t: &tch::Tensor| -> anyhow::Result<ndarray::ArrayD<f32>> {
         let t = t.to_kind(tch::Kind::Float).contiguous();
@@ -84,7 +107,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Ok(ndarray::ArrayD::from_shape_vec(shape, v)?)
     };
     if let Some(parent) = args.output.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("creating {}", parent.display()))?;
     }
     write_npy(&args.output, &to_nd(&joints)?)?;
     let fpath = sibling(&args.output, ".features.npy");
@@ -102,8 +126,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     });
     let jpath = sibling(&args.output, ".json");
     let tmp = jpath.with_extension("json.tmp");
-    std::fs::write(&tmp, serde_json::to_string_pretty(&meta)?).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::write(&tmp, serde_json::to_string_pretty(&meta)?)
+        .with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, &jpath)?;
-    eprintln!("generate: {} motion(s) of {len} frames -> {}", args.num, args.output.display());
+    eprintln!(
+        "generate: {} motion(s) of {len} frames -> {}",
+        args.num,
+        args.output.display()
+    );
     Ok(())
 }

@@ -7,8 +7,8 @@ use crate::ros::node::{make_context, topic};
 use crate::ros::params;
 use anyhow::{bail, Context as _, Result};
 use futures::StreamExt;
-use rustdds::StatusEvented;
 use ros2_client::{qos::History, qos::WhenFull, NodeName, NodeOptions, QosProfile};
+use rustdds::StatusEvented;
 use std::time::{Duration, Instant};
 
 /// Arguments of `reindiffuse goal`.
@@ -53,7 +53,9 @@ pub struct Args {
 
 /// Runs `reindiffuse goal`.
 pub fn run(args: Args) -> Result<()> {
-    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()?;
     let local = tokio::task::LocalSet::new();
     local.block_on(&rt, send(args))
 }
@@ -67,17 +69,25 @@ fn qos() -> QosProfile {
 async fn send(args: Args) -> Result<()> {
     let domain = params::domain_from_env()?;
     let ctx = make_context(domain, params::localhost_only_from_env())?;
-    let node_name =
-        NodeName::new("/", &format!("reindiffuse_goal_{}", std::process::id())).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    let node_name = NodeName::new("/", &format!("reindiffuse_goal_{}", std::process::id()))
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
     let mut node = ctx
-        .new_node(node_name.clone(), NodeOptions::new().enable_rosout(false).start_parameter_services(false))
+        .new_node(
+            node_name.clone(),
+            NodeOptions::new()
+                .enable_rosout(false)
+                .start_parameter_services(false),
+        )
         .context("cannot create the ROS 2 node")?;
     let spinner = node.spinner()?;
     tokio::task::spawn_local(async move {
         let _ = spinner.spin().await;
     });
     let goal_id = args.goal_id.clone().unwrap_or_else(|| {
-        let ms = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default().as_millis();
+        let ms = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap_or_default()
+            .as_millis();
         format!("cli-{}-{ms}", std::process::id())
     });
     let q = qos();
@@ -93,7 +103,11 @@ async fn send(args: Args) -> Result<()> {
     let mut matched = 0;
     loop {
         while let Some(ev) = writer.try_recv_status() {
-            if let rustdds::dds::statusevents::DataWriterStatus::PublicationMatched { current, .. } = ev {
+            if let rustdds::dds::statusevents::DataWriterStatus::PublicationMatched {
+                current,
+                ..
+            } = ev
+            {
                 matched = current.count();
             }
         }
@@ -116,12 +130,23 @@ async fn send(args: Args) -> Result<()> {
         num_candidates: args.num_candidates,
         guidance: args.guidance,
     };
-    writer.write(goal, None).map_err(|e| anyhow::anyhow!("cannot send the goal: {e:?}"))?;
-    let acked = tokio::time::timeout(Duration::from_secs(10), writer.async_wait_for_acknowledgments()).await;
+    writer
+        .write(goal, None)
+        .map_err(|e| anyhow::anyhow!("cannot send the goal: {e:?}"))?;
+    let acked = tokio::time::timeout(
+        Duration::from_secs(10),
+        writer.async_wait_for_acknowledgments(),
+    )
+    .await;
     if !matches!(acked, Ok(Ok(true))) {
         bail!("motion_node did not acknowledge goal {goal_id} within 10 s");
     }
-    eprintln!("sent goal {goal_id} ({} {}) to {}", MotionGoal::PACKAGE, MotionGoal::NAME, args.goal_topic);
+    eprintln!(
+        "sent goal {goal_id} ({} {}) to {}",
+        MotionGoal::PACKAGE,
+        MotionGoal::NAME,
+        args.goal_topic
+    );
     if !args.wait {
         println!("{goal_id}");
         return Ok(());
@@ -146,13 +171,22 @@ async fn send(args: Args) -> Result<()> {
         println!("{}", result_json(&r));
     } else {
         let p = &r.physics;
-        println!("goal {}: {} - {}", r.goal_id, MotionResult::status_name(r.status), r.status_message);
+        println!(
+            "goal {}: {} - {}",
+            r.goal_id,
+            MotionResult::status_name(r.status),
+            r.status_message
+        );
         println!("generator: {}", r.generator);
         println!(
             "trajectory: {} points x {} joints, {:.2} s",
             r.trajectory.points.len(),
             r.trajectory.joint_names.len(),
-            r.trajectory.points.last().map(|p| p.time_from_start.as_secs_f64()).unwrap_or(0.0)
+            r.trajectory
+                .points
+                .last()
+                .map(|p| p.time_from_start.as_secs_f64())
+                .unwrap_or(0.0)
         );
         println!(
             "physics ({}): skate {:.3}, float {:.4} m, penetrate {:.4} m, clip {:.4} m, passed {}, reward {:.3}",
@@ -165,7 +199,11 @@ async fn send(args: Args) -> Result<()> {
     }
     match r.status {
         MotionResult::STATUS_OK => Ok(()),
-        s => bail!("goal {goal_id} ended {}: {}", MotionResult::status_name(s), r.status_message),
+        s => bail!(
+            "goal {goal_id} ended {}: {}",
+            MotionResult::status_name(s),
+            r.status_message
+        ),
     }
 }
 

@@ -23,21 +23,36 @@ pub fn loss_curve_png(points: &[(f64, f64)], path: &Path) -> anyhow::Result<()> 
     let mut img = RgbImage::from_pixel(W, H, Rgb([255, 255, 255]));
     let black = Rgb([0, 0, 0]);
     line(&mut img, (M, M), (M, H as i64 - M), black);
-    line(&mut img, (M, H as i64 - M), (W as i64 - M, H as i64 - M), black);
-    let pts: Vec<(f64, f64)> = points.iter().filter(|p| p.1 > 0.0 && p.1.is_finite()).map(|&(s, l)| (s, l.log10())).collect();
+    line(
+        &mut img,
+        (M, H as i64 - M),
+        (W as i64 - M, H as i64 - M),
+        black,
+    );
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|p| p.1 > 0.0 && p.1.is_finite())
+        .map(|&(s, l)| (s, l.log10()))
+        .collect();
     if pts.len() >= 2 {
         let (x0, x1) = (pts[0].0, pts[pts.len() - 1].0.max(pts[0].0 + 1.0));
-        let (ylo, yhi) = pts.iter().fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
+        let (ylo, yhi) = pts
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
         let yhi = if yhi - ylo < 1e-9 { ylo + 1.0 } else { yhi };
         // Decade grid lines.
         for d in (ylo.floor() as i64)..=(yhi.ceil() as i64) {
-            let y = H as i64 - M - ((d as f64 - ylo) / (yhi - ylo) * (H as i64 - 2 * M) as f64) as i64;
+            let y =
+                H as i64 - M - ((d as f64 - ylo) / (yhi - ylo) * (H as i64 - 2 * M) as f64) as i64;
             if y > M && y < H as i64 - M {
                 line(&mut img, (M, y), (W as i64 - M, y), Rgb([220, 220, 220]));
             }
         }
         let px = |(s, l): (f64, f64)| {
-            (M + ((s - x0) / (x1 - x0) * (W as i64 - 2 * M) as f64) as i64, H as i64 - M - ((l - ylo) / (yhi - ylo) * (H as i64 - 2 * M) as f64) as i64)
+            (
+                M + ((s - x0) / (x1 - x0) * (W as i64 - 2 * M) as f64) as i64,
+                H as i64 - M - ((l - ylo) / (yhi - ylo) * (H as i64 - 2 * M) as f64) as i64,
+            )
         };
         for w in pts.windows(2) {
             line(&mut img, px(w[0]), px(w[1]), Rgb([180, 180, 180]));
@@ -47,7 +62,10 @@ pub fn loss_curve_png(points: &[(f64, f64)], path: &Path) -> anyhow::Result<()> 
             .map(|i| {
                 let lo = i.saturating_sub(k);
                 let hi = (i + k + 1).min(pts.len());
-                (pts[i].0, pts[lo..hi].iter().map(|p| p.1).sum::<f64>() / (hi - lo) as f64)
+                (
+                    pts[i].0,
+                    pts[lo..hi].iter().map(|p| p.1).sum::<f64>() / (hi - lo) as f64,
+                )
             })
             .collect();
         for w in smooth.windows(2) {
@@ -55,7 +73,8 @@ pub fn loss_curve_png(points: &[(f64, f64)], path: &Path) -> anyhow::Result<()> 
         }
     }
     let tmp = path.with_extension("tmp.png");
-    img.save(&tmp).with_context(|| format!("writing {}", tmp.display()))?;
+    img.save(&tmp)
+        .with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))?;
     Ok(())
 }

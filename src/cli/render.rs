@@ -35,19 +35,36 @@ pub fn run(args: Args) -> Result<()> {
     let arr = read_npy(&args.joints)?;
     let arr = match (arr.ndim(), args.index) {
         (3, None) => arr,
-        (3, Some(_)) => bail!("{}: --index needs an [N, T, J, 3] file", args.joints.display()),
+        (3, Some(_)) => bail!(
+            "{}: --index needs an [N, T, J, 3] file",
+            args.joints.display()
+        ),
         (4, Some(i)) => {
             let n = arr.shape()[0];
-            ensure!(i < n, "{}: --index {i} out of range ({n} motions)", args.joints.display());
+            ensure!(
+                i < n,
+                "{}: --index {i} out of range ({n} motions)",
+                args.joints.display()
+            );
             arr.index_axis(Axis(0), i).to_owned()
         }
-        (4, None) => bail!("{}: has {} motions, pick one with --index", args.joints.display(), arr.shape()[0]),
-        (d, _) => bail!("{}: expected [T, J, 3] or [N, T, J, 3], got {d} dimensions", args.joints.display()),
+        (4, None) => bail!(
+            "{}: has {} motions, pick one with --index",
+            args.joints.display(),
+            arr.shape()[0]
+        ),
+        (d, _) => bail!(
+            "{}: expected [T, J, 3] or [N, T, J, 3], got {d} dimensions",
+            args.joints.display()
+        ),
     };
     let j = arr
         .into_dimensionality::<Ix3>()
         .with_context(|| format!("{}: not a [T, J, 3] array", args.joints.display()))?;
-    ensure!(args.size >= 32 && args.size <= 2048, "--size must be within 32..2048");
+    ensure!(
+        args.size >= 32 && args.size <= 2048,
+        "--size must be within 32..2048"
+    );
     let opts = RenderOptions {
         width: args.size,
         height: args.size,
@@ -55,7 +72,11 @@ pub fn run(args: Args) -> Result<()> {
         azimuth_deg: args.azimuth,
         ..RenderOptions::default()
     };
-    let ext = args.out.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
+    let ext = args
+        .out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
     match ext.as_deref() {
         Some("gif") => render_gif(j.view(), &args.out, &opts),
         Some("png") => render_png(j.view(), &args.out, &opts, args.frame),

@@ -25,8 +25,12 @@ pub struct Args {
 pub(crate) fn read_joints(path: &Path) -> Result<ndarray::Array3<f32>> {
     let a = crate::motion::io::read_npy(path)?;
     let shape = a.shape().to_vec();
-    a.into_dimensionality::<ndarray::Ix3>()
-        .with_context(|| format!("{}: expected joints of shape [T, 22, 3], got {shape:?}", path.display()))
+    a.into_dimensionality::<ndarray::Ix3>().with_context(|| {
+        format!(
+            "{}: expected joints of shape [T, 22, 3], got {shape:?}",
+            path.display()
+        )
+    })
 }
 
 /// Loads the humanoid from `--urdf` or the built-in one.
@@ -41,7 +45,8 @@ pub(crate) fn humanoid(urdf: &Option<PathBuf>) -> Result<Humanoid> {
 pub fn run(args: Args) -> Result<()> {
     let joints = read_joints(&args.joints)?;
     let h = humanoid(&args.urdf)?;
-    let traj = retarget(&h, joints.view(), args.fps).with_context(|| format!("retargeting {}", args.joints.display()))?;
+    let traj = retarget(&h, joints.view(), args.fps)
+        .with_context(|| format!("retargeting {}", args.joints.display()))?;
     crate::motion::io::write_atomic(&args.output, serde_json::to_string(&traj)?.as_bytes())?;
     let e = &traj.fk_error;
     println!(

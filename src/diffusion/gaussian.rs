@@ -48,14 +48,20 @@ impl GaussianDiffusion {
         }
         let mut prev = vec![1.0];
         prev.extend_from_slice(&ac[..n - 1]);
-        let pv: Vec<f64> = (0..n).map(|i| betas[i] * (1.0 - prev[i]) / (1.0 - ac[i])).collect();
+        let pv: Vec<f64> = (0..n)
+            .map(|i| betas[i] * (1.0 - prev[i]) / (1.0 - ac[i]))
+            .collect();
         let mut plv: Vec<f64> = pv.iter().map(|v| v.ln()).collect();
         plv[0] = if n > 1 { pv[1].ln() } else { pv[0].ln() };
         GaussianDiffusion {
             sqrt_alphas_cumprod: ac.iter().map(|a| a.sqrt()).collect(),
             sqrt_one_minus_alphas_cumprod: ac.iter().map(|a| (1.0 - a).sqrt()).collect(),
-            posterior_mean_coef1: (0..n).map(|i| betas[i] * prev[i].sqrt() / (1.0 - ac[i])).collect(),
-            posterior_mean_coef2: (0..n).map(|i| (1.0 - prev[i]) * (1.0 - betas[i]).sqrt() / (1.0 - ac[i])).collect(),
+            posterior_mean_coef1: (0..n)
+                .map(|i| betas[i] * prev[i].sqrt() / (1.0 - ac[i]))
+                .collect(),
+            posterior_mean_coef2: (0..n)
+                .map(|i| (1.0 - prev[i]) * (1.0 - betas[i]).sqrt() / (1.0 - ac[i]))
+                .collect(),
             posterior_variance: pv,
             posterior_log_variance_clipped: plv,
             alphas_cumprod: ac,
@@ -84,14 +90,21 @@ impl GaussianDiffusion {
                 map.push(self.timestep_map[i]);
             }
         }
-        anyhow::ensure!(map.len() == keep.len(), "kept timesteps beyond the {} of the process", self.num_steps());
+        anyhow::ensure!(
+            map.len() == keep.len(),
+            "kept timesteps beyond the {} of the process",
+            self.num_steps()
+        );
         Ok(Self::from_betas_and_map(betas, map))
     }
 
     /// Cosine schedule of `trained_steps` steps, sampled with `sample_steps` evenly spaced steps
     /// (`space_timesteps(trained, str(sample_steps))`); the plain process when they are equal.
     pub fn cosine_respaced(trained_steps: usize, sample_steps: usize) -> anyhow::Result<Self> {
-        anyhow::ensure!(sample_steps > 0, "the number of sampling steps must be positive");
+        anyhow::ensure!(
+            sample_steps > 0,
+            "the number of sampling steps must be positive"
+        );
         anyhow::ensure!(
             sample_steps <= trained_steps,
             "cannot sample with {sample_steps} steps a model trained with {trained_steps}"
@@ -123,7 +136,9 @@ impl GaussianDiffusion {
 
     /// The model-facing timesteps of process steps `t` (`_WrappedModel`: `timestep_map[t]`).
     pub fn model_timesteps(&self, t: &Tensor) -> Tensor {
-        Tensor::from_slice(&self.timestep_map).to_device(t.device()).index_select(0, t)
+        Tensor::from_slice(&self.timestep_map)
+            .to_device(t.device())
+            .index_select(0, t)
     }
 
     /// `x_t = sqrt(abar_t) x0 + sqrt(1 - abar_t) noise`.
@@ -173,7 +188,11 @@ impl GaussianDiffusion {
             let t = Tensor::full([b], i as i64, (Kind::Int64, device));
             let tm = self.model_timesteps(&t);
             let x0 = model(&x, &tm);
-            let noise = if i > 0 { rng.randn(shape, device) } else { x.zeros_like() };
+            let noise = if i > 0 {
+                rng.randn(shape, device)
+            } else {
+                x.zeros_like()
+            };
             x = self.p_sample(&x0, &x, &t, &noise);
             on_step(self.num_steps() - i);
         }

@@ -13,14 +13,21 @@ pub struct NoiseRng {
 impl NoiseRng {
     /// A generator seeded with `seed`.
     pub fn new(seed: u64) -> Self {
-        NoiseRng { rng: StdRng::seed_from_u64(seed) }
+        NoiseRng {
+            rng: StdRng::seed_from_u64(seed),
+        }
     }
 
     /// `N(0, 1)` float32 tensor of `shape` on `device`.
     pub fn randn(&mut self, shape: &[i64], device: Device) -> Tensor {
         let n: i64 = shape.iter().product();
-        let v: Vec<f32> = (0..n).map(|_| self.rng.sample::<f32, _>(StandardNormal)).collect();
-        Tensor::from_slice(&v).reshape(shape).to_kind(Kind::Float).to_device(device)
+        let v: Vec<f32> = (0..n)
+            .map(|_| self.rng.sample::<f32, _>(StandardNormal))
+            .collect();
+        Tensor::from_slice(&v)
+            .reshape(shape)
+            .to_kind(Kind::Float)
+            .to_device(device)
     }
 
     /// Uniform integers in `[0, n)`, as an int64 tensor of length `len`.

@@ -8,7 +8,11 @@ pub const MAX_BETA: f64 = 0.999;
 /// Cosine schedule of Nichol & Dhariwal: `alpha_bar(t) = cos((t + 0.008) / 1.008 * pi/2)^2`,
 /// `beta_i = min(1 - alpha_bar((i+1)/T) / alpha_bar(i/T), 0.999)`.
 pub fn cosine_betas(num_steps: usize) -> Vec<f64> {
-    let alpha_bar = |t: f64| ((t + 0.008) / 1.008 * std::f64::consts::PI / 2.0).cos().powi(2);
+    let alpha_bar = |t: f64| {
+        ((t + 0.008) / 1.008 * std::f64::consts::PI / 2.0)
+            .cos()
+            .powi(2)
+    };
     (0..num_steps)
         .map(|i| {
             let t1 = i as f64 / num_steps as f64;
@@ -32,17 +36,25 @@ fn round_half_even(x: f64) -> i64 {
 /// exactly as `respace.space_timesteps`.
 pub fn space_timesteps(num_steps: usize, section_counts: &str) -> anyhow::Result<BTreeSet<usize>> {
     if let Some(n) = section_counts.strip_prefix("ddim") {
-        let desired: usize = n.parse().map_err(|_| anyhow::anyhow!("bad ddim step count {n:?}"))?;
+        let desired: usize = n
+            .parse()
+            .map_err(|_| anyhow::anyhow!("bad ddim step count {n:?}"))?;
         for i in 1..num_steps {
             if (0..num_steps).step_by(i).count() == desired {
                 return Ok((0..num_steps).step_by(i).collect());
             }
         }
-        anyhow::bail!("cannot create exactly {desired} steps out of {num_steps} with an integer stride");
+        anyhow::bail!(
+            "cannot create exactly {desired} steps out of {num_steps} with an integer stride"
+        );
     }
     let counts: Vec<usize> = section_counts
         .split(',')
-        .map(|s| s.trim().parse::<usize>().map_err(|_| anyhow::anyhow!("bad section count {s:?}")))
+        .map(|s| {
+            s.trim()
+                .parse::<usize>()
+                .map_err(|_| anyhow::anyhow!("bad section count {s:?}"))
+        })
         .collect::<anyhow::Result<_>>()?;
     anyhow::ensure!(!counts.is_empty(), "no section counts");
     let size_per = num_steps / counts.len();
@@ -51,8 +63,15 @@ pub fn space_timesteps(num_steps: usize, section_counts: &str) -> anyhow::Result
     let mut all = BTreeSet::new();
     for (i, &count) in counts.iter().enumerate() {
         let size = size_per + usize::from(i < extra);
-        anyhow::ensure!(size >= count, "cannot divide section of {size} steps into {count}");
-        let stride = if count <= 1 { 1.0 } else { (size - 1) as f64 / (count - 1) as f64 };
+        anyhow::ensure!(
+            size >= count,
+            "cannot divide section of {size} steps into {count}"
+        );
+        let stride = if count <= 1 {
+            1.0
+        } else {
+            (size - 1) as f64 / (count - 1) as f64
+        };
         let mut cur = 0.0f64;
         for _ in 0..count {
             all.insert(start + round_half_even(cur) as usize);
@@ -84,7 +103,10 @@ mod tests {
         let s = space_timesteps(1000, "50").unwrap();
         assert_eq!(s.len(), 50);
         assert_eq!(*s.iter().next_back().unwrap(), 999);
-        assert_eq!(space_timesteps(100, "ddim10").unwrap(), (0..100).step_by(10).collect());
+        assert_eq!(
+            space_timesteps(100, "ddim10").unwrap(),
+            (0..100).step_by(10).collect()
+        );
         assert!(space_timesteps(10, "20").is_err());
         assert!(space_timesteps(10, "x").is_err());
     }

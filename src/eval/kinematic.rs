@@ -447,9 +447,12 @@ impl Expectation {
 
 /// Reads a prompt list, `prompt<TAB>family[<TAB>check]` per line (`#` comments and blank lines
 /// skipped; a missing check is `-`): `tests/data/paraphrases.tsv`, `tests/data/heldout_sides.tsv`.
-pub fn read_prompt_list(path: impl AsRef<std::path::Path>) -> anyhow::Result<Vec<(String, Expectation)>> {
+pub fn read_prompt_list(
+    path: impl AsRef<std::path::Path>,
+) -> anyhow::Result<Vec<(String, Expectation)>> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
     text.lines()
         .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
         .map(|l| {
@@ -459,7 +462,10 @@ pub fn read_prompt_list(path: impl AsRef<std::path::Path>) -> anyhow::Result<Vec
                 "{}: expected prompt<TAB>family[<TAB>check]: {l:?}",
                 path.display()
             );
-            Ok((c[0].to_string(), Expectation::parse(c[1], c.get(2).unwrap_or(&"-"))?))
+            Ok((
+                c[0].to_string(),
+                Expectation::parse(c[1], c.get(2).unwrap_or(&"-"))?,
+            ))
         })
         .collect()
 }

@@ -31,7 +31,11 @@ impl Checkpoint {
     /// `kind:DIR` spec; see [`crate::text::load_encoder`]).
     pub fn load(dir: impl AsRef<Path>, device: Device) -> anyhow::Result<Self> {
         let dir = dir.as_ref();
-        anyhow::ensure!(dir.is_dir(), "checkpoint folder {} does not exist", dir.display());
+        anyhow::ensure!(
+            dir.is_dir(),
+            "checkpoint folder {} does not exist",
+            dir.display()
+        );
         let model = Mdm::load(dir, device)?;
         let normalizer = Normalizer::load(dir.join(MEAN_FILE), dir.join(STD_FILE))
             .with_context(|| format!("checkpoint {} lacks its Mean/Std", dir.display()))?;
@@ -40,7 +44,11 @@ impl Checkpoint {
     }
 
     /// Assembles a checkpoint from its parts, checking they agree.
-    pub fn from_parts(model: Mdm, normalizer: Normalizer, text: Box<dyn TextEncoder>) -> anyhow::Result<Self> {
+    pub fn from_parts(
+        model: Mdm,
+        normalizer: Normalizer,
+        text: Box<dyn TextEncoder>,
+    ) -> anyhow::Result<Self> {
         let cfg = model.config();
         anyhow::ensure!(
             normalizer.dim() as i64 == cfg.input_feats(),
@@ -57,7 +65,12 @@ impl Checkpoint {
         );
         let skeleton = Skeleton::for_feature_dim(normalizer.dim())
             .with_context(|| format!("no skeleton has {} features", normalizer.dim()))?;
-        Ok(Checkpoint { model, normalizer, text: CachedEncoder::new(text), skeleton })
+        Ok(Checkpoint {
+            model,
+            normalizer,
+            text: CachedEncoder::new(text),
+            skeleton,
+        })
     }
 
     /// The guidance scale to sample with: the caller's, else the model's `guidance_param`.
@@ -67,22 +80,42 @@ impl Checkpoint {
 
     /// A sampler over this checkpoint.
     pub fn sampler(&self) -> Sampler<'_> {
-        Sampler { model: &self.model, text: &self.text }
+        Sampler {
+            model: &self.model,
+            text: &self.text,
+        }
     }
 
     /// Generates one motion per `(text, length)` and returns its joints `[length, J, 3]`
     /// (metres, y up) on the CPU: sampling, de-normalisation and features -> joints in one call.
-    pub fn sample_joints(&self, texts: &[&str], lengths: &[usize], seed: u64, steps: usize, guidance: f64) -> anyhow::Result<Vec<ndarray::Array3<f32>>> {
-        let x = self.sampler().sample(texts, lengths, seed, steps, guidance)?;
+    pub fn sample_joints(
+        &self,
+        texts: &[&str],
+        lengths: &[usize],
+        seed: u64,
+        steps: usize,
+        guidance: f64,
+    ) -> anyhow::Result<Vec<ndarray::Array3<f32>>> {
+        let x = self
+            .sampler()
+            .sample(texts, lengths, seed, steps, guidance)?;
         let feats = self.normalizer.denormalize(&x.to_device(Device::Cpu));
-        let joints = tch::no_grad(|| crate::motion::recover::recover_from_ric(&feats, self.skeleton));
+        let joints =
+            tch::no_grad(|| crate::motion::recover::recover_from_ric(&feats, self.skeleton));
         lengths
             .iter()
             .enumerate()
             .map(|(i, &len)| {
-                let j = joints.get(i as i64).narrow(0, 0, len as i64).to_kind(Kind::Float).contiguous();
+                let j = joints
+                    .get(i as i64)
+                    .narrow(0, 0, len as i64)
+                    .to_kind(Kind::Float)
+                    .contiguous();
                 let v: Vec<f32> = Vec::try_from(j.flatten(0, -1))?;
-                Ok(ndarray::Array3::from_shape_vec((len, self.skeleton.num_joints(), 3), v)?)
+                Ok(ndarray::Array3::from_shape_vec(
+                    (len, self.skeleton.num_joints(), 3),
+                    v,
+                )?)
             })
             .collect()
     }
@@ -110,7 +143,14 @@ impl Sampler<'_> {
     /// Samples one motion per text: normalised features `[N, max(lengths), F]` (frames past a
     /// motion's length are padding). `steps` respaces the trained schedule (MDM samples 1000-step
     /// models in 50 or 1000 steps); `guidance` is the CFG scale (1 = conditioned only).
-    pub fn sample(&self, texts: &[&str], lengths: &[usize], seed: u64, steps: usize, guidance: f64) -> anyhow::Result<Tensor> {
+    pub fn sample(
+        &self,
+        texts: &[&str],
+        lengths: &[usize],
+        seed: u64,
+        steps: usize,
+        guidance: f64,
+    ) -> anyhow::Result<Tensor> {
         self.sample_with_progress(texts, lengths, seed, steps, guidance, |_| {})
     }
 
@@ -125,8 +165,16 @@ impl Sampler<'_> {
         on_step: impl FnMut(usize),
     ) -> anyhow::Result<Tensor> {
         anyhow::ensure!(!texts.is_empty(), "no texts to sample");
-        anyhow::ensure!(texts.len() == lengths.len(), "{} texts but {} lengths", texts.len(), lengths.len());
-        anyhow::ensure!(lengths.iter().all(|&l| l > 0), "motion lengths must be positive");
+        anyhow::ensure!(
+            texts.len() == lengths.len(),
+            "{} texts but {} lengths",
+            texts.len(),
+            lengths.len()
+        );
+        anyhow::ensure!(
+            lengths.iter().all(|&l| l > 0),
+            "motion lengths must be positive"
+        );
         let cfg: &Config = self.model.config();
         let diffusion = GaussianDiffusion::cosine_respaced(cfg.diffusion_steps, steps)?;
         let device = self.model.device();
@@ -137,7 +185,10 @@ impl Sampler<'_> {
         let mut rng = NoiseRng::new(seed);
         let out = tch::no_grad(|| {
             diffusion.p_sample_loop(
-                |x, t| self.model.forward_cfg_btf(x, t, &emb, guidance, Some(&mask)),
+                |x, t| {
+                    self.model
+                        .forward_cfg_btf(x, t, &emb, guidance, Some(&mask))
+                },
                 &[n, t_max, cfg.input_feats()],
                 device,
                 &mut rng,

@@ -38,7 +38,9 @@ pub fn dropout(x: &Tensor, p: f64, train: bool) -> Tensor {
     if x.device() != Device::Cpu || p >= 1.0 {
         return x.dropout(p, train);
     }
-    let seed = DROPOUT_SEEDS.with(|r| r.borrow_mut().as_mut().map(|g| g.next_u64())).unwrap_or_else(draw_seed);
+    let seed = DROPOUT_SEEDS
+        .with(|r| r.borrow_mut().as_mut().map(|g| g.next_u64()))
+        .unwrap_or_else(draw_seed);
     let mut rng = SmallRng::seed_from_u64(seed);
     // Keep when a uniform 16-bit draw is >= p * 2^16 (P(keep) = 1 - p to within 2^-17).
     let threshold = (p * 65536.0).round() as u64;
@@ -52,7 +54,9 @@ pub fn dropout(x: &Tensor, p: f64, train: bool) -> Tensor {
             }
         }
     }
-    x * Tensor::from_slice(&mask).view(x.size().as_slice()).to_kind(x.kind())
+    x * Tensor::from_slice(&mask)
+        .view(x.size().as_slice())
+        .to_kind(x.kind())
 }
 
 /// Sinusoidal table `pe[pos, 0, 2i] = sin(pos / 10000^(2i/d))`, `pe[pos, 0, 2i+1] = cos(...)`
@@ -72,7 +76,7 @@ pub fn sinusoid_table(max_len: i64, d: i64, device: tch::Device) -> Tensor {
         * (-(10000f64.ln()) / d as f64))
         .exp();
     let arg = pos * div.unsqueeze(0); // [max_len, d/2]
-    // Interleave sin (even columns) and cos (odd columns).
+                                      // Interleave sin (even columns) and cos (odd columns).
     Tensor::stack(&[arg.sin(), arg.cos()], 2).reshape([max_len, 1, d])
 }
 
@@ -125,16 +129,32 @@ mod tests {
     #[test]
     fn cpu_dropout_keeps_one_minus_p_scaled_and_follows_the_seed() {
         let x = Tensor::ones([200, 500], (Kind::Float, Device::Cpu));
-        assert!(dropout(&x, 0.3, false).equal(&x), "identity outside training");
+        assert!(
+            dropout(&x, 0.3, false).equal(&x),
+            "identity outside training"
+        );
         tch::manual_seed(5);
         let y = dropout(&x, 0.3, true);
-        let kept = y.ne(0.0).to_kind(Kind::Float).mean(Kind::Float).double_value(&[]);
+        let kept = y
+            .ne(0.0)
+            .to_kind(Kind::Float)
+            .mean(Kind::Float)
+            .double_value(&[]);
         assert!((kept - 0.7).abs() < 0.005, "kept fraction {kept}");
         let nonzero = y.masked_select(&y.ne(0.0));
-        assert!((nonzero - 1.0 / 0.7).abs().max().double_value(&[]) < 1e-5, "kept values are scaled by 1/(1-p)");
-        assert!((y.mean(Kind::Float).double_value(&[]) - 1.0).abs() < 0.01, "expectation preserved");
+        assert!(
+            (nonzero - 1.0 / 0.7).abs().max().double_value(&[]) < 1e-5,
+            "kept values are scaled by 1/(1-p)"
+        );
+        assert!(
+            (y.mean(Kind::Float).double_value(&[]) - 1.0).abs() < 0.01,
+            "expectation preserved"
+        );
         tch::manual_seed(5);
-        assert!(dropout(&x, 0.3, true).equal(&y), "tch::manual_seed decides the mask");
+        assert!(
+            dropout(&x, 0.3, true).equal(&y),
+            "tch::manual_seed decides the mask"
+        );
         assert!(!dropout(&x, 0.3, true).equal(&y), "a new mask each call");
         // A worker thread's masks follow its own seed, whatever the global generator does.
         let on_thread = |seed: u64, global: i64| {
@@ -142,7 +162,12 @@ mod tests {
                 s.spawn(|| {
                     with_dropout_seed(seed, || {
                         tch::manual_seed(global);
-                        let m: Vec<f32> = Vec::try_from(dropout(&Tensor::ones([256], (Kind::Float, Device::Cpu)), 0.3, true)).unwrap();
+                        let m: Vec<f32> = Vec::try_from(dropout(
+                            &Tensor::ones([256], (Kind::Float, Device::Cpu)),
+                            0.3,
+                            true,
+                        ))
+                        .unwrap();
                         m
                     })
                 })

@@ -10,8 +10,8 @@ mod net;
 pub mod train;
 pub mod transformer;
 
-pub use config::Config;
 pub use checkpoint::{Checkpoint, Sampler};
+pub use config::Config;
 pub use net::MdmNet;
 pub use train::{AdamW, Draws, LossTerms, TrainOptions, Trainer};
 
@@ -53,11 +53,19 @@ impl Mdm {
     }
 
     /// Loads weights from a safetensors file for a given architecture.
-    pub fn load_with_config(cfg: &Config, weights: impl AsRef<Path>, device: Device) -> anyhow::Result<Self> {
+    pub fn load_with_config(
+        cfg: &Config,
+        weights: impl AsRef<Path>,
+        device: Device,
+    ) -> anyhow::Result<Self> {
         let weights = weights.as_ref();
         let mut m = Self::new(cfg, device)?;
-        m.vs.load(weights)
-            .with_context(|| format!("loading MDM weights {} (do the sizes match config.json?)", weights.display()))?;
+        m.vs.load(weights).with_context(|| {
+            format!(
+                "loading MDM weights {} (do the sizes match config.json?)",
+                weights.display()
+            )
+        })?;
         Ok(m)
     }
 
@@ -66,7 +74,9 @@ impl Mdm {
         let dir = dir.as_ref();
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let tmp = dir.join("model.tmp.safetensors");
-        self.vs.save(&tmp).with_context(|| format!("writing {}", tmp.display()))?;
+        self.vs
+            .save(&tmp)
+            .with_context(|| format!("writing {}", tmp.display()))?;
         std::fs::rename(&tmp, dir.join(WEIGHTS_FILE))
             .with_context(|| format!("renaming {} into place", tmp.display()))?;
         self.config().save(dir.join(CONFIG_FILE))
@@ -89,7 +99,11 @@ impl Mdm {
 
     /// Number of trainable scalars.
     pub fn num_parameters(&self) -> i64 {
-        self.vs.trainable_variables().iter().map(|t| t.numel() as i64).sum()
+        self.vs
+            .trainable_variables()
+            .iter()
+            .map(|t| t.numel() as i64)
+            .sum()
     }
 
     /// See [`MdmNet::forward_btf`].
@@ -102,16 +116,30 @@ impl Mdm {
         frame_mask: Option<&Tensor>,
         train: bool,
     ) -> Tensor {
-        self.net.forward_btf(x, t, text, cond_keep, frame_mask, train)
+        self.net
+            .forward_btf(x, t, text, cond_keep, frame_mask, train)
     }
 
     /// See [`MdmNet::forward_cfg_btf`].
-    pub fn forward_cfg_btf(&self, x: &Tensor, t: &Tensor, text: &Tensor, guidance: f64, frame_mask: Option<&Tensor>) -> Tensor {
+    pub fn forward_cfg_btf(
+        &self,
+        x: &Tensor,
+        t: &Tensor,
+        text: &Tensor,
+        guidance: f64,
+        frame_mask: Option<&Tensor>,
+    ) -> Tensor {
         self.net.forward_cfg_btf(x, t, text, guidance, frame_mask)
     }
 
     /// See [`MdmNet::forward_cond_uncond_btf`].
-    pub fn forward_cond_uncond_btf(&self, x: &Tensor, t: &Tensor, text: &Tensor, frame_mask: Option<&Tensor>) -> (Tensor, Tensor) {
+    pub fn forward_cond_uncond_btf(
+        &self,
+        x: &Tensor,
+        t: &Tensor,
+        text: &Tensor,
+        frame_mask: Option<&Tensor>,
+    ) -> (Tensor, Tensor) {
         self.net.forward_cond_uncond_btf(x, t, text, frame_mask)
     }
 }

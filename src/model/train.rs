@@ -5,7 +5,9 @@
 use super::{Config, Mdm};
 use crate::diffusion::{masked_l2, GaussianDiffusion, NoiseRng};
 use crate::motion::batch::{sample_batch, Batch};
-use crate::motion::{dataset::Dataset, normalize::Normalizer, recover::recover_from_ric, skeleton::Skeleton};
+use crate::motion::{
+    dataset::Dataset, normalize::Normalizer, recover::recover_from_ric, skeleton::Skeleton,
+};
 use crate::text::{CachedEncoder, TextEncoder};
 use anyhow::Context;
 use std::collections::HashMap;
@@ -31,13 +33,24 @@ pub struct AdamW {
 impl AdamW {
     /// Moments for every trainable variable of `vs`.
     pub fn new(vs: &nn::VarStore, lr: f64, weight_decay: f64) -> Self {
-        let mut vars: Vec<(String, Tensor)> = vs.variables().into_iter().filter(|(_, t)| t.requires_grad()).collect();
+        let mut vars: Vec<(String, Tensor)> = vs
+            .variables()
+            .into_iter()
+            .filter(|(_, t)| t.requires_grad())
+            .collect();
         vars.sort_by(|a, b| a.0.cmp(&b.0));
         let params = vars.into_iter().map(|(n, p)| {
             let (m, v) = (p.zeros_like(), p.zeros_like());
             (n, p, m, v)
         });
-        AdamW { lr, betas: (0.9, 0.999), eps: 1e-8, weight_decay, step: 0, params: params.collect() }
+        AdamW {
+            lr,
+            betas: (0.9, 0.999),
+            eps: 1e-8,
+            weight_decay,
+            step: 0,
+            params: params.collect(),
+        }
     }
 
     /// Zeroes the parameters' gradients.
@@ -53,7 +66,10 @@ impl AdamW {
     /// The optimised parameters (shallow handles), in the order [`AdamW::step_with`] takes
     /// their gradients.
     pub fn parameters(&self) -> Vec<Tensor> {
-        self.params.iter().map(|(_, p, _, _)| p.shallow_clone()).collect()
+        self.params
+            .iter()
+            .map(|(_, p, _, _)| p.shallow_clone())
+            .collect()
     }
 
     /// One update from the accumulated gradients.
@@ -94,7 +110,8 @@ impl AdamW {
             named.push((format!("v.{n}"), v.shallow_clone()));
         }
         named.push(("step".into(), Tensor::from_slice(&[self.step])));
-        Tensor::write_safetensors(&named, path).with_context(|| format!("writing {}", path.display()))
+        Tensor::write_safetensors(&named, path)
+            .with_context(|| format!("writing {}", path.display()))
     }
 
     /// Restores the moments and the step count written by [`AdamW::save`].
@@ -105,14 +122,21 @@ impl AdamW {
             .collect();
         tch::no_grad(|| -> anyhow::Result<()> {
             for (n, _, m, v) in &mut self.params {
-                let sm = t.get(&format!("m.{n}")).with_context(|| format!("{}: no m.{n}", path.display()))?;
-                let sv = t.get(&format!("v.{n}")).with_context(|| format!("{}: no v.{n}", path.display()))?;
+                let sm = t
+                    .get(&format!("m.{n}"))
+                    .with_context(|| format!("{}: no m.{n}", path.display()))?;
+                let sv = t
+                    .get(&format!("v.{n}"))
+                    .with_context(|| format!("{}: no v.{n}", path.display()))?;
                 m.copy_(sm);
                 v.copy_(sv);
             }
             Ok(())
         })?;
-        self.step = t.get("step").with_context(|| format!("{}: no step", path.display()))?.int64_value(&[0]);
+        self.step = t
+            .get("step")
+            .with_context(|| format!("{}: no step", path.display()))?
+            .int64_value(&[0]);
         Ok(())
     }
 }
@@ -132,7 +156,11 @@ pub struct Draws {
 impl Draws {
     /// The draws of the motions `idx` (an int64 index tensor).
     pub fn select(&self, idx: &Tensor) -> Draws {
-        Draws { t: self.t.index_select(0, idx), noise: self.noise.index_select(0, idx), keep: self.keep.index_select(0, idx) }
+        Draws {
+            t: self.t.index_select(0, idx),
+            noise: self.noise.index_select(0, idx),
+            keep: self.keep.index_select(0, idx),
+        }
     }
 }
 
@@ -181,7 +209,15 @@ pub struct TrainOptions {
 
 impl Default for TrainOptions {
     fn default() -> Self {
-        TrainOptions { batch: 64, lr: 1e-4, weight_decay: 0.0, max_frames: crate::motion::padding::MAX_FRAMES, seed: 0, micro_batch: 16, workers: 1 }
+        TrainOptions {
+            batch: 64,
+            lr: 1e-4,
+            weight_decay: 0.0,
+            max_frames: crate::motion::padding::MAX_FRAMES,
+            seed: 0,
+            micro_batch: 16,
+            workers: 1,
+        }
     }
 }
 
@@ -220,7 +256,8 @@ fn length_sorted_chunks(lengths: &[usize], size: usize, device: Device) -> Vec<C
     order
         .chunks(size)
         .map(|idx| Chunk {
-            idx: Tensor::from_slice(&idx.iter().map(|&i| i as i64).collect::<Vec<_>>()).to_device(device),
+            idx: Tensor::from_slice(&idx.iter().map(|&i| i as i64).collect::<Vec<_>>())
+                .to_device(device),
             len: idx.iter().map(|&i| lengths[i]).max().unwrap_or(1).max(1) as i64,
             weight: idx.len() as f64 / b as f64,
         })
@@ -274,22 +311,58 @@ pub struct Trainer {
 
 impl Trainer {
     /// A trainer over a fresh (or already loaded) model.
-    pub fn new(model: Mdm, text: Box<dyn TextEncoder>, normalizer: Normalizer, skeleton: &'static Skeleton, opts: TrainOptions) -> anyhow::Result<Self> {
+    pub fn new(
+        model: Mdm,
+        text: Box<dyn TextEncoder>,
+        normalizer: Normalizer,
+        skeleton: &'static Skeleton,
+        opts: TrainOptions,
+    ) -> anyhow::Result<Self> {
         let cfg: Config = model.config().clone();
-        anyhow::ensure!(text.dim() == cfg.text_dim, "text encoder gives {}-d, model expects {}", text.dim(), cfg.text_dim);
-        anyhow::ensure!(normalizer.dim() as i64 == cfg.input_feats(), "data has {} features, model {}", normalizer.dim(), cfg.input_feats());
-        anyhow::ensure!(opts.batch > 0 && opts.max_frames > 0, "batch and max_frames must be positive");
+        anyhow::ensure!(
+            text.dim() == cfg.text_dim,
+            "text encoder gives {}-d, model expects {}",
+            text.dim(),
+            cfg.text_dim
+        );
+        anyhow::ensure!(
+            normalizer.dim() as i64 == cfg.input_feats(),
+            "data has {} features, model {}",
+            normalizer.dim(),
+            cfg.input_feats()
+        );
+        anyhow::ensure!(
+            opts.batch > 0 && opts.max_frames > 0,
+            "batch and max_frames must be positive"
+        );
         let opt = AdamW::new(&model.vs, opts.lr, opts.weight_decay);
         let diffusion = GaussianDiffusion::cosine(cfg.diffusion_steps);
         let rng = NoiseRng::new(opts.seed);
-        Ok(Trainer { model, opt, diffusion, text: CachedEncoder::new(text), normalizer, skeleton, opts, rng })
+        Ok(Trainer {
+            model,
+            opt,
+            diffusion,
+            text: CachedEncoder::new(text),
+            normalizer,
+            skeleton,
+            opts,
+            rng,
+        })
     }
 
     /// Embeds every caption of `data` once, up front (64 per encoder call), so that training
     /// steps only look embeddings up. `on_chunk(done, total)` reports progress. Returns the number
     /// of captions embedded.
-    pub fn warm_text(&self, data: &Dataset, on_chunk: impl FnMut(usize, usize)) -> anyhow::Result<usize> {
-        let texts: Vec<&str> = data.samples.iter().flat_map(|s| s.captions.iter().map(|c| c.text.as_str())).collect();
+    pub fn warm_text(
+        &self,
+        data: &Dataset,
+        on_chunk: impl FnMut(usize, usize),
+    ) -> anyhow::Result<usize> {
+        let texts: Vec<&str> = data
+            .samples
+            .iter()
+            .flat_map(|s| s.captions.iter().map(|c| c.text.as_str()))
+            .collect();
         self.text.warm(&texts, 64, on_chunk)
     }
 
@@ -308,12 +381,24 @@ impl Trainer {
     pub fn batch(&mut self, data: &Dataset) -> anyhow::Result<Batch> {
         let device = self.model.device();
         let rng = &mut self.rng;
-        sample_batch(data, &self.normalizer, self.opts.batch, self.opts.max_frames, || rng.uniform(), device)
+        sample_batch(
+            data,
+            &self.normalizer,
+            self.opts.batch,
+            self.opts.max_frames,
+            || rng.uniform(),
+            device,
+        )
     }
 
     /// The losses of one batch (with gradients), MDM `training_losses`: draws the timesteps, the
     /// noise and the condition dropping, then [`Trainer::losses_given`].
-    pub fn losses(&mut self, x0: &Tensor, mask: &Tensor, texts: &[String]) -> anyhow::Result<(Tensor, LossTerms)> {
+    pub fn losses(
+        &mut self,
+        x0: &Tensor,
+        mask: &Tensor,
+        texts: &[String],
+    ) -> anyhow::Result<(Tensor, LossTerms)> {
         let refs: Vec<&str> = texts.iter().map(String::as_str).collect();
         let emb = self.text.encode(&refs)?.to_device(self.model.device());
         let draws = self.draw(x0);
@@ -324,7 +409,9 @@ impl Trainer {
     pub fn draw(&mut self, x0: &Tensor) -> Draws {
         let device = self.model.device();
         let b = x0.size()[0];
-        let t = self.rng.randint(self.diffusion.num_steps() as i64, b as usize, device);
+        let t = self
+            .rng
+            .randint(self.diffusion.num_steps() as i64, b as usize, device);
         let noise = self.rng.randn(&x0.size(), device);
         let keep = self.model.net.random_cond_keep(b, device);
         Draws { t, noise, keep }
@@ -332,23 +419,44 @@ impl Trainer {
 
     /// The losses of `x0` `[B, T, F]` (valid frames `mask` `[B, T]`, text embeddings `emb`
     /// `[B, D]`) for given draws (`noise` may be longer than `T`: its first `T` frames are used).
-    pub fn losses_given(&self, x0: &Tensor, mask: &Tensor, emb: &Tensor, draws: &Draws) -> anyhow::Result<(Tensor, LossTerms)> {
+    pub fn losses_given(
+        &self,
+        x0: &Tensor,
+        mask: &Tensor,
+        emb: &Tensor,
+        draws: &Draws,
+    ) -> anyhow::Result<(Tensor, LossTerms)> {
         let device = self.model.device();
         let Draws { t, noise, keep } = draws;
         let noise = noise.narrow(1, 0, x0.size()[1]);
         let x_t = self.diffusion.q_sample(x0, t, &noise);
-        let pred = self.model.forward_btf(&x_t, &self.diffusion.model_timesteps(t), emb, Some(keep), Some(mask), true);
+        let pred = self.model.forward_btf(
+            &x_t,
+            &self.diffusion.model_timesteps(t),
+            emb,
+            Some(keep),
+            Some(mask),
+            true,
+        );
         let simple = masked_l2(x0, &pred, mask).mean(Kind::Float);
         let cfg = self.model.config().clone();
         let mut total = simple.shallow_clone();
-        let mut terms = LossTerms { simple: simple.double_value(&[]), ..Default::default() };
+        let mut terms = LossTerms {
+            simple: simple.double_value(&[]),
+            ..Default::default()
+        };
         if cfg.lambda_rcxyz > 0.0 || cfg.lambda_vel > 0.0 || cfg.lambda_fc > 0.0 {
             let (bb, tt, _) = x0.size3()?;
             let j = self.skeleton.num_joints() as i64;
             let gt = recover_from_ric(&self.normalizer.denormalize(x0), self.skeleton); // [B, T, J, 3]
             let pr = recover_from_ric(&self.normalizer.denormalize(&pred), self.skeleton);
             if cfg.lambda_rcxyz > 0.0 {
-                let l = masked_l2(&gt.reshape([bb, tt, j * 3]), &pr.reshape([bb, tt, j * 3]), mask).mean(Kind::Float);
+                let l = masked_l2(
+                    &gt.reshape([bb, tt, j * 3]),
+                    &pr.reshape([bb, tt, j * 3]),
+                    mask,
+                )
+                .mean(Kind::Float);
                 terms.xyz = l.double_value(&[]);
                 total = total + l * cfg.lambda_rcxyz;
             }
@@ -357,16 +465,25 @@ impl Trainer {
                 let vel = |x: &Tensor| x.narrow(1, 1, tt - 1) - x.narrow(1, 0, tt - 1);
                 let (gv, pv) = (vel(&gt), vel(&pr)); // [B, T-1, J, 3]
                 if cfg.lambda_vel > 0.0 {
-                    let l = masked_l2(&gv.reshape([bb, tt - 1, j * 3]), &pv.reshape([bb, tt - 1, j * 3]), &m1).mean(Kind::Float);
+                    let l = masked_l2(
+                        &gv.reshape([bb, tt - 1, j * 3]),
+                        &pv.reshape([bb, tt - 1, j * 3]),
+                        &m1,
+                    )
+                    .mean(Kind::Float);
                     terms.vel = l.double_value(&[]);
                     total = total + l * cfg.lambda_vel;
                 }
                 if cfg.lambda_fc > 0.0 {
                     // Feet that the ground truth keeps still (speed <= 1 cm/frame) must not move.
-                    let feet = Tensor::from_slice(&foot_joints(self.skeleton).map(|i| i as i64)).to_device(device);
+                    let feet = Tensor::from_slice(&foot_joints(self.skeleton).map(|i| i as i64))
+                        .to_device(device);
                     let gf = gv.index_select(2, &feet);
                     let pf = pv.index_select(2, &feet);
-                    let contact = gf.norm_scalaropt_dim(2.0, [3], true).le(0.01).to_kind(Kind::Float);
+                    let contact = gf
+                        .norm_scalaropt_dim(2.0, [3], true)
+                        .le(0.01)
+                        .to_kind(Kind::Float);
                     let pf = (pf * contact).reshape([bb, tt - 1, 12]);
                     let l = masked_l2(&pf, &pf.zeros_like(), &m1).mean(Kind::Float);
                     terms.fc = l.double_value(&[]);
@@ -382,11 +499,18 @@ impl Trainer {
     /// [`TrainOptions::micro_batch`]; the draws are made for the whole batch first, so the split
     /// changes nothing but rounding). Returns the batch-mean losses.
     pub fn train_step(&mut self, data: &Dataset) -> anyhow::Result<LossTerms> {
-        let Batch { x0, mask, lengths, texts } = self.batch(data)?;
+        let Batch {
+            x0,
+            mask,
+            lengths,
+            texts,
+        } = self.batch(data)?;
         let refs: Vec<&str> = texts.iter().map(String::as_str).collect();
         let emb = self.text.encode(&refs)?.to_device(self.model.device());
         let b = lengths.len();
-        let split = self.opts.micro_batch > 0 && self.opts.micro_batch < b && self.model.config().mask_frames;
+        let split = self.opts.micro_batch > 0
+            && self.opts.micro_batch < b
+            && self.model.config().mask_frames;
         if split && self.opts.workers > 1 {
             return self.step_in_parallel(&x0, &mask, &lengths, &emb);
         }
@@ -394,17 +518,33 @@ impl Trainer {
         self.opt.zero_grad();
         if !split {
             let (loss, terms) = self.losses_given(&x0, &mask, &emb, &draws)?;
-            anyhow::ensure!(terms.loss.is_finite(), "loss became {} at step {}", terms.loss, self.opt.step);
+            anyhow::ensure!(
+                terms.loss.is_finite(),
+                "loss became {} at step {}",
+                terms.loss,
+                self.opt.step
+            );
             loss.backward();
             self.opt.step();
             return Ok(terms);
         }
         let mut total = LossTerms::default();
-        for Chunk { idx: it, len, weight: w } in length_sorted_chunks(lengths.as_slice(), self.opts.micro_batch, x0.device()) {
+        for Chunk {
+            idx: it,
+            len,
+            weight: w,
+        } in length_sorted_chunks(lengths.as_slice(), self.opts.micro_batch, x0.device())
+        {
             let xc = x0.index_select(0, &it).narrow(1, 0, len);
             let mc = mask.index_select(0, &it).narrow(1, 0, len);
-            let (loss, terms) = self.losses_given(&xc, &mc, &emb.index_select(0, &it), &draws.select(&it))?;
-            anyhow::ensure!(terms.loss.is_finite(), "loss became {} at step {}", terms.loss, self.opt.step);
+            let (loss, terms) =
+                self.losses_given(&xc, &mc, &emb.index_select(0, &it), &draws.select(&it))?;
+            anyhow::ensure!(
+                terms.loss.is_finite(),
+                "loss became {} at step {}",
+                terms.loss,
+                self.opt.step
+            );
             (loss * w).backward();
             total.add_weighted(&terms, w);
         }
@@ -418,23 +558,37 @@ impl Trainer {
     /// The draws differ from the serial path's: timesteps and text keep come from the step's
     /// stream as there, the noise from one seed per micro-batch (drawn by its worker, for its own
     /// frames only), the dropout masks from one seed per micro-batch.
-    fn step_in_parallel(&mut self, x0: &Tensor, mask: &Tensor, lengths: &[usize], emb: &Tensor) -> anyhow::Result<LossTerms> {
+    fn step_in_parallel(
+        &mut self,
+        x0: &Tensor,
+        mask: &Tensor,
+        lengths: &[usize],
+        emb: &Tensor,
+    ) -> anyhow::Result<LossTerms> {
         let device = self.model.device();
         let b = lengths.len();
-        let t = self.rng.randint(self.diffusion.num_steps() as i64, b, device);
+        let t = self
+            .rng
+            .randint(self.diffusion.num_steps() as i64, b, device);
         let keep = self.model.net.random_cond_keep(b as i64, device);
         let parts: Vec<MicroBatch> = length_sorted_chunks(lengths, self.opts.micro_batch, device)
             .into_iter()
-            .map(|Chunk { idx: it, len, weight }| MicroBatch {
-                x0: x0.index_select(0, &it).narrow(1, 0, len),
-                mask: mask.index_select(0, &it).narrow(1, 0, len),
-                emb: emb.index_select(0, &it),
-                t: t.index_select(0, &it),
-                keep: keep.index_select(0, &it),
-                noise_seed: self.rng.seed(),
-                dropout_seed: crate::model::layers::draw_seed(),
-                weight,
-            })
+            .map(
+                |Chunk {
+                     idx: it,
+                     len,
+                     weight,
+                 }| MicroBatch {
+                    x0: x0.index_select(0, &it).narrow(1, 0, len),
+                    mask: mask.index_select(0, &it).narrow(1, 0, len),
+                    emb: emb.index_select(0, &it),
+                    t: t.index_select(0, &it),
+                    keep: keep.index_select(0, &it),
+                    noise_seed: self.rng.seed(),
+                    dropout_seed: crate::model::layers::draw_seed(),
+                    weight,
+                },
+            )
             .collect();
         let params = self.opt.parameters();
         let workers = self.opts.workers.min(parts.len()).max(1);
@@ -450,13 +604,28 @@ impl Trainer {
                         let mut grads = Vec::new();
                         let mut terms = LossTerms::default();
                         for part in parts.0.iter().skip(k).step_by(workers) {
-                            let noise = NoiseRng::new(part.noise_seed).randn(&part.x0.size(), part.x0.device());
-                            let draws = Draws { t: part.t.shallow_clone(), noise, keep: part.keep.shallow_clone() };
-                            let (loss, t) = crate::model::layers::with_dropout_seed(part.dropout_seed, || {
-                                me.0.losses_given(&part.x0, &part.mask, &part.emb, &draws)
-                            })?;
-                            anyhow::ensure!(t.loss.is_finite(), "loss became {} at step {step}", t.loss);
-                            let g = Tensor::run_backward(&[loss * part.weight], &params.0, false, false);
+                            let noise = NoiseRng::new(part.noise_seed)
+                                .randn(&part.x0.size(), part.x0.device());
+                            let draws = Draws {
+                                t: part.t.shallow_clone(),
+                                noise,
+                                keep: part.keep.shallow_clone(),
+                            };
+                            let (loss, t) =
+                                crate::model::layers::with_dropout_seed(part.dropout_seed, || {
+                                    me.0.losses_given(&part.x0, &part.mask, &part.emb, &draws)
+                                })?;
+                            anyhow::ensure!(
+                                t.loss.is_finite(),
+                                "loss became {} at step {step}",
+                                t.loss
+                            );
+                            let g = Tensor::run_backward(
+                                &[loss * part.weight],
+                                &params.0,
+                                false,
+                                false,
+                            );
                             grads = add_grads(grads, g);
                             terms.add_weighted(&t, part.weight);
                         }
@@ -464,7 +633,10 @@ impl Trainer {
                     })
                 })
                 .collect();
-            handles.into_iter().map(|h| h.join().expect("a training worker panicked")).collect()
+            handles
+                .into_iter()
+                .map(|h| h.join().expect("a training worker panicked"))
+                .collect()
         });
         let mut total = LossTerms::default();
         let mut grads: Vec<Tensor> = Vec::new();
@@ -521,9 +693,21 @@ mod tests {
         let samples = (0..6)
             .map(|k| {
                 let t = 20 + 13 * k;
-                let m = ndarray::Array2::from_shape_fn((t, f), |(i, j)| ((i as f32) * 0.05 + j as f32 * 0.3 + k as f32).sin() * 0.2);
-                let cap = Caption { text: format!("motion {k}"), tokens: vec![], start_s: 0.0, end_s: 0.0 };
-                Sample { name: format!("m{k}"), motion: Arc::new(m), frames: 0..t, captions: vec![cap] }
+                let m = ndarray::Array2::from_shape_fn((t, f), |(i, j)| {
+                    ((i as f32) * 0.05 + j as f32 * 0.3 + k as f32).sin() * 0.2
+                });
+                let cap = Caption {
+                    text: format!("motion {k}"),
+                    tokens: vec![],
+                    start_s: 0.0,
+                    end_s: 0.0,
+                };
+                Sample {
+                    name: format!("m{k}"),
+                    motion: Arc::new(m),
+                    frames: 0..t,
+                    captions: vec![cap],
+                }
             })
             .collect();
         Dataset {
@@ -542,8 +726,21 @@ mod tests {
 
     fn trainer_with(model: Mdm, micro_batch: usize, workers: usize) -> Trainer {
         let data = dataset();
-        let opts = TrainOptions { batch: 8, micro_batch, seed: 3, workers, ..Default::default() };
-        Trainer::new(model, Box::new(HashText), data.normalizer.clone(), &T2M, opts).unwrap()
+        let opts = TrainOptions {
+            batch: 8,
+            micro_batch,
+            seed: 3,
+            workers,
+            ..Default::default()
+        };
+        Trainer::new(
+            model,
+            Box::new(HashText),
+            data.normalizer.clone(),
+            &T2M,
+            opts,
+        )
+        .unwrap()
     }
 
     /// A tiny `small`-like model without random draws from libtorch's global generator (no
@@ -599,17 +796,37 @@ mod tests {
 
     #[test]
     fn micro_batches_give_the_whole_batch_gradient() {
-        let cfg = Config { lambda_rcxyz: 1.0, lambda_vel: 1.0, lambda_fc: 1.0, ..tiny_config() };
+        let cfg = Config {
+            lambda_rcxyz: 1.0,
+            lambda_vel: 1.0,
+            lambda_fc: 1.0,
+            ..tiny_config()
+        };
         tch::manual_seed(0);
         let a = Mdm::new(&cfg, Device::Cpu).unwrap();
         let mut b = Mdm::new(&cfg, Device::Cpu).unwrap();
         b.vs.copy(&a.vs).unwrap();
         let data = dataset();
         let (mut whole, mut split) = (trainer(a, 0), trainer(b, 3));
-        let (lw, ls) = (whole.train_step(&data).unwrap(), split.train_step(&data).unwrap());
-        assert!(lw.xyz > 0.0 && lw.vel > 0.0, "geometric losses take part: {lw:?}");
-        for (x, y) in [(lw.loss, ls.loss), (lw.simple, ls.simple), (lw.xyz, ls.xyz), (lw.vel, ls.vel), (lw.fc, ls.fc)] {
-            assert!((x - y).abs() <= 1e-5 * x.abs().max(1e-3), "losses differ: {lw:?} vs {ls:?}");
+        let (lw, ls) = (
+            whole.train_step(&data).unwrap(),
+            split.train_step(&data).unwrap(),
+        );
+        assert!(
+            lw.xyz > 0.0 && lw.vel > 0.0,
+            "geometric losses take part: {lw:?}"
+        );
+        for (x, y) in [
+            (lw.loss, ls.loss),
+            (lw.simple, ls.simple),
+            (lw.xyz, ls.xyz),
+            (lw.vel, ls.vel),
+            (lw.fc, ls.fc),
+        ] {
+            assert!(
+                (x - y).abs() <= 1e-5 * x.abs().max(1e-3),
+                "losses differ: {lw:?} vs {ls:?}"
+            );
         }
         let (va, vb) = (whole.model.vs.variables(), split.model.vs.variables());
         let mut checked = 0;
@@ -620,7 +837,10 @@ mod tests {
             }
             let scale = ga.abs().max().double_value(&[]).max(1e-6);
             let diff = (&ga - &gb).abs().max().double_value(&[]);
-            assert!(diff <= 1e-4 * scale, "{name}: gradients differ by {diff} (scale {scale})");
+            assert!(
+                diff <= 1e-4 * scale,
+                "{name}: gradients differ by {diff} (scale {scale})"
+            );
             checked += 1;
         }
         assert!(checked > 10, "only {checked} gradients compared");

@@ -21,15 +21,31 @@ impl MultiheadAttention {
     /// the attention weights in training (0 lets libtorch use its fused attention kernel).
     pub fn new(vs: nn::Path, d: i64, num_heads: i64, dropout: f64) -> Self {
         let bound = (6.0 / (d + 3 * d) as f64).sqrt();
-        let in_proj_weight = vs.var("in_proj_weight", &[3 * d, d], nn::Init::Uniform { lo: -bound, up: bound });
+        let in_proj_weight = vs.var(
+            "in_proj_weight",
+            &[3 * d, d],
+            nn::Init::Uniform {
+                lo: -bound,
+                up: bound,
+            },
+        );
         let in_proj_bias = vs.zeros("in_proj_bias", &[3 * d]);
         let out_proj = nn::linear(
             vs.sub("out_proj"),
             d,
             d,
-            nn::LinearConfig { bs_init: Some(nn::Init::Const(0.0)), ..Default::default() },
+            nn::LinearConfig {
+                bs_init: Some(nn::Init::Const(0.0)),
+                ..Default::default()
+            },
         );
-        MultiheadAttention { in_proj_weight, in_proj_bias, out_proj, num_heads, dropout }
+        MultiheadAttention {
+            in_proj_weight,
+            in_proj_bias,
+            out_proj,
+            num_heads,
+            dropout,
+        }
     }
 
     /// Self-attention over `x` [B, S, d]; `keep` [B, S] bool marks tokens that may be attended to
@@ -38,7 +54,7 @@ impl MultiheadAttention {
         let (b, s, d) = x.size3().unwrap();
         let h = self.num_heads;
         let qkv = x.linear(&self.in_proj_weight, Some(&self.in_proj_bias)); // [B, S, 3d]
-        // [B, S, 3, H, hd] -> [3, B, H, S, hd]
+                                                                            // [B, S, 3, H, hd] -> [3, B, H, S, hd]
         let qkv = qkv.view([b, s, 3, h, d / h]).permute([2, 0, 3, 1, 4]);
         let (q, k, v) = (qkv.get(0), qkv.get(1), qkv.get(2));
         let mask = keep.map(|m| m.view([b, 1, 1, s]));
@@ -65,10 +81,25 @@ impl EncoderLayer {
     /// Registers one layer's parameters under `vs` (e.g. `seqTransEncoder.layers.3`); `dropout`
     /// is that of the residual branches and the feed-forward block, `attention_dropout` that of
     /// the attention weights.
-    pub fn new(vs: nn::Path, d: i64, num_heads: i64, ff: i64, dropout: f64, attention_dropout: f64) -> Self {
-        let ln = nn::LayerNormConfig { eps: 1e-5, ..Default::default() };
+    pub fn new(
+        vs: nn::Path,
+        d: i64,
+        num_heads: i64,
+        ff: i64,
+        dropout: f64,
+        attention_dropout: f64,
+    ) -> Self {
+        let ln = nn::LayerNormConfig {
+            eps: 1e-5,
+            ..Default::default()
+        };
         EncoderLayer {
-            self_attn: MultiheadAttention::new(vs.sub("self_attn"), d, num_heads, attention_dropout),
+            self_attn: MultiheadAttention::new(
+                vs.sub("self_attn"),
+                d,
+                num_heads,
+                attention_dropout,
+            ),
             linear1: nn::linear(vs.sub("linear1"), d, ff, Default::default()),
             linear2: nn::linear(vs.sub("linear2"), ff, d, Default::default()),
             norm1: nn::layer_norm(vs.sub("norm1"), vec![d], ln),
@@ -95,9 +126,19 @@ pub struct TransformerEncoder {
 
 impl TransformerEncoder {
     /// Registers `layers.0 .. layers.{n-1}` under `vs` (dropouts as in [`EncoderLayer::new`]).
-    pub fn new(vs: nn::Path, n: i64, d: i64, num_heads: i64, ff: i64, dropout: f64, attention_dropout: f64) -> Self {
+    pub fn new(
+        vs: nn::Path,
+        n: i64,
+        d: i64,
+        num_heads: i64,
+        ff: i64,
+        dropout: f64,
+        attention_dropout: f64,
+    ) -> Self {
         let l = vs.sub("layers");
-        let layers = (0..n).map(|i| EncoderLayer::new(l.sub(i), d, num_heads, ff, dropout, attention_dropout)).collect();
+        let layers = (0..n)
+            .map(|i| EncoderLayer::new(l.sub(i), d, num_heads, ff, dropout, attention_dropout))
+            .collect();
         TransformerEncoder { layers }
     }
 

@@ -27,8 +27,15 @@ pub fn sample_batch(
     mut uniform: impl FnMut() -> f64,
     device: Device,
 ) -> anyhow::Result<Batch> {
-    ensure!(!data.is_empty(), "{}: the dataset has no usable motions", data.root.display());
-    ensure!(size > 0 && max_frames > 0, "batch size and max_frames must be positive");
+    ensure!(
+        !data.is_empty(),
+        "{}: the dataset has no usable motions",
+        data.root.display()
+    );
+    ensure!(
+        size > 0 && max_frames > 0,
+        "batch size and max_frames must be positive"
+    );
     let mut pick = |n: usize| ((uniform() * n as f64) as usize).min(n - 1);
     let mut motions = Vec::with_capacity(size);
     let mut texts = Vec::with_capacity(size);
@@ -42,7 +49,12 @@ pub fn sample_batch(
         motions.push(norm.normalize(&Tensor::try_from(crop)?));
     }
     let (x0, mask, lengths) = pad_batch(&motions, max_frames);
-    Ok(Batch { x0: x0.to_device(device), mask: mask.to_device(device), lengths, texts })
+    Ok(Batch {
+        x0: x0.to_device(device),
+        mask: mask.to_device(device),
+        lengths,
+        texts,
+    })
 }
 
 #[cfg(test)]
@@ -56,8 +68,18 @@ mod tests {
         let f = T2M.feature_dim();
         let sample = |name: &str, t: usize, text: &str| {
             let motion = ndarray::Array2::from_shape_fn((t, f), |(i, j)| (i * 1000 + j) as f32);
-            let cap = Caption { text: text.into(), tokens: vec![], start_s: 0.0, end_s: 0.0 };
-            Sample { name: name.into(), motion: Arc::new(motion), frames: 0..t, captions: vec![cap] }
+            let cap = Caption {
+                text: text.into(),
+                tokens: vec![],
+                start_s: 0.0,
+                end_s: 0.0,
+            };
+            Sample {
+                name: name.into(),
+                motion: Arc::new(motion),
+                frames: 0..t,
+                captions: vec![cap],
+            }
         };
         Dataset {
             root: "mem".into(),
@@ -75,7 +97,15 @@ mod tests {
         let draws = [0.9, 0.0, 0.5, 0.1, 0.0, 0.0];
         let run = || {
             let mut it = draws.iter().copied().cycle();
-            sample_batch(&data, &data.normalizer, 2, 196, || it.next().unwrap(), Device::Cpu).unwrap()
+            sample_batch(
+                &data,
+                &data.normalizer,
+                2,
+                196,
+                || it.next().unwrap(),
+                Device::Cpu,
+            )
+            .unwrap()
         };
         let b = run();
         // Item 0: motion "b" (300 frames) cropped to 196 from frame int(0.5 * 105) = 52.
@@ -84,7 +114,10 @@ mod tests {
         assert_eq!(b.x0.size(), [2, 196, 263]);
         assert_eq!(b.x0.double_value(&[0, 0, 0]), 52.0 * 1000.0 / 2.0);
         assert_eq!(b.x0.double_value(&[1, 60, 3]), 0.0, "padding is zero");
-        assert_eq!((b.mask.int64_value(&[1, 49]), b.mask.int64_value(&[1, 50])), (1, 0));
+        assert_eq!(
+            (b.mask.int64_value(&[1, 49]), b.mask.int64_value(&[1, 50])),
+            (1, 0)
+        );
         assert!(b.x0.equal(&run().x0));
     }
 }

@@ -45,8 +45,12 @@ pub fn read_matrix(path: impl AsRef<Path>) -> Result<ndarray::Array2<f32>> {
     let path = path.as_ref();
     let a = read_npy(path)?;
     let shape = a.shape().to_vec();
-    a.into_dimensionality::<ndarray::Ix2>()
-        .map_err(|_| anyhow::anyhow!("{}: expected a 2-d [N, D] array, got shape {shape:?}", path.display()))
+    a.into_dimensionality::<ndarray::Ix2>().map_err(|_| {
+        anyhow::anyhow!(
+            "{}: expected a 2-d [N, D] array, got shape {shape:?}",
+            path.display()
+        )
+    })
 }
 
 /// Writes `array` as a float32 `.npy` file: to a temporary file next to `path`, then renamed, so a
@@ -69,19 +73,33 @@ pub fn write_atomic(path: impl AsRef<Path>, bytes: &[u8]) -> Result<()> {
 
 /// Runs `write` on a buffered temporary file next to `path`, then renames it into place: a reader
 /// never sees a half-written file, and a failed write leaves the old file untouched.
-pub fn write_atomic_with(path: &Path, write: impl FnOnce(&mut BufWriter<&std::fs::File>) -> Result<()>) -> Result<()> {
+pub fn write_atomic_with(
+    path: &Path,
+    write: impl FnOnce(&mut BufWriter<&std::fs::File>) -> Result<()>,
+) -> Result<()> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
-    let tmp = tempfile::NamedTempFile::new_in(dir)
-        .with_context(|| format!("{}: cannot create a temporary file in {}", path.display(), dir.display()))?;
+    let tmp = tempfile::NamedTempFile::new_in(dir).with_context(|| {
+        format!(
+            "{}: cannot create a temporary file in {}",
+            path.display(),
+            dir.display()
+        )
+    })?;
     {
         let mut w = BufWriter::new(tmp.as_file());
         write(&mut w)?;
-        w.flush().with_context(|| format!("{}: cannot write", path.display()))?;
+        w.flush()
+            .with_context(|| format!("{}: cannot write", path.display()))?;
     }
-    tmp.persist(path).with_context(|| format!("{}: cannot rename the temporary file into place", path.display()))?;
+    tmp.persist(path).with_context(|| {
+        format!(
+            "{}: cannot rename the temporary file into place",
+            path.display()
+        )
+    })?;
     Ok(())
 }
 
@@ -89,11 +107,15 @@ pub fn write_atomic_with(path: &Path, write: impl FnOnce(&mut BufWriter<&std::fs
 /// (the previous `dir` is moved to `DIR.old` for the instant of the swap). A failure or crash in
 /// `fill` leaves the previous folder untouched: the last good checkpoint survives.
 pub fn write_dir_atomic(dir: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    let name = dir.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    let name = dir
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
     let tmp = dir.with_file_name(format!("{name}.tmp"));
     let old = dir.with_file_name(format!("{name}.old"));
     if tmp.exists() {
-        std::fs::remove_dir_all(&tmp).with_context(|| format!("removing stale {}", tmp.display()))?;
+        std::fs::remove_dir_all(&tmp)
+            .with_context(|| format!("removing stale {}", tmp.display()))?;
     }
     std::fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
     fill(&tmp)?;
@@ -103,7 +125,8 @@ pub fn write_dir_atomic(dir: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> R
         }
         std::fs::rename(dir, &old).with_context(|| format!("moving {} aside", dir.display()))?;
     }
-    std::fs::rename(&tmp, dir).with_context(|| format!("renaming {} to {}", tmp.display(), dir.display()))?;
+    std::fs::rename(&tmp, dir)
+        .with_context(|| format!("renaming {} to {}", tmp.display(), dir.display()))?;
     if old.exists() {
         std::fs::remove_dir_all(&old).with_context(|| format!("removing {}", old.display()))?;
     }

@@ -60,7 +60,12 @@ impl Skeleton {
 
     /// The four foot joints, left then right: (ankle, toe) each.
     pub fn feet(&self) -> [usize; 4] {
-        [self.left_foot[0], self.left_foot[1], self.right_foot[0], self.right_foot[1]]
+        [
+            self.left_foot[0],
+            self.left_foot[1],
+            self.right_foot[0],
+            self.right_foot[1],
+        ]
     }
 
     /// The skeleton whose feature size is `dim` (263 -> t2m, 251 -> KIT).
@@ -78,22 +83,76 @@ impl Skeleton {
 pub const T2M: Skeleton = Skeleton {
     name: "t2m",
     joint_names: &[
-        "pelvis", "left_hip", "right_hip", "spine1", "left_knee", "right_knee", "spine2",
-        "left_ankle", "right_ankle", "spine3", "left_foot", "right_foot", "neck", "left_collar",
-        "right_collar", "head", "left_shoulder", "right_shoulder", "left_elbow", "right_elbow",
-        "left_wrist", "right_wrist",
+        "pelvis",
+        "left_hip",
+        "right_hip",
+        "spine1",
+        "left_knee",
+        "right_knee",
+        "spine2",
+        "left_ankle",
+        "right_ankle",
+        "spine3",
+        "left_foot",
+        "right_foot",
+        "neck",
+        "left_collar",
+        "right_collar",
+        "head",
+        "left_shoulder",
+        "right_shoulder",
+        "left_elbow",
+        "right_elbow",
+        "left_wrist",
+        "right_wrist",
     ],
     parents: &[
-        None, Some(0), Some(0), Some(0), Some(1), Some(2), Some(3), Some(4), Some(5), Some(6),
-        Some(7), Some(8), Some(9), Some(9), Some(9), Some(12), Some(13), Some(14), Some(16),
-        Some(17), Some(18), Some(19),
+        None,
+        Some(0),
+        Some(0),
+        Some(0),
+        Some(1),
+        Some(2),
+        Some(3),
+        Some(4),
+        Some(5),
+        Some(6),
+        Some(7),
+        Some(8),
+        Some(9),
+        Some(9),
+        Some(9),
+        Some(12),
+        Some(13),
+        Some(14),
+        Some(16),
+        Some(17),
+        Some(18),
+        Some(19),
     ],
     raw_offsets: &[
-        [0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0],
-        [0.0, -1.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 1.0, 0.0],
-        [0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0],
-        [0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [0.0, -1.0, 0.0], [0.0, -1.0, 0.0], [0.0, -1.0, 0.0],
-        [0.0, -1.0, 0.0], [0.0, -1.0, 0.0],
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [-1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.0, 0.0, 1.0],
+        [0.0, 1.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [-1.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.0, -1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, -1.0, 0.0],
     ],
     // Measured on HumanML3D's processed data (constant to 1e-7 m in every motion).
     bone_lengths_m: &[
@@ -124,21 +183,72 @@ pub const T2M_FPS: f32 = 20.0;
 pub const KIT: Skeleton = Skeleton {
     name: "kit",
     joint_names: &[
-        "root", "torso_lower", "torso_upper", "neck", "head", "right_shoulder", "right_elbow",
-        "right_wrist", "left_shoulder", "left_elbow", "left_wrist", "right_hip", "right_knee",
-        "right_ankle", "right_heel", "right_toe", "left_hip", "left_knee", "left_ankle",
-        "left_heel", "left_toe",
+        "root",
+        "torso_lower",
+        "torso_upper",
+        "neck",
+        "head",
+        "right_shoulder",
+        "right_elbow",
+        "right_wrist",
+        "left_shoulder",
+        "left_elbow",
+        "left_wrist",
+        "right_hip",
+        "right_knee",
+        "right_ankle",
+        "right_heel",
+        "right_toe",
+        "left_hip",
+        "left_knee",
+        "left_ankle",
+        "left_heel",
+        "left_toe",
     ],
     parents: &[
-        None, Some(0), Some(1), Some(2), Some(3), Some(3), Some(5), Some(6), Some(3), Some(8),
-        Some(9), Some(0), Some(11), Some(12), Some(13), Some(14), Some(0), Some(16), Some(17),
-        Some(18), Some(19),
+        None,
+        Some(0),
+        Some(1),
+        Some(2),
+        Some(3),
+        Some(3),
+        Some(5),
+        Some(6),
+        Some(3),
+        Some(8),
+        Some(9),
+        Some(0),
+        Some(11),
+        Some(12),
+        Some(13),
+        Some(14),
+        Some(0),
+        Some(16),
+        Some(17),
+        Some(18),
+        Some(19),
     ],
     raw_offsets: &[
-        [0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 1.0, 0.0],
-        [1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0],
-        [0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0],
-        [0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0],
+        [0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [-1.0, 0.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.0, 0.0, 1.0],
+        [-1.0, 0.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, 0.0, 1.0],
         [0.0, 0.0, 1.0],
     ],
     bone_lengths_m: &[
@@ -201,8 +311,15 @@ mod tests {
     #[test]
     fn t2m_standing_height_is_human() {
         // Pelvis to head plus the longer leg: a ~1.7 m adult.
-        let up: f32 = [3, 6, 9, 12, 15].iter().map(|&i| T2M.bone_lengths_m[i]).sum();
-        let leg: f32 = [1, 4, 7].iter().map(|&i| T2M.bone_lengths_m[i]).sum::<f32>() - 0.1;
+        let up: f32 = [3, 6, 9, 12, 15]
+            .iter()
+            .map(|&i| T2M.bone_lengths_m[i])
+            .sum();
+        let leg: f32 = [1, 4, 7]
+            .iter()
+            .map(|&i| T2M.bone_lengths_m[i])
+            .sum::<f32>()
+            - 0.1;
         assert!((1.4..1.9).contains(&(up + leg)), "{}", up + leg);
         assert_eq!(T2M.joint_index("right_wrist"), Some(21));
         assert_eq!(T2M.feet(), [7, 10, 8, 11]);

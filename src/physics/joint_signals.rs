@@ -31,7 +31,14 @@ impl JointFrame {
         let h = |j: usize| links[j][2] as f32 - ground_m;
         let lowest_m = (0..links.len()).map(h).fold(f32::INFINITY, f32::min);
         let (l, r) = (skel.left_foot[1], skel.right_foot[1]);
-        let d = (0..3).map(|k| (links[l][k] - links[r][k]).powi(2)).sum::<f64>().sqrt() as f32;
-        JointFrame { lowest_m, contact: [h(l) < CONTACT_HEIGHT_M, h(r) < CONTACT_HEIGHT_M], foot_foot_distance_m: d }
+        let d = (0..3)
+            .map(|k| (links[l][k] - links[r][k]).powi(2))
+            .sum::<f64>()
+            .sqrt() as f32;
+        JointFrame {
+            lowest_m,
+            contact: [h(l) < CONTACT_HEIGHT_M, h(r) < CONTACT_HEIGHT_M],
+            foot_foot_distance_m: d,
+        }
     }
 }

@@ -16,8 +16,8 @@ pub mod joint_signals;
 use anyhow::Result;
 use nalgebra::Isometry3;
 use ndarray::ArrayView3;
-use rapier3d::prelude::*;
 use rapier3d::parry::query;
+use rapier3d::prelude::*;
 use serde::Serialize;
 
 use crate::robot::{retarget, Humanoid, Shape as RShape, Trajectory};
@@ -44,7 +44,10 @@ pub struct GroundParams {
 
 impl Default for GroundParams {
     fn default() -> Self {
-        GroundParams { height_m: 0.0, friction: 0.8 }
+        GroundParams {
+            height_m: 0.0,
+            friction: 0.8,
+        }
     }
 }
 
@@ -184,10 +187,18 @@ pub fn to_pose(iso: &Isometry3<f64>) -> Pose {
 
 fn shared_shape(s: &RShape) -> SharedShape {
     match *s {
-        RShape::Capsule { half_height_m, radius_m } => SharedShape::capsule_z(half_height_m as f32, radius_m as f32),
-        RShape::Cuboid { half_extents_m: h } => SharedShape::cuboid(h[0] as f32, h[1] as f32, h[2] as f32),
+        RShape::Capsule {
+            half_height_m,
+            radius_m,
+        } => SharedShape::capsule_z(half_height_m as f32, radius_m as f32),
+        RShape::Cuboid { half_extents_m: h } => {
+            SharedShape::cuboid(h[0] as f32, h[1] as f32, h[2] as f32)
+        }
         RShape::Ball { radius_m } => SharedShape::ball(radius_m as f32),
-        RShape::Cylinder { half_height_m, radius_m } => {
+        RShape::Cylinder {
+            half_height_m,
+            radius_m,
+        } => {
             // parry's cylinder is along y: the URDF's along z.
             SharedShape::capsule_z(half_height_m as f32, radius_m as f32)
         }
@@ -204,13 +215,26 @@ impl GroundScene {
             // A slab 1 m thick, its top face at height_m, re-centred under the pelvis each frame
             // (a small slab keeps parry's GJK/EPA depths accurate to ~0.1 mm in f32).
             ColliderBuilder::cuboid(GROUND_HALF_SIZE_M, GROUND_HALF_SIZE_M, 0.5)
-                .position(Pose::from_translation(Vector::new(0.0, 0.0, params.height_m - 0.5)))
+                .position(Pose::from_translation(Vector::new(
+                    0.0,
+                    0.0,
+                    params.height_m - 0.5,
+                )))
                 .friction(params.friction)
                 .build(),
             fixed,
             &mut bodies,
         );
-        GroundScene { params, bodies, colliders, ground, built_for: None, parts: vec![], feet: [0, 0], pairs: vec![] }
+        GroundScene {
+            params,
+            bodies,
+            colliders,
+            ground,
+            built_for: None,
+            parts: vec![],
+            feet: [0, 0],
+            pairs: vec![],
+        }
     }
 
     /// The ground parameters.
@@ -230,21 +254,41 @@ impl GroundScene {
             for c in &l.collisions {
                 let shape = shared_shape(&c.shape);
                 let bs = shape.compute_local_bounding_sphere();
-                let body = self.bodies.insert(RigidBodyBuilder::kinematic_position_based().build());
-                let collider = self.colliders.insert_with_parent(ColliderBuilder::new(shape).build(), body, &mut self.bodies);
-                self.parts.push(Part { link: li, body, collider, local: c.origin, bound: (bs.center(), bs.radius()) });
+                let body = self
+                    .bodies
+                    .insert(RigidBodyBuilder::kinematic_position_based().build());
+                let collider = self.colliders.insert_with_parent(
+                    ColliderBuilder::new(shape).build(),
+                    body,
+                    &mut self.bodies,
+                );
+                self.parts.push(Part {
+                    link: li,
+                    body,
+                    collider,
+                    local: c.origin,
+                    bound: (bs.center(), bs.radius()),
+                });
             }
         }
         let part_of = |name: &str| -> Result<usize> {
-            let li = h.link_index(name).ok_or_else(|| anyhow::anyhow!("URDF has no link {name}"))?;
-            self.parts.iter().position(|p| p.link == li).ok_or_else(|| anyhow::anyhow!("link {name} has no collision shape"))
+            let li = h
+                .link_index(name)
+                .ok_or_else(|| anyhow::anyhow!("URDF has no link {name}"))?;
+            self.parts
+                .iter()
+                .position(|p| p.link == li)
+                .ok_or_else(|| anyhow::anyhow!("link {name} has no collision shape"))
         };
         self.feet = [part_of("left_ankle")?, part_of("right_ankle")?];
         // Self-intersection pairs: forearms / hands against the torso and head; each leg's
         // thigh and shank against the other leg's (the feet have their own clipping check).
         let arms = ["left_elbow", "left_wrist", "right_elbow", "right_wrist"];
         let torso = ["pelvis", "spine1", "spine2", "spine3", "head"];
-        let legs = [["left_hip", "left_knee", "left_ankle"], ["right_hip", "right_knee", "right_ankle"]];
+        let legs = [
+            ["left_hip", "left_knee", "left_ankle"],
+            ["right_hip", "right_knee", "right_ankle"],
+        ];
         let mut pairs = vec![];
         for a in arms {
             for t in torso {
@@ -264,7 +308,12 @@ impl GroundScene {
     }
 
     /// Retargets `joints` `[T, 22, 3]` (HumanML3D, y up) and checks the result.
-    pub fn check_joints(&mut self, h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<ContactReport> {
+    pub fn check_joints(
+        &mut self,
+        h: &Humanoid,
+        joints: ArrayView3<f32>,
+        fps: f64,
+    ) -> Result<ContactReport> {
         let traj = retarget(h, joints, fps)?;
         self.check(h, &traj)
     }
@@ -281,26 +330,44 @@ impl GroundScene {
                 let pose = to_pose(&(poses[p.link] * p.local));
                 self.bodies[p.body].set_position(pose, false);
             }
-            self.bodies.propagate_modified_body_positions_to_colliders(&mut self.colliders);
+            self.bodies
+                .propagate_modified_body_positions_to_colliders(&mut self.colliders);
             let root = f.root.position;
-            let ground_pose = Pose::from_translation(Vector::new(root[0] as f32, root[1] as f32, self.params.height_m - 0.5));
+            let ground_pose = Pose::from_translation(Vector::new(
+                root[0] as f32,
+                root[1] as f32,
+                self.params.height_m - 0.5,
+            ));
             self.colliders[self.ground].set_position(ground_pose);
             // World bounding spheres, for culling.
             let spheres: Vec<(Vector, f32)> = self
                 .parts
                 .iter()
-                .map(|p| (self.colliders[p.collider].position().transform_point(p.bound.0), p.bound.1))
+                .map(|p| {
+                    (
+                        self.colliders[p.collider]
+                            .position()
+                            .transform_point(p.bound.0),
+                        p.bound.1,
+                    )
+                })
                 .collect();
             // Signed distance to the ground (negative: penetration): the feet always; the other
             // parts in order of their bounding sphere's lowest point, stopping when that is above
             // the lowest distance found (exact, and most parts are never queried).
             let ground_d = |pi: usize| -> f32 {
                 let c = &self.colliders[self.parts[pi].collider];
-                query::contact(c.position(), c.shape(), &ground_pose, ground_shape.as_ref(), 100.0)
-                    .ok()
-                    .flatten()
-                    .map(|ct| ct.dist)
-                    .unwrap_or(100.0)
+                query::contact(
+                    c.position(),
+                    c.shape(),
+                    &ground_pose,
+                    ground_shape.as_ref(),
+                    100.0,
+                )
+                .ok()
+                .flatten()
+                .map(|ct| ct.dist)
+                .unwrap_or(100.0)
             };
             let foot_d = [ground_d(self.feet[0]), ground_d(self.feet[1])];
             let mut lowest = foot_d[0].min(foot_d[1]);
@@ -327,7 +394,10 @@ impl GroundScene {
                 if (sa.0 - sb.0).length() > sa.1 + sb.1 {
                     return 0.0; // bounding spheres apart
                 }
-                let (ca, cb) = (&self.colliders[self.parts[a].collider], &self.colliders[self.parts[b].collider]);
+                let (ca, cb) = (
+                    &self.colliders[self.parts[a].collider],
+                    &self.colliders[self.parts[b].collider],
+                );
                 query::contact(ca.position(), ca.shape(), cb.position(), cb.shape(), 0.0)
                     .ok()
                     .flatten()
@@ -346,8 +416,19 @@ impl GroundScene {
                     });
                 }
             }
-            let joints = JointFrame::from_links(&h.skeleton_positions(&poses), h.skeleton, self.params.height_m);
-            per_frame.push(FramePhysics { frame: fi, feet, lowest_m: lowest, foot_foot_penetration_m: foot_foot, self_intersections: selfx, joints });
+            let joints = JointFrame::from_links(
+                &h.skeleton_positions(&poses),
+                h.skeleton,
+                self.params.height_m,
+            );
+            per_frame.push(FramePhysics {
+                frame: fi,
+                feet,
+                lowest_m: lowest,
+                foot_foot_penetration_m: foot_foot,
+                self_intersections: selfx,
+                joints,
+            });
         }
         Ok(summarize(self.params, per_frame))
     }
@@ -382,14 +463,44 @@ fn summarize(ground: GroundParams, per_frame: Vec<FramePhysics>) -> ContactRepor
             if g == j {
                 *count += 1;
             } else {
-                dis.push(Disagreement { frame: f.frame, kind: kind.into(), geometric: g, joint_based: j });
+                dis.push(Disagreement {
+                    frame: f.frame,
+                    kind: kind.into(),
+                    geometric: g,
+                    joint_based: j,
+                });
             }
         };
-        cmp("contact_left", f.feet[0].contact, f.joints.contact[0], &mut ac);
-        cmp("contact_right", f.feet[1].contact, f.joints.contact[1], &mut ac);
-        cmp("penetration", f.lowest_m < -PENETRATION_TOLERANCE_M, f.joints.lowest_m < 0.0, &mut ap);
-        cmp("float", f.lowest_m > FLOAT_HEIGHT_M, f.joints.lowest_m > FLOAT_HEIGHT_M, &mut af);
-        cmp("clipping", f.foot_foot_penetration_m > 0.0, f.joints.foot_foot_distance_m < CLIP_DISTANCE_M, &mut al);
+        cmp(
+            "contact_left",
+            f.feet[0].contact,
+            f.joints.contact[0],
+            &mut ac,
+        );
+        cmp(
+            "contact_right",
+            f.feet[1].contact,
+            f.joints.contact[1],
+            &mut ac,
+        );
+        cmp(
+            "penetration",
+            f.lowest_m < -PENETRATION_TOLERANCE_M,
+            f.joints.lowest_m < 0.0,
+            &mut ap,
+        );
+        cmp(
+            "float",
+            f.lowest_m > FLOAT_HEIGHT_M,
+            f.joints.lowest_m > FLOAT_HEIGHT_M,
+            &mut af,
+        );
+        cmp(
+            "clipping",
+            f.foot_foot_penetration_m > 0.0,
+            f.joints.foot_foot_distance_m < CLIP_DISTANCE_M,
+            &mut al,
+        );
     }
     let nf = n.max(1) as f32;
     let contact = ac as f32 / (2.0 * nf);
@@ -410,12 +521,28 @@ fn summarize(ground: GroundParams, per_frame: Vec<FramePhysics>) -> ContactRepor
         frames: n,
         ground,
         ground_penetration_max_m: maxf(&mut per_frame.iter().map(|f| (-f.lowest_m).max(0.0))),
-        ground_penetration_frames: per_frame.iter().filter(|f| f.lowest_m < -PENETRATION_TOLERANCE_M).count(),
-        float_frames: per_frame.iter().filter(|f| f.lowest_m > FLOAT_HEIGHT_M).count(),
+        ground_penetration_frames: per_frame
+            .iter()
+            .filter(|f| f.lowest_m < -PENETRATION_TOLERANCE_M)
+            .count(),
+        float_frames: per_frame
+            .iter()
+            .filter(|f| f.lowest_m > FLOAT_HEIGHT_M)
+            .count(),
         foot_foot_penetration_max_m: maxf(&mut per_frame.iter().map(|f| f.foot_foot_penetration_m)),
-        foot_foot_frames: per_frame.iter().filter(|f| f.foot_foot_penetration_m > 0.0).count(),
-        self_intersection_frames: per_frame.iter().filter(|f| !f.self_intersections.is_empty()).count(),
-        self_intersection_max_m: maxf(&mut per_frame.iter().flat_map(|f| f.self_intersections.iter().map(|s| s.depth_m))),
+        foot_foot_frames: per_frame
+            .iter()
+            .filter(|f| f.foot_foot_penetration_m > 0.0)
+            .count(),
+        self_intersection_frames: per_frame
+            .iter()
+            .filter(|f| !f.self_intersections.is_empty())
+            .count(),
+        self_intersection_max_m: maxf(
+            &mut per_frame
+                .iter()
+                .flat_map(|f| f.self_intersections.iter().map(|s| s.depth_m)),
+        ),
         agreement,
         per_frame,
     }

@@ -72,7 +72,15 @@ impl Camera {
         let right = fwd.cross(&V::y()).normalize();
         let up = right.cross(&fwd);
         let focal_px = 0.5 * o.height as f32 / (0.5 * o.fov_deg.to_radians()).tan();
-        Camera { eye, right, up, fwd, focal_px, cx: 0.5 * o.width as f32, cy: 0.5 * o.height as f32 }
+        Camera {
+            eye,
+            right,
+            up,
+            fwd,
+            focal_px,
+            cx: 0.5 * o.width as f32,
+            cy: 0.5 * o.height as f32,
+        }
     }
     /// Pixel position and depth; `None` behind the camera.
     fn project(&self, p: V) -> Option<(f32, f32, f32)> {
@@ -111,7 +119,11 @@ fn line(img: &mut RgbImage, a: (f32, f32), b: (f32, f32), c: [u8; 3], width: f32
     for y in (y0.max(0.0) as i32)..=(y1.min(h - 1.0) as i32) {
         for x in (x0.max(0.0) as i32)..=(x1.min(w - 1.0) as i32) {
             let (px, py) = (x as f32 + 0.5, y as f32 + 0.5);
-            let t = if len2 > 1e-9 { (((px - a.0) * dx + (py - a.1) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+            let t = if len2 > 1e-9 {
+                (((px - a.0) * dx + (py - a.1) * dy) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
             let (qx, qy) = (a.0 + t * dx - px, a.1 + t * dy - py);
             let d = (qx * qx + qy * qy).sqrt();
             let cov = (r + 0.5 - d).clamp(0.0, 1.0);
@@ -147,7 +159,11 @@ pub fn foot_contacts(joints: ArrayView3<f32>, skel: &Skeleton) -> Vec<[bool; 4]>
         .map(|f| {
             let mut c = [false; 4];
             for (k, &j) in feet.iter().enumerate() {
-                let g = if f + 1 < t { f + 1 } else { f.saturating_sub(1) };
+                let g = if f + 1 < t {
+                    f + 1
+                } else {
+                    f.saturating_sub(1)
+                };
                 let dx = joints[[g, j, 0]] - joints[[f, j, 0]];
                 let dz = joints[[g, j, 2]] - joints[[f, j, 2]];
                 let v = (dx * dx + dz * dz).sqrt() * skel.fps;
@@ -189,7 +205,14 @@ fn targets(joints: &ArrayView3<f32>, fps: f32) -> Vec<V> {
 }
 
 /// Render frame `t` with the camera aimed at `target`.
-fn draw(joints: &ArrayView3<f32>, skel: &Skeleton, t: usize, target: V, contacts: &[bool; 4], o: &RenderOptions) -> RgbImage {
+fn draw(
+    joints: &ArrayView3<f32>,
+    skel: &Skeleton,
+    t: usize,
+    target: V,
+    contacts: &[bool; 4],
+    o: &RenderOptions,
+) -> RgbImage {
     let mut img = RgbImage::from_pixel(o.width, o.height, Rgb([246, 246, 242]));
     let cam = Camera::new(target, o);
     // Ground grid, 0.5 m spacing, fading with distance.
@@ -202,9 +225,15 @@ fn draw(joints: &ArrayView3<f32>, skel: &Skeleton, t: usize, target: V, contacts
         for dir in 0..2 {
             let off = k as f32 * step;
             let (a, b) = if dir == 0 {
-                (V::new(gx + off, 0.0, gz - reach), V::new(gx + off, 0.0, gz + reach))
+                (
+                    V::new(gx + off, 0.0, gz - reach),
+                    V::new(gx + off, 0.0, gz + reach),
+                )
             } else {
-                (V::new(gx - reach, 0.0, gz + off), V::new(gx + reach, 0.0, gz + off))
+                (
+                    V::new(gx - reach, 0.0, gz + off),
+                    V::new(gx + reach, 0.0, gz + off),
+                )
             };
             // Split into pieces so lines near the camera clip cleanly.
             let pieces = 20;
@@ -229,7 +258,14 @@ fn draw(joints: &ArrayView3<f32>, skel: &Skeleton, t: usize, target: V, contacts
         let (a, b) = (joint(joints, t, p), joint(joints, t, i));
         let (a, b) = (V::new(a.x, 0.0, a.z), V::new(b.x, 0.0, b.z));
         if let (Some(pa), Some(pb)) = (cam.project(a), cam.project(b)) {
-            line(&mut img, (pa.0, pa.1), (pb.0, pb.1), [215, 215, 210], 3.0, 1.0);
+            line(
+                &mut img,
+                (pa.0, pa.1),
+                (pb.0, pb.1),
+                [215, 215, 210],
+                3.0,
+                1.0,
+            );
         }
     }
     // Bones, far first.
@@ -254,7 +290,10 @@ fn draw(joints: &ArrayView3<f32>, skel: &Skeleton, t: usize, target: V, contacts
     let scale = o.height as f32 / 240.0;
     for (_, i) in bones {
         let p = skel.parents[i].unwrap();
-        if let (Some(a), Some(b)) = (cam.project(joint(joints, t, p)), cam.project(joint(joints, t, i))) {
+        if let (Some(a), Some(b)) = (
+            cam.project(joint(joints, t, p)),
+            cam.project(joint(joints, t, i)),
+        ) {
             line(&mut img, (a.0, a.1), (b.0, b.1), side(i), 3.0 * scale, 1.0);
         }
     }
@@ -268,7 +307,11 @@ fn draw(joints: &ArrayView3<f32>, skel: &Skeleton, t: usize, target: V, contacts
     for (k, &j) in skel.feet().iter().enumerate() {
         if let Some(q) = cam.project(joint(joints, t, j)) {
             // A foot (ankle + toe) is planted when its toe joint (the metrics' foot) touches.
-            let c = if contacts[k | 1] { [30, 170, 60] } else { [245, 150, 20] };
+            let c = if contacts[k | 1] {
+                [30, 170, 60]
+            } else {
+                [245, 150, 20]
+            };
             disc(&mut img, (q.0, q.1), 3.2 * scale, c);
         }
     }
@@ -277,11 +320,18 @@ fn draw(joints: &ArrayView3<f32>, skel: &Skeleton, t: usize, target: V, contacts
 
 fn check(joints: &ArrayView3<f32>) -> Result<&'static Skeleton> {
     let sh = joints.shape();
-    ensure!(sh.len() == 3 && sh[2] == 3 && sh[0] >= 1, "expected joints [T, J, 3], got {:?}", sh);
+    ensure!(
+        sh.len() == 3 && sh[2] == 3 && sh[0] >= 1,
+        "expected joints [T, J, 3], got {:?}",
+        sh
+    );
     let Some(skel) = Skeleton::for_num_joints(sh[1]) else {
         bail!("no skeleton with {} joints (t2m has 22, KIT 21)", sh[1]);
     };
-    ensure!(joints.iter().all(|x| x.is_finite()), "joints contain NaN or infinite values");
+    ensure!(
+        joints.iter().all(|x| x.is_finite()),
+        "joints contain NaN or infinite values"
+    );
     Ok(skel)
 }
 
@@ -290,13 +340,20 @@ fn frames(joints: &ArrayView3<f32>, o: &RenderOptions) -> Result<(Vec<RgbImage>,
     let t = joints.shape()[0];
     // Camera azimuth relative to the figure's frame-0 facing.
     let fj = skel.face_joints;
-    let across = (joint(joints, 0, fj[0]) - joint(joints, 0, fj[1])) + (joint(joints, 0, fj[2]) - joint(joints, 0, fj[3]));
+    let across = (joint(joints, 0, fj[0]) - joint(joints, 0, fj[1]))
+        + (joint(joints, 0, fj[2]) - joint(joints, 0, fj[3]));
     let f = V::y().cross(&across);
     let heading = f.x.atan2(f.z).to_degrees();
-    let o = RenderOptions { azimuth_deg: o.azimuth_deg + heading, ..o.clone() };
+    let o = RenderOptions {
+        azimuth_deg: o.azimuth_deg + heading,
+        ..o.clone()
+    };
     let tg = targets(joints, skel.fps);
     let contacts = foot_contacts(*joints, skel);
-    let imgs = (0..t).step_by(o.frame_step.max(1)).map(|f| draw(joints, skel, f, tg[f], &contacts[f], &o)).collect();
+    let imgs = (0..t)
+        .step_by(o.frame_step.max(1))
+        .map(|f| draw(joints, skel, f, tg[f], &contacts[f], &o))
+        .collect();
     Ok((imgs, skel.fps))
 }
 
@@ -307,7 +364,8 @@ pub fn render_gif(joints: ArrayView3<f32>, path: &Path, opts: &RenderOptions) ->
     let delay_ms = (1000.0 * opts.frame_step.max(1) as f32 / fps).round() as u32;
     let tmp = tmp_path(path);
     let res = (|| -> Result<()> {
-        let file = std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+        let file = std::fs::File::create(&tmp)
+            .with_context(|| format!("cannot create {}", tmp.display()))?;
         let mut enc = GifEncoder::new_with_speed(std::io::BufWriter::new(file), 10);
         enc.set_repeat(Repeat::Infinite)?;
         // Each frame after the first only carries the rectangle that changed (GIF frames
@@ -320,8 +378,13 @@ pub fn render_gif(joints: ArrayView3<f32>, path: &Path, opts: &RenderOptions) ->
             };
             let sub = image::imageops::crop_imm(&img, x0, y0, x1 - x0, y1 - y0).to_image();
             let rgba: RgbaImage = image::DynamicImage::ImageRgb8(sub).to_rgba8();
-            enc.encode_frame(Frame::from_parts(rgba, x0, y0, Delay::from_numer_denom_ms(delay_ms, 1)))
-                .with_context(|| format!("encoding {}", path.display()))?;
+            enc.encode_frame(Frame::from_parts(
+                rgba,
+                x0,
+                y0,
+                Delay::from_numer_denom_ms(delay_ms, 1),
+            ))
+            .with_context(|| format!("encoding {}", path.display()))?;
             prev = Some(img);
         }
         Ok(())
@@ -331,9 +394,17 @@ pub fn render_gif(joints: ArrayView3<f32>, path: &Path, opts: &RenderOptions) ->
 
 /// Render a PNG: `opts.strip_frames` frames spread over the motion side by side (or one
 /// frame, `frame`, when given).
-pub fn render_png(joints: ArrayView3<f32>, path: &Path, opts: &RenderOptions, frame: Option<usize>) -> Result<()> {
+pub fn render_png(
+    joints: ArrayView3<f32>,
+    path: &Path,
+    opts: &RenderOptions,
+    frame: Option<usize>,
+) -> Result<()> {
     let t = joints.shape().first().copied().unwrap_or(0);
-    let o = RenderOptions { frame_step: 1, ..opts.clone() };
+    let o = RenderOptions {
+        frame_step: 1,
+        ..opts.clone()
+    };
     let (imgs, _) = frames(&joints, &o)?;
     let picks: Vec<usize> = match frame {
         Some(f) => {
@@ -342,7 +413,9 @@ pub fn render_png(joints: ArrayView3<f32>, path: &Path, opts: &RenderOptions, fr
         }
         None => {
             let k = opts.strip_frames.clamp(1, t);
-            (0..k).map(|i| if k == 1 { t / 2 } else { i * (t - 1) / (k - 1) }).collect()
+            (0..k)
+                .map(|i| if k == 1 { t / 2 } else { i * (t - 1) / (k - 1) })
+                .collect()
         }
     };
     let mut sheet = RgbImage::new(o.width * picks.len() as u32, o.height);
@@ -375,13 +448,18 @@ fn changed_rect(a: &RgbImage, b: &RgbImage) -> (u32, u32, u32, u32) {
 }
 
 fn tmp_path(path: &Path) -> std::path::PathBuf {
-    let name = path.file_name().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
     path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
 }
 
 fn finish(res: Result<()>, tmp: &Path, path: &Path) -> Result<()> {
     match res {
-        Ok(()) => std::fs::rename(tmp, path).with_context(|| format!("cannot write {}", path.display())),
+        Ok(()) => {
+            std::fs::rename(tmp, path).with_context(|| format!("cannot write {}", path.display()))
+        }
         Err(e) => {
             let _ = std::fs::remove_file(tmp);
             Err(e)

@@ -228,13 +228,20 @@ impl FinetuneConfig {
             self.policy_guidance
         );
         ensure!(
-            self.guidance_param.is_none_or(|g| g >= 0.0 && g.is_finite()),
+            self.guidance_param
+                .is_none_or(|g| g >= 0.0 && g.is_finite()),
             "guidance_param must be a finite number >= 0"
         );
         ensure!(self.inner_epochs > 0, "inner_epochs must be > 0");
         ensure!(self.group_size > 0, "group_size must be > 0");
-        ensure!(self.sample_steps > 0 && self.late_steps > 0, "sample_steps and late_steps must be > 0");
-        ensure!(self.reward_scale >= 0.0 && self.anchor >= 0.0, "reward_scale and anchor must be >= 0");
+        ensure!(
+            self.sample_steps > 0 && self.late_steps > 0,
+            "sample_steps and late_steps must be > 0"
+        );
+        ensure!(
+            self.reward_scale >= 0.0 && self.anchor >= 0.0,
+            "reward_scale and anchor must be >= 0"
+        );
         ensure!(self.batch_size > 0, "batch_size must be > 0");
         ensure!(
             0 <= self.t_min && self.t_min <= self.t_max,
@@ -267,12 +274,23 @@ mod tests {
         let physics = FinetuneConfig::load(&dir.join("finetune-physics.yaml")).unwrap();
         assert_eq!((physics.sigma, physics.lambda), (0.1, 2.0));
         // The two differ only where docs/results.md says they do.
-        let same = FinetuneConfig { sigma: 0.1, lambda: 2.0, guidance_param: None, ..default };
+        let same = FinetuneConfig {
+            sigma: 0.1,
+            lambda: 2.0,
+            guidance_param: None,
+            ..default
+        };
         assert_eq!(same, physics);
         let rg = FinetuneConfig::load(&dir.join("finetune-reward-grad.yaml")).unwrap();
-        assert_eq!((rg.method, rg.guidance_param, rg.policy_guidance), (Method::RewardGrad, Some(1.5), 1.5));
+        assert_eq!(
+            (rg.method, rg.guidance_param, rg.policy_guidance),
+            (Method::RewardGrad, Some(1.5), 1.5)
+        );
         let ppo = FinetuneConfig::load(&dir.join("finetune-ppo.yaml")).unwrap();
-        assert_eq!((ppo.method, ppo.states, ppo.group_size, ppo.logprob_dims), (Method::Ppo, States::Chain, 4, LogProbDims::Seen));
+        assert_eq!(
+            (ppo.method, ppo.states, ppo.group_size, ppo.logprob_dims),
+            (Method::Ppo, States::Chain, 4, LogProbDims::Seen)
+        );
     }
 
     #[test]

@@ -38,7 +38,13 @@ pub fn chain_state(
         let mut x = rng.randn(shape, device);
         for i in ((stop + 1)..diffusion.num_steps()).rev() {
             let t = Tensor::full([b], i as i64, (Kind::Int64, device));
-            let x0 = model.forward_cfg_btf(&x, &diffusion.model_timesteps(&t), emb, guidance, Some(mask));
+            let x0 = model.forward_cfg_btf(
+                &x,
+                &diffusion.model_timesteps(&t),
+                emb,
+                guidance,
+                Some(mask),
+            );
             let noise = rng.randn(shape, device);
             x = diffusion.p_sample(&x0, &x, &t, &noise);
         }
@@ -63,18 +69,27 @@ impl ReinDiffuse {
 
         let skel = self.rl.skeleton;
         let fc = skel.feature_dim() as i64;
-        let mu = self.rl.model.forward_cfg_btf(&x_k, &t_k, &emb, guidance, Some(mask));
+        let mu = self
+            .rl
+            .model
+            .forward_cfg_btf(&x_k, &t_k, &emb, guidance, Some(mask));
         let feats = self.rl.normalizer.denormalize(&mu);
         let joints = recover_from_ric(&feats, skel);
         let contacts = feats.narrow(-1, fc - 4, 4).detach();
         let costs = frame_costs(&joints, Some(&contacts), &maskf, skel, &cfg.rewards);
         let n = maskf.sum(Kind::Float).clamp_min(1.0);
         let cost = costs.total.sum(Kind::Float) / &n;
-        let mu_pt = tch::no_grad(|| self.behaviour.forward_cfg_btf(&x_k, &t_k, &emb, guidance, Some(mask)));
+        let mu_pt = tch::no_grad(|| {
+            self.behaviour
+                .forward_cfg_btf(&x_k, &t_k, &emb, guidance, Some(mask))
+        });
         let anchor = masked_l2(&mu, &mu_pt, mask).mean(Kind::Float);
         let l_rl = &cost * cfg.reward_scale + &anchor * cfg.anchor;
 
-        let x0_cond = self.rl.model.forward_btf(&x_t, &tm, &emb, Some(&keep), Some(mask), false);
+        let x0_cond = self
+            .rl
+            .model
+            .forward_btf(&x_t, &tm, &emb, Some(&keep), Some(mask), false);
         let l_simple = masked_l2(&x0_cond, x0, mask).mean(Kind::Float);
 
         let (v_rl, v_simple) = (l_rl.double_value(&[]), l_simple.double_value(&[]));
@@ -85,7 +100,12 @@ impl ReinDiffuse {
         );
         // Two backward passes into the same gradients, so that each term's norm can be logged
         // (the measured ratio that sets lambda).
-        let (g_rl, g_simple) = backward_two(&mut self.opt, &self.rl.model.vs, &l_rl, &(&l_simple * cfg.lambda));
+        let (g_rl, g_simple) = backward_two(
+            &mut self.opt,
+            &self.rl.model.vs,
+            &l_rl,
+            &(&l_simple * cfg.lambda),
+        );
         if cfg.grad_clip > 0.0 {
             clip_grad_norm(&self.rl.model.vs, cfg.grad_clip);
         }
@@ -93,11 +113,26 @@ impl ReinDiffuse {
         self.step += 1;
 
         let means = tch::no_grad(|| {
-            let r = super::rewards::frame_rewards(&joints.detach(), Some(&contacts), &maskf, skel, &cfg.rewards);
+            let r = super::rewards::frame_rewards(
+                &joints.detach(),
+                Some(&contacts),
+                &maskf,
+                skel,
+                &cfg.rewards,
+            );
             r.means(&maskf)
         });
-        let mut stats = StepStats { step: self.step, ..Default::default() };
-        [stats.reward_sliding, stats.reward_floating, stats.reward_penetration, stats.reward_clipping, stats.reward_total] = means;
+        let mut stats = StepStats {
+            step: self.step,
+            ..Default::default()
+        };
+        [
+            stats.reward_sliding,
+            stats.reward_floating,
+            stats.reward_penetration,
+            stats.reward_clipping,
+            stats.reward_total,
+        ] = means;
         stats.l_ppo = v_rl;
         stats.l_simple = v_simple;
         stats.loss = v_rl + cfg.lambda * v_simple;

@@ -199,11 +199,17 @@ impl ReinDiffuse {
         Ok(me)
     }
 
-    fn from_parts(mut rl: Checkpoint, mut behaviour: Mdm, cfg: FinetuneConfig) -> anyhow::Result<Self> {
+    fn from_parts(
+        mut rl: Checkpoint,
+        mut behaviour: Mdm,
+        cfg: FinetuneConfig,
+    ) -> anyhow::Result<Self> {
         cfg.validate()?;
         // Tuned for the guided sampler at `policy_guidance`: that is the checkpoint's default
         // (saved with its config).
-        let guidance = cfg.guidance_param.or((cfg.policy_guidance != 1.0).then_some(cfg.policy_guidance));
+        let guidance = cfg
+            .guidance_param
+            .or((cfg.policy_guidance != 1.0).then_some(cfg.policy_guidance));
         if let Some(g) = guidance {
             rl.model.set_guidance_param(g);
         }
@@ -288,7 +294,11 @@ impl ReinDiffuse {
         let (x_t, tm) = match cfg.states {
             States::Data => (xd_t.shallow_clone(), td.shallow_clone()),
             States::Chain => {
-                let sampler = if cfg.behaviour == Behaviour::Single { &self.rl.model } else { &self.behaviour };
+                let sampler = if cfg.behaviour == Behaviour::Single {
+                    &self.rl.model
+                } else {
+                    &self.behaviour
+                };
                 self.draw_late_state(sampler, &emb, mask, &mut rng)?
             }
         };
@@ -304,7 +314,11 @@ impl ReinDiffuse {
         // Behaviour policy: mean, actions, their log-likelihoods (Eq. 3). `Single` samples from
         // the RL policy itself (the ablation without importance sampling).
         let (actions, logp_b) = tch::no_grad(|| {
-            let sampler = if cfg.behaviour == Behaviour::Single { &self.rl.model } else { &self.behaviour };
+            let sampler = if cfg.behaviour == Behaviour::Single {
+                &self.rl.model
+            } else {
+                &self.behaviour
+            };
             let (mu, _) = policy_mean(sampler, &xg, &tg, &eg, &kg, &mg, cfg.policy_guidance);
             let v = rng.randn(&mu.size(), device);
             let a = self.policy.sample(&mu, &v);
@@ -332,30 +346,63 @@ impl ReinDiffuse {
             }
         });
 
-        let epochs = if cfg.behaviour == Behaviour::Single { 1 } else { cfg.inner_epochs };
-        let mut stats = StepStats { step: self.step + 1, ..Default::default() };
+        let epochs = if cfg.behaviour == Behaviour::Single {
+            1
+        } else {
+            cfg.inner_epochs
+        };
+        let mut stats = StepStats {
+            step: self.step + 1,
+            ..Default::default()
+        };
         for epoch in 0..epochs {
             let (mu, _) = policy_mean(&self.rl.model, &xg, &tg, &eg, &kg, &mg, cfg.policy_guidance);
             if epoch == 0 {
                 // The RL policy's own reward: its mean before this step's update.
                 let own = tch::no_grad(|| score(&mu.detach(), &mgf).means(&mgf));
-                [stats.reward_sliding, stats.reward_floating, stats.reward_penetration, stats.reward_clipping, stats.reward_total] = own;
+                [
+                    stats.reward_sliding,
+                    stats.reward_floating,
+                    stats.reward_penetration,
+                    stats.reward_clipping,
+                    stats.reward_total,
+                ] = own;
             }
             let logp = self.log_prob(&actions, &mu, &mgf, &dims);
             let (l_rl, ppo) = if cfg.behaviour == Behaviour::Single {
                 // Plain policy gradient: -E[log pi(a) R] over valid frames.
                 let n = mgf.sum(Kind::Float).clamp_min(1.0);
                 let l = -(&logp * &rewards * &mgf).sum(Kind::Float) / n;
-                (l, PpoStats { ratio_mean: 1.0, ratio_min: 1.0, ratio_max: 1.0, ..Default::default() })
+                (
+                    l,
+                    PpoStats {
+                        ratio_mean: 1.0,
+                        ratio_min: 1.0,
+                        ratio_max: 1.0,
+                        ..Default::default()
+                    },
+                )
             } else {
                 ppo_clip_loss(&logp, &logp_b, &rewards, &mgf, cfg.gamma)
             };
-            let x0_cond = self.rl.model.forward_btf(&xd_t, &td, &emb, Some(&keep), Some(mask), false);
+            let x0_cond =
+                self.rl
+                    .model
+                    .forward_btf(&xd_t, &td, &emb, Some(&keep), Some(mask), false);
             let l_simple = masked_l2(&x0_cond, x0, mask).mean(Kind::Float);
             let (v_rl, v_simple) = (l_rl.double_value(&[]), l_simple.double_value(&[]));
             let value = v_rl + cfg.lambda * v_simple;
-            ensure!(value.is_finite(), "loss became {value} at step {} (L_PPO {v_rl}, L_simple {v_simple})", self.step + 1);
-            let (g_rl, g_simple) = backward_two(&mut self.opt, &self.rl.model.vs, &l_rl, &(&l_simple * cfg.lambda));
+            ensure!(
+                value.is_finite(),
+                "loss became {value} at step {} (L_PPO {v_rl}, L_simple {v_simple})",
+                self.step + 1
+            );
+            let (g_rl, g_simple) = backward_two(
+                &mut self.opt,
+                &self.rl.model.vs,
+                &l_rl,
+                &(&l_simple * cfg.lambda),
+            );
             if cfg.grad_clip > 0.0 {
                 clip_grad_norm(&self.rl.model.vs, cfg.grad_clip);
             }
@@ -378,9 +425,20 @@ impl ReinDiffuse {
     }
 
     /// A training batch of `data` (the step's stream) and its captions' embeddings.
-    pub(super) fn draw_batch(&self, data: &Dataset, rng: &mut NoiseRng) -> anyhow::Result<(crate::motion::batch::Batch, Tensor)> {
+    pub(super) fn draw_batch(
+        &self,
+        data: &Dataset,
+        rng: &mut NoiseRng,
+    ) -> anyhow::Result<(crate::motion::batch::Batch, Tensor)> {
         let device = self.rl.model.device();
-        let batch = sample_batch(data, &self.rl.normalizer, self.cfg.batch_size, MAX_FRAMES, || rng.uniform(), device)?;
+        let batch = sample_batch(
+            data,
+            &self.rl.normalizer,
+            self.cfg.batch_size,
+            MAX_FRAMES,
+            || rng.uniform(),
+            device,
+        )?;
         let texts: Vec<&str> = batch.texts.iter().map(String::as_str).collect();
         let emb = self.rl.text.encode(&texts)?.to_device(device);
         Ok((batch, emb))
@@ -392,7 +450,10 @@ impl ReinDiffuse {
         let t_lo = self.cfg.t_min.min(t_hi);
         let t = rng.randint(t_hi - t_lo + 1, x0.size()[0] as usize, x0.device()) + t_lo;
         let noise = rng.randn(&x0.size(), x0.device());
-        (self.diffusion.q_sample(x0, &t, &noise), self.diffusion.model_timesteps(&t))
+        (
+            self.diffusion.q_sample(x0, &t, &noise),
+            self.diffusion.model_timesteps(&t),
+        )
     }
 
     /// Text keep factors `[B]`: conditioning dropped as in MDM training (the same draw for both
@@ -400,25 +461,54 @@ impl ReinDiffuse {
     /// resuming is exact.
     pub(super) fn draw_keep(&self, b: i64, rng: &mut NoiseRng) -> Tensor {
         let p_drop = self.rl.model.config().cond_mask_prob;
-        let keep: Vec<f32> = (0..b).map(|_| if rng.uniform() < p_drop { 0.0 } else { 1.0 }).collect();
+        let keep: Vec<f32> = (0..b)
+            .map(|_| if rng.uniform() < p_drop { 0.0 } else { 1.0 })
+            .collect();
         Tensor::from_slice(&keep).to_device(self.rl.model.device())
     }
 
     /// A late state of `model`'s guided chain (`sample_steps` respaced steps at the sampling
     /// guidance), stopped at a step uniform among the last `late_steps`: `(x_k, model t_k)`.
-    pub(super) fn draw_late_state(&self, model: &Mdm, emb: &Tensor, mask: &Tensor, rng: &mut NoiseRng) -> anyhow::Result<(Tensor, Tensor)> {
+    pub(super) fn draw_late_state(
+        &self,
+        model: &Mdm,
+        emb: &Tensor,
+        mask: &Tensor,
+        rng: &mut NoiseRng,
+    ) -> anyhow::Result<(Tensor, Tensor)> {
         let trained = model.config().diffusion_steps;
-        let chain = GaussianDiffusion::cosine_respaced(trained, self.cfg.sample_steps.min(trained))?;
+        let chain =
+            GaussianDiffusion::cosine_respaced(trained, self.cfg.sample_steps.min(trained))?;
         let late = self.cfg.late_steps.clamp(1, chain.num_steps());
         let k = ((rng.uniform() * late as f64) as usize).min(late - 1);
         let shape = [mask.size()[0], mask.size()[1], model.config().input_feats()];
-        let x = super::reward_grad::chain_state(model, &chain, emb, mask, &shape, self.sampling_guidance(), k, rng);
-        Ok((x, chain.model_timesteps(&Tensor::full([shape[0]], k as i64, (Kind::Int64, model.device())))))
+        let x = super::reward_grad::chain_state(
+            model,
+            &chain,
+            emb,
+            mask,
+            &shape,
+            self.sampling_guidance(),
+            k,
+            rng,
+        );
+        Ok((
+            x,
+            chain.model_timesteps(&Tensor::full(
+                [shape[0]],
+                k as i64,
+                (Kind::Int64, model.device()),
+            )),
+        ))
     }
 
     /// The guidance the fine-tuned model samples with (`guidance_param`, else `policy_guidance`).
     pub(super) fn sampling_guidance(&self) -> f64 {
-        self.cfg.guidance_param.unwrap_or(self.cfg.policy_guidance.max(self.rl.model.config().guidance_param))
+        self.cfg.guidance_param.unwrap_or(
+            self.cfg
+                .policy_guidance
+                .max(self.rl.model.config().guidance_param),
+        )
     }
 
     /// The feature dimensions the log-probability runs over: all, or the ones the rewards see
@@ -435,7 +525,9 @@ impl ReinDiffuse {
     /// Per-frame log-probability over `dims`, summed (the paper) or averaged over them.
     fn log_prob(&self, a: &Tensor, mu: &Tensor, mask: &Tensor, dims: &(i64, i64)) -> Tensor {
         let (s, e) = *dims;
-        let lp = self.policy.frame_log_prob(&a.narrow(-1, s, e - s), &mu.narrow(-1, s, e - s), mask);
+        let lp =
+            self.policy
+                .frame_log_prob(&a.narrow(-1, s, e - s), &mu.narrow(-1, s, e - s), mask);
         if self.cfg.logprob_mean {
             lp / (e - s) as f64
         } else {
@@ -453,9 +545,13 @@ impl ReinDiffuse {
         steps: usize,
         guidance: f64,
     ) -> anyhow::Result<PhysicalMetrics> {
-        let joints = self.rl.sample_joints(texts, lengths, seed, steps, guidance)?;
-        let all: Vec<PhysicalMetrics> =
-            joints.iter().map(|j| physical_metrics(j.view(), self.rl.skeleton)).collect();
+        let joints = self
+            .rl
+            .sample_joints(texts, lengths, seed, steps, guidance)?;
+        let all: Vec<PhysicalMetrics> = joints
+            .iter()
+            .map(|j| physical_metrics(j.view(), self.rl.skeleton))
+            .collect();
         Ok(PhysicalMetrics::mean(&all))
     }
 }
@@ -496,17 +592,39 @@ pub fn group_advantages(reward: &Tensor, mask: &Tensor, k: i64) -> Tensor {
 
 /// Backward of two loss terms into the same gradients, returning each term's gradient norm
 /// (the measured ratio that sets lambda). Zeroes the gradients first.
-pub(super) fn backward_two(opt: &mut AdamW, vs: &tch::nn::VarStore, a: &Tensor, b: &Tensor) -> (f64, f64) {
+pub(super) fn backward_two(
+    opt: &mut AdamW,
+    vs: &tch::nn::VarStore,
+    a: &Tensor,
+    b: &Tensor,
+) -> (f64, f64) {
     opt.zero_grad();
     a.backward();
     let vars = vs.trainable_variables();
-    let grads = || -> Vec<Tensor> { vars.iter().map(|p| if p.grad().defined() { p.grad().copy() } else { p.zeros_like() }).collect() };
+    let grads = || -> Vec<Tensor> {
+        vars.iter()
+            .map(|p| {
+                if p.grad().defined() {
+                    p.grad().copy()
+                } else {
+                    p.zeros_like()
+                }
+            })
+            .collect()
+    };
     let ga = tch::no_grad(grads);
     b.backward();
     tch::no_grad(|| {
         let gb = grads();
-        let na: f64 = ga.iter().map(|g| g.square().sum(Kind::Float).double_value(&[])).sum();
-        let nb: f64 = gb.iter().zip(&ga).map(|(g, g0)| (g - g0).square().sum(Kind::Float).double_value(&[])).sum();
+        let na: f64 = ga
+            .iter()
+            .map(|g| g.square().sum(Kind::Float).double_value(&[]))
+            .sum();
+        let nb: f64 = gb
+            .iter()
+            .zip(&ga)
+            .map(|(g, g0)| (g - g0).square().sum(Kind::Float).double_value(&[]))
+            .sum();
         (na.sqrt(), nb.sqrt())
     })
 }
@@ -547,7 +665,10 @@ mod tests {
     #[test]
     fn group_advantages_rank_actions_within_their_state() {
         // Two states, three actions each, two frames; the second frame of the last action padded.
-        let r = Tensor::from_slice(&[1f32, 1.0, 2.0, 2.0, 3.0, 0.0, 10.0, 10.0, 11.0, 11.0, 12.0, 12.0]).view([6, 2]);
+        let r = Tensor::from_slice(&[
+            1f32, 1.0, 2.0, 2.0, 3.0, 0.0, 10.0, 10.0, 11.0, 11.0, 12.0, 12.0,
+        ])
+        .view([6, 2]);
         let mut m = vec![1f32; 12];
         m[5] = 0.0;
         let mask = Tensor::from_slice(&m).view([6, 2]);
@@ -563,7 +684,13 @@ mod tests {
     #[test]
     fn the_guided_policy_mean_is_the_samplers_guided_x0() {
         tch::manual_seed(3);
-        let cfg = Config { latent_dim: 16, ff_size: 32, num_layers: 1, text_dim: 8, ..Config::small() };
+        let cfg = Config {
+            latent_dim: 16,
+            ff_size: 32,
+            num_layers: 1,
+            text_dim: 8,
+            ..Config::small()
+        };
         let m = Mdm::new(&cfg, Device::Cpu).unwrap();
         let (b, t, f) = (2, 5, cfg.input_feats());
         let x = Tensor::randn([b, t, f], (Kind::Float, Device::Cpu));
@@ -575,12 +702,21 @@ mod tests {
 
         // Guidance 1: the conditioned x0 with the dropout draw (the second sample unconditioned).
         let (mu, c) = policy_mean(&m, &x, &ts, &emb, &keep, &mask, 1.0);
-        assert!(close(&mu, &m.forward_btf(&x, &ts, &emb, Some(&keep), Some(&mask), false)));
+        assert!(close(
+            &mu,
+            &m.forward_btf(&x, &ts, &emb, Some(&keep), Some(&mask), false)
+        ));
         assert!(close(&mu, &c));
         // Guidance 2.5: exactly what the sampler denoises with; L_simple's x0 is the conditioned one.
         let (mu, c) = policy_mean(&m, &x, &ts, &emb, &keep, &mask, 2.5);
-        assert!(close(&mu, &m.forward_cfg_btf(&x, &ts, &emb, 2.5, Some(&mask))));
-        assert!(close(&c, &m.forward_btf(&x, &ts, &emb, None, Some(&mask), false)));
+        assert!(close(
+            &mu,
+            &m.forward_cfg_btf(&x, &ts, &emb, 2.5, Some(&mask))
+        ));
+        assert!(close(
+            &c,
+            &m.forward_btf(&x, &ts, &emb, None, Some(&mask), false)
+        ));
         assert!(!close(&mu, &c));
     }
 }

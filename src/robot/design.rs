@@ -57,7 +57,8 @@ impl Ball {
         for m in 0..3 {
             let [x, y, z] = self.axes[m];
             let a = [-x, y, -z];
-            let negative_principal = a.iter().filter(|v| v.abs() < 1e-12).count() == 2 && a.iter().sum::<f64>() < 0.0;
+            let negative_principal =
+                a.iter().filter(|v| v.abs() < 1e-12).count() == 2 && a.iter().sum::<f64>() < 0.0;
             if negative_principal {
                 out.axes[m] = a.map(|v| if v == 0.0 { 0.0 } else { -v });
                 let [lo, hi] = self.limits_deg[m];
@@ -94,7 +95,11 @@ const fn ball(axes: [usize; 3], x: [f64; 2], y: [f64; 2], z: [f64; 2]) -> Option
     let lim = [x, y, z];
     Some(Ball {
         axes: [E[axes[0]], E[axes[1]], E[axes[2]]],
-        names: [AXIS_NAMES[axes[0]], AXIS_NAMES[axes[1]], AXIS_NAMES[axes[2]]],
+        names: [
+            AXIS_NAMES[axes[0]],
+            AXIS_NAMES[axes[1]],
+            AXIS_NAMES[axes[2]],
+        ],
         limits_deg: [lim[axes[0]], lim[axes[1]], lim[axes[2]]],
     })
 }
@@ -128,7 +133,11 @@ const INV_SQRT2: f64 = std::f64::consts::FRAC_1_SQRT_2;
 /// `oblique`, the wedge between overhead and behind the head across, 230..260 degrees, excluded),
 /// and keep the decomposition on one branch.
 pub const SHOULDER_BALL: Ball = Ball {
-    axes: [[INV_SQRT3, -INV_SQRT3, -INV_SQRT3], [INV_SQRT2, INV_SQRT2, 0.0], [0.0, 0.0, 1.0]],
+    axes: [
+        [INV_SQRT3, -INV_SQRT3, -INV_SQRT3],
+        [INV_SQRT2, INV_SQRT2, 0.0],
+        [0.0, 0.0, 1.0],
+    ],
     names: ["oblique", "swing", "yaw"],
     limits_deg: [[-100.0, 230.0], [-50.0, 120.0], [-150.0, 150.0]],
 };
@@ -155,36 +164,76 @@ pub fn t2m_design(joint: usize) -> JointDesign {
         // pelvis: the floating base.
         0 => (Fixed, None, 11.0),
         // hips: flexion 150, extension 50, abduction 90 / adduction 45, rotation 70.
-        1 | 2 => (Offset, ball(ZB, [-45.0, 90.0], [-150.0, 50.0], [-70.0, 70.0]), 10.0),
+        1 | 2 => (
+            Offset,
+            ball(ZB, [-45.0, 90.0], [-150.0, 50.0], [-70.0, 70.0]),
+            10.0,
+        ),
         // spine1..3 (lumbar to thoracic): flexion 70, extension 40, side bend 40, twist 45,
         // about the natural curvature of HumanML3D's (SMPL's) spine, which the straight t2m
         // rest pose lacks: spine1 +40, spine2 +15, spine3 -35 degrees pitch (measured on 012314).
-        3 => (Fixed, ball(ZB, [-40.0, 40.0], [-20.0, 110.0], [-45.0, 45.0]), 8.0),
-        6 => (Fixed, ball(ZB, [-40.0, 40.0], [-25.0, 85.0], [-45.0, 45.0]), 6.0),
-        9 => (Fixed, ball(ZB, [-40.0, 40.0], [-75.0, 35.0], [-45.0, 45.0]), 8.0),
+        3 => (
+            Fixed,
+            ball(ZB, [-40.0, 40.0], [-20.0, 110.0], [-45.0, 45.0]),
+            8.0,
+        ),
+        6 => (
+            Fixed,
+            ball(ZB, [-40.0, 40.0], [-25.0, 85.0], [-45.0, 45.0]),
+            6.0,
+        ),
+        9 => (
+            Fixed,
+            ball(ZB, [-40.0, 40.0], [-75.0, 35.0], [-45.0, 45.0]),
+            8.0,
+        ),
         // knees: flexion 160, hyperextension 15; the small roll / yaw of a real knee.
-        4 | 5 => (Fixed, ball(ZB, [-30.0, 30.0], [-15.0, 160.0], [-50.0, 50.0]), 3.0),
+        4 | 5 => (
+            Fixed,
+            ball(ZB, [-30.0, 30.0], [-15.0, 160.0], [-50.0, 50.0]),
+            3.0,
+        ),
         // ankles: plantar flexion 70, dorsiflexion 50, inversion / eversion 60 (subtalar included),
         // abduction 45.
-        7 | 8 => (Fixed, ball(XB, [-60.0, 60.0], [-50.0, 70.0], [-45.0, 45.0]), 1.0),
+        7 | 8 => (
+            Fixed,
+            ball(XB, [-60.0, 60.0], [-50.0, 70.0], [-45.0, 45.0]),
+            1.0,
+        ),
         // toes, head, wrists: leaves of the skeleton (no rotation observable): fixed frames.
         10 | 11 => (Fixed, None, 0.0),
         15 => (Fixed, None, 4.0),
         20 | 21 => (Fixed, None, 0.4),
         // neck: flexion 60, extension 100 (about the natural forward lean of the t2m neck), side bend
         // 50, rotation 80.
-        12 => (Fixed, ball(ZB, [-50.0, 50.0], [-100.0, 60.0], [-80.0, 80.0]), 1.0),
+        12 => (
+            Fixed,
+            ball(ZB, [-50.0, 50.0], [-100.0, 60.0], [-80.0, 80.0]),
+            1.0,
+        ),
         // collars (sterno-clavicular; the collar -> shoulder bone is lateral, see
         // [`rest_direction_hml`]): elevation / depression, protraction / retraction, twist: 60.
-        13 | 14 => (Offset, ball(YB, [-60.0, 60.0], [-60.0, 60.0], [-60.0, 60.0]), 0.8),
+        13 | 14 => (
+            Offset,
+            ball(YB, [-60.0, 60.0], [-60.0, 60.0], [-60.0, 60.0]),
+            0.8,
+        ),
         // shoulders: the oblique chain of SHOULDER_BALL.
         16 | 17 => (Fixed, Some(SHOULDER_BALL), 1.9),
         // elbows: flexion 160 (negative pitch: the forearm swings forward), carrying angle,
         // pronation / supination 100.
-        18 | 19 => (Fixed, ball(ZB, [-45.0, 45.0], [-160.0, 15.0], [-100.0, 100.0]), 1.1),
+        18 | 19 => (
+            Fixed,
+            ball(ZB, [-45.0, 45.0], [-160.0, 15.0], [-100.0, 100.0]),
+            1.1,
+        ),
         _ => panic!("t2m has 22 joints, got index {joint}"),
     };
-    JointDesign { mount, ball, mass_kg }
+    JointDesign {
+        mount,
+        ball,
+        mass_kg,
+    }
 }
 
 /// Is this t2m joint on the right side (mirrored limits)?
@@ -195,13 +244,18 @@ pub fn is_right(name: &str) -> bool {
 /// The child of `joint` whose bone sets the joint's link axis (the primary child): spine1 for the
 /// pelvis, the neck for spine3, the only child otherwise.
 pub fn primary_child(skel: &Skeleton, joint: usize) -> Option<usize> {
-    let children: Vec<usize> =
-        (0..skel.num_joints()).filter(|&c| skel.parents[c] == Some(joint)).collect();
+    let children: Vec<usize> = (0..skel.num_joints())
+        .filter(|&c| skel.parents[c] == Some(joint))
+        .collect();
     match children.len() {
         0 => None,
         1 => Some(children[0]),
         // The child continuing the spine (its raw offset points up).
-        _ => children.iter().copied().find(|&c| skel.raw_offsets[c][1] > 0.5).or(Some(children[0])),
+        _ => children
+            .iter()
+            .copied()
+            .find(|&c| skel.raw_offsets[c][1] > 0.5)
+            .or(Some(children[0])),
     }
 }
 
@@ -210,9 +264,17 @@ pub fn primary_child(skel: &Skeleton, joint: usize) -> Option<usize> {
 pub enum Primitive {
     /// A capsule between two points (metres), with a radius. Written to the URDF as a cylinder
     /// named `<link>_capsule` plus two end spheres (standard URDF has no capsule).
-    Capsule { a: [f64; 3], b: [f64; 3], radius_m: f64 },
+    Capsule {
+        a: [f64; 3],
+        b: [f64; 3],
+        radius_m: f64,
+    },
     /// A box with its centre, full size and a pitch about the link's y axis (radians).
-    Box { center: [f64; 3], size: [f64; 3], pitch_rad: f64 },
+    Box {
+        center: [f64; 3],
+        size: [f64; 3],
+        pitch_rad: f64,
+    },
     /// A sphere.
     Sphere { center: [f64; 3], radius_m: f64 },
 }
@@ -233,7 +295,11 @@ const FOOT_TOP_ABOVE_ANKLE_M: f64 = 0.02;
 /// Geometry of the link of t2m joint `joint`, given the ROS-frame offset of its primary child
 /// (`None` for leaves). Capsules are inset where links meet so that neighbours of the rest pose
 /// do not overlap (thighs at the hips, arms at the chest).
-pub fn t2m_geometry(skel: &Skeleton, joint: usize, child_offset: Option<[f64; 3]>) -> Vec<Primitive> {
+pub fn t2m_geometry(
+    skel: &Skeleton,
+    joint: usize,
+    child_offset: Option<[f64; 3]>,
+) -> Vec<Primitive> {
     let along = |from: f64, to: f64, r: f64| -> Primitive {
         let o = child_offset.unwrap_or([0.0; 3]);
         Primitive::Capsule {
@@ -245,12 +311,20 @@ pub fn t2m_geometry(skel: &Skeleton, joint: usize, child_offset: Option<[f64; 3]
     let name = skel.joint_names[joint];
     match joint {
         // Pelvis: a lateral capsule (hip girdle).
-        0 => vec![Primitive::Capsule { a: [0.0, -0.06, -0.02], b: [0.0, 0.06, -0.02], radius_m: 0.10 }],
+        0 => vec![Primitive::Capsule {
+            a: [0.0, -0.06, -0.02],
+            b: [0.0, 0.06, -0.02],
+            radius_m: 0.10,
+        }],
         1 | 2 => vec![along(0.2, 1.0, 0.06)],
         3 => vec![along(0.0, 1.0, 0.10)],
         6 => vec![along(0.0, 1.0, 0.10)],
         // Chest: a lateral capsule between the shoulder joints' medial sides.
-        9 => vec![Primitive::Capsule { a: [0.0, -0.07, 0.08], b: [0.0, 0.07, 0.08], radius_m: 0.10 }],
+        9 => vec![Primitive::Capsule {
+            a: [0.0, -0.07, 0.08],
+            b: [0.0, 0.07, 0.08],
+            radius_m: 0.10,
+        }],
         // Shanks stop short of the ankle so that the foot box, not the shin, meets the floor.
         4 | 5 => vec![along(0.0, 0.85, 0.045)],
         7 | 8 => {
@@ -267,17 +341,32 @@ pub fn t2m_geometry(skel: &Skeleton, joint: usize, child_offset: Option<[f64; 3]
             let c_level = [(x0 + x1) / 2.0, 0.0, (z0 + z1) / 2.0];
             // Level frame -> link frame: rotate by -alpha about y (link = level * Ry(alpha)).
             let (s, c) = (-alpha).sin_cos();
-            let center = [c * c_level[0] + s * c_level[2], 0.0, -s * c_level[0] + c * c_level[2]];
-            vec![Primitive::Box { center, size: [x1 - x0, FOOT_WIDTH_M, z1 - z0], pitch_rad: -alpha }]
+            let center = [
+                c * c_level[0] + s * c_level[2],
+                0.0,
+                -s * c_level[0] + c * c_level[2],
+            ];
+            vec![Primitive::Box {
+                center,
+                size: [x1 - x0, FOOT_WIDTH_M, z1 - z0],
+                pitch_rad: -alpha,
+            }]
         }
         10 | 11 => vec![],
         12 => vec![along(0.1, 0.9, 0.05)],
-        15 => vec![Primitive::Sphere { center: [0.02, 0.0, 0.06], radius_m: 0.10 }],
+        15 => vec![Primitive::Sphere {
+            center: [0.02, 0.0, 0.06],
+            radius_m: 0.10,
+        }],
         13 | 14 => vec![along(0.2, 0.8, 0.04)],
         16 | 17 => vec![along(0.15, 1.0, 0.045)],
         18 | 19 => vec![along(0.0, 1.0, 0.04)],
         // Hands hang from the wrist along the forearm.
-        20 | 21 => vec![Primitive::Capsule { a: [0.0, 0.0, -0.03], b: [0.0, 0.0, -0.12], radius_m: 0.035 }],
+        20 | 21 => vec![Primitive::Capsule {
+            a: [0.0, 0.0, -0.03],
+            b: [0.0, 0.0, -0.12],
+            radius_m: 0.035,
+        }],
         _ => panic!("t2m has 22 joints, got {name}"),
     }
 }

@@ -150,11 +150,19 @@ impl Humanoid {
         while let Some((name, parent)) = queue.pop_front() {
             let l = link_by_name[name];
             let (joint_name, kind, origin, axis, limits) = match parent_joint.get(name) {
-                None => (String::new(), JointKind::Fixed, Isometry3::identity(), Vector3::z_axis(), [0.0, 0.0]),
+                None => (
+                    String::new(),
+                    JointKind::Fixed,
+                    Isometry3::identity(),
+                    Vector3::z_axis(),
+                    [0.0, 0.0],
+                ),
                 Some(j) => {
                     let kind = match j.joint_type {
                         urdf_rs::JointType::Fixed => JointKind::Fixed,
-                        urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => JointKind::Revolute,
+                        urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+                            JointKind::Revolute
+                        }
                         urdf_rs::JointType::Prismatic => JointKind::Prismatic,
                         ref t => bail!("joint {}: unsupported type {t:?}", j.name),
                     };
@@ -167,7 +175,13 @@ impl Humanoid {
                     } else {
                         [j.limit.lower, j.limit.upper]
                     };
-                    (j.name.clone(), kind, iso(&j.origin), Unit::new_normalize(a + Vector3::zeros()), limits)
+                    (
+                        j.name.clone(),
+                        kind,
+                        iso(&j.origin),
+                        Unit::new_normalize(a + Vector3::zeros()),
+                        limits,
+                    )
                 }
             };
             let collisions = collisions_of(l)?;
@@ -190,7 +204,10 @@ impl Humanoid {
             }
         }
         if links.len() != robot.links.len() {
-            bail!("{} links are not connected to the root {root}", robot.links.len() - links.len());
+            bail!(
+                "{} links are not connected to the root {root}",
+                robot.links.len() - links.len()
+            );
         }
         // Configuration vector in URDF joint order.
         let mut names = Vec::new();
@@ -214,7 +231,14 @@ impl Humanoid {
         if skeleton_links[0] != 0 {
             bail!("the root link must be `pelvis`, found `{root}`");
         }
-        Ok(Humanoid { name: robot.name, links, joint_names: names, dof_links, skeleton_links, skeleton })
+        Ok(Humanoid {
+            name: robot.name,
+            links,
+            joint_names: names,
+            dof_links,
+            skeleton_links,
+            skeleton,
+        })
     }
 
     /// Number of movable joints.
@@ -244,10 +268,19 @@ impl Humanoid {
     }
 
     /// Pose of link `i` given its parent's pose and the configuration.
-    pub fn link_pose_from_parent(&self, i: usize, parent: &Isometry3<f64>, q: &[f64]) -> Isometry3<f64> {
+    pub fn link_pose_from_parent(
+        &self,
+        i: usize,
+        parent: &Isometry3<f64>,
+        q: &[f64],
+    ) -> Isometry3<f64> {
         let l = &self.links[i];
         // Most joints (inner revolutes of a ball) have an identity origin: skip that product.
-        let base = if l.origin_is_identity { *parent } else { parent * l.origin };
+        let base = if l.origin_is_identity {
+            *parent
+        } else {
+            parent * l.origin
+        };
         match l.dof {
             Some(d) => base * self.joint_motion(i, q[d]),
             None => base,
@@ -255,7 +288,12 @@ impl Humanoid {
     }
 
     /// Forward kinematics: world pose of every link for a root pose and configuration.
-    pub fn forward_kinematics(&self, root: &Isometry3<f64>, q: &[f64], out: &mut Vec<Isometry3<f64>>) {
+    pub fn forward_kinematics(
+        &self,
+        root: &Isometry3<f64>,
+        q: &[f64],
+        out: &mut Vec<Isometry3<f64>>,
+    ) {
         assert_eq!(q.len(), self.num_dofs(), "configuration size");
         out.clear();
         out.push(*root);
@@ -296,7 +334,9 @@ fn collisions_of(l: &urdf_rs::Link) -> Result<Vec<Collision>> {
         let name = c.name.clone().unwrap_or_default();
         let origin = iso(&c.origin);
         let shape = match &c.geometry {
-            urdf_rs::Geometry::Box { size } => Shape::Cuboid { half_extents_m: [size[0] / 2.0, size[1] / 2.0, size[2] / 2.0] },
+            urdf_rs::Geometry::Box { size } => Shape::Cuboid {
+                half_extents_m: [size[0] / 2.0, size[1] / 2.0, size[2] / 2.0],
+            },
             urdf_rs::Geometry::Sphere { radius } => {
                 if name.contains("_capsule_cap") {
                     continue; // end cap of a capsule written as cylinder + spheres
@@ -304,15 +344,31 @@ fn collisions_of(l: &urdf_rs::Link) -> Result<Vec<Collision>> {
                 Shape::Ball { radius_m: *radius }
             }
             urdf_rs::Geometry::Cylinder { radius, length } if name.ends_with("_capsule") => {
-                Shape::Capsule { half_height_m: length / 2.0, radius_m: *radius }
+                Shape::Capsule {
+                    half_height_m: length / 2.0,
+                    radius_m: *radius,
+                }
             }
-            urdf_rs::Geometry::Capsule { radius, length } => Shape::Capsule { half_height_m: length / 2.0, radius_m: *radius },
-            urdf_rs::Geometry::Cylinder { radius, length } => Shape::Cylinder { half_height_m: length / 2.0, radius_m: *radius },
+            urdf_rs::Geometry::Capsule { radius, length } => Shape::Capsule {
+                half_height_m: length / 2.0,
+                radius_m: *radius,
+            },
+            urdf_rs::Geometry::Cylinder { radius, length } => Shape::Cylinder {
+                half_height_m: length / 2.0,
+                radius_m: *radius,
+            },
             urdf_rs::Geometry::Mesh { filename, .. } => {
-                bail!("link {}: mesh collision {filename} is not supported (use primitives)", l.name)
+                bail!(
+                    "link {}: mesh collision {filename} is not supported (use primitives)",
+                    l.name
+                )
             }
         };
-        out.push(Collision { name, origin, shape });
+        out.push(Collision {
+            name,
+            origin,
+            shape,
+        });
     }
     Ok(out)
 }

@@ -104,7 +104,10 @@ impl Serialize for FrameView<'_> {
         let mut st = s.serialize_struct("Frame", 4)?;
         st.serialize_field("t", &self.1.t_s)?;
         st.serialize_field("root", &self.1.root)?;
-        st.serialize_field("positions", &NamedValues(&self.0.joint_names, &self.1.positions))?;
+        st.serialize_field(
+            "positions",
+            &NamedValues(&self.0.joint_names, &self.1.positions),
+        )?;
         st.serialize_field("links", &NamedValues(&self.0.link_names, &self.1.links))?;
         st.end()
     }
@@ -116,7 +119,10 @@ impl Serialize for Trajectory {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         let frames: Vec<FrameView> = self.frames.iter().map(|f| FrameView(self, f)).collect();
         let mut st = s.serialize_struct("Trajectory", 6)?;
-        st.serialize_field("frame", "REP 103 (x forward, y left, z up), metres, radians")?;
+        st.serialize_field(
+            "frame",
+            "REP 103 (x forward, y left, z up), metres, radians",
+        )?;
         st.serialize_field("joint_names", &self.joint_names)?;
         st.serialize_field("link_names", &self.link_names)?;
         st.serialize_field("fps", &self.fps)?;
@@ -136,7 +142,12 @@ pub fn validate_joints(joints: &ArrayView3<f32>, num_joints: usize) -> Result<()
         bail!("the motion has zero frames");
     }
     if let Some((i, _)) = joints.indexed_iter().find(|(_, v)| !v.is_finite()) {
-        bail!("non-finite joint coordinate at [frame {}, joint {}, axis {}]", i.0, i.1, i.2);
+        bail!(
+            "non-finite joint coordinate at [frame {}, joint {}, axis {}]",
+            i.0,
+            i.1,
+            i.2
+        );
     }
     Ok(())
 }
@@ -201,7 +212,12 @@ pub fn ball_decompose(r: &Matrix3<f64>, ax: &[Vector3<f64>; 3], t1_hint: f64) ->
 
 /// The rotation taking the local pair (bone axis `b0`, reference `r0`) to the world pair
 /// (`d`, `r`), each reference made orthogonal to its axis. `None` if `r` is parallel to `d`.
-fn frame(b0: &Vector3<f64>, r0: &Vector3<f64>, d: &Vector3<f64>, r: &Vector3<f64>) -> Option<Matrix3<f64>> {
+fn frame(
+    b0: &Vector3<f64>,
+    r0: &Vector3<f64>,
+    d: &Vector3<f64>,
+    r: &Vector3<f64>,
+) -> Option<Matrix3<f64>> {
     let basis = |a: &Vector3<f64>, b: &Vector3<f64>| -> Option<Matrix3<f64>> {
         let x = a.normalize();
         let y = b - x * x.dot(b);
@@ -223,7 +239,11 @@ fn smoothstep(x: f64, lo: f64, hi: f64) -> f64 {
 fn perp(v: &Vector3<f64>, axis: &Vector3<f64>) -> Vector3<f64> {
     let a = axis.normalize();
     let p = v - a * a.dot(v);
-    if p.norm() < 1e-9 { Vector3::zeros() } else { p.normalize() }
+    if p.norm() < 1e-9 {
+        Vector3::zeros()
+    } else {
+        p.normalize()
+    }
 }
 
 /// Per skeleton joint: how it is solved.
@@ -245,34 +265,62 @@ fn plans(h: &Humanoid) -> Result<Vec<Plan>> {
     let mut out = Vec::new();
     for c in 0..sk.num_joints() {
         let me = h.skeleton_links[c];
-        let mut plan = Plan { prismatic: vec![], revolute: vec![], child: None };
+        let mut plan = Plan {
+            prismatic: vec![],
+            revolute: vec![],
+            child: None,
+        };
         if let Some(p) = sk.parents[c] {
-            let chain = h
-                .chain(h.skeleton_links[p], me)
-                .ok_or_else(|| anyhow::anyhow!("link {} is not below {}", sk.joint_names[c], sk.joint_names[p]))?;
+            let chain = h.chain(h.skeleton_links[p], me).ok_or_else(|| {
+                anyhow::anyhow!(
+                    "link {} is not below {}",
+                    sk.joint_names[c],
+                    sk.joint_names[p]
+                )
+            })?;
             for (n, &l) in chain.iter().enumerate() {
                 let link = &h.links[l];
                 let first_moving = plan.prismatic.is_empty() && plan.revolute.is_empty();
-                if !first_moving && link.kind != JointKind::Fixed && link.origin != Isometry3::identity() {
-                    bail!("joint {}: joints of one skeleton joint must share their origin", link.joint_name);
+                if !first_moving
+                    && link.kind != JointKind::Fixed
+                    && link.origin != Isometry3::identity()
+                {
+                    bail!(
+                        "joint {}: joints of one skeleton joint must share their origin",
+                        link.joint_name
+                    );
                 }
                 if n > 0 && link.kind == JointKind::Fixed {
-                    bail!("joint {}: fixed joint inside the chain of {}", link.joint_name, sk.joint_names[c]);
+                    bail!(
+                        "joint {}: fixed joint inside the chain of {}",
+                        link.joint_name,
+                        sk.joint_names[c]
+                    );
                 }
                 match link.kind {
                     JointKind::Fixed => {}
                     JointKind::Prismatic if plan.revolute.is_empty() => plan.prismatic.push(l),
                     JointKind::Revolute => plan.revolute.push((l, link.axis.into_inner())),
-                    JointKind::Prismatic => bail!("joint {}: prismatic after revolute", link.joint_name),
+                    JointKind::Prismatic => {
+                        bail!("joint {}: prismatic after revolute", link.joint_name)
+                    }
                 }
             }
-            if !(plan.prismatic.is_empty() || plan.prismatic.len() == 3) || !(plan.revolute.is_empty() || plan.revolute.len() == 3) {
-                bail!("skeleton joint {}: expected 0 or 3 prismatic and 0 or 3 revolute joints", sk.joint_names[c]);
+            if !(plan.prismatic.is_empty() || plan.prismatic.len() == 3)
+                || !(plan.revolute.is_empty() || plan.revolute.len() == 3)
+            {
+                bail!(
+                    "skeleton joint {}: expected 0 or 3 prismatic and 0 or 3 revolute joints",
+                    sk.joint_names[c]
+                );
             }
             if let [(_, a1), (_, a2), (_, a3)] = plan.revolute[..] {
                 // ball_decompose covers every rotation when the middle axis is perpendicular to
                 // the outer ones (URDF files round axes to 6 decimals: allow for that).
-                if a1.cross(&a3).norm() < 1e-3 || a2.dot(&a1).abs() > 1e-4 || a2.dot(&a3).abs() > 1e-4 {
+                if a1.cross(&a3).norm() < 1e-3
+                    || a2.dot(&a1).abs() > 1e-4
+                    || a2.dot(&a3).abs() > 1e-4
+                {
                     bail!("skeleton joint {}: ball axes must have the middle one perpendicular to the outer two, which must differ", sk.joint_names[c]);
                 }
             }
@@ -286,7 +334,10 @@ fn plans(h: &Humanoid) -> Result<Vec<Plan>> {
             plan.child = Some((k, v.normalize()));
         }
         if plan.revolute.is_empty() && c != 0 && super::design::primary_child(sk, c).is_some() {
-            bail!("skeleton joint {} has children but no ball joint", sk.joint_names[c]);
+            bail!(
+                "skeleton joint {} has children but no ball joint",
+                sk.joint_names[c]
+            );
         }
         out.push(plan);
     }
@@ -301,7 +352,13 @@ fn plans(h: &Humanoid) -> Result<Vec<Plan>> {
 ///   limb is straight: the parent's front for arms, the foot's direction for legs);
 /// - shank: the front follows the foot; foot: the lateral axis stays level (unobservable roll);
 /// - neck, collars, forearms: minimal twist from the parent link.
-fn twist_ref(c: usize, p: &[Vector3<f64>], parent: &Matrix3<f64>, b0: &Vector3<f64>, bone: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+fn twist_ref(
+    c: usize,
+    p: &[Vector3<f64>],
+    parent: &Matrix3<f64>,
+    b0: &Vector3<f64>,
+    bone: &Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
     let x = Vector3::x();
     let y = Vector3::y();
     let px = parent.column(0).into_owned();
@@ -316,16 +373,30 @@ fn twist_ref(c: usize, p: &[Vector3<f64>], parent: &Matrix3<f64>, b0: &Vector3<f
         let f = perp(&fallback, bone);
         let plane = perp(&(s * sign), bone);
         let v = plane * w + f * (1.0 - w);
-        if v.norm() < 1e-6 { f } else { v }
+        if v.norm() < 1e-6 {
+            f
+        } else {
+            v
+        }
     };
     match c {
-        3 => (y, lat_hips.normalize() * (2.0 / 3.0) + lat_collars.normalize() / 3.0),
-        6 => (y, lat_hips.normalize() / 3.0 + lat_collars.normalize() * (2.0 / 3.0)),
+        3 => (
+            y,
+            lat_hips.normalize() * (2.0 / 3.0) + lat_collars.normalize() / 3.0,
+        ),
+        6 => (
+            y,
+            lat_hips.normalize() / 3.0 + lat_collars.normalize() * (2.0 / 3.0),
+        ),
         9 => (y, lat_collars),
         1 | 2 => {
             let (hip, knee, ankle, toe) = if c == 1 { (1, 4, 7, 10) } else { (2, 5, 8, 11) };
             let foot = p[toe] - p[ankle];
-            let fb = if perp(&foot, bone).norm() > 0.0 { foot } else { px };
+            let fb = if perp(&foot, bone).norm() > 0.0 {
+                foot
+            } else {
+                px
+            };
             (x, bend_front(hip, knee, ankle, -1.0, fb))
         }
         4 | 5 => {
@@ -334,14 +405,20 @@ fn twist_ref(c: usize, p: &[Vector3<f64>], parent: &Matrix3<f64>, b0: &Vector3<f
             let foot = p[toe] - p[ankle];
             let s = foot.normalize().cross(&bone.normalize()).norm();
             let w = smoothstep(s, 0.1, 0.4);
-            (x, perp(&foot, bone) * w + perp(&px, bone) * (1.0 - w) + px * 1e-3)
+            (
+                x,
+                perp(&foot, bone) * w + perp(&px, bone) * (1.0 - w) + px * 1e-3,
+            )
         }
         7 | 8 => {
             // Level sole when the foot is near horizontal (stance), the shank's lateral axis
             // (minimal twist) when it points steeply up or down.
             let level = Vector3::z().cross(&bone.normalize());
             let w = smoothstep(level.norm(), 0.6, 0.9);
-            (y, perp(&level, bone) * w + perp(&py, bone) * (1.0 - w) + py * 1e-3)
+            (
+                y,
+                perp(&level, bone) * w + perp(&py, bone) * (1.0 - w) + py * 1e-3,
+            )
         }
         16 | 17 => {
             let (sh, el, wr) = if c == 16 { (16, 18, 20) } else { (17, 19, 21) };
@@ -353,7 +430,11 @@ fn twist_ref(c: usize, p: &[Vector3<f64>], parent: &Matrix3<f64>, b0: &Vector3<f
 
 /// Minimal twist: keep the parent's axis that is most perpendicular both to the rest bone (in
 /// the link) and to the bone (in the world). Rest frames are aligned with the parent's.
-fn minimal_twist(parent: &Matrix3<f64>, b0: &Vector3<f64>, bone: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+fn minimal_twist(
+    parent: &Matrix3<f64>,
+    b0: &Vector3<f64>,
+    bone: &Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
     let bn = bone.normalize();
     let k = (0..3)
         .max_by(|&a, &b| {
@@ -381,7 +462,10 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
     let plans = plans(h)?;
     let sk = h.skeleton;
     let n = sk.num_joints();
-    let mut prev = Prev { q: vec![0.0; h.num_dofs()], quat: None };
+    let mut prev = Prev {
+        q: vec![0.0; h.num_dofs()],
+        quat: None,
+    };
     let mut frames = Vec::with_capacity(joints.shape()[0]);
     let mut poses = vec![Isometry3::identity(); h.links.len()];
     let mut fk = Vec::new();
@@ -398,7 +482,13 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
         let mut q = prev.q.clone();
         // Root: the spine1 bone sets the up axis, the hip line the lateral one.
         let (_, b0) = plans[0].child.clone().expect("pelvis has children");
-        let rot = frame_or(&b0, &Vector3::y(), &(p[3] - p[0]), &(p[1] - p[2]), &Matrix3::identity());
+        let rot = frame_or(
+            &b0,
+            &Vector3::y(),
+            &(p[3] - p[0]),
+            &(p[1] - p[2]),
+            &Matrix3::identity(),
+        );
         let mut quat = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rot));
         if let Some(pq) = prev.quat {
             if pq.coords.dot(&quat.coords) < 0.0 {
@@ -435,8 +525,13 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
                 let target = frame_or(&b0, &r0, &bone, &r, &parent_rot);
                 let rel = parent_rot.transpose() * target;
                 let ax = [plan.revolute[0].1, plan.revolute[1].1, plan.revolute[2].1];
-                let dofs: Vec<usize> = plan.revolute.iter().map(|r| h.links[r.0].dof.unwrap()).collect();
-                let limits: Vec<[f64; 2]> = plan.revolute.iter().map(|r| h.links[r.0].limits).collect();
+                let dofs: Vec<usize> = plan
+                    .revolute
+                    .iter()
+                    .map(|r| h.links[r.0].dof.unwrap())
+                    .collect();
+                let limits: Vec<[f64; 2]> =
+                    plan.revolute.iter().map(|r| h.links[r.0].limits).collect();
                 let prev_vals: Vec<f64> = (0..3).map(|m| prev.q[dofs[m]]).collect();
                 let sols = ball_decompose(&rel, &ax, prev_vals[0]);
                 let best = choose(&sols, &prev_vals, &limits);
@@ -471,11 +566,17 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
         let qc = quat.coords;
         frames.push(TrajFrame {
             t_s: t as f64 / fps,
-            root: RootPose { position: [p[0].x, p[0].y, p[0].z], orientation: [qc.x, qc.y, qc.z, qc.w] },
+            root: RootPose {
+                position: [p[0].x, p[0].y, p[0].z],
+                orientation: [qc.x, qc.y, qc.z, qc.w],
+            },
             positions: q.clone(),
             links,
         });
-        prev = Prev { q, quat: Some(quat) };
+        prev = Prev {
+            q,
+            quat: Some(quat),
+        };
     }
     let tn = frames.len() as f64;
     Ok(Trajectory {
@@ -486,14 +587,22 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
             mean_m: sum / (tn * n as f64),
             max_m: max,
             max_at: (max_at.0, sk.joint_names[max_at.1].to_string()),
-            per_joint_mean_m: (0..n).map(|j| (sk.joint_names[j].to_string(), per_joint[j] / tn)).collect(),
+            per_joint_mean_m: (0..n)
+                .map(|j| (sk.joint_names[j].to_string(), per_joint[j] / tn))
+                .collect(),
             clamped_fraction: clamped as f64 / (tn * h.num_dofs() as f64),
         },
         frames,
     })
 }
 
-fn frame_or(b0: &Vector3<f64>, r0: &Vector3<f64>, d: &Vector3<f64>, r: &Vector3<f64>, fallback: &Matrix3<f64>) -> Matrix3<f64> {
+fn frame_or(
+    b0: &Vector3<f64>,
+    r0: &Vector3<f64>,
+    d: &Vector3<f64>,
+    r: &Vector3<f64>,
+    fallback: &Matrix3<f64>,
+) -> Matrix3<f64> {
     if d.norm() < 1e-9 {
         return *fallback;
     }
@@ -539,10 +648,17 @@ mod tests {
     #[test]
     fn ball_decompose_round_trips_principal_and_oblique_axes() {
         let e = [Vector3::x(), Vector3::y(), Vector3::z()];
-        let mut axes: Vec<[Vector3<f64>; 3]> = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]]
-            .iter()
-            .map(|o| [e[o[0]], e[o[1]], -e[o[2]]])
-            .collect();
+        let mut axes: Vec<[Vector3<f64>; 3]> = [
+            [0, 1, 2],
+            [0, 2, 1],
+            [1, 0, 2],
+            [1, 2, 0],
+            [2, 0, 1],
+            [2, 1, 0],
+        ]
+        .iter()
+        .map(|o| [e[o[0]], e[o[1]], -e[o[2]]])
+        .collect();
         // The shoulder's oblique chain (design::SHOULDER_AXES) and a lopsided one.
         for a1 in [Vector3::new(1.0, -1.0, -1.0), Vector3::new(0.3, 0.9, -0.2)] {
             let a1 = a1.normalize();
@@ -551,7 +667,9 @@ mod tests {
         }
         let mut seed = 1u64;
         let mut rnd = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((seed >> 11) as f64 / (1u64 << 53) as f64) * 6.0 - 3.0
         };
         for ax in &axes {
@@ -562,7 +680,9 @@ mod tests {
                 // Every seventh: exact gimbal lock (turned so that r a3 = a1).
                 let r = if n % 7 == 0 {
                     let v = r0 * ax[2];
-                    let fix = Rotation3::rotation_between(&v, &ax[0]).map(|q| *q.matrix()).unwrap_or(Matrix3::identity());
+                    let fix = Rotation3::rotation_between(&v, &ax[0])
+                        .map(|q| *q.matrix())
+                        .unwrap_or(Matrix3::identity());
                     fix * r0
                 } else {
                     r0
@@ -574,7 +694,9 @@ mod tests {
                     continue;
                 }
                 for s in ball_decompose(&r, ax, 0.3) {
-                    let back = axis_angle(&ax[0], s[0]) * axis_angle(&ax[1], s[1]) * axis_angle(&ax[2], s[2]);
+                    let back = axis_angle(&ax[0], s[0])
+                        * axis_angle(&ax[1], s[1])
+                        * axis_angle(&ax[2], s[2]);
                     assert!((back - r).abs().max() < 1e-6, "{ax:?} {a} {b} {c} -> {s:?}");
                 }
             }

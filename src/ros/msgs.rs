@@ -42,10 +42,18 @@ impl Time {
         let d = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .unwrap_or_default();
-        Time { sec: d.as_secs() as i32, nanosec: d.subsec_nanos() }
+        Time {
+            sec: d.as_secs() as i32,
+            nanosec: d.subsec_nanos(),
+        }
     }
 }
-ros_msg!(Time, "builtin_interfaces", "Time", Time { sec: 1, nanosec: 2 });
+ros_msg!(
+    Time,
+    "builtin_interfaces",
+    "Time",
+    Time { sec: 1, nanosec: 2 }
+);
 
 /// `builtin_interfaces/Duration`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
@@ -58,14 +66,22 @@ impl Duration {
     /// A non-negative duration in seconds, split as ROS does (whole seconds + nanoseconds).
     pub fn from_secs_f64(s: f64) -> Duration {
         let total = (s.max(0.0) * 1e9).round() as i64;
-        Duration { sec: (total / 1_000_000_000) as i32, nanosec: (total % 1_000_000_000) as u32 }
+        Duration {
+            sec: (total / 1_000_000_000) as i32,
+            nanosec: (total % 1_000_000_000) as u32,
+        }
     }
     /// Seconds as f64.
     pub fn as_secs_f64(&self) -> f64 {
         self.sec as f64 + self.nanosec as f64 * 1e-9
     }
 }
-ros_msg!(Duration, "builtin_interfaces", "Duration", Duration { sec: 1, nanosec: 2 });
+ros_msg!(
+    Duration,
+    "builtin_interfaces",
+    "Duration",
+    Duration { sec: 1, nanosec: 2 }
+);
 
 /// `std_msgs/String`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -73,7 +89,12 @@ ros_msg!(Duration, "builtin_interfaces", "Duration", Duration { sec: 1, nanosec:
 pub struct StringMsg {
     pub data: String,
 }
-ros_msg!(StringMsg, "std_msgs", "String", StringMsg { data: "x".into() });
+ros_msg!(
+    StringMsg,
+    "std_msgs",
+    "String",
+    StringMsg { data: "x".into() }
+);
 
 /// `std_msgs/Header`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -111,10 +132,20 @@ pub struct Quaternion {
 }
 impl Default for Quaternion {
     fn default() -> Self {
-        Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }
+        Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 1.0,
+        }
     }
 }
-ros_msg!(Quaternion, "geometry_msgs", "Quaternion", Quaternion::default());
+ros_msg!(
+    Quaternion,
+    "geometry_msgs",
+    "Quaternion",
+    Quaternion::default()
+);
 
 /// `geometry_msgs/Pose`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
@@ -130,7 +161,12 @@ pub struct Transform {
     pub translation: Vector3,
     pub rotation: Quaternion,
 }
-ros_msg!(Transform, "geometry_msgs", "Transform", Transform::default());
+ros_msg!(
+    Transform,
+    "geometry_msgs",
+    "Transform",
+    Transform::default()
+);
 
 /// `geometry_msgs/TransformStamped`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -139,7 +175,12 @@ pub struct TransformStamped {
     pub child_frame_id: String,
     pub transform: Transform,
 }
-ros_msg!(TransformStamped, "geometry_msgs", "TransformStamped", TransformStamped::default());
+ros_msg!(
+    TransformStamped,
+    "geometry_msgs",
+    "TransformStamped",
+    TransformStamped::default()
+);
 
 /// `tf2_msgs/TFMessage` (the `/tf` topic).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -147,9 +188,14 @@ ros_msg!(TransformStamped, "geometry_msgs", "TransformStamped", TransformStamped
 pub struct TfMessage {
     pub transforms: Vec<TransformStamped>,
 }
-ros_msg!(TfMessage, "tf2_msgs", "TFMessage", TfMessage {
-    transforms: vec![TransformStamped::default()]
-});
+ros_msg!(
+    TfMessage,
+    "tf2_msgs",
+    "TFMessage",
+    TfMessage {
+        transforms: vec![TransformStamped::default()]
+    }
+);
 
 /// `trajectory_msgs/JointTrajectoryPoint`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -160,13 +206,18 @@ pub struct JointTrajectoryPoint {
     pub effort: Vec<f64>,
     pub time_from_start: Duration,
 }
-ros_msg!(JointTrajectoryPoint, "trajectory_msgs", "JointTrajectoryPoint", JointTrajectoryPoint {
-    positions: vec![0.0],
-    velocities: vec![0.0],
-    accelerations: vec![0.0],
-    effort: vec![0.0],
-    time_from_start: Duration::default(),
-});
+ros_msg!(
+    JointTrajectoryPoint,
+    "trajectory_msgs",
+    "JointTrajectoryPoint",
+    JointTrajectoryPoint {
+        positions: vec![0.0],
+        velocities: vec![0.0],
+        accelerations: vec![0.0],
+        effort: vec![0.0],
+        time_from_start: Duration::default(),
+    }
+);
 
 /// `trajectory_msgs/JointTrajectory`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -175,11 +226,16 @@ pub struct JointTrajectory {
     pub joint_names: Vec<String>,
     pub points: Vec<JointTrajectoryPoint>,
 }
-ros_msg!(JointTrajectory, "trajectory_msgs", "JointTrajectory", JointTrajectory {
-    header: Header::default(),
-    joint_names: vec!["j".into()],
-    points: vec![JointTrajectoryPoint::sample()],
-});
+ros_msg!(
+    JointTrajectory,
+    "trajectory_msgs",
+    "JointTrajectory",
+    JointTrajectory {
+        header: Header::default(),
+        joint_names: vec!["j".into()],
+        points: vec![JointTrajectoryPoint::sample()],
+    }
+);
 
 /// `sensor_msgs/JointState`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -190,13 +246,18 @@ pub struct JointState {
     pub velocity: Vec<f64>,
     pub effort: Vec<f64>,
 }
-ros_msg!(JointState, "sensor_msgs", "JointState", JointState {
-    header: Header::default(),
-    name: vec!["j".into()],
-    position: vec![0.0],
-    velocity: vec![0.0],
-    effort: vec![0.0],
-});
+ros_msg!(
+    JointState,
+    "sensor_msgs",
+    "JointState",
+    JointState {
+        header: Header::default(),
+        name: vec!["j".into()],
+        position: vec![0.0],
+        velocity: vec![0.0],
+        effort: vec![0.0],
+    }
+);
 
 /// `diagnostic_msgs/KeyValue`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -220,10 +281,15 @@ impl DiagnosticStatus {
     pub const WARN: u8 = 1;
     pub const ERROR: u8 = 2;
 }
-ros_msg!(DiagnosticStatus, "diagnostic_msgs", "DiagnosticStatus", DiagnosticStatus {
-    values: vec![KeyValue::default()],
-    ..Default::default()
-});
+ros_msg!(
+    DiagnosticStatus,
+    "diagnostic_msgs",
+    "DiagnosticStatus",
+    DiagnosticStatus {
+        values: vec![KeyValue::default()],
+        ..Default::default()
+    }
+);
 
 /// `diagnostic_msgs/DiagnosticArray`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -231,10 +297,15 @@ pub struct DiagnosticArray {
     pub header: Header,
     pub status: Vec<DiagnosticStatus>,
 }
-ros_msg!(DiagnosticArray, "diagnostic_msgs", "DiagnosticArray", DiagnosticArray {
-    header: Header::default(),
-    status: vec![DiagnosticStatus::sample()],
-});
+ros_msg!(
+    DiagnosticArray,
+    "diagnostic_msgs",
+    "DiagnosticArray",
+    DiagnosticArray {
+        header: Header::default(),
+        status: vec![DiagnosticStatus::sample()],
+    }
+);
 
 /// `reindiffuse_msgs/MotionGoal` (`msg/msg/MotionGoal.msg`).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -246,7 +317,12 @@ pub struct MotionGoal {
     pub num_candidates: u32,
     pub guidance: f32,
 }
-ros_msg!(MotionGoal, "reindiffuse_msgs", "MotionGoal", MotionGoal::default());
+ros_msg!(
+    MotionGoal,
+    "reindiffuse_msgs",
+    "MotionGoal",
+    MotionGoal::default()
+);
 
 /// `reindiffuse_msgs/PhysicsReport` (`msg/msg/PhysicsReport.msg`).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -263,7 +339,12 @@ pub struct PhysicsReport {
     pub reward: f32,
     pub checker: String,
 }
-ros_msg!(PhysicsReport, "reindiffuse_msgs", "PhysicsReport", PhysicsReport::default());
+ros_msg!(
+    PhysicsReport,
+    "reindiffuse_msgs",
+    "PhysicsReport",
+    PhysicsReport::default()
+);
 
 /// `reindiffuse_msgs/Timings` (`msg/msg/Timings.msg`), seconds.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
@@ -316,8 +397,13 @@ impl MotionResult {
         }
     }
 }
-ros_msg!(MotionResult, "reindiffuse_msgs", "MotionResult", MotionResult {
-    trajectory: JointTrajectory::sample(),
-    root_poses: vec![Pose::default()],
-    ..Default::default()
-});
+ros_msg!(
+    MotionResult,
+    "reindiffuse_msgs",
+    "MotionResult",
+    MotionResult {
+        trajectory: JointTrajectory::sample(),
+        root_poses: vec![Pose::default()],
+        ..Default::default()
+    }
+);

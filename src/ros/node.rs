@@ -2,12 +2,14 @@
 //! reads goals, answers REJECTED/BUSY at once, hands accepted goals to a worker thread through a
 //! bounded queue, and publishes what comes back. Generation never runs on the executor thread.
 use super::msgs::{
-    DiagnosticArray, DiagnosticStatus, Header, JointState, JointTrajectory, KeyValue, MotionGoal, MotionResult, Pose,
-    RosMsg, StringMsg, TfMessage, Time, Transform, TransformStamped, Vector3,
+    DiagnosticArray, DiagnosticStatus, Header, JointState, JointTrajectory, KeyValue, MotionGoal,
+    MotionResult, Pose, RosMsg, StringMsg, TfMessage, Time, Transform, TransformStamped, Vector3,
 };
 use super::params::{NodeParams, Reliability};
 use super::service::{empty_result, goal_from_text, validate_goal, MotionService, Outcome};
-use super::source::{Gate, Goal, MotionSource, RapierChecker, RobotModel, StandInGenerator, UrdfRetargeter, FPS};
+use super::source::{
+    Gate, Goal, MotionSource, RapierChecker, RobotModel, StandInGenerator, UrdfRetargeter, FPS,
+};
 use anyhow::{Context as _, Result};
 use futures::StreamExt;
 use ros2_client::{
@@ -28,7 +30,9 @@ pub fn log(level: &str, node: &str, msg: impl std::fmt::Display) {
 
 /// The QoS of goals, results and trajectories: reliable (or best-effort), keep-last depth.
 pub fn topic_qos(params: &NodeParams) -> QosProfile {
-    let q = QosProfile::publisher_default().history(History::KeepLast { depth: params.qos_depth as usize });
+    let q = QosProfile::publisher_default().history(History::KeepLast {
+        depth: params.qos_depth as usize,
+    });
     match params.qos_reliability {
         Reliability::Reliable => q.reliability_reliable(WhenFull::Wait(Duration::from_millis(200))),
         Reliability::BestEffort => q.reliability_best_effort(),
@@ -41,20 +45,35 @@ pub fn make_context(domain: u16, localhost_only: bool) -> Result<Context> {
     if localhost_only {
         b = b.with_only_networks([Ipv4Addr::LOCALHOST]);
     }
-    let dp = b.build().with_context(|| format!("cannot create a DDS participant on domain {domain}"))?;
+    let dp = b
+        .build()
+        .with_context(|| format!("cannot create a DDS participant on domain {domain}"))?;
     Context::from_domain_participant(dp).context("cannot create the ROS 2 context")
 }
 
 /// Creates a topic of message type `M` for `node`. Its DDS QoS also caps the samples a writer
 /// keeps (ResourceLimits max_samples = the history depth): RustDDS 0.15 otherwise keeps up to 8192
 /// samples of a reliable writer that has no matched reader, which grows memory by every result.
-pub fn topic<M: RosMsg>(ctx: &Context, node_name: &NodeName, name: &str, qos: &QosProfile) -> Result<rustdds::Topic> {
+pub fn topic<M: RosMsg>(
+    ctx: &Context,
+    node_name: &NodeName,
+    name: &str,
+    qos: &QosProfile,
+) -> Result<rustdds::Topic> {
     let n = Name::parse(name).map_err(|e| anyhow::anyhow!("bad topic name {name:?}: {e:?}"))?;
     let mut policies: rustdds::QosPolicies = qos.into();
     if let History::KeepLast { depth } = qos.history {
         let d = depth.max(1) as i32;
-        let limits = rustdds::policy::ResourceLimits { max_samples: d, max_instances: 1, max_samples_per_instance: d };
-        policies = policies.modify_by(&rustdds::QosPolicyBuilder::new().resource_limits(limits).build());
+        let limits = rustdds::policy::ResourceLimits {
+            max_samples: d,
+            max_instances: 1,
+            max_samples_per_instance: d,
+        };
+        policies = policies.modify_by(
+            &rustdds::QosPolicyBuilder::new()
+                .resource_limits(limits)
+                .build(),
+        );
     }
     ctx.domain_participant()
         .create_topic(
@@ -77,14 +96,31 @@ pub fn build_service(params: &NodeParams) -> Result<MotionService> {
         )
     })?);
     let source: Box<dyn MotionSource> = if params.model_path.is_empty() {
-        Box::new(StandInGenerator { delay: Duration::from_secs_f64(params.stand_in_delay_s) })
+        Box::new(StandInGenerator {
+            delay: Duration::from_secs_f64(params.stand_in_delay_s),
+        })
     } else {
-        let device: crate::device::DeviceSpec =
-            params.device.parse().map_err(|e| anyhow::anyhow!("parameter device: {e}"))?;
+        let device: crate::device::DeviceSpec = params
+            .device
+            .parse()
+            .map_err(|e| anyhow::anyhow!("parameter device: {e}"))?;
         crate::device::set_cpu_threads(params.cpu_threads as usize);
         let t0 = Instant::now();
-        let mdm = super::mdm::MdmSource::load(Path::new(&params.model_path), device, params.steps as usize)?;
-        log("INFO", &params.node_name, format!("loaded {} on {} in {:.2} s", mdm.name(), mdm.device(), t0.elapsed().as_secs_f64()));
+        let mdm = super::mdm::MdmSource::load(
+            Path::new(&params.model_path),
+            device,
+            params.steps as usize,
+        )?;
+        log(
+            "INFO",
+            &params.node_name,
+            format!(
+                "loaded {} on {} in {:.2} s",
+                mdm.name(),
+                mdm.device(),
+                t0.elapsed().as_secs_f64()
+            ),
+        );
         Box::new(mdm)
     };
     Ok(MotionService {
@@ -138,13 +174,18 @@ pub fn run(params: NodeParams, stop: Option<Arc<AtomicBool>>) -> Result<()> {
     local.block_on(&rt, serve(params, robot, service, stop))
 }
 
-async fn serve(params: NodeParams, robot: RobotModel, service: MotionService, stop: Option<Arc<AtomicBool>>) -> Result<()> {
+async fn serve(
+    params: NodeParams,
+    robot: RobotModel,
+    service: MotionService,
+    stop: Option<Arc<AtomicBool>>,
+) -> Result<()> {
     let name = params.node_name.clone();
     let domain = params.effective_domain_id()?;
     let localhost = params.effective_localhost_only();
     let ctx = make_context(domain, localhost)?;
-    let node_name =
-        NodeName::new(&params.namespace, &params.node_name).map_err(|e| anyhow::anyhow!("bad node name: {e:?}"))?;
+    let node_name = NodeName::new(&params.namespace, &params.node_name)
+        .map_err(|e| anyhow::anyhow!("bad node name: {e:?}"))?;
     let mut node = ctx
         .new_node(node_name.clone(), NodeOptions::new().enable_rosout(true))
         .context("cannot create the ROS 2 node")?;
@@ -166,13 +207,16 @@ async fn serve(params: NodeParams, robot: RobotModel, service: MotionService, st
     let t_goal_ex = topic::<MotionGoal>(&ctx, &node_name, &params.topic_goal_ex, &qos)?;
     let t_traj = topic::<JointTrajectory>(&ctx, &node_name, &params.topic_trajectory, &qos)?;
     let t_result = topic::<MotionResult>(&ctx, &node_name, &params.topic_result, &qos)?;
-    let t_diag = topic::<DiagnosticArray>(&ctx, &node_name, &params.topic_diagnostics, &stream_qos)?;
+    let t_diag =
+        topic::<DiagnosticArray>(&ctx, &node_name, &params.topic_diagnostics, &stream_qos)?;
     let t_desc = topic::<StringMsg>(&ctx, &node_name, &params.topic_robot_description, &latched)?;
     let sub_goal = node.create_subscription::<StringMsg>(&t_goal, Some(qos.clone()))?;
     let sub_goal_ex = node.create_subscription::<MotionGoal>(&t_goal_ex, Some(qos.clone()))?;
     let pub_traj: Publisher<JointTrajectory> = node.create_publisher(&t_traj, Some(qos.clone()))?;
-    let pub_result: Publisher<MotionResult> = node.create_publisher(&t_result, Some(qos.clone()))?;
-    let pub_diag: Publisher<DiagnosticArray> = node.create_publisher(&t_diag, Some(stream_qos.clone()))?;
+    let pub_result: Publisher<MotionResult> =
+        node.create_publisher(&t_result, Some(qos.clone()))?;
+    let pub_diag: Publisher<DiagnosticArray> =
+        node.create_publisher(&t_diag, Some(stream_qos.clone()))?;
     let pub_desc: Publisher<StringMsg> = node.create_publisher(&t_desc, Some(latched.clone()))?;
     let playback_pubs = if params.playback {
         let t_js = topic::<JointState>(&ctx, &node_name, &params.topic_joint_states, &stream_qos)?;
@@ -185,7 +229,9 @@ async fn serve(params: NodeParams, robot: RobotModel, service: MotionService, st
         None
     };
     pub_desc
-        .publish(StringMsg { data: robot.urdf_xml.clone() })
+        .publish(StringMsg {
+            data: robot.urdf_xml.clone(),
+        })
         .map_err(|e| anyhow::anyhow!("cannot publish the robot description: {e:?}"))?;
 
     let generator = service.source.name();
@@ -212,35 +258,53 @@ async fn serve(params: NodeParams, robot: RobotModel, service: MotionService, st
     let in_progress = Arc::new(AtomicBool::new(false));
     let shutting_down = Arc::new(AtomicBool::new(false));
     let worker = {
-        let (queued, in_progress, shutting_down) = (queued.clone(), in_progress.clone(), shutting_down.clone());
+        let (queued, in_progress, shutting_down) =
+            (queued.clone(), in_progress.clone(), shutting_down.clone());
         let mut service = service;
         let publish_failed = params.gate_publish_failed;
         let world = params.world_frame.clone();
-        std::thread::Builder::new().name("motion-worker".into()).spawn(move || {
-            let generator = service.source.name();
-            for job in job_rx {
-                queued.fetch_sub(1, Ordering::SeqCst);
-                let outcome = if shutting_down.load(Ordering::SeqCst) {
-                    let r = empty_result(&job.goal.goal_id, &job.goal.text, MotionResult::STATUS_FAILED,
-                        "node shutting down before this goal ran".into(), &generator, &world);
-                    Outcome { result: r, publish_trajectory: false }
-                } else {
-                    in_progress.store(true, Ordering::SeqCst);
-                    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                        service.process(&job.goal, job.received, publish_failed)
-                    }));
-                    in_progress.store(false, Ordering::SeqCst);
-                    r.unwrap_or_else(|_| Outcome {
-                        result: empty_result(&job.goal.goal_id, &job.goal.text, MotionResult::STATUS_FAILED,
-                            "internal error: the motion pipeline panicked".into(), &generator, &world),
-                        publish_trajectory: false,
-                    })
-                };
-                if out_tx.send((outcome, job.received)).is_err() {
-                    break;
+        std::thread::Builder::new()
+            .name("motion-worker".into())
+            .spawn(move || {
+                let generator = service.source.name();
+                for job in job_rx {
+                    queued.fetch_sub(1, Ordering::SeqCst);
+                    let outcome = if shutting_down.load(Ordering::SeqCst) {
+                        let r = empty_result(
+                            &job.goal.goal_id,
+                            &job.goal.text,
+                            MotionResult::STATUS_FAILED,
+                            "node shutting down before this goal ran".into(),
+                            &generator,
+                            &world,
+                        );
+                        Outcome {
+                            result: r,
+                            publish_trajectory: false,
+                        }
+                    } else {
+                        in_progress.store(true, Ordering::SeqCst);
+                        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                            service.process(&job.goal, job.received, publish_failed)
+                        }));
+                        in_progress.store(false, Ordering::SeqCst);
+                        r.unwrap_or_else(|_| Outcome {
+                            result: empty_result(
+                                &job.goal.goal_id,
+                                &job.goal.text,
+                                MotionResult::STATUS_FAILED,
+                                "internal error: the motion pipeline panicked".into(),
+                                &generator,
+                                &world,
+                            ),
+                            publish_trajectory: false,
+                        })
+                    };
+                    if out_tx.send((outcome, job.received)).is_err() {
+                        break;
+                    }
                 }
-            }
-        })?
+            })?
     };
 
     let mut stats = Stats::default();
@@ -268,45 +332,98 @@ async fn serve(params: NodeParams, robot: RobotModel, service: MotionService, st
             MotionResult::STATUS_BUSY => stats.busy += 1,
             _ => {}
         }
-        log("WARN", &name, format!("goal {} {}: {}", r.goal_id, MotionResult::status_name(r.status), r.status_message));
+        log(
+            "WARN",
+            &name,
+            format!(
+                "goal {} {}: {}",
+                r.goal_id,
+                MotionResult::status_name(r.status),
+                r.status_message
+            ),
+        );
         if let Err(e) = pub_result.publish(r) {
             log("ERROR", &name, format!("cannot publish a result: {e:?}"));
         }
     };
 
     // Handles one incoming goal: REJECTED/BUSY at once, else queued.
-    let mut on_goal = |raw: MotionGoal, stats: &mut Stats, job_tx: &Option<mpsc::SyncSender<Job>>| {
-        stats.received += 1;
-        counter += 1;
-        let fallback_id = format!("goal-{counter}");
-        let id = if raw.goal_id.is_empty() { fallback_id.clone() } else { raw.goal_id.clone() };
-        let text_echo: String = raw.text.chars().take(1000).collect();
-        match validate_goal(&raw, &params, &fallback_id, counter) {
-            Err(reason) => answer(
-                empty_result(&id, &text_echo, MotionResult::STATUS_REJECTED, reason, &generator, &params.world_frame),
-                stats,
-            ),
-            Ok(goal) => {
-                let Some(tx) = job_tx else {
-                    answer(empty_result(&id, &text_echo, MotionResult::STATUS_FAILED, "node shutting down".into(), &generator, &params.world_frame), stats);
-                    return;
-                };
-                queued.fetch_add(1, Ordering::SeqCst);
-                match tx.try_send(Job { goal, received: Instant::now() }) {
-                    Ok(()) => log("INFO", &name, format!("goal {id} queued: {text_echo:?}")),
-                    Err(e) => {
-                        queued.fetch_sub(1, Ordering::SeqCst);
-                        let msg = match e {
-                            mpsc::TrySendError::Full(_) => format!("queue full ({} goals waiting); resend later", params.queue_size),
-                            mpsc::TrySendError::Disconnected(_) => "generator worker stopped".to_string(),
-                        };
-                        let status = if matches!(e, mpsc::TrySendError::Full(_)) { MotionResult::STATUS_BUSY } else { MotionResult::STATUS_FAILED };
-                        answer(empty_result(&id, &text_echo, status, msg, &generator, &params.world_frame), stats);
+    let mut on_goal =
+        |raw: MotionGoal, stats: &mut Stats, job_tx: &Option<mpsc::SyncSender<Job>>| {
+            stats.received += 1;
+            counter += 1;
+            let fallback_id = format!("goal-{counter}");
+            let id = if raw.goal_id.is_empty() {
+                fallback_id.clone()
+            } else {
+                raw.goal_id.clone()
+            };
+            let text_echo: String = raw.text.chars().take(1000).collect();
+            match validate_goal(&raw, &params, &fallback_id, counter) {
+                Err(reason) => answer(
+                    empty_result(
+                        &id,
+                        &text_echo,
+                        MotionResult::STATUS_REJECTED,
+                        reason,
+                        &generator,
+                        &params.world_frame,
+                    ),
+                    stats,
+                ),
+                Ok(goal) => {
+                    let Some(tx) = job_tx else {
+                        answer(
+                            empty_result(
+                                &id,
+                                &text_echo,
+                                MotionResult::STATUS_FAILED,
+                                "node shutting down".into(),
+                                &generator,
+                                &params.world_frame,
+                            ),
+                            stats,
+                        );
+                        return;
+                    };
+                    queued.fetch_add(1, Ordering::SeqCst);
+                    match tx.try_send(Job {
+                        goal,
+                        received: Instant::now(),
+                    }) {
+                        Ok(()) => log("INFO", &name, format!("goal {id} queued: {text_echo:?}")),
+                        Err(e) => {
+                            queued.fetch_sub(1, Ordering::SeqCst);
+                            let msg = match e {
+                                mpsc::TrySendError::Full(_) => format!(
+                                    "queue full ({} goals waiting); resend later",
+                                    params.queue_size
+                                ),
+                                mpsc::TrySendError::Disconnected(_) => {
+                                    "generator worker stopped".to_string()
+                                }
+                            };
+                            let status = if matches!(e, mpsc::TrySendError::Full(_)) {
+                                MotionResult::STATUS_BUSY
+                            } else {
+                                MotionResult::STATUS_FAILED
+                            };
+                            answer(
+                                empty_result(
+                                    &id,
+                                    &text_echo,
+                                    status,
+                                    msg,
+                                    &generator,
+                                    &params.world_frame,
+                                ),
+                                stats,
+                            );
+                        }
                     }
                 }
             }
-        }
-    };
+        };
 
     loop {
         tokio::select! {

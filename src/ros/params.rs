@@ -118,7 +118,9 @@ pub fn parse_command_line(args: &[String]) -> Result<LaunchArgs> {
     let mut in_ros = false;
     let mut i = 0;
     let need = |i: usize, flag: &str| -> Result<String> {
-        args.get(i + 1).cloned().with_context(|| format!("{flag} needs a value"))
+        args.get(i + 1)
+            .cloned()
+            .with_context(|| format!("{flag} needs a value"))
     };
     while i < args.len() {
         let a = args[i].as_str();
@@ -126,7 +128,9 @@ pub fn parse_command_line(args: &[String]) -> Result<LaunchArgs> {
             match a {
                 "--ros-args" => in_ros = true,
                 "-h" | "--help" => out.help = true,
-                other => bail!("unexpected argument {other:?}: parameters go after --ros-args (see --help)"),
+                other => bail!(
+                    "unexpected argument {other:?}: parameters go after --ros-args (see --help)"
+                ),
             }
             i += 1;
             continue;
@@ -182,7 +186,8 @@ impl NodeParams {
             if k.starts_with("__") {
                 continue;
             }
-            let value: Value = serde_yaml_ng::from_str(v).unwrap_or_else(|_| Value::String(v.clone()));
+            let value: Value =
+                serde_yaml_ng::from_str(v).unwrap_or_else(|_| Value::String(v.clone()));
             p.set(k, &value).with_context(|| format!("-p {k}:={v}"))?;
         }
         p.validate()?;
@@ -193,17 +198,24 @@ impl NodeParams {
     pub fn apply_file(&mut self, path: &Path) -> Result<()> {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("cannot read params file {}", path.display()))?;
-        self.apply_yaml(&text).with_context(|| format!("params file {}", path.display()))
+        self.apply_yaml(&text)
+            .with_context(|| format!("params file {}", path.display()))
     }
 
     /// Applies ROS 2 params-file text.
     pub fn apply_yaml(&mut self, text: &str) -> Result<()> {
         let doc: Value = serde_yaml_ng::from_str(text).context("not valid YAML")?;
-        let Value::Mapping(top) = doc else { bail!("expected `node_name: ros__parameters: ...` at the top") };
+        let Value::Mapping(top) = doc else {
+            bail!("expected `node_name: ros__parameters: ...` at the top")
+        };
         let fq = if self.namespace == "/" {
             format!("/{}", self.node_name)
         } else {
-            format!("{}/{}", self.namespace.trim_end_matches('/'), self.node_name)
+            format!(
+                "{}/{}",
+                self.namespace.trim_end_matches('/'),
+                self.node_name
+            )
         };
         let mut matched = false;
         let mut seen = Vec::new();
@@ -221,15 +233,21 @@ impl NodeParams {
             let params = v
                 .get("ros__parameters")
                 .with_context(|| format!("section {key:?} has no ros__parameters"))?;
-            let Value::Mapping(_) = params else { bail!("{key}.ros__parameters must be a mapping") };
+            let Value::Mapping(_) = params else {
+                bail!("{key}.ros__parameters must be a mapping")
+            };
             let mut flat = Vec::new();
             flatten("", params, &mut flat);
             for (name, value) in flat {
-                self.set(&name, &value).with_context(|| format!("section {key:?}"))?;
+                self.set(&name, &value)
+                    .with_context(|| format!("section {key:?}"))?;
             }
         }
         if !matched {
-            bail!("no section for node {fq} (sections: {seen:?}; expected `{}:` or `/**:`)", self.node_name);
+            bail!(
+                "no section for node {fq} (sections: {seen:?}; expected `{}:` or `/**:`)",
+                self.node_name
+            );
         }
         Ok(())
     }
@@ -240,19 +258,24 @@ impl NodeParams {
             "model_path" => self.model_path = string(name, v)?,
             "device" => {
                 let d = string(name, v)?;
-                d.parse::<crate::device::DeviceSpec>().map_err(|e| anyhow::anyhow!("parameter device: {e}"))?;
+                d.parse::<crate::device::DeviceSpec>()
+                    .map_err(|e| anyhow::anyhow!("parameter device: {e}"))?;
                 self.device = d;
             }
             "cpu_threads" => self.cpu_threads = int(name, v, 0, 1024)?,
             "steps" => self.steps = int(name, v, 1, 1000)?,
             "guidance" => self.guidance = float(name, v, 0.0, 100.0)?,
             "num_candidates" => self.num_candidates = int(name, v, 1, 64)?,
-            "default_duration_s" => self.default_duration_s = float(name, v, 0.05, MAX_DURATION_S as f64)?,
+            "default_duration_s" => {
+                self.default_duration_s = float(name, v, 0.05, MAX_DURATION_S as f64)?
+            }
             "gate.max_skate_ratio" => self.gate_max_skate_ratio = float(name, v, 0.0, 1.0)?,
             "gate.max_float_m" => self.gate_max_float_m = float(name, v, 0.0, 10.0)?,
             "gate.max_penetrate_m" => self.gate_max_penetrate_m = float(name, v, 0.0, 10.0)?,
             "gate.max_clip_m" => self.gate_max_clip_m = float(name, v, 0.0, 10.0)?,
-            "gate.max_rapier_penetration_m" => self.gate_max_rapier_penetration_m = float(name, v, 0.0, 10.0)?,
+            "gate.max_rapier_penetration_m" => {
+                self.gate_max_rapier_penetration_m = float(name, v, 0.0, 10.0)?
+            }
             "gate.publish_failed" => self.gate_publish_failed = boolean(name, v)?,
             "queue_size" => self.queue_size = int(name, v, 1, 10_000)?,
             "urdf_path" => self.urdf_path = string(name, v)?,
@@ -283,7 +306,9 @@ impl NodeParams {
                     bail!("parameter use_sim_time: true is not supported (the node stamps with the wall clock)");
                 }
             }
-            other => bail!("unknown parameter {other:?} (see params/motion_node.yaml for the list)"),
+            other => {
+                bail!("unknown parameter {other:?} (see params/motion_node.yaml for the list)")
+            }
         }
         Ok(())
     }
@@ -291,16 +316,27 @@ impl NodeParams {
     /// Cross-parameter checks.
     pub fn validate(&self) -> Result<()> {
         let topics = [
-            &self.topic_goal, &self.topic_goal_ex, &self.topic_trajectory, &self.topic_result,
-            &self.topic_diagnostics, &self.topic_robot_description, &self.topic_joint_states, &self.topic_tf,
+            &self.topic_goal,
+            &self.topic_goal_ex,
+            &self.topic_trajectory,
+            &self.topic_result,
+            &self.topic_diagnostics,
+            &self.topic_robot_description,
+            &self.topic_joint_states,
+            &self.topic_tf,
         ];
         for (i, a) in topics.iter().enumerate() {
             if topics[i + 1..].contains(a) {
                 bail!("topic {a} is used for two topics.* parameters");
             }
         }
-        ros2_client::NodeName::new(&self.namespace, &self.node_name)
-            .map_err(|e| anyhow::anyhow!("bad node name {:?} / namespace {:?}: {e:?}", self.node_name, self.namespace))?;
+        ros2_client::NodeName::new(&self.namespace, &self.node_name).map_err(|e| {
+            anyhow::anyhow!(
+                "bad node name {:?} / namespace {:?}: {e:?}",
+                self.node_name,
+                self.namespace
+            )
+        })?;
         Ok(())
     }
 
@@ -322,7 +358,10 @@ impl NodeParams {
 pub fn domain_from_env() -> Result<u16> {
     match std::env::var("ROS_DOMAIN_ID") {
         Ok(s) if !s.trim().is_empty() => {
-            let d: u16 = s.trim().parse().with_context(|| format!("ROS_DOMAIN_ID={s:?} is not a number"))?;
+            let d: u16 = s
+                .trim()
+                .parse()
+                .with_context(|| format!("ROS_DOMAIN_ID={s:?} is not a number"))?;
             anyhow::ensure!(d <= 232, "ROS_DOMAIN_ID={d} is out of range 0..=232");
             Ok(d)
         }
@@ -334,7 +373,9 @@ pub fn domain_from_env() -> Result<u16> {
 pub fn localhost_only_from_env() -> bool {
     let range = std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE").unwrap_or_default();
     range.trim().eq_ignore_ascii_case("LOCALHOST")
-        || std::env::var("ROS_LOCALHOST_ONLY").map(|v| v.trim() == "1").unwrap_or(false)
+        || std::env::var("ROS_LOCALHOST_ONLY")
+            .map(|v| v.trim() == "1")
+            .unwrap_or(false)
 }
 
 fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
@@ -343,9 +384,16 @@ fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
             for (k, v) in m {
                 let k = match k {
                     Value::String(s) => s.clone(),
-                    other => serde_yaml_ng::to_string(other).unwrap_or_default().trim().to_string(),
+                    other => serde_yaml_ng::to_string(other)
+                        .unwrap_or_default()
+                        .trim()
+                        .to_string(),
                 };
-                let name = if prefix.is_empty() { k } else { format!("{prefix}.{k}") };
+                let name = if prefix.is_empty() {
+                    k
+                } else {
+                    format!("{prefix}.{k}")
+                };
                 flatten(&name, v, out);
             }
         }
@@ -354,7 +402,10 @@ fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
 }
 
 fn describe(v: &Value) -> String {
-    serde_yaml_ng::to_string(v).unwrap_or_default().trim().to_string()
+    serde_yaml_ng::to_string(v)
+        .unwrap_or_default()
+        .trim()
+        .to_string()
 }
 
 fn string(name: &str, v: &Value) -> Result<String> {
@@ -367,32 +418,52 @@ fn string(name: &str, v: &Value) -> Result<String> {
 fn boolean(name: &str, v: &Value) -> Result<bool> {
     match v {
         Value::Bool(b) => Ok(*b),
-        other => bail!("parameter {name} must be true or false, got {}", describe(other)),
+        other => bail!(
+            "parameter {name} must be true or false, got {}",
+            describe(other)
+        ),
     }
 }
 
 fn int(name: &str, v: &Value, lo: i64, hi: i64) -> Result<i64> {
-    let Some(i) = v.as_i64() else { bail!("parameter {name} must be an integer, got {}", describe(v)) };
-    anyhow::ensure!((lo..=hi).contains(&i), "parameter {name} = {i} is out of range {lo}..={hi}");
+    let Some(i) = v.as_i64() else {
+        bail!("parameter {name} must be an integer, got {}", describe(v))
+    };
+    anyhow::ensure!(
+        (lo..=hi).contains(&i),
+        "parameter {name} = {i} is out of range {lo}..={hi}"
+    );
     Ok(i)
 }
 
 fn float(name: &str, v: &Value, lo: f64, hi: f64) -> Result<f64> {
-    let Some(f) = v.as_f64() else { bail!("parameter {name} must be a number, got {}", describe(v)) };
-    anyhow::ensure!(f.is_finite() && f >= lo && f <= hi, "parameter {name} = {f} is out of range {lo}..={hi}");
+    let Some(f) = v.as_f64() else {
+        bail!("parameter {name} must be a number, got {}", describe(v))
+    };
+    anyhow::ensure!(
+        f.is_finite() && f >= lo && f <= hi,
+        "parameter {name} = {f} is out of range {lo}..={hi}"
+    );
     Ok(f)
 }
 
 fn topic(name: &str, v: &Value) -> Result<String> {
     let s = string(name, v)?;
-    ros2_client::Name::parse(&s).map_err(|e| anyhow::anyhow!("parameter {name}: bad topic name {s:?}: {e:?}"))?;
-    anyhow::ensure!(s.starts_with('/'), "parameter {name}: topic {s:?} must be absolute (start with /)");
+    ros2_client::Name::parse(&s)
+        .map_err(|e| anyhow::anyhow!("parameter {name}: bad topic name {s:?}: {e:?}"))?;
+    anyhow::ensure!(
+        s.starts_with('/'),
+        "parameter {name}: topic {s:?} must be absolute (start with /)"
+    );
     Ok(s)
 }
 
 fn frame(name: &str, v: &Value) -> Result<String> {
     let s = string(name, v)?;
-    anyhow::ensure!(!s.is_empty() && !s.contains(char::is_whitespace), "parameter {name}: bad frame id {s:?}");
+    anyhow::ensure!(
+        !s.is_empty() && !s.contains(char::is_whitespace),
+        "parameter {name}: bad frame id {s:?}"
+    );
     Ok(s)
 }
 
@@ -409,7 +480,11 @@ mod tests {
         let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("params/motion_node.yaml");
         let mut p = NodeParams::default();
         p.apply_file(&file).unwrap();
-        assert_eq!(p, NodeParams::default(), "params/motion_node.yaml and NodeParams::default() disagree");
+        assert_eq!(
+            p,
+            NodeParams::default(),
+            "params/motion_node.yaml and NodeParams::default() disagree"
+        );
     }
 
     #[test]
@@ -418,7 +493,8 @@ mod tests {
         let f = dir.path().join("p.yaml");
         std::fs::write(&f, "/**:\n  ros__parameters:\n    queue_size: 7\n    gate:\n      max_clip_m: 0.5\nother_node:\n  ros__parameters:\n    bogus: 1\n").unwrap();
         let la = parse_command_line(&args(&format!(
-            "--ros-args --params-file {} -p queue_size:=9 -p playback:=true -p topics.goal:=/g2", f.display()
+            "--ros-args --params-file {} -p queue_size:=9 -p playback:=true -p topics.goal:=/g2",
+            f.display()
         )))
         .unwrap();
         let p = NodeParams::from_launch(&la).unwrap();
@@ -446,7 +522,10 @@ mod tests {
         let f = dir.path().join("p.yaml");
         std::fs::write(&f, "someone_else:\n  ros__parameters: {a: 1}\n").unwrap();
         let msg = bad(&format!("--ros-args --params-file {}", f.display()));
-        assert!(msg.contains("no section for node /motion_node") && msg.contains("p.yaml"), "{msg}");
+        assert!(
+            msg.contains("no section for node /motion_node") && msg.contains("p.yaml"),
+            "{msg}"
+        );
     }
 
     #[test]
@@ -454,7 +533,11 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let f = dir.path().join("p.yaml");
         std::fs::write(&f, "mover:\n  ros__parameters:\n    queue_size: 2\n").unwrap();
-        let la = parse_command_line(&args(&format!("--ros-args -r __node:=mover --params-file {}", f.display()))).unwrap();
+        let la = parse_command_line(&args(&format!(
+            "--ros-args -r __node:=mover --params-file {}",
+            f.display()
+        )))
+        .unwrap();
         let p = NodeParams::from_launch(&la).unwrap();
         assert_eq!((p.node_name.as_str(), p.queue_size), ("mover", 2));
     }

@@ -14,7 +14,9 @@ pub type Fields = Vec<(String, String)>;
 /// Layout of `value` and of every message nested in it, keyed by message name.
 pub fn layout<T: Serialize>(value: &T) -> anyhow::Result<(String, BTreeMap<String, Fields>)> {
     let mut rec = Recorder::default();
-    let top = value.serialize(&mut rec).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let top = value
+        .serialize(&mut rec)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
     Ok((top, rec.structs))
 }
 
@@ -52,7 +54,11 @@ fn normalise_type(ty: &str) -> String {
         "wstring" => "string",
         b => b,
     };
-    let array = if array.starts_with("[<=") { "[]" } else { array };
+    let array = if array.starts_with("[<=") {
+        "[]"
+    } else {
+        array
+    };
     format!("{base}{array}")
 }
 
@@ -157,10 +163,19 @@ impl<'a> ser::Serializer for &'a mut Recorder {
     fn serialize_unit_struct(self, name: &'static str) -> Result<String, Error> {
         unsupported(name)
     }
-    fn serialize_unit_variant(self, name: &'static str, _: u32, _: &'static str) -> Result<String, Error> {
+    fn serialize_unit_variant(
+        self,
+        name: &'static str,
+        _: u32,
+        _: &'static str,
+    ) -> Result<String, Error> {
         unsupported(name)
     }
-    fn serialize_newtype_struct<T: ?Sized + Serialize>(self, _: &'static str, v: &T) -> Result<String, Error> {
+    fn serialize_newtype_struct<T: ?Sized + Serialize>(
+        self,
+        _: &'static str,
+        v: &T,
+    ) -> Result<String, Error> {
         v.serialize(self)
     }
     fn serialize_newtype_variant<T: ?Sized + Serialize>(
@@ -173,13 +188,28 @@ impl<'a> ser::Serializer for &'a mut Recorder {
         unsupported(name)
     }
     fn serialize_seq(self, len: Option<usize>) -> Result<Seq<'a>, Error> {
-        Ok(Seq { rec: self, first: None, len: len.unwrap_or(0), fixed: false })
+        Ok(Seq {
+            rec: self,
+            first: None,
+            len: len.unwrap_or(0),
+            fixed: false,
+        })
     }
     fn serialize_tuple(self, len: usize) -> Result<Seq<'a>, Error> {
-        Ok(Seq { rec: self, first: None, len, fixed: true })
+        Ok(Seq {
+            rec: self,
+            first: None,
+            len,
+            fixed: true,
+        })
     }
     fn serialize_tuple_struct(self, _: &'static str, len: usize) -> Result<Seq<'a>, Error> {
-        Ok(Seq { rec: self, first: None, len, fixed: true })
+        Ok(Seq {
+            rec: self,
+            first: None,
+            len,
+            fixed: true,
+        })
     }
     fn serialize_tuple_variant(
         self,
@@ -188,13 +218,19 @@ impl<'a> ser::Serializer for &'a mut Recorder {
         _: &'static str,
         _: usize,
     ) -> Result<Self::SerializeTupleVariant, Error> {
-        Err(Error(format!("{name}: enums have no ROS message equivalent")))
+        Err(Error(format!(
+            "{name}: enums have no ROS message equivalent"
+        )))
     }
     fn serialize_map(self, _: Option<usize>) -> Result<Self::SerializeMap, Error> {
         Err(Error("maps have no ROS message equivalent".into()))
     }
     fn serialize_struct(self, name: &'static str, _: usize) -> Result<Struct<'a>, Error> {
-        Ok(Struct { rec: self, name, fields: Vec::new() })
+        Ok(Struct {
+            rec: self,
+            name,
+            fields: Vec::new(),
+        })
     }
     fn serialize_struct_variant(
         self,
@@ -203,7 +239,9 @@ impl<'a> ser::Serializer for &'a mut Recorder {
         _: &'static str,
         _: usize,
     ) -> Result<Self::SerializeStructVariant, Error> {
-        Err(Error(format!("{name}: enums have no ROS message equivalent")))
+        Err(Error(format!(
+            "{name}: enums have no ROS message equivalent"
+        )))
     }
 }
 
@@ -260,7 +298,11 @@ impl ser::SerializeTupleStruct for Seq<'_> {
 impl ser::SerializeStruct for Struct<'_> {
     type Ok = String;
     type Error = Error;
-    fn serialize_field<T: ?Sized + Serialize>(&mut self, key: &'static str, v: &T) -> Result<(), Error> {
+    fn serialize_field<T: ?Sized + Serialize>(
+        &mut self,
+        key: &'static str,
+        v: &T,
+    ) -> Result<(), Error> {
         let t = v.serialize(&mut *self.rec)?;
         self.fields.push((key.to_string(), t));
         Ok(())
@@ -293,10 +335,15 @@ mod tests {
             "# c\nuint8 OK=0\nuint8 WARN = 1\nstd_msgs/Header header # h\nfloat64[36] cov\nstring<=5 s\nint32[<=3] b\n",
         )
         .unwrap();
-        let want: Fields = [("header", "Header"), ("cov", "float64[36]"), ("s", "string"), ("b", "int32[]")]
-            .iter()
-            .map(|(a, b)| (a.to_string(), b.to_string()))
-            .collect();
+        let want: Fields = [
+            ("header", "Header"),
+            ("cov", "float64[36]"),
+            ("s", "string"),
+            ("b", "int32[]"),
+        ]
+        .iter()
+        .map(|(a, b)| (a.to_string(), b.to_string()))
+        .collect();
         assert_eq!(f, want);
     }
 }

@@ -184,7 +184,11 @@ pub fn jump(start: &Start, n: usize, fps: f64, spec: &JumpSpec) -> (Vec<Pose>, S
         toes.feet[1].pitch = heel;
         toes.pelvis += 0.1 * d * f;
         let y_to = toes.max_pelvis_y(0.975);
-        let (a1, a2, a3) = (t0 + t_crouch, t0 + t_crouch + t_push, t0 + t_crouch + t_push + tau);
+        let (a1, a2, a3) = (
+            t0 + t_crouch,
+            t0 + t_crouch + t_push,
+            t0 + t_crouch + t_push + tau,
+        );
         let a4 = a3 + t_abs;
         let vx = 0.8 * d / tau;
         let mut p = stand0;
@@ -267,7 +271,10 @@ pub fn jump(start: &Start, n: usize, fps: f64, spec: &JumpSpec) -> (Vec<Pose>, S
 }
 
 fn moved(f: FootPose, d: V3) -> FootPose {
-    FootPose { toe: f.toe + V3::new(d.x, 0.0, d.z), ..f }
+    FootPose {
+        toe: f.toe + V3::new(d.x, 0.0, d.z),
+        ..f
+    }
 }
 
 /// Cubic Hermite from (p0, v0) to (p1, v1) over `dur` seconds, at fraction `u`.
@@ -282,7 +289,10 @@ pub fn hermite(p0: f64, v0: f64, p1: f64, v1: f64, dur: f64, u: f64) -> f64 {
 
 /// Arms of a pose, both from angles.
 fn arms(flex: f64, abd: f64, elbow: f64) -> [ArmPose; 2] {
-    [ArmPose::from_angles(LEFT, flex, abd, elbow), ArmPose::from_angles(RIGHT, flex, abd, elbow)]
+    [
+        ArmPose::from_angles(LEFT, flex, abd, elbow),
+        ArmPose::from_angles(RIGHT, flex, abd, elbow),
+    ]
 }
 
 /// Squat parameters.
@@ -376,7 +386,12 @@ pub fn sit(start: &Start, n: usize, fps: f64, spec: &SitSpec, sway: &Sway) -> Ve
     seat.arms = arms(0.65, 0.1, 0.55);
     let t0 = spec.lead_s;
     let t1 = t0 + spec.move_s;
-    let mut keys = vec![(0.0, up), (t0, up), (t0 + 0.55 * spec.move_s, mid), (t1, seat)];
+    let mut keys = vec![
+        (0.0, up),
+        (t0, up),
+        (t0 + 0.55 * spec.move_s, mid),
+        (t1, seat),
+    ];
     if spec.stand_up {
         let t2 = t1 + spec.seated_s;
         keys.push((t2, seat));
@@ -456,7 +471,11 @@ pub fn pick_up(start: &Start, n: usize, fps: f64, spec: &PickSpec, sway: &Sway) 
     down.spine_side = -0.5 * lat;
     down.arms = arms(0.6, 0.15, 0.2);
     for s in spec.hands.sides() {
-        let off = if spec.hands == Hands::Both { side_sign(s) * 0.13 * l } else { V3::zeros() };
+        let off = if spec.hands == Hands::Both {
+            side_sign(s) * 0.13 * l
+        } else {
+            V3::zeros()
+        };
         down.arms[s] = down.arm_to_world(s, obj + off, V3::new(side_sign(s) * 0.2, 0.0, -1.0));
     }
     let mut hold = up;
@@ -579,8 +598,15 @@ pub fn kick(start: &Start, n: usize, fps: f64, spec: &KickSpec, sway: &Sway) -> 
     ext.spine_bend = -0.18;
     let dir = spec.depression.cos() * f - V3::new(0.0, spec.depression.sin(), 0.0);
     let ankle = hip - 0.04 * f + 0.93 * leg * dir;
-    let fp = FootPose { toe: V3::zeros(), yaw: start.yaw, pitch: spec.depression - 0.6 };
-    ext.feet[k] = FootPose { toe: ankle + bone(j::TOE[k]) * fp.dir(), ..fp };
+    let fp = FootPose {
+        toe: V3::zeros(),
+        yaw: start.yaw,
+        pitch: spec.depression - 0.6,
+    };
+    ext.feet[k] = FootPose {
+        toe: ankle + bone(j::TOE[k]) * fp.dir(),
+        ..fp
+    };
     let mut above = shift;
     above.feet[k].toe.y = 0.07;
     above.feet[k].pitch = flat_pitch(k) + 0.1;

@@ -17,9 +17,17 @@ pub struct CaptionLine {
 impl CaptionLine {
     /// One line of a HumanML3D `texts/NAME.txt` file (no newline).
     pub fn to_line(&self) -> String {
-        let toks: Vec<String> =
-            tag(&self.text).into_iter().map(|(w, p)| format!("{w}/{p}")).collect();
-        format!("{}#{}#{:.1}#{:.1}", self.text, toks.join(" "), self.start_s, self.end_s)
+        let toks: Vec<String> = tag(&self.text)
+            .into_iter()
+            .map(|(w, p)| format!("{w}/{p}"))
+            .collect();
+        format!(
+            "{}#{}#{:.1}#{:.1}",
+            self.text,
+            toks.join(" "),
+            self.start_s,
+            self.end_s
+        )
     }
 }
 
@@ -27,10 +35,9 @@ const VERBS: &[&str] = &[
     "walk", "turn", "run", "jog", "jump", "leap", "hop", "squat", "sit", "stand", "pick", "bend",
     "crouch", "reach", "lift", "wave", "raise", "kick", "punch", "throw", "step", "take", "make",
     "do", "perform", "box", "rotate", "spin", "face", "sway", "shift", "look", "wait", "move",
-    "change", "circle", "go", "get", "put", "lower", "stretch", "hold", "stop", "shuffle",
-    "start", "lean", "sprint", "return", "swing", "rest", "grab", "set", "bounce", "pivot",
-    "come", "keep", "head", "strike", "fight", "idle", "begin", "continue", "proceed", "jab",
-    "curve",
+    "change", "circle", "go", "get", "put", "lower", "stretch", "hold", "stop", "shuffle", "start",
+    "lean", "sprint", "return", "swing", "rest", "grab", "set", "bounce", "pivot", "come", "keep",
+    "head", "strike", "fight", "idle", "begin", "continue", "proceed", "jab", "curve",
 ];
 
 /// Third-person and -ing forms of a base verb.
@@ -77,12 +84,66 @@ fn lemma_verb(w: &str) -> Option<&'static str> {
 
 fn plural_noun(w: &str) -> Option<&'static str> {
     const NOUNS: &[&str] = &[
-        "person", "man", "woman", "human", "figure", "step", "circle", "chair", "seat", "object",
-        "floor", "ground", "hand", "arm", "leg", "foot", "knee", "time", "degree", "squat",
-        "punch", "kick", "jump", "obstacle", "box", "line", "direction", "head", "pace", "weight",
-        "place", "side", "combination", "air", "way", "arc", "curve", "item", "thing", "stride",
-        "body", "position", "speed", "hello", "goodbye", "row", "spot", "lap", "front", "height",
-        "motion", "bar", "hip", "hurdle", "loop", "left", "right", "fist", "shoulder", "moment",
+        "person",
+        "man",
+        "woman",
+        "human",
+        "figure",
+        "step",
+        "circle",
+        "chair",
+        "seat",
+        "object",
+        "floor",
+        "ground",
+        "hand",
+        "arm",
+        "leg",
+        "foot",
+        "knee",
+        "time",
+        "degree",
+        "squat",
+        "punch",
+        "kick",
+        "jump",
+        "obstacle",
+        "box",
+        "line",
+        "direction",
+        "head",
+        "pace",
+        "weight",
+        "place",
+        "side",
+        "combination",
+        "air",
+        "way",
+        "arc",
+        "curve",
+        "item",
+        "thing",
+        "stride",
+        "body",
+        "position",
+        "speed",
+        "hello",
+        "goodbye",
+        "row",
+        "spot",
+        "lap",
+        "front",
+        "height",
+        "motion",
+        "bar",
+        "hip",
+        "hurdle",
+        "loop",
+        "left",
+        "right",
+        "fist",
+        "shoulder",
+        "moment",
         "greeting",
     ];
     if NOUNS.contains(&w) {
@@ -94,7 +155,10 @@ fn plural_noun(w: &str) -> Option<&'static str> {
         "women" => Some("woman"),
         "people" => Some("person"),
         _ => {
-            let stem = w.strip_suffix("es").filter(|s| NOUNS.contains(s)).or(w.strip_suffix('s'));
+            let stem = w
+                .strip_suffix("es")
+                .filter(|s| NOUNS.contains(s))
+                .or(w.strip_suffix('s'));
             stem.and_then(|s| NOUNS.iter().find(|n| **n == s).copied())
         }
     }
@@ -105,7 +169,10 @@ pub fn tag(text: &str) -> Vec<(String, &'static str)> {
     let words: Vec<String> = text
         .split(|c: char| c.is_whitespace() || c == ',' || c == '.' || c == ';' || c == '!')
         .filter(|w| !w.is_empty())
-        .map(|w| w.trim_matches(|c: char| !c.is_alphanumeric() && c != '-').to_lowercase())
+        .map(|w| {
+            w.trim_matches(|c: char| !c.is_alphanumeric() && c != '-')
+                .to_lowercase()
+        })
         .filter(|w| !w.is_empty())
         .collect();
     let mut out: Vec<(String, &'static str)> = Vec::with_capacity(words.len());
@@ -126,10 +193,9 @@ pub fn tag(text: &str) -> Vec<(String, &'static str)> {
             "forward" | "forwards" | "backward" | "backwards" | "slowly" | "quickly"
             | "briskly" | "then" | "again" | "up" | "down" | "around" | "ahead" | "back"
             | "sideways" | "twice" | "once" | "still" | "slightly" | "steadily" | "leisurely"
-            | "carefully" | "first" | "finally" | "repeatedly"
-            | "gently" | "rapidly" | "fast" | "casually" | "away" | "high" | "briefly"
-            | "continuously" | "off" | "together" | "quick" | "here" | "lightly" | "thrice"
-            | "afterwards" | "very" | "hello" => {
+            | "carefully" | "first" | "finally" | "repeatedly" | "gently" | "rapidly" | "fast"
+            | "casually" | "away" | "high" | "briefly" | "continuously" | "off" | "together"
+            | "quick" | "here" | "lightly" | "thrice" | "afterwards" | "very" | "hello" => {
                 (w, "ADV")
             }
             "counterclockwise" | "clockwise" => {
@@ -186,10 +252,12 @@ pub fn tag(text: &str) -> Vec<(String, &'static str)> {
 
 /// Number words for small counts.
 pub fn number_word(n: usize) -> &'static str {
-    ["zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten"]
-        .get(n)
-        .copied()
-        .unwrap_or("several")
+    [
+        "zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten",
+    ]
+    .get(n)
+    .copied()
+    .unwrap_or("several")
 }
 
 /// "once", "twice", "three times", ...

@@ -137,13 +137,20 @@ fn check_out(opts: &CorpusOptions) -> Result<()> {
     ensure!(!opts.families.is_empty(), "no families selected");
     let out = &opts.out;
     if out.exists() {
-        ensure!(out.is_dir(), "{} exists and is not a directory", out.display());
+        ensure!(
+            out.is_dir(),
+            "{} exists and is not a directory",
+            out.display()
+        );
         let non_empty = fs::read_dir(out)
             .with_context(|| format!("cannot read {}", out.display()))?
             .next()
             .is_some();
         if non_empty && !opts.force {
-            bail!("{} exists and is not empty (use --force to replace it)", out.display());
+            bail!(
+                "{} exists and is not empty (use --force to replace it)",
+                out.display()
+            );
         }
     }
     Ok(())
@@ -159,38 +166,63 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
     };
     fs::create_dir_all(&parent)
         .with_context(|| format!("cannot create the parent directory {}", parent.display()))?;
-    let base = out.file_name().map(|s| s.to_string_lossy().to_string()).unwrap_or("corpus".into());
+    let base = out
+        .file_name()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or("corpus".into());
     let tmp_path = parent.join(format!(".{base}.tmp-{}", std::process::id()));
     if tmp_path.exists() {
         fs::remove_dir_all(&tmp_path).ok();
     }
-    fs::create_dir(&tmp_path)
-        .with_context(|| format!("cannot write to {} (creating {})", parent.display(), tmp_path.display()))?;
+    fs::create_dir(&tmp_path).with_context(|| {
+        format!(
+            "cannot write to {} (creating {})",
+            parent.display(),
+            tmp_path.display()
+        )
+    })?;
     let mut guard = TempDir(Some(tmp_path.clone()));
     for d in ["new_joints", "new_joint_vecs", "texts"] {
-        fs::create_dir(tmp_path.join(d)).with_context(|| format!("cannot create {d} in {}", tmp_path.display()))?;
+        fs::create_dir(tmp_path.join(d))
+            .with_context(|| format!("cannot create {d} in {}", tmp_path.display()))?;
     }
 
     // Splits: a seeded permutation.
     let n = opts.count;
     let mut order: Vec<usize> = (0..n).collect();
-    order.shuffle(&mut rand::rngs::StdRng::seed_from_u64(opts.seed ^ 0x5EED_5EED));
+    order.shuffle(&mut rand::rngs::StdRng::seed_from_u64(
+        opts.seed ^ 0x5EED_5EED,
+    ));
     let n_train = ((n as f64 * SPLIT_TRAIN).round() as usize).clamp(1, n);
     let n_val = ((n as f64 * SPLIT_VAL).round() as usize).min(n - n_train);
     let mut split = vec![2u8; n];
     for (k, &i) in order.iter().enumerate() {
-        split[i] = if k < n_train { 0 } else if k < n_train + n_val { 1 } else { 2 };
+        split[i] = if k < n_train {
+            0
+        } else if k < n_train + n_val {
+            1
+        } else {
+            2
+        };
     }
 
     // Item k < n is motion k; item n + k its mirrored twin (same split).
     let items = if opts.mirror { 2 * n } else { n };
-    let item_name = |k: usize| if k < n { motion_name(k) } else { mirrored_name(k - n) };
+    let item_name = |k: usize| {
+        if k < n {
+            motion_name(k)
+        } else {
+            mirrored_name(k - n)
+        }
+    };
     let bar = if opts.progress {
         let b = indicatif::ProgressBar::new(items as u64);
         b.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} synth [{bar:40}] {pos}/{len} {per_sec} eta {eta}")
-                .unwrap()
-                .progress_chars("=> "),
+            indicatif::ProgressStyle::with_template(
+                "{spinner} synth [{bar:40}] {pos}/{len} {per_sec} eta {eta}",
+            )
+            .unwrap()
+            .progress_chars("=> "),
         );
         b
     } else {
@@ -204,9 +236,14 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
         sq: Vec<f64>,
         frames: usize,
     }
-    let acc = Mutex::new(Acc { sum: vec![0.0; dim], sq: vec![0.0; dim], frames: 0 });
+    let acc = Mutex::new(Acc {
+        sum: vec![0.0; dim],
+        sq: vec![0.0; dim],
+        frames: 0,
+    });
     let done = AtomicUsize::new(0);
-    let results: Vec<Result<(Family, usize, PhysicalMetrics, super::quality::Kinematics)>> = (0..items)
+    let results: Vec<Result<(Family, usize, PhysicalMetrics, super::quality::Kinematics)>> = (0
+        ..items)
         .into_par_iter()
         .map(|k| -> Result<_> {
             let i = k % n;
@@ -218,8 +255,14 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
             let joints: Array3<f32> = m.joints.slice(s![..t, .., ..]).to_owned();
             let phys = physical_metrics(m.joints.view(), &T2M);
             let kin = super::quality::kinematics(m.joints.view(), &T2M);
-            write_npy(tmp_path.join("new_joints").join(format!("{name}.npy")), &joints.into_dyn())?;
-            write_npy(tmp_path.join("new_joint_vecs").join(format!("{name}.npy")), &feats.clone().into_dyn())?;
+            write_npy(
+                tmp_path.join("new_joints").join(format!("{name}.npy")),
+                &joints.into_dyn(),
+            )?;
+            write_npy(
+                tmp_path.join("new_joint_vecs").join(format!("{name}.npy")),
+                &feats.clone().into_dyn(),
+            )?;
             let text: String = m.captions.iter().map(|c| c.to_line() + "\n").collect();
             let tp = tmp_path.join("texts").join(format!("{name}.txt"));
             fs::write(&tp, text).with_context(|| format!("cannot write {}", tp.display()))?;
@@ -290,7 +333,13 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
             .collect()
     };
     let mut splits = BTreeMap::new();
-    for (file, which) in [("train", Some(0)), ("val", Some(1)), ("test", Some(2)), ("train_val", Some(3)), ("all", None)] {
+    for (file, which) in [
+        ("train", Some(0)),
+        ("val", Some(1)),
+        ("test", Some(2)),
+        ("train_val", Some(3)),
+        ("all", None),
+    ] {
         let body = names(which);
         splits.insert(file.to_string(), body.lines().count());
         let p = tmp_path.join(format!("{file}.txt"));
@@ -338,7 +387,11 @@ pub fn parse_families(list: Option<&str>) -> Result<Vec<Family>> {
             }
             None => bail!(
                 "unknown family '{name}' (known: {})",
-                Family::ALL.iter().map(|f| f.name()).collect::<Vec<_>>().join(", ")
+                Family::ALL
+                    .iter()
+                    .map(|f| f.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
         }
     }

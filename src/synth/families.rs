@@ -134,7 +134,12 @@ fn frames(s: f64) -> usize {
 
 fn speed_words(v: f64) -> &'static [&'static str] {
     if v < 0.95 {
-        &["slowly", "at a slow pace", "leisurely", "slowly and carefully"]
+        &[
+            "slowly",
+            "at a slow pace",
+            "leisurely",
+            "slowly and carefully",
+        ]
     } else if v < 1.45 {
         &["", "at a normal pace", "steadily", "at a steady pace"]
     } else {
@@ -143,7 +148,12 @@ fn speed_words(v: f64) -> &'static [&'static str] {
 }
 
 fn join(words: &[&str]) -> String {
-    words.iter().filter(|w| !w.is_empty()).cloned().collect::<Vec<_>>().join(" ")
+    words
+        .iter()
+        .filter(|w| !w.is_empty())
+        .cloned()
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 fn choose<'a>(rng: &mut impl Rng, xs: &[&'a str]) -> &'a str {
@@ -202,7 +212,14 @@ fn ramp(t: f64, t0: f64, ramp_s: f64) -> f64 {
 /// locomotion to come to rest with both feet planted (needed before a second segment).
 /// `mirror` swaps every left/right choice (limb, turn, side step, circle direction) and nothing
 /// else.
-pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, stop: bool, mirror: bool) -> Segment {
+pub fn build(
+    family: Family,
+    start: &Start,
+    budget: usize,
+    rng: &mut impl Rng,
+    stop: bool,
+    mirror: bool,
+) -> Segment {
     let budget = budget.clamp(MIN_FRAMES, MAX_FRAMES);
     let max_s = (budget - 1) as f64 / FPS;
     let lead = rng.random_range(0.0..0.5f64);
@@ -211,7 +228,8 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
         Family::Walk | Family::WalkBackward | Family::WalkSideways | Family::Jog | Family::Run => {
             let (v, gait, dir_fwd, dir_left) = match family {
                 Family::Walk => {
-                    let v = [0.75, 1.2, 1.65][rng.random_range(0..3)] * rng.random_range(0.88..1.12);
+                    let v =
+                        [0.75, 1.2, 1.65][rng.random_range(0..3)] * rng.random_range(0.88..1.12);
                     (v, Gait::walk(1.25 - 0.2 * v, lead_side), 1.0, 0.0)
                 }
                 Family::WalkBackward => {
@@ -225,7 +243,10 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
                 Family::WalkSideways => {
                     let v = rng.random_range(0.25..0.38);
                     let to_left = draw_left(rng, mirror);
-                    let mut g = Gait::walk(rng.random_range(0.95..1.1), if to_left { LEFT } else { RIGHT });
+                    let mut g = Gait::walk(
+                        rng.random_range(0.95..1.1),
+                        if to_left { LEFT } else { RIGHT },
+                    );
                     g.width_m = 0.15;
                     g.arm_swing = 0.15;
                     g.lean = 0.0;
@@ -235,11 +256,21 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
                 }
                 Family::Jog => {
                     let v = rng.random_range(1.9..2.6);
-                    (v, Gait::run(rng.random_range(0.74..0.8), 0.43, lead_side), 1.0, 0.0)
+                    (
+                        v,
+                        Gait::run(rng.random_range(0.74..0.8), 0.43, lead_side),
+                        1.0,
+                        0.0,
+                    )
                 }
                 _ => {
                     let v = rng.random_range(2.8..3.8);
-                    (v, Gait::run(rng.random_range(0.66..0.72), 0.35, lead_side), 1.0, 0.0)
+                    (
+                        v,
+                        Gait::run(rng.random_range(0.66..0.72), 0.35, lead_side),
+                        1.0,
+                        0.0,
+                    )
                 }
             };
             let runlike = gait.duty < 0.5;
@@ -250,12 +281,20 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
                 rng.random_range(2.5..max_s.max(2.6))
             };
             let t0 = lead;
-            let t_dec = if stop { dur - ramp_s - 1.6 * gait.cycle_s } else { f64::INFINITY };
+            let t_dec = if stop {
+                dur - ramp_s - 1.6 * gait.cycle_s
+            } else {
+                f64::INFINITY
+            };
             let cmd = Command::from_fn(frames(dur), FPS, |t| {
                 let r = ramp(t, t0 - 0.25, ramp_s) * (1.0 - ramp(t, t_dec, ramp_s));
                 (dir_fwd * v * r, dir_left * v * r, 0.0)
             });
-            let t_stop = if stop { t_dec + ramp_s + 0.9 * gait.cycle_s } else { f64::INFINITY };
+            let t_stop = if stop {
+                t_dec + ramp_s + 0.9 * gait.cycle_s
+            } else {
+                f64::INFINITY
+            };
             let loco = locomote(start, frames(dur), FPS, &cmd, &gait, t0, t_stop, None);
             let adv = choose(rng, speed_words(v));
             let n = loco.steps;
@@ -295,60 +334,110 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
                     "does a light jog forward".into(),
                 ],
                 _ => vec![
-                    join(&["runs forward", if v > 3.4 { "very fast" } else { "quickly" }]),
+                    join(&[
+                        "runs forward",
+                        if v > 3.4 { "very fast" } else { "quickly" },
+                    ]),
                     "is running forward".into(),
                     "runs straight ahead".into(),
-                    if v > 3.4 { "sprints forward".into() } else { "runs ahead fast".into() },
+                    if v > 3.4 {
+                        "sprints forward".into()
+                    } else {
+                        "runs ahead fast".into()
+                    },
                     "runs in a straight line".into(),
                 ],
             };
             seg(loco.poses, preds, loco.end)
         }
         Family::WalkTurn | Family::WalkCircle | Family::StepOver => {
-            let v = if family == Family::StepOver { rng.random_range(0.8..1.1) } else { rng.random_range(0.8..1.45) };
+            let v = if family == Family::StepOver {
+                rng.random_range(0.8..1.1)
+            } else {
+                rng.random_range(0.8..1.45)
+            };
             let mut gait = Gait::walk(1.25 - 0.2 * v, lead_side);
             let t0 = lead;
             let to_left = draw_left(rng, mirror);
             let sg = if to_left { 1.0 } else { -1.0 };
             let d = if to_left { "left" } else { "right" };
-            let (dur, omega_fn, obstacle): (f64, Box<dyn Fn(f64) -> f64>, Option<Obstacle>) = match family {
-                Family::WalkTurn => {
-                    let deg = [45.0, 90.0, 90.0, 135.0, 180.0][rng.random_range(0..5)];
-                    let t_turn = t0 + rng.random_range(1.2..2.2);
-                    let len = rng.random_range(1.2..2.0) * deg / 90.0f64.max(deg * 0.5);
-                    let ang = sg * deg.to_radians();
-                    let dur = (t_turn + len + rng.random_range(1.2..2.5)).min(max_s).max(2.5);
-                    (dur, Box::new(move |t| {
-                        let u = ((t - t_turn) / len).clamp(0.0, 1.0);
-                        ang / len * 6.0 * u * (1.0 - u)
-                    }), None)
-                }
-                Family::WalkCircle => {
-                    let radius = rng.random_range(0.9..1.6);
-                    let w = v / radius;
-                    let dur = (t0 + 0.7 + rng.random_range(0.8..1.05) * 2.0 * PI / w).min(max_s).max(3.0);
-                    (dur, Box::new(move |t| sg * w * ramp(t, t0 - 0.25, 0.7)), None)
-                }
-                _ => {
-                    let h = rng.random_range(0.15..0.32);
-                    let dist = rng.random_range(1.3..2.2);
-                    let ob = Obstacle {
-                        at: start.root + (dist + 0.15) * fwd(start.yaw),
-                        normal: fwd(start.yaw),
-                        height_m: h,
-                    };
-                    gait.cycle_s += 0.1;
-                    let dur = (t0 + 1.0 + (dist + 1.6) / v).min(max_s).max(3.0);
-                    (dur, Box::new(|_| 0.0), Some(ob))
-                }
+            let (dur, omega_fn, obstacle): (f64, Box<dyn Fn(f64) -> f64>, Option<Obstacle>) =
+                match family {
+                    Family::WalkTurn => {
+                        let deg = [45.0, 90.0, 90.0, 135.0, 180.0][rng.random_range(0..5)];
+                        let t_turn = t0 + rng.random_range(1.2..2.2);
+                        let len = rng.random_range(1.2..2.0) * deg / 90.0f64.max(deg * 0.5);
+                        let ang = sg * deg.to_radians();
+                        let dur = (t_turn + len + rng.random_range(1.2..2.5))
+                            .min(max_s)
+                            .max(2.5);
+                        (
+                            dur,
+                            Box::new(move |t| {
+                                let u = ((t - t_turn) / len).clamp(0.0, 1.0);
+                                ang / len * 6.0 * u * (1.0 - u)
+                            }),
+                            None,
+                        )
+                    }
+                    Family::WalkCircle => {
+                        let radius = rng.random_range(0.9..1.6);
+                        let w = v / radius;
+                        let dur = (t0 + 0.7 + rng.random_range(0.8..1.05) * 2.0 * PI / w)
+                            .min(max_s)
+                            .max(3.0);
+                        (
+                            dur,
+                            Box::new(move |t| sg * w * ramp(t, t0 - 0.25, 0.7)),
+                            None,
+                        )
+                    }
+                    _ => {
+                        let h = rng.random_range(0.15..0.32);
+                        let dist = rng.random_range(1.3..2.2);
+                        let ob = Obstacle {
+                            at: start.root + (dist + 0.15) * fwd(start.yaw),
+                            normal: fwd(start.yaw),
+                            height_m: h,
+                        };
+                        gait.cycle_s += 0.1;
+                        let dur = (t0 + 1.0 + (dist + 1.6) / v).min(max_s).max(3.0);
+                        (dur, Box::new(|_| 0.0), Some(ob))
+                    }
+                };
+            let t_dec = if stop {
+                dur - 0.7 - 1.6 * gait.cycle_s
+            } else {
+                f64::INFINITY
             };
-            let t_dec = if stop { dur - 0.7 - 1.6 * gait.cycle_s } else { f64::INFINITY };
             let cmd = Command::from_fn(frames(dur), FPS, |t| {
                 let r = ramp(t, t0 - 0.25, 0.7) * (1.0 - ramp(t, t_dec, 0.7));
-                (v * r, 0.0, omega_fn(t) * if t > t_dec { 1.0 - ramp(t, t_dec, 0.7) } else { 1.0 })
+                (
+                    v * r,
+                    0.0,
+                    omega_fn(t)
+                        * if t > t_dec {
+                            1.0 - ramp(t, t_dec, 0.7)
+                        } else {
+                            1.0
+                        },
+                )
             });
-            let t_stop = if stop { t_dec + 0.7 + 0.9 * gait.cycle_s } else { f64::INFINITY };
-            let loco = locomote(start, frames(dur), FPS, &cmd, &gait, t0, t_stop, obstacle.as_ref());
+            let t_stop = if stop {
+                t_dec + 0.7 + 0.9 * gait.cycle_s
+            } else {
+                f64::INFINITY
+            };
+            let loco = locomote(
+                start,
+                frames(dur),
+                FPS,
+                &cmd,
+                &gait,
+                t0,
+                t_stop,
+                obstacle.as_ref(),
+            );
             let adv = choose(rng, speed_words(v));
             let deg = loco.turned.to_degrees();
             let preds = match family {
@@ -360,16 +449,25 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
                         format!("walks forward then changes direction to the {d}"),
                     ];
                     if deg.abs() > 150.0 {
-                        p.push(format!("walks forward, turns around to the {d} and walks back"));
+                        p.push(format!(
+                            "walks forward, turns around to the {d} and walks back"
+                        ));
                     } else if let Some(dp) = degrees_phrase(deg) {
-                        p.push(format!("walks and makes a {dp} turn to the {d}").replace("degrees turn", "degree turn"));
+                        p.push(
+                            format!("walks and makes a {dp} turn to the {d}")
+                                .replace("degrees turn", "degree turn"),
+                        );
                     } else {
                         p.push(format!("walks and curves to the {d}"));
                     }
                     p
                 }
                 Family::WalkCircle => {
-                    let rot = if to_left { "counterclockwise" } else { "clockwise" };
+                    let rot = if to_left {
+                        "counterclockwise"
+                    } else {
+                        "clockwise"
+                    };
                     vec![
                         "walks in a circle".into(),
                         format!("walks in a {rot} circle"),
@@ -389,25 +487,40 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
             seg(loco.poses, preds, loco.end)
         }
         Family::TurnInPlace => {
-            let deg = [60.0, 90.0, 90.0, 135.0, 180.0, 180.0][rng.random_range(0..6)] * rng.random_range(0.95..1.05);
+            let deg = [60.0, 90.0, 90.0, 135.0, 180.0, 180.0][rng.random_range(0..6)]
+                * rng.random_range(0.95..1.05);
             let to_left = draw_left(rng, mirror);
             let sg = if to_left { 1.0 } else { -1.0 };
             let len = rng.random_range(1.4..2.0) * (deg / 90.0f64).max(0.9);
             let t0 = lead + 0.3;
             let ang = sg * f64::to_radians(deg);
-            let mut gait = Gait::walk(rng.random_range(0.75..0.9), if to_left { LEFT } else { RIGHT });
+            let mut gait = Gait::walk(
+                rng.random_range(0.75..0.9),
+                if to_left { LEFT } else { RIGHT },
+            );
             gait.arc_swing = true;
             gait.width_m = 0.12;
             gait.clearance_m = 0.08;
             gait.arm_swing = 0.1;
             gait.sway_m = 0.015;
             gait.pelvis_rot = 0.0;
-            let dur = (t0 + len + 1.5 * gait.cycle_s + rng.random_range(0.3..1.5)).min(max_s).max(2.0);
+            let dur = (t0 + len + 1.5 * gait.cycle_s + rng.random_range(0.3..1.5))
+                .min(max_s)
+                .max(2.0);
             let cmd = Command::from_fn(frames(dur), FPS, |t| {
                 let u = ((t - t0) / len).clamp(0.0, 1.0);
                 (0.0, 0.0, ang / len * 6.0 * u * (1.0 - u))
             });
-            let loco = locomote(start, frames(dur), FPS, &cmd, &gait, t0 - 0.1, t0 + len + 0.8 * gait.cycle_s, None);
+            let loco = locomote(
+                start,
+                frames(dur),
+                FPS,
+                &cmd,
+                &gait,
+                t0 - 0.1,
+                t0 + len + 0.8 * gait.cycle_s,
+                None,
+            );
             let d = if to_left { "left" } else { "right" };
             let mut preds = vec![
                 format!("turns to the {d}"),
@@ -451,26 +564,44 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
             let spec = actions::JumpSpec {
                 count,
                 height_m: height,
-                distance_m: if fwd_jump { rng.random_range(0.35..0.9) } else { 0.0 },
+                distance_m: if fwd_jump {
+                    rng.random_range(0.35..0.9)
+                } else {
+                    0.0
+                },
                 crouch_m: rng.random_range(0.12..0.24),
                 lead_s: lead,
             };
-            let dur = (lead + count as f64 * (per + tau) + rng.random_range(0.2..0.8)).min(max_s).max(2.0);
+            let dur = (lead + count as f64 * (per + tau) + rng.random_range(0.2..0.8))
+                .min(max_s)
+                .max(2.0);
             let (poses, end) = actions::jump(start, frames(dur), FPS, &spec);
             let tw = times_word(count);
             let preds = if fwd_jump {
                 vec![
-                    if count == 1 { "jumps forward".into() } else { format!("jumps forward {tw}") },
+                    if count == 1 {
+                        "jumps forward".into()
+                    } else {
+                        format!("jumps forward {tw}")
+                    },
                     format!("leaps forward {tw}"),
                     "jumps ahead with both feet".into(),
-                    if count == 1 { "does a broad jump forward".into() } else { format!("does {} jumps forward", number_word(count)) },
+                    if count == 1 {
+                        "does a broad jump forward".into()
+                    } else {
+                        format!("does {} jumps forward", number_word(count))
+                    },
                     "hops forward with feet together".into(),
                 ]
             } else {
                 vec![
                     format!("jumps up and down {tw}"),
                     format!("jumps in place {tw}"),
-                    if height > 0.24 { "jumps high into the air".into() } else { "does a small jump in place".into() },
+                    if height > 0.24 {
+                        "jumps high into the air".into()
+                    } else {
+                        "does a small jump in place".into()
+                    },
                     format!("jumps straight up {tw}"),
                     "bends {pos} knees and jumps up".into(),
                 ]
@@ -486,13 +617,19 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
             let deep = rng.random_bool(0.5);
             let spec = actions::SquatSpec {
                 reps,
-                depth_m: if deep { rng.random_range(0.33..0.42) } else { rng.random_range(0.18..0.28) },
+                depth_m: if deep {
+                    rng.random_range(0.33..0.42)
+                } else {
+                    rng.random_range(0.18..0.28)
+                },
                 down_s: down,
                 hold_s: hold,
                 arms: rng.random_range(0..3),
                 lead_s: lead,
             };
-            let dur = (lead + 0.9 + reps as f64 * per + rng.random_range(0.1..0.6)).min(max_s).max(2.0);
+            let dur = (lead + 0.9 + reps as f64 * per + rng.random_range(0.1..0.6))
+                .min(max_s)
+                .max(2.0);
             let sway = Sway::sample(rng, 0.5);
             let poses = actions::squat(start, frames(dur), FPS, &spec, &sway);
             let arms = match spec.arms {
@@ -501,9 +638,20 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
                 _ => "with {pos} hands behind {pos} head",
             };
             let preds = vec![
-                if reps == 1 { "squats down and stands back up".into() } else { format!("squats down {}", times_word(reps)) },
-                if reps == 1 { "does a squat".into() } else { format!("does {} squats", number_word(reps)) },
-                format!("performs {} squats {arms}", if deep { "deep" } else { "shallow" }),
+                if reps == 1 {
+                    "squats down and stands back up".into()
+                } else {
+                    format!("squats down {}", times_word(reps))
+                },
+                if reps == 1 {
+                    "does a squat".into()
+                } else {
+                    format!("does {} squats", number_word(reps))
+                },
+                format!(
+                    "performs {} squats {arms}",
+                    if deep { "deep" } else { "shallow" }
+                ),
                 "bends {pos} knees to squat and then stands up".into(),
                 format!("squats {} {arms}", times_word(reps)),
             ];
@@ -521,7 +669,8 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
                 stand_up,
                 lead_s: lead,
             };
-            let need = lead + mv + if stand_up { seated + mv } else { 0.0 } + rng.random_range(0.3..1.0);
+            let need =
+                lead + mv + if stand_up { seated + mv } else { 0.0 } + rng.random_range(0.3..1.0);
             let dur = need.min(max_s).max(2.0);
             let sway = Sway::sample(rng, 0.5);
             let poses = actions::sit(start, frames(dur), FPS, &spec, &sway);
@@ -555,12 +704,24 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
                 lead_s: lead,
                 put_back,
             };
-            let need = lead + 2.0 * mv + 0.35 + if put_back { 0.95 + 2.0 * mv } else { 0.0 } + rng.random_range(0.3..1.0);
+            let need = lead
+                + 2.0 * mv
+                + 0.35
+                + if put_back { 0.95 + 2.0 * mv } else { 0.0 }
+                + rng.random_range(0.3..1.0);
             let dur = need.min(max_s).max(2.0);
             let sway = Sway::sample(rng, 0.4);
             let poses = actions::pick_up(start, frames(dur), FPS, &spec, &sway);
-            let with = if hands == Hands::Both { "with both hands".to_string() } else { format!("with {{pos}} {} hand", hands.word()) };
-            let back = if put_back { " and puts it back down" } else { "" };
+            let with = if hands == Hands::Both {
+                "with both hands".to_string()
+            } else {
+                format!("with {{pos}} {} hand", hands.word())
+            };
+            let back = if put_back {
+                " and puts it back down"
+            } else {
+                ""
+            };
             let preds = vec![
                 format!("bends down and picks something up {with}{back}"),
                 format!("crouches to pick up an object from the floor {with}"),
@@ -574,14 +735,26 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
             let hands = draw_hands(rng, mirror);
             let high = rng.random_bool(0.5);
             let wave_s = rng.random_range(1.2..(max_s - lead - 0.8).clamp(1.3, 4.0));
-            let spec = actions::WaveSpec { hands, high, freq_hz: rng.random_range(1.2..2.2), dur_s: wave_s, lead_s: lead + 0.2 };
-            let dur = (lead + wave_s + rng.random_range(1.0..2.0)).min(max_s).max(2.0);
+            let spec = actions::WaveSpec {
+                hands,
+                high,
+                freq_hz: rng.random_range(1.2..2.2),
+                dur_s: wave_s,
+                lead_s: lead + 0.2,
+            };
+            let dur = (lead + wave_s + rng.random_range(1.0..2.0))
+                .min(max_s)
+                .max(2.0);
             let sway = Sway::sample(rng, 0.6);
             let poses = actions::wave(start, frames(dur), FPS, &spec, &sway);
             let preds = if hands == Hands::Both {
                 vec![
                     "waves with both hands".into(),
-                    if high { "waves both hands above {pos} head".into() } else { "raises both hands and waves".into() },
+                    if high {
+                        "waves both hands above {pos} head".into()
+                    } else {
+                        "raises both hands and waves".into()
+                    },
                     "waves both arms in greeting".into(),
                     "lifts both arms and waves hello".into(),
                 ]
@@ -591,7 +764,11 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
                     format!("waves with the {h} hand"),
                     format!("raises {{pos}} {h} hand and waves"),
                     format!("waves hello with {{pos}} {h} arm"),
-                    if high { format!("waves {{pos}} {h} hand above {{pos}} head") } else { format!("lifts the {h} hand to shoulder height and waves") },
+                    if high {
+                        format!("waves {{pos}} {h} hand above {{pos}} head")
+                    } else {
+                        format!("lifts the {h} hand to shoulder height and waves")
+                    },
                     format!("waves {{pos}} {h} hand"),
                 ]
             };
@@ -607,21 +784,37 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
             let spec = actions::KickSpec {
                 side,
                 count,
-                depression: if high { rng.random_range(0.2..0.45) } else { rng.random_range(0.6..0.9) },
+                depression: if high {
+                    rng.random_range(0.2..0.45)
+                } else {
+                    rng.random_range(0.6..0.9)
+                },
                 snap_s: snap,
                 lead_s: lead,
             };
-            let dur = (lead + 1.6 + count as f64 * per + rng.random_range(0.2..0.8)).min(max_s).max(2.0);
+            let dur = (lead + 1.6 + count as f64 * per + rng.random_range(0.2..0.8))
+                .min(max_s)
+                .max(2.0);
             let sway = Sway::sample(rng, 0.4);
             let poses = actions::kick(start, frames(dur), FPS, &spec, &sway);
             let s = lr(side);
-            let tw = if count == 1 { String::new() } else { format!(" {}", times_word(count)) };
+            let tw = if count == 1 {
+                String::new()
+            } else {
+                format!(" {}", times_word(count))
+            };
             let preds = vec![
                 format!("kicks with the {s} leg{tw}"),
                 format!("kicks forward with {{pos}} {s} foot{tw}"),
-                format!("does a {}front kick with the {s} leg", if high { "high " } else { "" }),
+                format!(
+                    "does a {}front kick with the {s} leg",
+                    if high { "high " } else { "" }
+                ),
                 format!("lifts {{pos}} {s} leg and kicks{tw}"),
-                format!("kicks {}with {{pos}} {s} leg", if high { "high " } else { "" }),
+                format!(
+                    "kicks {}with {{pos}} {s} leg",
+                    if high { "high " } else { "" }
+                ),
             ];
             seg(poses, preds, *start)
         }
@@ -637,20 +830,45 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
                 .map(|i| match kind {
                     0 => first,
                     1 => (first + i) % 2,
-                    _ => if i == 0 { first } else { rng.random_range(0..2) ^ mirror as usize },
+                    _ => {
+                        if i == 0 {
+                            first
+                        } else {
+                            rng.random_range(0..2) ^ mirror as usize
+                        }
+                    }
                 })
                 .collect();
-            let spec = actions::PunchSpec { pattern: pattern.clone(), snap_s: snap, gap_s: gap, lead_s: lead };
-            let dur = (lead + 1.0 + count as f64 * per + rng.random_range(0.2..0.8)).min(max_s).max(2.0);
+            let spec = actions::PunchSpec {
+                pattern: pattern.clone(),
+                snap_s: snap,
+                gap_s: gap,
+                lead_s: lead,
+            };
+            let dur = (lead + 1.0 + count as f64 * per + rng.random_range(0.2..0.8))
+                .min(max_s)
+                .max(2.0);
             let sway = Sway::sample(rng, 0.4);
             let poses = actions::punch(start, frames(dur), FPS, &spec, &sway);
             let nl = pattern.iter().filter(|&&s| s == LEFT).count();
             let preds = if nl == 0 || nl == count {
                 let s = lr(first);
-                let tw = if count == 1 { String::new() } else { format!(" {}", times_word(count)) };
+                let tw = if count == 1 {
+                    String::new()
+                } else {
+                    format!(" {}", times_word(count))
+                };
                 vec![
                     format!("punches with the {s} hand{tw}"),
-                    format!("throws {} {s} {}", if count == 1 { "a".to_string() } else { number_word(count).to_string() }, if count == 1 { "punch" } else { "punches" }),
+                    format!(
+                        "throws {} {s} {}",
+                        if count == 1 {
+                            "a".to_string()
+                        } else {
+                            number_word(count).to_string()
+                        },
+                        if count == 1 { "punch" } else { "punches" }
+                    ),
                     format!("punches forward with {{pos}} {s} fist{tw}"),
                     format!("jabs with {{pos}} {s} arm{tw}"),
                 ]
@@ -659,7 +877,10 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
                 vec![
                     format!("throws punches with both hands, starting with the {f}"),
                     format!("punches {} times alternating hands", number_word(count)),
-                    format!("boxes, throwing {} punches starting with {{pos}} {f} hand", number_word(count)),
+                    format!(
+                        "boxes, throwing {} punches starting with {{pos}} {f} hand",
+                        number_word(count)
+                    ),
                     "punches forward with both fists".into(),
                 ]
             };
@@ -667,15 +888,39 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
         }
         Family::Sequence => {
             const FIRST: &[Family] = &[
-                Family::Walk, Family::WalkBackward, Family::WalkSideways, Family::Jog, Family::JumpInPlace,
-                Family::JumpForward, Family::Squat, Family::Wave, Family::Kick, Family::Punch,
-                Family::TurnInPlace, Family::Idle, Family::PickUp, Family::WalkTurn,
+                Family::Walk,
+                Family::WalkBackward,
+                Family::WalkSideways,
+                Family::Jog,
+                Family::JumpInPlace,
+                Family::JumpForward,
+                Family::Squat,
+                Family::Wave,
+                Family::Kick,
+                Family::Punch,
+                Family::TurnInPlace,
+                Family::Idle,
+                Family::PickUp,
+                Family::WalkTurn,
             ];
             const SECOND: &[Family] = &[
-                Family::Walk, Family::WalkBackward, Family::WalkSideways, Family::Jog, Family::Run,
-                Family::JumpInPlace, Family::JumpForward, Family::Squat, Family::SitStand, Family::PickUp,
-                Family::Wave, Family::Kick, Family::Punch, Family::TurnInPlace, Family::Idle,
-                Family::WalkTurn, Family::WalkCircle,
+                Family::Walk,
+                Family::WalkBackward,
+                Family::WalkSideways,
+                Family::Jog,
+                Family::Run,
+                Family::JumpInPlace,
+                Family::JumpForward,
+                Family::Squat,
+                Family::SitStand,
+                Family::PickUp,
+                Family::Wave,
+                Family::Kick,
+                Family::Punch,
+                Family::TurnInPlace,
+                Family::Idle,
+                Family::WalkTurn,
+                Family::WalkCircle,
             ];
             let a_fam = *FIRST.choose(rng).unwrap();
             let mut b_fam = *SECOND.choose(rng).unwrap();
@@ -703,7 +948,12 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
             }
             poses.truncate(MAX_FRAMES);
             let mut preds = Vec::new();
-            for (i, (pa, pb)) in a.preds.iter().zip(b.preds.iter().cycle().skip(1)).enumerate() {
+            for (i, (pa, pb)) in a
+                .preds
+                .iter()
+                .zip(b.preds.iter().cycle().skip(1))
+                .enumerate()
+            {
                 let s = match i % 4 {
                     0 => format!("{pa} and then {pb}"),
                     1 => format!("{pa}, then {pb}"),
@@ -714,12 +964,20 @@ pub fn build(family: Family, start: &Start, budget: usize, rng: &mut impl Rng, s
             }
             let total = poses.len();
             let mut s = seg(poses, preds, b.end);
-            s.parts = vec![(0, na.min(total), a.preds[0].clone()), (na.min(total), total, b.preds[0].clone())];
+            s.parts = vec![
+                (0, na.min(total), a.preds[0].clone()),
+                (na.min(total), total, b.preds[0].clone()),
+            ];
             s
         }
     }
 }
 
 fn seg(poses: Vec<Pose>, preds: Vec<String>, end: Start) -> Segment {
-    Segment { poses, preds, end, parts: Vec::new() }
+    Segment {
+        poses,
+        preds,
+        end,
+        parts: Vec::new(),
+    }
 }

@@ -174,7 +174,10 @@ impl Path {
         let x = (t * self.fps).clamp(0.0, (self.pos.len() - 1) as f64);
         let i = (x.floor() as usize).min(self.pos.len() - 2);
         let w = x - i as f64;
-        (self.pos[i].lerp(&self.pos[i + 1], w), lerp(self.yaw[i], self.yaw[i + 1], w))
+        (
+            self.pos[i].lerp(&self.pos[i + 1], w),
+            lerp(self.yaw[i], self.yaw[i + 1], w),
+        )
     }
 }
 
@@ -211,7 +214,11 @@ pub fn locomote(
     let mut stances: [Vec<Stance>; 2] = [Vec::new(), Vec::new()];
     for side in [LEFT, RIGHT] {
         let o = if side == gait.lead { 0.0 } else { 0.5 };
-        let mut list = vec![Stance { on: f64::NEG_INFINITY, off: f64::INFINITY, foot: start.feet[side] }];
+        let mut list = vec![Stance {
+            on: f64::NEG_INFINITY,
+            off: f64::INFINITY,
+            foot: start.feet[side],
+        }];
         let mut k = 0usize;
         loop {
             let lo = t_start_s + (k as f64 + o) * tc;
@@ -222,7 +229,11 @@ pub fn locomote(
             let td = lo + (1.0 - beta) * tc;
             let (root, y) = path.at(td + 0.5 * beta * tc);
             let foot = neutral_foot(side, root, y, gait.width_m, gait.toe_out);
-            list.push(Stance { on: td, off: f64::INFINITY, foot });
+            list.push(Stance {
+                on: td,
+                off: f64::INFINITY,
+                foot,
+            });
             k += 1;
         }
         stances[side] = list;
@@ -269,8 +280,11 @@ pub fn locomote(
                 let f = FootPose {
                     toe: V3::new(xz.x, clear * bump, xz.z),
                     yaw: lerp_angle(a.yaw, b.yaw, h),
-                    pitch: lerp(flat[side] + gait.heel_raise, flat[side], smoothstep(u * 1.3))
-                        - 0.15 * (std::f64::consts::PI * u).sin().powi(2),
+                    pitch: lerp(
+                        flat[side] + gait.heel_raise,
+                        flat[side],
+                        smoothstep(u * 1.3),
+                    ) - 0.15 * (std::f64::consts::PI * u).sin().powi(2),
                 };
                 return (f, false);
             }
@@ -285,7 +299,11 @@ pub fn locomote(
         .fold(f64::NEG_INFINITY, f64::max);
     let env = |t: f64| -> f64 {
         let a = smoothstep((t - t_start_s + 0.3 * tc) / (0.6 * tc));
-        let b = if last_on.is_finite() { 1.0 - smoothstep((t - last_on) / (0.5 * tc)) } else { 1.0 };
+        let b = if last_on.is_finite() {
+            1.0 - smoothstep((t - last_on) / (0.5 * tc))
+        } else {
+            1.0
+        };
         a * b
     };
 
@@ -310,7 +328,11 @@ pub fn locomote(
         let d = GRAVITY_M_S2 * tau * t_st / (2.0 * std::f64::consts::PI);
         for (i, &(a, b)) in support.iter().enumerate() {
             if t >= a && t <= b {
-                let (a, len) = if a.is_finite() { (a, b - a) } else { (b - t_st, t_st) };
+                let (a, len) = if a.is_finite() {
+                    (a, b - a)
+                } else {
+                    (b - t_st, t_st)
+                };
                 let u = ((t - a) / len).clamp(0.0, 1.0);
                 if !b.is_finite() {
                     return -d * (std::f64::consts::PI * u.min(0.5)).sin();
@@ -372,7 +394,10 @@ pub fn locomote(
         poses.push(pose);
     }
     for list in &stances {
-        steps += list.iter().filter(|s| s.on >= 0.0 && s.on < n as f64 * dt).count();
+        steps += list
+            .iter()
+            .filter(|s| s.on >= 0.0 && s.on < n as f64 * dt)
+            .count();
     }
 
     // Pelvis height, never above the reach limit. Flight gaits keep their ballistic shape by
@@ -382,7 +407,12 @@ pub fn locomote(
     if flight {
         let w = ((tc * fps) as usize / 2).max(2);
         let slide_max: Vec<f64> = (0..n)
-            .map(|i| excess[i.saturating_sub(w)..(i + w + 1).min(n)].iter().cloned().fold(0.0, f64::max))
+            .map(|i| {
+                excess[i.saturating_sub(w)..(i + w + 1).min(n)]
+                    .iter()
+                    .cloned()
+                    .fold(0.0, f64::max)
+            })
             .collect();
         let smooth: Vec<f64> = (0..n)
             .map(|i| {
@@ -413,7 +443,11 @@ pub fn locomote(
     Locomotion {
         poses,
         steps,
-        end: Start { root: V3::new(end_root.x, 0.0, end_root.z), yaw: end_yaw, feet: last.feet },
+        end: Start {
+            root: V3::new(end_root.x, 0.0, end_root.z),
+            yaw: end_yaw,
+            feet: last.feet,
+        },
         turned: end_yaw - start.yaw,
         distance_m: (end_root - start.root).norm(),
     }

@@ -62,7 +62,10 @@ fn sentence(rng: &mut impl Rng, pred: &str) -> String {
 
 /// The seed of motion `index` of a corpus with `seed` (SplitMix64 of both).
 pub fn motion_seed(seed: u64, index: u64) -> u64 {
-    let mut z = seed ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(0x632B_E59B_D9B4_E019);
+    let mut z = seed
+        ^ index
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            .wrapping_add(0x632B_E59B_D9B4_E019);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
@@ -104,7 +107,11 @@ pub fn generate_family_mirrored(family: Family, rng: &mut impl Rng, mirror: bool
     let k = rng.random_range(3..=4).min(preds.len());
     let mut captions: Vec<CaptionLine> = preds[..k]
         .iter()
-        .map(|p| CaptionLine { text: sentence(rng, p), start_s: 0.0, end_s: 0.0 })
+        .map(|p| CaptionLine {
+            text: sentence(rng, p),
+            start_s: 0.0,
+            end_s: 0.0,
+        })
         .collect();
     for (from, to, p) in &seg.parts {
         // HumanML3D only uses spans of at least 2 s (40 frames).
@@ -116,7 +123,11 @@ pub fn generate_family_mirrored(family: Family, rng: &mut impl Rng, mirror: bool
             });
         }
     }
-    SynthMotion { family, joints, captions }
+    SynthMotion {
+        family,
+        joints,
+        captions,
+    }
 }
 
 /// Solve every pose and move the result into HumanML3D's canonical frame (what
@@ -126,7 +137,10 @@ pub fn generate_family_mirrored(family: Family, rng: &mut impl Rng, mirror: bool
 pub fn canonical_joints(poses: &[rig::Pose]) -> Array3<f32> {
     let sk = &crate::motion::skeleton::T2M;
     let solved: Vec<[V3; 22]> = poses.iter().map(|p| p.solve()).collect();
-    let floor = solved.iter().flat_map(|f| f.iter().map(|p| p.y)).fold(f64::INFINITY, f64::min);
+    let floor = solved
+        .iter()
+        .flat_map(|f| f.iter().map(|p| p.y))
+        .fold(f64::INFINITY, f64::min);
     let f0 = &solved[0];
     let [r_hip, l_hip, r_sh, l_sh] = sk.face_joints;
     let across = (f0[r_hip] - f0[l_hip]) + (f0[r_sh] - f0[l_sh]);

@@ -19,7 +19,10 @@ pub struct Kinematics {
 /// Bone lengths, speeds and the lowest point of `joints` `[T, J, 3]`.
 pub fn kinematics(joints: ArrayView3<f32>, skel: &Skeleton) -> Kinematics {
     let (t, nj, _) = joints.dim();
-    let mut k = Kinematics { min_y_m: f64::INFINITY, ..Default::default() };
+    let mut k = Kinematics {
+        min_y_m: f64::INFINITY,
+        ..Default::default()
+    };
     for jn in 1..nj {
         let p = skel.parents[jn].unwrap();
         let lens: Vec<f64> = (0..t)

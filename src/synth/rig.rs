@@ -156,7 +156,10 @@ impl ArmPose {
         let elbow_p = bone(j::ELBOW[side]) * upper;
         let wrist = elbow_p + bone(j::WRIST[side]) * fore;
         // Bias the pole back and out so a straight arm still has a defined bending plane.
-        ArmPose { wrist, pole: elbow_p + V3::new(s * 0.03, 0.0, -0.03) }
+        ArmPose {
+            wrist,
+            pole: elbow_p + V3::new(s * 0.03, 0.0, -0.03),
+        }
     }
     /// Hanging relaxed, elbows a little bent.
     pub fn rest(side: usize) -> ArmPose {
@@ -164,7 +167,10 @@ impl ArmPose {
     }
     /// Blend two arm poses.
     pub fn lerp(&self, o: &ArmPose, w: f64) -> ArmPose {
-        ArmPose { wrist: self.wrist.lerp(&o.wrist, w), pole: self.pole.lerp(&o.pole, w) }
+        ArmPose {
+            wrist: self.wrist.lerp(&o.wrist, w),
+            pole: self.pole.lerp(&o.pole, w),
+        }
     }
 }
 
@@ -232,8 +238,14 @@ impl Pose {
             spine_twist: lerp(self.spine_twist, o.spine_twist, w),
             head_pitch: lerp(self.head_pitch, o.head_pitch, w),
             head_yaw: lerp(self.head_yaw, o.head_yaw, w),
-            feet: [self.feet[0].lerp(&o.feet[0], w), self.feet[1].lerp(&o.feet[1], w)],
-            arms: [self.arms[0].lerp(&o.arms[0], w), self.arms[1].lerp(&o.arms[1], w)],
+            feet: [
+                self.feet[0].lerp(&o.feet[0], w),
+                self.feet[1].lerp(&o.feet[1], w),
+            ],
+            arms: [
+                self.arms[0].lerp(&o.arms[0], w),
+                self.arms[1].lerp(&o.arms[1], w),
+            ],
             knee_out: lerp(self.knee_out, o.knee_out, w),
         }
     }
@@ -291,7 +303,10 @@ impl Pose {
     /// Arm pose whose wrist lands on a world point (pole given in the chest frame).
     pub fn arm_to_world(&self, side: usize, target: V3, pole: V3) -> ArmPose {
         let (rc, sh) = self.chest();
-        ArmPose { wrist: rc.inverse() * (target - sh[side]), pole }
+        ArmPose {
+            wrist: rc.inverse() * (target - sh[side]),
+            pole,
+        }
     }
 
     /// The 22 joint positions (forward kinematics + two-bone IK).
@@ -414,9 +429,16 @@ pub fn neutral_foot(side: usize, root: V3, yaw: f64, width_m: f64, toe_out: f64)
     let fyaw = yaw + s * toe_out;
     let pitch = flat_pitch(side);
     let ankle = V3::new(root.x, 0.0, root.z) + s * width_m * left(yaw) + 0.02 * fwd(yaw);
-    let f = FootPose { toe: V3::zeros(), yaw: fyaw, pitch };
+    let f = FootPose {
+        toe: V3::zeros(),
+        yaw: fyaw,
+        pitch,
+    };
     let toe = ankle + bone(j::TOE[side]) * f.dir();
-    FootPose { toe: V3::new(toe.x, 0.0, toe.z), ..f }
+    FootPose {
+        toe: V3::new(toe.x, 0.0, toe.z),
+        ..f
+    }
 }
 
 #[cfg(test)]

@@ -13,7 +13,10 @@ pub struct CachedEncoder {
 impl CachedEncoder {
     /// Wraps `inner`.
     pub fn new(inner: Box<dyn TextEncoder>) -> Self {
-        CachedEncoder { inner, cache: Mutex::new(HashMap::new()) }
+        CachedEncoder {
+            inner,
+            cache: Mutex::new(HashMap::new()),
+        }
     }
 
     /// Number of distinct texts embedded so far.
@@ -31,10 +34,19 @@ impl CachedEncoder {
     /// this once over the corpus' captions so that no step pays for the encoder (a cold batch of
     /// 64 MiniLM captions costs about as much as a `small` training step). Returns how many texts
     /// were embedded.
-    pub fn warm(&self, texts: &[&str], chunk: usize, mut on_chunk: impl FnMut(usize, usize)) -> anyhow::Result<usize> {
+    pub fn warm(
+        &self,
+        texts: &[&str],
+        chunk: usize,
+        mut on_chunk: impl FnMut(usize, usize),
+    ) -> anyhow::Result<usize> {
         let mut todo: Vec<&str> = {
             let cache = self.cache.lock().unwrap();
-            texts.iter().copied().filter(|t| !cache.contains_key(*t)).collect()
+            texts
+                .iter()
+                .copied()
+                .filter(|t| !cache.contains_key(*t))
+                .collect()
         };
         todo.sort_unstable_by(|a, b| a.len().cmp(&b.len()).then(a.cmp(b)));
         todo.dedup();

@@ -75,7 +75,10 @@ fn quick_gelu(x: &Tensor) -> Tensor {
 impl Layer {
     fn new(vs: nn::Path, c: &ClipTextConfig) -> Self {
         let h = c.hidden_size;
-        let ln = nn::LayerNormConfig { eps: c.layer_norm_eps, ..Default::default() };
+        let ln = nn::LayerNormConfig {
+            eps: c.layer_norm_eps,
+            ..Default::default()
+        };
         let a = vs.sub("self_attn");
         Layer {
             ln1: nn::layer_norm(vs.sub("layer_norm1"), vec![h], ln),
@@ -84,8 +87,18 @@ impl Layer {
             v: nn::linear(a.sub("v_proj"), h, h, Default::default()),
             o: nn::linear(a.sub("out_proj"), h, h, Default::default()),
             ln2: nn::layer_norm(vs.sub("layer_norm2"), vec![h], ln),
-            fc1: nn::linear(vs.sub("mlp").sub("fc1"), h, c.intermediate_size, Default::default()),
-            fc2: nn::linear(vs.sub("mlp").sub("fc2"), c.intermediate_size, h, Default::default()),
+            fc1: nn::linear(
+                vs.sub("mlp").sub("fc1"),
+                h,
+                c.intermediate_size,
+                Default::default(),
+            ),
+            fc2: nn::linear(
+                vs.sub("mlp").sub("fc2"),
+                c.intermediate_size,
+                h,
+                Default::default(),
+            ),
             heads: c.num_attention_heads,
         }
     }
@@ -94,10 +107,25 @@ impl Layer {
         let (b, s, d) = x.size3().unwrap();
         let y = self.ln1.forward(x);
         let split = |t: Tensor| t.view([b, s, self.heads, d / self.heads]).transpose(1, 2);
-        let (q, k, v) = (split(self.q.forward(&y)), split(self.k.forward(&y)), split(self.v.forward(&y)));
-        let a = Tensor::scaled_dot_product_attention(&q, &k, &v, None::<Tensor>, 0.0, true, None, false);
+        let (q, k, v) = (
+            split(self.q.forward(&y)),
+            split(self.k.forward(&y)),
+            split(self.v.forward(&y)),
+        );
+        let a = Tensor::scaled_dot_product_attention(
+            &q,
+            &k,
+            &v,
+            None::<Tensor>,
+            0.0,
+            true,
+            None,
+            false,
+        );
         let x = x + self.o.forward(&a.transpose(1, 2).reshape([b, s, d]));
-        let y = self.fc2.forward(&quick_gelu(&self.fc1.forward(&self.ln2.forward(&x))));
+        let y = self
+            .fc2
+            .forward(&quick_gelu(&self.fc1.forward(&self.ln2.forward(&x))));
         x + y
     }
 }
@@ -122,22 +150,56 @@ pub struct ClipText {
 impl ClipText {
     /// Builds the tower with the given config under a fresh `VarStore` (random weights).
     fn build(c: &ClipTextConfig, tokenizer: Tokenizer, device: Device) -> anyhow::Result<Self> {
-        let sot = tokenizer.token_to_id(SOT).context("tokenizer has no <|startoftext|> token")? as i64;
-        let eot = tokenizer.token_to_id(EOT).context("tokenizer has no <|endoftext|> token")? as i64;
+        let sot = tokenizer
+            .token_to_id(SOT)
+            .context("tokenizer has no <|startoftext|> token")? as i64;
+        let eot = tokenizer
+            .token_to_id(EOT)
+            .context("tokenizer has no <|endoftext|> token")? as i64;
         let vs = nn::VarStore::new(device);
         let root = vs.root();
         let tm = root.sub("text_model");
         let h = c.hidden_size;
         let e = tm.sub("embeddings");
-        let tok_emb = nn::embedding(e.sub("token_embedding"), c.vocab_size, h, Default::default());
-        let pos_emb = nn::embedding(e.sub("position_embedding"), c.max_position_embeddings, h, Default::default());
+        let tok_emb = nn::embedding(
+            e.sub("token_embedding"),
+            c.vocab_size,
+            h,
+            Default::default(),
+        );
+        let pos_emb = nn::embedding(
+            e.sub("position_embedding"),
+            c.max_position_embeddings,
+            h,
+            Default::default(),
+        );
         let l = tm.sub("encoder").sub("layers");
-        let layers = (0..c.num_hidden_layers).map(|i| Layer::new(l.sub(i), c)).collect();
-        let final_ln = nn::layer_norm(tm.sub("final_layer_norm"), vec![h], nn::LayerNormConfig { eps: c.layer_norm_eps, ..Default::default() });
+        let layers = (0..c.num_hidden_layers)
+            .map(|i| Layer::new(l.sub(i), c))
+            .collect();
+        let final_ln = nn::layer_norm(
+            tm.sub("final_layer_norm"),
+            vec![h],
+            nn::LayerNormConfig {
+                eps: c.layer_norm_eps,
+                ..Default::default()
+            },
+        );
         let out_dim = c.projection_dim.unwrap_or(h);
-        let proj = nn::linear(root.sub("text_projection"), h, out_dim, nn::LinearConfig { bias: false, ..Default::default() });
+        let proj = nn::linear(
+            root.sub("text_projection"),
+            h,
+            out_dim,
+            nn::LinearConfig {
+                bias: false,
+                ..Default::default()
+            },
+        );
         let context = (c.max_position_embeddings as usize).min(CONTEXT_LENGTH);
-        anyhow::ensure!(context >= MDM_MAX_TEXT_TOKENS + 2, "CLIP context {context} shorter than MDM's 22");
+        anyhow::ensure!(
+            context >= MDM_MAX_TEXT_TOKENS + 2,
+            "CLIP context {context} shorter than MDM's 22"
+        );
         Ok(ClipText {
             _vs: vs,
             tokenizer,
@@ -160,27 +222,38 @@ impl ClipText {
     pub fn load(dir: impl AsRef<Path>, device: Device) -> anyhow::Result<Self> {
         let dir = dir.as_ref();
         let cp = dir.join("config.json");
-        let text = std::fs::read_to_string(&cp).with_context(|| format!("reading CLIP config {}", cp.display()))?;
-        let hf: HfConfig = serde_json::from_str(&text).with_context(|| format!("parsing {} (needs text_config)", cp.display()))?;
+        let text = std::fs::read_to_string(&cp)
+            .with_context(|| format!("reading CLIP config {}", cp.display()))?;
+        let hf: HfConfig = serde_json::from_str(&text)
+            .with_context(|| format!("parsing {} (needs text_config)", cp.display()))?;
         let mut c = hf.text_config;
         c.projection_dim = c.projection_dim.or(hf.projection_dim);
         let tp = dir.join("tokenizer.json");
-        let tokenizer = Tokenizer::from_file(&tp).map_err(|e| anyhow::anyhow!("loading tokenizer {}: {e}", tp.display()))?;
+        let tokenizer = Tokenizer::from_file(&tp)
+            .map_err(|e| anyhow::anyhow!("loading tokenizer {}: {e}", tp.display()))?;
         let mut m = Self::build(&c, tokenizer, device)?;
         let w = dir.join("model.safetensors");
-        m._vs.load(&w).with_context(|| format!("loading CLIP weights {}", w.display()))?;
+        m._vs
+            .load(&w)
+            .with_context(|| format!("loading CLIP weights {}", w.display()))?;
         m._vs.freeze();
         Ok(m)
     }
 
     /// A randomly initialised tower (tests, and writing a small folder with [`ClipText::save`]).
-    pub fn random(c: &ClipTextConfig, tokenizer: Tokenizer, device: Device) -> anyhow::Result<Self> {
+    pub fn random(
+        c: &ClipTextConfig,
+        tokenizer: Tokenizer,
+        device: Device,
+    ) -> anyhow::Result<Self> {
         Self::build(c, tokenizer, device)
     }
 
     /// Writes the weights as `model.safetensors` in the Hugging Face names.
     pub fn save_weights(&self, path: impl AsRef<Path>) -> anyhow::Result<()> {
-        self._vs.save(path.as_ref()).with_context(|| format!("writing {}", path.as_ref().display()))
+        self._vs
+            .save(path.as_ref())
+            .with_context(|| format!("writing {}", path.as_ref().display()))
     }
 
     /// MDM tokenisation: `[B, 77]` int64, `sot, <=20 tokens, eot, 0...` (OpenAI `clip.tokenize` with
@@ -188,9 +261,17 @@ impl ClipText {
     pub fn tokenize(&self, texts: &[&str]) -> anyhow::Result<Tensor> {
         let mut rows = Vec::with_capacity(texts.len() * self.context);
         for t in texts {
-            let enc = self.tokenizer.encode(*t, false).map_err(|e| anyhow::anyhow!("tokenizing {t:?}: {e}"))?;
+            let enc = self
+                .tokenizer
+                .encode(*t, false)
+                .map_err(|e| anyhow::anyhow!("tokenizing {t:?}: {e}"))?;
             let mut row = vec![self.sot];
-            row.extend(enc.get_ids().iter().take(self.max_text_tokens).map(|&i| i as i64));
+            row.extend(
+                enc.get_ids()
+                    .iter()
+                    .take(self.max_text_tokens)
+                    .map(|&i| i as i64),
+            );
             row.push(self.eot);
             row.resize(self.context, 0);
             rows.extend(row);

@@ -26,7 +26,9 @@ pub trait TextEncoder: Send {
 /// `.deps/minilm` (where `scripts/setup.sh` puts it). The one place every MiniLM user (the MDM's
 /// text encoder, the evaluator's word vectors, the tests) asks.
 pub fn default_minilm_dir() -> PathBuf {
-    if let Some(d) = std::env::var_os("REINDIFFUSE_MINILM").or_else(|| std::env::var_os("REINDIFFUSE_MINILM_DIR")) {
+    if let Some(d) = std::env::var_os("REINDIFFUSE_MINILM")
+        .or_else(|| std::env::var_os("REINDIFFUSE_MINILM_DIR"))
+    {
         return PathBuf::from(d);
     }
     let local = PathBuf::from(".deps/minilm");

@@ -17,7 +17,10 @@ pub fn minilm() -> Option<PathBuf> {
     if d.join("model.safetensors").exists() {
         Some(d)
     } else {
-        eprintln!("skipping: MiniLM not installed at {} (run scripts/setup.sh)", d.display());
+        eprintln!(
+            "skipping: MiniLM not installed at {} (run scripts/setup.sh)",
+            d.display()
+        );
         None
     }
 }
@@ -38,7 +41,10 @@ pub fn shared(rel: &str) -> Option<PathBuf> {
     if p.exists() {
         Some(p)
     } else {
-        eprintln!("skipping: {} is absent (reference data, ../shared)", p.display());
+        eprintln!(
+            "skipping: {} is absent (reference data, ../shared)",
+            p.display()
+        );
         None
     }
 }
