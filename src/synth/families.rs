@@ -2,7 +2,7 @@
 //! [`super::actions`]) and caption predicates that say what was generated.
 use super::actions::{self, Hands, Sway};
 use super::caption::{number_word, times_word};
-use super::locomotion::{locomote, Command, Gait, Obstacle, Start};
+use super::locomotion::{locomote, Command, Gait, Locomotion, Obstacle, Start};
 use super::rig::*;
 use rand::seq::IndexedRandom;
 use rand::Rng;
@@ -208,6 +208,21 @@ fn ramp(t: f64, t0: f64, ramp_s: f64) -> f64 {
     smoothstep((t - t0) / ramp_s)
 }
 
+/// What every family function gets: the request and the draws `build` makes for all families.
+struct Ctx<'a> {
+    start: &'a Start,
+    /// Frame cap, already clamped to [`MIN_FRAMES`, `MAX_FRAMES`].
+    budget: usize,
+    /// Longest duration in seconds.
+    max_s: f64,
+    /// Seconds before the motion starts.
+    lead: f64,
+    /// The foot (or side) that leads.
+    lead_side: usize,
+    stop: bool,
+    mirror: bool,
+}
+
 /// Build a motion segment of `family` from `start`. `budget` caps its frames; `stop` asks
 /// locomotion to come to rest with both feet planted (needed before a second segment).
 /// `mirror` swaps every left/right choice (limb, turn, side step, circle direction) and nothing
@@ -224,753 +239,832 @@ pub fn build(
     let max_s = (budget - 1) as f64 / FPS;
     let lead = rng.random_range(0.0..0.5f64);
     let lead_side = draw_side(rng, mirror);
+    let c = Ctx {
+        start,
+        budget,
+        max_s,
+        lead,
+        lead_side,
+        stop,
+        mirror,
+    };
     match family {
-        Family::Walk | Family::WalkBackward | Family::WalkSideways | Family::Jog | Family::Run => {
-            let (v, gait, dir_fwd, dir_left) = match family {
-                Family::Walk => {
-                    let v =
-                        [0.75, 1.2, 1.65][rng.random_range(0..3)] * rng.random_range(0.88..1.12);
-                    (v, Gait::walk(1.25 - 0.2 * v, lead_side), 1.0, 0.0)
-                }
-                Family::WalkBackward => {
-                    let v = rng.random_range(0.45..0.85);
-                    let mut g = Gait::walk(rng.random_range(1.05..1.2), lead_side);
-                    g.lean = -0.03;
-                    g.arm_swing = 0.35;
-                    g.clearance_m = 0.09;
-                    (v, g, -1.0, 0.0)
-                }
-                Family::WalkSideways => {
-                    let v = rng.random_range(0.25..0.38);
-                    let to_left = draw_left(rng, mirror);
-                    let mut g = Gait::walk(
-                        rng.random_range(0.95..1.1),
-                        if to_left { LEFT } else { RIGHT },
-                    );
-                    g.width_m = 0.15;
-                    g.arm_swing = 0.15;
-                    g.lean = 0.0;
-                    g.pelvis_rot = 0.02;
-                    g.sway_m = 0.01;
-                    (v, g, 0.0, if to_left { 1.0 } else { -1.0 })
-                }
-                Family::Jog => {
-                    let v = rng.random_range(1.9..2.6);
-                    (
-                        v,
-                        Gait::run(rng.random_range(0.74..0.8), 0.43, lead_side),
-                        1.0,
-                        0.0,
-                    )
-                }
-                _ => {
-                    let v = rng.random_range(2.8..3.8);
-                    (
-                        v,
-                        Gait::run(rng.random_range(0.66..0.72), 0.35, lead_side),
-                        1.0,
-                        0.0,
-                    )
-                }
-            };
-            let runlike = gait.duty < 0.5;
-            let ramp_s = if runlike { 1.2 } else { 0.7 };
-            let dur = if stop {
-                rng.random_range(2.5..4.5f64).min(max_s)
-            } else {
-                rng.random_range(2.5..max_s.max(2.6))
-            };
-            let t0 = lead;
-            let t_dec = if stop {
-                dur - ramp_s - 1.6 * gait.cycle_s
-            } else {
-                f64::INFINITY
-            };
-            let cmd = Command::from_fn(frames(dur), FPS, |t| {
-                let r = ramp(t, t0 - 0.25, ramp_s) * (1.0 - ramp(t, t_dec, ramp_s));
-                (dir_fwd * v * r, dir_left * v * r, 0.0)
-            });
-            let t_stop = if stop {
-                t_dec + ramp_s + 0.9 * gait.cycle_s
-            } else {
-                f64::INFINITY
-            };
-            let loco = locomote(start, frames(dur), FPS, &cmd, &gait, t0, t_stop, None);
-            let adv = choose(rng, speed_words(v));
-            let n = loco.steps;
-            let stopping = if stop { " and stops" } else { "" };
-            let preds: Vec<String> = match family {
-                Family::Walk => vec![
-                    join(&["walks forward", adv]) + stopping,
-                    join(&["walks straight ahead", adv]),
-                    join(&["is walking forward", adv]),
-                    format!("takes {} steps forward", number_word(n.min(10))),
-                    join(&["walks", adv, "in a straight line"]),
-                    join(&["moves forward", adv]),
-                ],
-                Family::WalkBackward => vec![
-                    join(&["walks backward", adv]),
-                    "walks backwards".into(),
-                    format!("takes {} steps backward", number_word(n.min(10))),
-                    join(&["is walking backwards", adv]),
-                    "steps back carefully".into(),
-                    "moves backward while facing forward".into(),
-                ],
-                Family::WalkSideways => {
-                    let d = if dir_left > 0.0 { "left" } else { "right" };
-                    vec![
-                        format!("walks sideways to the {d}"),
-                        format!("side steps to the {d}"),
-                        format!("shuffles sideways to {{pos}} {d}"),
-                        format!("steps sideways toward the {d}"),
-                        format!("moves to the {d} with side steps"),
-                    ]
-                }
-                Family::Jog => vec![
-                    join(&["jogs forward", if v > 2.3 { "quickly" } else { "" }]),
-                    "is jogging forward".into(),
-                    "jogs straight ahead".into(),
-                    "runs slowly forward".into(),
-                    "does a light jog forward".into(),
-                ],
-                _ => vec![
-                    join(&[
-                        "runs forward",
-                        if v > 3.4 { "very fast" } else { "quickly" },
-                    ]),
-                    "is running forward".into(),
-                    "runs straight ahead".into(),
-                    if v > 3.4 {
-                        "sprints forward".into()
-                    } else {
-                        "runs ahead fast".into()
-                    },
-                    "runs in a straight line".into(),
-                ],
-            };
-            seg(loco.poses, preds, loco.end)
-        }
-        Family::WalkTurn | Family::WalkCircle | Family::StepOver => {
-            let v = if family == Family::StepOver {
-                rng.random_range(0.8..1.1)
-            } else {
-                rng.random_range(0.8..1.45)
-            };
-            let mut gait = Gait::walk(1.25 - 0.2 * v, lead_side);
-            let t0 = lead;
-            let to_left = draw_left(rng, mirror);
-            let sg = if to_left { 1.0 } else { -1.0 };
-            let d = if to_left { "left" } else { "right" };
-            let (dur, omega_fn, obstacle): (f64, Box<dyn Fn(f64) -> f64>, Option<Obstacle>) =
-                match family {
-                    Family::WalkTurn => {
-                        let deg = [45.0, 90.0, 90.0, 135.0, 180.0][rng.random_range(0..5)];
-                        let t_turn = t0 + rng.random_range(1.2..2.2);
-                        let len = rng.random_range(1.2..2.0) * deg / 90.0f64.max(deg * 0.5);
-                        let ang = sg * deg.to_radians();
-                        let dur = (t_turn + len + rng.random_range(1.2..2.5))
-                            .min(max_s)
-                            .max(2.5);
-                        (
-                            dur,
-                            Box::new(move |t| {
-                                let u = ((t - t_turn) / len).clamp(0.0, 1.0);
-                                ang / len * 6.0 * u * (1.0 - u)
-                            }),
-                            None,
-                        )
-                    }
-                    Family::WalkCircle => {
-                        let radius = rng.random_range(0.9..1.6);
-                        let w = v / radius;
-                        let dur = (t0 + 0.7 + rng.random_range(0.8..1.05) * 2.0 * PI / w)
-                            .min(max_s)
-                            .max(3.0);
-                        (
-                            dur,
-                            Box::new(move |t| sg * w * ramp(t, t0 - 0.25, 0.7)),
-                            None,
-                        )
-                    }
-                    _ => {
-                        let h = rng.random_range(0.15..0.32);
-                        let dist = rng.random_range(1.3..2.2);
-                        let ob = Obstacle {
-                            at: start.root + (dist + 0.15) * fwd(start.yaw),
-                            normal: fwd(start.yaw),
-                            height_m: h,
-                        };
-                        gait.cycle_s += 0.1;
-                        let dur = (t0 + 1.0 + (dist + 1.6) / v).min(max_s).max(3.0);
-                        (dur, Box::new(|_| 0.0), Some(ob))
-                    }
-                };
-            let t_dec = if stop {
-                dur - 0.7 - 1.6 * gait.cycle_s
-            } else {
-                f64::INFINITY
-            };
-            let cmd = Command::from_fn(frames(dur), FPS, |t| {
-                let r = ramp(t, t0 - 0.25, 0.7) * (1.0 - ramp(t, t_dec, 0.7));
-                (
-                    v * r,
-                    0.0,
-                    omega_fn(t)
-                        * if t > t_dec {
-                            1.0 - ramp(t, t_dec, 0.7)
-                        } else {
-                            1.0
-                        },
-                )
-            });
-            let t_stop = if stop {
-                t_dec + 0.7 + 0.9 * gait.cycle_s
-            } else {
-                f64::INFINITY
-            };
-            let loco = locomote(
-                start,
-                frames(dur),
-                FPS,
-                &cmd,
-                &gait,
-                t0,
-                t_stop,
-                obstacle.as_ref(),
-            );
-            let adv = choose(rng, speed_words(v));
-            let deg = loco.turned.to_degrees();
-            let preds = match family {
-                Family::WalkTurn => {
-                    let mut p = vec![
-                        format!("walks forward and turns {d}"),
-                        join(&["walks", adv, "and then turns to the", d]),
-                        format!("walks ahead, turning to {{pos}} {d}"),
-                        format!("walks forward then changes direction to the {d}"),
-                    ];
-                    if deg.abs() > 150.0 {
-                        p.push(format!(
-                            "walks forward, turns around to the {d} and walks back"
-                        ));
-                    } else if let Some(dp) = degrees_phrase(deg) {
-                        p.push(
-                            format!("walks and makes a {dp} turn to the {d}")
-                                .replace("degrees turn", "degree turn"),
-                        );
-                    } else {
-                        p.push(format!("walks and curves to the {d}"));
-                    }
-                    p
-                }
-                Family::WalkCircle => {
-                    let rot = if to_left {
-                        "counterclockwise"
-                    } else {
-                        "clockwise"
-                    };
-                    vec![
-                        "walks in a circle".into(),
-                        format!("walks in a {rot} circle"),
-                        format!("walks around in a circle to the {d}"),
-                        join(&["walks", adv, "in a circle, turning", d]),
-                        format!("circles {rot}"),
-                    ]
-                }
-                _ => vec![
-                    "steps over an obstacle".into(),
-                    "walks forward and steps over something".into(),
-                    "lifts {pos} legs high to step over a box".into(),
-                    "walks and steps over an object on the ground".into(),
-                    "walks forward, stepping over a low bar".into(),
-                ],
-            };
-            seg(loco.poses, preds, loco.end)
-        }
-        Family::TurnInPlace => {
-            let deg = [60.0, 90.0, 90.0, 135.0, 180.0, 180.0][rng.random_range(0..6)]
-                * rng.random_range(0.95..1.05);
-            let to_left = draw_left(rng, mirror);
-            let sg = if to_left { 1.0 } else { -1.0 };
-            let len = rng.random_range(1.4..2.0) * (deg / 90.0f64).max(0.9);
-            let t0 = lead + 0.3;
-            let ang = sg * f64::to_radians(deg);
-            let mut gait = Gait::walk(
-                rng.random_range(0.75..0.9),
-                if to_left { LEFT } else { RIGHT },
-            );
-            gait.arc_swing = true;
-            gait.width_m = 0.12;
-            gait.clearance_m = 0.08;
-            gait.arm_swing = 0.1;
-            gait.sway_m = 0.015;
-            gait.pelvis_rot = 0.0;
-            let dur = (t0 + len + 1.5 * gait.cycle_s + rng.random_range(0.3..1.5))
-                .min(max_s)
-                .max(2.0);
-            let cmd = Command::from_fn(frames(dur), FPS, |t| {
-                let u = ((t - t0) / len).clamp(0.0, 1.0);
-                (0.0, 0.0, ang / len * 6.0 * u * (1.0 - u))
-            });
-            let loco = locomote(
-                start,
-                frames(dur),
-                FPS,
-                &cmd,
-                &gait,
-                t0 - 0.1,
-                t0 + len + 0.8 * gait.cycle_s,
-                None,
-            );
-            let d = if to_left { "left" } else { "right" };
-            let mut preds = vec![
-                format!("turns to the {d}"),
-                format!("turns {d} in place"),
-                format!("rotates in place to {{pos}} {d}"),
-                format!("stands and turns {d}"),
-            ];
-            if deg > 150.0 {
-                preds.push(format!("turns around to the {d}"));
-                preds.push("turns around to face the opposite direction".into());
-            } else if let Some(dp) = degrees_phrase(deg) {
-                preds.push(format!("turns {dp} to the {d}"));
-            }
-            seg(loco.poses, preds, loco.end)
-        }
-        Family::Idle => {
-            let dur = rng.random_range(2.0..max_s.max(2.1));
-            let scale = rng.random_range(0.6..1.5);
-            let sway = Sway::sample(rng, scale);
-            let look = rng.random_range(0.0..0.4);
-            let poses = actions::idle(start, frames(dur), FPS, &sway, look);
-            let mut preds = vec![
-                "stands still".to_string(),
-                "stands in place and sways slightly".into(),
-                "is standing idle, shifting {pos} weight".into(),
-                "waits while standing".into(),
-                "stands in one spot".into(),
-            ];
-            if look > 0.2 {
-                preds.push("stands and looks around".into());
-            }
-            seg(poses, preds, *start)
-        }
-        Family::JumpInPlace | Family::JumpForward => {
-            let fwd_jump = family == Family::JumpForward;
-            let per = 0.45 + 0.26 + 0.3 + 0.45;
-            let height = rng.random_range(0.12..0.32);
-            let tau = 2.0 * (2.0 * 9.81 * height as f64).sqrt() / 9.81;
-            let max_count = (((max_s - lead - 0.4) / (per + tau)).floor() as usize).clamp(1, 4);
-            let count = rng.random_range(1..=max_count.min(if fwd_jump { 3 } else { 4 }));
-            let spec = actions::JumpSpec {
-                count,
-                height_m: height,
-                distance_m: if fwd_jump {
-                    rng.random_range(0.35..0.9)
+        Family::Walk => walk(&c, rng),
+        Family::WalkBackward => walk_backward(&c, rng),
+        Family::WalkSideways => walk_sideways(&c, rng),
+        Family::WalkTurn => walk_turn(&c, rng),
+        Family::WalkCircle => walk_circle(&c, rng),
+        Family::Jog => jog(&c, rng),
+        Family::Run => run(&c, rng),
+        Family::JumpInPlace => jump_in_place(&c, rng),
+        Family::JumpForward => jump_forward(&c, rng),
+        Family::Squat => squat(&c, rng),
+        Family::SitStand => sit_stand(&c, rng),
+        Family::PickUp => pick_up(&c, rng),
+        Family::Wave => wave(&c, rng),
+        Family::Kick => kick(&c, rng),
+        Family::Punch => punch(&c, rng),
+        Family::TurnInPlace => turn_in_place(&c, rng),
+        Family::Idle => idle(&c, rng),
+        Family::StepOver => step_over(&c, rng),
+        Family::Sequence => sequence(&c, rng),
+    }
+}
+
+/// Straight-line locomotion at speed `v` along (`dir_fwd`, `dir_left`): draws the duration,
+/// then (after moving) the speed adverb.
+fn straight(
+    c: &Ctx,
+    rng: &mut impl Rng,
+    v: f64,
+    gait: &Gait,
+    dir_fwd: f64,
+    dir_left: f64,
+) -> (Locomotion, &'static str) {
+    let runlike = gait.duty < 0.5;
+    let ramp_s = if runlike { 1.2 } else { 0.7 };
+    let dur = if c.stop {
+        rng.random_range(2.5..4.5f64).min(c.max_s)
+    } else {
+        rng.random_range(2.5..c.max_s.max(2.6))
+    };
+    let t0 = c.lead;
+    let t_dec = if c.stop {
+        dur - ramp_s - 1.6 * gait.cycle_s
+    } else {
+        f64::INFINITY
+    };
+    let cmd = Command::from_fn(frames(dur), FPS, |t| {
+        let r = ramp(t, t0 - 0.25, ramp_s) * (1.0 - ramp(t, t_dec, ramp_s));
+        (dir_fwd * v * r, dir_left * v * r, 0.0)
+    });
+    let t_stop = if c.stop {
+        t_dec + ramp_s + 0.9 * gait.cycle_s
+    } else {
+        f64::INFINITY
+    };
+    let loco = locomote(c.start, frames(dur), FPS, &cmd, gait, t0, t_stop, None);
+    let adv = choose(rng, speed_words(v));
+    (loco, adv)
+}
+
+/// Walk forward at a slow, normal or fast pace.
+fn walk(c: &Ctx, rng: &mut impl Rng) -> Segment {
+    let v = [0.75, 1.2, 1.65][rng.random_range(0..3)] * rng.random_range(0.88..1.12);
+    let gait = Gait::walk(1.25 - 0.2 * v, c.lead_side);
+    let (loco, adv) = straight(c, rng, v, &gait, 1.0, 0.0);
+    let n = loco.steps;
+    let stopping = if c.stop { " and stops" } else { "" };
+    let preds = vec![
+        join(&["walks forward", adv]) + stopping,
+        join(&["walks straight ahead", adv]),
+        join(&["is walking forward", adv]),
+        format!("takes {} steps forward", number_word(n.min(10))),
+        join(&["walks", adv, "in a straight line"]),
+        join(&["moves forward", adv]),
+    ];
+    seg(loco.poses, preds, loco.end)
+}
+
+/// Walk backward.
+fn walk_backward(c: &Ctx, rng: &mut impl Rng) -> Segment {
+    let v = rng.random_range(0.45..0.85);
+    let mut gait = Gait::walk(rng.random_range(1.05..1.2), c.lead_side);
+    gait.lean = -0.03;
+    gait.arm_swing = 0.35;
+    gait.clearance_m = 0.09;
+    let (loco, adv) = straight(c, rng, v, &gait, -1.0, 0.0);
+    let n = loco.steps;
+    let preds = vec![
+        join(&["walks backward", adv]),
+        "walks backwards".into(),
+        format!("takes {} steps backward", number_word(n.min(10))),
+        join(&["is walking backwards", adv]),
+        "steps back carefully".into(),
+        "moves backward while facing forward".into(),
+    ];
+    seg(loco.poses, preds, loco.end)
+}
+
+/// Side-step to the left or right.
+fn walk_sideways(c: &Ctx, rng: &mut impl Rng) -> Segment {
+    let v = rng.random_range(0.25..0.38);
+    let to_left = draw_left(rng, c.mirror);
+    let mut gait = Gait::walk(
+        rng.random_range(0.95..1.1),
+        if to_left { LEFT } else { RIGHT },
+    );
+    gait.width_m = 0.15;
+    gait.arm_swing = 0.15;
+    gait.lean = 0.0;
+    gait.pelvis_rot = 0.02;
+    gait.sway_m = 0.01;
+    let dir_left = if to_left { 1.0 } else { -1.0 };
+    let (loco, _) = straight(c, rng, v, &gait, 0.0, dir_left);
+    let d = if dir_left > 0.0 { "left" } else { "right" };
+    let preds = vec![
+        format!("walks sideways to the {d}"),
+        format!("side steps to the {d}"),
+        format!("shuffles sideways to {{pos}} {d}"),
+        format!("steps sideways toward the {d}"),
+        format!("moves to the {d} with side steps"),
+    ];
+    seg(loco.poses, preds, loco.end)
+}
+
+/// Jog forward (short flight phases).
+fn jog(c: &Ctx, rng: &mut impl Rng) -> Segment {
+    let v = rng.random_range(1.9..2.6);
+    let gait = Gait::run(rng.random_range(0.74..0.8), 0.43, c.lead_side);
+    let (loco, _) = straight(c, rng, v, &gait, 1.0, 0.0);
+    let preds = vec![
+        join(&["jogs forward", if v > 2.3 { "quickly" } else { "" }]),
+        "is jogging forward".into(),
+        "jogs straight ahead".into(),
+        "runs slowly forward".into(),
+        "does a light jog forward".into(),
+    ];
+    seg(loco.poses, preds, loco.end)
+}
+
+/// Run forward (flight phases).
+fn run(c: &Ctx, rng: &mut impl Rng) -> Segment {
+    let v = rng.random_range(2.8..3.8);
+    let gait = Gait::run(rng.random_range(0.66..0.72), 0.35, c.lead_side);
+    let (loco, _) = straight(c, rng, v, &gait, 1.0, 0.0);
+    let preds = vec![
+        join(&[
+            "runs forward",
+            if v > 3.4 { "very fast" } else { "quickly" },
+        ]),
+        "is running forward".into(),
+        "runs straight ahead".into(),
+        if v > 3.4 {
+            "sprints forward".into()
+        } else {
+            "runs ahead fast".into()
+        },
+        "runs in a straight line".into(),
+    ];
+    seg(loco.poses, preds, loco.end)
+}
+
+/// Forward walking at speed `v` for `dur` seconds with yaw rate `omega_fn` (faded out while
+/// stopping), optionally over `obstacle`; then draws the speed adverb.
+fn steered(
+    c: &Ctx,
+    rng: &mut impl Rng,
+    v: f64,
+    gait: &Gait,
+    dur: f64,
+    omega_fn: impl Fn(f64) -> f64,
+    obstacle: Option<&Obstacle>,
+) -> (Locomotion, &'static str) {
+    let t0 = c.lead;
+    let t_dec = if c.stop {
+        dur - 0.7 - 1.6 * gait.cycle_s
+    } else {
+        f64::INFINITY
+    };
+    let cmd = Command::from_fn(frames(dur), FPS, |t| {
+        let r = ramp(t, t0 - 0.25, 0.7) * (1.0 - ramp(t, t_dec, 0.7));
+        (
+            v * r,
+            0.0,
+            omega_fn(t)
+                * if t > t_dec {
+                    1.0 - ramp(t, t_dec, 0.7)
                 } else {
-                    0.0
+                    1.0
                 },
-                crouch_m: rng.random_range(0.12..0.24),
-                lead_s: lead,
-            };
-            let dur = (lead + count as f64 * (per + tau) + rng.random_range(0.2..0.8))
-                .min(max_s)
-                .max(2.0);
-            let (poses, end) = actions::jump(start, frames(dur), FPS, &spec);
-            let tw = times_word(count);
-            let preds = if fwd_jump {
-                vec![
-                    if count == 1 {
-                        "jumps forward".into()
-                    } else {
-                        format!("jumps forward {tw}")
-                    },
-                    format!("leaps forward {tw}"),
-                    "jumps ahead with both feet".into(),
-                    if count == 1 {
-                        "does a broad jump forward".into()
-                    } else {
-                        format!("does {} jumps forward", number_word(count))
-                    },
-                    "hops forward with feet together".into(),
-                ]
+        )
+    });
+    let t_stop = if c.stop {
+        t_dec + 0.7 + 0.9 * gait.cycle_s
+    } else {
+        f64::INFINITY
+    };
+    let loco = locomote(c.start, frames(dur), FPS, &cmd, gait, t0, t_stop, obstacle);
+    let adv = choose(rng, speed_words(v));
+    (loco, adv)
+}
+
+/// Walk forward with a turn to the left or right.
+fn walk_turn(c: &Ctx, rng: &mut impl Rng) -> Segment {
+    let v = rng.random_range(0.8..1.45);
+    let gait = Gait::walk(1.25 - 0.2 * v, c.lead_side);
+    let t0 = c.lead;
+    let to_left = draw_left(rng, c.mirror);
+    let sg = if to_left { 1.0 } else { -1.0 };
+    let d = if to_left { "left" } else { "right" };
+    let deg = [45.0, 90.0, 90.0, 135.0, 180.0][rng.random_range(0..5)];
+    let t_turn = t0 + rng.random_range(1.2..2.2);
+    let len = rng.random_range(1.2..2.0) * deg / 90.0f64.max(deg * 0.5);
+    let ang = sg * deg.to_radians();
+    let dur = (t_turn + len + rng.random_range(1.2..2.5))
+        .min(c.max_s)
+        .max(2.5);
+    let omega = move |t: f64| {
+        let u = ((t - t_turn) / len).clamp(0.0, 1.0);
+        ang / len * 6.0 * u * (1.0 - u)
+    };
+    let (loco, adv) = steered(c, rng, v, &gait, dur, omega, None);
+    let deg = loco.turned.to_degrees();
+    let mut preds = vec![
+        format!("walks forward and turns {d}"),
+        join(&["walks", adv, "and then turns to the", d]),
+        format!("walks ahead, turning to {{pos}} {d}"),
+        format!("walks forward then changes direction to the {d}"),
+    ];
+    if deg.abs() > 150.0 {
+        preds.push(format!(
+            "walks forward, turns around to the {d} and walks back"
+        ));
+    } else if let Some(dp) = degrees_phrase(deg) {
+        preds.push(
+            format!("walks and makes a {dp} turn to the {d}")
+                .replace("degrees turn", "degree turn"),
+        );
+    } else {
+        preds.push(format!("walks and curves to the {d}"));
+    }
+    seg(loco.poses, preds, loco.end)
+}
+
+/// Walk in a clockwise or counterclockwise circle.
+fn walk_circle(c: &Ctx, rng: &mut impl Rng) -> Segment {
+    let v = rng.random_range(0.8..1.45);
+    let gait = Gait::walk(1.25 - 0.2 * v, c.lead_side);
+    let t0 = c.lead;
+    let to_left = draw_left(rng, c.mirror);
+    let sg = if to_left { 1.0 } else { -1.0 };
+    let d = if to_left { "left" } else { "right" };
+    let radius = rng.random_range(0.9..1.6);
+    let w = v / radius;
+    let dur = (t0 + 0.7 + rng.random_range(0.8..1.05) * 2.0 * PI / w)
+        .min(c.max_s)
+        .max(3.0);
+    let omega = move |t| sg * w * ramp(t, t0 - 0.25, 0.7);
+    let (loco, adv) = steered(c, rng, v, &gait, dur, omega, None);
+    let rot = if to_left {
+        "counterclockwise"
+    } else {
+        "clockwise"
+    };
+    let preds = vec![
+        "walks in a circle".into(),
+        format!("walks in a {rot} circle"),
+        format!("walks around in a circle to the {d}"),
+        join(&["walks", adv, "in a circle, turning", d]),
+        format!("circles {rot}"),
+    ];
+    seg(loco.poses, preds, loco.end)
+}
+
+/// Walk forward and step over a low obstacle.
+fn step_over(c: &Ctx, rng: &mut impl Rng) -> Segment {
+    let v = rng.random_range(0.8..1.1);
+    let mut gait = Gait::walk(1.25 - 0.2 * v, c.lead_side);
+    let t0 = c.lead;
+    // Drawn (and unused) like the other walking families' turn side.
+    let _to_left = draw_left(rng, c.mirror);
+    let h = rng.random_range(0.15..0.32);
+    let dist = rng.random_range(1.3..2.2);
+    let ob = Obstacle {
+        at: c.start.root + (dist + 0.15) * fwd(c.start.yaw),
+        normal: fwd(c.start.yaw),
+        height_m: h,
+    };
+    gait.cycle_s += 0.1;
+    let dur = (t0 + 1.0 + (dist + 1.6) / v).min(c.max_s).max(3.0);
+    let (loco, _) = steered(c, rng, v, &gait, dur, |_| 0.0, Some(&ob));
+    let preds = vec![
+        "steps over an obstacle".into(),
+        "walks forward and steps over something".into(),
+        "lifts {pos} legs high to step over a box".into(),
+        "walks and steps over an object on the ground".into(),
+        "walks forward, stepping over a low bar".into(),
+    ];
+    seg(loco.poses, preds, loco.end)
+}
+
+/// Turn in place to the left or right.
+fn turn_in_place(c: &Ctx, rng: &mut impl Rng) -> Segment {
+    let deg = [60.0, 90.0, 90.0, 135.0, 180.0, 180.0][rng.random_range(0..6)]
+        * rng.random_range(0.95..1.05);
+    let to_left = draw_left(rng, c.mirror);
+    let sg = if to_left { 1.0 } else { -1.0 };
+    let len = rng.random_range(1.4..2.0) * (deg / 90.0f64).max(0.9);
+    let t0 = c.lead + 0.3;
+    let ang = sg * f64::to_radians(deg);
+    let mut gait = Gait::walk(
+        rng.random_range(0.75..0.9),
+        if to_left { LEFT } else { RIGHT },
+    );
+    gait.arc_swing = true;
+    gait.width_m = 0.12;
+    gait.clearance_m = 0.08;
+    gait.arm_swing = 0.1;
+    gait.sway_m = 0.015;
+    gait.pelvis_rot = 0.0;
+    let dur = (t0 + len + 1.5 * gait.cycle_s + rng.random_range(0.3..1.5))
+        .min(c.max_s)
+        .max(2.0);
+    let cmd = Command::from_fn(frames(dur), FPS, |t| {
+        let u = ((t - t0) / len).clamp(0.0, 1.0);
+        (0.0, 0.0, ang / len * 6.0 * u * (1.0 - u))
+    });
+    let loco = locomote(
+        c.start,
+        frames(dur),
+        FPS,
+        &cmd,
+        &gait,
+        t0 - 0.1,
+        t0 + len + 0.8 * gait.cycle_s,
+        None,
+    );
+    let d = if to_left { "left" } else { "right" };
+    let mut preds = vec![
+        format!("turns to the {d}"),
+        format!("turns {d} in place"),
+        format!("rotates in place to {{pos}} {d}"),
+        format!("stands and turns {d}"),
+    ];
+    if deg > 150.0 {
+        preds.push(format!("turns around to the {d}"));
+        preds.push("turns around to face the opposite direction".into());
+    } else if let Some(dp) = degrees_phrase(deg) {
+        preds.push(format!("turns {dp} to the {d}"));
+    }
+    seg(loco.poses, preds, loco.end)
+}
+
+/// Stand idle with sway (and perhaps look around).
+fn idle(c: &Ctx, rng: &mut impl Rng) -> Segment {
+    let dur = rng.random_range(2.0..c.max_s.max(2.1));
+    let scale = rng.random_range(0.6..1.5);
+    let sway = Sway::sample(rng, scale);
+    let look = rng.random_range(0.0..0.4);
+    let poses = actions::idle(c.start, frames(dur), FPS, &sway, look);
+    let mut preds = vec![
+        "stands still".to_string(),
+        "stands in place and sways slightly".into(),
+        "is standing idle, shifting {pos} weight".into(),
+        "waits while standing".into(),
+        "stands in one spot".into(),
+    ];
+    if look > 0.2 {
+        preds.push("stands and looks around".into());
+    }
+    seg(poses, preds, *c.start)
+}
+
+/// One to four jumps, forward if `fwd_jump`: the poses, the end state, the count and the height.
+fn jumps(c: &Ctx, rng: &mut impl Rng, fwd_jump: bool) -> (Vec<Pose>, Start, usize, f64) {
+    let (lead, max_s) = (c.lead, c.max_s);
+    let per = 0.45 + 0.26 + 0.3 + 0.45;
+    let height = rng.random_range(0.12..0.32);
+    let tau = 2.0 * (2.0 * 9.81 * height as f64).sqrt() / 9.81;
+    let max_count = (((max_s - lead - 0.4) / (per + tau)).floor() as usize).clamp(1, 4);
+    let count = rng.random_range(1..=max_count.min(if fwd_jump { 3 } else { 4 }));
+    let spec = actions::JumpSpec {
+        count,
+        height_m: height,
+        distance_m: if fwd_jump {
+            rng.random_range(0.35..0.9)
+        } else {
+            0.0
+        },
+        crouch_m: rng.random_range(0.12..0.24),
+        lead_s: lead,
+    };
+    let dur = (lead + count as f64 * (per + tau) + rng.random_range(0.2..0.8))
+        .min(max_s)
+        .max(2.0);
+    let (poses, end) = actions::jump(c.start, frames(dur), FPS, &spec);
+    (poses, end, count, height)
+}
+
+/// Jump up and down in place.
+fn jump_in_place(c: &Ctx, rng: &mut impl Rng) -> Segment {
+    let (poses, end, count, height) = jumps(c, rng, false);
+    let tw = times_word(count);
+    let preds = vec![
+        format!("jumps up and down {tw}"),
+        format!("jumps in place {tw}"),
+        if height > 0.24 {
+            "jumps high into the air".into()
+        } else {
+            "does a small jump in place".into()
+        },
+        format!("jumps straight up {tw}"),
+        "bends {pos} knees and jumps up".into(),
+    ];
+    seg(poses, preds, end)
+}
+
+/// Jump forward with both feet.
+fn jump_forward(c: &Ctx, rng: &mut impl Rng) -> Segment {
+    let (poses, end, count, _) = jumps(c, rng, true);
+    let tw = times_word(count);
+    let preds = vec![
+        if count == 1 {
+            "jumps forward".into()
+        } else {
+            format!("jumps forward {tw}")
+        },
+        format!("leaps forward {tw}"),
+        "jumps ahead with both feet".into(),
+        if count == 1 {
+            "does a broad jump forward".into()
+        } else {
+            format!("does {} jumps forward", number_word(count))
+        },
+        "hops forward with feet together".into(),
+    ];
+    seg(poses, preds, end)
+}
+
+/// Deep or shallow squats with one of three arm poses.
+fn squat(c: &Ctx, rng: &mut impl Rng) -> Segment {
+    let (lead, max_s) = (c.lead, c.max_s);
+    let down = rng.random_range(0.7..1.3);
+    let hold = rng.random_range(0.0..0.5);
+    let per = 2.0 * down + hold + 0.15;
+    let max_reps = (((max_s - lead - 1.0) / per).floor() as usize).clamp(1, 5);
+    let reps = rng.random_range(1..=max_reps);
+    let deep = rng.random_bool(0.5);
+    let spec = actions::SquatSpec {
+        reps,
+        depth_m: if deep {
+            rng.random_range(0.33..0.42)
+        } else {
+            rng.random_range(0.18..0.28)
+        },
+        down_s: down,
+        hold_s: hold,
+        arms: rng.random_range(0..3),
+        lead_s: lead,
+    };
+    let dur = (lead + 0.9 + reps as f64 * per + rng.random_range(0.1..0.6))
+        .min(max_s)
+        .max(2.0);
+    let sway = Sway::sample(rng, 0.5);
+    let poses = actions::squat(c.start, frames(dur), FPS, &spec, &sway);
+    let arms = match spec.arms {
+        0 => "with {pos} arms stretched forward",
+        1 => "with {pos} hands on {pos} hips",
+        _ => "with {pos} hands behind {pos} head",
+    };
+    let preds = vec![
+        if reps == 1 {
+            "squats down and stands back up".into()
+        } else {
+            format!("squats down {}", times_word(reps))
+        },
+        if reps == 1 {
+            "does a squat".into()
+        } else {
+            format!("does {} squats", number_word(reps))
+        },
+        format!(
+            "performs {} squats {arms}",
+            if deep { "deep" } else { "shallow" }
+        ),
+        "bends {pos} knees to squat and then stands up".into(),
+        format!("squats {} {arms}", times_word(reps)),
+    ];
+    seg(poses, preds, *c.start)
+}
+
+/// Sit down on a chair (and stand up again, always when `stop`).
+fn sit_stand(c: &Ctx, rng: &mut impl Rng) -> Segment {
+    let lead = c.lead;
+    let stand_up = c.stop || rng.random_bool(0.6);
+    let mv = rng.random_range(1.0..1.6);
+    let seated = rng.random_range(0.5..2.0);
+    let spec = actions::SitSpec {
+        seat_pelvis_m: rng.random_range(0.52..0.6),
+        back_m: rng.random_range(0.33..0.42),
+        move_s: mv,
+        seated_s: seated,
+        stand_up,
+        lead_s: lead,
+    };
+    let need = lead + mv + if stand_up { seated + mv } else { 0.0 } + rng.random_range(0.3..1.0);
+    let dur = need.min(c.max_s).max(2.0);
+    let sway = Sway::sample(rng, 0.5);
+    let poses = actions::sit(c.start, frames(dur), FPS, &spec, &sway);
+    let preds = if stand_up {
+        vec![
+            "sits down and then stands back up".into(),
+            "sits on a chair and gets up again".into(),
+            "lowers {pos} body into a seat, then stands up".into(),
+            "sits down for a moment and stands up".into(),
+        ]
+    } else {
+        vec![
+            "sits down".into(),
+            "sits down on a chair".into(),
+            "lowers {pos} body and sits down".into(),
+            "takes a seat".into(),
+        ]
+    };
+    seg(poses, preds, *c.start)
+}
+
+/// Crouch and pick something up with one or both hands (and perhaps put it back).
+fn pick_up(c: &Ctx, rng: &mut impl Rng) -> Segment {
+    let lead = c.lead;
+    let hands = draw_hands(rng, c.mirror);
+    let mv = rng.random_range(0.9..1.4);
+    let put_back = !c.stop && rng.random_bool(0.3);
+    let spec = actions::PickSpec {
+        hands,
+        dist_m: rng.random_range(0.2..0.4),
+        height_m: rng.random_range(0.12..0.25),
+        depth_m: rng.random_range(0.32..0.42),
+        move_s: mv,
+        lead_s: lead,
+        put_back,
+    };
+    let need = lead
+        + 2.0 * mv
+        + 0.35
+        + if put_back { 0.95 + 2.0 * mv } else { 0.0 }
+        + rng.random_range(0.3..1.0);
+    let dur = need.min(c.max_s).max(2.0);
+    let sway = Sway::sample(rng, 0.4);
+    let poses = actions::pick_up(c.start, frames(dur), FPS, &spec, &sway);
+    let with = if hands == Hands::Both {
+        "with both hands".to_string()
+    } else {
+        format!("with {{pos}} {} hand", hands.word())
+    };
+    let back = if put_back {
+        " and puts it back down"
+    } else {
+        ""
+    };
+    let preds = vec![
+        format!("bends down and picks something up {with}{back}"),
+        format!("crouches to pick up an object from the floor {with}"),
+        format!("reaches down to the ground {with} and lifts something{back}"),
+        format!("picks up an item from the floor {with}"),
+        format!("squats down and grabs something {with}"),
+    ];
+    seg(poses, preds, *c.start)
+}
+
+/// Wave with the left, right or both hands, high or at shoulder height.
+fn wave(c: &Ctx, rng: &mut impl Rng) -> Segment {
+    let (lead, max_s) = (c.lead, c.max_s);
+    let hands = draw_hands(rng, c.mirror);
+    let high = rng.random_bool(0.5);
+    let wave_s = rng.random_range(1.2..(max_s - lead - 0.8).clamp(1.3, 4.0));
+    let spec = actions::WaveSpec {
+        hands,
+        high,
+        freq_hz: rng.random_range(1.2..2.2),
+        dur_s: wave_s,
+        lead_s: lead + 0.2,
+    };
+    let dur = (lead + wave_s + rng.random_range(1.0..2.0))
+        .min(max_s)
+        .max(2.0);
+    let sway = Sway::sample(rng, 0.6);
+    let poses = actions::wave(c.start, frames(dur), FPS, &spec, &sway);
+    let preds = if hands == Hands::Both {
+        vec![
+            "waves with both hands".into(),
+            if high {
+                "waves both hands above {pos} head".into()
             } else {
-                vec![
-                    format!("jumps up and down {tw}"),
-                    format!("jumps in place {tw}"),
-                    if height > 0.24 {
-                        "jumps high into the air".into()
-                    } else {
-                        "does a small jump in place".into()
-                    },
-                    format!("jumps straight up {tw}"),
-                    "bends {pos} knees and jumps up".into(),
-                ]
-            };
-            seg(poses, preds, end)
-        }
-        Family::Squat => {
-            let down = rng.random_range(0.7..1.3);
-            let hold = rng.random_range(0.0..0.5);
-            let per = 2.0 * down + hold + 0.15;
-            let max_reps = (((max_s - lead - 1.0) / per).floor() as usize).clamp(1, 5);
-            let reps = rng.random_range(1..=max_reps);
-            let deep = rng.random_bool(0.5);
-            let spec = actions::SquatSpec {
-                reps,
-                depth_m: if deep {
-                    rng.random_range(0.33..0.42)
+                "raises both hands and waves".into()
+            },
+            "waves both arms in greeting".into(),
+            "lifts both arms and waves hello".into(),
+        ]
+    } else {
+        let h = hands.word();
+        vec![
+            format!("waves with the {h} hand"),
+            format!("raises {{pos}} {h} hand and waves"),
+            format!("waves hello with {{pos}} {h} arm"),
+            if high {
+                format!("waves {{pos}} {h} hand above {{pos}} head")
+            } else {
+                format!("lifts the {h} hand to shoulder height and waves")
+            },
+            format!("waves {{pos}} {h} hand"),
+        ]
+    };
+    seg(poses, preds, *c.start)
+}
+
+/// One to three front kicks with the left or right leg, high or low.
+fn kick(c: &Ctx, rng: &mut impl Rng) -> Segment {
+    let (lead, max_s) = (c.lead, c.max_s);
+    let side = draw_side(rng, c.mirror);
+    let snap = rng.random_range(0.15..0.25);
+    let per = 0.7 + snap;
+    let max_count = (((max_s - lead - 1.6) / per).floor() as usize).clamp(1, 3);
+    let count = rng.random_range(1..=max_count);
+    let high = rng.random_bool(0.4);
+    let spec = actions::KickSpec {
+        side,
+        count,
+        depression: if high {
+            rng.random_range(0.2..0.45)
+        } else {
+            rng.random_range(0.6..0.9)
+        },
+        snap_s: snap,
+        lead_s: lead,
+    };
+    let dur = (lead + 1.6 + count as f64 * per + rng.random_range(0.2..0.8))
+        .min(max_s)
+        .max(2.0);
+    let sway = Sway::sample(rng, 0.4);
+    let poses = actions::kick(c.start, frames(dur), FPS, &spec, &sway);
+    let s = lr(side);
+    let tw = if count == 1 {
+        String::new()
+    } else {
+        format!(" {}", times_word(count))
+    };
+    let preds = vec![
+        format!("kicks with the {s} leg{tw}"),
+        format!("kicks forward with {{pos}} {s} foot{tw}"),
+        format!(
+            "does a {}front kick with the {s} leg",
+            if high { "high " } else { "" }
+        ),
+        format!("lifts {{pos}} {s} leg and kicks{tw}"),
+        format!(
+            "kicks {}with {{pos}} {s} leg",
+            if high { "high " } else { "" }
+        ),
+    ];
+    seg(poses, preds, *c.start)
+}
+
+/// One to six punches: one hand, alternating or a random pattern.
+fn punch(c: &Ctx, rng: &mut impl Rng) -> Segment {
+    let (lead, max_s, mirror) = (c.lead, c.max_s, c.mirror);
+    let snap = rng.random_range(0.12..0.2);
+    let gap = rng.random_range(0.05..0.4);
+    let per = snap + 0.25 + gap;
+    let max_count = (((max_s - lead - 1.0) / per).floor() as usize).clamp(1, 6);
+    let count = rng.random_range(1..=max_count);
+    let kind = rng.random_range(0..3); // 0 one hand, 1 alternating, 2 random
+    let first = draw_side(rng, mirror);
+    let pattern: Vec<usize> = (0..count)
+        .map(|i| match kind {
+            0 => first,
+            1 => (first + i) % 2,
+            _ => {
+                if i == 0 {
+                    first
                 } else {
-                    rng.random_range(0.18..0.28)
-                },
-                down_s: down,
-                hold_s: hold,
-                arms: rng.random_range(0..3),
-                lead_s: lead,
-            };
-            let dur = (lead + 0.9 + reps as f64 * per + rng.random_range(0.1..0.6))
-                .min(max_s)
-                .max(2.0);
-            let sway = Sway::sample(rng, 0.5);
-            let poses = actions::squat(start, frames(dur), FPS, &spec, &sway);
-            let arms = match spec.arms {
-                0 => "with {pos} arms stretched forward",
-                1 => "with {pos} hands on {pos} hips",
-                _ => "with {pos} hands behind {pos} head",
-            };
-            let preds = vec![
-                if reps == 1 {
-                    "squats down and stands back up".into()
-                } else {
-                    format!("squats down {}", times_word(reps))
-                },
-                if reps == 1 {
-                    "does a squat".into()
-                } else {
-                    format!("does {} squats", number_word(reps))
-                },
-                format!(
-                    "performs {} squats {arms}",
-                    if deep { "deep" } else { "shallow" }
-                ),
-                "bends {pos} knees to squat and then stands up".into(),
-                format!("squats {} {arms}", times_word(reps)),
-            ];
-            seg(poses, preds, *start)
-        }
-        Family::SitStand => {
-            let stand_up = stop || rng.random_bool(0.6);
-            let mv = rng.random_range(1.0..1.6);
-            let seated = rng.random_range(0.5..2.0);
-            let spec = actions::SitSpec {
-                seat_pelvis_m: rng.random_range(0.52..0.6),
-                back_m: rng.random_range(0.33..0.42),
-                move_s: mv,
-                seated_s: seated,
-                stand_up,
-                lead_s: lead,
-            };
-            let need =
-                lead + mv + if stand_up { seated + mv } else { 0.0 } + rng.random_range(0.3..1.0);
-            let dur = need.min(max_s).max(2.0);
-            let sway = Sway::sample(rng, 0.5);
-            let poses = actions::sit(start, frames(dur), FPS, &spec, &sway);
-            let preds = if stand_up {
-                vec![
-                    "sits down and then stands back up".into(),
-                    "sits on a chair and gets up again".into(),
-                    "lowers {pos} body into a seat, then stands up".into(),
-                    "sits down for a moment and stands up".into(),
-                ]
-            } else {
-                vec![
-                    "sits down".into(),
-                    "sits down on a chair".into(),
-                    "lowers {pos} body and sits down".into(),
-                    "takes a seat".into(),
-                ]
-            };
-            seg(poses, preds, *start)
-        }
-        Family::PickUp => {
-            let hands = draw_hands(rng, mirror);
-            let mv = rng.random_range(0.9..1.4);
-            let put_back = !stop && rng.random_bool(0.3);
-            let spec = actions::PickSpec {
-                hands,
-                dist_m: rng.random_range(0.2..0.4),
-                height_m: rng.random_range(0.12..0.25),
-                depth_m: rng.random_range(0.32..0.42),
-                move_s: mv,
-                lead_s: lead,
-                put_back,
-            };
-            let need = lead
-                + 2.0 * mv
-                + 0.35
-                + if put_back { 0.95 + 2.0 * mv } else { 0.0 }
-                + rng.random_range(0.3..1.0);
-            let dur = need.min(max_s).max(2.0);
-            let sway = Sway::sample(rng, 0.4);
-            let poses = actions::pick_up(start, frames(dur), FPS, &spec, &sway);
-            let with = if hands == Hands::Both {
-                "with both hands".to_string()
-            } else {
-                format!("with {{pos}} {} hand", hands.word())
-            };
-            let back = if put_back {
-                " and puts it back down"
-            } else {
-                ""
-            };
-            let preds = vec![
-                format!("bends down and picks something up {with}{back}"),
-                format!("crouches to pick up an object from the floor {with}"),
-                format!("reaches down to the ground {with} and lifts something{back}"),
-                format!("picks up an item from the floor {with}"),
-                format!("squats down and grabs something {with}"),
-            ];
-            seg(poses, preds, *start)
-        }
-        Family::Wave => {
-            let hands = draw_hands(rng, mirror);
-            let high = rng.random_bool(0.5);
-            let wave_s = rng.random_range(1.2..(max_s - lead - 0.8).clamp(1.3, 4.0));
-            let spec = actions::WaveSpec {
-                hands,
-                high,
-                freq_hz: rng.random_range(1.2..2.2),
-                dur_s: wave_s,
-                lead_s: lead + 0.2,
-            };
-            let dur = (lead + wave_s + rng.random_range(1.0..2.0))
-                .min(max_s)
-                .max(2.0);
-            let sway = Sway::sample(rng, 0.6);
-            let poses = actions::wave(start, frames(dur), FPS, &spec, &sway);
-            let preds = if hands == Hands::Both {
-                vec![
-                    "waves with both hands".into(),
-                    if high {
-                        "waves both hands above {pos} head".into()
-                    } else {
-                        "raises both hands and waves".into()
-                    },
-                    "waves both arms in greeting".into(),
-                    "lifts both arms and waves hello".into(),
-                ]
-            } else {
-                let h = hands.word();
-                vec![
-                    format!("waves with the {h} hand"),
-                    format!("raises {{pos}} {h} hand and waves"),
-                    format!("waves hello with {{pos}} {h} arm"),
-                    if high {
-                        format!("waves {{pos}} {h} hand above {{pos}} head")
-                    } else {
-                        format!("lifts the {h} hand to shoulder height and waves")
-                    },
-                    format!("waves {{pos}} {h} hand"),
-                ]
-            };
-            seg(poses, preds, *start)
-        }
-        Family::Kick => {
-            let side = draw_side(rng, mirror);
-            let snap = rng.random_range(0.15..0.25);
-            let per = 0.7 + snap;
-            let max_count = (((max_s - lead - 1.6) / per).floor() as usize).clamp(1, 3);
-            let count = rng.random_range(1..=max_count);
-            let high = rng.random_bool(0.4);
-            let spec = actions::KickSpec {
-                side,
-                count,
-                depression: if high {
-                    rng.random_range(0.2..0.45)
-                } else {
-                    rng.random_range(0.6..0.9)
-                },
-                snap_s: snap,
-                lead_s: lead,
-            };
-            let dur = (lead + 1.6 + count as f64 * per + rng.random_range(0.2..0.8))
-                .min(max_s)
-                .max(2.0);
-            let sway = Sway::sample(rng, 0.4);
-            let poses = actions::kick(start, frames(dur), FPS, &spec, &sway);
-            let s = lr(side);
-            let tw = if count == 1 {
-                String::new()
-            } else {
-                format!(" {}", times_word(count))
-            };
-            let preds = vec![
-                format!("kicks with the {s} leg{tw}"),
-                format!("kicks forward with {{pos}} {s} foot{tw}"),
-                format!(
-                    "does a {}front kick with the {s} leg",
-                    if high { "high " } else { "" }
-                ),
-                format!("lifts {{pos}} {s} leg and kicks{tw}"),
-                format!(
-                    "kicks {}with {{pos}} {s} leg",
-                    if high { "high " } else { "" }
-                ),
-            ];
-            seg(poses, preds, *start)
-        }
-        Family::Punch => {
-            let snap = rng.random_range(0.12..0.2);
-            let gap = rng.random_range(0.05..0.4);
-            let per = snap + 0.25 + gap;
-            let max_count = (((max_s - lead - 1.0) / per).floor() as usize).clamp(1, 6);
-            let count = rng.random_range(1..=max_count);
-            let kind = rng.random_range(0..3); // 0 one hand, 1 alternating, 2 random
-            let first = draw_side(rng, mirror);
-            let pattern: Vec<usize> = (0..count)
-                .map(|i| match kind {
-                    0 => first,
-                    1 => (first + i) % 2,
-                    _ => {
-                        if i == 0 {
-                            first
-                        } else {
-                            rng.random_range(0..2) ^ mirror as usize
-                        }
-                    }
-                })
-                .collect();
-            let spec = actions::PunchSpec {
-                pattern: pattern.clone(),
-                snap_s: snap,
-                gap_s: gap,
-                lead_s: lead,
-            };
-            let dur = (lead + 1.0 + count as f64 * per + rng.random_range(0.2..0.8))
-                .min(max_s)
-                .max(2.0);
-            let sway = Sway::sample(rng, 0.4);
-            let poses = actions::punch(start, frames(dur), FPS, &spec, &sway);
-            let nl = pattern.iter().filter(|&&s| s == LEFT).count();
-            let preds = if nl == 0 || nl == count {
-                let s = lr(first);
-                let tw = if count == 1 {
-                    String::new()
-                } else {
-                    format!(" {}", times_word(count))
-                };
-                vec![
-                    format!("punches with the {s} hand{tw}"),
-                    format!(
-                        "throws {} {s} {}",
-                        if count == 1 {
-                            "a".to_string()
-                        } else {
-                            number_word(count).to_string()
-                        },
-                        if count == 1 { "punch" } else { "punches" }
-                    ),
-                    format!("punches forward with {{pos}} {s} fist{tw}"),
-                    format!("jabs with {{pos}} {s} arm{tw}"),
-                ]
-            } else {
-                let f = lr(first);
-                vec![
-                    format!("throws punches with both hands, starting with the {f}"),
-                    format!("punches {} times alternating hands", number_word(count)),
-                    format!(
-                        "boxes, throwing {} punches starting with {{pos}} {f} hand",
-                        number_word(count)
-                    ),
-                    "punches forward with both fists".into(),
-                ]
-            };
-            seg(poses, preds, *start)
-        }
-        Family::Sequence => {
-            const FIRST: &[Family] = &[
-                Family::Walk,
-                Family::WalkBackward,
-                Family::WalkSideways,
-                Family::Jog,
-                Family::JumpInPlace,
-                Family::JumpForward,
-                Family::Squat,
-                Family::Wave,
-                Family::Kick,
-                Family::Punch,
-                Family::TurnInPlace,
-                Family::Idle,
-                Family::PickUp,
-                Family::WalkTurn,
-            ];
-            const SECOND: &[Family] = &[
-                Family::Walk,
-                Family::WalkBackward,
-                Family::WalkSideways,
-                Family::Jog,
-                Family::Run,
-                Family::JumpInPlace,
-                Family::JumpForward,
-                Family::Squat,
-                Family::SitStand,
-                Family::PickUp,
-                Family::Wave,
-                Family::Kick,
-                Family::Punch,
-                Family::TurnInPlace,
-                Family::Idle,
-                Family::WalkTurn,
-                Family::WalkCircle,
-            ];
-            let a_fam = *FIRST.choose(rng).unwrap();
-            let mut b_fam = *SECOND.choose(rng).unwrap();
-            while b_fam == a_fam {
-                b_fam = *SECOND.choose(rng).unwrap();
-            }
-            let a_budget = (budget / 2).max(MIN_FRAMES + 10);
-            let a = build(a_fam, start, a_budget, rng, true, mirror);
-            let rest = budget.saturating_sub(a.poses.len()).max(MIN_FRAMES);
-            let b = build(b_fam, &a.end, rest, rng, stop, mirror);
-            let na = a.poses.len();
-            let mut poses = a.poses.clone();
-            // Cross-fade the first frames of B from A's last pose (both stand on the same feet).
-            let k = 6.min(b.poses.len());
-            let last = *a.poses.last().unwrap();
-            for (i, p) in b.poses.iter().enumerate() {
-                if i < k {
-                    let mut q = last.lerp(p, smoothstep((i + 1) as f64 / (k + 1) as f64));
-                    q.feet = p.feet;
-                    q.pelvis.y = q.pelvis.y.min(q.max_pelvis_y(0.985));
-                    poses.push(q);
-                } else {
-                    poses.push(*p);
+                    rng.random_range(0..2) ^ mirror as usize
                 }
             }
-            poses.truncate(MAX_FRAMES);
-            let mut preds = Vec::new();
-            for (i, (pa, pb)) in a
-                .preds
-                .iter()
-                .zip(b.preds.iter().cycle().skip(1))
-                .enumerate()
-            {
-                let s = match i % 4 {
-                    0 => format!("{pa} and then {pb}"),
-                    1 => format!("{pa}, then {pb}"),
-                    2 => format!("first {pa} and then {pb}"),
-                    _ => format!("{pa} and afterwards {pb}"),
-                };
-                preds.push(s);
-            }
-            let total = poses.len();
-            let mut s = seg(poses, preds, b.end);
-            s.parts = vec![
-                (0, na.min(total), a.preds[0].clone()),
-                (na.min(total), total, b.preds[0].clone()),
-            ];
-            s
+        })
+        .collect();
+    let spec = actions::PunchSpec {
+        pattern: pattern.clone(),
+        snap_s: snap,
+        gap_s: gap,
+        lead_s: lead,
+    };
+    let dur = (lead + 1.0 + count as f64 * per + rng.random_range(0.2..0.8))
+        .min(max_s)
+        .max(2.0);
+    let sway = Sway::sample(rng, 0.4);
+    let poses = actions::punch(c.start, frames(dur), FPS, &spec, &sway);
+    let nl = pattern.iter().filter(|&&s| s == LEFT).count();
+    let preds = if nl == 0 || nl == count {
+        let s = lr(first);
+        let tw = if count == 1 {
+            String::new()
+        } else {
+            format!(" {}", times_word(count))
+        };
+        vec![
+            format!("punches with the {s} hand{tw}"),
+            format!(
+                "throws {} {s} {}",
+                if count == 1 {
+                    "a".to_string()
+                } else {
+                    number_word(count).to_string()
+                },
+                if count == 1 { "punch" } else { "punches" }
+            ),
+            format!("punches forward with {{pos}} {s} fist{tw}"),
+            format!("jabs with {{pos}} {s} arm{tw}"),
+        ]
+    } else {
+        let f = lr(first);
+        vec![
+            format!("throws punches with both hands, starting with the {f}"),
+            format!("punches {} times alternating hands", number_word(count)),
+            format!(
+                "boxes, throwing {} punches starting with {{pos}} {f} hand",
+                number_word(count)
+            ),
+            "punches forward with both fists".into(),
+        ]
+    };
+    seg(poses, preds, *c.start)
+}
+
+/// Two different families one after the other, cross-faded.
+fn sequence(c: &Ctx, rng: &mut impl Rng) -> Segment {
+    const FIRST: &[Family] = &[
+        Family::Walk,
+        Family::WalkBackward,
+        Family::WalkSideways,
+        Family::Jog,
+        Family::JumpInPlace,
+        Family::JumpForward,
+        Family::Squat,
+        Family::Wave,
+        Family::Kick,
+        Family::Punch,
+        Family::TurnInPlace,
+        Family::Idle,
+        Family::PickUp,
+        Family::WalkTurn,
+    ];
+    const SECOND: &[Family] = &[
+        Family::Walk,
+        Family::WalkBackward,
+        Family::WalkSideways,
+        Family::Jog,
+        Family::Run,
+        Family::JumpInPlace,
+        Family::JumpForward,
+        Family::Squat,
+        Family::SitStand,
+        Family::PickUp,
+        Family::Wave,
+        Family::Kick,
+        Family::Punch,
+        Family::TurnInPlace,
+        Family::Idle,
+        Family::WalkTurn,
+        Family::WalkCircle,
+    ];
+    let a_fam = *FIRST.choose(rng).unwrap();
+    let mut b_fam = *SECOND.choose(rng).unwrap();
+    while b_fam == a_fam {
+        b_fam = *SECOND.choose(rng).unwrap();
+    }
+    let a_budget = (c.budget / 2).max(MIN_FRAMES + 10);
+    let a = build(a_fam, c.start, a_budget, rng, true, c.mirror);
+    let rest = c.budget.saturating_sub(a.poses.len()).max(MIN_FRAMES);
+    let b = build(b_fam, &a.end, rest, rng, c.stop, c.mirror);
+    let na = a.poses.len();
+    let mut poses = a.poses.clone();
+    // Cross-fade the first frames of B from A's last pose (both stand on the same feet).
+    let k = 6.min(b.poses.len());
+    let last = *a.poses.last().unwrap();
+    for (i, p) in b.poses.iter().enumerate() {
+        if i < k {
+            let mut q = last.lerp(p, smoothstep((i + 1) as f64 / (k + 1) as f64));
+            q.feet = p.feet;
+            q.pelvis.y = q.pelvis.y.min(q.max_pelvis_y(0.985));
+            poses.push(q);
+        } else {
+            poses.push(*p);
         }
     }
+    poses.truncate(MAX_FRAMES);
+    let mut preds = Vec::new();
+    for (i, (pa, pb)) in a
+        .preds
+        .iter()
+        .zip(b.preds.iter().cycle().skip(1))
+        .enumerate()
+    {
+        let s = match i % 4 {
+            0 => format!("{pa} and then {pb}"),
+            1 => format!("{pa}, then {pb}"),
+            2 => format!("first {pa} and then {pb}"),
+            _ => format!("{pa} and afterwards {pb}"),
+        };
+        preds.push(s);
+    }
+    let total = poses.len();
+    let mut s = seg(poses, preds, b.end);
+    s.parts = vec![
+        (0, na.min(total), a.preds[0].clone()),
+        (na.min(total), total, b.preds[0].clone()),
+    ];
+    s
 }
 
 fn seg(poses: Vec<Pose>, preds: Vec<String>, end: Start) -> Segment {
