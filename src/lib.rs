@@ -8,8 +8,8 @@
 //! - [`eval`] on `motion` + `text` (the evaluator's word vectors); [`synth`] on `motion` +
 //!   `eval` (the corpus's quality bar); [`physics`] on `motion` + `robot` + `eval` (the joint
 //!   signals it cross-validates).
-//! - [`model`] on `motion` + `diffusion` + `text`; [`rl`] on `model` + `diffusion` + `text` +
-//!   `eval` + `motion`.
+//! - [`model`] on `motion` + `diffusion` + `text` + `render` (training charts); [`rl`] on
+//!   `model` + `diffusion` + `text` + `eval` + `motion` + `render`.
 //! - [`ros`] (on `model`, `physics`, `robot`, `eval`, `motion`, `device`) and the binaries
 //!   (`reindiffuse`, `finetune`, `motion_node`, via [`cli`]) on top.
 pub mod device;

@@ -323,6 +323,77 @@ fn pretrain_is_reproducible_across_processes_and_resumes() {
     );
 }
 
+/// The run type itself, without the binary: a run stopped after 2 steps and reopened with
+/// `resume` continues its log (steps 1..=4, each once, the same losses) and ends with the
+/// weights of an uninterrupted 4-step run; a new run refuses a folder that holds a checkpoint.
+#[test]
+fn pretrain_run_resumes_in_the_library() {
+    use reindiffuse::model::run::{PretrainRun, PretrainSpec};
+    if common::minilm().is_none() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    write_dataset(&data);
+    let cfg = Config {
+        latent_dim: 32,
+        ff_size: 64,
+        num_layers: 1,
+        diffusion_steps: 20,
+        ..Config::small()
+    };
+    let cfg_path = tmp.path().join("tiny.json");
+    cfg.save(&cfg_path).unwrap();
+    let spec = |dir: &str, steps: u64, resume: bool| PretrainSpec {
+        data: data.clone(),
+        out: tmp.path().join(dir),
+        config: cfg_path.display().to_string(),
+        text_encoder: None,
+        lr: None,
+        steps,
+        batch: 4,
+        micro_batch: 16,
+        workers: 1,
+        split: reindiffuse::motion::dataset::Split::Train,
+        save_every: 1,
+        seed: 7,
+        resume,
+    };
+    let train = |s: PretrainSpec| {
+        let mut run = PretrainRun::open(s, tch::Device::Cpu).unwrap();
+        run.embed_captions(|_, _| {}).unwrap();
+        let mut seen = Vec::new();
+        run.train(|row| seen.push(row.step)).unwrap();
+        (run, seen)
+    };
+    let (a, _) = train(spec("a", 4, false));
+    let (_, first) = train(spec("b", 2, false));
+    let (b, second) = train(spec("b", 4, true));
+    assert_eq!((first, second), (vec![1, 2], vec![3, 4]));
+    let steps: Vec<u64> = b.log.iter().map(|r| r.step).collect();
+    assert_eq!(
+        steps,
+        [1, 2, 3, 4],
+        "the resumed log continues the saved one"
+    );
+    for (x, y) in a.log.iter().zip(&b.log) {
+        assert_eq!(
+            x.terms, y.terms,
+            "step {}: losses differ after resume",
+            x.step
+        );
+    }
+    let weights = |d: &str| std::fs::read(tmp.path().join(d).join("model.safetensors")).unwrap();
+    assert!(
+        weights("a") == weights("b"),
+        "2 steps + resume to 4 differ from 4 steps"
+    );
+    let err = PretrainRun::open(spec("a", 4, false), tch::Device::Cpu)
+        .err()
+        .expect("overwrote");
+    assert!(format!("{err:#}").contains("pass --resume"), "{err:#}");
+}
+
 #[test]
 fn generate_rejects_bad_arguments() {
     let tmp = tempfile::tempdir().unwrap();

@@ -1,18 +1,13 @@
-//! `finetune`: ReinDiffuse PPO fine-tuning of a pretrained MDM (paper, Sec. 4).
-//!
-//! Writes a self-contained checkpoint folder (loadable by `reindiffuse generate`) with
-//! `log.csv`, `eval.csv`, `reward.png` and `l_simple.png`; checkpoints are swapped in atomically, so a crash or a
-//! NaN keeps the last good one. Ctrl-C saves and exits.
+//! `finetune`: ReinDiffuse fine-tuning of a pretrained MDM (paper, Sec. 4). The run itself
+//! (loop, evaluation, resume, the checkpoint folder and its logs) is [`crate::rl::run`]; this
+//! parses the flags and shows progress. Ctrl-C saves and exits.
 use crate::device::DeviceSpec;
-use crate::motion::dataset::{Dataset, Split};
-use crate::motion::io::{recover_dir, write_atomic, write_dir_atomic};
-use crate::motion::skeleton::Skeleton;
-use crate::rl::config::{Behaviour, FinetuneConfig};
+use crate::rl::config::{Behaviour, FinetuneConfig, Method};
 use crate::rl::rewards::ContactSource;
-use crate::rl::trainer::{ReinDiffuse, StepStats};
-use anyhow::{ensure, Context};
+use crate::rl::run::{FinetuneRun, FinetuneSpec};
+use crate::rl::trainer::StepStats;
 use clap::Parser;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
@@ -90,7 +85,8 @@ pub struct Args {
     pub w_penetration: Option<f64>,
     #[arg(long)]
     pub w_clipping: Option<f64>,
-    /// `height` (foot below 5 cm, default) or `predicted` (the action's contact channels).
+    /// `height` (foot below 5 cm, default), `ramp` (a soft, differentiable height gate, 1 at 1 cm
+    /// to 0 at 5 cm) or `predicted` (the action's contact channels).
     #[arg(long)]
     pub contact_source: Option<String>,
     /// Guidance scale of the policy mean: 1 = the paper's conditioned x0; above 1 = the
@@ -106,7 +102,7 @@ pub struct Args {
     /// `ppo` (the paper's PPO with importance sampling) or `reward-grad` (the rewards'
     /// gradient through the sampler's last step; docs/rl.md).
     #[arg(long, value_enum)]
-    pub method: Option<crate::rl::config::Method>,
+    pub method: Option<Method>,
     /// reward-grad: weight of the L2 to the frozen model's x0.
     #[arg(long)]
     pub anchor: Option<f64>,
@@ -161,7 +157,10 @@ impl Args {
             c.rewards.contact_source = match s.as_str() {
                 "height" => ContactSource::Height,
                 "predicted" => ContactSource::Predicted,
-                _ => anyhow::bail!("bad --contact-source {s:?}: expected height or predicted"),
+                "ramp" => ContactSource::Ramp,
+                _ => {
+                    anyhow::bail!("bad --contact-source {s:?}: expected height, predicted or ramp")
+                }
             };
         }
         c.validate()?;
@@ -176,244 +175,84 @@ pub fn main() -> std::process::ExitCode {
 
 /// Runs a fine-tuning session.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    ensure!(args.save_every > 0, "--save-every must be positive");
     let cfg = args.config()?;
     args.threads.apply();
     let device = args.device.resolve()?;
-    let split: Split = args.split.parse().map_err(anyhow::Error::msg)?;
-    let mut rd = if args.resume {
-        let dir = recover_dir(&args.out)
-            .with_context(|| format!("--resume: no checkpoint at {}", args.out.display()))?;
-        ReinDiffuse::resume(&dir, &args.pretrained, cfg, device)?
-    } else {
-        ensure!(
-            !args.out.exists() || std::fs::read_dir(&args.out)?.next().is_none(),
-            "{} exists and is not empty: pass --resume to continue it, or choose another --out",
-            args.out.display()
-        );
-        ReinDiffuse::new(&args.pretrained, cfg, device)?
+    let spec = FinetuneSpec {
+        pretrained: args.pretrained.clone(),
+        data: args.data.clone(),
+        split: args.split.parse().map_err(anyhow::Error::msg)?,
+        out: args.out.clone(),
+        resume: args.resume,
+        save_every: args.save_every,
+        eval_every: args.eval_every,
+        eval_num: args.eval_num,
+        eval_steps: args.eval_steps,
+        eval_guidance: args.guidance,
     };
-    let skel: &'static Skeleton = rd.rl.skeleton;
-    let data = Dataset::open(&args.data, split, skel)?;
-    ensure!(
-        !data.is_empty(),
-        "{}: no motions of usable length in split {}",
-        args.data.display(),
-        args.split
-    );
-    check_statistics(&data, &rd)?;
-    let prompts = eval_prompts(&args.data, skel, &data, args.eval_num)?;
-
-    let mut log = if args.resume {
-        read_log(&args.out.join("log.csv"), rd.step)?
-    } else {
-        Vec::new()
-    };
-    let mut evals: Vec<String> = if args.resume {
-        read_lines(&args.out.join("eval.csv"))?
-    } else {
-        Vec::new()
-    };
+    let mut run = FinetuneRun::open(spec, cfg, device)?;
+    let c = &run.rd.cfg;
     eprintln!(
         "finetune: {} samples, device {}, method {:?}, sigma {} gamma {} lambda {} lr {:e}, behaviour {}, from step {}",
-        data.len(), crate::device::describe(device), rd.cfg.method, rd.cfg.sigma, rd.cfg.gamma, rd.cfg.lambda, rd.cfg.lr, rd.cfg.behaviour, rd.step
+        run.data.len(), crate::device::describe(device), c.method, c.sigma, c.gamma, c.lambda, c.lr, c.behaviour, run.step()
     );
-
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();
         // A second Ctrl-C while saving falls through to the default (kill): the swap is atomic.
         let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
     }
-    let save = |rd: &ReinDiffuse, log: &[StepStats], evals: &[String]| -> anyhow::Result<()> {
-        write_dir_atomic(&args.out, |tmp| {
-            rd.save(tmp, &args.pretrained)?;
-            write_logs(tmp, log, evals)
-        })
-    };
-
-    let total = rd.cfg.steps;
-    let bar = indicatif::ProgressBar::new(total);
+    let bar = indicatif::ProgressBar::new(run.rd.cfg.steps);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
             "{bar:30} {pos}/{len} [{elapsed_precise}<{eta_precise}] {msg}",
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    bar.set_position(rd.step);
-    if rd.step == 0 && args.eval_every > 0 {
-        evals.push(evaluate(&rd, &prompts, &args)?);
+    bar.set_position(run.step());
+    let method = run.rd.cfg.method;
+    let result = run.train(
+        &stop,
+        |s| {
+            bar.set_position(s.step);
+            bar.set_message(progress_message(method, s));
+        },
+        |e| {
+            let m = &e.metrics;
+            bar.println(format!(
+                "finetune: step {} eval skate {:.4} float {:.4} m penetrate {:.4} m clip {:.4} m",
+                e.step, m.skate_ratio, m.float_m, m.penetrate_m, m.clip_m
+            ))
+        },
+    );
+    if let Err(e) = result {
+        bar.abandon();
+        return Err(e);
     }
-    let (t0, secs0) = (std::time::Instant::now(), log.last().map_or(0.0, |s: &StepStats| s.secs));
-    while rd.step < total {
-        if stop.load(Ordering::SeqCst) {
-            bar.println(format!("finetune: interrupted at step {}; saving", rd.step));
-            break;
-        }
-        let s = match rd.train_step(&data) {
-            Ok(s) => StepStats { secs: secs0 + t0.elapsed().as_secs_f64(), ..s },
-            Err(e) => {
-                bar.abandon();
-                return Err(e.context(format!(
-                    "training stopped; the last good checkpoint in {} is intact (resume with --resume)",
-                    args.out.display()
-                )));
-            }
-        };
-        log.push(s);
-        bar.set_position(rd.step);
-        bar.set_message(match rd.cfg.method {
-            crate::rl::config::Method::Ppo => format!(
-                "R {:.3} (slide {:.3} float {:.3} pen {:.3} clip {:.3}) clip% {:.2} kl {:.1e} r [{:.2},{:.2}] Lsimple {:.4}",
-                s.reward_total, s.reward_sliding, s.reward_floating, s.reward_penetration, s.reward_clipping,
-                s.ppo.clip_fraction, s.ppo.approx_kl, s.ppo.ratio_min, s.ppo.ratio_max, s.l_simple
-            ),
-            crate::rl::config::Method::RewardGrad => format!(
-                "cost {:.2} mm/frame (slide {:.3} float {:.3} pen {:.3}) anchor {:.4} Lsimple {:.4} |g| rl {:.2e} simple {:.2e}",
-                s.cost_m * 1e3, s.reward_sliding, s.reward_floating, s.reward_penetration, s.l_anchor, s.l_simple,
-                s.grad_norm_rl, s.grad_norm_simple
-            ),
-        });
-        if args.eval_every > 0 && rd.step % args.eval_every == 0 {
-            let line = evaluate(&rd, &prompts, &args)?;
-            bar.println(format!("finetune: step {} eval {}", rd.step, line));
-            evals.push(line);
-        }
-        if rd.step % args.save_every == 0 {
-            save(&rd, &log, &evals)?;
-        }
-    }
-    save(&rd, &log, &evals)?;
     bar.finish();
+    if stop.load(Ordering::SeqCst) {
+        eprintln!("finetune: interrupted at step {}; saved", run.step());
+    }
     eprintln!(
         "finetune: step {} checkpoint in {}",
-        rd.step,
+        run.step(),
         args.out.display()
     );
     Ok(())
 }
 
-/// The model and the dataset must share the feature statistics the model was trained with.
-fn check_statistics(data: &Dataset, rd: &ReinDiffuse) -> anyhow::Result<()> {
-    let diff = (&data.normalizer.mean - &rd.rl.normalizer.mean)
-        .abs()
-        .max()
-        .double_value(&[])
-        .max(
-            (&data.normalizer.std - &rd.rl.normalizer.std)
-                .abs()
-                .max()
-                .double_value(&[]),
-        );
-    ensure!(
-        diff < 1e-4,
-        "{}: Mean/Std differ from the checkpoint's (max diff {diff:.3e}): fine-tune on the data the model was pretrained with",
-        data.root.display()
-    );
-    Ok(())
-}
-
-/// `(caption, frames)` pairs for the periodic evaluation: the val split if present, else the data.
-fn eval_prompts(
-    root: &Path,
-    skel: &'static Skeleton,
-    data: &Dataset,
-    n: usize,
-) -> anyhow::Result<Vec<(String, usize)>> {
-    let val = Dataset::open(root, Split::Val, skel)
-        .ok()
-        .filter(|d| !d.is_empty());
-    let src = val.as_ref().unwrap_or(data);
-    Ok(src
-        .samples
-        .iter()
-        .take(n)
-        .map(|s| {
-            (
-                s.captions[0].text.clone(),
-                s.len().min(crate::motion::padding::MAX_FRAMES),
-            )
-        })
-        .collect())
-}
-
-/// `step,skate_ratio,float_m,penetrate_m,clip_m` of plain-x0 samples (fixed seed, so comparable).
-fn evaluate(rd: &ReinDiffuse, prompts: &[(String, usize)], args: &Args) -> anyhow::Result<String> {
-    if prompts.is_empty() {
-        return Ok(format!("{},,,,", rd.step));
+/// The progress bar's message after a step.
+fn progress_message(method: Method, s: &StepStats) -> String {
+    match method {
+        Method::Ppo => format!(
+            "R {:.3} (slide {:.3} float {:.3} pen {:.3} clip {:.3}) clip% {:.2} kl {:.1e} r [{:.2},{:.2}] Lsimple {:.4}",
+            s.reward_total, s.reward_sliding, s.reward_floating, s.reward_penetration, s.reward_clipping,
+            s.ppo.clip_fraction, s.ppo.approx_kl, s.ppo.ratio_min, s.ppo.ratio_max, s.l_simple
+        ),
+        Method::RewardGrad => format!(
+            "cost {:.2} mm/frame (slide {:.3} float {:.3} pen {:.3}) anchor {:.4} Lsimple {:.4} |g| rl {:.2e} simple {:.2e}",
+            s.cost_m * 1e3, s.reward_sliding, s.reward_floating, s.reward_penetration, s.l_anchor, s.l_simple,
+            s.grad_norm_rl, s.grad_norm_simple
+        ),
     }
-    let texts: Vec<&str> = prompts.iter().map(|p| p.0.as_str()).collect();
-    let lengths: Vec<usize> = prompts.iter().map(|p| p.1).collect();
-    let m = rd.evaluate_physics(&texts, &lengths, 1234, args.eval_steps, args.guidance)?;
-    Ok(format!(
-        "{},{:.6},{:.6},{:.6},{:.6}",
-        rd.step, m.skate_ratio, m.float_m, m.penetrate_m, m.clip_m
-    ))
-}
-
-const EVAL_HEADER: &str = "step,skate_ratio,float_m,penetrate_m,clip_m";
-
-fn write_logs(dir: &Path, log: &[StepStats], evals: &[String]) -> anyhow::Result<()> {
-    let mut csv = StepStats::COLUMNS.join(",") + "\n";
-    for s in log {
-        csv += &s.values().map(|v| format!("{v}")).join(",");
-        csv.push('\n');
-    }
-    write_atomic(dir.join("log.csv"), csv.as_bytes())?;
-    let mut ev = String::from(EVAL_HEADER) + "\n";
-    for l in evals {
-        ev += l;
-        ev.push('\n');
-    }
-    write_atomic(dir.join("eval.csv"), ev.as_bytes())?;
-    let series = |f: fn(&StepStats) -> f64| {
-        log.iter()
-            .map(|s| (s.step as f64, f(s)))
-            .collect::<Vec<_>>()
-    };
-    crate::cli::plot::loss_curve_png(
-        &series(|s| s.reward_total.max(1e-9)),
-        &dir.join("reward.png"),
-    )?;
-    crate::cli::plot::loss_curve_png(&series(|s| s.l_simple), &dir.join("l_simple.png"))?;
-    Ok(())
-}
-
-fn read_lines(path: &Path) -> anyhow::Result<Vec<String>> {
-    if !path.exists() {
-        return Ok(Vec::new());
-    }
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    Ok(text
-        .lines()
-        .skip(1)
-        .filter(|l| !l.trim().is_empty())
-        .map(str::to_string)
-        .collect())
-}
-
-/// The rows of `log.csv` up to `step` (a resumed run continues the log).
-fn read_log(path: &Path, step: u64) -> anyhow::Result<Vec<StepStats>> {
-    let mut out = Vec::new();
-    for (i, line) in read_lines(path)?.iter().enumerate() {
-        let v: Vec<f64> = line
-            .split(',')
-            .map(|x| x.trim().parse::<f64>())
-            .collect::<Result<_, _>>()
-            .with_context(|| format!("{}:{}: bad row", path.display(), i + 2))?;
-        ensure!(
-            v.len() == 14 || v.len() == 15 || v.len() == StepStats::COLUMNS.len(),
-            "{}:{}: expected {} columns, got {}",
-            path.display(),
-            i + 2,
-            StepStats::COLUMNS.len(),
-            v.len()
-        );
-        let s = StepStats::from_values(&v);
-        if s.step <= step {
-            out.push(s);
-        }
-    }
-    Ok(out)
 }

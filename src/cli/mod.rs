@@ -13,7 +13,6 @@ pub mod generate;
 pub mod goal;
 pub mod joints;
 pub mod metrics;
-pub mod plot;
 pub mod pretrain;
 pub mod render;
 pub mod retarget;

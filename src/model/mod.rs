@@ -7,6 +7,8 @@ pub mod checkpoint;
 mod config;
 pub mod layers;
 mod net;
+pub mod run;
+pub mod run_log;
 pub mod train;
 pub mod transformer;
 

@@ -165,7 +165,7 @@ impl Draws {
 }
 
 /// Per-step losses (batch means).
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct LossTerms {
     /// Weighted total.
     pub loss: f64,
@@ -370,8 +370,8 @@ impl Trainer {
     /// dropping, dropout-mask seeds) from the same value, so that a step depends only on the seed
     /// and the step: a resumed run continues exactly, and two processes with the same seed give
     /// bit-identical weights (the global generator used to carry its unseeded state across steps).
-    pub fn reseed_for_step(&mut self, step: i64) {
-        let seed = self.opts.seed ^ (step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    pub fn reseed_for_step(&mut self, step: u64) {
+        let seed = self.opts.seed ^ step.wrapping_mul(0x9E37_79B9_7F4A_7C15);
         self.rng = NoiseRng::new(seed);
         tch::manual_seed((seed >> 1) as i64);
     }
@@ -650,8 +650,8 @@ impl Trainer {
     }
 
     /// Steps taken so far.
-    pub fn step(&self) -> i64 {
-        self.opt.step
+    pub fn step(&self) -> u64 {
+        self.opt.step as u64
     }
 
     /// Device of the model.

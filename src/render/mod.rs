@@ -1,7 +1,10 @@
 //! Stick-figure renders of joint motions `[T, J, 3]` (metres, y up): a perspective camera
 //! following the root from an oblique angle, a ground grid with the figure's shadow, bones
 //! coloured by side and feet coloured by ground contact. GIF animations and PNG contact
-//! strips, drawn with our own line rasteriser on `image` buffers (no fonts).
+//! strips, drawn with our own line rasteriser on `image` buffers (no fonts); training curves as
+//! charts in [`plot`].
+pub mod plot;
+
 use crate::motion::skeleton::Skeleton;
 use anyhow::{bail, ensure, Context, Result};
 use image::codecs::gif::{GifEncoder, Repeat};

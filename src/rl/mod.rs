@@ -7,4 +7,5 @@ pub mod policy;
 pub mod ppo;
 pub mod reward_grad;
 pub mod rewards;
+pub mod run;
 pub mod trainer;

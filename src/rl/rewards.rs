@@ -3,7 +3,7 @@
 //! motion**: the optimum of the rewards is the data (jumps and runs included), which the test in
 //! `tests/rl_rewards.rs` checks on every motion of a corpus test split.
 //!
-//! The costs are differentiable in the joints ([`frame_costs`]; the contact gates are not), so
+//! The costs are differentiable in the joints ([`frame_costs`]; the hard contact gates are not), so
 //! the `reward-grad` method back-propagates them through `recover_from_ric`; PPO uses the
 //! rewards [`frame_rewards`]. How each term reads the paper's equation:
 //! - **Sliding (Eq. 4)**: the horizontal displacement of each foot joint between frames `i-1`
@@ -15,7 +15,11 @@
 //!   neighbours) but not on it: its height above [`SNAP_TOLERANCE_M`]. Frames whose lowest joint
 //!   is higher are flight (jumps, runs) and cost nothing, and so do the single frames in which a
 //!   take-off or a landing crosses the band (penalising them taught the model to stop jumping);
-//!   Eq. 5 read literally (any height above 0) punishes every jump.
+//!   Eq. 5 read literally (any height above 0) punishes every jump. But flight is short: frames
+//!   of an airborne stretch (lowest joint above [`SNAP_TOLERANCE_M`]) longer than
+//!   [`MAX_FLIGHT_S`] cost their height too. Without that, lifting the whole body above 5 cm is
+//!   free and takes every foot out of contact: the sliding gradient learnt exactly that (float
+//!   3.5x the corpus's, docs/results.md, session 6).
 //! - **Penetration (Eq. 6)**: one-sided, every joint below the ground, summed (not only the
 //!   lowest joint, so that two sinking toes both get a gradient).
 //! - **Clipping (Eq. 7)**: read literally, `exp(-||(lf - rf) f_C||)` is largest when the feet
@@ -35,6 +39,9 @@ pub const SLIDE_TOLERANCE_M: f64 = 0.005;
 /// Height of the lowest joint that still counts as standing on the ground (floating only above
 /// it): 1 cm.
 pub const SNAP_TOLERANCE_M: f64 = 0.01;
+/// The longest airborne stretch that is flight, not floating: 1 s. The corpus's longest is
+/// 0.55 s (11 frames, three jumps forward); a standing jump of 0.6 m is in the air 0.7 s.
+pub const MAX_FLIGHT_S: f64 = 1.0;
 
 /// Where contact labels `f_S` come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -45,6 +52,12 @@ pub enum ContactSource {
     Height,
     /// The action's own foot-contact channels (the last 4 features) above 0.5.
     Predicted,
+    /// A soft height gate: 1 at or below [`SNAP_TOLERANCE_M`], falling linearly to 0 at
+    /// [`CONTACT_HEIGHT_M`], and differentiable. A foot skimming the ground fast then has two
+    /// ways to stop sliding, slowing down or lifting off; under the hard gate its gradient can
+    /// only slow it (a walk that drags). It never costs more than `Height` (the gate is below
+    /// it everywhere), so clean motion stays at zero cost.
+    Ramp,
 }
 
 /// Weights and thresholds of the total reward `R_i = sum_k w_k R_k^i`.
@@ -63,6 +76,8 @@ pub struct RewardConfig {
     pub slide_tolerance_m: f64,
     /// See [`SNAP_TOLERANCE_M`].
     pub snap_tolerance_m: f64,
+    /// See [`MAX_FLIGHT_S`]; `None`: flight of any length is free (sessions 4-5).
+    pub max_flight_s: Option<f64>,
     pub contact_source: ContactSource,
 }
 
@@ -78,6 +93,7 @@ impl Default for RewardConfig {
             clip_distance_m: CLIP_DISTANCE_M,
             slide_tolerance_m: SLIDE_TOLERANCE_M,
             snap_tolerance_m: SNAP_TOLERANCE_M,
+            max_flight_s: Some(MAX_FLIGHT_S),
             contact_source: ContactSource::Height,
         }
     }
@@ -99,17 +115,41 @@ impl RewardParts {
     pub fn means(&self, mask: &Tensor) -> [f64; 5] {
         let m = mask.to_kind(Kind::Float);
         let n = m.sum(Kind::Float).double_value(&[]).max(1.0);
-        [&self.sliding, &self.floating, &self.penetration, &self.clipping, &self.total]
-            .map(|r| (r * &m).sum(Kind::Float).double_value(&[]) / n)
+        [
+            &self.sliding,
+            &self.floating,
+            &self.penetration,
+            &self.clipping,
+            &self.total,
+        ]
+        .map(|r| (r * &m).sum(Kind::Float).double_value(&[]) / n)
     }
 
-    fn weighted(sliding: Tensor, floating: Tensor, penetration: Tensor, clipping: Tensor, mask: &Tensor, cfg: &RewardConfig) -> Self {
-        let (sliding, floating, penetration, clipping) = (sliding * mask, floating * mask, penetration * mask, clipping * mask);
+    fn weighted(
+        sliding: Tensor,
+        floating: Tensor,
+        penetration: Tensor,
+        clipping: Tensor,
+        mask: &Tensor,
+        cfg: &RewardConfig,
+    ) -> Self {
+        let (sliding, floating, penetration, clipping) = (
+            sliding * mask,
+            floating * mask,
+            penetration * mask,
+            clipping * mask,
+        );
         let total = &sliding * cfg.sliding_weight
             + &floating * cfg.floating_weight
             + &penetration * cfg.penetration_weight
             + &clipping * cfg.clipping_weight;
-        RewardParts { sliding, floating, penetration, clipping, total }
+        RewardParts {
+            sliding,
+            floating,
+            penetration,
+            clipping,
+            total,
+        }
     }
 }
 
@@ -118,16 +158,36 @@ impl RewardParts {
 ///
 /// `contacts` `[B, T, 4]` are the action's foot-contact channels (order `skel.feet()`), used
 /// when `cfg.contact_source` is `Predicted`. `mask` `[B, T]` marks valid frames.
-pub fn frame_rewards(joints: &Tensor, contacts: Option<&Tensor>, mask: &Tensor, skel: &Skeleton, cfg: &RewardConfig) -> RewardParts {
+pub fn frame_rewards(
+    joints: &Tensor,
+    contacts: Option<&Tensor>,
+    mask: &Tensor,
+    skel: &Skeleton,
+    cfg: &RewardConfig,
+) -> RewardParts {
     let _guard = tch::no_grad_guard();
     let c = frame_costs(joints, contacts, mask, skel, cfg);
     let mask = mask.to_kind(Kind::Float);
-    RewardParts::weighted((-c.sliding).exp(), (-c.floating).exp(), (-c.penetration).exp(), (-c.clipping).exp(), &mask, cfg)
+    RewardParts::weighted(
+        (-c.sliding).exp(),
+        (-c.floating).exp(),
+        (-c.penetration).exp(),
+        (-c.clipping).exp(),
+        &mask,
+        cfg,
+    )
 }
 
 /// The costs (metres, >= 0, zero on clean motion) behind [`frame_rewards`], differentiable in
-/// `joints` (the contact gates are not); `total` is their weighted sum. Arguments as there.
-pub fn frame_costs(joints: &Tensor, contacts: Option<&Tensor>, mask: &Tensor, skel: &Skeleton, cfg: &RewardConfig) -> RewardParts {
+/// `joints` (the hard contact gates are not, [`ContactSource::Ramp`] is); `total` is their
+/// weighted sum. Arguments as there.
+pub fn frame_costs(
+    joints: &Tensor,
+    contacts: Option<&Tensor>,
+    mask: &Tensor,
+    skel: &Skeleton,
+    cfg: &RewardConfig,
+) -> RewardParts {
     let joints = joints.to_kind(Kind::Float);
     let mask = mask.to_kind(Kind::Float);
     let (b, t) = (joints.size()[0], joints.size()[1]);
@@ -137,20 +197,30 @@ pub fn frame_costs(joints: &Tensor, contacts: Option<&Tensor>, mask: &Tensor, sk
     // Sliding (Eq. 4). Frame 0 has no predecessor: no cost.
     let feet = Tensor::from_slice(&skel.feet().map(|i| i as i64)).to(device);
     let foot_pos = joints.index_select(2, &feet); // [B, T, 4, 3]
-    let contact = tch::no_grad(|| {
-        match (cfg.contact_source, contacts) {
-            (ContactSource::Predicted, Some(c)) => c.to_kind(Kind::Float).gt(0.5),
-            _ => (foot_pos.select(-1, 1) - cfg.ground_height_m).lt(cfg.contact_height_m),
+    let foot_y = foot_pos.select(-1, 1) - cfg.ground_height_m;
+    let contact = match (cfg.contact_source, contacts) {
+        (ContactSource::Ramp, _) => {
+            let band = (cfg.contact_height_m - cfg.snap_tolerance_m).max(1e-6);
+            ((-&foot_y + cfg.contact_height_m) / band).clamp(0.0, 1.0)
         }
-        .to_kind(Kind::Float)
-    }); // [B, T, 4]
+        (ContactSource::Predicted, Some(c)) => {
+            tch::no_grad(|| c.to_kind(Kind::Float).gt(0.5).to_kind(Kind::Float))
+        }
+        _ => tch::no_grad(|| foot_y.lt(cfg.contact_height_m).to_kind(Kind::Float)),
+    }; // [B, T, 4]
     let sliding = if t > 1 {
         let both = contact.narrow(1, 1, t - 1) * contact.narrow(1, 0, t - 1);
         let d = foot_pos.narrow(1, 1, t - 1) - foot_pos.narrow(1, 0, t - 1);
         // sqrt with an epsilon: differentiable at a foot that does not move at all.
         let dxz = (d.select(-1, 0).square() + d.select(-1, 2).square() + 1e-12).sqrt();
         let excess = (dxz - cfg.slide_tolerance_m).clamp_min(0.0) * both;
-        Tensor::cat(&[Tensor::zeros([b, 1], (Kind::Float, device)), excess.sum_dim_intlist(-1, false, Kind::Float)], 1)
+        Tensor::cat(
+            &[
+                Tensor::zeros([b, 1], (Kind::Float, device)),
+                excess.sum_dim_intlist(-1, false, Kind::Float),
+            ],
+            1,
+        )
     } else {
         Tensor::zeros([b, t], (Kind::Float, device))
     };
@@ -168,15 +238,63 @@ pub fn frame_costs(joints: &Tensor, contacts: Option<&Tensor>, mask: &Tensor, sk
         let next = Tensor::cat(&[n.narrow(1, 1, t - 1), pad], 1);
         &n * prev * next
     });
-    let floating = (&lowest - cfg.snap_tolerance_m).clamp_min(0.0) * near;
+    let hover = match cfg.max_flight_s {
+        Some(s) => {
+            let long = long_flights(
+                &lowest,
+                &mask,
+                cfg.snap_tolerance_m,
+                (s * skel.fps as f64) as usize,
+            );
+            &near + &long - &near * &long
+        }
+        None => near,
+    };
+    let floating = (&lowest - cfg.snap_tolerance_m).clamp_min(0.0) * hover;
     // Penetration (Eq. 6): every joint below the ground.
     let penetration = (-&y).clamp_min(0.0).sum_dim_intlist(-1, false, Kind::Float);
 
     // Foot clipping (Eq. 7) on the toes, as the clip metric.
     let (lf, rf) = (skel.left_foot[1] as i64, skel.right_foot[1] as i64);
-    let dist = ((joints.select(2, lf) - joints.select(2, rf)).square().sum_dim_intlist(-1, false, Kind::Float) + 1e-12).sqrt();
+    let dist = ((joints.select(2, lf) - joints.select(2, rf))
+        .square()
+        .sum_dim_intlist(-1, false, Kind::Float)
+        + 1e-12)
+        .sqrt();
     let clipping = (cfg.clip_distance_m - dist).clamp_min(0.0);
     RewardParts::weighted(sliding, floating, penetration, clipping, &mask, cfg)
+}
+
+/// 1 on the frames of airborne stretches (valid frames whose `lowest` joint is above `snap_m`)
+/// longer than `max_frames`, else 0; `[B, T]`, no gradient.
+fn long_flights(lowest: &Tensor, mask: &Tensor, snap_m: f64, max_frames: usize) -> Tensor {
+    let (b, t) = (lowest.size()[0] as usize, lowest.size()[1] as usize);
+    let air: Vec<f32> = tch::no_grad(|| {
+        (lowest.gt(snap_m).to_kind(Kind::Float) * mask)
+            .to_device(tch::Device::Cpu)
+            .flatten(0, -1)
+            .try_into()
+    })
+    .unwrap_or_default();
+    let mut out = vec![0f32; b * t];
+    for row in 0..b {
+        let (air, out) = (
+            &air[row * t..(row + 1) * t],
+            &mut out[row * t..(row + 1) * t],
+        );
+        let mut start = 0;
+        for i in 0..=t {
+            if i == t || air[i] == 0.0 {
+                if i - start > max_frames {
+                    out[start..i].fill(1.0);
+                }
+                start = i + 1;
+            }
+        }
+    }
+    Tensor::from_slice(&out)
+        .view([b as i64, t as i64])
+        .to_device(lowest.device())
 }
 
 #[cfg(test)]
@@ -231,7 +349,10 @@ mod tests {
         }
         // Within the tolerance (a planted foot rolling about its toe) it does not slide.
         let still = standing(2);
-        let _ = still.select(2, 10).select(-1, 0).g_add_(&Tensor::from_slice(&[0.0f32, 0.004]).view([1, 2]));
+        let _ = still
+            .select(2, 10)
+            .select(-1, 0)
+            .g_add_(&Tensor::from_slice(&[0.0f32, 0.004]).view([1, 2]));
         assert!((at(&rewards(&still).sliding, 1) - 1.0).abs() < 1e-6);
         // A foot in the air moving the same way does not count.
         let _ = j.select(2, 10).select(-1, 1).fill_(0.2);
@@ -248,17 +369,77 @@ mod tests {
         assert!((at(&r.penetration, 1) - 1.0).abs() < 1e-6);
         // A take-off: on the ground, 3 cm (crossing the band), then 10 cm up: no floating cost.
         let takeoff = standing(3);
-        let _ = takeoff.select(-1, 1).g_add_(&Tensor::from_slice(&[0.0f32, 0.03, 0.1]).view([1, 3, 1]));
+        let _ = takeoff
+            .select(-1, 1)
+            .g_add_(&Tensor::from_slice(&[0.0f32, 0.03, 0.1]).view([1, 3, 1]));
         let r = rewards(&takeoff);
-        assert!((0..3).all(|i| (at(&r.floating, i) - 1.0).abs() < 1e-6), "{}", r.floating);
+        assert!(
+            (0..3).all(|i| (at(&r.floating, i) - 1.0).abs() < 1e-6),
+            "{}",
+            r.floating
+        );
         // 10 cm up is flight (a jump): no floating cost.
         let flight = standing(2) + Tensor::from_slice(&[0.0f32, 0.1, 0.0]);
         assert!((at(&rewards(&flight).floating, 0) - 1.0).abs() < 1e-6);
         // 3 cm down: the four foot joints (all on the floor) each 3 cm below it.
         let down = standing(2) - Tensor::from_slice(&[0.0f32, 0.03, 0.0]);
         let r = rewards(&down);
-        assert!((at(&r.penetration, 1) - (-0.12f64).exp()).abs() < 1e-5, "{}", r.penetration);
+        assert!(
+            (at(&r.penetration, 1) - (-0.12f64).exp()).abs() < 1e-5,
+            "{}",
+            r.penetration
+        );
         assert!((at(&r.floating, 1) - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn hovering_longer_than_any_flight_is_floating_and_its_gradient_lands_it() {
+        let fps = T2M.fps as usize;
+        let frames = 2 * fps; // 2 s
+        let mask = Tensor::ones([1, frames as i64], (Kind::Float, tch::Device::Cpu));
+        let cost = |j: &Tensor, cfg: &RewardConfig| frame_costs(j, None, &mask, &T2M, cfg);
+        // 2 s at 10 cm: floating in every frame, 9 cm above the snap tolerance.
+        let up = (standing(frames as i64) + Tensor::from_slice(&[0.0f32, 0.1, 0.0]))
+            .set_requires_grad(true);
+        let c = cost(&up, &RewardConfig::default());
+        assert!(
+            (c.floating.double_value(&[0, fps as i64]) - 0.09).abs() < 1e-5,
+            "{}",
+            c.floating
+        );
+        c.floating.sum(Kind::Float).backward();
+        assert!(
+            up.grad().double_value(&[0, 3, 10, 1]) > 0.0,
+            "descending lowers the cost"
+        );
+        // Sessions 4-5: flight of any length was free.
+        let free = RewardConfig {
+            max_flight_s: None,
+            ..Default::default()
+        };
+        assert_eq!(
+            cost(&up.detach(), &free)
+                .floating
+                .abs()
+                .sum(Kind::Float)
+                .double_value(&[]),
+            0.0
+        );
+        // A 0.5 s flight between standing frames stays free.
+        let jump = standing(frames as i64);
+        let lift: Vec<f32> = (0..frames)
+            .map(|i| if (5..15).contains(&i) { 0.3 } else { 0.0 })
+            .collect();
+        let _ = jump
+            .select(-1, 1)
+            .g_add_(&Tensor::from_slice(&lift).view([1, frames as i64, 1]));
+        let c = cost(&jump, &RewardConfig::default());
+        assert_eq!(
+            c.floating.abs().sum(Kind::Float).double_value(&[]),
+            0.0,
+            "{}",
+            c.floating
+        );
     }
 
     #[test]
@@ -271,6 +452,50 @@ mod tests {
         // d cost / d y of a sinking foot joint is -1 (raising it lowers the cost); others 0.
         assert!((g.double_value(&[0, 0, 10, 1]) + 1.0).abs() < 1e-6, "{g}");
         assert_eq!(g.double_value(&[0, 0, 15, 1]), 0.0);
+    }
+
+    #[test]
+    fn the_ramp_gate_lets_a_skimming_foot_lift_off_and_never_costs_more_than_the_hard_one() {
+        // Left toe (10) 3 cm up, moving 2 cm per frame: gate (5 - 3) / (5 - 1) = 0.5 per frame.
+        let j = standing(2);
+        let _ = j.select(2, 10).select(-1, 1).fill_(0.03);
+        let _ = j
+            .select(2, 10)
+            .select(-1, 0)
+            .g_add_(&Tensor::from_slice(&[0.0f32, 0.02]).view([1, 2]));
+        let j = j.set_requires_grad(true);
+        let mask = Tensor::ones([1, 2], (Kind::Float, tch::Device::Cpu));
+        let cost = |source| {
+            let cfg = RewardConfig {
+                contact_source: source,
+                ..Default::default()
+            };
+            frame_costs(&j, None, &mask, &T2M, &cfg)
+                .sliding
+                .double_value(&[0, 1])
+        };
+        let (hard, ramp) = (cost(ContactSource::Height), cost(ContactSource::Ramp));
+        assert!((hard - (0.02 - SLIDE_TOLERANCE_M)).abs() < 1e-6, "{hard}");
+        assert!(
+            (ramp - 0.25 * (0.02 - SLIDE_TOLERANCE_M)).abs() < 1e-6,
+            "{ramp}"
+        );
+        let cfg = RewardConfig {
+            contact_source: ContactSource::Ramp,
+            ..Default::default()
+        };
+        frame_costs(&j, None, &mask, &T2M, &cfg)
+            .sliding
+            .sum(Kind::Float)
+            .backward();
+        let g = j.grad();
+        // Raising the toe lowers the cost (the hard gate has no such gradient); so does slowing it.
+        assert!(g.double_value(&[0, 1, 10, 1]) < 0.0, "{g}");
+        assert!(g.double_value(&[0, 1, 10, 0]) > 0.0, "{g}");
+        // Planted (at or below the snap tolerance) the ramp is the hard gate.
+        let _ = j.detach().select(2, 10).select(-1, 1).fill_(0.0);
+        let planted = (cost(ContactSource::Height), cost(ContactSource::Ramp));
+        assert!((planted.0 - planted.1).abs() < 1e-9, "{planted:?}");
     }
 
     #[test]

@@ -8,7 +8,7 @@ use super::msgs::{
 use super::params::{NodeParams, Reliability};
 use super::service::{empty_result, goal_from_text, validate_goal, MotionService, Outcome};
 use super::source::{
-    Gate, Goal, MotionSource, RapierChecker, RobotModel, StandInGenerator, UrdfRetargeter, FPS,
+    Goal, MotionSource, RapierChecker, RobotModel, StandInGenerator, UrdfRetargeter, FPS,
 };
 use anyhow::{Context as _, Result};
 use futures::StreamExt;
@@ -127,13 +127,7 @@ pub fn build_service(params: &NodeParams) -> Result<MotionService> {
         source,
         retargeter: Box::new(UrdfRetargeter::new(humanoid.clone())),
         checker: Box::new(RapierChecker::new(humanoid)),
-        gate: Gate {
-            max_skate_ratio: params.gate_max_skate_ratio as f32,
-            max_float_m: params.gate_max_float_m as f32,
-            max_penetrate_m: params.gate_max_penetrate_m as f32,
-            max_clip_m: params.gate_max_clip_m as f32,
-            max_rapier_penetration_m: params.gate_max_rapier_penetration_m as f32,
-        },
+        gate: params.gate(),
         world_frame: params.world_frame.clone(),
     })
 }

@@ -168,6 +168,17 @@ pub fn parse_command_line(args: &[String]) -> Result<LaunchArgs> {
 }
 
 impl NodeParams {
+    /// The candidate gate of the `gate_max_*` parameters.
+    pub fn gate(&self) -> super::source::Gate {
+        super::source::Gate {
+            max_skate_ratio: self.gate_max_skate_ratio as f32,
+            max_float_m: self.gate_max_float_m as f32,
+            max_penetrate_m: self.gate_max_penetrate_m as f32,
+            max_clip_m: self.gate_max_clip_m as f32,
+            max_rapier_penetration_m: self.gate_max_rapier_penetration_m as f32,
+        }
+    }
+
     /// Defaults, then each params file, then each `-p` override.
     pub fn from_launch(launch: &LaunchArgs) -> Result<NodeParams> {
         let mut p = NodeParams::default();
