@@ -7,6 +7,9 @@ cd "$root"
 bash scripts/setup.sh
 bash scripts/setup-test.sh
 export REINDIFFUSE_PYTHON="$root/.deps/pyenv/bin/python"
+# Style first (cheap, and a failure says where): rustfmt.toml's format, clippy's lints as errors.
+cargo fmt --check
+cargo clippy --all-targets --locked -- -D warnings
 cargo build --tests --bins --locked
 ns='ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo; exec "$@"'
 if [ "$(id -u)" = 0 ]; then un=(unshare -n); else un=(unshare -rn); fi

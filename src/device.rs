@@ -76,30 +76,6 @@ pub fn describe(device: tch::Device) -> String {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn parses_device_specs() {
-        assert_eq!("auto".parse::<DeviceSpec>().unwrap(), DeviceSpec::Auto);
-        assert_eq!("CPU".parse::<DeviceSpec>().unwrap(), DeviceSpec::Cpu);
-        assert_eq!("cuda".parse::<DeviceSpec>().unwrap(), DeviceSpec::Cuda(0));
-        assert_eq!("cuda:3".parse::<DeviceSpec>().unwrap(), DeviceSpec::Cuda(3));
-        assert!("cuda:x".parse::<DeviceSpec>().is_err());
-        assert!("tpu".parse::<DeviceSpec>().is_err());
-        assert_eq!(DeviceSpec::Cuda(1).to_string(), "cuda:1");
-    }
-
-    #[test]
-    fn cpu_resolves_and_missing_gpu_is_a_clear_error() {
-        assert_eq!(DeviceSpec::Cpu.resolve().unwrap(), tch::Device::Cpu);
-        let n = tch::Cuda::device_count() as usize;
-        let err = DeviceSpec::Cuda(n).resolve().unwrap_err().to_string();
-        assert!(err.contains("requested"), "{err}");
-    }
-}
-
 /// Keeps freed CPU tensor memory in the process (glibc `mallopt`): every buffer below 32 MiB
 /// comes from the heap instead of its own `mmap`, and freed memory is not handed back to the
 /// kernel until 512 MiB are free. A training step allocates and frees thousands of
@@ -123,5 +99,29 @@ pub fn keep_freed_memory() {
             mallopt(M_TRIM_THRESHOLD, 512 << 20);
             mallopt(M_TOP_PAD, 64 << 20);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_device_specs() {
+        assert_eq!("auto".parse::<DeviceSpec>().unwrap(), DeviceSpec::Auto);
+        assert_eq!("CPU".parse::<DeviceSpec>().unwrap(), DeviceSpec::Cpu);
+        assert_eq!("cuda".parse::<DeviceSpec>().unwrap(), DeviceSpec::Cuda(0));
+        assert_eq!("cuda:3".parse::<DeviceSpec>().unwrap(), DeviceSpec::Cuda(3));
+        assert!("cuda:x".parse::<DeviceSpec>().is_err());
+        assert!("tpu".parse::<DeviceSpec>().is_err());
+        assert_eq!(DeviceSpec::Cuda(1).to_string(), "cuda:1");
+    }
+
+    #[test]
+    fn cpu_resolves_and_missing_gpu_is_a_clear_error() {
+        assert_eq!(DeviceSpec::Cpu.resolve().unwrap(), tch::Device::Cpu);
+        let n = tch::Cuda::device_count() as usize;
+        let err = DeviceSpec::Cuda(n).resolve().unwrap_err().to_string();
+        assert!(err.contains("requested"), "{err}");
     }
 }

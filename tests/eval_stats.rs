@@ -35,8 +35,8 @@ fn load() -> Option<(PathBuf, serde_json::Value)> {
 #[test]
 fn fid_matches_reference() {
     let Some((stem, v)) = load() else { return };
-    let a = read_matrix(&with_suffix(&stem, "_a.npy")).unwrap();
-    let b = read_matrix(&with_suffix(&stem, "_b.npy")).unwrap();
+    let a = read_matrix(with_suffix(&stem, "_a.npy")).unwrap();
+    let b = read_matrix(with_suffix(&stem, "_b.npy")).unwrap();
     let want = v["fid_a_b"].as_f64().unwrap();
     let got = stats::fid(a.view(), b.view()).unwrap();
     assert!(
@@ -57,8 +57,8 @@ fn fid_matches_reference() {
 #[test]
 fn r_precision_and_matching_score_match_reference() {
     let Some((stem, v)) = load() else { return };
-    let text = read_matrix(&with_suffix(&stem, "_text_emb.npy")).unwrap();
-    let motion = read_matrix(&with_suffix(&stem, "_motion_emb.npy")).unwrap();
+    let text = read_matrix(with_suffix(&stem, "_text_emb.npy")).unwrap();
+    let motion = read_matrix(with_suffix(&stem, "_motion_emb.npy")).unwrap();
     let r = stats::retrieval(text.view(), motion.view()).unwrap();
     let want: Vec<f64> = v["r_precision_top1_2_3"]
         .as_array()

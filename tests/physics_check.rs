@@ -124,7 +124,7 @@ fn feet_pushed_into_each_other_clip() {
     for t in 0..j.shape()[0] {
         let d: Vec<f32> = (0..3).map(|k| j[[t, 10, k]] - j[[t, 11, k]]).collect();
         let n = (d[0] * d[0] + d[2] * d[2]).sqrt();
-        if n > 0.25 || n < 0.05 {
+        if !(0.05..=0.25).contains(&n) {
             continue;
         }
         pushed.push(t);

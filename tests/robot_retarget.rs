@@ -248,6 +248,7 @@ fn arms_sweeping_through_common_poses_turn_their_joints_smoothly() {
     let h = Humanoid::t2m();
     let (s2, c2) = 2f64.to_radians().sin_cos();
     let (fwd, up, med) = ([1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]);
+    #[allow(clippy::type_complexity)] // (name, axis, start, degrees, reach): one row per sweep
     let sweeps: [(&str, [f64; 3], [f64; 3], f64, [f64; 3]); 6] = [
         (
             "sideways, horizontal sweep forward to back",

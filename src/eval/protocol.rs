@@ -236,8 +236,8 @@ pub fn evaluate_row(
         let (mu, cov) = stats::activation_statistics(me.view())?;
         fid.push(stats::frechet_distance(&mu, &cov, &real.mu, &real.cov)?);
         let ret = stats::retrieval(te.view(), me.view())?;
-        for k in 0..3 {
-            r[k].push(ret.r_precision[k]);
+        for (rk, &p) in r.iter_mut().zip(&ret.r_precision) {
+            rk.push(p);
         }
         ms.push(ret.matching_score);
         if me.nrows() > opts.diversity_times {

@@ -354,7 +354,7 @@ pub fn train(data: &Path, out: &Path, opts: &TrainOptions) -> Result<TrainReport
     };
     let json = serde_json::json!({"report": &report, "log": log});
     crate::motion::io::write_atomic(
-        &out.join("train_report.json"),
+        out.join("train_report.json"),
         serde_json::to_string_pretty(&json)?.as_bytes(),
     )?;
     Ok(report)

@@ -241,7 +241,7 @@ impl PretrainRun {
             };
             self.log.push(row);
             on_step(&row);
-            if row.step % self.spec.save_every == 0 || row.step == self.spec.steps {
+            if row.step.is_multiple_of(self.spec.save_every) || row.step == self.spec.steps {
                 self.save()?;
             }
         }

@@ -419,6 +419,8 @@ impl Trainer {
 
     /// The losses of `x0` `[B, T, F]` (valid frames `mask` `[B, T]`, text embeddings `emb`
     /// `[B, D]`) for given draws (`noise` may be longer than `T`: its first `T` frames are used).
+    // `total = total + ..`, not `+=`: tch's `+=` adds in place, into `simple` it starts from.
+    #[allow(clippy::assign_op_pattern)]
     pub fn losses_given(
         &self,
         x0: &Tensor,
@@ -620,12 +622,8 @@ impl Trainer {
                                 "loss became {} at step {step}",
                                 t.loss
                             );
-                            let g = Tensor::run_backward(
-                                &[loss * part.weight],
-                                &params.0,
-                                false,
-                                false,
-                            );
+                            let g =
+                                Tensor::run_backward(&[loss * part.weight], params.0, false, false);
                             grads = add_grads(grads, g);
                             terms.add_weighted(&t, part.weight);
                         }

@@ -103,8 +103,8 @@ fn blend(img: &mut RgbImage, x: i32, y: i32, c: [u8; 3], a: f32) {
         return;
     }
     let px = img.get_pixel_mut(x as u32, y as u32);
-    for k in 0..3 {
-        px.0[k] = (px.0[k] as f32 * (1.0 - a) + c[k] as f32 * a).round() as u8;
+    for (p, &ck) in px.0.iter_mut().zip(&c) {
+        *p = (*p as f32 * (1.0 - a) + ck as f32 * a).round() as u8;
     }
 }
 

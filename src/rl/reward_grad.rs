@@ -22,6 +22,7 @@ use tch::{Kind, Tensor};
 
 /// Runs the guided chain of `model` from noise down to respaced step `stop` (inclusive: the
 /// returned state is `x_stop`, not yet denoised by step `stop`), without gradient.
+#[allow(clippy::too_many_arguments)] // the sampler's inputs, as p_sample_loop takes them
 pub fn chain_state(
     model: &Mdm,
     diffusion: &GaussianDiffusion,

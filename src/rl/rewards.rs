@@ -504,11 +504,11 @@ mod tests {
         let close = j.copy();
         // Right toe 1 cm from the left toe, then exactly on it.
         let l = j.select(2, 10);
-        let _ = close
+        close
             .select(2, 11)
             .copy_(&(&l + Tensor::from_slice(&[0.01f32, 0.0, 0.0])));
         let on = j.copy();
-        let _ = on.select(2, 11).copy_(&l);
+        on.select(2, 11).copy_(&l);
         let (c_close, c_on) = (
             at(&rewards(&close).clipping, 0),
             at(&rewards(&on).clipping, 0),

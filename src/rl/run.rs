@@ -210,10 +210,10 @@ impl FinetuneRun {
             };
             self.log.push(s);
             on_step(&s);
-            if every > 0 && s.step % every == 0 {
+            if every > 0 && s.step.is_multiple_of(every) {
                 self.evaluate(&mut on_eval)?;
             }
-            if s.step % self.spec.save_every == 0 {
+            if s.step.is_multiple_of(self.spec.save_every) {
                 self.save()?;
             }
         }

@@ -416,7 +416,7 @@ impl ReinDiffuse {
         }
         self.step += 1;
         if let Behaviour::RefreshEvery(n) = cfg.behaviour {
-            if self.step % n == 0 {
+            if self.step.is_multiple_of(n) {
                 tch::no_grad(|| self.behaviour.vs.copy(&self.rl.model.vs))
                     .context("refreshing the behaviour policy")?;
             }

@@ -129,6 +129,7 @@ const INV_SQRT2: f64 = std::f64::consts::FRAC_1_SQRT_2;
 /// - `swing` about `(1, 1, 0) / sqrt(2)` (horizontal, forward-out) tilts the arm away from the
 ///   lock axis (positive: out and back), 0 hanging, 70.5 degrees sideways / overhead / back;
 /// - `yaw` about the bone (humeral rotation).
+///
 /// Limits cover every direction an arm reaches (the lock's neighbourhood of 5 degrees and, for
 /// `oblique`, the wedge between overhead and behind the head across, 230..260 degrees, excluded),
 /// and keep the decomposition on one branch.

@@ -456,7 +456,7 @@ struct Prev {
 /// Retargets joint positions `[T, 22, 3]` (HumanML3D: metres, y up, facing +Z) at `fps`.
 pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Trajectory> {
     validate_joints(&joints, h.skeleton.num_joints())?;
-    if !(fps > 0.0) {
+    if fps.is_nan() || fps <= 0.0 {
         bail!("fps must be positive, got {fps}");
     }
     let plans = plans(h)?;
@@ -481,7 +481,7 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
             .collect();
         let mut q = prev.q.clone();
         // Root: the spine1 bone sets the up axis, the hip line the lateral one.
-        let (_, b0) = plans[0].child.clone().expect("pelvis has children");
+        let (_, b0) = plans[0].child.expect("pelvis has children");
         let rot = frame_or(
             &b0,
             &Vector3::y(),
@@ -518,7 +518,7 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
             if plan.revolute.len() == 3 {
                 let (l0, _) = plan.revolute[0];
                 let pre = cur * h.links[l0].origin;
-                let (child, b0) = plan.child.clone().expect("ball joints have a child");
+                let (child, b0) = plan.child.expect("ball joints have a child");
                 let bone = p[child] - pre.translation.vector;
                 let parent_rot = *pre.rotation.to_rotation_matrix().matrix();
                 let (r0, r) = twist_ref(c, &p, &parent_rot, &b0, &bone);

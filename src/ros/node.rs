@@ -535,9 +535,7 @@ async fn serve(
             stats.received, stats.ok, stats.gate_failed, stats.rejected, stats.busy, stats.failed
         ),
     );
-    // Dropping the node and context here (on this thread) lets RustDDS announce that we leave.
-    drop(goal_stream);
-    drop(goal_ex_stream);
+    // Stopping the node here (on this thread) lets RustDDS announce that we leave.
     node.stop_spinner();
     Ok(())
 }

@@ -624,8 +624,8 @@ fn idle(c: &Ctx, rng: &mut impl Rng) -> Segment {
 fn jumps(c: &Ctx, rng: &mut impl Rng, fwd_jump: bool) -> (Vec<Pose>, Start, usize, f64) {
     let (lead, max_s) = (c.lead, c.max_s);
     let per = 0.45 + 0.26 + 0.3 + 0.45;
-    let height = rng.random_range(0.12..0.32);
-    let tau = 2.0 * (2.0 * 9.81 * height as f64).sqrt() / 9.81;
+    let height: f64 = rng.random_range(0.12..0.32);
+    let tau = 2.0 * (2.0 * 9.81 * height).sqrt() / 9.81;
     let max_count = (((max_s - lead - 0.4) / (per + tau)).floor() as usize).clamp(1, 4);
     let count = rng.random_range(1..=max_count.min(if fwd_jump { 3 } else { 4 }));
     let spec = actions::JumpSpec {

@@ -183,6 +183,7 @@ impl Path {
 
 /// Generate `n` frames of stepping locomotion from `start`. Steps start at `t_start_s` (first
 /// lift-off of the lead foot) and no foot lifts off after `t_stop_s`.
+#[allow(clippy::too_many_arguments)] // the gait's inputs, each a number the families draw
 pub fn locomote(
     start: &Start,
     n: usize,
@@ -370,8 +371,8 @@ pub fn locomote(
         let rot = s_lead * gait.pelvis_rot * e * (two_pi * phase).cos() * (0.3 + speed).min(1.0);
         pose.yaw = heading + rot;
         pose.spine_twist = -1.6 * rot;
-        pose.pitch = 0.5 * gait.lean * e * cmd.v_fwd[i].signum().min(1.0).max(-0.5);
-        pose.spine_bend = 0.5 * gait.lean * e * cmd.v_fwd[i].signum().min(1.0).max(-0.5);
+        pose.pitch = 0.5 * gait.lean * e * cmd.v_fwd[i].signum().clamp(-0.5, 1.0);
+        pose.spine_bend = 0.5 * gait.lean * e * cmd.v_fwd[i].signum().clamp(-0.5, 1.0);
         pose.head_pitch = -0.8 * (pose.pitch + pose.spine_bend);
         // Put the pelvis behind the midpoint of the feet by what standing needs.
         let base = if flight {

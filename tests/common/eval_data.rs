@@ -30,6 +30,8 @@ pub fn build(root: &Path, train: usize, val: usize, test: usize, seed: u64) {
                     let name = format!("{n:06}");
                     n += 1;
                     let t = rng.random_range(44..100);
+                    // 6.28, not TAU: the fixture (and the thresholds tested on it) is this draw.
+                    #[allow(clippy::approx_constant)]
                     let phase: f32 = rng.random_range(0.0..6.28);
                     let m = Array2::from_shape_fn((t, f), |(i, c)| {
                         let noise = rng.random_range(-0.3f32..0.3);

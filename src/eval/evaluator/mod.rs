@@ -281,12 +281,12 @@ impl Evaluator {
         for (name, t) in [("mean.npy", &self.mean), ("std.npy", &self.std)] {
             let v = Vec::<f32>::try_from(t.to_device(Device::Cpu))?;
             write_npy(
-                &dir.join(name),
+                dir.join(name),
                 &ndarray::ArrayD::from_shape_vec(vec![v.len()], v)?,
             )?;
         }
         write_atomic(
-            &dir.join("config.json"),
+            dir.join("config.json"),
             serde_json::to_string_pretty(&self.config)?.as_bytes(),
         )
     }
@@ -395,7 +395,7 @@ mod tests {
     fn glove_stub(dir: &Path, dim: usize) {
         let v = ndarray::Array2::from_shape_fn((4, dim), |(i, j)| ((i * 7 + j) % 5) as f32 - 2.0)
             .into_dyn();
-        write_npy(&dir.join("glove/our_vab_data.npy"), &v).unwrap();
+        write_npy(dir.join("glove/our_vab_data.npy"), &v).unwrap();
         std::fs::write(
             dir.join("glove/our_vab_idx.json"),
             r#"{"unk":0,"sos":1,"eos":2,"walk":3}"#,

@@ -398,7 +398,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let vectors =
             ndarray::Array2::from_shape_fn((5, 3), |(i, j)| (i * 10 + j) as f32).into_dyn();
-        crate::motion::io::write_npy(&dir.path().join("v_data.npy"), &vectors).unwrap();
+        crate::motion::io::write_npy(dir.path().join("v_data.npy"), &vectors).unwrap();
         std::fs::write(
             dir.path().join("v_idx.json"),
             r#"{"unk": 0, "sos": 1, "eos": 2, "walk": 3, "man": 4}"#,
