@@ -1,26 +1,39 @@
 //! The DDS side of `motion_node`: one ros2-client node on a tokio current-thread executor that
 //! reads goals, answers REJECTED/BUSY at once, hands accepted goals to a worker thread through a
 //! bounded queue, and publishes what comes back. Generation never runs on the executor thread.
+//!
+//! - this module: the DDS helpers, [`build_service`], [`run`] and `serve` (the entities and the
+//!   select loop);
+//! - [`worker`] holds the worker thread draining the job queue (a panic becomes a FAILED result);
+//! - [`diagnostics`] holds the counters and the pure `/diagnostics` message builder;
+//! - [`playback`] holds the `/joint_states` and `/tf` playback and its pure frame and message
+//!   choice.
 use super::msgs::{
-    DiagnosticArray, DiagnosticStatus, Header, JointState, JointTrajectory, KeyValue, MotionGoal,
-    MotionResult, Pose, RosMsg, StringMsg, TfMessage, Time, Transform, TransformStamped, Vector3,
+    DiagnosticArray, JointState, JointTrajectory, MotionGoal, MotionResult, RosMsg, StringMsg,
+    TfMessage, Time,
 };
 use super::params::{NodeParams, Reliability};
 use super::service::{empty_result, goal_from_text, validate_goal, MotionService, Outcome};
-use super::source::{
-    Goal, MotionSource, RapierChecker, RobotModel, StandInGenerator, UrdfRetargeter, FPS,
-};
+use super::source::{MotionSource, RapierChecker, StandInGenerator, UrdfRetargeter, FPS};
+use crate::robot::Humanoid;
 use anyhow::{Context as _, Result};
+use diagnostics::{diagnostic_array, Pipeline, QueueState, Stats};
 use futures::StreamExt;
+use playback::Playback;
 use ros2_client::{
     qos::{Durability, History, WhenFull},
     Context, MessageTypeName, Name, NodeName, NodeOptions, Publisher, QosProfile,
 };
 use std::net::Ipv4Addr;
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
+use worker::{Job, Shared, WorkerConfig};
+
+pub mod diagnostics;
+pub mod playback;
+pub mod worker;
 
 /// Prints one ROS-style log line to stderr.
 pub fn log(level: &str, node: &str, msg: impl std::fmt::Display) {
@@ -89,12 +102,21 @@ pub fn topic<M: RosMsg>(
 /// check, fed by the MDM checkpoint at `model_path` or, when that is empty, the labelled
 /// stand-in generator.
 pub fn build_service(params: &NodeParams) -> Result<MotionService> {
-    let humanoid = Arc::new(crate::robot::Humanoid::load(&params.urdf_path).with_context(|| {
-        format!(
-            "the parameter urdf_path = {:?} must name the humanoid URDF (urdf/humanoid.urdf: a link per t2m joint)",
-            params.urdf_path
-        )
-    })?);
+    let humanoid =
+        Arc::new(Humanoid::load(&params.urdf_path).with_context(|| not_the_humanoid(params))?);
+    service_for(params, humanoid)
+}
+
+/// The context of a URDF that does not load as the humanoid.
+fn not_the_humanoid(params: &NodeParams) -> String {
+    format!(
+        "the parameter urdf_path = {:?} must name the humanoid URDF (urdf/humanoid.urdf: a link per t2m joint)",
+        params.urdf_path
+    )
+}
+
+/// [`build_service`] on an already loaded humanoid.
+fn service_for(params: &NodeParams, humanoid: Arc<Humanoid>) -> Result<MotionService> {
     let source: Box<dyn MotionSource> = if params.model_path.is_empty() {
         Box::new(StandInGenerator {
             delay: Duration::from_secs_f64(params.stand_in_delay_s),
@@ -132,34 +154,47 @@ pub fn build_service(params: &NodeParams) -> Result<MotionService> {
     })
 }
 
-struct Job {
-    goal: Goal,
-    received: Instant,
+/// What the node publishes about the robot: the URDF text (latched on `/robot_description`) and,
+/// from the [`Humanoid`] parsed from that text, the robot name and the root link (the child frame
+/// of `/tf`).
+#[derive(Debug, Clone)]
+struct RobotDescription {
+    urdf_xml: String,
+    name: String,
+    root_link: String,
 }
 
-#[derive(Default)]
-struct Stats {
-    received: usize,
-    ok: usize,
-    gate_failed: usize,
-    rejected: usize,
-    busy: usize,
-    failed: usize,
-    last_latency_s: f64,
-}
-
-/// What the current `/joint_states` playback shows.
-struct Playback {
-    names: Vec<String>,
-    frames: Vec<(Vec<f64>, Pose)>,
-    started: Instant,
+/// Reads the URDF at `params.urdf_path` once and parses it as the humanoid; errors name the file.
+fn load_robot(params: &NodeParams) -> Result<(RobotDescription, Arc<Humanoid>)> {
+    let path = Path::new(&params.urdf_path);
+    let urdf_xml = std::fs::read_to_string(path).with_context(|| {
+        format!(
+            "cannot read the robot URDF {} (set the parameter urdf_path to an existing URDF)",
+            path.display()
+        )
+    })?;
+    let humanoid = Humanoid::from_urdf_str(&urdf_xml)
+        .with_context(|| format!("loading URDF {}", path.display()))
+        .with_context(|| not_the_humanoid(params))?;
+    let root_link = humanoid
+        .links
+        .first()
+        .with_context(|| format!("URDF {} has no links", path.display()))?
+        .name
+        .clone();
+    let robot = RobotDescription {
+        urdf_xml,
+        name: humanoid.name.clone(),
+        root_link,
+    };
+    Ok((robot, Arc::new(humanoid)))
 }
 
 /// Runs the node until SIGINT/SIGTERM (or `stop` is set). Start-up errors (URDF, model, DDS)
 /// come back as `Err` before any goal is read.
 pub fn run(params: NodeParams, stop: Option<Arc<AtomicBool>>) -> Result<()> {
-    let robot = RobotModel::load(Path::new(&params.urdf_path))?;
-    let service = build_service(&params)?;
+    let (robot, humanoid) = load_robot(&params)?;
+    let service = service_for(&params, humanoid)?;
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
@@ -170,7 +205,7 @@ pub fn run(params: NodeParams, stop: Option<Arc<AtomicBool>>) -> Result<()> {
 
 async fn serve(
     params: NodeParams,
-    robot: RobotModel,
+    robot: RobotDescription,
     service: MotionService,
     stop: Option<Arc<AtomicBool>>,
 ) -> Result<()> {
@@ -228,18 +263,24 @@ async fn serve(
         })
         .map_err(|e| anyhow::anyhow!("cannot publish the robot description: {e:?}"))?;
 
-    let generator = service.source.name();
-    let device = service.source.device();
-    let retargeter = service.retargeter.name();
-    let checker = service.checker.name();
+    let pipeline = Pipeline {
+        node: name.clone(),
+        generator: service.source.name(),
+        device: service.source.device(),
+        retargeter: service.retargeter.name(),
+        checker: service.checker.name(),
+    };
+    let generator = pipeline.generator.clone();
     let service_joint_names = service.retargeter.joint_names().to_vec();
     log(
         "INFO",
         &name,
         format!(
-            "ready on domain {domain}{}: generator: {generator}; {retargeter}; {checker}; robot {} ({} joints); queue {}",
+            "ready on domain {domain}{}: generator: {generator}; {}; {}; robot {} ({} joints); queue {}",
             if localhost { " (localhost only)" } else { "" },
-            robot.robot_name,
+            pipeline.retargeter,
+            pipeline.checker,
+            robot.name,
             service_joint_names.len(),
             params.queue_size
         ),
@@ -248,58 +289,22 @@ async fn serve(
     // Worker thread: owns the pipeline, drains the bounded queue.
     let (job_tx, job_rx) = mpsc::sync_channel::<Job>(params.queue_size as usize);
     let (out_tx, mut out_rx) = tokio::sync::mpsc::unbounded_channel::<(Outcome, Instant)>();
-    let queued = Arc::new(AtomicUsize::new(0));
-    let in_progress = Arc::new(AtomicBool::new(false));
-    let shutting_down = Arc::new(AtomicBool::new(false));
-    let worker = {
-        let (queued, in_progress, shutting_down) =
-            (queued.clone(), in_progress.clone(), shutting_down.clone());
-        let mut service = service;
-        let publish_failed = params.gate_publish_failed;
-        let world = params.world_frame.clone();
-        std::thread::Builder::new()
-            .name("motion-worker".into())
-            .spawn(move || {
-                let generator = service.source.name();
-                for job in job_rx {
-                    queued.fetch_sub(1, Ordering::SeqCst);
-                    let outcome = if shutting_down.load(Ordering::SeqCst) {
-                        let r = empty_result(
-                            &job.goal.goal_id,
-                            &job.goal.text,
-                            MotionResult::STATUS_FAILED,
-                            "node shutting down before this goal ran".into(),
-                            &generator,
-                            &world,
-                        );
-                        Outcome {
-                            result: r,
-                            publish_trajectory: false,
-                        }
-                    } else {
-                        in_progress.store(true, Ordering::SeqCst);
-                        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                            service.process(&job.goal, job.received, publish_failed)
-                        }));
-                        in_progress.store(false, Ordering::SeqCst);
-                        r.unwrap_or_else(|_| Outcome {
-                            result: empty_result(
-                                &job.goal.goal_id,
-                                &job.goal.text,
-                                MotionResult::STATUS_FAILED,
-                                "internal error: the motion pipeline panicked".into(),
-                                &generator,
-                                &world,
-                            ),
-                            publish_trajectory: false,
-                        })
-                    };
-                    if out_tx.send((outcome, job.received)).is_err() {
-                        break;
-                    }
-                }
-            })?
-    };
+    let shared = Shared::default();
+    let worker = worker::spawn(
+        service,
+        job_rx,
+        out_tx,
+        shared.clone(),
+        WorkerConfig {
+            publish_failed: params.gate_publish_failed,
+            world_frame: params.world_frame.clone(),
+        },
+    )?;
+    let Shared {
+        queued,
+        in_progress,
+        shutting_down,
+    } = shared;
 
     let mut stats = Stats::default();
     let mut counter: u64 = 0;
@@ -313,19 +318,10 @@ async fn serve(
     let mut stop_tick = tokio::time::interval(Duration::from_millis(100));
     let mut sigterm = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
     let mut sigint = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::interrupt())?;
-    let joint_names = service_joint_names;
-    let mut playback = Playback {
-        frames: vec![(vec![0.0; joint_names.len()], Pose::default())],
-        names: joint_names,
-        started: Instant::now(),
-    };
+    let mut playback = Playback::idle(service_joint_names);
 
     let answer = |r: MotionResult, stats: &mut Stats| {
-        match r.status {
-            MotionResult::STATUS_REJECTED => stats.rejected += 1,
-            MotionResult::STATUS_BUSY => stats.busy += 1,
-            _ => {}
-        }
+        stats.count_answer(r.status);
         log(
             "WARN",
             &name,
@@ -380,40 +376,23 @@ async fn serve(
                         );
                         return;
                     };
-                    queued.fetch_add(1, Ordering::SeqCst);
-                    match tx.try_send(Job {
+                    let job = Job {
                         goal,
                         received: Instant::now(),
-                    }) {
+                    };
+                    match worker::enqueue(tx, &queued, job, params.queue_size) {
                         Ok(()) => log("INFO", &name, format!("goal {id} queued: {text_echo:?}")),
-                        Err(e) => {
-                            queued.fetch_sub(1, Ordering::SeqCst);
-                            let msg = match e {
-                                mpsc::TrySendError::Full(_) => format!(
-                                    "queue full ({} goals waiting); resend later",
-                                    params.queue_size
-                                ),
-                                mpsc::TrySendError::Disconnected(_) => {
-                                    "generator worker stopped".to_string()
-                                }
-                            };
-                            let status = if matches!(e, mpsc::TrySendError::Full(_)) {
-                                MotionResult::STATUS_BUSY
-                            } else {
-                                MotionResult::STATUS_FAILED
-                            };
-                            answer(
-                                empty_result(
-                                    &id,
-                                    &text_echo,
-                                    status,
-                                    msg,
-                                    &generator,
-                                    &params.world_frame,
-                                ),
-                                stats,
-                            );
-                        }
+                        Err((status, msg)) => answer(
+                            empty_result(
+                                &id,
+                                &text_echo,
+                                status,
+                                msg,
+                                &generator,
+                                &params.world_frame,
+                            ),
+                            stats,
+                        ),
                     }
                 }
             }
@@ -432,22 +411,13 @@ async fn serve(
             out = out_rx.recv() => {
                 let Some((outcome, received)) = out else { break };
                 let r = outcome.result;
-                stats.last_latency_s = received.elapsed().as_secs_f64();
-                match r.status {
-                    MotionResult::STATUS_OK => stats.ok += 1,
-                    MotionResult::STATUS_GATE_FAILED => stats.gate_failed += 1,
-                    _ => stats.failed += 1,
-                }
+                stats.count_outcome(r.status, received.elapsed().as_secs_f64());
                 if outcome.publish_trajectory {
                     if let Err(e) = pub_traj.publish(r.trajectory.clone()) {
                         log("ERROR", &name, format!("cannot publish a trajectory: {e:?}"));
                     }
                     if playback_pubs.is_some() {
-                        playback = Playback {
-                            names: r.trajectory.joint_names.clone(),
-                            frames: r.trajectory.points.iter().map(|p| p.positions.clone()).zip(r.root_poses.iter().copied()).collect(),
-                            started: Instant::now(),
-                        };
+                        playback = Playback::of_result(&r);
                     }
                 }
                 log("INFO", &name, format!(
@@ -460,55 +430,20 @@ async fn serve(
                 }
             },
             _ = diag_tick.tick() => {
-                let level = if generator.contains("stand-in") { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
-                let kv = |k: &str, v: String| KeyValue { key: k.into(), value: v };
-                let msg = DiagnosticArray {
-                    header: Header { stamp: Time::now(), frame_id: String::new() },
-                    status: vec![DiagnosticStatus {
-                        level,
-                        name: format!("{}: motion generation", name),
-                        message: generator.clone(),
-                        hardware_id: device.clone(),
-                        values: vec![
-                            kv("device", device.clone()),
-                            kv("model", generator.clone()),
-                            kv("retargeter", retargeter.clone()),
-                            kv("checker", checker.clone()),
-                            kv("queue_depth", queued.load(Ordering::SeqCst).to_string()),
-                            kv("queue_size", params.queue_size.to_string()),
-                            kv("in_progress", in_progress.load(Ordering::SeqCst).to_string()),
-                            kv("goals_received", stats.received.to_string()),
-                            kv("results_ok", stats.ok.to_string()),
-                            kv("results_gate_failed", stats.gate_failed.to_string()),
-                            kv("results_rejected", stats.rejected.to_string()),
-                            kv("results_busy", stats.busy.to_string()),
-                            kv("results_failed", stats.failed.to_string()),
-                            kv("last_latency_s", format!("{:.4}", stats.last_latency_s)),
-                        ],
-                    }],
+                let queue = QueueState {
+                    depth: queued.load(Ordering::SeqCst),
+                    size: params.queue_size,
+                    in_progress: in_progress.load(Ordering::SeqCst),
                 };
-                let _ = pub_diag.publish(msg);
+                let _ = pub_diag.publish(diagnostic_array(&pipeline, queue, &stats, Time::now()));
             },
             _ = play_tick.tick(), if playback_pubs.is_some() => {
                 let (pub_js, pub_tf) = playback_pubs.as_ref().expect("checked");
-                let i = ((playback.started.elapsed().as_secs_f64() * FPS as f64) as usize).min(playback.frames.len() - 1);
-                let (pos, pose) = &playback.frames[i];
+                let i = playback.frame_at(playback.started.elapsed().as_secs_f64());
                 let stamp = Time::now();
-                let _ = pub_js.publish(JointState {
-                    header: Header { stamp, frame_id: String::new() },
-                    name: playback.names.clone(),
-                    position: pos.clone(),
-                    velocity: vec![],
-                    effort: vec![],
-                });
-                let _ = pub_tf.publish(TfMessage { transforms: vec![TransformStamped {
-                    header: Header { stamp, frame_id: params.world_frame.clone() },
-                    child_frame_id: robot.root_link.clone(),
-                    transform: Transform {
-                        translation: Vector3 { x: pose.position.x, y: pose.position.y, z: pose.position.z },
-                        rotation: pose.orientation,
-                    },
-                }]});
+                let _ = pub_js.publish(playback.joint_state(i, stamp));
+                let tf = playback.tf(i, stamp, &params.world_frame, &robot.root_link);
+                let _ = pub_tf.publish(tf);
             },
             _ = sigint.recv(), if job_tx.is_some() => {
                 log("INFO", &name, "SIGINT: finishing the goal in progress, failing queued ones, then exiting");
@@ -538,4 +473,53 @@ async fn serve(
     // Stopping the node here (on this thread) lets RustDDS announce that we leave.
     node.stop_spinner();
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Replaces the test of the removed `source::RobotModel`: the robot name, root link and
+    /// movable joints come from the one `Humanoid` parse, and agree with `urdf_rs` on the file.
+    #[test]
+    fn robot_description_comes_from_the_humanoid() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(crate::robot::URDF_PATH);
+        let params = NodeParams {
+            urdf_path: path.display().to_string(),
+            ..NodeParams::default()
+        };
+        let (robot, humanoid) = load_robot(&params).unwrap();
+        assert_eq!(robot.urdf_xml, std::fs::read_to_string(&path).unwrap());
+        let urdf = urdf_rs::read_from_string(&robot.urdf_xml).unwrap();
+        assert_eq!(robot.name, urdf.name);
+        let children: Vec<&str> = urdf.joints.iter().map(|j| j.child.link.as_str()).collect();
+        let roots: Vec<&str> = urdf
+            .links
+            .iter()
+            .map(|l| l.name.as_str())
+            .filter(|l| !children.contains(l))
+            .collect();
+        assert_eq!(roots, [robot.root_link.as_str()]);
+        let movable: Vec<String> = urdf
+            .joints
+            .iter()
+            .filter(|j| !matches!(j.joint_type, urdf_rs::JointType::Fixed))
+            .map(|j| j.name.clone())
+            .collect();
+        assert!(!movable.is_empty());
+        assert_eq!(humanoid.joint_names, movable);
+    }
+
+    #[test]
+    fn a_missing_urdf_is_an_error_naming_the_file() {
+        let params = NodeParams {
+            urdf_path: "/nonexistent/humanoid.urdf".into(),
+            ..NodeParams::default()
+        };
+        let e = format!("{:#}", load_robot(&params).unwrap_err());
+        assert!(
+            e.contains("cannot read the robot URDF /nonexistent/humanoid.urdf"),
+            "{e}"
+        );
+    }
 }

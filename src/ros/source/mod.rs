@@ -1,0 +1,172 @@
+//! The seams between the ROS plumbing and the motion stack: where motions come from
+//! ([`MotionSource`]), how they become robot joint angles ([`Retargeter`]) and how they are judged
+//! ([`MotionChecker`]). The node only talks to these traits.
+//!
+//! Retargeting is `crate::robot::retarget` on the humanoid URDF ([`UrdfRetargeter`]); the check
+//! is the rapier ground scene (`crate::physics::GroundScene`) plus the four joint metrics of
+//! `crate::eval::physical` ([`RapierChecker`]). Motions come from the MDM checkpoint
+//! (`crate::ros::mdm::MdmSource`) or, when no model is configured, from the clearly labelled
+//! [`StandInGenerator`] (a procedural walk, no model), which says so in its `name()`: the node
+//! puts that in logs, diagnostics and every result.
+//!
+//! - [`stand_in`] holds [`StandInGenerator`], its gait and forward kinematics.
+//! - [`retarget`] holds [`UrdfRetargeter`].
+//! - [`check`] holds [`RapierChecker`].
+use crate::motion::skeleton::Skeleton;
+use anyhow::Result;
+use ndarray::Array3;
+
+pub mod check;
+pub mod retarget;
+pub mod stand_in;
+
+pub use check::RapierChecker;
+pub use retarget::UrdfRetargeter;
+pub use stand_in::{StandInGenerator, STAND_IN_GENERATOR};
+
+/// Frames per second of every motion the node publishes (HumanML3D's rate).
+pub const FPS: f32 = crate::motion::skeleton::T2M_FPS;
+
+/// One validated goal, with the node's defaults filled in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Goal {
+    pub goal_id: String,
+    pub text: String,
+    pub duration_s: f32,
+    pub seed: u64,
+    pub num_candidates: u32,
+    pub guidance: f32,
+}
+
+/// A generated motion: joint positions on a dataset skeleton.
+#[derive(Debug, Clone)]
+pub struct Candidate {
+    /// `[T, J, 3]` metres, y up, the HumanML3D convention (x left, z forward).
+    pub joints_m: Array3<f32>,
+    pub skeleton: &'static Skeleton,
+    pub fps: f32,
+}
+
+/// A motion on the robot: `crate::robot::retarget`'s trajectory (REP 103 root pose, URDF joint
+/// values and FK link positions per frame).
+pub type RobotMotion = crate::robot::Trajectory;
+
+/// The physics verdict on one candidate (see `reindiffuse_msgs/PhysicsReport`).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CheckReport {
+    /// `eval::physical` on the generated joints: skating ratio, and the float, penetrate and
+    /// clip sums over frames (metres), as the paper (Table 1) defines them.
+    pub skate_ratio: f32,
+    pub float_m: f32,
+    pub penetrate_m: f32,
+    pub clip_m: f32,
+    /// Frames checked (the gate compares the sums per frame).
+    pub frames: u32,
+    pub rapier_checked: bool,
+    pub rapier_penetrating_frames: u32,
+    pub rapier_max_penetration_m: f32,
+    pub rapier_self_collision_frames: u32,
+    /// Higher is better; picks the best candidate.
+    pub reward: f32,
+}
+
+impl CheckReport {
+    /// The `reindiffuse_msgs/PhysicsReport` of this verdict: the one conversion between the two.
+    pub fn to_msg(&self, passed: bool, checker: String) -> super::msgs::PhysicsReport {
+        super::msgs::PhysicsReport {
+            skate_ratio: self.skate_ratio,
+            float_m: self.float_m,
+            penetrate_m: self.penetrate_m,
+            clip_m: self.clip_m,
+            rapier_checked: self.rapier_checked,
+            rapier_penetrating_frames: self.rapier_penetrating_frames,
+            rapier_max_penetration_m: self.rapier_max_penetration_m,
+            rapier_self_collision_frames: self.rapier_self_collision_frames,
+            passed,
+            reward: self.reward,
+            checker,
+        }
+    }
+}
+
+/// Thresholds of the physics gate, from the node parameters `gate.*`. The float, penetrate and
+/// clip thresholds are per frame (the metric's sum over frames / frames), so one gate fits every
+/// duration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gate {
+    pub max_skate_ratio: f32,
+    pub max_float_m: f32,
+    pub max_penetrate_m: f32,
+    pub max_clip_m: f32,
+    pub max_rapier_penetration_m: f32,
+}
+
+impl Gate {
+    /// Whether a report passes every threshold.
+    pub fn passes(&self, r: &CheckReport) -> bool {
+        let n = r.frames.max(1) as f32;
+        r.skate_ratio <= self.max_skate_ratio
+            && r.float_m / n <= self.max_float_m
+            && r.penetrate_m / n <= self.max_penetrate_m
+            && r.clip_m / n <= self.max_clip_m
+            && (!r.rapier_checked || r.rapier_max_penetration_m <= self.max_rapier_penetration_m)
+    }
+}
+
+/// Produces candidate motions for a goal. `attempt` counts regenerations (0 first) so a source
+/// can vary its seed. Runs on the node's worker thread, never on the DDS executor.
+pub trait MotionSource: Send {
+    /// For logs, diagnostics and `MotionResult.generator`.
+    fn name(&self) -> String;
+    /// Where it runs (`"cpu"`, `"cuda:0"`, `"none"` for procedural stand-ins).
+    fn device(&self) -> String;
+    fn generate(&mut self, goal: &Goal, attempt: u32) -> Result<Candidate>;
+    /// `count` candidates for one goal. A source that can sample them side by side (one batch:
+    /// about the cost of one on a GPU or a many-core CPU) overrides this; the default generates
+    /// attempts `0..count` one after another.
+    fn generate_batch(&mut self, goal: &Goal, count: u32) -> Vec<Result<Candidate>> {
+        (0..count)
+            .map(|attempt| self.generate(goal, attempt))
+            .collect()
+    }
+}
+
+/// Maps a skeleton motion to the robot's joints.
+pub trait Retargeter: Send {
+    fn name(&self) -> String;
+    /// The URDF's movable joints, in output column order.
+    fn joint_names(&self) -> &[String];
+    fn retarget(&self, candidate: &Candidate) -> Result<RobotMotion>;
+}
+
+/// Judges physical plausibility.
+pub trait MotionChecker: Send {
+    fn name(&self) -> String;
+    fn check(&mut self, candidate: &Candidate, robot: &RobotMotion) -> Result<CheckReport>;
+}
+
+/// Helpers shared by the unit tests of the source modules.
+#[cfg(test)]
+pub(crate) mod test_support {
+    use super::Goal;
+    use crate::robot::Humanoid;
+    use std::path::Path;
+    use std::sync::Arc;
+
+    pub(crate) fn goal(text: &str, d: f32) -> Goal {
+        Goal {
+            goal_id: "g".into(),
+            text: text.into(),
+            duration_s: d,
+            seed: 1,
+            num_candidates: 1,
+            guidance: 2.5,
+        }
+    }
+
+    /// The committed humanoid (`urdf/humanoid.urdf`).
+    pub(crate) fn humanoid() -> Arc<Humanoid> {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(crate::robot::URDF_PATH);
+        Arc::new(Humanoid::load(path).expect("urdf/humanoid.urdf"))
+    }
+}
