@@ -158,8 +158,9 @@ impl Args {
                 "height" => ContactSource::Height,
                 "predicted" => ContactSource::Predicted,
                 "ramp" => ContactSource::Ramp,
+                "swing-ramp" => ContactSource::SwingRamp,
                 _ => {
-                    anyhow::bail!("bad --contact-source {s:?}: expected height, predicted or ramp")
+                    anyhow::bail!("bad --contact-source {s:?}: expected height, predicted, ramp or swing-ramp")
                 }
             };
         }

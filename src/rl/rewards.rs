@@ -58,6 +58,10 @@ pub enum ContactSource {
     /// only slow it (a walk that drags). It never costs more than `Height` (the gate is below
     /// it everywhere), so clean motion stays at zero cost.
     Ramp,
+    /// [`ContactSource::Ramp`] on the swing foot only: the stance foot (the one holding the
+    /// frame's lowest foot joint) gets the same gate without its height gradient, so its sliding
+    /// can only be cured by stopping it, not by lifting the body off the ground.
+    SwingRamp,
 }
 
 /// Weights and thresholds of the total reward `R_i = sum_k w_k R_k^i`.
@@ -198,10 +202,22 @@ pub fn frame_costs(
     let feet = Tensor::from_slice(&skel.feet().map(|i| i as i64)).to(device);
     let foot_pos = joints.index_select(2, &feet); // [B, T, 4, 3]
     let foot_y = foot_pos.select(-1, 1) - cfg.ground_height_m;
+    let ramp = || {
+        let band = (cfg.contact_height_m - cfg.snap_tolerance_m).max(1e-6);
+        ((-&foot_y + cfg.contact_height_m) / band).clamp(0.0, 1.0)
+    };
     let contact = match (cfg.contact_source, contacts) {
-        (ContactSource::Ramp, _) => {
-            let band = (cfg.contact_height_m - cfg.snap_tolerance_m).max(1e-6);
-            ((-&foot_y + cfg.contact_height_m) / band).clamp(0.0, 1.0)
+        (ContactSource::Ramp, _) => ramp(),
+        (ContactSource::SwingRamp, _) => {
+            let gate = ramp();
+            let stance = tch::no_grad(|| {
+                // [B, T]: 1 where the left foot holds the lowest foot joint.
+                let left = foot_y.narrow(-1, 0, 2).amin(-1, true);
+                let right = foot_y.narrow(-1, 2, 2).amin(-1, true);
+                let l = left.le_tensor(&right).to_kind(Kind::Float);
+                Tensor::cat(&[&l, &l, &(1.0 - &l), &(1.0 - &l)], -1)
+            });
+            &gate * (1.0 - &stance) + gate.detach() * &stance
         }
         (ContactSource::Predicted, Some(c)) => {
             tch::no_grad(|| c.to_kind(Kind::Float).gt(0.5).to_kind(Kind::Float))
@@ -496,6 +512,41 @@ mod tests {
         let _ = j.detach().select(2, 10).select(-1, 1).fill_(0.0);
         let planted = (cost(ContactSource::Height), cost(ContactSource::Ramp));
         assert!((planted.0 - planted.1).abs() < 1e-9, "{planted:?}");
+    }
+
+    #[test]
+    fn the_swing_ramp_lifts_the_swing_foot_but_not_the_stance_foot() {
+        // The left foot (ankle 7, toe 10) at 3 cm, its toe sliding 2 cm per frame; the right
+        // foot on the floor.
+        let j = standing(2);
+        for f in [7, 10] {
+            let _ = j.select(2, f).select(-1, 1).fill_(0.03);
+        }
+        let _ = j
+            .select(2, 10)
+            .select(-1, 0)
+            .g_add_(&Tensor::from_slice(&[0.0f32, 0.02]).view([1, 2]));
+        let mask = Tensor::ones([1, 2], (Kind::Float, tch::Device::Cpu));
+        let lift_grad = |j: &Tensor, source| {
+            let j = j.detach().set_requires_grad(true);
+            let cfg = RewardConfig {
+                contact_source: source,
+                ..Default::default()
+            };
+            frame_costs(&j, None, &mask, &T2M, &cfg)
+                .sliding
+                .sum(Kind::Float)
+                .backward();
+            j.grad().double_value(&[0, 1, 10, 1])
+        };
+        // The right foot is the stance foot: the sliding left toe is a swing foot and may lift.
+        assert!(lift_grad(&j, ContactSource::SwingRamp) < 0.0);
+        // The whole body 3 cm up: the left foot (ties go left) is the stance foot; the ramp
+        // would lift it (and the body) off, the swing ramp only slows it.
+        let up = &j + Tensor::from_slice(&[0.0f32, 0.03, 0.0]);
+        let _ = up.select(2, 10).select(-1, 1).fill_(0.03);
+        assert!(lift_grad(&up, ContactSource::Ramp) < 0.0);
+        assert_eq!(lift_grad(&up, ContactSource::SwingRamp), 0.0);
     }
 
     #[test]
