@@ -4,7 +4,7 @@ mod common;
 use ndarray::{Array1, Array2};
 use reindiffuse::model::{Checkpoint, Config};
 use reindiffuse::motion::io::write_npy;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use common::reindiffuse as bin;
@@ -43,6 +43,24 @@ fn write_dataset(root: &Path) {
     .unwrap();
 }
 
+/// A temp dir with the tiny dataset (`data/`) and a 1-layer `small` config `tweak`ed
+/// (`tiny.json`): (dir, data, config path).
+fn tiny(tweak: impl FnOnce(Config) -> Config) -> (tempfile::TempDir, PathBuf, PathBuf) {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    write_dataset(&data);
+    let cfg = tweak(Config {
+        latent_dim: 32,
+        ff_size: 64,
+        num_layers: 1,
+        diffusion_steps: 20,
+        ..Config::small()
+    });
+    let cfg_path = tmp.path().join("tiny.json");
+    cfg.save(&cfg_path).unwrap();
+    (tmp, data, cfg_path)
+}
+
 fn run_ok(cmd: &mut Command) -> String {
     let out = cmd.output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
@@ -55,21 +73,12 @@ fn pretrain_resume_and_generate() {
     if common::minilm().is_none() {
         return;
     }
-    let tmp = tempfile::tempdir().unwrap();
-    let data = tmp.path().join("data");
-    write_dataset(&data);
-    let cfg = Config {
-        latent_dim: 32,
-        ff_size: 64,
-        num_layers: 1,
-        diffusion_steps: 20,
+    let (tmp, data, cfg_path) = tiny(|c| Config {
         lambda_rcxyz: 1.0,
         lambda_vel: 1.0,
         lambda_fc: 1.0,
-        ..Config::small()
-    };
-    let cfg_path = tmp.path().join("tiny.json");
-    cfg.save(&cfg_path).unwrap();
+        ..c
+    });
     let ck = tmp.path().join("ck");
     let common = |c: &mut Command| {
         c.args([
@@ -124,7 +133,7 @@ fn pretrain_resume_and_generate() {
         .collect();
     assert!(last[1..6].iter().all(|v| v.is_finite()) && last[3] > 0.0 && last[4] > 0.0);
     let loaded = Checkpoint::load(&ck, tch::Device::Cpu).unwrap();
-    assert_eq!(loaded.model.config(), &cfg);
+    assert_eq!(loaded.model.config(), &Config::load(&cfg_path).unwrap());
     let w1 = std::fs::read(ck.join("model.safetensors")).unwrap();
 
     // --resume continues the step count (3 -> 5) and the log.
@@ -267,19 +276,9 @@ fn pretrain_is_reproducible_across_processes_and_resumes() {
     if common::minilm().is_none() {
         return;
     }
-    let tmp = tempfile::tempdir().unwrap();
-    let data = tmp.path().join("data");
-    write_dataset(&data);
-    let cfg = Config {
-        latent_dim: 32,
-        ff_size: 64,
-        num_layers: 1,
-        diffusion_steps: 20,
-        ..Config::small()
-    };
+    let (tmp, data, cfg_path) = tiny(|c| c);
+    let cfg = Config::load(&cfg_path).unwrap();
     assert!(cfg.dropout > 0.0 && cfg.cond_mask_prob > 0.0);
-    let cfg_path = tmp.path().join("tiny.json");
-    cfg.save(&cfg_path).unwrap();
     let run = |dir: &str, steps: &str, extra: &[&str]| {
         let mut c = bin();
         c.args([
@@ -332,18 +331,7 @@ fn pretrain_run_resumes_in_the_library() {
     if common::minilm().is_none() {
         return;
     }
-    let tmp = tempfile::tempdir().unwrap();
-    let data = tmp.path().join("data");
-    write_dataset(&data);
-    let cfg = Config {
-        latent_dim: 32,
-        ff_size: 64,
-        num_layers: 1,
-        diffusion_steps: 20,
-        ..Config::small()
-    };
-    let cfg_path = tmp.path().join("tiny.json");
-    cfg.save(&cfg_path).unwrap();
+    let (tmp, data, cfg_path) = tiny(|c| c);
     let spec = |dir: &str, steps: u64, resume: bool| PretrainSpec {
         data: data.clone(),
         out: tmp.path().join(dir),

@@ -86,7 +86,8 @@ pub struct Args {
     #[arg(long)]
     pub w_clipping: Option<f64>,
     /// `height` (foot below 5 cm, default), `ramp` (a soft, differentiable height gate, 1 at 1 cm
-    /// to 0 at 5 cm) or `predicted` (the action's contact channels).
+    /// to 0 at 5 cm), `swing-ramp` (the ramp on the swing foot, the stance foot not lifted by
+    /// it) or `predicted` (the action's contact channels).
     #[arg(long)]
     pub contact_source: Option<String>,
     /// Guidance scale of the policy mean: 1 = the paper's conditioned x0; above 1 = the
