@@ -19,6 +19,9 @@ normalise_rewards: true
 behaviour: frozen
 rewards:
   contact_source: predicted
+  # Flight of any length free, as when this recipe was measured (session 6 made airborne
+  # stretches over 1 s floating by default).
+  max_flight_s: null
 seed: 0
 # The fine-tuned model samples at guidance 1.5 by default (config.json `guidance_param`), not
 # MDM's 2.5: at 2.5 CFG's extrapolation overshoots its captions' walking speed by 65 % (1.70 vs

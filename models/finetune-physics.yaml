@@ -14,4 +14,7 @@ normalise_rewards: true
 behaviour: frozen
 rewards:
   contact_source: predicted
+  # Flight of any length free, as when this recipe was measured (session 6 made airborne
+  # stretches over 1 s floating by default).
+  max_flight_s: null
 seed: 0

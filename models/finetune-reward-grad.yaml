@@ -23,4 +23,7 @@ anchor: 1.0
 late_steps: 10
 sample_steps: 50
 grad_clip: 1.0
+# Session 6 sweeps ran this file with the rewards' defaults of then (airborne stretches over 1 s
+# floating); the session 4 rows of docs/results.md predate that (add
+# `rewards: {max_flight_s: null}` to reproduce them).
 seed: 0
