@@ -22,7 +22,8 @@ use futures::StreamExt;
 use playback::Playback;
 use ros2_client::{
     qos::{Durability, History, WhenFull},
-    Context, MessageTypeName, Name, NodeName, NodeOptions, Publisher, QosProfile,
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
+    Subscription,
 };
 use std::net::Ipv4Addr;
 use std::path::Path;
@@ -203,6 +204,75 @@ pub fn run(params: NodeParams, stop: Option<Arc<AtomicBool>>) -> Result<()> {
     local.block_on(&rt, serve(params, robot, service, stop))
 }
 
+/// The node's topics: what it subscribes to and publishes (docs/ros.md's interface table).
+struct Entities {
+    sub_goal: Subscription<StringMsg>,
+    sub_goal_ex: Subscription<MotionGoal>,
+    pub_traj: Publisher<JointTrajectory>,
+    pub_result: Publisher<MotionResult>,
+    pub_diag: Publisher<DiagnosticArray>,
+    pub_desc: Publisher<StringMsg>,
+    /// `/joint_states` and `/tf` when `playback` is on.
+    playback_pubs: Option<(Publisher<JointState>, Publisher<TfMessage>)>,
+}
+
+impl Entities {
+    /// Creates every subscription and publisher of the node with its QoS: the goal and result
+    /// topics with the `qos_*` parameters, `/robot_description` latched (transient local, depth
+    /// 1), the diagnostics and playback streams keep-last 10.
+    fn create(
+        ctx: &Context,
+        node: &mut Node,
+        node_name: &NodeName,
+        params: &NodeParams,
+    ) -> Result<Entities> {
+        let qos = topic_qos(params);
+        let latched = QosProfile::publisher_default()
+            .reliability_reliable(WhenFull::DEFAULT)
+            .durability(Durability::TransientLocal)
+            .history(History::KeepLast { depth: 1 });
+        let stream_qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
+
+        let t_goal = topic::<StringMsg>(ctx, node_name, &params.topic_goal, &qos)?;
+        let t_goal_ex = topic::<MotionGoal>(ctx, node_name, &params.topic_goal_ex, &qos)?;
+        let t_traj = topic::<JointTrajectory>(ctx, node_name, &params.topic_trajectory, &qos)?;
+        let t_result = topic::<MotionResult>(ctx, node_name, &params.topic_result, &qos)?;
+        let t_diag =
+            topic::<DiagnosticArray>(ctx, node_name, &params.topic_diagnostics, &stream_qos)?;
+        let t_desc = topic::<StringMsg>(ctx, node_name, &params.topic_robot_description, &latched)?;
+        let sub_goal = node.create_subscription::<StringMsg>(&t_goal, Some(qos.clone()))?;
+        let sub_goal_ex = node.create_subscription::<MotionGoal>(&t_goal_ex, Some(qos.clone()))?;
+        let pub_traj: Publisher<JointTrajectory> =
+            node.create_publisher(&t_traj, Some(qos.clone()))?;
+        let pub_result: Publisher<MotionResult> =
+            node.create_publisher(&t_result, Some(qos.clone()))?;
+        let pub_diag: Publisher<DiagnosticArray> =
+            node.create_publisher(&t_diag, Some(stream_qos.clone()))?;
+        let pub_desc: Publisher<StringMsg> =
+            node.create_publisher(&t_desc, Some(latched.clone()))?;
+        let playback_pubs = if params.playback {
+            let t_js =
+                topic::<JointState>(ctx, node_name, &params.topic_joint_states, &stream_qos)?;
+            let t_tf = topic::<TfMessage>(ctx, node_name, &params.topic_tf, &stream_qos)?;
+            Some((
+                node.create_publisher::<JointState>(&t_js, Some(stream_qos.clone()))?,
+                node.create_publisher::<TfMessage>(&t_tf, Some(stream_qos.clone()))?,
+            ))
+        } else {
+            None
+        };
+        Ok(Entities {
+            sub_goal,
+            sub_goal_ex,
+            pub_traj,
+            pub_result,
+            pub_diag,
+            pub_desc,
+            playback_pubs,
+        })
+    }
+}
+
 async fn serve(
     params: NodeParams,
     robot: RobotDescription,
@@ -225,38 +295,15 @@ async fn serve(
         }
     });
 
-    let qos = topic_qos(&params);
-    let latched = QosProfile::publisher_default()
-        .reliability_reliable(WhenFull::DEFAULT)
-        .durability(Durability::TransientLocal)
-        .history(History::KeepLast { depth: 1 });
-    let stream_qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
-
-    let t_goal = topic::<StringMsg>(&ctx, &node_name, &params.topic_goal, &qos)?;
-    let t_goal_ex = topic::<MotionGoal>(&ctx, &node_name, &params.topic_goal_ex, &qos)?;
-    let t_traj = topic::<JointTrajectory>(&ctx, &node_name, &params.topic_trajectory, &qos)?;
-    let t_result = topic::<MotionResult>(&ctx, &node_name, &params.topic_result, &qos)?;
-    let t_diag =
-        topic::<DiagnosticArray>(&ctx, &node_name, &params.topic_diagnostics, &stream_qos)?;
-    let t_desc = topic::<StringMsg>(&ctx, &node_name, &params.topic_robot_description, &latched)?;
-    let sub_goal = node.create_subscription::<StringMsg>(&t_goal, Some(qos.clone()))?;
-    let sub_goal_ex = node.create_subscription::<MotionGoal>(&t_goal_ex, Some(qos.clone()))?;
-    let pub_traj: Publisher<JointTrajectory> = node.create_publisher(&t_traj, Some(qos.clone()))?;
-    let pub_result: Publisher<MotionResult> =
-        node.create_publisher(&t_result, Some(qos.clone()))?;
-    let pub_diag: Publisher<DiagnosticArray> =
-        node.create_publisher(&t_diag, Some(stream_qos.clone()))?;
-    let pub_desc: Publisher<StringMsg> = node.create_publisher(&t_desc, Some(latched.clone()))?;
-    let playback_pubs = if params.playback {
-        let t_js = topic::<JointState>(&ctx, &node_name, &params.topic_joint_states, &stream_qos)?;
-        let t_tf = topic::<TfMessage>(&ctx, &node_name, &params.topic_tf, &stream_qos)?;
-        Some((
-            node.create_publisher::<JointState>(&t_js, Some(stream_qos.clone()))?,
-            node.create_publisher::<TfMessage>(&t_tf, Some(stream_qos.clone()))?,
-        ))
-    } else {
-        None
-    };
+    let Entities {
+        sub_goal,
+        sub_goal_ex,
+        pub_traj,
+        pub_result,
+        pub_diag,
+        pub_desc,
+        playback_pubs,
+    } = Entities::create(&ctx, &mut node, &node_name, &params)?;
     pub_desc
         .publish(StringMsg {
             data: robot.urdf_xml.clone(),
