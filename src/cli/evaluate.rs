@@ -6,7 +6,7 @@ use crate::eval::{evaluator::Evaluator, protocol};
 use crate::model::checkpoint::Checkpoint;
 use crate::motion::{
     dataset::{Dataset, Split},
-    normalize::Normalizer,
+    normalize::{Normalizer, SAME_STATS_TOLERANCE},
     skeleton::Skeleton,
 };
 use anyhow::{ensure, Context};
@@ -90,13 +90,6 @@ impl protocol::MotionGenerator for MdmGenerator {
 }
 
 /// Largest |a - b| between two statistics vectors.
-fn max_abs_diff(a: &Tensor, b: &Tensor) -> f64 {
-    (a.to_device(Device::Cpu) - b.to_device(Device::Cpu))
-        .abs()
-        .max()
-        .double_value(&[])
-}
-
 /// Loads a checkpoint and checks it against the dataset: same skeleton and feature size, and
 /// (unless allowed) the same Mean/Std.
 pub fn load_generator(
@@ -126,9 +119,8 @@ pub fn load_generator(
         ds.skeleton.name,
         ds.skeleton.num_joints()
     );
-    let dm = max_abs_diff(&ck.normalizer.mean, &ds.normalizer.mean);
-    let dsd = max_abs_diff(&ck.normalizer.std, &ds.normalizer.std);
-    if dm > 1e-4 || dsd > 1e-4 {
+    let (dm, dsd) = ck.normalizer.max_abs_diff(&ds.normalizer);
+    if dm > SAME_STATS_TOLERANCE || dsd > SAME_STATS_TOLERANCE {
         let msg = format!(
             "model {} was trained with other Mean/Std than dataset {} (max |diff| mean {dm:.3e}, std {dsd:.3e})",
             path.display(),

@@ -51,7 +51,7 @@ pub fn read_log<R: LogRow>(path: &Path, step: u64) -> anyhow::Result<Vec<R>> {
 }
 
 /// The non-empty lines of a CSV file after its header; no file: none.
-pub fn read_csv_rows(path: &Path) -> anyhow::Result<Vec<String>> {
+fn read_csv_rows(path: &Path) -> anyhow::Result<Vec<String>> {
     if !path.exists() {
         return Ok(Vec::new());
     }

@@ -5,6 +5,10 @@ use anyhow::{ensure, Result};
 use std::path::Path;
 use tch::Tensor;
 
+/// Statistics whose means and standard deviations differ by less than this everywhere are the
+/// same (a dataset and the model trained on it).
+pub const SAME_STATS_TOLERANCE: f64 = 1e-4;
+
 /// Per-feature mean and standard deviation, float32 `[F]` tensors on the CPU.
 #[derive(Debug)]
 pub struct Normalizer {
@@ -67,6 +71,13 @@ impl Normalizer {
         Self::load(d.join("Mean.npy"), d.join("Std.npy"))
     }
 
+    /// The largest absolute difference of the means and of the standard deviations to `other`
+    /// (same feature count): `(mean, std)`; both below [`SAME_STATS_TOLERANCE`] is the same data.
+    pub fn max_abs_diff(&self, other: &Normalizer) -> (f64, f64) {
+        let max = |a: &Tensor, b: &Tensor| (a - b).abs().max().double_value(&[]);
+        (max(&self.mean, &other.mean), max(&self.std, &other.std))
+    }
+
     /// Number of features.
     pub fn dim(&self) -> usize {
         self.mean.size()[0] as usize
@@ -98,6 +109,14 @@ impl Normalizer {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn max_abs_diff_tells_the_same_statistics_from_others() {
+        let a = Normalizer::new(&[0.0, 1.0], &[1.0, 2.0]).unwrap();
+        assert_eq!(a.max_abs_diff(&a.clone()), (0.0, 0.0));
+        let b = Normalizer::new(&[0.0, 1.5], &[1.0, 1.75]).unwrap();
+        assert_eq!(a.max_abs_diff(&b), (0.5, 0.25));
+    }
 
     #[test]
     fn round_trips_and_rejects_bad_stats() {

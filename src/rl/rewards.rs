@@ -242,7 +242,8 @@ pub fn frame_costs(
     };
 
     // Floating (Eq. 5): the lowest joint hovering between the snap tolerance and flight height,
-    // in this frame and both its neighbours (a take-off or landing crosses the band in a frame).
+    // in this frame and both its neighbours (a take-off or landing crosses the band in a frame),
+    // or airborne for longer than any flight.
     let lowest = y.amin(-1, false); // [B, T]
     let near = tch::no_grad(|| {
         let n = lowest.lt(FLOAT_HEIGHT_M).to_kind(Kind::Float);
@@ -262,7 +263,7 @@ pub fn frame_costs(
                 cfg.snap_tolerance_m,
                 (s * skel.fps as f64) as usize,
             );
-            &near + &long - &near * &long
+            near.maximum(&long)
         }
         None => near,
     };
@@ -290,14 +291,14 @@ fn long_flights(lowest: &Tensor, mask: &Tensor, snap_m: f64, max_frames: usize) 
             .to_device(tch::Device::Cpu)
             .flatten(0, -1)
             .try_into()
-    })
-    .unwrap_or_default();
+            .expect("a float tensor converts to Vec<f32>")
+    });
     let mut out = vec![0f32; b * t];
-    for row in 0..b {
-        let (air, out) = (
-            &air[row * t..(row + 1) * t],
-            &mut out[row * t..(row + 1) * t],
-        );
+    // (`max(1)`: no frames, no rows to walk.)
+    for (air, out) in air
+        .chunks_exact(t.max(1))
+        .zip(out.chunks_exact_mut(t.max(1)))
+    {
         let mut start = 0;
         for i in 0..=t {
             if i == t || air[i] == 0.0 {

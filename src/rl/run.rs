@@ -14,6 +14,7 @@ use crate::eval::physical::PhysicalMetrics;
 use crate::model::run_log::{columns, read_log, write_log, LogRow, LOG_FILE};
 use crate::motion::dataset::{Dataset, Split};
 use crate::motion::io::{recover_dir, write_dir_atomic};
+use crate::motion::normalize::SAME_STATS_TOLERANCE;
 use crate::motion::padding::MAX_FRAMES;
 use crate::render::plot::{curve_png, Chart};
 use anyhow::{ensure, Context};
@@ -281,11 +282,10 @@ impl FinetuneRun {
 
 /// The model and the dataset must share the feature statistics the model was trained with.
 fn check_statistics(data: &Dataset, rd: &ReinDiffuse) -> anyhow::Result<()> {
-    let (d, m) = (&data.normalizer, &rd.rl.normalizer);
-    let max = |a: &tch::Tensor, b: &tch::Tensor| (a - b).abs().max().double_value(&[]);
-    let diff = max(&d.mean, &m.mean).max(max(&d.std, &m.std));
+    let (dm, ds) = data.normalizer.max_abs_diff(&rd.rl.normalizer);
+    let diff = dm.max(ds);
     ensure!(
-        diff < 1e-4,
+        diff < SAME_STATS_TOLERANCE,
         "{}: Mean/Std differ from the checkpoint's (max diff {diff:.3e}): fine-tune on the data the model was pretrained with",
         data.root.display()
     );
