@@ -186,21 +186,28 @@ pub fn to_pose(iso: &Isometry3<f64>) -> Pose {
 }
 
 fn shared_shape(s: &RShape) -> SharedShape {
-    match *s {
+    match s {
         RShape::Capsule {
             half_height_m,
             radius_m,
-        } => SharedShape::capsule_z(half_height_m as f32, radius_m as f32),
+        } => SharedShape::capsule_z(*half_height_m as f32, *radius_m as f32),
         RShape::Cuboid { half_extents_m: h } => {
             SharedShape::cuboid(h[0] as f32, h[1] as f32, h[2] as f32)
         }
-        RShape::Ball { radius_m } => SharedShape::ball(radius_m as f32),
+        RShape::Ball { radius_m } => SharedShape::ball(*radius_m as f32),
         RShape::Cylinder {
             half_height_m,
             radius_m,
         } => {
             // parry's cylinder is along y: the URDF's along z.
-            SharedShape::capsule_z(half_height_m as f32, radius_m as f32)
+            SharedShape::capsule_z(*half_height_m as f32, *radius_m as f32)
+        }
+        RShape::ConvexHull { points_m } => {
+            let pts: Vec<Vector> = points_m
+                .iter()
+                .map(|p| Vector::new(p[0] as f32, p[1] as f32, p[2] as f32))
+                .collect();
+            SharedShape::convex_hull(&pts).expect("hull points of a mesh (checked at load)")
         }
     }
 }

@@ -9,13 +9,25 @@
 //! println!("FK error {:.4} m", traj.fk_error.mean_m);
 //! # anyhow::Ok(())
 //! ```
+pub mod assets;
 pub mod design;
+pub mod export;
 pub mod humanoid;
+pub mod ik;
+pub mod joint_map;
+pub mod mesh;
+pub mod model;
 pub mod retarget;
+pub mod target;
+pub mod timing;
 pub mod urdf_gen;
 
-pub use humanoid::{Humanoid, JointKind, Shape};
+pub use humanoid::Humanoid;
+pub use joint_map::JointMap;
+pub use model::{JointKind, MeshFiles, Robot, Shape};
 pub use retarget::{retarget, FkError, RootPose, TrajFrame, Trajectory};
+pub use target::Target;
+pub use timing::LimitReport;
 pub use urdf_gen::generate_urdf;
 
 /// Path of the committed URDF, relative to the crate root.

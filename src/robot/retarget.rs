@@ -21,7 +21,8 @@ use serde::ser::{SerializeMap, SerializeStruct};
 use serde::{Serialize, Serializer};
 
 use super::design::hml_to_ros;
-use super::humanoid::{Humanoid, JointKind};
+use super::humanoid::Humanoid;
+use super::model::JointKind;
 
 /// Root pose of one frame (REP 103 world frame).
 #[derive(Debug, Clone, Copy, Serialize, PartialEq)]
@@ -57,7 +58,7 @@ pub struct TrajFrame {
 }
 
 /// How well FK from the fitted configuration reproduces the input joints.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct FkError {
     /// Mean over frames and joints, metres.
     pub mean_m: f64,
@@ -69,6 +70,43 @@ pub struct FkError {
     pub per_joint_mean_m: Vec<(String, f64)>,
     /// Fraction of joint values that had to be clamped to a limit.
     pub clamped_fraction: f64,
+}
+
+impl FkError {
+    /// From per-frame, per-joint distances (`errors[t][j]`, metres, joints named by `names`)
+    /// and the count of joint values at a limit out of `frames x dofs`.
+    pub fn from_errors(
+        names: &[String],
+        errors: &[Vec<f64>],
+        at_limit: usize,
+        dofs: usize,
+    ) -> Self {
+        let tn = errors.len().max(1) as f64;
+        let n = names.len();
+        let (mut sum, mut max, mut max_at) = (0.0, 0.0f64, (0, 0));
+        let mut per_joint = vec![0.0; n];
+        for (t, row) in errors.iter().enumerate() {
+            for (j, &e) in row.iter().enumerate() {
+                sum += e;
+                per_joint[j] += e;
+                if e > max {
+                    max = e;
+                    max_at = (t, j);
+                }
+            }
+        }
+        FkError {
+            mean_m: sum / (tn * n.max(1) as f64),
+            max_m: max,
+            max_at: (max_at.0, names.get(max_at.1).cloned().unwrap_or_default()),
+            per_joint_mean_m: names
+                .iter()
+                .zip(&per_joint)
+                .map(|(s, e)| (s.clone(), e / tn))
+                .collect(),
+            clamped_fraction: at_limit as f64 / (tn * dofs.max(1) as f64),
+        }
+    }
 }
 
 /// A retargeted motion.
@@ -84,6 +122,8 @@ pub struct Trajectory {
     pub frames: Vec<TrajFrame>,
     /// FK reproduction error.
     pub fk_error: FkError,
+    /// Position and velocity limits as the output meets them (set by [`super::Target`]).
+    pub limits: Option<super::timing::LimitReport>,
 }
 
 struct FrameView<'a>(&'a Trajectory, &'a TrajFrame);
@@ -118,7 +158,7 @@ impl Serialize for FrameView<'_> {
 impl Serialize for Trajectory {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         let frames: Vec<FrameView> = self.frames.iter().map(|f| FrameView(self, f)).collect();
-        let mut st = s.serialize_struct("Trajectory", 6)?;
+        let mut st = s.serialize_struct("Trajectory", 7)?;
         st.serialize_field(
             "frame",
             "REP 103 (x forward, y left, z up), metres, radians",
@@ -128,6 +168,9 @@ impl Serialize for Trajectory {
         st.serialize_field("fps", &self.fps)?;
         st.serialize_field("frames", &frames)?;
         st.serialize_field("fk_error", &self.fk_error)?;
+        if let Some(l) = &self.limits {
+            st.serialize_field("limits", l)?;
+        }
         st.end()
     }
 }
@@ -593,6 +636,7 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
             clamped_fraction: clamped as f64 / (tn * h.num_dofs() as f64),
         },
         frames,
+        limits: None,
     })
 }
 

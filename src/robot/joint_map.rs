@@ -1,0 +1,396 @@
+//! Joint maps: which robot link follows which HumanML3D t2m joint, with IK weights. One YAML file
+//! per robot (e.g. `urdf/g1.yaml`) makes any humanoid URDF a retargeting target without code:
+//!
+//! ```yaml
+//! urdf: example-robot-data:robots/g1_description/urdf/g1_29dof_rev_1_0.urdf  # or relative path
+//! root_link: pelvis                 # the floating base (the URDF's root link)
+//! bodies:                           # t2m joint -> robot link and IK weights
+//!   pelvis:     {link: pelvis, position: 1.0, orientation: 1.0}
+//!   left_knee:  {link: left_knee_link, position: 1.0}
+//!   left_ankle: {link: left_ankle_roll_link, position: 1.0, orientation: 0.5}
+//! feet: {left: left_ankle_roll_link, right: right_ankle_roll_link}
+//! ```
+//!
+//! Optional keys and their defaults:
+//! - per body: `position` 1.0, `orientation` 0.0 (off), `offset_m` `[0, 0, 0]` (the point of the
+//!   link, in its frame, that follows the joint), `scale`: the length ratio of the segment from
+//!   the nearest mapped ancestor (default: the robot's segment at its zero pose over HumanML3D's
+//!   at rest, so every target is at the robot's own limb lengths, along the human's limbs);
+//! - `scale`: human -> robot ratio of the pelvis's horizontal travel; default: the robot's thigh
+//!   + shank (mapped `left_hip` -> `left_knee` -> `left_ankle` links at the zero pose) over
+//!   HumanML3D's, so strides shrink with the legs and planted feet stay planted;
+//! - `height_scale`: ratio of the pelvis height; default: the robot's standing pelvis height
+//!   over HumanML3D's, so the scaled legs reach the ground;
+//! - `locked_joints`: `{urdf_joint: value}` held fixed (e.g. wrists a controller does not drive);
+//! - `posture`: weight pulling every joint towards the previous frame's value (default 1e-4);
+//! - `rest_posture`: weight pulling every joint towards the zero pose (default 3e-3): position
+//!   targets leave e.g. a shoulder's twist free, and without this pull it drifts into flipped
+//!   solutions (pitch -pi with roll and yaw compensating) that later frames cannot leave.
+//!
+//! Unknown keys, t2m joints or links are errors that name them.
+
+use anyhow::{bail, Context, Result};
+use nalgebra::Point3;
+use nalgebra::{Isometry3, Vector3};
+use serde::Deserialize;
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+
+use super::assets::{self, EXAMPLE_ROBOT_DATA_PREFIX};
+use super::model::Robot;
+use crate::motion::skeleton::{Skeleton, T2M};
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MapFile {
+    urdf: String,
+    root_link: String,
+    bodies: BTreeMap<String, BodyFile>,
+    feet: FeetFile,
+    #[serde(default)]
+    scale: Option<f64>,
+    #[serde(default)]
+    height_scale: Option<f64>,
+    #[serde(default)]
+    locked_joints: BTreeMap<String, f64>,
+    #[serde(default)]
+    posture: Option<f64>,
+    #[serde(default)]
+    rest_posture: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BodyFile {
+    link: String,
+    #[serde(default = "one")]
+    position: f64,
+    #[serde(default)]
+    orientation: f64,
+    #[serde(default)]
+    offset_m: [f64; 3],
+    #[serde(default)]
+    scale: Option<f64>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FeetFile {
+    left: String,
+    right: String,
+}
+
+/// Default weight of the posture term (see the module docs).
+pub const DEFAULT_POSTURE_WEIGHT: f64 = 1e-4;
+/// Default weight of the rest-posture term (see the module docs).
+pub const DEFAULT_REST_WEIGHT: f64 = 3e-3;
+
+/// t2m joints whose orientation can be read off joint positions (see `ik::human_frame`).
+pub const ORIENTABLE_JOINTS: [&str; 10] = [
+    "pelvis",
+    "spine1",
+    "spine2",
+    "spine3",
+    "neck",
+    "head",
+    "left_ankle",
+    "right_ankle",
+    "left_foot",
+    "right_foot",
+];
+
+/// One mapped body.
+#[derive(Debug, Clone)]
+pub struct MappedBody {
+    /// t2m joint index.
+    pub joint: usize,
+    /// Robot link index.
+    pub link: usize,
+    /// Weight of the position residual (metres).
+    pub position_weight: f64,
+    /// Weight of the orientation residual (radians); 0 = position only.
+    pub orientation_weight: f64,
+    /// Point of the link (its frame, metres) that follows the joint.
+    pub offset_m: Vector3<f64>,
+    /// The nearest mapped t2m ancestor (index into [`JointMap::bodies`]); `None` for the pelvis.
+    pub parent: Option<usize>,
+    /// Human -> robot length ratio of the segment from `parent` to this body.
+    pub scale: f64,
+}
+
+/// A robot with its joint map, resolved and checked against the URDF.
+#[derive(Debug, Clone)]
+pub struct JointMap {
+    /// The robot (URDF loaded, meshes as convex hulls).
+    pub robot: Robot,
+    /// The URDF file.
+    pub urdf_path: PathBuf,
+    /// The mapped bodies, in t2m joint order.
+    pub bodies: Vec<MappedBody>,
+    /// Foot links `[left, right]` (ground contact, sole height).
+    pub feet: [usize; 2],
+    /// Human -> robot ratio of the pelvis's horizontal travel.
+    pub scale: f64,
+    /// Human -> robot ratio of the pelvis height.
+    pub height_scale: f64,
+    /// Configuration indices held fixed, with their values.
+    pub locked: Vec<(usize, f64)>,
+    /// Weight of the posture (temporal smoothness) term.
+    pub posture_weight: f64,
+    /// Weight of the pull towards the rest configuration.
+    pub rest_weight: f64,
+    /// The skeleton whose joints are mapped.
+    pub skeleton: &'static Skeleton,
+}
+
+impl JointMap {
+    /// Loads a map file, its URDF (relative to the file or from example-robot-data) and meshes.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("reading joint map {}", path.display()))?;
+        Self::from_yaml(&text, path.parent().unwrap_or(Path::new(".")))
+            .with_context(|| format!("joint map {}", path.display()))
+    }
+
+    /// Parses a map; a relative `urdf:` is taken from `dir`.
+    pub fn from_yaml(text: &str, dir: &Path) -> Result<Self> {
+        let f: MapFile = serde_yaml_ng::from_str(text).context("parsing the YAML")?;
+        let mut packages = HashMap::new();
+        let urdf_path = match f.urdf.strip_prefix(EXAMPLE_ROBOT_DATA_PREFIX) {
+            Some(rel) => {
+                let share = assets::example_robot_data()?;
+                packages.insert("example-robot-data".to_string(), share.clone());
+                share.join(rel)
+            }
+            None => dir.join(&f.urdf),
+        };
+        let robot = Robot::load(&urdf_path, packages)?;
+        let skeleton = &T2M;
+        let link = |name: &str| robot.link_index(name);
+        let unknown_links: Vec<&str> = f
+            .bodies
+            .values()
+            .map(|b| b.link.as_str())
+            .chain([
+                f.feet.left.as_str(),
+                f.feet.right.as_str(),
+                f.root_link.as_str(),
+            ])
+            .filter(|n| link(n).is_none())
+            .collect();
+        if !unknown_links.is_empty() {
+            bail!("{}: no links named {unknown_links:?}", robot.name);
+        }
+        let unknown_joints: Vec<&str> = f
+            .bodies
+            .keys()
+            .map(String::as_str)
+            .filter(|n| skeleton.joint_index(n).is_none())
+            .collect();
+        if !unknown_joints.is_empty() {
+            bail!(
+                "bodies: {unknown_joints:?} are not t2m joints (those are {:?})",
+                skeleton.joint_names
+            );
+        }
+        if link(&f.root_link) != Some(0) {
+            bail!(
+                "root_link {} is not the URDF's root link {}",
+                f.root_link,
+                robot.links[0].name
+            );
+        }
+        if !f.bodies.contains_key("pelvis") {
+            bail!("bodies must map `pelvis` (it places the floating base)");
+        }
+        let feet = [link(&f.feet.left).unwrap(), link(&f.feet.right).unwrap()];
+        for &l in &feet {
+            if robot.links[l].collisions.is_empty() {
+                bail!(
+                    "foot link {} has no collision geometry",
+                    robot.links[l].name
+                );
+            }
+        }
+        let mut locked = vec![];
+        for (j, &v) in &f.locked_joints {
+            match robot.joint_names.iter().position(|n| n == j) {
+                Some(d) => locked.push((d, v)),
+                None => bail!("locked_joints: {} has no movable joint {j}", robot.name),
+            }
+        }
+        for (name, b) in &f.bodies {
+            if b.orientation > 0.0 && !ORIENTABLE_JOINTS.contains(&name.as_str()) {
+                bail!(
+                    "bodies.{name}: an orientation target needs a joint whose frame the positions \
+                     define, one of {ORIENTABLE_JOINTS:?}"
+                );
+            }
+            if b.position < 0.0 || b.orientation < 0.0 {
+                bail!("bodies.{name}: weights must be >= 0");
+            }
+        }
+        let resolved: Vec<(usize, usize, &BodyFile)> = f
+            .bodies
+            .iter()
+            .map(|(name, b)| {
+                (
+                    skeleton.joint_index(name).unwrap(),
+                    link(&b.link).unwrap(),
+                    b,
+                )
+            })
+            .collect();
+        let mut map = JointMap {
+            urdf_path,
+            bodies: vec![],
+            feet,
+            scale: 1.0,
+            height_scale: 1.0,
+            locked,
+            posture_weight: f.posture.unwrap_or(DEFAULT_POSTURE_WEIGHT),
+            rest_weight: f.rest_posture.unwrap_or(DEFAULT_REST_WEIGHT),
+            skeleton,
+            robot,
+        };
+        let positive = |key: &str, v: f64| -> Result<f64> {
+            if v > 0.0 && v.is_finite() {
+                Ok(v)
+            } else {
+                bail!("{key} must be positive, got {v}")
+            }
+        };
+        map.height_scale = match f.height_scale {
+            Some(s) => positive("height_scale", s)?,
+            None => map.standing_height_ratio(),
+        };
+        map.scale = match f.scale {
+            Some(s) => positive("scale", s)?,
+            None => map.leg_length_ratio(&f.bodies).unwrap_or(map.height_scale),
+        };
+        let mut bodies: Vec<MappedBody> = resolved
+            .into_iter()
+            .map(|(joint, link, b)| MappedBody {
+                joint,
+                link,
+                position_weight: b.position,
+                orientation_weight: b.orientation,
+                offset_m: Vector3::from(b.offset_m),
+                parent: None,
+                scale: b.scale.unwrap_or(f64::NAN),
+            })
+            .collect();
+        bodies.sort_by_key(|b| b.joint);
+        // Segments: each body hangs from its nearest mapped ancestor (t2m joints are in tree
+        // order, so that ancestor is sorted before it).
+        let rest = map.rest_poses();
+        let human = human_rest_positions(skeleton);
+        for i in 0..bodies.len() {
+            let mut a = skeleton.parents[bodies[i].joint];
+            while let Some(j) = a {
+                if let Some(k) = bodies.iter().position(|b| b.joint == j) {
+                    bodies[i].parent = Some(k);
+                    break;
+                }
+                a = skeleton.parents[j];
+            }
+            let Some(k) = bodies[i].parent else { continue };
+            if bodies[i].scale.is_nan() {
+                let point = |b: &MappedBody| rest[b.link] * nalgebra::Point3::from(b.offset_m);
+                let robot = (point(&bodies[i]) - point(&bodies[k])).norm();
+                let h = (human[bodies[i].joint] - human[bodies[k].joint]).norm();
+                bodies[i].scale = robot / h;
+            }
+        }
+        map.bodies = bodies;
+        Ok(map)
+    }
+
+    /// The zero configuration with the locked joints at their values.
+    pub fn rest_configuration(&self) -> Vec<f64> {
+        let mut q = vec![0.0; self.robot.num_dofs()];
+        for &(d, v) in &self.locked {
+            q[d] = v;
+        }
+        // Zero may lie outside a joint's range (e.g. a knee that cannot straighten fully).
+        for (d, &li) in self.robot.dof_links.iter().enumerate() {
+            let [lo, hi] = self.robot.links[li].limits;
+            q[d] = q[d].clamp(lo, hi);
+        }
+        q
+    }
+
+    /// World poses of all links in the rest configuration, root at the origin.
+    pub fn rest_poses(&self) -> Vec<Isometry3<f64>> {
+        let mut poses = vec![];
+        self.robot.forward_kinematics(
+            &Isometry3::identity(),
+            &self.rest_configuration(),
+            &mut poses,
+        );
+        poses
+    }
+
+    /// The segment scales, `(t2m joint, scale)` per body with a mapped ancestor.
+    pub fn segment_scales(&self) -> Vec<(&'static str, f64)> {
+        self.bodies
+            .iter()
+            .filter(|b| b.parent.is_some())
+            .map(|b| (self.skeleton.joint_names[b.joint], b.scale))
+            .collect()
+    }
+
+    /// Thigh + shank of the robot over HumanML3D's (from the mapped left leg), if mapped.
+    fn leg_length_ratio(&self, bodies: &BTreeMap<String, BodyFile>) -> Option<f64> {
+        let links = ["left_hip", "left_knee", "left_ankle"]
+            .map(|n| bodies.get(n).and_then(|b| self.robot.link_index(&b.link)));
+        let [Some(h), Some(k), Some(a)] = links else {
+            return None;
+        };
+        let poses = self.rest_poses();
+        let p = |l: usize| poses[l].translation.vector;
+        let robot = (p(h) - p(k)).norm() + (p(k) - p(a)).norm();
+        let sk = self.skeleton;
+        let human: f32 = ["left_knee", "left_ankle"]
+            .iter()
+            .map(|n| sk.bone_lengths_m[sk.joint_index(n).unwrap()])
+            .sum();
+        Some(robot / human as f64)
+    }
+
+    /// Standing pelvis height of the robot (pelvis link above the feet's soles, zero pose) over
+    /// HumanML3D's (pelvis above the lowest joint, rest pose): the pelvis target then moves the
+    /// robot as high and as far as its legs carry it.
+    fn standing_height_ratio(&self) -> f64 {
+        let poses = self.rest_poses();
+        let sole = self
+            .feet
+            .iter()
+            .map(|&l| super::ik::lowest_point_z(&self.robot, l, &poses[l]))
+            .fold(f64::INFINITY, f64::min);
+        let robot = poses[0].translation.z - sole;
+        let human = human_rest_positions(self.skeleton);
+        let low = human.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
+        robot / (human[0].z - low)
+    }
+}
+
+/// The skeleton's rest pose (offsets accumulated from the root), in REP 103 metres.
+fn human_rest_positions(sk: &Skeleton) -> Vec<Point3<f64>> {
+    let off = sk.offsets_m();
+    let mut p: Vec<Point3<f64>> = Vec::with_capacity(off.len());
+    for j in 0..off.len() {
+        let o = super::design::hml_to_ros(off[j]);
+        let o = nalgebra::Vector3::new(o[0] as f64, o[1] as f64, o[2] as f64);
+        p.push(match sk.parents[j] {
+            Some(a) => p[a] + o,
+            None => Point3::origin(),
+        });
+    }
+    p
+}
