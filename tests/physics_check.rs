@@ -51,10 +51,11 @@ fn real_motion_is_clean_and_agrees_with_joint_metrics() {
             .collect::<Vec<_>>()
     );
     assert_eq!(r.foot_foot_penetration_max_m, 0.0);
-    // The sole box is rigid: at heel strike / push-off its corners dip below the joints by up
-    // to ~1 cm (the joint metric cannot see this; docs/robot.md).
+    // The foot (a sole box from under the ankle to the toe joint, a heel ball around the ankle)
+    // stays where the joints put it: its lowest point follows the lowest of ankle - 5 cm and the
+    // toe joint at heel strike and push-off too, within the ankle's few-mm stance variation.
     assert!(
-        r.ground_penetration_max_m < 0.015,
+        r.ground_penetration_max_m < 0.005,
         "{}",
         r.ground_penetration_max_m
     );
@@ -153,11 +154,13 @@ fn feet_pushed_into_each_other_clip() {
         .filter(|&&t| r.per_frame[t].foot_foot_penetration_m > 0.0)
         .count();
     eprintln!(
-        "pushed {} close {} clipped {clipped} max {:.4} (clean max {:.4})",
+        "pushed {} close {} clipped {clipped} max {:.4} (clean max {:.4}) clip frames {} (clean {})",
         pushed.len(),
         close.len(),
         r.foot_foot_penetration_max_m,
-        clean.foot_foot_penetration_max_m
+        clean.foot_foot_penetration_max_m,
+        r.foot_foot_frames,
+        clean.foot_foot_frames
     );
     assert!(close.len() >= 6, "{}", close.len());
     assert!(

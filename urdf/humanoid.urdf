@@ -581,18 +581,27 @@
   </joint>
   <link name="left_ankle">
     <inertial>
-      <origin xyz="0.049459 0.000000 0.002398" rpy="0 0 0"/>
+      <origin xyz="0.068204 0.000000 0.009372" rpy="0 0 0"/>
       <mass value="1.000000"/>
-      <inertia ixx="0.001242" ixy="0" ixz="0" iyy="0.002942" iyz="0" izz="0.003367"/>
+      <inertia ixx="0.001242" ixy="0" ixz="0" iyy="0.001913" iyz="0" izz="0.002338"/>
     </inertial>
     <visual name="left_ankle_sole_box">
-      <origin xyz="0.049459 0.000000 0.002398" rpy="0 -0.356204 0"/>
-      <geometry><box size="0.174382 0.100000 0.070000"/></geometry>
+      <origin xyz="0.068204 0.000000 0.009372" rpy="0 -0.356204 0"/>
+      <geometry><box size="0.134382 0.100000 0.070000"/></geometry>
+      <material name="sole"/>
+    </visual>
+    <visual name="left_ankle_sphere">
+      <origin xyz="0.000000 0.000000 0.000000" rpy="0 0 0"/>
+      <geometry><sphere radius="0.050000"/></geometry>
       <material name="sole"/>
     </visual>
     <collision name="left_ankle_sole_box">
-      <origin xyz="0.049459 0.000000 0.002398" rpy="0 -0.356204 0"/>
-      <geometry><box size="0.174382 0.100000 0.070000"/></geometry>
+      <origin xyz="0.068204 0.000000 0.009372" rpy="0 -0.356204 0"/>
+      <geometry><box size="0.134382 0.100000 0.070000"/></geometry>
+    </collision>
+    <collision name="left_ankle_sphere">
+      <origin xyz="0.000000 0.000000 0.000000" rpy="0 0 0"/>
+      <geometry><sphere radius="0.050000"/></geometry>
     </collision>
   </link>
   <link name="right_ankle_pitch_link">
@@ -632,18 +641,27 @@
   </joint>
   <link name="right_ankle">
     <inertial>
-      <origin xyz="0.052516 0.000000 0.002731" rpy="0 0 0"/>
+      <origin xyz="0.071363 0.000000 0.009423" rpy="0 0 0"/>
       <mass value="1.000000"/>
-      <inertia ixx="0.001242" ixy="0" ixz="0" iyy="0.003133" iyz="0" izz="0.003558"/>
+      <inertia ixx="0.001242" ixy="0" ixz="0" iyy="0.002061" iyz="0" izz="0.002486"/>
     </inertial>
     <visual name="right_ankle_sole_box">
-      <origin xyz="0.052516 0.000000 0.002731" rpy="0 -0.341212 0"/>
-      <geometry><box size="0.180805 0.100000 0.070000"/></geometry>
+      <origin xyz="0.071363 0.000000 0.009423" rpy="0 -0.341212 0"/>
+      <geometry><box size="0.140805 0.100000 0.070000"/></geometry>
+      <material name="sole"/>
+    </visual>
+    <visual name="right_ankle_sphere">
+      <origin xyz="0.000000 0.000000 0.000000" rpy="0 0 0"/>
+      <geometry><sphere radius="0.050000"/></geometry>
       <material name="sole"/>
     </visual>
     <collision name="right_ankle_sole_box">
-      <origin xyz="0.052516 0.000000 0.002731" rpy="0 -0.341212 0"/>
-      <geometry><box size="0.180805 0.100000 0.070000"/></geometry>
+      <origin xyz="0.071363 0.000000 0.009423" rpy="0 -0.341212 0"/>
+      <geometry><box size="0.140805 0.100000 0.070000"/></geometry>
+    </collision>
+    <collision name="right_ankle_sphere">
+      <origin xyz="0.000000 0.000000 0.000000" rpy="0 0 0"/>
+      <geometry><sphere radius="0.050000"/></geometry>
     </collision>
   </link>
   <link name="spine3_pitch_link">

@@ -1,11 +1,11 @@
 //! The ground scene: a rapier3d world with a ground collider and the humanoid's collision shapes
 //! as kinematic bodies placed per frame from FK, queried with parry3d contacts.
 //!
-//! Per frame it reports, per foot, the penetration depth of the foot box into the ground, its
-//! clearance above it and a contact state; the whole body's lowest point; the penetration depth
-//! between the two foot boxes (the geometric version of the paper's foot-foot clipping); and
-//! limb-limb self-intersection (hands / forearms through the torso or head, leg through leg),
-//! which the paper's joint-based rewards cannot see. The same frames are scored with the
+//! Per frame it reports, per foot (its sole box and heel ball), the penetration depth of the foot
+//! into the ground, its clearance above it and a contact state; the whole body's lowest point; the
+//! penetration depth between the two feet (the geometric version of the paper's foot-foot
+//! clipping); and limb-limb self-intersection (hands / forearms through the torso or head, leg
+//! through leg), which the paper's joint-based rewards cannot see. The same frames are scored with the
 //! joint-based signals ([`joint_signals`]) and the two are cross-validated ([`Agreement`]).
 //!
 //! Math types: the robot side is nalgebra (f64); rapier / parry 0.36 / 0.31 use glamx (f32):
@@ -54,9 +54,9 @@ impl Default for GroundParams {
 /// One foot in one frame.
 #[derive(Debug, Clone, Copy, Serialize, Default)]
 pub struct FootState {
-    /// Depth of the foot box below the ground (0 if above), metres.
+    /// Depth of the foot (sole box and heel ball) below the ground (0 if above), metres.
     pub penetration_m: f32,
-    /// Distance of the foot box above the ground (0 if touching / below), metres.
+    /// Distance of the foot above the ground (0 if touching / below), metres.
     pub clearance_m: f32,
     /// Geometric contact: the sole within `CONTACT_HEIGHT_M` of the ground.
     pub contact: bool,
@@ -82,7 +82,7 @@ pub struct FramePhysics {
     pub feet: [FootState; 2],
     /// Signed height of the body's lowest point above the ground, metres.
     pub lowest_m: f32,
-    /// Penetration depth between the two foot boxes (0 if apart), metres.
+    /// Penetration depth between the two feet (0 if apart), metres.
     pub foot_foot_penetration_m: f32,
     /// Self-intersections deeper than [`SELF_INTERSECTION_DEPTH_M`].
     pub self_intersections: Vec<SelfIntersection>,
@@ -139,7 +139,7 @@ pub struct ContactReport {
     pub float_frames: usize,
     /// Deepest foot-foot penetration, metres.
     pub foot_foot_penetration_max_m: f32,
-    /// Frames with the foot boxes intersecting.
+    /// Frames with the feet intersecting.
     pub foot_foot_frames: usize,
     /// Frames with at least one self-intersection.
     pub self_intersection_frames: usize,
@@ -169,8 +169,9 @@ pub struct GroundScene {
     ground: ColliderHandle,
     built_for: Option<(String, usize)>,
     parts: Vec<Part>,
-    /// Part indices: left foot, right foot.
-    feet: [usize; 2],
+    /// Part indices of the left and right foot (every shape of the ankle links: sole box and
+    /// heel ball).
+    feet: [Vec<usize>; 2],
     /// Self-intersection pairs (part indices).
     pairs: Vec<(usize, usize)>,
 }
@@ -239,7 +240,7 @@ impl GroundScene {
             ground,
             built_for: None,
             parts: vec![],
-            feet: [0, 0],
+            feet: [vec![], vec![]],
             pairs: vec![],
         }
     }
@@ -278,16 +279,17 @@ impl GroundScene {
                 });
             }
         }
-        let part_of = |name: &str| -> Result<usize> {
+        let parts_of = |name: &str| -> Result<Vec<usize>> {
             let li = h
                 .link_index(name)
                 .ok_or_else(|| anyhow::anyhow!("URDF has no link {name}"))?;
-            self.parts
-                .iter()
-                .position(|p| p.link == li)
-                .ok_or_else(|| anyhow::anyhow!("link {name} has no collision shape"))
+            let parts: Vec<usize> = (0..self.parts.len())
+                .filter(|&pi| self.parts[pi].link == li)
+                .collect();
+            anyhow::ensure!(!parts.is_empty(), "link {name} has no collision shape");
+            Ok(parts)
         };
-        self.feet = [part_of("left_ankle")?, part_of("right_ankle")?];
+        self.feet = [parts_of("left_ankle")?, parts_of("right_ankle")?];
         // Self-intersection pairs: forearms / hands against the torso and head; each leg's
         // thigh and shank against the other leg's (the feet have their own clipping check).
         let arms = ["left_elbow", "left_wrist", "right_elbow", "right_wrist"];
@@ -297,15 +299,23 @@ impl GroundScene {
             ["right_hip", "right_knee", "right_ankle"],
         ];
         let mut pairs = vec![];
+        let mut link_pairs = |a: &str, b: &str| -> Result<()> {
+            for pa in parts_of(a)? {
+                for pb in parts_of(b)? {
+                    pairs.push((pa, pb));
+                }
+            }
+            Ok(())
+        };
         for a in arms {
             for t in torso {
-                pairs.push((part_of(a)?, part_of(t)?));
+                link_pairs(a, t)?;
             }
         }
         for (i, l) in legs[0].iter().enumerate() {
             for (k, r) in legs[1].iter().enumerate() {
                 if !(i == 2 && k == 2) {
-                    pairs.push((part_of(l)?, part_of(r)?));
+                    link_pairs(l, r)?;
                 }
             }
         }
@@ -376,12 +386,17 @@ impl GroundScene {
                 .map(|ct| ct.dist)
                 .unwrap_or(100.0)
             };
-            let foot_d = [ground_d(self.feet[0]), ground_d(self.feet[1])];
+            let foot_d = self.feet.each_ref().map(|parts| {
+                parts
+                    .iter()
+                    .map(|&pi| ground_d(pi))
+                    .fold(f32::INFINITY, f32::min)
+            });
             let mut lowest = foot_d[0].min(foot_d[1]);
             let mut order: Vec<(f32, usize)> = spheres
                 .iter()
                 .enumerate()
-                .filter(|(pi, _)| !self.feet.contains(pi))
+                .filter(|(pi, _)| !self.feet.iter().any(|f| f.contains(pi)))
                 .map(|(pi, (c, r))| (c.z - r - self.params.height_m, pi))
                 .collect();
             order.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -411,16 +426,31 @@ impl GroundScene {
                     .map(|ct| (-ct.dist).max(0.0))
                     .unwrap_or(0.0)
             };
-            let foot_foot = depth(self.feet[0], self.feet[1]);
+            let foot_foot = self.feet[0]
+                .iter()
+                .flat_map(|&a| self.feet[1].iter().map(move |&b| (a, b)))
+                .map(|(a, b)| depth(a, b))
+                .fold(0f32, f32::max);
             let mut selfx = vec![];
             for &(a, b) in &self.pairs {
                 let d = depth(a, b);
                 if d > SELF_INTERSECTION_DEPTH_M {
-                    selfx.push(SelfIntersection {
-                        a: h.links[self.parts[a].link].name.clone(),
-                        b: h.links[self.parts[b].link].name.clone(),
-                        depth_m: d,
-                    });
+                    let (la, lb) = (
+                        &h.links[self.parts[a].link].name,
+                        &h.links[self.parts[b].link].name,
+                    );
+                    // One entry per link pair (a foot is two shapes): the deepest.
+                    match selfx
+                        .iter_mut()
+                        .find(|s: &&mut SelfIntersection| &s.a == la && &s.b == lb)
+                    {
+                        Some(s) => s.depth_m = s.depth_m.max(d),
+                        None => selfx.push(SelfIntersection {
+                            a: la.clone(),
+                            b: lb.clone(),
+                            depth_m: d,
+                        }),
+                    }
                 }
             }
             let joints = JointFrame::from_links(

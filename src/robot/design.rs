@@ -286,12 +286,24 @@ pub enum Primitive {
 /// sole passes through the toe joint and below the ankle by this much.
 pub const ANKLE_ABOVE_SOLE_M: f64 = 0.05;
 
-/// Foot box: heel behind the ankle, front ahead of the toe joint, width, top above the ankle.
-const HEEL_BEHIND_ANKLE_M: f64 = 0.04;
-// The box ends at the toe joint: real toes bend at push-off, a rigid toe tip would dig in.
-const TIP_AHEAD_OF_TOE_M: f64 = 0.0;
+/// Lateral width of the sole box, metres.
 const FOOT_WIDTH_M: f64 = 0.10;
+/// Top of the sole box above the ankle joint, metres.
 const FOOT_TOP_ABOVE_ANKLE_M: f64 = 0.02;
+/// Length of the sole box behind the ankle, metres: none, the box starts directly below the
+/// ankle. A rigid heel corner behind the ankle dips below the ankle's height when the toes are up
+/// at heel strike (the former 4 cm overhang went 8.4 mm into the floor on HumanML3D's clean
+/// 012314, whose joints never do); the heel ball ([`HEEL_RADIUS_M`]) is the heel instead.
+const SOLE_BEHIND_ANKLE_M: f64 = 0.0;
+/// Length of the sole box ahead of the toe joint, metres: none, real toes bend at push-off and a
+/// rigid toe tip would dig in.
+const SOLE_AHEAD_OF_TOE_M: f64 = 0.0;
+/// Radius of the heel ball, metres. The heel is a sphere centred on the ankle joint, so its
+/// lowest point is this far below the ankle whatever the foot's pitch or roll: equal to
+/// [`ANKLE_ABOVE_SOLE_M`], it is tangent to the sole under the ankle in stance and follows the
+/// ankle's height at heel strike, as the joint-based metrics (lowest joint = lowest point)
+/// assume; it reaches as far behind the ankle as a real heel (~5 cm).
+const HEEL_RADIUS_M: f64 = ANKLE_ABOVE_SOLE_M;
 
 /// Geometry of the link of t2m joint `joint`, given the ROS-frame offset of its primary child
 /// (`None` for leaves). Capsules are inset where links meet so that neighbours of the rest pose
@@ -326,17 +338,19 @@ pub fn t2m_geometry(
             b: [0.0, 0.07, 0.08],
             radius_m: 0.10,
         }],
-        // Shanks stop short of the ankle so that the foot box, not the shin, meets the floor.
+        // Shanks stop short of the ankle so that the foot, not the shin, meets the floor.
         4 | 5 => vec![along(0.0, 0.85, 0.045)],
         7 | 8 => {
-            // The foot box lies level when the ankle is ANKLE_ABOVE_SOLE_M above the toe joint:
-            // the link's x axis (ankle -> toe) is then pitched down by alpha.
+            // The foot: a sole box from under the ankle to the toe joint, lying level when the
+            // ankle is ANKLE_ABOVE_SOLE_M above the toe joint (the link's x axis, ankle -> toe,
+            // is then pitched down by alpha), and a heel ball around the ankle. The box comes
+            // first: it is the link's inertia.
             let toe = child_offset.expect("ankle has a toe");
             let len = (toe[0] * toe[0] + toe[1] * toe[1] + toe[2] * toe[2]).sqrt();
             let alpha = (ANKLE_ABOVE_SOLE_M / len).asin();
             let toe_x = len * alpha.cos();
-            let x0 = -HEEL_BEHIND_ANKLE_M;
-            let x1 = toe_x + TIP_AHEAD_OF_TOE_M;
+            let x0 = -SOLE_BEHIND_ANKLE_M;
+            let x1 = toe_x + SOLE_AHEAD_OF_TOE_M;
             let z0 = -ANKLE_ABOVE_SOLE_M;
             let z1 = FOOT_TOP_ABOVE_ANKLE_M;
             let c_level = [(x0 + x1) / 2.0, 0.0, (z0 + z1) / 2.0];
@@ -347,11 +361,17 @@ pub fn t2m_geometry(
                 0.0,
                 -s * c_level[0] + c * c_level[2],
             ];
-            vec![Primitive::Box {
-                center,
-                size: [x1 - x0, FOOT_WIDTH_M, z1 - z0],
-                pitch_rad: -alpha,
-            }]
+            vec![
+                Primitive::Box {
+                    center,
+                    size: [x1 - x0, FOOT_WIDTH_M, z1 - z0],
+                    pitch_rad: -alpha,
+                },
+                Primitive::Sphere {
+                    center: [0.0; 3],
+                    radius_m: HEEL_RADIUS_M,
+                },
+            ]
         }
         10 | 11 => vec![],
         12 => vec![along(0.1, 0.9, 0.05)],
