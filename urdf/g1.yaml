@@ -4,13 +4,13 @@ urdf: example-robot-data:robots/g1_description/urdf/g1_29dof_rev_1_0.urdf
 root_link: pelvis
 bodies:
   # The G1's pelvis frame sits ~12 cm above its hip joints, HumanML3D's pelvis ~7 cm (scaled).
-  pelvis:         {link: pelvis, position: 1.0, orientation: 0.1}
+  pelvis:         {link: pelvis, position: 1.0}
   left_hip:       {link: left_hip_roll_link, position: 1.0}
   right_hip:      {link: right_hip_roll_link, position: 1.0}
   left_knee:      {link: left_knee_link, position: 1.0}
   right_knee:     {link: right_knee_link, position: 1.0}
-  left_ankle:     {link: left_ankle_roll_link, position: 1.0, orientation: 0.1}
-  right_ankle:    {link: right_ankle_roll_link, position: 1.0, orientation: 0.1}
+  left_ankle:     {link: left_ankle_roll_link, position: 1.0, orientation: 0.3}
+  right_ankle:    {link: right_ankle_roll_link, position: 1.0, orientation: 0.3}
   # torso_link's frame is at the waist joints: the chest point is above it.
   spine3:         {link: torso_link, position: 1.0, offset_m: [0.0, 0.0, 0.2]}
   left_shoulder:  {link: left_shoulder_roll_link, position: 1.0}

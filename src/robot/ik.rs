@@ -16,7 +16,7 @@ use nalgebra::{
 use ndarray::ArrayView3;
 
 use super::design::hml_to_ros;
-use super::joint_map::JointMap;
+use super::joint_map::{JointMap, Segment};
 use super::model::{JointKind, Robot, Shape};
 use super::retarget::{validate_joints, FkError, RootPose, TrajFrame, Trajectory};
 use super::timing::values_at_limits;
@@ -29,6 +29,8 @@ pub const IK_DAMPING: f64 = 1e-4;
 pub const IK_ITERATIONS: [usize; 2] = [200, 25];
 /// A step this small (metres / radians, max norm) ends a frame's iterations.
 pub const IK_STEP_TOLERANCE: f64 = 1e-6;
+/// A body this far from its target after the warm-started solve triggers a solve from rest.
+pub const IK_RESTART_ERROR_M: f64 = 0.1;
 
 /// Scaled targets of one motion: per frame, a position (and orientation) per mapped body.
 #[derive(Debug, Clone)]
@@ -120,8 +122,9 @@ pub fn lowest_point_z(robot: &Robot, link: usize, pose: &Isometry3<f64>) -> f64 
 
 impl JointMap {
     /// Target points of one frame `p` (REP 103) before the feet's calibration: the pelvis at
-    /// `scale` (horizontally) and `height_scale`, each other body its human segment from its mapped parent at the robot's length.
-    fn segment_targets(&self, p: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+    /// `scale` (horizontally) and `height_scale`, each other body its human segment from its
+    /// mapped parent times `scales[body]` (or rigid, [`Segment::Rigid`]).
+    fn segment_targets(&self, p: &[Vector3<f64>], scales: &[f64]) -> Vec<Vector3<f64>> {
         let mut tg: Vec<Vector3<f64>> = Vec::with_capacity(self.bodies.len());
         for b in &self.bodies {
             tg.push(match b.parent {
@@ -129,7 +132,16 @@ impl JointMap {
                     let r = p[b.joint];
                     Vector3::new(r.x * self.scale, r.y * self.scale, r.z * self.height_scale)
                 }
-                Some(k) => tg[k] + (p[b.joint] - p[self.bodies[k].joint]) * b.scale,
+                Some(k) => {
+                    let parent = &self.bodies[k];
+                    let rigid = (b.segment == Segment::Rigid)
+                        .then(|| human_frame(self.skeleton.joint_names[parent.joint], p))
+                        .flatten();
+                    match rigid {
+                        Some(frame) => tg[k] + frame * b.rest_offset_m,
+                        None => tg[k] + (p[b.joint] - p[parent.joint]) * scales[tg.len()],
+                    }
+                }
             });
         }
         tg
@@ -150,6 +162,27 @@ impl JointMap {
                         Vector3::new(r[0] as f64, r[1] as f64, r[2] as f64)
                     })
                     .collect()
+            })
+            .collect();
+        // Limb segments at the robot's length: its rest length over the human's median length in
+        // this motion (a segment over several human bones, e.g. pelvis -> spine3, bends).
+        let scales: Vec<f64> = self
+            .bodies
+            .iter()
+            .map(|b| match (b.parent, b.scale_from_data) {
+                (Some(k), true) => {
+                    let j = self.bodies[k].joint;
+                    let mut d: Vec<f64> =
+                        frames.iter().map(|p| (p[b.joint] - p[j]).norm()).collect();
+                    d.sort_by(f64::total_cmp);
+                    let median = d[d.len() / 2];
+                    if median > 1e-6 {
+                        b.rest_offset_m.norm() / median
+                    } else {
+                        b.scale
+                    }
+                }
+                _ => b.scale,
             })
             .collect();
         let feet_j = [sk.left_foot, sk.right_foot];
@@ -173,7 +206,7 @@ impl JointMap {
                     .iter()
                     .zip(&contact)
                     .filter(|(_, c)| c[side])
-                    .map(|(p, _)| (point - sole) - self.segment_targets(p)[bi].z),
+                    .map(|(p, _)| (point - sole) - self.segment_targets(p, &scales)[bi].z),
             );
         }
         gaps.sort_by(f64::total_cmp);
@@ -182,7 +215,7 @@ impl JointMap {
         let mut positions = Vec::with_capacity(frames.len());
         let mut orientations = Vec::with_capacity(frames.len());
         for p in &frames {
-            let mut tg = self.segment_targets(p);
+            let mut tg = self.segment_targets(p, &scales);
             for t in &mut tg {
                 t.z += dz;
             }
@@ -229,18 +262,26 @@ impl JointMap {
         for t in 0..targets.positions.len() {
             let (lo, hi) = solver.bounds(if t == 0 { None } else { Some(&q) }, dt);
             let q_prev = q.clone();
+            let (pos, rot) = (&targets.positions[t], &targets.orientations[t]);
             let iters = IK_ITERATIONS[(t > 0) as usize];
-            for _ in 0..iters {
-                let step = solver.step(
-                    &mut root,
-                    &mut q,
+            solver.solve(&mut root, &mut q, &q_prev, pos, rot, (&lo, &hi), iters);
+            // A body far off its target usually means a flipped branch (a shoulder at pitch -pi
+            // with roll and yaw compensating) that warm starts keep: try again from the rest
+            // configuration, as far towards it as the velocity bounds allow, and keep the better.
+            if solver.worst_error_m(&root, &q, pos) > IK_RESTART_ERROR_M {
+                let mut q2: Vec<f64> = (0..n).map(|d| solver.rest[d].clamp(lo[d], hi[d])).collect();
+                let mut root2 = root;
+                solver.solve(
+                    &mut root2,
+                    &mut q2,
                     &q_prev,
-                    &targets.positions[t],
-                    &targets.orientations[t],
+                    pos,
+                    rot,
                     (&lo, &hi),
+                    IK_ITERATIONS[0],
                 );
-                if step < IK_STEP_TOLERANCE {
-                    break;
+                if solver.cost(&root2, &q2, pos, rot) < solver.cost(&root, &q, pos, rot) {
+                    (root, q) = (root2, q2);
                 }
             }
             debug_assert_eq!(q.len(), n);
@@ -379,6 +420,72 @@ impl<'a> Solver<'a> {
             }
         }
         (lo, hi)
+    }
+
+    /// Up to `iters` steps, until one is smaller than [`IK_STEP_TOLERANCE`].
+    #[allow(clippy::too_many_arguments)]
+    fn solve(
+        &self,
+        root: &mut Isometry3<f64>,
+        q: &mut [f64],
+        q_prev: &[f64],
+        pos: &[Vector3<f64>],
+        rot: &[Option<UnitQuaternion<f64>>],
+        bounds: (&[f64], &[f64]),
+        iters: usize,
+    ) {
+        for _ in 0..iters {
+            if self.step(root, q, q_prev, pos, rot, bounds) < IK_STEP_TOLERANCE {
+                break;
+            }
+        }
+    }
+
+    /// The mapped bodies' points at a configuration.
+    fn points(&self, root: &Isometry3<f64>, q: &[f64]) -> (Vec<Isometry3<f64>>, Vec<Vector3<f64>>) {
+        let mut poses = vec![];
+        self.map.robot.forward_kinematics(root, q, &mut poses);
+        let pts = self
+            .map
+            .bodies
+            .iter()
+            .map(|b| (poses[b.link] * nalgebra::Point3::from(b.offset_m)).coords)
+            .collect();
+        (poses, pts)
+    }
+
+    /// Largest distance of a body's point from its target, metres.
+    fn worst_error_m(&self, root: &Isometry3<f64>, q: &[f64], pos: &[Vector3<f64>]) -> f64 {
+        let (_, pts) = self.points(root, q);
+        pts.iter()
+            .zip(pos)
+            .map(|(p, t)| (p - t).norm())
+            .fold(0.0, f64::max)
+    }
+
+    /// The weighted squared residual the steps minimise (targets only).
+    fn cost(
+        &self,
+        root: &Isometry3<f64>,
+        q: &[f64],
+        pos: &[Vector3<f64>],
+        rot: &[Option<UnitQuaternion<f64>>],
+    ) -> f64 {
+        let (poses, pts) = self.points(root, q);
+        self.map
+            .bodies
+            .iter()
+            .enumerate()
+            .map(|(i, b)| {
+                let r = rot[i].map_or(0.0, |t| {
+                    b.orientation_weight
+                        * (t * poses[b.link].rotation.inverse())
+                            .scaled_axis()
+                            .norm_squared()
+                });
+                b.position_weight * (pts[i] - pos[i]).norm_squared() + r
+            })
+            .sum()
     }
 
     /// One projected Levenberg-Marquardt step; returns its size (max norm).

@@ -14,8 +14,11 @@
 //! Optional keys and their defaults:
 //! - per body: `position` 1.0, `orientation` 0.0 (off), `offset_m` `[0, 0, 0]` (the point of the
 //!   link, in its frame, that follows the joint), `scale`: the length ratio of the segment from
-//!   the nearest mapped ancestor (default: the robot's segment at its zero pose over HumanML3D's
-//!   at rest, so every target is at the robot's own limb lengths, along the human's limbs);
+//!   the nearest mapped ancestor (default: the robot's segment at its zero pose over the human
+//!   segment's median length in the motion, so every target is at the robot's own limb lengths,
+//!   along the human's limbs),
+//!   `segment`: `limb` (that) or `rigid` (the robot's rest offset from the parent, turned with
+//!   the parent's human frame; default for hips under the pelvis and shoulders under the chest);
 //! - `scale`: human -> robot ratio of the pelvis's horizontal travel; default: the robot's thigh
 //!   + shank (mapped `left_hip` -> `left_knee` -> `left_ankle` links at the zero pose) over
 //!   HumanML3D's, so strides shrink with the legs and planted feet stay planted;
@@ -71,6 +74,20 @@ struct BodyFile {
     offset_m: [f64; 3],
     #[serde(default)]
     scale: Option<f64>,
+    #[serde(default)]
+    segment: Option<Segment>,
+}
+
+/// How a body's target follows the human segment from its mapped parent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Segment {
+    /// Along the human segment's direction, at the robot's segment length (limbs).
+    Limb,
+    /// Fixed in the parent's human frame at the robot's own rest offset: for points the human
+    /// carries rigidly (hips in the pelvis, shoulders in the chest), whose rest directions differ
+    /// between a robot and HumanML3D.
+    Rigid,
 }
 
 fn one() -> f64 {
@@ -118,8 +135,15 @@ pub struct MappedBody {
     pub offset_m: Vector3<f64>,
     /// The nearest mapped t2m ancestor (index into [`JointMap::bodies`]); `None` for the pelvis.
     pub parent: Option<usize>,
-    /// Human -> robot length ratio of the segment from `parent` to this body.
+    /// Human -> robot length ratio of the segment from `parent` to this body ([`Segment::Limb`]).
     pub scale: f64,
+    /// Whether `scale` is measured on each motion (the map gave none): the robot's length over
+    /// the human segment's median length in that motion.
+    pub scale_from_data: bool,
+    /// How the target follows the segment from `parent`.
+    pub segment: Segment,
+    /// Robot rest offset from `parent`'s point, world axes, metres ([`Segment::Rigid`]).
+    pub rest_offset_m: Vector3<f64>,
 }
 
 /// A robot with its joint map, resolved and checked against the URDF.
@@ -283,6 +307,9 @@ impl JointMap {
                 offset_m: Vector3::from(b.offset_m),
                 parent: None,
                 scale: b.scale.unwrap_or(f64::NAN),
+                scale_from_data: b.scale.is_none(),
+                segment: b.segment.unwrap_or(Segment::Limb),
+                rest_offset_m: Vector3::zeros(),
             })
             .collect();
         bodies.sort_by_key(|b| b.joint);
@@ -300,11 +327,27 @@ impl JointMap {
                 a = skeleton.parents[j];
             }
             let Some(k) = bodies[i].parent else { continue };
+            let point = |b: &MappedBody| rest[b.link] * nalgebra::Point3::from(b.offset_m);
+            let robot = point(&bodies[i]) - point(&bodies[k]);
+            bodies[i].rest_offset_m = robot;
             if bodies[i].scale.is_nan() {
-                let point = |b: &MappedBody| rest[b.link] * nalgebra::Point3::from(b.offset_m);
-                let robot = (point(&bodies[i]) - point(&bodies[k])).norm();
                 let h = (human[bodies[i].joint] - human[bodies[k].joint]).norm();
-                bodies[i].scale = robot / h;
+                bodies[i].scale = robot.norm() / h;
+            }
+            let name = skeleton.joint_names[bodies[i].joint];
+            let parent = skeleton.joint_names[bodies[k].joint];
+            let explicit = f.bodies[name].segment.is_some();
+            if !explicit && rigid_by_default(name, parent) {
+                bodies[i].segment = Segment::Rigid;
+            }
+            if bodies[i].segment == Segment::Rigid && !ORIENTABLE_JOINTS.contains(&parent) {
+                bodies[i].segment = Segment::Limb;
+                if explicit {
+                    bail!(
+                        "bodies.{name}: a rigid segment needs a parent with a frame \
+                         ({ORIENTABLE_JOINTS:?}), its mapped parent is {parent}"
+                    );
+                }
             }
         }
         map.bodies = bodies;
@@ -378,6 +421,18 @@ impl JointMap {
         let low = human.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
         robot / (human[0].z - low)
     }
+}
+
+/// Hips in the pelvis, shoulders in the chest: rigid unless the map says otherwise.
+fn rigid_by_default(joint: &str, parent: &str) -> bool {
+    matches!(
+        (joint, parent),
+        ("left_hip" | "right_hip", "pelvis")
+            | (
+                "left_shoulder" | "right_shoulder",
+                "spine3" | "spine2" | "neck"
+            )
+    )
 }
 
 /// The skeleton's rest pose (offsets accumulated from the root), in REP 103 metres.

@@ -1,0 +1,188 @@
+//! Real robots through joint maps (`urdf/g1.yaml`, `urdf/talos.yaml`, both from the
+//! example-robot-data wheel, installed into the per-user cache on first use): the real motion
+//! 012314, every corpus family and the shipped model's outputs retargeted at 50 Hz stay inside
+//! every URDF position and velocity limit, follow their scaled targets within 5 cm on average,
+//! and never put a foot more than 1 cm into the ground. A second engine (pybullet) poses the same
+//! URDFs from TRAJ.json in tests/robot_pybullet.rs.
+mod common;
+use rand::SeedableRng;
+use reindiffuse::robot::ik::lowest_point_z;
+use reindiffuse::robot::{JointMap, Target, Trajectory};
+use reindiffuse::synth::{families::Family, generate_family};
+use std::path::{Path, PathBuf};
+
+/// The tracking-policy rate the issue asks for.
+const RATE_HZ: f64 = 50.0;
+/// Mean distance of the mapped bodies from their (scaled) targets, metres.
+const MAX_MEAN_ERROR_M: f64 = 0.05;
+/// How far a foot's collision geometry may go below the ground, metres.
+const MAX_FOOT_DEPTH_M: f64 = 0.01;
+
+fn map_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("urdf")
+        .join(name)
+}
+
+fn real_or_synthetic() -> ndarray::Array3<f32> {
+    match common::shared("reference/humanml3d/new_joints/012314.npy") {
+        Some(p) => reindiffuse::motion::io::read_npy(&p)
+            .unwrap()
+            .into_dimensionality()
+            .unwrap(),
+        None => {
+            eprintln!("../shared absent: a synthetic walk instead of 012314");
+            let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+            generate_family(Family::Walk, &mut rng).joints
+        }
+    }
+}
+
+/// Retargets at 50 Hz and checks the issue's bounds; returns the trajectory.
+fn check(
+    target: &Target,
+    joints: &ndarray::Array3<f32>,
+    what: &str,
+    max_mean_m: f64,
+) -> Trajectory {
+    let traj = target.retarget(joints.view(), 20.0, Some(RATE_HZ)).unwrap();
+    let l = traj.limits.as_ref().unwrap();
+    let e = &traj.fk_error;
+    eprintln!(
+        "{what}: {} frames, error mean {:.4} m max {:.4} m ({:?}), at a limit {:.1}%, max velocity \
+         {:.0}% ({}), held back {}",
+        traj.frames.len(),
+        e.mean_m,
+        e.max_m,
+        e.max_at,
+        100.0 * e.clamped_fraction,
+        100.0 * l.max_velocity_ratio,
+        l.worst_joint,
+        l.velocity_limited
+    );
+    let mut worst = e.per_joint_mean_m.clone();
+    worst.sort_by(|a, b| b.1.total_cmp(&a.1));
+    eprintln!(
+        "  worst bodies (mean m): {:.3?}",
+        &worst[..4.min(worst.len())]
+    );
+    assert_eq!(traj.fps, RATE_HZ);
+    assert_eq!(
+        l.position_violations, 0,
+        "{what}: joints outside their limits"
+    );
+    assert!(
+        l.max_velocity_ratio <= 1.0 + 1e-9,
+        "{what}: {} at {:.3} x its velocity limit",
+        l.worst_joint,
+        l.max_velocity_ratio
+    );
+    assert!(
+        e.mean_m < max_mean_m,
+        "{what}: mean error {:.4} m",
+        e.mean_m
+    );
+    if let Target::Mapped(m) = target {
+        let mut poses = vec![];
+        let mut lowest = f64::INFINITY;
+        for f in &traj.frames {
+            m.robot
+                .forward_kinematics(&f.root.isometry(), &f.positions, &mut poses);
+            for &foot in &m.feet {
+                lowest = lowest.min(lowest_point_z(&m.robot, foot, &poses[foot]));
+            }
+        }
+        assert!(
+            lowest > -MAX_FOOT_DEPTH_M,
+            "{what}: a foot {lowest:.4} m deep"
+        );
+    }
+    traj
+}
+
+fn g1() -> Target {
+    Target::Mapped(Box::new(JointMap::load(map_path("g1.yaml")).unwrap()))
+}
+
+#[test]
+fn g1_follows_the_real_motion_within_its_limits() {
+    let t = g1();
+    let traj = check(&t, &real_or_synthetic(), "G1 012314", MAX_MEAN_ERROR_M);
+    assert_eq!(traj.joint_names.len(), 29);
+    assert_eq!(traj.joint_names[0], "left_hip_pitch_joint"); // URDF order
+}
+
+/// Per family: the G1's range of motion (waist pitch +-30 deg, ankle dorsiflexion 30 deg,
+/// elbows that never straighten past 30 deg) cannot reach a pick-up's floor or a deep squat's
+/// pose at the robot's limb lengths; every family stays under this, their pooled mean under 5 cm.
+const MAX_FAMILY_MEAN_ERROR_M: f64 = 0.07;
+
+#[test]
+fn g1_follows_every_corpus_family() {
+    let t = g1();
+    let (mut sum, mut frames) = (0.0, 0usize);
+    for (i, fam) in Family::ALL.into_iter().enumerate() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(100 + i as u64);
+        let m = generate_family(fam, &mut rng);
+        let traj = check(&t, &m.joints, fam.name(), MAX_FAMILY_MEAN_ERROR_M);
+        sum += traj.fk_error.mean_m * traj.frames.len() as f64;
+        frames += traj.frames.len();
+    }
+    let pooled = sum / frames as f64;
+    eprintln!("pooled mean error {pooled:.4} m over {frames} frames");
+    assert!(pooled < MAX_MEAN_ERROR_M, "pooled mean error {pooled:.4} m");
+}
+
+#[test]
+fn the_t2m_humanoid_meets_the_same_limits_at_50_hz() {
+    let t = Target::load(None, None).unwrap();
+    let j = real_or_synthetic();
+    let traj = check(&t, &j, "t2m humanoid 012314", 0.01);
+    // Resampled over the same span: (T - 1) / 20 s at 50 Hz, both ends included.
+    let span_s = (j.shape()[0] - 1) as f64 / 20.0;
+    assert_eq!(traj.frames.len(), (span_s * RATE_HZ).floor() as usize + 1);
+}
+
+#[test]
+fn a_second_robot_needs_only_its_map() {
+    let t = Target::Mapped(Box::new(JointMap::load(map_path("talos.yaml")).unwrap()));
+    check(&t, &real_or_synthetic(), "Talos 012314", MAX_MEAN_ERROR_M);
+}
+
+#[test]
+fn bad_maps_are_refused_with_the_names_at_fault() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = std::fs::read_to_string(map_path("g1.yaml")).unwrap();
+    let cases = [
+        (
+            good.replace("root_link: pelvis", "root_link: pelvis\nwings: 2"),
+            "wings",
+        ),
+        (
+            good.replace("link: left_knee_link", "link: left_kneee_link"),
+            "left_kneee_link",
+        ),
+        (
+            good.replace("  left_knee:", "  left_kneecap:"),
+            "left_kneecap",
+        ),
+        (
+            good.replace(
+                "left_wrist:     {link: left_wrist_yaw_link, position: 1.0}",
+                "left_wrist:     {link: left_wrist_yaw_link, position: 1.0, orientation: 1.0}",
+            ),
+            "orientation target",
+        ),
+        (
+            good.replace("root_link: pelvis", "root_link: torso_link"),
+            "root link",
+        ),
+    ];
+    for (text, needle) in cases {
+        assert_ne!(text, good, "the case for {needle} changed nothing");
+        let p = dir.path().join("bad.yaml");
+        std::fs::write(&p, text).unwrap();
+        let err = format!("{:#}", JointMap::load(&p).unwrap_err());
+        assert!(err.contains(needle), "{needle}: {err}");
+    }
+}
