@@ -1,8 +1,8 @@
 //! Benchmark: retargeting and the full ground-scene check (FK, collider placement, all queries)
-//! of a 196-frame motion on one core. `cargo bench --bench robot_physics`; results in
+//! of a 196-frame motion on one core, and retargeting it to the Unitree G1 through urdf/g1.yaml. `cargo bench --bench robot_physics`; results in
 //! docs/robot.md. Uses ../shared's MDM output when present, else a synthetic walk.
 use reindiffuse::physics::{GroundParams, GroundScene};
-use reindiffuse::robot::{retarget, Humanoid};
+use reindiffuse::robot::{retarget, Humanoid, JointMap, Target};
 use std::time::Instant;
 
 fn motion() -> ndarray::Array3<f32> {
@@ -75,6 +75,21 @@ fn main() {
     time("check_joints (retarget + check)", 200, || {
         std::hint::black_box(scene.check_joints(&h, j.view(), 20.0).unwrap());
     });
+    // A real robot through its joint map (IK at 20 fps, resampled to 50 Hz, velocity limits).
+    let map = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/g1.yaml");
+    let t0 = Instant::now();
+    let g1 = Target::Mapped(Box::new(JointMap::load(&map).unwrap()));
+    println!(
+        "load urdf/g1.yaml (URDF + 51 STL hulls): {:.1} ms",
+        t0.elapsed().as_secs_f64() * 1e3
+    );
+    time(
+        "retarget to the G1 at 50 Hz (IK + resample + limits)",
+        50,
+        || {
+            std::hint::black_box(g1.retarget(j.view(), 20.0, Some(50.0)).unwrap());
+        },
+    );
 }
 
 #[allow(dead_code)]

@@ -186,3 +186,25 @@ fn bad_maps_are_refused_with_the_names_at_fault() {
         assert!(err.contains(needle), "{needle}: {err}");
     }
 }
+
+#[test]
+fn the_shipped_models_motions_retarget_within_limits() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default");
+    tch::set_num_threads(1);
+    let ck = reindiffuse::model::Checkpoint::load(&dir, tch::Device::Cpu).unwrap();
+    let prompts = [
+        "a person walks forward",
+        "a person waves with the right hand",
+        "a person kicks with the left leg",
+        "a person jumps in place",
+    ];
+    let frames = 4 * ck.skeleton.fps as usize;
+    let motions = ck
+        .sample_joints(&prompts, &[frames; 4], 11, 50, ck.guidance(None))
+        .unwrap();
+    let (g1, t2m) = (g1(), Target::load(None, None).unwrap());
+    for (p, m) in prompts.iter().zip(&motions) {
+        check(&g1, m, &format!("G1 `{p}`"), MAX_MEAN_ERROR_M);
+        check(&t2m, m, &format!("t2m humanoid `{p}`"), 0.01);
+    }
+}

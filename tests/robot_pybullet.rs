@@ -1,5 +1,7 @@
 //! A second engine: pybullet loads urdf/humanoid.urdf, is posed from `reindiffuse retarget`'s
-//! TRAJ.json, and must put every skeleton link where our FK does.
+//! TRAJ.json, and must put every skeleton link where our FK does. The same for real robots
+//! through their joint maps (the Unitree G1, TALOS; STL collision meshes): link positions, and
+//! the feet's collision geometry never more than 1 cm below a ground plane.
 mod common;
 use std::path::PathBuf;
 use std::process::Command;
@@ -57,14 +59,67 @@ fn pybullet_agrees_with_our_fk() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    // pybullet prints banners and warnings on stdout: the result is the `RESULT` line.
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let v = result(&out.stdout);
+    eprintln!("pybullet vs reindiffuse FK: {v}");
+    assert!(v["frames"].as_u64().unwrap() > 0);
+    assert!(v["max_err_m"].as_f64().unwrap() < 1e-4, "{v}");
+}
+
+/// The `RESULT {json}` line (pybullet prints banners and warnings on stdout too).
+fn result(stdout: &[u8]) -> serde_json::Value {
+    let stdout = String::from_utf8_lossy(stdout);
     let line = stdout
         .lines()
         .find_map(|l| l.strip_prefix("RESULT "))
         .expect("a RESULT line");
-    let v: serde_json::Value = serde_json::from_str(line).unwrap();
-    eprintln!("pybullet vs reindiffuse FK: {v}");
-    assert!(v["frames"].as_u64().unwrap() > 0);
-    assert!(v["max_err_m"].as_f64().unwrap() < 1e-4, "{v}");
+    serde_json::from_str(line).unwrap()
+}
+
+#[test]
+fn pybullet_poses_real_robots_like_our_fk_with_feet_above_the_ground() {
+    let Some(py) = std::env::var_os("REINDIFFUSE_PYTHON") else {
+        eprintln!("skipping: REINDIFFUSE_PYTHON is unset (pybullet peer)");
+        return;
+    };
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let Some(input) = common::shared("reference/humanml3d/new_joints/012314.npy") else {
+        eprintln!("skipping: ../shared absent (the real motion 012314)");
+        return;
+    };
+    let share = reindiffuse::robot::assets::example_robot_data().unwrap();
+    for name in ["g1.yaml", "talos.yaml"] {
+        let map = reindiffuse::robot::JointMap::load(root.join("urdf").join(name)).unwrap();
+        let feet = map.feet.map(|l| map.robot.links[l].name.clone()).join(",");
+        let dir = tempfile::tempdir().unwrap();
+        let traj = dir.path().join("traj.json");
+        let st = Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
+            .arg("retarget")
+            .arg(&input)
+            .arg("--robot")
+            .arg(root.join("urdf").join(name))
+            .args(["--rate", "50", "-o"])
+            .arg(&traj)
+            .status()
+            .unwrap();
+        assert!(st.success());
+        let out = Command::new(&py)
+            .arg(root.join("scripts/pybullet_pose.py"))
+            .arg(&map.urdf_path)
+            .arg(&traj)
+            .arg("--package")
+            .arg(format!("example-robot-data={}", share.display()))
+            .args(["--feet", &feet])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v = result(&out.stdout);
+        eprintln!("{name}: pybullet vs reindiffuse {v}");
+        assert!(v["frames"].as_u64().unwrap() > 400);
+        assert!(v["max_err_m"].as_f64().unwrap() < 1e-4, "{name}: {v}");
+        assert!(v["foot_min_z_m"].as_f64().unwrap() > -0.01, "{name}: {v}");
+    }
 }
