@@ -118,25 +118,7 @@ fn feet_pushed_into_each_other_clip() {
     let Some(j) = load("reference/mdm_outputs/walk_pick_up_toolbox_0.npy") else {
         return;
     };
-    // Slide each whole leg (hip to toe) half-way towards the other until the toes are 3 cm
-    // apart, on every frame where they are within 25 cm (the hip offsets absorb the shift).
-    let mut bad = j.clone();
-    let mut pushed = vec![];
-    for t in 0..j.shape()[0] {
-        let d: Vec<f32> = (0..3).map(|k| j[[t, 10, k]] - j[[t, 11, k]]).collect();
-        let n = (d[0] * d[0] + d[2] * d[2]).sqrt();
-        if !(0.05..=0.25).contains(&n) {
-            continue;
-        }
-        pushed.push(t);
-        let shift = (n - 0.03) / 2.0;
-        for (leg, sign) in [([1, 4, 7, 10], -1.0f32), ([2, 5, 8, 11], 1.0)] {
-            for i in leg {
-                bad[[t, i, 0]] += sign * d[0] / n * shift;
-                bad[[t, i, 2]] += sign * d[2] / n * shift;
-            }
-        }
-    }
+    let (bad, pushed) = common::faults::push_feet_together(&j);
     assert!(pushed.len() >= 10, "{} frames", pushed.len());
     let h = Humanoid::t2m();
     let mut scene = GroundScene::new(GroundParams::default());
@@ -181,30 +163,7 @@ fn feet_pushed_into_each_other_clip() {
 #[test]
 fn hand_in_chest_is_a_self_intersection() {
     let Some(j) = load(REAL) else { return };
-    let sk = &reindiffuse::motion::skeleton::T2M;
-    let mut bad = j.clone();
-    // Frames 100..120: put the left wrist inside the chest (2-bone IK keeps the arm's lengths).
-    for t in 100..120 {
-        let v = |i: usize| nalgebra::Vector3::new(j[[t, i, 0]], j[[t, i, 1]], j[[t, i, 2]]);
-        let up = nalgebra::Vector3::y();
-        let fwd = (v(1) - v(2)).cross(&up).normalize();
-        let chest = (v(9) + v(12)) * 0.5 + fwd * 0.02;
-        let s = v(16);
-        let (l1, l2) = (sk.bone_lengths_m[18], sk.bone_lengths_m[20]);
-        let d = (chest - s).norm().min(l1 + l2 - 1e-3);
-        let dir = (chest - s).normalize();
-        let w = s + dir * d;
-        // Elbow: in the plane of the arm and "down", at the law-of-cosines angle.
-        let a = ((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d))
-            .clamp(-1.0, 1.0)
-            .acos();
-        let pole = (-up - dir * dir.dot(&-up)).normalize();
-        let e = s + (dir * a.cos() + pole * a.sin()) * l1;
-        for k in 0..3 {
-            bad[[t, 18, k]] = e[k];
-            bad[[t, 20, k]] = w[k];
-        }
-    }
+    let bad = common::faults::left_hand_in_chest(&j, 100..120);
     let h = Humanoid::t2m();
     let mut scene = GroundScene::new(GroundParams::default());
     let r = scene.check_joints(&h, bad.view(), 20.0).unwrap();

@@ -4,8 +4,9 @@ use anyhow::{Context, Result};
 use clap::Args as ClapArgs;
 use std::path::PathBuf;
 
-use super::retarget::{humanoid, read_joints};
+use super::retarget::read_joints;
 use crate::physics::{ContactReport, GroundParams, GroundScene};
+use crate::robot::Target;
 
 /// Arguments of `reindiffuse check`.
 #[derive(ClapArgs, Debug)]
@@ -19,8 +20,12 @@ pub struct Args {
     #[arg(long)]
     pub frames: bool,
     /// URDF (default: the built-in humanoid).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "robot")]
     pub urdf: Option<PathBuf>,
+    /// Joint map of a robot (e.g. urdf/g1.yaml): retarget onto it and check its own collision
+    /// geometry (STL hulls).
+    #[arg(long)]
+    pub robot: Option<PathBuf>,
     /// Ground height, metres.
     #[arg(long, default_value_t = 0.0)]
     pub ground_height: f32,
@@ -35,14 +40,17 @@ pub struct Args {
 /// Runs the subcommand.
 pub fn run(args: Args) -> Result<()> {
     let joints = read_joints(&args.joints)?;
-    let h = humanoid(&args.urdf)?;
     let mut scene = GroundScene::new(GroundParams {
         height_m: args.ground_height,
         friction: args.friction,
     });
-    let mut r: ContactReport = scene
-        .check_joints(&h, joints.view(), args.fps)
-        .with_context(|| format!("checking {}", args.joints.display()))?;
+    let mut r: ContactReport = match Target::load(args.urdf.as_deref(), args.robot.as_deref())? {
+        Target::Humanoid(h) => scene.check_joints(&h, joints.view(), args.fps),
+        Target::Mapped(m) => m
+            .retarget(joints.view(), args.fps)
+            .and_then(|traj| scene.check_mapped(&m, &traj)),
+    }
+    .with_context(|| format!("checking {}", args.joints.display()))?;
     if !args.frames {
         r.per_frame.clear();
     }

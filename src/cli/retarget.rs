@@ -5,7 +5,7 @@ use clap::Args as ClapArgs;
 use std::path::{Path, PathBuf};
 
 use crate::robot::export::{write_csv, write_npz};
-use crate::robot::{Humanoid, Target};
+use crate::robot::Target;
 
 /// Arguments of `reindiffuse retarget`.
 #[derive(ClapArgs, Debug)]
@@ -46,14 +46,6 @@ pub(crate) fn read_joints(path: &Path) -> Result<ndarray::Array3<f32>> {
             path.display()
         )
     })
-}
-
-/// Loads the humanoid from `--urdf` or the built-in one.
-pub(crate) fn humanoid(urdf: &Option<PathBuf>) -> Result<Humanoid> {
-    match urdf {
-        Some(p) => Humanoid::load(p),
-        None => Ok(Humanoid::t2m()),
-    }
 }
 
 /// Runs the subcommand.

@@ -28,9 +28,14 @@ pub struct JointFrame {
 impl JointFrame {
     /// From joint positions in REP 103 (z up), skeleton order, and the ground height.
     pub fn from_links(links: &[[f64; 3]], skel: &Skeleton, ground_m: f32) -> Self {
+        Self::from_points(links, [skel.left_foot[1], skel.right_foot[1]], ground_m)
+    }
+
+    /// From any tracked points (REP 103), `feet` = the indices of the two foot points.
+    pub fn from_points(links: &[[f64; 3]], feet: [usize; 2], ground_m: f32) -> Self {
         let h = |j: usize| links[j][2] as f32 - ground_m;
         let lowest_m = (0..links.len()).map(h).fold(f32::INFINITY, f32::min);
-        let (l, r) = (skel.left_foot[1], skel.right_foot[1]);
+        let [l, r] = feet;
         let d = (0..3)
             .map(|k| (links[l][k] - links[r][k]).powi(2))
             .sum::<f64>()

@@ -20,7 +20,7 @@ use rapier3d::parry::query;
 use rapier3d::prelude::*;
 use serde::Serialize;
 
-use crate::robot::{retarget, Humanoid, Shape as RShape, Trajectory};
+use crate::robot::{retarget, Humanoid, JointMap, Robot, Shape as RShape, Trajectory};
 use joint_signals::{JointFrame, CLIP_DISTANCE_M, CONTACT_HEIGHT_M, FLOAT_HEIGHT_M};
 
 /// Ground penetration deeper than this counts (HumanML3D floors motions on their lowest joint,
@@ -250,15 +250,16 @@ impl GroundScene {
         self.params
     }
 
-    fn build(&mut self, h: &Humanoid) -> Result<()> {
-        let key = (h.name.clone(), h.links.len());
+    /// Colliders for every collision shape of `robot` (once per robot).
+    fn place_parts(&mut self, robot: &Robot) -> bool {
+        let key = (robot.name.clone(), robot.links.len());
         if self.built_for.as_ref() == Some(&key) {
-            return Ok(());
+            return false;
         }
         if self.built_for.is_some() {
-            *self = GroundScene::new(self.params); // another humanoid: start from the bare ground
+            *self = GroundScene::new(self.params); // another robot: start from the bare ground
         }
-        for (li, l) in h.links.iter().enumerate() {
+        for (li, l) in robot.links.iter().enumerate() {
             for c in &l.collisions {
                 let shape = shared_shape(&c.shape);
                 let bs = shape.compute_local_bounding_sphere();
@@ -279,17 +280,34 @@ impl GroundScene {
                 });
             }
         }
+        self.built_for = Some(key);
+        true
+    }
+
+    /// Part indices of link `li`'s shapes.
+    fn parts_of_link(&self, robot: &Robot, li: usize) -> Result<Vec<usize>> {
+        let parts: Vec<usize> = (0..self.parts.len())
+            .filter(|&pi| self.parts[pi].link == li)
+            .collect();
+        anyhow::ensure!(
+            !parts.is_empty(),
+            "link {} has no collision shape",
+            robot.links[li].name
+        );
+        Ok(parts)
+    }
+
+    fn build(&mut self, h: &Humanoid) -> Result<()> {
+        if !self.place_parts(&h.robot) {
+            return Ok(());
+        }
         let parts_of = |name: &str| -> Result<Vec<usize>> {
             let li = h
                 .link_index(name)
                 .ok_or_else(|| anyhow::anyhow!("URDF has no link {name}"))?;
-            let parts: Vec<usize> = (0..self.parts.len())
-                .filter(|&pi| self.parts[pi].link == li)
-                .collect();
-            anyhow::ensure!(!parts.is_empty(), "link {name} has no collision shape");
-            Ok(parts)
+            self.parts_of_link(&h.robot, li)
         };
-        self.feet = [parts_of("left_ankle")?, parts_of("right_ankle")?];
+        let feet = [parts_of("left_ankle")?, parts_of("right_ankle")?];
         // Self-intersection pairs: forearms / hands against the torso and head; each leg's
         // thigh and shank against the other leg's (the feet have their own clipping check).
         let arms = ["left_elbow", "left_wrist", "right_elbow", "right_wrist"];
@@ -319,9 +337,79 @@ impl GroundScene {
                 }
             }
         }
+        self.feet = feet;
         self.pairs = pairs;
-        self.built_for = Some(key);
         Ok(())
+    }
+
+    /// A mapped robot: its feet from the map; self-intersection between every pair of links
+    /// that are not adjacent (fixed joints merge links into one body; a body touches its parent
+    /// body) and do not already overlap in the rest configuration (the allowed-collision rule of
+    /// MoveIt's setup assistant), the two feet left to the foot-foot check.
+    fn build_mapped(&mut self, map: &JointMap) -> Result<()> {
+        let robot = &map.robot;
+        if !self.place_parts(robot) {
+            return Ok(());
+        }
+        self.feet = [
+            self.parts_of_link(robot, map.feet[0])?,
+            self.parts_of_link(robot, map.feet[1])?,
+        ];
+        // Body of each link: the nearest ancestor (or itself) reached through a movable joint.
+        let body_of: Vec<usize> = {
+            let mut b = vec![0; robot.links.len()];
+            for (i, l) in robot.links.iter().enumerate() {
+                b[i] = match (l.parent, l.dof) {
+                    (Some(p), None) => b[p],
+                    _ => i,
+                };
+            }
+            b
+        };
+        let parent_body = |b: usize| robot.links[b].parent.map(|p| body_of[p]);
+        let adjacent = |a: usize, b: usize| {
+            let (ba, bb) = (body_of[a], body_of[b]);
+            ba == bb || parent_body(ba) == Some(bb) || parent_body(bb) == Some(ba)
+        };
+        let rest = map.rest_poses();
+        self.place(&rest);
+        let mut pairs = vec![];
+        let n = self.parts.len();
+        for pa in 0..n {
+            for pb in pa + 1..n {
+                let (la, lb) = (self.parts[pa].link, self.parts[pb].link);
+                let feet = map.feet.contains(&la) && map.feet.contains(&lb) && la != lb;
+                if adjacent(la, lb) || feet || self.depth(pa, pb) > 0.0 {
+                    continue;
+                }
+                pairs.push((pa, pb));
+            }
+        }
+        self.pairs = pairs;
+        Ok(())
+    }
+
+    /// Places every part at its link's pose.
+    fn place(&mut self, poses: &[Isometry3<f64>]) {
+        for p in &self.parts {
+            let pose = to_pose(&(poses[p.link] * p.local));
+            self.bodies[p.body].set_position(pose, false);
+        }
+        self.bodies
+            .propagate_modified_body_positions_to_colliders(&mut self.colliders);
+    }
+
+    /// Penetration depth of two placed parts (0 when apart).
+    fn depth(&self, a: usize, b: usize) -> f32 {
+        let (ca, cb) = (
+            &self.colliders[self.parts[a].collider],
+            &self.colliders[self.parts[b].collider],
+        );
+        query::contact(ca.position(), ca.shape(), cb.position(), cb.shape(), 0.0)
+            .ok()
+            .flatten()
+            .map(|ct| (-ct.dist).max(0.0))
+            .unwrap_or(0.0)
     }
 
     /// Retargets `joints` `[T, 22, 3]` (HumanML3D, y up) and checks the result.
@@ -338,17 +426,43 @@ impl GroundScene {
     /// Checks a trajectory: FK per frame, colliders placed, all queries.
     pub fn check(&mut self, h: &Humanoid, traj: &Trajectory) -> Result<ContactReport> {
         self.build(h)?;
+        let ground_m = self.params.height_m;
+        self.check_built(&h.robot, traj, |poses, _| {
+            JointFrame::from_links(&h.skeleton_positions(poses), h.skeleton, ground_m)
+        })
+    }
+
+    /// Checks a trajectory of a mapped robot (from [`JointMap::retarget`] or
+    /// `robot::Target::retarget`) on its own collision geometry (STL hulls for real robots).
+    /// The joint-based signals use the mapped links (`traj.links`): feet = the map's feet.
+    pub fn check_mapped(&mut self, map: &JointMap, traj: &Trajectory) -> Result<ContactReport> {
+        self.build_mapped(map)?;
+        let ground_m = self.params.height_m;
+        let feet = map.feet.map(|l| {
+            map.bodies
+                .iter()
+                .position(|b| b.link == l)
+                .expect("JointMap::load checks that each foot link is a mapped body")
+        });
+        self.check_built(&map.robot, traj, |_, f| {
+            JointFrame::from_points(&f.links, feet, ground_m)
+        })
+    }
+
+    /// The per-frame queries on the placed robot; `joints` gives each frame's joint signals.
+    fn check_built(
+        &mut self,
+        robot: &Robot,
+        traj: &Trajectory,
+        joints: impl Fn(&[Isometry3<f64>], &crate::robot::TrajFrame) -> JointFrame,
+    ) -> Result<ContactReport> {
+        let h = robot;
         let ground_shape = self.colliders[self.ground].shared_shape().clone();
         let mut poses = Vec::new();
         let mut per_frame = Vec::with_capacity(traj.frames.len());
         for (fi, f) in traj.frames.iter().enumerate() {
             h.forward_kinematics(&f.root.isometry(), &f.positions, &mut poses);
-            for p in &self.parts {
-                let pose = to_pose(&(poses[p.link] * p.local));
-                self.bodies[p.body].set_position(pose, false);
-            }
-            self.bodies
-                .propagate_modified_body_positions_to_colliders(&mut self.colliders);
+            self.place(&poses);
             let root = f.root.position;
             let ground_pose = Pose::from_translation(Vector::new(
                 root[0] as f32,
@@ -416,15 +530,7 @@ impl GroundScene {
                 if (sa.0 - sb.0).length() > sa.1 + sb.1 {
                     return 0.0; // bounding spheres apart
                 }
-                let (ca, cb) = (
-                    &self.colliders[self.parts[a].collider],
-                    &self.colliders[self.parts[b].collider],
-                );
-                query::contact(ca.position(), ca.shape(), cb.position(), cb.shape(), 0.0)
-                    .ok()
-                    .flatten()
-                    .map(|ct| (-ct.dist).max(0.0))
-                    .unwrap_or(0.0)
+                self.depth(a, b)
             };
             let foot_foot = self.feet[0]
                 .iter()
@@ -453,11 +559,7 @@ impl GroundScene {
                     }
                 }
             }
-            let joints = JointFrame::from_links(
-                &h.skeleton_positions(&poses),
-                h.skeleton,
-                self.params.height_m,
-            );
+            let joints = joints(&poses, f);
             per_frame.push(FramePhysics {
                 frame: fi,
                 feet,
