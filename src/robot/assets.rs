@@ -35,17 +35,20 @@ pub fn example_robot_data() -> Result<PathBuf> {
         return Ok(d);
     }
     let dir = cache_dir()?.join(format!("example-robot-data-{EXAMPLE_ROBOT_DATA_VERSION}"));
-    if dir.join("robots").is_dir() {
-        return Ok(dir);
+    // One install at a time in this process (test threads); across processes the atomic rename
+    // of a per-process temporary folder decides, and the loser keeps the winner's copy.
+    static INSTALL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _guard = INSTALL.lock().unwrap_or_else(|e| e.into_inner());
+    if !dir.join("robots").is_dir() {
+        install(&dir)?;
     }
-    install(&dir)?;
     Ok(dir)
 }
 
-/// Downloads the wheel with pip and unpacks its share folder into `dir` (through `dir.tmp`, so
-/// an interrupted install leaves nothing half-written in place).
+/// Downloads the wheel with pip and unpacks its share folder into `dir` (through a temporary
+/// folder renamed into place, so an interrupted install leaves nothing half-written there).
 fn install(dir: &PathBuf) -> Result<()> {
-    let tmp = dir.with_extension("tmp");
+    let tmp = dir.with_extension(format!("tmp{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(tmp.join("whl"))?;
     eprintln!(
@@ -91,8 +94,12 @@ with zipfile.ZipFile(whl) as z:
     if !status.success() || !tmp.join("out/robots").is_dir() {
         bail!("unpacking the example-robot-data wheel failed ({status})");
     }
-    let _ = std::fs::remove_dir_all(dir);
-    std::fs::rename(tmp.join("out"), dir)?;
+    let renamed = std::fs::rename(tmp.join("out"), dir);
     let _ = std::fs::remove_dir_all(&tmp);
-    Ok(())
+    match renamed {
+        Ok(()) => Ok(()),
+        // Another process finished first.
+        Err(_) if dir.join("robots").is_dir() => Ok(()),
+        Err(e) => Err(e).with_context(|| format!("installing into {}", dir.display())),
+    }
 }
