@@ -34,8 +34,16 @@ motion_node:
       publish_failed: false
     # Goals waiting for the generator at most; more get a BUSY result.
     queue_size: 4
-    # The humanoid URDF (published on /robot_description; its movable joints name the trajectory).
+    # The humanoid URDF: the physics gate checks every candidate on it and, without robot_map, it is
+    # the robot (published on /robot_description; its movable joints name the trajectory).
     urdf_path: urdf/humanoid.urdf
+    # A joint-map file (urdf/g1.yaml: Unitree G1 29-DOF, urdf/talos.yaml; docs/robot.md): retarget
+    # onto that map's robot instead. /robot_description then carries its URDF, trajectories,
+    # /joint_states and /tf name its joints (URDF order) and root link. '' keeps the humanoid.
+    robot_map: ''
+    # Rate of /motion_trajectory, /motion_result and the playback, Hz (resampled, joint position
+    # and velocity limits held). 0: the motion's own 20 fps.
+    output_rate_hz: 0.0
     # Frame of the root poses, the trajectories' headers and the /tf parent.
     world_frame: world
     topics:

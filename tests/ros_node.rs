@@ -421,6 +421,154 @@ fn goal_cli_waits_for_the_result() {
     assert!(status.success());
 }
 
+/// `urdf/g1.yaml`'s robot: `robot_map` retargets onto it, resampled to `output_rate_hz`.
+#[test]
+fn robot_map_g1_at_50_hz_names_its_joints_and_publishes_its_urdf() {
+    if !guard() {
+        return;
+    }
+    let map = Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/g1.yaml");
+    let robot_map = format!("robot_map:={}", map.display());
+    let node = NodeProc::start(67, &[&robot_map, "output_rate_hz:=50", "playback:=true"]);
+    let g1_joints = |names: Vec<&str>| {
+        assert_eq!(names.len(), 29, "{names:?}");
+        assert_eq!(names[0], "left_hip_pitch_joint", "{names:?}");
+        assert!(!names.contains(&movable_joints()[0].as_str()), "{names:?}");
+    };
+    let spaced_50_hz = |times: Vec<f64>| {
+        // 3 s at 20 fps span 2.95 s: 148 points at 50 Hz.
+        for (i, t) in times.iter().enumerate() {
+            assert!(
+                (t - i as f64 * 0.02).abs() < 1e-6,
+                "point {i} at {t} s, not {} (50 Hz)",
+                i as f64 * 0.02
+            );
+        }
+    };
+    // Without ROS: the goal CLI's MotionResult.
+    let out = Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
+        .args([
+            "goal",
+            "a person walks forward",
+            "--wait",
+            "--json",
+            "--duration-s",
+            "3",
+        ])
+        .env("ROS_DOMAIN_ID", "67")
+        .env("ROS_LOCALHOST_ONLY", "1")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "goal CLI failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(
+        r["status"] == 0 || r["status"] == 4,
+        "{}",
+        r["status_message"]
+    );
+    let tr = &r["trajectory"];
+    g1_joints(
+        tr["joint_names"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|n| n.as_str().unwrap())
+            .collect(),
+    );
+    let points = tr["points"].as_array().unwrap();
+    assert_eq!(points.len(), 148);
+    assert_eq!(r["root_poses"].as_array().unwrap().len(), 148);
+    spaced_50_hz(
+        points
+            .iter()
+            .map(|p| {
+                let t = &p["time_from_start"];
+                t["sec"].as_f64().unwrap() + t["nanosec"].as_f64().unwrap() * 1e-9
+            })
+            .collect(),
+    );
+    assert!(points
+        .iter()
+        .all(|p| p["positions"].as_array().unwrap().len() == 29));
+    assert_eq!(r["physics"]["rapier_checked"], Value::Bool(true));
+
+    // rclpy: /motion_trajectory and the latched /robot_description.
+    if let Some(py) = python() {
+        let v = peer(
+            &py,
+            67,
+            &[
+                "trajectory",
+                "--text",
+                "a person walks forward",
+                "--timeout",
+                "60",
+            ],
+        );
+        g1_joints(
+            v["joint_names"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|n| n.as_str().unwrap())
+                .collect(),
+        );
+        // Default duration 4 s: 80 frames at 20 fps span 3.95 s, 198 points at 50 Hz.
+        assert_eq!(v["points"].as_u64(), Some(198));
+        spaced_50_hz(
+            v["times"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|t| t.as_f64().unwrap())
+                .collect(),
+        );
+        assert!(v["n_positions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|n| n.as_u64() == Some(29)));
+        assert_eq!(v["finite"], Value::Bool(true));
+        let desc = v["robot_description"].as_str().unwrap();
+        assert!(
+            desc.contains("g1_29dof_rev_1_0"),
+            "{}",
+            &desc[..desc.len().min(300)]
+        );
+        assert!(desc.contains("left_hip_pitch_joint"));
+        let retargeter = v["diagnostics"]["values"]["retargeter"]
+            .as_str()
+            .unwrap_or("");
+        assert!(
+            retargeter.contains("g1.yaml") && retargeter.contains("50 Hz"),
+            "{}",
+            v["diagnostics"]
+        );
+        // Playback replays at the output rate with the G1's joints.
+        let v = peer(&py, 67, &["playback", "--timeout", "60"]);
+        let rate = (v["count"].as_u64().unwrap() - 1) as f64 / v["span_s"].as_f64().unwrap();
+        assert!(
+            (30.0..=70.0).contains(&rate),
+            "joint_states at {rate:.1} Hz, expected ~50 (the output rate)"
+        );
+        g1_joints(
+            v["names"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|n| n.as_str().unwrap())
+                .collect(),
+        );
+    }
+    let (status, log) = node.stop();
+    assert!(status.success(), "motion_node exit {status}: {log}");
+    assert!(log.contains("robot g1_29dof_rev_1_0 (29 joints)"), "{log}");
+}
+
 #[test]
 fn bad_start_up_stops_with_a_clear_message() {
     // These fail before any DDS participant is created, so they need no network namespace.
@@ -447,6 +595,18 @@ fn bad_start_up_stops_with_a_clear_message() {
     assert_eq!(code, Some(1));
     assert!(
         err.contains("cannot read the robot URDF /nonexistent/humanoid.urdf"),
+        "{err}"
+    );
+    let (code, err) = run(&["--ros-args", "-p", "robot_map:=/nonexistent/robot.yaml"]);
+    assert_eq!(code, Some(1));
+    assert!(
+        err.contains("cannot load the robot map /nonexistent/robot.yaml"),
+        "{err}"
+    );
+    let (code, err) = run(&["--ros-args", "-p", "output_rate_hz:=-50"]);
+    assert_eq!(code, Some(1));
+    assert!(
+        err.contains("output_rate_hz = -50 is out of range: a positive rate"),
         "{err}"
     );
     let (code, err) = run(&[

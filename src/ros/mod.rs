@@ -28,7 +28,9 @@ usage: motion_node [--ros-args [--params-file FILE] [-p NAME:=VALUE]... [-r __no
 Subscribes /motion_goal (std_msgs/String) and /motion_goal_ex (reindiffuse_msgs/MotionGoal);
 publishes /motion_trajectory (trajectory_msgs/JointTrajectory), /motion_result
 (reindiffuse_msgs/MotionResult), /diagnostics, /robot_description (latched) and, with
-playback:=true, /joint_states and /tf. Parameters: params/motion_node.yaml.
+playback:=true, /joint_states and /tf. Parameters: params/motion_node.yaml; e.g.
+-p robot_map:=urdf/g1.yaml retargets onto that joint map's robot (its URDF on /robot_description,
+its joints in the trajectories) and -p output_rate_hz:=50.0 resamples the output (default: 20 fps).
 Environment: ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, ROS_LOCALHOST_ONLY=1.";
 
 /// Entry point of the `motion_node` binary: parses the ROS arguments and runs the node.

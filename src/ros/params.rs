@@ -12,6 +12,9 @@ pub const MAX_TEXT_CHARS: usize = 1000;
 /// Longest motion, seconds: MDM's 196 frames at 20 fps.
 pub const MAX_DURATION_S: f32 = 9.8;
 
+/// Highest `output_rate_hz`, Hz.
+pub const MAX_OUTPUT_RATE_HZ: f64 = 1000.0;
+
 /// Reliability of the node's topics.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Reliability {
@@ -41,6 +44,11 @@ pub struct NodeParams {
     pub gate_publish_failed: bool,
     pub queue_size: i64,
     pub urdf_path: String,
+    /// A joint-map file (`urdf/g1.yaml`): retarget onto that robot instead of the humanoid of
+    /// `urdf_path` (which the physics gate keeps checking). Empty: the humanoid.
+    pub robot_map: String,
+    /// Rate of the published trajectories, Hz; 0: the motion's own rate (20 fps).
+    pub output_rate_hz: f64,
     pub world_frame: String,
     pub topic_goal: String,
     pub topic_goal_ex: String,
@@ -82,6 +90,8 @@ impl Default for NodeParams {
             gate_publish_failed: false,
             queue_size: 4,
             urdf_path: "urdf/humanoid.urdf".into(),
+            robot_map: String::new(),
+            output_rate_hz: 0.0,
             world_frame: "world".into(),
             topic_goal: "/motion_goal".into(),
             topic_goal_ex: "/motion_goal_ex".into(),
@@ -177,6 +187,16 @@ impl NodeParams {
             max_clip_m: self.gate_max_clip_m as f32,
             max_rapier_penetration_m: self.gate_max_rapier_penetration_m as f32,
         }
+    }
+
+    /// The trajectories' rate: `output_rate_hz`, or `None` (0) for the motion's own rate.
+    pub fn output_rate(&self) -> Option<f64> {
+        (self.output_rate_hz > 0.0).then_some(self.output_rate_hz)
+    }
+
+    /// The joint-map file of `robot_map`, `None` when empty.
+    pub fn robot_map_path(&self) -> Option<&Path> {
+        (!self.robot_map.trim().is_empty()).then(|| Path::new(&self.robot_map))
     }
 
     /// Defaults, then each params file, then each `-p` override.
@@ -290,6 +310,8 @@ impl NodeParams {
             "gate.publish_failed" => self.gate_publish_failed = boolean(name, v)?,
             "queue_size" => self.queue_size = int(name, v, 1, 10_000)?,
             "urdf_path" => self.urdf_path = string(name, v)?,
+            "robot_map" => self.robot_map = string(name, v)?,
+            "output_rate_hz" => self.output_rate_hz = rate(name, v)?,
             "world_frame" => self.world_frame = frame(name, v)?,
             "topics.goal" => self.topic_goal = topic(name, v)?,
             "topics.goal_ex" => self.topic_goal_ex = topic(name, v)?,
@@ -458,6 +480,20 @@ fn float(name: &str, v: &Value, lo: f64, hi: f64) -> Result<f64> {
     Ok(f)
 }
 
+/// A rate in Hz: 0 (the motion's own rate) or positive, at most [`MAX_OUTPUT_RATE_HZ`].
+fn rate(name: &str, v: &Value) -> Result<f64> {
+    let Some(f) = v.as_f64() else {
+        bail!("parameter {name} must be a number, got {}", describe(v))
+    };
+    anyhow::ensure!(
+        f.is_finite() && (0.0..=MAX_OUTPUT_RATE_HZ).contains(&f),
+        "parameter {name} = {f} is out of range: a positive rate up to {MAX_OUTPUT_RATE_HZ} Hz, \
+         or 0 for the motion's own {} fps",
+        crate::motion::skeleton::T2M_FPS
+    );
+    Ok(f)
+}
+
 fn topic(name: &str, v: &Value) -> Result<String> {
     let s = string(name, v)?;
     ros2_client::Name::parse(&s)
@@ -513,6 +549,14 @@ mod tests {
         assert_eq!(p.gate_max_clip_m, 0.5);
         assert!(p.playback);
         assert_eq!(p.topic_goal, "/g2");
+        assert_eq!((p.output_rate(), p.robot_map_path()), (None, None));
+        let la = parse_command_line(&args(
+            "--ros-args -p robot_map:=urdf/g1.yaml -p output_rate_hz:=50",
+        ))
+        .unwrap();
+        let p = NodeParams::from_launch(&la).unwrap();
+        assert_eq!(p.output_rate(), Some(50.0));
+        assert_eq!(p.robot_map_path(), Some(Path::new("urdf/g1.yaml")));
     }
 
     #[test]
@@ -528,6 +572,13 @@ mod tests {
         assert!(bad("--ros-args -p device:=tpu").contains("bad device"));
         assert!(bad("--ros-args -p topics.goal:=/motion_result").contains("used for two"));
         assert!(bad("--ros-args -p guidance:=.nan").contains("out of range"));
+        let rate = bad("--ros-args -p output_rate_hz:=-50");
+        assert!(
+            rate.contains("output_rate_hz = -50 is out of range: a positive rate"),
+            "{rate}"
+        );
+        assert!(bad("--ros-args -p output_rate_hz:=fast").contains("must be a number"));
+        assert!(bad("--ros-args -p robot_map:=3").contains("robot_map must be a string"));
         assert!(parse_command_line(&args("--bogus")).is_err());
         let dir = tempfile::tempdir().unwrap();
         let f = dir.path().join("p.yaml");

@@ -189,7 +189,7 @@ impl MotionService {
             }
         }
         timings.total_s = received.elapsed().as_secs_f64();
-        let Some((cand, robot, report, passed)) = best else {
+        let Some((_cand, robot, report, passed)) = best else {
             let mut r = empty_result(
                 &goal.goal_id,
                 &goal.text,
@@ -206,7 +206,7 @@ impl MotionService {
             };
         };
         let stamp = Time::now();
-        let trajectory = to_trajectory(&robot, cand.fps, stamp, &self.world_frame);
+        let trajectory = to_trajectory(&robot, stamp, &self.world_frame);
         let root_poses = robot
             .frames
             .iter()
@@ -233,7 +233,7 @@ impl MotionService {
                 format!(
                     "ok: {} frames at {} fps, {generator}",
                     robot.frames.len(),
-                    cand.fps
+                    robot.fps
                 ),
             )
         } else {
@@ -269,11 +269,11 @@ impl MotionService {
     }
 }
 
-/// Joint positions to a `JointTrajectory`: one point per frame at `i / fps`, velocities by
-/// central differences (one-sided at the ends).
-pub fn to_trajectory(robot: &RobotMotion, fps: f32, stamp: Time, frame: &str) -> JointTrajectory {
+/// Joint positions to a `JointTrajectory`: one point per frame at `i / robot.fps` (the output
+/// rate), velocities by central differences (one-sided at the ends).
+pub fn to_trajectory(robot: &RobotMotion, stamp: Time, frame: &str) -> JointTrajectory {
     let n = robot.frames.len();
-    let dt = 1.0 / fps as f64;
+    let dt = 1.0 / robot.fps;
     let q = |i: usize| &robot.frames[i].positions;
     let points = (0..n)
         .map(|i| {

@@ -14,8 +14,8 @@ use super::msgs::{
 };
 use super::params::{NodeParams, Reliability};
 use super::service::{empty_result, goal_from_text, validate_goal, MotionService, Outcome};
-use super::source::{MotionSource, RapierChecker, StandInGenerator, UrdfRetargeter, FPS};
-use crate::robot::Humanoid;
+use super::source::{MotionSource, RapierChecker, StandInGenerator, TargetRetargeter, FPS};
+use crate::robot::{Humanoid, Target};
 use anyhow::{Context as _, Result};
 use diagnostics::{diagnostic_array, Pipeline, QueueState, Stats};
 use futures::StreamExt;
@@ -99,13 +99,13 @@ pub fn topic<M: RosMsg>(
         .with_context(|| format!("cannot create topic {name}"))
 }
 
-/// Builds the motion pipeline the node runs: `robot::retarget` onto the URDF and the rapier
-/// check, fed by the MDM checkpoint at `model_path` or, when that is empty, the labelled
+/// Builds the motion pipeline the node runs: `robot::Target` retargeting (onto the humanoid of
+/// `urdf_path`, or the robot of `robot_map`, at `output_rate_hz`) and the rapier check on the
+/// humanoid, fed by the MDM checkpoint at `model_path` or, when that is empty, the labelled
 /// stand-in generator.
 pub fn build_service(params: &NodeParams) -> Result<MotionService> {
-    let humanoid =
-        Arc::new(Humanoid::load(&params.urdf_path).with_context(|| not_the_humanoid(params))?);
-    service_for(params, humanoid)
+    let robots = load_robot(params)?;
+    service_for(params, robots)
 }
 
 /// The context of a URDF that does not load as the humanoid.
@@ -116,8 +116,14 @@ fn not_the_humanoid(params: &NodeParams) -> String {
     )
 }
 
-/// [`build_service`] on an already loaded humanoid.
-fn service_for(params: &NodeParams, humanoid: Arc<Humanoid>) -> Result<MotionService> {
+/// [`build_service`] on already loaded robots.
+fn service_for(params: &NodeParams, robots: Robots) -> Result<MotionService> {
+    let Robots {
+        humanoid,
+        target,
+        target_label,
+        ..
+    } = robots;
     let source: Box<dyn MotionSource> = if params.model_path.is_empty() {
         Box::new(StandInGenerator {
             delay: Duration::from_secs_f64(params.stand_in_delay_s),
@@ -148,7 +154,11 @@ fn service_for(params: &NodeParams, humanoid: Arc<Humanoid>) -> Result<MotionSer
     };
     Ok(MotionService {
         source,
-        retargeter: Box::new(UrdfRetargeter::new(humanoid.clone())),
+        retargeter: Box::new(TargetRetargeter::new(
+            target,
+            params.output_rate(),
+            target_label,
+        )),
         checker: Box::new(RapierChecker::new(humanoid)),
         gate: params.gate(),
         world_frame: params.world_frame.clone(),
@@ -156,8 +166,8 @@ fn service_for(params: &NodeParams, humanoid: Arc<Humanoid>) -> Result<MotionSer
 }
 
 /// What the node publishes about the robot: the URDF text (latched on `/robot_description`) and,
-/// from the [`Humanoid`] parsed from that text, the robot name and the root link (the child frame
-/// of `/tf`).
+/// from the robot parsed from that text (the [`Humanoid`] of `urdf_path`, or the URDF of the
+/// `robot_map`), the robot name and the root link (the child frame of `/tf`).
 #[derive(Debug, Clone)]
 struct RobotDescription {
     urdf_xml: String,
@@ -165,8 +175,67 @@ struct RobotDescription {
     root_link: String,
 }
 
-/// Reads the URDF at `params.urdf_path` once and parses it as the humanoid; errors name the file.
-fn load_robot(params: &NodeParams) -> Result<(RobotDescription, Arc<Humanoid>)> {
+/// The robots of the node: the humanoid (the physics gate's, and the target without a map) and
+/// what motions are retargeted onto, with the description published for it.
+#[derive(Debug)]
+struct Robots {
+    description: RobotDescription,
+    humanoid: Arc<Humanoid>,
+    target: Target,
+    /// Where the target came from (the URDF or map file), for the retargeter's name.
+    target_label: String,
+}
+
+/// Reads the URDF at `params.urdf_path` once and parses it as the humanoid, and loads the joint
+/// map of `params.robot_map` when set; errors name the file.
+fn load_robot(params: &NodeParams) -> Result<Robots> {
+    let (humanoid_description, humanoid) = load_humanoid(params)?;
+    let Some(map_path) = params.robot_map_path() else {
+        return Ok(Robots {
+            description: humanoid_description,
+            target: Target::Humanoid((*humanoid).clone()),
+            humanoid,
+            target_label: params.urdf_path.clone(),
+        });
+    };
+    let target = Target::load(None, Some(map_path)).with_context(|| {
+        format!(
+            "cannot load the robot map {} (parameter robot_map; a joint-map file such as urdf/g1.yaml)",
+            map_path.display()
+        )
+    })?;
+    let Target::Mapped(map) = &target else {
+        unreachable!("Target::load with a map gives Target::Mapped")
+    };
+    let urdf_xml = std::fs::read_to_string(&map.urdf_path).with_context(|| {
+        format!(
+            "cannot read the URDF {} of the robot map {}",
+            map.urdf_path.display(),
+            map_path.display()
+        )
+    })?;
+    let root_link = map
+        .robot
+        .links
+        .first()
+        .with_context(|| format!("URDF {} has no links", map.urdf_path.display()))?
+        .name
+        .clone();
+    let description = RobotDescription {
+        urdf_xml,
+        name: map.robot.name.clone(),
+        root_link,
+    };
+    Ok(Robots {
+        description,
+        humanoid,
+        target_label: map_path.display().to_string(),
+        target,
+    })
+}
+
+/// The humanoid of `params.urdf_path` and its description.
+fn load_humanoid(params: &NodeParams) -> Result<(RobotDescription, Arc<Humanoid>)> {
     let path = Path::new(&params.urdf_path);
     let urdf_xml = std::fs::read_to_string(path).with_context(|| {
         format!(
@@ -194,8 +263,9 @@ fn load_robot(params: &NodeParams) -> Result<(RobotDescription, Arc<Humanoid>)> 
 /// Runs the node until SIGINT/SIGTERM (or `stop` is set). Start-up errors (URDF, model, DDS)
 /// come back as `Err` before any goal is read.
 pub fn run(params: NodeParams, stop: Option<Arc<AtomicBool>>) -> Result<()> {
-    let (robot, humanoid) = load_robot(&params)?;
-    let service = service_for(&params, humanoid)?;
+    let robots = load_robot(&params)?;
+    let robot = robots.description.clone();
+    let service = service_for(&params, robots)?;
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
@@ -360,7 +430,8 @@ async fn serve(
     let goal_ex_stream = sub_goal_ex.async_stream();
     futures::pin_mut!(goal_stream, goal_ex_stream);
     let mut diag_tick = tokio::time::interval(Duration::from_secs_f64(params.diagnostics_period_s));
-    let mut play_tick = tokio::time::interval(Duration::from_secs_f64(1.0 / FPS as f64));
+    let play_rate = params.output_rate().unwrap_or(FPS as f64);
+    let mut play_tick = tokio::time::interval(Duration::from_secs_f64(1.0 / play_rate));
     play_tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut stop_tick = tokio::time::interval(Duration::from_millis(100));
     let mut sigterm = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
@@ -535,7 +606,11 @@ mod tests {
             urdf_path: path.display().to_string(),
             ..NodeParams::default()
         };
-        let (robot, humanoid) = load_robot(&params).unwrap();
+        let Robots {
+            description: robot,
+            humanoid,
+            ..
+        } = load_robot(&params).unwrap();
         assert_eq!(robot.urdf_xml, std::fs::read_to_string(&path).unwrap());
         let urdf = urdf_rs::read_from_string(&robot.urdf_xml).unwrap();
         assert_eq!(robot.name, urdf.name);
@@ -566,6 +641,84 @@ mod tests {
         let e = format!("{:#}", load_robot(&params).unwrap_err());
         assert!(
             e.contains("cannot read the robot URDF /nonexistent/humanoid.urdf"),
+            "{e}"
+        );
+    }
+
+    fn g1_params() -> NodeParams {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+        NodeParams {
+            urdf_path: dir.join(crate::robot::URDF_PATH).display().to_string(),
+            robot_map: dir.join("urdf/g1.yaml").display().to_string(),
+            output_rate_hz: 50.0,
+            model_path: String::new(),
+            ..NodeParams::default()
+        }
+    }
+
+    /// With `robot_map`, the description, joints and root link are the map's robot's, the
+    /// trajectories are at `output_rate_hz`, and the gate still checks the humanoid.
+    #[test]
+    fn a_robot_map_retargets_onto_its_robot_at_the_output_rate() {
+        let params = g1_params();
+        let robots = load_robot(&params).unwrap();
+        let d = &robots.description;
+        assert!(d.urdf_xml.contains("g1_29dof_rev_1_0"));
+        assert_eq!(d.name, "g1_29dof_rev_1_0");
+        assert_eq!(d.root_link, "pelvis");
+        let Target::Mapped(map) = &robots.target else {
+            panic!("not the mapped robot")
+        };
+        assert_eq!(d.urdf_xml, std::fs::read_to_string(&map.urdf_path).unwrap());
+        let humanoid_joints = robots.humanoid.joint_names.clone();
+        let mut service = service_for(&params, robots).unwrap();
+        let names = service.retargeter.joint_names().to_vec();
+        assert_eq!(names.len(), 29);
+        assert_eq!(names[0], "left_hip_pitch_joint");
+        let goal = crate::ros::source::Goal {
+            goal_id: "g1".into(),
+            text: "a person walks forward".into(),
+            duration_s: 1.0,
+            seed: 1,
+            num_candidates: 1,
+            guidance: 2.5,
+        };
+        let o = service.process(&goal, Instant::now(), true);
+        let r = &o.result;
+        assert!(
+            r.status == MotionResult::STATUS_OK || r.status == MotionResult::STATUS_GATE_FAILED,
+            "{}",
+            r.status_message
+        );
+        assert_eq!(r.trajectory.joint_names, names);
+        assert_ne!(r.trajectory.joint_names, humanoid_joints);
+        // 20 frames at 20 fps span 0.95 s: 48 points 0.02 s apart.
+        let p = &r.trajectory.points;
+        assert_eq!(p.len(), 48);
+        assert_eq!(r.root_poses.len(), 48);
+        for (i, pt) in p.iter().enumerate() {
+            assert!((pt.time_from_start.as_secs_f64() - i as f64 * 0.02).abs() < 1e-6);
+            assert_eq!((pt.positions.len(), pt.velocities.len()), (29, 29));
+        }
+        assert!(r.physics.rapier_checked, "{:?}", r.physics);
+        if r.status == MotionResult::STATUS_OK {
+            assert!(
+                r.status_message.contains("48 frames at 50 fps"),
+                "{}",
+                r.status_message
+            );
+        }
+    }
+
+    #[test]
+    fn a_bad_robot_map_is_an_error_naming_the_file() {
+        let params = NodeParams {
+            robot_map: "/nonexistent/robot.yaml".into(),
+            ..g1_params()
+        };
+        let e = format!("{:#}", load_robot(&params).unwrap_err());
+        assert!(
+            e.contains("cannot load the robot map /nonexistent/robot.yaml (parameter robot_map"),
             "{e}"
         );
     }

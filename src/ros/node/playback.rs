@@ -1,5 +1,6 @@
 //! `/joint_states` and `/tf` playback (parameter `playback`): the motion last published, replayed
-//! in real time at [`FPS`], holding its last frame. [`Playback`] holds the frames; the frame for a
+//! in real time at its own rate (the output rate; [`FPS`] before any motion), holding its last
+//! frame. [`Playback`] holds the frames; the frame for a
 //! time and the messages of a frame are pure functions.
 use crate::ros::msgs::{
     Header, JointState, MotionResult, Pose, TfMessage, Time, Transform, TransformStamped, Vector3,
@@ -13,6 +14,8 @@ pub struct Playback {
     pub names: Vec<String>,
     /// Joint positions and root pose per frame; never empty.
     pub frames: Vec<(Vec<f64>, Pose)>,
+    /// Frames per second (the trajectory's point spacing).
+    pub rate_hz: f64,
     pub started: Instant,
 }
 
@@ -22,13 +25,20 @@ impl Playback {
         Playback {
             frames: vec![(vec![0.0; names.len()], Pose::default())],
             names,
+            rate_hz: FPS as f64,
             started: Instant::now(),
         }
     }
 
-    /// The motion of a published result, starting now.
+    /// The motion of a published result, starting now, at the rate of its points.
     pub fn of_result(r: &MotionResult) -> Playback {
+        let p = &r.trajectory.points;
+        let dt = match p.get(1) {
+            Some(b) => b.time_from_start.as_secs_f64() - p[0].time_from_start.as_secs_f64(),
+            None => 0.0,
+        };
         Playback {
+            rate_hz: if dt > 0.0 { 1.0 / dt } else { FPS as f64 },
             names: r.trajectory.joint_names.clone(),
             frames: r
                 .trajectory
@@ -43,7 +53,7 @@ impl Playback {
 
     /// The frame shown `elapsed_s` after the start: [`frame_index`] over these frames.
     pub fn frame_at(&self, elapsed_s: f64) -> usize {
-        frame_index(elapsed_s, self.frames.len())
+        frame_index(elapsed_s, self.frames.len(), self.rate_hz)
     }
 
     /// The `/joint_states` message of frame `i`.
@@ -83,10 +93,10 @@ impl Playback {
     }
 }
 
-/// The frame shown `elapsed_s` after the start of a `frames`-frame motion at [`FPS`]: it
+/// The frame shown `elapsed_s` after the start of a `frames`-frame motion at `rate_hz`: it
 /// advances in real time and holds the last frame once the motion is over.
-pub fn frame_index(elapsed_s: f64, frames: usize) -> usize {
-    ((elapsed_s * FPS as f64) as usize).min(frames - 1)
+pub fn frame_index(elapsed_s: f64, frames: usize, rate_hz: f64) -> usize {
+    ((elapsed_s * rate_hz + 1e-9) as usize).min(frames - 1)
 }
 
 #[cfg(test)]
@@ -96,13 +106,15 @@ mod tests {
 
     #[test]
     fn frame_index_follows_time_and_clamps_at_the_last_frame() {
-        let dt = 1.0 / FPS as f64;
-        assert_eq!(frame_index(0.0, 80), 0);
-        assert_eq!(frame_index(0.5 * dt, 80), 0);
-        assert_eq!(frame_index(3.5 * dt, 80), 3);
-        assert_eq!(frame_index(79.5 * dt, 80), 79);
-        assert_eq!(frame_index(1000.0, 80), 79, "holds the last frame");
-        assert_eq!(frame_index(5.0, 1), 0, "the idle pose is one frame");
+        let fps = FPS as f64;
+        let dt = 1.0 / fps;
+        assert_eq!(frame_index(0.0, 80, fps), 0);
+        assert_eq!(frame_index(0.5 * dt, 80, fps), 0);
+        assert_eq!(frame_index(3.5 * dt, 80, fps), 3);
+        assert_eq!(frame_index(79.5 * dt, 80, fps), 79);
+        assert_eq!(frame_index(1000.0, 80, fps), 79, "holds the last frame");
+        assert_eq!(frame_index(5.0, 1, fps), 0, "the idle pose is one frame");
+        assert_eq!(frame_index(1.0, 198, 50.0), 50, "at the output rate");
     }
 
     #[test]
@@ -116,12 +128,15 @@ mod tests {
         r.trajectory.points = (0..3)
             .map(|f| JointTrajectoryPoint {
                 positions: vec![f as f64, -(f as f64)],
+                time_from_start: crate::ros::msgs::Duration::from_secs_f64(f as f64 * 0.02),
                 ..Default::default()
             })
             .collect();
         r.root_poses = (0..3).map(|f| pose(f as f64 / 10.0)).collect();
         let p = Playback::of_result(&r);
         assert_eq!(p.frames.len(), 3);
+        assert!((p.rate_hz - 50.0).abs() < 1e-6, "{}", p.rate_hz);
+        assert_eq!(p.frame_at(0.021), 1);
         let i = p.frame_at(10.0);
         assert_eq!(i, 2, "long after the end: the last frame");
         let stamp = Time { sec: 3, nanosec: 4 };

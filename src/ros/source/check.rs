@@ -3,14 +3,15 @@
 use super::{Candidate, CheckReport, MotionChecker, RobotMotion};
 use crate::eval::physical::{physical_metrics, CONTACT_HEIGHT_M};
 use crate::physics::{GroundParams, GroundScene};
-use crate::robot::Humanoid;
+use crate::robot::{retarget, Humanoid};
 use anyhow::Result;
 use std::sync::Arc;
 
 /// The physics check: the rapier ground scene (`crate::physics::GroundScene::check`: ground
 /// penetration of every robot link, limb self-intersection) on the retargeted robot, plus the
 /// paper's four joint metrics (`crate::eval::physical::physical_metrics`) on the generated
-/// skeleton motion.
+/// skeleton motion. It always checks the humanoid: a motion on another robot or at another rate
+/// is retargeted onto the humanoid at the motion's rate for the check.
 ///
 /// Reward (higher is better, 0 for a clean motion): `-(skate_ratio + (float + penetrate + clip)
 /// / (frames * CONTACT_HEIGHT_M) + (rapier penetrating frames + self-intersection frames) /
@@ -31,6 +32,15 @@ impl RapierChecker {
     }
 }
 
+impl RapierChecker {
+    /// Whether `robot` is `c` on this checker's humanoid at `c`'s frames.
+    fn is_humanoid_motion(&self, c: &Candidate, robot: &RobotMotion) -> bool {
+        robot.joint_names == self.humanoid.joint_names
+            && robot.frames.len() == c.joints_m.shape()[0]
+            && (robot.fps - c.fps as f64).abs() < 1e-9
+    }
+}
+
 impl MotionChecker for RapierChecker {
     fn name(&self) -> String {
         "rapier ground scene + eval::physical joint metrics".to_string()
@@ -38,6 +48,16 @@ impl MotionChecker for RapierChecker {
 
     fn check(&mut self, c: &Candidate, robot: &RobotMotion) -> Result<CheckReport> {
         let m = physical_metrics(c.joints_m.view(), c.skeleton);
+        // The gate judges the human motion on the humanoid, frame for frame with the joint
+        // metrics: a motion retargeted onto another robot (`robot_map`) or resampled
+        // (`output_rate_hz`) is checked on the humanoid's own retargeting at the motion's rate.
+        let on_humanoid;
+        let robot = if self.is_humanoid_motion(c, robot) {
+            robot
+        } else {
+            on_humanoid = retarget(&self.humanoid, c.joints_m.view(), c.fps as f64)?;
+            &on_humanoid
+        };
         let rapier = self.scene.check(&self.humanoid, robot)?;
         let frames = rapier.frames.max(1);
         let n = frames as f64;
@@ -121,5 +141,27 @@ mod tests {
             max_rapier_penetration_m: 0.05,
         };
         assert!(!gate.passes(&ru) && !gate.passes(&rd));
+    }
+
+    /// A motion resampled to 50 Hz (or on another robot) is judged on the humanoid at the
+    /// motion's 20 fps: the same report as the humanoid's own retargeting.
+    #[test]
+    fn a_resampled_motion_is_checked_on_the_humanoid_at_the_motion_rate() {
+        use super::super::TargetRetargeter;
+        use crate::robot::Target;
+        let h = humanoid();
+        let mut ck = RapierChecker::new(h.clone());
+        let a = StandInGenerator::default()
+            .generate(&goal("a person walks forward", 2.0), 0)
+            .unwrap();
+        let at_20 = UrdfRetargeter::new(h.clone()).retarget(&a).unwrap();
+        let at_50 = TargetRetargeter::new(Target::Humanoid((*h).clone()), Some(50.0), "urdf")
+            .retarget(&a)
+            .unwrap();
+        assert_eq!(at_50.frames.len(), 98);
+        let r20 = ck.check(&a, &at_20).unwrap();
+        let r50 = ck.check(&a, &at_50).unwrap();
+        assert_eq!(r50.frames, 40);
+        assert_eq!(r20, r50);
     }
 }

@@ -2,15 +2,17 @@
 //! ([`MotionSource`]), how they become robot joint angles ([`Retargeter`]) and how they are judged
 //! ([`MotionChecker`]). The node only talks to these traits.
 //!
-//! Retargeting is `crate::robot::retarget` on the humanoid URDF ([`UrdfRetargeter`]); the check
-//! is the rapier ground scene (`crate::physics::GroundScene`) plus the four joint metrics of
-//! `crate::eval::physical` ([`RapierChecker`]). Motions come from the MDM checkpoint
+//! Retargeting is `crate::robot::Target` onto the humanoid URDF or a joint-mapped robot
+//! ([`TargetRetargeter`]); the check, always on the humanoid, is the rapier ground scene
+//! (`crate::physics::GroundScene`) plus the four joint metrics of `crate::eval::physical`
+//! ([`RapierChecker`]). Motions come from the MDM checkpoint
 //! (`crate::ros::mdm::MdmSource`) or, when no model is configured, from the clearly labelled
 //! [`StandInGenerator`] (a procedural walk, no model), which says so in its `name()`: the node
 //! puts that in logs, diagnostics and every result.
 //!
 //! - [`stand_in`] holds [`StandInGenerator`], its gait and forward kinematics.
-//! - [`retarget`] holds [`UrdfRetargeter`].
+//! - [`retarget`] holds [`TargetRetargeter`] (the node's: `robot::Target`, the humanoid or a
+//!   joint-mapped robot at the output rate) and [`UrdfRetargeter`].
 //! - [`check`] holds [`RapierChecker`].
 use crate::motion::skeleton::Skeleton;
 use anyhow::Result;
@@ -21,7 +23,7 @@ pub mod retarget;
 pub mod stand_in;
 
 pub use check::RapierChecker;
-pub use retarget::UrdfRetargeter;
+pub use retarget::{TargetRetargeter, UrdfRetargeter};
 pub use stand_in::{StandInGenerator, STAND_IN_GENERATOR};
 
 /// Frames per second of every motion the node publishes (HumanML3D's rate).
