@@ -20,7 +20,7 @@
 //!   `segment`: `limb` (that) or `rigid` (the robot's rest offset from the parent, turned with
 //!   the parent's human frame; default for hips under the pelvis and shoulders under the chest);
 //! - `scale`: human -> robot ratio of the pelvis's horizontal travel; default: the robot's thigh
-//!   + shank (mapped `left_hip` -> `left_knee` -> `left_ankle` links at the zero pose) over
+//!   and shank (mapped `left_hip` -> `left_knee` -> `left_ankle` links at the zero pose) over
 //!   HumanML3D's, so strides shrink with the legs and planted feet stay planted;
 //! - `height_scale`: ratio of the pelvis height; default: the robot's standing pelvis height
 //!   over HumanML3D's, so the scaled legs reach the ground;
@@ -439,8 +439,8 @@ fn rigid_by_default(joint: &str, parent: &str) -> bool {
 fn human_rest_positions(sk: &Skeleton) -> Vec<Point3<f64>> {
     let off = sk.offsets_m();
     let mut p: Vec<Point3<f64>> = Vec::with_capacity(off.len());
-    for j in 0..off.len() {
-        let o = super::design::hml_to_ros(off[j]);
+    for (j, off_j) in off.iter().enumerate() {
+        let o = super::design::hml_to_ros(*off_j);
         let o = nalgebra::Vector3::new(o[0] as f64, o[1] as f64, o[2] as f64);
         p.push(match sk.parents[j] {
             Some(a) => p[a] + o,

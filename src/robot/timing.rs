@@ -1,5 +1,5 @@
 //! Output rate and joint velocity limits of a [`Trajectory`]: resampling (root: linear position
-//! + slerp; joints: monotone C1 cubic, Fritsch-Carlson PCHIP, so a joint never leaves the range
+//! and slerp; joints: monotone C1 cubic, Fritsch-Carlson PCHIP, so a joint never leaves the range
 //! its samples span, hence never its limits) and a rate limiter that holds every joint within
 //! its URDF velocity limit at the output rate, with a report of what it had to do.
 
