@@ -48,10 +48,20 @@ fn pybullet_agrees_with_our_fk() {
         .status()
         .unwrap();
     assert!(st.success());
+    let urdf = root.join("urdf/humanoid.urdf");
+    let v = pybullet_pose(&py, &[urdf.as_os_str(), traj.as_os_str()]);
+    eprintln!("pybullet vs reindiffuse FK: {v}");
+    assert!(v["frames"].as_u64().unwrap() > 0);
+    assert!(v["max_err_m"].as_f64().unwrap() < 1e-4, "{v}");
+}
+
+/// Runs `scripts/pybullet_pose.py` with `args`; the `RESULT {json}` line it prints (pybullet
+/// prints banners and warnings on stdout too).
+fn pybullet_pose(py: &std::ffi::OsStr, args: &[&std::ffi::OsStr]) -> serde_json::Value {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let out = Command::new(py)
         .arg(root.join("scripts/pybullet_pose.py"))
-        .arg(root.join("urdf/humanoid.urdf"))
-        .arg(&traj)
+        .args(args)
         .output()
         .unwrap();
     assert!(
@@ -59,15 +69,7 @@ fn pybullet_agrees_with_our_fk() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let v = result(&out.stdout);
-    eprintln!("pybullet vs reindiffuse FK: {v}");
-    assert!(v["frames"].as_u64().unwrap() > 0);
-    assert!(v["max_err_m"].as_f64().unwrap() < 1e-4, "{v}");
-}
-
-/// The `RESULT {json}` line (pybullet prints banners and warnings on stdout too).
-fn result(stdout: &[u8]) -> serde_json::Value {
-    let stdout = String::from_utf8_lossy(stdout);
+    let stdout = String::from_utf8_lossy(&out.stdout);
     let line = stdout
         .lines()
         .find_map(|l| l.strip_prefix("RESULT "))
@@ -102,21 +104,18 @@ fn pybullet_poses_real_robots_like_our_fk_with_feet_above_the_ground() {
             .status()
             .unwrap();
         assert!(st.success());
-        let out = Command::new(&py)
-            .arg(root.join("scripts/pybullet_pose.py"))
-            .arg(&map.urdf_path)
-            .arg(&traj)
-            .arg("--package")
-            .arg(format!("example-robot-data={}", share.display()))
-            .args(["--feet", &feet])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
+        let package = format!("example-robot-data={}", share.display());
+        let v = pybullet_pose(
+            &py,
+            &[
+                map.urdf_path.as_os_str(),
+                traj.as_os_str(),
+                "--package".as_ref(),
+                package.as_ref(),
+                "--feet".as_ref(),
+                feet.as_ref(),
+            ],
         );
-        let v = result(&out.stdout);
         eprintln!("{name}: pybullet vs reindiffuse {v}");
         assert!(v["frames"].as_u64().unwrap() > 400);
         assert!(v["max_err_m"].as_f64().unwrap() < 1e-4, "{name}: {v}");

@@ -263,23 +263,22 @@ impl JointMap {
             let (lo, hi) = solver.bounds(if t == 0 { None } else { Some(&q) }, dt);
             let q_prev = q.clone();
             let (pos, rot) = (&targets.positions[t], &targets.orientations[t]);
+            let goal = FrameGoal {
+                q_prev: &q_prev,
+                pos,
+                rot,
+                lo: &lo,
+                hi: &hi,
+            };
             let iters = IK_ITERATIONS[(t > 0) as usize];
-            solver.solve(&mut root, &mut q, &q_prev, pos, rot, (&lo, &hi), iters);
+            solver.solve(&mut root, &mut q, &goal, iters);
             // A body far off its target usually means a flipped branch (a shoulder at pitch -pi
             // with roll and yaw compensating) that warm starts keep: try again from the rest
             // configuration, as far towards it as the velocity bounds allow, and keep the better.
             if solver.worst_error_m(&root, &q, pos) > IK_RESTART_ERROR_M {
                 let mut q2: Vec<f64> = (0..n).map(|d| solver.rest[d].clamp(lo[d], hi[d])).collect();
                 let mut root2 = root;
-                solver.solve(
-                    &mut root2,
-                    &mut q2,
-                    &q_prev,
-                    pos,
-                    rot,
-                    (&lo, &hi),
-                    IK_ITERATIONS[0],
-                );
+                solver.solve(&mut root2, &mut q2, &goal, IK_ITERATIONS[0]);
                 if solver.cost(&root2, &q2, pos, rot) < solver.cost(&root, &q, pos, rot) {
                     (root, q) = (root2, q2);
                 }
@@ -364,6 +363,16 @@ impl JointMap {
     }
 }
 
+/// What one frame's solve aims at: the targets, the previous frame, the hard bounds.
+#[derive(Clone, Copy)]
+struct FrameGoal<'a> {
+    q_prev: &'a [f64],
+    pos: &'a [Vector3<f64>],
+    rot: &'a [Option<UnitQuaternion<f64>>],
+    lo: &'a [f64],
+    hi: &'a [f64],
+}
+
 /// The IK of one map: bounds and one damped least-squares step.
 struct Solver<'a> {
     map: &'a JointMap,
@@ -423,19 +432,9 @@ impl<'a> Solver<'a> {
     }
 
     /// Up to `iters` steps, until one is smaller than [`IK_STEP_TOLERANCE`].
-    #[allow(clippy::too_many_arguments)]
-    fn solve(
-        &self,
-        root: &mut Isometry3<f64>,
-        q: &mut [f64],
-        q_prev: &[f64],
-        pos: &[Vector3<f64>],
-        rot: &[Option<UnitQuaternion<f64>>],
-        bounds: (&[f64], &[f64]),
-        iters: usize,
-    ) {
+    fn solve(&self, root: &mut Isometry3<f64>, q: &mut [f64], goal: &FrameGoal, iters: usize) {
         for _ in 0..iters {
-            if self.step(root, q, q_prev, pos, rot, bounds) < IK_STEP_TOLERANCE {
+            if self.step(root, q, goal) < IK_STEP_TOLERANCE {
                 break;
             }
         }
@@ -489,15 +488,14 @@ impl<'a> Solver<'a> {
     }
 
     /// One projected Levenberg-Marquardt step; returns its size (max norm).
-    fn step(
-        &self,
-        root: &mut Isometry3<f64>,
-        q: &mut [f64],
-        q_prev: &[f64],
-        pos: &[Vector3<f64>],
-        rot: &[Option<UnitQuaternion<f64>>],
-        (lo, hi): (&[f64], &[f64]),
-    ) -> f64 {
+    fn step(&self, root: &mut Isometry3<f64>, q: &mut [f64], goal: &FrameGoal) -> f64 {
+        let FrameGoal {
+            q_prev,
+            pos,
+            rot,
+            lo,
+            hi,
+        } = *goal;
         let r = &self.map.robot;
         let mut poses = vec![];
         r.forward_kinematics(root, q, &mut poses);
