@@ -44,12 +44,23 @@ motion_node:
     # Rate of /motion_trajectory, /motion_result and the playback, Hz (resampled, joint position
     # and velocity limits held). 0: the motion's own 20 fps.
     output_rate_hz: 0.0
-    # Frame of the root poses, the trajectories' headers and the /tf parent.
+    # Frame of the root poses, the joint trajectories' headers and the /tf parent.
     world_frame: world
+    # Frame of /motion_root_trajectory (the floating base's poses): the odometry frame, REP 105.
+    odom_frame: odom
+    # header.stamp of /motion_trajectory and /motion_root_trajectory (and MotionResult.trajectory):
+    # 0 stamps them 0, which a joint_trajectory_controller reads as "start on receipt"; > 0 stamps
+    # them the time of publishing plus this many seconds (<= 60), to start them that much later.
+    trajectory_lead_s: 0.0
+    # Also fill each point's accelerations (central differences of the velocities, like the
+    # velocities of the positions). false: positions and velocities only.
+    trajectory_accelerations: false
     topics:
       goal: /motion_goal
       goal_ex: /motion_goal_ex
       trajectory: /motion_trajectory
+      # trajectory_msgs/MultiDOFJointTrajectory of the root link (floating base) in odom_frame.
+      root_trajectory: /motion_root_trajectory
       result: /motion_result
       diagnostics: /diagnostics
       robot_description: /robot_description

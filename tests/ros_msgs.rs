@@ -92,6 +92,9 @@ fn standard_msgs_match_the_installed_ros_packages() {
     check::<TransformStamped>(&share.join("geometry_msgs/msg"));
     check::<JointTrajectory>(&share.join("trajectory_msgs/msg"));
     check::<JointTrajectoryPoint>(&share.join("trajectory_msgs/msg"));
+    check::<Twist>(&share.join("geometry_msgs/msg"));
+    check::<MultiDofJointTrajectory>(&share.join("trajectory_msgs/msg"));
+    check::<MultiDofJointTrajectoryPoint>(&share.join("trajectory_msgs/msg"));
     check::<JointState>(&share.join("sensor_msgs/msg"));
     check::<KeyValue>(&share.join("diagnostic_msgs/msg"));
     check::<DiagnosticStatus>(&share.join("diagnostic_msgs/msg"));

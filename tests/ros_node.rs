@@ -25,6 +25,20 @@ fn movable_joints() -> Vec<String> {
         .collect()
 }
 
+/// The URDF's root link (the one link no joint has as its child).
+fn root_link() -> String {
+    let robot = urdf_rs::read_file(urdf_path()).expect("urdf/humanoid.urdf parses");
+    let children: Vec<&str> = robot.joints.iter().map(|j| j.child.link.as_str()).collect();
+    let roots: Vec<&String> = robot
+        .links
+        .iter()
+        .map(|l| &l.name)
+        .filter(|l| !children.contains(&l.as_str()))
+        .collect();
+    assert_eq!(roots.len(), 1, "{roots:?}");
+    roots[0].clone()
+}
+
 fn python() -> Option<String> {
     match std::env::var("REINDIFFUSE_PYTHON") {
         Ok(p) if !p.is_empty() => Some(p),
@@ -199,14 +213,37 @@ fn rclpy_goal_gives_a_checked_trajectory_and_the_graph_shows_the_node() {
         .all(|n| n.as_u64() == dofs));
     assert_eq!(v["finite"], Value::Bool(true));
     assert_eq!(v["frame_id"], "world");
-    let now = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap()
-        .as_secs_f64();
-    assert!(
-        (now - v["stamp_s"].as_f64().unwrap()).abs() < 120.0,
-        "header stamp is wall-clock time"
+    assert_eq!(
+        v["stamp_s"].as_f64(),
+        Some(0.0),
+        "header stamp 0: a joint_trajectory_controller starts it on receipt"
     );
+    assert!(
+        v["accelerations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|n| n.as_u64() == Some(0)),
+        "no accelerations by default"
+    );
+    // The floating base on /motion_root_trajectory: one point per joint-trajectory point.
+    let root = &v["root"];
+    assert_eq!(root["frame_id"], "odom");
+    assert_eq!(root["stamp_s"].as_f64(), Some(0.0));
+    assert_eq!(root["joint_names"], serde_json::json!([root_link()]));
+    assert_eq!(root["points"].as_u64(), Some(points as u64));
+    times_ok(root["times"].as_array().unwrap(), points);
+    for k in ["n_transforms", "n_velocities"] {
+        assert!(
+            root[k]
+                .as_array()
+                .unwrap()
+                .iter()
+                .all(|n| n.as_u64() == Some(1)),
+            "{k}: {root}"
+        );
+    }
+    assert_eq!(root["finite"], Value::Bool(true));
     let urdf = std::fs::read_to_string(urdf_path()).unwrap();
     assert_eq!(
         v["robot_description"].as_str().unwrap(),
@@ -228,6 +265,10 @@ fn rclpy_goal_gives_a_checked_trajectory_and_the_graph_shows_the_node() {
         ("/motion_goal", "std_msgs/msg/String"),
         ("/motion_goal_ex", "reindiffuse_msgs/msg/MotionGoal"),
         ("/motion_trajectory", "trajectory_msgs/msg/JointTrajectory"),
+        (
+            "/motion_root_trajectory",
+            "trajectory_msgs/msg/MultiDOFJointTrajectory",
+        ),
         ("/motion_result", "reindiffuse_msgs/msg/MotionResult"),
         ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
         ("/robot_description", "std_msgs/msg/String"),
@@ -429,7 +470,16 @@ fn robot_map_g1_at_50_hz_names_its_joints_and_publishes_its_urdf() {
     }
     let map = Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/g1.yaml");
     let robot_map = format!("robot_map:={}", map.display());
-    let node = NodeProc::start(67, &[&robot_map, "output_rate_hz:=50", "playback:=true"]);
+    let node = NodeProc::start(
+        67,
+        &[
+            &robot_map,
+            "output_rate_hz:=50",
+            "playback:=true",
+            "trajectory_lead_s:=2.0",
+            "trajectory_accelerations:=true",
+        ],
+    );
     let g1_joints = |names: Vec<&str>| {
         assert_eq!(names.len(), 29, "{names:?}");
         assert_eq!(names[0], "left_hip_pitch_joint", "{names:?}");
@@ -532,7 +582,29 @@ fn robot_map_g1_at_50_hz_names_its_joints_and_publishes_its_urdf() {
             .unwrap()
             .iter()
             .all(|n| n.as_u64() == Some(29)));
+        assert!(
+            v["accelerations"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .all(|n| n.as_u64() == Some(29)),
+            "trajectory_accelerations:=true fills the accelerations"
+        );
         assert_eq!(v["finite"], Value::Bool(true));
+        // trajectory_lead_s:=2.0: stamped the time of publishing + 2 s, both trajectories.
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_secs_f64();
+        let stamp = v["stamp_s"].as_f64().unwrap();
+        let since_publish = now + 2.0 - stamp;
+        assert!(
+            (0.0..30.0).contains(&since_publish),
+            "stamp {stamp}, now {now}: not the publish time + 2 s"
+        );
+        assert_eq!(v["root"]["stamp_s"], v["stamp_s"]);
+        assert_eq!(v["root"]["joint_names"], serde_json::json!(["pelvis"]));
+        assert_eq!(v["root"]["points"].as_u64(), Some(198));
         let desc = v["robot_description"].as_str().unwrap();
         assert!(
             desc.contains("g1_29dof_rev_1_0"),

@@ -47,6 +47,22 @@ impl Time {
             nanosec: d.subsec_nanos(),
         }
     }
+
+    /// This time `s` seconds later (`s` >= 0).
+    pub fn plus_secs_f64(self, s: f64) -> Time {
+        let total = self.sec as i64 * 1_000_000_000
+            + self.nanosec as i64
+            + (s.max(0.0) * 1e9).round() as i64;
+        Time {
+            sec: total.div_euclid(1_000_000_000) as i32,
+            nanosec: total.rem_euclid(1_000_000_000) as u32,
+        }
+    }
+
+    /// Whether this is time 0 (for a trajectory header: "start on receipt").
+    pub fn is_zero(&self) -> bool {
+        self.sec == 0 && self.nanosec == 0
+    }
 }
 ros_msg!(
     Time,
@@ -182,6 +198,14 @@ ros_msg!(
     TransformStamped::default()
 );
 
+/// `geometry_msgs/Twist`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Twist {
+    pub linear: Vector3,
+    pub angular: Vector3,
+}
+ros_msg!(Twist, "geometry_msgs", "Twist", Twist::default());
+
 /// `tf2_msgs/TFMessage` (the `/tf` topic).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(rename = "TFMessage")]
@@ -234,6 +258,47 @@ ros_msg!(
         header: Header::default(),
         joint_names: vec!["j".into()],
         points: vec![JointTrajectoryPoint::sample()],
+    }
+);
+
+/// `trajectory_msgs/MultiDOFJointTrajectoryPoint`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename = "MultiDOFJointTrajectoryPoint")]
+pub struct MultiDofJointTrajectoryPoint {
+    pub transforms: Vec<Transform>,
+    pub velocities: Vec<Twist>,
+    pub accelerations: Vec<Twist>,
+    pub time_from_start: Duration,
+}
+ros_msg!(
+    MultiDofJointTrajectoryPoint,
+    "trajectory_msgs",
+    "MultiDOFJointTrajectoryPoint",
+    MultiDofJointTrajectoryPoint {
+        transforms: vec![Transform::default()],
+        velocities: vec![Twist::default()],
+        accelerations: vec![Twist::default()],
+        time_from_start: Duration::default(),
+    }
+);
+
+/// `trajectory_msgs/MultiDOFJointTrajectory` (the root trajectory: one multi-DOF joint, the
+/// floating base).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename = "MultiDOFJointTrajectory")]
+pub struct MultiDofJointTrajectory {
+    pub header: Header,
+    pub joint_names: Vec<String>,
+    pub points: Vec<MultiDofJointTrajectoryPoint>,
+}
+ros_msg!(
+    MultiDofJointTrajectory,
+    "trajectory_msgs",
+    "MultiDOFJointTrajectory",
+    MultiDofJointTrajectory {
+        header: Header::default(),
+        joint_names: vec!["j".into()],
+        points: vec![MultiDofJointTrajectoryPoint::sample()],
     }
 );
 

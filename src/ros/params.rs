@@ -15,6 +15,9 @@ pub const MAX_DURATION_S: f32 = 9.8;
 /// Highest `output_rate_hz`, Hz.
 pub const MAX_OUTPUT_RATE_HZ: f64 = 1000.0;
 
+/// Longest `trajectory_lead_s`, seconds.
+pub const MAX_TRAJECTORY_LEAD_S: f64 = 60.0;
+
 /// Reliability of the node's topics.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Reliability {
@@ -50,9 +53,16 @@ pub struct NodeParams {
     /// Rate of the published trajectories, Hz; 0: the motion's own rate (20 fps).
     pub output_rate_hz: f64,
     pub world_frame: String,
+    /// `header.frame_id` of the root trajectory: the odometry frame (REP 105).
+    pub odom_frame: String,
+    /// 0: trajectories stamped 0 ("start on receipt"); > 0: stamped now + this, seconds.
+    pub trajectory_lead_s: f64,
+    /// Fill the trajectories' accelerations (central differences of the velocities).
+    pub trajectory_accelerations: bool,
     pub topic_goal: String,
     pub topic_goal_ex: String,
     pub topic_trajectory: String,
+    pub topic_root_trajectory: String,
     pub topic_result: String,
     pub topic_diagnostics: String,
     pub topic_robot_description: String,
@@ -93,9 +103,13 @@ impl Default for NodeParams {
             robot_map: String::new(),
             output_rate_hz: 0.0,
             world_frame: "world".into(),
+            odom_frame: "odom".into(),
+            trajectory_lead_s: 0.0,
+            trajectory_accelerations: false,
             topic_goal: "/motion_goal".into(),
             topic_goal_ex: "/motion_goal_ex".into(),
             topic_trajectory: "/motion_trajectory".into(),
+            topic_root_trajectory: "/motion_root_trajectory".into(),
             topic_result: "/motion_result".into(),
             topic_diagnostics: "/diagnostics".into(),
             topic_robot_description: "/robot_description".into(),
@@ -192,6 +206,16 @@ impl NodeParams {
     /// The trajectories' rate: `output_rate_hz`, or `None` (0) for the motion's own rate.
     pub fn output_rate(&self) -> Option<f64> {
         (self.output_rate_hz > 0.0).then_some(self.output_rate_hz)
+    }
+
+    /// How the trajectories are stamped and filled; `root_link` names the root trajectory's joint.
+    pub fn trajectory_options(&self, root_link: &str) -> super::service::TrajectoryOptions {
+        super::service::TrajectoryOptions {
+            lead_s: self.trajectory_lead_s,
+            accelerations: self.trajectory_accelerations,
+            odom_frame: self.odom_frame.clone(),
+            root_link: root_link.to_string(),
+        }
     }
 
     /// The joint-map file of `robot_map`, `None` when empty.
@@ -313,9 +337,15 @@ impl NodeParams {
             "robot_map" => self.robot_map = string(name, v)?,
             "output_rate_hz" => self.output_rate_hz = rate(name, v)?,
             "world_frame" => self.world_frame = frame(name, v)?,
+            "odom_frame" => self.odom_frame = frame(name, v)?,
+            "trajectory_lead_s" => {
+                self.trajectory_lead_s = float(name, v, 0.0, MAX_TRAJECTORY_LEAD_S)?
+            }
+            "trajectory_accelerations" => self.trajectory_accelerations = boolean(name, v)?,
             "topics.goal" => self.topic_goal = topic(name, v)?,
             "topics.goal_ex" => self.topic_goal_ex = topic(name, v)?,
             "topics.trajectory" => self.topic_trajectory = topic(name, v)?,
+            "topics.root_trajectory" => self.topic_root_trajectory = topic(name, v)?,
             "topics.result" => self.topic_result = topic(name, v)?,
             "topics.diagnostics" => self.topic_diagnostics = topic(name, v)?,
             "topics.robot_description" => self.topic_robot_description = topic(name, v)?,
@@ -352,6 +382,7 @@ impl NodeParams {
             &self.topic_goal,
             &self.topic_goal_ex,
             &self.topic_trajectory,
+            &self.topic_root_trajectory,
             &self.topic_result,
             &self.topic_diagnostics,
             &self.topic_robot_description,
@@ -557,6 +588,25 @@ mod tests {
         let p = NodeParams::from_launch(&la).unwrap();
         assert_eq!(p.output_rate(), Some(50.0));
         assert_eq!(p.robot_map_path(), Some(Path::new("urdf/g1.yaml")));
+        let la = parse_command_line(&args(
+            "--ros-args -p trajectory_lead_s:=0.5 -p trajectory_accelerations:=true \
+             -p odom_frame:=map -p topics.root_trajectory:=/root",
+        ))
+        .unwrap();
+        let p = NodeParams::from_launch(&la).unwrap();
+        let o = p.trajectory_options("pelvis");
+        assert_eq!(
+            (
+                o.lead_s,
+                o.accelerations,
+                o.odom_frame.as_str(),
+                o.root_link.as_str()
+            ),
+            (0.5, true, "map", "pelvis")
+        );
+        assert_eq!(p.topic_root_trajectory, "/root");
+        let d = NodeParams::default().trajectory_options("base_link");
+        assert_eq!(d, crate::ros::service::TrajectoryOptions::default());
     }
 
     #[test]
@@ -579,6 +629,15 @@ mod tests {
         );
         assert!(bad("--ros-args -p output_rate_hz:=fast").contains("must be a number"));
         assert!(bad("--ros-args -p robot_map:=3").contains("robot_map must be a string"));
+        assert!(bad("--ros-args -p trajectory_lead_s:=-0.1").contains("out of range"));
+        assert!(bad("--ros-args -p trajectory_lead_s:=.inf").contains("out of range"));
+        assert!(bad("--ros-args -p trajectory_lead_s:=soon").contains("must be a number"));
+        assert!(bad("--ros-args -p trajectory_accelerations:=1").contains("true or false"));
+        assert!(bad("--ros-args -p odom_frame:=''").contains("bad frame id"));
+        assert!(
+            bad("--ros-args -p topics.root_trajectory:=/motion_trajectory")
+                .contains("used for two")
+        );
         assert!(parse_command_line(&args("--bogus")).is_err());
         let dir = tempfile::tempdir().unwrap();
         let f = dir.path().join("p.yaml");

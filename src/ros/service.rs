@@ -2,8 +2,8 @@
 //! generate -> retarget -> check -> pick loop ([`MotionService::process`]) that turns a goal into
 //! a `MotionResult` and its `JointTrajectory`.
 use super::msgs::{
-    self, Duration, Header, JointTrajectory, JointTrajectoryPoint, MotionGoal, MotionResult, Pose,
-    Time,
+    self, Duration, Header, JointTrajectory, JointTrajectoryPoint, MotionGoal, MotionResult,
+    MultiDofJointTrajectory, MultiDofJointTrajectoryPoint, Pose, Time, Transform, Twist, Vector3,
 };
 use super::params::{NodeParams, MAX_DURATION_S, MAX_TEXT_CHARS};
 use super::source::{
@@ -114,19 +114,61 @@ pub fn empty_result(
     }
 }
 
-/// The generator, retargeter and checker, and the gate between them.
+/// How the published trajectories are stamped and filled: the parameters
+/// `trajectory_lead_s`, `trajectory_accelerations` and `odom_frame`, and the robot's root link
+/// (the joint of the root trajectory).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrajectoryOptions {
+    /// 0: `header.stamp` 0, "start on receipt" for a joint_trajectory_controller; > 0: the time
+    /// of publishing plus this many seconds.
+    pub lead_s: f64,
+    /// Fill `accelerations` (central differences of the velocities).
+    pub accelerations: bool,
+    /// `header.frame_id` of the root trajectory (REP 105's `odom`).
+    pub odom_frame: String,
+    /// The one joint name of the root trajectory: the robot's root link.
+    pub root_link: String,
+}
+
+impl Default for TrajectoryOptions {
+    fn default() -> Self {
+        TrajectoryOptions {
+            lead_s: 0.0,
+            accelerations: false,
+            odom_frame: "odom".into(),
+            root_link: "base_link".into(),
+        }
+    }
+}
+
+impl TrajectoryOptions {
+    /// The trajectories' `header.stamp` for a motion published at `now`: 0 without a lead,
+    /// else `now + lead_s`.
+    pub fn stamp(&self, now: Time) -> Time {
+        if self.lead_s > 0.0 {
+            now.plus_secs_f64(self.lead_s)
+        } else {
+            Time::default()
+        }
+    }
+}
+
+/// The generator, retargeter and checker, the gate between them, and how trajectories are
+/// written.
 pub struct MotionService {
     pub source: Box<dyn MotionSource>,
     pub retargeter: Box<dyn Retargeter>,
     pub checker: Box<dyn MotionChecker>,
     pub gate: Gate,
     pub world_frame: String,
+    pub trajectory: TrajectoryOptions,
 }
 
-/// One processed goal: the result (always) and whether its trajectory should also go out on
-/// `/motion_trajectory`.
+/// One processed goal: the result (always), the root (floating-base) trajectory, and whether
+/// both trajectories should also go out on `/motion_trajectory` and `/motion_root_trajectory`.
 pub struct Outcome {
     pub result: MotionResult,
+    pub root_trajectory: MultiDofJointTrajectory,
     pub publish_trajectory: bool,
 }
 
@@ -202,11 +244,21 @@ impl MotionService {
             r.timings = timings;
             return Outcome {
                 result: r,
+                root_trajectory: MultiDofJointTrajectory::default(),
                 publish_trajectory: false,
             };
         };
         let stamp = Time::now();
-        let trajectory = to_trajectory(&robot, stamp, &self.world_frame);
+        let opts = &self.trajectory;
+        let traj_stamp = opts.stamp(stamp);
+        let trajectory = to_trajectory(&robot, traj_stamp, &self.world_frame, opts.accelerations);
+        let root_trajectory = to_root_trajectory(
+            &robot,
+            traj_stamp,
+            &opts.odom_frame,
+            &opts.root_link,
+            opts.accelerations,
+        );
         let root_poses = robot
             .frames
             .iter()
@@ -264,34 +316,64 @@ impl MotionService {
         };
         Outcome {
             result,
+            root_trajectory,
             publish_trajectory: passed || publish_failed,
         }
     }
 }
 
-/// Joint positions to a `JointTrajectory`: one point per frame at `i / robot.fps` (the output
-/// rate), velocities by central differences (one-sided at the ends).
-pub fn to_trajectory(robot: &RobotMotion, stamp: Time, frame: &str) -> JointTrajectory {
-    let n = robot.frames.len();
-    let dt = 1.0 / robot.fps;
-    let q = |i: usize| &robot.frames[i].positions;
-    let points = (0..n)
+/// Per-frame derivatives of `values` (frames `dt` apart): central differences, one-sided at the
+/// ends, zero for a single frame.
+fn derivative(values: &[Vec<f64>], dt: f64) -> Vec<Vec<f64>> {
+    let n = values.len();
+    (0..n)
         .map(|i| {
             let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
-            let span = (b - a).max(1) as f64 * dt;
-            let velocities = q(b)
+            if a == b {
+                return vec![0.0; values[i].len()];
+            }
+            let span = (b - a) as f64 * dt;
+            values[b]
                 .iter()
-                .zip(q(a))
-                .map(|(pb, pa)| if b == a { 0.0 } else { (pb - pa) / span })
-                .collect();
-            JointTrajectoryPoint {
-                positions: q(i).clone(),
+                .zip(&values[a])
+                .map(|(vb, va)| (vb - va) / span)
+                .collect()
+        })
+        .collect()
+}
+
+/// Joint positions to a `JointTrajectory`: one point per frame at `i / robot.fps` (the output
+/// rate), velocities by central differences (one-sided at the ends), and with `accelerations`
+/// the central differences of those velocities (else no accelerations).
+pub fn to_trajectory(
+    robot: &RobotMotion,
+    stamp: Time,
+    frame: &str,
+    accelerations: bool,
+) -> JointTrajectory {
+    let dt = 1.0 / robot.fps;
+    let positions: Vec<Vec<f64>> = robot.frames.iter().map(|f| f.positions.clone()).collect();
+    let velocities = derivative(&positions, dt);
+    let mut accel = if accelerations {
+        derivative(&velocities, dt)
+    } else {
+        vec![]
+    };
+    accel.resize(positions.len(), vec![]);
+    let points = positions
+        .into_iter()
+        .zip(velocities)
+        .zip(accel)
+        .enumerate()
+        .map(
+            |(i, ((positions, velocities), accelerations))| JointTrajectoryPoint {
+                positions,
                 velocities,
-                accelerations: vec![],
+                accelerations,
                 effort: vec![],
                 time_from_start: Duration::from_secs_f64(i as f64 * dt),
-            }
-        })
+            },
+        )
         .collect();
     JointTrajectory {
         header: Header {
@@ -299,6 +381,97 @@ pub fn to_trajectory(robot: &RobotMotion, stamp: Time, frame: &str) -> JointTraj
             frame_id: frame.to_string(),
         },
         joint_names: robot.joint_names.clone(),
+        points,
+    }
+}
+
+/// The root (floating-base) poses as a `MultiDOFJointTrajectory` of one joint, `root_link`, in
+/// `frame`: per frame (at the joint trajectory's times) the root's transform, its twist by
+/// central differences (linear: of the position; angular: the rotation vector of
+/// `q(i+1) * q(i-1)^-1`, both in `frame`) and, with `accelerations`, the differences of the
+/// twists.
+pub fn to_root_trajectory(
+    robot: &RobotMotion,
+    stamp: Time,
+    frame: &str,
+    root_link: &str,
+    accelerations: bool,
+) -> MultiDofJointTrajectory {
+    use nalgebra::{Quaternion, UnitQuaternion};
+    let n = robot.frames.len();
+    let dt = 1.0 / robot.fps;
+    let rot = |i: usize| {
+        let [x, y, z, w] = robot.frames[i].root.orientation;
+        UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))
+    };
+    let twists: Vec<Vec<f64>> = (0..n)
+        .map(|i| {
+            let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
+            if a == b {
+                return vec![0.0; 6];
+            }
+            let span = (b - a) as f64 * dt;
+            let (pa, pb) = (robot.frames[a].root.position, robot.frames[b].root.position);
+            let w = (rot(b) * rot(a).inverse()).scaled_axis() / span;
+            vec![
+                (pb[0] - pa[0]) / span,
+                (pb[1] - pa[1]) / span,
+                (pb[2] - pa[2]) / span,
+                w.x,
+                w.y,
+                w.z,
+            ]
+        })
+        .collect();
+    let twist = |v: &[f64]| Twist {
+        linear: Vector3 {
+            x: v[0],
+            y: v[1],
+            z: v[2],
+        },
+        angular: Vector3 {
+            x: v[3],
+            y: v[4],
+            z: v[5],
+        },
+    };
+    let accel = if accelerations {
+        derivative(&twists, dt)
+    } else {
+        vec![]
+    };
+    let points = robot
+        .frames
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            let (t, q) = (f.root.position, f.root.orientation);
+            MultiDofJointTrajectoryPoint {
+                transforms: vec![Transform {
+                    translation: Vector3 {
+                        x: t[0],
+                        y: t[1],
+                        z: t[2],
+                    },
+                    rotation: msgs::Quaternion {
+                        x: q[0],
+                        y: q[1],
+                        z: q[2],
+                        w: q[3],
+                    },
+                }],
+                velocities: vec![twist(&twists[i])],
+                accelerations: accel.get(i).map(|a| vec![twist(a)]).unwrap_or_default(),
+                time_from_start: Duration::from_secs_f64(i as f64 * dt),
+            }
+        })
+        .collect();
+    MultiDofJointTrajectory {
+        header: Header {
+            stamp,
+            frame_id: frame.to_string(),
+        },
+        joint_names: vec![root_link.to_string()],
         points,
     }
 }
@@ -372,6 +545,7 @@ mod tests {
                 max_rapier_penetration_m: 1.0,
             },
             world_frame: "world".into(),
+            trajectory: TrajectoryOptions::default(),
         }
     }
 
@@ -411,5 +585,172 @@ mod tests {
         assert!(!out.publish_trajectory);
         assert_eq!(out.result.trajectory.points.len(), 40);
         assert!(!out.result.physics.passed);
+    }
+
+    #[test]
+    fn trajectories_are_stamped_zero_by_default_and_the_result_now() {
+        let goal = validate_goal(&raw("walk", 1.0), &params(), "g", 0).unwrap();
+        let before = Time::now();
+        let out = service(true).process(&goal, Instant::now(), false);
+        let r = &out.result;
+        assert!(
+            r.trajectory.header.stamp.is_zero(),
+            "{:?}",
+            r.trajectory.header
+        );
+        assert!(out.root_trajectory.header.stamp.is_zero());
+        assert!(
+            r.header.stamp.sec >= before.sec,
+            "the result keeps the time it was made"
+        );
+        // No accelerations unless asked for; velocities always.
+        assert!(r
+            .trajectory
+            .points
+            .iter()
+            .all(|p| p.accelerations.is_empty() && p.velocities.len() == p.positions.len()));
+        assert!(out
+            .root_trajectory
+            .points
+            .iter()
+            .all(|p| p.accelerations.is_empty() && p.velocities.len() == 1));
+    }
+
+    #[test]
+    fn a_lead_stamps_now_plus_the_lead() {
+        let opts = TrajectoryOptions {
+            lead_s: 0.25,
+            ..Default::default()
+        };
+        let now = Time {
+            sec: 100,
+            nanosec: 900_000_000,
+        };
+        assert_eq!(
+            opts.stamp(now),
+            Time {
+                sec: 101,
+                nanosec: 150_000_000
+            }
+        );
+        assert!(TrajectoryOptions::default().stamp(now).is_zero());
+        let goal = validate_goal(&raw("walk", 1.0), &params(), "g", 0).unwrap();
+        let mut svc = service(true);
+        svc.trajectory = opts;
+        let before = Time::now().plus_secs_f64(0.25);
+        let out = svc.process(&goal, Instant::now(), false);
+        let after = Time::now().plus_secs_f64(0.25);
+        let s = |t: Time| t.sec as f64 + t.nanosec as f64 * 1e-9;
+        let st = s(out.result.trajectory.header.stamp);
+        assert!(s(before) <= st && st <= s(after), "{st} not in lead window");
+        assert_eq!(
+            out.root_trajectory.header.stamp,
+            out.result.trajectory.header.stamp
+        );
+        assert!(
+            s(out.result.header.stamp) < st,
+            "the result itself is stamped now"
+        );
+    }
+
+    #[test]
+    fn accelerations_are_central_differences_of_the_velocities() {
+        let goal = validate_goal(&raw("walk", 2.0), &params(), "g", 0).unwrap();
+        let mut svc = service(true);
+        svc.trajectory.accelerations = true;
+        let out = svc.process(&goal, Instant::now(), false);
+        let p = &out.result.trajectory.points;
+        assert_eq!(p.len(), 40);
+        assert!(p.iter().all(|p| p.accelerations.len() == p.positions.len()));
+        for j in [0, 5, p[0].positions.len() - 1] {
+            let fd = (p[11].velocities[j] - p[9].velocities[j]) / 0.1;
+            assert!((p[10].accelerations[j] - fd).abs() < 1e-9);
+            let end = (p[39].velocities[j] - p[38].velocities[j]) / 0.05;
+            assert!(
+                (p[39].accelerations[j] - end).abs() < 1e-9,
+                "one-sided at the end"
+            );
+        }
+        let root = &out.root_trajectory.points;
+        let fd = (root[11].velocities[0].linear.x - root[9].velocities[0].linear.x) / 0.1;
+        assert!((root[10].accelerations[0].linear.x - fd).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_root_trajectory_follows_the_root_poses() {
+        let goal = validate_goal(&raw("walk", 4.0), &params(), "g", 0).unwrap();
+        let mut svc = service(true);
+        svc.trajectory.root_link = "pelvis".into();
+        let out = svc.process(&goal, Instant::now(), false);
+        let (r, root) = (&out.result, &out.root_trajectory);
+        assert_eq!(root.header.frame_id, "odom");
+        assert_eq!(root.joint_names, ["pelvis"]);
+        assert_eq!(root.points.len(), r.trajectory.points.len());
+        for ((p, jp), pose) in root
+            .points
+            .iter()
+            .zip(&r.trajectory.points)
+            .zip(&r.root_poses)
+        {
+            assert_eq!(p.time_from_start, jp.time_from_start);
+            assert_eq!(p.transforms.len(), 1);
+            let t = &p.transforms[0];
+            assert_eq!(
+                (t.translation.x, t.translation.y, t.translation.z),
+                (pose.position.x, pose.position.y, pose.position.z)
+            );
+            assert_eq!(t.rotation, pose.orientation);
+        }
+        // Linear velocity is the derivative of the position; a walk moves.
+        let pt = &root.points;
+        let fd = (pt[11].transforms[0].translation.x - pt[9].transforms[0].translation.x) / 0.1;
+        assert!((pt[10].velocities[0].linear.x - fd).abs() < 1e-9);
+        let speed = pt[40].velocities[0].linear;
+        assert!(speed.x.hypot(speed.z).max(speed.y.abs()) > 0.1, "{speed:?}");
+        assert!(pt
+            .iter()
+            .flat_map(|p| [
+                p.velocities[0].angular.x,
+                p.velocities[0].angular.y,
+                p.velocities[0].angular.z
+            ])
+            .all(f64::is_finite));
+    }
+
+    #[test]
+    fn angular_velocity_of_a_steady_yaw() {
+        use crate::robot::{RootPose, TrajFrame, Trajectory};
+        // Yaw about z at 1 rad/s, 20 fps.
+        let frames = (0..10)
+            .map(|i| {
+                let a = i as f64 * 0.05;
+                TrajFrame {
+                    t_s: a,
+                    root: RootPose {
+                        position: [a, 0.0, 0.0],
+                        orientation: [0.0, 0.0, (a / 2.0).sin(), (a / 2.0).cos()],
+                    },
+                    positions: vec![],
+                    links: vec![],
+                }
+            })
+            .collect();
+        let robot = Trajectory {
+            joint_names: vec![],
+            link_names: vec![],
+            fps: 20.0,
+            frames,
+            fk_error: Default::default(),
+            limits: None,
+        };
+        let root = to_root_trajectory(&robot, Time::default(), "odom", "base_link", false);
+        for p in &root.points {
+            let v = p.velocities[0];
+            assert!(
+                (v.angular.z - 1.0).abs() < 1e-9 && v.angular.x.abs() < 1e-12,
+                "{v:?}"
+            );
+            assert!((v.linear.x - 1.0).abs() < 1e-9);
+        }
     }
 }

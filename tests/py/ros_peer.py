@@ -159,24 +159,26 @@ def wait_graph(rclpy, node, pubs, subs, timeout_s, node_name="motion_node"):
 def cmd_trajectory(a):
     from diagnostic_msgs.msg import DiagnosticArray
     from std_msgs.msg import String
-    from trajectory_msgs.msg import JointTrajectory
+    from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
     rclpy, node = rclpy_node("ros_peer_trajectory")
     got = {}
-    pub = node.create_publisher(String, "/motion_goal", reliable())
-    sub = node.create_subscription(JointTrajectory, "/motion_trajectory", lambda m: got.setdefault("traj", m), reliable())
+    pub = node.create_publisher(String, a.goal_topic, reliable())
+    sub = node.create_subscription(JointTrajectory, a.trajectory_topic, lambda m: got.setdefault("traj", m), reliable())
+    root = node.create_subscription(MultiDOFJointTrajectory, a.root_topic, lambda m: got.setdefault("root", m), reliable())
     desc = node.create_subscription(String, "/robot_description", lambda m: got.setdefault("desc", m.data), reliable(1, True))
     diag = node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: got.setdefault("diag", m), reliable())
-    wait_graph(rclpy, node, [pub], [sub, desc, diag], a.timeout)
+    wait_graph(rclpy, node, [pub], [sub, root, desc, diag], a.timeout)
     t0 = time.monotonic()
     pub.publish(String(data=a.text))  # what `ros2 topic pub --once /motion_goal std_msgs/msg/String` sends
 
     def done():
         rclpy.spin_once(node, timeout_sec=0.05)
-        return "traj" in got and "desc" in got and "diag" in got
+        return all(k in got for k in ("traj", "root", "desc", "diag"))
     if not deadline_loop(a.timeout, done):
         raise SystemExit(f"timed out; got {sorted(got)}")
     latency = time.monotonic() - t0
     tr = got["traj"]
+    rt = got["root"]
     types = {n: t for n, t in node.get_topic_names_and_types()}
     d = got["diag"].status[0]
     out({
@@ -189,6 +191,21 @@ def cmd_trajectory(a):
         "n_positions": [len(p.positions) for p in tr.points],
         "n_velocities": [len(p.velocities) for p in tr.points],
         "finite": all(math.isfinite(v) for p in tr.points for v in list(p.positions) + list(p.velocities)),
+        "accelerations": [len(p.accelerations) for p in tr.points],
+        "root": {
+            "frame_id": rt.header.frame_id,
+            "stamp_s": rt.header.stamp.sec + rt.header.stamp.nanosec * 1e-9,
+            "joint_names": list(rt.joint_names),
+            "points": len(rt.points),
+            "times": [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in rt.points],
+            "n_transforms": [len(p.transforms) for p in rt.points],
+            "n_velocities": [len(p.velocities) for p in rt.points],
+            "first": [rt.points[0].transforms[0].translation.x, rt.points[0].transforms[0].translation.y,
+                      rt.points[0].transforms[0].translation.z, rt.points[0].transforms[0].rotation.w],
+            "finite": all(math.isfinite(v) for p in rt.points for t in p.transforms
+                          for v in (t.translation.x, t.translation.y, t.translation.z,
+                                    t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w)),
+        },
         "robot_description": got["desc"],
         "diagnostics": {"name": d.name, "message": d.message, "level": int.from_bytes(d.level, "little") if isinstance(d.level, bytes) else int(d.level),
                         "values": {kv.key: kv.value for kv in d.values}},
@@ -297,6 +314,9 @@ def main():
     sp = ap.add_subparsers(dest="cmd", required=True)
     p = sp.add_parser("trajectory")
     p.add_argument("--text", default="a person walks forward")
+    p.add_argument("--goal-topic", default="/motion_goal")
+    p.add_argument("--trajectory-topic", default="/motion_trajectory")
+    p.add_argument("--root-topic", default="/motion_root_trajectory")
     p.add_argument("--timeout", type=float, default=60)
     p = sp.add_parser("flood")
     p.add_argument("--n", type=int, default=40)

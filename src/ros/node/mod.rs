@@ -9,8 +9,8 @@
 //! - [`playback`] holds the `/joint_states` and `/tf` playback and its pure frame and message
 //!   choice.
 use super::msgs::{
-    DiagnosticArray, JointState, JointTrajectory, MotionGoal, MotionResult, RosMsg, StringMsg,
-    TfMessage, Time,
+    DiagnosticArray, JointState, JointTrajectory, MotionGoal, MotionResult,
+    MultiDofJointTrajectory, RosMsg, StringMsg, TfMessage, Time,
 };
 use super::params::{NodeParams, Reliability};
 use super::service::{empty_result, goal_from_text, validate_goal, MotionService, Outcome};
@@ -119,10 +119,10 @@ fn not_the_humanoid(params: &NodeParams) -> String {
 /// [`build_service`] on already loaded robots.
 fn service_for(params: &NodeParams, robots: Robots) -> Result<MotionService> {
     let Robots {
+        description,
         humanoid,
         target,
         target_label,
-        ..
     } = robots;
     let source: Box<dyn MotionSource> = if params.model_path.is_empty() {
         Box::new(StandInGenerator {
@@ -162,6 +162,7 @@ fn service_for(params: &NodeParams, robots: Robots) -> Result<MotionService> {
         checker: Box::new(RapierChecker::new(humanoid)),
         gate: params.gate(),
         world_frame: params.world_frame.clone(),
+        trajectory: params.trajectory_options(&description.root_link),
     })
 }
 
@@ -279,6 +280,7 @@ struct Entities {
     sub_goal: Subscription<StringMsg>,
     sub_goal_ex: Subscription<MotionGoal>,
     pub_traj: Publisher<JointTrajectory>,
+    pub_root_traj: Publisher<MultiDofJointTrajectory>,
     pub_result: Publisher<MotionResult>,
     pub_diag: Publisher<DiagnosticArray>,
     pub_desc: Publisher<StringMsg>,
@@ -306,6 +308,8 @@ impl Entities {
         let t_goal = topic::<StringMsg>(ctx, node_name, &params.topic_goal, &qos)?;
         let t_goal_ex = topic::<MotionGoal>(ctx, node_name, &params.topic_goal_ex, &qos)?;
         let t_traj = topic::<JointTrajectory>(ctx, node_name, &params.topic_trajectory, &qos)?;
+        let t_root_traj =
+            topic::<MultiDofJointTrajectory>(ctx, node_name, &params.topic_root_trajectory, &qos)?;
         let t_result = topic::<MotionResult>(ctx, node_name, &params.topic_result, &qos)?;
         let t_diag =
             topic::<DiagnosticArray>(ctx, node_name, &params.topic_diagnostics, &stream_qos)?;
@@ -314,6 +318,8 @@ impl Entities {
         let sub_goal_ex = node.create_subscription::<MotionGoal>(&t_goal_ex, Some(qos.clone()))?;
         let pub_traj: Publisher<JointTrajectory> =
             node.create_publisher(&t_traj, Some(qos.clone()))?;
+        let pub_root_traj: Publisher<MultiDofJointTrajectory> =
+            node.create_publisher(&t_root_traj, Some(qos.clone()))?;
         let pub_result: Publisher<MotionResult> =
             node.create_publisher(&t_result, Some(qos.clone()))?;
         let pub_diag: Publisher<DiagnosticArray> =
@@ -335,6 +341,7 @@ impl Entities {
             sub_goal,
             sub_goal_ex,
             pub_traj,
+            pub_root_traj,
             pub_result,
             pub_diag,
             pub_desc,
@@ -369,6 +376,7 @@ async fn serve(
         sub_goal,
         sub_goal_ex,
         pub_traj,
+        pub_root_traj,
         pub_result,
         pub_diag,
         pub_desc,
@@ -533,6 +541,9 @@ async fn serve(
                 if outcome.publish_trajectory {
                     if let Err(e) = pub_traj.publish(r.trajectory.clone()) {
                         log("ERROR", &name, format!("cannot publish a trajectory: {e:?}"));
+                    }
+                    if let Err(e) = pub_root_traj.publish(outcome.root_trajectory) {
+                        log("ERROR", &name, format!("cannot publish a root trajectory: {e:?}"));
                     }
                     if playback_pubs.is_some() {
                         playback = Playback::of_result(&r);

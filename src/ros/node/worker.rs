@@ -128,6 +128,7 @@ fn failed(job: &Job, message: &str, generator: &str, config: &WorkerConfig) -> O
             generator,
             &config.world_frame,
         ),
+        root_trajectory: Default::default(),
         publish_trajectory: false,
     }
 }
@@ -184,6 +185,7 @@ mod tests {
             checker: Box::new(RapierChecker::new(h)),
             gate: crate::ros::params::NodeParams::default().gate(),
             world_frame: "world".into(),
+            trajectory: Default::default(),
         };
         let job = Job {
             goal: goal("walk", 1.0),
