@@ -80,6 +80,11 @@ struct NodeProc {
 
 impl NodeProc {
     fn start(domain: u32, extra: &[&str]) -> NodeProc {
+        Self::start_with(domain, extra, &[])
+    }
+
+    /// [`NodeProc::start`] with more ROS arguments (`-r from:=to`) after the parameters.
+    fn start_with(domain: u32, extra: &[&str], ros_args: &[&str]) -> NodeProc {
         let dir = tempfile::tempdir().unwrap();
         let urdf = urdf_path();
         let stderr_path = dir.path().join("node.err");
@@ -100,6 +105,7 @@ impl NodeProc {
             args.push("-p".into());
             args.push(e.to_string());
         }
+        args.extend(ros_args.iter().map(|a| a.to_string()));
         let child = Command::new(env!("CARGO_BIN_EXE_motion_node"))
             .args(&args)
             .env("ROS_DOMAIN_ID", domain.to_string())
@@ -281,6 +287,61 @@ fn rclpy_goal_gives_a_checked_trajectory_and_the_graph_shows_the_node() {
         log.contains("SIGTERM") && log.contains("shut down: 1 goals, 1 ok"),
         "{log}"
     );
+}
+
+#[test]
+fn remapped_topics_under_a_namespace_are_what_rclpy_finds() {
+    let Some(py) = python() else { return };
+    if !guard() {
+        return;
+    }
+    // A namespaced robot: relative remap targets resolve under __ns.
+    let node = NodeProc::start_with(
+        68,
+        &[],
+        &[
+            "-r",
+            "__ns:=/robot1",
+            "-r",
+            "/motion_goal:=goal",
+            "--remap",
+            "/motion_trajectory:=/robot1/trajectory",
+            "-r",
+            "motion_node:/motion_root_trajectory:=root_trajectory",
+        ],
+    );
+    let v = peer(
+        &py,
+        68,
+        &[
+            "trajectory",
+            "--goal-topic",
+            "/robot1/goal",
+            "--trajectory-topic",
+            "/robot1/trajectory",
+            "--root-topic",
+            "/robot1/root_trajectory",
+            "--timeout",
+            "60",
+        ],
+    );
+    assert_eq!(v["points"].as_u64(), Some(80));
+    assert_eq!(v["root"]["points"].as_u64(), Some(80));
+    let types = &v["topic_types"];
+    assert_eq!(types["/robot1/goal"][0], "std_msgs/msg/String", "{types}");
+    assert_eq!(
+        types["/robot1/trajectory"][0],
+        "trajectory_msgs/msg/JointTrajectory"
+    );
+    for gone in [
+        "/motion_goal",
+        "/motion_trajectory",
+        "/motion_root_trajectory",
+    ] {
+        assert!(types.get(gone).is_none(), "{gone} is still there: {types}");
+    }
+    let (status, log) = node.stop();
+    assert!(status.success(), "motion_node exit {status}: {log}");
 }
 
 #[test]

@@ -23,14 +23,17 @@ pub mod source;
 pub const USAGE: &str = "\
 motion_node: ReinDiffuse text-to-motion ROS 2 node
 
-usage: motion_node [--ros-args [--params-file FILE] [-p NAME:=VALUE]... [-r __node:=NAME] [-r __ns:=NS]]
+usage: motion_node [--ros-args [--params-file FILE] [-p NAME:=VALUE]... [-r __node:=NAME] [-r __ns:=NS]
+                   [-r FROM:=TO]...]
 
 Subscribes /motion_goal (std_msgs/String) and /motion_goal_ex (reindiffuse_msgs/MotionGoal);
-publishes /motion_trajectory (trajectory_msgs/JointTrajectory), /motion_result
+publishes /motion_trajectory (trajectory_msgs/JointTrajectory), /motion_root_trajectory
+(trajectory_msgs/MultiDOFJointTrajectory, the floating base in odom), /motion_result
 (reindiffuse_msgs/MotionResult), /diagnostics, /robot_description (latched) and, with
 playback:=true, /joint_states and /tf. Parameters: params/motion_node.yaml; e.g.
 -p robot_map:=urdf/g1.yaml retargets onto that joint map's robot (its URDF on /robot_description,
 its joints in the trajectories) and -p output_rate_hz:=50.0 resamples the output (default: 20 fps).
+-r FROM:=TO renames a topic (-r /motion_goal:=/robot1/goal; relative names resolve under __ns).
 Environment: ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, ROS_LOCALHOST_ONLY=1.";
 
 /// Entry point of the `motion_node` binary: parses the ROS arguments and runs the node.

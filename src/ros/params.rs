@@ -132,11 +132,14 @@ pub struct LaunchArgs {
     pub params_files: Vec<PathBuf>,
     /// `(name, value text)` from `-p name:=value`, in order.
     pub overrides: Vec<(String, String)>,
+    /// `(from, to)` from `-r from:=to` / `--remap from:=to` for names (not `__node`/`__ns`), in
+    /// order; `from` may carry a `node_name:` prefix.
+    pub remaps: Vec<(String, String)>,
     pub help: bool,
 }
 
 /// Parses `motion_node [--help] [--ros-args (--params-file FILE | -p k:=v | -r __node:=N |
-/// -r __ns:=NS | --log-level L)... [--]]`.
+/// -r __ns:=NS | -r [node:]from:=to | --log-level L)... [--]]`.
 pub fn parse_command_line(args: &[String]) -> Result<LaunchArgs> {
     let mut out = LaunchArgs::default();
     let mut in_ros = false;
@@ -176,15 +179,31 @@ pub fn parse_command_line(args: &[String]) -> Result<LaunchArgs> {
             }
             "-r" | "--remap" => {
                 let kv = need(i, a)?;
-                match kv.split_once(":=") {
-                    Some(("__node" | "__name", v)) => out.overrides.push(("__node".into(), v.into())),
-                    Some(("__ns", v)) => out.overrides.push(("__ns".into(), v.into())),
-                    _ => bail!("remapping {kv:?} is not supported: set the topics.* parameters instead"),
+                let (k, v) = kv
+                    .split_once(":=")
+                    .with_context(|| format!("{a} {kv:?}: expected from:=to"))?;
+                // `node_name:__ns:=...` and the like apply only to that node.
+                let (node, key) = match k.split_once(':') {
+                    Some((n, key)) => (Some(n), key),
+                    None => (None, k),
+                };
+                match key {
+                    "__node" | "__name" | "__ns" => {
+                        if node.is_some() {
+                            bail!("{a} {kv:?}: a node prefix on {key} is not supported");
+                        }
+                        let key = if key == "__ns" { "__ns" } else { "__node" };
+                        out.overrides.push((key.into(), v.into()))
+                    }
+                    k if k.starts_with("__") => {
+                        bail!("{a} {kv:?}: only __node, __name and __ns are supported")
+                    }
+                    _ => out.remaps.push((k.to_string(), v.to_string())),
                 }
                 i += 1;
             }
             "--log-level" => i += 1,
-            other => bail!("unknown ROS argument {other:?} (supported: --params-file, -p, -r __node/__ns, --log-level)"),
+            other => bail!("unknown ROS argument {other:?} (supported: --params-file, -p, -r from:=to, --log-level)"),
         }
         i += 1;
     }
@@ -245,8 +264,85 @@ impl NodeParams {
                 serde_yaml_ng::from_str(v).unwrap_or_else(|_| Value::String(v.clone()));
             p.set(k, &value).with_context(|| format!("-p {k}:={v}"))?;
         }
+        p.apply_remaps(&launch.remaps)?;
         p.validate()?;
         Ok(p)
+    }
+
+    /// The node's topic names (the `topics.*` parameters), for reading.
+    pub fn topics(&self) -> [&String; 9] {
+        [
+            &self.topic_goal,
+            &self.topic_goal_ex,
+            &self.topic_trajectory,
+            &self.topic_root_trajectory,
+            &self.topic_result,
+            &self.topic_diagnostics,
+            &self.topic_robot_description,
+            &self.topic_joint_states,
+            &self.topic_tf,
+        ]
+    }
+
+    fn topics_mut(&mut self) -> [&mut String; 9] {
+        [
+            &mut self.topic_goal,
+            &mut self.topic_goal_ex,
+            &mut self.topic_trajectory,
+            &mut self.topic_root_trajectory,
+            &mut self.topic_result,
+            &mut self.topic_diagnostics,
+            &mut self.topic_robot_description,
+            &mut self.topic_joint_states,
+            &mut self.topic_tf,
+        ]
+    }
+
+    /// A topic name as the node resolves it: absolute names as they are, relative ones under the
+    /// namespace (`__ns`); private (`~`) names are not supported.
+    pub fn resolve_topic(&self, name: &str) -> Result<String> {
+        anyhow::ensure!(
+            !name.starts_with('~'),
+            "private (~) topic names are not supported"
+        );
+        let full = if name.starts_with('/') {
+            name.to_string()
+        } else {
+            format!("{}/{name}", self.namespace.trim_end_matches('/'))
+        };
+        ros2_client::Name::parse(&full)
+            .map_err(|e| anyhow::anyhow!("bad topic name {full:?}: {e:?}"))?;
+        Ok(full)
+    }
+
+    /// Applies `-r from:=to` rules to the topic names, as rcl does: both sides resolved (relative
+    /// names under the namespace), a rule with a `node:` prefix only for that node name, and
+    /// each topic renamed by the first rule that matches it. Rules that match no topic are
+    /// ignored (as ROS 2 does).
+    pub fn apply_remaps(&mut self, rules: &[(String, String)]) -> Result<()> {
+        let mut resolved = Vec::new();
+        for (from, to) in rules {
+            let (node, f) = match from.split_once(':') {
+                Some((n, f)) => (Some(n), f),
+                None => (None, from.as_str()),
+            };
+            if node.is_some_and(|n| n != self.node_name) {
+                continue;
+            }
+            let f = self
+                .resolve_topic(f)
+                .with_context(|| format!("-r {from}:={to}"))?;
+            let t = self
+                .resolve_topic(to)
+                .with_context(|| format!("-r {from}:={to}"))?;
+            resolved.push((f, t));
+        }
+        for topic in self.topics_mut() {
+            if let Some((_, to)) = resolved.iter().find(|(from, _)| from == topic) {
+                *topic = to.clone();
+            }
+        }
+        Ok(())
     }
 
     /// Applies the sections of a ROS 2 params file that name this node.
@@ -378,17 +474,7 @@ impl NodeParams {
 
     /// Cross-parameter checks.
     pub fn validate(&self) -> Result<()> {
-        let topics = [
-            &self.topic_goal,
-            &self.topic_goal_ex,
-            &self.topic_trajectory,
-            &self.topic_root_trajectory,
-            &self.topic_result,
-            &self.topic_diagnostics,
-            &self.topic_robot_description,
-            &self.topic_joint_states,
-            &self.topic_tf,
-        ];
+        let topics = self.topics();
         for (i, a) in topics.iter().enumerate() {
             if topics[i + 1..].contains(a) {
                 bail!("topic {a} is used for two topics.* parameters");
@@ -661,5 +747,55 @@ mod tests {
         .unwrap();
         let p = NodeParams::from_launch(&la).unwrap();
         assert_eq!((p.node_name.as_str(), p.queue_size), ("mover", 2));
+    }
+
+    #[test]
+    fn remapping_renames_topics_absolute_and_relative_under_the_namespace() {
+        let p = |s: &str| NodeParams::from_launch(&parse_command_line(&args(s)).unwrap());
+        let r = p("--ros-args -r /motion_goal:=/robot1/goal --remap /tf:=tf_motion").unwrap();
+        assert_eq!(r.topic_goal, "/robot1/goal");
+        assert_eq!(
+            r.topic_tf, "/tf_motion",
+            "relative target under the root namespace"
+        );
+        assert_eq!(r.topic_result, "/motion_result");
+        // Relative names resolve under __ns (wherever -r __ns comes), on both sides.
+        let r = p("--ros-args -r motion_result:=result -r __ns:=/robot1 -r /robot1/x:=/y").unwrap();
+        assert_eq!(
+            r.topic_result, "/motion_result",
+            "motion_result is /robot1/motion_result"
+        );
+        let r = p(
+            "--ros-args -r __ns:=/robot1 -p topics.result:=/robot1/motion_result \
+             -r motion_result:=result -r motion_trajectory:=/t",
+        )
+        .unwrap();
+        assert_eq!(r.topic_result, "/robot1/result");
+        assert_eq!(r.topic_trajectory, "/motion_trajectory");
+        let r = p("--ros-args -r motion_trajectory:=traj").unwrap();
+        assert_eq!(r.topic_trajectory, "/traj");
+        // A node prefix applies to that node only; the first matching rule wins; a remap after
+        // a -p changes what the parameter set.
+        let r = p(
+            "--ros-args -r other:/motion_goal:=/x -r motion_node:/motion_goal:=/y \
+             -r /motion_goal:=/z -p topics.goal_ex:=/gx -r /gx:=/gx2",
+        )
+        .unwrap();
+        assert_eq!(
+            (r.topic_goal.as_str(), r.topic_goal_ex.as_str()),
+            ("/y", "/gx2")
+        );
+        let r = p("--ros-args -r __node:=mover -r mover:/motion_goal:=/m").unwrap();
+        assert_eq!(r.topic_goal, "/m");
+        // Errors: bad names, private names, clashes, other __ rules, no :=.
+        let bad = |s: &str| match parse_command_line(&args(s)) {
+            Err(e) => format!("{e:#}"),
+            Ok(la) => format!("{:#}", NodeParams::from_launch(&la).unwrap_err()),
+        };
+        assert!(bad("--ros-args -r /motion_goal:=/bad//name").contains("bad topic name"));
+        assert!(bad("--ros-args -r ~/goal:=/g").contains("private"));
+        assert!(bad("--ros-args -r /motion_goal:=/motion_result").contains("used for two"));
+        assert!(bad("--ros-args -r __log_level:=debug").contains("only __node"));
+        assert!(bad("--ros-args -r /motion_goal").contains("expected from:=to"));
     }
 }
