@@ -1,5 +1,6 @@
 //! The README's main job end to end (procedural motions, so it needs no model): every prompt
-//! gets joints, a trajectory for the URDF, a physics report, a GIF, and the summary table.
+//! gets joints, a trajectory for the URDF, a physics report, a GIF, the same for the Unitree G1
+//! (trajectory JSON, BeyondMimic CSV, GMR NPZ, GIF), and the summary table.
 use std::path::Path;
 use std::process::Command;
 
@@ -41,6 +42,7 @@ fn demo_writes_every_artefact_for_every_motion() {
             traj["fk_error"]["mean_m"].as_f64().unwrap() < 0.01,
             "{stem}: FK error"
         );
+        check_g1(&out, stem);
         let phys: serde_json::Value = serde_json::from_slice(
             &std::fs::read(out.join(format!("{stem}.physics.json"))).unwrap(),
         )
@@ -55,6 +57,10 @@ fn demo_writes_every_artefact_for_every_motion() {
     }
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(summary.contains("procedural generator"));
+    assert!(
+        summary.contains("| G1 IK err (m) |") && summary.contains("Unitree G1"),
+        "{summary}"
+    );
     // The kinematic classifier recognises each prompt's procedural family (sides are random).
     for kind in ["| walk |", "| jump |", "| wave (", "| kick ("] {
         assert!(summary.contains(kind), "{kind} missing from\n{summary}");
@@ -73,6 +79,50 @@ fn demo_writes_every_artefact_for_every_motion() {
         first[[0, 15, 1]],
         "results.npy is not [N, J, 3, T]"
     );
+}
+
+/// The G1's files of motion `stem`: the trajectory (29 joints at 50 Hz), the CSV and NPZ
+/// exports of the same frames, the rapier report and the GIF.
+fn check_g1(out: &Path, stem: &str) {
+    let read = |ext: &str| {
+        std::fs::read(out.join(format!("{stem}_g1{ext}")))
+            .unwrap_or_else(|e| panic!("{stem}_g1{ext}: {e}"))
+    };
+    let traj: serde_json::Value = serde_json::from_slice(&read(".json")).unwrap();
+    let names = traj["joint_names"].as_array().unwrap();
+    assert_eq!(names.len(), 29, "{stem}: G1 joints");
+    assert_eq!(traj["fps"].as_f64(), Some(50.0), "{stem}");
+    let frames = traj["frames"].as_array().unwrap().len();
+    assert!(frames > 100, "{stem}: {frames} G1 frames");
+    assert!(
+        traj["fk_error"]["mean_m"].as_f64().unwrap().is_finite(),
+        "{stem}: G1 IK error"
+    );
+    assert_eq!(traj["limits"]["rate_hz"].as_f64(), Some(50.0), "{stem}");
+    let csv = String::from_utf8(read(".csv")).unwrap();
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap();
+    assert!(
+        header.starts_with(
+            "root_x,root_y,root_z,root_qx,root_qy,root_qz,root_qw,left_hip_pitch_joint"
+        ),
+        "{header}"
+    );
+    assert_eq!(header.split(',').count(), 7 + 29);
+    assert_eq!(lines.count(), frames, "{stem}: CSV rows");
+    let mut npz = zip::ZipArchive::new(std::io::Cursor::new(read(".npz"))).unwrap();
+    for key in ["fps", "root_pos", "root_rot", "dof_pos", "joint_names"] {
+        assert!(
+            npz.by_name(&format!("{key}.npy")).is_ok(),
+            "{stem}_g1.npz: no {key}"
+        );
+    }
+    let phys: serde_json::Value = serde_json::from_slice(&read(".physics.json")).unwrap();
+    assert_eq!(phys["frames"].as_u64(), Some(frames as u64), "{stem}");
+    let gif = image::codecs::gif::GifDecoder::new(std::io::Cursor::new(read(".gif"))).unwrap();
+    use image::AnimationDecoder;
+    let n = gif.into_frames().count();
+    assert_eq!(n, frames.div_ceil(5), "{stem}_g1.gif: frames");
 }
 
 /// The per-motion joint files in `out` (every `.npy` but `results.npy`), sorted.
@@ -120,5 +170,6 @@ fn demo_runs_the_default_model() {
     assert!(all.iter().all(|v| v.is_finite()));
     for n in motion_npys(&out) {
         assert!(out.join(n.replace(".npy", ".gif")).exists());
+        assert!(out.join(n.replace(".npy", "_g1.gif")).exists());
     }
 }

@@ -159,3 +159,65 @@ fn cli_renders_batches_and_reports_bad_input() {
     assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
     assert!(leftover_free(tmp.path()));
 }
+
+/// Arbitrary segments (a robot's links): a GIF frame per `frame_step`, the title drawn at the top
+/// left, the segments coloured by side; inconsistent figures are refused.
+#[test]
+fn figures_of_segments_render_with_a_title() {
+    use reindiffuse::render::figure::{render_figure_gif, render_figure_png, Figure};
+    // A pelvis swaying sideways with two legs hanging from it, at 50 Hz.
+    let frames: Vec<Vec<[f32; 3]>> = (0..50)
+        .map(|f| {
+            let x = 0.1 * (f as f32 * 0.2).sin();
+            vec![[x, 0.8, 0.0], [x + 0.1, 0.0, 0.0], [x - 0.1, 0.0, 0.0]]
+        })
+        .collect();
+    let fig = Figure {
+        frames,
+        parents: vec![None, Some(0), Some(0)],
+        names: vec!["pelvis".into(), "left_leg".into(), "right_leg".into()],
+        root: 0,
+        facing: [0.0, 0.0, 1.0],
+        fps: 50.0,
+        title: "Unitree G1".into(),
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let o = RenderOptions {
+        frame_step: 5,
+        ..Default::default()
+    };
+    let gif = tmp.path().join("f.gif");
+    render_figure_gif(&fig, &gif, &o).unwrap();
+    let dec = image::codecs::gif::GifDecoder::new(std::io::BufReader::new(
+        std::fs::File::open(&gif).unwrap(),
+    ))
+    .unwrap();
+    let frames: Vec<_> = dec.into_frames().collect::<Result<_, _>>().unwrap();
+    assert_eq!(frames.len(), 10);
+    let img = frames[0].buffer();
+    let count = |x0: u32, x1: u32, y0: u32, y1: u32, p: &dyn Fn(&image::Rgba<u8>) -> bool| {
+        (y0..y1)
+            .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+            .filter(|&(x, y)| p(img.get_pixel(x, y)))
+            .count()
+    };
+    let dark = |p: &image::Rgba<u8>| p[0] < 120 && p[1] < 120 && p[2] < 120;
+    assert!(count(0, 120, 0, 24, &dark) > 20, "no title");
+    let blue = |p: &image::Rgba<u8>| p[2] > 150 && p[0] < 100;
+    let red = |p: &image::Rgba<u8>| p[0] > 150 && p[2] < 100;
+    let (w, h) = img.dimensions();
+    assert!(count(0, w, 24, h, &blue) > 10 && count(0, w, 24, h, &red) > 10);
+    let png = tmp.path().join("f.png");
+    render_figure_png(&fig, &png, &o, None).unwrap();
+    assert_eq!(image::open(&png).unwrap().width(), 5 * o.width);
+    let bad = Figure {
+        parents: vec![None, Some(0), Some(7)],
+        ..fig.clone()
+    };
+    assert!(render_figure_gif(&bad, &gif, &o).is_err());
+    let short = Figure {
+        names: vec!["pelvis".into()],
+        ..fig
+    };
+    assert!(render_figure_png(&short, &png, &o, None).is_err());
+}

@@ -1,6 +1,7 @@
 //! `reindiffuse demo`: the main job. Text prompts -> motions (the default model, or a given
 //! checkpoint) -> joint-based physical metrics + rapier ground check -> retargeting to the humanoid
-//! URDF -> files under `--out` and a summary table.
+//! URDF, and to the Unitree G1 (`urdf/g1.yaml`, at 50 Hz, checked on its own collision geometry)
+//! -> files under `--out` and a summary table.
 //!
 //! Without a model (no `models/default` and no `--checkpoint`, or `--procedural`), the motions come from the procedural
 //! corpus generator (`src/synth`), one per prompt's family, and every output says so.
@@ -10,9 +11,12 @@ use crate::eval::physical::{physical_metrics, PhysicalMetrics};
 use crate::model::Checkpoint;
 use crate::motion::io::{write_atomic, write_npy};
 use crate::motion::skeleton::T2M;
+use crate::physics::ContactReport;
 use crate::physics::{GroundParams, GroundScene};
+use crate::render::figure::{render_figure_gif, Figure};
 use crate::render::{render_gif, RenderOptions};
-use crate::robot::{retarget, Humanoid};
+use crate::robot::export::{write_csv, write_npz};
+use crate::robot::{retarget, Humanoid, LimitReport, Target, Trajectory};
 use crate::synth::{families::Family, generate_family};
 use anyhow::Context;
 use rand::SeedableRng;
@@ -60,6 +64,11 @@ pub struct Args {
     pub threads: super::ThreadsArg,
 }
 
+/// The G1's joint map, relative to the crate root.
+pub const G1_MAP: &str = "urdf/g1.yaml";
+/// The G1 trajectories' rate, Hz.
+pub const G1_RATE_HZ: f64 = 50.0;
+
 /// The default model shipped in the repository (`models/README.md`).
 pub fn default_model_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default")
@@ -77,6 +86,15 @@ struct Row {
     self_frames: usize,
     agreement: f64,
     fk_mean_m: f64,
+    g1: G1Row,
+}
+
+/// The G1's numbers of one motion.
+struct G1Row {
+    ik_mean_m: f64,
+    limits: LimitReport,
+    ground_pen_frames: usize,
+    self_frames: usize,
 }
 
 /// Runs the demo.
@@ -177,6 +195,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
     let humanoid = Humanoid::t2m();
     let mut scene = GroundScene::new(GroundParams::default());
+    let g1 = Target::load(
+        None,
+        Some(&Path::new(env!("CARGO_MANIFEST_DIR")).join(G1_MAP)),
+    )
+    .with_context(|| format!("loading the G1 ({G1_MAP})"))?;
+    let mut g1_scene = GroundScene::new(GroundParams::default());
     let mut rows = Vec::new();
     let bar = indicatif::ProgressBar::new(motions.len() as u64)
         .with_message("checking, retargeting, rendering");
@@ -199,6 +223,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .with_context(|| format!("retargeting {name}"))?;
         write_atomic(path(".traj.json"), serde_json::to_string(&traj)?.as_bytes())?;
         render_gif(joints.view(), &path(".gif"), &RenderOptions::default())?;
+        let g1 = retarget_g1(&g1, &mut g1_scene, joints.view(), fps, &|ext| path(ext))
+            .with_context(|| format!("retargeting {name} to the G1"))?;
         rows.push(Row {
             name,
             text: text.clone(),
@@ -212,6 +238,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             self_frames: report.self_intersection_frames,
             agreement: report.agreement.overall as f64,
             fk_mean_m: traj.fk_error.mean_m,
+            g1,
         });
         bar.inc(1);
     }
@@ -221,12 +248,49 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let table = summary(&rows, &source);
     println!("{table}");
     write_atomic(args.out.join("summary.md"), table.as_bytes())?;
-    println!("demo: {} motions in {:.1} s -> {}/ (per motion: joints .npy, .traj.json, .physics.json, .gif; all: results.npy + results.json in MDM's layout, summary.md)", rows.len(), t_start.elapsed().as_secs_f64(), args.out.display());
+    println!("demo: {} motions in {:.1} s -> {}/ (per motion: joints .npy, .traj.json, .physics.json, .gif; the G1's _g1.json, _g1.csv, _g1.npz, _g1.physics.json, _g1.gif; all: results.npy + results.json in MDM's layout, summary.md)", rows.len(), t_start.elapsed().as_secs_f64(), args.out.display());
     println!(
         "demo: to serve robots, run the ROS 2 node: `cargo run --release --bin motion_node -- --ros-args --params-file params/motion_node.yaml` \
          and send `ros2 topic pub --once /motion_goal std_msgs/msg/String \"data: 'a person walks forward'\"` (or `reindiffuse goal \"...\" --wait`)"
     );
     Ok(())
+}
+
+/// Retargets one motion onto the G1 at [`G1_RATE_HZ`], checks it in the rapier scene on the G1's
+/// own collision geometry and writes `_g1.json` (the [`Trajectory`]), `_g1.csv` (BeyondMimic),
+/// `_g1.npz` (GMR), `_g1.physics.json` (the [`ContactReport`]) and `_g1.gif` (every link).
+fn retarget_g1(
+    g1: &Target,
+    scene: &mut GroundScene,
+    joints: ndarray::ArrayView3<f32>,
+    fps: f64,
+    path: &dyn Fn(&str) -> PathBuf,
+) -> anyhow::Result<G1Row> {
+    let Target::Mapped(map) = g1 else {
+        anyhow::bail!("{G1_MAP} is not a joint map");
+    };
+    let traj: Trajectory = g1.retarget(joints, fps, Some(G1_RATE_HZ))?;
+    write_atomic(path("_g1.json"), serde_json::to_string(&traj)?.as_bytes())?;
+    write_csv(&traj, &path("_g1.csv"))?;
+    write_npz(&traj, &path("_g1.npz"))?;
+    let report: ContactReport = scene.check_mapped(map, &traj)?;
+    write_atomic(
+        path("_g1.physics.json"),
+        serde_json::to_string_pretty(&report)?.as_bytes(),
+    )?;
+    // Every 5th frame at 50 Hz: the humanoid GIFs' 10 frames per second.
+    let opts = RenderOptions {
+        frame_step: 5,
+        ..RenderOptions::default()
+    };
+    let fig = Figure::from_robot(g1.robot(), &traj, "Unitree G1")?;
+    render_figure_gif(&fig, &path("_g1.gif"), &opts)?;
+    Ok(G1Row {
+        ik_mean_m: traj.fk_error.mean_m,
+        limits: traj.limits.clone().unwrap_or_default(),
+        ground_pen_frames: report.ground_penetration_frames,
+        self_frames: report.self_intersection_frames,
+    })
 }
 
 /// All motions in the array layout of MDM's `results.npy` (`motion` `[N, J, 3, T]`, padded with
@@ -288,18 +352,26 @@ fn slug(text: &str) -> String {
 fn summary(rows: &[Row], source: &str) -> String {
     let mut t = String::new();
     let _ = writeln!(t, "Motions from: {source}\n");
-    let _ = writeln!(t, "| motion | text | frames | kind (kinematic) | gen (s) | skate ratio | float (m) | penetrate (m) | clip (m) | rapier ground pen. max (m) | foot-foot max (m) | self-int. frames | rapier/joint agreement | FK err (m) |");
     let _ = writeln!(
         t,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "Robots: the t2m humanoid (urdf/humanoid.urdf, 20 fps) and the Unitree G1 ({G1_MAP}, {G1_RATE_HZ} Hz; \
+         IK error of the mapped links, joint velocity / limit, position-limit violations, rapier frames on its \
+         collision geometry)\n"
+    );
+    let _ = writeln!(t, "| motion | text | frames | kind (kinematic) | gen (s) | skate ratio | float (m) | penetrate (m) | clip (m) | rapier ground pen. max (m) | foot-foot max (m) | self-int. frames | rapier/joint agreement | FK err (m) | G1 IK err (m) | G1 max vel. ratio | G1 limit viol. | G1 ground pen. frames | G1 self-int. frames |");
+    let _ = writeln!(
+        t,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for r in rows {
         let m = &r.metrics;
         let _ = writeln!(
             t,
-            "| {} | {} | {} | {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.2} | {:.4} |",
+            "| {} | {} | {} | {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.2} | {:.4} | {:.4} | {:.2} | {} | {} | {} |",
             r.name, r.text, r.frames, r.kind, r.gen_s, m.skate_ratio, m.float_m, m.penetrate_m, m.clip_m,
-            r.ground_pen_max_m, r.foot_foot_max_m, r.self_frames, r.agreement, r.fk_mean_m
+            r.ground_pen_max_m, r.foot_foot_max_m, r.self_frames, r.agreement, r.fk_mean_m,
+            r.g1.ik_mean_m, r.g1.limits.max_velocity_ratio, r.g1.limits.position_violations,
+            r.g1.ground_pen_frames, r.g1.self_frames
         );
     }
     t

@@ -2,7 +2,9 @@
 //! following the root from an oblique angle, a ground grid with the figure's shadow, bones
 //! coloured by side and feet coloured by ground contact. GIF animations and PNG contact
 //! strips, drawn with our own line rasteriser on `image` buffers (no fonts); training curves as
-//! charts in [`plot`].
+//! charts in [`plot`]. Robots (any URDF's links, from a retargeted trajectory) as stick figures
+//! of segments in [`figure`], with the same camera, ground and colours.
+pub mod figure;
 pub mod plot;
 
 use crate::motion::skeleton::Skeleton;
@@ -183,14 +185,13 @@ fn joint(j: &ArrayView3<f32>, t: usize, i: usize) -> V {
 
 /// Camera targets at chest height: a lazy follow of the root (still while the root stays
 /// within a dead zone, so in-place motions get a fixed camera and small GIFs), then smoothed.
-fn targets(joints: &ArrayView3<f32>, fps: f32) -> Vec<V> {
-    let t = joints.shape()[0];
+fn targets(roots: &[V], fps: f32) -> Vec<V> {
+    let t = roots.len();
     let dead_m = 0.5;
     let mut raw = Vec::with_capacity(t);
-    let r0 = joint(joints, 0, 0);
+    let r0 = roots[0];
     let mut c = V::new(r0.x, 0.0, r0.z);
-    for f in 0..t {
-        let r = joint(joints, f, 0);
+    for &r in roots {
         let d = V::new(r.x, 0.0, r.z) - c;
         if d.norm() > dead_m {
             c += d * (1.0 - dead_m / d.norm());
@@ -207,18 +208,8 @@ fn targets(joints: &ArrayView3<f32>, fps: f32) -> Vec<V> {
         .collect()
 }
 
-/// Render frame `t` with the camera aimed at `target`.
-fn draw(
-    joints: &ArrayView3<f32>,
-    skel: &Skeleton,
-    t: usize,
-    target: V,
-    contacts: &[bool; 4],
-    o: &RenderOptions,
-) -> RgbImage {
-    let mut img = RgbImage::from_pixel(o.width, o.height, Rgb([246, 246, 242]));
-    let cam = Camera::new(target, o);
-    // Ground grid, 0.5 m spacing, fading with distance.
+/// Ground grid, 0.5 m spacing, within 5 m of the target.
+fn ground_grid(img: &mut RgbImage, cam: &Camera, target: V) {
     let step = 0.5f32;
     let reach = 5.0f32;
     let gx = (target.x / step).round() * step;
@@ -249,11 +240,25 @@ fn draw(
                     continue;
                 }
                 if let (Some(pp), Some(qq)) = (cam.project(p), cam.project(q)) {
-                    hard_line(&mut img, (pp.0, pp.1), (qq.0, qq.1), Rgb([200, 200, 192]));
+                    hard_line(img, (pp.0, pp.1), (qq.0, qq.1), Rgb([200, 200, 192]));
                 }
             }
         }
     }
+}
+
+/// Render frame `t` with the camera aimed at `target`.
+fn draw(
+    joints: &ArrayView3<f32>,
+    skel: &Skeleton,
+    t: usize,
+    target: V,
+    contacts: &[bool; 4],
+    o: &RenderOptions,
+) -> RgbImage {
+    let mut img = RgbImage::from_pixel(o.width, o.height, Rgb([246, 246, 242]));
+    let cam = Camera::new(target, o);
+    ground_grid(&mut img, &cam, target);
     // Shadow on the ground.
     let nj = joints.shape()[1];
     for i in 1..nj {
@@ -351,7 +356,8 @@ fn frames(joints: &ArrayView3<f32>, o: &RenderOptions) -> Result<(Vec<RgbImage>,
         azimuth_deg: o.azimuth_deg + heading,
         ..o.clone()
     };
-    let tg = targets(joints, skel.fps);
+    let roots: Vec<V> = (0..t).map(|f| joint(joints, f, 0)).collect();
+    let tg = targets(&roots, skel.fps);
     let contacts = foot_contacts(*joints, skel);
     let imgs = (0..t)
         .step_by(o.frame_step.max(1))
@@ -364,6 +370,11 @@ fn frames(joints: &ArrayView3<f32>, o: &RenderOptions) -> Result<(Vec<RgbImage>,
 /// file, then renamed).
 pub fn render_gif(joints: ArrayView3<f32>, path: &Path, opts: &RenderOptions) -> Result<()> {
     let (imgs, fps) = frames(&joints, opts)?;
+    write_gif(imgs, fps, path, opts)
+}
+
+/// Encodes frames rendered every `opts.frame_step`-th of a motion at `fps` as a looping GIF.
+fn write_gif(imgs: Vec<RgbImage>, fps: f32, path: &Path, opts: &RenderOptions) -> Result<()> {
     let delay_ms = (1000.0 * opts.frame_step.max(1) as f32 / fps).round() as u32;
     let tmp = tmp_path(path);
     let res = (|| -> Result<()> {
@@ -403,19 +414,30 @@ pub fn render_png(
     opts: &RenderOptions,
     frame: Option<usize>,
 ) -> Result<()> {
-    let t = joints.shape().first().copied().unwrap_or(0);
     let o = RenderOptions {
         frame_step: 1,
         ..opts.clone()
     };
     let (imgs, _) = frames(&joints, &o)?;
+    write_strip(&imgs, path, &o, frame)
+}
+
+/// Writes `opts.strip_frames` of `imgs` (one per frame of the motion) side by side, or frame
+/// `frame`, as a PNG.
+fn write_strip(
+    imgs: &[RgbImage],
+    path: &Path,
+    o: &RenderOptions,
+    frame: Option<usize>,
+) -> Result<()> {
+    let t = imgs.len();
     let picks: Vec<usize> = match frame {
         Some(f) => {
             ensure!(f < t, "frame {f} out of range (the motion has {t} frames)");
             vec![f]
         }
         None => {
-            let k = opts.strip_frames.clamp(1, t);
+            let k = o.strip_frames.clamp(1, t);
             (0..k)
                 .map(|i| if k == 1 { t / 2 } else { i * (t - 1) / (k - 1) })
                 .collect()

@@ -23,13 +23,18 @@ pub struct Chart<'a> {
     pub log_y: bool,
 }
 
-/// `(x, y)` points of one quantity, drawn raw and as their moving average.
-pub fn curve_png(points: &[(f64, f64)], chart: &Chart, path: &Path) -> anyhow::Result<()> {
+/// Registers the embedded font as plotters' `sans-serif` (once per process).
+pub(crate) fn register_font() {
     static REGISTER: std::sync::Once = std::sync::Once::new();
     REGISTER.call_once(|| {
         plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
             .unwrap_or_else(|_| panic!("the embedded font does not parse"));
     });
+}
+
+/// `(x, y)` points of one quantity, drawn raw and as their moving average.
+pub fn curve_png(points: &[(f64, f64)], chart: &Chart, path: &Path) -> anyhow::Result<()> {
+    register_font();
     let pts: Vec<(f64, f64)> = points
         .iter()
         .copied()
