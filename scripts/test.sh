@@ -11,6 +11,8 @@ export REINDIFFUSE_PYTHON="$root/.deps/pyenv/bin/python"
 cargo fmt --check
 cargo clippy --all-targets --locked -- -D warnings
 cargo build --tests --bins --locked
+# The robots of the example-robot-data wheel (pip, into the per-user cache) while there is network.
+cargo run --quiet --locked --bin reindiffuse -- robot-data >/dev/null
 ns='ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo; exec "$@"'
 if [ "$(id -u)" = 0 ]; then un=(unshare -n); else un=(unshare -rn); fi
 "${un[@]}" bash -c "$ns" netns cargo test --locked --offline "$@"

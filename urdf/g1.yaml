@@ -1,10 +1,12 @@
 # Unitree G1 29-DOF (rev 1.0) from example-robot-data 6.0.0 (BSD-3-Clause; upstream unitree_ros).
-# HumanML3D t2m joint -> G1 link, with IK weights (docs/robot.md, "Joint maps").
+# HumanML3D t2m joint -> G1 link, with IK weights (docs/robot.md, "Real robots through joint maps").
 urdf: example-robot-data:robots/g1_description/urdf/g1_29dof_rev_1_0.urdf
 root_link: pelvis
 bodies:
-  # The G1's pelvis frame sits ~12 cm above its hip joints, HumanML3D's pelvis ~7 cm (scaled).
+  # Position only: an orientation target on the pelvis cost 1-3 cm on every body (measured).
   pelvis:         {link: pelvis, position: 1.0}
+  # Hips and shoulders are rigid segments by default (the robot's own offsets, turned with the
+  # human pelvis / chest frames): the G1's hips sit 13 cm below its pelvis frame.
   left_hip:       {link: left_hip_roll_link, position: 1.0}
   right_hip:      {link: right_hip_roll_link, position: 1.0}
   left_knee:      {link: left_knee_link, position: 1.0}

@@ -55,8 +55,11 @@ pub enum Command {
     Evaluate(evaluate::Args),
     /// Train the T2M text-motion evaluator on a HumanML3D-layout dataset.
     TrainEvaluator(train_evaluator::Args),
-    /// Retarget joint positions to the humanoid URDF (TRAJ.json).
+    /// Retarget joint positions to the humanoid URDF, or a robot through its joint map (TRAJ.json).
     Retarget(retarget::Args),
+    /// Print the folder of the example-robot-data URDFs (G1, TALOS, ...), installing it into the
+    /// per-user cache first if missing.
+    RobotData,
     /// Check a motion against the ground scene (rapier/parry) and the joint metrics.
     Check(check::Args),
 }
@@ -79,6 +82,9 @@ pub fn main() -> ExitCode {
         Command::Evaluate(a) => evaluate::run(a),
         Command::TrainEvaluator(a) => train_evaluator::run(a),
         Command::Retarget(a) => retarget::run(a),
+        Command::RobotData => {
+            crate::robot::assets::example_robot_data().map(|d| println!("{}", d.display()))
+        }
         Command::Check(a) => check::run(a),
     })
 }

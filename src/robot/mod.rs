@@ -1,5 +1,8 @@
-//! The humanoid robot: its URDF (generated from the t2m skeleton), forward kinematics, and the
-//! retargeting of HumanML3D joint positions to its joint angles.
+//! Robots: URDF trees with forward kinematics ([`Robot`]), the project's t2m humanoid (its URDF
+//! generated from the skeleton, retargeted analytically: [`Humanoid`], [`retarget`]), and any
+//! humanoid URDF through a joint map (the Unitree G1, TALOS: [`JointMap`], IK in [`ik`]), with
+//! output rates, velocity limits ([`timing`]) and tracking-pipeline files ([`export`]);
+//! [`Target`] is the one entry point for both kinds.
 //!
 //! ```no_run
 //! use reindiffuse::robot::{Humanoid, retarget};
@@ -7,6 +10,8 @@
 //! # let joints = ndarray::Array3::<f32>::zeros((1, 22, 3));
 //! let traj = retarget(&h, joints.view(), 20.0)?;
 //! println!("FK error {:.4} m", traj.fk_error.mean_m);
+//! let g1 = reindiffuse::robot::Target::load(None, Some("urdf/g1.yaml".as_ref()))?;
+//! let traj = g1.retarget(joints.view(), 20.0, Some(50.0))?; // 50 Hz, within the URDF's limits
 //! # anyhow::Ok(())
 //! ```
 pub mod assets;
