@@ -398,8 +398,13 @@ fn flood_gets_busy_answers_every_goal_one_result_and_the_node_keeps_serving() {
     if !guard() {
         return;
     }
-    // 50 ms per candidate and a queue of 2: a burst of 40 must overflow.
-    let node = NodeProc::start(63, &["queue_size:=2", "stand_in.delay_s:=0.05"]);
+    // 50 ms per candidate and a queue of 2: a burst of 40 must overflow. The topics' keep-last
+    // depth must hold the burst (45 goals, 45 results): with the default 10 a loaded machine
+    // drops a goal or a result before it is taken (seen once in `make test` beside a build).
+    let node = NodeProc::start(
+        63,
+        &["queue_size:=2", "stand_in.delay_s:=0.05", "qos.depth:=100"],
+    );
     let v = peer(&py, 63, &["flood", "--n", "40", "--timeout", "60"]);
     let results = v["results"].as_array().unwrap();
     let sent = v["sent"].as_u64().unwrap() as usize;
