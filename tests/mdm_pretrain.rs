@@ -331,6 +331,10 @@ fn pretrain_run_resumes_in_the_library() {
     if common::minilm().is_none() {
         return;
     }
+    // One intra-op thread, as `reindiffuse pretrain` runs: with several, libtorch's parallel
+    // reductions may split differently from run to run on a loaded machine (step 1 of two fresh
+    // runs differed once in `make test`).
+    tch::set_num_threads(1);
     let (tmp, data, cfg_path) = tiny(|c| c);
     let spec = |dir: &str, steps: u64, resume: bool| PretrainSpec {
         data: data.clone(),
