@@ -61,6 +61,15 @@ fn tiny(tweak: impl FnOnce(Config) -> Config) -> (tempfile::TempDir, PathBuf, Pa
     (tmp, data, cfg_path)
 }
 
+/// libtorch's random generator is one per process: the tests of this file that run torch in
+/// process (checkpoint loading, sampling, the library's training run) take turns, or the seeded
+/// library run draws numbers another test consumed (step 1 of two fresh runs differed once).
+static TORCH: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn torch_turn() -> std::sync::MutexGuard<'static, ()> {
+    TORCH.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn run_ok(cmd: &mut Command) -> String {
     let out = cmd.output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
@@ -70,6 +79,7 @@ fn run_ok(cmd: &mut Command) -> String {
 
 #[test]
 fn pretrain_resume_and_generate() {
+    let _torch = torch_turn();
     if common::minilm().is_none() {
         return;
     }
@@ -273,6 +283,7 @@ fn pretrain_resume_and_generate() {
 /// unseeded generator).
 #[test]
 fn pretrain_is_reproducible_across_processes_and_resumes() {
+    let _torch = torch_turn();
     if common::minilm().is_none() {
         return;
     }
@@ -327,14 +338,12 @@ fn pretrain_is_reproducible_across_processes_and_resumes() {
 /// weights of an uninterrupted 4-step run; a new run refuses a folder that holds a checkpoint.
 #[test]
 fn pretrain_run_resumes_in_the_library() {
+    let _torch = torch_turn();
     use reindiffuse::model::run::{PretrainRun, PretrainSpec};
     if common::minilm().is_none() {
         return;
     }
-    // One intra-op thread, as `reindiffuse pretrain` runs: with several, libtorch's parallel
-    // reductions may split differently from run to run on a loaded machine (step 1 of two fresh
-    // runs differed once in `make test`).
-    tch::set_num_threads(1);
+    tch::set_num_threads(1); // as `reindiffuse pretrain` runs
     let (tmp, data, cfg_path) = tiny(|c| c);
     let spec = |dir: &str, steps: u64, resume: bool| PretrainSpec {
         data: data.clone(),
