@@ -55,6 +55,11 @@ motion_node:
     # Also fill each point's accelerations (central differences of the velocities, like the
     # velocities of the positions). false: positions and velocities only.
     trajectory_accelerations: false
+    # Blend from the robot's last joint state (topics.joint_states_in) into each motion over this
+    # many seconds (0..10; 0: off): the trajectory's first point is that state at time 0, the
+    # motion follows shifted by blend_s (the root trajectory too, holding its first pose). Before
+    # any state arrives: no blend, said in the result's status_message.
+    blend_s: 0.0
     topics:
       goal: /motion_goal
       goal_ex: /motion_goal_ex
@@ -66,6 +71,9 @@ motion_node:
       robot_description: /robot_description
       joint_states: /joint_states
       tf: /tf
+      # The robot's sensor_msgs/JointState, read (best effort, last message) when blend_s > 0. The
+      # same name as joint_states (the playback's) is refused with playback and blend_s both on.
+      joint_states_in: /joint_states
     qos:
       # reliable | best_effort (the node's goal readers and result writers).
       reliability: reliable

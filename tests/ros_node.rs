@@ -874,3 +874,109 @@ fn mdm_checkpoint_goal_gives_a_urdf_trajectory_to_rclpy() {
         "{log}"
     );
 }
+
+/// Issue 17: with `blend_s`, a trajectory replayed by a minimal controller (stamp 0 = start on
+/// receipt, linear by `time_from_start`) starts at the robot's last `/joint_states` and reaches
+/// the motion's first frame (that of the same goal sent before any state: no blend) at `blend_s`.
+#[test]
+fn blend_s_starts_the_replayed_trajectory_at_the_robots_joint_state() {
+    let Some(py) = python() else { return };
+    if !guard() {
+        return;
+    }
+    let blend_s = 0.5;
+    let node = NodeProc::start(
+        71,
+        &[
+            &format!("blend_s:={blend_s}"),
+            // One candidate per goal: published whatever the gate says.
+            "gate.publish_failed:=true",
+        ],
+    );
+    let joints = movable_joints().join(",");
+    let v = peer(
+        &py,
+        71,
+        &[
+            "blend",
+            "--joints",
+            &joints,
+            "--value",
+            "0.1",
+            "--blend-s",
+            &blend_s.to_string(),
+            "--timeout",
+            "60",
+        ],
+    );
+    let floats = |k: &str| -> Vec<f64> {
+        v[k].as_array()
+            .unwrap_or_else(|| panic!("{k} in {v}"))
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    assert_eq!(v["stamp_s"].as_f64(), Some(0.0), "start on receipt");
+    let n = movable_joints().len();
+    let r0 = floats("replay_0");
+    assert_eq!(r0.len(), n);
+    assert!(
+        r0.iter().all(|q| (q - 0.1).abs() < 1e-9),
+        "replay at 0: {r0:?}"
+    );
+    let (rb, first) = (floats("replay_blend"), floats("ref_first"));
+    for (a, b) in rb.iter().zip(&first) {
+        assert!(
+            (a - b).abs() < 1e-9,
+            "replay at blend_s {rb:?} != first frame {first:?}"
+        );
+    }
+    let (ra, ref_after) = (floats("replay_after"), floats("ref_after"));
+    for (a, b) in ra.iter().zip(&ref_after) {
+        assert!(
+            (a - b).abs() < 1e-9,
+            "the motion follows, shifted by blend_s"
+        );
+    }
+    // Halfway through the blend: halfway between the state and the first frame (smoothstep).
+    let mid = floats("replay_mid");
+    for ((m, s), f) in mid.iter().zip(&r0).zip(&first) {
+        assert!((m - (s + f) / 2.0).abs() < 1e-9, "{m} {s} {f}");
+    }
+    // At rest at the start: the one-sided difference into smoothstep(0.1) = 0.0086 of the way.
+    let v0 = floats("velocities_0");
+    for ((v, s), f) in v0.iter().zip(&r0).zip(&first) {
+        assert!(
+            v.abs() <= 0.2 * (f - s).abs() + 1e-9,
+            "the blend starts at rest: {v0:?}"
+        );
+    }
+    let (times, ref_times) = (floats("times"), floats("ref_times"));
+    assert_eq!(
+        times.len(),
+        ref_times.len() + 10,
+        "0.5 s of blend at 20 fps"
+    );
+    assert!(times.windows(2).all(|w| w[1] > w[0]));
+    for (t, r) in times[10..].iter().zip(&ref_times) {
+        assert!((t - (r + blend_s)).abs() < 1e-6);
+    }
+    // The root trajectory stays aligned: same times, the first pose held during the blend.
+    assert_eq!(floats("root_times"), times);
+    let root = v["root_translations"].as_array().unwrap();
+    let ref_root = v["ref_root_translations"].as_array().unwrap();
+    for p in &root[..=10] {
+        assert_eq!(p, &ref_root[0]);
+    }
+    assert_eq!(&root[10..], &ref_root[..]);
+    let (status, log) = node.stop();
+    assert!(status.success(), "{log}");
+    assert!(
+        log.contains("no blend: no JointState received yet on /joint_states"),
+        "the reference goal: {log}"
+    );
+    assert!(
+        log.contains("blended from /joint_states over 0.5 s"),
+        "{log}"
+    );
+}

@@ -11,6 +11,7 @@
 //! - [`mdm`]: the MDM checkpoint as the motion source (`model_path`).
 //! - [`service`]: goal validation and the generate -> retarget -> check -> pick loop, DDS-free.
 //! - [`node`]: the ros2-client node, worker thread, bounded queue, signals.
+pub mod blend;
 pub mod mdm;
 pub mod msgs;
 pub mod node;

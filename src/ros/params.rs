@@ -59,6 +59,9 @@ pub struct NodeParams {
     pub trajectory_lead_s: f64,
     /// Fill the trajectories' accelerations (central differences of the velocities).
     pub trajectory_accelerations: bool,
+    /// Blend from the robot's last `topics.joint_states_in` message into each motion over this
+    /// many seconds (0: off); see `ros::blend`.
+    pub blend_s: f64,
     pub topic_goal: String,
     pub topic_goal_ex: String,
     pub topic_trajectory: String,
@@ -68,6 +71,8 @@ pub struct NodeParams {
     pub topic_robot_description: String,
     pub topic_joint_states: String,
     pub topic_tf: String,
+    /// The robot's joint states, read when `blend_s` > 0.
+    pub topic_joint_states_in: String,
     pub qos_reliability: Reliability,
     pub qos_depth: i64,
     pub playback: bool,
@@ -106,6 +111,7 @@ impl Default for NodeParams {
             odom_frame: "odom".into(),
             trajectory_lead_s: 0.0,
             trajectory_accelerations: false,
+            blend_s: 0.0,
             topic_goal: "/motion_goal".into(),
             topic_goal_ex: "/motion_goal_ex".into(),
             topic_trajectory: "/motion_trajectory".into(),
@@ -115,6 +121,7 @@ impl Default for NodeParams {
             topic_robot_description: "/robot_description".into(),
             topic_joint_states: "/joint_states".into(),
             topic_tf: "/tf".into(),
+            topic_joint_states_in: "/joint_states".into(),
             qos_reliability: Reliability::Reliable,
             qos_depth: 10,
             playback: false,
@@ -337,11 +344,15 @@ impl NodeParams {
                 .with_context(|| format!("-r {from}:={to}"))?;
             resolved.push((f, t));
         }
-        for topic in self.topics_mut() {
+        // `topics.joint_states_in` is remapped like the others but may share its name with
+        // `topics.joint_states` (see `validate`).
+        let rename = |topic: &mut String| {
             if let Some((_, to)) = resolved.iter().find(|(from, _)| from == topic) {
                 *topic = to.clone();
             }
-        }
+        };
+        self.topics_mut().into_iter().for_each(rename);
+        rename(&mut self.topic_joint_states_in);
         Ok(())
     }
 
@@ -438,6 +449,7 @@ impl NodeParams {
                 self.trajectory_lead_s = float(name, v, 0.0, MAX_TRAJECTORY_LEAD_S)?
             }
             "trajectory_accelerations" => self.trajectory_accelerations = boolean(name, v)?,
+            "blend_s" => self.blend_s = float(name, v, 0.0, super::blend::MAX_BLEND_S)?,
             "topics.goal" => self.topic_goal = topic(name, v)?,
             "topics.goal_ex" => self.topic_goal_ex = topic(name, v)?,
             "topics.trajectory" => self.topic_trajectory = topic(name, v)?,
@@ -447,6 +459,7 @@ impl NodeParams {
             "topics.robot_description" => self.topic_robot_description = topic(name, v)?,
             "topics.joint_states" => self.topic_joint_states = topic(name, v)?,
             "topics.tf" => self.topic_tf = topic(name, v)?,
+            "topics.joint_states_in" => self.topic_joint_states_in = topic(name, v)?,
             "qos.reliability" => {
                 self.qos_reliability = match string(name, v)?.as_str() {
                     "reliable" => Reliability::Reliable,
@@ -479,6 +492,25 @@ impl NodeParams {
             if topics[i + 1..].contains(a) {
                 bail!("topic {a} is used for two topics.* parameters");
             }
+        }
+        // The robot's state comes in on topics.joint_states_in; the playback goes out on
+        // topics.joint_states. Both default to /joint_states (the playback is off by default),
+        // but with both on, the node would blend from its own replay.
+        let js_in = &self.topic_joint_states_in;
+        if self.blend_s > 0.0 && self.playback && *js_in == self.topic_joint_states {
+            bail!(
+                "blend_s > 0 with playback: topics.joint_states_in and topics.joint_states are \
+                 both {js_in}: the node would blend from its own playback; set \
+                 topics.joint_states_in to the robot's joint states (e.g. /robot/joint_states)"
+            );
+        }
+        if topics
+            .iter()
+            .any(|t| *t == js_in && *t != &self.topic_joint_states)
+        {
+            bail!(
+                "topic {js_in} is used for topics.joint_states_in and another topics.* parameter"
+            );
         }
         ros2_client::NodeName::new(&self.namespace, &self.node_name).map_err(|e| {
             anyhow::anyhow!(
@@ -691,6 +723,21 @@ mod tests {
             (0.5, true, "map", "pelvis")
         );
         assert_eq!(p.topic_root_trajectory, "/root");
+        // Blending: off by default; with playback, the robot's state on another topic.
+        assert_eq!(
+            (p.blend_s, p.topic_joint_states_in.as_str()),
+            (0.0, "/joint_states")
+        );
+        let la = parse_command_line(&args(
+            "--ros-args -p blend_s:=1.5 -p playback:=true -p topics.joint_states_in:=/robot/js \
+             -r /robot/js:=/robot/joint_states",
+        ))
+        .unwrap();
+        let p = NodeParams::from_launch(&la).unwrap();
+        assert_eq!(
+            (p.blend_s, p.topic_joint_states_in.as_str()),
+            (1.5, "/robot/joint_states")
+        );
         let d = NodeParams::default().trajectory_options("base_link");
         assert_eq!(d, crate::ros::service::TrajectoryOptions::default());
     }
@@ -720,6 +767,15 @@ mod tests {
         assert!(bad("--ros-args -p trajectory_lead_s:=soon").contains("must be a number"));
         assert!(bad("--ros-args -p trajectory_accelerations:=1").contains("true or false"));
         assert!(bad("--ros-args -p odom_frame:=''").contains("bad frame id"));
+        assert!(bad("--ros-args -p blend_s:=-0.5").contains("blend_s = -0.5 is out of range"));
+        assert!(bad("--ros-args -p blend_s:=10.5").contains("out of range 0..=10"));
+        assert!(bad("--ros-args -p blend_s:=.nan").contains("out of range"));
+        assert!(bad("--ros-args -p blend_s:=slow").contains("must be a number"));
+        let own = bad("--ros-args -p blend_s:=1.0 -p playback:=true");
+        assert!(own.contains("blend from its own playback"), "{own}");
+        assert!(bad("--ros-args -p topics.joint_states_in:=/motion_goal")
+            .contains("joint_states_in and another"));
+        assert!(bad("--ros-args -p topics.joint_states_in:=robot").contains("must be absolute"));
         assert!(
             bad("--ros-args -p topics.root_trajectory:=/motion_trajectory")
                 .contains("used for two")

@@ -309,6 +309,91 @@ def cmd_playback(a):
     rclpy.shutdown()
 
 
+def cmd_blend(a):
+    """A minimal controller: a JointState of the robot (rclpy) before the second of two identical
+    MotionGoals (Cyclone, seed fixed); each JointTrajectory replayed as a joint_trajectory_controller
+    does with stamp 0 (start on receipt, linear between points by time_from_start)."""
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
+    Goal = idl_type("reindiffuse_msgs", "MotionGoal")
+    dp = cyclone_participant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
+    writer = cyclone_writer(dp, "/motion_goal_ex", Goal)
+    rclpy, node = rclpy_node("ros_peer_blend")
+    trajs, roots = [], []
+    js_pub = node.create_publisher(JointState, a.state_topic, reliable())
+    sub = node.create_subscription(JointTrajectory, "/motion_trajectory", trajs.append, reliable())
+    root = node.create_subscription(MultiDOFJointTrajectory, "/motion_root_trajectory", roots.append, reliable())
+    wait_graph(rclpy, node, [js_pub], [sub, root], a.timeout)
+    if not deadline_loop(a.timeout, lambda: writer.get_publication_matched_status().current_count > 0
+                         or time.sleep(0.02)):
+        raise SystemExit("cyclone never matched motion_node")
+    names = a.joints.split(",")
+    goal = lambda gid: Goal(goal_id=gid, text="a person walks forward", duration_s=1.0, seed=7,
+                            num_candidates=1, guidance=0.0)
+    secs = lambda d: d.sec + d.nanosec * 1e-9
+
+    def wait_for(n, publish_state):
+        def step():
+            if publish_state:  # a robot's joint_state_broadcaster publishes all the time
+                js = JointState(name=names, position=[a.value] * len(names))
+                js.header.stamp = node.get_clock().now().to_msg()
+                js_pub.publish(js)
+            rclpy.spin_once(node, timeout_sec=0.02)
+            return len(trajs) >= n and len(roots) >= n
+        if not deadline_loop(a.timeout, step):
+            raise SystemExit(f"timed out waiting for trajectory {n}; got {len(trajs)}, {len(roots)}")
+
+    # The reference: before any JointState, no blend.
+    writer.write(goal("ref"))
+    wait_for(1, False)
+    # Then with the robot's state; resent until the node has read a state (the first reply may
+    # still be unblended when the goal overtook the first JointState).
+    blended = None
+    for attempt in range(5):
+        writer.write(goal(f"blend-{attempt}"))
+        wait_for(len(trajs) + 1, True)
+        t = trajs[-1]
+        if all(abs(v - a.value) < 1e-9 for v in t.points[0].positions):
+            blended = (t, roots[-1], time.monotonic())
+            break
+    if blended is None:
+        raise SystemExit("no blended trajectory after 5 goals")
+    traj, rt, received = blended
+    ref, ref_root = trajs[0], roots[0]
+    times = [secs(p.time_from_start) for p in traj.points]
+
+    def replay(t):
+        """The controller's command t seconds after receipt (stamp 0: start on receipt)."""
+        if t <= times[0]:
+            return list(traj.points[0].positions)
+        for i in range(1, len(times)):
+            if t <= times[i]:
+                w = (t - times[i - 1]) / (times[i] - times[i - 1])
+                a0, a1 = traj.points[i - 1].positions, traj.points[i].positions
+                return [x + (y - x) * w for x, y in zip(a0, a1)]
+        return list(traj.points[-1].positions)
+    tr = lambda p: [p.transforms[0].translation.x, p.transforms[0].translation.y, p.transforms[0].translation.z]
+    out({
+        "attempts": attempt + 1,
+        "joint_names": list(traj.joint_names),
+        "stamp_s": secs(traj.header.stamp),
+        "times": times,
+        "ref_times": [secs(p.time_from_start) for p in ref.points],
+        "replay_0": replay(0.0),
+        "replay_blend": replay(a.blend_s),
+        "replay_mid": replay(a.blend_s / 2),
+        "replay_after": replay(a.blend_s + 0.5),
+        "ref_first": list(ref.points[0].positions),
+        "ref_after": list(ref.points[10].positions),
+        "velocities_0": list(traj.points[0].velocities),
+        "root_times": [secs(p.time_from_start) for p in rt.points],
+        "root_translations": [tr(p) for p in rt.points],
+        "ref_root_translations": [tr(p) for p in ref_root.points],
+    })
+    node.destroy_node()
+    rclpy.shutdown()
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
     sp = ap.add_subparsers(dest="cmd", required=True)
@@ -323,10 +408,17 @@ def main():
     p.add_argument("--timeout", type=float, default=60)
     p = sp.add_parser("goal_ex")
     p.add_argument("--timeout", type=float, default=60)
+    p = sp.add_parser("blend")
+    p.add_argument("--joints", required=True, help="comma-separated joint names of the state")
+    p.add_argument("--value", type=float, default=0.1)
+    p.add_argument("--blend-s", type=float, required=True)
+    p.add_argument("--state-topic", default="/joint_states")
+    p.add_argument("--timeout", type=float, default=60)
     p = sp.add_parser("playback")
     p.add_argument("--timeout", type=float, default=60)
     a = ap.parse_args()
-    {"trajectory": cmd_trajectory, "flood": cmd_flood, "goal_ex": cmd_goal_ex, "playback": cmd_playback}[a.cmd](a)
+    {"trajectory": cmd_trajectory, "flood": cmd_flood, "goal_ex": cmd_goal_ex, "playback": cmd_playback,
+     "blend": cmd_blend}[a.cmd](a)
 
 
 if __name__ == "__main__":

@@ -286,6 +286,8 @@ struct Entities {
     pub_desc: Publisher<StringMsg>,
     /// `/joint_states` and `/tf` when `playback` is on.
     playback_pubs: Option<(Publisher<JointState>, Publisher<TfMessage>)>,
+    /// The robot's joint states (`topics.joint_states_in`) when `blend_s` > 0.
+    sub_joint_states: Option<Subscription<JointState>>,
 }
 
 impl Entities {
@@ -337,6 +339,16 @@ impl Entities {
         } else {
             None
         };
+        // Best effort (matches reliable and best-effort publishers), the last state only.
+        let sub_joint_states = if params.blend_s > 0.0 {
+            let state_qos = QosProfile::publisher_default()
+                .history(History::KeepLast { depth: 1 })
+                .reliability_best_effort();
+            let t = topic::<JointState>(ctx, node_name, &params.topic_joint_states_in, &state_qos)?;
+            Some(node.create_subscription::<JointState>(&t, Some(state_qos))?)
+        } else {
+            None
+        };
         Ok(Entities {
             sub_goal,
             sub_goal_ex,
@@ -346,6 +358,7 @@ impl Entities {
             pub_diag,
             pub_desc,
             playback_pubs,
+            sub_joint_states,
         })
     }
 }
@@ -381,6 +394,7 @@ async fn serve(
         pub_diag,
         pub_desc,
         playback_pubs,
+        sub_joint_states,
     } = Entities::create(&ctx, &mut node, &node_name, &params)?;
     pub_desc
         .publish(StringMsg {
@@ -436,7 +450,14 @@ async fn serve(
     let mut job_tx = Some(job_tx);
     let goal_stream = sub_goal.async_stream();
     let goal_ex_stream = sub_goal_ex.async_stream();
-    futures::pin_mut!(goal_stream, goal_ex_stream);
+    let js_stream = match &sub_joint_states {
+        Some(s) => s.async_stream().left_stream(),
+        None => futures::stream::pending().right_stream(),
+    };
+    futures::pin_mut!(goal_stream, goal_ex_stream, js_stream);
+    // The robot's last joint state (`blend_s` > 0), and whether "no state yet" was logged.
+    let mut last_state: Option<JointState> = None;
+    let mut warned_no_state = false;
     let mut diag_tick = tokio::time::interval(Duration::from_secs_f64(params.diagnostics_period_s));
     let play_rate = params.output_rate().unwrap_or(FPS as f64);
     let mut play_tick = tokio::time::interval(Duration::from_secs_f64(1.0 / play_rate));
@@ -534,8 +555,19 @@ async fn serve(
                 Ok((g, _)) => on_goal(g, &mut stats, &job_tx),
                 Err(e) => log("WARN", &name, format!("undecodable MotionGoal sample: {e:?}")),
             },
+            Some(m) = js_stream.next() => match m {
+                Ok((js, _)) => last_state = Some(js),
+                Err(e) => log("WARN", &name, format!("undecodable JointState sample: {e:?}")),
+            },
             out = out_rx.recv() => {
-                let Some((outcome, received)) = out else { break };
+                let Some((mut outcome, received)) = out else { break };
+                if params.blend_s > 0.0 && outcome.publish_trajectory {
+                    let note = blend_outcome(&mut outcome, last_state.as_ref(), &params);
+                    if last_state.is_none() && !warned_no_state {
+                        warned_no_state = true;
+                        log("WARN", &name, &note);
+                    }
+                }
                 let r = outcome.result;
                 stats.count_outcome(r.status, received.elapsed().as_secs_f64());
                 if outcome.publish_trajectory {
@@ -602,6 +634,35 @@ async fn serve(
     // Stopping the node here (on this thread) lets RustDDS announce that we leave.
     node.stop_spinner();
     Ok(())
+}
+
+/// Applies `blend_s` to a trajectory about to be published: the blend from `state`
+/// ([`super::blend::blend_from_state`]) on the result's trajectory and root poses and on the
+/// root trajectory, or, without a state yet, none. The returned note (also appended to the
+/// result's `status_message`) says which.
+fn blend_outcome(outcome: &mut Outcome, state: Option<&JointState>, params: &NodeParams) -> String {
+    let topic = &params.topic_joint_states_in;
+    let note = match state {
+        None => format!("no blend: no JointState received yet on {topic}"),
+        Some(state) => {
+            let r = &mut outcome.result;
+            let blended = super::blend::blend_from_state(
+                &mut r.trajectory,
+                &mut outcome.root_trajectory,
+                &mut r.root_poses,
+                state,
+                params.blend_s,
+            );
+            if blended {
+                format!("blended from {topic} over {} s", params.blend_s)
+            } else {
+                "no blend: empty trajectory".to_string()
+            }
+        }
+    };
+    let m = &mut outcome.result.status_message;
+    *m = format!("{m}; {note}");
+    note
 }
 
 #[cfg(test)]
