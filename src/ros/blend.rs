@@ -13,6 +13,7 @@ use super::msgs::{
     Duration, JointState, JointTrajectory, JointTrajectoryPoint, MultiDofJointTrajectory,
     MultiDofJointTrajectoryPoint, Pose, Twist,
 };
+use super::service::differences;
 
 /// Longest `blend_s`, seconds.
 pub const MAX_BLEND_S: f64 = 10.0;
@@ -117,26 +118,6 @@ pub fn blend_from_state(
         root_poses.splice(0..0, std::iter::repeat_n(p0, n));
     }
     true
-}
-
-/// Per-point derivatives of `values` at `times` (strictly increasing): central differences,
-/// one-sided at the ends, zero for a single point.
-fn differences(values: &[Vec<f64>], times: &[f64]) -> Vec<Vec<f64>> {
-    let n = values.len();
-    (0..n)
-        .map(|i| {
-            let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
-            if a == b {
-                return vec![0.0; values[i].len()];
-            }
-            let span = times[b] - times[a];
-            values[b]
-                .iter()
-                .zip(&values[a])
-                .map(|(vb, va)| (vb - va) / span)
-                .collect()
-        })
-        .collect()
 }
 
 #[cfg(test)]

@@ -322,9 +322,10 @@ impl MotionService {
     }
 }
 
-/// Per-frame derivatives of `values` (frames `dt` apart): central differences, one-sided at the
-/// ends, zero for a single frame.
-fn derivative(values: &[Vec<f64>], dt: f64) -> Vec<Vec<f64>> {
+/// Per-point derivatives of `values` at `times` (strictly increasing): central differences,
+/// one-sided at the ends, zero for a single point. Serves the published trajectories and the
+/// blended ones (`super::blend`).
+pub(crate) fn differences(values: &[Vec<f64>], times: &[f64]) -> Vec<Vec<f64>> {
     let n = values.len();
     (0..n)
         .map(|i| {
@@ -332,7 +333,7 @@ fn derivative(values: &[Vec<f64>], dt: f64) -> Vec<Vec<f64>> {
             if a == b {
                 return vec![0.0; values[i].len()];
             }
-            let span = (b - a) as f64 * dt;
+            let span = times[b] - times[a];
             values[b]
                 .iter()
                 .zip(&values[a])
@@ -340,6 +341,11 @@ fn derivative(values: &[Vec<f64>], dt: f64) -> Vec<Vec<f64>> {
                 .collect()
         })
         .collect()
+}
+
+/// Times of `n` frames at `fps`, seconds.
+fn frame_times(n: usize, fps: f64) -> Vec<f64> {
+    (0..n).map(|i| i as f64 / fps).collect()
 }
 
 /// Joint positions to a `JointTrajectory`: one point per frame at `i / robot.fps` (the output
@@ -353,9 +359,10 @@ pub fn to_trajectory(
 ) -> JointTrajectory {
     let dt = 1.0 / robot.fps;
     let positions: Vec<Vec<f64>> = robot.frames.iter().map(|f| f.positions.clone()).collect();
-    let velocities = derivative(&positions, dt);
+    let times = frame_times(positions.len(), robot.fps);
+    let velocities = differences(&positions, &times);
     let mut accel = if accelerations {
-        derivative(&velocities, dt)
+        differences(&velocities, &times)
     } else {
         vec![]
     };
@@ -436,7 +443,7 @@ pub fn to_root_trajectory(
         },
     };
     let accel = if accelerations {
-        derivative(&twists, dt)
+        differences(&twists, &frame_times(n, robot.fps))
     } else {
         vec![]
     };
