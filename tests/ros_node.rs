@@ -173,6 +173,31 @@ fn times_ok(times: &[Value], points: usize) {
     }
 }
 
+/// `reindiffuse goal "a person walks forward" --wait --json --duration-s 3 EXTRA` on domain
+/// `domain`: it must succeed; its JSON result.
+fn goal_cli(domain: u32, extra: &[&str]) -> Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
+        .args([
+            "goal",
+            "a person walks forward",
+            "--wait",
+            "--json",
+            "--duration-s",
+            "3",
+        ])
+        .args(extra)
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("ROS_LOCALHOST_ONLY", "1")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "goal CLI failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
 #[test]
 fn rclpy_goal_gives_a_checked_trajectory_and_the_graph_shows_the_node() {
     let Some(py) = python() else { return };
@@ -488,27 +513,7 @@ fn goal_cli_waits_for_the_result() {
         return;
     }
     let node = NodeProc::start(65, &[]);
-    let out = Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
-        .args([
-            "goal",
-            "a person walks forward",
-            "--wait",
-            "--json",
-            "--duration-s",
-            "3",
-            "--goal-id",
-            "cli-1",
-        ])
-        .env("ROS_DOMAIN_ID", "65")
-        .env("ROS_LOCALHOST_ONLY", "1")
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "goal CLI failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let r: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let r = goal_cli(65, &["--goal-id", "cli-1"]);
     assert_eq!(r["goal_id"], "cli-1");
     assert_eq!(r["status"], 0);
     assert_eq!(r["trajectory"]["points"].as_array().unwrap().len(), 60);
@@ -562,25 +567,7 @@ fn robot_map_g1_at_50_hz_names_its_joints_and_publishes_its_urdf() {
         }
     };
     // Without ROS: the goal CLI's MotionResult.
-    let out = Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
-        .args([
-            "goal",
-            "a person walks forward",
-            "--wait",
-            "--json",
-            "--duration-s",
-            "3",
-        ])
-        .env("ROS_DOMAIN_ID", "67")
-        .env("ROS_LOCALHOST_ONLY", "1")
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "goal CLI failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let r: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let r = goal_cli(67, &[]);
     assert!(
         r["status"] == 0 || r["status"] == 4,
         "{}",
