@@ -391,3 +391,18 @@ pub fn t2m_geometry(
         _ => panic!("t2m has 22 joints, got {name}"),
     }
 }
+
+/// HumanML3D joints `[T, J, 3]` (y up) as REP 103 points per frame ([`hml_to_ros`]), metres.
+pub fn ros_points(joints: ndarray::ArrayView3<f32>) -> Vec<Vec<nalgebra::Vector3<f64>>> {
+    joints
+        .outer_iter()
+        .map(|f| {
+            f.outer_iter()
+                .map(|j| {
+                    let r = hml_to_ros([j[0], j[1], j[2]]);
+                    nalgebra::Vector3::new(r[0] as f64, r[1] as f64, r[2] as f64)
+                })
+                .collect()
+        })
+        .collect()
+}

@@ -15,7 +15,7 @@ use nalgebra::{
 };
 use ndarray::ArrayView3;
 
-use super::design::hml_to_ros;
+use super::design::ros_points;
 use super::joint_map::{JointMap, Segment};
 use super::model::{JointKind, Robot, Shape};
 use super::retarget::{validate_joints, FkError, RootPose, TrajFrame, Trajectory};
@@ -153,17 +153,7 @@ impl JointMap {
         validate_joints(&joints, self.skeleton.num_joints())?;
         let rest = self.rest_poses();
         let sk = self.skeleton;
-        let frames: Vec<Vec<Vector3<f64>>> = joints
-            .outer_iter()
-            .map(|f| {
-                (0..sk.num_joints())
-                    .map(|j| {
-                        let r = hml_to_ros([f[[j, 0]], f[[j, 1]], f[[j, 2]]]);
-                        Vector3::new(r[0] as f64, r[1] as f64, r[2] as f64)
-                    })
-                    .collect()
-            })
-            .collect();
+        let frames = ros_points(joints);
         // Limb segments at the robot's length: its rest length over the human's median length in
         // this motion (a segment over several human bones, e.g. pelvis -> spine3, bends).
         let scales: Vec<f64> = self
@@ -185,6 +175,10 @@ impl JointMap {
                 _ => b.scale,
             })
             .collect();
+        let unshifted: Vec<Vec<Vector3<f64>>> = frames
+            .iter()
+            .map(|p| self.segment_targets(p, &scales))
+            .collect();
         let feet_j = [sk.left_foot, sk.right_foot];
         let contact: Vec<[bool; 2]> = frames
             .iter()
@@ -202,11 +196,11 @@ impl JointMap {
             let sole = lowest_point_z(&self.robot, foot, &rest[foot]);
             let point = (rest[b.link] * nalgebra::Point3::from(b.offset_m)).z;
             gaps.extend(
-                frames
+                unshifted
                     .iter()
                     .zip(&contact)
                     .filter(|(_, c)| c[side])
-                    .map(|(p, _)| (point - sole) - self.segment_targets(p, &scales)[bi].z),
+                    .map(|(tg, _)| (point - sole) - tg[bi].z),
             );
         }
         gaps.sort_by(f64::total_cmp);
@@ -214,8 +208,7 @@ impl JointMap {
         let dz = gaps.get(gaps.len() / 2).copied().unwrap_or(0.0);
         let mut positions = Vec::with_capacity(frames.len());
         let mut orientations = Vec::with_capacity(frames.len());
-        for p in &frames {
-            let mut tg = self.segment_targets(p, &scales);
+        for (p, mut tg) in frames.iter().zip(unshifted) {
             for t in &mut tg {
                 t.z += dz;
             }
@@ -244,6 +237,16 @@ impl JointMap {
     /// Retargets joints `[T, 22, 3]` (HumanML3D) at `fps`: IK per frame within the position
     /// limits and the velocity limits at `fps`, then the feet put on the ground.
     pub fn retarget(&self, joints: ArrayView3<f32>, fps: f64) -> Result<Trajectory> {
+        Ok(self.retarget_with_targets(joints, fps)?.0)
+    }
+
+    /// [`Self::retarget`], also returning the targets it aimed at (for measuring a resampled
+    /// trajectory against them without computing them again).
+    pub fn retarget_with_targets(
+        &self,
+        joints: ArrayView3<f32>,
+        fps: f64,
+    ) -> Result<(Trajectory, Targets)> {
         if fps.is_nan() || fps <= 0.0 {
             bail!("fps must be positive, got {fps}");
         }
@@ -309,7 +312,7 @@ impl JointMap {
         };
         self.put_feet_on_ground(&mut traj);
         traj.fk_error = self.evaluate(&mut traj, &targets.positions);
-        Ok(traj)
+        Ok((traj, targets))
     }
 
     /// Lifts the root wherever a foot's geometry is below the ground (z = 0), so that no frame

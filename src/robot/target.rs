@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 use ndarray::ArrayView3;
 use std::path::Path;
 
-use super::design::hml_to_ros;
+use super::design::ros_points;
 use super::humanoid::Humanoid;
 use super::joint_map::JointMap;
 use super::model::Robot;
@@ -54,9 +54,13 @@ impl Target {
     ) -> Result<Trajectory> {
         let rate = rate_hz.unwrap_or(fps);
         let same_rate = (rate - fps).abs() < 1e-9;
-        let mut traj = match self {
-            Target::Humanoid(h) => retarget(h, joints, fps)?,
-            Target::Mapped(m) => m.retarget(joints, fps)?,
+        // What the output is measured against: the joints themselves, or the map's targets.
+        let (mut traj, reference) = match self {
+            Target::Humanoid(h) => (retarget(h, joints, fps)?, ros_points(joints)),
+            Target::Mapped(m) => {
+                let (traj, targets) = m.retarget_with_targets(joints, fps)?;
+                (traj, targets.positions)
+            }
         };
         if !same_rate {
             traj = resample(&traj, rate)?;
@@ -64,36 +68,18 @@ impl Target {
         let held = limit_velocity(self.robot(), &mut traj);
         if !same_rate || held > 0 {
             let times = resampled_times(joints.shape()[0], fps, rate)?;
-            match self {
-                Target::Humanoid(h) => {
-                    let p = resample_points(&ros_points(joints), fps, &times);
-                    traj.fk_error = humanoid_error(h, &mut traj, &p);
-                }
+            let p = resample_points(&reference, fps, &times);
+            traj.fk_error = match self {
+                Target::Humanoid(h) => humanoid_error(h, &mut traj, &p),
                 Target::Mapped(m) => {
-                    let p = resample_points(&m.targets(joints)?.positions, fps, &times);
                     m.put_feet_on_ground(&mut traj);
-                    traj.fk_error = m.evaluate(&mut traj, &p);
+                    m.evaluate(&mut traj, &p)
                 }
-            }
+            };
         }
         traj.limits = Some(limit_report(self.robot(), &traj, held));
         Ok(traj)
     }
-}
-
-/// HumanML3D joints (y up) as REP 103 points per frame.
-fn ros_points(joints: ArrayView3<f32>) -> Vec<Vec<Vector3<f64>>> {
-    joints
-        .outer_iter()
-        .map(|f| {
-            f.outer_iter()
-                .map(|j| {
-                    let r = hml_to_ros([j[0], j[1], j[2]]);
-                    Vector3::new(r[0] as f64, r[1] as f64, r[2] as f64)
-                })
-                .collect()
-        })
-        .collect()
 }
 
 /// Refills the humanoid's skeleton links by FK and measures them against `p`.
