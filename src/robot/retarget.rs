@@ -512,8 +512,7 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
     let mut frames = Vec::with_capacity(joints.shape()[0]);
     let mut poses = vec![Isometry3::identity(); h.links.len()];
     let mut fk = Vec::new();
-    let (mut sum, mut max, mut max_at) = (0.0, 0.0f64, (0, 0));
-    let mut per_joint = vec![0.0; n];
+    let mut errors = Vec::with_capacity(joints.shape()[0]);
     let mut clamped = 0usize;
     for (t, frame) in joints.outer_iter().enumerate() {
         let p: Vec<Vector3<f64>> = (0..n)
@@ -597,15 +596,13 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
         }
         h.forward_kinematics(&root, &q, &mut fk);
         let links = h.skeleton_positions(&fk);
-        for j in 0..n {
-            let e = (Vector3::from(links[j]) - p[j]).norm();
-            sum += e;
-            per_joint[j] += e;
-            if e > max {
-                max = e;
-                max_at = (t, j);
-            }
-        }
+        errors.push(
+            links
+                .iter()
+                .zip(&p)
+                .map(|(l, pj)| (Vector3::from(*l) - pj).norm())
+                .collect::<Vec<f64>>(),
+        );
         let qc = quat.coords;
         frames.push(TrajFrame {
             t_s: t as f64 / fps,
@@ -621,20 +618,12 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
             quat: Some(quat),
         };
     }
-    let tn = frames.len() as f64;
+    let names: Vec<String> = sk.joint_names.iter().map(|s| s.to_string()).collect();
     Ok(Trajectory {
         joint_names: h.joint_names.clone(),
-        link_names: sk.joint_names.iter().map(|s| s.to_string()).collect(),
+        fk_error: FkError::from_errors(&names, &errors, clamped, h.num_dofs()),
+        link_names: names,
         fps,
-        fk_error: FkError {
-            mean_m: sum / (tn * n as f64),
-            max_m: max,
-            max_at: (max_at.0, sk.joint_names[max_at.1].to_string()),
-            per_joint_mean_m: (0..n)
-                .map(|j| (sk.joint_names[j].to_string(), per_joint[j] / tn))
-                .collect(),
-            clamped_fraction: clamped as f64 / (tn * h.num_dofs() as f64),
-        },
         frames,
         limits: None,
     })
