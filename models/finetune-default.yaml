@@ -1,30 +1,25 @@
-# ReinDiffuse fine-tuning of the shipped default model (scripts/train-default-model.sh).
-# The paper's settings (rl::config::FinetuneConfig defaults: frozen behaviour policy, sigma 0.15,
-# gamma 0.2, lambda 0.4, 4 inner epochs, batch 32) except three, chosen by the runs in
-# docs/results.md on this 167 k-parameter model:
-# - lr 3e-5 with per-batch normalised rewards: the paper's raw rewards at lr 1e-7..1e-5 changed
-#   nothing measurable, 1e-4 made penetration worse;
-# - contact labels from the action's predicted contact channels: with height-based labels, lifting
-#   the feet above the 5 cm contact height removes the sliding penalty, and fine-tuning learned to
-#   float (float rose in 5 of the 6 height-labelled PPO runs, by 7-73 %);
-# - 300 steps (the runs compared in docs/results.md are 300-600 steps, not the paper's 50k).
-sigma: 0.15
-gamma: 0.2
-lambda: 0.4
-lr: 3.0e-5
-inner_epochs: 4
-batch_size: 32
-steps: 300
-normalise_rewards: true
-behaviour: frozen
-rewards:
-  contact_source: predicted
-  # Flight of any length free, as when this recipe was measured (session 6 made airborne
-  # stretches over 1 s floating by default).
-  max_flight_s: null
-seed: 0
-# The fine-tuned model samples at guidance 1.5 by default (config.json `guidance_param`), not
-# MDM's 2.5: at 2.5 CFG's extrapolation overshoots its captions' walking speed by 65 % (1.70 vs
-# 1.03 m/s; walks read as runs), at 1.5 it matches (1.10 m/s) at equal FID (10.95 vs 10.88) and
-# 15-28 % lower skate / float / penetrate (docs/results.md, guidance sweep).
+# The rewards' gradient as session 6 left it (finetune --method reward-grad; docs/rl.md,
+# docs/results.md "Session 6"): the costs of rl::rewards back-propagated through recover_from_ric
+# into the guided x0 at late states of the model's own chain, with
+# - the swing-ramp contact gate: a skimming swing foot may lift off to stop sliding, the stance
+#   foot may only stop (lifting it lifts the body: floating);
+# - airborne stretches longer than 1 s as floating (rewards.max_flight_s, the default);
+# - a strong anchor to the frozen model (200) and L_simple (lambda 30), which keep FID and
+#   R-precision: on the shipped pretrained model (seed 0, 60 steps, 1 repetition, guidance 1.5)
+#   FID 10.24 -> 8.65, R-precision 0.578 -> 0.565, skate 0.266 -> 0.163, float 0.564 -> 0.533
+#   (corpus 0.557), penetration 0.560 -> 0.029, clip 0.
+method: reward-grad
+lr: 1.0e-4
+batch_size: 16
+steps: 60
+policy_guidance: 1.5
 guidance_param: 1.5
+reward_scale: 100.0
+lambda: 30.0
+anchor: 200.0
+late_steps: 10
+sample_steps: 50
+grad_clip: 1.0
+rewards:
+  contact_source: swing-ramp
+seed: 0

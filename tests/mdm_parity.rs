@@ -1,10 +1,11 @@
 //! MDM trans_enc parity with the reference PyTorch model (fixture made with the reference code).
-//! Folder from `REINDIFFUSE_MDM_FIXTURE`, default `../shared/fixtures/mdm_parity_small`.
+//! Folder from `REINDIFFUSE_MDM_FIXTURE`, default `../shared/fixtures/mdm_parity_small`; device from
+//! `REINDIFFUSE_TEST_DEVICE` (default cpu; `scripts/gpu.sh` runs them on CUDA).
 mod common;
 use reindiffuse::model::{Config, Mdm};
 use std::collections::HashMap;
 use std::path::PathBuf;
-use tch::{Device, Kind, Tensor};
+use tch::{Kind, Tensor};
 
 fn fixture_dir() -> Option<PathBuf> {
     let dir = std::env::var_os("REINDIFFUSE_MDM_FIXTURE")
@@ -22,7 +23,18 @@ fn read(path: PathBuf) -> HashMap<String, Tensor> {
     Tensor::read_safetensors(&path)
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
         .into_iter()
+        .map(|(k, t)| (k, t.to_device(common::test_device())))
         .collect()
+}
+
+/// Largest difference allowed against the reference: float32 on the CPU; CUDA's kernels sum in
+/// other orders.
+fn tolerance() -> f64 {
+    if common::test_device().is_cuda() {
+        1e-4
+    } else {
+        1e-5
+    }
 }
 
 fn max_abs(a: &Tensor, b: &Tensor) -> f64 {
@@ -34,7 +46,7 @@ fn max_abs(a: &Tensor, b: &Tensor) -> f64 {
 fn mdm_matches_reference_outputs() {
     let Some(dir) = fixture_dir() else { return };
     let cfg = Config::load(dir.join("config.json")).unwrap();
-    let model = Mdm::load(&dir, Device::Cpu).unwrap();
+    let model = Mdm::load(&dir, common::test_device()).unwrap();
     // Every tensor of the reference state dict is used by the model (no name left over) ...
     let sd = read(dir.join("model.safetensors"));
     let ours = model.vs.variables();
@@ -60,8 +72,8 @@ fn mdm_matches_reference_outputs() {
             max_abs(&uncond, &io["out_uncond"]),
         );
         eprintln!("max |diff| cond {ec:e} uncond {eu:e}");
-        assert!(ec < 1e-5, "out_cond differs by {ec}");
-        assert!(eu < 1e-5, "out_uncond differs by {eu}");
+        assert!(ec < tolerance(), "out_cond differs by {ec}");
+        assert!(eu < tolerance(), "out_uncond differs by {eu}");
         // The conditioning matters (the test would not catch a model that ignores the text otherwise).
         assert!(max_abs(&io["out_cond"], &io["out_uncond"]) > 1e-3);
 
@@ -89,17 +101,17 @@ fn frame_mask_isolates_padding_when_enabled() {
         ..Config::small()
     };
     tch::manual_seed(0);
-    let m = Mdm::new(&cfg, Device::Cpu).unwrap();
-    let x = Tensor::randn([2, 10, 263], (Kind::Float, Device::Cpu));
+    let m = Mdm::new(&cfg, common::test_device()).unwrap();
+    let x = Tensor::randn([2, 10, 263], (Kind::Float, common::test_device()));
     let t = Tensor::from_slice(&[3i64, 7]);
-    let text = Tensor::randn([2, 16], (Kind::Float, Device::Cpu));
-    let mask = reindiffuse::motion::padding::length_mask(&[6, 10], 10, Device::Cpu);
+    let text = Tensor::randn([2, 16], (Kind::Float, common::test_device()));
+    let mask = reindiffuse::motion::padding::length_mask(&[6, 10], 10, common::test_device());
     let x2 = x.copy();
     let _ = x2.narrow(1, 6, 4).get(0).fill_(5.0); // change sample 0's padding
     tch::no_grad(|| {
         let a = m.forward_btf(&x, &t, &text, None, Some(&mask), false);
         let b = m.forward_btf(&x2, &t, &text, None, Some(&mask), false);
-        assert!(max_abs(&a.narrow(1, 0, 6), &b.narrow(1, 0, 6)) < 1e-5);
+        assert!(max_abs(&a.narrow(1, 0, 6), &b.narrow(1, 0, 6)) < tolerance());
         // without the mask the padding leaks into valid frames
         let c = m.forward_btf(&x, &t, &text, None, None, false);
         let d = m.forward_btf(&x2, &t, &text, None, None, false);
@@ -116,14 +128,14 @@ fn save_load_roundtrip_keeps_outputs() {
         text_dim: 8,
         ..Config::small()
     };
-    let m = Mdm::new(&cfg, Device::Cpu).unwrap();
+    let m = Mdm::new(&cfg, common::test_device()).unwrap();
     let dir = tempfile::tempdir().unwrap();
     m.save(dir.path()).unwrap();
-    let m2 = Mdm::load(dir.path(), Device::Cpu).unwrap();
+    let m2 = Mdm::load(dir.path(), common::test_device()).unwrap();
     assert_eq!(m2.config(), &cfg);
-    let x = Tensor::randn([1, 5, 263], (Kind::Float, Device::Cpu));
+    let x = Tensor::randn([1, 5, 263], (Kind::Float, common::test_device()));
     let t = Tensor::from_slice(&[1i64]);
-    let text = Tensor::randn([1, 8], (Kind::Float, Device::Cpu));
+    let text = Tensor::randn([1, 8], (Kind::Float, common::test_device()));
     tch::no_grad(|| {
         let a = m.forward_btf(&x, &t, &text, None, None, false);
         let b = m2.forward_btf(&x, &t, &text, None, None, false);
@@ -134,15 +146,19 @@ fn save_load_roundtrip_keeps_outputs() {
         latent_dim: 64,
         ..cfg
     };
-    let err =
-        Mdm::load_with_config(&bad, dir.path().join("model.safetensors"), Device::Cpu).unwrap_err();
+    let err = Mdm::load_with_config(
+        &bad,
+        dir.path().join("model.safetensors"),
+        common::test_device(),
+    )
+    .unwrap_err();
     assert!(format!("{err:#}").contains("model.safetensors"), "{err:#}");
 }
 
 #[test]
 fn positional_tables_are_buffers_not_parameters() {
     let cfg = Config::small();
-    let m = Mdm::new(&cfg, Device::Cpu).unwrap();
+    let m = Mdm::new(&cfg, common::test_device()).unwrap();
     let (d, f, ff, l) = (
         cfg.latent_dim,
         cfg.input_feats(),

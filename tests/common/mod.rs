@@ -49,3 +49,14 @@ pub fn shared(rel: &str) -> Option<PathBuf> {
         None
     }
 }
+
+/// The device the model tests run on: `REINDIFFUSE_TEST_DEVICE` (`cpu`, `cuda`, `cuda:N`; default
+/// `cpu`), so `scripts/gpu.sh` can run the same parity tests on a GPU. CI never sets it.
+#[allow(dead_code)]
+pub fn test_device() -> tch::Device {
+    let spec = std::env::var("REINDIFFUSE_TEST_DEVICE").unwrap_or_else(|_| "cpu".into());
+    spec.parse::<reindiffuse::device::DeviceSpec>()
+        .map_err(anyhow::Error::msg)
+        .and_then(|d| d.resolve())
+        .unwrap_or_else(|e| panic!("REINDIFFUSE_TEST_DEVICE={spec}: {e}"))
+}
