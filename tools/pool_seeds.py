@@ -8,7 +8,9 @@ are exact, so the pooled row is the mean over all (fine-tuning seed, sampling se
 Student-t 95 % interval (sample std, t quantile for N-1 degrees of freedom: conservative for small
 N). Rows without a suffix are pooled over their repetitions the same way.
 
-usage: pool_seeds.py EVAL.json OUT.md [--label NAME=TEXT ...]
+usage: pool_seeds.py EVAL.json[,EVAL2.json...] OUT.md [NAME=TEXT ...]
+Several comma-separated JSON files (evaluations of one protocol run in parallel) are read as one:
+their rows in order, the `Real` row once.
 """
 import json
 import math
@@ -47,7 +49,13 @@ def pool(rows, key):
 def main():
     if len(sys.argv) < 3:
         sys.exit(__doc__)
-    data = json.load(open(sys.argv[1]))
+    files = [json.load(open(f)) for f in sys.argv[1].split(",")]
+    data = files[0]
+    if len({f.get("guidance") for f in files}) != 1:
+        sys.exit("pool_seeds.py: the files were evaluated at different guidance scales")
+    seen = set()
+    data["rows"] = [r for f in files for r in f["rows"]
+                    if not (r["name"] in seen or seen.add(r["name"]))]
     labels = dict(a.split("=", 1) for a in sys.argv[3:] if "=" in a)
     groups = {}
     for r in data["rows"]:

@@ -86,6 +86,8 @@ struct Row {
     self_frames: usize,
     agreement: f64,
     fk_mean_m: f64,
+    /// Whether motion_node's default physics gate (`gate.*` of `NodeParams::default()`) passes it.
+    gate_passed: bool,
     g1: G1Row,
 }
 
@@ -201,6 +203,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     )
     .with_context(|| format!("loading the G1 ({G1_MAP})"))?;
     let mut g1_scene = GroundScene::new(GroundParams::default());
+    let gate = crate::ros::params::NodeParams::default().gate();
     let mut rows = Vec::new();
     let bar = indicatif::ProgressBar::new(motions.len() as u64)
         .with_message("checking, retargeting, rendering");
@@ -238,6 +241,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             self_frames: report.self_intersection_frames,
             agreement: report.agreement.overall as f64,
             fk_mean_m: traj.fk_error.mean_m,
+            gate_passed: gate.passes(&crate::ros::source::CheckReport::from_checks(
+                &metrics, &report,
+            )),
             g1,
         });
         bar.inc(1);
@@ -358,19 +364,19 @@ fn summary(rows: &[Row], source: &str) -> String {
          IK error of the mapped links, joint velocity / limit, position-limit violations, rapier frames on its \
          collision geometry)\n"
     );
-    let _ = writeln!(t, "| motion | text | frames | kind (kinematic) | gen (s) | skate ratio | float (m) | penetrate (m) | clip (m) | rapier ground pen. max (m) | foot-foot max (m) | self-int. frames | rapier/joint agreement | FK err (m) | G1 IK err (m) | G1 max vel. ratio | G1 limit viol. | G1 ground pen. frames | G1 self-int. frames |");
+    let _ = writeln!(t, "| motion | text | frames | kind (kinematic) | gen (s) | skate ratio | float (m) | penetrate (m) | clip (m) | rapier ground pen. max (m) | foot-foot max (m) | self-int. frames | rapier/joint agreement | FK err (m) | node gate | G1 IK err (m) | G1 max vel. ratio | G1 limit viol. | G1 ground pen. frames | G1 self-int. frames |");
     let _ = writeln!(
         t,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for r in rows {
         let m = &r.metrics;
         let _ = writeln!(
             t,
-            "| {} | {} | {} | {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.2} | {:.4} | {:.4} | {:.2} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.2} | {:.4} | {} | {:.4} | {:.2} | {} | {} | {} |",
             r.name, r.text, r.frames, r.kind, r.gen_s, m.skate_ratio, m.float_m, m.penetrate_m, m.clip_m,
             r.ground_pen_max_m, r.foot_foot_max_m, r.self_frames, r.agreement, r.fk_mean_m,
-            r.g1.ik_mean_m, r.g1.limits.max_velocity_ratio, r.g1.limits.position_violations,
+            if r.gate_passed { "pass" } else { "FAIL" }, r.g1.ik_mean_m, r.g1.limits.max_velocity_ratio, r.g1.limits.position_violations,
             r.g1.ground_pen_frames, r.g1.self_frames
         );
     }

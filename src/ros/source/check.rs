@@ -1,7 +1,7 @@
 //! [`RapierChecker`]: the node's [`MotionChecker`], the rapier ground scene plus the paper's joint
 //! metrics, and the reward that picks the best candidate.
 use super::{Candidate, CheckReport, MotionChecker, RobotMotion};
-use crate::eval::physical::{physical_metrics, CONTACT_HEIGHT_M};
+use crate::eval::physical::physical_metrics;
 use crate::physics::{GroundParams, GroundScene};
 use crate::robot::{retarget, Humanoid};
 use anyhow::Result;
@@ -59,23 +59,7 @@ impl MotionChecker for RapierChecker {
             &on_humanoid
         };
         let rapier = self.scene.check(&self.humanoid, robot)?;
-        let frames = rapier.frames.max(1);
-        let n = frames as f64;
-        let reward = -(m.skate_ratio
-            + (m.float_m + m.penetrate_m + m.clip_m) / (n * CONTACT_HEIGHT_M)
-            + (rapier.ground_penetration_frames + rapier.self_intersection_frames) as f64 / n);
-        Ok(CheckReport {
-            skate_ratio: m.skate_ratio as f32,
-            float_m: m.float_m as f32,
-            penetrate_m: m.penetrate_m as f32,
-            clip_m: m.clip_m as f32,
-            frames: frames as u32,
-            rapier_checked: true,
-            rapier_penetrating_frames: rapier.ground_penetration_frames as u32,
-            rapier_max_penetration_m: rapier.ground_penetration_max_m,
-            rapier_self_collision_frames: rapier.self_intersection_frames as u32,
-            reward: reward as f32,
-        })
+        Ok(CheckReport::from_checks(&m, &rapier))
     }
 }
 

@@ -14,7 +14,9 @@
 //! - [`retarget`] holds [`TargetRetargeter`] (the node's: `robot::Target`, the humanoid or a
 //!   joint-mapped robot at the output rate) and [`UrdfRetargeter`].
 //! - [`check`] holds [`RapierChecker`].
+use crate::eval::physical::{PhysicalMetrics, CONTACT_HEIGHT_M};
 use crate::motion::skeleton::Skeleton;
+use crate::physics::ContactReport;
 use anyhow::Result;
 use ndarray::Array3;
 
@@ -73,6 +75,30 @@ pub struct CheckReport {
 }
 
 impl CheckReport {
+    /// The report of the joint metrics `m` and the rapier scene's `rapier` of one motion, with
+    /// the reward of [`check::RapierChecker`] (higher is better, 0 for a clean motion):
+    /// `-(skate_ratio + (float + penetrate + clip) / (frames * CONTACT_HEIGHT_M) + (rapier
+    /// penetrating frames + self-intersection frames) / frames)`.
+    pub fn from_checks(m: &PhysicalMetrics, rapier: &ContactReport) -> Self {
+        let frames = rapier.frames.max(1);
+        let n = frames as f64;
+        let reward = -(m.skate_ratio
+            + (m.float_m + m.penetrate_m + m.clip_m) / (n * CONTACT_HEIGHT_M)
+            + (rapier.ground_penetration_frames + rapier.self_intersection_frames) as f64 / n);
+        CheckReport {
+            skate_ratio: m.skate_ratio as f32,
+            float_m: m.float_m as f32,
+            penetrate_m: m.penetrate_m as f32,
+            clip_m: m.clip_m as f32,
+            frames: frames as u32,
+            rapier_checked: true,
+            rapier_penetrating_frames: rapier.ground_penetration_frames as u32,
+            rapier_max_penetration_m: rapier.ground_penetration_max_m,
+            rapier_self_collision_frames: rapier.self_intersection_frames as u32,
+            reward: reward as f32,
+        }
+    }
+
     /// The `reindiffuse_msgs/PhysicsReport` of this verdict: the one conversion between the two.
     pub fn to_msg(&self, passed: bool, checker: String) -> super::msgs::PhysicsReport {
         super::msgs::PhysicsReport {
