@@ -3,6 +3,7 @@ project(reindiffuse_msgs)
 
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
+find_package(action_msgs REQUIRED)
 find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
@@ -13,7 +14,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/MotionResult.msg"
   "msg/PhysicsReport.msg"
   "msg/Timings.msg"
-  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs trajectory_msgs
+  "action/GenerateMotion.action"
+  DEPENDENCIES action_msgs builtin_interfaces std_msgs geometry_msgs trajectory_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -3,13 +3,14 @@
 <package format="3">
   <name>reindiffuse_msgs</name>
   <version>0.1.0</version>
-  <description>Messages of the ReinDiffuse motion_node: text motion goals and checked motion results.</description>
+  <description>Messages and the GenerateMotion action of the ReinDiffuse motion_node: text motion goals and checked motion results.</description>
   <maintainer email="reindiffuse@example.invalid">ReinDiffuse-RS</maintainer>
   <license>MIT</license>
 
   <buildtool_depend>ament_cmake</buildtool_depend>
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
 
+  <depend>action_msgs</depend>
   <depend>builtin_interfaces</depend>
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>

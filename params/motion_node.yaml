@@ -74,6 +74,11 @@ motion_node:
       # The robot's sensor_msgs/JointState, read (best effort, last message) when blend_s > 0. The
       # same name as joint_states (the playback's) is refused with playback and blend_s both on.
       joint_states_in: /joint_states
+      # rosgraph_msgs/Clock of a simulator, read with use_sim_time.
+      clock: /clock
+    actions:
+      # reindiffuse_msgs/action/GenerateMotion: goals with feedback and cancel (docs/ros.md).
+      generate_motion: /generate_motion
     qos:
       # reliable | best_effort (the node's goal readers and result writers).
       reliability: reliable
@@ -86,6 +91,9 @@ motion_node:
     domain_id: -1
     # Discovery on loopback only; also on with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST or ROS_LOCALHOST_ONLY=1.
     localhost_only: false
+    # Stamp results, trajectories (with trajectory_lead_s), /diagnostics and the playback with the
+    # last topics.clock message (0 before the first) instead of the wall clock, for simulators.
+    use_sim_time: false
     stand_in:
       # Seconds the stand-in generator sleeps per candidate, to mimic a model (tests, benchmarks).
       delay_s: 0.0

@@ -42,6 +42,32 @@ fn reindiffuse_msgs_match_the_msg_files() {
     }
 }
 
+/// The action's three sections (goal, result, feedback) match their wire structs, and the
+/// action is in CMakeLists.txt (with action_msgs, which rosidl needs for actions).
+#[test]
+fn the_generate_motion_action_matches_its_structs() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("msg");
+    let text = std::fs::read_to_string(dir.join("action/GenerateMotion.action")).unwrap();
+    let sections: Vec<&str> = text.split("\n---\n").collect();
+    assert_eq!(sections.len(), 3, "goal, result, feedback");
+    let result = GenerateMotionResult {
+        result: MotionResult::sample(),
+        trajectory: JointTrajectory::sample(),
+    };
+    for (section, (name, structs)) in sections.iter().zip([
+        layout(&GenerateMotionGoal::default()).unwrap(),
+        layout(&result).unwrap(),
+        layout(&GenerateMotionFeedback::default()).unwrap(),
+    ]) {
+        assert_eq!(structs[&name], parse_msg(section).unwrap(), "{name}");
+    }
+    let cmake = std::fs::read_to_string(dir.join("CMakeLists.txt")).unwrap();
+    assert!(cmake.contains("\"action/GenerateMotion.action\""));
+    assert!(cmake.contains("DEPENDENCIES action_msgs"));
+    let package = std::fs::read_to_string(dir.join("package.xml")).unwrap();
+    assert!(package.contains("<depend>action_msgs</depend>"));
+}
+
 #[test]
 fn result_status_constants_match_the_msg_file() {
     let text = std::fs::read_to_string(
@@ -54,6 +80,7 @@ fn result_status_constants_match_the_msg_file() {
         ("STATUS_BUSY", MotionResult::STATUS_BUSY),
         ("STATUS_FAILED", MotionResult::STATUS_FAILED),
         ("STATUS_GATE_FAILED", MotionResult::STATUS_GATE_FAILED),
+        ("STATUS_CANCELED", MotionResult::STATUS_CANCELED),
     ] {
         assert!(
             text.contains(&format!("uint8 {name}={code}\n")),
@@ -99,4 +126,5 @@ fn standard_msgs_match_the_installed_ros_packages() {
     check::<KeyValue>(&share.join("diagnostic_msgs/msg"));
     check::<DiagnosticStatus>(&share.join("diagnostic_msgs/msg"));
     check::<DiagnosticArray>(&share.join("diagnostic_msgs/msg"));
+    check::<Clock>(&share.join("rosgraph_msgs/msg"));
 }

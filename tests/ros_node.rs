@@ -967,3 +967,118 @@ fn blend_s_starts_the_replayed_trajectory_at_the_robots_joint_state() {
         "{log}"
     );
 }
+
+/// Issue 17: the action `/generate_motion` to a Cyclone DDS action client (types from
+/// `msg/action/GenerateMotion.action`): bad goals rejected by the topic goals' rules, feedback
+/// per denoising step and a result; a goal cancelled mid-sampling frees the worker for the next
+/// goal, a goal cancelled in the queue is never sampled, a full queue rejects.
+#[test]
+fn action_goals_give_feedback_results_and_cancel_between_steps() {
+    let Some(py) = python() else { return };
+    if !guard() {
+        return;
+    }
+    // The stand-in sleeps its delay in `steps` reported, cancellable steps: 100 ms each.
+    let node = NodeProc::start(
+        72,
+        &[
+            "stand_in.delay_s:=2.0",
+            "steps:=20",
+            "num_candidates:=1",
+            "queue_size:=2",
+            "gate.publish_failed:=true",
+        ],
+    );
+    let v = peer(
+        &py,
+        72,
+        &["action", "--cancel-after-step", "3", "--timeout", "60"],
+    );
+    for (k, accepted) in v["bad"].as_object().unwrap() {
+        assert_eq!(accepted, false, "bad goal {k} accepted: {v}");
+    }
+    assert_eq!(v["unknown_cancel"], 2, "ERROR_UNKNOWN_GOAL_ID");
+    assert_eq!(v["unknown_result_status"], 0, "STATUS_UNKNOWN");
+
+    // Goal A: queued, 20 sampling steps in order, checked, SUCCEEDED with its trajectory.
+    assert_eq!(v["a_accepted"], true);
+    let fb = v["a_feedback"].as_array().unwrap();
+    assert_eq!(fb[0][0], "queued", "{fb:?}");
+    let steps: Vec<u64> = fb
+        .iter()
+        .filter(|f| f[0] == "sampling")
+        .map(|f| f[2].as_u64().unwrap())
+        .collect();
+    assert_eq!(steps, (1..=20).collect::<Vec<u64>>(), "{fb:?}");
+    assert!(fb.iter().all(|f| f[0] != "sampling" || f[3] == 20));
+    assert_eq!(fb.last().unwrap()[0], "checking");
+    let a = &v["a_result"];
+    assert_eq!(a["action_status"], 4, "SUCCEEDED: {a}");
+    assert!(
+        a["status"] == 0 || a["status"] == 4,
+        "OK or GATE_FAILED: {a}"
+    );
+    assert_eq!(a["goal_id"], v["a_id"]);
+    assert_eq!(a["points"], 40, "2 s at 20 fps");
+    assert_eq!(a["trajectory_points"], 40, "the published trajectory");
+    assert_eq!(
+        a["trajectory_joints"].as_u64(),
+        Some(movable_joints().len() as u64)
+    );
+
+    // B cancelled at step >= 3 of 20: stopped between steps, CANCELED, no trajectory.
+    assert_eq!(v["queued_accepted"], serde_json::json!([true, true]));
+    assert_eq!(v["busy_accepted"], false, "the full queue rejects");
+    assert_eq!(v["b_cancel"][0], 0, "ERROR_NONE: {}", v["b_cancel"]);
+    assert_eq!(v["b_cancel"][1], serde_json::json!([v["ids"]["b"]]));
+    let b = &v["b_result"];
+    assert_eq!(b["action_status"], 5, "CANCELED: {b}");
+    assert_eq!(b["status"], 5, "MotionResult STATUS_CANCELED: {b}");
+    assert_eq!(b["trajectory_points"], 0);
+    let msg = b["status_message"].as_str().unwrap();
+    assert!(
+        msg.starts_with("canceled while sampling candidate 0 of 1 at step ") && msg.contains("/20"),
+        "{msg}"
+    );
+    let b_steps: Vec<u64> = v["b_steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_u64().unwrap())
+        .collect();
+    let last = *b_steps.last().unwrap();
+    assert!(last < 20, "B sampled to the end: {b_steps:?}");
+    assert!(
+        msg.contains(&format!("at step {last}/20")),
+        "{msg} {b_steps:?}"
+    );
+    assert!(v["node_cancel_latency_ms"].as_f64().is_some(), "{msg}");
+    // D, cancelled in the queue, was never sampled; C ran after B.
+    assert_eq!(v["d_cancel"][0], 0);
+    let d = &v["d_result"];
+    assert_eq!(d["action_status"], 5);
+    assert_eq!(d["status_message"], "canceled before sampling");
+    assert_eq!(v["d_feedback_stages"], serde_json::json!(["queued"]));
+    let c = &v["c_result"];
+    assert_eq!(
+        c["action_status"], 4,
+        "the goal after the cancelled one: {c}"
+    );
+    assert_eq!(c["trajectory_points"], 40);
+    assert_eq!(
+        v["statuses"],
+        serde_json::json!({"a": 4, "b": 5, "c": 4, "d": 5}),
+        "action_msgs/GoalStatusArray"
+    );
+    eprintln!(
+        "cancel latency: node {} ms (cancel request -> worker free); client: reply {:.1} ms, result {:.1} ms, next goal sampling {:.1} ms",
+        v["node_cancel_latency_ms"],
+        v["client_cancel_reply_ms"].as_f64().unwrap(),
+        v["client_cancel_to_result_ms"].as_f64().unwrap(),
+        v["client_cancel_to_next_goal_ms"].as_f64().unwrap()
+    );
+    let (status, log) = node.stop();
+    assert!(status.success(), "{log}");
+    assert!(log.contains("rejected (REJECTED): text is empty"), "{log}");
+    assert!(log.contains("rejected (BUSY): queue full"), "{log}");
+}

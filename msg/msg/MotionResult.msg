@@ -10,6 +10,8 @@ uint8 STATUS_BUSY=2
 uint8 STATUS_FAILED=3
 # No candidate passed the physics gate; the best one by reward is attached.
 uint8 STATUS_GATE_FAILED=4
+# Canceled through the action /generate_motion before or while it was generated; nothing published.
+uint8 STATUS_CANCELED=5
 
 std_msgs/Header header
 string goal_id

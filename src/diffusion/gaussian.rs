@@ -3,6 +3,7 @@
 use super::noise::NoiseRng;
 use super::schedule::{cosine_betas, space_timesteps};
 use std::collections::BTreeSet;
+use std::ops::ControlFlow;
 use tch::{Device, Kind, Tensor};
 
 /// Schedule quantities of a (possibly respaced) diffusion, in f64 as the reference keeps them.
@@ -172,7 +173,7 @@ impl GaussianDiffusion {
     /// after each step (progress bars).
     pub fn p_sample_loop<F, P>(
         &self,
-        mut model: F,
+        model: F,
         shape: &[i64],
         device: Device,
         rng: &mut NoiseRng,
@@ -181,6 +182,28 @@ impl GaussianDiffusion {
     where
         F: FnMut(&Tensor, &Tensor) -> Tensor,
         P: FnMut(usize),
+    {
+        self.p_sample_loop_until(model, shape, device, rng, |i| {
+            on_step(i);
+            ControlFlow::Continue(())
+        })
+        .expect("never stopped")
+    }
+
+    /// [`GaussianDiffusion::p_sample_loop`] that `on_step` can stop: it is called after each
+    /// step with the steps done, and `ControlFlow::Break` ends the loop there (`None`; a
+    /// cancelled goal then costs at most the step in progress).
+    pub fn p_sample_loop_until<F, P>(
+        &self,
+        mut model: F,
+        shape: &[i64],
+        device: Device,
+        rng: &mut NoiseRng,
+        mut on_step: P,
+    ) -> Option<Tensor>
+    where
+        F: FnMut(&Tensor, &Tensor) -> Tensor,
+        P: FnMut(usize) -> ControlFlow<()>,
     {
         let b = shape[0];
         let mut x = rng.randn(shape, device);
@@ -194,9 +217,11 @@ impl GaussianDiffusion {
                 x.zeros_like()
             };
             x = self.p_sample(&x0, &x, &t, &noise);
-            on_step(self.num_steps() - i);
+            if on_step(self.num_steps() - i).is_break() {
+                return None;
+            }
         }
-        x
+        Some(x)
     }
 }
 

@@ -6,6 +6,7 @@ use crate::diffusion::{GaussianDiffusion, NoiseRng};
 use crate::motion::{normalize::Normalizer, skeleton::Skeleton};
 use crate::text::{load_encoder, CachedEncoder, TextEncoder};
 use anyhow::Context;
+use std::ops::ControlFlow;
 use std::path::Path;
 use tch::{Device, Kind, Tensor};
 
@@ -162,8 +163,26 @@ impl Sampler<'_> {
         seed: u64,
         steps: usize,
         guidance: f64,
-        on_step: impl FnMut(usize),
+        mut on_step: impl FnMut(usize),
     ) -> anyhow::Result<Tensor> {
+        let x = self.sample_until(texts, lengths, seed, steps, guidance, |i| {
+            on_step(i);
+            ControlFlow::Continue(())
+        })?;
+        Ok(x.expect("never stopped"))
+    }
+
+    /// [`Sampler::sample`] that `on_step` (called after each denoising step with the steps
+    /// done) can stop with `ControlFlow::Break`: `Ok(None)` then, after that step.
+    pub fn sample_until(
+        &self,
+        texts: &[&str],
+        lengths: &[usize],
+        seed: u64,
+        steps: usize,
+        guidance: f64,
+        on_step: impl FnMut(usize) -> ControlFlow<()>,
+    ) -> anyhow::Result<Option<Tensor>> {
         anyhow::ensure!(!texts.is_empty(), "no texts to sample");
         anyhow::ensure!(
             texts.len() == lengths.len(),
@@ -184,7 +203,7 @@ impl Sampler<'_> {
         let n = texts.len() as i64;
         let mut rng = NoiseRng::new(seed);
         let out = tch::no_grad(|| {
-            diffusion.p_sample_loop(
+            diffusion.p_sample_loop_until(
                 |x, t| {
                     self.model
                         .forward_cfg_btf(x, t, &emb, guidance, Some(&mask))
@@ -195,7 +214,8 @@ impl Sampler<'_> {
                 on_step,
             )
         });
+        let Some(out) = out else { return Ok(None) };
         // Zero the padding so callers see clean tails.
-        Ok(out * mask.unsqueeze(-1).to_kind(Kind::Float))
+        Ok(Some(out * mask.unsqueeze(-1).to_kind(Kind::Float)))
     }
 }

@@ -6,7 +6,7 @@
 //! ([`crate::model::checkpoint::Sampler::sample`], normalised features), de-normalisation with
 //! the checkpoint's Mean/Std, and HumanML3D `recover_from_ric` on the CPU
 //! ([`crate::motion::recover::recover_from_ric_array`]) to joint positions `[T, 22, 3]`.
-use super::source::{Candidate, Goal, MotionSource, FPS};
+use super::source::{Candidate, Control, Goal, MotionSource, Progress, Stage, FPS};
 use crate::device::{describe, DeviceSpec};
 use crate::model::checkpoint::Checkpoint;
 use crate::motion::recover::recover_from_ric_array;
@@ -80,13 +80,18 @@ impl MotionSource for MdmSource {
 
     fn generate(&mut self, goal: &Goal, attempt: u32) -> Result<Candidate> {
         let seed = goal.seed.wrapping_add(attempt as u64 * ATTEMPT_SEED_STRIDE);
-        self.sample(goal, 1, seed)?
+        self.sample(goal, 1, seed, &mut Control::none())?
             .pop()
             .context("no candidate sampled")?
     }
 
-    fn generate_batch(&mut self, goal: &Goal, count: u32) -> Vec<Result<Candidate>> {
-        match self.sample(goal, count.max(1), goal.seed) {
+    fn generate_batch(
+        &mut self,
+        goal: &Goal,
+        count: u32,
+        control: &mut Control<'_>,
+    ) -> Vec<Result<Candidate>> {
+        match self.sample(goal, count.max(1), goal.seed, control) {
             Ok(c) => c,
             Err(e) => vec![Err(e)],
         }
@@ -94,9 +99,17 @@ impl MotionSource for MdmSource {
 }
 
 impl MdmSource {
-    /// `count` candidates of `goal` as one batch with noise seed `seed`; a candidate whose joints
-    /// are not finite is an error of its own.
-    fn sample(&mut self, goal: &Goal, count: u32, seed: u64) -> Result<Vec<Result<Candidate>>> {
+    /// `count` candidates of `goal` as one batch with noise seed `seed`, each denoising step
+    /// reported to `control`; a candidate whose joints are not finite is an error of its own.
+    /// Cancelled (`control`), sampling stops after the step in progress and no candidate comes
+    /// back.
+    fn sample(
+        &mut self,
+        goal: &Goal,
+        count: u32,
+        seed: u64,
+        control: &mut Control<'_>,
+    ) -> Result<Vec<Result<Candidate>>> {
         let frames = ((goal.duration_s * FPS).round() as usize).max(1);
         if self.checkpoint.text.len() >= TEXT_CACHE_MAX {
             self.checkpoint.text.clear();
@@ -105,13 +118,24 @@ impl MdmSource {
         // 0 (neither the goal nor the node's `guidance` parameter set one): the model's own scale.
         let guidance = ck.guidance((goal.guidance > 0.0).then_some(goal.guidance as f64));
         let n = count as usize;
-        let x = ck.sampler().sample(
+        let steps = self.steps;
+        let x = ck.sampler().sample_until(
             &vec![goal.text.as_str(); n],
             &vec![frames; n],
             seed,
-            self.steps,
+            steps,
             guidance,
+            |done| {
+                control.report(Progress {
+                    stage: Stage::Sampling,
+                    candidate: 0,
+                    num_candidates: count,
+                    step: done as u32,
+                    total_steps: steps as u32,
+                })
+            },
         )?;
+        let Some(x) = x else { return Ok(vec![]) };
         // [N, T, F] normalised -> N x [T, F] features on the CPU.
         let feats = ck
             .normalizer

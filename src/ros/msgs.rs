@@ -449,6 +449,8 @@ impl MotionResult {
     pub const STATUS_FAILED: u8 = 3;
     /// No candidate passed the gate; the best by reward is attached.
     pub const STATUS_GATE_FAILED: u8 = 4;
+    /// Cancelled through the action `/generate_motion` before or while it was generated.
+    pub const STATUS_CANCELED: u8 = 5;
 
     /// Name of a status code, for logs and the CLI.
     pub fn status_name(code: u8) -> &'static str {
@@ -458,6 +460,7 @@ impl MotionResult {
             Self::STATUS_BUSY => "BUSY",
             Self::STATUS_FAILED => "FAILED",
             Self::STATUS_GATE_FAILED => "GATE_FAILED",
+            Self::STATUS_CANCELED => "CANCELED",
             _ => "UNKNOWN",
         }
     }
@@ -472,3 +475,56 @@ ros_msg!(
         ..Default::default()
     }
 );
+
+/// The goal of the action `reindiffuse_msgs/action/GenerateMotion` (`msg/action/GenerateMotion.action`,
+/// first section): the fields of a `MotionGoal` but the id (the action's goal UUID is the id).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct GenerateMotionGoal {
+    pub text: String,
+    pub duration_s: f32,
+    pub seed: i64,
+    pub guidance: f32,
+    pub num_candidates: u32,
+}
+impl ros2_client::Message for GenerateMotionGoal {}
+
+impl GenerateMotionGoal {
+    /// The same goal as a `MotionGoal` with id `goal_id`, validated by the topic goals' rules.
+    pub fn to_motion_goal(&self, goal_id: String) -> MotionGoal {
+        MotionGoal {
+            goal_id,
+            text: self.text.clone(),
+            duration_s: self.duration_s,
+            seed: self.seed,
+            num_candidates: self.num_candidates,
+            guidance: self.guidance,
+        }
+    }
+}
+
+/// The result of `GenerateMotion` (second section): the goal's `MotionResult` and the joint
+/// trajectory as published on `/motion_trajectory` (empty when none was published).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct GenerateMotionResult {
+    pub result: MotionResult,
+    pub trajectory: JointTrajectory,
+}
+impl ros2_client::Message for GenerateMotionResult {}
+
+/// The feedback of `GenerateMotion` (third section).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct GenerateMotionFeedback {
+    pub stage: String,
+    pub candidate: u32,
+    pub num_candidates: u32,
+    pub step: u32,
+    pub total_steps: u32,
+}
+impl ros2_client::Message for GenerateMotionFeedback {}
+
+/// `rosgraph_msgs/Clock`: a simulator's time on `/clock`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Clock {
+    pub clock: Time,
+}
+ros_msg!(Clock, "rosgraph_msgs", "Clock", Clock::default());

@@ -73,6 +73,8 @@ pub struct NodeParams {
     pub topic_tf: String,
     /// The robot's joint states, read when `blend_s` > 0.
     pub topic_joint_states_in: String,
+    /// The action `reindiffuse_msgs/action/GenerateMotion` (parameter `actions.generate_motion`).
+    pub action_generate_motion: String,
     pub qos_reliability: Reliability,
     pub qos_depth: i64,
     pub playback: bool,
@@ -83,6 +85,11 @@ pub struct NodeParams {
     pub localhost_only: bool,
     /// Seconds the stand-in generator sleeps per candidate, to mimic a model's latency.
     pub stand_in_delay_s: f64,
+    /// Stamp with the time of the last `topics.clock` message (`rosgraph_msgs/Clock`) instead of
+    /// the wall clock.
+    pub use_sim_time: bool,
+    /// The simulator's clock, read with `use_sim_time`.
+    pub topic_clock: String,
 }
 
 impl Default for NodeParams {
@@ -122,6 +129,7 @@ impl Default for NodeParams {
             topic_joint_states: "/joint_states".into(),
             topic_tf: "/tf".into(),
             topic_joint_states_in: "/joint_states".into(),
+            action_generate_motion: "/generate_motion".into(),
             qos_reliability: Reliability::Reliable,
             qos_depth: 10,
             playback: false,
@@ -129,6 +137,8 @@ impl Default for NodeParams {
             domain_id: -1,
             localhost_only: false,
             stand_in_delay_s: 0.0,
+            use_sim_time: false,
+            topic_clock: "/clock".into(),
         }
     }
 }
@@ -276,8 +286,9 @@ impl NodeParams {
         Ok(p)
     }
 
-    /// The node's topic names (the `topics.*` parameters), for reading.
-    pub fn topics(&self) -> [&String; 9] {
+    /// The node's topic names (the `topics.*` parameters) and its action's name
+    /// (`actions.generate_motion`), for reading.
+    pub fn topics(&self) -> [&String; 10] {
         [
             &self.topic_goal,
             &self.topic_goal_ex,
@@ -288,10 +299,11 @@ impl NodeParams {
             &self.topic_robot_description,
             &self.topic_joint_states,
             &self.topic_tf,
+            &self.action_generate_motion,
         ]
     }
 
-    fn topics_mut(&mut self) -> [&mut String; 9] {
+    fn topics_mut(&mut self) -> [&mut String; 10] {
         [
             &mut self.topic_goal,
             &mut self.topic_goal_ex,
@@ -302,6 +314,7 @@ impl NodeParams {
             &mut self.topic_robot_description,
             &mut self.topic_joint_states,
             &mut self.topic_tf,
+            &mut self.action_generate_motion,
         ]
     }
 
@@ -353,6 +366,7 @@ impl NodeParams {
         };
         self.topics_mut().into_iter().for_each(rename);
         rename(&mut self.topic_joint_states_in);
+        rename(&mut self.topic_clock);
         Ok(())
     }
 
@@ -460,6 +474,7 @@ impl NodeParams {
             "topics.joint_states" => self.topic_joint_states = topic(name, v)?,
             "topics.tf" => self.topic_tf = topic(name, v)?,
             "topics.joint_states_in" => self.topic_joint_states_in = topic(name, v)?,
+            "actions.generate_motion" => self.action_generate_motion = topic(name, v)?,
             "qos.reliability" => {
                 self.qos_reliability = match string(name, v)?.as_str() {
                     "reliable" => Reliability::Reliable,
@@ -473,11 +488,8 @@ impl NodeParams {
             "domain_id" => self.domain_id = int(name, v, -1, 232)?,
             "localhost_only" => self.localhost_only = boolean(name, v)?,
             "stand_in.delay_s" => self.stand_in_delay_s = float(name, v, 0.0, 60.0)?,
-            "use_sim_time" => {
-                if boolean(name, v)? {
-                    bail!("parameter use_sim_time: true is not supported (the node stamps with the wall clock)");
-                }
-            }
+            "use_sim_time" => self.use_sim_time = boolean(name, v)?,
+            "topics.clock" => self.topic_clock = topic(name, v)?,
             other => {
                 bail!("unknown parameter {other:?} (see params/motion_node.yaml for the list)")
             }

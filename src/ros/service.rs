@@ -7,7 +7,8 @@ use super::msgs::{
 };
 use super::params::{NodeParams, MAX_DURATION_S, MAX_TEXT_CHARS};
 use super::source::{
-    Candidate, CheckReport, Gate, Goal, MotionChecker, MotionSource, Retargeter, RobotMotion,
+    Candidate, CheckReport, Control, Gate, Goal, MotionChecker, MotionSource, Progress, Retargeter,
+    RobotMotion, Stage,
 };
 use std::time::Instant;
 
@@ -91,8 +92,9 @@ pub fn goal_from_text(text: &str, params: &NodeParams) -> MotionGoal {
     }
 }
 
-/// A result that carries no motion (REJECTED, BUSY, FAILED).
+/// A result that carries no motion (REJECTED, BUSY, FAILED, CANCELED), stamped `stamp`.
 pub fn empty_result(
+    stamp: Time,
     goal_id: &str,
     text: &str,
     status: u8,
@@ -102,7 +104,7 @@ pub fn empty_result(
 ) -> MotionResult {
     MotionResult {
         header: Header {
-            stamp: Time::now(),
+            stamp,
             frame_id: frame.to_string(),
         },
         goal_id: goal_id.to_string(),
@@ -162,6 +164,8 @@ pub struct MotionService {
     pub gate: Gate,
     pub world_frame: String,
     pub trajectory: TrajectoryOptions,
+    /// Stamps results and trajectories (the wall clock, or `/clock` with `use_sim_time`).
+    pub clock: crate::ros::clock::Clock,
 }
 
 /// One processed goal: the result (always), the root (floating-base) trajectory, and whether
@@ -176,6 +180,20 @@ impl MotionService {
     /// Generates up to `goal.num_candidates` candidates, stopping at the first that passes the
     /// gate, and returns the best by reward. `received` is when the goal arrived (for timings).
     pub fn process(&mut self, goal: &Goal, received: Instant, publish_failed: bool) -> Outcome {
+        self.process_with(goal, received, publish_failed, &mut Control::none())
+    }
+
+    /// [`MotionService::process`] reporting to `control` (each denoising step, each candidate
+    /// checked) and stopping when it is cancelled: between denoising steps while sampling,
+    /// between candidates while checking. A cancelled goal is a CANCELED result with no
+    /// trajectory.
+    pub fn process_with(
+        &mut self,
+        goal: &Goal,
+        received: Instant,
+        publish_failed: bool,
+        control: &mut Control<'_>,
+    ) -> Outcome {
         let started = Instant::now();
         let generator = self.source.name();
         let mut timings = msgs::Timings {
@@ -188,9 +206,26 @@ impl MotionService {
         // All candidates in one batch (`MotionSource::generate_batch`), then checked in order
         // until one passes the gate.
         let t0 = Instant::now();
-        let candidates = self.source.generate_batch(goal, goal.num_candidates.max(1));
+        let count = goal.num_candidates.max(1);
+        // A goal cancelled while it was queued is not sampled at all.
+        let candidates = if control.is_cancelled() {
+            Vec::new()
+        } else {
+            self.source.generate_batch(goal, count, control)
+        };
         timings.generate_s += t0.elapsed().as_secs_f64();
-        for cand in candidates {
+        let total_steps = control.last().map_or(0, |p| p.total_steps);
+        for (k, cand) in candidates.into_iter().enumerate() {
+            let checking = Progress {
+                stage: Stage::Checking,
+                candidate: k as u32,
+                num_candidates: count,
+                step: total_steps,
+                total_steps,
+            };
+            if control.is_cancelled() || control.report(checking).is_break() {
+                break;
+            }
             tried += 1;
             let cand = match cand {
                 Ok(c) => c,
@@ -231,8 +266,38 @@ impl MotionService {
             }
         }
         timings.total_s = received.elapsed().as_secs_f64();
+        if control.is_cancelled() {
+            let at = match control.last() {
+                Some(p) if p.stage == Stage::Sampling => format!(
+                    "while sampling candidate {} of {} at step {}/{}",
+                    p.candidate, p.num_candidates, p.step, p.total_steps
+                ),
+                Some(p) => format!(
+                    "while checking candidate {} of {}",
+                    p.candidate, p.num_candidates
+                ),
+                None => "before sampling".to_string(),
+            };
+            let mut r = empty_result(
+                self.clock.now(),
+                &goal.goal_id,
+                &goal.text,
+                MotionResult::STATUS_CANCELED,
+                format!("canceled {at}"),
+                &generator,
+                &self.world_frame,
+            );
+            r.candidates_tried = tried;
+            r.timings = timings;
+            return Outcome {
+                result: r,
+                root_trajectory: MultiDofJointTrajectory::default(),
+                publish_trajectory: false,
+            };
+        }
         let Some((_cand, robot, report, passed)) = best else {
             let mut r = empty_result(
+                self.clock.now(),
                 &goal.goal_id,
                 &goal.text,
                 MotionResult::STATUS_FAILED,
@@ -248,7 +313,7 @@ impl MotionService {
                 publish_trajectory: false,
             };
         };
-        let stamp = Time::now();
+        let stamp = self.clock.now();
         let opts = &self.trajectory;
         let traj_stamp = opts.stamp(stamp);
         let trajectory = to_trajectory(&robot, traj_stamp, &self.world_frame, opts.accelerations);
@@ -553,6 +618,7 @@ mod tests {
             },
             world_frame: "world".into(),
             trajectory: TrajectoryOptions::default(),
+            clock: Default::default(),
         }
     }
 

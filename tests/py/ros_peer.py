@@ -43,14 +43,10 @@ def msg_path(pkg, name):
 _TYPES = {}
 
 
-def idl_type(pkg, name):
-    """An IdlStruct for pkg/msg/name, built from its .msg file (recursively)."""
-    from cyclonedds.idl import make_idl_struct
+def idl_fields(pkg, lines):
+    """The fields of one .msg/.srv/.action section as Cyclone DDS types (nested types built from
+    their .msg files, relative names in `pkg`)."""
     from cyclonedds.idl import types as t
-
-    key = (pkg, name)
-    if key in _TYPES:
-        return _TYPES[key]
     prim = {
         "bool": bool, "byte": t.uint8, "char": t.uint8, "uint8": t.uint8, "int8": t.int8,
         "uint16": t.uint16, "int16": t.int16, "uint32": t.uint32, "int32": t.int32,
@@ -58,32 +54,82 @@ def idl_type(pkg, name):
         "string": str,
     }
     fields = {}
+    for raw in lines:
+        line = raw.split("#", 1)[0].strip()
+        if not line:
+            continue
+        parts = line.split()
+        ty, fname = parts[0], parts[1]
+        if "=" in fname or (len(parts) > 2 and parts[2].startswith("=")):
+            continue  # constant
+        m = re.match(r"^([\w/]+?)(?:<=\d+)?(\[(<=)?(\d*)\])?$", ty)
+        base, arr, bounded, n = m.group(1), m.group(2), m.group(3), m.group(4)
+        if base in prim:
+            bt = prim[base]
+        else:
+            p, _, nm = base.rpartition("/")
+            if base == "Header":
+                p = "std_msgs"
+            bt = idl_type(p or pkg, nm)
+        if arr and n and not bounded:
+            bt = t.array[bt, int(n)]
+        elif arr:
+            bt = t.sequence[bt]
+        fields[fname] = bt
+    return fields
+
+
+def idl_type(pkg, name):
+    """An IdlStruct for pkg/msg/name, built from its .msg file (recursively)."""
+    from cyclonedds.idl import make_idl_struct
+    key = (pkg, name)
+    if key in _TYPES:
+        return _TYPES[key]
     with open(msg_path(pkg, name)) as f:
-        for raw in f:
-            line = raw.split("#", 1)[0].strip()
-            if not line:
-                continue
-            parts = line.split()
-            ty, fname = parts[0], parts[1]
-            if "=" in fname or (len(parts) > 2 and parts[2].startswith("=")):
-                continue  # constant
-            m = re.match(r"^([\w/]+?)(?:<=\d+)?(\[(<=)?(\d*)\])?$", ty)
-            base, arr, bounded, n = m.group(1), m.group(2), m.group(3), m.group(4)
-            if base in prim:
-                bt = prim[base]
-            else:
-                p, _, nm = base.rpartition("/")
-                if base == "Header":
-                    p = "std_msgs"
-                bt = idl_type(p or pkg, nm)
-            if arr and n and not bounded:
-                bt = t.array[bt, int(n)]
-            elif arr:
-                bt = t.sequence[bt]
-            fields[fname] = bt
-    cls = make_idl_struct(name, f"{pkg}::msg::dds_::{name}_", fields)
+        cls = make_idl_struct(name, f"{pkg}::msg::dds_::{name}_", idl_fields(pkg, f))
     _TYPES[key] = cls
     return cls
+
+
+def sections(path):
+    """The `---`-separated sections of a .srv or .action file, as lists of lines."""
+    with open(path) as f:
+        secs = [[]]
+        for line in f:
+            if line.strip() == "---":
+                secs.append([])
+            else:
+                secs[-1].append(line)
+    return secs
+
+
+def action_types(pkg, name, path):
+    """The DDS types of action pkg/action/name, as ROS 2 (rosidl) names them on the wire:
+    `<pkg>::action::dds_::<Name>_SendGoal_Request_` etc. (the types ros2-client's
+    `create_action_server` uses)."""
+    from cyclonedds.idl import make_idl_struct
+    from cyclonedds.idl import types as t
+    goal_f, result_f, feedback_f = (idl_fields(pkg, s) for s in sections(path))
+    ns = f"{pkg}::action::dds_::{name}"
+    mk = lambda suffix, fields: make_idl_struct(f"{name}{suffix}", f"{ns}{suffix}_", fields)
+    goal, result, feedback = mk("_Goal", goal_f), mk("_Result", result_f), mk("_Feedback", feedback_f)
+    uuid = idl_type("unique_identifier_msgs", "UUID")
+    time_t = idl_type("builtin_interfaces", "Time")
+    share = os.path.join(sys.prefix, "share", "action_msgs", "srv", "CancelGoal.srv")
+    cancel_req_f, cancel_resp_f = (idl_fields("action_msgs", s) for s in sections(share))
+    return {
+        "goal": goal, "result": result, "feedback": feedback, "uuid": uuid,
+        "send_goal_req": mk("_SendGoal_Request", {"goal_id": uuid, "goal": goal}),
+        "send_goal_resp": mk("_SendGoal_Response", {"accepted": bool, "stamp": time_t}),
+        "get_result_req": mk("_GetResult_Request", {"goal_id": uuid}),
+        "get_result_resp": mk("_GetResult_Response", {"status": t.int8, "result": result}),
+        "feedback_msg": mk("_FeedbackMessage", {"goal_id": uuid, "feedback": feedback}),
+        "cancel_req": make_idl_struct("CancelGoal_Request", "action_msgs::srv::dds_::CancelGoal_Request_", cancel_req_f),
+        "cancel_resp": make_idl_struct("CancelGoal_Response", "action_msgs::srv::dds_::CancelGoal_Response_", cancel_resp_f),
+        "status": idl_type("action_msgs", "GoalStatusArray"),
+        "goal_info": idl_type("action_msgs", "GoalInfo"),
+        "time": time_t,
+    }
 
 
 def cyclone_participant(domain):
@@ -108,6 +154,208 @@ def cyclone_writer(dp, topic, cls):
     from cyclonedds.pub import DataWriter
     from cyclonedds.topic import Topic
     return DataWriter(dp, Topic(dp, "rt" + topic, cls), qos=cyclone_qos())
+
+
+def valid(samples):
+    """The data samples of a take(), without the InvalidSample notices of a writer's state."""
+    from cyclonedds.internal import InvalidSample
+    return [m for m in samples if not isinstance(m, InvalidSample)]
+
+
+class CycloneActionClient:
+    """A ROS 2 action client on plain Cyclone DDS, as rcl_action lays an action out on DDS: the
+    services send_goal, cancel_goal and get_result as request/reply topic pairs
+    (`rq<action>/_action/send_goalRequest`, `rr<action>/_action/send_goalReply`, ...) and the
+    topics `rt<action>/_action/feedback` and `.../status` (transient local). Requests carry no
+    header (the Enhanced mapping of rmw_fastrtps: the server answers the request's sample
+    identity); replies are not matched by identity, so this client keeps one request per service
+    in flight and tells results apart by their MotionResult.goal_id (the goal's UUID in hex)."""
+
+    def __init__(self, dp, action, pkg="reindiffuse_msgs", name="GenerateMotion"):
+        from cyclonedds.core import Policy, Qos
+        from cyclonedds.pub import DataWriter
+        from cyclonedds.sub import DataReader
+        from cyclonedds.topic import Topic
+        from cyclonedds.util import duration
+        self.T = action_types(pkg, name, os.path.join(REPO, "msg", "action", name + ".action"))
+        base = action + "/_action/"
+        qos = cyclone_qos(100)
+        self.pairs = {}
+        for srv, req, resp in [("send_goal", "send_goal_req", "send_goal_resp"),
+                               ("cancel_goal", "cancel_req", "cancel_resp"),
+                               ("get_result", "get_result_req", "get_result_resp")]:
+            w = DataWriter(dp, Topic(dp, f"rq{base}{srv}Request", self.T[req]), qos=cyclone_qos())
+            r = DataReader(dp, Topic(dp, f"rr{base}{srv}Reply", self.T[resp]), qos=qos)
+            self.pairs[srv] = (w, r)
+        self.feedback_reader = DataReader(dp, Topic(dp, f"rt{base}feedback", self.T["feedback_msg"]), qos=qos)
+        latched = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(1),
+                      Policy.Durability.TransientLocal,
+                      Policy.DataRepresentation(use_cdrv0_representation=True))
+        self.status_reader = DataReader(dp, Topic(dp, f"rt{base}status", self.T["status"]), qos=latched)
+        self.feedback = []  # (monotonic time, goal hex, stage, candidate, step, total_steps)
+        self.statuses = None
+        self.results = {}  # goal hex -> (monotonic time, status, result summary)
+
+    def matched(self):
+        return (all(w.get_publication_matched_status().current_count > 0
+                    and r.get_subscription_matched_status().current_count > 0
+                    for w, r in self.pairs.values())
+                and self.feedback_reader.get_subscription_matched_status().current_count > 0
+                and self.status_reader.get_subscription_matched_status().current_count > 0)
+
+    def pump(self):
+        """Takes feedback, statuses and results that arrived."""
+        now = time.monotonic()
+        for m in valid(self.feedback_reader.take(N=1000)):
+            f = m.feedback
+            self.feedback.append((now, bytes(m.goal_id.uuid).hex(), f.stage, int(f.candidate),
+                                  int(f.step), int(f.total_steps)))
+        for m in valid(self.status_reader.take(N=10)):
+            self.statuses = {bytes(g.goal_info.goal_id.uuid).hex(): int(g.status) for g in m.status_list}
+        for m in valid(self.pairs["get_result"][1].take(N=100)):
+            self.results[m.result.result.goal_id] = (now, int(m.status), m)
+
+    def call(self, srv, req, timeout_s, retry_s=None):
+        """One request and its reply; with `retry_s`, resent that often until a reply comes (the
+        first request of a service: our reader may match the server's reply writer before the
+        writer matches it). Replies left over from earlier calls are dropped first."""
+        w, r = self.pairs[srv]
+        r.take(N=100)
+        sent = [0.0]
+        got = []
+
+        def step():
+            now = time.monotonic()
+            if not sent[0] or (retry_s and now - sent[0] > retry_s):
+                w.write(req() if callable(req) else req)
+                sent[0] = now
+            got.extend(valid(r.take(N=1)))
+            if not got:
+                self.pump()
+                time.sleep(0.005)
+            return bool(got)
+        if not deadline_loop(timeout_s, step):
+            raise SystemExit(f"no reply from {srv}")
+        return got[0]
+
+    def goal_msg(self, text, duration_s=2.0, seed=3, guidance=0.0, num_candidates=0):
+        return self.T["goal"](text=text, duration_s=duration_s, seed=seed, guidance=guidance,
+                              num_candidates=num_candidates)
+
+    def send_goal(self, goal, timeout_s, retry_s=None):
+        """Sends `goal` with a fresh UUID: (its hex, accepted)."""
+        ids = []
+
+        def req():
+            ids.append(os.urandom(16))
+            return self.T["send_goal_req"](goal_id=self.T["uuid"](uuid=list(ids[-1])), goal=goal)
+        resp = self.call("send_goal", req, timeout_s, retry_s)
+        return ids[-1].hex(), bool(resp.accepted)
+
+    def cancel(self, goal_hex, timeout_s, retry_s=None):
+        info = self.T["goal_info"](goal_id=self.T["uuid"](uuid=list(bytes.fromhex(goal_hex))),
+                                   stamp=self.T["time"](sec=0, nanosec=0))
+        resp = self.call("cancel_goal", self.T["cancel_req"](goal_info=info), timeout_s, retry_s)
+        return int(resp.return_code), [bytes(g.goal_id.uuid).hex() for g in resp.goals_canceling]
+
+    def request_result(self, goal_hex):
+        w, _ = self.pairs["get_result"]
+        w.write(self.T["get_result_req"](goal_id=self.T["uuid"](uuid=list(bytes.fromhex(goal_hex)))))
+
+    def wait(self, timeout_s, cond, what):
+        def step():
+            self.pump()
+            if cond():
+                return True
+            time.sleep(0.005)
+            return False
+        if not deadline_loop(timeout_s, step):
+            raise SystemExit(f"timed out waiting for {what}; feedback {self.feedback[-3:]}, "
+                             f"results {sorted(self.results)}")
+
+    def feedback_of(self, goal_hex):
+        return [f for f in self.feedback if f[1] == goal_hex]
+
+
+def action_result_summary(status, m):
+    r = result_summary(m.result.result)
+    tr = m.result.trajectory
+    r["action_status"] = status
+    r["trajectory_points"] = len(tr.points)
+    r["trajectory_joints"] = len(tr.joint_names)
+    return r
+
+
+def cmd_action(a):
+    """The action /generate_motion through CycloneActionClient: bad goals rejected, a goal with
+    feedback and its result, then a goal cancelled mid-sampling while two wait (one of them
+    cancelled in the queue) and a fourth is refused by the full queue; the next goal is served."""
+    dp = cyclone_participant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
+    c = CycloneActionClient(dp, a.action)
+    if not deadline_loop(a.timeout, lambda: c.matched() or time.sleep(0.02)):
+        raise SystemExit("cyclone action client never matched motion_node's action")
+    T = a.timeout
+    res = {}
+    # Bad goals get a rejected goal response; the first one is resent until the service answers.
+    bad = {"empty": c.goal_msg(""), "zero_duration": c.goal_msg("walk", duration_s=0.0),
+           "long": c.goal_msg("walk", duration_s=9.81), "nan_guidance": c.goal_msg("walk", guidance=float("nan")),
+           "control": c.goal_msg("walk\x07 forward"), "candidates": c.goal_msg("walk", num_candidates=65)}
+    res["bad"] = {}
+    for k, g in bad.items():
+        res["bad"][k] = c.send_goal(g, T, retry_s=1.0 if not res["bad"] else None)[1]
+    unknown = os.urandom(16).hex()
+    res["unknown_cancel"] = c.cancel(unknown, T, retry_s=1.0)[0]
+    c.request_result(unknown)
+    c.wait(T, lambda: "" in c.results, "the result of an unknown goal")
+    res["unknown_result_status"] = c.results.pop("")[1]
+
+    # A: feedback while it runs, then its result.
+    a_id, ok = c.send_goal(c.goal_msg("a person walks forward", duration_s=2.0), T)
+    res["a_accepted"] = ok
+    c.request_result(a_id)
+    c.wait(T, lambda: a_id in c.results, "the result of goal A")
+    res["a_feedback"] = [list(f[2:]) for f in c.feedback_of(a_id)]
+    res["a_result"] = action_result_summary(c.results[a_id][1], c.results[a_id][2])
+    res["a_id"] = a_id
+
+    # B runs; C and D wait (queue_size 2); E is refused (queue full).
+    b_id, _ = c.send_goal(c.goal_msg("a person runs", duration_s=2.0), T)
+    c.wait(T, lambda: any(f[2] == "sampling" for f in c.feedback_of(b_id)), "goal B sampling")
+    c_id, c_ok = c.send_goal(c.goal_msg("a person walks backward", duration_s=2.0), T)
+    d_id, d_ok = c.send_goal(c.goal_msg("a person waves", duration_s=2.0), T)
+    _, e_ok = c.send_goal(c.goal_msg("a person jumps", duration_s=2.0), T)
+    res["queued_accepted"] = [c_ok, d_ok]
+    res["busy_accepted"] = e_ok
+    for g in (b_id, c_id, d_id):
+        c.request_result(g)
+    # D is cancelled while queued; B once it is a few steps in.
+    res["d_cancel"] = c.cancel(d_id, T)
+    c.wait(T, lambda: any(f[2] == "sampling" and f[4] >= a.cancel_after_step for f in c.feedback_of(b_id)),
+           f"goal B at step {a.cancel_after_step}")
+    t_cancel = time.monotonic()
+    res["b_cancel"] = c.cancel(b_id, T)
+    t_cancel_reply = time.monotonic()
+    c.wait(T, lambda: b_id in c.results, "the result of the cancelled goal B")
+    c.wait(T, lambda: any(f[2] == "sampling" for f in c.feedback_of(c_id)), "goal C sampling")
+    t_next = min(f[0] for f in c.feedback_of(c_id) if f[2] == "sampling")
+    res["b_last_step_before_cancel"] = max(f[4] for f in c.feedback_of(b_id) if f[0] <= t_cancel)
+    res["b_steps"] = [f[4] for f in c.feedback_of(b_id) if f[2] == "sampling"]
+    res["b_total_steps"] = max(f[5] for f in c.feedback_of(b_id))
+    c.wait(T, lambda: c_id in c.results and d_id in c.results, "the results of goals C and D")
+    res["b_result"] = action_result_summary(c.results[b_id][1], c.results[b_id][2])
+    res["c_result"] = action_result_summary(c.results[c_id][1], c.results[c_id][2])
+    res["d_result"] = action_result_summary(c.results[d_id][1], c.results[d_id][2])
+    res["d_feedback_stages"] = sorted({f[2] for f in c.feedback_of(d_id)})
+    m = re.search(r"worker free ([0-9.]+) ms", res["b_result"]["status_message"])
+    res["node_cancel_latency_ms"] = float(m.group(1)) if m else None
+    res["client_cancel_reply_ms"] = (t_cancel_reply - t_cancel) * 1e3
+    res["client_cancel_to_result_ms"] = (c.results[b_id][0] - t_cancel) * 1e3
+    res["client_cancel_to_next_goal_ms"] = (t_next - t_cancel) * 1e3
+    c.wait(T, lambda: c.statuses is not None and all(g in c.statuses for g in (a_id, b_id, c_id, d_id))
+           and c.statuses[c_id] == 4, "the final goal statuses")
+    res["statuses"] = {k: c.statuses[g] for k, g in (("a", a_id), ("b", b_id), ("c", c_id), ("d", d_id))}
+    res["ids"] = {"a": a_id, "b": b_id, "c": c_id, "d": d_id}
+    out(res)
 
 
 def result_summary(r):
@@ -416,9 +664,13 @@ def main():
     p.add_argument("--timeout", type=float, default=60)
     p = sp.add_parser("playback")
     p.add_argument("--timeout", type=float, default=60)
+    p = sp.add_parser("action")
+    p.add_argument("--action", default="/generate_motion")
+    p.add_argument("--cancel-after-step", type=int, default=3)
+    p.add_argument("--timeout", type=float, default=60)
     a = ap.parse_args()
     {"trajectory": cmd_trajectory, "flood": cmd_flood, "goal_ex": cmd_goal_ex, "playback": cmd_playback,
-     "blend": cmd_blend}[a.cmd](a)
+     "blend": cmd_blend, "action": cmd_action}[a.cmd](a)
 
 
 if __name__ == "__main__":

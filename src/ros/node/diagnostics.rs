@@ -11,6 +11,8 @@ pub struct Stats {
     pub rejected: usize,
     pub busy: usize,
     pub failed: usize,
+    /// Action goals cancelled.
+    pub canceled: usize,
     pub last_latency_s: f64,
 }
 
@@ -25,12 +27,14 @@ impl Stats {
         }
     }
 
-    /// Counts a result that came back from the worker: OK, GATE_FAILED, anything else FAILED.
+    /// Counts a result that came back from the worker: OK, GATE_FAILED, CANCELED, anything else
+    /// FAILED.
     pub fn count_outcome(&mut self, status: u8, latency_s: f64) {
         self.last_latency_s = latency_s;
         match status {
             MotionResult::STATUS_OK => self.ok += 1,
             MotionResult::STATUS_GATE_FAILED => self.gate_failed += 1,
+            MotionResult::STATUS_CANCELED => self.canceled += 1,
             _ => self.failed += 1,
         }
     }
@@ -99,6 +103,7 @@ pub fn diagnostic_array(
                 kv("results_rejected", stats.rejected.to_string()),
                 kv("results_busy", stats.busy.to_string()),
                 kv("results_failed", stats.failed.to_string()),
+                kv("results_canceled", stats.canceled.to_string()),
                 kv("last_latency_s", format!("{:.4}", stats.last_latency_s)),
             ],
         }],
@@ -167,7 +172,7 @@ mod tests {
         ] {
             assert_eq!(value(&a, k), v, "{k}");
         }
-        assert_eq!(s.values.len(), 14);
+        assert_eq!(s.values.len(), 15);
 
         let model = Pipeline {
             generator: "mdm checkpoint".into(),

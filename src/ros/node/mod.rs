@@ -8,6 +8,8 @@
 //! - [`diagnostics`] holds the counters and the pure `/diagnostics` message builder;
 //! - [`playback`] holds the `/joint_states` and `/tf` playback and its pure frame and message
 //!   choice.
+use super::action::{self, Endpoint, Request, Ticket};
+use super::clock::Clock;
 use super::msgs::{
     DiagnosticArray, JointState, JointTrajectory, MotionGoal, MotionResult,
     MultiDofJointTrajectory, RosMsg, StringMsg, TfMessage, Time,
@@ -25,12 +27,13 @@ use ros2_client::{
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
     Subscription,
 };
+use std::cell::Cell;
 use std::net::Ipv4Addr;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
-use worker::{Job, Shared, WorkerConfig};
+use worker::{Done, Event, Job, Shared, WorkerConfig};
 
 pub mod diagnostics;
 pub mod playback;
@@ -40,6 +43,56 @@ pub mod worker;
 pub fn log(level: &str, node: &str, msg: impl std::fmt::Display) {
     let t = Time::now();
     eprintln!("[{level}] [{}.{:09}] [{node}]: {msg}", t.sec, t.nanosec);
+}
+
+/// The node's log: each line to stderr ([`log`]) and to `/rosout` (`rcl_interfaces/Log`,
+/// under the logger name rcl gives the node: the namespace and name joined by dots, e.g.
+/// `robot1.motion_node`).
+pub struct Logger {
+    node: String,
+    logger_name: String,
+    rosout: ros2_client::rosout::NodeLoggingHandle,
+}
+
+impl Logger {
+    /// The logger of `node` (its `/rosout` writer is the node's).
+    pub fn new(node: &Node, name: &str, namespace: &str) -> Logger {
+        let ns = namespace.trim_matches('/').replace('/', ".");
+        Logger {
+            node: name.to_string(),
+            logger_name: if ns.is_empty() {
+                name.to_string()
+            } else {
+                format!("{ns}.{name}")
+            },
+            rosout: node.logging_handle(),
+        }
+    }
+
+    /// Logs `msg` at `level` (`DEBUG`, `INFO`, `WARN`, `ERROR`, `FATAL`).
+    pub fn log(&self, level: &str, msg: impl std::fmt::Display) {
+        use ros2_client::log::LogLevel;
+        use ros2_client::rosout::RosoutRaw;
+        let msg = msg.to_string();
+        log(level, &self.node, &msg);
+        let l = match level {
+            "DEBUG" => LogLevel::Debug,
+            "WARN" => LogLevel::Warn,
+            "ERROR" => LogLevel::Error,
+            "FATAL" => LogLevel::Fatal,
+            _ => LogLevel::Info,
+        };
+        let stamp = ros2_client::builtin_interfaces::Time::now();
+        self.rosout.rosout_raw(
+            stamp,
+            l,
+            &self.logger_name,
+            &msg,
+            file!(),
+            "motion_node",
+            line!(),
+        );
+    }
 }
 
 /// The QoS of goals, results and trajectories: reliable (or best-effort), keep-last depth.
@@ -127,6 +180,7 @@ fn service_for(params: &NodeParams, robots: Robots) -> Result<MotionService> {
     let source: Box<dyn MotionSource> = if params.model_path.is_empty() {
         Box::new(StandInGenerator {
             delay: Duration::from_secs_f64(params.stand_in_delay_s),
+            steps: params.steps as u32,
         })
     } else {
         let device: crate::device::DeviceSpec = params
@@ -163,6 +217,11 @@ fn service_for(params: &NodeParams, robots: Robots) -> Result<MotionService> {
         gate: params.gate(),
         world_frame: params.world_frame.clone(),
         trajectory: params.trajectory_options(&description.root_link),
+        clock: if params.use_sim_time {
+            Clock::sim()
+        } else {
+            Clock::wall()
+        },
     })
 }
 
@@ -288,6 +347,8 @@ struct Entities {
     playback_pubs: Option<(Publisher<JointState>, Publisher<TfMessage>)>,
     /// The robot's joint states (`topics.joint_states_in`) when `blend_s` > 0.
     sub_joint_states: Option<Subscription<JointState>>,
+    /// The simulator's clock (`topics.clock`) with `use_sim_time`.
+    sub_clock: Option<Subscription<super::msgs::Clock>>,
 }
 
 impl Entities {
@@ -349,7 +410,18 @@ impl Entities {
         } else {
             None
         };
+        // Best effort and the last message, as rclcpp's `ClockQoS` (matches both kinds of writer).
+        let sub_clock = if params.use_sim_time {
+            let clock_qos = QosProfile::publisher_default()
+                .history(History::KeepLast { depth: 1 })
+                .reliability_best_effort();
+            let t = topic::<super::msgs::Clock>(ctx, node_name, &params.topic_clock, &clock_qos)?;
+            Some(node.create_subscription::<super::msgs::Clock>(&t, Some(clock_qos))?)
+        } else {
+            None
+        };
         Ok(Entities {
+            sub_clock,
             sub_goal,
             sub_goal_ex,
             pub_traj,
@@ -378,6 +450,7 @@ async fn serve(
     let mut node = ctx
         .new_node(node_name.clone(), NodeOptions::new().enable_rosout(true))
         .context("cannot create the ROS 2 node")?;
+    let logger = Logger::new(&node, &params.node_name, &params.namespace);
     let spinner = node.spinner().context("cannot create the node spinner")?;
     tokio::task::spawn_local(async move {
         if let Err(e) = spinner.spin().await {
@@ -395,7 +468,9 @@ async fn serve(
         pub_desc,
         playback_pubs,
         sub_joint_states,
+        sub_clock,
     } = Entities::create(&ctx, &mut node, &node_name, &params)?;
+    let mut endpoint = Endpoint::create(&mut node, &params.action_generate_motion)?;
     pub_desc
         .publish(StringMsg {
             data: robot.urdf_xml.clone(),
@@ -411,10 +486,8 @@ async fn serve(
     };
     let generator = pipeline.generator.clone();
     let service_joint_names = service.retargeter.joint_names().to_vec();
-    log(
-        "INFO",
-        &name,
-        format!(
+    let clock = service.clock.clone();
+    logger.log("INFO", format!(
             "ready on domain {domain}{}: generator: {generator}; {}; {}; robot {} ({} joints); queue {}",
             if localhost { " (localhost only)" } else { "" },
             pipeline.retargeter,
@@ -427,7 +500,7 @@ async fn serve(
 
     // Worker thread: owns the pipeline, drains the bounded queue.
     let (job_tx, job_rx) = mpsc::sync_channel::<Job>(params.queue_size as usize);
-    let (out_tx, mut out_rx) = tokio::sync::mpsc::unbounded_channel::<(Outcome, Instant)>();
+    let (out_tx, mut out_rx) = tokio::sync::mpsc::unbounded_channel::<Event>();
     let shared = Shared::default();
     let worker = worker::spawn(
         service,
@@ -437,6 +510,7 @@ async fn serve(
         WorkerConfig {
             publish_failed: params.gate_publish_failed,
             world_frame: params.world_frame.clone(),
+            clock: clock.clone(),
         },
     )?;
     let Shared {
@@ -446,7 +520,7 @@ async fn serve(
     } = shared;
 
     let mut stats = Stats::default();
-    let mut counter: u64 = 0;
+    let counter = Cell::new(0u64);
     let mut job_tx = Some(job_tx);
     let goal_stream = sub_goal.async_stream();
     let goal_ex_stream = sub_goal_ex.async_stream();
@@ -454,7 +528,11 @@ async fn serve(
         Some(s) => s.async_stream().left_stream(),
         None => futures::stream::pending().right_stream(),
     };
-    futures::pin_mut!(goal_stream, goal_ex_stream, js_stream);
+    let clock_stream = match &sub_clock {
+        Some(s) => s.async_stream().left_stream(),
+        None => futures::stream::pending().right_stream(),
+    };
+    futures::pin_mut!(goal_stream, goal_ex_stream, js_stream, clock_stream);
     // The robot's last joint state (`blend_s` > 0), and whether "no state yet" was logged.
     let mut last_state: Option<JointState> = None;
     let mut warned_no_state = false;
@@ -463,15 +541,16 @@ async fn serve(
     let mut play_tick = tokio::time::interval(Duration::from_secs_f64(1.0 / play_rate));
     play_tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut stop_tick = tokio::time::interval(Duration::from_millis(100));
+    let mut action_tick = tokio::time::interval(action::POLL_PERIOD);
+    action_tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     let mut sigterm = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
     let mut sigint = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::interrupt())?;
     let mut playback = Playback::idle(service_joint_names);
 
     let answer = |r: MotionResult, stats: &mut Stats| {
         stats.count_answer(r.status);
-        log(
+        logger.log(
             "WARN",
-            &name,
             format!(
                 "goal {} {}: {}",
                 r.goal_id,
@@ -480,67 +559,108 @@ async fn serve(
             ),
         );
         if let Err(e) = pub_result.publish(r) {
-            log("ERROR", &name, format!("cannot publish a result: {e:?}"));
+            logger.log("ERROR", format!("cannot publish a result: {e:?}"));
         }
     };
 
-    // Handles one incoming goal: REJECTED/BUSY at once, else queued.
-    let mut on_goal =
-        |raw: MotionGoal, stats: &mut Stats, job_tx: &Option<mpsc::SyncSender<Job>>| {
-            stats.received += 1;
-            counter += 1;
-            let fallback_id = format!("goal-{counter}");
-            let id = if raw.goal_id.is_empty() {
-                fallback_id.clone()
-            } else {
-                raw.goal_id.clone()
-            };
-            let text_echo: String = raw.text.chars().take(1000).collect();
-            match validate_goal(&raw, &params, &fallback_id, counter) {
-                Err(reason) => answer(
-                    empty_result(
-                        &id,
-                        &text_echo,
-                        MotionResult::STATUS_REJECTED,
-                        reason,
-                        &generator,
-                        &params.world_frame,
-                    ),
-                    stats,
+    // Validates a goal (topic or action) and queues it: the goal's id, and `Err` with the status
+    // and reason of the answer when it was not queued (REJECTED, BUSY, FAILED).
+    let admit = |raw: &MotionGoal,
+                 action: Option<Ticket>,
+                 job_tx: &Option<mpsc::SyncSender<Job>>|
+     -> (String, Result<(), (u8, String)>) {
+        counter.set(counter.get() + 1);
+        let n = counter.get();
+        let fallback_id = format!("goal-{n}");
+        let id = if raw.goal_id.is_empty() {
+            fallback_id.clone()
+        } else {
+            raw.goal_id.clone()
+        };
+        let goal = match validate_goal(raw, &params, &fallback_id, n) {
+            Ok(g) => g,
+            Err(reason) => return (id, Err((MotionResult::STATUS_REJECTED, reason))),
+        };
+        let Some(tx) = job_tx else {
+            let down = (
+                MotionResult::STATUS_FAILED,
+                "node shutting down".to_string(),
+            );
+            return (id, Err(down));
+        };
+        let job = Job {
+            goal,
+            received: Instant::now(),
+            action,
+        };
+        (id, worker::enqueue(tx, &queued, job, params.queue_size))
+    };
+
+    // Handles one incoming topic goal: REJECTED/BUSY at once, else queued.
+    let on_goal = |raw: MotionGoal, stats: &mut Stats, job_tx: &Option<mpsc::SyncSender<Job>>| {
+        stats.received += 1;
+        let text_echo: String = raw.text.chars().take(1000).collect();
+        match admit(&raw, None, job_tx) {
+            (id, Ok(())) => logger.log("INFO", format!("goal {id} queued: {text_echo:?}")),
+            (id, Err((status, msg))) => answer(
+                empty_result(
+                    clock.now(),
+                    &id,
+                    &text_echo,
+                    status,
+                    msg,
+                    &generator,
+                    &params.world_frame,
                 ),
-                Ok(goal) => {
-                    let Some(tx) = job_tx else {
-                        answer(
-                            empty_result(
-                                &id,
-                                &text_echo,
-                                MotionResult::STATUS_FAILED,
-                                "node shutting down".into(),
-                                &generator,
-                                &params.world_frame,
-                            ),
-                            stats,
-                        );
-                        return;
-                    };
-                    let job = Job {
-                        goal,
-                        received: Instant::now(),
-                    };
-                    match worker::enqueue(tx, &queued, job, params.queue_size) {
-                        Ok(()) => log("INFO", &name, format!("goal {id} queued: {text_echo:?}")),
-                        Err((status, msg)) => answer(
-                            empty_result(
-                                &id,
-                                &text_echo,
-                                status,
-                                msg,
-                                &generator,
-                                &params.world_frame,
-                            ),
-                            stats,
-                        ),
-                    }
+                stats,
+            ),
+        }
+    };
+
+    // Handles one action goal request: accepted when queued, else rejected (the reason logged).
+    let on_action_goal =
+        |endpoint: &mut Endpoint,
+         req,
+         sg: ros2_client::action::SendGoalRequest<super::msgs::GenerateMotionGoal>,
+         stats: &mut Stats,
+         job_tx: &Option<mpsc::SyncSender<Job>>| {
+            stats.received += 1;
+            let id = sg.goal_id;
+            let mut alog = |m: String| logger.log("WARN", m);
+            if endpoint.goals.contains(&id) {
+                alog(format!(
+                    "action goal {} rejected: its goal id is already in use",
+                    action::goal_id_string(&id)
+                ));
+                stats.count_answer(MotionResult::STATUS_REJECTED);
+                endpoint.reject(req, &mut alog);
+                return;
+            }
+            let ticket = Ticket {
+                id,
+                cancel: Arc::default(),
+            };
+            let raw = sg.goal.to_motion_goal(action::goal_id_string(&id));
+            let text_echo: String = raw.text.chars().take(1000).collect();
+            match admit(&raw, Some(ticket.clone()), job_tx) {
+                (gid, Ok(())) => {
+                    endpoint.accept(req, id, ticket.cancel, clock.now(), &mut alog);
+                    endpoint.feedback(
+                        &id,
+                        super::msgs::GenerateMotionFeedback {
+                            stage: "queued".into(),
+                            ..Default::default()
+                        },
+                    );
+                    logger.log("INFO", format!("action goal {gid} accepted: {text_echo:?}"));
+                }
+                (gid, Err((status, msg))) => {
+                    stats.count_answer(status);
+                    endpoint.reject(req, &mut alog);
+                    alog(format!(
+                        "action goal {gid} rejected ({}): {msg}",
+                        MotionResult::status_name(status)
+                    ));
                 }
             }
         };
@@ -549,45 +669,85 @@ async fn serve(
         tokio::select! {
             Some(m) = goal_stream.next(), if job_tx.is_some() => match m {
                 Ok((s, _)) => on_goal(goal_from_text(&s.data, &params), &mut stats, &job_tx),
-                Err(e) => log("WARN", &name, format!("undecodable /motion_goal sample: {e:?}")),
+                Err(e) => logger.log("WARN", format!("undecodable /motion_goal sample: {e:?}")),
             },
             Some(m) = goal_ex_stream.next(), if job_tx.is_some() => match m {
                 Ok((g, _)) => on_goal(g, &mut stats, &job_tx),
-                Err(e) => log("WARN", &name, format!("undecodable MotionGoal sample: {e:?}")),
+                Err(e) => logger.log("WARN", format!("undecodable MotionGoal sample: {e:?}")),
+            },
+            Some(m) = clock_stream.next() => match m {
+                Ok((c, _)) => clock.set(c.clock),
+                Err(e) => logger.log("WARN", format!("undecodable Clock sample: {e:?}")),
             },
             Some(m) = js_stream.next() => match m {
                 Ok((js, _)) => last_state = Some(js),
-                Err(e) => log("WARN", &name, format!("undecodable JointState sample: {e:?}")),
+                Err(e) => logger.log("WARN", format!("undecodable JointState sample: {e:?}")),
             },
-            out = out_rx.recv() => {
-                let Some((mut outcome, received)) = out else { break };
+            _ = action_tick.tick() => {
+                for r in endpoint.poll(|m| logger.log("WARN", m)) {
+                    match r {
+                        Request::Goal(req, sg) => {
+                            on_action_goal(&mut endpoint, req, sg, &mut stats, &job_tx)
+                        }
+                        Request::Canceled(ids) => {
+                            for id in ids {
+                                let id = action::goal_id_string(&id);
+                                logger.log("INFO", format!("action goal {id} canceling"));
+                            }
+                        }
+                    }
+                }
+            },
+            ev = out_rx.recv() => match ev {
+                None => break,
+                Some(Event::Started(id)) => endpoint.executing(&id, &mut |m| logger.log("WARN", m)),
+                Some(Event::Progress(id, p)) => endpoint.feedback(&id, action::feedback(&p)),
+                Some(Event::Done(Done { mut outcome, received, action: ticket, cancel_latency })) => {
                 if params.blend_s > 0.0 && outcome.publish_trajectory {
                     let note = blend_outcome(&mut outcome, last_state.as_ref(), &params);
                     if last_state.is_none() && !warned_no_state {
                         warned_no_state = true;
-                        log("WARN", &name, &note);
+                        logger.log("WARN", &note);
                     }
+                }
+                if let Some(latency) = cancel_latency {
+                    let m = &mut outcome.result.status_message;
+                    *m = format!("{m}; worker free {:.1} ms after the cancel request", latency.as_secs_f64() * 1e3);
                 }
                 let r = outcome.result;
                 stats.count_outcome(r.status, received.elapsed().as_secs_f64());
                 if outcome.publish_trajectory {
                     if let Err(e) = pub_traj.publish(r.trajectory.clone()) {
-                        log("ERROR", &name, format!("cannot publish a trajectory: {e:?}"));
+                        logger.log("ERROR", format!("cannot publish a trajectory: {e:?}"));
                     }
                     if let Err(e) = pub_root_traj.publish(outcome.root_trajectory) {
-                        log("ERROR", &name, format!("cannot publish a root trajectory: {e:?}"));
+                        logger.log("ERROR", format!("cannot publish a root trajectory: {e:?}"));
                     }
                     if playback_pubs.is_some() {
                         playback = Playback::of_result(&r);
                     }
                 }
-                log("INFO", &name, format!(
+                logger.log("INFO", format!(
                     "goal {} {} in {:.3} s ({} points, {} candidates): {}",
                     r.goal_id, MotionResult::status_name(r.status), stats.last_latency_s,
                     r.trajectory.points.len(), r.candidates_tried, r.status_message
                 ));
+                if let Some(t) = ticket {
+                    let canceled = r.status == MotionResult::STATUS_CANCELED;
+                    let status = action::end_status(outcome.publish_trajectory, canceled);
+                    let result = super::msgs::GenerateMotionResult {
+                        trajectory: if outcome.publish_trajectory {
+                            r.trajectory.clone()
+                        } else {
+                            JointTrajectory::default()
+                        },
+                        result: r.clone(),
+                    };
+                    endpoint.finish(&t.id, status, result, &mut |m| logger.log("WARN", m));
+                }
                 if let Err(e) = pub_result.publish(r) {
-                    log("ERROR", &name, format!("cannot publish a result: {e:?}"));
+                    logger.log("ERROR", format!("cannot publish a result: {e:?}"));
+                }
                 }
             },
             _ = diag_tick.tick() => {
@@ -596,23 +756,23 @@ async fn serve(
                     size: params.queue_size,
                     in_progress: in_progress.load(Ordering::SeqCst),
                 };
-                let _ = pub_diag.publish(diagnostic_array(&pipeline, queue, &stats, Time::now()));
+                let _ = pub_diag.publish(diagnostic_array(&pipeline, queue, &stats, clock.now()));
             },
             _ = play_tick.tick(), if playback_pubs.is_some() => {
                 let (pub_js, pub_tf) = playback_pubs.as_ref().expect("checked");
                 let i = playback.frame_at(playback.started.elapsed().as_secs_f64());
-                let stamp = Time::now();
+                let stamp = clock.now();
                 let _ = pub_js.publish(playback.joint_state(i, stamp));
                 let tf = playback.tf(i, stamp, &params.world_frame, &robot.root_link);
                 let _ = pub_tf.publish(tf);
             },
             _ = sigint.recv(), if job_tx.is_some() => {
-                log("INFO", &name, "SIGINT: finishing the goal in progress, failing queued ones, then exiting");
+                logger.log("INFO", "SIGINT: finishing the goal in progress, failing queued ones, then exiting");
                 shutting_down.store(true, Ordering::SeqCst);
                 job_tx = None;
             },
             _ = sigterm.recv(), if job_tx.is_some() => {
-                log("INFO", &name, "SIGTERM: finishing the goal in progress, failing queued ones, then exiting");
+                logger.log("INFO", "SIGTERM: finishing the goal in progress, failing queued ones, then exiting");
                 shutting_down.store(true, Ordering::SeqCst);
                 job_tx = None;
             },
@@ -623,9 +783,8 @@ async fn serve(
         }
     }
     let _ = worker.join();
-    log(
+    logger.log(
         "INFO",
-        &name,
         format!(
             "shut down: {} goals, {} ok, {} gate-failed, {} rejected, {} busy, {} failed",
             stats.received, stats.ok, stats.gate_failed, stats.rejected, stats.busy, stats.failed

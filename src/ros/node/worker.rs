@@ -1,18 +1,44 @@
 //! The worker thread: owns the [`MotionService`], drains the bounded job queue one goal at a
 //! time and sends each [`Outcome`] back to the executor. Goals still queued at shutdown, and a
-//! pipeline that panics, become FAILED results; the worker never takes the node down.
+//! pipeline that panics, become FAILED results; the worker never takes the node down. An action
+//! goal's progress goes back as [`Event::Progress`], and its cancel token is checked between
+//! denoising steps (a goal cancelled while queued is not run).
+use crate::ros::action::Ticket;
 use crate::ros::msgs::MotionResult;
 use crate::ros::service::{empty_result, MotionService, Outcome};
-use crate::ros::source::Goal;
+use crate::ros::source::{Control, Goal, Progress};
+use ros2_client::action::GoalId;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{mpsc, Arc};
 use std::thread::JoinHandle;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// One accepted goal waiting in the queue.
 pub struct Job {
     pub goal: Goal,
     pub received: Instant,
+    /// The action goal's id and cancel token; `None` for a topic goal.
+    pub action: Option<Ticket>,
+}
+
+/// What the worker sends back to the executor.
+pub enum Event {
+    /// The worker took action goal `GoalId` (it is EXECUTING now).
+    Started(GoalId),
+    /// Action goal `GoalId` progressed (its feedback).
+    Progress(GoalId, Progress),
+    /// A goal is done.
+    Done(Done),
+}
+
+/// A finished job.
+pub struct Done {
+    pub outcome: Outcome,
+    pub received: Instant,
+    pub action: Option<Ticket>,
+    /// For an action goal cancelled while it ran: from the cancel request to the worker being
+    /// free.
+    pub cancel_latency: Option<Duration>,
 }
 
 /// State the executor and the worker share.
@@ -33,6 +59,8 @@ pub struct WorkerConfig {
     pub publish_failed: bool,
     /// Parameter `world_frame`.
     pub world_frame: String,
+    /// Stamps the FAILED results.
+    pub clock: crate::ros::clock::Clock,
 }
 
 /// Starts the `motion-worker` thread. It ends when `jobs` is closed and drained, or when the
@@ -40,7 +68,7 @@ pub struct WorkerConfig {
 pub fn spawn(
     mut service: MotionService,
     jobs: mpsc::Receiver<Job>,
-    out: tokio::sync::mpsc::UnboundedSender<(Outcome, Instant)>,
+    out: tokio::sync::mpsc::UnboundedSender<Event>,
     shared: Shared,
     config: WorkerConfig,
 ) -> std::io::Result<JoinHandle<()>> {
@@ -50,8 +78,29 @@ pub fn spawn(
             let generator = service.source.name();
             for job in jobs {
                 shared.queued.fetch_sub(1, Ordering::SeqCst);
-                let outcome = run_job(&mut service, &job, &shared, &config, &generator);
-                if out.send((outcome, job.received)).is_err() {
+                if let Some(t) = &job.action {
+                    let _ = out.send(Event::Started(t.id));
+                }
+                // A goal cancelled in the queue never held the worker: no latency for it.
+                let queued_cancel = job
+                    .action
+                    .as_ref()
+                    .is_some_and(|t| t.cancel.requested_at().is_some());
+                let outcome = run_job(&mut service, &job, &shared, &config, &generator, &out);
+                let cancel_latency = job
+                    .action
+                    .as_ref()
+                    .filter(|_| outcome.result.status == MotionResult::STATUS_CANCELED)
+                    .filter(|_| !queued_cancel)
+                    .and_then(|t| t.cancel.requested_at())
+                    .map(|t| t.elapsed());
+                let done = Done {
+                    outcome,
+                    received: job.received,
+                    action: job.action,
+                    cancel_latency,
+                };
+                if out.send(Event::Done(done)).is_err() {
                     break;
                 }
             }
@@ -59,13 +108,15 @@ pub fn spawn(
 }
 
 /// The outcome of one job: FAILED without running when shutting down, else the pipeline's,
-/// with a panic caught as a FAILED result.
+/// with a panic caught as a FAILED result. An action goal reports its progress on `events` and
+/// stops when its token is set.
 pub fn run_job(
     service: &mut MotionService,
     job: &Job,
     shared: &Shared,
     config: &WorkerConfig,
     generator: &str,
+    events: &tokio::sync::mpsc::UnboundedSender<Event>,
 ) -> Outcome {
     if shared.shutting_down.load(Ordering::SeqCst) {
         return failed(
@@ -76,8 +127,15 @@ pub fn run_job(
         );
     }
     shared.in_progress.store(true, Ordering::SeqCst);
-    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        service.process(&job.goal, job.received, config.publish_failed)
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match &job.action {
+        None => service.process(&job.goal, job.received, config.publish_failed),
+        Some(t) => {
+            let mut report = |p: &Progress| {
+                let _ = events.send(Event::Progress(t.id, *p));
+            };
+            let mut control = Control::new(t.cancel.flag(), &mut report);
+            service.process_with(&job.goal, job.received, config.publish_failed, &mut control)
+        }
     }));
     shared.in_progress.store(false, Ordering::SeqCst);
     r.unwrap_or_else(|_| {
@@ -121,6 +179,7 @@ pub fn enqueue(
 fn failed(job: &Job, message: &str, generator: &str, config: &WorkerConfig) -> Outcome {
     Outcome {
         result: empty_result(
+            config.clock.now(),
             &job.goal.goal_id,
             &job.goal.text,
             MotionResult::STATUS_FAILED,
@@ -157,6 +216,7 @@ mod tests {
         let job = || Job {
             goal: goal("walk", 1.0),
             received: Instant::now(),
+            action: None,
         };
         let (tx, rx) = mpsc::sync_channel::<Job>(1);
         let queued = AtomicUsize::new(0);
@@ -186,17 +246,21 @@ mod tests {
             gate: crate::ros::params::NodeParams::default().gate(),
             world_frame: "world".into(),
             trajectory: Default::default(),
+            clock: Default::default(),
         };
         let job = Job {
             goal: goal("walk", 1.0),
             received: Instant::now(),
+            action: None,
         };
         let shared = Shared::default();
+        let (events, _rx) = tokio::sync::mpsc::unbounded_channel();
         let config = WorkerConfig {
             publish_failed: false,
             world_frame: "world".into(),
+            clock: Default::default(),
         };
-        let o = run_job(&mut service, &job, &shared, &config, "panics");
+        let o = run_job(&mut service, &job, &shared, &config, "panics", &events);
         assert_eq!(o.result.status, MotionResult::STATUS_FAILED);
         assert!(
             o.result.status_message.contains("panicked"),
@@ -210,7 +274,7 @@ mod tests {
         );
 
         shared.shutting_down.store(true, Ordering::SeqCst);
-        let o = run_job(&mut service, &job, &shared, &config, "panics");
+        let o = run_job(&mut service, &job, &shared, &config, "panics", &events);
         assert_eq!(o.result.status, MotionResult::STATUS_FAILED);
         assert!(o.result.status_message.contains("shutting down"));
         assert_eq!(o.result.goal_id, "g");

@@ -19,6 +19,8 @@ use crate::motion::skeleton::Skeleton;
 use crate::physics::ContactReport;
 use anyhow::Result;
 use ndarray::Array3;
+use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 pub mod check;
 pub mod retarget;
@@ -141,6 +143,89 @@ impl Gate {
     }
 }
 
+/// What stage a goal's generation is in (the action feedback's `stage`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    /// Denoising (or, for the stand-in, its stepped delay): `step` of `total_steps`.
+    Sampling,
+    /// Retargeting and the physics check of candidate `candidate`.
+    Checking,
+}
+
+impl Stage {
+    /// The feedback text: `"sampling"`, `"checking"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Stage::Sampling => "sampling",
+            Stage::Checking => "checking",
+        }
+    }
+}
+
+/// Where one goal's generation stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Progress {
+    pub stage: Stage,
+    /// The candidate sampled or checked (0-based; a batch sampled at once reports 0).
+    pub candidate: u32,
+    pub num_candidates: u32,
+    /// Denoising steps done (while checking: the total).
+    pub step: u32,
+    pub total_steps: u32,
+}
+
+/// Progress reports and cancellation of the goal being generated: a source calls
+/// [`Control::report`] after each denoising step and stops when it says `Break`, so a cancelled
+/// goal frees the worker within one step.
+pub struct Control<'a> {
+    cancel: Option<&'a AtomicBool>,
+    on_progress: Option<&'a mut dyn FnMut(&Progress)>,
+    last: Option<Progress>,
+}
+
+impl<'a> Control<'a> {
+    /// No reports, never cancelled (the topic goals, the tests).
+    pub fn none() -> Control<'static> {
+        Control {
+            cancel: None,
+            on_progress: None,
+            last: None,
+        }
+    }
+
+    /// Reports to `on_progress`; cancelled once `cancel` is set.
+    pub fn new(cancel: &'a AtomicBool, on_progress: &'a mut dyn FnMut(&Progress)) -> Control<'a> {
+        Control {
+            cancel: Some(cancel),
+            on_progress: Some(on_progress),
+            last: None,
+        }
+    }
+
+    /// Whether the goal was cancelled.
+    pub fn is_cancelled(&self) -> bool {
+        self.cancel.is_some_and(|c| c.load(Ordering::SeqCst))
+    }
+
+    /// Reports `p`; `Break` when the goal was cancelled (stop generating).
+    pub fn report(&mut self, p: Progress) -> ControlFlow<()> {
+        self.last = Some(p);
+        if let Some(f) = self.on_progress.as_mut() {
+            f(&p);
+        }
+        if self.is_cancelled() {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    }
+
+    /// The last progress reported.
+    pub fn last(&self) -> Option<Progress> {
+        self.last
+    }
+}
+
 /// Produces candidate motions for a goal. `attempt` counts regenerations (0 first) so a source
 /// can vary its seed. Runs on the node's worker thread, never on the DDS executor.
 pub trait MotionSource: Send {
@@ -149,13 +234,32 @@ pub trait MotionSource: Send {
     /// Where it runs (`"cpu"`, `"cuda:0"`, `"none"` for procedural stand-ins).
     fn device(&self) -> String;
     fn generate(&mut self, goal: &Goal, attempt: u32) -> Result<Candidate>;
-    /// `count` candidates for one goal. A source that can sample them side by side (one batch:
-    /// about the cost of one on a GPU or a many-core CPU) overrides this; the default generates
-    /// attempts `0..count` one after another.
-    fn generate_batch(&mut self, goal: &Goal, count: u32) -> Vec<Result<Candidate>> {
-        (0..count)
-            .map(|attempt| self.generate(goal, attempt))
-            .collect()
+    /// `count` candidates for one goal, reporting to `control` and stopping early (what it
+    /// returns then is discarded) once it is cancelled. A source that can sample them side by
+    /// side (one batch: about the cost of one on a GPU or a many-core CPU) overrides this; the
+    /// default generates attempts `0..count` one after another, checking between candidates.
+    fn generate_batch(
+        &mut self,
+        goal: &Goal,
+        count: u32,
+        control: &mut Control<'_>,
+    ) -> Vec<Result<Candidate>> {
+        let mut out = Vec::new();
+        for attempt in 0..count {
+            let c = self.generate(goal, attempt);
+            let p = Progress {
+                stage: Stage::Sampling,
+                candidate: attempt,
+                num_candidates: count,
+                step: 1,
+                total_steps: 1,
+            };
+            out.push(c);
+            if control.report(p).is_break() {
+                break;
+            }
+        }
+        out
     }
 }
 

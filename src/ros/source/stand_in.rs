@@ -1,6 +1,6 @@
 //! [`StandInGenerator`]: the labelled procedural walk the node uses when no model is configured,
 //! with its gait table and forward kinematics on the t2m skeleton.
-use super::{Candidate, Goal, MotionSource, FPS};
+use super::{Candidate, Control, Goal, MotionSource, Progress, Stage, FPS};
 use crate::motion::skeleton::{Skeleton, T2M};
 use anyhow::{bail, Result};
 use nalgebra::{Rotation3, Vector3};
@@ -14,6 +14,9 @@ use ndarray::Array3;
 pub struct StandInGenerator {
     /// Sleep per candidate, mimicking a model's latency (parameter `stand_in.delay_s`).
     pub delay: std::time::Duration,
+    /// The delay is slept in this many "denoising steps" (parameter `steps`; 0 counts as 1),
+    /// each reported and cancellable as a model's are.
+    pub steps: u32,
 }
 
 /// Stand-in foot pitch, toes down: lifts the ankle ~5 cm above the toe joint, as in HumanML3D.
@@ -114,6 +117,43 @@ impl MotionSource for StandInGenerator {
         if !self.delay.is_zero() {
             std::thread::sleep(self.delay);
         }
+        self.walk(goal, attempt)
+    }
+
+    fn generate_batch(
+        &mut self,
+        goal: &Goal,
+        count: u32,
+        control: &mut Control<'_>,
+    ) -> Vec<Result<Candidate>> {
+        let steps = self.steps.max(1);
+        let step_delay = self.delay / steps;
+        let mut out = Vec::new();
+        for candidate in 0..count {
+            for step in 1..=steps {
+                if !step_delay.is_zero() {
+                    std::thread::sleep(step_delay);
+                }
+                let p = Progress {
+                    stage: Stage::Sampling,
+                    candidate,
+                    num_candidates: count,
+                    step,
+                    total_steps: steps,
+                };
+                if control.report(p).is_break() {
+                    return out;
+                }
+            }
+            out.push(self.walk(goal, candidate));
+        }
+        out
+    }
+}
+
+impl StandInGenerator {
+    /// The procedural walk of `goal`, candidate `attempt`, without the delay.
+    fn walk(&self, goal: &Goal, attempt: u32) -> Result<Candidate> {
         let skel = &T2M;
         let frames = ((goal.duration_s * FPS).round() as usize).max(1);
         let h = fnv(&goal.text, goal.seed.wrapping_add(attempt as u64));
