@@ -60,25 +60,27 @@ motion_node:
     # motion follows shifted by blend_s (the root trajectory too, holding its first pose). Before
     # any state arrives: no blend, said in the result's status_message.
     blend_s: 0.0
+    # Relative names resolve under the node's namespace (-r __ns:=/robot1: /robot1/motion_goal, ...);
+    # /diagnostics, /tf and /clock are global. -r from:=to renames any of them (docs/ros.md).
     topics:
-      goal: /motion_goal
-      goal_ex: /motion_goal_ex
-      trajectory: /motion_trajectory
+      goal: motion_goal
+      goal_ex: motion_goal_ex
+      trajectory: motion_trajectory
       # trajectory_msgs/MultiDOFJointTrajectory of the root link (floating base) in odom_frame.
-      root_trajectory: /motion_root_trajectory
-      result: /motion_result
+      root_trajectory: motion_root_trajectory
+      result: motion_result
       diagnostics: /diagnostics
-      robot_description: /robot_description
-      joint_states: /joint_states
+      robot_description: robot_description
+      joint_states: joint_states
       tf: /tf
       # The robot's sensor_msgs/JointState, read (best effort, last message) when blend_s > 0. The
       # same name as joint_states (the playback's) is refused with playback and blend_s both on.
-      joint_states_in: /joint_states
+      joint_states_in: joint_states
       # rosgraph_msgs/Clock of a simulator, read with use_sim_time.
       clock: /clock
     actions:
       # reindiffuse_msgs/action/GenerateMotion: goals with feedback and cancel (docs/ros.md).
-      generate_motion: /generate_motion
+      generate_motion: generate_motion
     qos:
       # reliable | best_effort (the node's goal readers and result writers).
       reliability: reliable

@@ -320,7 +320,8 @@ fn remapped_topics_under_a_namespace_are_what_rclpy_finds() {
     if !guard() {
         return;
     }
-    // A namespaced robot: relative remap targets resolve under __ns.
+    // A namespaced robot: the node's relative topic names, and relative remap rules and
+    // targets, resolve under __ns; /diagnostics stays global.
     let node = NodeProc::start_with(
         68,
         &[],
@@ -328,11 +329,11 @@ fn remapped_topics_under_a_namespace_are_what_rclpy_finds() {
             "-r",
             "__ns:=/robot1",
             "-r",
-            "/motion_goal:=goal",
+            "motion_goal:=goal",
             "--remap",
-            "/motion_trajectory:=/robot1/trajectory",
+            "/robot1/motion_trajectory:=/robot1/trajectory",
             "-r",
-            "motion_node:/motion_root_trajectory:=root_trajectory",
+            "motion_node:motion_root_trajectory:=root_trajectory",
         ],
     );
     let v = peer(
@@ -346,6 +347,8 @@ fn remapped_topics_under_a_namespace_are_what_rclpy_finds() {
             "/robot1/trajectory",
             "--root-topic",
             "/robot1/root_trajectory",
+            "--description-topic",
+            "/robot1/robot_description",
             "--timeout",
             "60",
         ],
@@ -358,13 +361,32 @@ fn remapped_topics_under_a_namespace_are_what_rclpy_finds() {
         types["/robot1/trajectory"][0],
         "trajectory_msgs/msg/JointTrajectory"
     );
+    for (topic, ty) in [
+        ("/robot1/motion_result", "reindiffuse_msgs/msg/MotionResult"),
+        ("/robot1/motion_goal_ex", "reindiffuse_msgs/msg/MotionGoal"),
+        ("/robot1/robot_description", "std_msgs/msg/String"),
+        ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
+    ] {
+        assert_eq!(types[topic][0], ty, "{topic}: {types}");
+    }
     for gone in [
         "/motion_goal",
+        "/robot1/motion_goal",
         "/motion_trajectory",
         "/motion_root_trajectory",
+        "/motion_result",
+        "/robot_description",
     ] {
         assert!(types.get(gone).is_none(), "{gone} is still there: {types}");
     }
+    // The log reaches /rosout under rcl's logger name for the namespaced node.
+    let rosout = v["rosout"].as_array().unwrap();
+    assert!(
+        rosout.iter().any(|l| l[0] == "robot1.motion_node"
+            && l[1] == 20
+            && l[2].as_str().unwrap().contains("queued")),
+        "{rosout:?}"
+    );
     let (status, log) = node.stop();
     assert!(status.success(), "motion_node exit {status}: {log}");
 }
@@ -1081,4 +1103,84 @@ fn action_goals_give_feedback_results_and_cancel_between_steps() {
     assert!(status.success(), "{log}");
     assert!(log.contains("rejected (REJECTED): text is empty"), "{log}");
     assert!(log.contains("rejected (BUSY): queue full"), "{log}");
+}
+
+/// Issue 17: with `use_sim_time`, stamps come from the last `/clock` (a simulator's, published
+/// by rclpy): `/diagnostics` carries it, a trajectory with `trajectory_lead_s` is stamped it
+/// plus the lead; the log goes to `/rosout` too.
+#[test]
+fn sim_time_stamps_come_from_clock_and_the_log_reaches_rosout() {
+    let Some(py) = python() else { return };
+    if !guard() {
+        return;
+    }
+    let node = NodeProc::start(73, &["use_sim_time:=true", "trajectory_lead_s:=0.5"]);
+    let v = peer(
+        &py,
+        73,
+        &["trajectory", "--clock-sec", "1234", "--timeout", "60"],
+    );
+    assert_eq!(v["diag_stamp_s"].as_f64(), Some(1234.0), "{v}");
+    assert_eq!(
+        v["stamp_s"].as_f64(),
+        Some(1234.5),
+        "sim time + trajectory_lead_s"
+    );
+    assert_eq!(v["root"]["stamp_s"].as_f64(), Some(1234.5));
+    let rosout = v["rosout"].as_array().unwrap();
+    assert!(
+        rosout
+            .iter()
+            .any(|l| l[0] == "motion_node" && l[2].as_str().unwrap().contains("goal")),
+        "{rosout:?}"
+    );
+    let (status, log) = node.stop();
+    assert!(status.success(), "{log}");
+}
+
+/// Issue 17: the parameters through ROS 2's parameter services (ros2-client's), as
+/// `ros2 param list/get/set` reach them: all listed with their values, read-only.
+#[test]
+fn parameter_services_list_and_get_the_parameters_read_only() {
+    let Some(py) = python() else { return };
+    if !guard() {
+        return;
+    }
+    let node = NodeProc::start_with(74, &["queue_size:=3"], &["-r", "__ns:=/robot1"]);
+    let v = peer(
+        &py,
+        74,
+        &["params", "--node", "/robot1/motion_node", "--timeout", "60"],
+    );
+    let names: Vec<&str> = v["names"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap())
+        .collect();
+    for n in [
+        "queue_size",
+        "gate.max_skate_ratio",
+        "topics.goal",
+        "use_sim_time",
+    ] {
+        assert!(names.contains(&n), "{n} not listed: {names:?}");
+    }
+    // [type, integer, string, bool, double]: INTEGER 3, STRING (resolved), BOOL false, DOUBLE 0.
+    let values = &v["values"];
+    assert_eq!(values[0][0], 2);
+    assert_eq!(values[0][1], 3);
+    assert_eq!(values[1][0], 4);
+    assert_eq!(values[1][2], "/robot1/motion_goal");
+    assert_eq!(values[2][0], 1);
+    assert_eq!(values[2][3], false);
+    assert_eq!(values[3][0], 3);
+    assert_eq!(v["set"][0][0], false, "read-only: {}", v["set"]);
+    assert!(v["set"][0][1]
+        .as_str()
+        .unwrap()
+        .contains("read at start-up"));
+    assert_eq!(v["queue_size_after"], 3);
+    let (status, log) = node.stop();
+    assert!(status.success(), "{log}");
 }

@@ -119,17 +119,19 @@ impl Default for NodeParams {
             trajectory_lead_s: 0.0,
             trajectory_accelerations: false,
             blend_s: 0.0,
-            topic_goal: "/motion_goal".into(),
-            topic_goal_ex: "/motion_goal_ex".into(),
-            topic_trajectory: "/motion_trajectory".into(),
-            topic_root_trajectory: "/motion_root_trajectory".into(),
-            topic_result: "/motion_result".into(),
+            // Relative names (the node's topics, as robot_state_publisher's) resolve under the
+            // namespace `__ns`; /diagnostics, /tf and /clock are global, as in ROS 2.
+            topic_goal: "motion_goal".into(),
+            topic_goal_ex: "motion_goal_ex".into(),
+            topic_trajectory: "motion_trajectory".into(),
+            topic_root_trajectory: "motion_root_trajectory".into(),
+            topic_result: "motion_result".into(),
             topic_diagnostics: "/diagnostics".into(),
-            topic_robot_description: "/robot_description".into(),
-            topic_joint_states: "/joint_states".into(),
+            topic_robot_description: "robot_description".into(),
+            topic_joint_states: "joint_states".into(),
             topic_tf: "/tf".into(),
-            topic_joint_states_in: "/joint_states".into(),
-            action_generate_motion: "/generate_motion".into(),
+            topic_joint_states_in: "joint_states".into(),
+            action_generate_motion: "generate_motion".into(),
             qos_reliability: Reliability::Reliable,
             qos_depth: 10,
             playback: false,
@@ -281,6 +283,7 @@ impl NodeParams {
                 serde_yaml_ng::from_str(v).unwrap_or_else(|_| Value::String(v.clone()));
             p.set(k, &value).with_context(|| format!("-p {k}:={v}"))?;
         }
+        p.resolve_names()?;
         p.apply_remaps(&launch.remaps)?;
         p.validate()?;
         Ok(p)
@@ -333,6 +336,18 @@ impl NodeParams {
         ros2_client::Name::parse(&full)
             .map_err(|e| anyhow::anyhow!("bad topic name {full:?}: {e:?}"))?;
         Ok(full)
+    }
+
+    /// Resolves every topic (and the action) name: relative ones under the namespace, as rcl
+    /// does before remapping.
+    pub fn resolve_names(&mut self) -> Result<()> {
+        let ns = self.clone();
+        for t in self.topics_mut() {
+            *t = ns.resolve_topic(t)?;
+        }
+        self.topic_joint_states_in = ns.resolve_topic(&self.topic_joint_states_in)?;
+        self.topic_clock = ns.resolve_topic(&self.topic_clock)?;
+        Ok(())
     }
 
     /// Applies `-r from:=to` rules to the topic names, as rcl does: both sides resolved (relative
@@ -497,6 +512,75 @@ impl NodeParams {
         Ok(())
     }
 
+    /// Every parameter with its value, as the node declares them to ROS 2's parameter services
+    /// (`ros2 param list/get`), names as in params files (`gate.max_skate_ratio`).
+    pub fn values(&self) -> Vec<(&'static str, ros2_client::ParameterValue)> {
+        use ros2_client::ParameterValue::{Boolean as B, Double as D, Integer as I, String as S};
+        let reliability = match self.qos_reliability {
+            Reliability::Reliable => "reliable",
+            Reliability::BestEffort => "best_effort",
+        };
+        vec![
+            ("model_path", S(self.model_path.clone())),
+            ("device", S(self.device.clone())),
+            ("cpu_threads", I(self.cpu_threads)),
+            ("steps", I(self.steps)),
+            ("guidance", D(self.guidance)),
+            ("num_candidates", I(self.num_candidates)),
+            ("default_duration_s", D(self.default_duration_s)),
+            ("gate.max_skate_ratio", D(self.gate_max_skate_ratio)),
+            ("gate.max_float_m", D(self.gate_max_float_m)),
+            ("gate.max_penetrate_m", D(self.gate_max_penetrate_m)),
+            ("gate.max_clip_m", D(self.gate_max_clip_m)),
+            (
+                "gate.max_rapier_penetration_m",
+                D(self.gate_max_rapier_penetration_m),
+            ),
+            ("gate.publish_failed", B(self.gate_publish_failed)),
+            ("queue_size", I(self.queue_size)),
+            ("urdf_path", S(self.urdf_path.clone())),
+            ("robot_map", S(self.robot_map.clone())),
+            ("output_rate_hz", D(self.output_rate_hz)),
+            ("world_frame", S(self.world_frame.clone())),
+            ("odom_frame", S(self.odom_frame.clone())),
+            ("trajectory_lead_s", D(self.trajectory_lead_s)),
+            ("trajectory_accelerations", B(self.trajectory_accelerations)),
+            ("blend_s", D(self.blend_s)),
+            ("topics.goal", S(self.topic_goal.clone())),
+            ("topics.goal_ex", S(self.topic_goal_ex.clone())),
+            ("topics.trajectory", S(self.topic_trajectory.clone())),
+            (
+                "topics.root_trajectory",
+                S(self.topic_root_trajectory.clone()),
+            ),
+            ("topics.result", S(self.topic_result.clone())),
+            ("topics.diagnostics", S(self.topic_diagnostics.clone())),
+            (
+                "topics.robot_description",
+                S(self.topic_robot_description.clone()),
+            ),
+            ("topics.joint_states", S(self.topic_joint_states.clone())),
+            ("topics.tf", S(self.topic_tf.clone())),
+            (
+                "topics.joint_states_in",
+                S(self.topic_joint_states_in.clone()),
+            ),
+            ("topics.clock", S(self.topic_clock.clone())),
+            (
+                "actions.generate_motion",
+                S(self.action_generate_motion.clone()),
+            ),
+            ("qos.reliability", S(reliability.into())),
+            ("qos.depth", I(self.qos_depth)),
+            ("playback", B(self.playback)),
+            ("diagnostics_period_s", D(self.diagnostics_period_s)),
+            ("domain_id", I(self.domain_id)),
+            ("localhost_only", B(self.localhost_only)),
+            ("stand_in.delay_s", D(self.stand_in_delay_s)),
+            ("use_sim_time", B(self.use_sim_time)),
+        ]
+    }
+
     /// Cross-parameter checks.
     pub fn validate(&self) -> Result<()> {
         let topics = self.topics();
@@ -655,14 +739,16 @@ fn rate(name: &str, v: &Value) -> Result<f64> {
     Ok(f)
 }
 
+/// A topic name parameter: absolute, or relative (resolved under the namespace); private (`~`)
+/// names are not supported.
 fn topic(name: &str, v: &Value) -> Result<String> {
     let s = string(name, v)?;
+    anyhow::ensure!(
+        !s.starts_with('~'),
+        "parameter {name}: private (~) topic names are not supported"
+    );
     ros2_client::Name::parse(&s)
         .map_err(|e| anyhow::anyhow!("parameter {name}: bad topic name {s:?}: {e:?}"))?;
-    anyhow::ensure!(
-        s.starts_with('/'),
-        "parameter {name}: topic {s:?} must be absolute (start with /)"
-    );
     Ok(s)
 }
 
@@ -787,7 +873,7 @@ mod tests {
         assert!(own.contains("blend from its own playback"), "{own}");
         assert!(bad("--ros-args -p topics.joint_states_in:=/motion_goal")
             .contains("joint_states_in and another"));
-        assert!(bad("--ros-args -p topics.joint_states_in:=robot").contains("must be absolute"));
+        assert!(bad("--ros-args -p topics.joint_states_in:=~/robot").contains("private"));
         assert!(
             bad("--ros-args -p topics.root_trajectory:=/motion_trajectory")
                 .contains("used for two")
@@ -800,6 +886,45 @@ mod tests {
         assert!(
             msg.contains("no section for node /motion_node") && msg.contains("p.yaml"),
             "{msg}"
+        );
+    }
+
+    /// The declared values are the parameters' own: set back through `set`, they give the
+    /// same parameters, and every name `set` knows is declared.
+    #[test]
+    fn declared_values_round_trip_through_set() {
+        use ros2_client::ParameterValue as V;
+        let mut p =
+            NodeParams::from_launch(&parse_command_line(&args("--ros-args")).unwrap()).unwrap();
+        p.queue_size = 7;
+        p.blend_s = 0.25;
+        p.use_sim_time = true;
+        let mut q = NodeParams::default();
+        for (name, v) in p.values() {
+            let y = match v {
+                V::Boolean(b) => Value::Bool(b),
+                V::Integer(i) => Value::Number(i.into()),
+                V::Double(d) => Value::Number(d.into()),
+                V::String(s) => Value::String(s),
+                other => panic!("{name}: {other:?}"),
+            };
+            q.set(name, &y).unwrap_or_else(|e| panic!("{name}: {e:#}"));
+        }
+        assert_eq!(p, q);
+        let yaml = std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("params/motion_node.yaml"),
+        )
+        .unwrap();
+        let doc: Value = serde_yaml_ng::from_str(&yaml).unwrap();
+        let mut flat = Vec::new();
+        flatten("", &doc["motion_node"]["ros__parameters"], &mut flat);
+        let mut in_file: Vec<String> = flat.into_iter().map(|(n, _)| n).collect();
+        let mut declared: Vec<String> = p.values().iter().map(|(n, _)| n.to_string()).collect();
+        in_file.sort();
+        declared.sort();
+        assert_eq!(
+            declared, in_file,
+            "params/motion_node.yaml lists every declared parameter"
         );
     }
 
@@ -827,19 +952,28 @@ mod tests {
             "relative target under the root namespace"
         );
         assert_eq!(r.topic_result, "/motion_result");
-        // Relative names resolve under __ns (wherever -r __ns comes), on both sides.
+        // Relative names resolve under __ns (wherever -r __ns comes), on both sides; the node's
+        // own topics are relative, the global ones (/tf, /diagnostics, /clock) are not.
         let r = p("--ros-args -r motion_result:=result -r __ns:=/robot1 -r /robot1/x:=/y").unwrap();
+        assert_eq!(r.topic_result, "/robot1/result");
+        assert_eq!(r.topic_goal, "/robot1/motion_goal");
+        assert_eq!(r.action_generate_motion, "/robot1/generate_motion");
+        assert_eq!(r.topic_joint_states_in, "/robot1/joint_states");
         assert_eq!(
-            r.topic_result, "/motion_result",
-            "motion_result is /robot1/motion_result"
+            (r.topic_tf.as_str(), r.topic_diagnostics.as_str()),
+            ("/tf", "/diagnostics")
         );
+        assert_eq!(r.topic_clock, "/clock");
         let r = p(
-            "--ros-args -r __ns:=/robot1 -p topics.result:=/robot1/motion_result \
-             -r motion_result:=result -r motion_trajectory:=/t",
+            "--ros-args -r __ns:=/robot1 -p topics.result:=/motion_result \
+             -r /motion_result:=result -r /motion_trajectory:=/t",
         )
         .unwrap();
-        assert_eq!(r.topic_result, "/robot1/result");
-        assert_eq!(r.topic_trajectory, "/motion_trajectory");
+        assert_eq!(r.topic_result, "/robot1/result", "an absolute parameter");
+        assert_eq!(
+            r.topic_trajectory, "/robot1/motion_trajectory",
+            "/motion_trajectory is not its name"
+        );
         let r = p("--ros-args -r motion_trajectory:=traj").unwrap();
         assert_eq!(r.topic_trajectory, "/traj");
         // A node prefix applies to that node only; the first matching rule wins; a remap after

@@ -405,25 +405,53 @@ def wait_graph(rclpy, node, pubs, subs, timeout_s, node_name="motion_node"):
 
 
 def cmd_trajectory(a):
+    """A goal on /motion_goal (rclpy), its trajectories, the latched URDF, /diagnostics and the
+    node's /rosout lines; with --clock-sec, a simulator's /clock at that time (published all
+    along, the goal only once the node's diagnostics carry it)."""
     from diagnostic_msgs.msg import DiagnosticArray
+    from rcl_interfaces.msg import Log
+    from rosgraph_msgs.msg import Clock
     from std_msgs.msg import String
     from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
     rclpy, node = rclpy_node("ros_peer_trajectory")
     got = {}
+    logs = []
+    rosout = node.create_subscription(Log, "/rosout", lambda m: logs.append((m.name, int(m.level), m.msg)),
+                                      reliable(100, True))
+    clock_pub = node.create_publisher(Clock, "/clock", reliable()) if a.clock_sec is not None else None
+    diags = []
+
+    def tick_clock():
+        if clock_pub is not None:
+            c = Clock()
+            c.clock.sec = a.clock_sec
+            clock_pub.publish(c)
     pub = node.create_publisher(String, a.goal_topic, reliable())
     sub = node.create_subscription(JointTrajectory, a.trajectory_topic, lambda m: got.setdefault("traj", m), reliable())
     root = node.create_subscription(MultiDOFJointTrajectory, a.root_topic, lambda m: got.setdefault("root", m), reliable())
-    desc = node.create_subscription(String, "/robot_description", lambda m: got.setdefault("desc", m.data), reliable(1, True))
-    diag = node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: got.setdefault("diag", m), reliable())
-    wait_graph(rclpy, node, [pub], [sub, root, desc, diag], a.timeout)
+    desc = node.create_subscription(String, a.description_topic, lambda m: got.setdefault("desc", m.data), reliable(1, True))
+    diag = node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, reliable())
+    wait_graph(rclpy, node, [pub] + ([clock_pub] if clock_pub else []), [sub, root, desc, diag], a.timeout)
+    stamp = lambda h: h.stamp.sec + h.stamp.nanosec * 1e-9
+    if clock_pub is not None:
+        def clocked():
+            tick_clock()
+            rclpy.spin_once(node, timeout_sec=0.05)
+            return any(stamp(d.header) == a.clock_sec for d in diags)
+        if not deadline_loop(a.timeout, clocked):
+            raise SystemExit(f"the node's diagnostics never took the /clock time {a.clock_sec}")
     t0 = time.monotonic()
     pub.publish(String(data=a.text))  # what `ros2 topic pub --once /motion_goal std_msgs/msg/String` sends
 
     def done():
+        tick_clock()
         rclpy.spin_once(node, timeout_sec=0.05)
-        return all(k in got for k in ("traj", "root", "desc", "diag"))
+        if diags:
+            got.setdefault("diag", diags[-1])
+        node_logs = [l for l in logs if l[0].endswith("motion_node") and "goal" in l[2]]
+        return all(k in got for k in ("traj", "root", "desc", "diag")) and node_logs
     if not deadline_loop(a.timeout, done):
-        raise SystemExit(f"timed out; got {sorted(got)}")
+        raise SystemExit(f"timed out; got {sorted(got)}, rosout {logs[-3:]}")
     latency = time.monotonic() - t0
     tr = got["traj"]
     rt = got["root"]
@@ -459,6 +487,8 @@ def cmd_trajectory(a):
                         "values": {kv.key: kv.value for kv in d.values}},
         "nodes": [n for n, _ in node.get_node_names_and_namespaces()],
         "topic_types": types,
+        "diag_stamp_s": stamp(diags[-1].header),
+        "rosout": [l for l in logs if l[0].endswith("motion_node")],
     })
     node.destroy_node()
     rclpy.shutdown()
@@ -642,6 +672,37 @@ def cmd_blend(a):
     rclpy.shutdown()
 
 
+def cmd_params(a):
+    """`ros2 param list/get/set` through rclpy's rcl_interfaces service clients."""
+    from rcl_interfaces.msg import Parameter, ParameterValue
+    from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
+    rclpy, node = rclpy_node("ros_peer_params")
+    clients = [node.create_client(t, f"{a.node}/{n}") for t, n in
+               ((ListParameters, "list_parameters"), (GetParameters, "get_parameters"),
+                (SetParameters, "set_parameters"))]
+    for c in clients:
+        if not c.wait_for_service(timeout_sec=a.timeout):
+            raise SystemExit(f"no service {c.srv_name}")
+
+    def call(c, req):
+        f = c.call_async(req)
+        rclpy.spin_until_future_complete(node, f, timeout_sec=a.timeout)
+        if not f.done():
+            raise SystemExit(f"no reply from {c.srv_name}")
+        return f.result()
+    lc, gc, sc = clients
+    names = sorted(call(lc, ListParameters.Request()).result.names)
+    got = call(gc, GetParameters.Request(names=["queue_size", "topics.goal", "use_sim_time", "guidance"])).values
+    values = [[int(v.type), v.integer_value, v.string_value, v.bool_value, v.double_value] for v in got]
+    res = call(sc, SetParameters.Request(parameters=[
+        Parameter(name="queue_size", value=ParameterValue(type=2, integer_value=9))])).results
+    after = call(gc, GetParameters.Request(names=["queue_size"])).values[0].integer_value
+    out({"names": names, "values": values, "set": [[r.successful, r.reason] for r in res],
+         "queue_size_after": after})
+    node.destroy_node()
+    rclpy.shutdown()
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
     sp = ap.add_subparsers(dest="cmd", required=True)
@@ -650,6 +711,8 @@ def main():
     p.add_argument("--goal-topic", default="/motion_goal")
     p.add_argument("--trajectory-topic", default="/motion_trajectory")
     p.add_argument("--root-topic", default="/motion_root_trajectory")
+    p.add_argument("--description-topic", default="/robot_description")
+    p.add_argument("--clock-sec", type=int, default=None, help="publish /clock at this time")
     p.add_argument("--timeout", type=float, default=60)
     p = sp.add_parser("flood")
     p.add_argument("--n", type=int, default=40)
@@ -664,13 +727,16 @@ def main():
     p.add_argument("--timeout", type=float, default=60)
     p = sp.add_parser("playback")
     p.add_argument("--timeout", type=float, default=60)
+    p = sp.add_parser("params")
+    p.add_argument("--node", default="/motion_node")
+    p.add_argument("--timeout", type=float, default=60)
     p = sp.add_parser("action")
     p.add_argument("--action", default="/generate_motion")
     p.add_argument("--cancel-after-step", type=int, default=3)
     p.add_argument("--timeout", type=float, default=60)
     a = ap.parse_args()
     {"trajectory": cmd_trajectory, "flood": cmd_flood, "goal_ex": cmd_goal_ex, "playback": cmd_playback,
-     "blend": cmd_blend, "action": cmd_action}[a.cmd](a)
+     "blend": cmd_blend, "action": cmd_action, "params": cmd_params}[a.cmd](a)
 
 
 if __name__ == "__main__":

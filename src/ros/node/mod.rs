@@ -447,8 +447,26 @@ async fn serve(
     let ctx = make_context(domain, localhost)?;
     let node_name = NodeName::new(&params.namespace, &params.node_name)
         .map_err(|e| anyhow::anyhow!("bad node name: {e:?}"))?;
+    // The parameters, read-only, for `ros2 param list/get` (ros2-client's parameter services):
+    // the pipeline is built from them once at start-up.
+    let values = params.values();
+    let options = values.iter().fold(
+        NodeOptions::new()
+            .enable_rosout(true)
+            .start_parameter_services(true),
+        |o, (n, v)| o.declare_parameter(n, v.clone()),
+    );
+    // ros2-client also validates the declared values at creation: only those pass.
+    let options = options.parameter_validator(Box::new(move |name, value| {
+        if values.iter().any(|(n, v)| *n == name && v == value) {
+            return Ok(());
+        }
+        Err(format!(
+            "{name} is read at start-up: restart motion_node with -p {name}:=VALUE"
+        ))
+    }));
     let mut node = ctx
-        .new_node(node_name.clone(), NodeOptions::new().enable_rosout(true))
+        .new_node(node_name.clone(), options)
         .context("cannot create the ROS 2 node")?;
     let logger = Logger::new(&node, &params.node_name, &params.namespace);
     let spinner = node.spinner().context("cannot create the node spinner")?;
