@@ -720,7 +720,8 @@ async fn serve(
                 None => break,
                 Some(Event::Started(id)) => endpoint.executing(&id, &mut |m| logger.log("WARN", m)),
                 Some(Event::Progress(id, p)) => endpoint.feedback(&id, action::feedback(&p)),
-                Some(Event::Done(Done { mut outcome, received, action: ticket, cancel_latency })) => {
+                Some(Event::Done(done)) => {
+                let Done { mut outcome, received, action: ticket, cancel_latency } = *done;
                 if params.blend_s > 0.0 && outcome.publish_trajectory {
                     let note = blend_outcome(&mut outcome, last_state.as_ref(), &params);
                     if last_state.is_none() && !warned_no_state {

@@ -27,8 +27,8 @@ pub enum Event {
     Started(GoalId),
     /// Action goal `GoalId` progressed (its feedback).
     Progress(GoalId, Progress),
-    /// A goal is done.
-    Done(Done),
+    /// A goal is done (boxed: the progress events, many per goal, stay small).
+    Done(Box<Done>),
 }
 
 /// A finished job.
@@ -100,7 +100,7 @@ pub fn spawn(
                     action: job.action,
                     cancel_latency,
                 };
-                if out.send(Event::Done(done)).is_err() {
+                if out.send(Event::Done(Box::new(done))).is_err() {
                     break;
                 }
             }
