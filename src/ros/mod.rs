@@ -1,5 +1,6 @@
-//! The ROS 2 node `motion_node`: text goals in (`/motion_goal` std_msgs/String,
-//! `/motion_goal_ex` reindiffuse_msgs/MotionGoal), checked joint trajectories out
+//! The ROS 2 node `motion_node`: text goals in (the action `/generate_motion`
+//! reindiffuse_msgs/action/GenerateMotion, `/motion_goal` std_msgs/String, `/motion_goal_ex`
+//! reindiffuse_msgs/MotionGoal), checked joint trajectories out
 //! (`/motion_trajectory`, `/motion_result`), plus `/diagnostics`, a latched `/robot_description`
 //! and, with `playback: true`, real-time `/joint_states` and `/tf`.
 //!
@@ -31,14 +32,17 @@ motion_node: ReinDiffuse text-to-motion ROS 2 node
 usage: motion_node [--ros-args [--params-file FILE] [-p NAME:=VALUE]... [-r __node:=NAME] [-r __ns:=NS]
                    [-r FROM:=TO]...]
 
-Subscribes /motion_goal (std_msgs/String) and /motion_goal_ex (reindiffuse_msgs/MotionGoal);
-publishes /motion_trajectory (trajectory_msgs/JointTrajectory), /motion_root_trajectory
-(trajectory_msgs/MultiDOFJointTrajectory, the floating base in odom), /motion_result
-(reindiffuse_msgs/MotionResult), /diagnostics, /robot_description (latched) and, with
-playback:=true, /joint_states and /tf. Parameters: params/motion_node.yaml; e.g.
--p robot_map:=urdf/g1.yaml retargets onto that joint map's robot (its URDF on /robot_description,
-its joints in the trajectories) and -p output_rate_hz:=50.0 resamples the output (default: 20 fps).
--r FROM:=TO renames a topic (-r /motion_goal:=/robot1/goal; relative names resolve under __ns).
+Serves the action /generate_motion (reindiffuse_msgs/action/GenerateMotion: feedback per
+denoising step, cancel); subscribes /motion_goal (std_msgs/String) and /motion_goal_ex
+(reindiffuse_msgs/MotionGoal); publishes /motion_trajectory (trajectory_msgs/JointTrajectory),
+/motion_root_trajectory (trajectory_msgs/MultiDOFJointTrajectory, the floating base in odom),
+/motion_result (reindiffuse_msgs/MotionResult), /diagnostics, /robot_description (latched), /rosout
+and, with playback:=true, /joint_states and /tf. Parameters: params/motion_node.yaml (read-only on
+the parameter services); e.g. -p robot_map:=urdf/g1.yaml retargets onto that joint map's robot (its
+URDF on /robot_description, its joints in the trajectories), -p output_rate_hz:=50.0 resamples the
+output (default: 20 fps), -p use_sim_time:=true stamps with /clock. The node's topic names are
+relative: -r __ns:=/robot1 moves them to /robot1/... (not /tf, /diagnostics, /clock);
+-r FROM:=TO renames a topic (-r motion_goal:=/robot1/goal).
 Environment: ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, ROS_LOCALHOST_ONLY=1.";
 
 /// Entry point of the `motion_node` binary: parses the ROS arguments and runs the node.
