@@ -1,6 +1,6 @@
 # ReinDiffuse fine-tuning that moves skate, float and penetrate toward the corpus together at equal
 # FID (docs/results.md, item 10: two seeds, evaluated at guidance 2.5): the default config
-# (models/finetune-default.yaml) with a smaller policy sigma (0.1, less exploration noise on
+# (models/finetune-paper-ppo.yaml) with a smaller policy sigma (0.1, less exploration noise on
 # every feature) and L_simple weighted 2 instead of the paper's 0.4 (holds the samples to the data:
 # at 0.4 the same sigma lowers float by a third but FID rises by a third).
 sigma: 0.1

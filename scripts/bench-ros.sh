@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Benchmark motion_node through rclpy inside a loopback-only network namespace (docs/ros.md).
 #   BENCH_N=1000 [BENCH_PACE_MS=ms] [BENCH_IDLE_S=s] bash scripts/bench-ros.sh [extra -p key:=value ...]
-#   (uses target/debug unless BIN is set)
+#   (uses target/debug unless BIN is set). With the default gate, add -p gate.publish_failed:=true
+#   (goals that fail the gate publish no trajectory); the last line is the gate's pass rate.
 # URDF=path overrides the humanoid URDF (default urdf/humanoid.urdf).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -23,4 +24,8 @@ ns='ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev
 if [ "$(id -u)" = 0 ]; then un=(unshare -n); else un=(unshare -rn); fi
 "${un[@]}" bash -c "$ns" netns bash "$tmp/run.sh"
 tail -1 "$tmp/node.err"
+# The physics gate's pass rate over the goals answered (with -p gate.publish_failed:=true every goal
+# gets a trajectory, so the bench runs to the end whether or not they pass).
+awk '/: goal .* (OK|GATE_FAILED) in [0-9.]+ s/ { n++; if ($0 ~ / OK in /) ok++ }
+  END { if (n) printf "gate: %d of %d goals passed the physics gate (%.1f %%)\n", ok, n, 100 * ok / n }' "$tmp/node.err"
 rm -rf "$tmp"

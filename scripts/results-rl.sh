@@ -29,8 +29,8 @@ finetune "$runs/ppo_s1" --config models/finetune-ppo.yaml --seed 1
 finetune "$runs/reward_grad_anchor_30" --config models/finetune-reward-grad.yaml --anchor 30
 finetune "$runs/reward_grad_anchor_1" --config models/finetune-reward-grad.yaml --anchor 1
 # Session 6: the swing-ramp gate, long flights as floating, anchor 200, lambda 30.
-finetune "$runs/reward_grad_swing_s0" --config models/finetune-reward-grad-swing.yaml --seed 0
-finetune "$runs/reward_grad_swing_s1" --config models/finetune-reward-grad-swing.yaml --seed 1
+finetune "$runs/reward_grad_swing_s0" --config models/finetune-default.yaml --seed 0
+finetune "$runs/reward_grad_swing_s1" --config models/finetune-default.yaml --seed 1
 ln -sfn "$work/pretrained" "$runs/pretrained"
 models=(); for m in pretrained ppo_s0 ppo_s1 reward_grad_anchor_30 reward_grad_anchor_1 reward_grad_swing_s0 reward_grad_swing_s1; do models+=(--model "$runs/$m"); done
 $bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator "${models[@]}" \
@@ -38,4 +38,4 @@ $bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator "${
 python3 tools/pool_seeds.py docs/results/rl_table1.json docs/results/rl_table1_pooled.md \
   "pretrained=Pretrained MDM" "ppo=ReinDiffuse, effective PPO (models/finetune-ppo.yaml)" \
   "reward_grad_anchor_30=Reward gradient, anchor 30" "reward_grad_anchor_1=Reward gradient, anchor 1" \
-  "reward_grad_swing=Reward gradient, swing-ramp (models/finetune-reward-grad-swing.yaml)"
+  "reward_grad_swing=Reward gradient, swing-ramp (models/finetune-default.yaml)"

@@ -39,7 +39,7 @@ for s in 0.1 0.15 0.2 0.3; do finetune "$runs/sigma_$s" "$steps" "${variant[@]}"
 finetune "$runs/frozen_600" $((2 * steps)) "${variant[@]}"
 finetune "$runs/refresh_10" "$steps" "${variant[@]}" --behaviour "refresh-every 10"
 finetune "$runs/single_policy" "$steps" "${variant[@]}" --behaviour single
-finetune "$runs/default_sigma_0.3" "$steps" --config models/finetune-default.yaml --sigma 0.3
+finetune "$runs/default_sigma_0.3" "$steps" --config models/finetune-paper-ppo.yaml --sigma 0.3
 ln -sfn "$work/pretrained" "$runs/pretrained"
 ln -sfn "$work/finetuned" "$runs/default"
 
@@ -62,16 +62,16 @@ cargo build --release --locked --example guidance_speed
 target/release/examples/guidance_speed "$runs/default" "$work/corpus" 1.0,1.5,2.0,2.5,3.0 > docs/results/speed.md
 
 # Repetitions and more variants of the default config, evaluated at 2.5 and at 1.5.
-finetune "$runs/default_seed_1" "$steps" --config models/finetune-default.yaml --seed 1
-finetune "$runs/default_w_floating_4" "$steps" --config models/finetune-default.yaml --w-floating 4
-finetune "$runs/default_sigma_0.05" "$steps" --config models/finetune-default.yaml --sigma 0.05
-finetune "$runs/default_sigma_0.1" "$steps" --config models/finetune-default.yaml --sigma 0.1
-finetune "$runs/sigma_0.1_lambda_1" "$steps" --config models/finetune-default.yaml --sigma 0.1 --lambda 1
+finetune "$runs/default_seed_1" "$steps" --config models/finetune-paper-ppo.yaml --seed 1
+finetune "$runs/default_w_floating_4" "$steps" --config models/finetune-paper-ppo.yaml --w-floating 4
+finetune "$runs/default_sigma_0.05" "$steps" --config models/finetune-paper-ppo.yaml --sigma 0.05
+finetune "$runs/default_sigma_0.1" "$steps" --config models/finetune-paper-ppo.yaml --sigma 0.1
+finetune "$runs/sigma_0.1_lambda_1" "$steps" --config models/finetune-paper-ppo.yaml --sigma 0.1 --lambda 1
 finetune "$runs/physics" "$steps" --config models/finetune-physics.yaml
 finetune "$runs/physics_seed_1" "$steps" --config models/finetune-physics.yaml --seed 1
 finetune "$runs/sigma_0.1_lambda_4" "$steps" --config models/finetune-physics.yaml --lambda 4
-finetune "$runs/policy_guidance_2.5" "$steps" --config models/finetune-default.yaml --policy-guidance 2.5 --guidance 2.5
-finetune "$runs/policy_guidance_1.5" "$steps" --config models/finetune-default.yaml --policy-guidance 1.5 --guidance 1.5
+finetune "$runs/policy_guidance_2.5" "$steps" --config models/finetune-paper-ppo.yaml --policy-guidance 2.5 --guidance 2.5
+finetune "$runs/policy_guidance_1.5" "$steps" --config models/finetune-paper-ppo.yaml --policy-guidance 1.5 --guidance 1.5
 for g in 2.5 1.5; do
   models=(); for m in default_seed_1 default_w_floating_4 default_sigma_0.05 default_sigma_0.1 \
       sigma_0.1_lambda_1 physics physics_seed_1 sigma_0.1_lambda_4 "policy_guidance_$g"; do models+=(--model "$runs/$m"); done

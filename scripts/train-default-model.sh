@@ -1,27 +1,33 @@
 #!/usr/bin/env bash
 # Regenerates the shipped default model (models/default, models/default/pretrained) end to end:
-#   synthetic corpus -> `small` MDM pre-training -> ReinDiffuse fine-tuning -> evaluation -> copy.
-#   Same seed, same checkpoints: every random draw is seeded (tests/mdm_pretrain.rs, tests/rl_finetune.rs check it across processes).
-# On the 2-core CPU box this takes about an hour (docs/results.md has the measured times).
-#   WORK=dir     where the corpus and the runs go (default ~/.cache/reindiffuse/default-model)
-#   PRE_STEPS=n  pre-training steps (default 6000), FT_STEPS=n fine-tuning steps (default: the
+#   synthetic corpus with mirrored twins -> `small-tokens` MDM pre-training on both cores ->
+#   ReinDiffuse fine-tuning (the rewards' gradient, models/finetune-default.yaml) -> evaluation ->
+#   copy. Same seed, same checkpoints: every random draw is seeded, `--workers 2` included
+#   (tests/mdm_pretrain.rs and tests/rl_finetune.rs check it across processes and resumes).
+# On the 2-core CPU box pre-training takes about 6 h (45 k steps at ~130 steps a minute; rerunning
+# the script resumes it exactly), fine-tuning ~10 min, each evaluation ~10 min (models/README.md).
+#   WORK=dir     where the corpora and the runs go (default ~/.cache/reindiffuse/default-model)
+#   PRE_STEPS=n  pre-training steps (default 45000), FT_STEPS=n fine-tuning steps (default: the
 #                config's), REPS=n sampling repetitions of the evaluation (3), FT_CONFIG=file,
 #                INSTALL=0 keeps models/ untouched (train and evaluate only)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
 work=${WORK:-$HOME/.cache/reindiffuse/default-model}
-pre_steps=${PRE_STEPS:-6000}
+pre_steps=${PRE_STEPS:-45000}
 bash scripts/setup.sh
 cargo build --release --locked --bins
 bin=target/release
 mkdir -p "$work"
 
-# 1. The corpus the shipped evaluator and model were trained on.
+# 1. The corpus the shipped evaluator was trained on and the model is evaluated on, and the same
+#    corpus with every motion's mirrored twin (captions' sides swapped), which the model learns.
 [ -f "$work/corpus/manifest.json" ] || $bin/reindiffuse synth --out "$work/corpus" --count 3000 --seed 1
+[ -f "$work/corpus-m/manifest.json" ] ||
+  $bin/reindiffuse synth --out "$work/corpus-m" --count 3000 --seed 1 --mirror
 
 # 2. The held-out prompts of tests/default_model.rs must not be training captions.
-cut -d'#' -f1 "$work"/corpus/texts/*.txt | sed 's/\.$//' > "$work/captions.txt"
+cut -d'#' -f1 "$work"/corpus-m/texts/*.txt | sed 's/\.$//' > "$work/captions.txt"
 grep -hv '^#' tests/data/paraphrases.tsv tests/data/heldout_sides.tsv | cut -f1 | while read -r p; do
   [ -z "$p" ] && continue
   if grep -qixF -- "$p" "$work/captions.txt"; then
@@ -31,30 +37,33 @@ done
 
 # 3. Pre-training (resumable: rerunning continues the checkpoint in $work/pretrained).
 resume=(); [ -f "$work/pretrained/model.safetensors" ] && resume=(--resume)
-$bin/reindiffuse pretrain --data "$work/corpus" --out "$work/pretrained" --config small \
-  --steps "$pre_steps" --seed 0 "${resume[@]}"
+$bin/reindiffuse pretrain --data "$work/corpus-m" --out "$work/pretrained" --config small-tokens \
+  --workers 2 --micro-batch 8 --steps "$pre_steps" --save-every 500 --seed 0 "${resume[@]}"
 
-# 4. ReinDiffuse fine-tuning with the shipped config (models/finetune-default.yaml;
-#    FT_CONFIG=models/finetune-ppo.yaml: the effective PPO of docs/results.md,
-#    FT_CONFIG=models/finetune-reward-grad.yaml: the rewards' gradient).
+# 4. ReinDiffuse fine-tuning with the shipped config (models/finetune-default.yaml, the rewards'
+#    gradient; FT_CONFIG=models/finetune-ppo.yaml: the effective PPO of docs/results.md,
+#    FT_CONFIG=models/finetune-paper-ppo.yaml: the paper's PPO as the first default used it).
 resume=(); [ -f "$work/finetuned/model.safetensors" ] && resume=(--resume)
 steps=(); [ -n "${FT_STEPS:-}" ] && steps=(--steps "$FT_STEPS")
-$bin/finetune --pretrained "$work/pretrained" --data "$work/corpus" --out "$work/finetuned" \
+$bin/finetune --pretrained "$work/pretrained" --data "$work/corpus-m" --out "$work/finetuned" \
   --config "${FT_CONFIG:-models/finetune-default.yaml}" --eval-every 250 --eval-num 32 --save-every 250 \
   "${steps[@]}" "${resume[@]}"
 
-# 5. Table 1 (real corpus, pretrained, fine-tuned) on the test split with the shipped evaluator,
-#    at MDM's guidance 2.5 (the protocol of docs/results.md).
+# 5. Table 1 (real corpus, pretrained, fine-tuned) on the test split of the corpus without twins
+#    (the 450 motions of every earlier table) with the shipped evaluator, at MDM's guidance 2.5
+#    (the protocol of docs/results.md). The model's Mean/Std are the mirrored corpus's, hence
+#    --allow-stats-mismatch: samples are de-normalised with the model's statistics and
+#    normalised with the corpus's for the evaluator.
 $bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator \
   --model "$work/pretrained" --model "$work/finetuned" --reps "${REPS:-3}" --mm-generations 0 \
-  --device cpu --out "$work/metrics"
+  --allow-stats-mismatch --device cpu --out "$work/metrics"
 
 # 5b. The same at the scale the fine-tuned model samples with by default (its guidance_param,
 #     set by the finetune config; models/README.md says why it is not MDM's 2.5).
 g=$(grep -o '"guidance_param": [0-9.]*' "$work/finetuned/config.json" | awk '{print $2}')
 $bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator \
   --model "$work/pretrained" --model "$work/finetuned" --reps "${REPS:-3}" --mm-generations 0 \
-  --device cpu --guidance "${g:-2.5}" --out "$work/metrics_guidance_param"
+  --allow-stats-mismatch --device cpu --guidance "${g:-2.5}" --out "$work/metrics_guidance_param"
 
 # 6. Install: weights, config, statistics and logs (no optimizer state) into models/default.
 if [ "${INSTALL:-1}" = 1 ]; then

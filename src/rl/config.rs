@@ -269,16 +269,25 @@ mod tests {
     #[test]
     fn the_shipped_configs_load() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+        // The shipped default: the reward gradient with the swing-ramp contact gate.
         let default = FinetuneConfig::load(&dir.join("finetune-default.yaml")).unwrap();
-        assert_eq!(default.guidance_param, Some(1.5));
+        assert_eq!(
+            (default.method, default.guidance_param, default.anchor),
+            (Method::RewardGrad, Some(1.5), 200.0)
+        );
+        let paper = FinetuneConfig::load(&dir.join("finetune-paper-ppo.yaml")).unwrap();
+        assert_eq!(
+            (paper.method, paper.guidance_param, paper.sigma),
+            (Method::Ppo, Some(1.5), 0.15)
+        );
         let physics = FinetuneConfig::load(&dir.join("finetune-physics.yaml")).unwrap();
         assert_eq!((physics.sigma, physics.lambda), (0.1, 2.0));
-        // The two differ only where docs/results.md says they do.
+        // The two PPO recipes differ only where docs/results.md says they do.
         let same = FinetuneConfig {
             sigma: 0.1,
             lambda: 2.0,
             guidance_param: None,
-            ..default
+            ..paper
         };
         assert_eq!(same, physics);
         let rg = FinetuneConfig::load(&dir.join("finetune-reward-grad.yaml")).unwrap();
