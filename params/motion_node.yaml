@@ -17,8 +17,10 @@ motion_node:
     # Classifier-free guidance scale for goals that do not set one; 0: the model's own
     # `guidance_param` (config.json; 1.5 for models/default, 2.5 for models without one).
     guidance: 0.0
-    # Candidates generated per goal at most; the first that passes the gate is sent, else the best.
-    num_candidates: 3
+    # Candidates generated per goal, as one batch; the first that passes the gate is sent, else the
+    # best. 6: "a person walks forward" passes in 7 of 8 seeds (3: 3 of 5), for ~0.6 s instead of
+    # ~0.4 s per goal on one CPU thread (docs/ros.md).
+    num_candidates: 6
     # Length of motions asked for on /motion_goal (plain text), seconds (<= 9.8).
     default_duration_s: 4.0
     # Physics gate: a candidate passes when every metric is within these. The joint metrics are

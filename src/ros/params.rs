@@ -102,7 +102,7 @@ impl Default for NodeParams {
             cpu_threads: 1,
             steps: 50,
             guidance: 0.0,
-            num_candidates: 3,
+            num_candidates: 6,
             default_duration_s: 4.0,
             gate_max_skate_ratio: 0.2,
             gate_max_float_m: 0.05,
