@@ -177,6 +177,35 @@ pub struct Outcome {
 }
 
 impl MotionService {
+    /// An outcome without a motion (`status` CANCELED or FAILED, `message` why), after `tried`
+    /// candidates.
+    fn no_motion(
+        &self,
+        goal: &Goal,
+        status: u8,
+        message: String,
+        generator: &str,
+        tried: u32,
+        timings: msgs::Timings,
+    ) -> Outcome {
+        let mut r = empty_result(
+            self.clock.now(),
+            &goal.goal_id,
+            &goal.text,
+            status,
+            message,
+            generator,
+            &self.world_frame,
+        );
+        r.candidates_tried = tried;
+        r.timings = timings;
+        Outcome {
+            result: r,
+            root_trajectory: MultiDofJointTrajectory::default(),
+            publish_trajectory: false,
+        }
+    }
+
     /// Generates up to `goal.num_candidates` candidates, stopping at the first that passes the
     /// gate, and returns the best by reward. `received` is when the goal arrived (for timings).
     pub fn process(&mut self, goal: &Goal, received: Instant, publish_failed: bool) -> Outcome {
@@ -278,40 +307,24 @@ impl MotionService {
                 ),
                 None => "before sampling".to_string(),
             };
-            let mut r = empty_result(
-                self.clock.now(),
-                &goal.goal_id,
-                &goal.text,
+            return self.no_motion(
+                goal,
                 MotionResult::STATUS_CANCELED,
                 format!("canceled {at}"),
                 &generator,
-                &self.world_frame,
+                tried,
+                timings,
             );
-            r.candidates_tried = tried;
-            r.timings = timings;
-            return Outcome {
-                result: r,
-                root_trajectory: MultiDofJointTrajectory::default(),
-                publish_trajectory: false,
-            };
         }
         let Some((_cand, robot, report, passed)) = best else {
-            let mut r = empty_result(
-                self.clock.now(),
-                &goal.goal_id,
-                &goal.text,
+            return self.no_motion(
+                goal,
                 MotionResult::STATUS_FAILED,
                 last_err.unwrap_or_else(|| "no candidate".into()),
                 &generator,
-                &self.world_frame,
+                tried,
+                timings,
             );
-            r.candidates_tried = tried;
-            r.timings = timings;
-            return Outcome {
-                result: r,
-                root_trajectory: MultiDofJointTrajectory::default(),
-                publish_trajectory: false,
-            };
         };
         let stamp = self.clock.now();
         let opts = &self.trajectory;
@@ -593,7 +606,7 @@ mod tests {
         let ok = v(raw("  a person walks  ", 2.0)).unwrap();
         assert_eq!(
             (ok.goal_id.as_str(), ok.text.as_str(), ok.num_candidates),
-            ("goal-1", "a person walks", 3)
+            ("goal-1", "a person walks", params().num_candidates as u32)
         );
     }
 
@@ -654,7 +667,11 @@ mod tests {
         let goal = validate_goal(&raw("walk", 2.0), &params(), "g", 0).unwrap();
         let out = service(false).process(&goal, Instant::now(), false);
         assert_eq!(out.result.status, MotionResult::STATUS_GATE_FAILED);
-        assert_eq!(out.result.candidates_tried, 3);
+        assert_eq!(
+            out.result.candidates_tried,
+            params().num_candidates as u32,
+            "every candidate tried"
+        );
         assert!(!out.publish_trajectory);
         assert_eq!(out.result.trajectory.points.len(), 40);
         assert!(!out.result.physics.passed);
