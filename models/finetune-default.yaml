@@ -1,13 +1,15 @@
-# The rewards' gradient as session 6 left it (finetune --method reward-grad; docs/rl.md,
-# docs/results.md "Session 6"): the costs of rl::rewards back-propagated through recover_from_ric
-# into the guided x0 at late states of the model's own chain, with
+# ReinDiffuse fine-tuning of the shipped default model (scripts/train-default-model.sh): the
+# rewards' gradient (finetune --method reward-grad; docs/rl.md "Which method"): the costs of
+# rl::rewards back-propagated through recover_from_ric into the guided x0 at late states of the
+# model's own chain, with
 # - the swing-ramp contact gate: a skimming swing foot may lift off to stop sliding, the stance
 #   foot may only stop (lifting it lifts the body: floating);
 # - airborne stretches longer than 1 s as floating (rewards.max_flight_s, the default);
 # - a strong anchor to the frozen model (200) and L_simple (lambda 30), which keep FID and
-#   R-precision: on the shipped pretrained model (seed 0, 60 steps, 1 repetition, guidance 1.5)
-#   FID 10.24 -> 8.65, R-precision 0.578 -> 0.565, skate 0.266 -> 0.163, float 0.564 -> 0.533
-#   (corpus 0.557), penetration 0.560 -> 0.029, clip 0.
+#   R-precision. On the shipped base (small-tokens, 39 k steps; 2 seeds x 3 reps, guidance 1.5,
+#   docs/results.md "Session 8"): penetration 0.246 -> 0.010, skate 0.126 -> 0.088, float
+#   0.759 -> 0.622 (corpus 0.557), FID 0.738 -> 0.681, R-precision 0.848 -> 0.858, clip 0.
+#   (Session 6, on the first base: skate 0.266 -> 0.173, penetration 0.560 -> 0.032.)
 method: reward-grad
 lr: 1.0e-4
 batch_size: 16
