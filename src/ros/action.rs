@@ -446,11 +446,16 @@ impl Endpoint {
         self.publish_status(log);
     }
 
-    /// Rejects goal request `req`.
-    pub fn reject(&mut self, req: RmwRequestId, log: &mut impl FnMut(String)) {
+    /// Rejects goal request `req` at `now` (the node's clock, as [`Endpoint::accept`]).
+    pub fn reject(
+        &mut self,
+        req: RmwRequestId,
+        now: super::msgs::Time,
+        log: &mut impl FnMut(String),
+    ) {
         let resp = SendGoalResponse {
             accepted: false,
-            stamp: RosTime::now(),
+            stamp: RosTime::new(now.sec, now.nanosec),
         };
         if let Err(e) = self.server.send_goal_response(req, resp) {
             log(format!("cannot answer a goal request: {e:?}"));

@@ -651,7 +651,7 @@ async fn serve(
                     action::goal_id_string(&id)
                 ));
                 stats.count_answer(MotionResult::STATUS_REJECTED);
-                endpoint.reject(req, &mut alog);
+                endpoint.reject(req, clock.now(), &mut alog);
                 return;
             }
             let ticket = Ticket {
@@ -674,7 +674,7 @@ async fn serve(
                 }
                 (gid, Err((status, msg))) => {
                     stats.count_answer(status);
-                    endpoint.reject(req, &mut alog);
+                    endpoint.reject(req, clock.now(), &mut alog);
                     alog(format!(
                         "action goal {gid} rejected ({}): {msg}",
                         MotionResult::status_name(status)
