@@ -9,7 +9,8 @@
 #   WORK=dir     where the corpora and the runs go (default ~/.cache/reindiffuse/default-model)
 #   PRE_STEPS=n  pre-training steps (default 45000), FT_STEPS=n fine-tuning steps (default: the
 #                config's), REPS=n sampling repetitions of the evaluation (3), FT_CONFIG=file,
-#                INSTALL=0 keeps models/ untouched (train and evaluate only)
+#                INSTALL=0 keeps models/ untouched (train and evaluate only), EVAL=0 skips the
+#                evaluations (and implies INSTALL=0; scripts/check-reproducible.sh)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
@@ -48,6 +49,11 @@ steps=(); [ -n "${FT_STEPS:-}" ] && steps=(--steps "$FT_STEPS")
 $bin/finetune --pretrained "$work/pretrained" --data "$work/corpus-m" --out "$work/finetuned" \
   --config "${FT_CONFIG:-models/finetune-default.yaml}" --eval-every 250 --eval-num 32 --save-every 250 \
   "${steps[@]}" "${resume[@]}"
+
+if [ "${EVAL:-1}" = 0 ]; then
+  echo "trained $work/pretrained and $work/finetuned (EVAL=0: not evaluated, not installed)"
+  exit 0
+fi
 
 # 5. Table 1 (real corpus, pretrained, fine-tuned) on the test split of the corpus without twins
 #    (the 450 motions of every earlier table) with the shipped evaluator, at MDM's guidance 2.5
