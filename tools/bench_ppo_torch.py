@@ -2,7 +2,20 @@
 """PyTorch-eager anchor for examples/bench_ppo.rs: one ReinDiffuse PPO step
 (`rl::trainer::ReinDiffuse::train_step`) on the MDM of tools/bench_mdm_torch.py. Usage:
     python3 tools/bench_ppo_torch.py small|mdm [--threads 1] [--reps 5] [--data DIR] [--profile]
+        [--config models/finetune-ppo.yaml | --legacy]
 Prints min/median seconds per step, steps/s (from the min) and the peak RSS (ru_maxrss).
+
+Two steps. `--legacy` (and, before --config existed, the only one): the step as train_step ran it
+when the first series of docs/benchmarks-ppo.md was timed (described next). Without it: the
+current train_step (`step`), at the paper's defaults or at the fields of `--config` (the same
+YAML/JSON that `finetune --config` and `bench_ppo ... FINETUNE` read): L_simple on its own RL
+forward of the data's q_sample state, the two loss terms backed up one after the other
+(`backward_two`: their gradient norms), the RL policy's own reward at epoch 0, the current
+`rl::rewards`; and with `states: chain` the behaviour policy's guided chain (cosine schedule
+respaced to `sample_steps`, `p_sample`, CFG as one 2B batch like `forward_cfg_btf`) down to a step
+uniform among the last `late_steps`, `group_size` actions per state with group-normalised
+advantages, the guided policy mean at `policy_guidance`, the log-prob over `logprob_dims` averaged
+with `logprob_mean`.
 
 The step, as in the Rust trainer (paper defaults: batch 32, 196 frames, 4 inner epochs, sigma 0.15,
 gamma 0.2, lambda 0.4, AdamW lr 1e-7 wd 0.01, grad-norm clip 1.0, frozen behaviour policy, no
@@ -100,6 +113,116 @@ def frame_rewards(joints, mask):  # rl::rewards::frame_rewards (default RewardCo
     return parts + [total]
 
 
+def long_flights(lowest, mask, snap_m, max_frames):  # rl::rewards::long_flights (a CPU loop too)
+    air = ((lowest > snap_m).float() * mask).tolist()
+    out = torch.zeros_like(lowest)
+    for b, row in enumerate(air):
+        start = 0
+        for i in range(len(row) + 1):
+            if i == len(row) or row[i] == 0.0:
+                if i - start > max_frames:
+                    out[b, start:i] = 1.0
+                start = i + 1
+    return out
+
+
+def frame_rewards_now(joints, mask, max_flight_s=1.0, fps=20):
+    """rl::rewards::frame_rewards as it is now (exp(-cost) of frame_costs; default RewardConfig:
+    weights 1, height contacts, ground 0, slide tolerance 5 mm, snap 1 cm)."""
+    b, t = joints.shape[:2]
+    y = joints[..., 1]
+    foot = joints[:, :, FEET]
+    contact = (foot[..., 1] < CONTACT_HEIGHT_M).float()
+    both = contact[:, 1:] * contact[:, :-1]
+    d = foot[:, 1:] - foot[:, :-1]
+    dxz = (d[..., 0].square() + d[..., 2].square() + 1e-12).sqrt()
+    excess = (dxz - 0.005).clamp_min(0.0) * both
+    sliding = torch.cat([torch.zeros(b, 1), excess.sum(-1)], 1)
+    lowest = y.amin(-1)
+    n = (lowest < 0.05).float()  # FLOAT_HEIGHT_M
+    pad = torch.zeros(b, 1)
+    near = n * torch.cat([pad, n[:, :-1]], 1) * torch.cat([n[:, 1:], pad], 1)
+    hover = near if max_flight_s is None else torch.maximum(
+        near, long_flights(lowest, mask, 0.01, int(max_flight_s * fps)))
+    floating = (lowest - 0.01).clamp_min(0.0) * hover
+    penetration = (-y).clamp_min(0.0).sum(-1)
+    dist = ((joints[:, :, LEFT_TOE] - joints[:, :, RIGHT_TOE]).square().sum(-1) + 1e-12).sqrt()
+    clipping = (CLIP_DISTANCE_M - dist).clamp_min(0.0)
+    parts = [torch.exp(-c) * mask for c in (sliding, floating, penetration, clipping)]
+    return parts + [parts[0] + parts[1] + parts[2] + parts[3]]
+
+
+def group_advantages(reward, mask, k):  # rl::trainer::group_advantages
+    n, t = reward.shape
+    r, m = reward.view(n // k, k, t), mask.view(n // k, k, t)
+    cnt = m.sum(1, keepdim=True).clamp_min(1.0)
+    mean = (r * m).sum(1, keepdim=True) / cnt
+    var = ((r - mean).square() * m).sum(1, keepdim=True) / cnt
+    return ((r - mean) / (var.sqrt() + 1e-4) * m).view(n, t)
+
+
+def space_timesteps(n, count):  # diffusion::schedule::space_timesteps(n, str(count)), one section
+    stride = 1.0 if count <= 1 else (n - 1) / (count - 1)
+    cur, out = 0.0, set()
+    for _ in range(count):
+        out.add(round(cur))
+        cur += stride
+    return sorted(out)
+
+
+class Schedule:
+    """diffusion::GaussianDiffusion (f64 tables; `extract` gathers in f64 and casts to f32)."""
+
+    def __init__(self, betas, tmap):
+        self.betas = betas
+        ac = torch.cumprod(1 - betas, 0)
+        prev = torch.cat([torch.ones(1, dtype=torch.float64), ac[:-1]])
+        pv = betas * (1 - prev) / (1 - ac)
+        plv = pv.log()
+        plv[0] = pv[1].log() if len(pv) > 1 else pv[0].log()
+        self.ac, self.map = ac, tmap
+        self.sqrt_ac, self.sqrt_1mac = ac.sqrt(), (1 - ac).sqrt()
+        self.coef1 = betas * prev.sqrt() / (1 - ac)
+        self.coef2 = (1 - prev) * (1 - betas).sqrt() / (1 - ac)
+        self.plv = plv
+
+    @staticmethod
+    def cosine_respaced(trained, steps):
+        base = cosine(trained)
+        if steps >= trained:
+            return Schedule(base, torch.arange(trained))
+        ac = torch.cumprod(1 - base, 0)
+        keep = space_timesteps(trained, steps)
+        last, betas = 1.0, []
+        for i in keep:
+            betas.append(1 - ac[i].item() / last)
+            last = ac[i].item()
+        return Schedule(torch.tensor(betas, dtype=torch.float64), torch.tensor(keep))
+
+    def q_sample(self, x0, t, noise):
+        return self.sqrt_ac[t].float()[:, None, None] * x0 + self.sqrt_1mac[t].float()[:, None, None] * noise
+
+    def p_sample(self, x0, xt, t, noise):  # FIXED_SMALL, no clipping
+        mean = self.coef1[t].float()[:, None, None] * x0 + self.coef2[t].float()[:, None, None] * xt
+        nonzero = (t != 0).float()[:, None, None]
+        return mean + nonzero * (self.plv[t].float()[:, None, None] * 0.5).exp() * noise
+
+
+def load_config(path):
+    """FinetuneConfig: the paper's defaults, overridden by the fields of a YAML/JSON file."""
+    c = dict(sigma=0.15, gamma=0.2, **{"lambda": 0.4}, lr=1e-7, betas=(0.9, 0.999), eps=1e-8,
+             weight_decay=0.01, inner_epochs=4, batch_size=32, t_min=0, t_max=999,
+             behaviour="frozen", normalise_rewards=False, grad_clip=1.0, policy_guidance=1.0,
+             guidance_param=None, rewards={}, seed=0, method="ppo", states="data", group_size=1,
+             logprob_dims="all", logprob_mean=False, sample_steps=50, late_steps=10)
+    if path:
+        import yaml
+        with open(path) as f:
+            c.update({k: v for k, v in (yaml.safe_load(f) or {}).items() if k in c or k == "steps"})
+    assert c["method"] == "ppo" and c["behaviour"] == "frozen", "only the frozen-behaviour PPO step"
+    return c
+
+
 def frame_log_prob(a, mu, mask, sigma):  # rl::policy::GaussianPolicy::frame_log_prob
     f = a.shape[-1]
     z = (a - mu) / sigma
@@ -164,26 +287,60 @@ def main():
     p.add_argument("--reps", type=int, default=5)
     p.add_argument("--data", help="HumanML3D-layout folder for lengths and Mean/Std")
     p.add_argument("--profile", action="store_true", help="then time the parts of the step")
+    p.add_argument("--config", dest="finetune", help="fine-tuning config (YAML/JSON) as finetune --config reads it")
+    p.add_argument("--legacy", action="store_true",
+                   help="the step of the first series (paper defaults only; see the module doc)")
     a = p.parse_args()
+    assert not (a.legacy and a.finetune), "--legacy times the paper's defaults only"
+    cf = load_config(a.finetune)
     torch.set_num_threads(a.threads)
     c = dict(CONFIGS[a.config], text_dim=384)  # MiniLM, as in examples/bench_ppo.rs
     mask_frames = a.config == "small"  # Config::small().mask_frames; mdm attends to padding
-    B, T, F = 32, 196, 263
-    sigma, gamma, lam, inner, clip = 0.15, 0.2, 0.4, 4, 1.0  # FinetuneConfig::default()
+    T, F = 196, 263
+    B, K = cf["batch_size"], max(cf["group_size"], 1)
+    sigma, gamma, lam, inner, clip = cf["sigma"], cf["gamma"], cf["lambda"], cf["inner_epochs"], cf["grad_clip"]
+    d0, d1 = (0, 67) if cf["logprob_dims"] == "seen" else (0, F)  # root (4) + ric (63): 0..67
+    max_flight = (cf["rewards"] or {}).get("max_flight_s", 1.0)
+    base = Schedule.cosine_respaced(c["steps"], c["steps"])
+    chain = Schedule.cosine_respaced(c["steps"], min(cf["sample_steps"], c["steps"]))
+    late = max(1, min(cf["late_steps"], chain.map.numel()))
+    # trainer::sampling_guidance (the model config's guidance_param is 2.5 for both presets)
+    chain_guidance = cf["guidance_param"] if cf["guidance_param"] is not None else max(cf["policy_guidance"], 2.5)
     torch.manual_seed(0)
     rl = Mdm(c["latent_dim"], c["ff_size"], c["num_layers"], c["text_dim"])
     behaviour = copy.deepcopy(rl).requires_grad_(False)  # ReinDiffuse::new: same weights, frozen
     rl.eval(), behaviour.eval()  # train_step runs both policies with train=false (no dropout)
-    opt = torch.optim.AdamW(rl.parameters(), lr=1e-7, betas=(0.9, 0.999), eps=1e-8, weight_decay=0.01)
+    opt = torch.optim.AdamW(rl.parameters(), lr=1e-7 if a.legacy else cf["lr"], betas=tuple(cf["betas"]),
+                            eps=cf["eps"], weight_decay=cf["weight_decay"])
     ac = torch.cumprod(1 - cosine(c["steps"]), 0)
     if a.data:
         lens, mean, std = corpus(a.data)
+        mean_ = mean
     else:
         lens, mean, std = [T], torch.zeros(F), torch.ones(F)
+        mean_ = mean
     n_par = sum(q.numel() for q in rl.parameters())
     print(f"config {a.config}: {n_par} parameters, torch {torch.__version__}, threads {torch.get_num_threads()}")
-    print(f"PPO step: batch {B}, T={T}, {inner} inner epochs, sigma {sigma}, lengths from "
+    print(f"PPO step ({'legacy, ' if a.legacy else ''}{a.finetune or 'paper defaults'}): batch {B}, T={T}, "
+          f"{inner} inner epochs, sigma {sigma}, gamma {gamma}, lambda {lam}, lr {opt.defaults['lr']:g}, lengths from "
           f"{a.data or 'none (all 196 valid)'} ({len(lens)} motions, mean {sum(lens) / len(lens):.0f})")
+    if not a.legacy:
+        print(f"  states {cf['states']} (late_steps {cf['late_steps']} of sample_steps {cf['sample_steps']}), "
+              f"group_size {K}, logprob_dims {cf['logprob_dims']}, logprob_mean {cf['logprob_mean']}, "
+              f"policy_guidance {cf['policy_guidance']}, guidance_param {cf['guidance_param']}, "
+              f"rewards.max_flight_s {max_flight}")
+    if not a.legacy and cf["states"] == "chain":
+        n, ac = chain.map.numel(), chain.ac
+        print(f"  chain schedule: {n} of {c['steps']} steps, timestep_map[..3] {chain.map[:3].tolist()} "
+              f"[-3..] {chain.map[-3:].tolist()}, alphas_cumprod[0, 1, {n // 2}, -2, -1] {ac[0]:.9f} "
+              f"{ac[1]:.9f} {ac[n // 2]:.9f} {ac[-2]:.9f} {ac[-1]:.9e}, sum {ac.sum():.9f}")
+
+    def cfg_mean(model, x, t, text, pad, s):  # MdmNet::forward_cfg_btf: cond + uncond as one 2B batch
+        n = x.shape[0]
+        out = model(torch.cat([x, x]), torch.cat([t, t]), torch.cat([text, torch.zeros_like(text)]),
+                    None if pad is None else torch.cat([pad, pad]))
+        cnd, unc = out[:n], out[n:]
+        return unc + (cnd - unc) * s
 
     def step(prof=None):
         # `prof`: a list that gets the seconds of each part, split as examples/bench_ppo.rs's
@@ -242,6 +399,100 @@ def main():
             lap(7)
         return means[-1], value
 
+    def step_now(prof=None, states=None):
+        """The current train_step at `cf` (module doc). `prof`: [chain seconds]; `states`
+        overrides cf["states"] (the profile's step without the chain)."""
+        states = states or cf["states"]
+        ln = torch.tensor(lens)[torch.randint(0, len(lens), (B,))]
+        valid = torch.arange(T)[None] < ln[:, None]
+        maskf = valid.float()
+        x0 = torch.randn(B, T, F) * maskf[..., None]
+        text = torch.randn(B, c["text_dim"])
+        pad = (~valid) if mask_frames and not bool(valid.all()) else None
+        # draw_noised: L_simple's state (and the paper's RL state).
+        t_hi = min(cf["t_max"], c["steps"] - 1)
+        t_lo = min(cf["t_min"], t_hi)
+        td = torch.randint(t_lo, t_hi + 1, (B,))
+        xd = base.q_sample(x0, td, torch.randn(B, T, F))
+        if states == "chain":  # draw_late_state + reward_grad::chain_state, no gradient
+            t0 = time.perf_counter()
+            k = min(int(torch.rand(()).item() * late), late - 1)
+            with torch.no_grad():
+                x = torch.randn(B, T, F)
+                for i in range(chain.map.numel() - 1, k, -1):
+                    ti = torch.full((B,), i)
+                    x0g = cfg_mean(behaviour, x, chain.map[ti], text, pad, chain_guidance)
+                    x = chain.p_sample(x0g, x, ti, torch.randn(B, T, F))
+                xt = x * maskf[..., None]
+            tm = chain.map[torch.full((B,), k)]
+            if prof is not None:
+                prof[0] = time.perf_counter() - t0
+        else:
+            xt, tm = xd, td
+        keep = (torch.rand(B) >= 0.1).float()[:, None]  # draw_keep (cond_mask_prob 0.1)
+        rep = lambda x: x.repeat_interleave(K, 0)  # noqa: E731
+        xg, tg, eg, kg, mg = rep(xt), rep(tm), rep(text), rep(keep), rep(maskf)
+        padg = None if pad is None else rep(pad)
+
+        def mean(model, x, t):  # trainer::policy_mean
+            if cf["policy_guidance"] == 1.0:
+                return model(x, t, eg * kg, padg)
+            return cfg_mean(model, x, t, eg, padg, cf["policy_guidance"])
+
+        def score(x):
+            feats = x * std + mean_  # Normalizer::denormalize
+            return frame_rewards_now(recover_from_ric(feats), mg, max_flight)
+
+        def lp(a, mu):
+            out = frame_log_prob(a[..., d0:d1], mu[..., d0:d1], mg, sigma)
+            return out / (d1 - d0) if cf["logprob_mean"] else out
+
+        with torch.no_grad():
+            mu = mean(behaviour, xg, tg)
+            act = mu + sigma * torch.randn_like(mu)
+            logp_b = lp(act, mu)
+            total = score(act)[-1]
+            if K > 1:
+                reward = group_advantages(total, mg, K)
+            elif cf["normalise_rewards"]:
+                n = mg.sum().clamp_min(1.0)
+                m_ = (total * mg).sum() / n
+                reward = (total - m_) / (((total - m_).square() * mg).sum() / n).sqrt().add(1e-6) * mg
+            else:
+                reward = total
+        params = [q for q in rl.parameters()]
+        for epoch in range(cf["inner_epochs"]):
+            mu = mean(rl, xg, tg)
+            if epoch == 0:
+                with torch.no_grad():
+                    parts = score(mu.detach())
+                    n = mg.sum().item()
+                    own = [(r * mg).sum().item() / max(n, 1.0) for r in parts]
+            logp = lp(act, mu)
+            l_rl, stats = ppo_clip_loss(logp, logp_b, reward, mg, gamma)
+            x0c = rl(xd, td, text * keep, pad)  # L_simple's conditioned x0 (with the dropout draw)
+            l_simple = masked_l2(x0c, x0, maskf).mean()
+            v_rl, v_simple = l_rl.item(), l_simple.item()
+            value = v_rl + lam * v_simple
+            assert math.isfinite(value), value
+            # trainer::backward_two: both terms' gradient norms, then clip and AdamW.
+            opt.zero_grad()
+            l_rl.backward()
+            with torch.no_grad():
+                ga = [q.grad.clone() if q.grad is not None else torch.zeros_like(q) for q in params]
+            (l_simple * lam).backward()
+            with torch.no_grad():
+                gb = [q.grad.clone() if q.grad is not None else torch.zeros_like(q) for q in params]
+                na = sum(g.square().sum().item() for g in ga)
+                nb = sum((g - g0).square().sum().item() for g, g0 in zip(gb, ga))
+                _ = (math.sqrt(na), math.sqrt(nb))
+            if clip > 0:
+                torch.nn.utils.clip_grad_norm_(params, clip)
+            opt.step()
+        return own[-1], value
+
+    if not a.legacy:
+        step = step_now
     r, l = step()  # warm-up
     print(f"warm-up: reward_total {r:.3f}, loss {l:.4f}")
     times = []
@@ -252,7 +503,41 @@ def main():
     mn, med = min(times), statistics.median(times)
     print(f"train_step x{a.reps}: [{', '.join(f'{x:.3f}' for x in times)}] s")
     print(f"min {mn:.3f} s/step, median {med:.3f} s/step, {1 / mn:.3f} steps/s (from min)")
-    if a.profile:
+    if a.profile and not a.legacy and cf["states"] == "chain":
+        # As bench_ppo's profile_chain: the chain to the last step alone, then the step with
+        # states: data (the same step without the chain).
+        n_chain = chain.map.numel() - 1
+        mean_steps = n_chain - (late - 1) / 2
+        ct = []
+        for _ in range(a.reps):
+            ln = torch.tensor(lens)[torch.randint(0, len(lens), (B,))]
+            valid = torch.arange(T)[None] < ln[:, None]
+            pad = (~valid) if mask_frames and not bool(valid.all()) else None
+            text = torch.randn(B, c["text_dim"])
+            t0 = time.perf_counter()
+            with torch.no_grad():
+                x = torch.randn(B, T, F)
+                for i in range(n_chain, 0, -1):
+                    ti = torch.full((B,), i)
+                    x0g = cfg_mean(behaviour, x, chain.map[ti], text, pad, chain_guidance)
+                    x = chain.p_sample(x0g, x, ti, torch.randn(B, T, F))
+                _ = (x * valid.float()[..., None])[0, 0, 0].item()
+            ct.append(time.perf_counter() - t0)
+        rt = []
+        for _ in range(a.reps):
+            t0 = time.perf_counter()
+            step_now(states="data")
+            rt.append(time.perf_counter() - t0)
+        cmin = min(ct)
+        print(f"profile (min / median of {a.reps}):")
+        print(f"  chain to the last step ({n_chain} CFG steps, guidance {chain_guidance}, batch {B}): "
+              f"{cmin:.3f} / {statistics.median(ct):.3f} s, {cmin / n_chain * 1e3:.1f} ms per chain step; "
+              f"a step's mean chain ({mean_steps:.1f} steps): {cmin / n_chain * mean_steps:.3f} s")
+        print(f"  train_step with states: data (the step without the chain): {min(rt):.3f} / "
+              f"{statistics.median(rt):.3f} s")
+    elif a.profile and not a.legacy:
+        print("profile: only with --legacy (the earlier series' parts) or states: chain")
+    elif a.profile:
         names = ["batch (random data)", "q_sample + draws", "behaviour forward + log-prob",
                  "rewards (denormalise, recover_from_ric, frame_rewards)",
                  "one inner epoch: forward + losses", "one inner epoch: zero_grad + backward",
