@@ -1,10 +1,12 @@
 //! Benchmark of one ReinDiffuse PPO step in tch (results in docs/benchmarks-ppo.md):
-//! `cargo run --release --example bench_ppo -- CONFIG DATA` with CONFIG `small` or `mdm` and DATA
-//! a HumanML3D-layout folder (e.g. `reindiffuse synth --out /tmp/ppo-corpus --count 300 --seed 1`).
+//! `cargo run --release --example bench_ppo -- CONFIG DATA [FINETUNE]` with CONFIG `small` or
+//! `mdm`, DATA a HumanML3D-layout folder (e.g. `reindiffuse synth --out /tmp/ppo-corpus --count
+//! 300 --seed 1`) and FINETUNE an optional fine-tuning config file (YAML/JSON, loaded as
+//! `finetune --config` loads it, e.g. `models/finetune-ppo.yaml`).
 //!
 //! Saves a freshly initialised MDM of CONFIG (with DATA's Mean/Std) as the "pretrained"
-//! checkpoint in a temp dir, builds `rl::trainer::ReinDiffuse` on it with the paper's defaults
-//! (batch 32, 4 inner epochs, sigma 0.15, frozen behaviour policy) and times
+//! checkpoint in a temp dir, builds `rl::trainer::ReinDiffuse` on it with FINETUNE (without it:
+//! the paper's defaults, batch 32, 4 inner epochs, sigma 0.15, frozen behaviour policy) and times
 //! `ReinDiffuse::train_step`: 1 warm-up, then `BENCH_REPS` (default 5) reps; prints min/median
 //! seconds per step, steps/s and the peak resident memory (VmHWM). `BENCH_THREADS` sets libtorch's
 //! intra-op threads (the CLI default is 1). The captions are embedded before timing (as `pretrain`
@@ -15,9 +17,14 @@
 //! weights here, so the bench uses MiniLM (`text_dim` 384), which changes only `embed_text`
 //! (384x512 instead of 512x512 weights).
 //!
-//! `BENCH_PROFILE=1` additionally times the parts of the step (batch + text, draws, behaviour
-//! forward, rewards, and per inner epoch forward, backward, grad clip, AdamW) with the same calls
-//! `train_step` makes.
+//! `BENCH_PROFILE=1` additionally times the parts of the step. Paper defaults: batch + text,
+//! draws, behaviour forward, rewards, and per inner epoch forward, backward, grad clip, AdamW,
+//! with the calls `train_step` made when the earlier series ran (one RL forward and one backward
+//! per epoch; `train_step` now adds a separate L_simple forward and backs the two terms up one
+//! after the other to log their gradient norms). With `states: chain` (FINETUNE): the chain
+//! sampling of the states alone (`reward_grad::chain_state` from noise to the last step, per
+//! chain step), and `train_step` with `states: data` (the same step without the chain).
+use reindiffuse::diffusion::GaussianDiffusion;
 use reindiffuse::diffusion::{masked_l2, NoiseRng};
 use reindiffuse::model::checkpoint::save_normalizer;
 use reindiffuse::model::{Config, Mdm};
@@ -26,8 +33,9 @@ use reindiffuse::motion::dataset::{Dataset, Split};
 use reindiffuse::motion::padding::MAX_FRAMES;
 use reindiffuse::motion::recover::recover_from_ric;
 use reindiffuse::motion::skeleton::T2M;
-use reindiffuse::rl::config::FinetuneConfig;
+use reindiffuse::rl::config::{FinetuneConfig, States};
 use reindiffuse::rl::ppo::ppo_clip_loss;
+use reindiffuse::rl::reward_grad::chain_state;
 use reindiffuse::rl::rewards::frame_rewards;
 use reindiffuse::rl::trainer::{clip_grad_norm, ReinDiffuse};
 use reindiffuse::text::TextEncoder;
@@ -66,7 +74,10 @@ fn env<T: std::str::FromStr>(name: &str) -> Option<T> {
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
-    anyhow::ensure!(args.len() >= 3, "usage: bench_ppo small|mdm DATA");
+    anyhow::ensure!(
+        args.len() >= 3,
+        "usage: bench_ppo small|mdm DATA [FINETUNE_CONFIG]"
+    );
     let name = args[1].as_str();
     let data_dir = PathBuf::from(&args[2]);
     if let Some(n) = env::<i32>("BENCH_THREADS") {
@@ -96,7 +107,12 @@ fn main() -> anyhow::Result<()> {
     save_normalizer(&data.normalizer, tmp.path())?;
     drop(m);
 
-    let fcfg = FinetuneConfig::default(); // batch 32, 4 inner epochs, sigma 0.15, frozen
+    // FINETUNE as `finetune --config` reads it; none: the paper's defaults (batch 32, 4 inner
+    // epochs, sigma 0.15, frozen behaviour, q_sample states of data).
+    let fcfg = match args.get(3) {
+        Some(p) => FinetuneConfig::load(std::path::Path::new(p))?,
+        None => FinetuneConfig::default(),
+    };
     let mut rd = ReinDiffuse::new(tmp.path(), fcfg.clone(), Device::Cpu)?;
     let captions: Vec<&str> = data
         .samples
@@ -118,9 +134,51 @@ fn main() -> anyhow::Result<()> {
         tch::get_num_threads()
     );
     println!(
-        "PPO step: batch {}, T={MAX_FRAMES}, {} inner epochs, sigma {}, behaviour {}",
-        fcfg.batch_size, fcfg.inner_epochs, fcfg.sigma, fcfg.behaviour
+        "PPO step ({}): method {:?}, batch {}, T={MAX_FRAMES}, {} inner epochs, sigma {}, gamma {}, \
+         lambda {}, lr {:e}, behaviour {}",
+        args.get(3).map_or("paper defaults", String::as_str),
+        fcfg.method,
+        fcfg.batch_size,
+        fcfg.inner_epochs,
+        fcfg.sigma,
+        fcfg.gamma,
+        fcfg.lambda,
+        fcfg.lr,
+        fcfg.behaviour
     );
+    println!(
+        "  states {:?} (late_steps {} of sample_steps {}), group_size {}, logprob_dims {:?}, \
+         logprob_mean {}, policy_guidance {}, guidance_param {:?}, rewards.max_flight_s {:?}",
+        fcfg.states,
+        fcfg.late_steps,
+        fcfg.sample_steps,
+        fcfg.group_size,
+        fcfg.logprob_dims,
+        fcfg.logprob_mean,
+        fcfg.policy_guidance,
+        fcfg.guidance_param,
+        fcfg.rewards.max_flight_s
+    );
+    if fcfg.states == States::Chain {
+        // The chain's schedule, to check against tools/bench_ppo_torch.py's.
+        let trained = cfg.diffusion_steps;
+        let chain = GaussianDiffusion::cosine_respaced(trained, fcfg.sample_steps.min(trained))?;
+        let n = chain.num_steps();
+        let ac = &chain.alphas_cumprod;
+        println!(
+            "  chain schedule: {n} of {trained} steps, timestep_map[..3] {:?} [-3..] {:?}, \
+             alphas_cumprod[0, 1, {}, -2, -1] {:.9} {:.9} {:.9} {:.9} {:.9e}, sum {:.9}",
+            &chain.timestep_map[..3],
+            &chain.timestep_map[n - 3..],
+            n / 2,
+            ac[0],
+            ac[1],
+            ac[n / 2],
+            ac[n - 2],
+            ac[n - 1],
+            ac.iter().sum::<f64>()
+        );
+    }
 
     // Model, optimizer state, MiniLM and the corpus, before any step (the PyTorch anchor holds
     // neither MiniLM nor the corpus).
@@ -145,7 +203,11 @@ fn main() -> anyhow::Result<()> {
     );
 
     if std::env::var_os("BENCH_PROFILE").is_some() {
-        profile(&mut rd, &data, reps)?;
+        if rd.cfg.states == States::Chain {
+            profile_chain(&mut rd, &data, reps)?;
+        } else {
+            profile(&mut rd, &data, reps)?;
+        }
     }
     println!("peak RSS: {:.0} MiB", rss_mib("VmHWM"));
     Ok(())
@@ -245,5 +307,79 @@ fn profile(rd: &mut ReinDiffuse, data: &Dataset, reps: usize) -> anyhow::Result<
     for (n, t) in names.iter().zip(best) {
         println!("  {n}: {:.1} ms", t * 1e3);
     }
+    Ok(())
+}
+
+/// `states: chain`: the chain sampling of the states alone (the guided chain from noise to the
+/// last respaced step, i.e. the longest chain a step draws: `sample_steps - 1` CFG forwards), and
+/// `train_step` with `states: data`, which is the same step without the chain (its q_sample states
+/// are drawn anyway, for L_simple). A step draws its state at a step uniform among the last
+/// `late_steps`, so it runs on average `sample_steps - 1 - (late_steps - 1) / 2` chain steps.
+fn profile_chain(rd: &mut ReinDiffuse, data: &Dataset, reps: usize) -> anyhow::Result<()> {
+    let dev = Device::Cpu;
+    let trained = rd.behaviour.config().diffusion_steps;
+    let chain = GaussianDiffusion::cosine_respaced(trained, rd.cfg.sample_steps.min(trained))?;
+    let guidance = rd.cfg.guidance_param.unwrap_or(
+        rd.cfg
+            .policy_guidance
+            .max(rd.rl.model.config().guidance_param),
+    );
+    let n_chain = chain.num_steps() - 1;
+    let late = rd.cfg.late_steps.clamp(1, chain.num_steps());
+    let mean_steps = n_chain as f64 - (late - 1) as f64 / 2.0;
+    let mut chain_t = Vec::with_capacity(reps);
+    for r in 0..reps {
+        let mut rng = NoiseRng::new(2000 + r as u64);
+        let batch = sample_batch(
+            data,
+            &rd.rl.normalizer,
+            rd.cfg.batch_size,
+            MAX_FRAMES,
+            || rng.uniform(),
+            dev,
+        )?;
+        let texts: Vec<&str> = batch.texts.iter().map(String::as_str).collect();
+        let emb = rd.rl.text.encode(&texts)?;
+        let shape = [
+            batch.mask.size()[0],
+            batch.mask.size()[1],
+            rd.behaviour.config().input_feats(),
+        ];
+        let t0 = Instant::now();
+        let x = chain_state(
+            &rd.behaviour,
+            &chain,
+            &emb,
+            &batch.mask,
+            &shape,
+            guidance,
+            0,
+            &mut rng,
+        );
+        let _ = x.double_value(&[0, 0, 0]);
+        chain_t.push(t0.elapsed().as_secs_f64());
+    }
+    let (cmin, cmed) = min_median(&chain_t);
+    rd.cfg.states = States::Data;
+    let mut rest = Vec::with_capacity(reps);
+    for _ in 0..reps {
+        let t0 = Instant::now();
+        rd.train_step(data)?;
+        rest.push(t0.elapsed().as_secs_f64());
+    }
+    rd.cfg.states = States::Chain;
+    let (rmin, rmed) = min_median(&rest);
+    println!("profile (min / median of {reps}):");
+    println!(
+        "  chain to the last step ({n_chain} CFG steps, guidance {guidance}, batch {}): \
+         {cmin:.3} / {cmed:.3} s, {:.1} ms per chain step; a step's mean chain \
+         ({mean_steps:.1} steps): {:.3} s",
+        rd.cfg.batch_size,
+        cmin / n_chain as f64 * 1e3,
+        cmin / n_chain as f64 * mean_steps
+    );
+    println!(
+        "  train_step with states: data (the step without the chain): {rmin:.3} / {rmed:.3} s"
+    );
     Ok(())
 }
