@@ -290,7 +290,12 @@ def main():
     p.add_argument("--config", dest="finetune", help="fine-tuning config (YAML/JSON) as finetune --config reads it")
     p.add_argument("--legacy", action="store_true",
                    help="the step of the first series (paper defaults only; see the module doc)")
+    p.add_argument("--no-fastpath", action="store_true",
+                   help="torch.backends.mha.set_fastpath_enabled(False): no-grad forwards take the "
+                        "ordinary encoder path instead of _transformer_encoder_layer_fwd")
     a = p.parse_args()
+    if a.no_fastpath:
+        torch.backends.mha.set_fastpath_enabled(False)
     assert not (a.legacy and a.finetune), "--legacy times the paper's defaults only"
     cf = load_config(a.finetune)
     torch.set_num_threads(a.threads)
@@ -320,7 +325,8 @@ def main():
         lens, mean, std = [T], torch.zeros(F), torch.ones(F)
         mean_ = mean
     n_par = sum(q.numel() for q in rl.parameters())
-    print(f"config {a.config}: {n_par} parameters, torch {torch.__version__}, threads {torch.get_num_threads()}")
+    print(f"config {a.config}: {n_par} parameters, torch {torch.__version__}, threads {torch.get_num_threads()}"
+          f"{', MHA fast path off' if a.no_fastpath else ''}")
     print(f"PPO step ({'legacy, ' if a.legacy else ''}{a.finetune or 'paper defaults'}): batch {B}, T={T}, "
           f"{inner} inner epochs, sigma {sigma}, gamma {gamma}, lambda {lam}, lr {opt.defaults['lr']:g}, lengths from "
           f"{a.data or 'none (all 196 valid)'} ({len(lens)} motions, mean {sum(lens) / len(lens):.0f})")
