@@ -433,6 +433,58 @@ fn reward_grad_lowers_the_policys_own_cost_and_resumes_exactly() {
     );
 }
 
+/// `grad_steps` K > 1 (DRaFT-K): the chain runs on from the drawn state with gradient and the x0
+/// at its end is scored; that cost falls as well, and the update differs from scoring the
+/// state's own x0 (K = 1) on the same draws.
+#[test]
+fn reward_grad_through_several_sampling_steps_lowers_the_final_cost() {
+    if common::minilm().is_none() {
+        return;
+    }
+    use reindiffuse::rl::config::Method;
+    let (_tmp, data, pre) = setup();
+    let ds = Dataset::open(&data, Split::Train, &T2M).unwrap();
+    let cfg = |grad_steps| FinetuneConfig {
+        method: Method::RewardGrad,
+        batch_size: 4,
+        lr: 3e-3,
+        lambda: 0.0,
+        reward_scale: 100.0,
+        sample_steps: 4,
+        late_steps: 4,
+        grad_steps,
+        ..Default::default()
+    };
+    let mut one = ReinDiffuse::new(&pre, cfg(1), Device::Cpu).unwrap();
+    let mut four = ReinDiffuse::new(&pre, cfg(4), Device::Cpu).unwrap();
+    let first = four.train_step(&ds).unwrap();
+    assert!(
+        first.cost_m > 0.0 && first.grad_norm_rl.is_finite(),
+        "{first:?}"
+    );
+    let mut last = first;
+    for _ in 0..3 {
+        one.train_step(&ds).unwrap();
+    }
+    for _ in 0..15 {
+        last = four.train_step(&ds).unwrap();
+    }
+    assert!(
+        last.cost_m < 0.5 * first.cost_m,
+        "cost {} -> {}",
+        first.cost_m,
+        last.cost_m
+    );
+    let (d1, d4) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let mut four3 = ReinDiffuse::new(&pre, cfg(4), Device::Cpu).unwrap();
+    for _ in 0..3 {
+        four3.train_step(&ds).unwrap();
+    }
+    one.rl.model.save(d1.path()).unwrap();
+    four3.rl.model.save(d4.path()).unwrap();
+    assert!(max_diff(&weights(d1.path()), &weights(d4.path())) > 0.0);
+}
+
 /// The PPO options beyond the paper: K actions per state with group-normalised advantages,
 /// states from the behaviour policy's chain, the log-probability over the dims the rewards see.
 /// The ratio still starts at exactly 1, and the RL policy's own reward is logged.

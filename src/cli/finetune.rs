@@ -113,6 +113,10 @@ pub struct Args {
     /// reward-grad and PPO with --states chain: states from the chain's last K steps.
     #[arg(long)]
     pub late_steps: Option<usize>,
+    /// reward-grad: sampling steps the cost's gradient flows through, from the state on (1: the
+    /// x0 predicted at the state).
+    #[arg(long)]
+    pub grad_steps: Option<usize>,
     /// PPO: `data` (q_sample of data, the paper) or `chain` (the behaviour policy's own guided
     /// chain).
     #[arg(long, value_enum)]
@@ -143,7 +147,7 @@ impl Args {
              steps => steps, w_sliding => rewards.sliding_weight, w_floating => rewards.floating_weight,
              w_penetration => rewards.penetration_weight, w_clipping => rewards.clipping_weight,
              policy_guidance => policy_guidance, method => method, anchor => anchor,
-             reward_scale => reward_scale, late_steps => late_steps, states => states,
+             reward_scale => reward_scale, late_steps => late_steps, grad_steps => grad_steps, states => states,
              group_size => group_size, logprob_dims => logprob_dims);
         if self.logprob_mean {
             c.logprob_mean = true;

@@ -147,6 +147,12 @@ pub struct FinetuneConfig {
     pub reward_scale: f64,
     /// `reward-grad`: weight of the L2 between the RL and the frozen policy's x0 at the state.
     pub anchor: f64,
+    /// `reward-grad`: sampling steps the cost's gradient flows through (DRaFT-K): 1 scores the
+    /// x0 predicted at the drawn state (ReFL, DRaFT-1); K > 1 continues the chain from there
+    /// for K steps with gradient and scores the x0 of the last (fewer when the state is closer
+    /// to the end of the chain), so that the steps that decide a motion's structure (a gait's
+    /// cadence) get the gradient of the final motion's cost.
+    pub grad_steps: usize,
 }
 
 impl Default for FinetuneConfig {
@@ -180,6 +186,7 @@ impl Default for FinetuneConfig {
             late_steps: 10,
             reward_scale: 1.0,
             anchor: 0.0,
+            grad_steps: 1,
         }
     }
 }
@@ -235,8 +242,8 @@ impl FinetuneConfig {
         ensure!(self.inner_epochs > 0, "inner_epochs must be > 0");
         ensure!(self.group_size > 0, "group_size must be > 0");
         ensure!(
-            self.sample_steps > 0 && self.late_steps > 0,
-            "sample_steps and late_steps must be > 0"
+            self.sample_steps > 0 && self.late_steps > 0 && self.grad_steps > 0,
+            "sample_steps, late_steps and grad_steps must be > 0"
         );
         ensure!(
             self.reward_scale >= 0.0 && self.anchor >= 0.0,

@@ -6,7 +6,10 @@
 //! One step: a data batch gives captions, lengths and the x0 of `L_simple`; the RL policy samples
 //! the guided 50-step chain (no gradient) from noise down to a state `x_k` drawn among the last
 //! `late_steps` steps; its guided x0 at `x_k` (what the sampler would output from there) is
-//! scored with gradient. Loss
+//! scored with gradient. With `grad_steps` K > 1 the chain goes on from `x_k` for K steps with
+//! gradient (the same sampler, fresh noise) and the x0 predicted at the last of them is scored
+//! (DRaFT-K, Clark et al. 2024; AlignProp, Prabhudesai et al. 2023, back-propagates the whole
+//! chain): the cost then reaches the steps that decide a motion's structure. Loss
 //! `reward_scale * cost(x0_RL) + lambda * L_simple + anchor * ||x0_RL - x0_PT||^2`, the last term
 //! a KL of the two Gaussian policies of Eq. 3 at the same state (`||mu_RL - mu_PT||^2 / 2 sigma^2`
 //! up to the constant), which keeps what the rewards do not see (text match, style) where the
@@ -54,6 +57,40 @@ pub fn chain_state(
 }
 
 impl ReinDiffuse {
+    /// DRaFT-K: from the state `x_k` (chain step `k`) and the RL policy's guided x0 there
+    /// (`x0_k`, with gradient), `p_sample` on for `grad_steps - 1` more steps (down to step 0 at
+    /// most) keeping the graph; returns the x0 predicted at the last of them.
+    fn continue_chain(
+        &self,
+        x0_k: &Tensor,
+        x_k: &Tensor,
+        k: usize,
+        emb: &Tensor,
+        mask: &Tensor,
+        rng: &mut NoiseRng,
+    ) -> anyhow::Result<Tensor> {
+        let chain = self.chain_schedule(&self.rl.model)?;
+        let device = x_k.device();
+        let (b, maskf) = (x_k.size()[0], mask.unsqueeze(-1).to_kind(Kind::Float));
+        let guidance = self.sampling_guidance();
+        let last = k.saturating_sub(self.cfg.grad_steps - 1);
+        let (mut x, mut x0) = (x_k.shallow_clone(), x0_k.shallow_clone());
+        for j in (last..k).rev() {
+            let t_prev = Tensor::full([b], j as i64 + 1, (Kind::Int64, device));
+            let noise = rng.randn(&x.size(), device);
+            x = chain.p_sample(&x0, &x, &t_prev, &noise) * &maskf;
+            let t = Tensor::full([b], j as i64, (Kind::Int64, device));
+            x0 = self.rl.model.forward_cfg_btf(
+                &x,
+                &chain.model_timesteps(&t),
+                emb,
+                guidance,
+                Some(mask),
+            );
+        }
+        Ok(x0)
+    }
+
     /// One `reward-grad` step (module doc). Fails, changing nothing, if a loss is not finite.
     pub(super) fn reward_grad_step(&mut self, data: &Dataset) -> anyhow::Result<StepStats> {
         let mut rng = self.rng_for_step(self.step);
@@ -64,7 +101,7 @@ impl ReinDiffuse {
         let guidance = self.sampling_guidance();
         // The state: the RL policy's own guided chain, stopped at a late step; then L_simple's
         // draws (data x0 at a uniform timestep, MDM's condition dropping).
-        let (x_k, t_k) = self.draw_late_state(&self.rl.model, &emb, mask, &mut rng)?;
+        let (x_k, t_k, k) = self.draw_late_state(&self.rl.model, &emb, mask, &mut rng)?;
         let (x_t, tm) = self.draw_noised(x0, &mut rng);
         let keep = self.draw_keep(x0.size()[0], &mut rng);
 
@@ -74,7 +111,12 @@ impl ReinDiffuse {
             .rl
             .model
             .forward_cfg_btf(&x_k, &t_k, &emb, guidance, Some(mask));
-        let feats = self.rl.normalizer.denormalize(&mu);
+        let scored = if cfg.grad_steps > 1 && k > 0 {
+            self.continue_chain(&mu, &x_k, k, &emb, mask, &mut rng)?
+        } else {
+            mu.shallow_clone()
+        };
+        let feats = self.rl.normalizer.denormalize(&scored);
         let joints = recover_from_ric(&feats, skel);
         let contacts = feats.narrow(-1, fc - 4, 4).detach();
         let costs = frame_costs(&joints, Some(&contacts), &maskf, skel, &cfg.rewards);

@@ -299,7 +299,8 @@ impl ReinDiffuse {
                 } else {
                     &self.behaviour
                 };
-                self.draw_late_state(sampler, &emb, mask, &mut rng)?
+                let (x, t, _) = self.draw_late_state(sampler, &emb, mask, &mut rng)?;
+                (x, t)
             }
         };
         let keep = self.draw_keep(x0.size()[0], &mut rng);
@@ -467,18 +468,22 @@ impl ReinDiffuse {
         Tensor::from_slice(&keep).to_device(self.rl.model.device())
     }
 
+    /// The respaced schedule of the sampling chain the states come from (`sample_steps`).
+    pub(super) fn chain_schedule(&self, model: &Mdm) -> anyhow::Result<GaussianDiffusion> {
+        let trained = model.config().diffusion_steps;
+        GaussianDiffusion::cosine_respaced(trained, self.cfg.sample_steps.min(trained))
+    }
+
     /// A late state of `model`'s guided chain (`sample_steps` respaced steps at the sampling
-    /// guidance), stopped at a step uniform among the last `late_steps`: `(x_k, model t_k)`.
+    /// guidance), stopped at a step uniform among the last `late_steps`: `(x_k, model t_k, k)`.
     pub(super) fn draw_late_state(
         &self,
         model: &Mdm,
         emb: &Tensor,
         mask: &Tensor,
         rng: &mut NoiseRng,
-    ) -> anyhow::Result<(Tensor, Tensor)> {
-        let trained = model.config().diffusion_steps;
-        let chain =
-            GaussianDiffusion::cosine_respaced(trained, self.cfg.sample_steps.min(trained))?;
+    ) -> anyhow::Result<(Tensor, Tensor, usize)> {
+        let chain = self.chain_schedule(model)?;
         let late = self.cfg.late_steps.clamp(1, chain.num_steps());
         let k = ((rng.uniform() * late as f64) as usize).min(late - 1);
         let shape = [mask.size()[0], mask.size()[1], model.config().input_feats()];
@@ -499,6 +504,7 @@ impl ReinDiffuse {
                 k as i64,
                 (Kind::Int64, model.device()),
             )),
+            k,
         ))
     }
 
