@@ -3,6 +3,7 @@
 //! the skating transitions exactly as `eval::physical` counts them, and breaks them down by
 //! corpus family (`manifest.json`), by the foot (stance: the lower toe of the frame; swing: the
 //! other), by the toe's height and by its speed. Tells a reward which sliding to target.
+//! `$STEPS` sets the denoising steps (50), `$FAMILIES` (comma-separated) keeps only those families.
 //! `cargo run --release --example skate_breakdown -- CKPT CORPUS [N]`
 use reindiffuse::eval::physical::{
     uniform_filter1d_constant, CONTACT_HEIGHT_M, SKATE_SPEED_M_S, SKATE_WINDOW_FRAMES,
@@ -37,14 +38,31 @@ fn main() -> anyhow::Result<()> {
             .unwrap_or("?")
             .to_string()
     };
-    let samples: Vec<_> = data.samples.iter().take(n).collect();
+    let families: Option<Vec<String>> = std::env::var("FAMILIES")
+        .ok()
+        .map(|f| f.split(',').map(str::to_string).collect());
+    let samples: Vec<_> = data
+        .samples
+        .iter()
+        .filter(|s| {
+            families
+                .as_ref()
+                .is_none_or(|f| f.contains(&family(&s.name)))
+        })
+        .take(n)
+        .collect();
+    let steps: usize = std::env::var("STEPS")
+        .ok()
+        .map(|s| s.parse())
+        .transpose()?
+        .unwrap_or(50);
     let texts: Vec<&str> = samples
         .iter()
         .map(|s| s.captions[0].text.as_str())
         .collect();
     let lengths: Vec<usize> = samples.iter().map(|s| s.len()).collect();
     let guidance = ck.guidance(std::env::var("G").ok().map(|g| g.parse()).transpose()?);
-    let joints = ck.sample_joints(&texts, &lengths, 7, 50, guidance)?;
+    let joints = ck.sample_joints(&texts, &lengths, 7, steps, guidance)?;
 
     let feet = [skel.left_foot[1], skel.right_foot[1]];
     // family -> (transitions, skating transitions)
@@ -82,7 +100,7 @@ fn main() -> anyhow::Result<()> {
         skating += skate.iter().filter(|&&x| x).count();
     }
     println!(
-        "{} motions, guidance {guidance}: skate ratio {:.3} ({skating} of {total} transitions)",
+        "{} motions, guidance {guidance}, {steps} steps: skate ratio {:.3} ({skating} of {total} transitions)",
         samples.len(),
         skating as f64 / total.max(1) as f64
     );
