@@ -307,6 +307,17 @@ mod tests {
             (ppo.method, ppo.states, ppo.group_size, ppo.logprob_dims),
             (Method::Ppo, States::Chain, 4, LogProbDims::Seen)
         );
+        // The both-feet gate differs from the shipped recipe in its contact gate only.
+        let both = FinetuneConfig::load(&dir.join("finetune-both-feet.yaml")).unwrap();
+        assert_eq!(
+            (both.rewards.contact_source, both.rewards.contact_height_m),
+            (crate::rl::rewards::ContactSource::Ramp, 0.10)
+        );
+        let same = FinetuneConfig {
+            rewards: default.rewards,
+            ..both
+        };
+        assert_eq!(same, default);
     }
 
     #[test]
