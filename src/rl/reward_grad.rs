@@ -9,8 +9,7 @@
 //! scored with gradient. With `grad_steps` K > 1 the chain goes on from `x_k` for K steps with
 //! gradient (the same sampler, fresh noise) and the x0 predicted at the last of them is scored
 //! (DRaFT-K, Clark et al. 2024; AlignProp, Prabhudesai et al. 2023, back-propagates the whole
-//! chain): the cost then reaches the steps that decide a motion's structure, and the anchor
-//! compares the two policies' x0 at the end of the same K steps (same state, same noise). Loss
+//! chain): the cost then reaches the steps that decide a motion's structure. Loss
 //! `reward_scale * cost(x0_RL) + lambda * L_simple + anchor * ||x0_RL - x0_PT||^2`, the last term
 //! a KL of the two Gaussian policies of Eq. 3 at the same state (`||mu_RL - mu_PT||^2 / 2 sigma^2`
 //! up to the constant), which keeps what the rewards do not see (text match, style) where the
@@ -58,34 +57,34 @@ pub fn chain_state(
 }
 
 impl ReinDiffuse {
-    /// DRaFT-K: from the state `x_k` (chain step `k`) and `model`'s guided x0 there (`x0_k`),
-    /// `p_sample` on for one step per noise in `noises` (the graph kept when gradients are on);
-    /// returns the x0 `model` predicts at the last state.
-    #[allow(clippy::too_many_arguments)] // the sampler's inputs, as chain_state takes them
+    /// DRaFT-K: from the state `x_k` (chain step `k`) and the RL policy's guided x0 there
+    /// (`x0_k`, with gradient), `p_sample` on for `grad_steps - 1` more steps (down to step 0 at
+    /// most) keeping the graph; returns the x0 predicted at the last of them.
     fn continue_chain(
         &self,
-        model: &Mdm,
         x0_k: &Tensor,
         x_k: &Tensor,
         k: usize,
         emb: &Tensor,
         mask: &Tensor,
-        noises: &[Tensor],
+        rng: &mut NoiseRng,
     ) -> anyhow::Result<Tensor> {
-        let chain = self.chain_schedule(model)?;
+        let chain = self.chain_schedule(&self.rl.model)?;
         let device = x_k.device();
         let (b, maskf) = (x_k.size()[0], mask.unsqueeze(-1).to_kind(Kind::Float));
+        let guidance = self.sampling_guidance();
+        let last = k.saturating_sub(self.cfg.grad_steps - 1);
         let (mut x, mut x0) = (x_k.shallow_clone(), x0_k.shallow_clone());
-        for (i, noise) in noises.iter().enumerate() {
-            let j = k - 1 - i;
+        for j in (last..k).rev() {
             let t_prev = Tensor::full([b], j as i64 + 1, (Kind::Int64, device));
-            x = chain.p_sample(&x0, &x, &t_prev, noise) * &maskf;
+            let noise = rng.randn(&x.size(), device);
+            x = chain.p_sample(&x0, &x, &t_prev, &noise) * &maskf;
             let t = Tensor::full([b], j as i64, (Kind::Int64, device));
-            x0 = model.forward_cfg_btf(
+            x0 = self.rl.model.forward_cfg_btf(
                 &x,
                 &chain.model_timesteps(&t),
                 emb,
-                self.sampling_guidance(),
+                guidance,
                 Some(mask),
             );
         }
@@ -112,27 +111,22 @@ impl ReinDiffuse {
             .rl
             .model
             .forward_cfg_btf(&x_k, &t_k, &emb, guidance, Some(mask));
-        let mu_pt = tch::no_grad(|| {
-            self.behaviour
-                .forward_cfg_btf(&x_k, &t_k, &emb, guidance, Some(mask))
-        });
-        // K > 1: both policies go on from x_k with the same noise; the cost scores the RL
-        // policy's final x0 and the anchor compares the two final x0s.
-        let steps_on = cfg.grad_steps.min(k + 1) - 1;
-        let noises: Vec<Tensor> = (0..steps_on)
-            .map(|_| rng.randn(&x_k.size(), x_k.device()))
-            .collect();
-        let scored = self.continue_chain(&self.rl.model, &mu, &x_k, k, &emb, mask, &noises)?;
-        let scored_pt = tch::no_grad(|| {
-            self.continue_chain(&self.behaviour, &mu_pt, &x_k, k, &emb, mask, &noises)
-        })?;
+        let scored = if cfg.grad_steps > 1 && k > 0 {
+            self.continue_chain(&mu, &x_k, k, &emb, mask, &mut rng)?
+        } else {
+            mu.shallow_clone()
+        };
         let feats = self.rl.normalizer.denormalize(&scored);
         let joints = recover_from_ric(&feats, skel);
         let contacts = feats.narrow(-1, fc - 4, 4).detach();
         let costs = frame_costs(&joints, Some(&contacts), &maskf, skel, &cfg.rewards);
         let n = maskf.sum(Kind::Float).clamp_min(1.0);
         let cost = costs.total.sum(Kind::Float) / &n;
-        let anchor = masked_l2(&scored, &scored_pt, mask).mean(Kind::Float);
+        let mu_pt = tch::no_grad(|| {
+            self.behaviour
+                .forward_cfg_btf(&x_k, &t_k, &emb, guidance, Some(mask))
+        });
+        let anchor = masked_l2(&mu, &mu_pt, mask).mean(Kind::Float);
         let l_rl = &cost * cfg.reward_scale + &anchor * cfg.anchor;
 
         let x0_cond = self
