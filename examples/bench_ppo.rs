@@ -24,7 +24,6 @@
 //! after the other to log their gradient norms). With `states: chain` (FINETUNE): the chain
 //! sampling of the states alone (`reward_grad::chain_state` from noise to the last step, per
 //! chain step), and `train_step` with `states: data` (the same step without the chain).
-use reindiffuse::diffusion::GaussianDiffusion;
 use reindiffuse::diffusion::{masked_l2, NoiseRng};
 use reindiffuse::model::checkpoint::save_normalizer;
 use reindiffuse::model::{Config, Mdm};
@@ -162,7 +161,7 @@ fn main() -> anyhow::Result<()> {
     if fcfg.states == States::Chain {
         // The chain's schedule, to check against tools/bench_ppo_torch.py's.
         let trained = cfg.diffusion_steps;
-        let chain = GaussianDiffusion::cosine_respaced(trained, fcfg.sample_steps.min(trained))?;
+        let chain = rd.chain_schedule(&rd.behaviour)?;
         let n = chain.num_steps();
         let ac = &chain.alphas_cumprod;
         println!(
@@ -317,13 +316,8 @@ fn profile(rd: &mut ReinDiffuse, data: &Dataset, reps: usize) -> anyhow::Result<
 /// `late_steps`, so it runs on average `sample_steps - 1 - (late_steps - 1) / 2` chain steps.
 fn profile_chain(rd: &mut ReinDiffuse, data: &Dataset, reps: usize) -> anyhow::Result<()> {
     let dev = Device::Cpu;
-    let trained = rd.behaviour.config().diffusion_steps;
-    let chain = GaussianDiffusion::cosine_respaced(trained, rd.cfg.sample_steps.min(trained))?;
-    let guidance = rd.cfg.guidance_param.unwrap_or(
-        rd.cfg
-            .policy_guidance
-            .max(rd.rl.model.config().guidance_param),
-    );
+    let chain = rd.chain_schedule(&rd.behaviour)?;
+    let guidance = rd.sampling_guidance();
     let n_chain = chain.num_steps() - 1;
     let late = rd.cfg.late_steps.clamp(1, chain.num_steps());
     let mean_steps = n_chain as f64 - (late - 1) as f64 / 2.0;

@@ -469,7 +469,7 @@ impl ReinDiffuse {
     }
 
     /// The respaced schedule of the sampling chain the states come from (`sample_steps`).
-    pub(super) fn chain_schedule(&self, model: &Mdm) -> anyhow::Result<GaussianDiffusion> {
+    pub fn chain_schedule(&self, model: &Mdm) -> anyhow::Result<GaussianDiffusion> {
         let trained = model.config().diffusion_steps;
         GaussianDiffusion::cosine_respaced(trained, self.cfg.sample_steps.min(trained))
     }
@@ -509,7 +509,7 @@ impl ReinDiffuse {
     }
 
     /// The guidance the fine-tuned model samples with (`guidance_param`, else `policy_guidance`).
-    pub(super) fn sampling_guidance(&self) -> f64 {
+    pub fn sampling_guidance(&self) -> f64 {
         self.cfg.guidance_param.unwrap_or(
             self.cfg
                 .policy_guidance
