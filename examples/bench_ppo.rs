@@ -27,7 +27,6 @@
 use reindiffuse::diffusion::{masked_l2, NoiseRng};
 use reindiffuse::model::checkpoint::save_normalizer;
 use reindiffuse::model::{Config, Mdm};
-use reindiffuse::motion::batch::sample_batch;
 use reindiffuse::motion::dataset::{Dataset, Split};
 use reindiffuse::motion::padding::MAX_FRAMES;
 use reindiffuse::motion::recover::recover_from_ric;
@@ -37,7 +36,6 @@ use reindiffuse::rl::ppo::ppo_clip_loss;
 use reindiffuse::rl::reward_grad::chain_state;
 use reindiffuse::rl::rewards::frame_rewards;
 use reindiffuse::rl::trainer::{clip_grad_norm, ReinDiffuse};
-use reindiffuse::text::TextEncoder;
 use std::path::PathBuf;
 use std::time::Instant;
 use tch::{Device, Kind, Tensor};
@@ -239,16 +237,7 @@ fn profile(rd: &mut ReinDiffuse, data: &Dataset, reps: usize) -> anyhow::Result<
             }
         };
         let mut tick = |i: usize, e: f64| best[i] = best[i].min(e);
-        let batch = sample_batch(
-            data,
-            &rd.rl.normalizer,
-            cfg.batch_size,
-            MAX_FRAMES,
-            || rng.uniform(),
-            dev,
-        )?;
-        let texts: Vec<&str> = batch.texts.iter().map(String::as_str).collect();
-        let emb = rd.rl.text.encode(&texts)?;
+        let (batch, emb) = rd.draw_batch(data, &mut rng)?;
         let (x0, mask) = (&batch.x0, &batch.mask);
         let b = x0.size()[0];
         tick(0, lap());
@@ -315,7 +304,6 @@ fn profile(rd: &mut ReinDiffuse, data: &Dataset, reps: usize) -> anyhow::Result<
 /// are drawn anyway, for L_simple). A step draws its state at a step uniform among the last
 /// `late_steps`, so it runs on average `sample_steps - 1 - (late_steps - 1) / 2` chain steps.
 fn profile_chain(rd: &mut ReinDiffuse, data: &Dataset, reps: usize) -> anyhow::Result<()> {
-    let dev = Device::Cpu;
     let chain = rd.chain_schedule(&rd.behaviour)?;
     let guidance = rd.sampling_guidance();
     let n_chain = chain.num_steps() - 1;
@@ -324,16 +312,7 @@ fn profile_chain(rd: &mut ReinDiffuse, data: &Dataset, reps: usize) -> anyhow::R
     let mut chain_t = Vec::with_capacity(reps);
     for r in 0..reps {
         let mut rng = NoiseRng::new(2000 + r as u64);
-        let batch = sample_batch(
-            data,
-            &rd.rl.normalizer,
-            rd.cfg.batch_size,
-            MAX_FRAMES,
-            || rng.uniform(),
-            dev,
-        )?;
-        let texts: Vec<&str> = batch.texts.iter().map(String::as_str).collect();
-        let emb = rd.rl.text.encode(&texts)?;
+        let (batch, emb) = rd.draw_batch(data, &mut rng)?;
         let shape = [
             batch.mask.size()[0],
             batch.mask.size()[1],

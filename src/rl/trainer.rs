@@ -426,7 +426,7 @@ impl ReinDiffuse {
     }
 
     /// A training batch of `data` (the step's stream) and its captions' embeddings.
-    pub(super) fn draw_batch(
+    pub fn draw_batch(
         &self,
         data: &Dataset,
         rng: &mut NoiseRng,
