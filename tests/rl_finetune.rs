@@ -337,6 +337,40 @@ fn bad_configs_and_mismatched_data_are_clear_errors() {
     assert!(!out.exists(), "nothing written on a failed start");
 }
 
+/// The reward-grad config of the tests below: large steps on the tiny corpus, no L_simple.
+fn reward_grad_cfg(late_steps: usize, grad_steps: usize) -> FinetuneConfig {
+    FinetuneConfig {
+        method: reindiffuse::rl::config::Method::RewardGrad,
+        batch_size: 4,
+        lr: 3e-3,
+        lambda: 0.0,
+        reward_scale: 100.0,
+        sample_steps: 4,
+        late_steps,
+        grad_steps,
+        ..Default::default()
+    }
+}
+
+/// Over 16 steps of `rd` the logged cost of the scored x0 falls by more than half.
+fn assert_cost_halves(rd: &mut ReinDiffuse, ds: &Dataset) {
+    let first = rd.train_step(ds).unwrap();
+    assert!(
+        first.cost_m > 0.0 && first.grad_norm_rl > 0.0 && first.grad_norm_rl.is_finite(),
+        "{first:?}"
+    );
+    let mut last = first;
+    for _ in 0..15 {
+        last = rd.train_step(ds).unwrap();
+    }
+    assert!(
+        last.cost_m < 0.5 * first.cost_m,
+        "cost {} -> {}",
+        first.cost_m,
+        last.cost_m
+    );
+}
+
 /// `--method reward-grad`: the physical cost of the RL policy's own late-chain x0 falls over a few
 /// large steps (the gradient reaches the weights through `recover_from_ric`), and the CLI resumes
 /// it exactly.
@@ -345,32 +379,10 @@ fn reward_grad_lowers_the_policys_own_cost_and_resumes_exactly() {
     if common::minilm().is_none() {
         return;
     }
-    use reindiffuse::rl::config::Method;
     let (tmp, data, pre) = setup();
     let ds = Dataset::open(&data, Split::Train, &T2M).unwrap();
-    let cfg = FinetuneConfig {
-        method: Method::RewardGrad,
-        batch_size: 4,
-        lr: 3e-3,
-        lambda: 0.0,
-        reward_scale: 100.0,
-        sample_steps: 4,
-        late_steps: 1,
-        ..Default::default()
-    };
-    let mut rd = ReinDiffuse::new(&pre, cfg, Device::Cpu).unwrap();
-    let first = rd.train_step(&ds).unwrap();
-    assert!(first.cost_m > 0.0 && first.grad_norm_rl > 0.0, "{first:?}");
-    let mut last = first;
-    for _ in 0..15 {
-        last = rd.train_step(&ds).unwrap();
-    }
-    assert!(
-        last.cost_m < 0.5 * first.cost_m,
-        "cost {} -> {}",
-        first.cost_m,
-        last.cost_m
-    );
+    let mut rd = ReinDiffuse::new(&pre, reward_grad_cfg(1, 1), Device::Cpu).unwrap();
+    assert_cost_halves(&mut rd, &ds);
 
     let (d, p) = (data.to_str().unwrap(), pre.to_str().unwrap());
     let run = |out: &Path, steps: &str, resume: bool| {
@@ -441,42 +453,16 @@ fn reward_grad_through_several_sampling_steps_lowers_the_final_cost() {
     if common::minilm().is_none() {
         return;
     }
-    use reindiffuse::rl::config::Method;
     let (_tmp, data, pre) = setup();
     let ds = Dataset::open(&data, Split::Train, &T2M).unwrap();
-    let cfg = |grad_steps| FinetuneConfig {
-        method: Method::RewardGrad,
-        batch_size: 4,
-        lr: 3e-3,
-        lambda: 0.0,
-        reward_scale: 100.0,
-        sample_steps: 4,
-        late_steps: 4,
-        grad_steps,
-        ..Default::default()
-    };
-    let mut one = ReinDiffuse::new(&pre, cfg(1), Device::Cpu).unwrap();
-    let mut four = ReinDiffuse::new(&pre, cfg(4), Device::Cpu).unwrap();
-    let first = four.train_step(&ds).unwrap();
-    assert!(
-        first.cost_m > 0.0 && first.grad_norm_rl.is_finite(),
-        "{first:?}"
-    );
-    let mut last = first;
+    let mut four = ReinDiffuse::new(&pre, reward_grad_cfg(4, 4), Device::Cpu).unwrap();
+    assert_cost_halves(&mut four, &ds);
+    let mut one = ReinDiffuse::new(&pre, reward_grad_cfg(4, 1), Device::Cpu).unwrap();
     for _ in 0..3 {
         one.train_step(&ds).unwrap();
     }
-    for _ in 0..15 {
-        last = four.train_step(&ds).unwrap();
-    }
-    assert!(
-        last.cost_m < 0.5 * first.cost_m,
-        "cost {} -> {}",
-        first.cost_m,
-        last.cost_m
-    );
     let (d1, d4) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
-    let mut four3 = ReinDiffuse::new(&pre, cfg(4), Device::Cpu).unwrap();
+    let mut four3 = ReinDiffuse::new(&pre, reward_grad_cfg(4, 4), Device::Cpu).unwrap();
     for _ in 0..3 {
         four3.train_step(&ds).unwrap();
     }
