@@ -1,21 +1,28 @@
-//! Where a model's foot skating comes from: samples the first caption of N test-split motions of a
-//! synthetic corpus (their own lengths, seed 7, 50 steps, guidance `$G` or the model's), finds
-//! the skating transitions exactly as `eval::physical` counts them, and breaks them down by
-//! corpus family (`manifest.json`), by the foot (stance: the lower toe of the frame; swing: the
-//! other), by the toe's height and by its speed. Tells a reward which sliding to target.
-//! `$STEPS` sets the denoising steps (50), `$FAMILIES` (comma-separated) keeps only those families.
+//! Where a model's foot skating and floating come from: samples the first caption of N test-split
+//! motions of a synthetic corpus (their own lengths, seed 7, 50 steps, guidance `$G` or the
+//! model's), finds the skating transitions exactly as `eval::physical` counts them and breaks them
+//! down by corpus family (`manifest.json`), by the foot (stance: the lower toe of the frame;
+//! swing: the other), by the toe's height and by its speed; then the float metric by family, by
+//! the height of the floating frame's lowest joint and by the length of the airborne stretch it
+//! is part of. Tells a reward which sliding and floating to target. CKPT `data` reads the corpus
+//! motions themselves (the reference). `$STEPS` sets the denoising steps (50), `$FAMILIES`
+//! (comma-separated) keeps only those families.
 //! `cargo run --release --example skate_breakdown -- CKPT CORPUS [N]`
-use reindiffuse::eval::physical::{
-    uniform_filter1d_constant, CONTACT_HEIGHT_M, SKATE_SPEED_M_S, SKATE_WINDOW_FRAMES,
-};
+use reindiffuse::eval::physical::{skating_transitions, CONTACT_HEIGHT_M, FLOAT_HEIGHT_M};
 use reindiffuse::model::Checkpoint;
 use reindiffuse::motion::dataset::{Dataset, Split};
+use reindiffuse::motion::recover::recover_from_ric_array;
+use reindiffuse::motion::skeleton::T2M;
 use std::collections::BTreeMap;
 
 /// Toe-height bins (upper edges, metres) of a skating transition (the higher of its two frames).
 const HEIGHT_BINS_M: [f64; 5] = [0.01, 0.02, 0.03, 0.04, CONTACT_HEIGHT_M];
 /// Speed bins (upper edges, m/s).
 const SPEED_BINS_M_S: [f64; 4] = [0.75, 1.0, 1.5, f64::INFINITY];
+/// Bins (upper edges, metres) of a floating frame's lowest-joint height.
+const FLOAT_BINS_M: [f64; 5] = [0.075, 0.10, 0.15, 0.25, f64::INFINITY];
+/// Bins (upper edges, frames) of the airborne stretch a floating frame belongs to.
+const STRETCH_BINS: [f64; 5] = [2.0, 4.0, 7.0, 12.0, f64::INFINITY];
 
 fn bin(x: f64, edges: &[f64]) -> usize {
     edges.iter().position(|&e| x < e).unwrap_or(edges.len() - 1)
@@ -25,9 +32,12 @@ fn main() -> anyhow::Result<()> {
     let a: Vec<String> = std::env::args().collect();
     anyhow::ensure!(a.len() >= 3, "usage: skate_breakdown CKPT CORPUS [N]");
     tch::set_num_threads(1);
-    let ck = Checkpoint::load(&a[1], tch::Device::Cpu)?;
+    let ck = match a[1].as_str() {
+        "data" => None,
+        dir => Some(Checkpoint::load(dir, tch::Device::Cpu)?),
+    };
     let n: usize = a.get(3).map(|s| s.parse()).transpose()?.unwrap_or(150);
-    let skel = ck.skeleton;
+    let skel = ck.as_ref().map_or(&T2M, |c| c.skeleton);
     let data = Dataset::open(&a[2], Split::Test, skel)?;
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(format!("{}/manifest.json", a[2]))?)?;
@@ -56,51 +66,93 @@ fn main() -> anyhow::Result<()> {
         .map(|s| s.parse())
         .transpose()?
         .unwrap_or(50);
-    let texts: Vec<&str> = samples
-        .iter()
-        .map(|s| s.captions[0].text.as_str())
-        .collect();
-    let lengths: Vec<usize> = samples.iter().map(|s| s.len()).collect();
-    let guidance = ck.guidance(std::env::var("G").ok().map(|g| g.parse()).transpose()?);
-    let joints = ck.sample_joints(&texts, &lengths, 7, steps, guidance)?;
+    let (joints, source) = match &ck {
+        Some(ck) => {
+            let texts: Vec<&str> = samples
+                .iter()
+                .map(|s| s.captions[0].text.as_str())
+                .collect();
+            let lengths: Vec<usize> = samples.iter().map(|s| s.len()).collect();
+            let guidance = ck.guidance(std::env::var("G").ok().map(|g| g.parse()).transpose()?);
+            let j = ck.sample_joints(&texts, &lengths, 7, steps, guidance)?;
+            (j, format!("guidance {guidance}, {steps} steps"))
+        }
+        None => {
+            let j = samples
+                .iter()
+                .map(|s| recover_from_ric_array(s.features(), skel))
+                .collect();
+            (j, "corpus motions".to_string())
+        }
+    };
 
-    let feet = [skel.left_foot[1], skel.right_foot[1]];
     // family -> (transitions, skating transitions)
     let mut by_family: BTreeMap<String, (usize, usize)> = BTreeMap::new();
     let mut height = [[0usize; HEIGHT_BINS_M.len()]; 2]; // [stance, swing][bin]
     let mut speed = [[0usize; SPEED_BINS_M_S.len()]; 2];
     let (mut total, mut skating) = (0usize, 0usize);
+    // family -> (motions, float metres, sum of each motion's highest lowest joint, longest
+    // airborne stretch); float metres by height bin and by stretch length.
+    let mut float_family: BTreeMap<String, (usize, f64, f64, usize)> = BTreeMap::new();
+    let (mut float_height, mut float_stretch) = ([0f64; 5], [0f64; 5]);
     for (s, j) in samples.iter().zip(&joints) {
         let t = j.shape()[0];
         let p = |i: usize, f: usize, c: usize| j[[i, f, c]] as f64;
-        let mut skate = vec![false; t.saturating_sub(1)];
+        let feet = [skel.left_foot[1], skel.right_foot[1]];
+        let per_foot = skating_transitions(j.view(), skel);
         for (k, &f) in feet.iter().enumerate() {
             let other = feet[1 - k];
-            let v: Vec<f64> = (1..t)
-                .map(|i| {
-                    (p(i, f, 0) - p(i - 1, f, 0)).hypot(p(i, f, 2) - p(i - 1, f, 2))
-                        * skel.fps as f64
-                })
-                .collect();
-            let avg = uniform_filter1d_constant(&v, SKATE_WINDOW_FRAMES);
-            for i in 0..t.saturating_sub(1) {
+            for (i, _) in per_foot[k].iter().enumerate().filter(|(_, &x)| x) {
                 let h = p(i, f, 1).max(p(i + 1, f, 1));
-                if h < CONTACT_HEIGHT_M && v[i] > SKATE_SPEED_M_S && avg[i] > SKATE_SPEED_M_S {
-                    skate[i] = true;
-                    let swing = usize::from(p(i, f, 1) > p(i, other, 1));
-                    height[swing][bin(h, &HEIGHT_BINS_M)] += 1;
-                    speed[swing][bin(v[i], &SPEED_BINS_M_S)] += 1;
-                }
+                let v = (p(i + 1, f, 0) - p(i, f, 0)).hypot(p(i + 1, f, 2) - p(i, f, 2))
+                    * skel.fps as f64;
+                let swing = usize::from(p(i, f, 1) > p(i, other, 1));
+                height[swing][bin(h, &HEIGHT_BINS_M)] += 1;
+                speed[swing][bin(v, &SPEED_BINS_M_S)] += 1;
             }
         }
+        let skate = per_foot[0]
+            .iter()
+            .zip(&per_foot[1])
+            .filter(|(l, r)| **l || **r);
         let e = by_family.entry(family(&s.name)).or_default();
-        e.0 += skate.len();
-        e.1 += skate.iter().filter(|&&x| x).count();
-        total += skate.len();
-        skating += skate.iter().filter(|&&x| x).count();
+        let count = skate.count();
+        e.0 += t.saturating_sub(1);
+        e.1 += count;
+        total += t.saturating_sub(1);
+        skating += count;
+
+        let lowest: Vec<f64> = (0..t)
+            .map(|i| {
+                (0..j.shape()[1])
+                    .map(|k| p(i, k, 1))
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .collect();
+        let e = float_family.entry(family(&s.name)).or_default();
+        e.0 += 1;
+        e.2 += lowest.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let mut i = 0;
+        while i < t {
+            if lowest[i] <= FLOAT_HEIGHT_M {
+                i += 1;
+                continue;
+            }
+            let start = i;
+            while i < t && lowest[i] > FLOAT_HEIGHT_M {
+                i += 1;
+            }
+            e.3 = e.3.max(i - start);
+            let len = (i - start) as f64;
+            for &h in &lowest[start..i] {
+                e.1 += h;
+                float_height[bin(h, &FLOAT_BINS_M)] += h;
+                float_stretch[bin(len, &STRETCH_BINS)] += h;
+            }
+        }
     }
     println!(
-        "{} motions, guidance {guidance}, {steps} steps: skate ratio {:.3} ({skating} of {total} transitions)",
+        "{} motions, {source}: skate ratio {:.3} ({skating} of {total} transitions)",
         samples.len(),
         skating as f64 / total.max(1) as f64
     );
@@ -126,5 +178,33 @@ fn main() -> anyhow::Result<()> {
     };
     foot_rows("toe height, m", &height.map(|r| r.to_vec()), &HEIGHT_BINS_M);
     foot_rows("speed, m/s", &speed.map(|r| r.to_vec()), &SPEED_BINS_M_S);
+
+    let motions = samples.len().max(1) as f64;
+    let float_total: f64 = float_family.values().map(|e| e.1).sum();
+    println!(
+        "\nfloat {:.3} m per motion; by family (share of all float, family's own m per motion, \
+         mean peak of the lowest joint m, longest airborne stretch frames):",
+        float_total / motions
+    );
+    let mut fam: Vec<_> = float_family.into_iter().collect();
+    fam.sort_by(|a, b| b.1 .1.total_cmp(&a.1 .1));
+    for (f, (n, m, peak, longest)) in fam {
+        println!(
+            "  {f:<16} {:5.1} %  {:.3}  peak {:.3}  longest {longest}",
+            100.0 * m / float_total.max(1e-12),
+            m / n.max(1) as f64,
+            peak / n.max(1) as f64
+        );
+    }
+    for (name, rows, edges) in [
+        ("lowest-joint height, m", float_height, FLOAT_BINS_M),
+        ("airborne stretch, frames", float_stretch, STRETCH_BINS),
+    ] {
+        let per: Vec<String> = rows.iter().map(|m| format!("{:.3}", m / motions)).collect();
+        println!(
+            "float m per motion by {name} (upper edges {edges:?}): [{}]",
+            per.join(", ")
+        );
+    }
     Ok(())
 }

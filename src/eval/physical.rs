@@ -60,24 +60,9 @@ impl PhysicalMetrics {
 /// `skel.fps`. The feet are the toe joints `skel.left_foot[1]`, `skel.right_foot[1]` (10 and 11
 /// for t2m, as GMD). A single frame has no transitions: its skate ratio is 0.
 pub fn physical_metrics(joints: ArrayView3<f32>, skel: &Skeleton) -> PhysicalMetrics {
-    let t = joints.shape()[0];
     let feet = [skel.left_foot[1], skel.right_foot[1]];
-    let p = |i: usize, j: usize, c: usize| joints[[i, j, c]] as f64;
-
-    // Skating (GMD `calculate_skating_ratio`).
-    let mut skating = vec![false; t.saturating_sub(1)];
-    for &f in &feet {
-        let speed: Vec<f64> = (1..t)
-            .map(|i| {
-                (p(i, f, 0) - p(i - 1, f, 0)).hypot(p(i, f, 2) - p(i - 1, f, 2)) * skel.fps as f64
-            })
-            .collect();
-        let avg = uniform_filter1d_constant(&speed, SKATE_WINDOW_FRAMES);
-        for (i, s) in skating.iter_mut().enumerate() {
-            let contact = p(i, f, 1) < CONTACT_HEIGHT_M && p(i + 1, f, 1) < CONTACT_HEIGHT_M;
-            *s |= contact && speed[i] > SKATE_SPEED_M_S && avg[i] > SKATE_SPEED_M_S;
-        }
-    }
+    let [left, right] = skating_transitions(joints, skel);
+    let skating: Vec<bool> = left.iter().zip(&right).map(|(l, r)| l | r).collect();
     let skate_ratio = if skating.is_empty() {
         0.0
     } else {
@@ -109,6 +94,29 @@ pub fn physical_metrics(joints: ArrayView3<f32>, skel: &Skeleton) -> PhysicalMet
         penetrate_m,
         clip_m,
     }
+}
+
+/// For each toe (left, right: `skel.left_foot[1]`, `skel.right_foot[1]`), which of the `T-1`
+/// frame transitions skate as GMD's `calculate_skating_ratio` counts them: the toe below
+/// [`CONTACT_HEIGHT_M`] in both frames, its horizontal speed and the [`SKATE_WINDOW_FRAMES`]
+/// moving average of it above [`SKATE_SPEED_M_S`].
+pub fn skating_transitions(joints: ArrayView3<f32>, skel: &Skeleton) -> [Vec<bool>; 2] {
+    let t = joints.shape()[0];
+    let p = |i: usize, j: usize, c: usize| joints[[i, j, c]] as f64;
+    [skel.left_foot[1], skel.right_foot[1]].map(|f| {
+        let speed: Vec<f64> = (1..t)
+            .map(|i| {
+                (p(i, f, 0) - p(i - 1, f, 0)).hypot(p(i, f, 2) - p(i - 1, f, 2)) * skel.fps as f64
+            })
+            .collect();
+        let avg = uniform_filter1d_constant(&speed, SKATE_WINDOW_FRAMES);
+        (0..t.saturating_sub(1))
+            .map(|i| {
+                let contact = p(i, f, 1) < CONTACT_HEIGHT_M && p(i + 1, f, 1) < CONTACT_HEIGHT_M;
+                contact && speed[i] > SKATE_SPEED_M_S && avg[i] > SKATE_SPEED_M_S
+            })
+            .collect()
+    })
 }
 
 /// `scipy.ndimage.uniform_filter1d(x, size, mode="constant", cval=0, origin=0)`: the mean over a
