@@ -471,6 +471,56 @@ fn reward_grad_through_several_sampling_steps_lowers_the_final_cost() {
     assert!(max_diff(&weights(d1.path()), &weights(d4.path())) > 0.0);
 }
 
+/// `root_anchor`: the L2 between the scored x0's root velocities and the frozen model's keeps
+/// the fine-tuned model's path and pace (the root channels it predicts stay several times closer
+/// to the frozen model's than the same run's without it), while the cost still falls.
+#[test]
+fn reward_grad_root_anchor_keeps_the_frozen_models_root_velocities() {
+    if common::minilm().is_none() {
+        return;
+    }
+    let (_tmp, data, pre) = setup();
+    let ds = Dataset::open(&data, Split::Train, &T2M).unwrap();
+    let root_drift = |root_anchor: f64| {
+        let cfg = FinetuneConfig {
+            root_anchor,
+            ..reward_grad_cfg(1, 1)
+        };
+        let mut rd = ReinDiffuse::new(&pre, cfg, Device::Cpu).unwrap();
+        let first = rd.train_step(&ds).unwrap().cost_m;
+        let mut last = first;
+        for _ in 0..11 {
+            last = rd.train_step(&ds).unwrap().cost_m;
+        }
+        // Both models' x0 at the same noised data states: how far the root channels moved.
+        let (batch, emb) = rd
+            .draw_batch(&ds, &mut reindiffuse::diffusion::NoiseRng::new(9))
+            .unwrap();
+        let t = Tensor::full([batch.x0.size()[0]], 10, (tch::Kind::Int64, Device::Cpu));
+        let x_t = rd.diffusion.q_sample(&batch.x0, &t, &batch.x0.randn_like());
+        let tm = rd.diffusion.model_timesteps(&t);
+        let root = |m: &Mdm| {
+            tch::no_grad(|| {
+                m.forward_cfg_btf(&x_t, &tm, &emb, 1.0, Some(&batch.mask))
+                    .narrow(-1, 0, 3)
+            })
+        };
+        let drift = (root(&rd.rl.model) - root(&rd.behaviour))
+            .square()
+            .mean(tch::Kind::Float)
+            .double_value(&[]);
+        (drift, first, last)
+    };
+    let (free, ..) = root_drift(0.0);
+    let (anchored, first, last) = root_drift(1e4);
+    assert!(free > 0.0, "the free run moved no root channel");
+    assert!(
+        anchored < 0.25 * free,
+        "root drift {anchored} with the anchor vs {free} without"
+    );
+    assert!(last < first, "cost {first} -> {last} with the root anchor");
+}
+
 /// The PPO options beyond the paper: K actions per state with group-normalised advantages,
 /// states from the behaviour policy's chain, the log-probability over the dims the rewards see.
 /// The ratio still starts at exactly 1, and the RL policy's own reward is logged.

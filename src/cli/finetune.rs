@@ -117,6 +117,10 @@ pub struct Args {
     /// x0 predicted at the state).
     #[arg(long)]
     pub grad_steps: Option<usize>,
+    /// reward-grad: weight of the L2 between the scored x0's root velocities and the frozen
+    /// model's (keeps each motion's path and pace).
+    #[arg(long)]
+    pub root_anchor: Option<f64>,
     /// PPO: `data` (q_sample of data, the paper) or `chain` (the behaviour policy's own guided
     /// chain).
     #[arg(long, value_enum)]
@@ -147,7 +151,8 @@ impl Args {
              steps => steps, w_sliding => rewards.sliding_weight, w_floating => rewards.floating_weight,
              w_penetration => rewards.penetration_weight, w_clipping => rewards.clipping_weight,
              policy_guidance => policy_guidance, method => method, anchor => anchor,
-             reward_scale => reward_scale, late_steps => late_steps, grad_steps => grad_steps, states => states,
+             reward_scale => reward_scale, late_steps => late_steps, grad_steps => grad_steps, root_anchor => root_anchor,
+             states => states,
              group_size => group_size, logprob_dims => logprob_dims);
         if self.logprob_mean {
             c.logprob_mean = true;

@@ -153,6 +153,11 @@ pub struct FinetuneConfig {
     /// to the end of the chain), so that the steps that decide a motion's structure (a gait's
     /// cadence) get the gradient of the final motion's cost.
     pub grad_steps: usize,
+    /// `reward-grad`: weight of the L2 between the scored x0's root channels (angular and
+    /// horizontal linear velocity, the first 3 features) and the frozen policy's at the state.
+    /// Slowing down is the cheapest way to slide less (sliding scales with the walking speed);
+    /// this keeps each motion's path and pace, so the feet have to plant instead.
+    pub root_anchor: f64,
 }
 
 impl Default for FinetuneConfig {
@@ -187,6 +192,7 @@ impl Default for FinetuneConfig {
             reward_scale: 1.0,
             anchor: 0.0,
             grad_steps: 1,
+            root_anchor: 0.0,
         }
     }
 }
@@ -246,8 +252,8 @@ impl FinetuneConfig {
             "sample_steps, late_steps and grad_steps must be > 0"
         );
         ensure!(
-            self.reward_scale >= 0.0 && self.anchor >= 0.0,
-            "reward_scale and anchor must be >= 0"
+            self.reward_scale >= 0.0 && self.anchor >= 0.0 && self.root_anchor >= 0.0,
+            "reward_scale, anchor and root_anchor must be >= 0"
         );
         ensure!(self.batch_size > 0, "batch_size must be > 0");
         ensure!(

@@ -13,7 +13,8 @@
 //! `reward_scale * cost(x0_RL) + lambda * L_simple + anchor * ||x0_RL - x0_PT||^2`, the last term
 //! a KL of the two Gaussian policies of Eq. 3 at the same state (`||mu_RL - mu_PT||^2 / 2 sigma^2`
 //! up to the constant), which keeps what the rewards do not see (text match, style) where the
-//! pretrained model had it.
+//! pretrained model had it; `root_anchor` adds the same L2 on the root's velocities of the
+//! scored x0 (the path and pace, which sliding less must not cost).
 use super::config::FinetuneConfig;
 use super::rewards::frame_costs;
 use super::trainer::{backward_two, clip_grad_norm, ReinDiffuse, StepStats};
@@ -22,6 +23,10 @@ use crate::model::Mdm;
 use crate::motion::{dataset::Dataset, recover::recover_from_ric};
 use anyhow::ensure;
 use tch::{Kind, Tensor};
+
+/// The leading features of the HumanML3D vector that hold the root's angular velocity and its
+/// horizontal linear velocity (`recover_root_rot_pos`); feature 3 is the root height.
+const ROOT_VELOCITY_FEATURES: i64 = 3;
 
 /// Runs the guided chain of `model` from noise down to respaced step `stop` (inclusive: the
 /// returned state is `x_stop`, not yet denoised by step `stop`), without gradient.
@@ -127,7 +132,14 @@ impl ReinDiffuse {
                 .forward_cfg_btf(&x_k, &t_k, &emb, guidance, Some(mask))
         });
         let anchor = masked_l2(&mu, &mu_pt, mask).mean(Kind::Float);
-        let l_rl = &cost * cfg.reward_scale + &anchor * cfg.anchor;
+        let mut l_rl = &cost * cfg.reward_scale + &anchor * cfg.anchor;
+        if cfg.root_anchor > 0.0 {
+            // The root's velocities of the motion scored (after the K steps) against the frozen
+            // policy's x0 at the state: its path and pace.
+            let root = |x: &Tensor| x.narrow(-1, 0, ROOT_VELOCITY_FEATURES);
+            let l_root = masked_l2(&root(&scored), &root(&mu_pt), mask).mean(Kind::Float);
+            l_rl = l_rl + l_root * cfg.root_anchor;
+        }
 
         let x0_cond = self
             .rl
