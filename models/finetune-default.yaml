@@ -1,15 +1,17 @@
 # ReinDiffuse fine-tuning of the shipped default model (scripts/train-default-model.sh): the
 # rewards' gradient (finetune --method reward-grad; docs/rl.md "Which method"): the costs of
-# rl::rewards back-propagated through recover_from_ric into the guided x0 at late states of the
-# model's own chain, with
-# - the swing-ramp contact gate: a skimming swing foot may lift off to stop sliding, the stance
-#   foot may only stop (lifting it lifts the body: floating);
-# - airborne stretches longer than 1 s as floating (rewards.max_flight_s, the default);
-# - a strong anchor to the frozen model (200) and L_simple (lambda 30), which keep FID and
-#   R-precision. On the shipped base (small-tokens, 39 k steps; 2 seeds x 3 reps, guidance 1.5,
-#   docs/results.md "Session 8"): penetration 0.246 -> 0.010, skate 0.126 -> 0.088, float
-#   0.759 -> 0.622 (corpus 0.557), FID 0.738 -> 0.681, R-precision 0.848 -> 0.858, clip 0.
-#   (Session 6, on the first base: skate 0.266 -> 0.173, penetration 0.560 -> 0.032.)
+# rl::rewards back-propagated through recover_from_ric into the guided x0 of the model's own
+# chain, from a state among its last 10 steps run on for 5 sampling steps with gradient (DRaFT-5),
+# with
+# - the contact gate on both feet, a ramp from 1 cm to 10 cm (contact_source: ramp): a skimming
+#   foot, stance or swing, may lift off instead of sliding;
+# - airborne stretches longer than 0.6 s as floating (the corpus's longest is 0.55 s): without it
+#   lifting the whole body just above the 5 cm float height is the cheap way out of contact;
+# - an anchor to the frozen model (200), its root velocities kept on their own (root_anchor 10:
+#   slowing down is the other cheap way to slide less) and L_simple (lambda 30), which keep FID,
+#   R-precision and the prompts' paths and pace.
+# On the shipped base (small-tokens, 39 k steps; 2 seeds x 3 reps, guidance 1.5, docs/results.md
+# "Session 10"): see models/README.md. The session-8 recipe is models/finetune-swing-ramp.yaml.
 method: reward-grad
 lr: 1.0e-4
 batch_size: 16
@@ -19,9 +21,13 @@ guidance_param: 1.5
 reward_scale: 100.0
 lambda: 30.0
 anchor: 200.0
+root_anchor: 10.0
 late_steps: 10
+grad_steps: 5
 sample_steps: 50
 grad_clip: 1.0
 rewards:
-  contact_source: swing-ramp
+  contact_source: ramp
+  contact_height_m: 0.10
+  max_flight_s: 0.6
 seed: 0

@@ -14,7 +14,7 @@ const SECONDS: f64 = 4.0;
 /// Motions per prompt (different seeds); a prompt is right when most of them are.
 const TRIES: usize = 3;
 /// Fraction of held-out side-prompt (prompt, seed) pairs the shipped model must get right, family
-/// and side: a floor under what it reaches (34 of 48 today, models/README.md; the first default
+/// and side: a floor under what it reaches (33 of 48 today, models/README.md; the first default
 /// model: 13), not the 90 % the side-following work aims at (models/pretraining/README.md
 /// measures the candidates).
 const MIN_SIDE_PAIRS_RIGHT: f64 = 0.6;

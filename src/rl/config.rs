@@ -313,14 +313,30 @@ mod tests {
             (ppo.method, ppo.states, ppo.group_size, ppo.logprob_dims),
             (Method::Ppo, States::Chain, 4, LogProbDims::Seen)
         );
-        // The both-feet gate differs from the shipped recipe in its contact gate only.
+        // The both-feet gate differs from the session-8 recipe in its contact gate only.
+        let swing = FinetuneConfig::load(&dir.join("finetune-swing-ramp.yaml")).unwrap();
+        assert_eq!(
+            swing.rewards.contact_source,
+            crate::rl::rewards::ContactSource::SwingRamp
+        );
         let both = FinetuneConfig::load(&dir.join("finetune-both-feet.yaml")).unwrap();
         assert_eq!(
             (both.rewards.contact_source, both.rewards.contact_height_m),
             (crate::rl::rewards::ContactSource::Ramp, 0.10)
         );
         let same = FinetuneConfig {
-            rewards: default.rewards,
+            rewards: swing.rewards,
+            ..both
+        };
+        assert_eq!(same, swing);
+        // The shipped recipe: both feet, short flights, DRaFT-5 and the root anchor.
+        let same = FinetuneConfig {
+            grad_steps: 5,
+            root_anchor: 10.0,
+            rewards: RewardConfig {
+                max_flight_s: Some(0.6),
+                ..both.rewards
+            },
             ..both
         };
         assert_eq!(same, default);
