@@ -106,21 +106,23 @@ fn max_diff(a: &HashMap<String, Tensor>, b: &HashMap<String, Tensor>) -> f64 {
         .fold(0.0, f64::max)
 }
 
-fn setup() -> (tempfile::TempDir, std::path::PathBuf, std::path::PathBuf) {
+/// The tiny corpus and pretrained model every test here starts from (temporary dir, data,
+/// pretrained), or `None` without MiniLM (the test then skips).
+fn setup() -> Option<(tempfile::TempDir, std::path::PathBuf, std::path::PathBuf)> {
+    common::minilm()?;
     let tmp = tempfile::tempdir().unwrap();
     let data = tmp.path().join("data");
     let norm = write_dataset(&data);
     let pre = tmp.path().join("pretrained");
     write_pretrained(&pre, &norm);
-    (tmp, data, pre)
+    Some((tmp, data, pre))
 }
 
 #[test]
 fn identical_policies_start_with_unit_ratio() {
-    if common::minilm().is_none() {
+    let Some((_tmp, data, pre)) = setup() else {
         return;
-    }
-    let (_tmp, data, pre) = setup();
+    };
     let ds = Dataset::open(&data, Split::Train, &T2M).unwrap();
     // The paper's conditioned mean and the guided mean of sampling alike.
     for policy_guidance in [1.0, 2.5] {
@@ -162,10 +164,9 @@ fn finetune(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn finetune_writes_a_loadable_checkpoint_and_resumes_exactly() {
-    if common::minilm().is_none() {
+    let Some((tmp, data, pre)) = setup() else {
         return;
-    }
-    let (tmp, data, pre) = setup();
+    };
     let (d, p) = (data.to_str().unwrap(), pre.to_str().unwrap());
     let run = |out: &Path, steps: &str, extra: &[&str]| {
         let mut a = vec![
@@ -294,10 +295,9 @@ fn finetune_writes_a_loadable_checkpoint_and_resumes_exactly() {
 
 #[test]
 fn bad_configs_and_mismatched_data_are_clear_errors() {
-    if common::minilm().is_none() {
+    let Some((tmp, data, pre)) = setup() else {
         return;
-    }
-    let (tmp, data, pre) = setup();
+    };
     let out = tmp.path().join("o");
     let common = [
         "--pretrained",
@@ -376,10 +376,9 @@ fn assert_cost_halves(rd: &mut ReinDiffuse, ds: &Dataset) {
 /// it exactly.
 #[test]
 fn reward_grad_lowers_the_policys_own_cost_and_resumes_exactly() {
-    if common::minilm().is_none() {
+    let Some((tmp, data, pre)) = setup() else {
         return;
-    }
-    let (tmp, data, pre) = setup();
+    };
     let ds = Dataset::open(&data, Split::Train, &T2M).unwrap();
     let mut rd = ReinDiffuse::new(&pre, reward_grad_cfg(1, 1), Device::Cpu).unwrap();
     assert_cost_halves(&mut rd, &ds);
@@ -450,10 +449,9 @@ fn reward_grad_lowers_the_policys_own_cost_and_resumes_exactly() {
 /// state's own x0 (K = 1) on the same draws.
 #[test]
 fn reward_grad_through_several_sampling_steps_lowers_the_final_cost() {
-    if common::minilm().is_none() {
+    let Some((_tmp, data, pre)) = setup() else {
         return;
-    }
-    let (_tmp, data, pre) = setup();
+    };
     let ds = Dataset::open(&data, Split::Train, &T2M).unwrap();
     let mut four = ReinDiffuse::new(&pre, reward_grad_cfg(4, 4), Device::Cpu).unwrap();
     assert_cost_halves(&mut four, &ds);
@@ -476,10 +474,9 @@ fn reward_grad_through_several_sampling_steps_lowers_the_final_cost() {
 /// to the frozen model's than the same run's without it), while the cost still falls.
 #[test]
 fn reward_grad_root_anchor_keeps_the_frozen_models_root_velocities() {
-    if common::minilm().is_none() {
+    let Some((_tmp, data, pre)) = setup() else {
         return;
-    }
-    let (_tmp, data, pre) = setup();
+    };
     let ds = Dataset::open(&data, Split::Train, &T2M).unwrap();
     let root_drift = |root_anchor: f64| {
         let cfg = FinetuneConfig {
@@ -526,11 +523,10 @@ fn reward_grad_root_anchor_keeps_the_frozen_models_root_velocities() {
 /// The ratio still starts at exactly 1, and the RL policy's own reward is logged.
 #[test]
 fn ppo_with_groups_chain_states_and_seen_dims_starts_at_unit_ratio() {
-    if common::minilm().is_none() {
-        return;
-    }
     use reindiffuse::rl::config::{LogProbDims, States};
-    let (_tmp, data, pre) = setup();
+    let Some((_tmp, data, pre)) = setup() else {
+        return;
+    };
     let ds = Dataset::open(&data, Split::Train, &T2M).unwrap();
     let cfg = FinetuneConfig {
         batch_size: 2,
