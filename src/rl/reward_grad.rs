@@ -138,7 +138,7 @@ impl ReinDiffuse {
             // policy's x0 at the state: its path and pace.
             let root = |x: &Tensor| x.narrow(-1, 0, ROOT_VELOCITY_FEATURES);
             let l_root = masked_l2(&root(&scored), &root(&mu_pt), mask).mean(Kind::Float);
-            l_rl = l_rl + l_root * cfg.root_anchor;
+            l_rl += l_root * cfg.root_anchor;
         }
 
         let x0_cond = self
