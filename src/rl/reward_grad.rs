@@ -132,14 +132,16 @@ impl ReinDiffuse {
                 .forward_cfg_btf(&x_k, &t_k, &emb, guidance, Some(mask))
         });
         let anchor = masked_l2(&mu, &mu_pt, mask).mean(Kind::Float);
-        let mut l_rl = &cost * cfg.reward_scale + &anchor * cfg.anchor;
-        if cfg.root_anchor > 0.0 {
+        let l_rl = &cost * cfg.reward_scale + &anchor * cfg.anchor;
+        let l_rl = if cfg.root_anchor > 0.0 {
             // The root's velocities of the motion scored (after the K steps) against the frozen
             // policy's x0 at the state: its path and pace.
             let root = |x: &Tensor| x.narrow(-1, 0, ROOT_VELOCITY_FEATURES);
             let l_root = masked_l2(&root(&scored), &root(&mu_pt), mask).mean(Kind::Float);
-            l_rl += l_root * cfg.root_anchor;
-        }
+            l_rl + l_root * cfg.root_anchor
+        } else {
+            l_rl
+        };
 
         let x0_cond = self
             .rl
