@@ -340,6 +340,16 @@ mod tests {
             ..both
         };
         assert_eq!(same, default);
+        // The next candidate differs from it in lambda only.
+        let l60 = FinetuneConfig::load(&dir.join("finetune-lambda60.yaml")).unwrap();
+        assert_eq!(l60.lambda, 60.0);
+        assert_eq!(
+            FinetuneConfig {
+                lambda: 30.0,
+                ..l60
+            },
+            default
+        );
     }
 
     #[test]
