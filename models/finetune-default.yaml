@@ -11,7 +11,9 @@
 #   slowing down is the other cheap way to slide less) and L_simple (lambda 30), which keep FID,
 #   R-precision and the prompts' paths and pace.
 # On the shipped base (small-tokens, 39 k steps; 2 seeds x 3 reps, guidance 1.5, docs/results.md
-# "Session 10"): see models/README.md. The session-8 recipe is models/finetune-swing-ramp.yaml.
+# "Session 10"): skate 0.126 -> 0.071 (-44 %), penetration 0.246 -> 0.010, float 0.759 -> 0.630
+# (corpus 0.557), R-precision 0.848 -> 0.864, clip 0, FID 0.738 -> 0.867 (+17 %, intervals
+# overlap). The session-8 recipe is models/finetune-swing-ramp.yaml.
 method: reward-grad
 lr: 1.0e-4
 batch_size: 16
