@@ -98,7 +98,7 @@ fn main() -> anyhow::Result<()> {
     for (s, j) in samples.iter().zip(&joints) {
         let t = j.shape()[0];
         let p = |i: usize, f: usize, c: usize| j[[i, f, c]] as f64;
-        let feet = [skel.left_foot[1], skel.right_foot[1]];
+        let feet = skel.toes();
         let per_foot = skating_transitions(j.view(), skel);
         for (k, &f) in feet.iter().enumerate() {
             let other = feet[1 - k];

@@ -57,10 +57,10 @@ impl PhysicalMetrics {
 }
 
 /// The four metrics of joint positions `[T, J, 3]` (metres, y up, ground at y = 0) sampled at
-/// `skel.fps`. The feet are the toe joints `skel.left_foot[1]`, `skel.right_foot[1]` (10 and 11
+/// `skel.fps`. The feet are the toe joints [`Skeleton::toes`] (10 and 11
 /// for t2m, as GMD). A single frame has no transitions: its skate ratio is 0.
 pub fn physical_metrics(joints: ArrayView3<f32>, skel: &Skeleton) -> PhysicalMetrics {
-    let feet = [skel.left_foot[1], skel.right_foot[1]];
+    let feet = skel.toes();
     let [left, right] = skating_transitions(joints, skel);
     let skating: Vec<bool> = left.iter().zip(&right).map(|(l, r)| l | r).collect();
     let skate_ratio = if skating.is_empty() {
@@ -96,14 +96,14 @@ pub fn physical_metrics(joints: ArrayView3<f32>, skel: &Skeleton) -> PhysicalMet
     }
 }
 
-/// For each toe (left, right: `skel.left_foot[1]`, `skel.right_foot[1]`), which of the `T-1`
+/// For each toe (left, right: [`Skeleton::toes`]), which of the `T-1`
 /// frame transitions skate as GMD's `calculate_skating_ratio` counts them: the toe below
 /// [`CONTACT_HEIGHT_M`] in both frames, its horizontal speed and the [`SKATE_WINDOW_FRAMES`]
 /// moving average of it above [`SKATE_SPEED_M_S`].
 pub fn skating_transitions(joints: ArrayView3<f32>, skel: &Skeleton) -> [Vec<bool>; 2] {
     let t = joints.shape()[0];
     let p = |i: usize, j: usize, c: usize| joints[[i, j, c]] as f64;
-    [skel.left_foot[1], skel.right_foot[1]].map(|f| {
+    skel.toes().map(|f| {
         let speed: Vec<f64> = (1..t)
             .map(|i| {
                 (p(i, f, 0) - p(i - 1, f, 0)).hypot(p(i, f, 2) - p(i - 1, f, 2)) * skel.fps as f64

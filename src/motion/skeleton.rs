@@ -68,6 +68,11 @@ impl Skeleton {
         ]
     }
 
+    /// The two toe joints, left then right: the feet of GMD's metrics (skating, clipping).
+    pub fn toes(&self) -> [usize; 2] {
+        [self.left_foot[1], self.right_foot[1]]
+    }
+
     /// The skeleton whose feature size is `dim` (263 -> t2m, 251 -> KIT).
     pub fn for_feature_dim(dim: usize) -> Option<&'static Skeleton> {
         [&T2M, &KIT].into_iter().find(|s| s.feature_dim() == dim)

@@ -28,7 +28,7 @@ pub struct JointFrame {
 impl JointFrame {
     /// From joint positions in REP 103 (z up), skeleton order, and the ground height.
     pub fn from_links(links: &[[f64; 3]], skel: &Skeleton, ground_m: f32) -> Self {
-        Self::from_points(links, [skel.left_foot[1], skel.right_foot[1]], ground_m)
+        Self::from_points(links, skel.toes(), ground_m)
     }
 
     /// From any tracked points (REP 103), `feet` = the indices of the two foot points.

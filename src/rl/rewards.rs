@@ -272,7 +272,7 @@ pub fn frame_costs(
     let penetration = (-&y).clamp_min(0.0).sum_dim_intlist(-1, false, Kind::Float);
 
     // Foot clipping (Eq. 7) on the toes, as the clip metric.
-    let (lf, rf) = (skel.left_foot[1] as i64, skel.right_foot[1] as i64);
+    let [lf, rf] = skel.toes().map(|i| i as i64);
     let dist = ((joints.select(2, lf) - joints.select(2, rf))
         .square()
         .sum_dim_intlist(-1, false, Kind::Float)
