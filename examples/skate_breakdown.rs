@@ -24,6 +24,17 @@ const FLOAT_BINS_M: [f64; 5] = [0.075, 0.10, 0.15, 0.25, f64::INFINITY];
 /// Bins (upper edges, frames) of the airborne stretch a floating frame belongs to.
 const STRETCH_BINS: [f64; 5] = [2.0, 4.0, 7.0, 12.0, f64::INFINITY];
 
+/// The float metric of one corpus family's motions.
+#[derive(Default)]
+struct FamilyFloat {
+    motions: usize,
+    float_m: f64,
+    /// Sum over motions of each motion's highest lowest-joint height.
+    peak_sum_m: f64,
+    /// Longest airborne stretch (frames above the float height).
+    longest_frames: usize,
+}
+
 fn bin(x: f64, edges: &[f64]) -> usize {
     edges.iter().position(|&e| x < e).unwrap_or(edges.len() - 1)
 }
@@ -91,14 +102,13 @@ fn main() -> anyhow::Result<()> {
     let mut height = [[0usize; HEIGHT_BINS_M.len()]; 2]; // [stance, swing][bin]
     let mut speed = [[0usize; SPEED_BINS_M_S.len()]; 2];
     let (mut total, mut skating) = (0usize, 0usize);
-    // family -> (motions, float metres, sum of each motion's highest lowest joint, longest
-    // airborne stretch); float metres by height bin and by stretch length.
-    let mut float_family: BTreeMap<String, (usize, f64, f64, usize)> = BTreeMap::new();
+    // Float metres by family, by height bin and by stretch length.
+    let mut float_family: BTreeMap<String, FamilyFloat> = BTreeMap::new();
     let (mut float_height, mut float_stretch) = ([0f64; 5], [0f64; 5]);
+    let feet = skel.toes();
     for (s, j) in samples.iter().zip(&joints) {
         let t = j.shape()[0];
         let p = |i: usize, f: usize, c: usize| j[[i, f, c]] as f64;
-        let feet = skel.toes();
         let per_foot = skating_transitions(j.view(), skel);
         for (k, &f) in feet.iter().enumerate() {
             let other = feet[1 - k];
@@ -130,8 +140,8 @@ fn main() -> anyhow::Result<()> {
             })
             .collect();
         let e = float_family.entry(family(&s.name)).or_default();
-        e.0 += 1;
-        e.2 += lowest.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        e.motions += 1;
+        e.peak_sum_m += lowest.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let mut i = 0;
         while i < t {
             if lowest[i] <= FLOAT_HEIGHT_M {
@@ -142,10 +152,10 @@ fn main() -> anyhow::Result<()> {
             while i < t && lowest[i] > FLOAT_HEIGHT_M {
                 i += 1;
             }
-            e.3 = e.3.max(i - start);
+            e.longest_frames = e.longest_frames.max(i - start);
             let len = (i - start) as f64;
             for &h in &lowest[start..i] {
-                e.1 += h;
+                e.float_m += h;
                 float_height[bin(h, &FLOAT_BINS_M)] += h;
                 float_stretch[bin(len, &STRETCH_BINS)] += h;
             }
@@ -180,20 +190,22 @@ fn main() -> anyhow::Result<()> {
     foot_rows("speed, m/s", &speed.map(|r| r.to_vec()), &SPEED_BINS_M_S);
 
     let motions = samples.len().max(1) as f64;
-    let float_total: f64 = float_family.values().map(|e| e.1).sum();
+    let float_total: f64 = float_family.values().map(|e| e.float_m).sum();
     println!(
         "\nfloat {:.3} m per motion; by family (share of all float, family's own m per motion, \
          mean peak of the lowest joint m, longest airborne stretch frames):",
         float_total / motions
     );
     let mut fam: Vec<_> = float_family.into_iter().collect();
-    fam.sort_by(|a, b| b.1 .1.total_cmp(&a.1 .1));
-    for (f, (n, m, peak, longest)) in fam {
+    fam.sort_by(|a, b| b.1.float_m.total_cmp(&a.1.float_m));
+    for (f, e) in fam {
+        let n = e.motions.max(1) as f64;
         println!(
-            "  {f:<16} {:5.1} %  {:.3}  peak {:.3}  longest {longest}",
-            100.0 * m / float_total.max(1e-12),
-            m / n.max(1) as f64,
-            peak / n.max(1) as f64
+            "  {f:<16} {:5.1} %  {:.3}  peak {:.3}  longest {}",
+            100.0 * e.float_m / float_total.max(1e-12),
+            e.float_m / n,
+            e.peak_sum_m / n,
+            e.longest_frames
         );
     }
     for (name, rows, edges) in [
