@@ -2,7 +2,7 @@
 # Runs scripts/train-default-model.sh twice from nothing (corpora, pre-training with `--workers 2`,
 # fine-tuning) in two fresh work folders with the same seeds and compares every checkpoint and
 # corpus byte for byte: the shipped model is reproducible from its script (#15). The full run
-# takes ~6 h; by default this runs it at reduced length (same code path, same configs):
+# takes ~5 h; by default this runs it at reduced length (same code path, same configs):
 #   PRE_STEPS=n  pre-training steps of each run (default 1000: two checkpoints at --save-every 500)
 #   FT_STEPS=n   fine-tuning steps (default 20)
 #   WORK=dir     where the two runs go (default: a new temporary folder, removed on success)

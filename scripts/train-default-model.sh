@@ -4,10 +4,10 @@
 #   ReinDiffuse fine-tuning (the rewards' gradient, models/finetune-default.yaml) -> evaluation ->
 #   copy. Same seed, same checkpoints: every random draw is seeded, `--workers 2` included
 #   (tests/mdm_pretrain.rs and tests/rl_finetune.rs check it across processes and resumes).
-# On the 2-core CPU box pre-training takes about 6 h (45 k steps at ~130 steps a minute; rerunning
+# On the 2-core CPU box pre-training takes about 4.5 h (39 k steps at 0.40-0.45 s a step; rerunning
 # the script resumes it exactly), fine-tuning ~10 min, each evaluation ~10 min (models/README.md).
 #   WORK=dir     where the corpora and the runs go (default ~/.cache/reindiffuse/default-model)
-#   PRE_STEPS=n  pre-training steps (default 45000), FT_STEPS=n fine-tuning steps (default: the
+#   PRE_STEPS=n  pre-training steps (default 39000: the shipped models/default/pretrained), FT_STEPS=n fine-tuning steps (default: the
 #                config's), REPS=n sampling repetitions of the evaluation (3), FT_CONFIG=file,
 #                INSTALL=0 keeps models/ untouched (train and evaluate only), EVAL=0 skips the
 #                evaluations (and implies INSTALL=0; scripts/check-reproducible.sh)
@@ -15,7 +15,7 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
 work=${WORK:-$HOME/.cache/reindiffuse/default-model}
-pre_steps=${PRE_STEPS:-45000}
+pre_steps=${PRE_STEPS:-39000}
 bash scripts/setup.sh
 cargo build --release --locked --bins
 bin=target/release

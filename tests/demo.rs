@@ -156,6 +156,8 @@ fn demo_runs_the_default_model() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(stdout.contains("models/default"), "{stdout}");
+    // Each prompt sampled as motion_node samples a goal: its candidates as one batch.
+    assert!(stdout.contains(" candidates per prompt)"), "{stdout}");
     // Sampled at the model's own guidance scale (config.json), and the summary says which.
     let cfg = reindiffuse::model::Config::load(
         Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default/config.json"),

@@ -17,6 +17,8 @@ use crate::render::figure::{render_figure_gif, Figure};
 use crate::render::{render_gif, RenderOptions};
 use crate::robot::export::{write_csv, write_npz};
 use crate::robot::{retarget, Humanoid, LimitReport, Target, Trajectory};
+use crate::ros::params::NodeParams;
+use crate::ros::source::{CheckReport, Gate};
 use crate::synth::{families::Family, generate_family};
 use anyhow::Context;
 use rand::SeedableRng;
@@ -57,6 +59,11 @@ pub struct Args {
     /// Classifier-free guidance scale [default: the model's `guidance_param`].
     #[arg(long)]
     pub guidance: Option<f64>,
+    /// Candidates sampled per prompt as one batch, as motion_node does for a goal; the demo
+    /// shows the one the node would publish: the first that passes its default gate, else the
+    /// best by reward [default: the node's `num_candidates`].
+    #[arg(long)]
+    pub candidates: Option<usize>,
     /// auto, cpu, cuda or cuda:N.
     #[arg(long, default_value = "auto")]
     pub device: DeviceSpec,
@@ -88,6 +95,8 @@ struct Row {
     fk_mean_m: f64,
     /// Whether motion_node's default physics gate (`gate.*` of `NodeParams::default()`) passes it.
     gate_passed: bool,
+    /// Which candidate this is (1-based) and how many were sampled.
+    candidate: (usize, usize),
     g1: G1Row,
 }
 
@@ -135,26 +144,32 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let ck = Checkpoint::load(&dir, device)?;
             let guidance = ck.guidance(args.guidance);
             anyhow::ensure!(guidance.is_finite(), "--guidance must be a finite number");
+            let n = args
+                .candidates
+                .unwrap_or(NodeParams::default().num_candidates as usize);
+            anyhow::ensure!(
+                (1..=64).contains(&n),
+                "--candidates must be in 1..=64, got {n}"
+            );
             let mut out = Vec::new();
             let bar = indicatif::ProgressBar::new(prompts.len() as u64).with_message("generating");
             for (i, (text, _)) in prompts.iter().enumerate() {
                 let t0 = Instant::now();
-                let j = ck
-                    .sample_joints(
-                        &[text.as_str()],
-                        &[frames],
-                        args.seed + i as u64,
-                        args.steps,
-                        guidance,
-                    )?
-                    .remove(0);
-                out.push((text.clone(), j, t0.elapsed().as_secs_f64()));
+                // One batch of `n`, as `ros::mdm::MdmSource::generate_batch` samples a goal.
+                let cands = ck.sample_joints(
+                    &vec![text.as_str(); n],
+                    &vec![frames; n],
+                    args.seed + i as u64,
+                    args.steps,
+                    guidance,
+                )?;
+                out.push((text.clone(), cands, t0.elapsed().as_secs_f64()));
                 bar.inc(1);
             }
             bar.finish_and_clear();
             (
                 format!(
-                    "model {} (guidance {guidance}, {} steps)",
+                    "model {} (guidance {guidance}, {} steps, {n} candidates per prompt)",
                     dir.display(),
                     args.steps
                 ),
@@ -184,7 +199,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     .unwrap_or_else(|| text.clone());
                 out.push((
                     format!("[{}] {caption}", fam.name()),
-                    m.joints,
+                    vec![m.joints],
                     t0.elapsed().as_secs_f64(),
                 ));
             }
@@ -203,18 +218,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     )
     .with_context(|| format!("loading the G1 ({G1_MAP})"))?;
     let mut g1_scene = GroundScene::new(GroundParams::default());
-    let gate = crate::ros::params::NodeParams::default().gate();
+    let gate = NodeParams::default().gate();
     let mut rows = Vec::new();
+    let mut chosen = Vec::new();
     let bar = indicatif::ProgressBar::new(motions.len() as u64)
         .with_message("checking, retargeting, rendering");
-    for (i, (text, joints, gen_s)) in motions.iter().enumerate() {
+    for (i, (text, cands, gen_s)) in motions.iter().enumerate() {
         let name = format!("{:02}_{}", i, slug(text));
         let path = |ext: &str| args.out.join(format!("{name}{ext}"));
-        write_npy(path(".npy"), &joints.clone().into_dyn())?;
-        let metrics = physical_metrics(joints.view(), &T2M);
-        let report = scene
-            .check_joints(&humanoid, joints.view(), fps)
+        let pick = pick_candidate(cands, &humanoid, &mut scene, &gate, fps)
             .with_context(|| format!("checking {name}"))?;
+        let (metrics, report) = (pick.metrics, pick.report);
+        let joints = &cands[pick.index];
+        write_npy(path(".npy"), &joints.clone().into_dyn())?;
         write_atomic(
             path(".physics.json"),
             serde_json::to_string_pretty(&serde_json::json!({
@@ -241,15 +257,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             self_frames: report.self_intersection_frames,
             agreement: report.agreement.overall as f64,
             fk_mean_m: traj.fk_error.mean_m,
-            gate_passed: gate.passes(&crate::ros::source::CheckReport::from_checks(
-                &metrics, &report,
-            )),
+            gate_passed: pick.passed,
+            candidate: (pick.index + 1, cands.len()),
             g1,
         });
+        chosen.push((text.clone(), joints.clone(), *gen_s));
         bar.inc(1);
     }
     bar.finish_and_clear();
-    write_results(&args.out, &motions)?;
+    write_results(&args.out, &chosen)?;
 
     let table = summary(&rows, &source);
     println!("{table}");
@@ -260,6 +276,45 @@ pub fn run(args: Args) -> anyhow::Result<()> {
          and send `ros2 topic pub --once /motion_goal std_msgs/msg/String \"data: 'a person walks forward'\"` (or `reindiffuse goal \"...\" --wait`)"
     );
     Ok(())
+}
+
+/// The candidate motion_node publishes, with its checks.
+struct Pick {
+    index: usize,
+    metrics: PhysicalMetrics,
+    report: ContactReport,
+    passed: bool,
+}
+
+/// motion_node's choice among a goal's candidates (`ros::service::MotionService::process_with`):
+/// checked in order, the first that passes `gate`, else the one with the highest reward.
+fn pick_candidate(
+    cands: &[ndarray::Array3<f32>],
+    humanoid: &Humanoid,
+    scene: &mut GroundScene,
+    gate: &Gate,
+    fps: f64,
+) -> anyhow::Result<Pick> {
+    let mut best: Option<(f32, Pick)> = None;
+    for (index, joints) in cands.iter().enumerate() {
+        let metrics = physical_metrics(joints.view(), &T2M);
+        let report = scene.check_joints(humanoid, joints.view(), fps)?;
+        let check = CheckReport::from_checks(&metrics, &report);
+        let passed = gate.passes(&check);
+        if passed || best.as_ref().is_none_or(|(r, _)| check.reward > *r) {
+            let pick = Pick {
+                index,
+                metrics,
+                report,
+                passed,
+            };
+            if passed {
+                return Ok(pick);
+            }
+            best = Some((check.reward, pick));
+        }
+    }
+    best.map(|b| b.1).context("no candidate")
 }
 
 /// Retargets one motion onto the G1 at [`G1_RATE_HZ`], checks it in the rapier scene on the G1's
@@ -364,7 +419,7 @@ fn summary(rows: &[Row], source: &str) -> String {
          IK error of the mapped links, joint velocity / limit, position-limit violations, rapier frames on its \
          collision geometry)\n"
     );
-    let _ = writeln!(t, "| motion | text | frames | kind (kinematic) | gen (s) | skate ratio | float (m) | penetrate (m) | clip (m) | rapier ground pen. max (m) | foot-foot max (m) | self-int. frames | rapier/joint agreement | FK err (m) | node gate | G1 IK err (m) | G1 max vel. ratio | G1 limit viol. | G1 ground pen. frames | G1 self-int. frames |");
+    let _ = writeln!(t, "| motion | text | frames | kind (kinematic) | gen (s) | skate ratio | float (m) | penetrate (m) | clip (m) | rapier ground pen. max (m) | foot-foot max (m) | self-int. frames | rapier/joint agreement | FK err (m) | node gate (candidate) | G1 IK err (m) | G1 max vel. ratio | G1 limit viol. | G1 ground pen. frames | G1 self-int. frames |");
     let _ = writeln!(
         t,
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
@@ -376,9 +431,48 @@ fn summary(rows: &[Row], source: &str) -> String {
             "| {} | {} | {} | {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.2} | {:.4} | {} | {:.4} | {:.2} | {} | {} | {} |",
             r.name, r.text, r.frames, r.kind, r.gen_s, m.skate_ratio, m.float_m, m.penetrate_m, m.clip_m,
             r.ground_pen_max_m, r.foot_foot_max_m, r.self_frames, r.agreement, r.fk_mean_m,
-            if r.gate_passed { "pass" } else { "FAIL" }, r.g1.ik_mean_m, r.g1.limits.max_velocity_ratio, r.g1.limits.position_violations,
+            format!("{} ({} of {})", if r.gate_passed { "pass" } else { "FAIL" }, r.candidate.0, r.candidate.1), r.g1.ik_mean_m, r.g1.limits.max_velocity_ratio, r.g1.limits.position_violations,
             r.g1.ground_pen_frames, r.g1.self_frames
         );
     }
     t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A corpus walk (it passes the node's default gate) and copies of it sunk into the ground.
+    fn walk_and_sunk(depths_m: &[f32]) -> (ndarray::Array3<f32>, Vec<ndarray::Array3<f32>>) {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        let walk = generate_family(Family::Walk, &mut rng).joints;
+        let sunk = depths_m
+            .iter()
+            .map(|d| {
+                let mut j = walk.clone();
+                j.slice_mut(ndarray::s![.., .., 1]).mapv_inplace(|y| y - d);
+                j
+            })
+            .collect();
+        (walk, sunk)
+    }
+
+    #[test]
+    fn the_demo_picks_what_the_node_publishes() {
+        let humanoid = Humanoid::t2m();
+        let mut scene = GroundScene::new(GroundParams::default());
+        let gate = NodeParams::default().gate();
+        let fps = T2M.fps as f64;
+        let (walk, sunk) = walk_and_sunk(&[0.2, 0.1]);
+        // The first candidate that passes, not a better-scoring one after it.
+        let cands = vec![sunk[0].clone(), walk.clone(), walk.clone()];
+        let p = pick_candidate(&cands, &humanoid, &mut scene, &gate, fps).unwrap();
+        assert!(p.passed);
+        assert_eq!(p.index, 1);
+        // None passes: the highest reward (the shallower one), reported as failing.
+        let p = pick_candidate(&sunk, &humanoid, &mut scene, &gate, fps).unwrap();
+        assert!(!p.passed);
+        assert_eq!(p.index, 1);
+        assert!(p.metrics.penetrate_m > 0.0);
+    }
 }
