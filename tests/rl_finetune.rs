@@ -118,12 +118,18 @@ fn setup() -> Option<(tempfile::TempDir, std::path::PathBuf, std::path::PathBuf)
     Some((tmp, data, pre))
 }
 
+/// [`setup`] with the corpus's train split opened (temporary dir, pretrained, split).
+fn setup_train() -> Option<(tempfile::TempDir, std::path::PathBuf, Dataset)> {
+    let (tmp, data, pre) = setup()?;
+    let ds = Dataset::open(&data, Split::Train, &T2M).unwrap();
+    Some((tmp, pre, ds))
+}
+
 #[test]
 fn identical_policies_start_with_unit_ratio() {
-    let Some((_tmp, data, pre)) = setup() else {
+    let Some((_tmp, pre, ds)) = setup_train() else {
         return;
     };
-    let ds = Dataset::open(&data, Split::Train, &T2M).unwrap();
     // The paper's conditioned mean and the guided mean of sampling alike.
     for policy_guidance in [1.0, 2.5] {
         let cfg = FinetuneConfig {
@@ -449,10 +455,9 @@ fn reward_grad_lowers_the_policys_own_cost_and_resumes_exactly() {
 /// state's own x0 (K = 1) on the same draws.
 #[test]
 fn reward_grad_through_several_sampling_steps_lowers_the_final_cost() {
-    let Some((_tmp, data, pre)) = setup() else {
+    let Some((_tmp, pre, ds)) = setup_train() else {
         return;
     };
-    let ds = Dataset::open(&data, Split::Train, &T2M).unwrap();
     let mut four = ReinDiffuse::new(&pre, reward_grad_cfg(4, 4), Device::Cpu).unwrap();
     assert_cost_halves(&mut four, &ds);
     let mut one = ReinDiffuse::new(&pre, reward_grad_cfg(4, 1), Device::Cpu).unwrap();
@@ -474,10 +479,9 @@ fn reward_grad_through_several_sampling_steps_lowers_the_final_cost() {
 /// to the frozen model's than the same run's without it), while the cost still falls.
 #[test]
 fn reward_grad_root_anchor_keeps_the_frozen_models_root_velocities() {
-    let Some((_tmp, data, pre)) = setup() else {
+    let Some((_tmp, pre, ds)) = setup_train() else {
         return;
     };
-    let ds = Dataset::open(&data, Split::Train, &T2M).unwrap();
     let root_drift = |root_anchor: f64| {
         let cfg = FinetuneConfig {
             root_anchor,
@@ -524,10 +528,9 @@ fn reward_grad_root_anchor_keeps_the_frozen_models_root_velocities() {
 #[test]
 fn ppo_with_groups_chain_states_and_seen_dims_starts_at_unit_ratio() {
     use reindiffuse::rl::config::{LogProbDims, States};
-    let Some((_tmp, data, pre)) = setup() else {
+    let Some((_tmp, pre, ds)) = setup_train() else {
         return;
     };
-    let ds = Dataset::open(&data, Split::Train, &T2M).unwrap();
     let cfg = FinetuneConfig {
         batch_size: 2,
         group_size: 3,

@@ -1,9 +1,11 @@
 //! The physical rewards' optimum is the data: every motion of the procedural corpus (every
 //! family, jumps and runs included, both sides) scores the maximum on each of the four terms to
-//! within 1 %, and samples of the shipped pretrained model score measurably lower.
+//! within 1 %, under the default rewards and the shipped recipe's (models/finetune-default.yaml:
+//! contact ramp, flight limit), and samples of the shipped pretrained model score measurably lower.
 use rand::SeedableRng;
 use reindiffuse::model::Checkpoint;
 use reindiffuse::motion::skeleton::T2M;
+use reindiffuse::rl::config::FinetuneConfig;
 use reindiffuse::rl::rewards::{frame_rewards, RewardConfig};
 use reindiffuse::synth::{generate_family_mirrored, Family};
 use std::path::Path;
@@ -11,16 +13,32 @@ use tch::{Device, Kind, Tensor};
 
 /// Mean reward per term (sliding, floating, penetration, clipping) of joints `[T, 22, 3]`.
 fn term_means(joints: &ndarray::Array3<f32>) -> [f64; 4] {
+    term_means_with(joints, &RewardConfig::default())
+}
+
+/// [`term_means`] under the rewards `cfg`.
+fn term_means_with(joints: &ndarray::Array3<f32>, cfg: &RewardConfig) -> [f64; 4] {
     let (t, j, _) = joints.dim();
     let x = Tensor::from_slice(joints.as_standard_layout().as_slice().unwrap())
         .view([1, t as i64, j as i64, 3]);
     let mask = Tensor::ones([1, t as i64], (Kind::Float, Device::Cpu));
-    let m = frame_rewards(&x, None, &mask, &T2M, &RewardConfig::default()).means(&mask);
+    let m = frame_rewards(&x, None, &mask, &T2M, cfg).means(&mask);
     [m[0], m[1], m[2], m[3]]
 }
 
 #[test]
 fn every_corpus_motion_scores_the_maximum_on_every_term() {
+    let shipped = FinetuneConfig::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("models/finetune-default.yaml"),
+    )
+    .unwrap()
+    .rewards;
+    for cfg in [RewardConfig::default(), shipped] {
+        assert_corpus_scores_the_maximum(&cfg);
+    }
+}
+
+fn assert_corpus_scores_the_maximum(cfg: &RewardConfig) {
     let mut worst = [1.0f64; 4];
     let mut n = 0;
     for fam in Family::ALL {
@@ -31,7 +49,7 @@ fn every_corpus_motion_scores_the_maximum_on_every_term() {
                     &mut rand::rngs::StdRng::seed_from_u64(77 + seed),
                     mirror,
                 );
-                for (w, r) in worst.iter_mut().zip(term_means(&m.joints)) {
+                for (w, r) in worst.iter_mut().zip(term_means_with(&m.joints, cfg)) {
                     *w = w.min(r);
                 }
                 n += 1;
@@ -43,7 +61,10 @@ fn every_corpus_motion_scores_the_maximum_on_every_term() {
         .iter()
         .zip(worst)
     {
-        assert!(w >= 0.99, "a corpus motion scores {w:.4} on {name} (max 1)");
+        assert!(
+            w >= 0.99,
+            "a corpus motion scores {w:.4} on {name} (max 1) under {cfg:?}"
+        );
     }
 }
 
