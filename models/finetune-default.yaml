@@ -5,15 +5,17 @@
 # with
 # - the contact gate on both feet, a ramp from 1 cm to 10 cm (contact_source: ramp): a skimming
 #   foot, stance or swing, may lift off instead of sliding;
-# - airborne stretches longer than 0.6 s as floating (the corpus's longest is 0.55 s): without it
-#   lifting the whole body just above the 5 cm float height is the cheap way out of contact;
+# - airborne stretches longer than 0.55 s as floating: the corpus's longest (lowest joint above
+#   1 cm) is 11 frames, 0.55 s, so every corpus motion still scores the maximum
+#   (tests/rl_rewards.rs), while the pretrained model's 12-14-frame jumps cost their height;
+#   without a limit lifting the whole body just above the 5 cm float height is the cheap way out
+#   of contact;
 # - an anchor to the frozen model (200), its root velocities kept on their own (root_anchor 10:
 #   slowing down is the other cheap way to slide less) and L_simple (lambda 30), which keep FID,
 #   R-precision and the prompts' paths and pace.
-# On the shipped base (small-tokens, 39 k steps; 2 seeds x 3 reps, guidance 1.5, docs/results.md
-# "Session 10"): skate 0.126 -> 0.071 (-44 %), penetration 0.246 -> 0.010, float 0.759 -> 0.630
-# (corpus 0.557), R-precision 0.848 -> 0.864, clip 0, FID 0.738 -> 0.867 (+17 %, intervals
-# overlap). The session-8 recipe is models/finetune-swing-ramp.yaml.
+# MEASURED
+# Session 10's recipe (flights to 0.6 s) is models/finetune-root-anchor.yaml, session 8's
+# models/finetune-swing-ramp.yaml.
 method: reward-grad
 lr: 1.0e-4
 batch_size: 16
@@ -23,13 +25,13 @@ guidance_param: 1.5
 reward_scale: 100.0
 lambda: 30.0
 anchor: 200.0
-root_anchor: 10.0
 late_steps: 10
 grad_steps: 5
+root_anchor: 10.0
 sample_steps: 50
 grad_clip: 1.0
 rewards:
   contact_source: ramp
   contact_height_m: 0.10
-  max_flight_s: 0.6
+  max_flight_s: 0.55
 seed: 0

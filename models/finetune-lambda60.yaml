@@ -1,8 +1,8 @@
-# The shipped recipe (finetune-default.yaml) with L_simple weighted twice (lambda 60): the next
-# candidate default (docs/results.md, session 10). On the shipped base, 2 seeds x 3 reps, guidance
-# 1.5: FID 0.750 (pretrained 0.738: +2 %), R-precision 0.868, skate 0.075 (-40 %), float 0.641
-# (+15 % of the corpus's, on the bar's line), penetration 0.010, clip 0; not yet evaluated at 2.5
-# or on the held-out prompts.
+# Session 10's recipe (finetune-root-anchor.yaml) with L_simple weighted twice (lambda 60): a
+# candidate default (docs/results.md, sessions 10-11). On the shipped base, 3 seeds x 3 reps
+# against 6 pretrained reps, guidance 1.5: FID 0.662 (pretrained 0.765: -13 %), R-precision
+# 0.869, skate 0.077 (-38 %: short of issue 14's 40 %), float 0.642 (+15 % of the corpus's),
+# penetration 0.009, clip 0. Not shipped: lambda trades the sliding for the FID.
 method: reward-grad
 lr: 1.0e-4
 batch_size: 16

@@ -329,7 +329,8 @@ mod tests {
             ..both
         };
         assert_eq!(same, swing);
-        // The shipped recipe: both feet, short flights, DRaFT-5 and the root anchor.
+        // Session 10's recipe: both feet, flights to 0.6 s, DRaFT-5 and the root anchor.
+        let root = FinetuneConfig::load(&dir.join("finetune-root-anchor.yaml")).unwrap();
         let same = FinetuneConfig {
             grad_steps: 5,
             root_anchor: 10.0,
@@ -339,8 +340,17 @@ mod tests {
             },
             ..both
         };
-        assert_eq!(same, default);
-        // The next candidate differs from it in lambda only.
+        assert_eq!(same, root);
+        // The shipped recipe differs from it in the flight limit only (the corpus's longest).
+        assert_eq!(default.rewards.max_flight_s, Some(0.55));
+        assert_eq!(
+            FinetuneConfig {
+                rewards: root.rewards,
+                ..default
+            },
+            root
+        );
+        // The lambda-60 candidate differs from session 10's in lambda only.
         let l60 = FinetuneConfig::load(&dir.join("finetune-lambda60.yaml")).unwrap();
         assert_eq!(l60.lambda, 60.0);
         assert_eq!(
@@ -348,7 +358,7 @@ mod tests {
                 lambda: 30.0,
                 ..l60
             },
-            default
+            root
         );
     }
 
