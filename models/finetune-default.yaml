@@ -13,7 +13,10 @@
 # - an anchor to the frozen model (200), its root velocities kept on their own (root_anchor 10:
 #   slowing down is the other cheap way to slide less) and L_simple (lambda 30), which keep FID,
 #   R-precision and the prompts' paths and pace.
-# MEASURED
+# On the shipped base (small-tokens, 39 k steps; 3 seeds x 3 reps against 6 pretrained reps,
+# guidance 1.5, docs/results.md "Session 11"): skate 0.125 -> 0.073 (-42 %), penetration 0.245 ->
+# 0.010 (-96 %), float 0.766 -> 0.606 (+9 % of the corpus's 0.557), R-precision 0.845 -> 0.867,
+# clip 0, FID 0.765 -> 0.754; jumps still leave the ground.
 # Session 10's recipe (flights to 0.6 s) is models/finetune-root-anchor.yaml, session 8's
 # models/finetune-swing-ramp.yaml.
 method: reward-grad
