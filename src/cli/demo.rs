@@ -428,10 +428,10 @@ fn summary(rows: &[Row], source: &str) -> String {
         let m = &r.metrics;
         let _ = writeln!(
             t,
-            "| {} | {} | {} | {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.2} | {:.4} | {} | {:.4} | {:.2} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.2} | {:.4} | {} ({} of {}) | {:.4} | {:.2} | {} | {} | {} |",
             r.name, r.text, r.frames, r.kind, r.gen_s, m.skate_ratio, m.float_m, m.penetrate_m, m.clip_m,
             r.ground_pen_max_m, r.foot_foot_max_m, r.self_frames, r.agreement, r.fk_mean_m,
-            format!("{} ({} of {})", if r.gate_passed { "pass" } else { "FAIL" }, r.candidate.0, r.candidate.1), r.g1.ik_mean_m, r.g1.limits.max_velocity_ratio, r.g1.limits.position_violations,
+            if r.gate_passed { "pass" } else { "FAIL" }, r.candidate.0, r.candidate.1, r.g1.ik_mean_m, r.g1.limits.max_velocity_ratio, r.g1.limits.position_violations,
             r.g1.ground_pen_frames, r.g1.self_frames
         );
     }
@@ -464,7 +464,7 @@ mod tests {
         let gate = NodeParams::default().gate();
         let fps = T2M.fps as f64;
         let (walk, sunk) = walk_and_sunk(&[0.2, 0.1]);
-        // The first candidate that passes, not a better-scoring one after it.
+        // Checked in order, it stops at the first that passes.
         let cands = vec![sunk[0].clone(), walk.clone(), walk.clone()];
         let p = pick_candidate(&cands, &humanoid, &mut scene, &gate, fps).unwrap();
         assert!(p.passed);
