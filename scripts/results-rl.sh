@@ -5,7 +5,7 @@
 # corpus and evaluated on the unmirrored corpus's test split (450 motions, the shipped evaluator,
 # --allow-stats-mismatch as train-default-model.sh does), REPS sampling repetitions at guidance G:
 #   docs/results/rl2_table1.{md,json}, rl2_table1_pooled.md
-#       pretrained; the rewards' gradient (models/finetune-default.yaml, 2 fine-tuning seeds); the
+#       pretrained; the rewards' gradient (models/finetune-default.yaml, 3 fine-tuning seeds); the
 #       effective PPO (models/finetune-ppo.yaml, 2 seeds); the importance-sampling ablation
 #       (the same PPO with `--behaviour single`: the RL policy samples its own actions, plain
 #       policy gradient, 2 seeds)
@@ -53,6 +53,7 @@ tasks=(
   "pretrained"
   "reward_grad_s0 --config models/finetune-default.yaml --seed 0"
   "reward_grad_s1 --config models/finetune-default.yaml --seed 1"
+  "reward_grad_s2 --config models/finetune-default.yaml --seed 2"
   "ppo_s0 ${ppo[*]} --seed 0"
   "ppo_s1 ${ppo[*]} --seed 1"
   "ppo_single_s0 ${ppo[*]} --behaviour single --seed 0"
@@ -70,7 +71,7 @@ done
 wait
 
 evals() { local IFS=,; echo "${*/#/$runs/ev_}" | sed 's/\([^,]*\)/\1.json/g'; }
-python3 tools/pool_seeds.py "$(evals pretrained reward_grad_s0 reward_grad_s1 ppo_s0 ppo_s1 ppo_single_s0 ppo_single_s1)" \
+python3 tools/pool_seeds.py "$(evals pretrained reward_grad_s0 reward_grad_s1 reward_grad_s2 ppo_s0 ppo_s1 ppo_single_s0 ppo_single_s1)" \
   docs/results/rl2_table1_pooled.md "pretrained=Pretrained MDM (small-tokens, 39 k steps)" \
   "reward_grad=Reward gradient (models/finetune-default.yaml)" \
   "ppo=ReinDiffuse, effective PPO (models/finetune-ppo.yaml)" \
