@@ -77,8 +77,12 @@ fn write_dataset(root: &Path) -> Normalizer {
     Normalizer::new(mean.as_slice().unwrap(), std.as_slice().unwrap()).unwrap()
 }
 
-/// A tiny randomly initialised MDM saved as a self-contained checkpoint.
+/// A tiny randomly initialised MDM saved as a self-contained checkpoint, the same weights in
+/// every test: the seed and the initialisation hold one lock, because the tests running beside
+/// each other share libtorch's global generator.
 fn write_pretrained(dir: &Path, norm: &Normalizer) {
+    static GLOBAL_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _rng = GLOBAL_RNG.lock().unwrap_or_else(|e| e.into_inner());
     tch::manual_seed(3);
     let cfg = Config {
         latent_dim: 32,
@@ -494,11 +498,13 @@ fn reward_grad_root_anchor_keeps_the_frozen_models_root_velocities() {
             last = rd.train_step(&ds).unwrap().cost_m;
         }
         // Both models' x0 at the same noised data states: how far the root channels moved.
-        let (batch, emb) = rd
-            .draw_batch(&ds, &mut reindiffuse::diffusion::NoiseRng::new(9))
-            .unwrap();
+        // The noise from a seeded stream, not libtorch's global generator, which the tests
+        // running beside this one draw from in a racy order.
+        let mut rng = reindiffuse::diffusion::NoiseRng::new(9);
+        let (batch, emb) = rd.draw_batch(&ds, &mut rng).unwrap();
         let t = Tensor::full([batch.x0.size()[0]], 10, (tch::Kind::Int64, Device::Cpu));
-        let x_t = rd.diffusion.q_sample(&batch.x0, &t, &batch.x0.randn_like());
+        let noise = rng.randn(&batch.x0.size(), Device::Cpu);
+        let x_t = rd.diffusion.q_sample(&batch.x0, &t, &noise);
         let tm = rd.diffusion.model_timesteps(&t);
         let root = |m: &Mdm| {
             tch::no_grad(|| {
