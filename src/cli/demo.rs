@@ -18,7 +18,7 @@ use crate::render::{render_gif, RenderOptions};
 use crate::robot::export::{write_csv, write_npz};
 use crate::robot::{retarget, Humanoid, LimitReport, Target, Trajectory};
 use crate::ros::params::NodeParams;
-use crate::ros::source::{CheckReport, Gate};
+use crate::ros::source::{CandidateChoice, CheckReport, Gate};
 use crate::synth::{families::Family, generate_family};
 use anyhow::Context;
 use rand::SeedableRng;
@@ -286,8 +286,9 @@ struct Pick {
     passed: bool,
 }
 
-/// motion_node's choice among a goal's candidates (`ros::service::MotionService::process_with`):
-/// checked in order, the first that passes `gate`, else the one with the highest reward.
+/// motion_node's choice among a goal's candidates (the [`CandidateChoice`] of
+/// `ros::service::MotionService::process_with`): checked in order, the first that passes `gate`,
+/// else the one with the highest reward.
 fn pick_candidate(
     cands: &[ndarray::Array3<f32>],
     humanoid: &Humanoid,
@@ -295,26 +296,23 @@ fn pick_candidate(
     gate: &Gate,
     fps: f64,
 ) -> anyhow::Result<Pick> {
-    let mut best: Option<(f32, Pick)> = None;
+    let mut choice = CandidateChoice::default();
     for (index, joints) in cands.iter().enumerate() {
         let metrics = physical_metrics(joints.view(), &T2M);
         let report = scene.check_joints(humanoid, joints.view(), fps)?;
         let check = CheckReport::from_checks(&metrics, &report);
         let passed = gate.passes(&check);
-        if passed || best.as_ref().is_none_or(|(r, _)| check.reward > *r) {
-            let pick = Pick {
-                index,
-                metrics,
-                report,
-                passed,
-            };
-            if passed {
-                return Ok(pick);
-            }
-            best = Some((check.reward, pick));
+        let pick = Pick {
+            index,
+            metrics,
+            report,
+            passed,
+        };
+        if choice.offer(pick, check.reward, passed) {
+            break;
         }
     }
-    best.map(|b| b.1).context("no candidate")
+    choice.into_chosen().map(|c| c.0).context("no candidate")
 }
 
 /// Retargets one motion onto the G1 at [`G1_RATE_HZ`], checks it in the rapier scene on the G1's

@@ -7,8 +7,8 @@ use super::msgs::{
 };
 use super::params::{NodeParams, MAX_DURATION_S, MAX_TEXT_CHARS};
 use super::source::{
-    Candidate, CheckReport, Control, Gate, Goal, MotionChecker, MotionSource, Progress, Retargeter,
-    RobotMotion, Stage,
+    Candidate, CandidateChoice, CheckReport, Control, Gate, Goal, MotionChecker, MotionSource,
+    Progress, Retargeter, RobotMotion, Stage,
 };
 use std::time::Instant;
 
@@ -207,7 +207,8 @@ impl MotionService {
     }
 
     /// Generates up to `goal.num_candidates` candidates, stopping at the first that passes the
-    /// gate, and returns the best by reward. `received` is when the goal arrived (for timings).
+    /// gate, and returns it, else the best by reward ([`CandidateChoice`]). `received` is when
+    /// the goal arrived (for timings).
     pub fn process(&mut self, goal: &Goal, received: Instant, publish_failed: bool) -> Outcome {
         self.process_with(goal, received, publish_failed, &mut Control::none())
     }
@@ -229,7 +230,7 @@ impl MotionService {
             queue_s: (started - received).as_secs_f64(),
             ..Default::default()
         };
-        let mut best: Option<(Candidate, RobotMotion, CheckReport, bool)> = None;
+        let mut choice = CandidateChoice::<(Candidate, RobotMotion, CheckReport)>::default();
         let mut tried = 0u32;
         let mut last_err = None;
         // All candidates in one batch (`MotionSource::generate_batch`), then checked in order
@@ -283,14 +284,8 @@ impl MotionService {
                     continue;
                 }
             };
-            let passed = self.gate.passes(&report);
-            let better = best
-                .as_ref()
-                .is_none_or(|(_, _, b, _)| report.reward > b.reward);
-            if better {
-                best = Some((cand, robot, report, passed));
-            }
-            if passed {
+            let (reward, passed) = (report.reward, self.gate.passes(&report));
+            if choice.offer((cand, robot, report), reward, passed) {
                 break;
             }
         }
@@ -316,7 +311,7 @@ impl MotionService {
                 timings,
             );
         }
-        let Some((_cand, robot, report, passed)) = best else {
+        let Some(((_cand, robot, report), passed)) = choice.into_chosen() else {
             return self.no_motion(
                 goal,
                 MotionResult::STATUS_FAILED,
@@ -675,6 +670,40 @@ mod tests {
         assert!(!out.publish_trajectory);
         assert_eq!(out.result.trajectory.points.len(), 40);
         assert!(!out.result.physics.passed);
+    }
+
+    /// Replays the given reports, one per candidate checked.
+    struct ScriptedChecker(std::collections::VecDeque<CheckReport>);
+
+    impl MotionChecker for ScriptedChecker {
+        fn name(&self) -> String {
+            "scripted".into()
+        }
+        fn check(&mut self, _: &Candidate, _: &RobotMotion) -> anyhow::Result<CheckReport> {
+            anyhow::Context::context(self.0.pop_front(), "no report left")
+        }
+    }
+
+    #[test]
+    fn a_passing_candidate_beats_an_earlier_failing_one_with_a_higher_reward() {
+        let report = |skate_ratio: f32, reward: f32| CheckReport {
+            frames: 40,
+            skate_ratio,
+            reward,
+            ..Default::default()
+        };
+        let mut svc = service(true);
+        // The gate allows skate 1.0: the first fails with the higher reward, the second passes.
+        svc.checker = Box::new(ScriptedChecker(
+            [report(2.0, 0.9), report(0.5, 0.4), report(0.0, 1.0)].into(),
+        ));
+        let goal = validate_goal(&raw("walk", 2.0), &params(), "g", 0).unwrap();
+        let out = svc.process(&goal, Instant::now(), false);
+        let r = &out.result;
+        assert_eq!(r.status, MotionResult::STATUS_OK, "{}", r.status_message);
+        assert_eq!(r.candidates_tried, 2, "stops at the first that passes");
+        assert!(out.publish_trajectory && r.physics.passed);
+        assert_eq!(r.physics.reward, 0.4);
     }
 
     #[test]

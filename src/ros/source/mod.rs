@@ -143,6 +143,41 @@ impl Gate {
     }
 }
 
+/// The choice among a goal's candidates, offered in the order they are checked: the first
+/// that passes the gate, else the one with the highest reward (a pass beats any failure, so a
+/// passing candidate is kept even when an earlier failing one scored higher).
+#[derive(Debug)]
+pub struct CandidateChoice<T> {
+    best: Option<(T, f32, bool)>,
+}
+
+impl<T> Default for CandidateChoice<T> {
+    fn default() -> Self {
+        CandidateChoice { best: None }
+    }
+}
+
+impl<T> CandidateChoice<T> {
+    /// Offers one checked candidate with its reward and gate verdict; `true` once a candidate
+    /// has passed (the rest need not be checked).
+    pub fn offer(&mut self, item: T, reward: f32, passed: bool) -> bool {
+        let keep = match &self.best {
+            None => true,
+            Some((_, _, true)) => false,
+            Some((_, best_reward, false)) => passed || reward > *best_reward,
+        };
+        if keep {
+            self.best = Some((item, reward, passed));
+        }
+        self.best.as_ref().is_some_and(|b| b.2)
+    }
+
+    /// The chosen candidate and whether it passed; `None` when nothing was offered.
+    pub fn into_chosen(self) -> Option<(T, bool)> {
+        self.best.map(|(item, _, passed)| (item, passed))
+    }
+}
+
 /// What stage a goal's generation is in (the action feedback's `stage`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stage {
@@ -300,5 +335,29 @@ pub(crate) mod test_support {
     pub(crate) fn humanoid() -> Arc<Humanoid> {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(crate::robot::URDF_PATH);
         Arc::new(Humanoid::load(path).expect("urdf/humanoid.urdf"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::CandidateChoice;
+
+    #[test]
+    fn a_pass_beats_any_failure_then_the_reward_decides() {
+        let mut c = CandidateChoice::default();
+        assert!(!c.offer("a", 0.5, false));
+        assert!(
+            !c.offer("b", 0.2, false),
+            "a lower failing reward is not kept"
+        );
+        assert!(!c.offer("c", 0.7, false));
+        assert!(c.offer("d", 0.1, true), "a pass ends the search");
+        assert!(c.offer("e", 0.9, true), "the first pass stays chosen");
+        assert_eq!(c.into_chosen(), Some(("d", true)));
+        let mut failing = CandidateChoice::default();
+        failing.offer(1, 0.3, false);
+        failing.offer(2, 0.6, false);
+        assert_eq!(failing.into_chosen(), Some((2, false)));
+        assert_eq!(CandidateChoice::<u8>::default().into_chosen(), None);
     }
 }
