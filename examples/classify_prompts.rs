@@ -1,5 +1,6 @@
 //! Generates TRIES motions per prompt (one batch, seed 7, 4 s, as tests/default_model.rs does)
-//! and prints their kinematic class and features. Guidance: `$G`, else the model's own.
+//! and prints their kinematic class and features. Guidance: `$G`, else the model's own; length:
+//! `$SECONDS` (default 4).
 //! `cargo run --release --example classify_prompts -- CKPT TRIES "prompt" ...`, or with a
 //! `prompt<TAB>family[<TAB>check]` file (tests/data/heldout_sides.tsv, paraphrases.tsv) in place of the prompts:
 //! then each motion is judged (`eval::kinematic::Expectation`) and the right ones counted.
@@ -28,7 +29,8 @@ fn main() -> anyhow::Result<()> {
         .iter()
         .flat_map(|(p, _)| std::iter::repeat_n(p.as_str(), tries))
         .collect();
-    let frames = (4.0 * ck.skeleton.fps).round() as usize;
+    let seconds: f32 = std::env::var("SECONDS").map_or(Ok(4.0), |s| s.parse())?;
+    let frames = (seconds * ck.skeleton.fps).round() as usize;
     let joints = ck.sample_joints(&texts, &vec![frames; texts.len()], 7, 50, guidance)?;
     println!("guidance {guidance}");
     let mut right = 0;

@@ -20,6 +20,7 @@ fn opts(out: &Path, count: usize, seed: u64) -> CorpusOptions {
         force: false,
         progress: false,
         mirror: false,
+        paraphrases: 0,
     }
 }
 
@@ -285,4 +286,75 @@ fn mirrored_twins_take_the_other_side_in_the_same_split() {
         }
     }
     assert!(out.join("new_joint_vecs/M000003.npy").exists());
+}
+
+/// `--paraphrases`: the same motions, Mean/Std, splits and test captions as without it; each
+/// train / val motion keeps its generator captions and gains paraphrases of them.
+#[test]
+fn paraphrases_add_train_captions_and_change_nothing_else() {
+    let dir = tempfile::tempdir().unwrap();
+    let (plain, para) = (dir.path().join("plain"), dir.path().join("para"));
+    write_corpus(&opts(&plain, 40, 2)).unwrap();
+    let m = write_corpus(&CorpusOptions {
+        paraphrases: 1,
+        ..opts(&para, 40, 2)
+    })
+    .unwrap();
+    assert_eq!(m.paraphrases, 1);
+    let read = |root: &Path, rel: String| std::fs::read(root.join(rel)).unwrap();
+    for f in ["Mean.npy", "Std.npy", "train.txt", "val.txt", "test.txt"] {
+        assert_eq!(read(&plain, f.into()), read(&para, f.into()), "{f}");
+    }
+    let names = |split: &str| -> Vec<String> {
+        String::from_utf8(read(&plain, format!("{split}.txt")))
+            .unwrap()
+            .lines()
+            .map(String::from)
+            .collect()
+    };
+    let (mut added, mut sided_kept) = (0, 0);
+    for n in names("test") {
+        assert_eq!(
+            read(&plain, format!("texts/{n}.txt")),
+            read(&para, format!("texts/{n}.txt")),
+            "test captions of {n}"
+        );
+    }
+    for n in names("train").into_iter().chain(names("val")) {
+        assert_eq!(
+            read(&plain, format!("new_joint_vecs/{n}.npy")),
+            read(&para, format!("new_joint_vecs/{n}.npy")),
+            "motion {n}"
+        );
+        let lines = |root: &Path| -> Vec<String> {
+            String::from_utf8(read(root, format!("texts/{n}.txt")))
+                .unwrap()
+                .lines()
+                .map(|l| l.split('#').next().unwrap().to_string())
+                .collect()
+        };
+        let (old, new) = (lines(&plain), lines(&para));
+        assert_eq!(
+            new[..old.len()],
+            old[..],
+            "{n}: the generator's captions first"
+        );
+        added += new.len() - old.len();
+        // A caption naming one side keeps it in every paraphrase.
+        for side in ["left", "right"] {
+            let other = if side == "left" { "right" } else { "left" };
+            if old.iter().all(|c| c.contains(side) && !c.contains(other)) {
+                assert!(
+                    new.iter().all(|c| c.contains(side) && !c.contains(other)),
+                    "{n}: {new:?}"
+                );
+                sided_kept += 1;
+            }
+        }
+    }
+    assert!(added >= 60, "only {added} paraphrases over 34 motions");
+    assert!(
+        sided_kept >= 3,
+        "only {sided_kept} one-sided motions checked"
+    );
 }

@@ -25,6 +25,10 @@ pub struct Args {
     /// mirror augmentation, so every sided caption comes with its counterpart.
     #[arg(long)]
     pub mirror: bool,
+    /// Paraphrases added per caption of the train and val splits (a synonym grammar over the
+    /// captions, `synth::paraphrase`; the motions are the same with any value). 0: none.
+    #[arg(long, default_value_t = 0)]
+    pub paraphrases: usize,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -41,6 +45,7 @@ pub fn run(args: Args) -> Result<()> {
         force: args.force,
         progress: true,
         mirror: args.mirror,
+        paraphrases: args.paraphrases,
     };
     let t0 = std::time::Instant::now();
     let manifest = match args.threads {

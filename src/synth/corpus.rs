@@ -4,6 +4,7 @@
 //! over the train split (HumanML3D `cal_mean_variance.ipynb` group weighting) and
 //! `manifest.json`. Everything goes to a temporary sibling directory that is renamed into place
 //! at the end, so a failed run leaves nothing behind.
+use super::caption::CaptionLine;
 use super::{generate_twin, Family, GENERATOR_VERSION};
 use crate::eval::physical::{physical_metrics, PhysicalMetrics};
 use crate::motion::features::FeatureLayout;
@@ -47,6 +48,11 @@ pub struct CorpusOptions {
     /// Also write each motion's mirrored twin as `M<name>` (HumanML3D's mirror augmentation:
     /// the other side, captions saying so) in the same split.
     pub mirror: bool,
+    /// Paraphrases added per whole-motion caption of the train and val splits
+    /// (`synth::paraphrase`; 0: none). Drawn from their own stream, so the motions and the
+    /// generator's own captions are the same with any value; the test split keeps only the
+    /// generator's captions, so an evaluator trained on it still reads them.
+    pub paraphrases: usize,
 }
 
 /// Quality summary written to the manifest.
@@ -89,6 +95,9 @@ pub struct Manifest {
     pub total_frames: usize,
     /// Quality of the corpus.
     pub quality: QualitySummary,
+    /// Paraphrases per caption of the train and val splits ([`CorpusOptions::paraphrases`]).
+    #[serde(default)]
+    pub paraphrases: usize,
 }
 
 /// HumanML3D's Std weighting (`cal_mean_variance.ipynb`): each feature group's std replaced by
@@ -263,7 +272,16 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
                 tmp_path.join("new_joint_vecs").join(format!("{name}.npy")),
                 &feats.clone().into_dyn(),
             )?;
-            let text: String = m.captions.iter().map(|c| c.to_line() + "\n").collect();
+            let mut captions = m.captions.clone();
+            if split[i] <= 1 {
+                captions.extend(paraphrase_lines(
+                    opts.seed,
+                    k as u64,
+                    &m.captions,
+                    opts.paraphrases,
+                ));
+            }
+            let text: String = captions.iter().map(|c| c.to_line() + "\n").collect();
             let tp = tmp_path.join("texts").join(format!("{name}.txt"));
             fs::write(&tp, text).with_context(|| format!("cannot write {}", tp.display()))?;
             if split[i] == 0 {
@@ -356,6 +374,7 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
         splits,
         total_frames,
         quality: q,
+        paraphrases: opts.paraphrases,
     };
     let mp = tmp_path.join("manifest.json");
     let mut f = fs::File::create(&mp).with_context(|| format!("cannot write {}", mp.display()))?;
@@ -370,6 +389,37 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
         .with_context(|| format!("cannot move {} to {}", tmp_path.display(), out.display()))?;
     guard.0 = None;
     Ok(manifest)
+}
+
+/// Up to `per_caption` paraphrases (`synth::paraphrase`) of each whole-motion caption of item
+/// `item` of a corpus with `seed`, from a stream of their own (not the motion's).
+pub fn paraphrase_lines(
+    seed: u64,
+    item: u64,
+    captions: &[CaptionLine],
+    per_caption: usize,
+) -> Vec<CaptionLine> {
+    if per_caption == 0 {
+        return Vec::new();
+    }
+    let mut rng =
+        rand::rngs::StdRng::seed_from_u64(super::motion_seed(seed ^ 0x9A4A_F4A5_E5ED_0001, item));
+    let mut out: Vec<CaptionLine> = Vec::new();
+    for c in captions
+        .iter()
+        .filter(|c| c.start_s == 0.0 && c.end_s == 0.0)
+    {
+        for text in super::paraphrase::paraphrases(&c.text, per_caption, &mut rng) {
+            if !captions.iter().chain(&out).any(|o| o.text == text) {
+                out.push(CaptionLine {
+                    text,
+                    start_s: 0.0,
+                    end_s: 0.0,
+                });
+            }
+        }
+    }
+    out
 }
 
 /// Parse a comma-separated family list (`None` or empty = all).

@@ -11,6 +11,7 @@ pub mod caption;
 pub mod corpus;
 pub mod families;
 pub mod locomotion;
+pub mod paraphrase;
 pub mod quality;
 pub mod rig;
 
