@@ -47,19 +47,55 @@ fn sample_each(ck: &Checkpoint, list: &[(String, Expectation)]) -> Vec<ndarray::
         .unwrap()
 }
 
+/// The held-out lists, each a test's: `synth --hold-out` keeps their prompts out of the corpus.
+const HELD_OUT_LISTS: [&str; 3] = [
+    "heldout_sides.tsv",
+    "heldout_sides_blind.tsv",
+    "paraphrases.tsv",
+];
+
 /// The lower-cased captions (final period dropped) of the corpus the default model was trained
 /// on, `synth --count 3000 --seed 1` (scripts/train-default-model.sh), regenerated with every
-/// mirrored twin (`--mirror`, the corpus of models/pretraining) as well.
+/// mirrored twin (`--mirror`, the corpus of models/pretraining) and every paraphrase
+/// `--paraphrases 1 --hold-out` adds (of every split: a superset of the train split's).
 fn training_captions() -> std::collections::HashSet<String> {
+    use reindiffuse::synth::corpus::{caption_key, paraphrase_lines};
     use reindiffuse::synth::{generate_twin, Family};
+    let hold_out: Vec<String> = HELD_OUT_LISTS
+        .iter()
+        .flat_map(|l| prompt_list(l).into_iter().map(|(p, _)| caption_key(&p)))
+        .collect();
     (0..3000u64)
-        .flat_map(|i| [false, true].map(|m| generate_twin(1, i, &Family::ALL, m)))
-        .flat_map(|m| {
-            m.captions
-                .into_iter()
-                .map(|c| c.text.to_lowercase().trim_end_matches('.').to_string())
+        .flat_map(|i| {
+            [false, true].map(|m| {
+                let mut c = generate_twin(1, i, &Family::ALL, m).captions;
+                let item = i + if m { 3000 } else { 0 };
+                c.extend(paraphrase_lines(1, item, &c.clone(), 1, &hold_out));
+                c
+            })
         })
+        .flatten()
+        .map(|c| c.text.to_lowercase().trim_end_matches('.').to_string())
         .collect()
+}
+
+/// No prompt of the held-out lists is a training caption.
+#[test]
+fn held_out_lists_are_not_training_captions() {
+    let captions = training_captions();
+    assert!(
+        captions.len() > 10_000,
+        "only {} training captions regenerated",
+        captions.len()
+    );
+    for name in HELD_OUT_LISTS {
+        for (prompt, _) in prompt_list(name) {
+            assert!(
+                !captions.contains(&prompt.to_lowercase()),
+                "{name}: held-out prompt {prompt:?} is a training caption"
+            );
+        }
+    }
 }
 
 /// Held-out prompts of every side-bearing family, both sides, 3 seeds each (one batch of
@@ -71,18 +107,6 @@ fn held_out_prompts_follow_the_side_they_name() {
         list.len() >= 16 && list.iter().all(|(_, e)| e.check.is_some()),
         "heldout_sides.tsv: 16+ rows, each with a check"
     );
-    let captions = training_captions();
-    assert!(
-        captions.len() > 2000,
-        "only {} training captions regenerated",
-        captions.len()
-    );
-    for (prompt, _) in &list {
-        assert!(
-            !captions.contains(&prompt.to_lowercase()),
-            "held-out prompt {prompt:?} is a training caption"
-        );
-    }
     let ck = default_model();
     let joints = sample_each(&ck, &list);
     let (mut right, mut report) = (0, Vec::new());

@@ -1,5 +1,5 @@
 //! `reindiffuse synth`: write a procedural text-annotated motion corpus in HumanML3D layout.
-use crate::synth::corpus::{parse_families, write_corpus, CorpusOptions};
+use crate::synth::corpus::{caption_key, parse_families, write_corpus, CorpusOptions};
 use anyhow::Result;
 use std::path::PathBuf;
 
@@ -29,6 +29,10 @@ pub struct Args {
     /// captions, `synth::paraphrase`; the motions are the same with any value). 0: none.
     #[arg(long, default_value_t = 0)]
     pub paraphrases: usize,
+    /// Prompt lists (`prompt<TAB>family[<TAB>check]`, tests/data/heldout_sides.tsv) whose
+    /// prompts no paraphrase may be: the held-out tests stay held out. Repeatable.
+    #[arg(long = "hold-out")]
+    pub hold_out: Vec<PathBuf>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -37,6 +41,14 @@ pub struct Args {
 /// Runs `synth`.
 pub fn run(args: Args) -> Result<()> {
     let families = parse_families(args.families.as_deref())?;
+    let mut hold_out = Vec::new();
+    for f in &args.hold_out {
+        hold_out.extend(
+            crate::eval::kinematic::read_prompt_list(f)?
+                .into_iter()
+                .map(|(p, _)| caption_key(&p)),
+        );
+    }
     let opts = CorpusOptions {
         out: args.out.clone(),
         count: args.count,
@@ -46,6 +58,7 @@ pub fn run(args: Args) -> Result<()> {
         progress: true,
         mirror: args.mirror,
         paraphrases: args.paraphrases,
+        hold_out,
     };
     let t0 = std::time::Instant::now();
     let manifest = match args.threads {

@@ -53,6 +53,9 @@ pub struct CorpusOptions {
     /// generator's own captions are the same with any value; the test split keeps only the
     /// generator's captions, so an evaluator trained on it still reads them.
     pub paraphrases: usize,
+    /// Sentences no paraphrase may be (compared lower-cased, final period dropped): the
+    /// held-out prompts a model trained on the corpus is tested with.
+    pub hold_out: Vec<String>,
 }
 
 /// Quality summary written to the manifest.
@@ -279,6 +282,7 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
                     k as u64,
                     &m.captions,
                     opts.paraphrases,
+                    &opts.hold_out,
                 ));
             }
             let text: String = captions.iter().map(|c| c.to_line() + "\n").collect();
@@ -391,13 +395,20 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
     Ok(manifest)
 }
 
+/// A sentence as held-out prompts are compared: lower-cased, without its final period.
+pub fn caption_key(text: &str) -> String {
+    text.trim().trim_end_matches('.').to_lowercase()
+}
+
 /// Up to `per_caption` paraphrases (`synth::paraphrase`) of each whole-motion caption of item
-/// `item` of a corpus with `seed`, from a stream of their own (not the motion's).
+/// `item` of a corpus with `seed`, from a stream of their own (not the motion's), leaving out
+/// any that is one of `hold_out` ([`caption_key`]s).
 pub fn paraphrase_lines(
     seed: u64,
     item: u64,
     captions: &[CaptionLine],
     per_caption: usize,
+    hold_out: &[String],
 ) -> Vec<CaptionLine> {
     if per_caption == 0 {
         return Vec::new();
@@ -410,7 +421,8 @@ pub fn paraphrase_lines(
         .filter(|c| c.start_s == 0.0 && c.end_s == 0.0)
     {
         for text in super::paraphrase::paraphrases(&c.text, per_caption, &mut rng) {
-            if !captions.iter().chain(&out).any(|o| o.text == text) {
+            let fresh = !captions.iter().chain(&out).any(|o| o.text == text);
+            if fresh && !hold_out.contains(&caption_key(&text)) {
                 out.push(CaptionLine {
                     text,
                     start_s: 0.0,
