@@ -18,6 +18,9 @@ const TRIES: usize = 3;
 /// model: 13), not the 90 % the side-following work aims at (models/pretraining/README.md
 /// measures the candidates).
 const MIN_SIDE_PAIRS_RIGHT: f64 = 0.6;
+/// The floor of [`blind_prompts_follow_the_side_they_name`]: under what the shipped model
+/// reaches on the blind list (models/README.md).
+const MIN_BLIND_PAIRS_RIGHT: f64 = 0.4;
 
 fn default_model() -> Checkpoint {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default");
@@ -98,14 +101,13 @@ fn held_out_lists_are_not_training_captions() {
     }
 }
 
-/// Held-out prompts of every side-bearing family, both sides, 3 seeds each (one batch of
-/// different noise): the family and the side must both be right.
-#[test]
-fn held_out_prompts_follow_the_side_they_name() {
-    let list = prompt_list("heldout_sides.tsv");
+/// The (prompt, seed) pairs of a held-out side list (`tests/data/NAME`) the shipped model gets
+/// right, family and side, 3 seeds each (one batch of different noise), with a report.
+fn side_pairs_right(name: &str) -> (usize, usize, String) {
+    let list = prompt_list(name);
     assert!(
         list.len() >= 16 && list.iter().all(|(_, e)| e.check.is_some()),
-        "heldout_sides.tsv: 16+ rows, each with a check"
+        "{name}: 16+ rows, each with a check"
     );
     let ck = default_model();
     let joints = sample_each(&ck, &list);
@@ -128,11 +130,31 @@ fn held_out_prompts_follow_the_side_they_name() {
         report.push(format!("{prompt:?} want {want:?}: {got:?}"));
     }
     let n = list.len() * TRIES;
-    eprintln!("{right} of {n} right\n{}", report.join("\n"));
+    let report = format!("{name}: {right} of {n} right\n{}", report.join("\n"));
+    eprintln!("{report}");
+    (right, n, report)
+}
+
+/// Held-out prompts of every side-bearing family, both sides: the family and the side must
+/// both be right.
+#[test]
+fn held_out_prompts_follow_the_side_they_name() {
+    let (right, n, report) = side_pairs_right("heldout_sides.tsv");
     assert!(
         right as f64 >= MIN_SIDE_PAIRS_RIGHT * n as f64,
-        "{right} of {n} (prompt, seed) pairs right:\n{}",
-        report.join("\n")
+        "{right} of {n} (prompt, seed) pairs right:\n{report}"
+    );
+}
+
+/// The same over `heldout_sides_blind.tsv`, written by someone who saw neither the corpus, its
+/// caption grammar nor the model (its header says so): the vocabulary test no grammar was
+/// tuned to.
+#[test]
+fn blind_prompts_follow_the_side_they_name() {
+    let (right, n, report) = side_pairs_right("heldout_sides_blind.tsv");
+    assert!(
+        right as f64 >= MIN_BLIND_PAIRS_RIGHT * n as f64,
+        "{right} of {n} (prompt, seed) pairs right:\n{report}"
     );
 }
 
