@@ -1,13 +1,17 @@
 #!/usr/bin/env bash
 # Regenerates the shipped default model (models/default, models/default/pretrained) end to end:
-#   synthetic corpus with mirrored twins -> `small-tokens` MDM pre-training on both cores ->
+#   synthetic corpus with mirrored twins -> `small-tokens` MDM pre-training on both cores, then
+#   on the same corpus with paraphrased captions (synth --paraphrases 1) ->
 #   ReinDiffuse fine-tuning (the rewards' gradient, models/finetune-default.yaml) -> evaluation ->
 #   copy. Same seed, same checkpoints: every random draw is seeded, `--workers 2` included
 #   (tests/mdm_pretrain.rs and tests/rl_finetune.rs check it across processes and resumes).
-# On the 2-core CPU box pre-training takes about 4.5 h (39 k steps at 0.40-0.45 s a step; rerunning
-# the script resumes it exactly), fine-tuning ~10 min, each evaluation ~10 min (models/README.md).
+# On the 2-core CPU box pre-training takes about 5-6 h (58 k + PARA steps at 0.16-0.45 s a step;
+# rerunning the script resumes it exactly), fine-tuning ~10 min, each evaluation ~10 min
+# (models/README.md).
 #   WORK=dir     where the corpora and the runs go (default ~/.cache/reindiffuse/default-model)
-#   PRE_STEPS=n  pre-training steps (default 39000: the shipped models/default/pretrained), FT_STEPS=n fine-tuning steps (default: the
+#   PRE_STEPS=n  pre-training steps on the mirrored corpus (default 58000), PARA_STEPS=n the step
+#                the pre-training continues to on the paraphrased one (default 74000: the
+#                shipped models/default/pretrained; PARA_STEPS=PRE_STEPS: none), FT_STEPS=n fine-tuning steps (default: the
 #                config's), REPS=n sampling repetitions of the evaluation (3), FT_CONFIG=file,
 #                INSTALL=0 keeps models/ untouched (train and evaluate only), EVAL=0 skips the
 #                evaluations (and implies INSTALL=0; scripts/check-reproducible.sh)
@@ -15,7 +19,8 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
 work=${WORK:-$HOME/.cache/reindiffuse/default-model}
-pre_steps=${PRE_STEPS:-39000}
+pre_steps=${PRE_STEPS:-58000}
+para_steps=${PARA_STEPS:-74000}
 bash scripts/setup.sh
 cargo build --release --locked --bins
 bin=target/release
@@ -26,27 +31,40 @@ mkdir -p "$work"
 [ -f "$work/corpus/manifest.json" ] || $bin/reindiffuse synth --out "$work/corpus" --count 3000 --seed 1
 [ -f "$work/corpus-m/manifest.json" ] ||
   $bin/reindiffuse synth --out "$work/corpus-m" --count 3000 --seed 1 --mirror
+#    The same motions with a paraphrase of every train caption (synth::paraphrase), none of them
+#    a held-out prompt.
+held_out=(tests/data/heldout_sides.tsv tests/data/heldout_sides_blind.tsv tests/data/paraphrases.tsv)
+[ -f "$work/corpus-p/manifest.json" ] ||
+  $bin/reindiffuse synth --out "$work/corpus-p" --count 3000 --seed 1 --mirror --paraphrases 1 \
+    "${held_out[@]/#/--hold-out=}"
 
 # 2. The held-out prompts of tests/default_model.rs must not be training captions.
-cut -d'#' -f1 "$work"/corpus-m/texts/*.txt | sed 's/\.$//' > "$work/captions.txt"
-grep -hv '^#' tests/data/paraphrases.tsv tests/data/heldout_sides.tsv | cut -f1 | while read -r p; do
+cut -d'#' -f1 "$work"/corpus-m/texts/*.txt "$work"/corpus-p/texts/*.txt | sed 's/\.$//' > "$work/captions.txt"
+grep -hv '^#' "${held_out[@]}" | cut -f1 | while read -r p; do
   [ -z "$p" ] && continue
   if grep -qixF -- "$p" "$work/captions.txt"; then
     echo "held-out prompt \"$p\" is a training caption" >&2; exit 1
   fi
 done
 
-# 3. Pre-training (resumable: rerunning continues the checkpoint in $work/pretrained).
-resume=(); [ -f "$work/pretrained/model.safetensors" ] && resume=(--resume)
-$bin/reindiffuse pretrain --data "$work/corpus-m" --out "$work/pretrained" --config small-tokens \
+# 3. Pre-training (resumable: rerunning continues the checkpoint in $work/pretrained-m), then
+#    on from its last step on the paraphrased corpus ($work/pretrained, the same seed and flags).
+resume=(); [ -f "$work/pretrained-m/model.safetensors" ] && resume=(--resume)
+$bin/reindiffuse pretrain --data "$work/corpus-m" --out "$work/pretrained-m" --config small-tokens \
   --workers 2 --micro-batch 8 --steps "$pre_steps" --save-every 500 --seed 0 "${resume[@]}"
+if [ ! -f "$work/pretrained/model.safetensors" ]; then
+  rm -rf "$work/pretrained.tmp" && cp -r "$work/pretrained-m" "$work/pretrained.tmp"
+  mv "$work/pretrained.tmp" "$work/pretrained"
+fi
+$bin/reindiffuse pretrain --data "$work/corpus-p" --out "$work/pretrained" --config small-tokens \
+  --workers 2 --micro-batch 8 --steps "$para_steps" --save-every 500 --seed 0 --resume
 
 # 4. ReinDiffuse fine-tuning with the shipped config (models/finetune-default.yaml, the rewards'
 #    gradient; FT_CONFIG=models/finetune-ppo.yaml: the effective PPO of docs/results.md,
 #    FT_CONFIG=models/finetune-paper-ppo.yaml: the paper's PPO as the first default used it).
 resume=(); [ -f "$work/finetuned/model.safetensors" ] && resume=(--resume)
 steps=(); [ -n "${FT_STEPS:-}" ] && steps=(--steps "$FT_STEPS")
-$bin/finetune --pretrained "$work/pretrained" --data "$work/corpus-m" --out "$work/finetuned" \
+$bin/finetune --pretrained "$work/pretrained" --data "$work/corpus-p" --out "$work/finetuned" \
   --config "${FT_CONFIG:-models/finetune-default.yaml}" --eval-every 250 --eval-num 32 --save-every 250 \
   "${steps[@]}" "${resume[@]}"
 
