@@ -24,7 +24,10 @@ lr: 1.0e-4
 batch_size: 16
 steps: 60
 policy_guidance: 1.5
-guidance_param: 1.5
+# Sampled at MDM's 2.5 (written into config.json; the weights do not depend on it): on the
+# paraphrase-trained base the held-out prompts are right more often there (44 vs 43 of 48) at a
+# lower FID; the rewards are scored on the 1.5-guided x0 (policy_guidance).
+guidance_param: 2.5
 reward_scale: 100.0
 lambda: 30.0
 anchor: 200.0

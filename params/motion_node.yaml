@@ -15,7 +15,7 @@ motion_node:
     # Diffusion sampling steps (1..the checkpoint's diffusion_steps).
     steps: 50
     # Classifier-free guidance scale for goals that do not set one; 0: the model's own
-    # `guidance_param` (config.json; 1.5 for models/default, 2.5 for models without one).
+    # `guidance_param` (config.json; 2.5 for models/default and for models without one).
     guidance: 0.0
     # Candidates generated per goal, as one batch; the first that passes the gate is sent, else the
     # best. 6: "a person walks forward" passes in 7 of 8 seeds (3: 3 of 5), for ~0.6 s instead of

@@ -14,13 +14,13 @@ const SECONDS: f64 = 4.0;
 /// Motions per prompt (different seeds); a prompt is right when most of them are.
 const TRIES: usize = 3;
 /// Fraction of held-out side-prompt (prompt, seed) pairs the shipped model must get right, family
-/// and side: a floor under what it reaches (33 of 48 today, models/README.md; the first default
-/// model: 13), not the 90 % the side-following work aims at (models/pretraining/README.md
-/// measures the candidates).
-const MIN_SIDE_PAIRS_RIGHT: f64 = 0.6;
-/// The floor of [`blind_prompts_follow_the_side_they_name`]: under what the shipped model
-/// reaches on the blind list (models/README.md).
-const MIN_BLIND_PAIRS_RIGHT: f64 = 0.4;
+/// and side: a floor with a margin under what it reaches (44 of 48, 92 %, at its guidance 2.5;
+/// models/README.md), so that a different CPU's rounding of one sample cannot fail it; issue 15's
+/// bar is 90 %.
+const MIN_SIDE_PAIRS_RIGHT: f64 = 0.85;
+/// The floor of [`blind_prompts_follow_the_side_they_name`], under what the shipped model
+/// reaches on the blind list (41 of 48; models/README.md).
+const MIN_BLIND_PAIRS_RIGHT: f64 = 0.75;
 
 fn default_model() -> Checkpoint {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default");

@@ -286,7 +286,7 @@ mod tests {
         let default = FinetuneConfig::load(&dir.join("finetune-default.yaml")).unwrap();
         assert_eq!(
             (default.method, default.guidance_param, default.anchor),
-            (Method::RewardGrad, Some(1.5), 200.0)
+            (Method::RewardGrad, Some(2.5), 200.0)
         );
         let paper = FinetuneConfig::load(&dir.join("finetune-paper-ppo.yaml")).unwrap();
         assert_eq!(
