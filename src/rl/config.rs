@@ -341,11 +341,13 @@ mod tests {
             ..both
         };
         assert_eq!(same, root);
-        // The shipped recipe differs from it in the flight limit only (the corpus's longest).
+        // The shipped recipe differs from it in the flight limit (the corpus's longest) and the
+        // guidance it samples at, which the weights do not depend on.
         assert_eq!(default.rewards.max_flight_s, Some(0.55));
         assert_eq!(
             FinetuneConfig {
                 rewards: root.rewards,
+                guidance_param: root.guidance_param,
                 ..default
             },
             root
