@@ -13,10 +13,11 @@
 # - an anchor to the frozen model (200), its root velocities kept on their own (root_anchor 10:
 #   slowing down is the other cheap way to slide less) and L_simple (lambda 30), which keep FID,
 #   R-precision and the prompts' paths and pace.
-# On the shipped base (small-tokens, 39 k steps; 3 seeds x 3 reps against 6 pretrained reps,
-# guidance 1.5, docs/results.md "Session 11"): skate 0.125 -> 0.073 (-42 %), penetration 0.245 ->
-# 0.010 (-96 %), float 0.766 -> 0.606 (+9 % of the corpus's 0.557), R-precision 0.845 -> 0.867,
-# clip 0, FID 0.765 -> 0.754; jumps still leave the ground.
+# On the shipped base (small-tokens-para, 74 k steps; 3 seeds x 3 reps against 3 pretrained reps,
+# guidance 2.5, docs/results.md "Session 12"): skate 0.156 -> 0.073 (-53 %), penetration 0.213 ->
+# 0.009 (-96 %), float 0.711 -> 0.585 (+5 % of the corpus's 0.557), R-precision 0.877 -> 0.893,
+# clip 0, FID 0.367 -> 0.313; jumps still leave the ground. On session 11's base (39 k steps, 1.5):
+# skate -42 %, penetration -96 %, float +9 %, FID -1 %.
 # Session 10's recipe (flights to 0.6 s) is models/finetune-root-anchor.yaml, session 8's
 # models/finetune-swing-ramp.yaml.
 method: reward-grad
