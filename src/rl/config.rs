@@ -362,6 +362,21 @@ mod tests {
             },
             root
         );
+        // Session 13's candidate loosens the shipped recipe's anchors and frees flights to 0.6 s.
+        let loose = FinetuneConfig::load(&dir.join("finetune-loose-anchor.yaml")).unwrap();
+        assert_eq!(
+            (loose.anchor, loose.lambda, loose.rewards.max_flight_s),
+            (100.0, 15.0, Some(0.6))
+        );
+        assert_eq!(
+            FinetuneConfig {
+                anchor: default.anchor,
+                lambda: default.lambda,
+                rewards: default.rewards,
+                ..loose
+            },
+            default
+        );
     }
 
     #[test]
