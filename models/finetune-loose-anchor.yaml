@@ -2,9 +2,10 @@
 # (models/finetune-default.yaml) with the anchors loosened (anchor 100, lambda 15) and airborne
 # stretches free up to 0.6 s again. The looser anchors alone (X1) slide 8 % less than K but lower
 # the jumps, and float falls 21 % below the corpus's; the longer free flight gives the jumps back.
-# Seed 0, one repetition at 2.5 on the 74 k base (AMD EPYC): FID 0.303, R-precision 0.892, skate
-# 0.066 (K on the same CPU: 0.073), float 0.519 (corpus 0.557), penetration 0.006, clip 0. Not
-# shipped: one seed, one repetition; the runs still slide (see the card's limits).
+# Seeds 0 / 1 / 2, one repetition each at 2.5 on the 74 k base (AMD EPYC): skate 0.066 / 0.064 /
+# 0.068, float 0.519 / 0.579 / 0.504 (corpus 0.557), FID 0.303 / 0.416 / 0.244, penetration
+# 0.006-0.007, clip 0; K's seeds 0 / 1 on the same CPU: skate 0.073 / 0.066. Not shipped: ~5 % less
+# sliding, inside the seeds' spread, one repetition each; the runs still slide (the card's limits).
 method: reward-grad
 lr: 1.0e-4
 batch_size: 16
