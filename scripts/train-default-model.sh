@@ -11,10 +11,11 @@
 #   WORK=dir     where the corpora and the runs go (default ~/.cache/reindiffuse/default-model)
 #   PRE_STEPS=n  pre-training steps on the mirrored corpus (default 58000), PARA_STEPS=n the step
 #                the pre-training continues to on the paraphrased one (default 74000: the
-#                shipped models/default/pretrained; PARA_STEPS=PRE_STEPS: none), FT_STEPS=n fine-tuning steps (default: the
-#                config's), REPS=n sampling repetitions of the evaluation (3), FT_CONFIG=file,
-#                INSTALL=0 keeps models/ untouched (train and evaluate only), EVAL=0 skips the
-#                evaluations (and implies INSTALL=0; scripts/check-reproducible.sh)
+#                shipped models/default/pretrained; PARA_STEPS=PRE_STEPS: none), FT_STEPS=n
+#                fine-tuning steps (default: the config's), REPS=n sampling repetitions of the
+#                evaluation (3), FT_CONFIG=file, INSTALL=0 keeps models/ untouched (train and
+#                evaluate only), EVAL=0 skips the evaluations (and implies INSTALL=0;
+#                scripts/check-reproducible.sh)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
@@ -49,15 +50,17 @@ done
 
 # 3. Pre-training (resumable: rerunning continues the checkpoint in $work/pretrained-m), then
 #    on from its last step on the paraphrased corpus ($work/pretrained, the same seed and flags).
+pretrain() { # CORPUS OUT STEPS [--resume]: one stage, the flags both stages share
+  $bin/reindiffuse pretrain --data "$work/$1" --out "$work/$2" --config small-tokens \
+    --workers 2 --micro-batch 8 --steps "$3" --save-every 500 --seed 0 "${@:4}"
+}
 resume=(); [ -f "$work/pretrained-m/model.safetensors" ] && resume=(--resume)
-$bin/reindiffuse pretrain --data "$work/corpus-m" --out "$work/pretrained-m" --config small-tokens \
-  --workers 2 --micro-batch 8 --steps "$pre_steps" --save-every 500 --seed 0 "${resume[@]}"
+pretrain corpus-m pretrained-m "$pre_steps" "${resume[@]}"
 if [ ! -f "$work/pretrained/model.safetensors" ]; then
   rm -rf "$work/pretrained.tmp" && cp -r "$work/pretrained-m" "$work/pretrained.tmp"
   mv "$work/pretrained.tmp" "$work/pretrained"
 fi
-$bin/reindiffuse pretrain --data "$work/corpus-p" --out "$work/pretrained" --config small-tokens \
-  --workers 2 --micro-batch 8 --steps "$para_steps" --save-every 500 --seed 0 --resume
+pretrain corpus-p pretrained "$para_steps" --resume
 
 # 4. ReinDiffuse fine-tuning with the shipped config (models/finetune-default.yaml, the rewards'
 #    gradient; FT_CONFIG=models/finetune-ppo.yaml: the effective PPO of docs/results.md,

@@ -372,7 +372,10 @@ mod tests {
             FinetuneConfig {
                 anchor: default.anchor,
                 lambda: default.lambda,
-                rewards: default.rewards,
+                rewards: RewardConfig {
+                    max_flight_s: default.rewards.max_flight_s,
+                    ..loose.rewards
+                },
                 ..loose
             },
             default
