@@ -383,7 +383,7 @@ fn assert_cost_halves(rd: &mut ReinDiffuse, ds: &Dataset) {
 
 /// `--method reward-grad`: the physical cost of the RL policy's own late-chain x0 falls over a few
 /// large steps (the gradient reaches the weights through `recover_from_ric`), and the CLI resumes
-/// it exactly.
+/// it exactly from its saved config alone.
 #[test]
 fn reward_grad_lowers_the_policys_own_cost_and_resumes_exactly() {
     let Some((tmp, data, pre)) = setup() else {
@@ -405,28 +405,23 @@ fn reward_grad_lowers_the_policys_own_cost_and_resumes_exactly() {
             "--steps",
             steps,
         ];
-        a.extend_from_slice(&[
-            "--method",
-            "reward-grad",
-            "--batch",
-            "2",
-            "--lr",
-            "1e-3",
-            "--device",
-            "cpu",
-        ]);
-        a.extend_from_slice(&[
-            "--save-every",
-            "1",
-            "--eval-every",
-            "0",
-            "--late-steps",
-            "2",
-            "--anchor",
-            "1",
-        ]);
+        a.extend_from_slice(&["--device", "cpu", "--save-every", "1", "--eval-every", "0"]);
         if resume {
+            // No config flags: the run continues with the config it was saved with.
             a.push("--resume");
+        } else {
+            a.extend_from_slice(&[
+                "--method",
+                "reward-grad",
+                "--batch",
+                "2",
+                "--lr",
+                "1e-3",
+                "--late-steps",
+                "2",
+                "--anchor",
+                "1",
+            ]);
         }
         let o = finetune(&a);
         assert!(

@@ -1,7 +1,7 @@
 //! The physical rewards' optimum is the data: every motion of the procedural corpus (every
 //! family, jumps and runs included, both sides) scores the maximum on each of the four terms to
-//! within 1 %, under the default rewards and the shipped recipe's (models/finetune-default.yaml:
-//! contact ramp, flight limit), and samples of the shipped pretrained model score measurably lower.
+//! within 1 %, under the default rewards and the shipped recipes' (models/finetune-default.yaml
+//! and session 12's models/finetune-tight-anchor.yaml: contact ramp, flight limits 0.6 / 0.55 s), and samples of the shipped pretrained model score measurably lower.
 use rand::SeedableRng;
 use reindiffuse::model::Checkpoint;
 use reindiffuse::motion::skeleton::T2M;
@@ -28,12 +28,16 @@ fn term_means_with(joints: &ndarray::Array3<f32>, cfg: &RewardConfig) -> [f64; 4
 
 #[test]
 fn every_corpus_motion_scores_the_maximum_on_every_term() {
-    let shipped = FinetuneConfig::load(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("models/finetune-default.yaml"),
-    )
-    .unwrap()
-    .rewards;
-    for cfg in [RewardConfig::default(), shipped] {
+    let shipped = |name: &str| {
+        FinetuneConfig::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(name))
+            .unwrap()
+            .rewards
+    };
+    for cfg in [
+        RewardConfig::default(),
+        shipped("finetune-default.yaml"),
+        shipped("finetune-tight-anchor.yaml"),
+    ] {
         assert_corpus_scores_the_maximum(&cfg);
     }
 }

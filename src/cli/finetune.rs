@@ -5,7 +5,7 @@ use crate::device::DeviceSpec;
 use crate::rl::config::{Behaviour, FinetuneConfig, Method};
 use crate::rl::rewards::ContactSource;
 use crate::rl::run::{FinetuneRun, FinetuneSpec};
-use crate::rl::trainer::StepStats;
+use crate::rl::trainer::{saved_config, StepStats};
 use clap::Parser;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -24,10 +24,12 @@ pub struct Args {
     /// Checkpoint folder to write.
     #[arg(long)]
     pub out: PathBuf,
-    /// Config file (JSON or YAML, the fields of `FinetuneConfig`); flags override it.
+    /// Config file (JSON or YAML, the fields of `FinetuneConfig`); flags override it. With
+    /// --resume and no --config: the run's own saved config.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Continue the run in --out exactly (optimizer, step, random stream).
+    /// Continue the run in --out exactly (optimizer, step, random stream, and its saved config
+    /// unless --config is given).
     #[arg(long)]
     pub resume: bool,
     /// Total outer steps (with --resume: the step to reach).
@@ -137,10 +139,14 @@ pub struct Args {
 }
 
 impl Args {
-    /// The config file (or the paper's defaults) with the flags applied.
+    /// The config file (or, resuming, the run's saved config; else the paper's defaults) with
+    /// the flags applied.
     pub fn config(&self) -> anyhow::Result<FinetuneConfig> {
         let mut c = match &self.config {
             Some(p) => FinetuneConfig::load(p)?,
+            // Resuming a run with the paper's defaults would silently switch its method and
+            // learning rate halfway.
+            None if self.resume => saved_config(&self.out)?,
             None => FinetuneConfig::default(),
         };
         macro_rules! set {

@@ -282,11 +282,11 @@ mod tests {
     #[test]
     fn the_shipped_configs_load() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
-        // The shipped default: the reward gradient with the swing-ramp contact gate.
+        // The shipped default: the reward gradient, DRaFT-5, loose anchors, 180 steps.
         let default = FinetuneConfig::load(&dir.join("finetune-default.yaml")).unwrap();
         assert_eq!(
-            (default.method, default.guidance_param, default.anchor),
-            (Method::RewardGrad, Some(2.5), 200.0)
+            (default.method, default.guidance_param, default.steps),
+            (Method::RewardGrad, Some(2.5), 180)
         );
         let paper = FinetuneConfig::load(&dir.join("finetune-paper-ppo.yaml")).unwrap();
         assert_eq!(
@@ -341,14 +341,15 @@ mod tests {
             ..both
         };
         assert_eq!(same, root);
-        // The shipped recipe differs from it in the flight limit (the corpus's longest) and the
-        // guidance it samples at, which the weights do not depend on.
-        assert_eq!(default.rewards.max_flight_s, Some(0.55));
+        // Session 12's recipe (K) differs from it in the flight limit (the corpus's longest) and
+        // the guidance it samples at, which the weights do not depend on.
+        let tight = FinetuneConfig::load(&dir.join("finetune-tight-anchor.yaml")).unwrap();
+        assert_eq!(tight.rewards.max_flight_s, Some(0.55));
         assert_eq!(
             FinetuneConfig {
                 rewards: root.rewards,
                 guidance_param: root.guidance_param,
-                ..default
+                ..tight
             },
             root
         );
@@ -362,7 +363,8 @@ mod tests {
             },
             root
         );
-        // Session 13's candidate loosens the shipped recipe's anchors and frees flights to 0.6 s.
+        // Session 13's candidate loosens K's anchors and frees flights to 0.6 s; the default is
+        // that candidate trained three times as long.
         let loose = FinetuneConfig::load(&dir.join("finetune-loose-anchor.yaml")).unwrap();
         assert_eq!(
             (loose.anchor, loose.lambda, loose.rewards.max_flight_s),
@@ -370,16 +372,17 @@ mod tests {
         );
         assert_eq!(
             FinetuneConfig {
-                anchor: default.anchor,
-                lambda: default.lambda,
+                anchor: tight.anchor,
+                lambda: tight.lambda,
                 rewards: RewardConfig {
-                    max_flight_s: default.rewards.max_flight_s,
+                    max_flight_s: tight.rewards.max_flight_s,
                     ..loose.rewards
                 },
                 ..loose
             },
-            default
+            tight
         );
+        assert_eq!(FinetuneConfig { steps: 60, ..default }, loose);
     }
 
     #[test]

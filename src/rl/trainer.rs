@@ -139,6 +139,24 @@ pub struct FinetuneState {
     pub config: FinetuneConfig,
 }
 
+impl FinetuneState {
+    /// The state saved in the checkpoint folder `out`.
+    pub fn read(out: &Path) -> anyhow::Result<Self> {
+        let path = out.join(STATE_FILE);
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("--resume: reading {}", path.display()))?;
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+    }
+}
+
+/// The config a fine-tuning run in `out` was saved with (its `.old` copy if a save was cut
+/// short), the base of `finetune --resume` without `--config`.
+pub fn saved_config(out: &Path) -> anyhow::Result<FinetuneConfig> {
+    let dir = crate::motion::io::recover_dir(out)
+        .with_context(|| format!("--resume: no checkpoint at {}", out.display()))?;
+    Ok(FinetuneState::read(&dir)?.config)
+}
+
 /// File names inside a fine-tuning checkpoint (besides the model's own files).
 pub const STATE_FILE: &str = "finetune_state.json";
 pub use crate::model::OPTIMIZER_FILE;
@@ -178,12 +196,7 @@ impl ReinDiffuse {
         cfg: FinetuneConfig,
         device: tch::Device,
     ) -> anyhow::Result<Self> {
-        let state_path = out.join(STATE_FILE);
-        let state: FinetuneState = serde_json::from_str(
-            &std::fs::read_to_string(&state_path)
-                .with_context(|| format!("--resume: reading {}", state_path.display()))?,
-        )
-        .with_context(|| format!("parsing {}", state_path.display()))?;
+        let state = FinetuneState::read(out)?;
         let rl = Checkpoint::load(out, device)?;
         let mut behaviour = Mdm::load(pretrained, device)?;
         let saved = out.join(BEHAVIOUR_FILE);
