@@ -12,7 +12,12 @@
 # - an anchor to the frozen model (100), its root velocities kept on their own (root_anchor 10:
 #   slowing down is the other cheap way to slide less) and L_simple (lambda 15), which keep FID,
 #   R-precision and the prompts' paths and pace;
-# - STEPS_PLACEHOLDER
+# - 180 steps: three times session 13's 60, where the rewards were still rising; sliding falls
+#   to 180 and no further at 240 (docs/results.md "Session 14").
+# On the shipped base (small-tokens-para, 74 k steps; 3 seeds x 3 reps against 3 pretrained reps,
+# guidance 2.5, AMD EPYC): skate 0.156 -> 0.047 (-70 %), penetration 0.213 -> 0.004 (-98 %), float
+# 0.711 -> 0.567 (+2 % of the corpus's 0.557), R-precision 0.877 -> 0.897, clip 0, FID 0.367 ->
+# 0.270 (-26 %); jumps keep their height.
 # Session 12's recipe (anchor 200, lambda 30, flights to 0.55 s, 60 steps) is
 # models/finetune-tight-anchor.yaml; session 13's candidate, this one at 60 steps,
 # models/finetune-loose-anchor.yaml; session 10's models/finetune-root-anchor.yaml.
