@@ -29,9 +29,13 @@ fn term_means_with(joints: &ndarray::Array3<f32>, cfg: &RewardConfig) -> [f64; 4
 #[test]
 fn every_corpus_motion_scores_the_maximum_on_every_term() {
     let shipped = |name: &str| {
-        FinetuneConfig::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(name))
-            .unwrap()
-            .rewards
+        FinetuneConfig::load(
+            &Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("models")
+                .join(name),
+        )
+        .unwrap()
+        .rewards
     };
     for cfg in [
         RewardConfig::default(),

@@ -382,7 +382,13 @@ mod tests {
             },
             tight
         );
-        assert_eq!(FinetuneConfig { steps: 60, ..default }, loose);
+        assert_eq!(
+            FinetuneConfig {
+                steps: 60,
+                ..default
+            },
+            loose
+        );
     }
 
     #[test]
