@@ -1,7 +1,8 @@
 //! The physical rewards' optimum is the data: every motion of the procedural corpus (every
 //! family, jumps and runs included, both sides) scores the maximum on each of the four terms to
 //! within 1 %, under the default rewards and the shipped recipes' (models/finetune-default.yaml
-//! and session 12's models/finetune-tight-anchor.yaml: contact ramp, flight limits 0.6 / 0.55 s), and samples of the shipped pretrained model score measurably lower.
+//! and session 12's models/finetune-tight-anchor.yaml: contact ramp, flight limits 0.6 / 0.55 s),
+//! and samples of the shipped pretrained model score measurably lower.
 use rand::SeedableRng;
 use reindiffuse::model::Checkpoint;
 use reindiffuse::motion::skeleton::T2M;
