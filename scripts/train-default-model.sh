@@ -26,6 +26,7 @@ bash scripts/setup.sh
 cargo build --release --locked --bins
 bin=target/release
 mkdir -p "$work"
+work=$(cd "$work" && pwd) # absolute: the state files record it (check-reproducible.sh)
 
 # 1. The corpus the shipped evaluator was trained on and the model is evaluated on, and the same
 #    corpus with every motion's mirrored twin (captions' sides swapped), which the model learns.
@@ -106,6 +107,9 @@ if [ "${INSTALL:-1}" = 1 ]; then
   cp "$work/metrics.json" models/default/metrics.json
   cp "$work/metrics_guidance_param.md" models/default/metrics_guidance_param.md
   cp "$work/metrics_guidance_param.json" models/default/metrics_guidance_param.json
+  # What a rerun must give bit for bit (`AGAINST=models/default/reproduce.sha256
+  # scripts/check-reproducible.sh` checks it with one run).
+  bash scripts/check-reproducible.sh --fingerprint "$work" > models/default/reproduce.sha256
   echo "installed models/default (see models/README.md); metrics:"
   cat models/default/metrics.md
 fi
