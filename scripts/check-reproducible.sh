@@ -26,13 +26,14 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
 
 # Every file two runs must agree on: the corpora, both checkpoints' weights and optimizer state,
-# and their state files with the work folder's path written as WORK (logs carry wall-clock times).
+# and their state files with every path's folder written as WORK (a checkpoint copied from another
+# work folder, or from models/, keeps the paths it was made with; logs carry wall-clock times).
 sums() {
   (cd "$1" && find corpus corpus-m corpus-p pretrained-m pretrained finetuned -type f \
     \( -name '*.safetensors' -o -name '*.npy' -o -name '*.txt' -o -name 'manifest.json' \) \
     -print0 | sort -z | xargs -0 sha256sum
     for f in pretrained-m/train_state.json pretrained/train_state.json finetuned/finetune_state.json; do
-      echo "$(sed "s#$1#WORK#g" "$f" | sha256sum | cut -d' ' -f1)  $f"
+      echo "$(sed -E 's#"[^"]*/([^"/]+)"#"WORK/\1"#g' "$f" | sha256sum | cut -d' ' -f1)  $f"
     done)
 }
 step_of() { grep -o '"step": *[0-9]*' "$1" | head -1 | grep -o '[0-9]*$'; }
