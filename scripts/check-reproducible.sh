@@ -54,7 +54,8 @@ fingerprint() {
 }
 
 if [ "${1:-}" = --fingerprint ]; then
-  [ -d "${2:-}" ] || { echo "usage: $0 --fingerprint WORK_DIR (a finished run's work folder)" >&2; exit 2; }
+  [ -d "${2:-}" ] ||
+    { echo "usage: $0 --fingerprint WORK_DIR (a finished run's work folder)" >&2; exit 2; }
   fingerprint "$2"
   exit 0
 fi

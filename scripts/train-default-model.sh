@@ -5,9 +5,9 @@
 #   ReinDiffuse fine-tuning (the rewards' gradient, models/finetune-default.yaml) -> evaluation ->
 #   copy. Same seed, same checkpoints: every random draw is seeded, `--workers 2` included
 #   (tests/mdm_pretrain.rs and tests/rl_finetune.rs check it across processes and resumes).
-# On the 2-core CPU box pre-training takes about 5-6 h (58 k + PARA steps at 0.16-0.45 s a step;
-# rerunning the script resumes it exactly), fine-tuning ~20 min, each evaluation ~10 min
-# (models/README.md).
+# On the 2-core CPU box pre-training takes about 3.4 h (58 k + 16 k steps at 0.155-0.165 s a step
+# alone, 2026-12-18; rerunning the script resumes it exactly), fine-tuning ~17 min,
+# each evaluation ~10 min (models/README.md).
 #   WORK=dir     where the corpora and the runs go (default ~/.cache/reindiffuse/default-model)
 #   PRE_STEPS=n  pre-training steps on the mirrored corpus (default 58000), PARA_STEPS=n the step
 #                the pre-training continues to on the paraphrased one (default 74000: the
