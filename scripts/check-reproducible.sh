@@ -40,13 +40,12 @@ step_of() { grep -o '"step": *[0-9]*' "$1" | head -1 | grep -o '[0-9]*$'; }
 cpu() { grep -m1 '^model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//'; }
 # The same, compact enough to commit: each corpus (~15,000 files) as the sha256 of its files' sums.
 fingerprint() {
-  local dir all c
-  dir=$(cd "$1" && pwd)
-  echo "# steps: PRE_STEPS=$(step_of "$dir/pretrained-m/train_state.json")" \
-    "PARA_STEPS=$(step_of "$dir/pretrained/train_state.json")" \
-    "FT_STEPS=$(step_of "$dir/finetuned/finetune_state.json")"
+  local all c
+  echo "# steps: PRE_STEPS=$(step_of "$1/pretrained-m/train_state.json")" \
+    "PARA_STEPS=$(step_of "$1/pretrained/train_state.json")" \
+    "FT_STEPS=$(step_of "$1/finetuned/finetune_state.json")"
   echo "# cpu: $(cpu)"
-  all=$(sums "$dir")
+  all=$(sums "$1")
   for c in corpus corpus-m corpus-p; do
     echo "$(grep " $c/" <<<"$all" | sha256sum | cut -d' ' -f1)  $c/"
   done
@@ -59,6 +58,21 @@ if [ "${1:-}" = --fingerprint ]; then
   fingerprint "$2"
   exit 0
 fi
+
+base=${WORK:-$(mktemp -d "${TMPDIR:-/tmp}/reindiffuse-repro.XXXXXX")}
+train() { # DIR: one run of the script, neither evaluated nor installed
+  echo "== run in $1: PRE_STEPS=$PRE_STEPS PARA_STEPS=$PARA_STEPS FT_STEPS=$FT_STEPS"
+  WORK="$1" EVAL=0 INSTALL=0 bash scripts/train-default-model.sh
+}
+verdict() { # WANT GOT WHAT: the two lists must agree; the runs are removed unless WORK was given
+  if diff -u "$1" "$2"; then
+    echo "reproducible: $3 are bit-identical"
+    [ -n "${WORK:-}" ] || rm -rf "$base"
+  else
+    echo "NOT reproducible: the lines above differ (runs kept in $base)" >&2
+    exit 1
+  fi
+}
 
 if [ -n "${AGAINST:-}" ]; then
   [ -f "$AGAINST" ] || { echo "AGAINST=$AGAINST: no such fingerprint file" >&2; exit 2; }
@@ -73,35 +87,18 @@ if [ -n "${AGAINST:-}" ]; then
   want_cpu=$(sed -n 's/^# cpu: //p' "$AGAINST")
   [ "$want_cpu" = "$(cpu)" ] || echo "warning: $AGAINST was made on \"$want_cpu\", this is" \
     "\"$(cpu)\": bit-identity is not expected across kinds of CPU" >&2
-  work=${WORK:-$(mktemp -d "${TMPDIR:-/tmp}/reindiffuse-repro.XXXXXX")}
-  work=$(mkdir -p "$work" && cd "$work" && pwd) # absolute, as the state files write it
-  echo "== one run: PRE_STEPS=$PRE_STEPS PARA_STEPS=$PARA_STEPS FT_STEPS=$FT_STEPS in $work"
-  WORK="$work" EVAL=0 INSTALL=0 bash scripts/train-default-model.sh
-  if diff -u <(grep -v '^# cpu' "$AGAINST") <(fingerprint "$work" | grep -v '^# cpu'); then
-    echo "reproducible: the run's checkpoints and corpora are bit-identical to $AGAINST's"
-    [ -n "${WORK:-}" ] || rm -rf "$work"
-  else
-    echo "NOT reproducible: the lines above differ from $AGAINST (run kept in $work)" >&2
-    exit 1
-  fi
+  train "$base"
+  verdict <(grep -v '^# cpu' "$AGAINST") <(fingerprint "$base" | grep -v '^# cpu') \
+    "the run's checkpoints and corpora and $AGAINST's"
   exit 0
 fi
 
 export PRE_STEPS=${PRE_STEPS:-1000} FT_STEPS=${FT_STEPS:-20}
 export PARA_STEPS=${PARA_STEPS:-$((PRE_STEPS + 500))}
-base=${WORK:-$(mktemp -d "${TMPDIR:-/tmp}/reindiffuse-repro.XXXXXX")}
-for run in a b; do
-  echo "== run $run: PRE_STEPS=$PRE_STEPS PARA_STEPS=$PARA_STEPS FT_STEPS=$FT_STEPS in $base/$run"
-  WORK="$base/$run" EVAL=0 INSTALL=0 bash scripts/train-default-model.sh
-done
+train "$base/a"
+train "$base/b"
 sums "$base/a" > "$base/a.sha256"
 sums "$base/b" > "$base/b.sha256"
-n=$(wc -l < "$base/a.sha256")
-if diff -u "$base/a.sha256" "$base/b.sha256"; then
-  echo "reproducible: the two runs' $n files are bit-identical"
-  grep -E ' (pretrained|finetuned)/model\.safetensors$' "$base/a.sha256"
-  [ -n "${WORK:-}" ] || rm -rf "$base"
-else
-  echo "NOT reproducible: the files above differ (runs kept in $base)" >&2
-  exit 1
-fi
+models=$(grep -E ' (pretrained|finetuned)/model\.safetensors$' "$base/a.sha256")
+verdict "$base/a.sha256" "$base/b.sha256" "the two runs' $(wc -l < "$base/a.sha256") files"
+echo "$models"

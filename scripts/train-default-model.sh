@@ -26,7 +26,6 @@ bash scripts/setup.sh
 cargo build --release --locked --bins
 bin=target/release
 mkdir -p "$work"
-work=$(cd "$work" && pwd) # absolute: the state files record it (check-reproducible.sh)
 
 # 1. The corpus the shipped evaluator was trained on and the model is evaluated on, and the same
 #    corpus with every motion's mirrored twin (captions' sides swapped), which the model learns.
