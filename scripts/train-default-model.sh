@@ -87,10 +87,16 @@ $bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator \
 
 # 5b. The same at the scale the fine-tuned model samples with by default (its guidance_param,
 #     set by the finetune config; models/README.md says why it is not MDM's 2.5).
+#     At 2.5 itself it is the same evaluation (seeded, deterministic): copied, not rerun.
 g=$(grep -o '"guidance_param": [0-9.]*' "$work/finetuned/config.json" | awk '{print $2}')
-$bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator \
-  --model "$work/pretrained" --model "$work/finetuned" --reps "${REPS:-3}" --mm-generations 0 \
-  --allow-stats-mismatch --device cpu --guidance "${g:-2.5}" --out "$work/metrics_guidance_param"
+if awk -v g="${g:-2.5}" 'BEGIN { exit !(g == 2.5) }'; then
+  cp "$work/metrics.md" "$work/metrics_guidance_param.md"
+  cp "$work/metrics.json" "$work/metrics_guidance_param.json"
+else
+  $bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator \
+    --model "$work/pretrained" --model "$work/finetuned" --reps "${REPS:-3}" --mm-generations 0 \
+    --allow-stats-mismatch --device cpu --guidance "$g" --out "$work/metrics_guidance_param"
+fi
 
 # 6. Install: weights, config, statistics and logs (no optimizer state) into models/default.
 if [ "${INSTALL:-1}" = 1 ]; then

@@ -211,3 +211,67 @@ fn default_model_motions_are_physically_sane() {
         assert!((1.2..2.2).contains(&height), "{t}: head at {height} m");
     }
 }
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::{Digest, Sha256};
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// The shipped files are the ones its fingerprint names (`models/default/reproduce.sha256`, the
+/// digests of the run `scripts/train-default-model.sh` installed them from; a rerun is checked
+/// against it with `AGAINST=... scripts/check-reproducible.sh`): a model copied in by hand, or a
+/// fingerprint left from another run, fails here instead of in a 4-hour rerun.
+#[test]
+fn shipped_files_are_the_ones_their_fingerprint_names() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let fingerprint = std::fs::read_to_string(root.join("models/default/reproduce.sha256"))
+        .expect("models/default/reproduce.sha256");
+    let digest_of = |run_path: &str| -> String {
+        fingerprint
+            .lines()
+            .filter_map(|l| l.split_once("  "))
+            .find(|(_, p)| *p == run_path)
+            .map(|(d, _)| d.to_string())
+            .unwrap_or_else(|| panic!("reproduce.sha256 names no {run_path}"))
+    };
+    for (run_dir, shipped_dir) in [
+        ("finetuned", "models/default"),
+        ("pretrained", "models/default/pretrained"),
+    ] {
+        for file in ["model.safetensors", "Mean.npy", "Std.npy"] {
+            let shipped = root.join(shipped_dir).join(file);
+            let bytes =
+                std::fs::read(&shipped).unwrap_or_else(|e| panic!("{}: {e}", shipped.display()));
+            assert_eq!(
+                sha256_hex(&bytes),
+                digest_of(&format!("{run_dir}/{file}")),
+                "{} is not the {run_dir}/{file} of the run reproduce.sha256 fingerprints",
+                shipped.display()
+            );
+        }
+    }
+    // The steps it names are the shipped checkpoints' own.
+    let steps = fingerprint
+        .lines()
+        .find_map(|l| l.strip_prefix("# steps: "))
+        .expect("a `# steps:` line");
+    let step_of = |file: &str| -> String {
+        let state: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(root.join(file)).unwrap()).unwrap();
+        state["step"].to_string()
+    };
+    for (key, file) in [
+        ("PARA_STEPS", "models/default/pretrained/train_state.json"),
+        ("FT_STEPS", "models/default/finetune_state.json"),
+    ] {
+        assert!(
+            steps
+                .split(' ')
+                .any(|kv| kv == format!("{key}={}", step_of(file))),
+            "`# steps: {steps}` does not name {file}'s step"
+        );
+    }
+}
