@@ -14,10 +14,11 @@
 #   R-precision and the prompts' paths and pace;
 # - 180 steps: three times session 13's 60, where the rewards were still rising; sliding falls
 #   to 180 and no further at 240 (docs/results.md "Session 14").
-# On the shipped base (small-tokens-para, 74 k steps; 3 seeds x 3 reps against 3 pretrained reps,
-# guidance 2.5, AMD EPYC): skate 0.156 -> 0.047 (-70 %), penetration 0.213 -> 0.004 (-98 %), float
-# 0.711 -> 0.567 (+2 % of the corpus's 0.557), R-precision 0.877 -> 0.897, clip 0, FID 0.367 ->
-# 0.270 (-26 %); jumps keep their height.
+# On the shipped base (small-tokens-fresh-para, 74 k steps; 3 seeds x 3 reps against 3 pretrained
+# reps, guidance 2.5, AMD EPYC): skate 0.156 -> 0.047 (-70 %), penetration 0.213 -> 0.004 (-98 %),
+# float 0.710 -> 0.559 (the corpus's 0.557), R-precision 0.875 -> 0.895, clip 0, FID 0.371 ->
+# 0.270 (-27 %); jumps keep their height (the older small-tokens-para base: the same within the
+# intervals, docs/results.md "Session 16").
 # Session 12's recipe (anchor 200, lambda 30, flights to 0.55 s, 60 steps) is
 # models/finetune-tight-anchor.yaml; session 13's candidate, this one at 60 steps,
 # models/finetune-loose-anchor.yaml; session 10's models/finetune-root-anchor.yaml.
