@@ -90,8 +90,7 @@ $bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator \
 #     At 2.5 itself it is the same evaluation (seeded, deterministic): copied, not rerun.
 g=$(grep -o '"guidance_param": [0-9.]*' "$work/finetuned/config.json" | awk '{print $2}')
 if awk -v g="${g:-2.5}" 'BEGIN { exit !(g == 2.5) }'; then
-  cp "$work/metrics.md" "$work/metrics_guidance_param.md"
-  cp "$work/metrics.json" "$work/metrics_guidance_param.json"
+  for ext in md json png; do cp "$work/metrics.$ext" "$work/metrics_guidance_param.$ext"; done
 else
   $bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator \
     --model "$work/pretrained" --model "$work/finetuned" --reps "${REPS:-3}" --mm-generations 0 \
@@ -108,10 +107,9 @@ if [ "${INSTALL:-1}" = 1 ]; then
   }
   install_ck "$work/finetuned" models/default "$work/finetuned"/{eval.csv,reward.png,l_simple.png,finetune_state.json}
   install_ck "$work/pretrained" models/default/pretrained "$work/pretrained"/{loss.png,train_state.json}
-  cp "$work/metrics.md" models/default/metrics.md
-  cp "$work/metrics.json" models/default/metrics.json
-  cp "$work/metrics_guidance_param.md" models/default/metrics_guidance_param.md
-  cp "$work/metrics_guidance_param.json" models/default/metrics_guidance_param.json
+  for ext in md json png; do # the table, its rows, its chart
+    cp "$work/metrics.$ext" "$work/metrics_guidance_param.$ext" models/default/
+  done
   # What a rerun must give bit for bit (`AGAINST=models/default/reproduce.sha256
   # scripts/check-reproducible.sh` checks it with one run).
   bash scripts/check-reproducible.sh --fingerprint "$work" > models/default/reproduce.sha256

@@ -1,6 +1,7 @@
 //! `reindiffuse evaluate --model`: a 1-step tiny MDM from `reindiffuse pretrain` evaluated with a
-//! random tiny evaluator (Real row + model row with multimodality), and the clear error when the
-//! model's Mean/Std are not the dataset's.
+//! random tiny evaluator (Real row + model row with multimodality), its chart (and `reindiffuse
+//! chart` on its JSON and on tools/pool_seeds.py's), and the clear error when the model's Mean/Std
+//! are not the dataset's.
 mod common;
 use reindiffuse::eval::evaluator::{Config, Evaluator, WordVectors, WordVectorsSpec};
 use reindiffuse::motion::io::write_npy;
@@ -113,6 +114,53 @@ fn evaluate_a_pretrained_model_with_multimodality() {
     assert!(rows[1]["timing"]["sampling_s"].as_f64().unwrap() > 0.0);
     let md = std::fs::read_to_string(tmp.path().join("table.md")).unwrap();
     assert!(md.contains("| Real |") && md.contains("| ck |"), "{md}");
+    // Its chart: six panels in two rows over a legend of the two rows.
+    let png = image::open(tmp.path().join("table.png")).unwrap().to_rgb8();
+    assert_eq!(png.dimensions(), (990, 40 + 2 * 270 + 12 + 2 * 24));
+    // `chart` draws the same from the JSON (same default title: the file's name and guidance).
+    let redrawn = tmp.path().join("redrawn.png");
+    let chart = |table: &Path, out: &Path| {
+        run(bin().args([
+            "chart",
+            table.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ]))
+    };
+    let (ok, err) = chart(&tmp.path().join("table.json"), &redrawn);
+    assert!(ok, "chart failed: {err}");
+    assert!(
+        image::open(&redrawn).unwrap().to_rgb8() == png,
+        "chart of table.json differs from evaluate's table.png"
+    );
+    // tools/pool_seeds.py's pooled JSON is a table `chart` reads (python3, or the test peers').
+    let py = std::env::var_os("REINDIFFUSE_PYTHON").unwrap_or_else(|| "python3".into());
+    let pool = Command::new(py)
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/pool_seeds.py"))
+        .arg(tmp.path().join("table.json"))
+        .arg(tmp.path().join("pooled.md"))
+        .output()
+        .unwrap();
+    assert!(
+        pool.status.success(),
+        "{}",
+        String::from_utf8_lossy(&pool.stderr)
+    );
+    let pooled: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("pooled.json")).unwrap())
+            .unwrap();
+    assert_eq!(pooled["rows"][1]["reps"], 2, "{pooled}");
+    let (ok, err) = chart(
+        &tmp.path().join("pooled.json"),
+        &tmp.path().join("pooled.png"),
+    );
+    assert!(ok, "chart of the pooled table failed: {err}");
+    // A JSON that is no table: a clear error naming the file.
+    let (ok, err) = chart(&tmp.path().join("ck/config.json"), &redrawn);
+    assert!(
+        !ok && err.contains("config.json") && err.contains("not a table"),
+        "{err}"
+    );
 
     // The same model against a dataset with other statistics: refused before any sampling.
     let other = tmp.path().join("other");

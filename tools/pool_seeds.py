@@ -10,7 +10,9 @@ N). Rows without a suffix are pooled over their repetitions the same way.
 
 usage: pool_seeds.py EVAL.json[,EVAL2.json...] OUT.md [NAME=TEXT ...]
 Several comma-separated JSON files (evaluations of one protocol run in parallel) are read as one:
-their rows in order, the `Real` row once.
+their rows in order, the `Real` row once. Writes OUT.md and OUT.json, the pooled rows in
+`evaluate`'s JSON layout (`reps` = N; a metric of N = 1 has no interval: ci95 0), which
+`reindiffuse chart OUT.json -o OUT.png` draws.
 """
 import json
 import math
@@ -26,7 +28,7 @@ METRICS = [("fid", "FID ↓", 3), ("r3", "R-Precision (top-3) ↑", 3), ("skate_
 
 
 def metric(row, key):
-    return row["r_precision"][2] if key == "r3" else row[key]
+    return row["r_precision"][int(key[1]) - 1] if key in ("r1", "r2", "r3") else row[key]
 
 
 def pool(rows, key):
@@ -65,14 +67,26 @@ def main():
            f"sampling repetitions (Student t); `reindiffuse evaluate` rows pooled by tools/pool_seeds.py.",
            "", "| Method | N | " + " | ".join(h for _, h, _ in METRICS) + " |",
            "|---|---|" + "---|" * len(METRICS)]
+    pooled = []
     for base, rows in groups.items():
         cells = []
         n = 0
-        for key, _, d in METRICS:
+        row = {"name": labels.get(base, base)}
+        for key in ("fid", "r1", "r2", "r3", "skate_ratio", "float_m", "penetrate_m", "clip_m"):
             m, ci, n = pool(rows, key)
-            cells.append(f"{m:.{d}f}" if math.isnan(ci) else f"{m:.{d}f} ± {ci:.{d}f}")
-        out.append(f"| {labels.get(base, base)} | {n} | " + " | ".join(cells) + " |")
+            row[key] = {"mean": m, "ci95": 0.0 if math.isnan(ci) else ci}
+        for key, _, d in METRICS:
+            m, ci = row[key]["mean"], row[key]["ci95"]
+            cells.append(f"{m:.{d}f}" if n < 2 else f"{m:.{d}f} ± {ci:.{d}f}")
+        row["r_precision"] = [row.pop(k) for k in ("r1", "r2", "r3")]
+        row["reps"] = n
+        pooled.append(row)
+        out.append(f"| {row['name']} | {n} | " + " | ".join(cells) + " |")
     open(sys.argv[2], "w").write("\n".join(out) + "\n")
+    stem = sys.argv[2][:-3] if sys.argv[2].endswith(".md") else sys.argv[2]
+    json.dump({"guidance": data.get("guidance"), "test_motions": data.get("test_motions"),
+               "pooled_from": sys.argv[1].split(","), "rows": pooled},
+              open(stem + ".json", "w"), indent=2)
     print("\n".join(out))
 
 

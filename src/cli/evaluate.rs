@@ -1,6 +1,6 @@
 //! `reindiffuse evaluate --data DIR --evaluator DIR [--model CKPT ...] [--reps 20]`: the paper's
 //! Table 1 (Real row from the dataset's test split, one row per model), printed and written as
-//! markdown and JSON.
+//! markdown, JSON and a bar chart (PNG).
 use crate::device::DeviceSpec;
 use crate::eval::{evaluator::Evaluator, protocol};
 use crate::model::checkpoint::Checkpoint;
@@ -32,7 +32,7 @@ pub struct Args {
     pub batch: usize,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Output stem: writes STEM.md and STEM.json.
+    /// Output stem: writes STEM.md, STEM.json and STEM.png.
     #[arg(long, default_value = "evaluation")]
     pub out: PathBuf,
     /// Denoising steps of the MDM sampler (the trained schedule respaced).
@@ -226,12 +226,19 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         std::path::Path::new(&format!("{stem}.json")),
         serde_json::to_string_pretty(&json)?.as_bytes(),
     )?;
+    let chart_rows: Vec<super::chart::ChartRow> = rows.iter().map(Into::into).collect();
+    let name = a.out.file_name().unwrap_or_default().to_string_lossy();
+    super::chart::table_png(
+        &chart_rows,
+        &super::chart::default_title(&name, Some(a.guidance)),
+        Path::new(&format!("{stem}.png")),
+    )?;
     for r in &rows {
         eprintln!(
             "{}: sampling {:.2} s, embedding {:.2} s, metrics {:.2} s over {} repetition(s)",
             r.name, r.timing.sampling_s, r.timing.embedding_s, r.timing.metrics_s, r.reps
         );
     }
-    eprintln!("wrote {stem}.md and {stem}.json");
+    eprintln!("wrote {stem}.md, {stem}.json and {stem}.png");
     Ok(())
 }

@@ -3,6 +3,7 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 pub mod bench_motion;
+pub mod chart;
 pub mod check;
 pub mod demo;
 pub mod evaluate;
@@ -53,6 +54,8 @@ pub enum Command {
     Goal(goal::Args),
     /// The paper's Table 1: FID, R-precision, physical metrics of Real and each model.
     Evaluate(evaluate::Args),
+    /// Draw a metric table (`evaluate`'s JSON or tools/pool_seeds.py's) as bar panels (PNG).
+    Chart(chart::Args),
     /// Train the T2M text-motion evaluator on a HumanML3D-layout dataset.
     TrainEvaluator(train_evaluator::Args),
     /// Retarget joint positions to the humanoid URDF, or a robot through its joint map (TRAJ.json).
@@ -80,6 +83,7 @@ pub fn main() -> ExitCode {
         Command::Render(a) => render::run(a),
         Command::Goal(a) => goal::run(a),
         Command::Evaluate(a) => evaluate::run(a),
+        Command::Chart(a) => chart::run(a),
         Command::TrainEvaluator(a) => train_evaluator::run(a),
         Command::Retarget(a) => retarget::run(a),
         Command::RobotData => {

@@ -1,6 +1,7 @@
-//! Training curves as PNG charts (plotters): title, labelled axes with values, a legend; the raw
-//! per-step values in light grey under their moving average. The font (DejaVu Sans Mono, Bitstream
-//! Vera licence, `assets/fonts/`) is embedded so a chart needs nothing from the system.
+//! PNG charts (plotters): training curves (title, labelled axes with values, a legend; the raw
+//! per-step values in light grey under their moving average) and metric tables as a grid of bar
+//! panels with 95 % interval whiskers. The font (DejaVu Sans Mono, Bitstream Vera licence,
+//! `assets/fonts/`) is embedded so a chart needs nothing from the system.
 use anyhow::Context;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -111,6 +112,155 @@ where
     Ok(())
 }
 
+/// One series' value of one metric: its mean and the half-width of its 95 % interval.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bar {
+    pub mean: f64,
+    pub ci95: f64,
+}
+
+/// One panel of [`bars_png`]: a metric (its name with unit and direction) and one bar per
+/// series, in the order of the series' names.
+#[derive(Debug, Clone)]
+pub struct Panel {
+    pub title: String,
+    pub bars: Vec<Bar>,
+}
+
+const BAR_PANEL_PX: (u32, u32) = (330, 270);
+const LEGEND_ROW_PX: u32 = 24;
+/// Bar colours by series (tab10's first seven, then round again); the first series is drawn in
+/// grey, the reference (a table's `Real` row).
+const PALETTE: [RGBColor; 7] = [
+    RGBColor(150, 150, 150),
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
+
+/// A grid of bar panels, three a row, one bar per series with its 95 % interval as a whisker, and
+/// a legend of the series under them: the figure of a metric table (paper Table 1).
+pub fn bars_png(
+    title: &str,
+    series: &[String],
+    panels: &[Panel],
+    path: &Path,
+) -> anyhow::Result<()> {
+    anyhow::ensure!(!panels.is_empty(), "a bar chart needs at least one panel");
+    for p in panels {
+        anyhow::ensure!(
+            p.bars.len() == series.len(),
+            "panel {:?} has {} bars for {} series",
+            p.title,
+            p.bars.len(),
+            series.len()
+        );
+    }
+    register_font();
+    let cols = panels.len().min(3) as u32;
+    let rows = panels.len().div_ceil(3) as u32;
+    let (w, h) = (
+        cols * BAR_PANEL_PX.0,
+        40 + rows * BAR_PANEL_PX.1 + 12 + LEGEND_ROW_PX * series.len() as u32,
+    );
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        draw_bars(&root, title, series, panels, (cols, rows))
+            .map_err(|e| anyhow::anyhow!("drawing {}: {e}", path.display()))?;
+        root.present()
+            .map_err(|e| anyhow::anyhow!("drawing {}: {e}", path.display()))?;
+    }
+    let img = image::RgbImage::from_raw(w, h, buf).context("chart buffer size")?;
+    crate::motion::io::write_atomic_with(path, |wr| {
+        img.write_to(wr, image::ImageFormat::Png)
+            .context("encoding PNG")?;
+        Ok(())
+    })
+    .with_context(|| format!("writing {}", path.display()))
+}
+
+fn draw_bars(
+    root: &DrawingArea<BitMapBackend<'_>, Shift>,
+    title: &str,
+    series: &[String],
+    panels: &[Panel],
+    (cols, rows): (u32, u32),
+) -> Result<(), Box<dyn std::error::Error>> {
+    root.fill(&WHITE)?;
+    let root = root.titled(title, ("sans-serif", 22))?;
+    let (grid, legend) = root.split_vertically(rows * BAR_PANEL_PX.1);
+    let colour = |i: usize| PALETTE[i % PALETTE.len()];
+    let n = series.len() as f64;
+    for (panel, area) in panels
+        .iter()
+        .zip(grid.split_evenly((rows as usize, cols as usize)))
+    {
+        let top = panel
+            .bars
+            .iter()
+            .map(|b| b.mean + b.ci95.max(0.0))
+            .filter(|v| v.is_finite())
+            .fold(0.0f64, f64::max);
+        let top = if top > 0.0 { 1.15 * top } else { 1.0 };
+        let mut c = ChartBuilder::on(&area)
+            .caption(&panel.title, ("sans-serif", 16))
+            .margin(8)
+            .x_label_area_size(8)
+            .y_label_area_size(55)
+            .build_cartesian_2d(-0.6..n - 0.4, 0.0..top)?;
+        c.configure_mesh()
+            .disable_x_mesh()
+            .x_labels(0)
+            .y_labels(6)
+            .label_style(("sans-serif", 12))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        if panel.bars.iter().all(|b| b.mean == 0.0 && b.ci95 == 0.0) {
+            // An empty panel would read as missing data.
+            c.draw_series(std::iter::once(Text::new(
+                "0 for every series",
+                (n / 2.0 - 1.2, 0.5 * top),
+                ("sans-serif", 14).into_font(),
+            )))?;
+        }
+        for (i, b) in panel.bars.iter().enumerate() {
+            if !b.mean.is_finite() {
+                continue;
+            }
+            let x = i as f64;
+            c.draw_series(std::iter::once(Rectangle::new(
+                [(x - 0.35, 0.0), (x + 0.35, b.mean)],
+                colour(i).filled(),
+            )))?;
+            if b.ci95 > 0.0 {
+                let (lo, hi) = ((b.mean - b.ci95).max(0.0), b.mean + b.ci95);
+                let ink = BLACK.stroke_width(1);
+                for seg in [
+                    vec![(x, lo), (x, hi)],
+                    vec![(x - 0.12, lo), (x + 0.12, lo)],
+                    vec![(x - 0.12, hi), (x + 0.12, hi)],
+                ] {
+                    c.draw_series(std::iter::once(PathElement::new(seg, ink)))?;
+                }
+            }
+        }
+    }
+    for (i, name) in series.iter().enumerate() {
+        let y = 6 + (i as u32 * LEGEND_ROW_PX) as i32;
+        legend.draw(&Rectangle::new([(20, y), (40, y + 14)], colour(i).filled()))?;
+        legend.draw(&Text::new(
+            name.as_str(),
+            (50, y),
+            ("sans-serif", 14).into_font(),
+        ))?;
+    }
+    Ok(())
+}
+
 /// A non-empty range covering `v` with a 5 % margin (a factor on a log axis).
 fn span(v: impl Iterator<Item = f64>, log: bool) -> Range<f64> {
     let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
@@ -182,6 +332,74 @@ mod tests {
             log_y: true,
         };
         curve_png(&[], &chart, &dir.path().join("e.png")).unwrap();
+    }
+
+    #[test]
+    fn a_bar_grid_has_a_bar_per_series_in_each_panel_and_a_legend() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.png");
+        let series = vec!["Real".to_string(), "model".to_string()];
+        let panel = |m: f64| Panel {
+            title: "metric".into(),
+            bars: vec![
+                Bar { mean: m, ci95: 0.0 },
+                Bar {
+                    mean: 2.0 * m,
+                    ci95: 0.1 * m,
+                },
+            ],
+        };
+        bars_png(
+            "table",
+            &series,
+            &[panel(1.0), panel(0.5), panel(3.0), panel(0.2)],
+            &path,
+        )
+        .unwrap();
+        let img = image::open(&path).unwrap().to_rgb8();
+        // Two rows of three panels, the legend's two lines under them.
+        let (w, h) = (
+            3 * BAR_PANEL_PX.0,
+            40 + 2 * BAR_PANEL_PX.1 + 12 + 2 * LEGEND_ROW_PX,
+        );
+        assert_eq!(img.dimensions(), (w, h));
+        let count = |c: RGBColor, x0: u32, x1: u32, y0: u32, y1: u32| {
+            (x0..x1)
+                .flat_map(|x| (y0..y1).map(move |y| (x, y)))
+                .filter(|&(x, y)| img.get_pixel(x, y).0 == [c.0, c.1, c.2])
+                .count()
+        };
+        // Each of the four panels holds both series' colours; the empty fifth and sixth none.
+        for k in 0..6u32 {
+            let (x0, y0) = ((k % 3) * BAR_PANEL_PX.0, 40 + (k / 3) * BAR_PANEL_PX.1);
+            let (x1, y1) = (x0 + BAR_PANEL_PX.0, y0 + BAR_PANEL_PX.1);
+            for c in [PALETTE[0], PALETTE[1]] {
+                let px = count(c, x0, x1, y0, y1);
+                assert_eq!(px > 100, k < 4, "panel {k}: {px} pixels of {c:?}");
+            }
+        }
+        // The second series' bars are twice the first's: twice the pixels, within the edges.
+        let (real, model) = (
+            count(PALETTE[0], 0, BAR_PANEL_PX.0, 40, 40 + BAR_PANEL_PX.1),
+            count(PALETTE[1], 0, BAR_PANEL_PX.0, 40, 40 + BAR_PANEL_PX.1),
+        );
+        let ratio = model as f64 / real as f64;
+        assert!((1.8..2.2).contains(&ratio), "bar areas {model} / {real}");
+        // The legend's swatches.
+        let legend_y = 40 + 2 * BAR_PANEL_PX.1;
+        assert!(
+            count(PALETTE[1], 0, 60, legend_y, h) > 100,
+            "no legend swatch"
+        );
+        // Bars and series must agree.
+        let bad = Panel {
+            title: "x".into(),
+            bars: vec![Bar {
+                mean: 1.0,
+                ci95: 0.0,
+            }],
+        };
+        assert!(bars_png("t", &series, &[bad], &path).is_err());
     }
 
     #[test]
