@@ -41,19 +41,33 @@ pub fn curve_png(points: &[(f64, f64)], chart: &Chart, path: &Path) -> anyhow::R
         .copied()
         .filter(|p| p.0.is_finite() && p.1.is_finite() && (!chart.log_y || p.1 > 0.0))
         .collect();
-    let (w, h) = SIZE_PX;
+    let x = span(pts.iter().map(|p| p.0), false);
+    let y = span(pts.iter().map(|p| p.1), chart.log_y);
+    let smooth = moving_average(&pts, SMOOTHING_STEPS);
+    png(SIZE_PX, path, |root| {
+        if chart.log_y {
+            draw(root, chart, x, y.log_scale(), &pts, &smooth)
+        } else {
+            draw(root, chart, x, y, &pts, &smooth)
+        }
+    })
+}
+
+type DrawResult = Result<(), Box<dyn std::error::Error>>;
+
+/// Draws a white `size` bitmap with `draw` and writes it to `path` as a PNG (atomically).
+fn png(
+    size: (u32, u32),
+    path: &Path,
+    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> DrawResult,
+) -> anyhow::Result<()> {
+    let (w, h) = size;
     let mut buf = vec![255u8; (w * h * 3) as usize];
     {
-        let root = BitMapBackend::with_buffer(&mut buf, SIZE_PX).into_drawing_area();
-        let x = span(pts.iter().map(|p| p.0), false);
-        let y = span(pts.iter().map(|p| p.1), chart.log_y);
-        let smooth = moving_average(&pts, SMOOTHING_STEPS);
-        if chart.log_y {
-            draw(&root, chart, x, y.log_scale(), &pts, &smooth)
-        } else {
-            draw(&root, chart, x, y, &pts, &smooth)
-        }
-        .map_err(|e| anyhow::anyhow!("drawing {}: {e}", path.display()))?;
+        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+        root.fill(&WHITE)
+            .map_err(|e| anyhow::anyhow!("drawing {}: {e}", path.display()))?;
+        draw(&root).map_err(|e| anyhow::anyhow!("drawing {}: {e}", path.display()))?;
         root.present()
             .map_err(|e| anyhow::anyhow!("drawing {}: {e}", path.display()))?;
     }
@@ -73,12 +87,11 @@ fn draw<Y>(
     y: Y,
     raw: &[(f64, f64)],
     smooth: &[(f64, f64)],
-) -> Result<(), Box<dyn std::error::Error>>
+) -> DrawResult
 where
     Y: plotters::coord::ranged1d::AsRangedCoord<Value = f64>,
     Y::CoordDescType: plotters::coord::ranged1d::ValueFormatter<f64>,
 {
-    root.fill(&WHITE)?;
     let mut c = ChartBuilder::on(root)
         .caption(chart.title, ("sans-serif", 22))
         .margin(12)
@@ -166,21 +179,9 @@ pub fn bars_png(
         cols * BAR_PANEL_PX.0,
         40 + rows * BAR_PANEL_PX.1 + 12 + LEGEND_ROW_PX * series.len() as u32,
     );
-    let mut buf = vec![255u8; (w * h * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-        draw_bars(&root, title, series, panels, (cols, rows))
-            .map_err(|e| anyhow::anyhow!("drawing {}: {e}", path.display()))?;
-        root.present()
-            .map_err(|e| anyhow::anyhow!("drawing {}: {e}", path.display()))?;
-    }
-    let img = image::RgbImage::from_raw(w, h, buf).context("chart buffer size")?;
-    crate::motion::io::write_atomic_with(path, |wr| {
-        img.write_to(wr, image::ImageFormat::Png)
-            .context("encoding PNG")?;
-        Ok(())
+    png((w, h), path, |root| {
+        draw_bars(root, title, series, panels, (cols, rows))
     })
-    .with_context(|| format!("writing {}", path.display()))
 }
 
 fn draw_bars(
@@ -189,8 +190,7 @@ fn draw_bars(
     series: &[String],
     panels: &[Panel],
     (cols, rows): (u32, u32),
-) -> Result<(), Box<dyn std::error::Error>> {
-    root.fill(&WHITE)?;
+) -> DrawResult {
     let root = root.titled(title, ("sans-serif", 22))?;
     let (grid, legend) = root.split_vertically(rows * BAR_PANEL_PX.1);
     let colour = |i: usize| PALETTE[i % PALETTE.len()];
