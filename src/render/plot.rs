@@ -141,6 +141,10 @@ pub struct Panel {
 }
 
 const BAR_PANEL_PX: (u32, u32) = (330, 270);
+/// Room for the title over the panels (plotters' `titled` takes what the 22 px font needs).
+const TITLE_ROW_PX: u32 = 40;
+/// Gap between the panels and the legend, and one legend line.
+const LEGEND_GAP_PX: u32 = 12;
 const LEGEND_ROW_PX: u32 = 24;
 /// Bar colours by series (tab10's first seven, then round again); the first series is drawn in
 /// grey, the reference (a table's `Real` row).
@@ -177,7 +181,7 @@ pub fn bars_png(
     let rows = panels.len().div_ceil(3) as u32;
     let (w, h) = (
         cols * BAR_PANEL_PX.0,
-        40 + rows * BAR_PANEL_PX.1 + 12 + LEGEND_ROW_PX * series.len() as u32,
+        TITLE_ROW_PX + rows * BAR_PANEL_PX.1 + LEGEND_GAP_PX + LEGEND_ROW_PX * series.len() as u32,
     );
     png((w, h), path, |root| {
         draw_bars(root, title, series, panels, (cols, rows))
@@ -360,7 +364,7 @@ mod tests {
         // Two rows of three panels, the legend's two lines under them.
         let (w, h) = (
             3 * BAR_PANEL_PX.0,
-            40 + 2 * BAR_PANEL_PX.1 + 12 + 2 * LEGEND_ROW_PX,
+            TITLE_ROW_PX + 2 * BAR_PANEL_PX.1 + LEGEND_GAP_PX + 2 * LEGEND_ROW_PX,
         );
         assert_eq!(img.dimensions(), (w, h));
         let count = |c: RGBColor, x0: u32, x1: u32, y0: u32, y1: u32| {
@@ -371,7 +375,10 @@ mod tests {
         };
         // Each of the four panels holds both series' colours; the empty fifth and sixth none.
         for k in 0..6u32 {
-            let (x0, y0) = ((k % 3) * BAR_PANEL_PX.0, 40 + (k / 3) * BAR_PANEL_PX.1);
+            let (x0, y0) = (
+                (k % 3) * BAR_PANEL_PX.0,
+                TITLE_ROW_PX + (k / 3) * BAR_PANEL_PX.1,
+            );
             let (x1, y1) = (x0 + BAR_PANEL_PX.0, y0 + BAR_PANEL_PX.1);
             for c in [PALETTE[0], PALETTE[1]] {
                 let px = count(c, x0, x1, y0, y1);
@@ -380,13 +387,25 @@ mod tests {
         }
         // The second series' bars are twice the first's: twice the pixels, within the edges.
         let (real, model) = (
-            count(PALETTE[0], 0, BAR_PANEL_PX.0, 40, 40 + BAR_PANEL_PX.1),
-            count(PALETTE[1], 0, BAR_PANEL_PX.0, 40, 40 + BAR_PANEL_PX.1),
+            count(
+                PALETTE[0],
+                0,
+                BAR_PANEL_PX.0,
+                TITLE_ROW_PX,
+                TITLE_ROW_PX + BAR_PANEL_PX.1,
+            ),
+            count(
+                PALETTE[1],
+                0,
+                BAR_PANEL_PX.0,
+                TITLE_ROW_PX,
+                TITLE_ROW_PX + BAR_PANEL_PX.1,
+            ),
         );
         let ratio = model as f64 / real as f64;
         assert!((1.8..2.2).contains(&ratio), "bar areas {model} / {real}");
         // The legend's swatches.
-        let legend_y = 40 + 2 * BAR_PANEL_PX.1;
+        let legend_y = TITLE_ROW_PX + 2 * BAR_PANEL_PX.1;
         assert!(
             count(PALETTE[1], 0, 60, legend_y, h) > 100,
             "no legend swatch"
