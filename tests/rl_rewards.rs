@@ -1,8 +1,9 @@
 //! The physical rewards' optimum is the data: every motion of the procedural corpus (every
 //! family, jumps and runs included, both sides) scores the maximum on each of the four terms to
 //! within 1 %, under the default rewards and the shipped recipes' (models/finetune-default.yaml
-//! and session 12's models/finetune-tight-anchor.yaml: contact ramp, flight limits 0.6 / 0.55 s),
-//! and samples of the shipped pretrained model score measurably lower.
+//! and session 12's models/finetune-tight-anchor.yaml: contact ramp, flight limits 0.6 / 0.55 s;
+//! session 16's models/finetune-low-flight.yaml, whose low-flight limit costs them nothing at
+//! all), and samples of the shipped pretrained model score measurably lower.
 use rand::SeedableRng;
 use reindiffuse::model::Checkpoint;
 use reindiffuse::motion::skeleton::T2M;
@@ -27,21 +28,38 @@ fn term_means_with(joints: &ndarray::Array3<f32>, cfg: &RewardConfig) -> [f64; 4
     [m[0], m[1], m[2], m[3]]
 }
 
+/// The rewards of a fine-tuning config in models/.
+fn shipped(name: &str) -> RewardConfig {
+    FinetuneConfig::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("models")
+            .join(name),
+    )
+    .unwrap()
+    .rewards
+}
+
+/// Every motion of the corpus sample [`assert_corpus_scores_the_maximum`] scores.
+fn corpus_motions() -> Vec<ndarray::Array3<f32>> {
+    let mut out = Vec::new();
+    for fam in Family::ALL {
+        for seed in 0..6u64 {
+            for mirror in [false, true] {
+                let mut rng = rand::rngs::StdRng::seed_from_u64(77 + seed);
+                out.push(generate_family_mirrored(fam, &mut rng, mirror).joints);
+            }
+        }
+    }
+    out
+}
+
 #[test]
 fn every_corpus_motion_scores_the_maximum_on_every_term() {
-    let shipped = |name: &str| {
-        FinetuneConfig::load(
-            &Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("models")
-                .join(name),
-        )
-        .unwrap()
-        .rewards
-    };
     for cfg in [
         RewardConfig::default(),
         shipped("finetune-default.yaml"),
         shipped("finetune-tight-anchor.yaml"),
+        shipped("finetune-low-flight.yaml"),
     ] {
         assert_corpus_scores_the_maximum(&cfg);
     }
@@ -49,23 +67,13 @@ fn every_corpus_motion_scores_the_maximum_on_every_term() {
 
 fn assert_corpus_scores_the_maximum(cfg: &RewardConfig) {
     let mut worst = [1.0f64; 4];
-    let mut n = 0;
-    for fam in Family::ALL {
-        for seed in 0..6u64 {
-            for mirror in [false, true] {
-                let m = generate_family_mirrored(
-                    fam,
-                    &mut rand::rngs::StdRng::seed_from_u64(77 + seed),
-                    mirror,
-                );
-                for (w, r) in worst.iter_mut().zip(term_means_with(&m.joints, cfg)) {
-                    *w = w.min(r);
-                }
-                n += 1;
-            }
+    let motions = corpus_motions();
+    for m in &motions {
+        for (w, r) in worst.iter_mut().zip(term_means_with(m, cfg)) {
+            *w = w.min(r);
         }
     }
-    assert!(n >= 200);
+    assert!(motions.len() >= 200);
     for (name, w) in ["sliding", "floating", "penetration", "clipping"]
         .iter()
         .zip(worst)
@@ -75,6 +83,37 @@ fn assert_corpus_scores_the_maximum(cfg: &RewardConfig) {
             "a corpus motion scores {w:.4} on {name} (max 1) under {cfg:?}"
         );
     }
+}
+
+/// The low-flight limit of models/finetune-low-flight.yaml costs the corpus nothing at all: every
+/// motion's floating term is the one without the limit (the runs' strides, the sequences' hops
+/// stay flight), while a limit of 2 frames would cost the runs' 3-frame strides.
+#[test]
+fn the_low_flight_limit_costs_no_corpus_motion_anything() {
+    let with = shipped("finetune-low-flight.yaml");
+    assert!(with.max_low_flight_s.is_some());
+    let without = RewardConfig {
+        max_low_flight_s: None,
+        ..with
+    };
+    let tight = RewardConfig {
+        max_low_flight_s: Some(0.1),
+        ..with
+    };
+    let mut tight_costs = 0;
+    for m in &corpus_motions() {
+        let free = term_means_with(m, &without)[1];
+        assert_eq!(
+            term_means_with(m, &with)[1],
+            free,
+            "a corpus motion pays the limit"
+        );
+        tight_costs += usize::from(term_means_with(m, &tight)[1] < free);
+    }
+    assert!(
+        tight_costs > 0,
+        "a 2-frame limit costs no corpus motion: the check cannot fail"
+    );
 }
 
 #[test]

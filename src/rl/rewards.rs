@@ -42,6 +42,13 @@ pub const SNAP_TOLERANCE_M: f64 = 0.01;
 /// The longest airborne stretch that is flight, not floating: 1 s. The corpus's longest is
 /// 0.55 s (11 frames, three jumps forward); a standing jump of 0.6 m is in the air 0.7 s.
 pub const MAX_FLIGHT_S: f64 = 1.0;
+/// A flight whose lowest joint never rises above this is a low flight, which
+/// [`RewardConfig::max_low_flight_s`] can limit more tightly than [`MAX_FLIGHT_S`] limits a
+/// jump: 0.2 m. The corpus's jumps peak at 0.22 m or more; its low flights last at most 3
+/// frames in runs, 2 in jogs and 8 in sequences (a run's stride, a hop); a run that hovers a few
+/// centimetres up for 11 frames and more is what fine-tuning made of its penetration
+/// (docs/results.md, session 16).
+pub const LOW_FLIGHT_PEAK_M: f64 = 0.2;
 
 /// Where contact labels `f_S` come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -82,6 +89,9 @@ pub struct RewardConfig {
     pub snap_tolerance_m: f64,
     /// See [`MAX_FLIGHT_S`]; `None`: flight of any length is free (sessions 4-5).
     pub max_flight_s: Option<f64>,
+    /// Low flights (see [`LOW_FLIGHT_PEAK_M`]) longer than this are floating too; `None` (the
+    /// default): only [`Self::max_flight_s`] limits them.
+    pub max_low_flight_s: Option<f64>,
     pub contact_source: ContactSource,
 }
 
@@ -98,6 +108,7 @@ impl Default for RewardConfig {
             slide_tolerance_m: SLIDE_TOLERANCE_M,
             snap_tolerance_m: SNAP_TOLERANCE_M,
             max_flight_s: Some(MAX_FLIGHT_S),
+            max_low_flight_s: None,
             contact_source: ContactSource::Height,
         }
     }
@@ -243,7 +254,7 @@ pub fn frame_costs(
 
     // Floating (Eq. 5): the lowest joint hovering between the snap tolerance and flight height,
     // in this frame and both its neighbours (a take-off or landing crosses the band in a frame),
-    // or airborne for longer than any flight.
+    // or airborne for longer than any flight (or than any low flight).
     let lowest = y.amin(-1, false); // [B, T]
     let near = tch::no_grad(|| {
         let n = lowest.lt(FLOAT_HEIGHT_M).to_kind(Kind::Float);
@@ -255,17 +266,19 @@ pub fn frame_costs(
         let next = Tensor::cat(&[n.narrow(1, 1, t - 1), pad], 1);
         &n * prev * next
     });
-    let hover = match cfg.max_flight_s {
-        Some(s) => {
+    let frames = |s: f64| (s * skel.fps as f64) as usize;
+    let hover = match (cfg.max_flight_s, cfg.max_low_flight_s) {
+        (None, None) => near,
+        (any, low) => {
             let long = long_flights(
                 &lowest,
                 &mask,
                 cfg.snap_tolerance_m,
-                (s * skel.fps as f64) as usize,
+                any.map(frames),
+                low.map(|s| (frames(s), LOW_FLIGHT_PEAK_M)),
             );
             near.maximum(&long)
         }
-        None => near,
     };
     let floating = (&lowest - cfg.snap_tolerance_m).clamp_min(0.0) * hover;
     // Penetration (Eq. 6): every joint below the ground.
@@ -283,26 +296,44 @@ pub fn frame_costs(
 }
 
 /// 1 on the frames of airborne stretches (valid frames whose `lowest` joint is above `snap_m`)
-/// longer than `max_frames`, else 0; `[B, T]`, no gradient.
-fn long_flights(lowest: &Tensor, mask: &Tensor, snap_m: f64, max_frames: usize) -> Tensor {
+/// longer than `max_frames`, or longer than `low.0` frames with the lowest joint below `low.1`
+/// metres throughout, else 0; `[B, T]`, no gradient.
+fn long_flights(
+    lowest: &Tensor,
+    mask: &Tensor,
+    snap_m: f64,
+    max_frames: Option<usize>,
+    low: Option<(usize, f64)>,
+) -> Tensor {
     let (b, t) = (lowest.size()[0] as usize, lowest.size()[1] as usize);
-    let air: Vec<f32> = tch::no_grad(|| {
-        (lowest.gt(snap_m).to_kind(Kind::Float) * mask)
-            .to_device(tch::Device::Cpu)
+    let to_vec = |x: Tensor| -> Vec<f32> {
+        x.to_device(tch::Device::Cpu)
             .flatten(0, -1)
             .try_into()
             .expect("a float tensor converts to Vec<f32>")
+    };
+    let (height, air) = tch::no_grad(|| {
+        (
+            to_vec(lowest.to_kind(Kind::Float)),
+            to_vec(lowest.gt(snap_m).to_kind(Kind::Float) * mask),
+        )
     });
     let mut out = vec![0f32; b * t];
     // (`max(1)`: no frames, no rows to walk.)
-    for (air, out) in air
+    for ((air, height), out) in air
         .chunks_exact(t.max(1))
+        .zip(height.chunks_exact(t.max(1)))
         .zip(out.chunks_exact_mut(t.max(1)))
     {
         let mut start = 0;
         for i in 0..=t {
             if i == t || air[i] == 0.0 {
-                if i - start > max_frames {
+                let len = i - start;
+                let too_long = max_frames.is_some_and(|m| len > m);
+                let too_low = low.is_some_and(|(m, peak_m)| {
+                    len > m && height[start..i].iter().all(|&h| f64::from(h) < peak_m)
+                });
+                if too_long || too_low {
                     out[start..i].fill(1.0);
                 }
                 start = i + 1;
@@ -407,6 +438,59 @@ mod tests {
             r.penetration
         );
         assert!((at(&r.floating, 1) - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_low_flight_longer_than_its_limit_is_floating_a_jump_is_not() {
+        // 10 frames airborne between two standing frames: at 8 cm (a hovering run) or rising
+        // to 30 cm (a jump).
+        let frames = 12i64;
+        let mask = Tensor::ones([1, frames], (Kind::Float, tch::Device::Cpu));
+        let flight = |peak: f32| {
+            let lift: Vec<f32> = (0..frames)
+                .map(|i| {
+                    if (1..11).contains(&i) {
+                        0.08 + (peak - 0.08) * (1.0 - ((i as f32 - 5.5) / 4.5).abs())
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            standing(frames) + Tensor::from_slice(&lift).view([1, frames, 1, 1])
+        };
+        let cost = |j: &Tensor, low_s: Option<f64>| {
+            let cfg = RewardConfig {
+                max_low_flight_s: low_s,
+                ..Default::default()
+            };
+            frame_costs(j, None, &mask, &T2M, &cfg).floating
+        };
+        let (hover, jump) = (flight(0.08), flight(0.3));
+        // Under the 1 s flight limit alone both are flight: free.
+        for j in [&hover, &jump] {
+            assert_eq!(cost(j, None).abs().sum(Kind::Float).double_value(&[]), 0.0);
+        }
+        // Low flights over 8 frames (0.4 s): the hover costs its height in each of its frames.
+        let c = cost(&hover, Some(0.4));
+        for i in 1..11 {
+            assert!((c.double_value(&[0, i]) - 0.07).abs() < 1e-5, "{c}");
+        }
+        assert_eq!(c.double_value(&[0, 0]), 0.0);
+        // The jump rises above LOW_FLIGHT_PEAK_M: still free; so is a hover within the limit.
+        assert_eq!(
+            cost(&jump, Some(0.4))
+                .abs()
+                .sum(Kind::Float)
+                .double_value(&[]),
+            0.0
+        );
+        assert_eq!(
+            cost(&hover, Some(0.5))
+                .abs()
+                .sum(Kind::Float)
+                .double_value(&[]),
+            0.0
+        );
     }
 
     #[test]

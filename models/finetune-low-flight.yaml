@@ -1,0 +1,28 @@
+# Session 16's candidate: models/finetune-default.yaml with low flights limited too. After the
+# default's fine-tuning the runs hover 1-9 cm up (airborne 67 % of frames, the corpus's runs 27 %;
+# docs/results.md, session 16): lifting them was the cheap way out of penetration, and their
+# stance feet glide up there. Airborne stretches whose lowest joint stays under 0.2 m
+# (rl::rewards::LOW_FLIGHT_PEAK_M) and that last longer than 0.4 s (8 frames: the corpus's longest
+# such flight, in a sequence; its runs' last 3) now cost their height as floating; jumps (0.22 m
+# and higher) keep the 0.6 s limit. Every corpus motion still scores the maximum
+# (tests/rl_rewards.rs).
+method: reward-grad
+lr: 1.0e-4
+batch_size: 16
+steps: 180
+policy_guidance: 1.5
+guidance_param: 2.5
+reward_scale: 100.0
+lambda: 15.0
+anchor: 100.0
+late_steps: 10
+grad_steps: 5
+root_anchor: 10.0
+sample_steps: 50
+grad_clip: 1.0
+rewards:
+  contact_source: ramp
+  contact_height_m: 0.10
+  max_flight_s: 0.6
+  max_low_flight_s: 0.4
+seed: 0
