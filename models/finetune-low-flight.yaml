@@ -6,6 +6,11 @@
 # such flight, in a sequence; its runs' last 3) now cost their height as floating; jumps (0.22 m
 # and higher) keep the 0.6 s limit. Every corpus motion still scores the maximum
 # (tests/rl_rewards.rs).
+# Measured (seed 0, 180 steps from small-tokens-fresh-para, 3 reps at 2.5): FID 0.246, skate
+# 0.047, float 0.536, penetration 0.004, against the default recipe's 0.273 / 0.046 / 0.528 /
+# 0.004 for the same seed; runs still hover (airborne 65 % of frames against 67 %) and slide as
+# much (0.49 against 0.48 over 200 test captions). Not shipped: the limit's cost is too small
+# against the anchors to land them.
 method: reward-grad
 lr: 1.0e-4
 batch_size: 16
