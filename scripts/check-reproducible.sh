@@ -11,8 +11,9 @@
 #   AGAINST=FILE bash scripts/check-reproducible.sh
 #       runs the script once, with FILE's steps, and compares its fingerprint with FILE: one
 #       full-length run checks the shipped model, instead of two.
-# Bit-identity holds on one kind of CPU, not across kinds (models/README.md "Training"): compare
-# with a fingerprint made on the CPU its `# cpu:` line names. The full run takes ~4 h here; the
+# The training script caps libtorch and oneDNN at AVX2, so AVX2 and AVX-512 AMD EPYCs run the same
+# kernels; other kinds of CPU (an Intel one's MKL) may not (models/README.md "Training"): compare
+# with a fingerprint made on the kind its `# cpu:` line names. The full run takes ~4 h here; the
 # two-run check runs it at reduced length by default (same code path, same configs):
 #   PRE_STEPS=n  pre-training steps of each run on the mirrored corpus (default 1000: two
 #                checkpoints at --save-every 500)
@@ -86,7 +87,7 @@ if [ -n "${AGAINST:-}" ]; then
     { echo "$AGAINST: no '# steps: PRE_STEPS=.. PARA_STEPS=.. FT_STEPS=..' line" >&2; exit 2; }
   want_cpu=$(sed -n 's/^# cpu: //p' "$AGAINST")
   [ "$want_cpu" = "$(cpu)" ] || echo "warning: $AGAINST was made on \"$want_cpu\", this is" \
-    "\"$(cpu)\": bit-identity is not expected across kinds of CPU" >&2
+    "\"$(cpu)\": bit-identity is checked on AMD EPYCs only" >&2
   train "$base"
   verdict <(grep -v '^# cpu' "$AGAINST") <(fingerprint "$base" | grep -v '^# cpu') \
     "the run's checkpoints and corpora and $AGAINST's"
