@@ -21,9 +21,10 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
 # One kernel path with or without AVX-512 (checked on AMD EPYCs): where the CPU has AVX-512,
 # libtorch's kernels and oneDNN's pick it, and their sums round differently from the AVX2 ones, so
-# a run drifts from the shipped (AVX2) one in the 7th digit from its first steps. Capped at AVX2 (no-ops on an AVX2
-# CPU), an AVX-512 AMD EPYC gives the shipped run's losses at all 17 digits (models/README.md
-# "Training"). MKL needs no cap on AMD: MKL_CBWR=AVX2 there changes its path, not fixes it.
+# a run drifts from the shipped (AVX2) one in the 7th digit from its first steps. Capped at AVX2
+# (no-ops on an AVX2 CPU), an AVX-512 AMD EPYC gives the shipped run's losses at all 17 digits
+# (models/README.md "Training"). MKL needs no cap on AMD: MKL_CBWR=AVX2 there changes its path,
+# not fixes it.
 export ATEN_CPU_CAPABILITY=${ATEN_CPU_CAPABILITY:-avx2} ONEDNN_MAX_CPU_ISA=${ONEDNN_MAX_CPU_ISA:-AVX2}
 work=${WORK:-$HOME/.cache/reindiffuse/default-model}
 pre_steps=${PRE_STEPS:-58000}
