@@ -24,7 +24,8 @@ cd "$root"
 # a run drifts from the shipped (AVX2) one in the 7th digit from its first steps. Capped at AVX2
 # (no-ops on an AVX2 CPU), an AVX-512 AMD EPYC gives the shipped run's losses at all 17 digits
 # (models/README.md "Training"). MKL needs no cap on AMD: MKL_CBWR=AVX2 there changes its path,
-# not fixes it.
+# not fixes it. pretrain and finetune apply the caps themselves
+# (device::cap_cpu_kernels_for_training); the export puts the evaluations on the same path.
 export ATEN_CPU_CAPABILITY=${ATEN_CPU_CAPABILITY:-avx2} ONEDNN_MAX_CPU_ISA=${ONEDNN_MAX_CPU_ISA:-AVX2}
 work=${WORK:-$HOME/.cache/reindiffuse/default-model}
 pre_steps=${PRE_STEPS:-58000}

@@ -102,6 +102,42 @@ pub fn keep_freed_memory() {
     }
 }
 
+/// The CPU kernel caps of a training run, as libtorch's ATen and oneDNN name them: AVX2 at most.
+pub const TRAINING_KERNEL_CAPS: [(&str, &str); 2] = [
+    ("ATEN_CPU_CAPABILITY", "avx2"),
+    ("ONEDNN_MAX_CPU_ISA", "AVX2"),
+];
+
+/// Each `(variable, value)` of [`TRAINING_KERNEL_CAPS`] as it will be in effect given the
+/// process's environment `get`: the user's own value where set, the cap otherwise.
+fn kernel_caps(get: impl Fn(&str) -> Option<String>) -> Vec<(&'static str, String)> {
+    TRAINING_KERNEL_CAPS
+        .iter()
+        .map(|&(var, cap)| (var, get(var).unwrap_or_else(|| cap.to_owned())))
+        .collect()
+}
+
+/// Caps libtorch's and oneDNN's CPU kernels at AVX2 for this process, each unless the user set
+/// its variable; returns the settings in effect (`VAR=value ...`) for the run's log.
+///
+/// Where the CPU has AVX-512 both libraries pick it, and its sums round differently from the
+/// AVX2 ones: a training run drifted in the 7th digit from its first steps from the same run on
+/// an AVX2 CPU. Capped, an AVX-512 AMD EPYC gives the AVX2 run's losses at all 17 digits
+/// (models/README.md "Training"); on an AVX2 CPU the caps change nothing. Both libraries read
+/// their variable once, at their first kernel: call this first, while the process has one thread.
+pub fn cap_cpu_kernels_for_training() -> String {
+    let caps = kernel_caps(|var| std::env::var_os(var).map(|v| v.to_string_lossy().into_owned()));
+    for (var, value) in &caps {
+        if std::env::var_os(var).is_none() {
+            std::env::set_var(var, value);
+        }
+    }
+    caps.iter()
+        .map(|(var, value)| format!("{var}={value}"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -123,5 +159,20 @@ mod tests {
         let n = tch::Cuda::device_count() as usize;
         let err = DeviceSpec::Cuda(n).resolve().unwrap_err().to_string();
         assert!(err.contains("requested"), "{err}");
+    }
+
+    #[test]
+    fn kernel_caps_keep_what_the_user_set() {
+        let caps = kernel_caps(|_| None);
+        assert_eq!(
+            caps,
+            [
+                ("ATEN_CPU_CAPABILITY", "avx2".to_owned()),
+                ("ONEDNN_MAX_CPU_ISA", "AVX2".to_owned())
+            ]
+        );
+        let caps = kernel_caps(|var| (var == "ATEN_CPU_CAPABILITY").then(|| "avx512".to_owned()));
+        assert_eq!(caps[0].1, "avx512");
+        assert_eq!(caps[1].1, "AVX2");
     }
 }

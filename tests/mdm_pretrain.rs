@@ -280,7 +280,8 @@ fn pretrain_resume_and_generate() {
 /// `--workers 2`), and a run stopped after 2 steps and resumed to 4 equals an uninterrupted
 /// 4-step run: what a shipped model's script must reproduce. Dropout and condition dropping on,
 /// so the global generator's state matters (the initial weights and the masks once came from an
-/// unseeded generator).
+/// unseeded generator). The first process caps its CPU kernels itself, the second is given the
+/// caps: on an AVX-512 CPU they differ unless the binary applies them.
 #[test]
 fn pretrain_is_reproducible_across_processes_and_resumes() {
     let _torch = torch_turn();
@@ -290,8 +291,17 @@ fn pretrain_is_reproducible_across_processes_and_resumes() {
     let (tmp, data, cfg_path) = tiny(|c| c);
     let cfg = Config::load(&cfg_path).unwrap();
     assert!(cfg.dropout > 0.0 && cfg.cond_mask_prob > 0.0);
-    let run = |dir: &str, steps: &str, extra: &[&str]| {
+    let caps = reindiffuse::device::TRAINING_KERNEL_CAPS;
+    // A run's kernels are capped by the binary or, with `caller_caps`, by its environment.
+    let run_with = |dir: &str, steps: &str, extra: &[&str], caller_caps: bool| {
         let mut c = bin();
+        for (var, cap) in caps {
+            if caller_caps {
+                c.env(var, cap);
+            } else {
+                c.env_remove(var);
+            }
+        }
         c.args([
             "pretrain",
             "--config",
@@ -312,13 +322,18 @@ fn pretrain_is_reproducible_across_processes_and_resumes() {
             "cpu",
         ]);
         c.args(extra);
-        run_ok(&mut c);
+        let log = run_ok(&mut c);
+        if !caller_caps {
+            let named = caps.map(|(var, cap)| format!("{var}={cap}")).join(" ");
+            assert!(log.contains(&named), "no {named} in {log}");
+        }
         std::fs::read(tmp.path().join(dir).join("model.safetensors")).unwrap()
     };
+    let run = |dir: &str, steps: &str, extra: &[&str]| run_with(dir, steps, extra, false);
     let a = run("a", "4", &[]);
     // (assert! rather than assert_eq!: a failure would print the whole file.)
     assert!(
-        a == run("b", "4", &[]),
+        a == run_with("b", "4", &[], true),
         "two processes with the same seed differ"
     );
     run("c", "2", &[]);

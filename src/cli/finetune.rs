@@ -192,6 +192,7 @@ pub fn main() -> std::process::ExitCode {
 
 /// Runs a fine-tuning session.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let kernels = crate::device::cap_cpu_kernels_for_training();
     let cfg = args.config()?;
     args.threads.apply();
     let device = args.device.resolve()?;
@@ -210,7 +211,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut run = FinetuneRun::open(spec, cfg, device)?;
     let c = &run.rd.cfg;
     eprintln!(
-        "finetune: {} samples, device {}, method {:?}, sigma {} gamma {} lambda {} lr {:e}, behaviour {}, from step {}",
+        "finetune: {} samples, device {}, {kernels}, method {:?}, sigma {} gamma {} lambda {} lr {:e}, behaviour {}, from step {}",
         run.data.len(), crate::device::describe(device), c.method, c.sigma, c.gamma, c.lambda, c.lr, c.behaviour, run.step()
     );
     let stop = Arc::new(AtomicBool::new(false));

@@ -60,6 +60,7 @@ pub struct Args {
 
 /// Runs the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let kernels = crate::device::cap_cpu_kernels_for_training();
     anyhow::ensure!(
         args.workers == 1 || args.threads.threads == 1,
         "--workers {} runs one libtorch thread per worker: leave --threads at 1",
@@ -85,7 +86,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let mut run = PretrainRun::open(spec, device)?;
     eprintln!(
-        "pretrain: {} samples ({} skipped) from {}, device {}",
+        "pretrain: {} samples ({} skipped) from {}, device {}, {kernels}",
         run.data.len(),
         run.data.skipped,
         args.data.display(),

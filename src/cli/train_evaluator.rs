@@ -53,6 +53,7 @@ pub struct Args {
 
 /// Trains, writes the evaluator folder and prints the held-out retrieval report.
 pub fn run(a: Args) -> anyhow::Result<()> {
+    let kernels = crate::device::cap_cpu_kernels_for_training();
     let words = match (&a.glove, &a.minilm) {
         (Some(_), Some(_)) => anyhow::bail!("give --glove or --minilm, not both"),
         (Some(g), None) => WordVectorsSpec::Glove {
@@ -66,7 +67,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     a.threads.apply();
     let device = a.device.resolve()?;
     eprintln!(
-        "training the evaluator on {} ({})",
+        "training the evaluator on {} ({}, {kernels})",
         a.data.display(),
         crate::device::describe(device)
     );
