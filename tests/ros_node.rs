@@ -455,7 +455,15 @@ fn flood_gets_busy_answers_every_goal_one_result_and_the_node_keeps_serving() {
     let v = peer(&py, 63, &["flood", "--n", "40", "--timeout", "60"]);
     let results = v["results"].as_array().unwrap();
     let sent = v["sent"].as_u64().unwrap() as usize;
-    assert_eq!(results.len(), sent, "one result per goal");
+    if results.len() != sent {
+        // Which goal went unanswered, and whether the node saw it (its log names each goal).
+        let texts: Vec<&Value> = results.iter().map(|r| &r["text"]).collect();
+        let (_, log) = node.stop();
+        panic!(
+            "one result per goal: {} for {sent}: {texts:?}\nnode log:\n{log}",
+            results.len()
+        );
+    }
     let mut texts: Vec<&str> = results
         .iter()
         .map(|r| r["text"].as_str().unwrap())
