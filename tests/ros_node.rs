@@ -456,7 +456,8 @@ fn flood_gets_busy_answers_every_goal_one_result_and_the_node_keeps_serving() {
     let results = v["results"].as_array().unwrap();
     let sent = v["sent"].as_u64().unwrap() as usize;
     if results.len() != sent {
-        // Which goal went unanswered, and whether the node saw it (its log names each goal).
+        // Which goal went unanswered; the node logs each goal it queued and each result it
+        // could not publish.
         let texts: Vec<&Value> = results.iter().map(|r| &r["text"]).collect();
         let (_, log) = node.stop();
         panic!(
