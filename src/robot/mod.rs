@@ -16,6 +16,7 @@
 //! ```
 pub mod assets;
 pub mod design;
+pub mod dynamics;
 pub mod export;
 pub mod humanoid;
 pub mod ik;
@@ -29,7 +30,7 @@ pub mod urdf_gen;
 
 pub use humanoid::Humanoid;
 pub use joint_map::JointMap;
-pub use model::{JointKind, MeshFiles, Robot, Shape};
+pub use model::{Inertial, JointKind, MeshFiles, Robot, Shape};
 pub use retarget::{retarget, FkError, RootPose, TrajFrame, Trajectory};
 pub use target::Target;
 pub use timing::LimitReport;

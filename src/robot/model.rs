@@ -3,7 +3,7 @@
 //! ([`super::Humanoid`]) and joint-mapped robots ([`super::JointMap`]) build on it.
 
 use anyhow::{bail, Context, Result};
-use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -48,6 +48,30 @@ pub struct Collision {
     pub shape: Shape,
 }
 
+/// Mass properties of a link, from its URDF `<inertial>` (zero mass where the link has none).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Inertial {
+    /// Mass, kg.
+    pub mass_kg: f64,
+    /// Centre of mass in the link frame, metres (`<inertial><origin xyz>`).
+    pub com_m: Vector3<f64>,
+    /// Rotational inertia about the centre of mass in the link frame's axes, kg m^2: the URDF
+    /// tensor (given in the `<inertial><origin rpy>` frame) turned into the link frame,
+    /// `R I R^T`.
+    pub inertia_kgm2: Matrix3<f64>,
+}
+
+impl Inertial {
+    /// No mass (a frame-only link).
+    pub fn zero() -> Self {
+        Inertial {
+            mass_kg: 0.0,
+            com_m: Vector3::zeros(),
+            inertia_kgm2: Matrix3::zeros(),
+        }
+    }
+}
+
 /// One link, with the joint that connects it to its parent (links are in topological order).
 #[derive(Debug, Clone)]
 pub struct Link {
@@ -73,6 +97,11 @@ pub struct Link {
     pub dof: Option<usize>,
     /// Collision shapes.
     pub collisions: Vec<Collision>,
+    /// Mass properties of the link.
+    pub inertial: Inertial,
+    /// Effort limit (N m for revolute, N for prismatic joints) from the URDF `<limit effort>`;
+    /// infinite where absent, 0 or for fixed joints.
+    pub effort_limit: f64,
 }
 
 /// A robot: a URDF tree with one root link (the floating base).
@@ -188,7 +217,7 @@ impl Robot {
         let mut queue = std::collections::VecDeque::from([(root, None::<usize>)]);
         while let Some((name, parent)) = queue.pop_front() {
             let l = link_by_name[name];
-            let (joint_name, kind, origin, axis, limits, velocity_limit) =
+            let (joint_name, kind, origin, axis, limits, velocity_limit, effort_limit) =
                 match parent_joint.get(name) {
                     None => (
                         String::new(),
@@ -196,6 +225,7 @@ impl Robot {
                         Isometry3::identity(),
                         Vector3::z_axis(),
                         [0.0, 0.0],
+                        f64::INFINITY,
                         f64::INFINITY,
                     ),
                     Some(j) => {
@@ -222,6 +252,12 @@ impl Robot {
                         } else {
                             f64::INFINITY
                         };
+                        let e = j.limit.effort;
+                        let effort_limit = if kind != JointKind::Fixed && e > 0.0 && e.is_finite() {
+                            e
+                        } else {
+                            f64::INFINITY
+                        };
                         (
                             j.name.clone(),
                             kind,
@@ -229,11 +265,13 @@ impl Robot {
                             Unit::new_normalize(a + Vector3::zeros()),
                             limits,
                             velocity_limit,
+                            effort_limit,
                         )
                     }
                 };
             let collisions = collisions_of(l, meshes)
                 .with_context(|| format!("collision geometry of link {name}"))?;
+            let inertial = inertial_of(l).with_context(|| format!("<inertial> of link {name}"))?;
             index.insert(name.to_string(), links.len());
             links.push(Link {
                 name: name.to_string(),
@@ -247,6 +285,8 @@ impl Robot {
                 velocity_limit,
                 dof: None,
                 collisions,
+                inertial,
+                effort_limit,
             });
             let me = links.len() - 1;
             for j in children.get(name).map(|v| v.as_slice()).unwrap_or(&[]) {
@@ -352,6 +392,31 @@ impl Robot {
         v.reverse();
         Some(v)
     }
+}
+
+/// A link's `<inertial>` (urdf-rs reads an absent one as zero mass and inertia).
+fn inertial_of(l: &urdf_rs::Link) -> Result<Inertial> {
+    let i = &l.inertial;
+    let m = i.mass.value;
+    let t = &i.inertia;
+    let tensor = Matrix3::new(
+        t.ixx, t.ixy, t.ixz, //
+        t.ixy, t.iyy, t.iyz, //
+        t.ixz, t.iyz, t.izz,
+    );
+    if !m.is_finite() || m < 0.0 {
+        bail!("mass {m} kg is not a non-negative number");
+    }
+    if tensor.iter().any(|v| !v.is_finite()) {
+        bail!("inertia tensor {tensor:?} is not finite");
+    }
+    let frame = iso(&i.origin);
+    let r = frame.rotation.to_rotation_matrix();
+    Ok(Inertial {
+        mass_kg: m,
+        com_m: frame.translation.vector,
+        inertia_kgm2: r.matrix() * tensor * r.matrix().transpose(),
+    })
 }
 
 fn collisions_of(l: &urdf_rs::Link, meshes: &MeshFiles) -> Result<Vec<Collision>> {
