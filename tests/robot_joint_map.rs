@@ -2,11 +2,15 @@
 //! example-robot-data wheel, installed into the per-user cache on first use): the real motion
 //! 012314, every corpus family and the shipped model's outputs retargeted at 50 Hz stay inside
 //! every URDF position and velocity limit, follow their scaled targets within 5 cm on average,
-//! and never put a foot more than 1 cm into the ground. A second engine (pybullet) poses the same
-//! URDFs from TRAJ.json in tests/robot_pybullet.rs.
+//! and never put a foot more than 1 cm into the ground. On the G1, real 012314 and the shipped
+//! model's motions also give a posture a tracker can follow (issue 33): no joint within 1 % of
+//! its range from a limit on more than 5 % of frames, no mapped body more than 10 cm from its
+//! target, every sole contact point of a planted foot within 5 mm of the ground, the rate
+//! limiter on at most 1 % of joint-frames. A second engine (pybullet) poses the same URDFs from
+//! TRAJ.json in tests/robot_pybullet.rs.
 mod common;
 use rand::SeedableRng;
-use reindiffuse::robot::ik::lowest_point_z;
+use reindiffuse::robot::ik::{lowest_point_z, sole_points};
 use reindiffuse::robot::{JointMap, Target, Trajectory};
 use reindiffuse::synth::{families::Family, generate_family};
 use std::path::{Path, PathBuf};
@@ -38,13 +42,116 @@ fn real_or_synthetic() -> ndarray::Array3<f32> {
     }
 }
 
-/// Retargets at 50 Hz and checks the issue's bounds; returns the trajectory.
+/// A joint this close to a limit (fraction of its range) is at the limit.
+const AT_LIMIT_FRACTION: f64 = 0.01;
+/// The most frames any one joint may spend at a limit (issue 33).
+const MAX_AT_LIMIT_FRAMES: f64 = 0.05;
+/// The farthest any mapped body may be from its target on any frame, metres (issue 33).
+const MAX_BODY_ERROR_M: f64 = 0.10;
+/// How far a planted foot's sole contact point may be from the ground, metres (issue 33).
+const MAX_SOLE_HEIGHT_M: f64 = 0.005;
+/// The most joint-frames the rate limiter may hold back (issue 33).
+const MAX_HELD_BACK: f64 = 0.01;
+
+/// The posture measures of issue 33 on a mapped robot's output at 50 Hz.
+#[derive(Debug, Default)]
+struct Posture {
+    /// Largest fraction of frames one joint spends within `AT_LIMIT_FRACTION` of a limit.
+    at_limit: f64,
+    /// That joint.
+    at_limit_joint: String,
+    /// Largest |height| of a planted foot's sole contact point, metres.
+    sole_m: f64,
+    /// Output frames with a planted foot, and the human's contact frames (input rate).
+    planted_frames: usize,
+    contact_frames: usize,
+    /// Joint-frames the rate limiter held back, as a fraction.
+    held: f64,
+}
+
+/// Measures `traj` (at `RATE_HZ`, from `joints` at 20 fps) against issue 33's posture bounds.
+fn posture(m: &JointMap, joints: &ndarray::Array3<f32>, traj: &Trajectory) -> Posture {
+    let targets = m.targets(joints.view()).unwrap();
+    let dofs = m.robot.num_dofs();
+    let mut out = Posture::default();
+    let mut counts = vec![0usize; dofs];
+    for f in &traj.frames {
+        for (d, &v) in f.positions.iter().enumerate() {
+            let [lo, hi] = m.robot.links[m.robot.dof_links[d]].limits;
+            let tol = AT_LIMIT_FRACTION * (hi - lo);
+            counts[d] += (v - lo < tol || hi - v < tol) as usize;
+        }
+    }
+    let (d, &c) = counts.iter().enumerate().max_by_key(|(_, c)| **c).unwrap();
+    out.at_limit = c as f64 / traj.frames.len() as f64;
+    out.at_limit_joint = traj.joint_names[d].clone();
+    let rest = m.rest_poses();
+    let soles = m.feet.map(|l| sole_points(&m.robot, l, &rest[l].rotation));
+    let mut poses = vec![];
+    for f in &traj.frames {
+        // Planted at an output frame: planted on both input frames around it.
+        let x = f.t_s * 20.0;
+        let (i0, i1) = (
+            x.floor() as usize,
+            (x.ceil() as usize).min(targets.stance.len() - 1),
+        );
+        m.robot
+            .forward_kinematics(&f.root.isometry(), &f.positions, &mut poses);
+        let mut any = false;
+        for side in 0..2 {
+            if targets.stance[i0][side].is_none() || targets.stance[i1][side].is_none() {
+                continue;
+            }
+            any = true;
+            let pose = poses[m.feet[side]];
+            for p in &soles[side] {
+                let z = (pose * nalgebra::Point3::from(*p)).z;
+                out.sole_m = out.sole_m.max(z.abs());
+            }
+        }
+        out.planted_frames += any as usize;
+    }
+    out.contact_frames = targets.contact.iter().filter(|c| c[0] || c[1]).count();
+    let held = traj.limits.as_ref().unwrap().velocity_limited;
+    out.held = held as f64 / (traj.frames.len() * dofs) as f64;
+    out
+}
+
+/// Asserts issue 33's posture bounds.
+fn assert_posture(p: &Posture, traj: &Trajectory, what: &str) {
+    assert!(
+        p.at_limit <= MAX_AT_LIMIT_FRAMES,
+        "{what}: {} within 1 % of a limit on {:.1} % of frames",
+        p.at_limit_joint,
+        100.0 * p.at_limit
+    );
+    let e = &traj.fk_error;
+    assert!(
+        e.max_m <= MAX_BODY_ERROR_M,
+        "{what}: a body {:.3} m from its target ({:?})",
+        e.max_m,
+        e.max_at
+    );
+    assert!(
+        p.sole_m <= MAX_SOLE_HEIGHT_M,
+        "{what}: a planted sole point {:.4} m from the ground",
+        p.sole_m
+    );
+    assert!(
+        p.held <= MAX_HELD_BACK,
+        "{what}: the rate limiter held {:.2} % of joint-frames",
+        100.0 * p.held
+    );
+}
+
+/// Retargets at 50 Hz and checks the issue's bounds; returns the trajectory and, for a mapped
+/// robot, its posture measures.
 fn check(
     target: &Target,
     joints: &ndarray::Array3<f32>,
     what: &str,
     max_mean_m: f64,
-) -> Trajectory {
+) -> (Trajectory, Option<Posture>) {
     let traj = target.retarget(joints.view(), 20.0, Some(RATE_HZ)).unwrap();
     let l = traj.limits.as_ref().unwrap();
     let e = &traj.fk_error;
@@ -96,8 +203,20 @@ fn check(
             lowest > -MAX_FOOT_DEPTH_M,
             "{what}: a foot {lowest:.4} m deep"
         );
+        let p = posture(m, joints, &traj);
+        eprintln!(
+            "  posture: {} at a limit on {:.1} % of frames, planted sole points within {:.4} m \
+             ({} frames planted, {} input frames in contact), held back {:.2} %",
+            p.at_limit_joint,
+            100.0 * p.at_limit,
+            p.sole_m,
+            p.planted_frames,
+            p.contact_frames,
+            100.0 * p.held
+        );
+        return (traj, Some(p));
     }
-    traj
+    (traj, None)
 }
 
 fn g1() -> Target {
@@ -107,7 +226,8 @@ fn g1() -> Target {
 #[test]
 fn g1_follows_the_real_motion_within_its_limits() {
     let t = g1();
-    let traj = check(&t, &real_or_synthetic(), "G1 012314", MAX_MEAN_ERROR_M);
+    let (traj, p) = check(&t, &real_or_synthetic(), "G1 012314", MAX_MEAN_ERROR_M);
+    assert_posture(&p.unwrap(), &traj, "G1 012314");
     assert_eq!(traj.joint_names.len(), 29);
     assert_eq!(traj.joint_names[0], "left_hip_pitch_joint"); // URDF order
 }
@@ -124,7 +244,7 @@ fn g1_follows_every_corpus_family() {
     for (i, fam) in Family::ALL.into_iter().enumerate() {
         let mut rng = rand::rngs::StdRng::seed_from_u64(100 + i as u64);
         let m = generate_family(fam, &mut rng);
-        let traj = check(&t, &m.joints, fam.name(), MAX_FAMILY_MEAN_ERROR_M);
+        let (traj, _) = check(&t, &m.joints, fam.name(), MAX_FAMILY_MEAN_ERROR_M);
         sum += traj.fk_error.mean_m * traj.frames.len() as f64;
         frames += traj.frames.len();
     }
@@ -137,7 +257,15 @@ fn g1_follows_every_corpus_family() {
 fn the_t2m_humanoid_meets_the_same_limits_at_50_hz() {
     let t = Target::load(None, None).unwrap();
     let j = real_or_synthetic();
-    let traj = check(&t, &j, "t2m humanoid 012314", 0.01);
+    let (traj, _) = check(&t, &j, "t2m humanoid 012314", 0.01);
+    // Issue 33: the analytic retarget's branch flips are held within the velocity limits, so
+    // FK follows the (resampled) joints within 1 cm on every frame.
+    assert!(
+        traj.fk_error.max_m < 0.01,
+        "t2m humanoid 012314: {:.4} m at {:?}",
+        traj.fk_error.max_m,
+        traj.fk_error.max_at
+    );
     // Resampled over the same span: (T - 1) / 20 s at 50 Hz, both ends included.
     let span_s = (j.shape()[0] - 1) as f64 / 20.0;
     assert_eq!(traj.frames.len(), (span_s * RATE_HZ).floor() as usize + 1);
@@ -197,14 +325,17 @@ fn the_shipped_models_motions_retarget_within_limits() {
         "a person waves with the right hand",
         "a person kicks with the left leg",
         "a person jumps in place",
+        "a person runs forward",
     ];
     let frames = 4 * ck.skeleton.fps as usize;
     let motions = ck
-        .sample_joints(&prompts, &[frames; 4], 11, 50, ck.guidance(None))
+        .sample_joints(&prompts, &[frames; 5], 11, 50, ck.guidance(None))
         .unwrap();
     let (g1, t2m) = (g1(), Target::load(None, None).unwrap());
     for (p, m) in prompts.iter().zip(&motions) {
-        check(&g1, m, &format!("G1 `{p}`"), MAX_MEAN_ERROR_M);
+        let what = format!("G1 `{p}`");
+        let (traj, posture) = check(&g1, m, &what, MAX_MEAN_ERROR_M);
+        assert_posture(&posture.unwrap(), &traj, &what);
         check(&t2m, m, &format!("t2m humanoid `{p}`"), 0.01);
     }
 }

@@ -3,8 +3,10 @@
 urdf: example-robot-data:robots/g1_description/urdf/g1_29dof_rev_1_0.urdf
 root_link: pelvis
 bodies:
-  # Position only: an orientation target on the pelvis cost 1-3 cm on every body (measured).
-  pelvis:         {link: pelvis, position: 1.0}
+  # The pelvis and chest frames (hip line + spine1, shoulder line + neck; ik::human_frame) keep
+  # the trunk's lean where the human has it: in the waist, not split into pelvis back + waist at
+  # its limit.
+  pelvis:         {link: pelvis, position: 1.0, orientation: 0.3}
   # Hips and shoulders are rigid segments by default (the robot's own offsets, turned with the
   # human pelvis / chest frames): the G1's hips sit 13 cm below its pelvis frame.
   left_hip:       {link: left_hip_roll_link, position: 1.0}
@@ -14,7 +16,7 @@ bodies:
   left_ankle:     {link: left_ankle_roll_link, position: 1.0, orientation: 0.3}
   right_ankle:    {link: right_ankle_roll_link, position: 1.0, orientation: 0.3}
   # torso_link's frame is at the waist joints: the chest point is above it.
-  spine3:         {link: torso_link, position: 1.0, offset_m: [0.0, 0.0, 0.2]}
+  spine3:         {link: torso_link, position: 1.0, orientation: 0.1, offset_m: [0.0, 0.0, 0.2]}
   left_shoulder:  {link: left_shoulder_roll_link, position: 1.0}
   right_shoulder: {link: right_shoulder_roll_link, position: 1.0}
   left_elbow:     {link: left_elbow_link, position: 1.0}

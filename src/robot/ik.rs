@@ -1,13 +1,19 @@
 //! Retargeting onto any URDF through a [`JointMap`]: scale the human to the robot, then per
 //! frame damped-least-squares inverse kinematics on the mapped bodies' positions (and, where
 //! weighted, orientations), warm-started from the previous frame, with the joint position
-//! limits and the URDF velocity limits as hard bounds, and the feet put on the ground.
+//! limits and the URDF velocity limits as hard bounds, a soft cost keeping joints inside the
+//! middle of their range, and the planted feet flat on the ground.
 //!
 //! The residuals and weights follow GMR's IK tasks (per-body position / orientation costs, a
 //! human -> robot scale per body) solved like mink's differential IK, but with a plain
 //! Levenberg-Marquardt step on nalgebra ([`Solver::step`]):
-//! `(Jᵀ W J + λ I + w_p I) Δx = Jᵀ W e − w_p (q − q_prev)`, over the floating base's twist and
-//! the free joints, projected onto the bounds, the bound joints dropped from the next step.
+//! `(Jᵀ W J + λ I + w_p I + W_l) Δx = Jᵀ W e − w_p (q − q_prev) − W_l (q − q_soft)`, over the
+//! floating base's twist and the free joints, projected onto the bounds, the bound joints
+//! dropped from the next step. `W_l (q − q_soft)` is the soft joint-limit cost: a quadratic
+//! penalty on the part of a joint beyond [`JointMap::soft_limit_fraction`] of its range (as
+//! BeyondMimic's soft joint-limit reward, 0.9 of the range). A planted foot (human contact with
+//! a level foot) gets a 6-D task on its link: sole parallel to the ground, yaw from the human's
+//! heel-toe line, lowest collision point at z = 0, horizontal position held over the stance.
 
 use anyhow::{bail, Result};
 use nalgebra::{
@@ -31,6 +37,26 @@ pub const IK_ITERATIONS: [usize; 2] = [200, 25];
 pub const IK_STEP_TOLERANCE: f64 = 1e-6;
 /// A body this far from its target after the warm-started solve triggers a solve from rest.
 pub const IK_RESTART_ERROR_M: f64 = 0.1;
+/// Pitch of the human pelvis -> spine1 bone behind the pelvis's own vertical: SMPL puts spine1
+/// behind the pelvis joint (HumanML3D joints are SMPL's), measured on motions whose trunk
+/// (pelvis -> neck) is within 8 degrees of vertical: median 17 degrees on real 012314, 12 on MDM's
+/// running_in_circle_0, 16 on walk_pick_up_toolbox_2. Without it an upright human's pelvis frame
+/// leans back, and the robot's trunk lean became pelvis back + waist at its limit.
+pub const PELVIS_SPINE1_REST_PITCH_RAD: f64 = 15.0 * std::f64::consts::PI / 180.0;
+/// A human foot is planted (flat on the ground) when in contact ([`CONTACT_HEIGHT_M`]) with its
+/// heel-toe line, levelled by the rest pitch, within this of horizontal: heel strike and toe-off
+/// roll the foot and are left to the position targets.
+pub const PLANTED_MAX_PITCH_RAD: f64 = 20.0 * std::f64::consts::PI / 180.0;
+/// A planted foot holds one horizontal position per stance; a stance whose human foot drifts
+/// further than this from where it started is split (a shuffle, a slide of the generator).
+pub const STANCE_MAX_DRIFT_M: f64 = 0.05;
+/// Points of a foot's collision geometry within this of its lowest point (flat, rest pose) are
+/// its sole contact points ([`sole_points`]).
+pub const SOLE_POINT_TOLERANCE_M: f64 = 2e-3;
+/// Fraction of a joint's URDF velocity limit the per-frame bounds allow at the input rate: with
+/// 0.5 the monotone cubic resampling (slopes at most twice the largest step) stays within the
+/// limit at any output rate, so the rate limiter has nothing left to hold back.
+pub const IK_VELOCITY_FRACTION: f64 = super::retarget::CONTINUITY_VELOCITY_FRACTION;
 
 /// Scaled targets of one motion: per frame, a position (and orientation) per mapped body.
 #[derive(Debug, Clone)]
@@ -39,8 +65,12 @@ pub struct Targets {
     pub positions: Vec<Vec<Vector3<f64>>>,
     /// Per frame, per body: target orientation of the link, if weighted.
     pub orientations: Vec<Vec<Option<UnitQuaternion<f64>>>>,
-    /// Per frame: whether each human foot `[left, right]` is planted.
+    /// Per frame: whether each human foot `[left, right]` touches the ground.
     pub contact: Vec<[bool; 2]>,
+    /// Per frame, per foot `[left, right]`: the foot link's pose while planted (sole flat on
+    /// z = 0, yaw from the human foot, position held over the stance); `None` off the ground
+    /// or with flat stance feet off (`stance: {position: 0}` in the map).
+    pub stance: Vec<[Option<Isometry3<f64>>; 2]>,
 }
 
 /// Orthonormal frame with `x` along `a` and `y` towards `b` (Gram-Schmidt); `None` if parallel.
@@ -65,7 +95,13 @@ pub fn human_frame(name: &str, p: &[Vector3<f64>]) -> Option<Matrix3<f64>> {
     let hips = p[1] - p[2];
     let shoulders = p[16] - p[17];
     match name {
-        "pelvis" => frame_zy(&(p[3] - p[0]), &hips),
+        "pelvis" => {
+            // spine1 sits behind the pelvis (PELVIS_SPINE1_REST_PITCH_RAD): turn the frame
+            // forward about its lateral axis by that much.
+            let f = frame_zy(&(p[3] - p[0]), &hips)?;
+            let y = Vector3::y_axis();
+            Some(f * Rotation3::from_axis_angle(&y, PELVIS_SPINE1_REST_PITCH_RAD).matrix())
+        }
         "spine1" | "spine2" | "spine3" | "neck" => frame_zy(&(p[12] - p[9]), &shoulders),
         "head" => frame_zy(&(p[15] - p[12]), &shoulders),
         "left_ankle" | "left_foot" | "right_ankle" | "right_foot" => {
@@ -118,6 +154,55 @@ pub fn lowest_point_z(robot: &Robot, link: usize, pose: &Isometry3<f64>) -> f64 
         z = z.min(v);
     }
     z
+}
+
+/// The sole contact points of a foot link, in its own frame: the points of its collision
+/// geometry (sphere and capsule bottoms, hull vertices, box corners) within
+/// [`SOLE_POINT_TOLERANCE_M`] of its lowest point when the link has its world orientation
+/// `rest` (the zero pose's, where the sole is flat).
+pub fn sole_points(robot: &Robot, link: usize, rest: &UnitQuaternion<f64>) -> Vec<Vector3<f64>> {
+    let up = rest.inverse() * Vector3::z();
+    let mut pts: Vec<Vector3<f64>> = vec![];
+    for c in &robot.links[link].collisions {
+        let o = c.origin;
+        let at = |p: Vector3<f64>| (o * nalgebra::Point3::from(p)).coords;
+        // Shape-local down direction.
+        let down = -(o.rotation.inverse() * up);
+        match &c.shape {
+            Shape::ConvexHull { points_m } => {
+                pts.extend(points_m.iter().map(|q| at(Vector3::from(*q))))
+            }
+            Shape::Ball { radius_m } => pts.push(at(down * *radius_m)),
+            Shape::Capsule {
+                half_height_m,
+                radius_m,
+            }
+            | Shape::Cylinder {
+                half_height_m,
+                radius_m,
+            } => {
+                for s in [-1.0, 1.0] {
+                    pts.push(at(
+                        Vector3::new(0.0, 0.0, s * half_height_m) + down * *radius_m
+                    ));
+                }
+            }
+            Shape::Cuboid { half_extents_m: h } => {
+                for k in 0..8 {
+                    let sgn = |b: usize| if k & (1 << b) == 0 { -1.0 } else { 1.0 };
+                    pts.push(at(Vector3::new(
+                        sgn(0) * h[0],
+                        sgn(1) * h[1],
+                        sgn(2) * h[2],
+                    )));
+                }
+            }
+        }
+    }
+    let height = |p: &Vector3<f64>| (rest * p).z;
+    let low = pts.iter().map(height).fold(f64::INFINITY, f64::min);
+    pts.retain(|p| height(p) < low + SOLE_POINT_TOLERANCE_M);
+    pts
 }
 
 impl JointMap {
@@ -227,11 +312,118 @@ impl JointMap {
                     .collect(),
             );
         }
-        Ok(Targets {
+        let mut targets = Targets {
             positions,
             orientations,
+            stance: vec![[None; 2]; frames.len()],
             contact,
-        })
+        };
+        if self.stance_position_weight > 0.0 || self.stance_orientation_weight > 0.0 {
+            for side in 0..2 {
+                self.plant_foot(&mut targets, &frames, &rest, side);
+            }
+        }
+        Ok(targets)
+    }
+
+    /// Flat stance feet for foot `side`: on each frame where the human foot is planted
+    /// ([`PLANTED_MAX_PITCH_RAD`]), the foot link's pose with its rest (flat) orientation turned
+    /// to the human heel-toe yaw, its lowest collision point at z = 0, its horizontal position
+    /// the mean over the stance (split where the foot drifts [`STANCE_MAX_DRIFT_M`]); the
+    /// mapped ankle / foot body's targets are moved with it (rigidly, at the zero pose's offset).
+    fn plant_foot(
+        &self,
+        targets: &mut Targets,
+        frames: &[Vec<Vector3<f64>>],
+        rest: &[Isometry3<f64>],
+        side: usize,
+    ) {
+        let sk = self.skeleton;
+        let [ankle, toe] = [sk.left_foot, sk.right_foot][side];
+        // The body that carries the foot: the ankle if mapped, else the toe.
+        let Some(bi) = [ankle, toe]
+            .iter()
+            .find_map(|&j| self.bodies.iter().position(|b| b.joint == j))
+        else {
+            return;
+        };
+        let body = &self.bodies[bi];
+        let foot = self.feet[side];
+        let foot_rest = rest[foot];
+        // The body's point and rotation in the foot link's frame (zero pose).
+        let rel_point =
+            foot_rest.inverse() * (rest[body.link] * nalgebra::Point3::from(body.offset_m));
+        let rel_rot = foot_rest.rotation.inverse() * rest[body.link].rotation;
+        let rest_pitch = (super::design::ANKLE_ABOVE_SOLE_M / T2M.bone_lengths_m[toe] as f64)
+            .min(1.0)
+            .asin();
+        let mut yaw_prev = 0.0;
+        // Per frame: the flat pose with the unheld horizontal position, if planted.
+        let flat: Vec<Option<Isometry3<f64>>> = frames
+            .iter()
+            .enumerate()
+            .map(|(t, p)| {
+                let d = p[toe] - p[ankle];
+                let horizontal = d.xy().norm();
+                let yaw = if horizontal > 1e-6 {
+                    d.y.atan2(d.x)
+                } else {
+                    yaw_prev
+                };
+                yaw_prev = yaw;
+                let pitch = (-d.z).atan2(horizontal) - rest_pitch;
+                if !targets.contact[t][side] || pitch.abs() > PLANTED_MAX_PITCH_RAD {
+                    return None;
+                }
+                let rot =
+                    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw) * foot_rest.rotation;
+                let sole = lowest_point_z(
+                    &self.robot,
+                    foot,
+                    &Isometry3::from_parts(Translation3::identity(), rot),
+                );
+                let body_point = targets.positions[t][bi];
+                let origin = body_point - rot * rel_point.coords;
+                Some(Isometry3::from_parts(
+                    Translation3::new(origin.x, origin.y, -sole),
+                    rot,
+                ))
+            })
+            .collect();
+        // Stances: runs of planted frames, split on drift; each holds its mean position.
+        let mut t = 0;
+        while t < flat.len() {
+            let Some(first) = flat[t] else {
+                t += 1;
+                continue;
+            };
+            let start = t;
+            while t < flat.len()
+                && flat[t].is_some_and(|f| {
+                    (f.translation.vector.xy() - first.translation.vector.xy()).norm()
+                        <= STANCE_MAX_DRIFT_M
+                })
+            {
+                t += 1;
+            }
+            let run = &flat[start..t];
+            let mean = run
+                .iter()
+                .map(|f| f.unwrap().translation.vector.xy())
+                .sum::<nalgebra::Vector2<f64>>()
+                / run.len() as f64;
+            for (k, f) in run.iter().enumerate() {
+                let mut pose = f.unwrap();
+                pose.translation.vector.x = mean.x;
+                pose.translation.vector.y = mean.y;
+                let frame = start + k;
+                targets.stance[frame][side] = Some(pose);
+                targets.positions[frame][bi] = (pose * rel_point).coords;
+                if targets.orientations[frame][bi].is_some() {
+                    targets.orientations[frame][bi] = Some(pose.rotation * rel_rot);
+                }
+            }
+        }
     }
 
     /// Retargets joints `[T, 22, 3]` (HumanML3D) at `fps`: IK per frame within the position
@@ -247,10 +439,34 @@ impl JointMap {
         joints: ArrayView3<f32>,
         fps: f64,
     ) -> Result<(Trajectory, Targets)> {
+        let targets = self.targets(joints)?;
+        Ok((self.retarget_targets(&targets, fps)?, targets))
+    }
+
+    /// The per-frame IK on already-computed targets at `fps` (e.g. [`Self::targets`] moved by a
+    /// balance filter): each frame warm-started from the previous one, within the position
+    /// limits and [`IK_VELOCITY_FRACTION`] of the velocity limits at `fps`, then the feet put
+    /// on the ground and the bodies measured against `targets.positions`.
+    pub fn retarget_targets(&self, targets: &Targets, fps: f64) -> Result<Trajectory> {
         if fps.is_nan() || fps <= 0.0 {
             bail!("fps must be positive, got {fps}");
         }
-        let targets = self.targets(joints)?;
+        let frames_n = targets.positions.len();
+        if frames_n == 0
+            || targets.orientations.len() != frames_n
+            || targets.stance.len() != frames_n
+            || targets
+                .positions
+                .iter()
+                .zip(&targets.orientations)
+                .any(|(p, o)| p.len() != self.bodies.len() || o.len() != self.bodies.len())
+        {
+            bail!(
+                "targets must have one position and orientation per mapped body ({}) and one \
+                 stance per frame, on at least one frame",
+                self.bodies.len()
+            );
+        }
         let solver = Solver::new(self);
         let n = self.robot.num_dofs();
         let mut q = self.rest_configuration();
@@ -260,9 +476,9 @@ impl JointMap {
             // The pelvis orientation target is the root's (rest pose = identity at the root).
             root.rotation = *r;
         }
-        let mut frames = Vec::with_capacity(targets.positions.len());
+        let mut frames = Vec::with_capacity(frames_n);
         let dt = 1.0 / fps;
-        for t in 0..targets.positions.len() {
+        for t in 0..frames_n {
             let (lo, hi) = solver.bounds(if t == 0 { None } else { Some(&q) }, dt);
             let q_prev = q.clone();
             let (pos, rot) = (&targets.positions[t], &targets.orientations[t]);
@@ -270,6 +486,7 @@ impl JointMap {
                 q_prev: &q_prev,
                 pos,
                 rot,
+                stance: &targets.stance[t],
                 lo: &lo,
                 hi: &hi,
             };
@@ -282,7 +499,7 @@ impl JointMap {
                 let mut q2: Vec<f64> = (0..n).map(|d| solver.rest[d].clamp(lo[d], hi[d])).collect();
                 let mut root2 = root;
                 solver.solve(&mut root2, &mut q2, &goal, IK_ITERATIONS[0]);
-                if solver.cost(&root2, &q2, pos, rot) < solver.cost(&root, &q, pos, rot) {
+                if solver.cost(&root2, &q2, &goal) < solver.cost(&root, &q, &goal) {
                     (root, q) = (root2, q2);
                 }
             }
@@ -312,7 +529,7 @@ impl JointMap {
         };
         self.put_feet_on_ground(&mut traj);
         traj.fk_error = self.evaluate(&mut traj, &targets.positions);
-        Ok((traj, targets))
+        Ok(traj)
     }
 
     /// Lifts the root wherever a foot's geometry is below the ground (z = 0), so that no frame
@@ -372,8 +589,23 @@ struct FrameGoal<'a> {
     q_prev: &'a [f64],
     pos: &'a [Vector3<f64>],
     rot: &'a [Option<UnitQuaternion<f64>>],
+    stance: &'a [Option<Isometry3<f64>>; 2],
     lo: &'a [f64],
     hi: &'a [f64],
+}
+
+/// One residual of a frame: a point of a link towards a position and, if given, the link
+/// towards an orientation, with the square roots of their weights.
+struct Task<'b> {
+    link: usize,
+    point: Vector3<f64>,
+    pos: Vector3<f64>,
+    rot: Option<UnitQuaternion<f64>>,
+    sqrt_wp: f64,
+    sqrt_wr: f64,
+    /// Per world axis, whether the position residual counts (a ground task pushes up only).
+    axes: [f64; 3],
+    chain: &'b [usize],
 }
 
 /// The IK of one map: bounds and one damped least-squares step.
@@ -381,10 +613,15 @@ struct Solver<'a> {
     map: &'a JointMap,
     /// Position limits per configuration index (locked joints pinned).
     limits: Vec<[f64; 2]>,
+    /// Soft limits per configuration index: the middle [`JointMap::soft_limit_fraction`] of
+    /// the range.
+    soft: Vec<[f64; 2]>,
     /// Velocity limits per configuration index.
     vmax: Vec<f64>,
     /// Per body: the configuration indices on its chain from the root.
     chains: Vec<Vec<usize>>,
+    /// Per foot: the configuration indices on its chain from the root.
+    foot_chains: [Vec<usize>; 2],
     /// The rest configuration.
     rest: Vec<f64>,
 }
@@ -393,6 +630,17 @@ impl<'a> Solver<'a> {
     fn new(map: &'a JointMap) -> Self {
         let r = &map.robot;
         let mut limits: Vec<[f64; 2]> = r.dof_links.iter().map(|&l| r.links[l].limits).collect();
+        let soft = limits
+            .iter()
+            .map(|&[lo, hi]| {
+                let (mid, half) = ((lo + hi) / 2.0, (hi - lo) / 2.0 * map.soft_limit_fraction);
+                if half.is_finite() {
+                    [mid - half, mid + half]
+                } else {
+                    [f64::NEG_INFINITY, f64::INFINITY]
+                }
+            })
+            .collect();
         for &(d, v) in &map.locked {
             limits[d] = [v, v];
         }
@@ -401,43 +649,122 @@ impl<'a> Solver<'a> {
             .iter()
             .map(|&l| r.links[l].velocity_limit)
             .collect();
-        let chains = map
-            .bodies
-            .iter()
-            .map(|b| {
-                r.chain(0, b.link)
-                    .expect("every link descends from the root")
-                    .into_iter()
-                    .filter_map(|l| r.links[l].dof)
-                    .collect()
-            })
-            .collect();
+        let chain = |link: usize| -> Vec<usize> {
+            r.chain(0, link)
+                .expect("every link descends from the root")
+                .into_iter()
+                .filter_map(|l| r.links[l].dof)
+                .collect()
+        };
         Solver {
             map,
             limits,
+            soft,
             vmax,
-            chains,
+            chains: map.bodies.iter().map(|b| chain(b.link)).collect(),
+            foot_chains: map.feet.map(chain),
             rest: map.rest_configuration(),
         }
     }
 
-    /// Hard bounds of a frame: position limits, and within `vmax * dt` of the previous frame.
+    /// Hard bounds of a frame: position limits, and within [`IK_VELOCITY_FRACTION`] of
+    /// `vmax * dt` of the previous frame.
     fn bounds(&self, prev: Option<&[f64]>, dt: f64) -> (Vec<f64>, Vec<f64>) {
         let mut lo: Vec<f64> = self.limits.iter().map(|l| l[0]).collect();
         let mut hi: Vec<f64> = self.limits.iter().map(|l| l[1]).collect();
         if let Some(q) = prev {
             for d in 0..q.len() {
-                lo[d] = lo[d].max(q[d] - self.vmax[d] * dt);
-                hi[d] = hi[d].min(q[d] + self.vmax[d] * dt);
+                let step = IK_VELOCITY_FRACTION * self.vmax[d] * dt;
+                lo[d] = lo[d].max(q[d] - step);
+                hi[d] = hi[d].min(q[d] + step);
             }
         }
         (lo, hi)
     }
 
+    /// The frame's residuals: the mapped bodies, then the planted feet.
+    fn tasks<'b>(&'b self, goal: &FrameGoal) -> Vec<Task<'b>> {
+        let m = self.map;
+        let mut out: Vec<Task> = m
+            .bodies
+            .iter()
+            .enumerate()
+            .map(|(i, b)| Task {
+                link: b.link,
+                point: b.offset_m,
+                pos: goal.pos[i],
+                rot: goal.rot[i],
+                sqrt_wp: b.position_weight.sqrt(),
+                sqrt_wr: b.orientation_weight.sqrt(),
+                axes: [1.0; 3],
+                chain: &self.chains[i],
+            })
+            .collect();
+        let h = if m.stance_position_weight > 0.0 {
+            (m.stance_horizontal_weight / m.stance_position_weight).sqrt()
+        } else {
+            0.0
+        };
+        for side in 0..2 {
+            if let Some(pose) = goal.stance[side] {
+                out.push(Task {
+                    link: m.feet[side],
+                    point: Vector3::zeros(),
+                    pos: pose.translation.vector,
+                    rot: (m.stance_orientation_weight > 0.0).then_some(pose.rotation),
+                    sqrt_wp: m.stance_position_weight.sqrt(),
+                    sqrt_wr: m.stance_orientation_weight.sqrt(),
+                    axes: [h, h, 1.0],
+                    chain: &self.foot_chains[side],
+                });
+            }
+        }
+        out
+    }
+
+    /// Ground tasks of the feet not planted whose geometry is below z = 0 at `poses`: their
+    /// lowest point pushed up to the ground (vertical residual only), at the stance weight, so
+    /// that a rolled-off foot does not make [`JointMap::put_feet_on_ground`] lift the planted one.
+    /// Once a foot's ground task is on in a frame's solve it stays on (`active`): an
+    /// inequality switched per iteration made the solve alternate between through the ground
+    /// and on it.
+    fn ground_tasks(
+        &self,
+        poses: &[Isometry3<f64>],
+        goal: &FrameGoal,
+        active: &mut [bool; 2],
+    ) -> Vec<Task<'_>> {
+        let m = self.map;
+        let w = m.stance_position_weight.max(1.0).sqrt();
+        (0..2)
+            .filter(|&side| goal.stance[side].is_none())
+            .filter_map(|side| {
+                let link = m.feet[side];
+                let (z, local) = lowest_point(&m.robot, link, &poses[link])?;
+                active[side] |= z < 0.0;
+                active[side].then(|| {
+                    let p = poses[link] * nalgebra::Point3::from(local);
+                    Task {
+                        link,
+                        point: local,
+                        pos: Vector3::new(p.x, p.y, 0.0),
+                        rot: None,
+                        sqrt_wp: w,
+                        sqrt_wr: 0.0,
+                        axes: [0.0, 0.0, 1.0],
+                        chain: &self.foot_chains[side],
+                    }
+                })
+            })
+            .collect()
+    }
+
     /// Up to `iters` steps, until one is smaller than [`IK_STEP_TOLERANCE`].
     fn solve(&self, root: &mut Isometry3<f64>, q: &mut [f64], goal: &FrameGoal, iters: usize) {
+        let tasks = self.tasks(goal);
+        let mut ground = [false; 2];
         for _ in 0..iters {
-            if self.step(root, q, goal) < IK_STEP_TOLERANCE {
+            if self.step(root, q, goal, &tasks, &mut ground) < IK_STEP_TOLERANCE {
                 break;
             }
         }
@@ -465,40 +792,48 @@ impl<'a> Solver<'a> {
             .fold(0.0, f64::max)
     }
 
-    /// The weighted squared residual the steps minimise (targets only).
-    fn cost(
-        &self,
-        root: &Isometry3<f64>,
-        q: &[f64],
-        pos: &[Vector3<f64>],
-        rot: &[Option<UnitQuaternion<f64>>],
-    ) -> f64 {
-        let (poses, pts) = self.points(root, q);
-        self.map
-            .bodies
+    /// Soft joint-limit residual of configuration index `d` at value `v`: how far beyond the
+    /// soft range (0 inside).
+    fn beyond_soft(&self, d: usize, v: f64) -> f64 {
+        let [lo, hi] = self.soft[d];
+        (v - hi).max(0.0) - (lo - v).max(0.0)
+    }
+
+    /// The weighted squared residual the steps minimise (targets and soft limits).
+    fn cost(&self, root: &Isometry3<f64>, q: &[f64], goal: &FrameGoal) -> f64 {
+        let mut poses = vec![];
+        self.map.robot.forward_kinematics(root, q, &mut poses);
+        let tasks: f64 = self
+            .tasks(goal)
             .iter()
-            .enumerate()
-            .map(|(i, b)| {
-                let r = rot[i].map_or(0.0, |t| {
-                    b.orientation_weight
-                        * (t * poses[b.link].rotation.inverse())
-                            .scaled_axis()
-                            .norm_squared()
+            .chain(&self.ground_tasks(&poses, goal, &mut [false; 2]))
+            .map(|t| {
+                let pose = poses[t.link];
+                let p = (pose * nalgebra::Point3::from(t.point)).coords;
+                let r = t.rot.map_or(0.0, |g| {
+                    (g * pose.rotation.inverse()).scaled_axis().norm_squared()
                 });
-                b.position_weight * (pts[i] - pos[i]).norm_squared() + r
+                let d = (p - t.pos).component_mul(&Vector3::from(t.axes));
+                t.sqrt_wp.powi(2) * d.norm_squared() + t.sqrt_wr.powi(2) * r
             })
-            .sum()
+            .sum();
+        let wl = self.map.soft_limit_weight;
+        let soft: f64 = (0..q.len())
+            .map(|d| self.beyond_soft(d, q[d]).powi(2))
+            .sum();
+        tasks + wl * soft
     }
 
     /// One projected Levenberg-Marquardt step; returns its size (max norm).
-    fn step(&self, root: &mut Isometry3<f64>, q: &mut [f64], goal: &FrameGoal) -> f64 {
-        let FrameGoal {
-            q_prev,
-            pos,
-            rot,
-            lo,
-            hi,
-        } = *goal;
+    fn step(
+        &self,
+        root: &mut Isometry3<f64>,
+        q: &mut [f64],
+        goal: &FrameGoal,
+        tasks: &[Task],
+        ground_active: &mut [bool; 2],
+    ) -> f64 {
+        let FrameGoal { q_prev, lo, hi, .. } = *goal;
         let r = &self.map.robot;
         let mut poses = vec![];
         r.forward_kinematics(root, q, &mut poses);
@@ -513,38 +848,38 @@ impl<'a> Solver<'a> {
             }
         }
         let m = 6 + free.len();
-        let rows: usize = self
-            .map
-            .bodies
+        let ground = self.ground_tasks(&poses, goal, ground_active);
+        let rows: usize = tasks
             .iter()
-            .zip(rot)
-            .map(|(_, o)| 3 + 3 * o.is_some() as usize)
+            .chain(&ground)
+            .map(|t| 3 + 3 * t.rot.is_some() as usize)
             .sum();
         let mut j = DMatrix::<f64>::zeros(rows, m);
         let mut e = DVector::<f64>::zeros(rows);
         let mut row = 0;
-        for (bi, b) in self.map.bodies.iter().enumerate() {
-            let pose = poses[b.link];
-            let point = (pose * nalgebra::Point3::from(b.offset_m)).coords;
-            let w = b.position_weight.sqrt();
-            let err = pos[bi] - point;
-            let rw = rot[bi].map(|_| b.orientation_weight.sqrt());
+        for task in tasks.iter().chain(&ground) {
+            let pose = poses[task.link];
+            let point = (pose * nalgebra::Point3::from(task.point)).coords;
+            let w = Vector3::from(task.axes) * task.sqrt_wp;
+            let err = task.pos - point;
+            let rw = task.rot.map(|_| task.sqrt_wr);
             for k in 0..3 {
-                e[row + k] = w * err[k];
-                j[(row + k, k)] = w;
+                e[row + k] = w[k] * err[k];
+                j[(row + k, k)] = w[k];
             }
             // d point / d root rotation (world axis-angle): omega x (point - root).
             let lever = point - root.translation.vector;
             let skew = -lever.cross_matrix();
-            j.view_mut((row, 3), (3, 3)).copy_from(&(skew * w));
-            if let (Some(target), Some(rw)) = (rot[bi], rw) {
+            j.view_mut((row, 3), (3, 3))
+                .copy_from(&(Matrix3::from_diagonal(&w) * skew));
+            if let (Some(target), Some(rw)) = (task.rot, rw) {
                 let er = (target * pose.rotation.inverse()).scaled_axis();
                 for k in 0..3 {
                     e[row + 3 + k] = rw * er[k];
                     j[(row + 3 + k, 3 + k)] = rw;
                 }
             }
-            for &d in &self.chains[bi] {
+            for &d in task.chain {
                 let Some(c) = col[d] else { continue };
                 let li = r.dof_links[d];
                 let lp = poses[li];
@@ -555,7 +890,7 @@ impl<'a> Solver<'a> {
                     JointKind::Fixed => continue,
                 };
                 for k in 0..3 {
-                    j[(row + k, c)] = w * dp[k];
+                    j[(row + k, c)] = w[k] * dp[k];
                 }
                 if let Some(rw) = rw {
                     for k in 0..3 {
@@ -568,17 +903,27 @@ impl<'a> Solver<'a> {
         let mut a = j.transpose() * &j;
         let mut g = j.transpose() * &e;
         let (wp, wr) = (self.map.posture_weight, self.map.rest_weight);
+        let wl = self.map.soft_limit_weight;
         for i in 0..m {
             a[(i, i)] += IK_DAMPING;
         }
         for (k, &d) in free.iter().enumerate() {
             a[(6 + k, 6 + k)] += wp + wr;
             g[6 + k] -= wp * (q[d] - q_prev[d]) + wr * (q[d] - self.rest[d]);
+            // Soft limits: a Gauss-Newton row sqrt(wl) * beyond_soft (slope 1 outside).
+            let beyond = self.beyond_soft(d, q[d]);
+            if beyond != 0.0 {
+                a[(6 + k, 6 + k)] += wl;
+                g[6 + k] -= wl * beyond;
+            }
         }
-        let Some(chol) = a.cholesky() else {
+        let Some(dx) = solve_active_set(&a, &g, |i| {
+            // A joint at a bound that the step pushes further out: pinned for this step.
+            let d = free[i - 6];
+            (q[d] <= lo[d] + 1e-12, q[d] >= hi[d] - 1e-12)
+        }) else {
             return 0.0;
         };
-        let dx = chol.solve(&g);
         let mut size = 0.0f64;
         root.translation.vector += Vector3::new(dx[0], dx[1], dx[2]);
         let omega = Vector3::new(dx[3], dx[4], dx[5]);
@@ -596,4 +941,95 @@ impl<'a> Solver<'a> {
         }
         size
     }
+}
+
+/// Solves `a dx = g` with the variables `i >= 6` that `at_bound(i)` says sit at their lower /
+/// upper bound and that the solution pushes further out removed (their `dx` = 0), re-solving
+/// until none is left (at most [`ACTIVE_SET_PASSES`] times): the projection of a step that still
+/// counted on a pinned joint leaves the others off their own optimum, and the warm-started
+/// frames' few iterations did not make up for it.
+fn solve_active_set(
+    a: &DMatrix<f64>,
+    g: &DVector<f64>,
+    at_bound: impl Fn(usize) -> (bool, bool),
+) -> Option<DVector<f64>> {
+    let m = g.len();
+    let mut keep: Vec<usize> = (0..m).collect();
+    let mut dx = DVector::<f64>::zeros(m);
+    for _ in 0..ACTIVE_SET_PASSES {
+        let k = keep.len();
+        let sub_a = DMatrix::from_fn(k, k, |r, c| a[(keep[r], keep[c])]);
+        let sub_g = DVector::from_fn(k, |r, _| g[keep[r]]);
+        let sol = sub_a.cholesky()?.solve(&sub_g);
+        dx.fill(0.0);
+        for (r, &i) in keep.iter().enumerate() {
+            dx[i] = sol[r];
+        }
+        let before = keep.len();
+        keep.retain(|&i| {
+            if i < 6 {
+                return true;
+            }
+            let (low, high) = at_bound(i);
+            !((low && dx[i] < 0.0) || (high && dx[i] > 0.0))
+        });
+        if keep.len() == before {
+            break;
+        }
+    }
+    Some(dx)
+}
+
+/// Re-solves of [`solve_active_set`] per step.
+const ACTIVE_SET_PASSES: usize = 4;
+
+/// The lowest point of a link's collision geometry at world pose `pose`: its height and where
+/// it is in the link's frame (hull vertices, sphere and capsule bottoms, box corners).
+fn lowest_point(robot: &Robot, link: usize, pose: &Isometry3<f64>) -> Option<(f64, Vector3<f64>)> {
+    let mut best: Option<(f64, Vector3<f64>)> = None;
+    let mut consider = |local: Vector3<f64>| {
+        let z = (pose * nalgebra::Point3::from(local)).z;
+        if best.is_none_or(|(b, _)| z < b) {
+            best = Some((z, local));
+        }
+    };
+    for c in &robot.links[link].collisions {
+        let o = c.origin;
+        let m = pose * o;
+        let down = -(m.rotation.inverse() * Vector3::z());
+        let at = |p: Vector3<f64>| (o * nalgebra::Point3::from(p)).coords;
+        match &c.shape {
+            Shape::ConvexHull { points_m } => {
+                for q in points_m {
+                    consider(at(Vector3::from(*q)));
+                }
+            }
+            Shape::Ball { radius_m } => consider(at(down * *radius_m)),
+            Shape::Capsule {
+                half_height_m,
+                radius_m,
+            }
+            | Shape::Cylinder {
+                half_height_m,
+                radius_m,
+            } => {
+                for s in [-1.0, 1.0] {
+                    consider(at(
+                        Vector3::new(0.0, 0.0, s * half_height_m) + down * *radius_m
+                    ));
+                }
+            }
+            Shape::Cuboid { half_extents_m: h } => {
+                for k in 0..8 {
+                    let sgn = |b: usize| if k & (1 << b) == 0 { -1.0 } else { 1.0 };
+                    consider(at(Vector3::new(
+                        sgn(0) * h[0],
+                        sgn(1) * h[1],
+                        sgn(2) * h[2],
+                    )));
+                }
+            }
+        }
+    }
+    best
 }

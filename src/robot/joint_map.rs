@@ -28,7 +28,14 @@
 //! - `posture`: weight pulling every joint towards the previous frame's value (default 1e-4);
 //! - `rest_posture`: weight pulling every joint towards the zero pose (default 3e-3): position
 //!   targets leave e.g. a shoulder's twist free, and without this pull it drifts into flipped
-//!   solutions (pitch -pi with roll and yaw compensating) that later frames cannot leave.
+//!   solutions (pitch -pi with roll and yaw compensating) that later frames cannot leave;
+//! - `stance: {position: 100, horizontal: 10, orientation: 10}`: weights of a planted foot's
+//!   6-D task on its link (`position`: the height that puts the sole on the ground,
+//!   `horizontal`: the position held over the stance, `orientation`: sole flat, yaw from the
+//!   human heel-toe line; see `ik`); `{position: 0, orientation: 0}` turns flat stance feet off;
+//! - `soft_limits: {fraction: 0.9, weight: 1.0}`: a quadratic cost on the part of a joint
+//!   beyond the middle `fraction` of its range (BeyondMimic's soft joint limits use 0.9), on top
+//!   of the hard limits, so that joints leave their stops when the targets allow.
 //!
 //! Unknown keys, t2m joints or links are errors that name them.
 
@@ -60,6 +67,50 @@ struct MapFile {
     posture: Option<f64>,
     #[serde(default)]
     rest_posture: Option<f64>,
+    #[serde(default)]
+    stance: Option<StanceFile>,
+    #[serde(default)]
+    soft_limits: Option<SoftLimitsFile>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StanceFile {
+    #[serde(default = "default_stance_position")]
+    position: f64,
+    #[serde(default = "default_stance_orientation")]
+    orientation: f64,
+    #[serde(default = "default_stance_horizontal")]
+    horizontal: f64,
+}
+
+fn default_stance_horizontal() -> f64 {
+    DEFAULT_STANCE_HORIZONTAL_WEIGHT
+}
+
+fn default_stance_position() -> f64 {
+    DEFAULT_STANCE_POSITION_WEIGHT
+}
+
+fn default_stance_orientation() -> f64 {
+    DEFAULT_STANCE_ORIENTATION_WEIGHT
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SoftLimitsFile {
+    #[serde(default = "default_soft_fraction")]
+    fraction: f64,
+    #[serde(default = "default_soft_weight")]
+    weight: f64,
+}
+
+fn default_soft_fraction() -> f64 {
+    DEFAULT_SOFT_LIMIT_FRACTION
+}
+
+fn default_soft_weight() -> f64 {
+    DEFAULT_SOFT_LIMIT_WEIGHT
 }
 
 #[derive(Debug, Deserialize)]
@@ -105,6 +156,18 @@ struct FeetFile {
 pub const DEFAULT_POSTURE_WEIGHT: f64 = 1e-4;
 /// Default weight of the rest-posture term (see the module docs).
 pub const DEFAULT_REST_WEIGHT: f64 = 3e-3;
+/// Default weight of a planted foot's position task (metres; the bodies' weights are ~1).
+pub const DEFAULT_STANCE_POSITION_WEIGHT: f64 = 100.0;
+/// Default weight of a planted foot's horizontal position (held over the stance): below the
+/// vertical one, so that a stance the human's feet leave out of the robot's reach lets a foot
+/// slide a little rather than pull the pelvis off its target.
+pub const DEFAULT_STANCE_HORIZONTAL_WEIGHT: f64 = 10.0;
+/// Default weight of a planted foot's orientation task (radians).
+pub const DEFAULT_STANCE_ORIENTATION_WEIGHT: f64 = 10.0;
+/// Default fraction of a joint's range outside which the soft limit cost starts.
+pub const DEFAULT_SOFT_LIMIT_FRACTION: f64 = 0.9;
+/// Default weight of the soft limit cost (radians beyond the soft range, squared).
+pub const DEFAULT_SOFT_LIMIT_WEIGHT: f64 = 100.0;
 
 /// t2m joints whose orientation can be read off joint positions (see `ik::human_frame`).
 pub const ORIENTABLE_JOINTS: [&str; 10] = [
@@ -167,6 +230,17 @@ pub struct JointMap {
     pub posture_weight: f64,
     /// Weight of the pull towards the rest configuration.
     pub rest_weight: f64,
+    /// Weight of a planted foot's position task (0: no flat stance feet).
+    pub stance_position_weight: f64,
+    /// Weight of a planted foot's orientation task.
+    pub stance_orientation_weight: f64,
+    /// Weight of a planted foot's horizontal position (the vertical one is
+    /// `stance_position_weight`).
+    pub stance_horizontal_weight: f64,
+    /// The middle fraction of each joint's range inside which the soft limit cost is 0.
+    pub soft_limit_fraction: f64,
+    /// Weight of the soft limit cost.
+    pub soft_limit_weight: f64,
     /// The skeleton whose joints are mapped.
     pub skeleton: &'static Skeleton,
 }
@@ -279,6 +353,26 @@ impl JointMap {
             locked,
             posture_weight: f.posture.unwrap_or(DEFAULT_POSTURE_WEIGHT),
             rest_weight: f.rest_posture.unwrap_or(DEFAULT_REST_WEIGHT),
+            stance_position_weight: f
+                .stance
+                .as_ref()
+                .map_or(DEFAULT_STANCE_POSITION_WEIGHT, |s| s.position),
+            stance_orientation_weight: f
+                .stance
+                .as_ref()
+                .map_or(DEFAULT_STANCE_ORIENTATION_WEIGHT, |s| s.orientation),
+            stance_horizontal_weight: f
+                .stance
+                .as_ref()
+                .map_or(DEFAULT_STANCE_HORIZONTAL_WEIGHT, |s| s.horizontal),
+            soft_limit_fraction: f
+                .soft_limits
+                .as_ref()
+                .map_or(DEFAULT_SOFT_LIMIT_FRACTION, |s| s.fraction),
+            soft_limit_weight: f
+                .soft_limits
+                .as_ref()
+                .map_or(DEFAULT_SOFT_LIMIT_WEIGHT, |s| s.weight),
             skeleton,
             robot,
         };
@@ -289,6 +383,23 @@ impl JointMap {
                 bail!("{key} must be positive, got {v}")
             }
         };
+        let weights = [
+            ("stance.position", map.stance_position_weight),
+            ("stance.orientation", map.stance_orientation_weight),
+            ("stance.horizontal", map.stance_horizontal_weight),
+            ("soft_limits.weight", map.soft_limit_weight),
+            ("posture", map.posture_weight),
+            ("rest_posture", map.rest_weight),
+        ];
+        for (key, w) in weights {
+            if !(w >= 0.0 && w.is_finite()) {
+                bail!("{key} must be a finite weight >= 0, got {w}");
+            }
+        }
+        let frac = map.soft_limit_fraction;
+        if !(frac > 0.0 && frac <= 1.0) {
+            bail!("soft_limits.fraction must be in (0, 1], got {frac}");
+        }
         map.height_scale = match f.height_scale {
             Some(s) => positive("height_scale", s)?,
             None => map.standing_height_ratio(),

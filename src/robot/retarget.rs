@@ -576,7 +576,17 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
                     plan.revolute.iter().map(|r| h.links[r.0].limits).collect();
                 let prev_vals: Vec<f64> = (0..3).map(|m| prev.q[dofs[m]]).collect();
                 let sols = ball_decompose(&rel, &ax, prev_vals[0]);
-                let best = choose(&sols, &prev_vals, &limits);
+                let mut best = choose(&sols, &prev_vals, &limits);
+                if t > 0 {
+                    let steps: Vec<f64> = plan
+                        .revolute
+                        .iter()
+                        .map(|r| CONTINUITY_VELOCITY_FRACTION * h.links[r.0].velocity_limit / fps)
+                        .collect();
+                    if let Some(held) = repair_flip(&rel, &ax, &best, &prev_vals, &steps) {
+                        best = held;
+                    }
+                }
                 for m in 0..3 {
                     let v = best[m];
                     let vc = v.clamp(limits[m][0], limits[m][1]);
@@ -643,6 +653,65 @@ fn frame_or(
         .or_else(|| frame(b0, r0, d, &fallback.column(0).into_owned()))
         .or_else(|| frame(b0, r0, d, &fallback.column(1).into_owned()))
         .unwrap_or(*fallback)
+}
+
+/// Fraction of a joint's URDF velocity limit one frame may use at the input rate. A monotone
+/// cubic (PCHIP, `timing::resample`) through steps of at most `f * v_max` has slopes of at most
+/// twice that (harmonic means of neighbouring secants, Fritsch & Carlson 1980), so with 0.5 the
+/// resampled output at any rate needs no rate limiter.
+pub const CONTINUITY_VELOCITY_FRACTION: f64 = 0.5;
+
+/// The ball angles `[t1, t2, t3]` closest to rotation `r` with `t1` given: `t2` turns `a3`
+/// towards `R(a1, t1)ᵀ r a3` about `a2`, `t3` is the remainder (as in [`ball_decompose`]).
+fn ball_given_t1(r: &Matrix3<f64>, ax: &[Vector3<f64>; 3], t1: f64) -> [f64; 3] {
+    let [a1, a2, a3] = ax;
+    let w = axis_angle(a1, t1).transpose() * r * a3;
+    let (up, wp) = (a3 - a2 * a2.dot(a3), w - a2 * a2.dot(&w));
+    let t2 = a2.dot(&up.cross(&wp)).atan2(up.dot(&wp));
+    let e = (a2 - a3 * a3.dot(a2)).normalize();
+    let n = axis_angle(a2, t2).transpose() * axis_angle(a1, t1).transpose() * r;
+    let ne = n * e;
+    [t1, t2, a3.dot(&e.cross(&ne)).atan2(e.dot(&ne))]
+}
+
+/// Angle between `R(a1, s1) R(a2, s2) R(a3, s3)` and `r`, radians.
+fn ball_error(r: &Matrix3<f64>, ax: &[Vector3<f64>; 3], s: &[f64; 3]) -> f64 {
+    let back = axis_angle(&ax[0], s[0]) * axis_angle(&ax[1], s[1]) * axis_angle(&ax[2], s[2]);
+    Rotation3::from_matrix_unchecked(back.transpose() * r).angle()
+}
+
+/// A branch flip of a ball: the chosen angles `best` move some angle by more than `steps` from
+/// `prev` (passing close to gimbal lock, the exact angles swing by up to pi while the limb
+/// hardly moves). Holding each angle within its step independently (what the rate limiter
+/// would do later) turns the limb off its target; near the lock only `t1 ± t3` matters, so hold
+/// `t1` within its step and solve `t2`, `t3` from the remainder ([`ball_given_t1`]), each then
+/// held within its own step. Returns the hold with the smaller rotation error, `None` if no
+/// angle moves too fast.
+fn repair_flip(
+    r: &Matrix3<f64>,
+    ax: &[Vector3<f64>; 3],
+    best: &[f64; 3],
+    prev: &[f64],
+    steps: &[f64],
+) -> Option<[f64; 3]> {
+    if (0..3).all(|m| (best[m] - prev[m]).abs() <= steps[m]) {
+        return None;
+    }
+    let hold = |m: usize, v: f64| {
+        // The 2*pi alias nearest the previous value, then within the step.
+        let d = (v - prev[m] + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI;
+        prev[m] + d.clamp(-steps[m], steps[m])
+    };
+    let clamped = [0, 1, 2].map(|m| prev[m] + (best[m] - prev[m]).clamp(-steps[m], steps[m]));
+    let t1 = hold(0, best[0]);
+    let s = ball_given_t1(r, ax, t1);
+    let held = [t1, hold(1, s[1]), hold(2, s[2])];
+    Some(if ball_error(r, ax, &held) < ball_error(r, ax, &clamped) {
+        held
+    } else {
+        clamped
+    })
 }
 
 /// Picks, among the ball's solutions and their 2*pi aliases, the one with the least limit
