@@ -15,6 +15,7 @@
 //! # anyhow::Ok(())
 //! ```
 pub mod assets;
+pub mod balance;
 pub mod design;
 pub mod dynamics;
 pub mod export;

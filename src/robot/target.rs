@@ -9,6 +9,7 @@ use std::path::Path;
 
 use super::design::ros_points;
 use super::humanoid::Humanoid;
+use super::ik::Targets;
 use super::joint_map::JointMap;
 use super::model::Robot;
 use super::retarget::{retarget, FkError, Trajectory};
@@ -52,23 +53,61 @@ impl Target {
         fps: f64,
         rate_hz: Option<f64>,
     ) -> Result<Trajectory> {
-        let rate = rate_hz.unwrap_or(fps);
-        let same_rate = (rate - fps).abs() < 1e-9;
         // What the output is measured against: the joints themselves, or the map's targets.
-        let (mut traj, reference) = match self {
+        let (traj, reference) = match self {
             Target::Humanoid(h) => (retarget(h, joints, fps)?, ros_points(joints)),
             Target::Mapped(m) => {
                 let (traj, targets) = m.retarget_with_targets(joints, fps)?;
                 (traj, targets.positions)
             }
         };
+        self.to_output_rate(traj, &reference, fps, rate_hz.unwrap_or(fps))
+    }
+
+    /// A joint-mapped robot's IK on already-computed (e.g. balance-shifted) targets at `fps`,
+    /// then the same output stage as [`Self::retarget`]; measured against `targets`.
+    pub fn retarget_from_targets(
+        &self,
+        targets: &Targets,
+        fps: f64,
+        rate_hz: f64,
+    ) -> Result<Trajectory> {
+        let Target::Mapped(m) = self else {
+            anyhow::bail!("IK targets need a joint-mapped robot");
+        };
+        let traj = m.retarget_targets(targets, fps)?;
+        self.to_output_rate(traj, &targets.positions, fps, rate_hz)
+    }
+
+    /// Measures a joint-mapped robot's trajectory (at any rate) against `targets` at `fps`:
+    /// refills its mapped links and its `fk_error`.
+    pub fn measure_against(&self, traj: &mut Trajectory, targets: &Targets, fps: f64) -> Result<()> {
+        let Target::Mapped(m) = self else {
+            anyhow::bail!("IK targets need a joint-mapped robot");
+        };
+        let times: Vec<f64> = traj.frames.iter().map(|f| f.t_s).collect();
+        let p = resample_points(&targets.positions, fps, &times);
+        traj.fk_error = m.evaluate(traj, &p);
+        Ok(())
+    }
+
+    /// Resamples `traj` (at `fps`) to `rate`, holds the velocity limits, and measures it against
+    /// `reference` (points per input frame) where either changed it.
+    fn to_output_rate(
+        &self,
+        mut traj: Trajectory,
+        reference: &[Vec<Vector3<f64>>],
+        fps: f64,
+        rate: f64,
+    ) -> Result<Trajectory> {
+        let same_rate = (rate - fps).abs() < 1e-9;
         if !same_rate {
             traj = resample(&traj, rate)?;
         }
         let held = limit_velocity(self.robot(), &mut traj);
         if !same_rate || held > 0 {
-            let times = resampled_times(joints.shape()[0], fps, rate)?;
-            let p = resample_points(&reference, fps, &times);
+            let times = resampled_times(reference.len(), fps, rate)?;
+            let p = resample_points(reference, fps, &times);
             traj.fk_error = match self {
                 Target::Humanoid(h) => humanoid_error(h, &mut traj, &p),
                 Target::Mapped(m) => {

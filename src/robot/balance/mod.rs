@@ -1,0 +1,399 @@
+//! The balance filter: makes a kinematically retargeted trajectory one the robot can balance, by
+//! moving what the human motion leaves free, the pelvis's horizontal path (the upper body with
+//! it, the planted feet fixed), so that the zero-moment point stays inside the support polygon
+//! and flights stay ballistic horizontally.
+//!
+//! In the spirit of ZMP preview control (Kajita et al. 2003) and of the dynamics filter of Yamane
+//! and Nakamura (2003): the robot's own dynamics check ([`super::dynamics`]) gives, per output
+//! frame, the ZMP, the support polygon and the centre of mass; [`qp::com_shift`] finds the
+//! smallest smooth centre-of-mass shift that puts the ZMP inside (the cart-table relation is
+//! exact for a horizontal translation of the whole body); the shift moves the IK targets of
+//! every body above the feet (the knees by half), the IK runs again, and the check measures the
+//! result. The centre of mass does not move one for one with the pelvis (the legs stay behind),
+//! so the ratio is measured on each pass and the next pass corrects what is left
+//! ([`BalanceParams::passes`]). The best pass (most contact frames within
+//! [`BALANCED_ZMP_DISTANCE_M`] of the support) is kept, with the check before and after.
+
+pub mod qp;
+pub mod smooth;
+
+use anyhow::{bail, Result};
+use ndarray::ArrayView3;
+use serde::Serialize;
+
+use super::dynamics::{DynamicsModel, DynamicsParams, DynamicsReport};
+use super::ik::{lowest_point_z, Targets};
+use super::joint_map::JointMap;
+use super::retarget::Trajectory;
+use super::target::Target;
+use super::timing::{limit_report, resampled_times};
+pub use qp::{com_shift, ShiftFrame, ShiftParams};
+pub use smooth::{smooth, smooth_envelope, SMOOTHING_SIGMA_S};
+
+/// A contact frame counts as balanced when its ZMP is within this distance of the support
+/// polygon (metres): the acceptance bound, and the verdict of [`BalanceSummary`].
+pub const BALANCED_ZMP_DISTANCE_M: f64 = 0.02;
+
+/// Share of the pelvis shift the knees' targets take (the feet stay planted: the shank tilts).
+pub const KNEE_SHIFT_SHARE: f64 = 0.5;
+
+/// What the filter does.
+#[derive(Debug, Clone)]
+pub struct BalanceParams {
+    /// The shift programme's weights and bounds.
+    pub shift: ShiftParams,
+    /// Re-targeting passes after the first check (each: solve, shift, IK, check).
+    pub passes: usize,
+    /// The dynamics check's parameters (friction, contact tolerance, thresholds).
+    pub dynamics: DynamicsParams,
+    /// Standard deviation of the Gaussian that smooths the output ([`smooth::smooth`]), seconds;
+    /// 0 leaves the interpolated trajectory as it is.
+    pub smoothing_sigma_s: f64,
+}
+
+impl Default for BalanceParams {
+    fn default() -> Self {
+        BalanceParams {
+            shift: ShiftParams::default(),
+            passes: 6,
+            dynamics: DynamicsParams::default(),
+            smoothing_sigma_s: SMOOTHING_SIGMA_S,
+        }
+    }
+}
+
+/// The balance of one trajectory, as the filter measures it.
+#[derive(Debug, Clone, Default, Serialize, PartialEq)]
+pub struct BalanceSummary {
+    /// Frames with a foot on the floor.
+    pub contact_frames: usize,
+    /// Share of contact frames whose ZMP is within [`BALANCED_ZMP_DISTANCE_M`] of the support.
+    pub zmp_balanced_fraction: f64,
+    /// 95th percentile of the ZMP's distance outside the support on contact frames, metres.
+    pub zmp_outside_p95_m: f64,
+    /// Largest such distance, metres.
+    pub zmp_outside_max_m: f64,
+    /// Frames with no foot on the floor.
+    pub flight_frames: usize,
+    /// Mean residual force in flight as a fraction of m g (0 for a ballistic flight).
+    pub flight_residual_mean: f64,
+    /// Largest distance of a mapped body from its (unshifted) target, metres.
+    pub tracking_max_m: f64,
+    /// Mean distance of the mapped bodies from their targets, metres.
+    pub tracking_mean_m: f64,
+}
+
+impl BalanceSummary {
+    /// From a dynamics report and the trajectory it checked.
+    pub fn of(report: &DynamicsReport, traj: &Trajectory) -> Self {
+        let mut outside: Vec<f64> = report
+            .per_frame
+            .iter()
+            .filter(|f| !f.flight)
+            .map(|f| f.zmp_outside_m.unwrap_or(f64::INFINITY))
+            .collect();
+        outside.sort_by(f64::total_cmp);
+        let n = outside.len();
+        let flight: Vec<f64> = report
+            .per_frame
+            .iter()
+            .filter(|f| f.flight)
+            .map(|f| f.residual_force_fraction)
+            .collect();
+        BalanceSummary {
+            contact_frames: n,
+            zmp_balanced_fraction: if n == 0 {
+                1.0
+            } else {
+                outside
+                    .iter()
+                    .filter(|d| **d <= BALANCED_ZMP_DISTANCE_M)
+                    .count() as f64
+                    / n as f64
+            },
+            zmp_outside_p95_m: if n == 0 {
+                0.0
+            } else {
+                outside[((n as f64 * 0.95).ceil() as usize).clamp(1, n) - 1]
+            },
+            zmp_outside_max_m: outside.last().copied().unwrap_or(0.0),
+            flight_frames: flight.len(),
+            flight_residual_mean: if flight.is_empty() {
+                0.0
+            } else {
+                flight.iter().sum::<f64>() / flight.len() as f64
+            },
+            tracking_max_m: traj.fk_error.max_m,
+            tracking_mean_m: traj.fk_error.mean_m,
+        }
+    }
+}
+
+/// What the filter did: the check before and after, and the shift it applied.
+#[derive(Debug, Clone, Serialize)]
+pub struct BalanceReport {
+    /// The kinematic retarget's balance.
+    pub before: BalanceSummary,
+    /// After smoothing alone (the first pass's start).
+    pub smoothed: BalanceSummary,
+    /// The kept pass's balance.
+    pub after: BalanceSummary,
+    /// The kept pass (0: the kinematic retarget was best).
+    pub pass: usize,
+    /// Largest horizontal pelvis shift applied, metres.
+    pub max_pelvis_shift_m: f64,
+    /// The dynamics check of the kept trajectory.
+    #[serde(skip)]
+    pub dynamics: Option<DynamicsReport>,
+}
+
+/// The balance filter of one joint-mapped robot: its [`Target`] and its dynamics model.
+pub struct BalanceFilter {
+    target: Target,
+    model: DynamicsModel,
+}
+
+impl BalanceFilter {
+    /// For `target`, which must be a joint-mapped robot (the dynamics check needs the robot's
+    /// inertias and feet: the t2m humanoid's URDF is a skeleton's).
+    pub fn new(target: Target) -> Result<Self> {
+        let Target::Mapped(map) = &target else {
+            bail!("the balance filter needs a joint-mapped robot (--robot MAP.yaml)");
+        };
+        let model = DynamicsModel::from_map(map)?;
+        Ok(BalanceFilter { target, model })
+    }
+
+    /// The robot retargeted onto.
+    pub fn target(&self) -> &Target {
+        &self.target
+    }
+
+    fn map(&self) -> &JointMap {
+        match &self.target {
+            Target::Mapped(m) => m,
+            Target::Humanoid(_) => unreachable!("BalanceFilter::new admits mapped robots only"),
+        }
+    }
+
+    /// The robot's dynamics model.
+    pub fn model(&self) -> &DynamicsModel {
+        &self.model
+    }
+
+    /// Retargets `joints` `[T, 22, 3]` at `fps` to `rate_hz` and balances the result: returns
+    /// the kept trajectory (its `fk_error` measured against the unshifted targets) and the
+    /// report.
+    pub fn retarget(
+        &self,
+        joints: ArrayView3<f32>,
+        fps: f64,
+        rate_hz: f64,
+        params: &BalanceParams,
+    ) -> Result<(Trajectory, BalanceReport)> {
+        let targets = self.map().targets(joints)?;
+        let n_in = targets.positions.len();
+        let times = resampled_times(n_in, fps, rate_hz)?;
+        let mut shift_in = vec![[0.0f64; 2]; n_in];
+        let raw = self.target.retarget_from_targets(&targets, fps, rate_hz)?;
+        let before = BalanceSummary::of(&self.model.check(&raw, &params.dynamics)?, &raw);
+        let traj = self.executable(raw, &targets, fps, params)?;
+        let mut report = self.model.check(&traj, &params.dynamics)?;
+        let start = BalanceSummary::of(&report, &traj);
+        let mut best = (start.zmp_balanced_fraction, 0usize, traj, report.clone());
+        let mut best_shift = 0.0f64;
+        // CoM displacement per unit pelvis displacement; measured after the first pass.
+        let mut ratio = 0.8f64;
+        let mut prev_com: Option<Vec<[f64; 3]>> = None;
+        let mut last_applied: Vec<[f64; 2]> = vec![];
+        let max = params.shift.max_shift_m;
+        for pass in 1..=params.passes {
+            let com: Vec<[f64; 3]> = report.per_frame.iter().map(|f| f.com_m).collect();
+            if let Some(prev) = &prev_com {
+                ratio = measured_ratio(prev, &com, &last_applied).unwrap_or(ratio);
+            }
+            // The pelvis shift so far, at the output frames: what the CoM may still move.
+            let current = to_output_frames(&shift_in, fps, &times);
+            let frames: Vec<ShiftFrame> = report
+                .per_frame
+                .iter()
+                .zip(&current)
+                .map(|(f, s)| ShiftFrame {
+                    zmp_m: if f.flight { None } else { f.zmp_m },
+                    support_m: f.support_polygon_m.clone(),
+                    com_height_m: f.com_m[2] - params.dynamics.ground_height_m,
+                    com_accel_z_mps2: f.com_acceleration_mps2[2],
+                    com_accel_xy_mps2: [f.com_acceleration_mps2[0], f.com_acceleration_mps2[1]],
+                    shift_bounds_m: [
+                        [(-max - s[0]) * ratio, (-max - s[1]) * ratio],
+                        [(max - s[0]) * ratio, (max - s[1]) * ratio],
+                    ],
+                })
+                .collect();
+            let delta = com_shift(&frames, 1.0 / rate_hz, &params.shift)?;
+            // The pelvis shift that moves the CoM by delta, at the input frames.
+            let step_out: Vec<[f64; 2]> =
+                delta.iter().map(|d| [d[0] / ratio, d[1] / ratio]).collect();
+            let step_in = to_input_frames(&step_out, &times, fps, n_in);
+            let old = shift_in.clone();
+            for (s, d) in shift_in.iter_mut().zip(&step_in) {
+                for a in 0..2 {
+                    s[a] = (s[a] + d[a]).clamp(-max, max);
+                }
+            }
+            let applied: Vec<[f64; 2]> = shift_in
+                .iter()
+                .zip(&old)
+                .map(|(n, o)| [n[0] - o[0], n[1] - o[1]])
+                .collect();
+            last_applied = to_output_frames(&applied, fps, &times);
+            prev_com = Some(com);
+            let shifted = shift_targets(self.map(), &targets, &shift_in);
+            let t = self.target.retarget_from_targets(&shifted, fps, rate_hz)?;
+            let t = self.executable(t, &targets, fps, params)?;
+            let r = self.model.check(&t, &params.dynamics)?;
+            let s = BalanceSummary::of(&r, &t);
+            if s.zmp_balanced_fraction > best.0 {
+                best_shift = shift_in
+                    .iter()
+                    .map(|s| s[0].hypot(s[1]))
+                    .fold(0.0, f64::max);
+                best = (s.zmp_balanced_fraction, pass, t.clone(), r.clone());
+            }
+            report = r;
+        }
+        let (_, pass, traj, report) = best;
+        let after = BalanceSummary::of(&report, &traj);
+        Ok((
+            traj,
+            BalanceReport {
+                before,
+                smoothed: start,
+                after,
+                pass,
+                max_pelvis_shift_m: best_shift,
+                dynamics: Some(report),
+            },
+        ))
+    }
+
+    /// The output stage of every pass: smoothed ([`smooth::smooth`]), lifted where a foot went
+    /// below the floor by a smooth envelope of the depth (a per-frame lift would be a step in
+    /// the root's height, i.e. an acceleration spike), measured against the human's `targets`
+    /// (not the shifted ones), limits reported again.
+    fn executable(
+        &self,
+        mut traj: Trajectory,
+        targets: &Targets,
+        fps: f64,
+        params: &BalanceParams,
+    ) -> Result<Trajectory> {
+        if params.smoothing_sigma_s > 0.0 {
+            smooth(&mut traj, params.smoothing_sigma_s);
+            let robot = &self.map().robot;
+            let mut poses = vec![];
+            let depth: Vec<f64> = traj
+                .frames
+                .iter()
+                .map(|f| {
+                    robot.forward_kinematics(&f.root.isometry(), &f.positions, &mut poses);
+                    let low = self
+                        .map()
+                        .feet
+                        .iter()
+                        .map(|&l| lowest_point_z(robot, l, &poses[l]))
+                        .fold(f64::INFINITY, f64::min);
+                    (params.dynamics.ground_height_m - low).max(0.0)
+                })
+                .collect();
+            let lift = smooth_envelope(&depth, traj.fps, params.smoothing_sigma_s);
+            for (f, l) in traj.frames.iter_mut().zip(lift) {
+                f.root.position[2] += l;
+            }
+        }
+        self.target.measure_against(&mut traj, targets, fps)?;
+        let held = traj.limits.as_ref().map_or(0, |l| l.velocity_limited);
+        traj.limits = Some(limit_report(&self.map().robot, &traj, held));
+        Ok(traj)
+    }
+}
+
+/// The targets with every body but the feet moved horizontally by `shift` (per input frame),
+/// the knees by [`KNEE_SHIFT_SHARE`] of it.
+pub fn shift_targets(map: &JointMap, targets: &Targets, shift: &[[f64; 2]]) -> Targets {
+    let sk = map.skeleton;
+    let feet: Vec<usize> = sk.left_foot.iter().chain(&sk.right_foot).copied().collect();
+    let knees = [sk.joint_index("left_knee"), sk.joint_index("right_knee")];
+    let share: Vec<f64> = map
+        .bodies
+        .iter()
+        .map(|b| {
+            if feet.contains(&b.joint) {
+                0.0
+            } else if knees.contains(&Some(b.joint)) {
+                KNEE_SHIFT_SHARE
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let mut out = targets.clone();
+    for (frame, s) in out.positions.iter_mut().zip(shift) {
+        for (p, w) in frame.iter_mut().zip(&share) {
+            p.x += w * s[0];
+            p.y += w * s[1];
+        }
+    }
+    out
+}
+
+/// Least-squares ratio of the CoM's horizontal displacement to the pelvis step that caused it;
+/// `None` when the step was too small to measure, clamped to a plausible range.
+fn measured_ratio(before: &[[f64; 3]], after: &[[f64; 3]], step: &[[f64; 2]]) -> Option<f64> {
+    let (mut num, mut den) = (0.0, 0.0);
+    for ((b, a), s) in before.iter().zip(after).zip(step) {
+        for k in 0..2 {
+            num += (a[k] - b[k]) * s[k];
+            den += s[k] * s[k];
+        }
+    }
+    (den > 1e-8).then(|| (num / den).clamp(0.3, 1.2))
+}
+
+/// Linear interpolation of per-input-frame values (at `fps`) to the output `times`.
+fn to_output_frames(values: &[[f64; 2]], fps: f64, times: &[f64]) -> Vec<[f64; 2]> {
+    let n = values.len();
+    times
+        .iter()
+        .map(|&t| {
+            let x = (t * fps).max(0.0);
+            let i = (x.floor() as usize).min(n.saturating_sub(2));
+            if n < 2 {
+                return values[0];
+            }
+            let u = (x - i as f64).clamp(0.0, 1.0);
+            [
+                values[i][0] + u * (values[i + 1][0] - values[i][0]),
+                values[i][1] + u * (values[i + 1][1] - values[i][1]),
+            ]
+        })
+        .collect()
+}
+
+/// Linear interpolation of per-output-frame values (at `times`) back to the input frames.
+fn to_input_frames(values: &[[f64; 2]], times: &[f64], fps: f64, n_in: usize) -> Vec<[f64; 2]> {
+    (0..n_in)
+        .map(|i| {
+            let t = i as f64 / fps;
+            let j = times.partition_point(|&x| x <= t).max(1) - 1;
+            if j + 1 >= times.len() {
+                return values[values.len() - 1];
+            }
+            let u = ((t - times[j]) / (times[j + 1] - times[j])).clamp(0.0, 1.0);
+            [
+                values[j][0] + u * (values[j + 1][0] - values[j][0]),
+                values[j][1] + u * (values[j + 1][1] - values[j][1]),
+            ]
+        })
+        .collect()
+}

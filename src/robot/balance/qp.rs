@@ -1,0 +1,348 @@
+//! The balance filter's quadratic programme: the smallest smooth horizontal shift of the centre
+//! of mass that puts the zero-moment point inside the support polygon on every contact frame and
+//! makes the horizontal centre-of-mass motion ballistic in flight.
+//!
+//! The ZMP of a multibody system whose every point is translated horizontally by `δ(t)` moves
+//! exactly as the cart-table model's (Kajita et al., "Biped walking pattern generation by using
+//! preview control of zero-moment point", ICRA 2003, eq. 5): the angular momentum about the
+//! centre of mass does not change, the centre of mass moves by `δ` and accelerates by `δ̈`, so
+//!
+//! `p'(t) = p(t) + δ(t) − z_G(t) / (g + z̈_G(t)) · δ̈(t)`
+//!
+//! is affine in `δ`. Kajita solves this tracking problem causally with a preview gain; the whole
+//! trajectory is known here, so it is solved in one sparse QP over all frames (as the dynamics
+//! filter of Yamane and Nakamura, "Dynamics filter", IEEE T-RA 2003, corrects a whole motion),
+//! with `clarabel` (min ½xᵀPx + qᵀx s.t. Ax + s = b, s ≥ 0).
+
+use anyhow::{bail, Result};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, SupportedConeT,
+};
+use std::collections::BTreeMap;
+
+use super::super::dynamics::{convex_hull_2d, GRAVITY_MPS2};
+
+
+/// What the programme knows of one output frame.
+#[derive(Debug, Clone)]
+pub struct ShiftFrame {
+    /// The ZMP on the ground `[x, y]` (metres) when a foot touches, `None` in flight.
+    pub zmp_m: Option<[f64; 2]>,
+    /// The support polygon's vertices on the ground (any order; its convex hull is used).
+    pub support_m: Vec<[f64; 2]>,
+    /// Height of the centre of mass above the ground, metres.
+    pub com_height_m: f64,
+    /// Vertical acceleration of the centre of mass, m/s².
+    pub com_accel_z_mps2: f64,
+    /// Horizontal acceleration of the centre of mass `[x, y]`, m/s² (flights).
+    pub com_accel_xy_mps2: [f64; 2],
+    /// Bounds of this frame's shift per axis, `[[x_min, y_min], [x_max, y_max]]` metres
+    /// (within `±max_shift_m` whatever they say).
+    pub shift_bounds_m: [[f64; 2]; 2],
+}
+
+/// Weights and bounds of the programme.
+#[derive(Debug, Clone, Copy)]
+pub struct ShiftParams {
+    /// Largest shift per axis, metres (the body-tracking tolerance it may spend).
+    pub max_shift_m: f64,
+    /// How far inside the support polygon's edges the ZMP is asked to be, metres.
+    pub margin_m: f64,
+    /// Weight of `|δ|²` (m⁻²).
+    pub w_shift: f64,
+    /// Weight of `|δ̇|²` ((m/s)⁻²).
+    pub w_velocity: f64,
+    /// Weight of `|δ̈|²` ((m/s²)⁻²).
+    pub w_accel: f64,
+    /// Weight of the ZMP's squared distance outside the (shrunk) polygon (m⁻²).
+    pub w_outside: f64,
+    /// Weight of the squared horizontal centre-of-mass acceleration in flight ((m/s²)⁻²).
+    pub w_flight: f64,
+}
+
+impl Default for ShiftParams {
+    fn default() -> Self {
+        ShiftParams {
+            max_shift_m: 0.06,
+            margin_m: 0.005,
+            w_shift: 1.0,
+            w_velocity: 1e-2,
+            w_accel: 1e-4,
+            w_outside: 1e5,
+            w_flight: 1e-2,
+        }
+    }
+}
+
+/// Half-planes `n·x ≤ d` whose intersection is the hull (a segment or a point: the half-planes
+/// that pin a point to it), each moved inwards by `margin_m` where the hull has an inside.
+pub fn half_planes(hull: &[[f64; 2]], margin_m: f64) -> Vec<([f64; 2], f64)> {
+    let dot = |n: [f64; 2], p: [f64; 2]| n[0] * p[0] + n[1] * p[1];
+    match hull.len() {
+        0 => vec![],
+        1 => {
+            let v = hull[0];
+            [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]]
+                .into_iter()
+                .map(|n| (n, dot(n, v)))
+                .collect()
+        }
+        2 => {
+            let (a, b) = (hull[0], hull[1]);
+            let l = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+            let u = [(b[0] - a[0]) / l, (b[1] - a[1]) / l];
+            let n = [-u[1], u[0]];
+            vec![
+                (n, dot(n, a)),
+                ([-n[0], -n[1]], -dot(n, a)),
+                (u, dot(u, b)),
+                ([-u[0], -u[1]], -dot(u, a)),
+            ]
+        }
+        k => (0..k)
+            .map(|i| {
+                let (a, b) = (hull[i], hull[(i + 1) % k]);
+                let l = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+                // Counter-clockwise: the outward normal is the edge turned clockwise.
+                let n = [(b[1] - a[1]) / l, -(b[0] - a[0]) / l];
+                (n, dot(n, a) - margin_m)
+            })
+            .collect(),
+    }
+}
+
+/// Sparse rows `Σ coef·x[col]` with the upper triangle of `P` accumulated as it grows.
+struct Quadratic {
+    p: BTreeMap<(usize, usize), f64>,
+    q: Vec<f64>,
+}
+
+impl Quadratic {
+    fn new(n: usize) -> Self {
+        Quadratic {
+            p: BTreeMap::new(),
+            q: vec![0.0; n],
+        }
+    }
+
+    /// Adds `w (row·x − target)²` (as ½xᵀPx + qᵀx: P += 2w rowᵀrow, q −= 2w target row).
+    fn add(&mut self, w: f64, row: &[(usize, f64)], target: f64) {
+        for &(i, a) in row {
+            self.q[i] -= 2.0 * w * target * a;
+            for &(j, b) in row {
+                if i <= j {
+                    *self.p.entry((i, j)).or_insert(0.0) += 2.0 * w * a * b;
+                }
+            }
+        }
+    }
+}
+
+/// Coefficients of `δ̈_k` over frames (second difference at `dt`; the ends mirror their
+/// neighbour, `δ_{-1} = δ_0`, so a shift at rest stays at rest).
+fn second_difference(k: usize, n: usize, dt: f64) -> Vec<(usize, f64)> {
+    let s = 1.0 / (dt * dt);
+    let prev = k.saturating_sub(1);
+    let next = (k + 1).min(n - 1);
+    let mut row: BTreeMap<usize, f64> = BTreeMap::new();
+    *row.entry(prev).or_insert(0.0) += s;
+    *row.entry(k).or_insert(0.0) -= 2.0 * s;
+    *row.entry(next).or_insert(0.0) += s;
+    row.into_iter().filter(|(_, v)| *v != 0.0).collect()
+}
+
+/// The horizontal centre-of-mass shift `δ_k = [x, y]` (metres) for every frame: least squares of
+/// the weights in `params`, the shifted ZMP (eq. in the module docs) inside each contact frame's
+/// support polygon up to a penalised slack, `|δ|` within `max_shift_m` per axis.
+pub fn com_shift(frames: &[ShiftFrame], dt_s: f64, params: &ShiftParams) -> Result<Vec<[f64; 2]>> {
+    let n = frames.len();
+    if n == 0 {
+        return Ok(vec![]);
+    }
+    if !(dt_s > 0.0 && dt_s.is_finite()) {
+        bail!("balance: the frame period must be positive, got {dt_s}");
+    }
+    let contact: Vec<usize> = (0..n)
+        .filter(|&k| frames[k].zmp_m.is_some() && !frames[k].support_m.is_empty())
+        .collect();
+    // Variables: δx (n), δy (n), one slack per contact frame.
+    let nv = 2 * n + contact.len();
+    let (ix, iy) = (|k: usize| k, |k: usize| n + k);
+    let mut obj = Quadratic::new(nv);
+    for k in 0..n {
+        for axis in [ix(k), iy(k)] {
+            obj.add(params.w_shift, &[(axis, 1.0)], 0.0);
+        }
+        if k + 1 < n {
+            let v = 1.0 / dt_s;
+            for off in [0, n] {
+                obj.add(params.w_velocity, &[(off + k + 1, v), (off + k, -v)], 0.0);
+            }
+        }
+        let d2 = second_difference(k, n, dt_s);
+        for (off, a) in [(0, 0), (n, 1)] {
+            let row: Vec<(usize, f64)> = d2.iter().map(|&(c, v)| (off + c, v)).collect();
+            obj.add(params.w_accel, &row, 0.0);
+            if frames[k].zmp_m.is_none() {
+                // Ballistic flight: the shifted horizontal acceleration is zero.
+                obj.add(params.w_flight, &row, -frames[k].com_accel_xy_mps2[a]);
+            }
+        }
+    }
+    let mut rows: Vec<(Vec<(usize, f64)>, f64)> = vec![];
+    for (ci, &k) in contact.iter().enumerate() {
+        let f = &frames[k];
+        let s = 2 * n + ci;
+        obj.add(params.w_outside, &[(s, 1.0)], 0.0);
+        let p = f.zmp_m.expect("contact frames have a ZMP");
+        let gain = f.com_height_m / (GRAVITY_MPS2 + f.com_accel_z_mps2).max(1.0);
+        // p'_axis = p_axis + δ_k − gain δ̈_k, as coefficients over one axis's variables.
+        let mut e: BTreeMap<usize, f64> = BTreeMap::new();
+        *e.entry(k).or_insert(0.0) += 1.0;
+        for (c, v) in second_difference(k, n, dt_s) {
+            *e.entry(c).or_insert(0.0) -= gain * v;
+        }
+        let hull = convex_hull_2d(&f.support_m);
+        for (nrm, d) in half_planes(&hull, params.margin_m) {
+            let mut row: Vec<(usize, f64)> = vec![];
+            for (&c, &v) in &e {
+                row.push((ix(c), nrm[0] * v));
+                row.push((iy(c), nrm[1] * v));
+            }
+            row.push((s, -1.0));
+            rows.push((row, d - nrm[0] * p[0] - nrm[1] * p[1]));
+        }
+        rows.push((vec![(s, -1.0)], 0.0));
+    }
+    for (k, f) in frames.iter().enumerate() {
+        for (a, axis) in [ix(k), iy(k)].into_iter().enumerate() {
+            let [lo, hi] = [0, 1].map(|b| {
+                f.shift_bounds_m[b][a].clamp(-params.max_shift_m, params.max_shift_m)
+            });
+            rows.push((vec![(axis, 1.0)], hi));
+            rows.push((vec![(axis, -1.0)], -lo.min(hi)));
+        }
+    }
+    let (mut pi, mut pj, mut pv) = (vec![], vec![], vec![]);
+    for (&(i, j), &v) in &obj.p {
+        pi.push(i);
+        pj.push(j);
+        pv.push(v);
+    }
+    let p = CscMatrix::new_from_triplets(nv, nv, pi, pj, pv);
+    let (mut ai, mut aj, mut av, mut b) = (vec![], vec![], vec![], vec![]);
+    for (r, (row, rhs)) in rows.iter().enumerate() {
+        for &(c, v) in row {
+            ai.push(r);
+            aj.push(c);
+            av.push(v);
+        }
+        b.push(*rhs);
+    }
+    let a = CscMatrix::new_from_triplets(rows.len(), nv, ai, aj, av);
+    let cones: [SupportedConeT<f64>; 1] = [NonnegativeConeT(rows.len())];
+    let settings = DefaultSettings {
+        verbose: false,
+        ..DefaultSettings::default()
+    };
+    let mut solver = DefaultSolver::new(&p, &obj.q, &a, &b, &cones, settings)
+        .map_err(|e| anyhow::anyhow!("balance: setting up the QP: {e:?}"))?;
+    solver.solve();
+    match solver.solution.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+        s => bail!("balance: the QP ended {s:?}"),
+    }
+    let x = &solver.solution.x;
+    Ok((0..n).map(|k| [x[ix(k)], x[iy(k)]]).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::dynamics::distance_outside;
+
+    fn square(c: [f64; 2], h: f64) -> Vec<[f64; 2]> {
+        vec![
+            [c[0] - h, c[1] - h],
+            [c[0] + h, c[1] - h],
+            [c[0] + h, c[1] + h],
+            [c[0] - h, c[1] + h],
+        ]
+    }
+
+    #[test]
+    fn hull_and_distance() {
+        let mut pts = square([0.0, 0.0], 0.1);
+        pts.push([0.0, 0.0]);
+        pts.push([0.05, 0.1]);
+        let hull = convex_hull_2d(&pts);
+        assert_eq!(hull.len(), 4);
+        assert_eq!(distance_outside(&hull, [0.0, 0.05]), 0.0);
+        assert!((distance_outside(&hull, [0.3, 0.0]) - 0.2).abs() < 1e-12);
+        let seg = convex_hull_2d(&[[0.0, 0.0], [1.0, 0.0]]);
+        assert!((distance_outside(&seg, [0.5, 0.2]) - 0.2).abs() < 1e-12);
+    }
+
+    /// A static stance whose ZMP is 4 cm in front of the foot: the shift moves it back inside
+    /// (by 4 cm plus the margin), steadily, and the shifted ZMP by the cart-table equation is
+    /// inside on every frame.
+    #[test]
+    fn a_static_lean_is_shifted_back_inside() {
+        let n = 100;
+        let dt = 0.02;
+        let frames: Vec<ShiftFrame> = (0..n)
+            .map(|_| ShiftFrame {
+                zmp_m: Some([0.14, 0.0]),
+                support_m: square([0.0, 0.0], 0.1),
+                com_height_m: 0.7,
+                com_accel_z_mps2: 0.0,
+                com_accel_xy_mps2: [0.0, 0.0],
+                shift_bounds_m: [[-1.0; 2], [1.0; 2]],
+            })
+            .collect();
+        let p = ShiftParams::default();
+        let d = com_shift(&frames, dt, &p).unwrap();
+        for (k, s) in d.iter().enumerate() {
+            assert!((s[0] + 0.04 + p.margin_m).abs() < 2e-3, "frame {k}: {s:?}");
+            assert!(s[1].abs() < 1e-4);
+        }
+    }
+
+    /// A ZMP that leaves the foot for a stretch: the shifted ZMP (cart-table, as the module docs
+    /// derive) stays inside the polygon on every frame, the shift is bounded and smooth.
+    #[test]
+    fn a_transient_excursion_is_absorbed() {
+        let n = 150;
+        let dt = 0.02;
+        let frames: Vec<ShiftFrame> = (0..n)
+            .map(|k| {
+                let t = k as f64 * dt;
+                let bump = 0.05 * (-((t - 1.5) / 0.3).powi(2)).exp();
+                ShiftFrame {
+                    zmp_m: Some([0.08 + bump, 0.02]),
+                    support_m: square([0.0, 0.0], 0.1),
+                    com_height_m: 0.7,
+                    com_accel_z_mps2: 0.0,
+                    com_accel_xy_mps2: [0.0, 0.0],
+                    shift_bounds_m: [[-1.0; 2], [1.0; 2]],
+                }
+            })
+            .collect();
+        let p = ShiftParams::default();
+        let d = com_shift(&frames, dt, &p).unwrap();
+        let hull = square([0.0, 0.0], 0.1);
+        for k in 0..n {
+            let d2 = second_difference(k, n, dt)
+                .iter()
+                .map(|&(c, v)| v * d[c][0])
+                .sum::<f64>();
+            let zmp = frames[k].zmp_m.unwrap();
+            let shifted = [zmp[0] + d[k][0] - 0.7 / GRAVITY_MPS2 * d2, zmp[1] + d[k][1]];
+            assert!(distance_outside(&hull, shifted) < 1e-3, "frame {k}: {shifted:?}");
+            assert!(d[k][0].abs() <= p.max_shift_m + 1e-6);
+        }
+        // Frames far from the bump need (almost) no shift.
+        assert!(d[5][0].abs() < 5e-3 && d[n - 5][0].abs() < 5e-3, "{:?}", (d[5], d[n - 5]));
+    }
+}
