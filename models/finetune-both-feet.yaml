@@ -1,11 +1,11 @@
-# The session-8 recipe (finetune-swing-ramp.yaml) with the contact gate on both feet, reaching to 10 cm
-# (docs/results.md, session 9): the stance foot may lift off too, which halves the sliding of
-# runs and jogs (their stance toe glides on the ground; 60 % of the shipped model's skating).
-# On the shipped base (2 seeds x 3 reps, guidance 1.5): skate 0.126 -> 0.076 (-40 %), penetration
+# The swing-ramp recipe (finetune-swing-ramp.yaml) with the contact gate on both feet, reaching to
+# 10 cm (docs/results.md "What was tried"): the stance foot may lift off too, which halves the
+# sliding of runs and jogs (their stance toe glides on the ground; 60 % of that model's skating).
+# On the 39 k-step small-tokens base (2 seeds x 3 reps, guidance 1.5): skate 0.126 -> 0.076 (-40 %), penetration
 # 0.246 -> 0.008, FID 0.738 -> 0.701, R-precision 0.848 -> 0.861, but float 0.726 (+30 % of the
 # corpus's 0.557): not shipped. With `--grad-steps 5` (DRaFT-5, anchor at the state as measured):
-# skate 0.066, float 0.644, FID 1.105, and fewer held-out walks right. The shipped recipe since
-# session 10 (finetune-default.yaml) adds 0.6 s flights, DRaFT-5 and the root anchor.
+# skate 0.066, float 0.644, FID 1.105, and fewer held-out walks right. finetune-root-anchor.yaml
+# adds 0.6 s flights, DRaFT-5 and the root anchor to it.
 method: reward-grad
 lr: 1.0e-4
 batch_size: 16

@@ -12,24 +12,25 @@
 # - an anchor to the frozen model (100), its root velocities kept on their own (root_anchor 10:
 #   slowing down is the other cheap way to slide less) and L_simple (lambda 15), which keep FID,
 #   R-precision and the prompts' paths and pace;
-# - 180 steps: three times session 13's 60, where the rewards were still rising; sliding falls
-#   to 180 and no further at 240 (docs/results.md "Session 14").
+# - 180 steps: at 60 the rewards are still rising; sliding falls to 180 and no further at 240
+#   (docs/results.md "What was tried").
 # On the shipped base (small-tokens-fresh-para, 74 k steps; 3 seeds x 3 reps against 3 pretrained
 # reps, guidance 2.5, AMD EPYC): skate 0.156 -> 0.047 (-70 %), penetration 0.213 -> 0.004 (-98 %),
-# float 0.710 -> 0.559 (the corpus's 0.557), R-precision 0.875 -> 0.895, clip 0, FID 0.371 ->
-# 0.270 (-27 %); jumps keep their height (the older small-tokens-para base: the same within the
-# intervals, docs/results.md "Session 16").
-# Session 12's recipe (anchor 200, lambda 30, flights to 0.55 s, 60 steps) is
-# models/finetune-tight-anchor.yaml; session 13's candidate, this one at 60 steps,
-# models/finetune-loose-anchor.yaml; session 10's models/finetune-root-anchor.yaml.
+# float 0.710 -> 0.559 (the corpus's 0.557), clip 0; FID 0.371 -> 0.270 and R-precision 0.875 ->
+# 0.895 on the means, within the seeds' spread (docs/results.md "Table 1"). Jumps keep their
+# height. The same recipe with tighter anchors and 60 steps: models/finetune-tight-anchor.yaml;
+# at 60 steps: models/finetune-loose-anchor.yaml.
 method: reward-grad
 lr: 1.0e-4
 batch_size: 16
 steps: 180
 policy_guidance: 1.5
-# Sampled at MDM's 2.5 (written into config.json; the weights do not depend on it): the held-out
-# prompts are right more often there than at 1.5, at a lower FID; the rewards are scored on the
-# 1.5-guided x0 (policy_guidance).
+# guidance_param 2.5, MDM's, is the scale the fine-tuned model samples with (written into its
+# config.json) and, because it is set, the scale of the whole reward-grad step
+# (rl::trainer::sampling_guidance): the chain to the late state, the scored x0 and the frozen
+# model's x0 of the anchor are all 2.5-guided, so the rewards score what the shipped sampler
+# makes. policy_guidance is read by PPO's policy mean only and has no effect here. At 2.5 the
+# held-out prompts are right more often than at 1.5, at a lower FID.
 guidance_param: 2.5
 reward_scale: 100.0
 lambda: 15.0

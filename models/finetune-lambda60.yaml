@@ -1,7 +1,7 @@
-# Session 10's recipe (finetune-root-anchor.yaml) with L_simple weighted twice (lambda 60): a
-# candidate default (docs/results.md, sessions 10-11). On the shipped base, 3 seeds x 3 reps
-# against 6 pretrained reps, guidance 1.5: FID 0.662 (pretrained 0.765: -13 %), R-precision
-# 0.869, skate 0.077 (-38 %: short of issue 14's 40 %), float 0.642 (+15 % of the corpus's),
+# The root-anchor recipe (finetune-root-anchor.yaml) with L_simple weighted twice (lambda 60;
+# docs/results.md "What was tried"). On the 39 k-step small-tokens base, 3 seeds x 3 reps against
+# 6 pretrained reps, guidance 1.5: FID 0.662 (pretrained 0.765: -13 %), R-precision 0.869, skate
+# 0.077 (-38 %, against lambda 30's -42 %), float 0.642 (+15 % of the corpus's),
 # penetration 0.009, clip 0. Not shipped: lambda trades the sliding for the FID.
 method: reward-grad
 lr: 1.0e-4

@@ -1,6 +1,6 @@
-# Session 16's candidate: models/finetune-default.yaml with low flights limited too. After the
-# default's fine-tuning the runs hover 1-9 cm up (airborne 67 % of frames, the corpus's runs 27 %;
-# docs/results.md, session 16): lifting them was the cheap way out of penetration, and their
+# models/finetune-default.yaml with low flights limited too. After the default's fine-tuning the
+# runs hover 1-9 cm up (airborne 67 % of frames, the corpus's runs 27 %; docs/results.md "Where the
+# remaining sliding and floating are"): lifting them was the cheap way out of penetration, and their
 # stance feet glide up there. Airborne stretches whose lowest joint stays under 0.2 m
 # (rl::rewards::LOW_FLIGHT_PEAK_M) and that last longer than 0.4 s (8 frames: the corpus's longest
 # such flight, in a sequence; its runs' last 3) now cost their height as floating; jumps (0.22 m

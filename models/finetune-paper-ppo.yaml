@@ -1,4 +1,4 @@
-# ReinDiffuse fine-tuning of the shipped default model (scripts/train-default-model.sh).
+# ReinDiffuse fine-tuning of the first default model (CHANGELOG.md, 2026-12-16): the paper's PPO.
 # The paper's settings (rl::config::FinetuneConfig defaults: frozen behaviour policy, sigma 0.15,
 # gamma 0.2, lambda 0.4, 4 inner epochs, batch 32) except three, chosen by the runs in
 # docs/results.md on this 167 k-parameter model:
@@ -19,8 +19,8 @@ normalise_rewards: true
 behaviour: frozen
 rewards:
   contact_source: predicted
-  # Flight of any length free, as when this recipe was measured (session 6 made airborne
-  # stretches over 1 s floating by default).
+  # Flight of any length free, as when this recipe was measured (the rewards' default since
+  # counts airborne stretches over 1 s as floating).
   max_flight_s: null
 seed: 0
 # The fine-tuned model samples at guidance 1.5 by default (config.json `guidance_param`), not

@@ -26,7 +26,7 @@ guidance_param: 1.5
 behaviour: frozen
 steps: 50
 seed: 0
-# Flight of any length free, as when this recipe was measured (session 6 made airborne
-# stretches over 1 s floating by default).
+# Flight of any length free, as when this recipe was measured (the rewards' default since
+# counts airborne stretches over 1 s as floating).
 rewards:
   max_flight_s: null

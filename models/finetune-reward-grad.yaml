@@ -2,8 +2,8 @@
 # physical costs of rl::rewards (zero on the corpus) back-propagated through recover_from_ric into
 # the guided x0 at late states (last 10 of 50 steps) of the model's own sampling chain, anchored
 # by L_simple on data and an L2 to the frozen model's x0 at the same state. At inference nothing
-# changes: plain x0, the same sampler. The shipped default model's fine-tuning
-# (scripts/train-default-model.sh); measured in docs/results.md.
+# changes: plain x0, the same sampler. Under the hard contact gate: measured on the first base in
+# docs/results.md "What was tried" (models/finetune-default.yaml is the shipped recipe).
 method: reward-grad
 lr: 1.0e-4
 batch_size: 16
@@ -23,7 +23,6 @@ anchor: 1.0
 late_steps: 10
 sample_steps: 50
 grad_clip: 1.0
-# Session 6 sweeps ran this file with the rewards' defaults of then (airborne stretches over 1 s
-# floating); the session 4 rows of docs/results.md predate that (add
-# `rewards: {max_flight_s: null}` to reproduce them).
+# It runs with the rewards' defaults (airborne stretches over 1 s floating); its first
+# measurements predate that limit (add `rewards: {max_flight_s: null}` to reproduce them).
 seed: 0

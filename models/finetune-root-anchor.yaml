@@ -1,4 +1,4 @@
-# The session-10 default (models/default until session 11; finetune-default.yaml is it with flights
+# A former default's recipe (CHANGELOG.md; models/finetune-tight-anchor.yaml is it with flights
 # over 0.55 s as floating): the rewards' gradient (finetune --method reward-grad; docs/rl.md "Which method"): the costs of
 # rl::rewards back-propagated through recover_from_ric into the guided x0 of the model's own
 # chain, from a state among its last 10 steps run on for 5 sampling steps with gradient (DRaFT-5),
@@ -10,10 +10,9 @@
 # - an anchor to the frozen model (200), its root velocities kept on their own (root_anchor 10:
 #   slowing down is the other cheap way to slide less) and L_simple (lambda 30), which keep FID,
 #   R-precision and the prompts' paths and pace.
-# On the shipped base (small-tokens, 39 k steps; 3 seeds x 3 reps against 6 pretrained reps,
-# guidance 1.5, docs/results.md "Session 11"): skate 0.125 -> 0.073 (-42 %), penetration 0.245 ->
-# 0.009, float 0.766 -> 0.647 (+16 % of the corpus's 0.557: over issue 14's 15 %; the jumps stay
-# too long), R-precision 0.845 -> 0.866, clip 0, FID 0.765 -> 0.761.
+# On the small-tokens base (39 k steps; 3 seeds x 3 reps against 6 pretrained reps, guidance
+# 1.5): skate 0.125 -> 0.073 (-42 %), penetration 0.245 -> 0.009, float 0.766 -> 0.647 (+16 % of
+# the corpus's 0.557: the 12-frame jumps fly free under the 0.6 s limit), R-precision 0.845 -> 0.866, clip 0, FID 0.765 -> 0.761.
 method: reward-grad
 lr: 1.0e-4
 batch_size: 16

@@ -1,15 +1,15 @@
-# The fine-tuning of the session-8 default model (shipped 2026-12-17 to 12-18; the default since is
-# models/finetune-default.yaml): the rewards' gradient (finetune --method reward-grad; docs/rl.md "Which method"): the costs of
+# The fine-tuning of a former default model (2026-12-17 to 12-18, CHANGELOG.md; the default now
+# is models/finetune-default.yaml): the rewards' gradient (finetune --method reward-grad; docs/rl.md "Which method"): the costs of
 # rl::rewards back-propagated through recover_from_ric into the guided x0 at late states of the
 # model's own chain, with
 # - the swing-ramp contact gate: a skimming swing foot may lift off to stop sliding, the stance
 #   foot may only stop (lifting it lifts the body: floating);
 # - airborne stretches longer than 1 s as floating (rewards.max_flight_s, the default);
 # - a strong anchor to the frozen model (200) and L_simple (lambda 30), which keep FID and
-#   R-precision. On the shipped base (small-tokens, 39 k steps; 2 seeds x 3 reps, guidance 1.5,
-#   docs/results.md "Session 8"): penetration 0.246 -> 0.010, skate 0.126 -> 0.088, float
+#   R-precision. On the small-tokens base (39 k steps; 2 seeds x 3 reps, guidance 1.5):
+#   penetration 0.246 -> 0.010, skate 0.126 -> 0.088, float
 #   0.759 -> 0.622 (corpus 0.557), FID 0.738 -> 0.681, R-precision 0.848 -> 0.858, clip 0.
-#   (Session 6, on the first base: skate 0.266 -> 0.173, penetration 0.560 -> 0.032.)
+#   (On the first, 6 k-step `small` base: skate 0.266 -> 0.173, penetration 0.560 -> 0.032.)
 method: reward-grad
 lr: 1.0e-4
 batch_size: 16
