@@ -1,8 +1,8 @@
 //! The physical rewards' optimum is the data: every motion of the procedural corpus (every
 //! family, jumps and runs included, both sides) scores the maximum on each of the four terms to
 //! within 1 %, under the default rewards and the shipped recipes' (models/finetune-default.yaml
-//! and session 12's models/finetune-tight-anchor.yaml: contact ramp, flight limits 0.6 / 0.55 s;
-//! session 16's models/finetune-low-flight.yaml, whose low-flight limit costs them nothing at
+//! and models/finetune-tight-anchor.yaml: contact ramp, flight limits 0.6 / 0.55 s;
+//! models/finetune-low-flight.yaml, whose low-flight limit costs them nothing at
 //! all), and samples of the shipped pretrained model score measurably lower.
 use rand::SeedableRng;
 use reindiffuse::model::Checkpoint;

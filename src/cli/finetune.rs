@@ -190,7 +190,7 @@ pub fn main() -> std::process::ExitCode {
     super::report(run(Args::parse()))
 }
 
-/// Runs a fine-tuning session.
+/// Runs one fine-tuning run: from a pretrained checkpoint or, with `--resume`, from its own.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let kernels = crate::device::cap_cpu_kernels_for_training();
     let cfg = args.config()?;

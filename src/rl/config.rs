@@ -313,7 +313,7 @@ mod tests {
             (ppo.method, ppo.states, ppo.group_size, ppo.logprob_dims),
             (Method::Ppo, States::Chain, 4, LogProbDims::Seen)
         );
-        // The both-feet gate differs from the session-8 recipe in its contact gate only.
+        // The both-feet recipe differs from the swing-ramp one in its contact gate only.
         let swing = FinetuneConfig::load(&dir.join("finetune-swing-ramp.yaml")).unwrap();
         assert_eq!(
             swing.rewards.contact_source,
@@ -329,7 +329,7 @@ mod tests {
             ..both
         };
         assert_eq!(same, swing);
-        // Session 10's recipe: both feet, flights to 0.6 s, DRaFT-5 and the root anchor.
+        // The root-anchor recipe: both feet, flights to 0.6 s, DRaFT-5 and the root anchor.
         let root = FinetuneConfig::load(&dir.join("finetune-root-anchor.yaml")).unwrap();
         let same = FinetuneConfig {
             grad_steps: 5,
@@ -341,7 +341,7 @@ mod tests {
             ..both
         };
         assert_eq!(same, root);
-        // Session 12's recipe (K) differs from it in the flight limit (the corpus's longest) and
+        // The tight-anchor recipe differs from it in the flight limit (the corpus's longest) and
         // the guidance it samples at, which the weights do not depend on.
         let tight = FinetuneConfig::load(&dir.join("finetune-tight-anchor.yaml")).unwrap();
         assert_eq!(tight.rewards.max_flight_s, Some(0.55));
@@ -353,7 +353,7 @@ mod tests {
             },
             root
         );
-        // The lambda-60 candidate differs from session 10's in lambda only.
+        // The lambda-60 recipe differs from the root-anchor one in lambda only.
         let l60 = FinetuneConfig::load(&dir.join("finetune-lambda60.yaml")).unwrap();
         assert_eq!(l60.lambda, 60.0);
         assert_eq!(
@@ -363,8 +363,8 @@ mod tests {
             },
             root
         );
-        // Session 13's candidate loosens K's anchors and frees flights to 0.6 s; the default is
-        // that candidate trained three times as long.
+        // The loose-anchor recipe loosens the tight-anchor one's anchors and frees flights to
+        // 0.6 s; the default is it trained three times as long.
         let loose = FinetuneConfig::load(&dir.join("finetune-loose-anchor.yaml")).unwrap();
         assert_eq!(
             (loose.anchor, loose.lambda, loose.rewards.max_flight_s),

@@ -19,7 +19,7 @@
 //!   of an airborne stretch (lowest joint above [`SNAP_TOLERANCE_M`]) longer than
 //!   [`MAX_FLIGHT_S`] cost their height too. Without that, lifting the whole body above 5 cm is
 //!   free and takes every foot out of contact: the sliding gradient learnt exactly that (float
-//!   3.5x the corpus's, docs/results.md, session 6).
+//!   3.5x the corpus's with the ramp gate and no flight limit).
 //! - **Penetration (Eq. 6)**: one-sided, every joint below the ground, summed (not only the
 //!   lowest joint, so that two sinking toes both get a gradient).
 //! - **Clipping (Eq. 7)**: read literally, `exp(-||(lf - rf) f_C||)` is largest when the feet
@@ -47,7 +47,7 @@ pub const MAX_FLIGHT_S: f64 = 1.0;
 /// jump: 0.2 m. The corpus's jumps peak at 0.22 m or more; its low flights last at most 3
 /// frames in runs, 2 in jogs and 8 in sequences (a run's stride, a hop); a run that hovers a few
 /// centimetres up for 11 frames and more is what fine-tuning made of its penetration
-/// (docs/results.md, session 16).
+/// (docs/results.md, "Where the remaining sliding and floating are").
 pub const LOW_FLIGHT_PEAK_M: f64 = 0.2;
 
 /// Where contact labels `f_S` come from.
@@ -87,7 +87,8 @@ pub struct RewardConfig {
     pub slide_tolerance_m: f64,
     /// See [`SNAP_TOLERANCE_M`].
     pub snap_tolerance_m: f64,
-    /// See [`MAX_FLIGHT_S`]; `None`: flight of any length is free (sessions 4-5).
+    /// See [`MAX_FLIGHT_S`]; `None`: flight of any length is free (the paper's PPO recipes, as
+    /// they were measured).
     pub max_flight_s: Option<f64>,
     /// Low flights (see [`LOW_FLIGHT_PEAK_M`]) longer than this are floating too; `None` (the
     /// default): only [`Self::max_flight_s`] limits them.
@@ -513,7 +514,7 @@ mod tests {
             up.grad().double_value(&[0, 3, 10, 1]) > 0.0,
             "descending lowers the cost"
         );
-        // Sessions 4-5: flight of any length was free.
+        // Without a flight limit, flight of any length is free.
         let free = RewardConfig {
             max_flight_s: None,
             ..Default::default()
