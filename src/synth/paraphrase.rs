@@ -2,14 +2,14 @@
 //! vocabulary than the families' 4-6 predicates.
 //!
 //! HumanML3D's captions come from many annotators (about 3 per motion, thousands of distinct
-//! verbs); the families here write each action a handful of ways, so a model trained on them
-//! meets "backs away" or "swerves" for the first time at inference and falls back on the nearest
-//! caption it knows ("backs up" came out as a squat). Each [`Rule`] rewrites one phrase of a
-//! caption into other phrasings that mean the same motion, keeping its side (`{d}`: left /
-//! right), its rotation (`{r}`: clockwise / counterclockwise) and its possessive (`{p}`). A
-//! paraphrase applies some of the rules that match, so one caption gives several sentences. The draws come
-//! from their own stream (see `corpus::CorpusOptions::paraphrases`): the motions and the
-//! generator's captions stay bit for bit what they were.
+//! verbs); the families here write each action a handful of ways, so a model trained on them meets
+//! "backs away" or "swerves" for the first time at inference and falls back on the nearest caption
+//! it knows ("backs up" came out as a squat). Each [`Rule`] rewrites one phrase of a caption into
+//! other phrasings that mean the same motion, keeping its side (`{d}`: left / right), its rotation
+//! (`{r}`: clockwise / counterclockwise) and its possessive (`{p}`). A paraphrase applies some of
+//! the rules that match, so one caption gives several sentences. The draws come from their own
+//! stream (see `corpus::CorpusOptions::paraphrases`): the motions and the generator's captions stay
+//! bit for bit what they were.
 use rand::Rng;
 
 /// One phrase and the phrasings it may become. Placeholders: `{d}` a side (`left`, `right`),
