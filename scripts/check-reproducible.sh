@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Is the shipped model reproducible from its script (#15)? Three ways to ask:
+# Is the shipped model reproducible from its script? Three ways to ask:
 #   bash scripts/check-reproducible.sh
 #       runs scripts/train-default-model.sh twice from nothing (corpora, pre-training with
 #       `--workers 2`, fine-tuning) in two fresh work folders with the same seeds and compares

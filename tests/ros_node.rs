@@ -893,7 +893,7 @@ fn mdm_checkpoint_goal_gives_a_urdf_trajectory_to_rclpy() {
     );
 }
 
-/// Issue 17: with `blend_s`, a trajectory replayed by a minimal controller (stamp 0 = start on
+/// With `blend_s`, a trajectory replayed by a minimal controller (stamp 0 = start on
 /// receipt, linear by `time_from_start`) starts at the robot's last `/joint_states` and reaches
 /// the motion's first frame (that of the same goal sent before any state: no blend) at `blend_s`.
 #[test]
@@ -999,7 +999,7 @@ fn blend_s_starts_the_replayed_trajectory_at_the_robots_joint_state() {
     );
 }
 
-/// Issue 17: the action `/generate_motion` to a Cyclone DDS action client (types from
+/// The action `/generate_motion` to a Cyclone DDS action client (types from
 /// `msg/action/GenerateMotion.action`): bad goals rejected by the topic goals' rules, feedback
 /// per denoising step and a result; a goal cancelled mid-sampling frees the worker for the next
 /// goal, a goal cancelled in the queue is never sampled, a full queue rejects.
@@ -1114,7 +1114,7 @@ fn action_goals_give_feedback_results_and_cancel_between_steps() {
     assert!(log.contains("rejected (BUSY): queue full"), "{log}");
 }
 
-/// Issue 17: with `use_sim_time`, stamps come from the last `/clock` (a simulator's, published
+/// With `use_sim_time`, stamps come from the last `/clock` (a simulator's, published
 /// by rclpy): `/diagnostics` carries it, a trajectory with `trajectory_lead_s` is stamped it
 /// plus the lead; the log goes to `/rosout` too.
 #[test]
@@ -1147,7 +1147,7 @@ fn sim_time_stamps_come_from_clock_and_the_log_reaches_rosout() {
     assert!(status.success(), "{log}");
 }
 
-/// Issue 17: the parameters through ROS 2's parameter services (ros2-client's), as
+/// The parameters through ROS 2's parameter services (ros2-client's), as
 /// `ros2 param list/get/set` reach them: all listed with their values, read-only.
 #[test]
 fn parameter_services_list_and_get_the_parameters_read_only() {
