@@ -15,8 +15,8 @@ const SECONDS: f64 = 4.0;
 const TRIES: usize = 3;
 /// Fraction of held-out side-prompt (prompt, seed) pairs the shipped model must get right, family
 /// and side: a floor with a margin under what it reaches (44 of 48, 92 %, at its guidance 2.5;
-/// models/README.md), so that a different CPU's rounding of one sample cannot fail it; issue 15's
-/// bar is 90 %.
+/// models/README.md), so that a different CPU's rounding of one sample cannot fail it; the
+/// model's target is 90 %.
 const MIN_SIDE_PAIRS_RIGHT: f64 = 0.85;
 /// The floor of [`blind_prompts_follow_the_side_they_name`], under what the shipped model
 /// reaches on the blind list (41 of 48; models/README.md).
