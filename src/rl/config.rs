@@ -121,7 +121,7 @@ pub struct FinetuneConfig {
     /// `u + s (c - u)` that sampling uses (both branches for every sample, no dropout), so the
     /// rewards score, and PPO shapes, what the guided sampler produces; L_simple stays on `c`.
     /// Why: with the paper's mean, PPO moves `c` and guidance amplifies the move s-fold at
-    /// sampling (docs/results.md, guidance section).
+    /// sampling (docs/results/guidance_*.md).
     pub policy_guidance: f64,
     /// `guidance_param` written into the fine-tuned checkpoint's config.json (the scale it
     /// samples with by default). None: `policy_guidance` when above 1, else the pretrained
