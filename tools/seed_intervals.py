@@ -12,14 +12,14 @@ its row keeps the interval over its sampling repetitions, marked "reps".
 usage: seed_intervals.py EVAL.json [NAME=TEXT ...]
 Prints a Markdown table (the columns of pool_seeds.py) to stdout.
 """
+import json
 import math
+import os
 import re
 import sys
 
-sys.path.insert(0, __file__.rsplit("/", 1)[0])
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from pool_seeds import METRICS, T975, metric, pool  # noqa: E402
-
-import json  # noqa: E402
 
 
 def seed_level(rows, key):
