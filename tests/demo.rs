@@ -1,6 +1,6 @@
 //! The README's main job end to end (procedural motions, so it needs no model): every prompt
 //! gets joints, a trajectory for the URDF, a physics report, a GIF, the same for the Unitree G1
-//! (trajectory JSON, BeyondMimic CSV, GMR NPZ, GIF), and the summary table.
+//! (trajectory JSON, BeyondMimic CSV, GMR pickle, the project's NPZ, GIF), and the summary table.
 use std::path::Path;
 use std::process::Command;
 
@@ -99,17 +99,24 @@ fn check_g1(out: &Path, stem: &str) {
         "{stem}: G1 IK error"
     );
     assert_eq!(traj["limits"]["rate_hz"].as_f64(), Some(50.0), "{stem}");
+    // Headerless (BeyondMimic's np.loadtxt): every row 7 + 29 numbers; the rate in the sidecar.
     let csv = String::from_utf8(read(".csv")).unwrap();
-    let mut lines = csv.lines();
-    let header = lines.next().unwrap();
-    assert!(
-        header.starts_with(
-            "root_x,root_y,root_z,root_qx,root_qy,root_qz,root_qw,left_hip_pitch_joint"
-        ),
-        "{header}"
-    );
-    assert_eq!(header.split(',').count(), 7 + 29);
-    assert_eq!(lines.count(), frames, "{stem}: CSV rows");
+    for (i, row) in csv.lines().enumerate() {
+        let vals: Vec<f64> = row
+            .split(',')
+            .map(|v| {
+                v.parse()
+                    .unwrap_or_else(|e| panic!("{stem}_g1.csv:{}: {e}", i + 1))
+            })
+            .collect();
+        assert_eq!(vals.len(), 7 + 29, "{stem}_g1.csv:{}", i + 1);
+    }
+    assert_eq!(csv.lines().count(), frames, "{stem}: CSV rows");
+    let side: serde_json::Value = serde_json::from_slice(&read(".csv.json")).unwrap();
+    assert_eq!(side["fps"].as_f64(), Some(50.0), "{stem}_g1.csv.json");
+    assert_eq!(side["columns"][7].as_str(), Some("left_hip_pitch_joint"));
+    // GMR's pickle (loaded with pickle + numpy in tests/robot_export.rs).
+    assert!(read(".pkl").starts_with(b"\x80\x03}"), "{stem}_g1.pkl");
     let mut npz = zip::ZipArchive::new(std::io::Cursor::new(read(".npz"))).unwrap();
     for key in ["fps", "root_pos", "root_rot", "dof_pos", "joint_names"] {
         assert!(

@@ -4,15 +4,19 @@ use anyhow::{Context, Result};
 use clap::Args as ClapArgs;
 use std::path::PathBuf;
 
-use super::retarget::read_joints;
+use crate::motion::io::read_motion_joints;
 use crate::physics::{ContactReport, GroundParams, GroundScene};
 use crate::robot::Target;
 
 /// Arguments of `reindiffuse check`.
 #[derive(ClapArgs, Debug)]
 pub struct Args {
-    /// Joint positions, npy [T, 22, 3] (HumanML3D: metres, y up).
+    /// Joint positions, npy [T, 22, 3] or `generate`'s batch [N, T, 22, 3] (HumanML3D: metres,
+    /// y up).
     pub joints: PathBuf,
+    /// Which sample of a [N, T, 22, 3] batch to check (0-based).
+    #[arg(long, default_value_t = 0)]
+    pub index: usize,
     /// Print the report as JSON.
     #[arg(long)]
     pub json: bool,
@@ -39,7 +43,7 @@ pub struct Args {
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> Result<()> {
-    let joints = read_joints(&args.joints)?;
+    let joints = read_motion_joints(&args.joints, args.index)?;
     let mut scene = GroundScene::new(GroundParams {
         height_m: args.ground_height,
         friction: args.friction,

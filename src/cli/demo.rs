@@ -15,7 +15,7 @@ use crate::physics::ContactReport;
 use crate::physics::{GroundParams, GroundScene};
 use crate::render::figure::{render_figure_gif, Figure};
 use crate::render::{render_gif, RenderOptions};
-use crate::robot::export::{write_csv, write_npz};
+use crate::robot::export::{csv_rate_note, write_csv, write_gmr_pickle, write_npz};
 use crate::robot::{retarget, Humanoid, LimitReport, Target, Trajectory};
 use crate::ros::params::NodeParams;
 use crate::ros::source::{CandidateChoice, CheckReport, Gate};
@@ -270,7 +270,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let table = summary(&rows, &source);
     println!("{table}");
     write_atomic(args.out.join("summary.md"), table.as_bytes())?;
-    println!("demo: {} motions in {:.1} s -> {}/ (per motion: joints .npy, .traj.json, .physics.json, .gif; the G1's _g1.json, _g1.csv, _g1.npz, _g1.physics.json, _g1.gif; all: results.npy + results.json in MDM's layout, summary.md)", rows.len(), t_start.elapsed().as_secs_f64(), args.out.display());
+    println!("demo: {} motions in {:.1} s -> {}/ (per motion: joints .npy, .traj.json, .physics.json, .gif; the G1's _g1.json, _g1.csv + _g1.csv.json, _g1.pkl (GMR), _g1.npz (the project's), _g1.physics.json, _g1.gif; all: results.npy + results.json in MDM's layout, summary.md)", rows.len(), t_start.elapsed().as_secs_f64(), args.out.display());
+    println!(
+        "demo: the G1's files are at {} (BeyondMimic); _g1.pkl has fps {G1_RATE_HZ} (GMR)",
+        csv_rate_note(G1_RATE_HZ).0
+    );
     println!(
         "demo: to serve robots, run the ROS 2 node: `cargo run --release --bin motion_node -- --ros-args --params-file params/motion_node.yaml` \
          and send `ros2 topic pub --once /motion_goal std_msgs/msg/String \"data: 'a person walks forward'\"` (or `reindiffuse goal \"...\" --wait`)"
@@ -316,8 +320,9 @@ fn pick_candidate(
 }
 
 /// Retargets one motion onto the G1 at [`G1_RATE_HZ`], checks it in the rapier scene on the G1's
-/// own collision geometry and writes `_g1.json` (the [`Trajectory`]), `_g1.csv` (BeyondMimic),
-/// `_g1.npz` (GMR), `_g1.physics.json` (the [`ContactReport`]) and `_g1.gif` (every link).
+/// own collision geometry and writes `_g1.json` (the [`Trajectory`]), `_g1.csv` (BeyondMimic,
+/// headerless, with its sidecar `_g1.csv.json`), `_g1.pkl` (GMR's pickle), `_g1.npz` (the
+/// project's NPZ), `_g1.physics.json` (the [`ContactReport`]) and `_g1.gif` (every link).
 fn retarget_g1(
     g1: &Target,
     scene: &mut GroundScene,
@@ -330,7 +335,10 @@ fn retarget_g1(
     };
     let traj: Trajectory = g1.retarget(joints, fps, Some(G1_RATE_HZ))?;
     write_atomic(path("_g1.json"), serde_json::to_string(&traj)?.as_bytes())?;
-    write_csv(&traj, &path("_g1.csv"))?;
+    // BeyondMimic's headerless CSV (+ its `.csv.json` sidecar with the rate), GMR's pickle, the
+    // project's NPZ.
+    write_csv(&traj, &path("_g1.csv"), false)?;
+    write_gmr_pickle(&traj, &path("_g1.pkl"))?;
     write_npz(&traj, &path("_g1.npz"))?;
     let report: ContactReport = scene.check_mapped(map, &traj)?;
     write_atomic(

@@ -1,17 +1,25 @@
-//! `reindiffuse retarget JOINTS.npy [--robot MAP.yaml] -o TRAJ.json [--rate HZ] [--csv OUT.csv]
-//! [--npz OUT.npz]`: joint positions to a robot's trajectory (the t2m humanoid by default).
+//! `reindiffuse retarget JOINTS.npy [--index K] [--robot MAP.yaml] -o TRAJ.json [--rate HZ]
+//! [--csv OUT.csv [--csv-header]] [--gmr OUT.pkl] [--npz OUT.npz]`: joint positions (one motion,
+//! or sample K of `generate`'s batch) to a robot's trajectory (the t2m humanoid by default), and
+//! the files tracking pipelines load (`robot::export`).
 use anyhow::{Context, Result};
 use clap::Args as ClapArgs;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use crate::robot::export::{write_csv, write_npz};
+use crate::robot::export::{
+    csv_rate_note, csv_sidecar_path, gmr_rate_note, write_csv, write_gmr_pickle, write_npz,
+};
 use crate::robot::Target;
 
 /// Arguments of `reindiffuse retarget`.
 #[derive(ClapArgs, Debug)]
 pub struct Args {
-    /// Joint positions, float32/float64 npy of shape [T, 22, 3] (HumanML3D: metres, y up).
+    /// Joint positions, float32/float64 npy of shape [T, 22, 3] or `generate`'s batch
+    /// [N, T, 22, 3] (HumanML3D: metres, y up).
     pub joints: PathBuf,
+    /// Which sample of a [N, T, 22, 3] batch to retarget (0-based).
+    #[arg(long, default_value_t = 0)]
+    pub index: usize,
     /// Output trajectory (JSON).
     #[arg(short, long)]
     pub output: PathBuf,
@@ -27,40 +35,56 @@ pub struct Args {
     /// Output rate, Hz (default: the motion's fps), e.g. 50 for tracking policies.
     #[arg(long)]
     pub rate: Option<f64>,
-    /// Also write the trajectory as CSV (BeyondMimic layout).
+    /// Also write the trajectory as a headerless CSV in the Unitree LAFAN1 / BeyondMimic layout
+    /// (root x y z, root quaternion x y z w, joints in URDF order), with a JSON sidecar F.json
+    /// giving its rate (BeyondMimic: csv_to_npz.py --input_fps RATE).
     #[arg(long)]
     pub csv: Option<PathBuf>,
-    /// Also write the trajectory as NPZ (GMR keys: fps, root_pos, root_rot xyzw, dof_pos,
-    /// joint_names).
+    /// Put a header row naming the columns in the CSV (BeyondMimic's np.loadtxt cannot read it).
+    #[arg(long, requires = "csv")]
+    pub csv_header: bool,
+    /// Also write GMR's robot motion pickle (fps, root_pos, root_rot xyzw, dof_pos,
+    /// local_body_pos, link_body_list), as GMR's load_robot_motion reads it.
+    #[arg(long)]
+    pub gmr: Option<PathBuf>,
+    /// Also write the project's NPZ (GMR-like keys fps, root_pos, root_rot xyzw, dof_pos,
+    /// joint_names; not GMR's format: that is --gmr).
     #[arg(long)]
     pub npz: Option<PathBuf>,
 }
 
-/// Reads a `[T, J, 3]` joints npy (f32 or f64) through `motion::io`.
-pub(crate) fn read_joints(path: &Path) -> Result<ndarray::Array3<f32>> {
-    let a = crate::motion::io::read_npy(path)?;
-    let shape = a.shape().to_vec();
-    a.into_dimensionality::<ndarray::Ix3>().with_context(|| {
-        format!(
-            "{}: expected joints of shape [T, 22, 3], got {shape:?}",
-            path.display()
-        )
-    })
-}
-
 /// Runs the subcommand.
 pub fn run(args: Args) -> Result<()> {
-    let joints = read_joints(&args.joints)?;
+    let joints = crate::motion::io::read_motion_joints(&args.joints, args.index)?;
     let target = Target::load(args.urdf.as_deref(), args.robot.as_deref())?;
     let traj = target
         .retarget(joints.view(), args.fps, args.rate)
         .with_context(|| format!("retargeting {}", args.joints.display()))?;
     crate::motion::io::write_atomic(&args.output, serde_json::to_string(&traj)?.as_bytes())?;
+    // Each file named with what its consumer must be told: the rate.
     if let Some(p) = &args.csv {
-        write_csv(&traj, p)?;
+        write_csv(&traj, p, args.csv_header)?;
+        let (note, warning) = csv_rate_note(traj.fps);
+        println!("wrote {} ({note})", p.display());
+        println!(
+            "wrote {} (the CSV's rate and columns)",
+            csv_sidecar_path(p).display()
+        );
+        if let Some(w) = warning {
+            eprintln!("warning: {w}");
+        }
+    }
+    if let Some(p) = &args.gmr {
+        write_gmr_pickle(&traj, p)?;
+        println!("wrote {} ({})", p.display(), gmr_rate_note(traj.fps));
     }
     if let Some(p) = &args.npz {
         write_npz(&traj, p)?;
+        println!(
+            "wrote {} (the project's NPZ, fps {})",
+            p.display(),
+            traj.fps
+        );
     }
     let e = &traj.fk_error;
     let l = traj

@@ -201,6 +201,53 @@ pub fn read_motion(path: impl AsRef<Path>) -> Result<MotionFile> {
     })
 }
 
+/// Reads one motion's joint positions `[T, J, 3]` (metres, y up) from a `.npy` that holds either
+/// one motion `[T, J, 3]` or a batch `[N, T, J, 3]` (`reindiffuse generate`'s output), picking
+/// sample `index` of a batch (a single motion is sample 0). Errors name the file and say what it
+/// holds: a wrong shape, an index out of range, no frames, NaN.
+pub fn read_motion_joints(path: impl AsRef<Path>, index: usize) -> Result<Array3<f32>> {
+    let path = path.as_ref();
+    let a = read_npy(path)?;
+    let shape = a.shape().to_vec();
+    let joints = match shape[..] {
+        [_, _, 3] => {
+            ensure!(
+                index == 0,
+                "{}: --index {index} is out of range: the file holds one motion {shape:?} \
+                 (index 0)",
+                path.display()
+            );
+            a.into_dimensionality::<Ix3>()?
+        }
+        [n, _, _, 3] => {
+            ensure!(
+                index < n,
+                "{}: --index {index} is out of range: the file holds {n} motions {shape:?} \
+                 (indices 0..{n})",
+                path.display()
+            );
+            a.index_axis_move(ndarray::Axis(0), index)
+                .into_dimensionality::<Ix3>()?
+        }
+        _ => bail!(
+            "{}: expected joints of shape [T, 22, 3] or a batch [N, T, 22, 3], got {shape:?}",
+            path.display()
+        ),
+    };
+    ensure!(
+        joints.dim().0 > 0,
+        "{}: no frames (shape {shape:?})",
+        path.display()
+    );
+    if let Some(i) = joints.iter().position(|x| !x.is_finite()) {
+        bail!(
+            "{}: motion {index} contains NaN or infinite values (first at flat index {i})",
+            path.display()
+        );
+    }
+    Ok(joints)
+}
+
 impl MotionFile {
     /// Number of frames.
     pub fn frames(&self) -> usize {
@@ -296,6 +343,32 @@ mod tests {
             e.contains("missing.npy") && e.contains("cannot read"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn joints_come_from_a_motion_or_a_batch() {
+        let dir = tempfile::tempdir().unwrap();
+        let batch = ndarray::Array4::<f32>::from_shape_fn((2, 4, 22, 3), |(n, t, j, k)| {
+            (n * 1000 + t * 100 + j * 3 + k) as f32
+        });
+        let p = dir.path().join("batch.npy");
+        write_npy(&p, &batch.clone().into_dyn()).unwrap();
+        let one = read_motion_joints(&p, 1).unwrap();
+        assert_eq!(one, batch.index_axis(ndarray::Axis(0), 1));
+        let e = format!("{:#}", read_motion_joints(&p, 2).unwrap_err());
+        assert!(
+            e.contains("--index 2") && e.contains("holds 2 motions"),
+            "{e}"
+        );
+        let single = dir.path().join("one.npy");
+        write_npy(&single, &one.clone().into_dyn()).unwrap();
+        assert_eq!(read_motion_joints(&single, 0).unwrap(), one);
+        let e = format!("{:#}", read_motion_joints(&single, 1).unwrap_err());
+        assert!(e.contains("one motion"), "{e}");
+        let flat = dir.path().join("flat.npy");
+        write_npy(&flat, &ndarray::Array2::<f32>::zeros((4, 263)).into_dyn()).unwrap();
+        let e = format!("{:#}", read_motion_joints(&flat, 0).unwrap_err());
+        assert!(e.contains("[N, T, 22, 3]"), "{e}");
     }
 
     #[test]

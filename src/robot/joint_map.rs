@@ -11,6 +11,11 @@
 //! feet: {left: left_ankle_roll_link, right: right_ankle_roll_link}
 //! ```
 //!
+//! `feet` may name frames without collision geometry, such as the sole frames of ROS humanoids
+//! (TALOS's `left_sole_link`, fixed under `leg_left_6_link`: `urdf/talos_soles.yaml`): the foot's
+//! geometry is then that of the link the frame is rigidly fixed to ([`foot_geometry_link`]), and
+//! the frame stays the sole ([`JointMap::soles`]). The geometry's link must be a mapped body.
+//!
 //! Optional keys and their defaults:
 //! - per body: `position` 1.0, `orientation` 0.0 (off), `offset_m` `[0, 0, 0]` (the point of the
 //!   link, in its frame, that follows the joint), `scale`: the length ratio of the segment from
@@ -155,8 +160,14 @@ pub struct JointMap {
     pub urdf_path: PathBuf,
     /// The mapped bodies, in t2m joint order.
     pub bodies: Vec<MappedBody>,
-    /// Foot links `[left, right]` (ground contact, sole height).
+    /// Foot links `[left, right]` carrying the feet's collision geometry (ground contact, sole
+    /// height): the map's `feet` frames, or for a frame without geometry (a sole frame) the first
+    /// link up its fixed joints that has some ([`foot_geometry_link`]). Poses of these links place
+    /// that geometry.
     pub feet: [usize; 2],
+    /// The map's `feet` frames `[left, right]` as named (e.g. TALOS's `left_sole_link`): the
+    /// soles' origin and orientation. Equal to [`Self::feet`] when the named link has geometry.
+    pub soles: [usize; 2],
     /// Human -> robot ratio of the pelvis's horizontal travel.
     pub scale: f64,
     /// Human -> robot ratio of the pelvis height.
@@ -232,12 +243,16 @@ impl JointMap {
         if !f.bodies.contains_key("pelvis") {
             bail!("bodies must map `pelvis` (it places the floating base)");
         }
-        let feet = [link(&f.feet.left).unwrap(), link(&f.feet.right).unwrap()];
-        for &l in &feet {
-            if robot.links[l].collisions.is_empty() {
+        let soles = [link(&f.feet.left).unwrap(), link(&f.feet.right).unwrap()];
+        let mut feet = [0; 2];
+        for (side, (&sole, name)) in soles.iter().zip(["left", "right"]).enumerate() {
+            feet[side] =
+                foot_geometry_link(&robot, sole).with_context(|| format!("feet.{name}"))?;
+            let geometry = &robot.links[feet[side]].name;
+            if !f.bodies.values().any(|b| &b.link == geometry) {
                 bail!(
-                    "foot link {} has no collision geometry",
-                    robot.links[l].name
+                    "feet.{name}: the foot's collision geometry is on {geometry}, which no body \
+                     maps (map the ankle to it: the ground check follows that body)"
                 );
             }
         }
@@ -274,6 +289,7 @@ impl JointMap {
             urdf_path,
             bodies: vec![],
             feet,
+            soles,
             scale: 1.0,
             height_scale: 1.0,
             locked,
@@ -421,6 +437,38 @@ impl JointMap {
         let low = human.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
         robot / (human[0].z - low)
     }
+}
+
+/// The link whose collision geometry is the foot of frame `frame`: `frame` itself when it has
+/// geometry, else the first link with geometry up its chain of fixed joints (a sole frame, such as
+/// TALOS's `left_sole_link` fixed 10.7 cm under `leg_left_6_link`, carries none: its foot is its
+/// parent's geometry, rigidly attached, so that link's pose places it). An error names the frame
+/// and the chain when no link rigidly attached above it has geometry.
+pub fn foot_geometry_link(robot: &Robot, frame: usize) -> Result<usize> {
+    let mut l = frame;
+    let mut chain = vec![robot.links[l].name.as_str()];
+    while robot.links[l].collisions.is_empty() {
+        let link = &robot.links[l];
+        match (link.kind, link.parent) {
+            (super::model::JointKind::Fixed, Some(p)) => {
+                l = p;
+                chain.push(robot.links[l].name.as_str());
+            }
+            _ => {
+                let end = match link.parent {
+                    None => "the root".to_string(),
+                    Some(_) => format!("movable joint {}", link.joint_name),
+                };
+                bail!(
+                    "foot frame {} has no collision geometry, and no link rigidly fixed above it \
+                     has any (searched {}, up to {end})",
+                    robot.links[frame].name,
+                    chain.join(" -> ")
+                );
+            }
+        }
+    }
+    Ok(l)
 }
 
 /// Hips in the pelvis, shoulders in the chest: rigid unless the map says otherwise.
