@@ -366,18 +366,15 @@ fn talos_with_its_sole_frames_stands_on_the_ground_like_its_ankle_map() {
         soles
             .robot
             .forward_kinematics(&f.root.isometry(), &f.positions, &mut poses);
-        for side in 0..2 {
-            let foot = soles.feet[side];
+        for (side, (&foot, &sole)) in soles.feet.iter().zip(&soles.soles).enumerate() {
             let z = lowest_point_z(&soles.robot, foot, &poses[foot]);
             lowest = lowest.min(z);
             // The sole frame is the foot link's pose times the fixed joint's origin.
-            let sole = soles.soles[side];
             let want = poses[foot] * soles.robot.links[sole].origin;
             assert!((poses[sole].translation.vector - want.translation.vector).norm() < 1e-12);
-            if t50 % 5 != 0 {
-                continue; // 50 Hz frames that fall on a 20 fps input frame
-            }
-            if contact[t50 * 2 / 5][side] {
+            assert!(poses[sole].rotation.angle_to(&want.rotation) < 1e-12);
+            // 50 Hz frames that fall on a 20 fps input frame.
+            if t50 % 5 == 0 && contact[t50 * 2 / 5][side] {
                 planted += 1;
                 worst_planted = worst_planted.max(z.abs());
                 heights.push(z);
