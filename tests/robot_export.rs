@@ -214,7 +214,11 @@ fn a_corpus_walks_csv_and_pickle_load_in_beyondmimic_and_gmr() {
 fn a_header_row_only_behind_its_flag() {
     let dir = tempfile::tempdir().unwrap();
     let input = save(dir.path(), "x.npy", procedural().into_dyn());
-    let (traj, csv) = (dir.path().join("t.json"), dir.path().join("h.csv"));
+    let (traj, csv, pkl) = (
+        dir.path().join("t.json"),
+        dir.path().join("h.csv"),
+        dir.path().join("r.pkl"),
+    );
     let o = run(&[
         "retarget".as_ref(),
         input.as_os_str(),
@@ -243,6 +247,8 @@ fn a_header_row_only_behind_its_flag() {
         "29.97".as_ref(),
         "--csv".as_ref(),
         csv.as_os_str(),
+        "--gmr".as_ref(),
+        pkl.as_os_str(),
     ]);
     assert!(o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
@@ -250,6 +256,19 @@ fn a_header_row_only_behind_its_flag() {
         err.contains("warning") && err.contains("not an integer"),
         "{err}"
     );
+    // GMR's fps is then a float (an int only when the rate is integral).
+    let Some(py) = python() else { return };
+    let o = std::process::Command::new(py)
+        .arg("-c")
+        .arg(
+            "import pickle, sys\n\
+             with open(sys.argv[1], 'rb') as f:\n    fps = pickle.load(f)['fps']\n\
+             assert type(fps) is float and fps == 29.97, fps",
+        )
+        .arg(&pkl)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 #[test]
@@ -418,7 +437,7 @@ fn talos_with_its_sole_frames_stands_on_the_ground_like_its_ankle_map() {
 }
 
 #[test]
-fn a_sole_frame_without_geometry_up_its_fixed_chain_is_refused_by_name() {
+fn a_foot_frame_without_geometry_up_its_fixed_chain_is_refused_by_name() {
     let dir = tempfile::tempdir().unwrap();
     let good = std::fs::read_to_string(map_path("g1.yaml")).unwrap();
     let feet = "feet: {left: left_ankle_roll_link, right: right_ankle_roll_link}";
@@ -431,6 +450,11 @@ fn a_sole_frame_without_geometry_up_its_fixed_chain_is_refused_by_name() {
         ),
         // No geometry, behind a revolute joint.
         ("waist_yaw_link", &["waist_yaw_link", "waist_yaw_joint"][..]),
+        // Geometry, but no body follows the link: the ground scene's joint signals could not.
+        (
+            "left_ankle_pitch_link",
+            &["left_ankle_pitch_link", "no body maps"][..],
+        ),
     ];
     for (frame, needles) in cases {
         let p = dir.path().join("bad.yaml");
