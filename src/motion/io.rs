@@ -236,12 +236,12 @@ pub fn read_motion_joints(path: impl AsRef<Path>, index: usize) -> Result<Array3
     };
     ensure!(
         joints.dim().0 > 0,
-        "{}: no frames (shape {shape:?})",
+        "{}: the motion has zero frames (shape {shape:?})",
         path.display()
     );
-    if let Some(i) = joints.iter().position(|x| !x.is_finite()) {
+    if let Some(((t, j, k), _)) = joints.indexed_iter().find(|(_, v)| !v.is_finite()) {
         bail!(
-            "{}: motion {index} contains NaN or infinite values (first at flat index {i})",
+            "{}: non-finite joint coordinate at [frame {t}, joint {j}, axis {k}] of motion {index}",
             path.display()
         );
     }
