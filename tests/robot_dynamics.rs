@@ -464,3 +464,123 @@ fn the_contact_problem_matches_scipy_with_friction_pyramids() {
         );
     }
 }
+
+/// One row of the side-by-side table in docs/robot.md ("Dynamic feasibility").
+fn table_row(what: &str, r: &DynamicsReport) {
+    let s = &r.summary;
+    let mut over: std::collections::BTreeMap<&str, usize> = Default::default();
+    for f in r.per_frame.iter().filter(|f| f.effort_ratio > 1.0) {
+        *over.entry(f.effort_joint.as_str()).or_default() += 1;
+    }
+    let mut over: Vec<_> = over.into_iter().collect();
+    over.sort_by(|a, b| b.1.cmp(&a.1));
+    eprintln!("  over effort: {:?}", &over[..over.len().min(4)]);
+    eprintln!(
+        "| {what} | {} | {} | {:.3} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.0}% | {:.2} | {:.0}% | {} |",
+        s.frames,
+        s.flight_frames,
+        s.residual_contact.p50,
+        s.residual_contact.mean,
+        s.residual_contact.p95,
+        s.residual_flight.p50,
+        s.zmp_outside_m.p50,
+        s.zmp_outside_m.p95,
+        100.0 * s.zmp_outside_fraction,
+        s.max_effort_ratio,
+        100.0 * s.effort_over_fraction,
+        if s.feasible { "yes" } else { "no" }
+    );
+}
+
+const TABLE_HEADER: &str =
+    "| motion (G1, 50 Hz) | frames | flight | residual contact p50 | mean | \
+p95 | residual flight p50 | ZMP outside p50 (m) | p95 (m) | contact frames ZMP > 2 cm | effort \
+max | frames over effort | feasible |";
+
+/// What is robust with today's retarget (stance feet on an edge of the sole, IK jumps; see
+/// docs/robot.md), on the motions that stay on the ground (flight on under a tenth of the
+/// frames): on the median contact frame the floor supplies the force the motion needs to within
+/// `MEDIAN_CONTACT_RESIDUAL` of m g, and on the median frame no joint is beyond its effort
+/// limit. The ZMP is outside the (edge-sized) support on most frames, and the flights of runs
+/// and jumps and the frames around IK jumps ask for many g: none of that is asserted until the
+/// posture is fixed; the table shows it.
+const MEDIAN_CONTACT_RESIDUAL: f64 = 0.15;
+
+fn assert_clean(what: &str, r: &DynamicsReport) {
+    table_row(what, r);
+    let s = &r.summary;
+    if s.flight_frames * 10 >= s.frames {
+        eprintln!(
+            "  ({what}: flight on {} frames, not asserted)",
+            s.flight_frames
+        );
+        return;
+    }
+    assert!(
+        s.residual_contact.p50 < MEDIAN_CONTACT_RESIDUAL,
+        "{what}: median contact residual {:.3}",
+        s.residual_contact.p50
+    );
+    let mut effort: Vec<f64> = r.per_frame.iter().map(|f| f.effort_ratio).collect();
+    effort.sort_by(f64::total_cmp);
+    assert!(
+        effort[effort.len() / 2] < 1.0,
+        "{what}: median effort ratio"
+    );
+}
+
+#[test]
+fn clean_motions_side_by_side() {
+    let map = g1_map();
+    let model = DynamicsModel::from_map(&map).unwrap();
+    let target = Target::Mapped(Box::new(map));
+    eprintln!("{TABLE_HEADER}");
+    if let Some(p) = common::shared("reference/humanml3d/new_joints/012314.npy") {
+        let j: ndarray::Array3<f32> = reindiffuse::motion::io::read_npy(&p)
+            .unwrap()
+            .into_dimensionality()
+            .unwrap();
+        let traj = target.retarget(j.view(), 20.0, Some(RATE_HZ)).unwrap();
+        assert_clean(
+            "HumanML3D 012314",
+            &model.check(&traj, &DynamicsParams::default()).unwrap(),
+        );
+    }
+    for (i, fam) in Family::ALL.into_iter().enumerate() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(100 + i as u64);
+        let m = generate_family(fam, &mut rng);
+        let traj = target
+            .retarget(m.joints.view(), 20.0, Some(RATE_HZ))
+            .unwrap();
+        let r = model.check(&traj, &DynamicsParams::default()).unwrap();
+        assert_clean(&format!("corpus {}", fam.name()), &r);
+    }
+}
+
+#[test]
+fn the_shipped_models_motions_side_by_side() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default");
+    tch::set_num_threads(1);
+    let ck = reindiffuse::model::Checkpoint::load(&dir, tch::Device::Cpu).unwrap();
+    let prompts = [
+        ("walk", "a person walks forward"),
+        ("run", "a person runs forward"),
+        ("jump", "a person jumps in place"),
+        ("wave", "a person waves with the right hand"),
+        ("kick", "a person kicks with the left leg"),
+    ];
+    let frames = 4 * ck.skeleton.fps as usize;
+    let texts: Vec<&str> = prompts.iter().map(|p| p.1).collect();
+    let motions = ck
+        .sample_joints(&texts, &[frames; 5], 11, 50, ck.guidance(None))
+        .unwrap();
+    let map = g1_map();
+    let model = DynamicsModel::from_map(&map).unwrap();
+    let target = Target::Mapped(Box::new(map));
+    eprintln!("{TABLE_HEADER}");
+    for ((name, _), m) in prompts.iter().zip(&motions) {
+        let traj = target.retarget(m.view(), 20.0, Some(RATE_HZ)).unwrap();
+        let r = model.check(&traj, &DynamicsParams::default()).unwrap();
+        assert_clean(&format!("model `{name}`"), &r);
+    }
+}

@@ -60,13 +60,16 @@ pub struct DynamicsFrame {
     pub effort_joint: String,
 }
 
-/// Mean, 95th percentile and maximum of a per-frame quantity (0 when there are no frames).
+/// Mean, median, 95th percentile and maximum of a per-frame quantity (0 when there are no
+/// frames).
 #[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
 pub struct Stats {
     /// Number of values.
     pub count: usize,
     /// Mean.
     pub mean: f64,
+    /// Median (nearest rank).
+    pub p50: f64,
     /// 95th percentile (nearest rank).
     pub p95: f64,
     /// Maximum.
@@ -82,11 +85,12 @@ impl Stats {
         }
         v.sort_by(f64::total_cmp);
         let n = v.len();
-        let rank = ((0.95 * n as f64).ceil() as usize).clamp(1, n) - 1;
+        let rank = |p: f64| ((p * n as f64).ceil() as usize).clamp(1, n) - 1;
         Stats {
             count: n,
             mean: v.iter().sum::<f64>() / n as f64,
-            p95: v[rank],
+            p50: v[rank(0.5)],
+            p95: v[rank(0.95)],
             max: v[n - 1],
         }
     }
