@@ -1,7 +1,10 @@
 //! Benchmark: retargeting and the full ground-scene check (FK, collider placement, all queries)
-//! of a 196-frame motion on one core, and retargeting it to the Unitree G1 through urdf/g1.yaml. `cargo bench --bench robot_physics`; results in
-//! docs/robot.md. Uses ../shared's MDM output when present, else a synthetic walk.
+//! of a 196-frame motion on one core, retargeting it to the Unitree G1 through urdf/g1.yaml, and
+//! the G1's ground-scene check plus dynamics check (`robot::dynamics`) on 196 frames at 50 Hz.
+//! `cargo bench --bench robot_physics`; results in docs/robot.md. Uses ../shared's MDM output
+//! when present, else a synthetic walk.
 use reindiffuse::physics::{GroundParams, GroundScene};
+use reindiffuse::robot::dynamics::{DynamicsModel, DynamicsParams};
 use reindiffuse::robot::{retarget, Humanoid, JointMap, Target};
 use std::time::Instant;
 
@@ -88,6 +91,26 @@ fn main() {
         50,
         || {
             std::hint::black_box(g1.retarget(j.view(), 20.0, Some(50.0)).unwrap());
+        },
+    );
+    // The dynamics check on 196 frames at 50 Hz (the first 196 of the 50 Hz retarget).
+    let Target::Mapped(map) = &g1 else {
+        unreachable!()
+    };
+    let mut traj50 = g1.retarget(j.view(), 20.0, Some(50.0)).unwrap();
+    traj50.frames.truncate(196);
+    let model = DynamicsModel::from_map(map).unwrap();
+    let params = DynamicsParams::default();
+    let mut g1_scene = GroundScene::new(GroundParams::default());
+    time("G1 dynamics check, 196 frames at 50 Hz", 50, || {
+        std::hint::black_box(model.check(&traj50, &params).unwrap());
+    });
+    time(
+        "G1 ground-scene check + dynamics check, 196 frames at 50 Hz",
+        50,
+        || {
+            std::hint::black_box(g1_scene.check_mapped(map, &traj50).unwrap());
+            std::hint::black_box(model.check(&traj50, &params).unwrap());
         },
     );
 }
