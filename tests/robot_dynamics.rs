@@ -584,3 +584,47 @@ fn the_shipped_models_motions_side_by_side() {
         assert_clean(&format!("model `{name}`"), &r);
     }
 }
+
+#[test]
+fn check_robot_reports_the_dynamics_beside_the_ground_scene() {
+    let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+    let joints = generate_family(Family::Walk, &mut rng).joints;
+    let dir = tempfile::tempdir().unwrap();
+    let npy = dir.path().join("walk.npy");
+    ndarray_npy::write_npy(&npy, &joints).unwrap();
+    let map_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/g1.yaml");
+    let out = common::reindiffuse()
+        .arg("check")
+        .arg(&npy)
+        .arg("--robot")
+        .arg(&map_path)
+        .args(["--json", "--friction-mu", "0.5"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    // The rapier report's fields stay at the top level, the dynamics beside them.
+    assert!(v["ground_penetration_max_m"].is_number());
+    let s = &v["dynamics"]["summary"];
+    // The same numbers as the library on the 50 Hz retarget.
+    let map = g1_map();
+    let model = DynamicsModel::from_map(&map).unwrap();
+    let traj = Target::Mapped(Box::new(map))
+        .retarget(joints.view(), 20.0, Some(RATE_HZ))
+        .unwrap();
+    let params = DynamicsParams {
+        friction_mu: 0.5,
+        ..DynamicsParams::default()
+    };
+    let r = model.check(&traj, &params).unwrap();
+    assert_eq!(s["frames"].as_u64().unwrap() as usize, traj.frames.len());
+    assert_eq!(s["friction_mu"].as_f64().unwrap(), 0.5);
+    let mean = s["residual_contact"]["mean"].as_f64().unwrap();
+    assert!((mean - r.summary.residual_contact.mean).abs() < 1e-9);
+    assert_eq!(s["feasible"].as_bool().unwrap(), r.feasible());
+    assert!(v["dynamics"]["per_frame"].as_array().unwrap().is_empty());
+}
