@@ -473,7 +473,7 @@ fn table_row(what: &str, r: &DynamicsReport) {
         *over.entry(f.effort_joint.as_str()).or_default() += 1;
     }
     let mut over: Vec<_> = over.into_iter().collect();
-    over.sort_by(|a, b| b.1.cmp(&a.1));
+    over.sort_by_key(|b| std::cmp::Reverse(b.1));
     eprintln!("  over effort: {:?}", &over[..over.len().min(4)]);
     eprintln!(
         "| {what} | {} | {} | {:.3} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.0}% | {:.2} | {:.0}% | {} |",

@@ -204,7 +204,8 @@ impl ContactProblem {
             });
         }
         let (fs, ls) = (self.force_scale_n, self.length_scale_m);
-        if !(fs > 0.0 && ls > 0.0 && self.mu >= 0.0) {
+        if fs.is_nan() || ls.is_nan() || self.mu.is_nan() || fs <= 0.0 || ls <= 0.0 || self.mu < 0.0
+        {
             bail!(
                 "contact problem: scales {fs} N, {ls} m and mu {} must be positive",
                 self.mu

@@ -168,7 +168,7 @@ impl DynamicsModel {
                 self.robot.joint_names
             );
         }
-        if !(traj.fps > 0.0) {
+        if traj.fps.is_nan() || traj.fps <= 0.0 {
             bail!("trajectory rate {} Hz is not positive", traj.fps);
         }
         Ok(finite_difference_states(traj))
@@ -220,7 +220,7 @@ impl DynamicsModel {
         let ground = params.ground_height_m;
         let mut points: Vec<(usize, Vector3<f64>)> = vec![];
         let mut feet_in_contact = [false; 2];
-        for k in 0..2 {
+        for (k, in_contact) in feet_in_contact.iter_mut().enumerate() {
             let pose = &id.poses[self.feet[k]];
             let near: Vec<Vector3<f64>> = self.foot_points[k]
                 .iter()
@@ -230,7 +230,7 @@ impl DynamicsModel {
             if near.is_empty() {
                 continue;
             }
-            feet_in_contact[k] = true;
+            *in_contact = true;
             let hull = convex_hull_2d(&near.iter().map(|w| [w.x, w.y]).collect::<Vec<_>>());
             let step = hull.len().div_ceil(contact::MAX_POINTS_PER_FOOT).max(1);
             for h in hull.iter().step_by(step) {
