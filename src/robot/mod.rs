@@ -2,7 +2,8 @@
 //! generated from the skeleton, retargeted analytically: [`Humanoid`], [`retarget`]), and any
 //! humanoid URDF through a joint map (the Unitree G1, TALOS: [`JointMap`], IK in [`ik`]), with
 //! output rates, velocity limits ([`timing`]) and tracking-pipeline files ([`export`]);
-//! [`Target`] is the one entry point for both kinds.
+//! [`Target`] is the one entry point for both kinds. [`dynamics`] checks on the URDF inertias
+//! whether the robot can physically do a trajectory.
 //!
 //! ```no_run
 //! use reindiffuse::robot::{Humanoid, retarget};

@@ -144,7 +144,7 @@ pub fn distance_outside(poly: &[[f64; 2]], p: [f64; 2]) -> f64 {
 
 /// The zero-moment point on the plane `z = ground_m` of a contact wrench (force `f`, moment
 /// `n_g` about the centre of mass `com`): where the wrench's moment has no horizontal part
-/// (Vukobratovic; Sardain & Bessonnet 2004, eq. 11). `None` when the normal force is below
+/// (Vukobratovic & Borovac 2004; Sardain & Bessonnet 2004). `None` when the normal force is below
 /// `min_normal_n` (no pressure: flight, or a pull on the floor).
 pub fn zero_moment_point(
     f: &Vector3<f64>,

@@ -1,8 +1,8 @@
 //! Floating-base rigid-body dynamics on a [`Robot`]: the recursive Newton-Euler algorithm
 //! (Featherstone, "Rigid Body Dynamics Algorithms", 2008, table 5.1, with the floating base of
-//! section 9.3 as a 6-DoF joint whose wrench is the first six rows of `tau`), the centre of mass
+//! chapter 9 as a 6-DoF joint whose wrench is the first six rows of `tau`), the centre of mass
 //! and the centroidal momentum `h_G = [m v_G; k_G]` (Orin & Goswami, "Centroidal momentum
-//! matrix of a humanoid robot", 2008: eq. 7, summed link by link).
+//! matrix of a humanoid robot", 2008: the links' momenta carried to the CoM and summed).
 //!
 //! Spatial vectors are kept as pairs of 3-vectors in each link's own frame (Featherstone's
 //! convention): motions `(omega, v)` with `v` the velocity of the point at the frame origin,
@@ -84,7 +84,7 @@ pub fn center_of_mass(robot: &Robot, poses: &[Isometry3<f64>]) -> Vector3<f64> {
 }
 
 /// Spatial inertia times a motion `(w, v)` at the link origin: `(I_c w + c x f, m (v + w x c))`,
-/// the momentum about the origin (Featherstone eq. 2.63 in 3-vector form).
+/// the momentum about the origin (Featherstone ch. 2, in 3-vector form).
 fn inertia_times(
     m: f64,
     c: &Vector3<f64>,
@@ -132,7 +132,7 @@ pub fn inverse_dynamics(robot: &Robot, s: &FloatingState, ws: &mut Workspace) ->
     ws.w[0] = Vector3::new(bv[3], bv[4], bv[5]);
     ws.v[0] = Vector3::new(bv[0], bv[1], bv[2]);
     ws.dw[0] = Vector3::new(ba[3], ba[4], ba[5]);
-    // Gravity as a fictitious upward acceleration of the base (Featherstone section 5.3).
+    // Gravity as a fictitious upward acceleration of the base (Featherstone ch. 5).
     let g_base = s.root.rotation.inverse() * Vector3::new(0.0, 0.0, GRAVITY_MPS2);
     ws.dv[0] = Vector3::new(ba[0], ba[1], ba[2]) + g_base;
     let identity = Isometry3::identity();
@@ -156,7 +156,7 @@ pub fn inverse_dynamics(robot: &Robot, s: &FloatingState, ws: &mut Workspace) ->
                     JointKind::Revolute => {
                         let sq = a * s.qd[d];
                         w += sq;
-                        // v x (S qd), Featherstone eq. 5.7 (the S qd x S qd term vanishes).
+                        // v x (S qd), as in table 5.1 (the S qd x S qd term vanishes).
                         dw += a * s.qdd[d] + w.cross(&sq);
                         dv += v.cross(&sq);
                     }
