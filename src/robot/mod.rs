@@ -2,7 +2,8 @@
 //! generated from the skeleton, retargeted analytically: [`Humanoid`], [`retarget`]), and any
 //! humanoid URDF through a joint map (the Unitree G1, TALOS: [`JointMap`], IK in [`ik`]), with
 //! output rates, velocity limits ([`timing`]) and tracking-pipeline files ([`export`]);
-//! [`Target`] is the one entry point for both kinds.
+//! [`Target`] is the one entry point for both kinds. [`dynamics`] checks on the URDF inertias
+//! whether the robot can physically do a trajectory.
 //!
 //! ```no_run
 //! use reindiffuse::robot::{Humanoid, retarget};
@@ -16,6 +17,7 @@
 //! ```
 pub mod assets;
 pub mod design;
+pub mod dynamics;
 pub mod export;
 pub mod humanoid;
 pub mod ik;
@@ -29,7 +31,7 @@ pub mod urdf_gen;
 
 pub use humanoid::Humanoid;
 pub use joint_map::JointMap;
-pub use model::{JointKind, MeshFiles, Robot, Shape};
+pub use model::{Inertial, JointKind, MeshFiles, Robot, Shape};
 pub use retarget::{retarget, FkError, RootPose, TrajFrame, Trajectory};
 pub use target::Target;
 pub use timing::LimitReport;
