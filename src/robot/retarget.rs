@@ -511,6 +511,7 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
     };
     let mut frames = Vec::with_capacity(joints.shape()[0]);
     let mut poses = vec![Isometry3::identity(); h.links.len()];
+    let mut prev_poses = poses.clone();
     let mut fk = Vec::new();
     let mut errors = Vec::with_capacity(joints.shape()[0]);
     let mut clamped = 0usize;
@@ -522,6 +523,7 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
             })
             .collect();
         let mut q = prev.q.clone();
+        prev_poses.clone_from(&poses);
         // Root: the spine1 bone sets the up axis, the hip line the lateral one.
         let (_, b0) = plans[0].child.expect("pelvis has children");
         let rot = frame_or(
@@ -577,12 +579,38 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
                 let prev_vals: Vec<f64> = (0..3).map(|m| prev.q[dofs[m]]).collect();
                 let sols = ball_decompose(&rel, &ax, prev_vals[0]);
                 let mut best = choose(&sols, &prev_vals, &limits);
+                let mut rel = rel;
                 if t > 0 {
                     let steps: Vec<f64> = plan
                         .revolute
                         .iter()
                         .map(|r| CONTINUITY_VELOCITY_FRACTION * h.links[r.0].velocity_limit / fps)
                         .collect();
+                    let jump = |s: &[f64; 3]| {
+                        (0..3)
+                            .map(|m| (s[m] - prev_vals[m]).abs() / steps[m])
+                            .fold(0.0, f64::max)
+                    };
+                    if jump(&best) > 1.0 {
+                        // The twist about the bone flips (a straightening limb's bend plane
+                        // vanishes): the bone's direction exactly, its twist turned from the
+                        // previous frame's towards the human's by at most a step.
+                        let prev_rot = *prev_poses[h.skeleton_links[c]]
+                            .rotation
+                            .to_rotation_matrix()
+                            .matrix();
+                        let twist_step = steps.iter().cloned().fold(f64::INFINITY, f64::min);
+                        let alt = parent_rot.transpose()
+                            * twist_towards(&prev_rot, &target, &b0, &bone, twist_step);
+                        let alt_best = choose(
+                            &ball_decompose(&alt, &ax, prev_vals[0]),
+                            &prev_vals,
+                            &limits,
+                        );
+                        if jump(&alt_best) < jump(&best) {
+                            (best, rel) = (alt_best, alt);
+                        }
+                    }
                     if let Some(held) = repair_flip(&rel, &ax, &best, &prev_vals, &steps) {
                         best = held;
                     }
@@ -661,6 +689,33 @@ fn frame_or(
 /// resampled output at any rate needs no rate limiter.
 pub const CONTINUITY_VELOCITY_FRACTION: f64 = 0.5;
 
+/// The link rotation (world) taking its rest bone `b0` onto `bone` with the least turn from
+/// `prev` (the previous frame's), then twisted about the bone towards `target` (which also
+/// takes `b0` onto `bone`) by at most `max_twist` radians.
+fn twist_towards(
+    prev: &Matrix3<f64>,
+    target: &Matrix3<f64>,
+    b0: &Vector3<f64>,
+    bone: &Vector3<f64>,
+    max_twist: f64,
+) -> Matrix3<f64> {
+    let Some(axis) = bone.try_normalize(1e-9) else {
+        return *target;
+    };
+    let swing = Rotation3::rotation_between(&(prev * b0), &axis)
+        .map(|r| *r.matrix())
+        .unwrap_or_else(Matrix3::identity);
+    let least = swing * prev;
+    let twist = Rotation3::from_matrix_unchecked(target * least.transpose())
+        .scaled_axis()
+        .dot(&axis);
+    axis_angle(&axis, twist.clamp(-max_twist, max_twist)) * least
+}
+
+/// A ball's angles changing this many times faster than the ball's own rotation between two
+/// frames are a branch flip (near gimbal lock), not the limb's motion.
+pub const FLIP_SPIN_RATIO: f64 = 3.0;
+
 /// The ball angles `[t1, t2, t3]` closest to rotation `r` with `t1` given: `t2` turns `a3`
 /// towards `R(a1, t1)ᵀ r a3` about `a2`, `t3` is the remainder (as in [`ball_decompose`]).
 fn ball_given_t1(r: &Matrix3<f64>, ax: &[Vector3<f64>; 3], t1: f64) -> [f64; 3] {
@@ -695,6 +750,15 @@ fn repair_flip(
     steps: &[f64],
 ) -> Option<[f64; 3]> {
     if (0..3).all(|m| (best[m] - prev[m]).abs() <= steps[m]) {
+        return None;
+    }
+    // A limb that itself moves this fast is followed exactly (the rate limiter then holds what
+    // the robot cannot do): a flip is angles spinning much faster than their ball turns.
+    let change = (0..3)
+        .map(|m| (best[m] - prev[m]).abs())
+        .fold(0.0, f64::max);
+    let prev3 = [prev[0], prev[1], prev[2]];
+    if change < FLIP_SPIN_RATIO * ball_error(r, ax, &prev3) {
         return None;
     }
     let hold = |m: usize, v: f64| {
