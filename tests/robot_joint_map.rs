@@ -325,6 +325,27 @@ fn bad_maps_are_refused_with_the_names_at_fault() {
             good.replace("root_link: pelvis", "root_link: torso_link"),
             "root link",
         ),
+        (
+            good.replace(
+                "root_link: pelvis",
+                "root_link: pelvis\nstance: {heel: 1.0}",
+            ),
+            "heel",
+        ),
+        (
+            good.replace(
+                "root_link: pelvis",
+                "root_link: pelvis\nsoft_limits: {fraction: 1.5}",
+            ),
+            "soft_limits.fraction",
+        ),
+        (
+            good.replace(
+                "root_link: pelvis",
+                "root_link: pelvis\nstance: {position: -1.0}",
+            ),
+            "stance.position",
+        ),
     ];
     for (text, needle) in cases {
         assert_ne!(text, good, "the case for {needle} changed nothing");
