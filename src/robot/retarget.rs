@@ -9,7 +9,11 @@
 //!   the link rotation relative to its parent is split into the three revolute angles
 //!   ([`ball_decompose`]: Tait-Bryan angles for principal axes, generalised ones for the
 //!   shoulders' oblique chain), choosing among the two solutions and their 2*pi aliases the one
-//!   inside the limits and nearest the previous frame (continuity), then clamping to the limits.
+//!   inside the limits and nearest the previous frame (continuity), then clamping to the limits;
+//! - where that solution would move an angle faster than [`CONTINUITY_VELOCITY_FRACTION`] of its
+//!   velocity limit, a flip is repaired: the twist about the bone turned from the previous
+//!   frame's by at most a step (`twist_towards`: a straightening limb's bend plane vanishes),
+//!   or, near gimbal lock, `t1` held and the rest solved (`repair_flip`).
 //!
 //! The fitted configuration is checked by running FK from the URDF model and comparing with
 //! the input positions ([`FkError`]).
