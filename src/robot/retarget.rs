@@ -9,7 +9,11 @@
 //!   the link rotation relative to its parent is split into the three revolute angles
 //!   ([`ball_decompose`]: Tait-Bryan angles for principal axes, generalised ones for the
 //!   shoulders' oblique chain), choosing among the two solutions and their 2*pi aliases the one
-//!   inside the limits and nearest the previous frame (continuity), then clamping to the limits.
+//!   inside the limits and nearest the previous frame (continuity), then clamping to the limits;
+//! - where that solution would move an angle faster than [`CONTINUITY_VELOCITY_FRACTION`] of its
+//!   velocity limit, a flip is repaired: the twist about the bone turned from the previous
+//!   frame's by at most a step (`twist_towards`: a straightening limb's bend plane vanishes),
+//!   or, near gimbal lock, `t1` held and the rest solved (`repair_flip`).
 //!
 //! The fitted configuration is checked by running FK from the URDF model and comparing with
 //! the input positions ([`FkError`]).
@@ -511,6 +515,7 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
     };
     let mut frames = Vec::with_capacity(joints.shape()[0]);
     let mut poses = vec![Isometry3::identity(); h.links.len()];
+    let mut prev_poses = poses.clone();
     let mut fk = Vec::new();
     let mut errors = Vec::with_capacity(joints.shape()[0]);
     let mut clamped = 0usize;
@@ -522,6 +527,7 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
             })
             .collect();
         let mut q = prev.q.clone();
+        prev_poses.clone_from(&poses);
         // Root: the spine1 bone sets the up axis, the hip line the lateral one.
         let (_, b0) = plans[0].child.expect("pelvis has children");
         let rot = frame_or(
@@ -576,7 +582,43 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
                     plan.revolute.iter().map(|r| h.links[r.0].limits).collect();
                 let prev_vals: Vec<f64> = (0..3).map(|m| prev.q[dofs[m]]).collect();
                 let sols = ball_decompose(&rel, &ax, prev_vals[0]);
-                let best = choose(&sols, &prev_vals, &limits);
+                let mut best = choose(&sols, &prev_vals, &limits);
+                let mut rel = rel;
+                if t > 0 {
+                    let steps: Vec<f64> = plan
+                        .revolute
+                        .iter()
+                        .map(|r| CONTINUITY_VELOCITY_FRACTION * h.links[r.0].velocity_limit / fps)
+                        .collect();
+                    let jump = |s: &[f64; 3]| {
+                        (0..3)
+                            .map(|m| (s[m] - prev_vals[m]).abs() / steps[m])
+                            .fold(0.0, f64::max)
+                    };
+                    if jump(&best) > 1.0 {
+                        // The twist about the bone flips (a straightening limb's bend plane
+                        // vanishes): the bone's direction exactly, its twist turned from the
+                        // previous frame's towards the human's by at most a step.
+                        let prev_rot = *prev_poses[h.skeleton_links[c]]
+                            .rotation
+                            .to_rotation_matrix()
+                            .matrix();
+                        let twist_step = steps.iter().cloned().fold(f64::INFINITY, f64::min);
+                        let alt = parent_rot.transpose()
+                            * twist_towards(&prev_rot, &target, &b0, &bone, twist_step);
+                        let alt_best = choose(
+                            &ball_decompose(&alt, &ax, prev_vals[0]),
+                            &prev_vals,
+                            &limits,
+                        );
+                        if jump(&alt_best) < jump(&best) {
+                            (best, rel) = (alt_best, alt);
+                        }
+                    }
+                    if let Some(held) = repair_flip(&rel, &ax, &best, &prev_vals, &steps) {
+                        best = held;
+                    }
+                }
                 for m in 0..3 {
                     let v = best[m];
                     let vc = v.clamp(limits[m][0], limits[m][1]);
@@ -643,6 +685,101 @@ fn frame_or(
         .or_else(|| frame(b0, r0, d, &fallback.column(0).into_owned()))
         .or_else(|| frame(b0, r0, d, &fallback.column(1).into_owned()))
         .unwrap_or(*fallback)
+}
+
+/// Fraction of a joint's URDF velocity limit one frame may use at the input rate. A monotone
+/// cubic (PCHIP, `timing::resample`) through steps of at most `f * v_max` has slopes of at most
+/// twice that (harmonic means of neighbouring secants, Fritsch & Carlson 1980), so with 0.5 the
+/// resampled output at any rate needs no rate limiter.
+pub const CONTINUITY_VELOCITY_FRACTION: f64 = 0.5;
+
+/// The link rotation (world) taking its rest bone `b0` onto `bone` with the least turn from
+/// `prev` (the previous frame's), then twisted about the bone towards `target` (which also
+/// takes `b0` onto `bone`) by at most `max_twist` radians.
+fn twist_towards(
+    prev: &Matrix3<f64>,
+    target: &Matrix3<f64>,
+    b0: &Vector3<f64>,
+    bone: &Vector3<f64>,
+    max_twist: f64,
+) -> Matrix3<f64> {
+    let Some(axis) = bone.try_normalize(1e-9) else {
+        return *target;
+    };
+    let swing = Rotation3::rotation_between(&(prev * b0), &axis)
+        .map(|r| *r.matrix())
+        .unwrap_or_else(Matrix3::identity);
+    let least = swing * prev;
+    let twist = Rotation3::from_matrix_unchecked(target * least.transpose())
+        .scaled_axis()
+        .dot(&axis);
+    axis_angle(&axis, twist.clamp(-max_twist, max_twist)) * least
+}
+
+/// A ball's angles changing this many times faster than the ball's own rotation between two
+/// frames are a branch flip (near gimbal lock), not the limb's motion.
+pub const FLIP_SPIN_RATIO: f64 = 3.0;
+
+/// The ball angles `[t1, t2, t3]` closest to rotation `r` with `t1` given: `t2` turns `a3`
+/// towards `R(a1, t1)ᵀ r a3` about `a2`, `t3` is the remainder (as in [`ball_decompose`]).
+fn ball_given_t1(r: &Matrix3<f64>, ax: &[Vector3<f64>; 3], t1: f64) -> [f64; 3] {
+    let [a1, a2, a3] = ax;
+    let w = axis_angle(a1, t1).transpose() * r * a3;
+    let (up, wp) = (a3 - a2 * a2.dot(a3), w - a2 * a2.dot(&w));
+    let t2 = a2.dot(&up.cross(&wp)).atan2(up.dot(&wp));
+    let e = (a2 - a3 * a3.dot(a2)).normalize();
+    let n = axis_angle(a2, t2).transpose() * axis_angle(a1, t1).transpose() * r;
+    let ne = n * e;
+    [t1, t2, a3.dot(&e.cross(&ne)).atan2(e.dot(&ne))]
+}
+
+/// Angle between `R(a1, s1) R(a2, s2) R(a3, s3)` and `r`, radians.
+fn ball_error(r: &Matrix3<f64>, ax: &[Vector3<f64>; 3], s: &[f64; 3]) -> f64 {
+    let back = axis_angle(&ax[0], s[0]) * axis_angle(&ax[1], s[1]) * axis_angle(&ax[2], s[2]);
+    Rotation3::from_matrix_unchecked(back.transpose() * r).angle()
+}
+
+/// A branch flip of a ball: the chosen angles `best` move some angle by more than `steps` from
+/// `prev` (passing close to gimbal lock, the exact angles swing by up to pi while the limb
+/// hardly moves). Holding each angle within its step independently (what the rate limiter
+/// would do later) turns the limb off its target; near the lock only `t1 ± t3` matters, so hold
+/// `t1` within its step and solve `t2`, `t3` from the remainder ([`ball_given_t1`]), each then
+/// held within its own step. Returns the hold with the smaller rotation error, `None` if no
+/// angle moves too fast.
+fn repair_flip(
+    r: &Matrix3<f64>,
+    ax: &[Vector3<f64>; 3],
+    best: &[f64; 3],
+    prev: &[f64],
+    steps: &[f64],
+) -> Option<[f64; 3]> {
+    if (0..3).all(|m| (best[m] - prev[m]).abs() <= steps[m]) {
+        return None;
+    }
+    // A limb that itself moves this fast is followed exactly (the rate limiter then holds what
+    // the robot cannot do): a flip is angles spinning much faster than their ball turns.
+    let change = (0..3)
+        .map(|m| (best[m] - prev[m]).abs())
+        .fold(0.0, f64::max);
+    let prev3 = [prev[0], prev[1], prev[2]];
+    if change < FLIP_SPIN_RATIO * ball_error(r, ax, &prev3) {
+        return None;
+    }
+    let hold = |m: usize, v: f64| {
+        // The 2*pi alias nearest the previous value, then within the step.
+        let d = (v - prev[m] + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI;
+        prev[m] + d.clamp(-steps[m], steps[m])
+    };
+    let clamped = [0, 1, 2].map(|m| prev[m] + (best[m] - prev[m]).clamp(-steps[m], steps[m]));
+    let t1 = hold(0, best[0]);
+    let s = ball_given_t1(r, ax, t1);
+    let held = [t1, hold(1, s[1]), hold(2, s[2])];
+    Some(if ball_error(r, ax, &held) < ball_error(r, ax, &clamped) {
+        held
+    } else {
+        clamped
+    })
 }
 
 /// Picks, among the ball's solutions and their 2*pi aliases, the one with the least limit
