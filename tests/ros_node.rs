@@ -1088,7 +1088,10 @@ fn action_goals_give_feedback_results_and_cancel_between_steps() {
     assert_eq!(v["d_cancel"][0], 0);
     let d = &v["d_result"];
     assert_eq!(d["action_status"], 5);
-    assert_eq!(d["status_message"], "canceled before sampling");
+    assert_eq!(
+        d["status_message"],
+        "canceled before sampling, in the queue"
+    );
     assert_eq!(v["d_feedback_stages"], serde_json::json!(["queued"]));
     let c = &v["c_result"];
     assert_eq!(
@@ -1112,6 +1115,74 @@ fn action_goals_give_feedback_results_and_cancel_between_steps() {
     assert!(status.success(), "{log}");
     assert!(log.contains("rejected (REJECTED): text is empty"), "{log}");
     assert!(log.contains("rejected (BUSY): queue full"), "{log}");
+}
+
+/// A burst of three action goals, the middle one cancelled while the first runs: still queued,
+/// nothing of it sampled, it ends CANCELED (status and result) within 50 ms of the cancel
+/// request, not when the goal ahead of it is done (2 s later here); the first and the third are
+/// served.
+#[test]
+fn a_goal_cancelled_in_the_queue_ends_at_once_and_the_goals_around_it_are_served() {
+    /// The bound: the goal ends within this long of the cancel response.
+    const QUEUED_CANCEL_MAX_MS: f64 = 50.0;
+    let Some(py) = python() else { return };
+    if !guard() {
+        return;
+    }
+    // The stand-in runs each goal 2 s (20 steps of 100 ms): X is still sampling when Y ends.
+    let node = NodeProc::start(
+        75,
+        &[
+            "stand_in.delay_s:=2.0",
+            "steps:=20",
+            "num_candidates:=1",
+            "queue_size:=3",
+            "gate.publish_failed:=true",
+        ],
+    );
+    let v = peer(&py, 75, &["burst", "--timeout", "60"]);
+    assert_eq!(v["accepted"], serde_json::json!([true, true, true]), "{v}");
+    assert_eq!(v["y_cancel"][0], 0, "ERROR_NONE: {v}");
+    assert_eq!(v["y_cancel"][1], serde_json::json!([v["ids"]["y"]]));
+    let y = &v["y_result"];
+    assert_eq!(y["action_status"], 5, "CANCELED: {y}");
+    assert_eq!(y["status"], 5, "MotionResult STATUS_CANCELED: {y}");
+    assert_eq!(
+        y["status_message"],
+        "canceled before sampling, in the queue"
+    );
+    assert_eq!(y["trajectory_points"], 0);
+    assert_eq!(v["y_feedback_stages"], serde_json::json!(["queued"]));
+    assert_eq!(v["x_running_at_y_end"], true, "Y ended while X ran: {v}");
+    // Timed from the cancel request, so within the bound of the response too.
+    let status_ms = v["cancel_to_canceled_status_ms"].as_f64().unwrap();
+    let result_ms = v["cancel_to_result_ms"].as_f64().unwrap();
+    assert!(
+        status_ms <= QUEUED_CANCEL_MAX_MS && result_ms <= QUEUED_CANCEL_MAX_MS,
+        "CANCELED status {status_ms:.1} ms, result {result_ms:.1} ms after the cancel request"
+    );
+    for k in ["x_result", "z_result"] {
+        let r = &v[k];
+        assert_eq!(r["action_status"], 4, "{k} SUCCEEDED: {r}");
+        assert_eq!(r["trajectory_points"], 40, "{k}: 2 s at 20 fps");
+    }
+    assert_eq!(v["z_sampled_after_x_result"], true, "Z ran after X: {v}");
+    assert_eq!(
+        v["statuses"],
+        serde_json::json!({"x": 4, "y": 5, "z": 4}),
+        "action_msgs/GoalStatusArray"
+    );
+    eprintln!(
+        "queued cancel, from the request: response {:.1} ms, CANCELED status {status_ms:.1} ms, result {result_ms:.1} ms",
+        v["cancel_reply_ms"].as_f64().unwrap()
+    );
+    let (status, log) = node.stop();
+    assert!(status.success(), "{log}");
+    assert_eq!(
+        log.matches("CANCELED").count(),
+        1,
+        "one CANCELED result line: {log}"
+    );
 }
 
 /// With `use_sim_time`, stamps come from the last `/clock` (a simulator's, published

@@ -24,7 +24,7 @@ use ros2_client::qos::{Durability, History};
 use ros2_client::service::RmwRequestId;
 use ros2_client::{ActionTypeName, Name, Node, QosProfile, ServiceMapping};
 use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -46,12 +46,22 @@ pub const MAX_FINISHED: usize = 64;
 /// The ros2-client server of the action's wire types.
 pub type Server = ActionServer<GenerateMotionGoal, GenerateMotionResult, GenerateMotionFeedback>;
 
+/// [`CancelToken`]'s job state: waiting in the queue.
+const JOB_QUEUED: u8 = 0;
+/// The worker took the job.
+const JOB_TAKEN: u8 = 1;
+/// The executor ended the job while it was queued (cancelled); the worker skips it.
+const JOB_ENDED_IN_QUEUE: u8 = 2;
+
 /// The cancel request of one goal, shared by the executor (which sets it) and the worker
-/// (which checks it between denoising steps).
+/// (which checks it between denoising steps), and who owns the goal's end: a queued job is
+/// claimed once, either by the worker ([`CancelToken::take`]) or, when cancelled before that, by
+/// the executor ([`CancelToken::end_in_queue`]), so a goal gets exactly one result.
 #[derive(Debug, Default)]
 pub struct CancelToken {
     flag: AtomicBool,
     requested: Mutex<Option<Instant>>,
+    job: AtomicU8,
 }
 
 impl CancelToken {
@@ -70,6 +80,27 @@ impl CancelToken {
     /// When the cancel was first requested.
     pub fn requested_at(&self) -> Option<Instant> {
         *self.requested.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// The worker claims the job: `false` when the executor already ended it in the queue (the
+    /// worker then drops it without a result).
+    pub fn take(&self) -> bool {
+        self.job
+            .compare_exchange(JOB_QUEUED, JOB_TAKEN, Ordering::SeqCst, Ordering::SeqCst)
+            .is_ok()
+    }
+
+    /// The executor claims a cancelled job the worker has not taken yet, to end it CANCELED at
+    /// once instead of when the goals ahead of it are done: `false` when the worker has it.
+    pub fn end_in_queue(&self) -> bool {
+        self.job
+            .compare_exchange(
+                JOB_QUEUED,
+                JOB_ENDED_IN_QUEUE,
+                Ordering::SeqCst,
+                Ordering::SeqCst,
+            )
+            .is_ok()
     }
 }
 
@@ -296,6 +327,11 @@ impl Goals {
     /// The status of `id`, if known.
     pub fn status(&self, id: &GoalId) -> Option<GoalStatusEnum> {
         self.entries.get(id).map(|e| e.status)
+    }
+
+    /// The cancel token of `id`, if known.
+    pub fn token(&self, id: &GoalId) -> Option<&Arc<CancelToken>> {
+        self.entries.get(id).map(|e| &e.cancel)
     }
 }
 
@@ -653,6 +689,21 @@ mod tests {
         let req: CancelGoalRequest = serde_json::from_value(v).unwrap();
         let back = cancel_request_info(&req).unwrap();
         assert_eq!((back.goal_id, back.stamp), (info.goal_id, info.stamp));
+    }
+
+    #[test]
+    fn a_queued_job_is_claimed_once_by_the_worker_or_the_executor() {
+        let t = CancelToken::default();
+        assert!(
+            t.end_in_queue(),
+            "cancelled while queued: the executor ends it"
+        );
+        assert!(!t.take(), "the worker then skips it");
+        assert!(!t.end_in_queue(), "ended once");
+        let t = CancelToken::default();
+        assert!(t.take(), "the worker took it first");
+        assert!(!t.end_in_queue(), "running: the worker ends it");
+        assert!(!t.take());
     }
 
     #[test]

@@ -194,6 +194,7 @@ class CycloneActionClient:
         self.status_reader = DataReader(dp, Topic(dp, f"rt{base}status", self.T["status"]), qos=latched)
         self.feedback = []  # (monotonic time, goal hex, stage, candidate, step, total_steps)
         self.statuses = None
+        self.status_times = {}  # (goal hex, status) -> monotonic time it was first seen
         self.results = {}  # goal hex -> (monotonic time, status, result summary)
 
     def matched(self):
@@ -212,6 +213,8 @@ class CycloneActionClient:
                                   int(f.step), int(f.total_steps)))
         for m in valid(self.status_reader.take(N=10)):
             self.statuses = {bytes(g.goal_info.goal_id.uuid).hex(): int(g.status) for g in m.status_list}
+            for g, st in self.statuses.items():
+                self.status_times.setdefault((g, st), now)
         for m in valid(self.pairs["get_result"][1].take(N=100)):
             self.results[m.result.result.goal_id] = (now, int(m.status), m)
 
@@ -355,6 +358,46 @@ def cmd_action(a):
            and c.statuses[c_id] == 4, "the final goal statuses")
     res["statuses"] = {k: c.statuses[g] for k, g in (("a", a_id), ("b", b_id), ("c", c_id), ("d", d_id))}
     res["ids"] = {"a": a_id, "b": b_id, "c": c_id, "d": d_id}
+    out(res)
+
+
+def cmd_burst(a):
+    """A burst of three action goals X, Y, Z; Y is cancelled while X runs (Y still queued): the
+    times from the cancel request to its response, to Y's CANCELED status and to its result, and
+    the results of X and Z."""
+    dp = cyclone_participant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
+    c = CycloneActionClient(dp, a.action)
+    if not deadline_loop(a.timeout, lambda: c.matched() or time.sleep(0.02)):
+        raise SystemExit("cyclone action client never matched motion_node's action")
+    T = a.timeout
+    # The first request is resent until the service answers (discovery); the rest follow at once.
+    x_id, x_ok = c.send_goal(c.goal_msg("a person walks forward", duration_s=2.0), T, retry_s=1.0)
+    y_id, y_ok = c.send_goal(c.goal_msg("a person waves", duration_s=2.0), T)
+    z_id, z_ok = c.send_goal(c.goal_msg("a person walks backward", duration_s=2.0), T)
+    res = {"accepted": [x_ok, y_ok, z_ok], "ids": {"x": x_id, "y": y_id, "z": z_id}}
+    for g in (x_id, y_id, z_id):
+        c.request_result(g)
+    c.wait(T, lambda: any(f[2] == "sampling" for f in c.feedback_of(x_id)), "goal X sampling")
+    t_cancel = time.monotonic()
+    res["y_cancel"] = c.cancel(y_id, T)
+    t_reply = time.monotonic()
+    c.wait(T, lambda: y_id in c.results and (y_id, 5) in c.status_times,
+           "goal Y's CANCELED status and result")
+    res["x_running_at_y_end"] = x_id not in c.results
+    res["cancel_reply_ms"] = (t_reply - t_cancel) * 1e3
+    # From the cancel request (the response came in between): the stricter start.
+    res["cancel_to_canceled_status_ms"] = (c.status_times[(y_id, 5)] - t_cancel) * 1e3
+    res["cancel_to_result_ms"] = (c.results[y_id][0] - t_cancel) * 1e3
+    c.wait(T, lambda: x_id in c.results and z_id in c.results, "the results of goals X and Z")
+    res["x_result"] = action_result_summary(c.results[x_id][1], c.results[x_id][2])
+    res["y_result"] = action_result_summary(c.results[y_id][1], c.results[y_id][2])
+    res["z_result"] = action_result_summary(c.results[z_id][1], c.results[z_id][2])
+    res["y_feedback_stages"] = sorted({f[2] for f in c.feedback_of(y_id)})
+    z_first = min(f[0] for f in c.feedback_of(z_id) if f[2] == "sampling")
+    res["z_sampled_after_x_result"] = z_first >= c.results[x_id][0] - 0.05
+    c.wait(T, lambda: c.statuses is not None and all(g in c.statuses for g in (x_id, y_id, z_id))
+           and c.statuses[z_id] == 4, "the final goal statuses")
+    res["statuses"] = {k: c.statuses[g] for k, g in (("x", x_id), ("y", y_id), ("z", z_id))}
     out(res)
 
 
@@ -734,9 +777,12 @@ def main():
     p.add_argument("--action", default="/generate_motion")
     p.add_argument("--cancel-after-step", type=int, default=3)
     p.add_argument("--timeout", type=float, default=60)
+    p = sp.add_parser("burst")
+    p.add_argument("--action", default="/generate_motion")
+    p.add_argument("--timeout", type=float, default=60)
     a = ap.parse_args()
     {"trajectory": cmd_trajectory, "flood": cmd_flood, "goal_ex": cmd_goal_ex, "playback": cmd_playback,
-     "blend": cmd_blend, "action": cmd_action, "params": cmd_params}[a.cmd](a)
+     "blend": cmd_blend, "action": cmd_action, "burst": cmd_burst, "params": cmd_params}[a.cmd](a)
 
 
 if __name__ == "__main__":

@@ -22,12 +22,14 @@ use anyhow::{Context as _, Result};
 use diagnostics::{diagnostic_array, Pipeline, QueueState, Stats};
 use futures::StreamExt;
 use playback::Playback;
+use ros2_client::action::{GoalId, GoalStatusEnum};
 use ros2_client::{
     qos::{Durability, History, WhenFull},
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
     Subscription,
 };
 use std::cell::Cell;
+use std::collections::BTreeMap;
 use std::net::Ipv4Addr;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -435,6 +437,14 @@ impl Entities {
     }
 }
 
+/// An accepted action goal still in the job queue: what its CANCELED result names if it is
+/// cancelled there.
+struct QueuedActionGoal {
+    goal_id: String,
+    text: String,
+    received: Instant,
+}
+
 async fn serve(
     params: NodeParams,
     robot: RobotDescription,
@@ -564,6 +574,8 @@ async fn serve(
     let mut sigterm = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
     let mut sigint = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::interrupt())?;
     let mut playback = Playback::idle(service_joint_names);
+    // Accepted action goals the worker has not taken yet (a cancel ends them at once).
+    let mut in_queue: BTreeMap<GoalId, QueuedActionGoal> = BTreeMap::new();
 
     let answer = |r: MotionResult, stats: &mut Stats| {
         stats.count_answer(r.status);
@@ -641,7 +653,8 @@ async fn serve(
          req,
          sg: ros2_client::action::SendGoalRequest<super::msgs::GenerateMotionGoal>,
          stats: &mut Stats,
-         job_tx: &Option<mpsc::SyncSender<Job>>| {
+         job_tx: &Option<mpsc::SyncSender<Job>>,
+         in_queue: &mut BTreeMap<GoalId, QueuedActionGoal>| {
             stats.received += 1;
             let id = sg.goal_id;
             let mut alog = |m: String| logger.log("WARN", m);
@@ -662,6 +675,12 @@ async fn serve(
             let text_echo: String = raw.text.chars().take(1000).collect();
             match admit(&raw, Some(ticket.clone()), job_tx) {
                 (gid, Ok(())) => {
+                    let queued_goal = QueuedActionGoal {
+                        goal_id: gid.clone(),
+                        text: text_echo.clone(),
+                        received: Instant::now(),
+                    };
+                    in_queue.insert(id, queued_goal);
                     endpoint.accept(req, id, ticket.cancel, clock.now(), &mut alog);
                     endpoint.feedback(
                         &id,
@@ -704,13 +723,44 @@ async fn serve(
             _ = action_tick.tick() => {
                 for r in endpoint.poll(|m| logger.log("WARN", m)) {
                     match r {
-                        Request::Goal(req, sg) => {
-                            on_action_goal(&mut endpoint, req, sg, &mut stats, &job_tx)
-                        }
+                        Request::Goal(req, sg) => on_action_goal(
+                            &mut endpoint, req, sg, &mut stats, &job_tx, &mut in_queue,
+                        ),
                         Request::Canceled(ids) => {
                             for id in ids {
-                                let id = action::goal_id_string(&id);
-                                logger.log("INFO", format!("action goal {id} canceling"));
+                                let gid = action::goal_id_string(&id);
+                                logger.log("INFO", format!("action goal {gid} canceling"));
+                                // Still queued: nothing of it was sampled, so it ends now rather
+                                // than when the goals ahead of it are done; the worker skips it.
+                                let claimed =
+                                    endpoint.goals.token(&id).is_some_and(|t| t.end_in_queue());
+                                let Some(q) = in_queue.remove(&id).filter(|_| claimed) else {
+                                    continue;
+                                };
+                                queued.fetch_sub(1, Ordering::SeqCst);
+                                let r = empty_result(
+                                    clock.now(),
+                                    &q.goal_id,
+                                    &q.text,
+                                    MotionResult::STATUS_CANCELED,
+                                    "canceled before sampling, in the queue".into(),
+                                    &generator,
+                                    &params.world_frame,
+                                );
+                                stats.count_outcome(r.status, q.received.elapsed().as_secs_f64());
+                                logger.log("INFO", format!(
+                                    "goal {} CANCELED in {:.3} s (0 points, 0 candidates): {}",
+                                    r.goal_id, stats.last_latency_s, r.status_message
+                                ));
+                                let result = super::msgs::GenerateMotionResult {
+                                    trajectory: JointTrajectory::default(),
+                                    result: r.clone(),
+                                };
+                                endpoint.finish(&id, GoalStatusEnum::Canceled, result,
+                                    &mut |m| logger.log("WARN", m));
+                                if let Err(e) = pub_result.publish(r) {
+                                    logger.log("ERROR", format!("cannot publish a result: {e:?}"));
+                                }
                             }
                         }
                     }
@@ -718,7 +768,10 @@ async fn serve(
             },
             ev = out_rx.recv() => match ev {
                 None => break,
-                Some(Event::Started(id)) => endpoint.executing(&id, &mut |m| logger.log("WARN", m)),
+                Some(Event::Started(id)) => {
+                    in_queue.remove(&id);
+                    endpoint.executing(&id, &mut |m| logger.log("WARN", m))
+                }
                 Some(Event::Progress(id, p)) => endpoint.feedback(&id, action::feedback(&p)),
                 Some(Event::Done(done)) => {
                 let Done { mut outcome, received, action: ticket, cancel_latency } = *done;

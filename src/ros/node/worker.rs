@@ -2,7 +2,8 @@
 //! time and sends each [`Outcome`] back to the executor. Goals still queued at shutdown, and a
 //! pipeline that panics, become FAILED results; the worker never takes the node down. An action
 //! goal's progress goes back as [`Event::Progress`], and its cancel token is checked between
-//! denoising steps (a goal cancelled while queued is not run).
+//! denoising steps; a goal cancelled while queued is ended by the executor at once
+//! ([`crate::ros::action::CancelToken::end_in_queue`]) and skipped here.
 use crate::ros::action::Ticket;
 use crate::ros::msgs::MotionResult;
 use crate::ros::service::{empty_result, MotionService, Outcome};
@@ -77,6 +78,11 @@ pub fn spawn(
         .spawn(move || {
             let generator = service.source.name();
             for job in jobs {
+                // A job the executor already ended (cancelled in the queue) has its result and
+                // was uncounted then: it is dropped here.
+                if job.action.as_ref().is_some_and(|t| !t.cancel.take()) {
+                    continue;
+                }
                 shared.queued.fetch_sub(1, Ordering::SeqCst);
                 if let Some(t) = &job.action {
                     let _ = out.send(Event::Started(t.id));
