@@ -1185,6 +1185,83 @@ fn a_goal_cancelled_in_the_queue_ends_at_once_and_the_goals_around_it_are_served
     );
 }
 
+/// rclpy's own `ActionClient` with `reindiffuse_msgs` built by `scripts/build-msgs.sh` (the venv
+/// of `REINDIFFUSE_MSGS_PYTHON`, which scripts/test.sh builds): a goal with feedback per step and
+/// its SUCCEEDED result with the trajectory, then a goal cancelled mid-sampling ends CANCELED.
+#[test]
+fn rclpy_action_client_gets_feedback_the_result_and_cancels_a_goal() {
+    let py = match std::env::var("REINDIFFUSE_MSGS_PYTHON") {
+        Ok(p) if !p.is_empty() && Path::new(&p).exists() => p,
+        _ => {
+            eprintln!("skipped: REINDIFFUSE_MSGS_PYTHON is unset or missing (bash scripts/build-msgs.sh VENV)");
+            return;
+        }
+    };
+    if !guard() {
+        return;
+    }
+    let node = NodeProc::start(
+        76,
+        &[
+            "stand_in.delay_s:=2.0",
+            "steps:=20",
+            "num_candidates:=1",
+            "gate.publish_failed:=true",
+        ],
+    );
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/py/rclpy_action.py");
+    let out = Command::new(&py)
+        .arg(&script)
+        .args(["--timeout", "60"])
+        .env("ROS_DOMAIN_ID", "76")
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .output()
+        .expect("run the rclpy action client");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "rclpy action client failed: {}\n{stdout}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_str(stdout.lines().last().unwrap_or("")).expect("JSON");
+    // A: "queued", then the 20 sampling steps in order; SUCCEEDED (4).
+    assert_eq!(v["a_accepted"], true, "{v}");
+    let fb = v["a_feedback"].as_array().unwrap();
+    assert_eq!(fb[0][0], "queued", "{fb:?}");
+    let steps: Vec<u64> = fb
+        .iter()
+        .filter(|f| f[0] == "sampling")
+        .map(|f| f[1].as_u64().unwrap())
+        .collect();
+    // (The "checking" feedback may reach rclpy after the result, on its own topic.)
+    assert_eq!(steps, (1..=20).collect::<Vec<u64>>(), "{fb:?}");
+    assert_eq!(v["a_status"], 4, "SUCCEEDED: {v}");
+    assert_eq!(v["a_result"]["goal_id"], v["a_goal_id"]);
+    assert_eq!(v["a_result"]["points"], 40, "2 s at 20 fps: {v}");
+    assert_eq!(
+        v["a_result"]["joints"].as_u64(),
+        Some(movable_joints().len() as u64)
+    );
+    // B: cancelled while sampling; CANCELED (5) in the action status and the MotionResult.
+    assert_eq!(v["b_accepted"], true);
+    assert_eq!(v["b_cancel_error_none"], true, "{v}");
+    assert_eq!(v["b_goals_canceling"], serde_json::json!([v["b_goal_id"]]));
+    assert_eq!(v["b_status_canceled"], true, "{v}");
+    assert_eq!(v["b_result"]["status"], 5, "STATUS_CANCELED: {v}");
+    assert_eq!(v["b_result"]["points"], 0);
+    let msg = v["b_result"]["status_message"].as_str().unwrap();
+    assert!(msg.starts_with("canceled while sampling"), "{msg}");
+    assert!(v["b_last_step"].as_u64().unwrap() < 20, "{v}");
+    eprintln!(
+        "rclpy ActionClient: {} feedback messages for A; B cancelled at step {}, result {:.1} ms after the cancel",
+        fb.len(),
+        v["b_last_step"],
+        v["b_cancel_to_result_ms"].as_f64().unwrap()
+    );
+    let (status, log) = node.stop();
+    assert!(status.success(), "{log}");
+}
+
 /// With `use_sim_time`, stamps come from the last `/clock` (a simulator's, published
 /// by rclpy): `/diagnostics` carries it, a trajectory with `trajectory_lead_s` is stamped it
 /// plus the lead; the log goes to `/rosout` too.
