@@ -52,11 +52,11 @@ export AMENT_PREFIX_PATH="$tmp" CMAKE_PREFIX_PATH="$tmp" PATH="$tmp/bin:$PATH"
 say "[3/5] cmake configure msg/ (prefix $tmp)"
 cmake -S "$root/msg" -B "$build" -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF \
   -DCMAKE_INSTALL_PREFIX="$tmp" -DPython3_EXECUTABLE="$tmp/bin/python" \
-  -DCMAKE_PROJECT_INCLUDE="$fixup" >"$build/configure.log" ||
+  -DCMAKE_PROJECT_INCLUDE="$fixup" >"$build/configure.log" 2>&1 ||
   { cat "$build/configure.log" >&2; exit 1; }
 say "[4/5] cmake build and install ($(nproc) jobs)"
-cmake --build "$build" -j"$(nproc)" >"$build/build.log" || { tail -50 "$build/build.log" >&2; exit 1; }
-cmake --install "$build" >"$build/install.log" || { cat "$build/install.log" >&2; exit 1; }
+cmake --build "$build" -j"$(nproc)" >"$build/build.log" 2>&1 || { tail -50 "$build/build.log" >&2; exit 1; }
+cmake --install "$build" >"$build/install.log" 2>&1 || { cat "$build/install.log" >&2; exit 1; }
 
 say "[5/5] rename $tmp -> $venv and check the import"
 rm -rf "$venv"
