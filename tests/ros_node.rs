@@ -893,7 +893,7 @@ fn mdm_checkpoint_goal_gives_a_urdf_trajectory_to_rclpy() {
     );
 }
 
-/// Issue 17: with `blend_s`, a trajectory replayed by a minimal controller (stamp 0 = start on
+/// With `blend_s`, a trajectory replayed by a minimal controller (stamp 0 = start on
 /// receipt, linear by `time_from_start`) starts at the robot's last `/joint_states` and reaches
 /// the motion's first frame (that of the same goal sent before any state: no blend) at `blend_s`.
 #[test]
@@ -999,7 +999,7 @@ fn blend_s_starts_the_replayed_trajectory_at_the_robots_joint_state() {
     );
 }
 
-/// Issue 17: the action `/generate_motion` to a Cyclone DDS action client (types from
+/// The action `/generate_motion` to a Cyclone DDS action client (types from
 /// `msg/action/GenerateMotion.action`): bad goals rejected by the topic goals' rules, feedback
 /// per denoising step and a result; a goal cancelled mid-sampling frees the worker for the next
 /// goal, a goal cancelled in the queue is never sampled, a full queue rejects.
@@ -1088,7 +1088,10 @@ fn action_goals_give_feedback_results_and_cancel_between_steps() {
     assert_eq!(v["d_cancel"][0], 0);
     let d = &v["d_result"];
     assert_eq!(d["action_status"], 5);
-    assert_eq!(d["status_message"], "canceled before sampling");
+    assert_eq!(
+        d["status_message"],
+        "canceled before sampling, in the queue"
+    );
     assert_eq!(v["d_feedback_stages"], serde_json::json!(["queued"]));
     let c = &v["c_result"];
     assert_eq!(
@@ -1114,7 +1117,152 @@ fn action_goals_give_feedback_results_and_cancel_between_steps() {
     assert!(log.contains("rejected (BUSY): queue full"), "{log}");
 }
 
-/// Issue 17: with `use_sim_time`, stamps come from the last `/clock` (a simulator's, published
+/// A burst of three action goals, the middle one cancelled while the first runs: still queued,
+/// nothing of it sampled, it ends CANCELED (status and result) within 50 ms of the cancel
+/// request, not when the goal ahead of it is done (2 s later here); the first and the third are
+/// served.
+#[test]
+fn a_goal_cancelled_in_the_queue_ends_at_once_and_the_goals_around_it_are_served() {
+    /// The issue's bound: the goal ends within this long of the cancel response.
+    const QUEUED_CANCEL_MAX_MS: f64 = 50.0;
+    let Some(py) = python() else { return };
+    if !guard() {
+        return;
+    }
+    // The stand-in runs each goal 2 s (20 steps of 100 ms): X is still sampling when Y ends.
+    let node = NodeProc::start(
+        75,
+        &[
+            "stand_in.delay_s:=2.0",
+            "steps:=20",
+            "num_candidates:=1",
+            "queue_size:=3",
+            "gate.publish_failed:=true",
+        ],
+    );
+    let v = peer(&py, 75, &["burst", "--timeout", "60"]);
+    assert_eq!(v["accepted"], serde_json::json!([true, true, true]), "{v}");
+    assert_eq!(v["y_cancel"][0], 0, "ERROR_NONE: {v}");
+    assert_eq!(v["y_cancel"][1], serde_json::json!([v["ids"]["y"]]));
+    let y = &v["y_result"];
+    assert_eq!(y["action_status"], 5, "CANCELED: {y}");
+    assert_eq!(y["status"], 5, "MotionResult STATUS_CANCELED: {y}");
+    assert_eq!(
+        y["status_message"],
+        "canceled before sampling, in the queue"
+    );
+    assert_eq!(y["trajectory_points"], 0);
+    assert_eq!(v["y_feedback_stages"], serde_json::json!(["queued"]));
+    assert_eq!(v["x_running_at_y_end"], true, "Y ended while X ran: {v}");
+    // Timed from the cancel request, so within the bound of the response too.
+    let status_ms = v["cancel_to_canceled_status_ms"].as_f64().unwrap();
+    let result_ms = v["cancel_to_result_ms"].as_f64().unwrap();
+    assert!(
+        status_ms <= QUEUED_CANCEL_MAX_MS && result_ms <= QUEUED_CANCEL_MAX_MS,
+        "CANCELED status {status_ms:.1} ms, result {result_ms:.1} ms after the cancel request"
+    );
+    for k in ["x_result", "z_result"] {
+        let r = &v[k];
+        assert_eq!(r["action_status"], 4, "{k} SUCCEEDED: {r}");
+        assert_eq!(r["trajectory_points"], 40, "{k}: 2 s at 20 fps");
+    }
+    assert_eq!(v["z_sampled_after_x_result"], true, "Z ran after X: {v}");
+    assert_eq!(
+        v["statuses"],
+        serde_json::json!({"x": 4, "y": 5, "z": 4}),
+        "action_msgs/GoalStatusArray"
+    );
+    eprintln!(
+        "queued cancel, from the request: response {:.1} ms, CANCELED status {status_ms:.1} ms, result {result_ms:.1} ms",
+        v["cancel_reply_ms"].as_f64().unwrap()
+    );
+    let (status, log) = node.stop();
+    assert!(status.success(), "{log}");
+    assert_eq!(
+        log.matches("CANCELED").count(),
+        1,
+        "one CANCELED result line: {log}"
+    );
+}
+
+/// rclpy's own `ActionClient` with `reindiffuse_msgs` built by `scripts/build-msgs.sh` (the venv
+/// of `REINDIFFUSE_MSGS_PYTHON`, which scripts/test.sh builds): a goal with feedback per step and
+/// its SUCCEEDED result with the trajectory, then a goal cancelled mid-sampling ends CANCELED.
+#[test]
+fn rclpy_action_client_gets_feedback_the_result_and_cancels_a_goal() {
+    let py = match std::env::var("REINDIFFUSE_MSGS_PYTHON") {
+        Ok(p) if !p.is_empty() && Path::new(&p).exists() => p,
+        _ => {
+            eprintln!("skipped: REINDIFFUSE_MSGS_PYTHON is unset or missing (bash scripts/build-msgs.sh VENV)");
+            return;
+        }
+    };
+    if !guard() {
+        return;
+    }
+    let node = NodeProc::start(
+        76,
+        &[
+            "stand_in.delay_s:=2.0",
+            "steps:=20",
+            "num_candidates:=1",
+            "gate.publish_failed:=true",
+        ],
+    );
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/py/rclpy_action.py");
+    let out = Command::new(&py)
+        .arg(&script)
+        .args(["--timeout", "60"])
+        .env("ROS_DOMAIN_ID", "76")
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .output()
+        .expect("run the rclpy action client");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "rclpy action client failed: {}\n{stdout}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_str(stdout.lines().last().unwrap_or("")).expect("JSON");
+    // A: "queued", then the 20 sampling steps in order; SUCCEEDED (4).
+    assert_eq!(v["a_accepted"], true, "{v}");
+    let fb = v["a_feedback"].as_array().unwrap();
+    assert_eq!(fb[0][0], "queued", "{fb:?}");
+    let steps: Vec<u64> = fb
+        .iter()
+        .filter(|f| f[0] == "sampling")
+        .map(|f| f[1].as_u64().unwrap())
+        .collect();
+    // (The "checking" feedback may reach rclpy after the result, on its own topic.)
+    assert_eq!(steps, (1..=20).collect::<Vec<u64>>(), "{fb:?}");
+    assert_eq!(v["a_status"], 4, "SUCCEEDED: {v}");
+    assert_eq!(v["a_result"]["goal_id"], v["a_goal_id"]);
+    assert_eq!(v["a_result"]["points"], 40, "2 s at 20 fps: {v}");
+    assert_eq!(
+        v["a_result"]["joints"].as_u64(),
+        Some(movable_joints().len() as u64)
+    );
+    // B: cancelled while sampling; CANCELED (5) in the action status and the MotionResult.
+    assert_eq!(v["b_accepted"], true);
+    assert_eq!(v["b_cancel_error_none"], true, "{v}");
+    assert_eq!(v["b_goals_canceling"], serde_json::json!([v["b_goal_id"]]));
+    assert_eq!(v["b_status_canceled"], true, "{v}");
+    assert_eq!(v["b_result"]["status"], 5, "STATUS_CANCELED: {v}");
+    assert_eq!(v["b_result"]["points"], 0);
+    let msg = v["b_result"]["status_message"].as_str().unwrap();
+    assert!(msg.starts_with("canceled while sampling"), "{msg}");
+    assert!(v["b_last_step"].as_u64().unwrap() < 20, "{v}");
+    eprintln!(
+        "rclpy ActionClient: {} feedback messages for A; B cancelled at step {}, result {:.1} ms after the cancel",
+        fb.len(),
+        v["b_last_step"],
+        v["b_cancel_to_result_ms"].as_f64().unwrap()
+    );
+    let (status, log) = node.stop();
+    assert!(status.success(), "{log}");
+}
+
+/// With `use_sim_time`, stamps come from the last `/clock` (a simulator's, published
 /// by rclpy): `/diagnostics` carries it, a trajectory with `trajectory_lead_s` is stamped it
 /// plus the lead; the log goes to `/rosout` too.
 #[test]
@@ -1147,7 +1295,7 @@ fn sim_time_stamps_come_from_clock_and_the_log_reaches_rosout() {
     assert!(status.success(), "{log}");
 }
 
-/// Issue 17: the parameters through ROS 2's parameter services (ros2-client's), as
+/// The parameters through ROS 2's parameter services (ros2-client's), as
 /// `ros2 param list/get/set` reach them: all listed with their values, read-only.
 #[test]
 fn parameter_services_list_and_get_the_parameters_read_only() {
