@@ -81,7 +81,12 @@ impl Target {
 
     /// Measures a joint-mapped robot's trajectory (at any rate) against `targets` at `fps`:
     /// refills its mapped links and its `fk_error`.
-    pub fn measure_against(&self, traj: &mut Trajectory, targets: &Targets, fps: f64) -> Result<()> {
+    pub fn measure_against(
+        &self,
+        traj: &mut Trajectory,
+        targets: &Targets,
+        fps: f64,
+    ) -> Result<()> {
         let Target::Mapped(m) = self else {
             anyhow::bail!("IK targets need a joint-mapped robot");
         };

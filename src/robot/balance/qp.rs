@@ -23,7 +23,6 @@ use std::collections::BTreeMap;
 
 use super::super::dynamics::{convex_hull_2d, GRAVITY_MPS2};
 
-
 /// What the programme knows of one output frame.
 #[derive(Debug, Clone)]
 pub struct ShiftFrame {
@@ -217,9 +216,8 @@ pub fn com_shift(frames: &[ShiftFrame], dt_s: f64, params: &ShiftParams) -> Resu
     }
     for (k, f) in frames.iter().enumerate() {
         for (a, axis) in [ix(k), iy(k)].into_iter().enumerate() {
-            let [lo, hi] = [0, 1].map(|b| {
-                f.shift_bounds_m[b][a].clamp(-params.max_shift_m, params.max_shift_m)
-            });
+            let [lo, hi] = [0, 1]
+                .map(|b| f.shift_bounds_m[b][a].clamp(-params.max_shift_m, params.max_shift_m));
             rows.push((vec![(axis, 1.0)], hi));
             rows.push((vec![(axis, -1.0)], -lo.min(hi)));
         }
@@ -339,10 +337,17 @@ mod tests {
                 .sum::<f64>();
             let zmp = frames[k].zmp_m.unwrap();
             let shifted = [zmp[0] + d[k][0] - 0.7 / GRAVITY_MPS2 * d2, zmp[1] + d[k][1]];
-            assert!(distance_outside(&hull, shifted) < 1e-3, "frame {k}: {shifted:?}");
+            assert!(
+                distance_outside(&hull, shifted) < 1e-3,
+                "frame {k}: {shifted:?}"
+            );
             assert!(d[k][0].abs() <= p.max_shift_m + 1e-6);
         }
         // Frames far from the bump need (almost) no shift.
-        assert!(d[5][0].abs() < 5e-3 && d[n - 5][0].abs() < 5e-3, "{:?}", (d[5], d[n - 5]));
+        assert!(
+            d[5][0].abs() < 5e-3 && d[n - 5][0].abs() < 5e-3,
+            "{:?}",
+            (d[5], d[n - 5])
+        );
     }
 }

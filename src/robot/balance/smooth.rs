@@ -112,7 +112,10 @@ mod tests {
         lift[31] = 0.004;
         let e = smooth_envelope(&lift, 50.0, SMOOTHING_SIGMA_S);
         assert!(e.iter().zip(&lift).all(|(e, l)| e + 1e-12 >= *l));
-        let max_step = e.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f64::max);
+        let max_step = e
+            .windows(2)
+            .map(|w| (w[1] - w[0]).abs())
+            .fold(0.0, f64::max);
         assert!(max_step < 0.003, "{max_step}");
         assert_eq!(e[0], 0.0);
     }
