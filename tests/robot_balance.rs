@@ -172,3 +172,61 @@ fn the_report_is_what_the_returned_trajectory_does() {
         assert_eq!(a.root, b.root);
     }
 }
+
+/// `reindiffuse retarget --robot MAP --balance` writes the filtered trajectory and says what the
+/// filter did; without `--robot` it is refused.
+#[test]
+fn the_cli_writes_the_balanced_trajectory() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+    let walk = generate_family(Family::Walk, &mut rng).joints;
+    let npy = dir.path().join("walk.npy");
+    reindiffuse::motion::io::write_npy(&npy, &walk.into_dyn()).unwrap();
+    let map = Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/g1.yaml");
+    let run = |balance: bool, out: &str| {
+        let mut c = common::reindiffuse();
+        c.args([
+            "retarget",
+            npy.to_str().unwrap(),
+            "--robot",
+            map.to_str().unwrap(),
+        ]);
+        c.args(["--rate", "50", "-o", dir.path().join(out).to_str().unwrap()]);
+        if balance {
+            c.arg("--balance");
+        }
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let text = run(true, "balanced.json");
+    for line in [
+        "balance before:",
+        "balance smoothed:",
+        "balance after:",
+        "kept pass",
+    ] {
+        assert!(text.contains(line), "{line}: {text}");
+    }
+    run(false, "plain.json");
+    let read = |f: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join(f)).unwrap()).unwrap()
+    };
+    let (b, p) = (read("balanced.json"), read("plain.json"));
+    assert_eq!(
+        b["frames"].as_array().unwrap().len(),
+        p["frames"].as_array().unwrap().len()
+    );
+    assert_ne!(b["frames"][50]["root"], p["frames"][50]["root"]);
+    let o = common::reindiffuse()
+        .args([
+            "retarget",
+            npy.to_str().unwrap(),
+            "--balance",
+            "-o",
+            "/dev/null",
+        ])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+}

@@ -15,6 +15,7 @@ use crate::physics::ContactReport;
 use crate::physics::{GroundParams, GroundScene};
 use crate::render::figure::{render_figure_gif, Figure};
 use crate::render::{render_gif, RenderOptions};
+use crate::robot::balance::{BalanceFilter, BalanceParams};
 use crate::robot::export::{csv_rate_note, write_csv, write_gmr_pickle, write_npz};
 use crate::robot::{retarget, Humanoid, LimitReport, Target, Trajectory};
 use crate::ros::params::NodeParams;
@@ -106,6 +107,12 @@ struct G1Row {
     limits: LimitReport,
     ground_pen_frames: usize,
     self_frames: usize,
+    /// Share of contact frames with the ZMP within 2 cm of the support: the kinematic retarget,
+    /// then the balance-filtered trajectory the demo writes.
+    zmp_balanced: [f64; 2],
+    /// The dynamics check's verdict on the written trajectory, and its largest torque / effort.
+    feasible: bool,
+    max_effort_ratio: f64,
 }
 
 /// Runs the demo.
@@ -216,6 +223,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         None,
         Some(&Path::new(env!("CARGO_MANIFEST_DIR")).join(G1_MAP)),
     )
+    .and_then(BalanceFilter::new)
     .with_context(|| format!("loading the G1 ({G1_MAP})"))?;
     let mut g1_scene = GroundScene::new(GroundParams::default());
     let gate = NodeParams::default().gate();
@@ -319,21 +327,28 @@ fn pick_candidate(
     choice.into_chosen().map(|c| c.0).context("no candidate")
 }
 
-/// Retargets one motion onto the G1 at [`G1_RATE_HZ`], checks it in the rapier scene on the G1's
-/// own collision geometry and writes `_g1.json` (the [`Trajectory`]), `_g1.csv` (BeyondMimic,
+/// Retargets one motion onto the G1 at [`G1_RATE_HZ`] through the balance filter (as the node
+/// publishes it), checks it in the rapier scene on the G1's own collision geometry and with its
+/// dynamics, and writes `_g1.json` (the [`Trajectory`]), `_g1.csv` (BeyondMimic,
 /// headerless, with its sidecar `_g1.csv.json`), `_g1.pkl` (GMR's pickle), `_g1.npz` (the
 /// project's NPZ), `_g1.physics.json` (the [`ContactReport`]) and `_g1.gif` (every link).
 fn retarget_g1(
-    g1: &Target,
+    filter: &BalanceFilter,
     scene: &mut GroundScene,
     joints: ndarray::ArrayView3<f32>,
     fps: f64,
     path: &dyn Fn(&str) -> PathBuf,
 ) -> anyhow::Result<G1Row> {
+    let g1 = filter.target();
     let Target::Mapped(map) = g1 else {
         anyhow::bail!("{G1_MAP} is not a joint map");
     };
-    let traj: Trajectory = g1.retarget(joints, fps, Some(G1_RATE_HZ))?;
+    let (traj, balance) = filter.retarget(joints, fps, G1_RATE_HZ, &BalanceParams::default())?;
+    let traj: Trajectory = traj;
+    let dynamics = balance
+        .dynamics
+        .as_ref()
+        .context("the balance filter reports the dynamics check")?;
     write_atomic(path("_g1.json"), serde_json::to_string(&traj)?.as_bytes())?;
     // BeyondMimic's headerless CSV (+ its `.csv.json` sidecar with the rate), GMR's pickle, the
     // project's NPZ.
@@ -357,6 +372,12 @@ fn retarget_g1(
         limits: traj.limits.clone().unwrap_or_default(),
         ground_pen_frames: report.ground_penetration_frames,
         self_frames: report.self_intersection_frames,
+        zmp_balanced: [
+            balance.before.zmp_balanced_fraction,
+            balance.after.zmp_balanced_fraction,
+        ],
+        feasible: dynamics.feasible(),
+        max_effort_ratio: dynamics.summary.max_effort_ratio,
     })
 }
 
@@ -423,22 +444,24 @@ fn summary(rows: &[Row], source: &str) -> String {
         t,
         "Robots: the t2m humanoid (urdf/humanoid.urdf, 20 fps) and the Unitree G1 ({G1_MAP}, {G1_RATE_HZ} Hz; \
          IK error of the mapped links, joint velocity / limit, position-limit violations, rapier frames on its \
-         collision geometry)\n"
+         collision geometry; balance filter: contact frames with the ZMP within 2 cm of the support before -> \
+         after, the dynamics check's verdict and largest torque / effort limit)\n"
     );
-    let _ = writeln!(t, "| motion | text | frames | kind (kinematic) | gen (s) | skate ratio | float (m) | penetrate (m) | clip (m) | rapier ground pen. max (m) | foot-foot max (m) | self-int. frames | rapier/joint agreement | FK err (m) | node gate (candidate) | G1 IK err (m) | G1 max vel. ratio | G1 limit viol. | G1 ground pen. frames | G1 self-int. frames |");
+    let _ = writeln!(t, "| motion | text | frames | kind (kinematic) | gen (s) | skate ratio | float (m) | penetrate (m) | clip (m) | rapier ground pen. max (m) | foot-foot max (m) | self-int. frames | rapier/joint agreement | FK err (m) | node gate (candidate) | G1 IK err (m) | G1 max vel. ratio | G1 limit viol. | G1 ground pen. frames | G1 self-int. frames | G1 ZMP in support (%) | G1 dynamics (torque/effort) |");
     let _ = writeln!(
         t,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for r in rows {
         let m = &r.metrics;
         let _ = writeln!(
             t,
-            "| {} | {} | {} | {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.2} | {:.4} | {} ({} of {}) | {:.4} | {:.2} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.2} | {:.4} | {} ({} of {}) | {:.4} | {:.2} | {} | {} | {} | {:.0} -> {:.0} | {} ({:.2}) |",
             r.name, r.text, r.frames, r.kind, r.gen_s, m.skate_ratio, m.float_m, m.penetrate_m, m.clip_m,
             r.ground_pen_max_m, r.foot_foot_max_m, r.self_frames, r.agreement, r.fk_mean_m,
             if r.gate_passed { "pass" } else { "FAIL" }, r.candidate.0, r.candidate.1, r.g1.ik_mean_m, r.g1.limits.max_velocity_ratio, r.g1.limits.position_violations,
-            r.g1.ground_pen_frames, r.g1.self_frames
+            r.g1.ground_pen_frames, r.g1.self_frames, 100.0 * r.g1.zmp_balanced[0], 100.0 * r.g1.zmp_balanced[1],
+            if r.g1.feasible { "feasible" } else { "infeasible" }, r.g1.max_effort_ratio
         );
     }
     t

@@ -1,11 +1,13 @@
-//! `reindiffuse retarget JOINTS.npy [--index K] [--robot MAP.yaml] -o TRAJ.json [--rate HZ]
-//! [--csv OUT.csv [--csv-header]] [--gmr OUT.pkl] [--npz OUT.npz]`: joint positions (one motion,
-//! or sample K of `generate`'s batch) to a robot's trajectory (the t2m humanoid by default), and
-//! the files tracking pipelines load (`robot::export`).
+//! `reindiffuse retarget JOINTS.npy [--index K] [--robot MAP.yaml [--balance]] -o TRAJ.json
+//! [--rate HZ] [--csv OUT.csv [--csv-header]] [--gmr OUT.pkl] [--npz OUT.npz]`: joint positions
+//! (one motion, or sample K of `generate`'s batch) to a robot's trajectory (the t2m humanoid by
+//! default), optionally through the balance filter (`robot::balance`), and the files tracking
+//! pipelines load (`robot::export`).
 use anyhow::{Context, Result};
 use clap::Args as ClapArgs;
 use std::path::PathBuf;
 
+use crate::robot::balance::{BalanceFilter, BalanceParams, BalanceSummary};
 use crate::robot::export::{
     csv_rate_note, csv_sidecar_path, gmr_rate_note, write_csv, write_gmr_pickle, write_npz,
 };
@@ -47,6 +49,14 @@ pub struct Args {
     /// local_body_pos, link_body_list), as GMR's load_robot_motion reads it.
     #[arg(long)]
     pub gmr: Option<PathBuf>,
+    /// Run the balance filter (a joint-mapped robot only): smooth the output and shift the
+    /// pelvis's horizontal path so the ZMP stays in the support polygon; prints the dynamics
+    /// check before and after.
+    #[arg(long, requires = "robot")]
+    pub balance: bool,
+    /// Re-targeting passes of the balance filter.
+    #[arg(long, default_value_t = BalanceParams::default().passes, requires = "balance")]
+    pub balance_passes: usize,
     /// Also write the project's NPZ (GMR-like keys fps, root_pos, root_rot xyzw, dof_pos,
     /// joint_names; not GMR's format: that is --gmr).
     #[arg(long)]
@@ -57,9 +67,44 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let joints = crate::motion::io::read_motion_joints(&args.joints, args.index)?;
     let target = Target::load(args.urdf.as_deref(), args.robot.as_deref())?;
-    let traj = target
-        .retarget(joints.view(), args.fps, args.rate)
-        .with_context(|| format!("retargeting {}", args.joints.display()))?;
+    let traj = if args.balance {
+        let filter = BalanceFilter::new(target.clone())?;
+        let params = BalanceParams {
+            passes: args.balance_passes,
+            ..BalanceParams::default()
+        };
+        let (traj, r) = filter
+            .retarget(
+                joints.view(),
+                args.fps,
+                args.rate.unwrap_or(args.fps),
+                &params,
+            )
+            .with_context(|| format!("balancing {}", args.joints.display()))?;
+        let line = |what: &str, s: &BalanceSummary| {
+            println!(
+                "balance {what}: ZMP within 2 cm of the support on {:.1} % of {} contact frames \
+                 (outside p95 {:.3} m), bodies max {:.3} m / mean {:.3} m from their targets",
+                100.0 * s.zmp_balanced_fraction,
+                s.contact_frames,
+                s.zmp_outside_p95_m,
+                s.tracking_max_m,
+                s.tracking_mean_m
+            )
+        };
+        line("before", &r.before);
+        line("smoothed", &r.smoothed);
+        line("after", &r.after);
+        println!(
+            "balance: kept pass {} of {}, pelvis moved up to {:.3} m",
+            r.pass, params.passes, r.max_pelvis_shift_m
+        );
+        traj
+    } else {
+        target
+            .retarget(joints.view(), args.fps, args.rate)
+            .with_context(|| format!("retargeting {}", args.joints.display()))?
+    };
     crate::motion::io::write_atomic(&args.output, serde_json::to_string(&traj)?.as_bytes())?;
     // Each file named with what its consumer must be told: the rate.
     if let Some(p) = &args.csv {
