@@ -169,7 +169,7 @@ pub fn com_shift(frames: &[ShiftFrame], dt_s: f64, params: &ShiftParams) -> Resu
     let nv = 2 * n + contact.len();
     let (ix, iy) = (|k: usize| k, |k: usize| n + k);
     let mut obj = Quadratic::new(nv);
-    for k in 0..n {
+    for (k, frame) in frames.iter().enumerate() {
         for axis in [ix(k), iy(k)] {
             obj.add(params.w_shift, &[(axis, 1.0)], 0.0);
         }
@@ -183,9 +183,9 @@ pub fn com_shift(frames: &[ShiftFrame], dt_s: f64, params: &ShiftParams) -> Resu
         for (off, a) in [(0, 0), (n, 1)] {
             let row: Vec<(usize, f64)> = d2.iter().map(|&(c, v)| (off + c, v)).collect();
             obj.add(params.w_accel, &row, 0.0);
-            if frames[k].zmp_m.is_none() {
+            if frame.zmp_m.is_none() {
                 // Ballistic flight: the shifted horizontal acceleration is zero.
-                obj.add(params.w_flight, &row, -frames[k].com_accel_xy_mps2[a]);
+                obj.add(params.w_flight, &row, -frame.com_accel_xy_mps2[a]);
             }
         }
     }

@@ -58,8 +58,8 @@ pub fn smooth(traj: &mut Trajectory, sigma_s: f64) {
             *q = 0.0;
         }
         for &(j, wj) in &w {
-            for a in 0..3 {
-                p[a] += wj * old[j].root.position[a];
+            for (pa, oa) in p.iter_mut().zip(&old[j].root.position) {
+                *pa += wj * oa;
             }
             tangent += wj * (rot[k].inverse() * rot[j]).scaled_axis();
             for (q, qj) in f.positions.iter_mut().zip(&old[j].positions) {
