@@ -9,3 +9,7 @@ demo: setup
 
 test:
 	bash scripts/test.sh
+
+# The hand-timed benchmarks whose results docs/robot.md records (release, one thread).
+bench: setup
+	cargo bench --locked --bench robot_physics
