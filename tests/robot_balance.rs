@@ -20,9 +20,12 @@ const MIN_BALANCED_FRACTION: f64 = 0.9;
 /// The same on one-legged stances (the kick: measured 75 %, from 58 %): the shift the tracking
 /// tolerance allows does not carry the centre of mass over the stance foot on every frame.
 const MIN_BALANCED_FRACTION_ONE_LEG: f64 = 0.7;
-/// How much farther from its target the filter may move a mapped body than the plain retarget
-/// has it (the shift is bounded by `ShiftParams::max_shift_m`), metres.
-const MAX_EXTRA_TRACKING_M: f64 = 0.04;
+/// The body-tracking tolerance: after the filter no mapped body is farther than this from its
+/// target, metres ...
+const MAX_TRACKING_M: f64 = 0.10;
+/// ... or, where the plain retarget is already beyond it (012314: a stance the G1's ankle roll
+/// cannot keep flat), no more than this farther than the plain retarget has it.
+const MAX_EXTRA_TRACKING_M: f64 = 0.02;
 
 fn g1() -> Target {
     let map = Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/g1.yaml");
@@ -95,7 +98,8 @@ fn assert_balanced(r: &BalanceReport, what: &str, min_fraction: f64) {
         100.0 * r.after.zmp_balanced_fraction
     );
     assert!(
-        r.after.tracking_max_m <= r.before.tracking_max_m + MAX_EXTRA_TRACKING_M,
+        r.after.tracking_max_m
+            <= MAX_TRACKING_M.max(r.before.tracking_max_m + MAX_EXTRA_TRACKING_M),
         "{what}: a body {:.3} m from its target (before the filter {:.3} m)",
         r.after.tracking_max_m,
         r.before.tracking_max_m

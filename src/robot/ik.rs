@@ -165,39 +165,14 @@ pub fn sole_points(robot: &Robot, link: usize, rest: &UnitQuaternion<f64>) -> Ve
     let mut pts: Vec<Vector3<f64>> = vec![];
     for c in &robot.links[link].collisions {
         let o = c.origin;
-        let at = |p: Vector3<f64>| (o * nalgebra::Point3::from(p)).coords;
         // Shape-local down direction.
         let down = -(o.rotation.inverse() * up);
-        match &c.shape {
-            Shape::ConvexHull { points_m } => {
-                pts.extend(points_m.iter().map(|q| at(Vector3::from(*q))))
-            }
-            Shape::Ball { radius_m } => pts.push(at(down * *radius_m)),
-            Shape::Capsule {
-                half_height_m,
-                radius_m,
-            }
-            | Shape::Cylinder {
-                half_height_m,
-                radius_m,
-            } => {
-                for s in [-1.0, 1.0] {
-                    pts.push(at(
-                        Vector3::new(0.0, 0.0, s * half_height_m) + down * *radius_m
-                    ));
-                }
-            }
-            Shape::Cuboid { half_extents_m: h } => {
-                for k in 0..8 {
-                    let sgn = |b: usize| if k & (1 << b) == 0 { -1.0 } else { 1.0 };
-                    pts.push(at(Vector3::new(
-                        sgn(0) * h[0],
-                        sgn(1) * h[1],
-                        sgn(2) * h[2],
-                    )));
-                }
-            }
-        }
+        pts.extend(
+            c.shape
+                .rounded_points()
+                .into_iter()
+                .map(|(p, r)| (o * nalgebra::Point3::from(p + down * r)).coords),
+        );
     }
     let height = |p: &Vector3<f64>| (rest * p).z;
     let low = pts.iter().map(height).fold(f64::INFINITY, f64::min);
@@ -995,40 +970,9 @@ fn lowest_point(robot: &Robot, link: usize, pose: &Isometry3<f64>) -> Option<(f6
     };
     for c in &robot.links[link].collisions {
         let o = c.origin;
-        let m = pose * o;
-        let down = -(m.rotation.inverse() * Vector3::z());
-        let at = |p: Vector3<f64>| (o * nalgebra::Point3::from(p)).coords;
-        match &c.shape {
-            Shape::ConvexHull { points_m } => {
-                for q in points_m {
-                    consider(at(Vector3::from(*q)));
-                }
-            }
-            Shape::Ball { radius_m } => consider(at(down * *radius_m)),
-            Shape::Capsule {
-                half_height_m,
-                radius_m,
-            }
-            | Shape::Cylinder {
-                half_height_m,
-                radius_m,
-            } => {
-                for s in [-1.0, 1.0] {
-                    consider(at(
-                        Vector3::new(0.0, 0.0, s * half_height_m) + down * *radius_m
-                    ));
-                }
-            }
-            Shape::Cuboid { half_extents_m: h } => {
-                for k in 0..8 {
-                    let sgn = |b: usize| if k & (1 << b) == 0 { -1.0 } else { 1.0 };
-                    consider(at(Vector3::new(
-                        sgn(0) * h[0],
-                        sgn(1) * h[1],
-                        sgn(2) * h[2],
-                    )));
-                }
-            }
+        let down = -((pose * o).rotation.inverse() * Vector3::z());
+        for (p, r) in c.shape.rounded_points() {
+            consider((o * nalgebra::Point3::from(p + down * r)).coords);
         }
     }
     best

@@ -37,6 +37,37 @@ pub enum Shape {
     ConvexHull { points_m: Vec<[f64; 3]> },
 }
 
+impl Shape {
+    /// The points of the shape (its frame, metres) that can be its lowest one, each with the
+    /// radius of the rounding around it: hull vertices and box corners (radius 0), a sphere's
+    /// centre, a capsule's or cylinder's two end centres (their radius). The lowest point of
+    /// the shape along a unit direction `down` is the lowest of `point + radius * down`.
+    pub fn rounded_points(&self) -> Vec<(Vector3<f64>, f64)> {
+        match self {
+            Shape::ConvexHull { points_m } => {
+                points_m.iter().map(|p| (Vector3::from(*p), 0.0)).collect()
+            }
+            Shape::Ball { radius_m } => vec![(Vector3::zeros(), *radius_m)],
+            Shape::Capsule {
+                half_height_m,
+                radius_m,
+            }
+            | Shape::Cylinder {
+                half_height_m,
+                radius_m,
+            } => [-1.0, 1.0]
+                .map(|s| (Vector3::new(0.0, 0.0, s * half_height_m), *radius_m))
+                .to_vec(),
+            Shape::Cuboid { half_extents_m: h } => (0..8)
+                .map(|k| {
+                    let s = |b: usize| if k & (1 << b) == 0 { -1.0 } else { 1.0 };
+                    (Vector3::new(s(0) * h[0], s(1) * h[1], s(2) * h[2]), 0.0)
+                })
+                .collect(),
+        }
+    }
+}
+
 /// A collision shape placed in its link.
 #[derive(Debug, Clone)]
 pub struct Collision {

@@ -11,7 +11,7 @@ use clarabel::solver::{
 };
 use nalgebra::{Isometry3, Point3, Vector3};
 
-use crate::robot::model::{Robot, Shape};
+use crate::robot::model::Robot;
 
 /// A foot point within this of the floor touches it, metres (the G1's sole spheres in a
 /// planted foot sit within a few millimetres of it; 1 cm leaves room for a sole on an edge).
@@ -43,38 +43,19 @@ impl FootPoint {
 
 /// The candidate contact points of a link's collision geometry.
 pub fn foot_points(robot: &Robot, link: usize) -> Vec<FootPoint> {
-    let mut out = Vec::new();
-    for c in &robot.links[link].collisions {
-        let at = |p: Vector3<f64>, r: f64| FootPoint {
-            local_m: (c.origin * Point3::from(p)).coords,
-            radius_m: r,
-        };
-        match &c.shape {
-            Shape::ConvexHull { points_m } => {
-                out.extend(points_m.iter().map(|p| at(Vector3::from(*p), 0.0)))
-            }
-            Shape::Ball { radius_m } => out.push(at(Vector3::zeros(), *radius_m)),
-            Shape::Capsule {
-                half_height_m,
-                radius_m,
-            }
-            | Shape::Cylinder {
-                half_height_m,
-                radius_m,
-            } => {
-                for s in [-1.0, 1.0] {
-                    out.push(at(Vector3::new(0.0, 0.0, s * half_height_m), *radius_m));
-                }
-            }
-            Shape::Cuboid { half_extents_m: h } => {
-                for i in 0..8 {
-                    let s = |b: usize| if i >> b & 1 == 1 { 1.0 } else { -1.0 };
-                    out.push(at(Vector3::new(s(0) * h[0], s(1) * h[1], s(2) * h[2]), 0.0));
-                }
-            }
-        }
-    }
-    out
+    robot.links[link]
+        .collisions
+        .iter()
+        .flat_map(|c| {
+            c.shape
+                .rounded_points()
+                .into_iter()
+                .map(|(p, r)| FootPoint {
+                    local_m: (c.origin * Point3::from(p)).coords,
+                    radius_m: r,
+                })
+        })
+        .collect()
 }
 
 /// Convex hull of points in the plane (Andrew's monotone chain), counter-clockwise, without
