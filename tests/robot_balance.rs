@@ -33,17 +33,7 @@ fn g1() -> Target {
 }
 
 fn real_or_synthetic() -> ndarray::Array3<f32> {
-    match common::shared("reference/humanml3d/new_joints/012314.npy") {
-        Some(p) => reindiffuse::motion::io::read_npy(&p)
-            .unwrap()
-            .into_dimensionality()
-            .unwrap(),
-        None => {
-            eprintln!("../shared absent: a synthetic walk instead of 012314");
-            let mut rng = rand::rngs::StdRng::seed_from_u64(3);
-            generate_family(Family::Walk, &mut rng).joints
-        }
-    }
+    common::real_or_synthetic().0
 }
 
 fn balance(

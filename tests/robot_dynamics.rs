@@ -402,22 +402,7 @@ fn an_arm_swing_beyond_the_effort_limits_is_caught() {
 
 /// The real motion 012314 (or a synthetic walk when ../shared is absent).
 fn real_or_synthetic() -> (ndarray::Array3<f32>, &'static str) {
-    match common::shared("reference/humanml3d/new_joints/012314.npy") {
-        Some(p) => (
-            reindiffuse::motion::io::read_npy(&p)
-                .unwrap()
-                .into_dimensionality()
-                .unwrap(),
-            "012314",
-        ),
-        None => {
-            let mut rng = rand::rngs::StdRng::seed_from_u64(3);
-            (
-                generate_family(Family::Walk, &mut rng).joints,
-                "synthetic walk",
-            )
-        }
-    }
+    common::real_or_synthetic()
 }
 
 #[test]

@@ -29,17 +29,7 @@ fn map_path(name: &str) -> PathBuf {
 }
 
 fn real_or_synthetic() -> ndarray::Array3<f32> {
-    match common::shared("reference/humanml3d/new_joints/012314.npy") {
-        Some(p) => reindiffuse::motion::io::read_npy(&p)
-            .unwrap()
-            .into_dimensionality()
-            .unwrap(),
-        None => {
-            eprintln!("../shared absent: a synthetic walk instead of 012314");
-            let mut rng = rand::rngs::StdRng::seed_from_u64(3);
-            generate_family(Family::Walk, &mut rng).joints
-        }
-    }
+    common::real_or_synthetic().0
 }
 
 /// A joint this close to a limit (fraction of its range) is at the limit.

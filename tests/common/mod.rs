@@ -60,3 +60,27 @@ pub fn test_device() -> tch::Device {
         .and_then(|d| d.resolve())
         .unwrap_or_else(|e| panic!("REINDIFFUSE_TEST_DEVICE={spec}: {e}"))
 }
+
+/// The real HumanML3D motion 012314 (`../shared`) as joints `[T, 22, 3]`, or, where it is
+/// absent, a procedural walk (seed 3) with the reason printed; the name says which.
+pub fn real_or_synthetic() -> (ndarray::Array3<f32>, &'static str) {
+    use rand::SeedableRng;
+    match shared("reference/humanml3d/new_joints/012314.npy") {
+        Some(p) => (
+            reindiffuse::motion::io::read_npy(&p)
+                .unwrap()
+                .into_dimensionality()
+                .unwrap(),
+            "012314",
+        ),
+        None => {
+            eprintln!("../shared absent: a synthetic walk instead of 012314");
+            let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+            let walk = reindiffuse::synth::generate_family(
+                reindiffuse::synth::families::Family::Walk,
+                &mut rng,
+            );
+            (walk.joints, "synthetic walk")
+        }
+    }
+}
