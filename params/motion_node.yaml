@@ -34,6 +34,30 @@ motion_node:
       max_rapier_penetration_m: 0.05
       # Also publish on /motion_trajectory when no candidate passed (always in /motion_result).
       publish_failed: false
+      # Also fail a candidate the robot dynamics check finds infeasible (robot_map robots only).
+      # Off by default: the check is reported in every PhysicsReport, but the kick's one-legged
+      # stances stay ~25 % of contact frames outside the support even after the balance filter,
+      # and the gate would reject them (docs/ros.md).
+      dynamics: false
+    # Robot dynamics check (robot::dynamics, on the robot_map robot's URDF inertias, at the
+    # published rate): a frame counts against the motion when its zero-moment point is more than
+    # max_zmp_outside_m outside the support polygon, its residual force (what no foot contact
+    # explains) is over max_residual_fraction of m*g, or a joint torque is over max_effort_ratio
+    # of its URDF effort limit; the motion is feasible when each is on at most
+    # allowed_frame_fraction of the frames.
+    dynamics:
+      max_zmp_outside_m: 0.02
+      max_residual_fraction: 0.1
+      max_effort_ratio: 1.0
+      allowed_frame_fraction: 0.05
+    # Friction coefficient between sole and floor (dynamics check and balance filter).
+    friction_mu: 0.7
+    # On a robot_map robot, publish the balance filter's trajectory (robot::balance: the pelvis
+    # path shifted so that the zero-moment point stays in the support polygon, at output_rate_hz);
+    # false, or the humanoid: the plain retarget.
+    balance_filter: true
+    # The balance filter's re-targeting passes (0..=20; more: closer balance, slower).
+    balance_passes: 6
     # Goals waiting for the generator at most; more get a BUSY result.
     queue_size: 4
     # The humanoid URDF: the physics gate checks every candidate on it and, without robot_map, it is

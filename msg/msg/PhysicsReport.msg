@@ -23,3 +23,15 @@ bool passed
 float32 reward
 # Which checker produced this report.
 string checker
+# True when the robot dynamics check ran (a joint-mapped robot: its URDF inertias, at the published rate).
+bool dynamics_checked
+# True when the robot can do the motion: residual force, zero-moment point and joint torques within the node's dynamics.* thresholds.
+bool dynamics_feasible
+# Fraction of contact frames whose zero-moment point is more than dynamics.max_zmp_outside_m outside the support polygon.
+float32 zmp_outside_fraction
+# Fraction of frames whose residual force (what no foot contact explains) is over dynamics.max_residual_fraction of m*g.
+float32 residual_over_fraction
+# Largest joint torque over its URDF effort limit, any frame (1: at the limit).
+float32 max_effort_ratio
+# True when the published trajectory went through the balance filter (parameter balance_filter).
+bool balance_filtered

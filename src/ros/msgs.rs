@@ -403,6 +403,12 @@ pub struct PhysicsReport {
     pub passed: bool,
     pub reward: f32,
     pub checker: String,
+    pub dynamics_checked: bool,
+    pub dynamics_feasible: bool,
+    pub zmp_outside_fraction: f32,
+    pub residual_over_fraction: f32,
+    pub max_effort_ratio: f32,
+    pub balance_filtered: bool,
 }
 ros_msg!(
     PhysicsReport,

@@ -3,6 +3,11 @@
 //! Nested YAML maps become dotted names (`gate: {max_skate_ratio: 0.1}` = `gate.max_skate_ratio`).
 //! An unknown name or a value of the wrong type or range stops start-up with a message naming the
 //! parameter (and the file).
+use crate::robot::balance::BalanceParams;
+use crate::robot::dynamics::{
+    DynamicsParams, Thresholds, ALLOWED_FRAME_FRACTION, DEFAULT_FRICTION_MU, MAX_EFFORT_RATIO,
+    MAX_RESIDUAL_FRACTION, MAX_ZMP_OUTSIDE_M,
+};
 use anyhow::{bail, Context, Result};
 use serde_yaml_ng::Value;
 use std::path::{Path, PathBuf};
@@ -45,6 +50,28 @@ pub struct NodeParams {
     pub gate_max_clip_m: f64,
     pub gate_max_rapier_penetration_m: f64,
     pub gate_publish_failed: bool,
+    /// Fail the gate on the robot dynamics check's verdict (parameter `gate.dynamics`); off: the
+    /// check is reported in every result but never rejects a candidate.
+    pub gate_dynamics: bool,
+    /// Dynamics check: a contact frame's zero-moment point farther than this outside the support
+    /// polygon counts against the motion, metres (`dynamics.max_zmp_outside_m`).
+    pub dynamics_max_zmp_outside_m: f64,
+    /// Dynamics check: a frame whose residual force is over this fraction of m g counts against
+    /// the motion (`dynamics.max_residual_fraction`).
+    pub dynamics_max_residual_fraction: f64,
+    /// Dynamics check: a frame with a joint torque over this multiple of its URDF effort limit
+    /// counts against the motion (`dynamics.max_effort_ratio`).
+    pub dynamics_max_effort_ratio: f64,
+    /// Dynamics check: the motion is feasible when each kind of violation is on at most this
+    /// fraction of frames (`dynamics.allowed_frame_fraction`).
+    pub dynamics_allowed_frame_fraction: f64,
+    /// Friction coefficient between sole and floor of the dynamics check and the balance filter.
+    pub friction_mu: f64,
+    /// Publish the balance filter's trajectory (`crate::robot::balance`) for a joint-mapped robot
+    /// (`robot_map`); off, or on the humanoid: the plain retarget.
+    pub balance_filter: bool,
+    /// The balance filter's re-targeting passes (`BalanceParams::passes`).
+    pub balance_passes: i64,
     pub queue_size: i64,
     pub urdf_path: String,
     /// A joint-map file (`urdf/g1.yaml`): retarget onto that robot instead of the humanoid of
@@ -110,6 +137,14 @@ impl Default for NodeParams {
             gate_max_clip_m: 0.02,
             gate_max_rapier_penetration_m: 0.05,
             gate_publish_failed: false,
+            gate_dynamics: false,
+            dynamics_max_zmp_outside_m: MAX_ZMP_OUTSIDE_M,
+            dynamics_max_residual_fraction: MAX_RESIDUAL_FRACTION,
+            dynamics_max_effort_ratio: MAX_EFFORT_RATIO,
+            dynamics_allowed_frame_fraction: ALLOWED_FRAME_FRACTION,
+            friction_mu: DEFAULT_FRICTION_MU,
+            balance_filter: true,
+            balance_passes: 6,
             queue_size: 4,
             urdf_path: "urdf/humanoid.urdf".into(),
             robot_map: String::new(),
@@ -238,7 +273,32 @@ impl NodeParams {
             max_penetrate_m: self.gate_max_penetrate_m as f32,
             max_clip_m: self.gate_max_clip_m as f32,
             max_rapier_penetration_m: self.gate_max_rapier_penetration_m as f32,
+            dynamics: self.gate_dynamics,
         }
+    }
+
+    /// The robot dynamics check's parameters: `friction_mu` and the `dynamics.*` thresholds.
+    pub fn dynamics_params(&self) -> DynamicsParams {
+        DynamicsParams {
+            friction_mu: self.friction_mu,
+            thresholds: Thresholds {
+                max_residual_fraction: self.dynamics_max_residual_fraction,
+                max_zmp_outside_m: self.dynamics_max_zmp_outside_m,
+                max_effort_ratio: self.dynamics_max_effort_ratio,
+                allowed_frame_fraction: self.dynamics_allowed_frame_fraction,
+            },
+            ..DynamicsParams::default()
+        }
+    }
+
+    /// The balance filter's parameters (`balance_passes`, the dynamics check's), `None` when
+    /// `balance_filter` is off.
+    pub fn balance_params(&self) -> Option<BalanceParams> {
+        self.balance_filter.then(|| BalanceParams {
+            passes: self.balance_passes as usize,
+            dynamics: self.dynamics_params(),
+            ..BalanceParams::default()
+        })
     }
 
     /// The trajectories' rate: `output_rate_hz`, or `None` (0) for the motion's own rate.
@@ -468,6 +528,22 @@ impl NodeParams {
                 self.gate_max_rapier_penetration_m = float(name, v, 0.0, 10.0)?
             }
             "gate.publish_failed" => self.gate_publish_failed = boolean(name, v)?,
+            "gate.dynamics" => self.gate_dynamics = boolean(name, v)?,
+            "dynamics.max_zmp_outside_m" => {
+                self.dynamics_max_zmp_outside_m = float(name, v, 0.0, 1.0)?
+            }
+            "dynamics.max_residual_fraction" => {
+                self.dynamics_max_residual_fraction = float(name, v, 0.0, 10.0)?
+            }
+            "dynamics.max_effort_ratio" => {
+                self.dynamics_max_effort_ratio = float(name, v, 0.0, 100.0)?
+            }
+            "dynamics.allowed_frame_fraction" => {
+                self.dynamics_allowed_frame_fraction = float(name, v, 0.0, 1.0)?
+            }
+            "friction_mu" => self.friction_mu = float(name, v, 0.01, 10.0)?,
+            "balance_filter" => self.balance_filter = boolean(name, v)?,
+            "balance_passes" => self.balance_passes = int(name, v, 0, 20)?,
             "queue_size" => self.queue_size = int(name, v, 1, 10_000)?,
             "urdf_path" => self.urdf_path = string(name, v)?,
             "robot_map" => self.robot_map = string(name, v)?,
@@ -537,6 +613,26 @@ impl NodeParams {
                 D(self.gate_max_rapier_penetration_m),
             ),
             ("gate.publish_failed", B(self.gate_publish_failed)),
+            ("gate.dynamics", B(self.gate_dynamics)),
+            (
+                "dynamics.max_zmp_outside_m",
+                D(self.dynamics_max_zmp_outside_m),
+            ),
+            (
+                "dynamics.max_residual_fraction",
+                D(self.dynamics_max_residual_fraction),
+            ),
+            (
+                "dynamics.max_effort_ratio",
+                D(self.dynamics_max_effort_ratio),
+            ),
+            (
+                "dynamics.allowed_frame_fraction",
+                D(self.dynamics_allowed_frame_fraction),
+            ),
+            ("friction_mu", D(self.friction_mu)),
+            ("balance_filter", B(self.balance_filter)),
+            ("balance_passes", I(self.balance_passes)),
             ("queue_size", I(self.queue_size)),
             ("urdf_path", S(self.urdf_path.clone())),
             ("robot_map", S(self.robot_map.clone())),
@@ -836,6 +932,40 @@ mod tests {
             (p.blend_s, p.topic_joint_states_in.as_str()),
             (1.5, "/robot/joint_states")
         );
+        // The dynamics check and balance filter: reported, not gated, filter on by default.
+        let d = NodeParams::default();
+        assert!(!d.gate().dynamics && d.balance_filter);
+        assert_eq!(d.dynamics_params(), DynamicsParams::default());
+        assert_eq!(
+            d.balance_params().unwrap().passes,
+            BalanceParams::default().passes
+        );
+        let la = parse_command_line(&args(
+            "--ros-args -p gate.dynamics:=true -p dynamics.max_zmp_outside_m:=0.03 \
+             -p dynamics.max_residual_fraction:=0.2 -p dynamics.max_effort_ratio:=1.5 \
+             -p dynamics.allowed_frame_fraction:=0.1 -p friction_mu:=0.5 -p balance_passes:=2",
+        ))
+        .unwrap();
+        let p = NodeParams::from_launch(&la).unwrap();
+        assert!(p.gate().dynamics);
+        let dp = p.dynamics_params();
+        assert_eq!(
+            (
+                dp.friction_mu,
+                dp.thresholds.max_zmp_outside_m,
+                dp.thresholds.max_residual_fraction,
+                dp.thresholds.max_effort_ratio,
+                dp.thresholds.allowed_frame_fraction
+            ),
+            (0.5, 0.03, 0.2, 1.5, 0.1)
+        );
+        let bp = p.balance_params().unwrap();
+        assert_eq!((bp.passes, bp.dynamics), (2, dp));
+        let la = parse_command_line(&args("--ros-args -p balance_filter:=false")).unwrap();
+        assert!(NodeParams::from_launch(&la)
+            .unwrap()
+            .balance_params()
+            .is_none());
         let d = NodeParams::default().trajectory_options("base_link");
         assert_eq!(d, crate::ros::service::TrajectoryOptions::default());
     }
@@ -860,6 +990,16 @@ mod tests {
         );
         assert!(bad("--ros-args -p output_rate_hz:=fast").contains("must be a number"));
         assert!(bad("--ros-args -p robot_map:=3").contains("robot_map must be a string"));
+        assert!(bad("--ros-args -p balance_passes:=21").contains("out of range 0..=20"));
+        assert!(bad("--ros-args -p balance_passes:=-1").contains("out of range"));
+        assert!(bad("--ros-args -p balance_filter:=on").contains("true or false"));
+        assert!(bad("--ros-args -p gate.dynamics:=1").contains("true or false"));
+        assert!(bad("--ros-args -p friction_mu:=0").contains("friction_mu = 0 is out of range"));
+        assert!(bad("--ros-args -p friction_mu:=.nan").contains("out of range"));
+        assert!(bad("--ros-args -p dynamics.max_zmp_outside_m:=-0.01").contains("out of range"));
+        assert!(bad("--ros-args -p dynamics.max_residual_fraction:=.inf").contains("out of range"));
+        assert!(bad("--ros-args -p dynamics.max_effort_ratio:=-1").contains("out of range"));
+        assert!(bad("--ros-args -p dynamics.allowed_frame_fraction:=1.5").contains("out of range"));
         assert!(bad("--ros-args -p trajectory_lead_s:=-0.1").contains("out of range"));
         assert!(bad("--ros-args -p trajectory_lead_s:=.inf").contains("out of range"));
         assert!(bad("--ros-args -p trajectory_lead_s:=soon").contains("must be a number"));

@@ -623,6 +623,7 @@ mod tests {
                 max_penetrate_m: 1.0,
                 max_clip_m: 1.0,
                 max_rapier_penetration_m: 1.0,
+                dynamics: false,
             },
             world_frame: "world".into(),
             trajectory: TrajectoryOptions::default(),

@@ -208,14 +208,27 @@ fn service_for(params: &NodeParams, robots: Robots) -> Result<MotionService> {
         );
         Box::new(mdm)
     };
+    let retargeter = TargetRetargeter::with_balance(
+        target,
+        params.output_rate(),
+        target_label,
+        params.balance_params(),
+    )?;
+    // A joint-mapped robot gets the dynamics check on what is published (the humanoid's URDF
+    // is a skeleton's: no inertias, no sole geometry to check).
+    let checker = match retargeter.target() {
+        Target::Mapped(map) => RapierChecker::new(humanoid).with_dynamics(
+            crate::robot::dynamics::DynamicsModel::from_map(map)
+                .context("dynamics check of the robot_map robot")?,
+            params.dynamics_params(),
+            retargeter.balance_filtered(),
+        ),
+        Target::Humanoid(_) => RapierChecker::new(humanoid),
+    };
     Ok(MotionService {
         source,
-        retargeter: Box::new(TargetRetargeter::new(
-            target,
-            params.output_rate(),
-            target_label,
-        )),
-        checker: Box::new(RapierChecker::new(humanoid)),
+        retargeter: Box::new(retargeter),
+        checker: Box::new(checker),
         gate: params.gate(),
         world_frame: params.world_frame.clone(),
         trajectory: params.trajectory_options(&description.root_link),

@@ -1,10 +1,12 @@
 //! [`RapierChecker`]: the node's [`MotionChecker`], the rapier ground scene plus the paper's joint
-//! metrics, and the reward that picks the best candidate.
+//! metrics, the robot dynamics check on a joint-mapped robot, and the reward that picks the best
+//! candidate.
 use super::{Candidate, CheckReport, MotionChecker, RobotMotion};
 use crate::eval::physical::physical_metrics;
 use crate::physics::{GroundParams, GroundScene};
+use crate::robot::dynamics::{DynamicsModel, DynamicsParams};
 use crate::robot::{retarget, Humanoid};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use std::sync::Arc;
 
 /// The physics check: the rapier ground scene (`crate::physics::GroundScene::check`: ground
@@ -17,18 +19,52 @@ use std::sync::Arc;
 /// / (frames * CONTACT_HEIGHT_M) + (rapier penetrating frames + self-intersection frames) /
 /// frames)`: each joint metric per frame in units of the paper's 5 cm threshold, the rapier
 /// findings as the fraction of frames with a violation.
+///
+/// With [`Self::with_dynamics`] (a joint-mapped robot), the published trajectory itself, on
+/// that robot at its published rate, also gets the dynamics check
+/// (`crate::robot::dynamics::DynamicsModel::check`: residual wrench, zero-moment point in the
+/// support polygon, joint torques against the effort limits); the report carries its summary
+/// and verdict, which the gate uses when `gate.dynamics` is on. It does not enter the reward:
+/// the reward ranks the human motion, the same for every robot.
 pub struct RapierChecker {
     humanoid: Arc<Humanoid>,
     scene: GroundScene,
+    dynamics: Option<RobotDynamics>,
+}
+
+/// The dynamics check of the published robot: its model (built once), its parameters, and
+/// whether the trajectories it sees are the balance filter's.
+struct RobotDynamics {
+    model: DynamicsModel,
+    params: DynamicsParams,
+    balance_filtered: bool,
 }
 
 impl RapierChecker {
-    /// A flat ground at height 0 (`GroundParams::default()`).
+    /// A flat ground at height 0 (`GroundParams::default()`), no dynamics check.
     pub fn new(humanoid: Arc<Humanoid>) -> Self {
         RapierChecker {
             humanoid,
             scene: GroundScene::new(GroundParams::default()),
+            dynamics: None,
         }
+    }
+
+    /// Also runs the dynamics check of `model` (the published robot's, `DynamicsModel::from_map`)
+    /// with `params` on every trajectory of that robot; `balance_filtered` says whether those
+    /// trajectories come from the balance filter (reported as it is).
+    pub fn with_dynamics(
+        mut self,
+        model: DynamicsModel,
+        params: DynamicsParams,
+        balance_filtered: bool,
+    ) -> Self {
+        self.dynamics = Some(RobotDynamics {
+            model,
+            params,
+            balance_filtered,
+        });
+        self
     }
 }
 
@@ -43,11 +79,26 @@ impl RapierChecker {
 
 impl MotionChecker for RapierChecker {
     fn name(&self) -> String {
-        "rapier ground scene + eval::physical joint metrics".to_string()
+        let base = "rapier ground scene + eval::physical joint metrics";
+        match &self.dynamics {
+            Some(d) => format!("{base} + robot::dynamics on {}", d.model.robot.name),
+            None => base.to_string(),
+        }
     }
 
     fn check(&mut self, c: &Candidate, robot: &RobotMotion) -> Result<CheckReport> {
         let m = physical_metrics(c.joints_m.view(), c.skeleton);
+        // The dynamics of what is published: the trajectory as it is, on its own robot.
+        let dynamics = match &self.dynamics {
+            Some(d) if robot.joint_names == d.model.robot.joint_names => Some((
+                d.model
+                    .check(robot, &d.params)
+                    .with_context(|| format!("dynamics check on {}", d.model.robot.name))?
+                    .summary,
+                d.balance_filtered,
+            )),
+            _ => None,
+        };
         // The gate judges the human motion on the humanoid, frame for frame with the joint
         // metrics: a motion retargeted onto another robot (`robot_map`) or resampled
         // (`output_rate_hz`) is checked on the humanoid's own retargeting at the motion's rate.
@@ -59,7 +110,11 @@ impl MotionChecker for RapierChecker {
             &on_humanoid
         };
         let rapier = self.scene.check(&self.humanoid, robot)?;
-        Ok(CheckReport::from_checks(&m, &rapier))
+        let report = CheckReport::from_checks(&m, &rapier);
+        Ok(match dynamics {
+            Some((summary, filtered)) => report.with_dynamics(&summary, filtered),
+            None => report,
+        })
     }
 }
 
@@ -123,6 +178,7 @@ mod tests {
             max_penetrate_m: 0.05,
             max_clip_m: 0.02,
             max_rapier_penetration_m: 0.05,
+            dynamics: false,
         };
         assert!(!gate.passes(&ru) && !gate.passes(&rd));
     }
@@ -147,5 +203,73 @@ mod tests {
         let r50 = ck.check(&a, &at_50).unwrap();
         assert_eq!(r50.frames, 40);
         assert_eq!(r20, r50);
+    }
+
+    /// A checker with the G1's dynamics fills the dynamics fields from the check of the
+    /// published trajectory itself (the same summary as a fresh `DynamicsModel::check`); the
+    /// humanoid's trajectory, and a checker without dynamics, leave them empty.
+    #[test]
+    fn the_dynamics_fields_are_filled_for_the_g1_not_for_the_humanoid() {
+        use super::super::test_support::{corpus_walk, g1};
+        use super::super::TargetRetargeter;
+        use crate::robot::Target;
+        let h = humanoid();
+        let params = crate::ros::params::NodeParams::default();
+        let c = corpus_walk(4);
+        let g1 = g1();
+        let Target::Mapped(map) = &g1 else {
+            unreachable!()
+        };
+        let model = DynamicsModel::from_map(map).unwrap();
+        let mut ck = RapierChecker::new(h.clone()).with_dynamics(
+            model.clone(),
+            params.dynamics_params(),
+            false,
+        );
+        assert!(ck.name().contains("robot::dynamics on"), "{}", ck.name());
+        let traj = TargetRetargeter::new(g1.clone(), Some(50.0), "g1")
+            .retarget(&c)
+            .unwrap();
+        let r = ck.check(&c, &traj).unwrap();
+        let s = model
+            .check(&traj, &params.dynamics_params())
+            .unwrap()
+            .summary;
+        assert!(r.dynamics_checked && !r.balance_filtered, "{r:?}");
+        assert_eq!(
+            (
+                r.dynamics_feasible,
+                r.zmp_outside_fraction,
+                r.residual_over_fraction,
+                r.max_effort_ratio
+            ),
+            (
+                s.feasible,
+                s.zmp_outside_fraction as f32,
+                s.residual_over_fraction as f32,
+                s.max_effort_ratio as f32
+            )
+        );
+        // The walk loads the joints: some torque, a real ratio to the effort limits.
+        assert!(r.max_effort_ratio > 0.0, "{r:?}");
+        // The rest of the report is the humanoid's, as without dynamics.
+        let plain = RapierChecker::new(h.clone()).check(&c, &traj).unwrap();
+        assert_eq!(
+            CheckReport {
+                dynamics_checked: false,
+                dynamics_feasible: false,
+                zmp_outside_fraction: 0.0,
+                residual_over_fraction: 0.0,
+                max_effort_ratio: 0.0,
+                ..r.clone()
+            },
+            plain
+        );
+        assert!(!plain.dynamics_checked);
+        // The humanoid's own trajectory is not the G1's: not checked, fields empty.
+        let on_humanoid = UrdfRetargeter::new(h.clone()).retarget(&c).unwrap();
+        let rh = ck.check(&c, &on_humanoid).unwrap();
+        assert!(!rh.dynamics_checked && !rh.dynamics_feasible, "{rh:?}");
+        assert_eq!((rh.zmp_outside_fraction, rh.max_effort_ratio), (0.0, 0.0));
     }
 }

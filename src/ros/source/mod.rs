@@ -17,6 +17,7 @@
 use crate::eval::physical::{PhysicalMetrics, CONTACT_HEIGHT_M};
 use crate::motion::skeleton::Skeleton;
 use crate::physics::ContactReport;
+use crate::robot::dynamics::DynamicsSummary;
 use anyhow::Result;
 use ndarray::Array3;
 use std::ops::ControlFlow;
@@ -74,6 +75,22 @@ pub struct CheckReport {
     pub rapier_self_collision_frames: u32,
     /// Higher is better; picks the best candidate.
     pub reward: f32,
+    /// True when the robot dynamics check (`crate::robot::dynamics`, on a joint-mapped robot's
+    /// own inertias, at the published rate) ran on the published trajectory.
+    pub dynamics_checked: bool,
+    /// The dynamics check's verdict (`DynamicsSummary::feasible`); false when not checked.
+    pub dynamics_feasible: bool,
+    /// Fraction of contact frames whose zero-moment point is more than the threshold
+    /// (`dynamics.max_zmp_outside_m`) outside the support polygon.
+    pub zmp_outside_fraction: f32,
+    /// Fraction of frames whose residual force (what no contact explains) is over the threshold
+    /// (`dynamics.max_residual_fraction` of m g).
+    pub residual_over_fraction: f32,
+    /// Largest joint torque over its URDF effort limit, any frame (1: at the limit).
+    pub max_effort_ratio: f32,
+    /// True when the published trajectory went through the balance filter
+    /// (`crate::robot::balance`, parameter `balance_filter`).
+    pub balance_filtered: bool,
 }
 
 impl CheckReport {
@@ -98,7 +115,20 @@ impl CheckReport {
             rapier_max_penetration_m: rapier.ground_penetration_max_m,
             rapier_self_collision_frames: rapier.self_intersection_frames as u32,
             reward: reward as f32,
+            ..Default::default()
         }
+    }
+
+    /// This report with the robot dynamics check's `summary` filled in; `balance_filtered` says
+    /// whether the checked trajectory is the balance filter's.
+    pub fn with_dynamics(mut self, summary: &DynamicsSummary, balance_filtered: bool) -> Self {
+        self.dynamics_checked = true;
+        self.dynamics_feasible = summary.feasible;
+        self.zmp_outside_fraction = summary.zmp_outside_fraction as f32;
+        self.residual_over_fraction = summary.residual_over_fraction as f32;
+        self.max_effort_ratio = summary.max_effort_ratio as f32;
+        self.balance_filtered = balance_filtered;
+        self
     }
 
     /// The `reindiffuse_msgs/PhysicsReport` of this verdict: the one conversion between the two.
@@ -115,13 +145,20 @@ impl CheckReport {
             passed,
             reward: self.reward,
             checker,
+            dynamics_checked: self.dynamics_checked,
+            dynamics_feasible: self.dynamics_feasible,
+            zmp_outside_fraction: self.zmp_outside_fraction,
+            residual_over_fraction: self.residual_over_fraction,
+            max_effort_ratio: self.max_effort_ratio,
+            balance_filtered: self.balance_filtered,
         }
     }
 }
 
 /// Thresholds of the physics gate, from the node parameters `gate.*`. The float, penetrate and
 /// clip thresholds are per frame (the metric's sum over frames / frames), so one gate fits every
-/// duration.
+/// duration. The robot dynamics check's own thresholds (`dynamics.*`) decide its verdict in the
+/// checker; the gate only says whether that verdict counts.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gate {
     pub max_skate_ratio: f32,
@@ -129,6 +166,9 @@ pub struct Gate {
     pub max_penetrate_m: f32,
     pub max_clip_m: f32,
     pub max_rapier_penetration_m: f32,
+    /// Fail a candidate whose dynamics check ran and found it infeasible (parameter
+    /// `gate.dynamics`; off: the check is reported, never gated).
+    pub dynamics: bool,
 }
 
 impl Gate {
@@ -140,6 +180,7 @@ impl Gate {
             && r.penetrate_m / n <= self.max_penetrate_m
             && r.clip_m / n <= self.max_clip_m
             && (!r.rapier_checked || r.rapier_max_penetration_m <= self.max_rapier_penetration_m)
+            && (!self.dynamics || !r.dynamics_checked || r.dynamics_feasible)
     }
 }
 
@@ -336,11 +377,74 @@ pub(crate) mod test_support {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(crate::robot::URDF_PATH);
         Arc::new(Humanoid::load(path).expect("urdf/humanoid.urdf"))
     }
+
+    /// The committed G1 map (`urdf/g1.yaml`).
+    pub(crate) fn g1() -> crate::robot::Target {
+        let map = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/g1.yaml");
+        crate::robot::Target::load(None, Some(&map)).expect("urdf/g1.yaml")
+    }
+
+    /// A corpus walk (`synth::generate_family`) at 20 fps.
+    pub(crate) fn corpus_walk(seed: u64) -> super::Candidate {
+        use rand::SeedableRng;
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        super::Candidate {
+            joints_m: crate::synth::generate_family(crate::synth::families::Family::Walk, &mut rng)
+                .joints,
+            skeleton: &crate::motion::skeleton::T2M,
+            fps: 20.0,
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
-    use super::CandidateChoice;
+    use super::{CandidateChoice, CheckReport, Gate};
+
+    /// `gate.dynamics` on fails a report whose dynamics check found the motion infeasible; off,
+    /// the same report passes; a report without the check (the humanoid) passes either way.
+    #[test]
+    fn the_dynamics_verdict_gates_only_when_asked() {
+        let off = Gate {
+            max_skate_ratio: 0.2,
+            max_float_m: 0.05,
+            max_penetrate_m: 0.05,
+            max_clip_m: 0.02,
+            max_rapier_penetration_m: 0.05,
+            dynamics: false,
+        };
+        let on = Gate {
+            dynamics: true,
+            ..off
+        };
+        let clean = CheckReport {
+            frames: 100,
+            rapier_checked: true,
+            ..CheckReport::default()
+        };
+        let infeasible = CheckReport {
+            dynamics_checked: true,
+            dynamics_feasible: false,
+            zmp_outside_fraction: 0.4,
+            ..clean.clone()
+        };
+        let feasible = CheckReport {
+            dynamics_feasible: true,
+            zmp_outside_fraction: 0.0,
+            ..infeasible.clone()
+        };
+        assert!(off.passes(&infeasible) && !on.passes(&infeasible));
+        assert!(on.passes(&feasible) && on.passes(&clean) && off.passes(&clean));
+        // The dynamics gate adds to the others: a skating motion fails with either.
+        let skating = CheckReport {
+            skate_ratio: 0.5,
+            ..feasible.clone()
+        };
+        assert!(!on.passes(&skating) && !off.passes(&skating));
+        let m = infeasible.to_msg(false, "c".into());
+        assert!(m.dynamics_checked && !m.dynamics_feasible && !m.balance_filtered);
+        assert_eq!(m.zmp_outside_fraction, 0.4);
+    }
 
     #[test]
     fn a_pass_beats_any_failure_then_the_reward_decides() {
