@@ -629,6 +629,10 @@ fn robot_map_g1_at_50_hz_names_its_joints_and_publishes_its_urdf() {
         .iter()
         .all(|p| p["positions"].as_array().unwrap().len() == 29));
     assert_eq!(r["physics"]["rapier_checked"], Value::Bool(true));
+    // The G1 trajectory is the balance filter's (the default) and its dynamics are checked.
+    assert_eq!(r["physics"]["dynamics_checked"], Value::Bool(true));
+    assert_eq!(r["physics"]["balance_filtered"], Value::Bool(true));
+    assert!(r["physics"]["max_effort_ratio"].as_f64().unwrap() > 0.0);
 
     // rclpy: /motion_trajectory and the latched /robot_description.
     if let Some(py) = python() {

@@ -229,6 +229,7 @@ mod tests {
             BalanceSummary::of(&model.check(t, &dp).unwrap(), t).zmp_balanced_fraction
         };
         let (before, after) = (balanced(&plain), balanced(&filtered));
+        eprintln!("corpus walk, G1 at 50 Hz: ZMP within 2 cm on {before:.3} -> {after:.3}");
         assert!(after > before, "zmp balanced {before} -> {after}");
         // The humanoid has no balance filter: the plain retarget whatever the parameter.
         let h = TargetRetargeter::with_balance(
