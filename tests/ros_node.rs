@@ -64,12 +64,45 @@ fn in_loopback_netns() -> bool {
     ifaces.iter().all(|i| *i == "lo")
 }
 
-fn guard() -> bool {
+/// How many node tests run at once. Each starts a node and Python peers with their DDS
+/// participants; all of them at once on a 2-core machine starve the reliable writers'
+/// heartbeat / retransmission timers (the flood test lost one of its 45 results that way).
+const CONCURRENT_NODE_TESTS: usize = 3;
+
+/// A slot among the [`CONCURRENT_NODE_TESTS`], held for the test's lifetime.
+struct Slot;
+
+static SLOTS: (std::sync::Mutex<usize>, std::sync::Condvar) =
+    (std::sync::Mutex::new(0), std::sync::Condvar::new());
+
+impl Slot {
+    fn take() -> Slot {
+        let (lock, freed) = &SLOTS;
+        let mut busy = lock.lock().unwrap_or_else(|e| e.into_inner());
+        while *busy >= CONCURRENT_NODE_TESTS {
+            busy = freed.wait(busy).unwrap_or_else(|e| e.into_inner());
+        }
+        *busy += 1;
+        Slot
+    }
+}
+
+impl Drop for Slot {
+    fn drop(&mut self) {
+        let (lock, freed) = &SLOTS;
+        *lock.lock().unwrap_or_else(|e| e.into_inner()) -= 1;
+        freed.notify_one();
+    }
+}
+
+/// A test slot inside the loopback-only network namespace; `None` (skip, with the reason
+/// printed) outside it.
+fn guard() -> Option<Slot> {
     if !in_loopback_netns() {
         eprintln!("skipped: not inside a loopback-only network namespace (run `bash scripts/test.sh --test ros_node`)");
-        return false;
+        return None;
     }
-    true
+    Some(Slot::take())
 }
 
 struct NodeProc {
@@ -201,9 +234,9 @@ fn goal_cli(domain: u32, extra: &[&str]) -> Value {
 #[test]
 fn rclpy_goal_gives_a_checked_trajectory_and_the_graph_shows_the_node() {
     let Some(py) = python() else { return };
-    if !guard() {
+    let Some(_slot) = guard() else {
         return;
-    }
+    };
     let node = NodeProc::start(61, &[]);
     let v = peer(
         &py,
@@ -317,9 +350,9 @@ fn rclpy_goal_gives_a_checked_trajectory_and_the_graph_shows_the_node() {
 #[test]
 fn remapped_topics_under_a_namespace_are_what_rclpy_finds() {
     let Some(py) = python() else { return };
-    if !guard() {
+    let Some(_slot) = guard() else {
         return;
-    }
+    };
     // A namespaced robot: the node's relative topic names, and relative remap rules and
     // targets, resolve under __ns; /diagnostics stays global.
     let node = NodeProc::start_with(
@@ -394,9 +427,9 @@ fn remapped_topics_under_a_namespace_are_what_rclpy_finds() {
 #[test]
 fn cyclone_decodes_results_and_bad_goals_are_rejected() {
     let Some(py) = python() else { return };
-    if !guard() {
+    let Some(_slot) = guard() else {
         return;
-    }
+    };
     let node = NodeProc::start(62, &[]);
     let v = peer(&py, 62, &["goal_ex", "--timeout", "60"]);
     let r = &v["results"];
@@ -442,9 +475,9 @@ fn cyclone_decodes_results_and_bad_goals_are_rejected() {
 #[test]
 fn flood_gets_busy_answers_every_goal_one_result_and_the_node_keeps_serving() {
     let Some(py) = python() else { return };
-    if !guard() {
+    let Some(_slot) = guard() else {
         return;
-    }
+    };
     // 50 ms per candidate and a queue of 2: a burst of 40 must overflow. The topics' keep-last
     // depth must hold the burst (45 goals, 45 results): with the default 10 a loaded machine
     // drops a goal or a result before it is taken (seen once in `make test` beside a build).
@@ -506,9 +539,9 @@ fn flood_gets_busy_answers_every_goal_one_result_and_the_node_keeps_serving() {
 #[test]
 fn playback_publishes_real_time_joint_states_and_tf() {
     let Some(py) = python() else { return };
-    if !guard() {
+    let Some(_slot) = guard() else {
         return;
-    }
+    };
     let node = NodeProc::start(64, &["playback:=true"]);
     let v = peer(&py, 64, &["playback", "--timeout", "60"]);
     let count = v["count"].as_u64().unwrap();
@@ -540,9 +573,9 @@ fn playback_publishes_real_time_joint_states_and_tf() {
 
 #[test]
 fn goal_cli_waits_for_the_result() {
-    if !guard() {
+    let Some(_slot) = guard() else {
         return;
-    }
+    };
     let node = NodeProc::start(65, &[]);
     let r = goal_cli(65, &["--goal-id", "cli-1"]);
     assert_eq!(r["goal_id"], "cli-1");
@@ -567,9 +600,9 @@ fn goal_cli_waits_for_the_result() {
 /// `urdf/g1.yaml`'s robot: `robot_map` retargets onto it, resampled to `output_rate_hz`.
 #[test]
 fn robot_map_g1_at_50_hz_names_its_joints_and_publishes_its_urdf() {
-    if !guard() {
+    let Some(_slot) = guard() else {
         return;
-    }
+    };
     let map = Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/g1.yaml");
     let robot_map = format!("robot_map:={}", map.display());
     let node = NodeProc::start(
@@ -817,9 +850,9 @@ fn write_tiny_checkpoint(dir: &Path) -> Option<()> {
 #[test]
 fn mdm_checkpoint_goal_gives_a_urdf_trajectory_to_rclpy() {
     let Some(py) = python() else { return };
-    if !guard() {
+    let Some(_slot) = guard() else {
         return;
-    }
+    };
     let ck = tempfile::tempdir().unwrap();
     if write_tiny_checkpoint(ck.path()).is_none() {
         return;
@@ -903,9 +936,9 @@ fn mdm_checkpoint_goal_gives_a_urdf_trajectory_to_rclpy() {
 #[test]
 fn blend_s_starts_the_replayed_trajectory_at_the_robots_joint_state() {
     let Some(py) = python() else { return };
-    if !guard() {
+    let Some(_slot) = guard() else {
         return;
-    }
+    };
     let blend_s = 0.5;
     let node = NodeProc::start(
         71,
@@ -1010,9 +1043,9 @@ fn blend_s_starts_the_replayed_trajectory_at_the_robots_joint_state() {
 #[test]
 fn action_goals_give_feedback_results_and_cancel_between_steps() {
     let Some(py) = python() else { return };
-    if !guard() {
+    let Some(_slot) = guard() else {
         return;
-    }
+    };
     // The stand-in sleeps its delay in `steps` reported, cancellable steps: 100 ms each.
     let node = NodeProc::start(
         72,
@@ -1130,9 +1163,9 @@ fn a_goal_cancelled_in_the_queue_ends_at_once_and_the_goals_around_it_are_served
     /// The issue's bound: the goal ends within this long of the cancel response.
     const QUEUED_CANCEL_MAX_MS: f64 = 50.0;
     let Some(py) = python() else { return };
-    if !guard() {
+    let Some(_slot) = guard() else {
         return;
-    }
+    };
     // The stand-in runs each goal 2 s (20 steps of 100 ms): X is still sampling when Y ends.
     let node = NodeProc::start(
         75,
@@ -1201,9 +1234,9 @@ fn rclpy_action_client_gets_feedback_the_result_and_cancels_a_goal() {
             return;
         }
     };
-    if !guard() {
+    let Some(_slot) = guard() else {
         return;
-    }
+    };
     let node = NodeProc::start(
         76,
         &[
@@ -1272,9 +1305,9 @@ fn rclpy_action_client_gets_feedback_the_result_and_cancels_a_goal() {
 #[test]
 fn sim_time_stamps_come_from_clock_and_the_log_reaches_rosout() {
     let Some(py) = python() else { return };
-    if !guard() {
+    let Some(_slot) = guard() else {
         return;
-    }
+    };
     let node = NodeProc::start(73, &["use_sim_time:=true", "trajectory_lead_s:=0.5"]);
     let v = peer(
         &py,
@@ -1304,9 +1337,9 @@ fn sim_time_stamps_come_from_clock_and_the_log_reaches_rosout() {
 #[test]
 fn parameter_services_list_and_get_the_parameters_read_only() {
     let Some(py) = python() else { return };
-    if !guard() {
+    let Some(_slot) = guard() else {
         return;
-    }
+    };
     let node = NodeProc::start_with(74, &["queue_size:=3"], &["-r", "__ns:=/robot1"]);
     let v = peer(
         &py,
