@@ -167,12 +167,9 @@ pub fn sole_points(robot: &Robot, link: usize, rest: &UnitQuaternion<f64>) -> Ve
         let o = c.origin;
         // Shape-local down direction.
         let down = -(o.rotation.inverse() * up);
-        pts.extend(
-            c.shape
-                .rounded_points()
-                .into_iter()
-                .map(|(p, r)| (o * nalgebra::Point3::from(p + down * r)).coords),
-        );
+        c.shape.for_each_rounded_point(|p, r| {
+            pts.push((o * nalgebra::Point3::from(p + down * r)).coords)
+        });
     }
     let height = |p: &Vector3<f64>| (rest * p).z;
     let low = pts.iter().map(height).fold(f64::INFINITY, f64::min);
@@ -971,9 +968,9 @@ fn lowest_point(robot: &Robot, link: usize, pose: &Isometry3<f64>) -> Option<(f6
     for c in &robot.links[link].collisions {
         let o = c.origin;
         let down = -((pose * o).rotation.inverse() * Vector3::z());
-        for (p, r) in c.shape.rounded_points() {
-            consider((o * nalgebra::Point3::from(p + down * r)).coords);
-        }
+        c.shape.for_each_rounded_point(|p, r| {
+            consider((o * nalgebra::Point3::from(p + down * r)).coords)
+        });
     }
     best
 }

@@ -38,16 +38,19 @@ pub enum Shape {
 }
 
 impl Shape {
-    /// The points of the shape (its frame, metres) that can be its lowest one, each with the
-    /// radius of the rounding around it: hull vertices and box corners (radius 0), a sphere's
-    /// centre, a capsule's or cylinder's two end centres (their radius). The lowest point of
-    /// the shape along a unit direction `down` is the lowest of `point + radius * down`.
-    pub fn rounded_points(&self) -> Vec<(Vector3<f64>, f64)> {
+    /// Calls `f(point, radius)` for each point of the shape (its frame, metres) that can be its
+    /// lowest one, with the radius of the rounding around it: hull vertices and box corners
+    /// (radius 0), a sphere's centre, a capsule's or cylinder's two end centres (their radius).
+    /// The lowest point along a unit direction `down` is the lowest `point + radius * down`. A
+    /// visitor, not a list: the IK asks for a foot's lowest point on every step.
+    pub fn for_each_rounded_point(&self, mut f: impl FnMut(Vector3<f64>, f64)) {
         match self {
             Shape::ConvexHull { points_m } => {
-                points_m.iter().map(|p| (Vector3::from(*p), 0.0)).collect()
+                for p in points_m {
+                    f(Vector3::from(*p), 0.0);
+                }
             }
-            Shape::Ball { radius_m } => vec![(Vector3::zeros(), *radius_m)],
+            Shape::Ball { radius_m } => f(Vector3::zeros(), *radius_m),
             Shape::Capsule {
                 half_height_m,
                 radius_m,
@@ -55,15 +58,17 @@ impl Shape {
             | Shape::Cylinder {
                 half_height_m,
                 radius_m,
-            } => [-1.0, 1.0]
-                .map(|s| (Vector3::new(0.0, 0.0, s * half_height_m), *radius_m))
-                .to_vec(),
-            Shape::Cuboid { half_extents_m: h } => (0..8)
-                .map(|k| {
+            } => {
+                for s in [-1.0, 1.0] {
+                    f(Vector3::new(0.0, 0.0, s * half_height_m), *radius_m);
+                }
+            }
+            Shape::Cuboid { half_extents_m: h } => {
+                for k in 0..8 {
                     let s = |b: usize| if k & (1 << b) == 0 { -1.0 } else { 1.0 };
-                    (Vector3::new(s(0) * h[0], s(1) * h[1], s(2) * h[2]), 0.0)
-                })
-                .collect(),
+                    f(Vector3::new(s(0) * h[0], s(1) * h[1], s(2) * h[2]), 0.0);
+                }
+            }
         }
     }
 }

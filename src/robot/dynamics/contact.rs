@@ -43,19 +43,16 @@ impl FootPoint {
 
 /// The candidate contact points of a link's collision geometry.
 pub fn foot_points(robot: &Robot, link: usize) -> Vec<FootPoint> {
-    robot.links[link]
-        .collisions
-        .iter()
-        .flat_map(|c| {
-            c.shape
-                .rounded_points()
-                .into_iter()
-                .map(|(p, r)| FootPoint {
-                    local_m: (c.origin * Point3::from(p)).coords,
-                    radius_m: r,
-                })
-        })
-        .collect()
+    let mut out = Vec::new();
+    for c in &robot.links[link].collisions {
+        c.shape.for_each_rounded_point(|p, r| {
+            out.push(FootPoint {
+                local_m: (c.origin * Point3::from(p)).coords,
+                radius_m: r,
+            })
+        });
+    }
+    out
 }
 
 /// Convex hull of points in the plane (Andrew's monotone chain), counter-clockwise, without
