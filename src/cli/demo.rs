@@ -17,7 +17,7 @@ use crate::render::figure::{render_figure_gif, Figure};
 use crate::render::{render_gif, RenderOptions};
 use crate::robot::balance::{BalanceFilter, BalanceParams};
 use crate::robot::export::{csv_rate_note, write_csv, write_gmr_pickle, write_npz};
-use crate::robot::{retarget, Humanoid, LimitReport, Target, Trajectory};
+use crate::robot::{retarget, Humanoid, LimitReport, Target};
 use crate::ros::params::NodeParams;
 use crate::ros::source::{CandidateChoice, CheckReport, Gate};
 use crate::synth::{families::Family, generate_family};
@@ -329,7 +329,7 @@ fn pick_candidate(
 
 /// Retargets one motion onto the G1 at [`G1_RATE_HZ`] through the balance filter (as the node
 /// publishes it), checks it in the rapier scene on the G1's own collision geometry and with its
-/// dynamics, and writes `_g1.json` (the [`Trajectory`]), `_g1.csv` (BeyondMimic,
+/// dynamics, and writes `_g1.json` (the [`crate::robot::Trajectory`]), `_g1.csv` (BeyondMimic,
 /// headerless, with its sidecar `_g1.csv.json`), `_g1.pkl` (GMR's pickle), `_g1.npz` (the
 /// project's NPZ), `_g1.physics.json` (the [`ContactReport`]) and `_g1.gif` (every link).
 fn retarget_g1(
@@ -344,7 +344,6 @@ fn retarget_g1(
         anyhow::bail!("{G1_MAP} is not a joint map");
     };
     let (traj, balance) = filter.retarget(joints, fps, G1_RATE_HZ, &BalanceParams::default())?;
-    let traj: Trajectory = traj;
     let dynamics = balance
         .dynamics
         .as_ref()
