@@ -269,6 +269,18 @@ mod tests {
         ]
     }
 
+    /// A contact frame over a 20 cm square foot at the origin, the CoM 0.7 m up, not accelerating.
+    fn on_the_foot(zmp_m: [f64; 2]) -> ShiftFrame {
+        ShiftFrame {
+            zmp_m: Some(zmp_m),
+            support_m: square([0.0, 0.0], 0.1),
+            com_height_m: 0.7,
+            com_accel_z_mps2: 0.0,
+            com_accel_xy_mps2: [0.0, 0.0],
+            shift_bounds_m: [[-1.0; 2], [1.0; 2]],
+        }
+    }
+
     #[test]
     fn hull_and_distance() {
         let mut pts = square([0.0, 0.0], 0.1);
@@ -289,16 +301,7 @@ mod tests {
     fn a_static_lean_is_shifted_back_inside() {
         let n = 100;
         let dt = 0.02;
-        let frames: Vec<ShiftFrame> = (0..n)
-            .map(|_| ShiftFrame {
-                zmp_m: Some([0.14, 0.0]),
-                support_m: square([0.0, 0.0], 0.1),
-                com_height_m: 0.7,
-                com_accel_z_mps2: 0.0,
-                com_accel_xy_mps2: [0.0, 0.0],
-                shift_bounds_m: [[-1.0; 2], [1.0; 2]],
-            })
-            .collect();
+        let frames: Vec<ShiftFrame> = (0..n).map(|_| on_the_foot([0.14, 0.0])).collect();
         let p = ShiftParams::default();
         let d = com_shift(&frames, dt, &p).unwrap();
         for (k, s) in d.iter().enumerate() {
@@ -317,14 +320,7 @@ mod tests {
             .map(|k| {
                 let t = k as f64 * dt;
                 let bump = 0.05 * (-((t - 1.5) / 0.3).powi(2)).exp();
-                ShiftFrame {
-                    zmp_m: Some([0.08 + bump, 0.02]),
-                    support_m: square([0.0, 0.0], 0.1),
-                    com_height_m: 0.7,
-                    com_accel_z_mps2: 0.0,
-                    com_accel_xy_mps2: [0.0, 0.0],
-                    shift_bounds_m: [[-1.0; 2], [1.0; 2]],
-                }
+                on_the_foot([0.08 + bump, 0.02])
             })
             .collect();
         let p = ShiftParams::default();
