@@ -509,17 +509,22 @@ impl JointMap {
     pub fn put_feet_on_ground(&self, traj: &mut Trajectory) {
         let mut poses = vec![];
         for f in &mut traj.frames {
-            self.robot
-                .forward_kinematics(&f.root.isometry(), &f.positions, &mut poses);
-            let low = self
-                .feet
-                .iter()
-                .map(|&l| lowest_point_z(&self.robot, l, &poses[l]))
-                .fold(f64::INFINITY, f64::min);
+            let low = self.lowest_foot_z(f, &mut poses);
             if low < 0.0 {
                 f.root.position[2] -= low;
             }
         }
+    }
+
+    /// The lowest point of either foot's collision geometry in frame `f`, metres (`poses`:
+    /// scratch space for the frame's FK).
+    pub fn lowest_foot_z(&self, f: &TrajFrame, poses: &mut Vec<Isometry3<f64>>) -> f64 {
+        self.robot
+            .forward_kinematics(&f.root.isometry(), &f.positions, poses);
+        self.feet
+            .iter()
+            .map(|&l| lowest_point_z(&self.robot, l, &poses[l]))
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// Fills each frame's `links` (mapped links' FK positions) and returns the distance of each

@@ -22,7 +22,7 @@ use ndarray::ArrayView3;
 use serde::Serialize;
 
 use super::dynamics::{DynamicsModel, DynamicsParams, DynamicsReport};
-use super::ik::{lowest_point_z, Targets};
+use super::ik::Targets;
 use super::joint_map::JointMap;
 use super::retarget::Trajectory;
 use super::target::Target;
@@ -290,19 +290,12 @@ impl BalanceFilter {
     ) -> Result<Trajectory> {
         if params.smoothing_sigma_s > 0.0 {
             smooth(&mut traj, params.smoothing_sigma_s);
-            let robot = &self.map().robot;
             let mut poses = vec![];
             let depth: Vec<f64> = traj
                 .frames
                 .iter()
                 .map(|f| {
-                    robot.forward_kinematics(&f.root.isometry(), &f.positions, &mut poses);
-                    let low = self
-                        .map()
-                        .feet
-                        .iter()
-                        .map(|&l| lowest_point_z(robot, l, &poses[l]))
-                        .fold(f64::INFINITY, f64::min);
+                    let low = self.map().lowest_foot_z(f, &mut poses);
                     (params.dynamics.ground_height_m - low).max(0.0)
                 })
                 .collect();
