@@ -9,8 +9,13 @@ use crate::robot::dynamics::{
     MAX_RESIDUAL_FRACTION, MAX_ZMP_OUTSIDE_M,
 };
 use anyhow::{bail, Context, Result};
+use declare::{
+    declare_params, Bool, Device, Float, Frame, Int, OneOf, Rate, Text, ToParameter, Topic,
+};
 use serde_yaml_ng::Value;
 use std::path::{Path, PathBuf};
+
+pub mod declare;
 
 /// Longest goal text accepted, characters.
 pub const MAX_TEXT_CHARS: usize = 1000;
@@ -26,159 +31,195 @@ pub const MAX_TRAJECTORY_LEAD_S: f64 = 60.0;
 /// Reliability of the node's topics.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Reliability {
+    /// Resent until acknowledged (keep-last `qos.depth`).
     Reliable,
+    /// Sent once.
     BestEffort,
 }
 
-/// Every parameter of `motion_node` (see `params/motion_node.yaml` for the documented defaults).
-#[derive(Debug, Clone, PartialEq)]
-pub struct NodeParams {
-    pub node_name: String,
-    pub namespace: String,
-    pub model_path: String,
-    pub device: String,
-    /// libtorch CPU threads (0: libtorch's default, one per core).
-    pub cpu_threads: i64,
-    pub steps: i64,
-    /// Guidance for goals that set none; 0: the model's `guidance_param`.
-    pub guidance: f64,
-    pub num_candidates: i64,
-    pub default_duration_s: f64,
-    pub gate_max_skate_ratio: f64,
-    pub gate_max_float_m: f64,
-    pub gate_max_penetrate_m: f64,
-    pub gate_max_clip_m: f64,
-    pub gate_max_rapier_penetration_m: f64,
-    pub gate_publish_failed: bool,
-    /// Fail the gate on the robot dynamics check's verdict (parameter `gate.dynamics`); off: the
-    /// check is reported in every result but never rejects a candidate.
-    pub gate_dynamics: bool,
-    /// Dynamics check: a contact frame's zero-moment point farther than this outside the support
-    /// polygon counts against the motion, metres (`dynamics.max_zmp_outside_m`).
-    pub dynamics_max_zmp_outside_m: f64,
-    /// Dynamics check: a frame whose residual force is over this fraction of m g counts against
-    /// the motion (`dynamics.max_residual_fraction`).
-    pub dynamics_max_residual_fraction: f64,
-    /// Dynamics check: a frame with a joint torque over this multiple of its URDF effort limit
-    /// counts against the motion (`dynamics.max_effort_ratio`).
-    pub dynamics_max_effort_ratio: f64,
-    /// Dynamics check: the motion is feasible when each kind of violation is on at most this
-    /// fraction of frames (`dynamics.allowed_frame_fraction`).
-    pub dynamics_allowed_frame_fraction: f64,
-    /// Friction coefficient between sole and floor of the dynamics check and the balance filter.
-    pub friction_mu: f64,
-    /// Publish the balance filter's trajectory (`crate::robot::balance`) for a joint-mapped robot
-    /// (`robot_map`); off, or on the humanoid: the plain retarget.
-    pub balance_filter: bool,
-    /// The balance filter's re-targeting passes (`BalanceParams::passes`).
-    pub balance_passes: i64,
-    pub queue_size: i64,
-    pub urdf_path: String,
-    /// A joint-map file (`urdf/g1.yaml`): retarget onto that robot instead of the humanoid of
-    /// `urdf_path` (which the physics gate keeps checking). Empty: the humanoid.
-    pub robot_map: String,
-    /// Rate of the published trajectories, Hz; 0: the motion's own rate (20 fps).
-    pub output_rate_hz: f64,
-    pub world_frame: String,
-    /// `header.frame_id` of the root trajectory: the odometry frame (REP 105).
-    pub odom_frame: String,
-    /// 0: trajectories stamped 0 ("start on receipt"); > 0: stamped now + this, seconds.
-    pub trajectory_lead_s: f64,
-    /// Fill the trajectories' accelerations (central differences of the velocities).
-    pub trajectory_accelerations: bool,
-    /// Blend from the robot's last `topics.joint_states_in` message into each motion over this
-    /// many seconds (0: off); see `ros::blend`.
-    pub blend_s: f64,
-    pub topic_goal: String,
-    pub topic_goal_ex: String,
-    pub topic_trajectory: String,
-    pub topic_root_trajectory: String,
-    pub topic_result: String,
-    pub topic_diagnostics: String,
-    pub topic_robot_description: String,
-    pub topic_joint_states: String,
-    pub topic_tf: String,
-    /// The robot's joint states, read when `blend_s` > 0.
-    pub topic_joint_states_in: String,
-    /// The action `reindiffuse_msgs/action/GenerateMotion` (parameter `actions.generate_motion`).
-    pub action_generate_motion: String,
-    pub qos_reliability: Reliability,
-    pub qos_depth: i64,
-    pub playback: bool,
-    pub diagnostics_period_s: f64,
-    /// -1: `ROS_DOMAIN_ID` from the environment, else 0.
-    pub domain_id: i64,
-    /// Also honoured: `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`, `ROS_LOCALHOST_ONLY=1`.
-    pub localhost_only: bool,
-    /// Seconds the stand-in generator sleeps per candidate, to mimic a model's latency.
-    pub stand_in_delay_s: f64,
-    /// Stamp with the time of the last `topics.clock` message (`rosgraph_msgs/Clock`) instead of
-    /// the wall clock.
-    pub use_sim_time: bool,
-    /// The simulator's clock, read with `use_sim_time`.
-    pub topic_clock: String,
+/// The words of `qos.reliability`.
+const RELIABILITY: OneOf<Reliability> = OneOf(&[
+    ("reliable", Reliability::Reliable),
+    ("best_effort", Reliability::BestEffort),
+]);
+
+impl ToParameter for Reliability {
+    fn to_parameter(&self) -> ros2_client::ParameterValue {
+        ros2_client::ParameterValue::String(RELIABILITY.word(*self).into())
+    }
 }
 
-impl Default for NodeParams {
-    fn default() -> Self {
-        NodeParams {
-            node_name: "motion_node".into(),
-            namespace: "/".into(),
-            model_path: "models/default".into(),
-            device: "auto".into(),
-            cpu_threads: 1,
-            steps: 50,
-            guidance: 0.0,
-            num_candidates: 6,
-            default_duration_s: 4.0,
-            gate_max_skate_ratio: 0.2,
-            gate_max_float_m: 0.05,
-            gate_max_penetrate_m: 0.05,
-            gate_max_clip_m: 0.02,
-            gate_max_rapier_penetration_m: 0.05,
-            gate_publish_failed: false,
-            gate_dynamics: false,
-            dynamics_max_zmp_outside_m: MAX_ZMP_OUTSIDE_M,
-            dynamics_max_residual_fraction: MAX_RESIDUAL_FRACTION,
-            dynamics_max_effort_ratio: MAX_EFFORT_RATIO,
-            dynamics_allowed_frame_fraction: ALLOWED_FRAME_FRACTION,
-            friction_mu: DEFAULT_FRICTION_MU,
-            balance_filter: true,
-            balance_passes: 6,
-            queue_size: 4,
-            urdf_path: "urdf/humanoid.urdf".into(),
-            robot_map: String::new(),
-            output_rate_hz: 0.0,
-            world_frame: "world".into(),
-            odom_frame: "odom".into(),
-            trajectory_lead_s: 0.0,
-            trajectory_accelerations: false,
-            blend_s: 0.0,
-            // Relative names (the node's topics, as robot_state_publisher's) resolve under the
-            // namespace `__ns`; /diagnostics, /tf and /clock are global, as in ROS 2.
-            topic_goal: "motion_goal".into(),
-            topic_goal_ex: "motion_goal_ex".into(),
-            topic_trajectory: "motion_trajectory".into(),
-            topic_root_trajectory: "motion_root_trajectory".into(),
-            topic_result: "motion_result".into(),
-            topic_diagnostics: "/diagnostics".into(),
-            topic_robot_description: "robot_description".into(),
-            topic_joint_states: "joint_states".into(),
-            topic_tf: "/tf".into(),
-            topic_joint_states_in: "joint_states".into(),
-            action_generate_motion: "generate_motion".into(),
-            qos_reliability: Reliability::Reliable,
-            qos_depth: 10,
-            playback: false,
-            diagnostics_period_s: 1.0,
-            domain_id: -1,
-            localhost_only: false,
-            stand_in_delay_s: 0.0,
-            use_sim_time: false,
-            topic_clock: "/clock".into(),
+// The one declaration of every parameter: its field (and doc comment, which is also its line in
+// docs/ros.md's table), its default, and the kind that parses and range-checks it. Names, defaults
+// and ranges are the node's contract (params files in params/, `-p name:=value`). A group
+// (`gate: GateParams { ... }`) is the parameters `gate.*`.
+declare_params! {
+    /// Every parameter of `motion_node` (`params/motion_node.yaml` lists each with its default,
+    /// docs/ros.md's parameter table is generated from these doc comments).
+    pub struct NodeParams {
+        names {
+            /// The node's name (`-r __node:=NAME`); chooses the section of a params file.
+            node_name: String = "motion_node";
+            /// The node's namespace (`-r __ns:=/NS`); relative topic names resolve under it.
+            namespace: String = "/";
+        }
+        params {
+            /// Model checkpoint directory (model.safetensors, config.json, Mean.npy, Std.npy),
+            /// loaded at start-up; `''` runs the labelled stand-in generator instead.
+            model_path: String = "models/default", Text;
+            /// libtorch device (`auto`: the first GPU libtorch sees, else the CPU).
+            device: String = "auto", Device;
+            /// libtorch CPU threads (0: libtorch's default, one per core).
+            cpu_threads: i64 = 1, Int(0, 1024);
+            /// Diffusion sampling steps (at most the checkpoint's `diffusion_steps`).
+            steps: i64 = 50, Int(1, 1000);
+            /// Classifier-free guidance scale for goals that set none; 0: the model's
+            /// `guidance_param`.
+            guidance: f64 = 0.0, Float(0.0, 100.0);
+            /// Candidates generated per goal, as one batch; the first that passes the gate is
+            /// sent, else the best.
+            num_candidates: i64 = 6, Int(1, 64);
+            /// Length of the motions asked for by plain-text goals, seconds.
+            default_duration_s: f64 = 4.0, Float(0.05, MAX_DURATION_S as f64);
+            /// Friction coefficient between sole and floor, for the dynamics check and the balance
+            /// filter.
+            friction_mu: f64 = DEFAULT_FRICTION_MU, Float(0.01, 10.0);
+            /// With `robot_map`, publish the balance filter's trajectory (`robot::balance`);
+            /// `false`, or the humanoid: the plain retarget.
+            balance_filter: bool = true, Bool;
+            /// The balance filter's re-targeting passes (`BalanceParams::passes`).
+            balance_passes: i64 = 6, Int(0, 20);
+            /// Goals waiting for the generator at most; more get a BUSY result.
+            queue_size: i64 = 4, Int(1, 10_000);
+            /// The humanoid URDF: the physics gate checks every candidate on it and, without
+            /// `robot_map`, it is the robot.
+            urdf_path: String = "urdf/humanoid.urdf", Text;
+            /// A joint-map file (`urdf/g1.yaml`): retarget onto that robot instead of the humanoid
+            /// of `urdf_path` (which the physics gate keeps checking). `''`: the humanoid.
+            robot_map: String = "", Text;
+            /// Rate of the published trajectories and the playback, Hz; 0: the motion's own
+            /// 20 fps.
+            output_rate_hz: f64 = 0.0, Rate(MAX_OUTPUT_RATE_HZ);
+            /// Frame of the root poses, the joint trajectories' headers and the `/tf` parent.
+            world_frame: String = "world", Frame;
+            /// `header.frame_id` of the root trajectory: the odometry frame (REP 105).
+            odom_frame: String = "odom", Frame;
+            /// `header.stamp` of the trajectories: 0 stamps them 0 ("start on receipt"); > 0:
+            /// the time of publishing plus this, seconds.
+            trajectory_lead_s: f64 = 0.0, Float(0.0, MAX_TRAJECTORY_LEAD_S);
+            /// Fill the trajectories' accelerations (central differences of the velocities).
+            trajectory_accelerations: bool = false, Bool;
+            /// Blend from the robot's last `topics.joint_states_in` message into each motion over
+            /// this many seconds (0: off); see `ros::blend`.
+            blend_s: f64 = 0.0, Float(0.0, super::blend::MAX_BLEND_S);
+            /// Replay each new trajectory in real time on `topics.joint_states` and `topics.tf`.
+            playback: bool = false, Bool;
+            /// Period of the diagnostics, seconds.
+            diagnostics_period_s: f64 = 1.0, Float(0.05, 3600.0);
+            /// DDS domain; -1: `ROS_DOMAIN_ID` from the environment, else 0.
+            domain_id: i64 = -1, Int(-1, 232);
+            /// Discovery on loopback only; also on with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`
+            /// or `ROS_LOCALHOST_ONLY=1`.
+            localhost_only: bool = false, Bool;
+            /// Stamp with the time of the last `topics.clock` message (`rosgraph_msgs/Clock`)
+            /// instead of the wall clock.
+            use_sim_time: bool = false, Bool;
+        }
+        groups {
+            /// The physics gate (`gate.*`): a candidate passes when every metric is within these.
+            /// The joint metrics are `eval::physical`'s, per frame.
+            gate: GateParams {
+                /// Largest foot-skate ratio (share of contact frames whose foot slides).
+                max_skate_ratio: f64 = 0.2, Float(0.0, 1.0);
+                /// Largest floating of the lowest joint above the floor, metres per frame.
+                max_float_m: f64 = 0.05, Float(0.0, 10.0);
+                /// Largest ground penetration of the joints, metres per frame.
+                max_penetrate_m: f64 = 0.05, Float(0.0, 10.0);
+                /// Largest ground clipping of the joints, metres per frame.
+                max_clip_m: f64 = 0.02, Float(0.0, 10.0);
+                /// Deepest robot link in the rapier ground, metres.
+                max_rapier_penetration_m: f64 = 0.05, Float(0.0, 10.0);
+                /// Also publish the trajectory when no candidate passed (the result always says).
+                publish_failed: bool = false, Bool;
+                /// Also fail a candidate the robot dynamics check finds infeasible (`robot_map`
+                /// robots only); off: reported, never gated.
+                dynamics: bool = false, Bool;
+            }
+            /// The robot dynamics check's thresholds (`dynamics.*`, `robot::dynamics::Thresholds`).
+            dynamics: DynamicsThresholdParams {
+                /// A contact frame's zero-moment point farther than this outside the support
+                /// polygon counts against the motion, metres.
+                max_zmp_outside_m: f64 = MAX_ZMP_OUTSIDE_M, Float(0.0, 1.0);
+                /// A frame whose residual force (what no foot contact explains) is over this
+                /// fraction of m g counts against the motion.
+                max_residual_fraction: f64 = MAX_RESIDUAL_FRACTION, Float(0.0, 10.0);
+                /// A frame with a joint torque over this multiple of its URDF effort limit counts
+                /// against the motion.
+                max_effort_ratio: f64 = MAX_EFFORT_RATIO, Float(0.0, 100.0);
+                /// The motion is feasible when each kind of violation is on at most this fraction
+                /// of frames.
+                allowed_frame_fraction: f64 = ALLOWED_FRAME_FRACTION, Float(0.0, 1.0);
+            }
+            /// The topic names (`topics.*`). Relative names (the node's topics, as
+            /// robot_state_publisher's) resolve under the namespace; `/diagnostics`, `/tf` and
+            /// `/clock` are global, as in ROS 2.
+            topics: TopicParams {
+                /// Plain-text goals (`std_msgs/String`), in.
+                goal: String = "motion_goal", Topic;
+                /// Goals with id, duration, seed, candidates, guidance (`MotionGoal`), in.
+                goal_ex: String = "motion_goal_ex", Topic;
+                /// The motion's joints (`trajectory_msgs/JointTrajectory`), out.
+                trajectory: String = "motion_trajectory", Topic;
+                /// The root link's poses (`trajectory_msgs/MultiDOFJointTrajectory`) in
+                /// `odom_frame`, out.
+                root_trajectory: String = "motion_root_trajectory", Topic;
+                /// One `MotionResult` per goal, out.
+                result: String = "motion_result", Topic;
+                /// `diagnostic_msgs/DiagnosticArray` every `diagnostics_period_s`, out.
+                diagnostics: String = "/diagnostics", Topic;
+                /// The robot's URDF text (latched), out.
+                robot_description: String = "robot_description", Topic;
+                /// The playback's joint states, out with `playback`.
+                joint_states: String = "joint_states", Topic;
+                /// The playback's transforms, out with `playback`.
+                tf: String = "/tf", Topic;
+                /// The robot's joint states, read when `blend_s` > 0; may be the same name as
+                /// `topics.joint_states` unless the playback is on too.
+                joint_states_in: String = "joint_states", Topic;
+                /// The simulator's clock (`rosgraph_msgs/Clock`), read with `use_sim_time`.
+                clock: String = "/clock", Topic;
+            }
+            /// The action names (`actions.*`).
+            actions: ActionParams {
+                /// The action `reindiffuse_msgs/action/GenerateMotion`: goals with feedback and
+                /// cancel.
+                generate_motion: String = "generate_motion", Topic;
+            }
+            /// The QoS of the goal readers and result writers (`qos.*`).
+            qos: QosParams {
+                /// Whether samples are resent until acknowledged (`reliable`) or sent once.
+                reliability: Reliability = Reliability::Reliable, RELIABILITY;
+                /// Keep-last history depth.
+                depth: i64 = 10, Int(1, 10_000);
+            }
+            /// The stand-in generator (`stand_in.*`), used when `model_path` is `''`.
+            stand_in: StandInParams {
+                /// Seconds the stand-in generator sleeps per candidate, to mimic a model's latency.
+                delay_s: f64 = 0.0, Float(0.0, 60.0);
+            }
         }
     }
 }
+
+/// The line before docs/ros.md's generated parameter table.
+pub const DOCS_TABLE_BEGIN: &str =
+    "<!-- parameter table: generated from src/ros/params.rs (REINDIFFUSE_BLESS=1 cargo test --lib ros::params) -->";
+/// The line after it.
+pub const DOCS_TABLE_END: &str = "<!-- end of parameter table -->";
+
+/// The pair of topic parameters that may share a name: the robot's joint states in and the
+/// playback's out (both `/joint_states` by default; `validate` refuses it with the playback on).
+const SHARED_TOPICS: [&str; 2] = ["topics.joint_states_in", "topics.joint_states"];
 
 /// What the command line asked for besides parameters.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -265,15 +306,15 @@ pub fn parse_command_line(args: &[String]) -> Result<LaunchArgs> {
 }
 
 impl NodeParams {
-    /// The candidate gate of the `gate_max_*` parameters.
+    /// The candidate gate of the `gate.*` parameters.
     pub fn gate(&self) -> super::source::Gate {
         super::source::Gate {
-            max_skate_ratio: self.gate_max_skate_ratio as f32,
-            max_float_m: self.gate_max_float_m as f32,
-            max_penetrate_m: self.gate_max_penetrate_m as f32,
-            max_clip_m: self.gate_max_clip_m as f32,
-            max_rapier_penetration_m: self.gate_max_rapier_penetration_m as f32,
-            dynamics: self.gate_dynamics,
+            max_skate_ratio: self.gate.max_skate_ratio as f32,
+            max_float_m: self.gate.max_float_m as f32,
+            max_penetrate_m: self.gate.max_penetrate_m as f32,
+            max_clip_m: self.gate.max_clip_m as f32,
+            max_rapier_penetration_m: self.gate.max_rapier_penetration_m as f32,
+            dynamics: self.gate.dynamics,
         }
     }
 
@@ -282,10 +323,10 @@ impl NodeParams {
         DynamicsParams {
             friction_mu: self.friction_mu,
             thresholds: Thresholds {
-                max_residual_fraction: self.dynamics_max_residual_fraction,
-                max_zmp_outside_m: self.dynamics_max_zmp_outside_m,
-                max_effort_ratio: self.dynamics_max_effort_ratio,
-                allowed_frame_fraction: self.dynamics_allowed_frame_fraction,
+                max_residual_fraction: self.dynamics.max_residual_fraction,
+                max_zmp_outside_m: self.dynamics.max_zmp_outside_m,
+                max_effort_ratio: self.dynamics.max_effort_ratio,
+                allowed_frame_fraction: self.dynamics.allowed_frame_fraction,
             },
             ..DynamicsParams::default()
         }
@@ -349,38 +390,6 @@ impl NodeParams {
         Ok(p)
     }
 
-    /// The node's topic names (the `topics.*` parameters) and its action's name
-    /// (`actions.generate_motion`), for reading.
-    pub fn topics(&self) -> [&String; 10] {
-        [
-            &self.topic_goal,
-            &self.topic_goal_ex,
-            &self.topic_trajectory,
-            &self.topic_root_trajectory,
-            &self.topic_result,
-            &self.topic_diagnostics,
-            &self.topic_robot_description,
-            &self.topic_joint_states,
-            &self.topic_tf,
-            &self.action_generate_motion,
-        ]
-    }
-
-    fn topics_mut(&mut self) -> [&mut String; 10] {
-        [
-            &mut self.topic_goal,
-            &mut self.topic_goal_ex,
-            &mut self.topic_trajectory,
-            &mut self.topic_root_trajectory,
-            &mut self.topic_result,
-            &mut self.topic_diagnostics,
-            &mut self.topic_robot_description,
-            &mut self.topic_joint_states,
-            &mut self.topic_tf,
-            &mut self.action_generate_motion,
-        ]
-    }
-
     /// A topic name as the node resolves it: absolute names as they are, relative ones under the
     /// namespace (`__ns`); private (`~`) names are not supported.
     pub fn resolve_topic(&self, name: &str) -> Result<String> {
@@ -402,11 +411,9 @@ impl NodeParams {
     /// does before remapping.
     pub fn resolve_names(&mut self) -> Result<()> {
         let ns = self.clone();
-        for t in self.topics_mut() {
+        for (_, t) in self.topics_mut() {
             *t = ns.resolve_topic(t)?;
         }
-        self.topic_joint_states_in = ns.resolve_topic(&self.topic_joint_states_in)?;
-        self.topic_clock = ns.resolve_topic(&self.topic_clock)?;
         Ok(())
     }
 
@@ -432,16 +439,11 @@ impl NodeParams {
                 .with_context(|| format!("-r {from}:={to}"))?;
             resolved.push((f, t));
         }
-        // `topics.joint_states_in` is remapped like the others but may share its name with
-        // `topics.joint_states` (see `validate`).
-        let rename = |topic: &mut String| {
+        for (_, topic) in self.topics_mut() {
             if let Some((_, to)) = resolved.iter().find(|(from, _)| from == topic) {
                 *topic = to.clone();
             }
-        };
-        self.topics_mut().into_iter().for_each(rename);
-        rename(&mut self.topic_joint_states_in);
-        rename(&mut self.topic_clock);
+        }
         Ok(())
     }
 
@@ -503,205 +505,34 @@ impl NodeParams {
         Ok(())
     }
 
-    /// Sets one parameter by its dotted name.
-    pub fn set(&mut self, name: &str, v: &Value) -> Result<()> {
-        match name {
-            "model_path" => self.model_path = string(name, v)?,
-            "device" => {
-                let d = string(name, v)?;
-                d.parse::<crate::device::DeviceSpec>()
-                    .map_err(|e| anyhow::anyhow!("parameter device: {e}"))?;
-                self.device = d;
-            }
-            "cpu_threads" => self.cpu_threads = int(name, v, 0, 1024)?,
-            "steps" => self.steps = int(name, v, 1, 1000)?,
-            "guidance" => self.guidance = float(name, v, 0.0, 100.0)?,
-            "num_candidates" => self.num_candidates = int(name, v, 1, 64)?,
-            "default_duration_s" => {
-                self.default_duration_s = float(name, v, 0.05, MAX_DURATION_S as f64)?
-            }
-            "gate.max_skate_ratio" => self.gate_max_skate_ratio = float(name, v, 0.0, 1.0)?,
-            "gate.max_float_m" => self.gate_max_float_m = float(name, v, 0.0, 10.0)?,
-            "gate.max_penetrate_m" => self.gate_max_penetrate_m = float(name, v, 0.0, 10.0)?,
-            "gate.max_clip_m" => self.gate_max_clip_m = float(name, v, 0.0, 10.0)?,
-            "gate.max_rapier_penetration_m" => {
-                self.gate_max_rapier_penetration_m = float(name, v, 0.0, 10.0)?
-            }
-            "gate.publish_failed" => self.gate_publish_failed = boolean(name, v)?,
-            "gate.dynamics" => self.gate_dynamics = boolean(name, v)?,
-            "dynamics.max_zmp_outside_m" => {
-                self.dynamics_max_zmp_outside_m = float(name, v, 0.0, 1.0)?
-            }
-            "dynamics.max_residual_fraction" => {
-                self.dynamics_max_residual_fraction = float(name, v, 0.0, 10.0)?
-            }
-            "dynamics.max_effort_ratio" => {
-                self.dynamics_max_effort_ratio = float(name, v, 0.0, 100.0)?
-            }
-            "dynamics.allowed_frame_fraction" => {
-                self.dynamics_allowed_frame_fraction = float(name, v, 0.0, 1.0)?
-            }
-            "friction_mu" => self.friction_mu = float(name, v, 0.01, 10.0)?,
-            "balance_filter" => self.balance_filter = boolean(name, v)?,
-            "balance_passes" => self.balance_passes = int(name, v, 0, 20)?,
-            "queue_size" => self.queue_size = int(name, v, 1, 10_000)?,
-            "urdf_path" => self.urdf_path = string(name, v)?,
-            "robot_map" => self.robot_map = string(name, v)?,
-            "output_rate_hz" => self.output_rate_hz = rate(name, v)?,
-            "world_frame" => self.world_frame = frame(name, v)?,
-            "odom_frame" => self.odom_frame = frame(name, v)?,
-            "trajectory_lead_s" => {
-                self.trajectory_lead_s = float(name, v, 0.0, MAX_TRAJECTORY_LEAD_S)?
-            }
-            "trajectory_accelerations" => self.trajectory_accelerations = boolean(name, v)?,
-            "blend_s" => self.blend_s = float(name, v, 0.0, super::blend::MAX_BLEND_S)?,
-            "topics.goal" => self.topic_goal = topic(name, v)?,
-            "topics.goal_ex" => self.topic_goal_ex = topic(name, v)?,
-            "topics.trajectory" => self.topic_trajectory = topic(name, v)?,
-            "topics.root_trajectory" => self.topic_root_trajectory = topic(name, v)?,
-            "topics.result" => self.topic_result = topic(name, v)?,
-            "topics.diagnostics" => self.topic_diagnostics = topic(name, v)?,
-            "topics.robot_description" => self.topic_robot_description = topic(name, v)?,
-            "topics.joint_states" => self.topic_joint_states = topic(name, v)?,
-            "topics.tf" => self.topic_tf = topic(name, v)?,
-            "topics.joint_states_in" => self.topic_joint_states_in = topic(name, v)?,
-            "actions.generate_motion" => self.action_generate_motion = topic(name, v)?,
-            "qos.reliability" => {
-                self.qos_reliability = match string(name, v)?.as_str() {
-                    "reliable" => Reliability::Reliable,
-                    "best_effort" => Reliability::BestEffort,
-                    o => bail!("parameter {name}: {o:?} is not reliable or best_effort"),
-                }
-            }
-            "qos.depth" => self.qos_depth = int(name, v, 1, 10_000)?,
-            "playback" => self.playback = boolean(name, v)?,
-            "diagnostics_period_s" => self.diagnostics_period_s = float(name, v, 0.05, 3600.0)?,
-            "domain_id" => self.domain_id = int(name, v, -1, 232)?,
-            "localhost_only" => self.localhost_only = boolean(name, v)?,
-            "stand_in.delay_s" => self.stand_in_delay_s = float(name, v, 0.0, 60.0)?,
-            "use_sim_time" => self.use_sim_time = boolean(name, v)?,
-            "topics.clock" => self.topic_clock = topic(name, v)?,
-            other => {
-                bail!("unknown parameter {other:?} (see params/motion_node.yaml for the list)")
-            }
-        }
-        Ok(())
-    }
-
-    /// Every parameter with its value, as the node declares them to ROS 2's parameter services
-    /// (`ros2 param list/get`), names as in params files (`gate.max_skate_ratio`).
-    pub fn values(&self) -> Vec<(&'static str, ros2_client::ParameterValue)> {
-        use ros2_client::ParameterValue::{Boolean as B, Double as D, Integer as I, String as S};
-        let reliability = match self.qos_reliability {
-            Reliability::Reliable => "reliable",
-            Reliability::BestEffort => "best_effort",
-        };
-        vec![
-            ("model_path", S(self.model_path.clone())),
-            ("device", S(self.device.clone())),
-            ("cpu_threads", I(self.cpu_threads)),
-            ("steps", I(self.steps)),
-            ("guidance", D(self.guidance)),
-            ("num_candidates", I(self.num_candidates)),
-            ("default_duration_s", D(self.default_duration_s)),
-            ("gate.max_skate_ratio", D(self.gate_max_skate_ratio)),
-            ("gate.max_float_m", D(self.gate_max_float_m)),
-            ("gate.max_penetrate_m", D(self.gate_max_penetrate_m)),
-            ("gate.max_clip_m", D(self.gate_max_clip_m)),
-            (
-                "gate.max_rapier_penetration_m",
-                D(self.gate_max_rapier_penetration_m),
-            ),
-            ("gate.publish_failed", B(self.gate_publish_failed)),
-            ("gate.dynamics", B(self.gate_dynamics)),
-            (
-                "dynamics.max_zmp_outside_m",
-                D(self.dynamics_max_zmp_outside_m),
-            ),
-            (
-                "dynamics.max_residual_fraction",
-                D(self.dynamics_max_residual_fraction),
-            ),
-            (
-                "dynamics.max_effort_ratio",
-                D(self.dynamics_max_effort_ratio),
-            ),
-            (
-                "dynamics.allowed_frame_fraction",
-                D(self.dynamics_allowed_frame_fraction),
-            ),
-            ("friction_mu", D(self.friction_mu)),
-            ("balance_filter", B(self.balance_filter)),
-            ("balance_passes", I(self.balance_passes)),
-            ("queue_size", I(self.queue_size)),
-            ("urdf_path", S(self.urdf_path.clone())),
-            ("robot_map", S(self.robot_map.clone())),
-            ("output_rate_hz", D(self.output_rate_hz)),
-            ("world_frame", S(self.world_frame.clone())),
-            ("odom_frame", S(self.odom_frame.clone())),
-            ("trajectory_lead_s", D(self.trajectory_lead_s)),
-            ("trajectory_accelerations", B(self.trajectory_accelerations)),
-            ("blend_s", D(self.blend_s)),
-            ("topics.goal", S(self.topic_goal.clone())),
-            ("topics.goal_ex", S(self.topic_goal_ex.clone())),
-            ("topics.trajectory", S(self.topic_trajectory.clone())),
-            (
-                "topics.root_trajectory",
-                S(self.topic_root_trajectory.clone()),
-            ),
-            ("topics.result", S(self.topic_result.clone())),
-            ("topics.diagnostics", S(self.topic_diagnostics.clone())),
-            (
-                "topics.robot_description",
-                S(self.topic_robot_description.clone()),
-            ),
-            ("topics.joint_states", S(self.topic_joint_states.clone())),
-            ("topics.tf", S(self.topic_tf.clone())),
-            (
-                "topics.joint_states_in",
-                S(self.topic_joint_states_in.clone()),
-            ),
-            ("topics.clock", S(self.topic_clock.clone())),
-            (
-                "actions.generate_motion",
-                S(self.action_generate_motion.clone()),
-            ),
-            ("qos.reliability", S(reliability.into())),
-            ("qos.depth", I(self.qos_depth)),
-            ("playback", B(self.playback)),
-            ("diagnostics_period_s", D(self.diagnostics_period_s)),
-            ("domain_id", I(self.domain_id)),
-            ("localhost_only", B(self.localhost_only)),
-            ("stand_in.delay_s", D(self.stand_in_delay_s)),
-            ("use_sim_time", B(self.use_sim_time)),
-        ]
-    }
-
     /// Cross-parameter checks.
     pub fn validate(&self) -> Result<()> {
+        // Two parameters naming one topic would cross the node's readers and writers; only
+        // the robot's joint states in and the playback's out may share one (`SHARED_TOPICS`).
         let topics = self.topics();
-        for (i, a) in topics.iter().enumerate() {
-            if topics[i + 1..].contains(a) {
-                bail!("topic {a} is used for two topics.* parameters");
+        for (i, (pa, a)) in topics.iter().enumerate() {
+            for (pb, _) in topics[i + 1..].iter().filter(|(_, b)| b == a) {
+                if SHARED_TOPICS.contains(pa) && SHARED_TOPICS.contains(pb) {
+                    continue;
+                }
+                match [*pa, *pb].into_iter().find(|p| *p == SHARED_TOPICS[0]) {
+                    Some(shared) => bail!(
+                        "topic {a} is used for {shared} and another topics.* parameter \
+                         ({pa} and {pb})"
+                    ),
+                    None => bail!("topic {a} is used for two topics.* parameters ({pa} and {pb})"),
+                }
             }
         }
         // The robot's state comes in on topics.joint_states_in; the playback goes out on
         // topics.joint_states. Both default to /joint_states (the playback is off by default),
         // but with both on, the node would blend from its own replay.
-        let js_in = &self.topic_joint_states_in;
-        if self.blend_s > 0.0 && self.playback && *js_in == self.topic_joint_states {
+        let js_in = &self.topics.joint_states_in;
+        if self.blend_s > 0.0 && self.playback && *js_in == self.topics.joint_states {
             bail!(
                 "blend_s > 0 with playback: topics.joint_states_in and topics.joint_states are \
                  both {js_in}: the node would blend from its own playback; set \
                  topics.joint_states_in to the robot's joint states (e.g. /robot/joint_states)"
-            );
-        }
-        if topics
-            .iter()
-            .any(|t| *t == js_in && *t != &self.topic_joint_states)
-        {
-            bail!(
-                "topic {js_in} is used for topics.joint_states_in and another topics.* parameter"
             );
         }
         ros2_client::NodeName::new(&self.namespace, &self.node_name).map_err(|e| {
@@ -712,6 +543,23 @@ impl NodeParams {
             )
         })?;
         Ok(())
+    }
+
+    /// The parameter table of docs/ros.md (between [`DOCS_TABLE_BEGIN`] and
+    /// [`DOCS_TABLE_END`]): one row per declared parameter, from the declaration's defaults,
+    /// kinds and doc comments.
+    pub fn markdown_table() -> String {
+        let mut out =
+            String::from("| parameter | default | values | meaning |\n|---|---|---|---|\n");
+        for d in NodeParams::declarations() {
+            // A `|` in a doc comment would end the cell.
+            let doc = d.doc.replace('|', "\\|");
+            out.push_str(&format!(
+                "| `{}` | `{}` | {} | {doc} |\n",
+                d.name, d.default, d.accepts
+            ));
+        }
+        out
     }
 
     /// The DDS domain: the parameter, else `ROS_DOMAIN_ID`, else 0.
@@ -775,88 +623,6 @@ fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
     }
 }
 
-fn describe(v: &Value) -> String {
-    serde_yaml_ng::to_string(v)
-        .unwrap_or_default()
-        .trim()
-        .to_string()
-}
-
-fn string(name: &str, v: &Value) -> Result<String> {
-    match v {
-        Value::String(s) => Ok(s.clone()),
-        other => bail!("parameter {name} must be a string, got {}", describe(other)),
-    }
-}
-
-fn boolean(name: &str, v: &Value) -> Result<bool> {
-    match v {
-        Value::Bool(b) => Ok(*b),
-        other => bail!(
-            "parameter {name} must be true or false, got {}",
-            describe(other)
-        ),
-    }
-}
-
-fn int(name: &str, v: &Value, lo: i64, hi: i64) -> Result<i64> {
-    let Some(i) = v.as_i64() else {
-        bail!("parameter {name} must be an integer, got {}", describe(v))
-    };
-    anyhow::ensure!(
-        (lo..=hi).contains(&i),
-        "parameter {name} = {i} is out of range {lo}..={hi}"
-    );
-    Ok(i)
-}
-
-fn float(name: &str, v: &Value, lo: f64, hi: f64) -> Result<f64> {
-    let Some(f) = v.as_f64() else {
-        bail!("parameter {name} must be a number, got {}", describe(v))
-    };
-    anyhow::ensure!(
-        f.is_finite() && f >= lo && f <= hi,
-        "parameter {name} = {f} is out of range {lo}..={hi}"
-    );
-    Ok(f)
-}
-
-/// A rate in Hz: 0 (the motion's own rate) or positive, at most [`MAX_OUTPUT_RATE_HZ`].
-fn rate(name: &str, v: &Value) -> Result<f64> {
-    let Some(f) = v.as_f64() else {
-        bail!("parameter {name} must be a number, got {}", describe(v))
-    };
-    anyhow::ensure!(
-        f.is_finite() && (0.0..=MAX_OUTPUT_RATE_HZ).contains(&f),
-        "parameter {name} = {f} is out of range: a positive rate up to {MAX_OUTPUT_RATE_HZ} Hz, \
-         or 0 for the motion's own {} fps",
-        crate::motion::skeleton::T2M_FPS
-    );
-    Ok(f)
-}
-
-/// A topic name parameter: absolute, or relative (resolved under the namespace); private (`~`)
-/// names are not supported.
-fn topic(name: &str, v: &Value) -> Result<String> {
-    let s = string(name, v)?;
-    anyhow::ensure!(
-        !s.starts_with('~'),
-        "parameter {name}: private (~) topic names are not supported"
-    );
-    ros2_client::Name::parse(&s)
-        .map_err(|e| anyhow::anyhow!("parameter {name}: bad topic name {s:?}: {e:?}"))?;
-    Ok(s)
-}
-
-fn frame(name: &str, v: &Value) -> Result<String> {
-    let s = string(name, v)?;
-    anyhow::ensure!(
-        !s.is_empty() && !s.contains(char::is_whitespace),
-        "parameter {name}: bad frame id {s:?}"
-    );
-    Ok(s)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -889,9 +655,9 @@ mod tests {
         .unwrap();
         let p = NodeParams::from_launch(&la).unwrap();
         assert_eq!(p.queue_size, 9);
-        assert_eq!(p.gate_max_clip_m, 0.5);
+        assert_eq!(p.gate.max_clip_m, 0.5);
         assert!(p.playback);
-        assert_eq!(p.topic_goal, "/g2");
+        assert_eq!(p.topics.goal, "/g2");
         assert_eq!((p.output_rate(), p.robot_map_path()), (None, None));
         let la = parse_command_line(&args(
             "--ros-args -p robot_map:=urdf/g1.yaml -p output_rate_hz:=50",
@@ -916,10 +682,10 @@ mod tests {
             ),
             (0.5, true, "map", "pelvis")
         );
-        assert_eq!(p.topic_root_trajectory, "/root");
+        assert_eq!(p.topics.root_trajectory, "/root");
         // Blending: off by default; with playback, the robot's state on another topic.
         assert_eq!(
-            (p.blend_s, p.topic_joint_states_in.as_str()),
+            (p.blend_s, p.topics.joint_states_in.as_str()),
             (0.0, "/joint_states")
         );
         let la = parse_command_line(&args(
@@ -929,7 +695,7 @@ mod tests {
         .unwrap();
         let p = NodeParams::from_launch(&la).unwrap();
         assert_eq!(
-            (p.blend_s, p.topic_joint_states_in.as_str()),
+            (p.blend_s, p.topics.joint_states_in.as_str()),
             (1.5, "/robot/joint_states")
         );
         // The dynamics check and balance filter: reported, not gated, filter on by default.
@@ -1068,6 +834,72 @@ mod tests {
         );
     }
 
+    /// docs/ros.md's parameter table is the declaration's (`REINDIFFUSE_BLESS=1` rewrites it),
+    /// and every other table row there that starts with a parameter's name gives its default.
+    #[test]
+    fn docs_parameter_table_is_generated_from_the_declaration() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/ros.md");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let (before, rest) = text
+            .split_once(DOCS_TABLE_BEGIN)
+            .expect("docs/ros.md has the parameter table's begin marker");
+        let (_, after) = rest
+            .split_once(DOCS_TABLE_END)
+            .expect("docs/ros.md has the parameter table's end marker");
+        let table = NodeParams::markdown_table();
+        let want = format!("{before}{DOCS_TABLE_BEGIN}\n{table}{DOCS_TABLE_END}{after}");
+        if std::env::var("REINDIFFUSE_BLESS").is_ok() {
+            crate::motion::io::write_atomic(&path, want.as_bytes()).unwrap();
+        }
+        let committed = std::fs::read_to_string(&path).unwrap();
+        assert!(
+            committed == want,
+            "docs/ros.md's parameter table is stale: run \
+             REINDIFFUSE_BLESS=1 cargo test --lib ros::params"
+        );
+        let declared = NodeParams::declarations();
+        for line in before.lines().chain(after.lines()) {
+            let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+            let [_, name, default, ..] = cells.as_slice() else {
+                continue;
+            };
+            let name = name.trim_matches('`');
+            if let Some(d) = declared.iter().find(|d| d.name == name) {
+                assert_eq!(
+                    default.trim_matches('`'),
+                    d.default,
+                    "docs/ros.md: the default of {name}"
+                );
+            }
+        }
+    }
+
+    /// Every topic parameter is in `topics()`, each resolved and remapped.
+    #[test]
+    fn topics_lists_every_topic_and_action_name() {
+        let p = NodeParams::default();
+        let names: Vec<&str> = p.topics().into_iter().map(|(n, _)| n).collect();
+        let expected: Vec<&str> = NodeParams::declarations()
+            .into_iter()
+            .filter(|d| d.name.starts_with("topics.") || d.name.starts_with("actions."))
+            .map(|d| d.name)
+            .collect();
+        assert_eq!(names, expected);
+        assert_eq!(names.len(), 12);
+        let la = parse_command_line(&args(
+            "--ros-args -r __ns:=/r1 -p use_sim_time:=true -r /clock:=/sim_clock",
+        ))
+        .unwrap();
+        let p = NodeParams::from_launch(&la).unwrap();
+        let resolved: Vec<&str> = p.topics().into_iter().map(|(_, t)| t.as_str()).collect();
+        assert!(resolved.iter().all(|t| t.starts_with('/')), "{resolved:?}");
+        assert_eq!(p.topics.clock, "/sim_clock");
+        assert_eq!(p.topics.goal, "/r1/motion_goal");
+        let la = parse_command_line(&args("--ros-args -p topics.clock:=/tf")).unwrap();
+        let e = format!("{:#}", NodeParams::from_launch(&la).unwrap_err());
+        assert!(e.contains("topics.tf and topics.clock"), "{e}");
+    }
+
     #[test]
     fn node_remap_selects_section() {
         let dir = tempfile::tempdir().unwrap();
@@ -1086,36 +918,36 @@ mod tests {
     fn remapping_renames_topics_absolute_and_relative_under_the_namespace() {
         let p = |s: &str| NodeParams::from_launch(&parse_command_line(&args(s)).unwrap());
         let r = p("--ros-args -r /motion_goal:=/robot1/goal --remap /tf:=tf_motion").unwrap();
-        assert_eq!(r.topic_goal, "/robot1/goal");
+        assert_eq!(r.topics.goal, "/robot1/goal");
         assert_eq!(
-            r.topic_tf, "/tf_motion",
+            r.topics.tf, "/tf_motion",
             "relative target under the root namespace"
         );
-        assert_eq!(r.topic_result, "/motion_result");
+        assert_eq!(r.topics.result, "/motion_result");
         // Relative names resolve under __ns (wherever -r __ns comes), on both sides; the node's
         // own topics are relative, the global ones (/tf, /diagnostics, /clock) are not.
         let r = p("--ros-args -r motion_result:=result -r __ns:=/robot1 -r /robot1/x:=/y").unwrap();
-        assert_eq!(r.topic_result, "/robot1/result");
-        assert_eq!(r.topic_goal, "/robot1/motion_goal");
-        assert_eq!(r.action_generate_motion, "/robot1/generate_motion");
-        assert_eq!(r.topic_joint_states_in, "/robot1/joint_states");
+        assert_eq!(r.topics.result, "/robot1/result");
+        assert_eq!(r.topics.goal, "/robot1/motion_goal");
+        assert_eq!(r.actions.generate_motion, "/robot1/generate_motion");
+        assert_eq!(r.topics.joint_states_in, "/robot1/joint_states");
         assert_eq!(
-            (r.topic_tf.as_str(), r.topic_diagnostics.as_str()),
+            (r.topics.tf.as_str(), r.topics.diagnostics.as_str()),
             ("/tf", "/diagnostics")
         );
-        assert_eq!(r.topic_clock, "/clock");
+        assert_eq!(r.topics.clock, "/clock");
         let r = p(
             "--ros-args -r __ns:=/robot1 -p topics.result:=/motion_result \
              -r /motion_result:=result -r /motion_trajectory:=/t",
         )
         .unwrap();
-        assert_eq!(r.topic_result, "/robot1/result", "an absolute parameter");
+        assert_eq!(r.topics.result, "/robot1/result", "an absolute parameter");
         assert_eq!(
-            r.topic_trajectory, "/robot1/motion_trajectory",
+            r.topics.trajectory, "/robot1/motion_trajectory",
             "/motion_trajectory is not its name"
         );
         let r = p("--ros-args -r motion_trajectory:=traj").unwrap();
-        assert_eq!(r.topic_trajectory, "/traj");
+        assert_eq!(r.topics.trajectory, "/traj");
         // A node prefix applies to that node only; the first matching rule wins; a remap after
         // a -p changes what the parameter set.
         let r = p(
@@ -1124,11 +956,11 @@ mod tests {
         )
         .unwrap();
         assert_eq!(
-            (r.topic_goal.as_str(), r.topic_goal_ex.as_str()),
+            (r.topics.goal.as_str(), r.topics.goal_ex.as_str()),
             ("/y", "/gx2")
         );
         let r = p("--ros-args -r __node:=mover -r mover:/motion_goal:=/m").unwrap();
-        assert_eq!(r.topic_goal, "/m");
+        assert_eq!(r.topics.goal, "/m");
         // Errors: bad names, private names, clashes, other __ rules, no :=.
         let bad = |s: &str| match parse_command_line(&args(s)) {
             Err(e) => format!("{e:#}"),

@@ -100,9 +100,9 @@ impl Logger {
 /// The QoS of goals, results and trajectories: reliable (or best-effort), keep-last depth.
 pub fn topic_qos(params: &NodeParams) -> QosProfile {
     let q = QosProfile::publisher_default().history(History::KeepLast {
-        depth: params.qos_depth as usize,
+        depth: params.qos.depth as usize,
     });
-    match params.qos_reliability {
+    match params.qos.reliability {
         Reliability::Reliable => q.reliability_reliable(WhenFull::Wait(Duration::from_millis(200))),
         Reliability::BestEffort => q.reliability_best_effort(),
     }
@@ -181,7 +181,7 @@ fn service_for(params: &NodeParams, robots: Robots) -> Result<MotionService> {
     } = robots;
     let source: Box<dyn MotionSource> = if params.model_path.is_empty() {
         Box::new(StandInGenerator {
-            delay: Duration::from_secs_f64(params.stand_in_delay_s),
+            delay: Duration::from_secs_f64(params.stand_in.delay_s),
             steps: params.steps as u32,
         })
     } else {
@@ -383,15 +383,16 @@ impl Entities {
             .history(History::KeepLast { depth: 1 });
         let stream_qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
 
-        let t_goal = topic::<StringMsg>(ctx, node_name, &params.topic_goal, &qos)?;
-        let t_goal_ex = topic::<MotionGoal>(ctx, node_name, &params.topic_goal_ex, &qos)?;
-        let t_traj = topic::<JointTrajectory>(ctx, node_name, &params.topic_trajectory, &qos)?;
+        let t_goal = topic::<StringMsg>(ctx, node_name, &params.topics.goal, &qos)?;
+        let t_goal_ex = topic::<MotionGoal>(ctx, node_name, &params.topics.goal_ex, &qos)?;
+        let t_traj = topic::<JointTrajectory>(ctx, node_name, &params.topics.trajectory, &qos)?;
         let t_root_traj =
-            topic::<MultiDofJointTrajectory>(ctx, node_name, &params.topic_root_trajectory, &qos)?;
-        let t_result = topic::<MotionResult>(ctx, node_name, &params.topic_result, &qos)?;
+            topic::<MultiDofJointTrajectory>(ctx, node_name, &params.topics.root_trajectory, &qos)?;
+        let t_result = topic::<MotionResult>(ctx, node_name, &params.topics.result, &qos)?;
         let t_diag =
-            topic::<DiagnosticArray>(ctx, node_name, &params.topic_diagnostics, &stream_qos)?;
-        let t_desc = topic::<StringMsg>(ctx, node_name, &params.topic_robot_description, &latched)?;
+            topic::<DiagnosticArray>(ctx, node_name, &params.topics.diagnostics, &stream_qos)?;
+        let t_desc =
+            topic::<StringMsg>(ctx, node_name, &params.topics.robot_description, &latched)?;
         let sub_goal = node.create_subscription::<StringMsg>(&t_goal, Some(qos.clone()))?;
         let sub_goal_ex = node.create_subscription::<MotionGoal>(&t_goal_ex, Some(qos.clone()))?;
         let pub_traj: Publisher<JointTrajectory> =
@@ -406,8 +407,8 @@ impl Entities {
             node.create_publisher(&t_desc, Some(latched.clone()))?;
         let playback_pubs = if params.playback {
             let t_js =
-                topic::<JointState>(ctx, node_name, &params.topic_joint_states, &stream_qos)?;
-            let t_tf = topic::<TfMessage>(ctx, node_name, &params.topic_tf, &stream_qos)?;
+                topic::<JointState>(ctx, node_name, &params.topics.joint_states, &stream_qos)?;
+            let t_tf = topic::<TfMessage>(ctx, node_name, &params.topics.tf, &stream_qos)?;
             Some((
                 node.create_publisher::<JointState>(&t_js, Some(stream_qos.clone()))?,
                 node.create_publisher::<TfMessage>(&t_tf, Some(stream_qos.clone()))?,
@@ -420,7 +421,8 @@ impl Entities {
             let state_qos = QosProfile::publisher_default()
                 .history(History::KeepLast { depth: 1 })
                 .reliability_best_effort();
-            let t = topic::<JointState>(ctx, node_name, &params.topic_joint_states_in, &state_qos)?;
+            let t =
+                topic::<JointState>(ctx, node_name, &params.topics.joint_states_in, &state_qos)?;
             Some(node.create_subscription::<JointState>(&t, Some(state_qos))?)
         } else {
             None
@@ -430,7 +432,7 @@ impl Entities {
             let clock_qos = QosProfile::publisher_default()
                 .history(History::KeepLast { depth: 1 })
                 .reliability_best_effort();
-            let t = topic::<super::msgs::Clock>(ctx, node_name, &params.topic_clock, &clock_qos)?;
+            let t = topic::<super::msgs::Clock>(ctx, node_name, &params.topics.clock, &clock_qos)?;
             Some(node.create_subscription::<super::msgs::Clock>(&t, Some(clock_qos))?)
         } else {
             None
@@ -511,7 +513,7 @@ async fn serve(
         sub_joint_states,
         sub_clock,
     } = Entities::create(&ctx, &mut node, &node_name, &params)?;
-    let mut endpoint = Endpoint::create(&mut node, &params.action_generate_motion)?;
+    let mut endpoint = Endpoint::create(&mut node, &params.actions.generate_motion)?;
     pub_desc
         .publish(StringMsg {
             data: robot.urdf_xml.clone(),
@@ -549,7 +551,7 @@ async fn serve(
         out_tx,
         shared.clone(),
         WorkerConfig {
-            publish_failed: params.gate_publish_failed,
+            publish_failed: params.gate.publish_failed,
             world_frame: params.world_frame.clone(),
             clock: clock.clone(),
         },
@@ -885,7 +887,7 @@ async fn serve(
 /// root trajectory, or, without a state yet, none. The returned note (also appended to the
 /// result's `status_message`) says which.
 fn blend_outcome(outcome: &mut Outcome, state: Option<&JointState>, params: &NodeParams) -> String {
-    let topic = &params.topic_joint_states_in;
+    let topic = &params.topics.joint_states_in;
     let note = match state {
         None => format!("no blend: no JointState received yet on {topic}"),
         Some(state) => {
