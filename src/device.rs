@@ -4,9 +4,12 @@ use std::{fmt, str::FromStr};
 /// Where a model runs. `Auto` picks the first CUDA device when libtorch sees one.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum DeviceSpec {
+    /// The first CUDA device when libtorch sees one, else the CPU.
     #[default]
     Auto,
+    /// The CPU.
     Cpu,
+    /// CUDA device N.
     Cuda(usize),
 }
 

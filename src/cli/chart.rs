@@ -25,15 +25,22 @@ pub struct Args {
 /// The columns of a table row the chart shows (an `evaluate` row has more; they are ignored).
 #[derive(Debug, Clone, Deserialize)]
 pub struct ChartRow {
+    /// The row's label (the bar's series name).
     pub name: String,
     /// Values the mean and interval are over (repetitions, or seeds x repetitions).
     #[serde(default)]
     pub reps: usize,
+    /// FID against the real test motions.
     pub fid: MeanCi,
+    /// R-precision top-1, top-2, top-3.
     pub r_precision: [MeanCi; 3],
+    /// Foot skate ratio.
     pub skate_ratio: MeanCi,
+    /// Floating, metres (summed over frames).
     pub float_m: MeanCi,
+    /// Ground penetration, metres (summed over frames).
     pub penetrate_m: MeanCi,
+    /// Ground clipping, metres (summed over frames).
     pub clip_m: MeanCi,
 }
 

@@ -28,8 +28,10 @@ pub struct Args {
     /// Repetitions (the reference protocol uses 20).
     #[arg(long, default_value_t = 20)]
     pub reps: usize,
+    /// Motions generated and embedded per call.
     #[arg(long, default_value_t = 32)]
     pub batch: usize,
+    /// Seed of the first repetition.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Output stem: writes STEM.md, STEM.json and STEM.png.
@@ -51,8 +53,10 @@ pub struct Args {
     /// another dataset: an error).
     #[arg(long)]
     pub allow_stats_mismatch: bool,
+    /// auto, cpu, cuda or cuda:N.
     #[arg(long, default_value = "auto")]
     pub device: DeviceSpec,
+    /// libtorch CPU threads.
     #[command(flatten)]
     pub threads: super::ThreadsArg,
 }
@@ -61,10 +65,15 @@ pub struct Args {
 /// Mean/Std undone so the protocol sees dataset-space features. Each call uses the next seed, so
 /// repeated captions (multimodality) get different noise.
 pub struct MdmGenerator {
+    /// The table row's name.
     pub name: String,
+    /// The model sampled from.
     pub checkpoint: Checkpoint,
+    /// Denoising steps.
     pub steps: usize,
+    /// Classifier-free guidance scale.
     pub guidance: f64,
+    /// Seed of the next call's noise.
     pub seed: u64,
 }
 

@@ -5,6 +5,7 @@ use crate::motion::process::joints_to_features;
 use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
 
+/// Arguments of `reindiffuse features`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Joints [T, 22, 3] (t2m) or [T, 21, 3] (KIT), metres, y up, T >= 2.
@@ -14,6 +15,7 @@ pub struct Args {
     pub output: PathBuf,
 }
 
+/// Runs the subcommand.
 pub fn run(args: Args) -> Result<()> {
     let motion = read_motion(&args.input)?;
     let MotionData::Joints(joints) = &motion.data else {

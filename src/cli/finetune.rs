@@ -47,26 +47,34 @@ pub struct Args {
     /// Sampling steps and guidance of the evaluation.
     #[arg(long, default_value_t = 50)]
     pub eval_steps: usize,
+    /// Guidance scale of the evaluation's sampling.
     #[arg(long, default_value_t = 2.5)]
     pub guidance: f64,
     /// auto, cpu, cuda or cuda:N.
     #[arg(long, default_value = "auto")]
     pub device: DeviceSpec,
+    /// libtorch CPU threads.
     #[command(flatten)]
     pub threads: super::ThreadsArg,
     /// Dataset split to train on.
     #[arg(long, default_value = "train")]
     pub split: String,
+    /// Standard deviation of the Gaussian policy (the config's `sigma`).
     #[arg(long)]
     pub sigma: Option<f64>,
+    /// PPO clip range (the config's `gamma`).
     #[arg(long)]
     pub gamma: Option<f64>,
+    /// Weight of L_simple beside the RL loss (the config's `lambda`).
     #[arg(long)]
     pub lambda: Option<f64>,
+    /// AdamW learning rate.
     #[arg(long)]
     pub lr: Option<f64>,
+    /// Inner PPO epochs over each batch of samples.
     #[arg(long)]
     pub inner_epochs: Option<usize>,
+    /// Motions per batch.
     #[arg(long)]
     pub batch: Option<usize>,
     /// `frozen` (the paper), `refresh-every N` (standard PPO) or `single` (no importance sampling).
@@ -75,16 +83,22 @@ pub struct Args {
     /// Standardise rewards per batch (off in the paper).
     #[arg(long)]
     pub normalise_rewards: bool,
+    /// Smallest diffusion timestep sampled.
     #[arg(long)]
     pub t_min: Option<i64>,
+    /// Largest diffusion timestep sampled (clamped to the schedule).
     #[arg(long)]
     pub t_max: Option<i64>,
+    /// Weight of the sliding reward.
     #[arg(long)]
     pub w_sliding: Option<f64>,
+    /// Weight of the floating reward.
     #[arg(long)]
     pub w_floating: Option<f64>,
+    /// Weight of the penetration reward.
     #[arg(long)]
     pub w_penetration: Option<f64>,
+    /// Weight of the clipping reward.
     #[arg(long)]
     pub w_clipping: Option<f64>,
     /// `height` (foot below 5 cm, default), `ramp` (a soft, differentiable height gate, 1 at 1 cm
@@ -100,6 +114,7 @@ pub struct Args {
     /// `guidance_param`) [default: --policy-guidance when above 1, else the pretrained model's].
     #[arg(long)]
     pub guidance_param: Option<f64>,
+    /// Seed of batches, timesteps and action noise.
     #[arg(long)]
     pub seed: Option<u64>,
     /// `ppo` (the paper's PPO with importance sampling) or `reward-grad` (the rewards'

@@ -5,6 +5,7 @@ use crate::motion::normalize::Normalizer;
 use anyhow::{bail, Result};
 use std::path::PathBuf;
 
+/// Arguments of `reindiffuse joints`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Features [T, 263] (t2m) or [T, 251] (KIT).
@@ -20,6 +21,7 @@ pub struct Args {
     pub std: Option<PathBuf>,
 }
 
+/// Runs the subcommand.
 pub fn run(args: Args) -> Result<()> {
     let norm = match (&args.mean, &args.std) {
         (Some(m), Some(s)) => Some(Normalizer::load(m, s)?),

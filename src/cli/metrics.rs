@@ -16,6 +16,7 @@ pub enum Format {
     Table,
 }
 
+/// Arguments of `reindiffuse metrics`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Motion `.npy` files: joints [T,22,3] / [T,21,3] or features [T,263] / [T,251]; a folder
@@ -28,6 +29,7 @@ pub struct Args {
     /// Std.npy of normalised feature files (with --mean).
     #[arg(long, requires = "mean")]
     pub std: Option<PathBuf>,
+    /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Json)]
     pub format: Format,
 }
@@ -78,6 +80,7 @@ fn metrics_of(path: &Path, norm: Option<&Normalizer>) -> Result<(usize, Physical
     Ok((frames, physical_metrics(joints.view(), skel)))
 }
 
+/// Runs the subcommand.
 pub fn run(args: Args) -> Result<()> {
     let norm = match (&args.mean, &args.std) {
         (Some(m), Some(s)) => Some(Normalizer::load(m, s)?),

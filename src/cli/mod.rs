@@ -24,10 +24,12 @@ pub mod train_evaluator;
 #[derive(Parser, Debug)]
 #[command(name = "reindiffuse", version, about)]
 pub struct Cli {
+    /// The subcommand.
     #[command(subcommand)]
     pub command: Command,
 }
 
+/// The subcommands of `reindiffuse`.
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// The main job: prompts -> motions -> physics check -> URDF retargeting -> files + summary.

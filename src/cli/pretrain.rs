@@ -42,6 +42,7 @@ pub struct Args {
     /// auto, cpu, cuda or cuda:N.
     #[arg(long, default_value = "auto")]
     pub device: DeviceSpec,
+    /// libtorch CPU threads.
     #[command(flatten)]
     pub threads: super::ThreadsArg,
     /// Dataset split to train on.

@@ -19,8 +19,10 @@ pub struct Args {
     /// Movement-autoencoder pre-training steps (0: skip).
     #[arg(long, default_value_t = 500)]
     pub ae_steps: usize,
+    /// Pairs per contrastive batch.
     #[arg(long, default_value_t = 32)]
     pub batch_size: usize,
+    /// Adam learning rate of the contrastive stage.
     #[arg(long, default_value_t = 1e-4)]
     pub lr: f64,
     /// Learning rate of the autoencoder stage.
@@ -38,15 +40,19 @@ pub struct Args {
     /// GloVe folder (`<prefix>_data.npy`, `<prefix>_idx.json`) instead of the MiniLM token table.
     #[arg(long)]
     pub glove: Option<PathBuf>,
+    /// File prefix of the GloVe files in `--glove`.
     #[arg(long, default_value = "our_vab")]
     pub glove_prefix: String,
     /// MiniLM folder (default: `text::default_minilm_dir`, $REINDIFFUSE_MINILM or .deps/minilm).
     #[arg(long)]
     pub minilm: Option<PathBuf>,
+    /// Seed of the initial weights and batches.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// auto, cpu, cuda or cuda:N.
     #[arg(long, default_value = "auto")]
     pub device: DeviceSpec,
+    /// libtorch CPU threads.
     #[command(flatten)]
     pub threads: super::ThreadsArg,
 }

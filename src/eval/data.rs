@@ -23,6 +23,7 @@ pub struct Pair {
     pub motion: Arc<Array2<f32>>,
     /// Frames used: `start..start + len`, `len` a multiple of `unit_length`.
     pub start: usize,
+    /// Number of frames used.
     pub len: usize,
 }
 

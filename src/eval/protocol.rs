@@ -26,14 +26,18 @@ pub trait MotionGenerator {
 /// Protocol settings.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ProtocolOptions {
+    /// Repetitions (the reference protocol: 20).
     pub reps: usize,
     /// Motions generated and embedded per call.
     pub batch: usize,
+    /// Seed of the first repetition.
     pub seed: u64,
+    /// Random pairs of the diversity metric (MDM's 300).
     pub diversity_times: usize,
     /// Multimodality: captions drawn per repetition (MDM's `mm_num_samples` = 100; capped at the
     /// test set), each generated `mm_generations` times; 0 generations skips it.
     pub mm_texts: usize,
+    /// Motions generated per multimodality caption (see `mm_texts`).
     pub mm_generations: usize,
     /// Random pairs per caption (`mm_num_times` = 10; at most `mm_generations`).
     pub mm_times: usize,
@@ -56,34 +60,49 @@ impl Default for ProtocolOptions {
 /// Seconds spent per phase (summed over repetitions).
 #[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
 pub struct Timing {
+    /// Generating the motions, seconds.
     pub sampling_s: f64,
+    /// Embedding motions and texts, seconds.
     pub embedding_s: f64,
+    /// The metrics themselves, seconds.
     pub metrics_s: f64,
 }
 
 /// One table row: each metric as mean and 95% interval over repetitions.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Row {
+    /// The row's label (the model, or "real").
     pub name: String,
+    /// FID against the real test motions' embeddings.
     pub fid: MeanCi,
+    /// R-precision top-1, top-2, top-3 (batches of 32).
     pub r_precision: [MeanCi; 3],
+    /// Mean text-motion embedding distance.
     pub matching_score: MeanCi,
     /// `None` when the test set has no more than `diversity_times` motions.
     pub diversity: Option<MeanCi>,
     /// Generator rows with `mm_generations > 0` only.
     pub multimodality: Option<MeanCi>,
+    /// Foot skate ratio.
     pub skate_ratio: MeanCi,
+    /// Floating, metres (summed over frames).
     pub float_m: MeanCi,
+    /// Ground penetration, metres (summed over frames).
     pub penetrate_m: MeanCi,
+    /// Ground clipping, metres (summed over frames).
     pub clip_m: MeanCi,
+    /// Repetitions the means are over.
     pub reps: usize,
+    /// Where the time went.
     pub timing: Timing,
 }
 
 /// Mean and covariance of the real test motions' embeddings (fixed crop, seed 0): what every
 /// row's FID is measured against.
 pub struct RealStats {
+    /// Mean embedding.
     pub mu: nalgebra::DVector<f64>,
+    /// Covariance of the embeddings.
     pub cov: nalgebra::DMatrix<f64>,
 }
 

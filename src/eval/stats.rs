@@ -246,7 +246,9 @@ fn row_distance(a: ndarray::ArrayView1<f32>, b: ndarray::ArrayView1<f32>) -> f64
 /// (population std, as MDM's `get_metric_statistics`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct MeanCi {
+    /// Mean over repetitions.
     pub mean: f64,
+    /// Half-width of the 95 % interval.
     pub ci95: f64,
 }
 

@@ -41,7 +41,9 @@ pub struct PretrainSpec {
     pub steps: u64,
     /// Motions per step, per micro-batch, and worker threads ([`TrainOptions`]).
     pub batch: usize,
+    /// Motions per micro-batch (gradients accumulate over a step's micro-batches).
     pub micro_batch: usize,
+    /// Worker threads.
     pub workers: usize,
     /// Dataset split to train on.
     pub split: Split,
@@ -67,8 +69,11 @@ struct TrainState {
 /// seconds when it ended (over resumes).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PretrainRow {
+    /// The step.
     pub step: u64,
+    /// Its losses.
     pub terms: LossTerms,
+    /// Wall-clock seconds of the run when it ended.
     pub secs: f64,
 }
 
@@ -119,9 +124,13 @@ impl LogRow for PretrainRow {
 
 /// A pre-training run: trainer, data, log.
 pub struct PretrainRun {
+    /// What the run was asked for.
     pub spec: PretrainSpec,
+    /// Model, optimizer and schedule.
     pub trainer: Trainer,
+    /// The training split.
     pub data: Dataset,
+    /// Every step's row so far (over resumes).
     pub log: Vec<PretrainRow>,
 }
 

@@ -11,6 +11,7 @@ pub struct Batch {
     pub x0: Tensor,
     /// `[B, L]`, true on valid frames.
     pub mask: Tensor,
+    /// Valid frames per motion.
     pub lengths: Vec<usize>,
     /// One caption per motion.
     pub texts: Vec<String>,

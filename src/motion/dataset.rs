@@ -12,10 +12,15 @@ use std::{ops::Range, path::Path, path::PathBuf, str::FromStr, sync::Arc};
 /// Which split file to read.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Split {
+    /// `train.txt`.
     Train,
+    /// `val.txt`.
     Val,
+    /// `test.txt`.
     Test,
+    /// `train_val.txt`.
     TrainVal,
+    /// `all.txt`.
     All,
 }
 
@@ -53,11 +58,13 @@ impl FromStr for Split {
 /// One caption line of `texts/NAME.txt`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Caption {
+    /// The caption's sentence.
     pub text: String,
     /// `word/POS` tokens, as in the file.
     pub tokens: Vec<String>,
     /// Start and end of the described span, seconds (both 0: the whole motion).
     pub start_s: f32,
+    /// See `start_s`.
     pub end_s: f32,
 }
 
@@ -70,6 +77,7 @@ pub struct Sample {
     pub motion: Arc<Array2<f32>>,
     /// The frames of `motion` this sample covers.
     pub frames: Range<usize>,
+    /// The captions of the span.
     pub captions: Vec<Caption>,
 }
 
@@ -84,6 +92,7 @@ impl Sample {
         self.frames.len()
     }
 
+    /// Whether it has no frames.
     pub fn is_empty(&self) -> bool {
         self.frames.is_empty()
     }
@@ -92,6 +101,7 @@ impl Sample {
 /// Motions (and sub-clips) outside `min_frames..max_frames` are left out, as in MDM.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct LengthLimits {
+    /// Shortest kept, frames (inclusive).
     pub min_frames: usize,
     /// Exclusive.
     pub max_frames: usize,
@@ -110,9 +120,13 @@ impl LengthLimits {
 /// A split of a HumanML3D-layout dataset, loaded into memory.
 #[derive(Debug)]
 pub struct Dataset {
+    /// The dataset folder.
     pub root: PathBuf,
+    /// The skeleton of its feature layout.
     pub skeleton: &'static Skeleton,
+    /// The split loaded.
     pub split: Split,
+    /// Its motions and sub-clips.
     pub samples: Vec<Sample>,
     /// From `Mean.npy` / `Std.npy`.
     pub normalizer: Normalizer,
@@ -209,10 +223,12 @@ impl Dataset {
         })
     }
 
+    /// Number of samples.
     pub fn len(&self) -> usize {
         self.samples.len()
     }
 
+    /// Whether it has no samples.
     pub fn is_empty(&self) -> bool {
         self.samples.is_empty()
     }

@@ -156,8 +156,11 @@ pub enum MotionData {
 /// A validated motion file: at least one frame, finite values, a known skeleton.
 #[derive(Debug, Clone)]
 pub struct MotionFile {
+    /// The file read (for messages).
     pub path: PathBuf,
+    /// The skeleton its shape names.
     pub skeleton: &'static Skeleton,
+    /// Joints or features.
     pub data: MotionData,
 }
 

@@ -12,7 +12,9 @@ pub const SAME_STATS_TOLERANCE: f64 = 1e-4;
 /// Per-feature mean and standard deviation, float32 `[F]` tensors on the CPU.
 #[derive(Debug)]
 pub struct Normalizer {
+    /// Mean per feature.
     pub mean: Tensor,
+    /// Standard deviation per feature.
     pub std: Tensor,
 }
 

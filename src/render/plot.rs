@@ -16,9 +16,11 @@ static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSansMono.ttf");
 /// What a chart shows.
 #[derive(Debug, Clone, Copy)]
 pub struct Chart<'a> {
+    /// The chart's title.
     pub title: &'a str,
     /// Axis labels, with units.
     pub x_label: &'a str,
+    /// See `x_label`.
     pub y_label: &'a str,
     /// Logarithmic y axis (losses); non-positive values are left out.
     pub log_y: bool,
@@ -128,7 +130,9 @@ where
 /// One series' value of one metric: its mean and the half-width of its 95 % interval.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Bar {
+    /// The bar's height.
     pub mean: f64,
+    /// Half-width of its 95 % interval (the whisker).
     pub ci95: f64,
 }
 
@@ -136,7 +140,9 @@ pub struct Bar {
 /// series, in the order of the series' names.
 #[derive(Debug, Clone)]
 pub struct Panel {
+    /// The metric, with unit and direction.
     pub title: String,
+    /// One bar per series.
     pub bars: Vec<Bar>,
 }
 

@@ -99,7 +99,9 @@ pub struct FinetuneConfig {
     pub lr: f64,
     /// AdamW defaults (PyTorch): betas, eps, weight decay.
     pub betas: (f64, f64),
+    /// AdamW epsilon (see `betas`).
     pub eps: f64,
+    /// AdamW weight decay (see `betas`).
     pub weight_decay: f64,
     /// Inner PPO epochs over each batch of samples (paper 4).
     pub inner_epochs: usize,
@@ -110,7 +112,9 @@ pub struct FinetuneConfig {
     /// Diffusion timesteps sampled uniformly from `[t_min, t_max]` (inclusive; `t_max` is
     /// clamped to the model's schedule).
     pub t_min: i64,
+    /// See `t_min`.
     pub t_max: i64,
+    /// Which policy samples the actions (frozen: the paper).
     pub behaviour: Behaviour,
     /// Standardise rewards per batch (an advantage); off in the paper.
     pub normalise_rewards: bool,
@@ -127,7 +131,9 @@ pub struct FinetuneConfig {
     /// samples with by default). None: `policy_guidance` when above 1, else the pretrained
     /// model's.
     pub guidance_param: Option<f64>,
+    /// The rewards' weights and thresholds.
     pub rewards: RewardConfig,
+    /// Seed of batches, timesteps and action noise.
     pub seed: u64,
     /// PPO: where the states come from.
     pub states: States,

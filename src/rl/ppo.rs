@@ -10,8 +10,11 @@ pub struct PpoStats {
     pub clip_fraction: f64,
     /// `E[(r - 1) - log r]`, a non-negative estimate of KL(behaviour || RL).
     pub approx_kl: f64,
+    /// Mean importance ratio `pi_RL / pi_behaviour` over valid frames.
     pub ratio_mean: f64,
+    /// Smallest importance ratio.
     pub ratio_min: f64,
+    /// Largest importance ratio.
     pub ratio_max: f64,
 }
 

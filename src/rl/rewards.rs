@@ -75,13 +75,19 @@ pub enum ContactSource {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RewardConfig {
+    /// Weight of the sliding reward (Eq. 4).
     pub sliding_weight: f64,
+    /// Weight of the floating reward (Eq. 5).
     pub floating_weight: f64,
+    /// Weight of the penetration reward (Eq. 6).
     pub penetration_weight: f64,
+    /// Weight of the clipping reward (Eq. 7).
     pub clipping_weight: f64,
     /// Ground height `h_ground`, metres.
     pub ground_height_m: f64,
+    /// A foot this close to the ground is in contact, metres.
     pub contact_height_m: f64,
+    /// Joints closer than this to each other clip, metres.
     pub clip_distance_m: f64,
     /// See [`SLIDE_TOLERANCE_M`].
     pub slide_tolerance_m: f64,
@@ -93,6 +99,7 @@ pub struct RewardConfig {
     /// Low flights (see [`LOW_FLIGHT_PEAK_M`]) longer than this are floating too; `None` (the
     /// default): only [`Self::max_flight_s`] limits them.
     pub max_low_flight_s: Option<f64>,
+    /// Where a frame's foot contacts come from.
     pub contact_source: ContactSource,
 }
 
@@ -119,10 +126,15 @@ impl Default for RewardConfig {
 /// (`exp(-cost)`, [`frame_rewards`]) or costs in metres ([`frame_costs`]).
 #[derive(Debug)]
 pub struct RewardParts {
+    /// Sliding reward per frame `[B, T]`.
     pub sliding: Tensor,
+    /// Floating reward per frame.
     pub floating: Tensor,
+    /// Penetration reward per frame.
     pub penetration: Tensor,
+    /// Clipping reward per frame.
     pub clipping: Tensor,
+    /// The weighted sum per frame.
     pub total: Tensor,
 }
 

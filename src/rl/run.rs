@@ -38,6 +38,7 @@ pub struct FinetuneSpec {
     pub pretrained: PathBuf,
     /// Dataset folder in the HumanML3D layout, with the pretrained model's Mean/Std.
     pub data: PathBuf,
+    /// Dataset split to train on.
     pub split: Split,
     /// Checkpoint folder.
     pub out: PathBuf,
@@ -49,15 +50,20 @@ pub struct FinetuneSpec {
     /// first `eval_num` captions of the val split (else the training split), sampled with
     /// `eval_steps` steps at guidance `eval_guidance`.
     pub eval_every: u64,
+    /// See `eval_every`.
     pub eval_num: usize,
+    /// See `eval_every`.
     pub eval_steps: usize,
+    /// See `eval_every`.
     pub eval_guidance: f64,
 }
 
 /// One row of [`EVAL_FILE`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EvalRow {
+    /// The step evaluated after.
     pub step: u64,
+    /// The generated motions' physical metrics.
     pub metrics: PhysicalMetrics,
 }
 
@@ -120,10 +126,15 @@ impl LogRow for StepStats {
 
 /// A fine-tuning run: the ReinDiffuse state, its data, logs and evaluation captions.
 pub struct FinetuneRun {
+    /// What the run was asked for.
     pub spec: FinetuneSpec,
+    /// Policies, optimizer and schedule.
     pub rd: ReinDiffuse,
+    /// The training split.
     pub data: Dataset,
+    /// Every step's stats so far (over resumes).
     pub log: Vec<StepStats>,
+    /// Every periodic evaluation so far.
     pub evals: Vec<EvalRow>,
     /// `(caption, frames)` of the periodic evaluation.
     pub eval_prompts: Vec<(String, usize)>,

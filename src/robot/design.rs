@@ -266,18 +266,29 @@ pub enum Primitive {
     /// A capsule between two points (metres), with a radius. Written to the URDF as a cylinder
     /// named `<link>_capsule` plus two end spheres (standard URDF has no capsule).
     Capsule {
+        /// One end, metres.
         a: [f64; 3],
+        /// The other end, metres.
         b: [f64; 3],
+        /// Radius, metres.
         radius_m: f64,
     },
     /// A box with its centre, full size and a pitch about the link's y axis (radians).
     Box {
+        /// Centre, metres.
         center: [f64; 3],
+        /// Full size, metres.
         size: [f64; 3],
+        /// Pitch about the link's y axis, radians.
         pitch_rad: f64,
     },
     /// A sphere.
-    Sphere { center: [f64; 3], radius_m: f64 },
+    Sphere {
+        /// Centre, metres.
+        center: [f64; 3],
+        /// Radius, metres.
+        radius_m: f64,
+    },
 }
 
 /// Height of the ankle joint above the sole in a flat-foot stance, metres. HumanML3D puts the

@@ -25,16 +25,35 @@ pub enum JointKind {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Shape {
     /// Capsule along z of the pose: half the segment length and the radius.
-    Capsule { half_height_m: f64, radius_m: f64 },
+    Capsule {
+        /// Half the segment length, metres.
+        half_height_m: f64,
+        /// Radius, metres.
+        radius_m: f64,
+    },
     /// Box with half extents.
-    Cuboid { half_extents_m: [f64; 3] },
+    Cuboid {
+        /// Half extents along x, y, z, metres.
+        half_extents_m: [f64; 3],
+    },
     /// Sphere.
-    Ball { radius_m: f64 },
+    Ball {
+        /// Radius, metres.
+        radius_m: f64,
+    },
     /// Plain cylinder along z.
-    Cylinder { half_height_m: f64, radius_m: f64 },
+    Cylinder {
+        /// Half the length, metres.
+        half_height_m: f64,
+        /// Radius, metres.
+        radius_m: f64,
+    },
     /// Convex hull of a mesh: its vertices (metres, mesh scale applied). Robots' STL collision
     /// meshes become their hulls, as pybullet and MuJoCo use them.
-    ConvexHull { points_m: Vec<[f64; 3]> },
+    ConvexHull {
+        /// The hull's vertices, metres (mesh scale applied).
+        points_m: Vec<[f64; 3]>,
+    },
 }
 
 impl Shape {

@@ -107,7 +107,9 @@ impl CancelToken {
 /// An accepted action goal as the worker sees it: its id and cancel token.
 #[derive(Debug, Clone)]
 pub struct Ticket {
+    /// The action goal's id.
     pub id: GoalId,
+    /// Set when a cancel request for it is accepted.
     pub cancel: Arc<CancelToken>,
 }
 

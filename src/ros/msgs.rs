@@ -32,7 +32,9 @@ macro_rules! ros_msg {
 /// `builtin_interfaces/Time`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Time {
+    /// Seconds since the epoch.
     pub sec: i32,
+    /// Nanoseconds past `sec`.
     pub nanosec: u32,
 }
 
@@ -74,7 +76,9 @@ ros_msg!(
 /// `builtin_interfaces/Duration`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Duration {
+    /// Whole seconds.
     pub sec: i32,
+    /// Nanoseconds past `sec`.
     pub nanosec: u32,
 }
 
@@ -103,6 +107,7 @@ ros_msg!(
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(rename = "String")]
 pub struct StringMsg {
+    /// The text.
     pub data: String,
 }
 ros_msg!(
@@ -115,7 +120,9 @@ ros_msg!(
 /// `std_msgs/Header`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Header {
+    /// When the data is from.
     pub stamp: Time,
+    /// The frame the data is in.
     pub frame_id: String,
 }
 ros_msg!(Header, "std_msgs", "Header", Header::default());
@@ -123,8 +130,11 @@ ros_msg!(Header, "std_msgs", "Header", Header::default());
 /// `geometry_msgs/Point`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Point {
+    /// x, metres.
     pub x: f64,
+    /// y, metres.
     pub y: f64,
+    /// z, metres.
     pub z: f64,
 }
 ros_msg!(Point, "geometry_msgs", "Point", Point::default());
@@ -132,8 +142,11 @@ ros_msg!(Point, "geometry_msgs", "Point", Point::default());
 /// `geometry_msgs/Vector3`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Vector3 {
+    /// x component.
     pub x: f64,
+    /// y component.
     pub y: f64,
+    /// z component.
     pub z: f64,
 }
 ros_msg!(Vector3, "geometry_msgs", "Vector3", Vector3::default());
@@ -141,9 +154,13 @@ ros_msg!(Vector3, "geometry_msgs", "Vector3", Vector3::default());
 /// `geometry_msgs/Quaternion` (x, y, z, w).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Quaternion {
+    /// x of the vector part.
     pub x: f64,
+    /// y of the vector part.
     pub y: f64,
+    /// z of the vector part.
     pub z: f64,
+    /// The scalar part.
     pub w: f64,
 }
 impl Default for Quaternion {
@@ -166,7 +183,9 @@ ros_msg!(
 /// `geometry_msgs/Pose`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Pose {
+    /// Position, metres.
     pub position: Point,
+    /// Orientation (unit quaternion).
     pub orientation: Quaternion,
 }
 ros_msg!(Pose, "geometry_msgs", "Pose", Pose::default());
@@ -174,7 +193,9 @@ ros_msg!(Pose, "geometry_msgs", "Pose", Pose::default());
 /// `geometry_msgs/Transform`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Transform {
+    /// Translation, metres.
     pub translation: Vector3,
+    /// Rotation (unit quaternion).
     pub rotation: Quaternion,
 }
 ros_msg!(
@@ -187,8 +208,11 @@ ros_msg!(
 /// `geometry_msgs/TransformStamped`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct TransformStamped {
+    /// Stamp and parent frame.
     pub header: Header,
+    /// The child frame.
     pub child_frame_id: String,
+    /// The child's pose in the parent frame.
     pub transform: Transform,
 }
 ros_msg!(
@@ -201,7 +225,9 @@ ros_msg!(
 /// `geometry_msgs/Twist`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Twist {
+    /// Linear velocity, m/s.
     pub linear: Vector3,
+    /// Angular velocity, rad/s.
     pub angular: Vector3,
 }
 ros_msg!(Twist, "geometry_msgs", "Twist", Twist::default());
@@ -210,6 +236,7 @@ ros_msg!(Twist, "geometry_msgs", "Twist", Twist::default());
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(rename = "TFMessage")]
 pub struct TfMessage {
+    /// The transforms.
     pub transforms: Vec<TransformStamped>,
 }
 ros_msg!(
@@ -224,10 +251,15 @@ ros_msg!(
 /// `trajectory_msgs/JointTrajectoryPoint`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct JointTrajectoryPoint {
+    /// Joint positions (rad or m), in `joint_names` order.
     pub positions: Vec<f64>,
+    /// Joint velocities; empty when not given.
     pub velocities: Vec<f64>,
+    /// Joint accelerations; empty when not given.
     pub accelerations: Vec<f64>,
+    /// Joint efforts; empty when not given.
     pub effort: Vec<f64>,
+    /// When this point is reached, from the header stamp.
     pub time_from_start: Duration,
 }
 ros_msg!(
@@ -246,8 +278,11 @@ ros_msg!(
 /// `trajectory_msgs/JointTrajectory`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct JointTrajectory {
+    /// Start time (0: on receipt) and frame.
     pub header: Header,
+    /// The joints, in the points' column order.
     pub joint_names: Vec<String>,
+    /// The points, in time order.
     pub points: Vec<JointTrajectoryPoint>,
 }
 ros_msg!(
@@ -265,9 +300,13 @@ ros_msg!(
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(rename = "MultiDOFJointTrajectoryPoint")]
 pub struct MultiDofJointTrajectoryPoint {
+    /// One pose per joint, in `joint_names` order.
     pub transforms: Vec<Transform>,
+    /// One twist per joint; empty when not given.
     pub velocities: Vec<Twist>,
+    /// One acceleration per joint; empty when not given.
     pub accelerations: Vec<Twist>,
+    /// When this point is reached, from the header stamp.
     pub time_from_start: Duration,
 }
 ros_msg!(
@@ -287,8 +326,11 @@ ros_msg!(
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(rename = "MultiDOFJointTrajectory")]
 pub struct MultiDofJointTrajectory {
+    /// Start time (0: on receipt) and frame.
     pub header: Header,
+    /// The multi-DOF joints (here: the root link).
     pub joint_names: Vec<String>,
+    /// The points, in time order.
     pub points: Vec<MultiDofJointTrajectoryPoint>,
 }
 ros_msg!(
@@ -305,10 +347,15 @@ ros_msg!(
 /// `sensor_msgs/JointState`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct JointState {
+    /// Stamp of the state.
     pub header: Header,
+    /// Joint names.
     pub name: Vec<String>,
+    /// Positions (rad or m), in `name` order.
     pub position: Vec<f64>,
+    /// Velocities; empty when not given.
     pub velocity: Vec<f64>,
+    /// Efforts; empty when not given.
     pub effort: Vec<f64>,
 }
 ros_msg!(
@@ -327,7 +374,9 @@ ros_msg!(
 /// `diagnostic_msgs/KeyValue`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct KeyValue {
+    /// The value's name.
     pub key: String,
+    /// The value, as text.
     pub value: String,
 }
 ros_msg!(KeyValue, "diagnostic_msgs", "KeyValue", KeyValue::default());
@@ -335,15 +384,23 @@ ros_msg!(KeyValue, "diagnostic_msgs", "KeyValue", KeyValue::default());
 /// `diagnostic_msgs/DiagnosticStatus` (`level`: OK=0, WARN=1, ERROR=2, STALE=3).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct DiagnosticStatus {
+    /// OK, WARN, ERROR or STALE.
     pub level: u8,
+    /// What is reported on.
     pub name: String,
+    /// A one-line summary.
     pub message: String,
+    /// The hardware it runs on.
     pub hardware_id: String,
+    /// The details.
     pub values: Vec<KeyValue>,
 }
 impl DiagnosticStatus {
+    /// `level`: all well.
     pub const OK: u8 = 0;
+    /// `level`: a warning.
     pub const WARN: u8 = 1;
+    /// `level`: an error.
     pub const ERROR: u8 = 2;
 }
 ros_msg!(
@@ -359,7 +416,9 @@ ros_msg!(
 /// `diagnostic_msgs/DiagnosticArray`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct DiagnosticArray {
+    /// When the statuses were taken.
     pub header: Header,
+    /// One status per component.
     pub status: Vec<DiagnosticStatus>,
 }
 ros_msg!(
@@ -375,11 +434,17 @@ ros_msg!(
 /// `reindiffuse_msgs/MotionGoal` (`msg/msg/MotionGoal.msg`).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct MotionGoal {
+    /// The caller's id, echoed in the result; empty: the node assigns `goal-<n>`.
     pub goal_id: String,
+    /// What the motion should show.
     pub text: String,
+    /// Length of the motion, seconds, in (0, 9.8].
     pub duration_s: f32,
+    /// Seed of the sampling noise (negative: the node picks one).
     pub seed: i64,
+    /// Candidates to generate (0: `num_candidates`).
     pub num_candidates: u32,
+    /// Classifier-free guidance scale (0: the node's).
     pub guidance: f32,
 }
 ros_msg!(
@@ -392,22 +457,39 @@ ros_msg!(
 /// `reindiffuse_msgs/PhysicsReport` (`msg/msg/PhysicsReport.msg`).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct PhysicsReport {
+    /// Foot skate ratio of the generated joints.
     pub skate_ratio: f32,
+    /// Floating sum over frames, metres.
     pub float_m: f32,
+    /// Ground penetration sum over frames, metres.
     pub penetrate_m: f32,
+    /// Ground clipping sum over frames, metres.
     pub clip_m: f32,
+    /// Whether the rapier ground scene ran.
     pub rapier_checked: bool,
+    /// Frames with a robot link in the ground.
     pub rapier_penetrating_frames: u32,
+    /// Deepest link in the ground, metres.
     pub rapier_max_penetration_m: f32,
+    /// Frames with links intersecting each other.
     pub rapier_self_collision_frames: u32,
+    /// Whether the candidate passed the gate.
     pub passed: bool,
+    /// The candidate's score (higher is better).
     pub reward: f32,
+    /// Which checker judged it.
     pub checker: String,
+    /// Whether the robot dynamics check ran (joint-mapped robots).
     pub dynamics_checked: bool,
+    /// Its verdict.
     pub dynamics_feasible: bool,
+    /// Fraction of contact frames with the ZMP outside the support.
     pub zmp_outside_fraction: f32,
+    /// Fraction of frames whose residual force is over its bound.
     pub residual_over_fraction: f32,
+    /// Largest joint torque over its URDF effort limit.
     pub max_effort_ratio: f32,
+    /// Whether the balance filter's trajectory was published.
     pub balance_filtered: bool,
 }
 ros_msg!(
@@ -420,10 +502,15 @@ ros_msg!(
 /// `reindiffuse_msgs/Timings` (`msg/msg/Timings.msg`), seconds.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Timings {
+    /// Waiting in the queue, seconds.
     pub queue_s: f64,
+    /// Generating the candidates, seconds.
     pub generate_s: f64,
+    /// Retargeting, seconds.
     pub retarget_s: f64,
+    /// Checking, seconds.
     pub check_s: f64,
+    /// Receipt to result, seconds.
     pub total_s: f64,
 }
 ros_msg!(Timings, "reindiffuse_msgs", "Timings", Timings::default());
@@ -431,16 +518,27 @@ ros_msg!(Timings, "reindiffuse_msgs", "Timings", Timings::default());
 /// `reindiffuse_msgs/MotionResult` (`msg/msg/MotionResult.msg`).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct MotionResult {
+    /// When the result was made.
     pub header: Header,
+    /// The goal's id.
     pub goal_id: String,
+    /// The goal's text.
     pub text: String,
+    /// One of the `STATUS_*` constants.
     pub status: u8,
+    /// Why, in words.
     pub status_message: String,
+    /// The motion source that generated it.
     pub generator: String,
+    /// Candidates generated.
     pub candidates_tried: u32,
+    /// The chosen candidate's joint trajectory.
     pub trajectory: JointTrajectory,
+    /// The root link's pose per trajectory point.
     pub root_poses: Vec<Pose>,
+    /// The chosen candidate's physics verdict.
     pub physics: PhysicsReport,
+    /// Where the time went.
     pub timings: Timings,
 }
 
@@ -486,10 +584,15 @@ ros_msg!(
 /// first section): the fields of a `MotionGoal` but the id (the action's goal UUID is the id).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct GenerateMotionGoal {
+    /// What the motion should show.
     pub text: String,
+    /// Length of the motion, seconds, in (0, 9.8].
     pub duration_s: f32,
+    /// Seed of the sampling noise (negative: the node picks one).
     pub seed: i64,
+    /// Classifier-free guidance scale (0: the node's).
     pub guidance: f32,
+    /// Candidates to generate (0: `num_candidates`).
     pub num_candidates: u32,
 }
 impl ros2_client::Message for GenerateMotionGoal {}
@@ -512,7 +615,9 @@ impl GenerateMotionGoal {
 /// trajectory as published on `/motion_trajectory` (empty when none was published).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct GenerateMotionResult {
+    /// The goal's result.
     pub result: MotionResult,
+    /// The trajectory as published (empty when none was).
     pub trajectory: JointTrajectory,
 }
 impl ros2_client::Message for GenerateMotionResult {}
@@ -520,10 +625,15 @@ impl ros2_client::Message for GenerateMotionResult {}
 /// The feedback of `GenerateMotion` (third section).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct GenerateMotionFeedback {
+    /// `queued`, `sampling` or `checking`.
     pub stage: String,
+    /// The candidate sampled or checked (0-based).
     pub candidate: u32,
+    /// Candidates in all.
     pub num_candidates: u32,
+    /// Denoising steps done.
     pub step: u32,
+    /// Denoising steps per candidate.
     pub total_steps: u32,
 }
 impl ros2_client::Message for GenerateMotionFeedback {}
@@ -531,6 +641,7 @@ impl ros2_client::Message for GenerateMotionFeedback {}
 /// `rosgraph_msgs/Clock`: a simulator's time on `/clock`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Clock {
+    /// The simulator's time.
     pub clock: Time,
 }
 ros_msg!(Clock, "rosgraph_msgs", "Clock", Clock::default());

@@ -224,12 +224,14 @@ const SHARED_TOPICS: [&str; 2] = ["topics.joint_states_in", "topics.joint_states
 /// What the command line asked for besides parameters.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct LaunchArgs {
+    /// `--params-file FILE`s, in order.
     pub params_files: Vec<PathBuf>,
     /// `(name, value text)` from `-p name:=value`, in order.
     pub overrides: Vec<(String, String)>,
     /// `(from, to)` from `-r from:=to` / `--remap from:=to` for names (not `__node`/`__ns`), in
     /// order; `from` may carry a `node_name:` prefix.
     pub remaps: Vec<(String, String)>,
+    /// `-h` / `--help` was given.
     pub help: bool,
 }
 

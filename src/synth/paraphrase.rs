@@ -18,7 +18,9 @@ use rand::Rng;
 /// the start of the caption (the subject).
 #[derive(Debug, Clone, Copy)]
 pub struct Rule {
+    /// The phrase replaced.
     pub from: &'static str,
+    /// Its replacements (one is drawn).
     pub to: &'static [&'static str],
 }
 

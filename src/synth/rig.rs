@@ -13,17 +13,29 @@ pub type V3 = Vector3<f64>;
 
 /// Joint indices of the t2m skeleton used by the rig.
 pub mod j {
+    /// The pelvis (root).
     pub const PELVIS: usize = 0;
+    /// Hips (left, right).
     pub const HIP: [usize; 2] = [1, 2];
+    /// Knees (left, right).
     pub const KNEE: [usize; 2] = [4, 5];
+    /// Ankles (left, right).
     pub const ANKLE: [usize; 2] = [7, 8];
+    /// Toes (feet; left, right).
     pub const TOE: [usize; 2] = [10, 11];
+    /// Spine joints, bottom up.
     pub const SPINE: [usize; 3] = [3, 6, 9];
+    /// Neck.
     pub const NECK: usize = 12;
+    /// Head.
     pub const HEAD: usize = 15;
+    /// Collars (left, right).
     pub const COLLAR: [usize; 2] = [13, 14];
+    /// Shoulders (left, right).
     pub const SHOULDER: [usize; 2] = [16, 17];
+    /// Elbows (left, right).
     pub const ELBOW: [usize; 2] = [18, 19];
+    /// Wrists (left, right).
     pub const WRIST: [usize; 2] = [20, 21];
 }
 

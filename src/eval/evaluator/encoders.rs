@@ -38,6 +38,7 @@ pub struct TextEncoderBiGRUCo {
 }
 
 impl TextEncoderBiGRUCo {
+    /// The encoder's weights under `p`: word and POS input sizes, GRU hidden size, embedding size.
     pub fn new(p: nn::Path, word_size: i64, pos_size: i64, hidden: i64, output: i64) -> Self {
         TextEncoderBiGRUCo {
             pos_emb: Linear::new(&p / "pos_emb", pos_size, word_size),
@@ -76,6 +77,7 @@ pub struct MotionEncoderBiGRUCo {
 }
 
 impl MotionEncoderBiGRUCo {
+    /// The encoder's weights under `p`: movement latent size, GRU hidden size, embedding size.
     pub fn new(p: nn::Path, input: i64, hidden: i64, output: i64) -> Self {
         MotionEncoderBiGRUCo {
             input_emb: Linear::new(&p / "input_emb", input, hidden),

@@ -18,17 +18,21 @@ fn xavier_normal(fan_in: i64, fan_out: i64) -> Init {
 /// `nn.Linear(in, out)`.
 #[derive(Debug)]
 pub struct Linear {
+    /// `[out, in]`.
     pub weight: Tensor,
+    /// `[out]`.
     pub bias: Tensor,
 }
 
 impl Linear {
+    /// The layer under `p`, Xavier-normal weights and zero bias (the T2M reference's init).
     pub fn new(p: nn::Path, input: i64, output: i64) -> Linear {
         Linear {
             weight: p.var("weight", &[output, input], xavier_normal(input, output)),
             bias: p.var("bias", &[output], Init::Const(0.0)),
         }
     }
+    /// `x W^T + b`.
     pub fn forward(&self, x: &Tensor) -> Tensor {
         x.linear(&self.weight, Some(&self.bias))
     }
@@ -37,12 +41,15 @@ impl Linear {
 /// `nn.LayerNorm(dim)` (eps 1e-5).
 #[derive(Debug)]
 pub struct LayerNorm {
+    /// `[dim]` scale.
     pub weight: Tensor,
+    /// `[dim]` shift.
     pub bias: Tensor,
     dim: i64,
 }
 
 impl LayerNorm {
+    /// The layer under `p`: scale 1, shift 0.
     pub fn new(p: nn::Path, dim: i64) -> LayerNorm {
         LayerNorm {
             weight: p.var("weight", &[dim], Init::Const(1.0)),
@@ -50,6 +57,7 @@ impl LayerNorm {
             dim,
         }
     }
+    /// Normalises the last axis.
     pub fn forward(&self, x: &Tensor) -> Tensor {
         x.layer_norm([self.dim], Some(&self.weight), Some(&self.bias), 1e-5, true)
     }
@@ -58,7 +66,9 @@ impl LayerNorm {
 /// `nn.Conv1d(in, out, kernel, stride, padding)` or `nn.ConvTranspose1d` (weight `[in, out, k]`).
 #[derive(Debug)]
 pub struct Conv1d {
+    /// `[out, in, k]` (`[in, out, k]` transposed).
     pub weight: Tensor,
+    /// `[out]`.
     pub bias: Tensor,
     stride: i64,
     padding: i64,
@@ -66,6 +76,7 @@ pub struct Conv1d {
 }
 
 impl Conv1d {
+    /// A `Conv1d` under `p`, Xavier-normal weights and zero bias.
     pub fn new(
         p: nn::Path,
         input: i64,
@@ -84,6 +95,7 @@ impl Conv1d {
             transposed: false,
         }
     }
+    /// A `ConvTranspose1d` under `p`, Xavier-normal weights and zero bias.
     pub fn transposed(
         p: nn::Path,
         input: i64,
@@ -146,6 +158,7 @@ pub struct BiGru {
 }
 
 impl BiGru {
+    /// A bidirectional GRU under `p` (`input` features, `hidden` per direction).
     pub fn new(p: nn::Path, input: i64, hidden: i64) -> BiGru {
         let k = 1.0 / (hidden as f64).sqrt();
         let u = Init::Uniform { lo: -k, up: k };

@@ -33,13 +33,17 @@ pub struct Config {
     /// Feature size of the motions (263 HumanML3D, 251 KIT); the encoder drops the last 4
     /// (foot contacts).
     pub dim_pose: i64,
+    /// Hidden channels of the movement conv encoder.
     pub dim_movement_enc_hidden: i64,
+    /// Channels of the movement latent (per snippet).
     pub dim_movement_latent: i64,
     /// Word vector size (300 GloVe, 384 MiniLM).
     pub dim_word: i64,
     /// `len(POS_enumerator)`.
     pub dim_pos_ohot: i64,
+    /// Hidden size of the text GRU (per direction).
     pub dim_text_hidden: i64,
+    /// Hidden size of the motion GRU (per direction).
     pub dim_motion_hidden: i64,
     /// Size of the shared embedding space.
     pub dim_coemb_hidden: i64,
@@ -49,6 +53,7 @@ pub struct Config {
     pub max_text_len: usize,
     /// Longest motion in frames.
     pub max_motion_length: usize,
+    /// Where the word vectors come from.
     pub word_vectors: WordVectorsSpec,
 }
 
@@ -118,8 +123,11 @@ impl Config {
 /// The three networks of the evaluator.
 #[derive(Debug)]
 pub struct Networks {
+    /// Features -> movement latents (one per `unit_length` frames).
     pub movement_encoder: MovementConvEncoder,
+    /// Words and POS -> the shared embedding.
     pub text_encoder: TextEncoderBiGRUCo,
+    /// Movement latents -> the shared embedding.
     pub motion_encoder: MotionEncoderBiGRUCo,
 }
 
@@ -154,20 +162,28 @@ impl Networks {
 /// Padded text batch for the text encoder.
 #[derive(Debug)]
 pub struct TextBatch {
+    /// Word vectors `[B, L, dim_word]`.
     pub word_embs: Tensor,
+    /// POS one-hots `[B, L, dim_pos_ohot]`.
     pub pos_ohot: Tensor,
+    /// Tokens per caption `[B]` (sos and eos included).
     pub cap_lens: Tensor,
 }
 
 /// A loaded evaluator: networks, normalisation statistics and word vectors.
 #[derive(Debug)]
 pub struct Evaluator {
+    /// The network sizes.
     pub config: Config,
+    /// The weights.
     pub vs: nn::VarStore,
+    /// The networks on `vs`.
     pub nets: Networks,
     /// `[dim_pose]` statistics motions are normalised with before encoding.
     pub mean: Tensor,
+    /// `[dim_pose]` standard deviations, with `mean`.
     pub std: Tensor,
+    /// The word vector table of the text encoder.
     pub words: WordVectors,
 }
 

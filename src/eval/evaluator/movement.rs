@@ -12,6 +12,7 @@ pub struct MovementConvEncoder {
 }
 
 impl MovementConvEncoder {
+    /// The encoder under `p`: `input` features, `hidden` and `output` channels.
     pub fn new(p: nn::Path, input: i64, hidden: i64, output: i64) -> Self {
         let main = &p / "main";
         MovementConvEncoder {
@@ -39,6 +40,7 @@ pub struct MovementConvDecoder {
 }
 
 impl MovementConvDecoder {
+    /// The decoder under `p`: `input` latent channels, `hidden` channels, `output` features.
     pub fn new(p: nn::Path, input: i64, hidden: i64, output: i64) -> Self {
         let main = &p / "main";
         MovementConvDecoder {

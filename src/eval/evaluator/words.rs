@@ -116,12 +116,18 @@ pub enum WordVectorsSpec {
     /// [`default_minilm_dir`].
     #[serde(rename = "minilm")]
     MiniLm {
+        /// The MiniLM folder; `None`: the default one.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         dir: Option<PathBuf>,
     },
     /// GloVe vectors `<dir>/<prefix>_data.npy` and `<dir>/<prefix>_idx.json`; a relative `dir` is
     /// relative to the evaluator folder.
-    Glove { dir: PathBuf, prefix: String },
+    Glove {
+        /// The folder of the two files.
+        dir: PathBuf,
+        /// Their file-name prefix.
+        prefix: String,
+    },
 }
 
 impl Default for WordVectorsSpec {
@@ -134,17 +140,26 @@ pub use crate::text::default_minilm_dir;
 
 /// A word -> vector table.
 pub enum WordVectors {
+    /// MiniLM's token embedding table, words split by its tokenizer.
     MiniLm {
+        /// MiniLM's WordPiece tokenizer.
         tokenizer: Box<tokenizers::Tokenizer>,
         /// `[vocab, dim]` row-major.
         table: Vec<f32>,
+        /// Vector size.
         dim: usize,
+        /// Id of `[CLS]` (the sos token).
         cls: u32,
+        /// Id of `[SEP]` (the eos token).
         sep: u32,
+        /// Id of `[UNK]`.
         unk: u32,
     },
+    /// GloVe vectors, one per word.
     Glove {
+        /// Word -> row of `vectors`.
         index: HashMap<String, usize>,
+        /// `[words, dim]`.
         vectors: ndarray::Array2<f32>,
     },
 }

@@ -5,14 +5,21 @@ use crate::ros::msgs::{DiagnosticArray, DiagnosticStatus, Header, KeyValue, Moti
 /// Goals and results counted since start-up.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Stats {
+    /// Goals received (topics and action).
     pub received: usize,
+    /// Results OK.
     pub ok: usize,
+    /// Results GATE_FAILED.
     pub gate_failed: usize,
+    /// Goals REJECTED.
     pub rejected: usize,
+    /// Goals answered BUSY (queue full).
     pub busy: usize,
+    /// Results FAILED.
     pub failed: usize,
     /// Action goals cancelled.
     pub canceled: usize,
+    /// Receipt to result of the last goal, seconds.
     pub last_latency_s: f64,
 }
 
@@ -45,9 +52,13 @@ impl Stats {
 pub struct Pipeline {
     /// The node's name.
     pub node: String,
+    /// The motion source's name.
     pub generator: String,
+    /// Where it runs.
     pub device: String,
+    /// The retargeter's name.
     pub retargeter: String,
+    /// The checker's name.
     pub checker: String,
 }
 

@@ -11,11 +11,13 @@ use std::time::Instant;
 /// What the current `/joint_states` playback shows.
 #[derive(Debug, Clone)]
 pub struct Playback {
+    /// Joint names of the positions.
     pub names: Vec<String>,
     /// Joint positions and root pose per frame; never empty.
     pub frames: Vec<(Vec<f64>, Pose)>,
     /// Frames per second (the trajectory's point spacing).
     pub rate_hz: f64,
+    /// When the playback began.
     pub started: Instant,
 }
 

@@ -16,7 +16,9 @@ use std::time::{Duration, Instant};
 
 /// One accepted goal waiting in the queue.
 pub struct Job {
+    /// The goal.
     pub goal: Goal,
+    /// When it arrived (for the latency).
     pub received: Instant,
     /// The action goal's id and cancel token; `None` for a topic goal.
     pub action: Option<Ticket>,
@@ -34,8 +36,11 @@ pub enum Event {
 
 /// A finished job.
 pub struct Done {
+    /// What processing gave.
     pub outcome: Outcome,
+    /// When the goal arrived.
     pub received: Instant,
+    /// The action goal's ticket; `None` for a topic goal.
     pub action: Option<Ticket>,
     /// For an action goal cancelled while it ran: from the cancel request to the worker being
     /// free.

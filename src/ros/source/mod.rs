@@ -37,11 +37,17 @@ pub const FPS: f32 = crate::motion::skeleton::T2M_FPS;
 /// One validated goal, with the node's defaults filled in.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Goal {
+    /// The goal's id (the action goal's UUID as hex for actions).
     pub goal_id: String,
+    /// What the motion should show.
     pub text: String,
+    /// Length of the motion, seconds.
     pub duration_s: f32,
+    /// Seed of the sampling noise.
     pub seed: u64,
+    /// Candidates to generate.
     pub num_candidates: u32,
+    /// Classifier-free guidance scale (0: the model's own).
     pub guidance: f32,
 }
 
@@ -50,7 +56,9 @@ pub struct Goal {
 pub struct Candidate {
     /// `[T, J, 3]` metres, y up, the HumanML3D convention (x left, z forward).
     pub joints_m: Array3<f32>,
+    /// The skeleton of `joints_m`.
     pub skeleton: &'static Skeleton,
+    /// Frames per second.
     pub fps: f32,
 }
 
@@ -64,14 +72,21 @@ pub struct CheckReport {
     /// `eval::physical` on the generated joints: skating ratio, and the float, penetrate and
     /// clip sums over frames (metres), as the paper (Table 1) defines them.
     pub skate_ratio: f32,
+    /// Floating sum, metres.
     pub float_m: f32,
+    /// Penetration sum, metres.
     pub penetrate_m: f32,
+    /// Clipping sum, metres.
     pub clip_m: f32,
     /// Frames checked (the gate compares the sums per frame).
     pub frames: u32,
+    /// Whether the rapier ground scene ran.
     pub rapier_checked: bool,
+    /// Frames with a robot link in the ground.
     pub rapier_penetrating_frames: u32,
+    /// Deepest link in the ground, metres.
     pub rapier_max_penetration_m: f32,
+    /// Frames with links intersecting each other.
     pub rapier_self_collision_frames: u32,
     /// Higher is better; picks the best candidate.
     pub reward: f32,
@@ -161,10 +176,15 @@ impl CheckReport {
 /// checker; the gate only says whether that verdict counts.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gate {
+    /// Largest skate ratio.
     pub max_skate_ratio: f32,
+    /// Largest floating per frame, metres.
     pub max_float_m: f32,
+    /// Largest penetration per frame, metres.
     pub max_penetrate_m: f32,
+    /// Largest clipping per frame, metres.
     pub max_clip_m: f32,
+    /// Deepest robot link in the rapier ground, metres.
     pub max_rapier_penetration_m: f32,
     /// Fail a candidate whose dynamics check ran and found it infeasible (parameter
     /// `gate.dynamics`; off: the check is reported, never gated).
@@ -241,12 +261,15 @@ impl Stage {
 /// Where one goal's generation stands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Progress {
+    /// What it is doing.
     pub stage: Stage,
     /// The candidate sampled or checked (0-based; a batch sampled at once reports 0).
     pub candidate: u32,
+    /// Candidates in all.
     pub num_candidates: u32,
     /// Denoising steps done (while checking: the total).
     pub step: u32,
+    /// Denoising steps per candidate.
     pub total_steps: u32,
 }
 
@@ -309,6 +332,7 @@ pub trait MotionSource: Send {
     fn name(&self) -> String;
     /// Where it runs (`"cpu"`, `"cuda:0"`, `"none"` for procedural stand-ins).
     fn device(&self) -> String;
+    /// One candidate for `goal`.
     fn generate(&mut self, goal: &Goal, attempt: u32) -> Result<Candidate>;
     /// `count` candidates for one goal, reporting to `control` and stopping early (what it
     /// returns then is discarded) once it is cancelled. A source that can sample them side by
@@ -341,15 +365,19 @@ pub trait MotionSource: Send {
 
 /// Maps a skeleton motion to the robot's joints.
 pub trait Retargeter: Send {
+    /// For logs and diagnostics.
     fn name(&self) -> String;
     /// The URDF's movable joints, in output column order.
     fn joint_names(&self) -> &[String];
+    /// The candidate on the robot.
     fn retarget(&self, candidate: &Candidate) -> Result<RobotMotion>;
 }
 
 /// Judges physical plausibility.
 pub trait MotionChecker: Send {
+    /// For logs and diagnostics.
     fn name(&self) -> String;
+    /// The physics verdict on a candidate and its robot motion.
     fn check(&mut self, candidate: &Candidate, robot: &RobotMotion) -> Result<CheckReport>;
 }
 
