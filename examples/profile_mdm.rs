@@ -37,6 +37,7 @@ impl Timer {
     }
 }
 
+// Over 120 lines: a profiling script, each stage timed in turn and printed as it goes.
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let data_dir = args.get(1).expect("usage: profile_mdm DATA_DIR [CONFIG]");

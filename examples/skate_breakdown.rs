@@ -39,6 +39,7 @@ fn bin(x: f64, edges: &[f64]) -> usize {
     edges.iter().position(|&e| x < e).unwrap_or(edges.len() - 1)
 }
 
+// Over 120 lines: an analysis script, one table after another over the same motions.
 fn main() -> anyhow::Result<()> {
     let a: Vec<String> = std::env::args().collect();
     anyhow::ensure!(a.len() >= 3, "usage: skate_breakdown CKPT CORPUS [N]");

@@ -35,6 +35,8 @@ fn tiny_evaluator(dir: &Path, data: &Path) {
         .unwrap();
 }
 
+// Over 120 lines: one end-to-end scenario (train a tiny model and evaluator, evaluate, check
+// the tables) whose steps read the files the previous ones wrote.
 #[test]
 fn evaluate_a_pretrained_model_with_multimodality() {
     if common::minilm().is_none() {

@@ -77,6 +77,8 @@ fn run_ok(cmd: &mut Command) -> String {
     err
 }
 
+// Over 120 lines: one end-to-end scenario (pretrain, resume, generate) whose steps read the
+// files the previous ones wrote.
 #[test]
 fn pretrain_resume_and_generate() {
     let _torch = torch_turn();

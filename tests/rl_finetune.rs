@@ -172,6 +172,8 @@ fn finetune(args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
+// Over 120 lines: one end-to-end scenario (fine-tune, load, resume, compare) whose steps read
+// the files the previous ones wrote.
 #[test]
 fn finetune_writes_a_loadable_checkpoint_and_resumes_exactly() {
     let Some((tmp, data, pre)) = setup() else {

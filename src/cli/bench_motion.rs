@@ -15,14 +15,17 @@ use tch::{Kind, Tensor};
 const NUMPY_SCRIPT: &str = include_str!("../../tools/bench_motion_numpy.py");
 const DEFAULT_FEATURES: &str = "../shared/reference/humanml3d/new_joint_vecs/012314.npy";
 
+/// Arguments of `reindiffuse bench-motion`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// t2m features [T, 263] tiled (cyclically, shifted per batch row) into the batch; default
     /// the shared HumanML3D sample, else seeded random features.
     #[arg(long)]
     pub features: Option<PathBuf>,
+    /// Motions per batch.
     #[arg(long, default_value_t = 32)]
     pub batch: usize,
+    /// Frames per motion.
     #[arg(long, default_value_t = 196)]
     pub frames: usize,
     /// Timed repetitions (the median is reported).
@@ -49,6 +52,9 @@ fn median_s<T>(iters: usize, mut f: impl FnMut() -> T) -> (f64, T) {
     (times[times.len() / 2], out)
 }
 
+/// Runs the subcommand.
+// Over 120 lines: a benchmark script timing each stage on the same inputs, printed as one
+// table.
 pub fn run(args: Args) -> Result<()> {
     ensure!(
         args.batch > 0 && args.frames > 1 && args.iters > 0,

@@ -53,8 +53,10 @@ pub struct Args {
     /// Motion length, seconds.
     #[arg(long, default_value_t = 4.0)]
     pub seconds: f64,
+    /// Seed of the first candidate's sampling noise (the next ones count up).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Denoising steps (the trained schedule respaced).
     #[arg(long, default_value_t = 50)]
     pub steps: usize,
     /// Classifier-free guidance scale [default: the model's `guidance_param`].
@@ -68,6 +70,7 @@ pub struct Args {
     /// auto, cpu, cuda or cuda:N.
     #[arg(long, default_value = "auto")]
     pub device: DeviceSpec,
+    /// libtorch CPU threads.
     #[command(flatten)]
     pub threads: super::ThreadsArg,
 }
@@ -116,6 +119,9 @@ struct G1Row {
 }
 
 /// Runs the demo.
+// Over 120 lines: the demo's script (prompts, candidates, gate, G1 retarget, files, summary)
+// in the order it prints; its candidate choice is also the node's (`ros::service`), and one
+// ROS-free home for both would shorten it.
 pub fn run(args: Args) -> anyhow::Result<()> {
     anyhow::ensure!(
         args.seconds > 0.0 && args.seconds <= 9.8,

@@ -66,6 +66,8 @@ fn qos() -> QosProfile {
         .history(History::KeepLast { depth: 10 })
 }
 
+// Over 120 lines: one exchange with the node (subscribe, publish, wait for the answer, print)
+// whose DDS entities must live across all of it.
 async fn send(args: Args) -> Result<()> {
     let domain = params::domain_from_env()?;
     let ctx = make_context(domain, params::localhost_only_from_env())?;

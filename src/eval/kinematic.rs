@@ -45,8 +45,11 @@ pub const END_AVERAGE_FRAMES: usize = 5;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Side {
+    /// The left side.
     Left,
+    /// The right side.
     Right,
+    /// Both sides (or neither side more).
     Both,
 }
 
@@ -127,14 +130,17 @@ pub struct KinematicFeatures {
     pub airborne_fraction: f32,
     /// Fraction of frames with the left / right wrist raised above its shoulder.
     pub left_hand_raised_fraction: f32,
+    /// The right wrist's, as `left_hand_raised_fraction`.
     pub right_hand_raised_fraction: f32,
     /// Highest rise of the left / right ankle above its own lowest height, in frames where the
     /// other ankle is down ([`ANKLE_DOWN_TOLERANCE_M`]), metres.
     pub left_ankle_rise_m: f32,
+    /// The right ankle's, as `left_ankle_rise_m`, metres.
     pub right_ankle_rise_m: f32,
     /// Farthest the left / right wrist gets ahead of its shoulder, horizontally along the body's
     /// facing of that frame, metres (a punch's reach).
     pub left_reach_m: f32,
+    /// The right wrist's, as `left_reach_m`, metres.
     pub right_reach_m: f32,
     /// Signed change of the body's heading from the first to the last frames, radians,
     /// accumulated frame to frame (a full circle is ~2 pi); positive turns left
@@ -143,6 +149,7 @@ pub struct KinematicFeatures {
     /// Pelvis displacement from the first to the last frames along the starting facing
     /// (negative: backwards) and along the starting left, metres.
     pub forward_m: f32,
+    /// Displacement along the starting left, metres (see `forward_m`).
     pub leftward_m: f32,
 }
 
@@ -150,9 +157,13 @@ pub struct KinematicFeatures {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Direction {
+    /// Along the starting facing.
     Forward,
+    /// Against the starting facing.
     Backward,
+    /// To the starting left.
     Left,
+    /// To the starting right.
     Right,
 }
 
@@ -214,6 +225,8 @@ impl KinematicFeatures {
 }
 
 /// Features of joints `[T, J, 3]` (metres, y up) of `skel` at `skel.fps`.
+// Over 120 lines: each feature is a few lines over the same per-frame facing and ground track
+// computed once at the top; apart they would recompute or pass them around.
 pub fn kinematic_features(
     joints: ArrayView3<f32>,
     skel: &Skeleton,
@@ -407,7 +420,9 @@ pub fn classify_joints(joints: ArrayView3<f32>, skel: &Skeleton) -> anyhow::Resu
 /// ([`KinematicFeatures::turn_side`]), `travel=D` ([`KinematicFeatures::travel_direction`]) or `-`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Expectation {
+    /// The motion family the prompt asks for.
     pub family: String,
+    /// `(kind, value)` of the check (`("side", "left")`), `None` for `-`.
     pub check: Option<(String, String)>,
 }
 

@@ -450,6 +450,8 @@ impl GroundScene {
     }
 
     /// The per-frame queries on the placed robot; `joints` gives each frame's joint signals.
+    // Over 120 lines: the per-frame loop places every collider and runs all queries on them
+    // while they are placed; its parts share the scene's borrowed state.
     fn check_built(
         &mut self,
         robot: &Robot,

@@ -9,7 +9,7 @@
 use super::config::{Behaviour, FinetuneConfig, LogProbDims, Method, States};
 use super::policy::GaussianPolicy;
 use super::ppo::{normalise_rewards, ppo_clip_loss, PpoStats};
-use super::rewards::frame_rewards;
+use super::rewards::{frame_rewards, RewardParts};
 use crate::diffusion::{masked_l2, GaussianDiffusion, NoiseRng};
 use crate::eval::physical::{physical_metrics, PhysicalMetrics};
 use crate::model::checkpoint::{save_normalizer, Checkpoint};
@@ -27,15 +27,25 @@ use tch::{Kind, Tensor};
 /// What one outer step measured (means over valid frames; losses of the last inner epoch).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct StepStats {
+    /// The outer step (1-based).
     pub step: u64,
+    /// The RL policy's mean sliding reward before the update.
     pub reward_sliding: f64,
+    /// Its mean floating reward.
     pub reward_floating: f64,
+    /// Its mean penetration reward.
     pub reward_penetration: f64,
+    /// Its mean clipping reward.
     pub reward_clipping: f64,
+    /// Its mean total reward.
     pub reward_total: f64,
+    /// `L_RL + lambda L_simple`.
     pub loss: f64,
+    /// The RL loss (PPO surrogate, or reward-grad cost + anchor).
     pub l_ppo: f64,
+    /// MDM's L_simple on the data's noised motions.
     pub l_simple: f64,
+    /// The importance ratios' statistics.
     #[serde(flatten)]
     pub ppo: PpoStats,
     /// Wall-clock seconds of the run when the step ended (over resumes; set by the caller).
@@ -47,7 +57,38 @@ pub struct StepStats {
     /// Gradient norm of the RL term (PPO surrogate, or reward-grad cost + anchor) and of
     /// `lambda * L_simple`, before clipping: their ratio is what lambda trades.
     pub grad_norm_rl: f64,
+    /// See `grad_norm_rl`.
     pub grad_norm_simple: f64,
+}
+
+/// What a PPO step samples before it learns ([`ReinDiffuse::rollout`]): the batch, its noised
+/// states and conditioning, each repeated `group_size` times, the behaviour policy's actions
+/// with their log-likelihoods, and the actions' advantages.
+struct Rollout {
+    /// The batch's normalised motions `[B, T, F]` and valid-frame mask `[B, T]`.
+    x0: Tensor,
+    mask: Tensor,
+    /// The data's noised motions and their timesteps (L_simple's inputs).
+    xd_t: Tensor,
+    td: Tensor,
+    /// Caption embeddings and the classifier-free keep flags.
+    emb: Tensor,
+    keep: Tensor,
+    /// The RL states, timesteps, embeddings, keep flags and mask, `group_size` per state.
+    xg: Tensor,
+    tg: Tensor,
+    eg: Tensor,
+    kg: Tensor,
+    mg: Tensor,
+    /// `mg` as floats.
+    mgf: Tensor,
+    /// The feature channels the log-likelihood covers.
+    dims: (i64, i64),
+    /// The sampled actions and their log-likelihoods under the behaviour policy.
+    actions: Tensor,
+    logp_b: Tensor,
+    /// Per-frame advantages of the actions.
+    rewards: Tensor,
 }
 
 impl StepStats {
@@ -133,9 +174,11 @@ impl StepStats {
 /// `finetune_state.json`: where a run stands, so `--resume` continues exactly.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct FinetuneState {
+    /// Outer steps completed.
     pub step: u64,
     /// The pretrained checkpoint the behaviour policy comes from.
     pub pretrained: String,
+    /// The run's configuration.
     pub config: FinetuneConfig,
 }
 
@@ -170,9 +213,13 @@ pub struct ReinDiffuse {
     pub rl: Checkpoint,
     /// The behaviour policy that samples actions (the frozen pretrained MDM).
     pub behaviour: Mdm,
+    /// The RL policy's optimizer.
     pub opt: AdamW,
+    /// The noise schedule.
     pub diffusion: GaussianDiffusion,
+    /// The Gaussian policy around the model's mean (Eq. 3).
     pub policy: GaussianPolicy,
+    /// The run's configuration.
     pub cfg: FinetuneConfig,
     /// Outer steps completed.
     pub step: u64,
@@ -290,50 +337,58 @@ impl ReinDiffuse {
         NoiseRng::new(self.cfg.seed ^ step.wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15))
     }
 
-    /// One outer step on a random batch of `data`: sample actions, score them, and update the
-    /// RL policy for `inner_epochs`. Fails (changing nothing more) if a loss is not finite.
+    /// One outer step on a random batch of `data`: sample actions, score them ([`Self::rollout`]),
+    /// and update the RL policy for `inner_epochs` ([`Self::update`]). Fails (changing nothing
+    /// more) if a loss is not finite.
     pub fn train_step(&mut self, data: &Dataset) -> anyhow::Result<StepStats> {
         if self.cfg.method == Method::RewardGrad {
             return self.reward_grad_step(data);
         }
-        let device = self.rl.model.device();
         let mut rng = self.rng_for_step(self.step);
-        let cfg = self.cfg.clone();
-        let (batch, emb) = self.draw_batch(data, &mut rng)?;
-        let (x0, mask) = (&batch.x0, &batch.mask);
+        let rollout = self.rollout(data, &mut rng)?;
+        let stats = self.update(&rollout)?;
+        self.step += 1;
+        if let Behaviour::RefreshEvery(n) = self.cfg.behaviour {
+            if self.step.is_multiple_of(n) {
+                tch::no_grad(|| self.behaviour.vs.copy(&self.rl.model.vs))
+                    .context("refreshing the behaviour policy")?;
+            }
+        }
+        Ok(stats)
+    }
+
+    /// The sampling half of a PPO step: a batch and its states, `group_size` actions per state
+    /// from the behaviour policy with their log-likelihoods (Eq. 3), and the actions' rewards
+    /// (Eqs. 4-7) as advantages. Draws from `rng` in a fixed order, so `--resume` continues
+    /// exactly.
+    fn rollout(&self, data: &Dataset, rng: &mut NoiseRng) -> anyhow::Result<Rollout> {
+        let device = self.rl.model.device();
+        let cfg = &self.cfg;
+        let (batch, emb) = self.draw_batch(data, rng)?;
+        let (x0, mask) = (batch.x0, batch.mask);
         // L_simple always learns from the data's noised x0; the RL states are those or a late
         // state of the behaviour policy's own guided chain (`states: chain`).
-        let (xd_t, td) = self.draw_noised(x0, &mut rng);
+        let (xd_t, td) = self.draw_noised(&x0, rng);
         let (x_t, tm) = match cfg.states {
             States::Data => (xd_t.shallow_clone(), td.shallow_clone()),
             States::Chain => {
-                let sampler = if cfg.behaviour == Behaviour::Single {
-                    &self.rl.model
-                } else {
-                    &self.behaviour
-                };
-                let (x, t, _) = self.draw_late_state(sampler, &emb, mask, &mut rng)?;
+                let (x, t, _) = self.draw_late_state(self.sampler(), &emb, &mask, rng)?;
                 (x, t)
             }
         };
-        let keep = self.draw_keep(x0.size()[0], &mut rng);
+        let keep = self.draw_keep(x0.size()[0], rng);
 
         // `group_size` actions per state (DDPO-style groups): every per-state tensor repeated.
         let k = cfg.group_size.max(1) as i64;
         let rep = |x: &Tensor| x.repeat_interleave_self_int(k, 0, None);
-        let (xg, tg, eg, kg, mg) = (rep(&x_t), rep(&tm), rep(&emb), rep(&keep), rep(mask));
+        let (xg, tg, eg, kg, mg) = (rep(&x_t), rep(&tm), rep(&emb), rep(&keep), rep(&mask));
         let mgf = mg.to_kind(Kind::Float);
         let dims = self.logprob_dims();
 
         // Behaviour policy: mean, actions, their log-likelihoods (Eq. 3). `Single` samples from
         // the RL policy itself (the ablation without importance sampling).
         let (actions, logp_b) = tch::no_grad(|| {
-            let sampler = if cfg.behaviour == Behaviour::Single {
-                &self.rl.model
-            } else {
-                &self.behaviour
-            };
-            let (mu, _) = policy_mean(sampler, &xg, &tg, &eg, &kg, &mg, cfg.policy_guidance);
+            let (mu, _) = policy_mean(self.sampler(), &xg, &tg, &eg, &kg, &mg, cfg.policy_guidance);
             let v = rng.randn(&mu.size(), device);
             let a = self.policy.sample(&mu, &v);
             let lp = self.log_prob(&a, &mu, &mgf, &dims);
@@ -341,16 +396,8 @@ impl ReinDiffuse {
         });
 
         // Rewards on the joints of the actions (Eqs. 4-7).
-        let skel = self.rl.skeleton;
-        let score = |x: &Tensor, m: &Tensor| {
-            let feats = self.rl.normalizer.denormalize(x);
-            let joints = recover_from_ric(&feats, skel);
-            let fc = skel.feature_dim() as i64;
-            let contacts = feats.narrow(-1, fc - 4, 4);
-            frame_rewards(&joints, Some(&contacts), m, skel, &cfg.rewards)
-        };
         let rewards = tch::no_grad(|| {
-            let parts = score(&actions, &mgf);
+            let parts = self.score(&actions, &mgf);
             if k > 1 {
                 group_advantages(&parts.total, &mgf, k)
             } else if cfg.normalise_rewards {
@@ -359,7 +406,52 @@ impl ReinDiffuse {
                 parts.total
             }
         });
+        Ok(Rollout {
+            x0,
+            mask,
+            xd_t,
+            td,
+            emb,
+            keep,
+            xg,
+            tg,
+            eg,
+            kg,
+            mg,
+            mgf,
+            dims,
+            actions,
+            logp_b,
+            rewards,
+        })
+    }
 
+    /// The policy the actions are sampled from: the behaviour policy, or with `Single` the RL
+    /// policy itself.
+    fn sampler(&self) -> &Mdm {
+        if self.cfg.behaviour == Behaviour::Single {
+            &self.rl.model
+        } else {
+            &self.behaviour
+        }
+    }
+
+    /// The frame rewards (Eqs. 4-7) of normalised features `x` on the valid frames `m`.
+    fn score(&self, x: &Tensor, m: &Tensor) -> RewardParts {
+        let skel = self.rl.skeleton;
+        let feats = self.rl.normalizer.denormalize(x);
+        let joints = recover_from_ric(&feats, skel);
+        let fc = skel.feature_dim() as i64;
+        let contacts = feats.narrow(-1, fc - 4, 4);
+        frame_rewards(&joints, Some(&contacts), m, skel, &self.cfg.rewards)
+    }
+
+    /// The learning half of a PPO step: `inner_epochs` updates of the RL policy on one rollout,
+    /// each with the clipped surrogate (Eq. 8; plain policy gradient with `Single`) plus
+    /// `lambda` L_simple on the data's noised motions. The stats are the last epoch's losses and
+    /// the RL policy's own reward before the update.
+    fn update(&mut self, r: &Rollout) -> anyhow::Result<StepStats> {
+        let cfg = self.cfg.clone();
         let epochs = if cfg.behaviour == Behaviour::Single {
             1
         } else {
@@ -370,10 +462,18 @@ impl ReinDiffuse {
             ..Default::default()
         };
         for epoch in 0..epochs {
-            let (mu, _) = policy_mean(&self.rl.model, &xg, &tg, &eg, &kg, &mg, cfg.policy_guidance);
+            let (mu, _) = policy_mean(
+                &self.rl.model,
+                &r.xg,
+                &r.tg,
+                &r.eg,
+                &r.kg,
+                &r.mg,
+                cfg.policy_guidance,
+            );
             if epoch == 0 {
                 // The RL policy's own reward: its mean before this step's update.
-                let own = tch::no_grad(|| score(&mu.detach(), &mgf).means(&mgf));
+                let own = tch::no_grad(|| self.score(&mu.detach(), &r.mgf).means(&r.mgf));
                 [
                     stats.reward_sliding,
                     stats.reward_floating,
@@ -382,11 +482,11 @@ impl ReinDiffuse {
                     stats.reward_total,
                 ] = own;
             }
-            let logp = self.log_prob(&actions, &mu, &mgf, &dims);
+            let logp = self.log_prob(&r.actions, &mu, &r.mgf, &r.dims);
             let (l_rl, ppo) = if cfg.behaviour == Behaviour::Single {
                 // Plain policy gradient: -E[log pi(a) R] over valid frames.
-                let n = mgf.sum(Kind::Float).clamp_min(1.0);
-                let l = -(&logp * &rewards * &mgf).sum(Kind::Float) / n;
+                let n = r.mgf.sum(Kind::Float).clamp_min(1.0);
+                let l = -(&logp * &r.rewards * &r.mgf).sum(Kind::Float) / n;
                 (
                     l,
                     PpoStats {
@@ -397,13 +497,17 @@ impl ReinDiffuse {
                     },
                 )
             } else {
-                ppo_clip_loss(&logp, &logp_b, &rewards, &mgf, cfg.gamma)
+                ppo_clip_loss(&logp, &r.logp_b, &r.rewards, &r.mgf, cfg.gamma)
             };
-            let x0_cond =
-                self.rl
-                    .model
-                    .forward_btf(&xd_t, &td, &emb, Some(&keep), Some(mask), false);
-            let l_simple = masked_l2(&x0_cond, x0, mask).mean(Kind::Float);
+            let x0_cond = self.rl.model.forward_btf(
+                &r.xd_t,
+                &r.td,
+                &r.emb,
+                Some(&r.keep),
+                Some(&r.mask),
+                false,
+            );
+            let l_simple = masked_l2(&x0_cond, &r.x0, &r.mask).mean(Kind::Float);
             let (v_rl, v_simple) = (l_rl.double_value(&[]), l_simple.double_value(&[]));
             let value = v_rl + cfg.lambda * v_simple;
             ensure!(
@@ -427,13 +531,6 @@ impl ReinDiffuse {
             stats.ppo = ppo;
             stats.grad_norm_rl = g_rl;
             stats.grad_norm_simple = g_simple;
-        }
-        self.step += 1;
-        if let Behaviour::RefreshEvery(n) = cfg.behaviour {
-            if self.step.is_multiple_of(n) {
-                tch::no_grad(|| self.behaviour.vs.copy(&self.rl.model.vs))
-                    .context("refreshing the behaviour policy")?;
-            }
         }
         Ok(stats)
     }

@@ -158,11 +158,17 @@ impl TrajectoryOptions {
 /// The generator, retargeter and checker, the gate between them, and how trajectories are
 /// written.
 pub struct MotionService {
+    /// Generates the candidates.
     pub source: Box<dyn MotionSource>,
+    /// Maps them onto the robot.
     pub retargeter: Box<dyn Retargeter>,
+    /// Judges them.
     pub checker: Box<dyn MotionChecker>,
+    /// Which candidates pass.
     pub gate: Gate,
+    /// Frame of the root poses and the trajectories' headers.
     pub world_frame: String,
+    /// How trajectories are stamped and filled.
     pub trajectory: TrajectoryOptions,
     /// Stamps results and trajectories (the wall clock, or `/clock` with `use_sim_time`).
     pub clock: crate::ros::clock::Clock,
@@ -171,8 +177,11 @@ pub struct MotionService {
 /// One processed goal: the result (always), the root (floating-base) trajectory, and whether
 /// both trajectories should also go out on `/motion_trajectory` and `/motion_root_trajectory`.
 pub struct Outcome {
+    /// The goal's result.
     pub result: MotionResult,
+    /// The root link's trajectory.
     pub root_trajectory: MultiDofJointTrajectory,
+    /// Whether the trajectories go out (passed, or `gate.publish_failed`).
     pub publish_trajectory: bool,
 }
 
@@ -217,6 +226,9 @@ impl MotionService {
     /// checked) and stopping when it is cancelled: between denoising steps while sampling,
     /// between candidates while checking. A cancelled goal is a CANCELED result with no
     /// trajectory.
+    // Over 120 lines: one goal's stages (sample, retarget and check each candidate, choose,
+    // build the result) with cancellation between them, sharing the goal's timings and
+    // progress reporter.
     pub fn process_with(
         &mut self,
         goal: &Goal,

@@ -137,6 +137,8 @@ pub struct JumpSpec {
 
 /// Jumps: countermovement, push-off onto the toes, ballistic flight, landing on the toes and
 /// absorbing. Returns the poses and the state after the last landing.
+// Over 120 lines: the jump's phases (countermovement, push-off, flight, landing, absorbing)
+// advance one shared state frame by frame; split like `locomote`, with the corpus check.
 pub fn jump(start: &Start, n: usize, fps: f64, spec: &JumpSpec) -> (Vec<Pose>, Start) {
     let mut out: Vec<Pose> = Vec::with_capacity(n);
     let mut st = *start;

@@ -168,10 +168,9 @@ fn check_out(opts: &CorpusOptions) -> Result<()> {
     Ok(())
 }
 
-/// Generate and write a corpus; returns its manifest.
-pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
-    check_out(opts)?;
-    let out = opts.out.clone();
+/// Creates the temporary folder a corpus is written into before it is renamed to `out`: a
+/// hidden sibling of `out` (same file system) with the dataset's three sub-folders.
+fn temp_dir_beside(out: &Path) -> Result<PathBuf> {
     let parent = match out.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
@@ -193,18 +192,20 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
             tmp_path.display()
         )
     })?;
-    let mut guard = TempDir(Some(tmp_path.clone()));
     for d in ["new_joints", "new_joint_vecs", "texts"] {
-        fs::create_dir(tmp_path.join(d))
-            .with_context(|| format!("cannot create {d} in {}", tmp_path.display()))?;
+        if let Err(e) = fs::create_dir(tmp_path.join(d)) {
+            fs::remove_dir_all(&tmp_path).ok();
+            return Err(e).with_context(|| format!("cannot create {d} in {}", tmp_path.display()));
+        }
     }
+    Ok(tmp_path)
+}
 
-    // Splits: a seeded permutation.
-    let n = opts.count;
+/// The split of each of `n` motions (0 train, 1 val, 2 test): a permutation seeded by `seed`,
+/// cut at [`SPLIT_TRAIN`] and [`SPLIT_VAL`].
+fn assign_splits(n: usize, seed: u64) -> Vec<u8> {
     let mut order: Vec<usize> = (0..n).collect();
-    order.shuffle(&mut rand::rngs::StdRng::seed_from_u64(
-        opts.seed ^ 0x5EED_5EED,
-    ));
+    order.shuffle(&mut rand::rngs::StdRng::seed_from_u64(seed ^ 0x5EED_5EED));
     let n_train = ((n as f64 * SPLIT_TRAIN).round() as usize).clamp(1, n);
     let n_val = ((n as f64 * SPLIT_VAL).round() as usize).min(n - n_train);
     let mut split = vec![2u8; n];
@@ -217,6 +218,121 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
             2
         };
     }
+    split
+}
+
+/// The corpus's progress bar over `items` motions, hidden unless `show`.
+fn progress_bar(items: usize, show: bool) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    let b = indicatif::ProgressBar::new(items as u64);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} synth [{bar:40}] {pos}/{len} {per_sec} eta {eta}",
+        )
+        .expect("a valid progress template")
+        .progress_chars("=> "),
+    );
+    b
+}
+
+/// Writes HumanML3D's split lists (`train.txt`, `val.txt`, `test.txt`, `train_val.txt`,
+/// `all.txt`) into `dir`: item `k` belongs to the split of motion `k % n` (a mirrored twin
+/// shares its motion's split). Returns each list's length.
+fn write_split_lists(
+    dir: &Path,
+    items: usize,
+    split: &[u8],
+    item_name: impl Fn(usize) -> String,
+) -> Result<BTreeMap<String, usize>> {
+    let n = split.len();
+    let names = |which: Option<u8>| -> String {
+        (0..items)
+            .filter(|&k| match which {
+                None => true,
+                Some(3) => split[k % n] <= 1,
+                Some(w) => split[k % n] == w,
+            })
+            .map(|k| item_name(k) + "\n")
+            .collect()
+    };
+    let mut splits = BTreeMap::new();
+    for (file, which) in [
+        ("train", Some(0)),
+        ("val", Some(1)),
+        ("test", Some(2)),
+        ("train_val", Some(3)),
+        ("all", None),
+    ] {
+        let body = names(which);
+        splits.insert(file.to_string(), body.lines().count());
+        let p = dir.join(format!("{file}.txt"));
+        fs::write(&p, body).with_context(|| format!("cannot write {}", p.display()))?;
+    }
+    Ok(splits)
+}
+
+/// Per-feature sums and sums of squares over frames, for the training split's Mean / Std.
+struct FeatureMoments {
+    sum: Vec<f64>,
+    sq: Vec<f64>,
+    frames: usize,
+}
+
+impl FeatureMoments {
+    fn new(dim: usize) -> Self {
+        FeatureMoments {
+            sum: vec![0.0; dim],
+            sq: vec![0.0; dim],
+            frames: 0,
+        }
+    }
+
+    /// The moments of one motion's features `[T, F]`.
+    fn of(feats: &ndarray::Array2<f32>) -> Self {
+        let mut m = FeatureMoments::new(feats.ncols());
+        for row in feats.rows() {
+            for (k, &x) in row.iter().enumerate() {
+                m.sum[k] += x as f64;
+                m.sq[k] += (x as f64) * (x as f64);
+            }
+        }
+        m.frames = feats.nrows();
+        m
+    }
+
+    fn add(&mut self, other: &FeatureMoments) {
+        for k in 0..self.sum.len() {
+            self.sum[k] += other.sum[k];
+            self.sq[k] += other.sq[k];
+        }
+        self.frames += other.frames;
+    }
+
+    /// Mean and (population) standard deviation per feature, as HumanML3D's
+    /// `cal_mean_variance` before its group averaging.
+    fn mean_std(&self) -> (Array1<f32>, Array1<f32>) {
+        let nf = self.frames.max(1) as f64;
+        let mean = self.sum.iter().map(|s| (s / nf) as f32).collect();
+        let std = self
+            .sum
+            .iter()
+            .zip(&self.sq)
+            .map(|(s, q)| ((q / nf - (s / nf).powi(2)).max(0.0)).sqrt() as f32)
+            .collect();
+        (mean, std)
+    }
+}
+
+/// Generate and write a corpus; returns its manifest.
+pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
+    check_out(opts)?;
+    let out = opts.out.clone();
+    let tmp_path = temp_dir_beside(&out)?;
+    let mut guard = TempDir(Some(tmp_path.clone()));
+    let n = opts.count;
+    let split = assign_splits(n, opts.seed);
 
     // Item k < n is motion k; item n + k its mirrored twin (same split).
     let items = if opts.mirror { 2 * n } else { n };
@@ -227,32 +343,10 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
             mirrored_name(k - n)
         }
     };
-    let bar = if opts.progress {
-        let b = indicatif::ProgressBar::new(items as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} synth [{bar:40}] {pos}/{len} {per_sec} eta {eta}",
-            )
-            .unwrap()
-            .progress_chars("=> "),
-        );
-        b
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let bar = progress_bar(items, opts.progress);
     // libtorch threads would fight rayon's.
     tch::set_num_threads(1);
-    let dim = T2M.feature_dim();
-    struct Acc {
-        sum: Vec<f64>,
-        sq: Vec<f64>,
-        frames: usize,
-    }
-    let acc = Mutex::new(Acc {
-        sum: vec![0.0; dim],
-        sq: vec![0.0; dim],
-        frames: 0,
-    });
+    let acc = Mutex::new(FeatureMoments::new(T2M.feature_dim()));
     let done = AtomicUsize::new(0);
     let results: Vec<Result<(Family, usize, PhysicalMetrics, super::quality::Kinematics)>> = (0
         ..items)
@@ -289,20 +383,8 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
             let tp = tmp_path.join("texts").join(format!("{name}.txt"));
             fs::write(&tp, text).with_context(|| format!("cannot write {}", tp.display()))?;
             if split[i] == 0 {
-                let mut s = vec![0.0; dim];
-                let mut q = vec![0.0; dim];
-                for row in feats.rows() {
-                    for (k, &x) in row.iter().enumerate() {
-                        s[k] += x as f64;
-                        q[k] += (x as f64) * (x as f64);
-                    }
-                }
-                let mut a = acc.lock().unwrap();
-                for k in 0..dim {
-                    a.sum[k] += s[k];
-                    a.sq[k] += q[k];
-                }
-                a.frames += t;
+                let m = FeatureMoments::of(&feats);
+                acc.lock().unwrap().add(&m);
             }
             done.fetch_add(1, Ordering::Relaxed);
             bar.inc(1);
@@ -331,42 +413,12 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
     q.physical_mean = PhysicalMetrics::mean(&phys_all);
 
     // Mean / Std over train (HumanML3D cal_mean_variance).
-    let a = acc.into_inner().unwrap();
-    let nf = a.frames.max(1) as f64;
-    let mean: Array1<f32> = a.sum.iter().map(|s| (s / nf) as f32).collect();
-    let std: Array1<f32> = a
-        .sum
-        .iter()
-        .zip(&a.sq)
-        .map(|(s, q)| ((q / nf - (s / nf).powi(2)).max(0.0)).sqrt() as f32)
-        .collect();
+    let (mean, std) = acc.into_inner().unwrap().mean_std();
     let std = group_std(&std, &T2M, 1.0);
     write_npy(tmp_path.join("Mean.npy"), &mean.into_dyn())?;
     write_npy(tmp_path.join("Std.npy"), &std.into_dyn())?;
 
-    let names = |which: Option<u8>| -> String {
-        (0..items)
-            .filter(|&k| match which {
-                None => true,
-                Some(3) => split[k % n] <= 1,
-                Some(w) => split[k % n] == w,
-            })
-            .map(|k| item_name(k) + "\n")
-            .collect()
-    };
-    let mut splits = BTreeMap::new();
-    for (file, which) in [
-        ("train", Some(0)),
-        ("val", Some(1)),
-        ("test", Some(2)),
-        ("train_val", Some(3)),
-        ("all", None),
-    ] {
-        let body = names(which);
-        splits.insert(file.to_string(), body.lines().count());
-        let p = tmp_path.join(format!("{file}.txt"));
-        fs::write(&p, body).with_context(|| format!("cannot write {}", p.display()))?;
-    }
+    let splits = write_split_lists(&tmp_path, items, &split, item_name)?;
     let manifest = Manifest {
         generator: GENERATOR_VERSION.into(),
         seed: opts.seed,

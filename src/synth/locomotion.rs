@@ -183,6 +183,10 @@ impl Path {
 
 /// Generate `n` frames of stepping locomotion from `start`. Steps start at `t_start_s` (first
 /// lift-off of the lead foot) and no foot lifts off after `t_stop_s`.
+// Over 120 lines: one pass through the gait's phases (root path, footstep plan, envelope,
+// support intervals, poses, pelvis height) that share the per-frame arrays they fill; the
+// corpus it makes is fingerprinted bit for bit (models/default/reproduce.sha256), so a split
+// waits for a change that reruns that check.
 #[allow(clippy::too_many_arguments)] // the gait's inputs, each a number the families draw
 pub fn locomote(
     start: &Start,
