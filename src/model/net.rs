@@ -99,10 +99,11 @@ impl MdmNet {
         .bernoulli()
     }
 
-    /// Batch-first forward. `x` [B, T, F] (normalised features at step t), `timesteps` [B] int64,
-    /// `text` [B, text_dim] (or the reference's `[1, B, text_dim]`), `cond_keep` [B] multiplies the
-    /// text embedding (0 = unconditioned, MDM `mask_cond`; `None` keeps it), `frame_mask` [B, T] bool
-    /// true on real frames (used for attention only when `config.mask_frames`). Returns x0 [B, T, F].
+    /// Batch-first forward. `x` `[B, T, F]` (normalised features at step t), `timesteps` `[B]`
+    /// int64, `text` `[B, text_dim]` (or the reference's `[1, B, text_dim]`), `cond_keep` `[B]`
+    /// multiplies the text embedding (0 = unconditioned, MDM `mask_cond`; `None` keeps it),
+    /// `frame_mask` `[B, T]` bool true on real frames (used for attention only when
+    /// `config.mask_frames`). Returns x0 `[B, T, F]`.
     pub fn forward_btf(
         &self,
         x: &Tensor,

@@ -337,8 +337,8 @@ impl ReinDiffuse {
         NoiseRng::new(self.cfg.seed ^ step.wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15))
     }
 
-    /// One outer step on a random batch of `data`: sample actions, score them ([`Self::rollout`]),
-    /// and update the RL policy for `inner_epochs` ([`Self::update`]). Fails (changing nothing
+    /// One outer step on a random batch of `data`: sample actions, score them (`rollout`), and
+    /// update the RL policy for `inner_epochs` (`update`). Fails (changing nothing
     /// more) if a loss is not finite.
     pub fn train_step(&mut self, data: &Dataset) -> anyhow::Result<StepStats> {
         if self.cfg.method == Method::RewardGrad {

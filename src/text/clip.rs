@@ -240,7 +240,7 @@ impl ClipText {
         Ok(m)
     }
 
-    /// A randomly initialised tower (tests, and writing a small folder with [`ClipText::save`]).
+    /// A randomly initialised tower (tests, and writing a small folder with [`ClipText::save_weights`]).
     pub fn random(
         c: &ClipTextConfig,
         tokenizer: Tokenizer,
