@@ -1,9 +1,11 @@
 //! Benchmark: retargeting and the full ground-scene check (FK, collider placement, all queries)
 //! of a 196-frame motion on one core, retargeting it to the Unitree G1 through urdf/g1.yaml, and
-//! the G1's ground-scene check plus dynamics check (`robot::dynamics`) on 196 frames at 50 Hz.
+//! the G1's ground-scene check plus dynamics check (`robot::dynamics`) on 196 frames at 50 Hz,
+//! and the balance filter (`robot::balance`) on a 4 s motion, stage by stage.
 //! `cargo bench --bench robot_physics`; results in docs/robot.md. Uses ../shared's MDM output
 //! when present, else a synthetic walk.
 use reindiffuse::physics::{GroundParams, GroundScene};
+use reindiffuse::robot::balance::{BalanceFilter, BalanceParams};
 use reindiffuse::robot::dynamics::{DynamicsModel, DynamicsParams};
 use reindiffuse::robot::{retarget, Humanoid, JointMap, Target};
 use std::time::Instant;
@@ -113,6 +115,33 @@ fn main() {
             std::hint::black_box(model.check(&traj50, &params).unwrap());
         },
     );
+    // The balance filter on the motion's first 4 s (80 frames at 20 fps: 196 frames at 50 Hz,
+    // a goal's length), with the time of each stage summed over its passes.
+    let four_s = j.slice(ndarray::s![..80, .., ..]).to_owned();
+    let filter = BalanceFilter::new(g1.clone()).unwrap();
+    for passes in [1, 2, 3, 6] {
+        let bp = BalanceParams {
+            passes,
+            ..BalanceParams::default()
+        };
+        let mut last = None;
+        time(
+            &format!("G1 retarget + balance filter ({passes} passes) + check, 4 s at 50 Hz"),
+            10,
+            || last = Some(filter.retarget(four_s.view(), 20.0, 50.0, &bp).unwrap()),
+        );
+        let (_, r) = last.unwrap();
+        println!(
+            "  stages (last run): IK {:.1} ms, output {:.1} ms, checks {:.1} ms, QP {:.1} ms; ZMP \
+             within 2 cm {:.1} % -> {:.1} %",
+            r.timing.ik_s * 1e3,
+            r.timing.output_s * 1e3,
+            r.timing.check_s * 1e3,
+            r.timing.qp_s * 1e3,
+            100.0 * r.before.zmp_balanced_fraction,
+            100.0 * r.after.zmp_balanced_fraction,
+        );
+    }
 }
 
 #[allow(dead_code)]

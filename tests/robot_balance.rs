@@ -47,8 +47,13 @@ fn balance(
         .retarget(joints.view(), 20.0, RATE_HZ, &BalanceParams::default())
         .unwrap();
     eprintln!(
-        "{what}: retarget + filter + check {:.0} ms",
-        t0.elapsed().as_secs_f64() * 1e3
+        "{what}: retarget + filter + check {:.0} ms (IK {:.0}, output {:.0}, checks {:.0}, QP \
+         {:.0} ms)",
+        t0.elapsed().as_secs_f64() * 1e3,
+        r.timing.ik_s * 1e3,
+        r.timing.output_s * 1e3,
+        r.timing.check_s * 1e3,
+        r.timing.qp_s * 1e3,
     );
     let (b, a) = (&r.before, &r.after);
     eprintln!(

@@ -420,6 +420,18 @@ impl JointMap {
     /// limits and [`IK_VELOCITY_FRACTION`] of the velocity limits at `fps`, then the feet put
     /// on the ground and the bodies measured against `targets.positions`.
     pub fn retarget_targets(&self, targets: &Targets, fps: f64) -> Result<Trajectory> {
+        self.retarget_targets_warm(targets, fps, None)
+    }
+
+    /// [`Self::retarget_targets`] with each frame's solve started from `warm`'s frame (a
+    /// solution of nearby targets at the same `fps` and length, e.g. the balance filter's
+    /// previous pass) instead of from the previous frame: a few iterations then suffice.
+    pub fn retarget_targets_warm(
+        &self,
+        targets: &Targets,
+        fps: f64,
+        warm: Option<&Trajectory>,
+    ) -> Result<Trajectory> {
         if fps.is_nan() || fps <= 0.0 {
             bail!("fps must be positive, got {fps}");
         }
@@ -439,6 +451,14 @@ impl JointMap {
                 self.bodies.len()
             );
         }
+        if let Some(w) = warm {
+            if w.frames.len() != frames_n || w.joint_names != self.robot.joint_names {
+                bail!(
+                    "a warm start needs {frames_n} frames of this robot's joints, got {}",
+                    w.frames.len()
+                );
+            }
+        }
         let solver = Solver::new(self);
         let n = self.robot.num_dofs();
         let mut q = self.rest_configuration();
@@ -453,6 +473,13 @@ impl JointMap {
         for t in 0..frames_n {
             let (lo, hi) = solver.bounds(if t == 0 { None } else { Some(&q) }, dt);
             let q_prev = q.clone();
+            if let Some(w) = warm {
+                let wf = &w.frames[t];
+                for d in 0..n {
+                    q[d] = wf.positions[d].clamp(lo[d], hi[d]);
+                }
+                root = wf.root.isometry();
+            }
             let (pos, rot) = (&targets.positions[t], &targets.orientations[t]);
             let goal = FrameGoal {
                 q_prev: &q_prev,
@@ -462,7 +489,7 @@ impl JointMap {
                 lo: &lo,
                 hi: &hi,
             };
-            let iters = IK_ITERATIONS[(t > 0) as usize];
+            let iters = IK_ITERATIONS[(t > 0 || warm.is_some()) as usize];
             solver.solve(&mut root, &mut q, &goal, iters);
             // A body far off its target usually means a flipped branch (a shoulder at pitch -pi
             // with roll and yaw compensating) that warm starts keep: try again from the rest

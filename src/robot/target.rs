@@ -79,6 +79,24 @@ impl Target {
         self.to_output_rate(traj, &targets.positions, fps, rate_hz)
     }
 
+    /// [`Self::retarget_from_targets`] with the IK warm-started from `warm` (a trajectory this
+    /// returned for nearby targets, [`JointMap::retarget_targets_warm`]); also returns the IK's
+    /// own trajectory at `fps`, the next call's warm start.
+    pub fn retarget_from_targets_warm(
+        &self,
+        targets: &Targets,
+        fps: f64,
+        rate_hz: f64,
+        warm: Option<&Trajectory>,
+    ) -> Result<(Trajectory, Trajectory)> {
+        let Target::Mapped(m) = self else {
+            anyhow::bail!("IK targets need a joint-mapped robot");
+        };
+        let traj = m.retarget_targets_warm(targets, fps, warm)?;
+        let out = self.to_output_rate(traj.clone(), &targets.positions, fps, rate_hz)?;
+        Ok((out, traj))
+    }
+
     /// Measures a joint-mapped robot's trajectory (at any rate) against `targets` at `fps`:
     /// refills its mapped links and its `fk_error`.
     pub fn measure_against(

@@ -21,7 +21,7 @@ use anyhow::{bail, Result};
 use ndarray::ArrayView3;
 use serde::Serialize;
 
-use super::dynamics::{DynamicsModel, DynamicsParams, DynamicsReport};
+use super::dynamics::{DynamicsModel, DynamicsParams, DynamicsReport, ZmpFrame};
 use super::ik::Targets;
 use super::joint_map::JointMap;
 use super::retarget::Trajectory;
@@ -86,19 +86,23 @@ pub struct BalanceSummary {
 impl BalanceSummary {
     /// From a dynamics report and the trajectory it checked.
     pub fn of(report: &DynamicsReport, traj: &Trajectory) -> Self {
-        let mut outside: Vec<f64> = report
-            .per_frame
+        let frames: Vec<ZmpFrame> = report.per_frame.iter().map(ZmpFrame::from).collect();
+        Self::of_zmp(&frames, traj)
+    }
+
+    /// From the balance part of a check ([`DynamicsModel::zmp_frames`]) and the trajectory.
+    pub fn of_zmp(frames: &[ZmpFrame], traj: &Trajectory) -> Self {
+        let mut outside: Vec<f64> = frames
             .iter()
             .filter(|f| !f.flight)
             .map(|f| f.zmp_outside_m.unwrap_or(f64::INFINITY))
             .collect();
         outside.sort_by(f64::total_cmp);
         let n = outside.len();
-        let flight: Vec<f64> = report
-            .per_frame
+        let flight: Vec<f64> = frames
             .iter()
             .filter(|f| f.flight)
-            .map(|f| f.residual_force_fraction)
+            .map(|f| f.flight_residual_fraction)
             .collect();
         BalanceSummary {
             contact_frames: n,
@@ -129,6 +133,28 @@ impl BalanceSummary {
     }
 }
 
+/// Where the filter's time went, seconds summed over its passes (the first retarget and check
+/// included): the node's diagnostics and the benchmark print it.
+#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
+pub struct BalanceTiming {
+    /// The IK solves.
+    pub ik_s: f64,
+    /// Smoothing, lifting and measuring the outputs.
+    pub output_s: f64,
+    /// The dynamics checks.
+    pub check_s: f64,
+    /// The centre-of-mass shift programmes.
+    pub qp_s: f64,
+}
+
+/// Adds the seconds `f` takes to `acc`.
+fn timed<T>(acc: &mut f64, f: impl FnOnce() -> T) -> T {
+    let t0 = std::time::Instant::now();
+    let out = f();
+    *acc += t0.elapsed().as_secs_f64();
+    out
+}
+
 /// What the filter did: the check before and after, and the shift it applied.
 #[derive(Debug, Clone, Serialize)]
 pub struct BalanceReport {
@@ -142,6 +168,8 @@ pub struct BalanceReport {
     pub pass: usize,
     /// Largest horizontal pelvis shift applied, metres.
     pub max_pelvis_shift_m: f64,
+    /// Where the time went.
+    pub timing: BalanceTiming,
     /// The dynamics check of the kept trajectory.
     #[serde(skip)]
     pub dynamics: Option<DynamicsReport>,
@@ -195,11 +223,22 @@ impl BalanceFilter {
         let n_in = targets.positions.len();
         let times = resampled_times(n_in, fps, rate_hz)?;
         let mut shift_in = vec![[0.0f64; 2]; n_in];
-        let raw = self.target.retarget_from_targets(&targets, fps, rate_hz)?;
-        let before = BalanceSummary::of(&self.model.check(&raw, &params.dynamics)?, &raw);
-        let traj = self.executable(raw, &targets, fps, params)?;
-        let mut report = self.model.check(&traj, &params.dynamics)?;
-        let start = BalanceSummary::of(&report, &traj);
+        let mut tm = BalanceTiming::default();
+        let (raw, mut warm) = timed(&mut tm.ik_s, || {
+            self.target
+                .retarget_from_targets_warm(&targets, fps, rate_hz, None)
+        })?;
+        let before = timed(&mut tm.check_s, || {
+            self.model.zmp_frames(&raw, &params.dynamics)
+        })?;
+        let before = BalanceSummary::of_zmp(&before, &raw);
+        let traj = timed(&mut tm.output_s, || {
+            self.executable(raw, &targets, fps, params)
+        })?;
+        let mut report = timed(&mut tm.check_s, || {
+            self.model.zmp_frames(&traj, &params.dynamics)
+        })?;
+        let start = BalanceSummary::of_zmp(&report, &traj);
         let mut best = (start.zmp_balanced_fraction, 0usize, traj, report.clone());
         let mut best_shift = 0.0f64;
         // CoM displacement per unit pelvis displacement; measured after the first pass.
@@ -208,14 +247,16 @@ impl BalanceFilter {
         let mut last_applied: Vec<[f64; 2]> = vec![];
         let max = params.shift.max_shift_m;
         for pass in 1..=params.passes {
-            let com: Vec<[f64; 3]> = report.per_frame.iter().map(|f| f.com_m).collect();
+            if best.0 >= 1.0 {
+                break; // every contact frame balanced: nothing left to move
+            }
+            let com: Vec<[f64; 3]> = report.iter().map(|f| f.com_m).collect();
             if let Some(prev) = &prev_com {
                 ratio = measured_ratio(prev, &com, &last_applied).unwrap_or(ratio);
             }
             // The pelvis shift so far, at the output frames: what the CoM may still move.
             let current = to_output_frames(&shift_in, fps, &times);
             let frames: Vec<ShiftFrame> = report
-                .per_frame
                 .iter()
                 .zip(&current)
                 .map(|(f, s)| ShiftFrame {
@@ -230,7 +271,9 @@ impl BalanceFilter {
                     ],
                 })
                 .collect();
-            let delta = com_shift(&frames, 1.0 / rate_hz, &params.shift)?;
+            let delta = timed(&mut tm.qp_s, || {
+                com_shift(&frames, 1.0 / rate_hz, &params.shift)
+            })?;
             // The pelvis shift that moves the CoM by delta, at the input frames.
             let step_out: Vec<[f64; 2]> =
                 delta.iter().map(|d| [d[0] / ratio, d[1] / ratio]).collect();
@@ -249,10 +292,18 @@ impl BalanceFilter {
             last_applied = to_output_frames(&applied, fps, &times);
             prev_com = Some(com);
             let shifted = shift_targets(self.map(), &targets, &shift_in);
-            let t = self.target.retarget_from_targets(&shifted, fps, rate_hz)?;
-            let t = self.executable(t, &targets, fps, params)?;
-            let r = self.model.check(&t, &params.dynamics)?;
-            let s = BalanceSummary::of(&r, &t);
+            let (t, ik) = timed(&mut tm.ik_s, || {
+                self.target
+                    .retarget_from_targets_warm(&shifted, fps, rate_hz, Some(&warm))
+            })?;
+            warm = ik;
+            let t = timed(&mut tm.output_s, || {
+                self.executable(t, &targets, fps, params)
+            })?;
+            let r = timed(&mut tm.check_s, || {
+                self.model.zmp_frames(&t, &params.dynamics)
+            })?;
+            let s = BalanceSummary::of_zmp(&r, &t);
             if s.zmp_balanced_fraction > best.0 {
                 best_shift = shift_in
                     .iter()
@@ -262,8 +313,12 @@ impl BalanceFilter {
             }
             report = r;
         }
-        let (_, pass, traj, report) = best;
-        let after = BalanceSummary::of(&report, &traj);
+        let (_, pass, traj, zmp) = best;
+        let after = BalanceSummary::of_zmp(&zmp, &traj);
+        // The full check (contact forces, torques) once, on the kept trajectory.
+        let report = timed(&mut tm.check_s, || {
+            self.model.check(&traj, &params.dynamics)
+        })?;
         Ok((
             traj,
             BalanceReport {
@@ -272,6 +327,7 @@ impl BalanceFilter {
                 after,
                 pass,
                 max_pelvis_shift_m: best_shift,
+                timing: tm,
                 dynamics: Some(report),
             },
         ))

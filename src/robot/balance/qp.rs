@@ -151,6 +151,9 @@ fn second_difference(k: usize, n: usize, dt: f64) -> Vec<(usize, f64)> {
     row.into_iter().filter(|(_, v)| *v != 0.0).collect()
 }
 
+/// Clarabel's gap and feasibility tolerances for the shift programme.
+const QP_TOLERANCE: f64 = 1e-6;
+
 /// The horizontal centre-of-mass shift `δ_k = [x, y]` (metres) for every frame: least squares of
 /// the weights in `params`, the shifted ZMP (eq. in the module docs) inside each contact frame's
 /// support polygon up to a penalised slack, `|δ|` within `max_shift_m` per axis.
@@ -240,8 +243,14 @@ pub fn com_shift(frames: &[ShiftFrame], dt_s: f64, params: &ShiftParams) -> Resu
     }
     let a = CscMatrix::new_from_triplets(rows.len(), nv, ai, aj, av);
     let cones: [SupportedConeT<f64>; 1] = [NonnegativeConeT(rows.len())];
+    // A micrometre of shift is far below what the IK realises: tolerances of 1e-6 instead of
+    // Clarabel's 1e-8 save a third of the iterations.
     let settings = DefaultSettings {
         verbose: false,
+        tol_gap_abs: QP_TOLERANCE,
+        tol_gap_rel: QP_TOLERANCE,
+        tol_feas: QP_TOLERANCE,
+        tol_ktratio: QP_TOLERANCE,
         ..DefaultSettings::default()
     };
     let mut solver = DefaultSolver::new(&p, &obj.q, &a, &b, &cones, settings)

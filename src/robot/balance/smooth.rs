@@ -39,8 +39,41 @@ fn weights(k: usize, n: usize, sigma_frames: f64) -> Vec<(usize, f64)> {
     w
 }
 
+/// The Gaussian weights of the offsets `-half..=half` frames, normalised.
+fn kernel(sigma_frames: f64) -> Vec<(i64, f64)> {
+    let half = (KERNEL_HALF_WIDTH_SIGMAS * sigma_frames).ceil() as i64;
+    let mut w: Vec<(i64, f64)> = (-half..=half)
+        .map(|d| {
+            let x = d as f64 / sigma_frames;
+            (d, (-0.5 * x * x).exp())
+        })
+        .collect();
+    let sum: f64 = w.iter().map(|(_, v)| v).sum();
+    for (_, v) in &mut w {
+        *v /= sum;
+    }
+    w
+}
+
+/// Sample `j` of `x` continued past the ends by point reflection through the end sample
+/// (`x[-j] = 2 x[0] - x[j]`): a motion still moving when the clip ends keeps its velocity
+/// under the kernel, where truncating the kernel would lag behind and decelerate it into the
+/// last frame (on the G1 a walk's last 0.1 s asked for 5 m/s^2 the motion does not have).
+fn reflected(x: &[f64], j: i64) -> f64 {
+    let last = x.len() as i64 - 1;
+    if j < 0 {
+        2.0 * x[0] - x[(-j).min(last) as usize]
+    } else if j > last {
+        2.0 * x[last as usize] - x[(2 * last - j).max(0) as usize]
+    } else {
+        x[j as usize]
+    }
+}
+
 /// Smooths root position, root orientation and joints of `traj` with a Gaussian of `sigma_s`
-/// seconds (no-op below a tenth of a frame or for fewer than 3 frames). FK link positions are
+/// seconds (no-op below a tenth of a frame or for fewer than 3 frames), the ends continued by
+/// point reflection ([`reflected`]); each joint is held within the range of its own samples
+/// (so within its position limits), which the reflection could leave. FK link positions are
 /// left stale: measure the result again.
 pub fn smooth(traj: &mut Trajectory, sigma_s: f64) {
     let n = traj.frames.len();
@@ -48,26 +81,52 @@ pub fn smooth(traj: &mut Trajectory, sigma_s: f64) {
     if n < 3 || sigma_frames < 0.1 {
         return;
     }
-    let old = traj.frames.clone();
-    let rot: Vec<UnitQuaternion<f64>> = old.iter().map(|f| f.root.isometry().rotation).collect();
+    let w = kernel(sigma_frames);
+    let rot: Vec<UnitQuaternion<f64>> = traj
+        .frames
+        .iter()
+        .map(|f| f.root.isometry().rotation)
+        .collect();
+    // One series per root coordinate and per joint.
+    let dofs = traj.frames[0].positions.len();
+    let series = |get: &dyn Fn(&super::super::retarget::TrajFrame) -> f64| -> Vec<f64> {
+        traj.frames.iter().map(get).collect()
+    };
+    let root: Vec<Vec<f64>> = (0..3).map(|a| series(&|f| f.root.position[a])).collect();
+    let joints: Vec<Vec<f64>> = (0..dofs).map(|d| series(&|f| f.positions[d])).collect();
+    let range: Vec<[f64; 2]> = joints
+        .iter()
+        .map(|x| {
+            x.iter()
+                .fold([f64::INFINITY, f64::NEG_INFINITY], |[lo, hi], v| {
+                    [lo.min(*v), hi.max(*v)]
+                })
+        })
+        .collect();
+    let at = |x: &[f64], k: usize| -> f64 {
+        w.iter()
+            .map(|&(d, wd)| wd * reflected(x, k as i64 + d))
+            .sum()
+    };
     for (k, f) in traj.frames.iter_mut().enumerate() {
-        let w = weights(k, n, sigma_frames);
-        let mut p = [0.0; 3];
+        for (a, x) in root.iter().enumerate() {
+            f.root.position[a] = at(x, k);
+        }
+        for (d, x) in joints.iter().enumerate() {
+            f.positions[d] = at(x, k).clamp(range[d][0], range[d][1]);
+        }
+        // Orientations in the tangent space of the frame's own rotation, the kernel truncated
+        // at the ends (and renormalised).
         let mut tangent = Vector3::zeros();
-        for q in &mut f.positions {
-            *q = 0.0;
-        }
-        for &(j, wj) in &w {
-            for (pa, oa) in p.iter_mut().zip(&old[j].root.position) {
-                *pa += wj * oa;
-            }
-            tangent += wj * (rot[k].inverse() * rot[j]).scaled_axis();
-            for (q, qj) in f.positions.iter_mut().zip(&old[j].positions) {
-                *q += wj * qj;
+        let mut mass = 0.0;
+        for &(d, wd) in &w {
+            let j = k as i64 + d;
+            if (0..n as i64).contains(&j) {
+                tangent += wd * (rot[k].inverse() * rot[j as usize]).scaled_axis();
+                mass += wd;
             }
         }
-        f.root.position = p;
-        let r = rot[k] * UnitQuaternion::from_scaled_axis(tangent);
+        let r = rot[k] * UnitQuaternion::from_scaled_axis(tangent / mass);
         let c = r.coords;
         f.root.orientation = [c.x, c.y, c.z, c.w];
     }
@@ -118,6 +177,42 @@ mod tests {
             .fold(0.0, f64::max);
         assert!(max_step < 0.003, "{max_step}");
         assert_eq!(e[0], 0.0);
+    }
+
+    /// A root moving at constant velocity keeps it to the last frame (the reflection), and a
+    /// joint ramp stays within the range of its samples.
+    #[test]
+    fn a_steady_motion_is_not_decelerated_at_the_ends() {
+        use crate::robot::retarget::{FkError, RootPose, TrajFrame};
+        let frames = (0..30)
+            .map(|k| TrajFrame {
+                t_s: k as f64 / 50.0,
+                root: RootPose {
+                    position: [0.02 * k as f64, 0.0, 0.8],
+                    orientation: [0.0, 0.0, 0.0, 1.0],
+                },
+                positions: vec![0.01 * k as f64],
+                links: vec![],
+            })
+            .collect();
+        let mut traj = Trajectory {
+            joint_names: vec!["j".into()],
+            link_names: vec![],
+            fps: 50.0,
+            frames,
+            fk_error: FkError::default(),
+            limits: None,
+        };
+        smooth(&mut traj, SMOOTHING_SIGMA_S);
+        for (k, f) in traj.frames.iter().enumerate() {
+            assert!(
+                (f.root.position[0] - 0.02 * k as f64).abs() < 1e-12,
+                "frame {k}"
+            );
+            assert!((0.0..=0.29 + 1e-12).contains(&f.positions[0]), "frame {k}");
+        }
+        // The joint follows its ramp away from the ends, where the clamp may hold it in.
+        assert!((traj.frames[15].positions[0] - 0.15).abs() < 1e-12);
     }
 
     #[test]

@@ -199,16 +199,28 @@ impl DynamicsModel {
         ))
     }
 
-    /// The check of one state (`frame` and `t_s` left 0).
-    pub fn check_state(
+    /// The balance part of the check on every frame of a trajectory of this robot (no contact
+    /// forces, no torques): what a balance filter iterates on, a fraction of [`Self::check`]'s
+    /// cost (the per-frame contact problem is most of it).
+    pub fn zmp_frames(&self, traj: &Trajectory, params: &DynamicsParams) -> Result<Vec<ZmpFrame>> {
+        let states = self.states(traj)?;
+        let mut ws = Workspace::default();
+        Ok(states
+            .iter()
+            .map(|s| self.zmp_state(&s.view(), params, &mut ws).2)
+            .collect())
+    }
+
+    /// The inverse dynamics of one state, its contact points (foot, world point) and its
+    /// balance part.
+    fn zmp_state(
         &self,
         s: &FloatingState,
         params: &DynamicsParams,
         ws: &mut Workspace,
-    ) -> Result<DynamicsFrame> {
-        let robot = &self.robot;
+    ) -> (InverseDynamics, Vec<(usize, Vector3<f64>)>, ZmpFrame) {
         let mg = self.mass_kg * GRAVITY_MPS2;
-        let id = inverse_dynamics(robot, s, ws);
+        let id = inverse_dynamics(&self.robot, s, ws);
         let com = id.com_m;
         // The base rows in world axes, the moment carried from the base origin to the CoM.
         let r0 = s.root.rotation;
@@ -250,6 +262,32 @@ impl DynamicsModel {
             (false, Some(z)) => Some(distance_outside(&support, z)),
             _ => None,
         };
+        let acc = f / self.mass_kg - Vector3::new(0.0, 0.0, GRAVITY_MPS2);
+        let frame = ZmpFrame {
+            feet_in_contact,
+            support_polygon_m: support,
+            com_m: com.into(),
+            com_acceleration_mps2: acc.into(),
+            needed_wrench: wrench,
+            zmp_m: zmp,
+            zmp_outside_m: zmp_outside,
+            flight,
+            flight_residual_fraction: if flight { f.norm() / mg } else { 0.0 },
+        };
+        (id, points, frame)
+    }
+
+    /// The check of one state (`frame` and `t_s` left 0).
+    pub fn check_state(
+        &self,
+        s: &FloatingState,
+        params: &DynamicsParams,
+        ws: &mut Workspace,
+    ) -> Result<DynamicsFrame> {
+        let robot = &self.robot;
+        let mg = self.mass_kg * GRAVITY_MPS2;
+        let (id, points, z) = self.zmp_state(s, params, ws);
+        let (wrench, com) = (z.needed_wrench, Vector3::from(z.com_m));
         let sol = ContactProblem {
             wrench,
             com_m: com,
@@ -288,20 +326,19 @@ impl DynamicsModel {
         let r = sol.residual;
         let rf = Vector3::new(r[0], r[1], r[2]).norm();
         let rm = Vector3::new(r[3], r[4], r[5]).norm();
-        let acc = f / self.mass_kg - Vector3::new(0.0, 0.0, GRAVITY_MPS2);
         Ok(DynamicsFrame {
             frame: 0,
             t_s: 0.0,
-            feet_in_contact,
+            feet_in_contact: z.feet_in_contact,
             contact_points_m: points.iter().map(|(_, w)| [w.x, w.y, w.z]).collect(),
-            support_polygon_m: support,
-            com_m: com.into(),
-            com_acceleration_mps2: acc.into(),
+            support_polygon_m: z.support_polygon_m,
+            com_m: z.com_m,
+            com_acceleration_mps2: z.com_acceleration_mps2,
             centroidal_momentum: id.centroidal_momentum,
             needed_wrench: wrench,
-            zmp_m: zmp,
-            zmp_outside_m: zmp_outside,
-            flight,
+            zmp_m: z.zmp_m,
+            zmp_outside_m: z.zmp_outside_m,
+            flight: z.flight,
             contact_forces_n: sol.forces_n.iter().map(|f| [f.x, f.y, f.z]).collect(),
             residual_force_fraction: rf / mg,
             residual_moment_nm: rm,
@@ -310,6 +347,51 @@ impl DynamicsModel {
             effort_ratio,
             effort_joint,
         })
+    }
+}
+
+/// The balance part of one frame's check ([`DynamicsModel::zmp_frames`]): the same values as
+/// the [`DynamicsFrame`] fields of the same names.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ZmpFrame {
+    /// Whether the left / right foot has a point on the floor.
+    pub feet_in_contact: [bool; 2],
+    /// The support polygon, counter-clockwise `[x, y]`; empty in flight.
+    pub support_polygon_m: Vec<[f64; 2]>,
+    /// Centre of mass.
+    pub com_m: [f64; 3],
+    /// Centre-of-mass acceleration, m/s^2.
+    pub com_acceleration_mps2: [f64; 3],
+    /// The wrench the motion needs from the floor: force (N), then moment about the CoM (N m).
+    pub needed_wrench: [f64; 6],
+    /// Zero-moment point `[x, y]`; `None` without normal force.
+    pub zmp_m: Option<[f64; 2]>,
+    /// ZMP distance outside the support polygon; `None` in flight or without ZMP.
+    pub zmp_outside_m: Option<f64>,
+    /// No foot touches the floor.
+    pub flight: bool,
+    /// In flight, the needed force as a fraction of `m g` (no contact can supply any of it:
+    /// the check's residual); 0 on contact frames.
+    pub flight_residual_fraction: f64,
+}
+
+impl From<&DynamicsFrame> for ZmpFrame {
+    fn from(f: &DynamicsFrame) -> Self {
+        ZmpFrame {
+            feet_in_contact: f.feet_in_contact,
+            support_polygon_m: f.support_polygon_m.clone(),
+            com_m: f.com_m,
+            com_acceleration_mps2: f.com_acceleration_mps2,
+            needed_wrench: f.needed_wrench,
+            zmp_m: f.zmp_m,
+            zmp_outside_m: f.zmp_outside_m,
+            flight: f.flight,
+            flight_residual_fraction: if f.flight {
+                f.residual_force_fraction
+            } else {
+                0.0
+            },
+        }
     }
 }
 
