@@ -1,5 +1,7 @@
 //! `reindiffuse generate`: text -> motion with a pretrained checkpoint.
 use crate::device::DeviceSpec;
+use crate::eval::coverage::{CaptionIndex, Coverage};
+use crate::eval::kinematic::{classify, kinematic_features};
 use crate::model::Checkpoint;
 use crate::motion::{io::write_npy, padding::MAX_FRAMES, recover::recover_from_ric};
 use anyhow::Context;
@@ -30,7 +32,8 @@ pub struct Args {
     /// config.json has none].
     #[arg(long)]
     pub guidance: Option<f64>,
-    /// Output joints `[N, T, 22, 3]` (.npy); features go to `OUT.features.npy`, metadata to `OUT.json`.
+    /// Output joints `[N, T, 22, 3]` (.npy); features go to `OUT.features.npy`, metadata to
+    /// `OUT.json` (with the prompt's `coverage` when the checkpoint has a caption index).
     #[arg(short, long)]
     pub output: PathBuf,
     /// auto, cpu, cuda or cuda:N.
@@ -69,6 +72,39 @@ fn sibling(out: &Path, suffix: &str) -> PathBuf {
     out.with_file_name(format!("{stem}{suffix}"))
 }
 
+/// The prompt's coverage (`eval::coverage`) when the checkpoint ships a caption index: the
+/// nearest training captions and whether the classifier finds the family they name in the
+/// samples; an uncovered prompt is served with a warning saying why.
+fn coverage_of(
+    args: &Args,
+    ck: &Checkpoint,
+    joints: &tch::Tensor,
+    len: usize,
+) -> anyhow::Result<Option<Coverage>> {
+    let Some(index) = CaptionIndex::load_beside(&args.checkpoint)? else {
+        return Ok(None);
+    };
+    let mut classes = Vec::with_capacity(args.num);
+    for i in 0..args.num as i64 {
+        let j = joints
+            .get(i)
+            .narrow(0, 0, len as i64)
+            .to_device(tch::Device::Cpu)
+            .to_kind(tch::Kind::Float)
+            .contiguous();
+        let v: Vec<f32> = Vec::try_from(j.flatten(0, -1))?;
+        let j = ndarray::Array3::from_shape_vec((len, ck.skeleton.num_joints(), 3), v)?;
+        classes.push(classify(&kinematic_features(j.view(), ck.skeleton)?));
+    }
+    let c = index
+        .prompt_coverage(&ck.text, &args.text)?
+        .with_motions(&classes);
+    if !c.covered {
+        eprintln!("generate: warning: {:?} {}", args.text, c.reason);
+    }
+    Ok(Some(c))
+}
+
 /// Runs the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
     validate(&args)?;
@@ -100,6 +136,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .normalizer
         .denormalize(&feats.to_device(tch::Device::Cpu));
     let joints = tch::no_grad(|| recover_from_ric(&feats, ck.skeleton));
+    let coverage = coverage_of(&args, &ck, &joints, len)?;
     let to_nd = |t: &tch::Tensor| -> anyhow::Result<ndarray::ArrayD<f32>> {
         let t = t.to_kind(tch::Kind::Float).contiguous();
         let shape: Vec<usize> = t.size().iter().map(|&d| d as usize).collect();
@@ -123,6 +160,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "checkpoint": args.checkpoint.display().to_string(),
         "joints": args.output.display().to_string(),
         "features": fpath.display().to_string(),
+        "coverage": coverage,
     });
     let jpath = sibling(&args.output, ".json");
     let tmp = jpath.with_extension("json.tmp");

@@ -3,6 +3,7 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 pub mod bench_motion;
+pub mod caption_index;
 pub mod chart;
 pub mod check;
 pub mod demo;
@@ -65,6 +66,9 @@ pub enum Command {
     RobotData,
     /// Check a motion against the ground scene (rapier/parry) and the joint metrics.
     Check(check::Args),
+    /// Index a corpus's training captions beside a checkpoint (captions.json, captions.npy) for
+    /// the prompt coverage score that `generate` and `motion_node` report.
+    CaptionIndex(caption_index::Args),
 }
 
 /// Runs `reindiffuse`; errors are printed as one clear message and exit code 1.
@@ -90,6 +94,7 @@ pub fn main() -> ExitCode {
             crate::robot::assets::example_robot_data().map(|d| println!("{}", d.display()))
         }
         Command::Check(a) => check::run(a),
+        Command::CaptionIndex(a) => caption_index::run(a),
     })
 }
 

@@ -1,7 +1,9 @@
 //! Evaluation: the paper's metrics.
 //! - [`physical`]: skate ratio, float, penetrate, clip (Table 1).
 //! - [`kinematic`]: coarse motion classes (walk, jump, wave, ...) from kinematic features.
+//! - [`coverage`]: whether a prompt is near the training captions and its family is shown.
 //! - [`stats`]: FID, R-precision, matching score, diversity, multimodality, confidence intervals.
+pub mod coverage;
 pub mod data;
 pub mod evaluator;
 pub mod kinematic;

@@ -108,6 +108,30 @@ impl Family {
         }
     }
 
+    /// The kinematic classes (`eval::kinematic::MotionClass::family`) a motion of this family
+    /// is classified as, as `tests/eval_kinematic.rs` checks them on the corpus: a jog may be
+    /// told as a walk or a run; a sequence of actions has none (it is each of its parts).
+    pub fn kinematic_classes(&self) -> &'static [&'static str] {
+        match self {
+            Family::Walk
+            | Family::WalkBackward
+            | Family::WalkSideways
+            | Family::WalkTurn
+            | Family::WalkCircle
+            | Family::StepOver => &["walk"],
+            Family::Jog => &["walk", "run"],
+            Family::Run => &["run"],
+            Family::JumpInPlace | Family::JumpForward => &["jump"],
+            Family::Squat | Family::SitStand | Family::PickUp => &["crouch"],
+            Family::Wave => &["wave"],
+            Family::Kick => &["kick"],
+            Family::Punch => &["punch"],
+            Family::TurnInPlace => &["turn"],
+            Family::Idle => &["other"],
+            Family::Sequence => &[],
+        }
+    }
+
     /// Parse a CLI name.
     pub fn from_name(s: &str) -> Option<Family> {
         Family::ALL.into_iter().find(|f| f.name() == s)
