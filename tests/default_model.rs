@@ -7,6 +7,7 @@
 use reindiffuse::eval::kinematic::{classify, kinematic_features, read_prompt_list, Expectation};
 use reindiffuse::eval::physical::physical_metrics;
 use reindiffuse::model::Checkpoint;
+use reindiffuse::synth::corpus::{HoldOut, HoldOutMatch};
 use std::path::Path;
 use tch::Device;
 
@@ -57,48 +58,90 @@ const HELD_OUT_LISTS: [&str; 3] = [
     "paraphrases.tsv",
 ];
 
-/// The lower-cased captions (final period dropped) of the corpus the default model was trained
-/// on, `synth --count 3000 --seed 1` (scripts/train-default-model.sh), regenerated with every
-/// mirrored twin (`--mirror`, the corpus of models/pretraining) and every paraphrase
-/// `--paraphrases 1 --hold-out` adds (of every split: a superset of the train split's).
-fn training_captions() -> std::collections::HashSet<String> {
-    use reindiffuse::synth::corpus::{caption_key, paraphrase_lines};
-    use reindiffuse::synth::{generate_twin, Family};
-    let hold_out: Vec<String> = HELD_OUT_LISTS
+/// The prompts of every held-out list.
+fn held_out_prompts() -> Vec<(&'static str, String)> {
+    HELD_OUT_LISTS
         .iter()
-        .flat_map(|l| prompt_list(l).into_iter().map(|(p, _)| caption_key(&p)))
-        .collect();
-    (0..3000u64)
-        .flat_map(|i| {
-            [false, true].map(|m| {
-                let mut c = generate_twin(1, i, &Family::ALL, m).captions;
-                let item = i + if m { 3000 } else { 0 };
-                c.extend(paraphrase_lines(1, item, &c.clone(), 1, &hold_out));
-                c
-            })
-        })
-        .flatten()
-        .map(|c| c.text.to_lowercase().trim_end_matches('.').to_string())
+        .flat_map(|l| prompt_list(l).into_iter().map(move |(p, _)| (*l, p)))
         .collect()
 }
 
-/// No prompt of the held-out lists is a training caption.
-#[test]
-fn held_out_lists_are_not_training_captions() {
-    let captions = training_captions();
-    assert!(
-        captions.len() > 10_000,
-        "only {} training captions regenerated",
-        captions.len()
+/// The captions of the corpus the default model is trained on, `synth --count 3000 --seed 1`
+/// (scripts/train-default-model.sh), regenerated with every mirrored twin (`--mirror`, the
+/// corpus of models/pretraining): the generator's own, and every paraphrase `--paraphrases 1
+/// --hold-out` adds under `matching` (of every split: a superset of the train split's).
+fn training_captions(matching: HoldOutMatch) -> (Vec<String>, Vec<String>) {
+    use reindiffuse::synth::corpus::paraphrase_lines;
+    use reindiffuse::synth::{generate_twin, Family};
+    let prompts: Vec<String> = held_out_prompts().into_iter().map(|(_, p)| p).collect();
+    let hold_out = HoldOut::new(&prompts, matching);
+    let (mut own, mut para) = (
+        std::collections::BTreeSet::new(),
+        std::collections::BTreeSet::new(),
     );
-    for name in HELD_OUT_LISTS {
-        for (prompt, _) in prompt_list(name) {
-            assert!(
-                !captions.contains(&prompt.to_lowercase()),
-                "{name}: held-out prompt {prompt:?} is a training caption"
+    for i in 0..3000u64 {
+        for m in [false, true] {
+            let c = generate_twin(1, i, &Family::ALL, m).captions;
+            let item = i + if m { 3000 } else { 0 };
+            para.extend(
+                paraphrase_lines(1, item, &c, 1, &hold_out)
+                    .into_iter()
+                    .map(|c| c.text),
             );
+            own.extend(c.into_iter().map(|c| c.text));
         }
     }
+    (own.into_iter().collect(), para.into_iter().collect())
+}
+
+/// The (list, prompt, caption) triples where a caption of `captions` repeats a held-out prompt:
+/// contains it as whole words once both are normalised by `normalise`.
+fn repeats(captions: &[String], normalise: fn(&str) -> String) -> Vec<String> {
+    let mut out = Vec::new();
+    for (list, p) in held_out_prompts() {
+        let key = format!(" {} ", normalise(&p));
+        out.extend(
+            captions
+                .iter()
+                .filter(|c| format!(" {} ", normalise(c)).contains(&key))
+                .map(|c| format!("{list}: {p:?} repeated by {c:?}")),
+        );
+    }
+    out
+}
+
+/// No training caption repeats a held-out prompt up to case, punctuation, subject and
+/// possessives ("A guy kicks out with his left foot twice." repeats "a man kicks out with his
+/// left foot"), and no paraphrase repeats one in any of the grammar's synonyms either (what
+/// `synth --hold-out` drops). The generator's own captions are the grammar's starting phrases,
+/// which its synonyms map the held-out prompts onto by design ("kicks out" is "kicks forward"),
+/// so they are held to the first rule only. The paraphrases of the shipped default's corpus
+/// (`--hold-out-match exact`) that repeat a held-out prompt are counted in the report.
+#[test]
+fn held_out_lists_are_not_training_captions() {
+    use reindiffuse::synth::paraphrase::{normalised_caption, surface_caption};
+    let (own, para) = training_captions(HoldOutMatch::Normalised);
+    assert!(
+        own.len() + para.len() > 10_000,
+        "only {} training captions regenerated",
+        own.len() + para.len()
+    );
+    let mut found = repeats(&own, surface_caption);
+    found.extend(repeats(&para, surface_caption));
+    found.extend(repeats(&para, normalised_caption));
+    assert!(found.is_empty(), "{}", found.join("\n"));
+    let (_, shipped) = training_captions(HoldOutMatch::Exact);
+    let (surface, synonyms) = (
+        repeats(&shipped, surface_caption),
+        repeats(&shipped, normalised_caption),
+    );
+    eprintln!(
+        "the shipped default's corpus (exact hold-out): {} paraphrases repeat a held-out prompt \
+         up to case, punctuation, subject and possessives, {} through the synonyms too:\n{}",
+        surface.len(),
+        synonyms.len(),
+        surface.join("\n")
+    );
 }
 
 /// The (prompt, seed) pairs of a held-out side list (`tests/data/NAME`) the shipped model gets
@@ -190,26 +233,92 @@ fn held_out_paraphrases_give_the_right_kind_of_motion() {
     );
 }
 
-#[test]
-fn default_model_motions_are_physically_sane() {
-    let ck = default_model();
-    let texts = ["a person walks forward", "someone jumps in place"];
-    let lengths = [80, 80];
+/// Prompts of the physical bounds, 4 s each, seed 1.
+const PHYSICAL_PROMPTS: [&str; 4] = [
+    "a person walks forward",
+    "someone jumps in place",
+    "a person runs forward",
+    "a man walks backwards",
+];
+/// Penetration below the ground of every motion of [`PHYSICAL_PROMPTS`] (metres summed over
+/// frames, `eval::physical`). Measured (`cargo test --test default_model -- physical
+/// --nocapture`): the default's at most 0.0026 m (mean 0.0007), the pretrained model's at least
+/// 0.149 m (mean 0.189; its test-split mean 0.213, models/README.md).
+const MAX_PENETRATE_M: f64 = 0.02;
+/// Skate ratio, mean over [`PHYSICAL_PROMPTS`]: the default's 0.089, the pretrained model's
+/// 0.304.
+const MAX_MEAN_SKATE_RATIO: f64 = 0.2;
+/// Floating per motion, mean over [`PHYSICAL_PROMPTS`] (the jump in place floats most): a sanity
+/// bound only, 1.5 x the default's 1.30 m; the pretrained model's 1.59 m passes it too, since on
+/// these prompts the two float alike (on the test split 0.56 against 0.71 m).
+const MAX_MEAN_FLOAT_M: f64 = 2.0;
+
+/// What of the physical bounds the checkpoint `dir` breaks (empty: none): finite joints, the
+/// head at a standing height, every motion's penetration, the mean skate ratio and float of
+/// [`PHYSICAL_PROMPTS`].
+fn physical_bound_failures(dir: &str) -> Vec<String> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join(dir);
+    tch::set_num_threads(1);
+    let ck = Checkpoint::load(&dir, Device::Cpu).expect("checkpoint loads");
+    let frames = (SECONDS * ck.skeleton.fps as f64).round() as usize;
     let joints = ck
-        .sample_joints(&texts, &lengths, 1, 50, ck.guidance(None))
+        .sample_joints(&PHYSICAL_PROMPTS, &[frames; 4], 1, 50, ck.guidance(None))
         .unwrap();
-    for (t, j) in texts.iter().zip(&joints) {
+    let mut failures = Vec::new();
+    let (mut pen, mut float, mut skate) = (0.0, 0.0, 0.0);
+    for (t, j) in PHYSICAL_PROMPTS.iter().zip(&joints) {
         assert!(j.iter().all(|v| v.is_finite()), "{t}: non-finite joints");
         let m = physical_metrics(j.view(), ck.skeleton);
-        // Loose bounds: a broken model (wrong Mean/Std, untrained weights) is metres off.
-        assert!(m.penetrate_m < 2.0 && m.float_m < 10.0, "{t}: {m:?}");
+        eprintln!("{}: {t}: {m:?}", dir.display());
+        pen += m.penetrate_m / joints.len() as f64;
+        float += m.float_m / joints.len() as f64;
+        skate += m.skate_ratio / joints.len() as f64;
+        if m.penetrate_m >= MAX_PENETRATE_M {
+            failures.push(format!(
+                "{t}: penetration {:.4} m >= {MAX_PENETRATE_M}",
+                m.penetrate_m
+            ));
+        }
         let height = j
             .slice(ndarray::s![.., 15, 1])
             .iter()
             .copied()
             .fold(f32::MIN, f32::max);
-        assert!((1.2..2.2).contains(&height), "{t}: head at {height} m");
+        if !(1.2..2.2).contains(&height) {
+            failures.push(format!("{t}: head at {height} m"));
+        }
     }
+    eprintln!(
+        "{}: mean penetrate {pen:.4} m, float {float:.4} m, skate {skate:.3}",
+        dir.display()
+    );
+    if skate >= MAX_MEAN_SKATE_RATIO {
+        failures.push(format!(
+            "mean skate ratio {skate:.3} >= {MAX_MEAN_SKATE_RATIO}"
+        ));
+    }
+    if float >= MAX_MEAN_FLOAT_M {
+        failures.push(format!("mean float {float:.4} m >= {MAX_MEAN_FLOAT_M}"));
+    }
+    failures
+}
+
+#[test]
+fn default_model_motions_are_physically_sane() {
+    let f = physical_bound_failures("models/default");
+    assert!(f.is_empty(), "{f:?}");
+}
+
+/// The bounds guard something: the pretrained model, before the physical fine-tuning, breaks
+/// them.
+#[test]
+fn the_pretrained_model_breaks_the_physical_bounds() {
+    let f = physical_bound_failures("models/default/pretrained");
+    eprintln!("the pretrained model breaks: {f:#?}");
+    assert!(
+        !f.is_empty(),
+        "the pretrained model passes the bounds: they guard nothing"
+    );
 }
 
 fn sha256_hex(bytes: &[u8]) -> String {
@@ -274,4 +383,66 @@ fn shipped_files_are_the_ones_their_fingerprint_names() {
             "`# steps: {steps}` does not name {file}'s step"
         );
     }
+}
+
+/// Issue 35's bar for the prompt coverage score (`eval::coverage`, the caption index shipped in
+/// models/default): out-of-family prompts (`tests/data/out_of_family.txt`) at least 90 %
+/// flagged, the in-family held-out lists at most 5 %, each prompt judged on its text and on
+/// [`TRIES`] samples as `sample_each` draws them
+/// (`cargo run --release --example coverage_calibration -- models/default 3` prints the same).
+#[test]
+fn prompt_coverage_flags_out_of_family_prompts_and_keeps_the_held_out_ones() {
+    use reindiffuse::eval::coverage::{read_prompt_lines, CaptionIndex};
+    let ck = default_model();
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default");
+    let index = CaptionIndex::load_beside(&dir)
+        .unwrap()
+        .expect("models/default/captions.json");
+    let outside = read_prompt_lines(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/out_of_family.txt"),
+    )
+    .unwrap();
+    assert!(
+        outside.len() >= 30,
+        "{} out-of-family prompts",
+        outside.len()
+    );
+    let mut list: Vec<(String, Expectation)> =
+        HELD_OUT_LISTS.iter().flat_map(|l| prompt_list(l)).collect();
+    let inside = list.len();
+    let none = Expectation::parse("other", "-").unwrap();
+    list.extend(outside.into_iter().map(|p| (p, none.clone())));
+    let joints = sample_each(&ck, &list);
+    let (mut flagged_in, mut flagged_out, mut report) = (0, 0, Vec::new());
+    for (i, (prompt, _)) in list.iter().enumerate() {
+        let classes: Vec<_> = joints[i * TRIES..(i + 1) * TRIES]
+            .iter()
+            .map(|j| classify(&kinematic_features(j.view(), ck.skeleton).unwrap()))
+            .collect();
+        let c = index
+            .prompt_coverage(&ck.text, prompt)
+            .unwrap()
+            .with_motions(&classes);
+        if !c.covered {
+            if i < inside {
+                flagged_in += 1;
+            } else {
+                flagged_out += 1;
+            }
+        }
+        report.push(format!(
+            "{} {prompt:?}: {:.3} {}",
+            c.covered, c.nearest_cosine, c.reason
+        ));
+    }
+    let n_out = list.len() - inside;
+    let report = format!(
+        "in-family {flagged_in} of {inside} flagged, out-of-family {flagged_out} of {n_out}\n{}",
+        report.join("\n")
+    );
+    eprintln!("{report}");
+    assert!(
+        flagged_in as f64 <= 0.05 * inside as f64 && flagged_out as f64 >= 0.9 * n_out as f64,
+        "{report}"
+    );
 }

@@ -21,7 +21,7 @@ fn opts(out: &Path, count: usize, seed: u64) -> CorpusOptions {
         progress: false,
         mirror: false,
         paraphrases: 0,
-        hold_out: Vec::new(),
+        hold_out: Default::default(),
     }
 }
 

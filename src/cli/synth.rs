@@ -1,5 +1,5 @@
 //! `reindiffuse synth`: write a procedural text-annotated motion corpus in HumanML3D layout.
-use crate::synth::corpus::{caption_key, parse_families, write_corpus, CorpusOptions};
+use crate::synth::corpus::{parse_families, write_corpus, CorpusOptions, HoldOut, HoldOutMatch};
 use anyhow::Result;
 use std::path::PathBuf;
 
@@ -33,6 +33,11 @@ pub struct Args {
     /// prompts no paraphrase may be: the held-out tests stay held out. Repeatable.
     #[arg(long = "hold-out")]
     pub hold_out: Vec<PathBuf>,
+    /// How a paraphrase is told to repeat a held-out prompt: `normalised` (case, punctuation,
+    /// subject, possessives and the grammar's synonyms, containment included) or `exact` (the
+    /// sentence up to case and final period: the shipped default's corpus).
+    #[arg(long, value_enum, default_value_t = HoldOutMatch::Normalised)]
+    pub hold_out_match: HoldOutMatch,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -41,14 +46,15 @@ pub struct Args {
 /// Runs `synth`.
 pub fn run(args: Args) -> Result<()> {
     let families = parse_families(args.families.as_deref())?;
-    let mut hold_out = Vec::new();
+    let mut prompts = Vec::new();
     for f in &args.hold_out {
-        hold_out.extend(
+        prompts.extend(
             crate::eval::kinematic::read_prompt_list(f)?
                 .into_iter()
-                .map(|(p, _)| caption_key(&p)),
+                .map(|(p, _)| p),
         );
     }
+    let hold_out = HoldOut::new(&prompts, args.hold_out_match);
     let opts = CorpusOptions {
         out: args.out.clone(),
         count: args.count,

@@ -53,9 +53,9 @@ pub struct CorpusOptions {
     /// generator's own captions are the same with any value; the test split keeps only the
     /// generator's captions, so an evaluator trained on it still reads them.
     pub paraphrases: usize,
-    /// Sentences no paraphrase may be (compared lower-cased, final period dropped): the
-    /// held-out prompts a model trained on the corpus is tested with.
-    pub hold_out: Vec<String>,
+    /// The held-out prompts a model trained on the corpus is tested with: no paraphrase may
+    /// repeat one ([`HoldOut`]).
+    pub hold_out: HoldOut,
 }
 
 /// Quality summary written to the manifest.
@@ -395,20 +395,69 @@ pub fn write_corpus(opts: &CorpusOptions) -> Result<Manifest> {
     Ok(manifest)
 }
 
-/// A sentence as held-out prompts are compared: lower-cased, without its final period.
+/// A sentence as exact held-out prompts are compared: lower-cased, without its final period.
 pub fn caption_key(text: &str) -> String {
     text.trim().trim_end_matches('.').to_lowercase()
 }
 
+/// How a paraphrase is told to repeat a held-out prompt.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum HoldOutMatch {
+    /// Through `synth::paraphrase::normalised_caption` (case, punctuation, subject,
+    /// possessives, the grammar's synonyms), a paraphrase *containing* the prompt included:
+    /// "A guy kicks out with his left foot twice." repeats "a man kicks out with his left foot".
+    #[default]
+    Normalised,
+    /// The same sentence up to case and the final period ([`caption_key`]): how the shipped
+    /// default's corpus was made (models/README.md "Data"), kept to regenerate it bit for bit.
+    Exact,
+}
+
+/// The held-out prompts no paraphrase may repeat, with the rule that decides it.
+#[derive(Debug, Clone, Default)]
+pub struct HoldOut {
+    /// How a repeat is told.
+    pub matching: HoldOutMatch,
+    /// The prompts' keys: [`caption_key`]s or normalised captions, after `matching`.
+    keys: Vec<String>,
+}
+
+impl HoldOut {
+    /// The prompts `prompts`, compared by `matching`.
+    pub fn new<S: AsRef<str>>(prompts: &[S], matching: HoldOutMatch) -> Self {
+        let keys = prompts
+            .iter()
+            .map(|p| match matching {
+                HoldOutMatch::Exact => caption_key(p.as_ref()),
+                HoldOutMatch::Normalised => super::paraphrase::normalised_caption(p.as_ref()),
+            })
+            .collect();
+        HoldOut { matching, keys }
+    }
+
+    /// Whether `caption` repeats a held-out prompt.
+    pub fn excludes(&self, caption: &str) -> bool {
+        match self.matching {
+            HoldOutMatch::Exact => self.keys.contains(&caption_key(caption)),
+            HoldOutMatch::Normalised => {
+                let c = format!(" {} ", super::paraphrase::normalised_caption(caption));
+                self.keys
+                    .iter()
+                    .any(|k| !k.is_empty() && c.contains(&format!(" {k} ")))
+            }
+        }
+    }
+}
+
 /// Up to `per_caption` paraphrases (`synth::paraphrase`) of each whole-motion caption of item
 /// `item` of a corpus with `seed`, from a stream of their own (not the motion's), leaving out
-/// any that is one of `hold_out` ([`caption_key`]s).
+/// any that repeats a prompt of `hold_out`.
 pub fn paraphrase_lines(
     seed: u64,
     item: u64,
     captions: &[CaptionLine],
     per_caption: usize,
-    hold_out: &[String],
+    hold_out: &HoldOut,
 ) -> Vec<CaptionLine> {
     if per_caption == 0 {
         return Vec::new();
@@ -422,7 +471,7 @@ pub fn paraphrase_lines(
     {
         for text in super::paraphrase::paraphrases(&c.text, per_caption, &mut rng) {
             let fresh = !captions.iter().chain(&out).any(|o| o.text == text);
-            if fresh && !hold_out.contains(&caption_key(&text)) {
+            if fresh && !hold_out.excludes(&text) {
                 out.push(CaptionLine {
                     text,
                     start_s: 0.0,

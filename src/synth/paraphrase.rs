@@ -556,6 +556,137 @@ fn matches(lower: &str) -> Vec<Match> {
     kept
 }
 
+/// Subjects a normalised caption drops from its start: the generator's (`synth::SUBJECTS`), the
+/// grammar's and the usual others ("a guy", "somebody", ...), longest first when matched.
+const SUBJECT_WORDS: &[&str] = &[
+    "a person",
+    "someone",
+    "the person",
+    "a human",
+    "a human being",
+    "the figure",
+    "a man",
+    "the man",
+    "a woman",
+    "the woman",
+    "an individual",
+    "somebody",
+    "a subject",
+    "the subject",
+    "the character",
+    "a robot",
+    "the robot",
+    "the actor",
+    "this person",
+    "the individual",
+    "a humanoid",
+    "the humanoid",
+    "the avatar",
+    "a guy",
+    "the guy",
+    "a boy",
+    "the boy",
+    "a gentleman",
+    "an old man",
+    "this man",
+    "a lady",
+    "the lady",
+    "a girl",
+    "the girl",
+    "this woman",
+    "a young woman",
+    "a figure",
+    "the human",
+    "he",
+    "she",
+    "they",
+];
+/// Possessives and the definite article, dropped by [`normalised_caption`]: "with his left
+/// foot", "with the left foot" and "with their left foot" ask for the same motion.
+const DETERMINERS: &[&str] = &["his", "her", "their", "its", "your", "my", "the"];
+
+/// Lower case, every character but letters and digits a space, words single-spaced, the
+/// determiners dropped.
+fn plain_words(text: &str) -> String {
+    let lower: String = text
+        .to_lowercase()
+        .chars()
+        .map(|c| if c.is_alphanumeric() { c } else { ' ' })
+        .collect();
+    lower
+        .split_whitespace()
+        .filter(|w| !DETERMINERS.contains(w))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// The grammar's phrasings as (alternative, the phrase it rewrites), both as [`plain_words`],
+/// longest alternative first: reading a caption back through them maps every synonym the
+/// grammar writes onto the generator's phrase.
+fn synonym_pairs() -> &'static [(String, String)] {
+    static PAIRS: std::sync::OnceLock<Vec<(String, String)>> = std::sync::OnceLock::new();
+    PAIRS.get_or_init(|| {
+        let mut pairs: Vec<(String, String)> = RULES
+            .iter()
+            .filter(|r| !r.from.starts_with('^'))
+            .flat_map(|r| {
+                expansions(r.from)
+                    .into_iter()
+                    .flat_map(move |(from, binding)| {
+                        let canon = plain_words(&from);
+                        r.to.iter()
+                            .map(move |t| (plain_words(&bind(t, &binding)), canon.clone()))
+                            .collect::<Vec<_>>()
+                    })
+            })
+            .filter(|(alt, canon)| !alt.is_empty() && alt != canon)
+            .collect();
+        pairs.sort_by(|a, b| b.0.len().cmp(&a.0.len()).then_with(|| a.cmp(b)));
+        pairs.dedup_by(|a, b| a.0 == b.0);
+        pairs
+    })
+}
+
+/// A caption as held-out prompts are compared with training captions: lower case, no
+/// punctuation, no leading subject ("a person", "a guy", ...), no possessives or "the", and
+/// every synonym of `synth::paraphrase`'s grammar read back as the generator's phrase. "A guy
+/// kicks out with his left foot twice." becomes "kicks forward with left foot twice".
+pub fn normalised_caption(text: &str) -> String {
+    let words = surface_caption(text);
+    let mut padded = format!(" {words} ");
+    for (alt, canon) in synonym_pairs() {
+        let needle = format!(" {alt} ");
+        if padded.contains(&needle) {
+            padded = padded.replace(&needle, &format!(" {canon} "));
+        }
+    }
+    padded.trim().to_string()
+}
+
+/// [`normalised_caption`] without the synonyms: lower case, no punctuation, no leading subject,
+/// no possessives or "the". What tells a generator caption (which the grammar's synonyms map
+/// the held-out prompts onto by design) from a copy of a held-out prompt.
+pub fn surface_caption(text: &str) -> String {
+    let mut words = plain_words(text);
+    let subject = SUBJECT_WORDS
+        .iter()
+        .map(|s| plain_words(s))
+        .filter(|s| words == *s || words.starts_with(&format!("{s} ")))
+        .max_by_key(String::len);
+    if let Some(s) = subject {
+        words = words[s.len()..].trim_start().to_string();
+    }
+    words
+}
+
+/// Whether a caption repeats a held-out prompt: its [`normalised_caption`] contains the
+/// prompt's (`held_out`, already normalised) as whole words. "A guy kicks out with his left
+/// foot twice." repeats "a man kicks out with his left foot".
+pub fn repeats_held_out(caption: &str, held_out: &str) -> bool {
+    !held_out.is_empty()
+        && format!(" {} ", normalised_caption(caption)).contains(&format!(" {held_out} "))
+}
+
 /// Up to `n` distinct paraphrases of `caption` (none equal to it), drawn with `rng`: each applies
 /// every matching rule with probability 1/2 (at least one), with one of its phrasings. Fewer
 /// (or none) when the caption has few (or no) phrases the rules know. Capitalised, with the
@@ -631,6 +762,37 @@ mod tests {
         );
         let p = paraphrases("Someone shuffles sideways to their right.", 4, &mut rng);
         assert!(p.iter().all(|s| s.contains("their right")), "{p:?}");
+    }
+
+    #[test]
+    fn held_out_prompts_match_through_case_punctuation_subject_possessive_and_synonyms() {
+        let held = normalised_caption("a man kicks out with his left foot");
+        assert!(repeats_held_out(
+            "A man kicks out with his left foot twice.",
+            &held
+        ));
+        assert!(repeats_held_out(
+            "A guy kicks out with his left foot.",
+            &held
+        ));
+        assert!(repeats_held_out(
+            "The person kicks out with her left foot!",
+            &held
+        ));
+        // A synonym of the grammar is the same phrase.
+        assert!(repeats_held_out(
+            "Somebody kicks ahead with their left foot.",
+            &held
+        ));
+        // The other side, or another motion, is not.
+        assert!(!repeats_held_out(
+            "A guy kicks out with his right foot twice.",
+            &held
+        ));
+        assert!(!repeats_held_out("A man waves his left hand.", &held));
+        // Whole words only: "foot" is not "footwork".
+        let h = normalised_caption("someone taps a foot");
+        assert!(!repeats_held_out("Someone taps a footwork drill.", &h));
     }
 
     #[test]
