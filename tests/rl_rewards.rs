@@ -1,9 +1,11 @@
 //! The physical rewards' optimum is the data: every motion of the procedural corpus (every
 //! family, jumps and runs included, both sides) scores the maximum on each of the four terms to
-//! within 1 %, under the default rewards and the shipped recipes' (models/finetune-default.yaml
+//! within 1 % on sliding and 0.5 % / 0.05 % / 0.1 % on floating, penetration and clipping
+//! ([`CORPUS_FLOOR`]), under the default rewards and the shipped recipes' (models/finetune-default.yaml
 //! and models/finetune-tight-anchor.yaml: contact ramp, flight limits 0.6 / 0.55 s;
 //! models/finetune-low-flight.yaml, whose low-flight limit costs them nothing at
-//! all), and samples of the shipped pretrained model score measurably lower.
+//! all); samples of the shipped default score like the data ([`MODEL_FLOOR`]) and those of its
+//! pretrained start measurably lower.
 use rand::SeedableRng;
 use reindiffuse::model::Checkpoint;
 use reindiffuse::motion::skeleton::T2M;
@@ -38,6 +40,11 @@ fn shipped(name: &str) -> RewardConfig {
     .unwrap()
     .rewards
 }
+
+/// Per term, what every corpus motion scores at least (the maximum is 1): [`MODEL_FLOOR`]
+/// with sliding at 0.99. The pretrained model's samples fail it on sliding (0.9657) and
+/// penetration (0.9977); a floor of 0.99 on every term let them pass on three of the four.
+const CORPUS_FLOOR: [f64; 4] = [0.99, 0.995, 0.9995, 0.999];
 
 /// Every motion of the corpus sample [`assert_corpus_scores_the_maximum`] scores.
 fn corpus_motions() -> Vec<ndarray::Array3<f32>> {
@@ -74,13 +81,15 @@ fn assert_corpus_scores_the_maximum(cfg: &RewardConfig) {
         }
     }
     assert!(motions.len() >= 200);
-    for (name, w) in ["sliding", "floating", "penetration", "clipping"]
+    eprintln!("worst corpus motion per term: {worst:?}");
+    for ((name, w), floor) in ["sliding", "floating", "penetration", "clipping"]
         .iter()
         .zip(worst)
+        .zip(CORPUS_FLOOR)
     {
         assert!(
-            w >= 0.99,
-            "a corpus motion scores {w:.4} on {name} (max 1) under {cfg:?}"
+            w >= floor,
+            "a corpus motion scores {w:.4} on {name} (max 1, floor {floor}) under {cfg:?}"
         );
     }
 }
@@ -116,11 +125,12 @@ fn the_low_flight_limit_costs_no_corpus_motion_anything() {
     );
 }
 
-#[test]
-fn samples_of_the_pretrained_model_score_lower_than_the_data() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default/pretrained");
+/// Mean reward per term of the samples of checkpoint `dir` (4 locomotion prompts, 4 s, seed 5,
+/// the model's guidance).
+fn sample_term_means(dir: &str) -> [f64; 4] {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join(dir);
     tch::set_num_threads(1);
-    let ck = Checkpoint::load(&dir, Device::Cpu).expect("models/default/pretrained loads");
+    let ck = Checkpoint::load(&dir, Device::Cpu).expect("checkpoint loads");
     let texts = [
         "a person walks forward",
         "someone jogs in a straight line",
@@ -136,11 +146,41 @@ fn samples_of_the_pretrained_model_score_lower_than_the_data() {
             *acc += r / joints.len() as f64;
         }
     }
-    // The data scores 1 on every term (>= 0.99 in the test above, exactly 1 on penetration); the
-    // model loses measurably on sliding and penetration, the artifacts fine-tuning has to remove
-    // (measured: 0.90 and 0.996).
+    eprintln!("{}: term means {model:?}", dir.display());
+    model
+}
+
+/// The terms (by name) on which the samples of `dir` score below [`MODEL_FLOOR`].
+fn terms_below_the_floor(dir: &str) -> Vec<String> {
+    ["sliding", "floating", "penetration", "clipping"]
+        .iter()
+        .zip(sample_term_means(dir))
+        .zip(MODEL_FLOOR)
+        .filter(|((_, m), f)| m < f)
+        .map(|((n, m), f)| format!("{n} {m:.4} < {f}"))
+        .collect()
+}
+
+/// Per term (sliding, floating, penetration, clipping), the mean reward of
+/// [`sample_term_means`]' samples a model must reach to score like the data. Measured
+/// (`cargo test --test rl_rewards -- samples --nocapture`): the default 0.9894 / 0.9986 /
+/// 0.99998 / 1, the pretrained model 0.9657 / 0.9995 / 0.9977 / 1; the corpus's worst motion
+/// 0.9962 / 0.9987 / 1 / 1. The pretrained model falls below on sliding and penetration, the
+/// artifacts the fine-tuning removes; on these prompts it floats no more than the default (its
+/// floating term is higher), and neither model clips.
+const MODEL_FLOOR: [f64; 4] = [0.98, 0.995, 0.9995, 0.999];
+
+#[test]
+fn samples_of_the_default_model_score_like_the_data() {
+    let below = terms_below_the_floor("models/default");
+    assert!(below.is_empty(), "the default model's samples: {below:?}");
+}
+
+#[test]
+fn samples_of_the_pretrained_model_score_lower_than_the_data() {
+    let below = terms_below_the_floor("models/default/pretrained");
     assert!(
-        model[0] < 0.98 && model[2] < 0.999,
-        "pretrained samples score {model:?}"
+        below.len() >= 2,
+        "the pretrained model's samples: only {below:?} below the floor"
     );
 }
