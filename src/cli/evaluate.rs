@@ -41,6 +41,11 @@ pub struct Args {
     /// Classifier-free guidance scale of the MDM sampler.
     #[arg(long, default_value_t = 2.5)]
     pub guidance: f64,
+    /// Also measure the real-vs-real FID floor: the motions of this other split (`val`, `train`;
+    /// disjoint from the test split) against the test motions' statistics, as a row
+    /// `Real (SPLIT vs test)`. The Real row compares the test motions with themselves.
+    #[arg(long)]
+    pub real_floor: Option<Split>,
     /// Multimodality: generations per caption (0 skips multimodality).
     #[arg(long, default_value_t = 10)]
     pub mm_generations: usize,
@@ -193,7 +198,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         mm_times: crate::eval::stats::MULTIMODALITY_TIMES.min(a.mm_generations),
         ..Default::default()
     };
-    let rows_total = 1 + a.model.len();
+    let rows_total = 1 + usize::from(a.real_floor.is_some()) + a.model.len();
     let pb = indicatif::ProgressBar::new((rows_total * a.reps) as u64);
     pb.set_style(
         indicatif::ProgressStyle::with_template(
@@ -203,6 +208,20 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     );
     let real = protocol::real_stats(&ev, &ds, &opts)?;
     let mut rows = vec![protocol::evaluate_row(&ev, &ds, &real, None, &opts, &pb)?];
+    if let Some(split) = a.real_floor {
+        ensure!(
+            !matches!(split, Split::Test | Split::All),
+            "--real-floor {split:?} overlaps the test split: use val or train"
+        );
+        let other = Dataset::open(&a.data, split, skel)?;
+        let mut row = protocol::evaluate_row(&ev, &other, &real, None, &opts, &pb)?;
+        row.name = format!(
+            "Real ({} vs test, {} motions)",
+            split.file_name().trim_end_matches(".txt"),
+            other.len()
+        );
+        rows.push(row);
+    }
     for g in gens.iter_mut() {
         rows.push(protocol::evaluate_row(
             &ev,
