@@ -43,9 +43,14 @@ mkdir -p "$work"
 #    The same motions with a paraphrase of every train caption (synth::paraphrase), none of them
 #    a held-out prompt.
 held_out=(tests/data/heldout_sides.tsv tests/data/heldout_sides_blind.tsv tests/data/paraphrases.tsv)
+#    HOLD_OUT_MATCH=exact (the default here): the shipped default's corpus, whose digest
+#    models/default/reproduce.sha256 names; `normalised` (synth's default) also drops the
+#    paraphrases that repeat a held-out prompt in other words (docs/text.md): set it for the
+#    next retrain, together with a new fingerprint.
+hold_out_match=${HOLD_OUT_MATCH:-exact}
 [ -f "$work/corpus-p/manifest.json" ] ||
   $bin/reindiffuse synth --out "$work/corpus-p" --count 3000 --seed 1 --mirror --paraphrases 1 \
-    "${held_out[@]/#/--hold-out=}"
+    --hold-out-match "$hold_out_match" "${held_out[@]/#/--hold-out=}"
 
 # 2. The held-out prompts of tests/default_model.rs must not be training captions.
 cut -d'#' -f1 "$work"/corpus-m/texts/*.txt "$work"/corpus-p/texts/*.txt | sed 's/\.$//' > "$work/captions.txt"
