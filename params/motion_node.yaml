@@ -12,8 +12,12 @@ motion_node:
     # libtorch CPU threads (0: one per core). 1: the small model's many tiny ops ran several times
     # slower with more threads on a shared 2-core CPU (docs/benchmarks-mdm.md).
     cpu_threads: 1
-    # Diffusion sampling steps (1..the checkpoint's diffusion_steps).
-    steps: 50
+    # Diffusion sampling steps (1..the checkpoint's diffusion_steps); 0: the checkpoint's
+    # `sample_steps` (config.json; 50 for models without one).
+    steps: 0
+    # ancestral | ddim | dpmpp2m; '': the checkpoint's `sampler` (config.json; ancestral for models
+    # without one). docs/results.md "Quality against sampling steps" measures them.
+    sampler: ''
     # Classifier-free guidance scale for goals that do not set one; 0: the model's own
     # `guidance_param` (config.json; 2.5 for models/default and for models without one).
     guidance: 0.0

@@ -55,8 +55,12 @@ pub struct Args {
     pub seconds: f64,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    #[arg(long, default_value_t = 50)]
-    pub steps: usize,
+    /// Denoising steps [default: the model's `sample_steps`].
+    #[arg(long)]
+    pub steps: Option<usize>,
+    /// ancestral, ddim or dpmpp2m [default: the model's `sampler`].
+    #[arg(long)]
+    pub sampler: Option<crate::diffusion::Sampler>,
     /// Classifier-free guidance scale [default: the model's `guidance_param`].
     #[arg(long)]
     pub guidance: Option<f64>,
@@ -151,6 +155,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let ck = Checkpoint::load(&dir, device)?;
             let guidance = ck.guidance(args.guidance);
             anyhow::ensure!(guidance.is_finite(), "--guidance must be a finite number");
+            anyhow::ensure!(args.steps != Some(0), "--steps must be at least 1");
+            let steps = ck.sampling_steps(args.steps);
+            let method = ck.sampling_method(args.sampler);
             let n = args
                 .candidates
                 .unwrap_or(NodeParams::default().num_candidates as usize);
@@ -163,11 +170,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             for (i, (text, _)) in prompts.iter().enumerate() {
                 let t0 = Instant::now();
                 // One batch of `n`, as `ros::mdm::MdmSource::generate_batch` samples a goal.
-                let cands = ck.sample_joints(
+                let cands = ck.sample_joints_with(
+                    method,
                     &vec![text.as_str(); n],
                     &vec![frames; n],
                     args.seed + i as u64,
-                    args.steps,
+                    steps,
                     guidance,
                 )?;
                 out.push((text.clone(), cands, t0.elapsed().as_secs_f64()));
@@ -176,9 +184,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             bar.finish_and_clear();
             (
                 format!(
-                    "model {} (guidance {guidance}, {} steps, {n} candidates per prompt)",
+                    "model {} (guidance {guidance}, {method} sampler, {steps} steps, {n} candidates per prompt)",
                     dir.display(),
-                    args.steps
                 ),
                 out,
             )

@@ -35,9 +35,14 @@ pub struct Args {
     /// Output stem: writes STEM.md, STEM.json and STEM.png.
     #[arg(long, default_value = "evaluation")]
     pub out: PathBuf,
-    /// Denoising steps of the MDM sampler (the trained schedule respaced).
-    #[arg(long, default_value_t = 50)]
-    pub steps: usize,
+    /// Denoising steps of the MDM sampler (the trained schedule respaced) [default: each
+    /// model's `sample_steps`, 50 when its config.json has none].
+    #[arg(long)]
+    pub steps: Option<usize>,
+    /// ancestral, ddim or dpmpp2m [default: each model's `sampler`, ancestral when its
+    /// config.json has none].
+    #[arg(long)]
+    pub sampler: Option<crate::diffusion::Sampler>,
     /// Classifier-free guidance scale of the MDM sampler.
     #[arg(long, default_value_t = 2.5)]
     pub guidance: f64,
@@ -64,6 +69,7 @@ pub struct MdmGenerator {
     pub name: String,
     pub checkpoint: Checkpoint,
     pub steps: usize,
+    pub method: crate::diffusion::Sampler,
     pub guidance: f64,
     pub seed: u64,
 }
@@ -74,7 +80,7 @@ impl protocol::MotionGenerator for MdmGenerator {
     }
     fn generate(&mut self, texts: &[String], lengths: &[usize]) -> anyhow::Result<Tensor> {
         let refs: Vec<&str> = texts.iter().map(String::as_str).collect();
-        let x = self.checkpoint.sampler().sample(
+        let x = self.checkpoint.sampler_with(self.method).sample(
             &refs,
             lengths,
             self.seed,
@@ -138,8 +144,9 @@ pub fn load_generator(
         .unwrap_or_else(|| path.display().to_string());
     Ok(MdmGenerator {
         name,
+        steps: ck.sampling_steps(a.steps),
+        method: ck.sampling_method(a.sampler),
         checkpoint: ck,
-        steps: a.steps,
         guidance: a.guidance,
         seed: a.seed,
     })
@@ -164,7 +171,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         &format!("dataset {} (Mean.npy)", a.data.display()),
         norm.dim() as i64,
     )?;
-    ensure!(a.steps > 0, "--steps must be at least 1");
+    ensure!(a.steps != Some(0), "--steps must be at least 1");
     ensure!(a.guidance.is_finite(), "--guidance must be a finite number");
     ensure!(
         a.mm_generations != 1,
@@ -214,11 +221,15 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         )?);
     }
     pb.finish_and_clear();
+    let sampling: Vec<_> = gens
+        .iter()
+        .map(|g| serde_json::json!({"model": g.name, "sampler": g.method, "steps": g.steps}))
+        .collect();
     let md = protocol::markdown_table(&rows);
     print!("{md}");
     let json = serde_json::json!({
         "data": a.data, "evaluator": a.evaluator, "test_motions": ds.len(), "options": opts, "rows": rows,
-        "models": a.model, "steps": a.steps, "guidance": a.guidance,
+        "models": a.model, "sampling": sampling, "guidance": a.guidance,
     });
     let stem = a.out.to_string_lossy().to_string();
     crate::motion::io::write_atomic(std::path::Path::new(&format!("{stem}.md")), md.as_bytes())?;

@@ -23,9 +23,14 @@ pub struct Args {
     /// Seed of the sampling noise.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Denoising steps (the trained schedule respaced).
-    #[arg(long, default_value_t = 50)]
-    pub steps: usize,
+    /// Denoising steps (the trained schedule respaced) [default: the checkpoint's
+    /// `sample_steps`, 50 when its config.json has none].
+    #[arg(long)]
+    pub steps: Option<usize>,
+    /// ancestral, ddim or dpmpp2m [default: the checkpoint's `sampler`, ancestral when its
+    /// config.json has none].
+    #[arg(long)]
+    pub sampler: Option<crate::diffusion::Sampler>,
     /// Classifier-free guidance scale [default: the checkpoint's `guidance_param`, 2.5 when its
     /// config.json has none].
     #[arg(long)]
@@ -52,7 +57,7 @@ pub fn validate(args: &Args) -> anyhow::Result<()> {
         "--seconds {} is outside (0, {max_s}]",
         args.seconds
     );
-    anyhow::ensure!(args.steps > 0, "--steps must be at least 1");
+    anyhow::ensure!(args.steps != Some(0), "--steps must be at least 1");
     anyhow::ensure!(args.num > 0, "--num must be at least 1");
     anyhow::ensure!(
         args.guidance.is_none_or(f64::is_finite),
@@ -86,12 +91,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let texts: Vec<&str> = vec![args.text.as_str(); args.num];
     let lengths = vec![len; args.num];
     let guidance = ck.guidance(args.guidance);
-    let bar = indicatif::ProgressBar::new(args.steps as u64).with_message("denoising");
-    let feats = ck.sampler().sample_with_progress(
+    let steps = ck.sampling_steps(args.steps);
+    let method = ck.sampling_method(args.sampler);
+    let bar = indicatif::ProgressBar::new(steps as u64).with_message("denoising");
+    let feats = ck.sampler_with(method).sample_with_progress(
         &texts,
         &lengths,
         args.seed,
-        args.steps,
+        steps,
         guidance,
         |i| bar.set_position(i as u64),
     )?;
@@ -118,7 +125,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "lengths": lengths,
         "fps": fps,
         "seed": args.seed,
-        "steps": args.steps,
+        "steps": steps,
+        "sampler": method,
         "guidance": guidance,
         "checkpoint": args.checkpoint.display().to_string(),
         "joints": args.output.display().to_string(),

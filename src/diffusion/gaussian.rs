@@ -100,7 +100,8 @@ impl GaussianDiffusion {
     }
 
     /// Cosine schedule of `trained_steps` steps, sampled with `sample_steps` evenly spaced steps
-    /// (`space_timesteps(trained, str(sample_steps))`); the plain process when they are equal.
+    /// (`space_timesteps(trained, str(sample_steps))`); the plain process when they are equal;
+    /// one step keeps the last timestep (see the body).
     pub fn cosine_respaced(trained_steps: usize, sample_steps: usize) -> anyhow::Result<Self> {
         anyhow::ensure!(
             sample_steps > 0,
@@ -113,6 +114,12 @@ impl GaussianDiffusion {
         let base = Self::cosine(trained_steps);
         if sample_steps == trained_steps {
             return Ok(base);
+        }
+        // `space_timesteps(T, "1")` keeps timestep 0 alone: a one-step chain would start from
+        // pure noise at the cleanest timestep. One step starts at the noisiest, T-1, as every
+        // longer spacing does (2 or more sections keep both 0 and T-1).
+        if sample_steps == 1 {
+            return base.respaced(&BTreeSet::from([trained_steps - 1]));
         }
         base.respaced(&space_timesteps(trained_steps, &sample_steps.to_string())?)
     }

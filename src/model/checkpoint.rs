@@ -2,7 +2,7 @@
 //! name) + `Mean.npy`/`Std.npy`, plus `optimizer.safetensors` and `train_state.json` when written by
 //! training. [`Checkpoint`] loads the lot and samples motions from text ([`Sampler`]).
 use super::{Config, Mdm};
-use crate::diffusion::{GaussianDiffusion, NoiseRng};
+use crate::diffusion::{self, GaussianDiffusion, NoiseRng};
 use crate::motion::{normalize::Normalizer, skeleton::Skeleton};
 use crate::text::{load_encoder, CachedEncoder, TextEncoder};
 use anyhow::Context;
@@ -79,16 +79,34 @@ impl Checkpoint {
         requested.unwrap_or(self.model.config().guidance_param)
     }
 
-    /// A sampler over this checkpoint.
+    /// The sampling method to use: the caller's, else the model's `sampler`.
+    pub fn sampling_method(&self, requested: Option<diffusion::Sampler>) -> diffusion::Sampler {
+        requested.unwrap_or(self.model.config().sampler)
+    }
+
+    /// The sampling steps to use: the caller's, else the model's `sample_steps` (at most its
+    /// `diffusion_steps`).
+    pub fn sampling_steps(&self, requested: Option<usize>) -> usize {
+        requested.unwrap_or(self.model.config().default_steps())
+    }
+
+    /// A sampler over this checkpoint with the model's own method (`sampler` in config.json).
     pub fn sampler(&self) -> Sampler<'_> {
+        self.sampler_with(self.model.config().sampler)
+    }
+
+    /// A sampler over this checkpoint with `method`.
+    pub fn sampler_with(&self, method: diffusion::Sampler) -> Sampler<'_> {
         Sampler {
             model: &self.model,
             text: &self.text,
+            method,
         }
     }
 
     /// Generates one motion per `(text, length)` and returns its joints `[length, J, 3]`
-    /// (metres, y up) on the CPU: sampling, de-normalisation and features -> joints in one call.
+    /// (metres, y up) on the CPU: sampling (the model's method, `steps` steps), de-normalisation
+    /// and features -> joints in one call.
     pub fn sample_joints(
         &self,
         texts: &[&str],
@@ -97,8 +115,22 @@ impl Checkpoint {
         steps: usize,
         guidance: f64,
     ) -> anyhow::Result<Vec<ndarray::Array3<f32>>> {
+        let method = self.model.config().sampler;
+        self.sample_joints_with(method, texts, lengths, seed, steps, guidance)
+    }
+
+    /// [`Checkpoint::sample_joints`] with the sampling method `method`.
+    pub fn sample_joints_with(
+        &self,
+        method: diffusion::Sampler,
+        texts: &[&str],
+        lengths: &[usize],
+        seed: u64,
+        steps: usize,
+        guidance: f64,
+    ) -> anyhow::Result<Vec<ndarray::Array3<f32>>> {
         let x = self
-            .sampler()
+            .sampler_with(method)
             .sample(texts, lengths, seed, steps, guidance)?;
         let feats = self.normalizer.denormalize(&x.to_device(Device::Cpu));
         let joints =
@@ -132,18 +164,22 @@ pub fn save_normalizer(norm: &Normalizer, dir: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Text-to-motion sampling: classifier-free guided ancestral sampling of the x0-predicting MDM.
+/// Text-to-motion sampling: classifier-free guided sampling of the x0-predicting MDM with one of
+/// the [`diffusion::Sampler`] methods (MDM's ancestral chain, DDIM, DPM-Solver++(2M)).
 pub struct Sampler<'a> {
     /// The denoiser.
     pub model: &'a Mdm,
     /// The text encoder matching the model's `text_dim`.
     pub text: &'a dyn TextEncoder,
+    /// How the chain is run.
+    pub method: diffusion::Sampler,
 }
 
 impl Sampler<'_> {
     /// Samples one motion per text: normalised features `[N, max(lengths), F]` (frames past a
     /// motion's length are padding). `steps` respaces the trained schedule (MDM samples 1000-step
-    /// models in 50 or 1000 steps); `guidance` is the CFG scale (1 = conditioned only).
+    /// models in 50 or 1000 steps), one model call (conditioned and unconditioned as one batch)
+    /// per step whatever the method; `guidance` is the CFG scale (1 = conditioned only).
     pub fn sample(
         &self,
         texts: &[&str],
@@ -203,7 +239,8 @@ impl Sampler<'_> {
         let n = texts.len() as i64;
         let mut rng = NoiseRng::new(seed);
         let out = tch::no_grad(|| {
-            diffusion.p_sample_loop_until(
+            diffusion.sample_loop_until(
+                self.method,
                 |x, t| {
                     self.model
                         .forward_cfg_btf(x, t, &emb, guidance, Some(&mask))

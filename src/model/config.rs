@@ -3,6 +3,11 @@ use anyhow::Context;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+use crate::diffusion::Sampler;
+
+/// MDM's sampling steps (`respace` to 50) for configs that name none.
+pub const DEFAULT_SAMPLE_STEPS: usize = 50;
+
 /// Sizes and training options of an MDM `trans_enc` model (MDM `model/mdm.py` constructor arguments,
 /// plus the loss weights of `diffusion/gaussian_diffusion.py` `training_losses`).
 ///
@@ -66,6 +71,13 @@ pub struct Config {
     /// CFG's `u + s (c - u)` extrapolates the root velocity too, so a small model can overshoot
     /// its captions' speeds at 2.5 (models/README.md measures the shipped model's choice).
     pub guidance_param: f64,
+    /// The sampler this model samples with when the caller names none (`ancestral`, MDM's
+    /// chain, unless the model card measured a few-step one at its quality; docs/results.md
+    /// "Quality against sampling steps").
+    pub sampler: Sampler,
+    /// Sampling steps (the trained schedule respaced) when the caller names none (MDM's 50; a
+    /// model trained with fewer `diffusion_steps` samples with all of them, [`Config::default_steps`]).
+    pub sample_steps: usize,
 }
 
 impl Default for Config {
@@ -124,6 +136,8 @@ impl Config {
             lambda_vel: 0.0,
             lambda_fc: 0.0,
             guidance_param: 2.5,
+            sampler: Sampler::Ancestral,
+            sample_steps: DEFAULT_SAMPLE_STEPS,
         }
     }
 
@@ -179,13 +193,22 @@ impl Config {
         Ok(())
     }
 
-    /// Whether `other` describes the same network (everything but the sampling default
-    /// `guidance_param`): a fine-tuned model and its pretrained start may differ only there.
+    /// Whether `other` describes the same network (everything but the sampling defaults
+    /// `guidance_param`, `sampler`, `sample_steps`): a fine-tuned model and its pretrained start
+    /// may differ only there.
     pub fn same_network(&self, other: &Config) -> bool {
         Config {
             guidance_param: other.guidance_param,
+            sampler: other.sampler,
+            sample_steps: other.sample_steps,
             ..self.clone()
         } == *other
+    }
+
+    /// The steps to sample with when the caller names none: `sample_steps`, at most
+    /// `diffusion_steps`.
+    pub fn default_steps(&self) -> usize {
+        self.sample_steps.min(self.diffusion_steps)
     }
 
     /// Input feature count per frame (`njoints * nfeats`).
@@ -256,6 +279,7 @@ impl Config {
             self.guidance_param >= 0.0 && self.guidance_param.is_finite(),
             "guidance_param must be a finite number >= 0"
         );
+        anyhow::ensure!(self.sample_steps > 0, "sample_steps must be positive");
         Ok(())
     }
 }
@@ -281,5 +305,29 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("guidance_param"));
+    }
+
+    #[test]
+    fn sampling_defaults_are_mdms_and_leave_the_network_alone() {
+        let old: Config = serde_json::from_str(r#"{"latent_dim": 64}"#).unwrap();
+        assert_eq!((old.sampler, old.sample_steps), (Sampler::Ancestral, 50));
+        let set: Config =
+            serde_json::from_str(r#"{"sampler": "ddim", "sample_steps": 10}"#).unwrap();
+        assert_eq!((set.sampler, set.sample_steps), (Sampler::Ddim, 10));
+        assert!(set.same_network(&Config::mdm()));
+        let tiny = Config {
+            diffusion_steps: 10,
+            ..Config::small()
+        };
+        assert_eq!(tiny.default_steps(), 10);
+        let bad = Config {
+            sample_steps: 0,
+            ..Config::small()
+        };
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("sample_steps"));
     }
 }

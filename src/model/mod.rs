@@ -13,7 +13,7 @@ pub mod train;
 pub mod transformer;
 
 pub use checkpoint::{Checkpoint, Sampler};
-pub use config::Config;
+pub use config::{Config, DEFAULT_SAMPLE_STEPS};
 pub use net::MdmNet;
 pub use train::{AdamW, Draws, LossTerms, TrainOptions, Trainer};
 

@@ -28,12 +28,19 @@ pub struct MdmSource {
     dir: PathBuf,
     device: Device,
     steps: usize,
+    method: crate::diffusion::Sampler,
 }
 
 impl MdmSource {
     /// Loads the checkpoint folder `dir` (model.safetensors, config.json, Mean.npy, Std.npy) on
-    /// `device`, to sample with `steps` denoising steps (at most the model's `diffusion_steps`).
-    pub fn load(dir: &Path, device: DeviceSpec, steps: usize) -> Result<MdmSource> {
+    /// `device`, to sample with `steps` denoising steps (at most the model's `diffusion_steps`;
+    /// `None`: its `sample_steps`) and `method` (`None`: its `sampler`).
+    pub fn load(
+        dir: &Path,
+        device: DeviceSpec,
+        steps: Option<usize>,
+        method: Option<crate::diffusion::Sampler>,
+    ) -> Result<MdmSource> {
         let device = device.resolve().context("parameter device")?;
         let checkpoint = Checkpoint::load(dir, device).with_context(|| {
             format!(
@@ -42,6 +49,8 @@ impl MdmSource {
             )
         })?;
         let trained = checkpoint.model.config().diffusion_steps;
+        let steps = checkpoint.sampling_steps(steps);
+        let method = checkpoint.sampling_method(method);
         ensure!(
             steps >= 1 && steps <= trained,
             "parameter steps = {steps}: the checkpoint {} was trained with {trained} diffusion steps; use 1..={trained}",
@@ -52,6 +61,7 @@ impl MdmSource {
             dir: dir.to_path_buf(),
             device,
             steps,
+            method,
         })
     }
 
@@ -65,11 +75,12 @@ impl MotionSource for MdmSource {
     fn name(&self) -> String {
         let cfg = self.checkpoint.model.config();
         format!(
-            "MDM {} ({} layers, latent {}, text {}, {} sampling steps)",
+            "MDM {} ({} layers, latent {}, text {}, {} sampler, {} steps)",
             self.dir.display(),
             cfg.num_layers,
             cfg.latent_dim,
             cfg.text_encoder,
+            self.method,
             self.steps
         )
     }
@@ -119,7 +130,7 @@ impl MdmSource {
         let guidance = ck.guidance((goal.guidance > 0.0).then_some(goal.guidance as f64));
         let n = count as usize;
         let steps = self.steps;
-        let x = ck.sampler().sample_until(
+        let x = ck.sampler_with(self.method).sample_until(
             &vec![goal.text.as_str(); n],
             &vec![frames; n],
             seed,

@@ -39,7 +39,10 @@ pub struct NodeParams {
     pub device: String,
     /// libtorch CPU threads (0: libtorch's default, one per core).
     pub cpu_threads: i64,
+    /// Sampling steps; 0: the model's `sample_steps`.
     pub steps: i64,
+    /// `ancestral`, `ddim` or `dpmpp2m`; empty: the model's `sampler`.
+    pub sampler: String,
     /// Guidance for goals that set none; 0: the model's `guidance_param`.
     pub guidance: f64,
     pub num_candidates: i64,
@@ -127,7 +130,8 @@ impl Default for NodeParams {
             model_path: "models/default".into(),
             device: "auto".into(),
             cpu_threads: 1,
-            steps: 50,
+            steps: 0,
+            sampler: String::new(),
             guidance: 0.0,
             num_candidates: 6,
             default_duration_s: 4.0,
@@ -514,7 +518,8 @@ impl NodeParams {
                 self.device = d;
             }
             "cpu_threads" => self.cpu_threads = int(name, v, 0, 1024)?,
-            "steps" => self.steps = int(name, v, 1, 1000)?,
+            "steps" => self.steps = int(name, v, 0, 1000)?,
+            "sampler" => self.sampler = sampler(name, v)?,
             "guidance" => self.guidance = float(name, v, 0.0, 100.0)?,
             "num_candidates" => self.num_candidates = int(name, v, 1, 64)?,
             "default_duration_s" => {
@@ -601,6 +606,7 @@ impl NodeParams {
             ("device", S(self.device.clone())),
             ("cpu_threads", I(self.cpu_threads)),
             ("steps", I(self.steps)),
+            ("sampler", S(self.sampler.clone())),
             ("guidance", D(self.guidance)),
             ("num_candidates", I(self.num_candidates)),
             ("default_duration_s", D(self.default_duration_s)),
@@ -780,6 +786,16 @@ fn describe(v: &Value) -> String {
         .unwrap_or_default()
         .trim()
         .to_string()
+}
+
+/// A sampler name (`crate::diffusion::Sampler`), or empty for the model's own.
+fn sampler(name: &str, v: &Value) -> Result<String> {
+    let s = string(name, v)?;
+    if !s.is_empty() {
+        s.parse::<crate::diffusion::Sampler>()
+            .map_err(|e| anyhow::anyhow!("parameter {name}: {e}"))?;
+    }
+    Ok(s)
 }
 
 fn string(name: &str, v: &Value) -> Result<String> {

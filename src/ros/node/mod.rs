@@ -182,7 +182,12 @@ fn service_for(params: &NodeParams, robots: Robots) -> Result<MotionService> {
     let source: Box<dyn MotionSource> = if params.model_path.is_empty() {
         Box::new(StandInGenerator {
             delay: Duration::from_secs_f64(params.stand_in_delay_s),
-            steps: params.steps as u32,
+            // 0 (the model's steps) has no model here: MDM's 50.
+            steps: if params.steps > 0 {
+                params.steps as u32
+            } else {
+                crate::model::DEFAULT_SAMPLE_STEPS as u32
+            },
         })
     } else {
         let device: crate::device::DeviceSpec = params
@@ -191,10 +196,16 @@ fn service_for(params: &NodeParams, robots: Robots) -> Result<MotionService> {
             .map_err(|e| anyhow::anyhow!("parameter device: {e}"))?;
         crate::device::set_cpu_threads(params.cpu_threads as usize);
         let t0 = Instant::now();
+        let sampler = if params.sampler.is_empty() {
+            None
+        } else {
+            Some(params.sampler.parse().context("parameter sampler")?)
+        };
         let mdm = super::mdm::MdmSource::load(
             Path::new(&params.model_path),
             device,
-            params.steps as usize,
+            (params.steps > 0).then_some(params.steps as usize),
+            sampler,
         )?;
         log(
             "INFO",
