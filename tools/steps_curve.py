@@ -3,7 +3,8 @@
 
 Each EVAL.json is one `evaluate` run of one model (`--sampler S --steps N`; its `sampling` entry
 names them). Its model row is one curve point, with the interval of that row (over its sampling
-repetitions). REF.json (models/default/metrics.json) gives the band a point must stay in: the
+repetitions). REF.json (models/default/metrics.json) gives the ancestral 50-step point (its row REF_ROW_s0, the
+shipped seed, when no EVAL.json is that point) and the band a point must stay in: the
 50-step model's seed-level 95 % interval (tools/seed_intervals.py, rows `NAME_s<k>`), one per
 model-card metric. A point is "in band" when every metric's mean is inside it (FID, skate, float,
 penetrate and clip may also be below it, R-precision above: better is never out of band).
@@ -57,6 +58,10 @@ def main():
         s = data["sampling"][0]
         row = dict(rows[0], name=f"{s['sampler']} {s['steps']}")
         points.append((s["sampler"], s["steps"], row, data.get("guidance")))
+    # MDM's 50-step chain: the shipped seed's row of REF.json unless it was rerun here.
+    if not any(p[0] == "ancestral" and p[1] == 50 for p in points):
+        ref_row = next(r for r in ref["rows"] if r["name"] == f"{sys.argv[2]}_s0")
+        points.append(("ancestral", 50, dict(ref_row, name="ancestral 50"), ref.get("guidance")))
     order = {"ancestral": 0, "ddim": 1, "dpmpp2m": 2}
     points.sort(key=lambda p: (order.get(p[0], 9), -p[1]))
     head = "| Sampler | Steps | " + " | ".join(h for _, h, _ in METRICS)

@@ -6,10 +6,11 @@
 //! ([`crate::model::checkpoint::Sampler::sample`], normalised features), de-normalisation with
 //! the checkpoint's Mean/Std, and HumanML3D `recover_from_ric` on the CPU
 //! ([`crate::motion::recover::recover_from_ric_array`]) to joint positions `[T, 22, 3]`.
-use super::source::{Candidate, Control, Goal, MotionSource, Progress, Stage, FPS};
+use super::source::{Candidate, Control, Goal, MotionSource, Progress, Stage, StageTimes, FPS};
 use crate::device::{describe, DeviceSpec};
 use crate::model::checkpoint::Checkpoint;
 use crate::motion::recover::recover_from_ric_array;
+use crate::text::TextEncoder;
 use anyhow::{bail, ensure, Context, Result};
 use std::path::{Path, PathBuf};
 use tch::{Device, Kind};
@@ -29,6 +30,8 @@ pub struct MdmSource {
     device: Device,
     steps: usize,
     method: crate::diffusion::Sampler,
+    /// The stages of the last batch.
+    last_times: Option<StageTimes>,
 }
 
 impl MdmSource {
@@ -62,6 +65,7 @@ impl MdmSource {
             device,
             steps,
             method,
+            last_times: None,
         })
     }
 
@@ -87,6 +91,10 @@ impl MotionSource for MdmSource {
 
     fn device(&self) -> String {
         describe(self.device)
+    }
+
+    fn last_stage_times(&self) -> Option<StageTimes> {
+        self.last_times
     }
 
     fn generate(&mut self, goal: &Goal, attempt: u32) -> Result<Candidate> {
@@ -121,11 +129,17 @@ impl MdmSource {
         seed: u64,
         control: &mut Control<'_>,
     ) -> Result<Vec<Result<Candidate>>> {
+        self.last_times = None;
         let frames = ((goal.duration_s * FPS).round() as usize).max(1);
         if self.checkpoint.text.len() >= TEXT_CACHE_MAX {
             self.checkpoint.text.clear();
         }
         let ck = &self.checkpoint;
+        // The embedding first, on its own clock: sampling then finds it in the cache.
+        let t_text = std::time::Instant::now();
+        let _cached = ck.text.encode(&[goal.text.as_str()])?;
+        let text_s = t_text.elapsed().as_secs_f64();
+        let t_sampling = std::time::Instant::now();
         // 0 (neither the goal nor the node's `guidance` parameter set one): the model's own scale.
         let guidance = ck.guidance((goal.guidance > 0.0).then_some(goal.guidance as f64));
         let n = count as usize;
@@ -147,6 +161,8 @@ impl MdmSource {
             },
         )?;
         let Some(x) = x else { return Ok(vec![]) };
+        let sampling_s = t_sampling.elapsed().as_secs_f64();
+        let t_recover = std::time::Instant::now();
         // [N, T, F] normalised -> N x [T, F] features on the CPU.
         let feats = ck
             .normalizer
@@ -158,7 +174,7 @@ impl MdmSource {
         let feats = feats
             .into_dimensionality::<ndarray::Ix3>()
             .context("features are not [N, T, F]")?;
-        Ok(feats
+        let out = feats
             .outer_iter()
             .enumerate()
             .map(|(k, f)| {
@@ -168,6 +184,13 @@ impl MdmSource {
                 }
                 Ok(Candidate { joints_m: joints, skeleton: ck.skeleton, fps: FPS })
             })
-            .collect())
+            .collect();
+        self.last_times = Some(StageTimes {
+            text_s,
+            sampling_s,
+            recover_s: t_recover.elapsed().as_secs_f64(),
+            ..Default::default()
+        });
+        Ok(out)
     }
 }

@@ -8,7 +8,7 @@ use super::msgs::{
 use super::params::{NodeParams, MAX_DURATION_S, MAX_TEXT_CHARS};
 use super::source::{
     Candidate, CandidateChoice, CheckReport, Control, Gate, Goal, MotionChecker, MotionSource,
-    Progress, Retargeter, RobotMotion, Stage,
+    Progress, Retargeter, RobotMotion, Stage, StageTimes,
 };
 use std::time::Instant;
 
@@ -172,6 +172,8 @@ pub struct MotionService {
 /// both trajectories should also go out on `/motion_trajectory` and `/motion_root_trajectory`.
 pub struct Outcome {
     pub result: MotionResult,
+    /// Where the goal's time went (not in the message: the node's log and diagnostics).
+    pub stages: super::source::StageTimes,
     pub root_trajectory: MultiDofJointTrajectory,
     pub publish_trajectory: bool,
 }
@@ -201,6 +203,7 @@ impl MotionService {
         r.timings = timings;
         Outcome {
             result: r,
+            stages: Default::default(),
             root_trajectory: MultiDofJointTrajectory::default(),
             publish_trajectory: false,
         }
@@ -244,6 +247,10 @@ impl MotionService {
             self.source.generate_batch(goal, count, control)
         };
         timings.generate_s += t0.elapsed().as_secs_f64();
+        let mut stages = self.source.last_stage_times().unwrap_or(StageTimes {
+            sampling_s: timings.generate_s,
+            ..Default::default()
+        });
         let total_steps = control.last().map_or(0, |p| p.total_steps);
         for (k, cand) in candidates.into_iter().enumerate() {
             let checking = Progress {
@@ -290,6 +297,7 @@ impl MotionService {
             }
         }
         timings.total_s = received.elapsed().as_secs_f64();
+        (stages.retarget_s, stages.check_s) = (timings.retarget_s, timings.check_s);
         if control.is_cancelled() {
             let at = match control.last() {
                 Some(p) if p.stage == Stage::Sampling => format!(
@@ -321,6 +329,7 @@ impl MotionService {
                 timings,
             );
         };
+        let t_msg = Instant::now();
         let stamp = self.clock.now();
         let opts = &self.trajectory;
         let traj_stamp = opts.stamp(stamp);
@@ -371,6 +380,7 @@ impl MotionService {
             )
         };
         timings.total_s = received.elapsed().as_secs_f64();
+        stages.message_s = t_msg.elapsed().as_secs_f64();
         let result = MotionResult {
             header: Header {
                 stamp,
@@ -389,6 +399,7 @@ impl MotionService {
         };
         Outcome {
             result,
+            stages,
             root_trajectory,
             publish_trajectory: passed || publish_failed,
         }

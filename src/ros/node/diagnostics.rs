@@ -14,6 +14,8 @@ pub struct Stats {
     /// Action goals cancelled.
     pub canceled: usize,
     pub last_latency_s: f64,
+    /// Where the last answered goal's time went.
+    pub last_stages: crate::ros::source::StageTimes,
 }
 
 impl Stats {
@@ -105,7 +107,13 @@ pub fn diagnostic_array(
                 kv("results_failed", stats.failed.to_string()),
                 kv("results_canceled", stats.canceled.to_string()),
                 kv("last_latency_s", format!("{:.4}", stats.last_latency_s)),
-            ],
+            ]
+            .into_iter()
+            .chain(stats.last_stages.named().iter().map(|(name, s)| KeyValue {
+                key: format!("last_stage_{name}_s"),
+                value: format!("{s:.4}"),
+            }))
+            .collect(),
         }],
     }
 }
@@ -133,6 +141,11 @@ mod tests {
         stats.count_outcome(MotionResult::STATUS_OK, 0.5);
         stats.count_outcome(MotionResult::STATUS_GATE_FAILED, 0.25);
         stats.count_outcome(MotionResult::STATUS_FAILED, 1.23456);
+        stats.last_stages = crate::ros::source::StageTimes {
+            sampling_s: 0.04,
+            check_s: 0.0025,
+            ..Default::default()
+        };
         let pipeline = Pipeline {
             node: "motion_node".into(),
             generator: STAND_IN_GENERATOR.into(),
@@ -169,10 +182,12 @@ mod tests {
             ("results_busy", "2"),
             ("results_failed", "1"),
             ("last_latency_s", "1.2346"),
+            ("last_stage_sampling_s", "0.0400"),
+            ("last_stage_check_s", "0.0025"),
         ] {
             assert_eq!(value(&a, k), v, "{k}");
         }
-        assert_eq!(s.values.len(), 15);
+        assert_eq!(s.values.len(), 21);
 
         let model = Pipeline {
             generator: "mdm checkpoint".into(),

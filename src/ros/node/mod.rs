@@ -812,6 +812,7 @@ async fn serve(
                 }
                 let r = outcome.result;
                 stats.count_outcome(r.status, received.elapsed().as_secs_f64());
+                stats.last_stages = outcome.stages;
                 if outcome.publish_trajectory {
                     if let Err(e) = pub_traj.publish(r.trajectory.clone()) {
                         logger.log("ERROR", format!("cannot publish a trajectory: {e:?}"));
@@ -824,9 +825,10 @@ async fn serve(
                     }
                 }
                 logger.log("INFO", format!(
-                    "goal {} {} in {:.3} s ({} points, {} candidates): {}",
+                    "goal {} {} in {:.3} s ({} points, {} candidates): {}; stages ms: {}",
                     r.goal_id, MotionResult::status_name(r.status), stats.last_latency_s,
-                    r.trajectory.points.len(), r.candidates_tried, r.status_message
+                    r.trajectory.points.len(), r.candidates_tried, r.status_message,
+                    stats.last_stages.summary_ms()
                 ));
                 if let Some(t) = ticket {
                     let canceled = r.status == MotionResult::STATUS_CANCELED;

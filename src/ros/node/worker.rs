@@ -193,6 +193,7 @@ fn failed(job: &Job, message: &str, generator: &str, config: &WorkerConfig) -> O
             generator,
             &config.world_frame,
         ),
+        stages: Default::default(),
         root_trajectory: Default::default(),
         publish_trajectory: false,
     }

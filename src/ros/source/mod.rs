@@ -302,6 +302,49 @@ impl<'a> Control<'a> {
     }
 }
 
+/// Where one goal's time went, seconds per stage of the node's path: what the node logs per
+/// goal, shows in `/diagnostics` (`last_stage_*_s`) and `scripts/bench-ros.sh` sums up, so the
+/// next bottleneck is visible.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageTimes {
+    /// Text embedding (the text encoder; next to nothing for a cached text).
+    pub text_s: f64,
+    /// The sampler's model calls for the goal's batch of candidates (a source without a
+    /// breakdown: its whole generation).
+    pub sampling_s: f64,
+    /// De-normalisation and `recover_from_ric` of the batch.
+    pub recover_s: f64,
+    /// Retargeting of the candidates checked (through the balance filter where it is on).
+    pub retarget_s: f64,
+    /// The physics check of the candidates checked (joint metrics, rapier scene, dynamics).
+    pub check_s: f64,
+    /// Building the trajectories and the result message.
+    pub message_s: f64,
+}
+
+impl StageTimes {
+    /// The stages by name, in the order of the path.
+    pub fn named(&self) -> [(&'static str, f64); 6] {
+        [
+            ("text", self.text_s),
+            ("sampling", self.sampling_s),
+            ("recover", self.recover_s),
+            ("retarget", self.retarget_s),
+            ("check", self.check_s),
+            ("message", self.message_s),
+        ]
+    }
+
+    /// `text 0.1, sampling 40.2, ...` in milliseconds, for the node's log line.
+    pub fn summary_ms(&self) -> String {
+        self.named()
+            .iter()
+            .map(|(n, s)| format!("{n} {:.1}", s * 1e3))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
 /// Produces candidate motions for a goal. `attempt` counts regenerations (0 first) so a source
 /// can vary its seed. Runs on the node's worker thread, never on the DDS executor.
 pub trait MotionSource: Send {
@@ -310,6 +353,11 @@ pub trait MotionSource: Send {
     /// Where it runs (`"cpu"`, `"cuda:0"`, `"none"` for procedural stand-ins).
     fn device(&self) -> String;
     fn generate(&mut self, goal: &Goal, attempt: u32) -> Result<Candidate>;
+    /// The text, sampling and recovery times of the last [`MotionSource::generate_batch`]
+    /// (`retarget_s`, `check_s`, `message_s` 0); `None` when the source has no breakdown.
+    fn last_stage_times(&self) -> Option<StageTimes> {
+        None
+    }
     /// `count` candidates for one goal, reporting to `control` and stopping early (what it
     /// returns then is discarded) once it is cancelled. A source that can sample them side by
     /// side (one batch: about the cost of one on a GPU or a many-core CPU) overrides this; the
