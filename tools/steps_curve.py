@@ -38,9 +38,11 @@ def band(ref, row_base):
     return out, len(rows)
 
 
-def in_band(key, value, lo_hi):
+def in_band(key, value, lo_hi, digits):
+    """Inside or better than the band, to the table's precision (clip is 0.000 - 0.000)."""
     lo, hi = lo_hi
-    return value >= lo - 1e-12 if key in HIGHER_IS_BETTER else value <= hi + 1e-12
+    tol = 0.5 * 10 ** -digits
+    return value >= lo - tol if key in HIGHER_IS_BETTER else value <= hi + tol
 
 
 def main():
@@ -80,7 +82,7 @@ def main():
         cells, ok = [], True
         for key, _, d in METRICS:
             m = metric(row, key)
-            good = in_band(key, m["mean"], limits[key])
+            good = in_band(key, m["mean"], limits[key], d)
             ok &= good
             cells.append(f"{m['mean']:.{d}f} ± {m['ci95']:.{d}f}" + ("" if good else " *"))
         per_rep = row["timing"]["sampling_s"] / max(row["reps"], 1)
