@@ -26,6 +26,7 @@ pub struct Args {
     /// (`captions.json`, `captions.npy`).
     #[arg(long)]
     pub checkpoint: PathBuf,
+    /// libtorch CPU threads.
     #[command(flatten)]
     pub threads: super::ThreadsArg,
 }

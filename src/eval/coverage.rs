@@ -57,7 +57,9 @@ pub struct IndexMeta {
 /// One caption of the index.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct IndexedCaption {
+    /// The caption as the corpus has it.
     pub text: String,
+    /// Its corpus family (`synth::Family::name`).
     pub family: String,
     /// The row's dequantisation factor: embedding = int8 row x scale.
     pub scale: f32,
@@ -67,6 +69,7 @@ pub struct IndexedCaption {
 /// searched by a dot product with the L2-normalised query.
 #[derive(Debug, Clone)]
 pub struct CaptionIndex {
+    /// What the index was built from, and its captions.
     pub meta: IndexMeta,
     rows: Array2<i8>,
 }
@@ -74,9 +77,11 @@ pub struct CaptionIndex {
 /// One nearest caption.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct NearCaption {
+    /// The training caption.
     pub text: String,
     /// Its corpus family (`synth::Family::name`).
     pub family: String,
+    /// Cosine similarity to the prompt in the text encoder's space.
     pub cosine: f32,
 }
 

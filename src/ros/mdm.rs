@@ -6,10 +6,11 @@
 //! ([`crate::model::checkpoint::Sampler::sample`], normalised features), de-normalisation with
 //! the checkpoint's Mean/Std, and HumanML3D `recover_from_ric` on the CPU
 //! ([`crate::motion::recover::recover_from_ric_array`]) to joint positions `[T, 22, 3]`.
-use super::source::{Candidate, Control, Goal, MotionSource, Progress, Stage, FPS};
+use super::source::{Candidate, Control, Goal, MotionSource, Progress, Stage, StageTimes, FPS};
 use crate::device::{describe, DeviceSpec};
 use crate::model::checkpoint::Checkpoint;
 use crate::motion::recover::recover_from_ric_array;
+use crate::text::TextEncoder;
 use anyhow::{bail, ensure, Context, Result};
 use std::path::{Path, PathBuf};
 use tch::{Device, Kind};
@@ -28,12 +29,21 @@ pub struct MdmSource {
     dir: PathBuf,
     device: Device,
     steps: usize,
+    method: crate::diffusion::Sampler,
+    /// The stages of the last batch.
+    last_times: Option<StageTimes>,
 }
 
 impl MdmSource {
     /// Loads the checkpoint folder `dir` (model.safetensors, config.json, Mean.npy, Std.npy) on
-    /// `device`, to sample with `steps` denoising steps (at most the model's `diffusion_steps`).
-    pub fn load(dir: &Path, device: DeviceSpec, steps: usize) -> Result<MdmSource> {
+    /// `device`, to sample with `steps` denoising steps (at most the model's `diffusion_steps`;
+    /// `None`: its `sample_steps`) and `method` (`None`: its `sampler`).
+    pub fn load(
+        dir: &Path,
+        device: DeviceSpec,
+        steps: Option<usize>,
+        method: Option<crate::diffusion::Sampler>,
+    ) -> Result<MdmSource> {
         let device = device.resolve().context("parameter device")?;
         let checkpoint = Checkpoint::load(dir, device).with_context(|| {
             format!(
@@ -42,6 +52,8 @@ impl MdmSource {
             )
         })?;
         let trained = checkpoint.model.config().diffusion_steps;
+        let steps = checkpoint.sampling_steps(steps);
+        let method = checkpoint.sampling_method(method);
         ensure!(
             steps >= 1 && steps <= trained,
             "parameter steps = {steps}: the checkpoint {} was trained with {trained} diffusion steps; use 1..={trained}",
@@ -52,6 +64,8 @@ impl MdmSource {
             dir: dir.to_path_buf(),
             device,
             steps,
+            method,
+            last_times: None,
         })
     }
 
@@ -65,17 +79,22 @@ impl MotionSource for MdmSource {
     fn name(&self) -> String {
         let cfg = self.checkpoint.model.config();
         format!(
-            "MDM {} ({} layers, latent {}, text {}, {} sampling steps)",
+            "MDM {} ({} layers, latent {}, text {}, {} sampler, {} steps)",
             self.dir.display(),
             cfg.num_layers,
             cfg.latent_dim,
             cfg.text_encoder,
+            self.method,
             self.steps
         )
     }
 
     fn device(&self) -> String {
         describe(self.device)
+    }
+
+    fn last_stage_times(&self) -> Option<StageTimes> {
+        self.last_times
     }
 
     fn generate(&mut self, goal: &Goal, attempt: u32) -> Result<Candidate> {
@@ -110,16 +129,22 @@ impl MdmSource {
         seed: u64,
         control: &mut Control<'_>,
     ) -> Result<Vec<Result<Candidate>>> {
+        self.last_times = None;
         let frames = ((goal.duration_s * FPS).round() as usize).max(1);
         if self.checkpoint.text.len() >= TEXT_CACHE_MAX {
             self.checkpoint.text.clear();
         }
         let ck = &self.checkpoint;
+        // The embedding first, on its own clock: sampling then finds it in the cache.
+        let t_text = std::time::Instant::now();
+        let _cached = ck.text.encode(&[goal.text.as_str()])?;
+        let text_s = t_text.elapsed().as_secs_f64();
+        let t_sampling = std::time::Instant::now();
         // 0 (neither the goal nor the node's `guidance` parameter set one): the model's own scale.
         let guidance = ck.guidance((goal.guidance > 0.0).then_some(goal.guidance as f64));
         let n = count as usize;
         let steps = self.steps;
-        let x = ck.sampler().sample_until(
+        let x = ck.sampler_with(self.method).sample_until(
             &vec![goal.text.as_str(); n],
             &vec![frames; n],
             seed,
@@ -136,6 +161,8 @@ impl MdmSource {
             },
         )?;
         let Some(x) = x else { return Ok(vec![]) };
+        let sampling_s = t_sampling.elapsed().as_secs_f64();
+        let t_recover = std::time::Instant::now();
         // [N, T, F] normalised -> N x [T, F] features on the CPU.
         let feats = ck
             .normalizer
@@ -147,7 +174,7 @@ impl MdmSource {
         let feats = feats
             .into_dimensionality::<ndarray::Ix3>()
             .context("features are not [N, T, F]")?;
-        Ok(feats
+        let out = feats
             .outer_iter()
             .enumerate()
             .map(|(k, f)| {
@@ -157,6 +184,13 @@ impl MdmSource {
                 }
                 Ok(Candidate { joints_m: joints, skeleton: ck.skeleton, fps: FPS })
             })
-            .collect())
+            .collect();
+        self.last_times = Some(StageTimes {
+            text_s,
+            sampling_s,
+            recover_s: t_recover.elapsed().as_secs_f64(),
+            ..Default::default()
+        });
+        Ok(out)
     }
 }

@@ -10,7 +10,8 @@ use crate::robot::dynamics::{
 };
 use anyhow::{bail, Context, Result};
 use declare::{
-    declare_params, Bool, Device, Float, Frame, Int, OneOf, Rate, Text, ToParameter, Topic,
+    declare_params, Bool, Device, Float, Frame, Int, OneOf, Rate, SamplerName, Text, ToParameter,
+    Topic,
 };
 use serde_yaml_ng::Value;
 use std::path::{Path, PathBuf};
@@ -71,8 +72,12 @@ declare_params! {
             device: String = "auto", Device;
             /// libtorch CPU threads (0: libtorch's default, one per core).
             cpu_threads: i64 = 1, Int(0, 1024);
-            /// Diffusion sampling steps (at most the checkpoint's `diffusion_steps`).
-            steps: i64 = 50, Int(1, 1000);
+            /// Diffusion sampling steps (at most the checkpoint's `diffusion_steps`); 0: the
+            /// checkpoint's `sample_steps` (config.json; 50 for models without one).
+            steps: i64 = 0, Int(0, 1000);
+            /// The sampler; `''`: the checkpoint's `sampler` (config.json; ancestral for models
+            /// without one). docs/results.md "Quality against sampling steps" measures them.
+            sampler: String = "", SamplerName;
             /// Classifier-free guidance scale for goals that set none; 0: the model's
             /// `guidance_param`.
             guidance: f64 = 0.0, Float(0.0, 100.0);

@@ -229,6 +229,24 @@ impl Kind for Device {
     }
 }
 
+/// A sampler name (`crate::diffusion::Sampler`), or `''` for the model's own.
+pub struct SamplerName;
+
+impl Kind for SamplerName {
+    type Out = String;
+    fn parse(&self, name: &str, v: &Value) -> Result<String> {
+        let s = string(name, v)?;
+        if !s.is_empty() {
+            s.parse::<crate::diffusion::Sampler>()
+                .map_err(|e| anyhow::anyhow!("parameter {name}: {e}"))?;
+        }
+        Ok(s)
+    }
+    fn accepts(&self) -> String {
+        "`ancestral`, `ddim`, `dpmpp2m`, `''`".into()
+    }
+}
+
 /// A frame id: not empty, no whitespace.
 pub struct Frame;
 
