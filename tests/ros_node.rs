@@ -1154,33 +1154,43 @@ fn action_goals_give_feedback_results_and_cancel_between_steps() {
     assert!(log.contains("rejected (BUSY): queue full"), "{log}");
 }
 
-/// A burst of three action goals, the middle one cancelled while the first runs: still queued,
-/// nothing of it sampled, it ends CANCELED (status and result) within 50 ms of the cancel
-/// request, not when the goal ahead of it is done (2 s later here); the first and the third are
-/// served.
+/// A burst of action goals into a full queue: X runs, Y and Z fill the queue (`queue_size` 2), a
+/// fourth is refused. Y, cancelled while still queued and never sampled, ends CANCELED (status
+/// and result) within 50 ms of the cancel request, not when the goal ahead of it is done, and
+/// gives its slot back at once: a goal W sent right after the cancel response is accepted while
+/// X still runs. X, Z and W are served, in that order.
 #[test]
-fn a_goal_cancelled_in_the_queue_ends_at_once_and_the_goals_around_it_are_served() {
-    /// The bound: the goal ends within this long of the cancel response.
+fn a_goal_cancelled_in_the_queue_ends_at_once_and_frees_its_slot() {
+    /// The bound: the goal ends within this long of the cancel request.
     const QUEUED_CANCEL_MAX_MS: f64 = 50.0;
     let Some(py) = python() else { return };
     let Some(_slot) = guard() else {
         return;
     };
-    // The stand-in runs each goal 2 s (20 steps of 100 ms): X is still sampling when Y ends.
+    // The stand-in runs each goal 1 s (10 steps of 100 ms): X is still sampling when Y ends.
     let node = NodeProc::start(
         75,
         &[
-            "stand_in.delay_s:=2.0",
-            "steps:=20",
+            "stand_in.delay_s:=1.0",
+            "steps:=10",
             "num_candidates:=1",
-            "queue_size:=3",
+            "queue_size:=2",
             "gate.publish_failed:=true",
         ],
     );
     let v = peer(&py, 75, &["burst", "--timeout", "60"]);
     assert_eq!(v["accepted"], serde_json::json!([true, true, true]), "{v}");
+    assert_eq!(
+        v["full_queue_accepted"], false,
+        "X runs, Y and Z fill the queue: {v}"
+    );
     assert_eq!(v["y_cancel"][0], 0, "ERROR_NONE: {v}");
     assert_eq!(v["y_cancel"][1], serde_json::json!([v["ids"]["y"]]));
+    assert_eq!(
+        v["w_accepted"], true,
+        "W takes the cancelled goal's slot: {v}"
+    );
+    assert_eq!(v["x_running_at_w_accept"], true, "{v}");
     let y = &v["y_result"];
     assert_eq!(y["action_status"], 5, "CANCELED: {y}");
     assert_eq!(y["status"], 5, "MotionResult STATUS_CANCELED: {y}");
@@ -1198,20 +1208,22 @@ fn a_goal_cancelled_in_the_queue_ends_at_once_and_the_goals_around_it_are_served
         status_ms <= QUEUED_CANCEL_MAX_MS && result_ms <= QUEUED_CANCEL_MAX_MS,
         "CANCELED status {status_ms:.1} ms, result {result_ms:.1} ms after the cancel request"
     );
-    for k in ["x_result", "z_result"] {
+    for k in ["x_result", "z_result", "w_result"] {
         let r = &v[k];
         assert_eq!(r["action_status"], 4, "{k} SUCCEEDED: {r}");
         assert_eq!(r["trajectory_points"], 40, "{k}: 2 s at 20 fps");
     }
     assert_eq!(v["z_sampled_after_x_result"], true, "Z ran after X: {v}");
+    assert_eq!(v["w_sampled_after_z_result"], true, "W ran after Z: {v}");
     assert_eq!(
         v["statuses"],
-        serde_json::json!({"x": 4, "y": 5, "z": 4}),
+        serde_json::json!({"x": 4, "y": 5, "z": 4, "w": 4}),
         "action_msgs/GoalStatusArray"
     );
     eprintln!(
-        "queued cancel, from the request: response {:.1} ms, CANCELED status {status_ms:.1} ms, result {result_ms:.1} ms",
-        v["cancel_reply_ms"].as_f64().unwrap()
+        "queued cancel, from the request: response {:.1} ms, CANCELED status {status_ms:.1} ms, result {result_ms:.1} ms; the next goal accepted {:.1} ms after the response",
+        v["cancel_reply_ms"].as_f64().unwrap(),
+        v["cancel_reply_to_w_accepted_ms"].as_f64().unwrap()
     );
     let (status, log) = node.stop();
     assert!(status.success(), "{log}");

@@ -362,9 +362,10 @@ def cmd_action(a):
 
 
 def cmd_burst(a):
-    """A burst of three action goals X, Y, Z; Y is cancelled while X runs (Y still queued): the
-    times from the cancel request to its response, to Y's CANCELED status and to its result, and
-    the results of X and Z."""
+    """A burst of action goals into a full queue: X runs, Y and Z fill the queue (queue_size 2) and
+    F is refused; Y is cancelled while still queued and W, sent right after the cancel response,
+    takes Y's slot. The times from the cancel request to its response, to Y's CANCELED status and
+    to its result, and the results of X, Z and W (served in that order)."""
     dp = cyclone_participant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
     c = CycloneActionClient(dp, a.action)
     if not deadline_loop(a.timeout, lambda: c.matched() or time.sleep(0.02)):
@@ -372,15 +373,24 @@ def cmd_burst(a):
     T = a.timeout
     # The first request is resent until the service answers (discovery); the rest follow at once.
     x_id, x_ok = c.send_goal(c.goal_msg("a person walks forward", duration_s=2.0), T, retry_s=1.0)
+    c.wait(T, lambda: any(f[2] == "sampling" for f in c.feedback_of(x_id)), "goal X sampling")
     y_id, y_ok = c.send_goal(c.goal_msg("a person waves", duration_s=2.0), T)
     z_id, z_ok = c.send_goal(c.goal_msg("a person walks backward", duration_s=2.0), T)
-    res = {"accepted": [x_ok, y_ok, z_ok], "ids": {"x": x_id, "y": y_id, "z": z_id}}
+    _, f_ok = c.send_goal(c.goal_msg("a person jumps", duration_s=2.0), T)
+    res = {"accepted": [x_ok, y_ok, z_ok], "full_queue_accepted": f_ok,
+           "ids": {"x": x_id, "y": y_id, "z": z_id}}
     for g in (x_id, y_id, z_id):
         c.request_result(g)
-    c.wait(T, lambda: any(f[2] == "sampling" for f in c.feedback_of(x_id)), "goal X sampling")
     t_cancel = time.monotonic()
     res["y_cancel"] = c.cancel(y_id, T)
     t_reply = time.monotonic()
+    w_id, w_ok = c.send_goal(c.goal_msg("a person sits down", duration_s=2.0), T)
+    t_w = time.monotonic()
+    res["w_accepted"] = w_ok
+    res["ids"]["w"] = w_id
+    res["x_running_at_w_accept"] = x_id not in c.results
+    res["cancel_reply_to_w_accepted_ms"] = (t_w - t_reply) * 1e3
+    c.request_result(w_id)
     c.wait(T, lambda: y_id in c.results and (y_id, 5) in c.status_times,
            "goal Y's CANCELED status and result")
     res["x_running_at_y_end"] = x_id not in c.results
@@ -388,16 +398,18 @@ def cmd_burst(a):
     # From the cancel request (the response came in between): the stricter start.
     res["cancel_to_canceled_status_ms"] = (c.status_times[(y_id, 5)] - t_cancel) * 1e3
     res["cancel_to_result_ms"] = (c.results[y_id][0] - t_cancel) * 1e3
-    c.wait(T, lambda: x_id in c.results and z_id in c.results, "the results of goals X and Z")
-    res["x_result"] = action_result_summary(c.results[x_id][1], c.results[x_id][2])
-    res["y_result"] = action_result_summary(c.results[y_id][1], c.results[y_id][2])
-    res["z_result"] = action_result_summary(c.results[z_id][1], c.results[z_id][2])
+    c.wait(T, lambda: all(g in c.results for g in (x_id, z_id, w_id)),
+           "the results of goals X, Z and W")
+    for k, g in (("x", x_id), ("y", y_id), ("z", z_id), ("w", w_id)):
+        res[k + "_result"] = action_result_summary(c.results[g][1], c.results[g][2])
     res["y_feedback_stages"] = sorted({f[2] for f in c.feedback_of(y_id)})
-    z_first = min(f[0] for f in c.feedback_of(z_id) if f[2] == "sampling")
-    res["z_sampled_after_x_result"] = z_first >= c.results[x_id][0] - 0.05
-    c.wait(T, lambda: c.statuses is not None and all(g in c.statuses for g in (x_id, y_id, z_id))
-           and c.statuses[z_id] == 4, "the final goal statuses")
-    res["statuses"] = {k: c.statuses[g] for k, g in (("x", x_id), ("y", y_id), ("z", z_id))}
+    first = {g: min(f[0] for f in c.feedback_of(g) if f[2] == "sampling") for g in (z_id, w_id)}
+    res["z_sampled_after_x_result"] = first[z_id] >= c.results[x_id][0] - 0.05
+    res["w_sampled_after_z_result"] = first[w_id] >= c.results[z_id][0] - 0.05
+    ids = (x_id, y_id, z_id, w_id)
+    c.wait(T, lambda: c.statuses is not None and all(g in c.statuses for g in ids)
+           and c.statuses[w_id] == 4, "the final goal statuses")
+    res["statuses"] = {k: c.statuses[g] for k, g in zip("xyzw", ids)}
     out(res)
 
 

@@ -33,9 +33,9 @@ use std::collections::BTreeMap;
 use std::net::Ipv4Addr;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{mpsc, Arc};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
-use worker::{Done, Event, Job, Shared, WorkerConfig};
+use worker::{Done, Event, Job, JobQueue, Shared, WorkerConfig};
 
 pub mod diagnostics;
 pub mod playback;
@@ -540,12 +540,12 @@ async fn serve(
     );
 
     // Worker thread: owns the pipeline, drains the bounded queue.
-    let (job_tx, job_rx) = mpsc::sync_channel::<Job>(params.queue_size as usize);
+    let queue = JobQueue::new(params.queue_size as usize);
     let (out_tx, mut out_rx) = tokio::sync::mpsc::unbounded_channel::<Event>();
     let shared = Shared::default();
     let worker = worker::spawn(
         service,
-        job_rx,
+        queue.clone(),
         out_tx,
         shared.clone(),
         WorkerConfig {
@@ -555,14 +555,14 @@ async fn serve(
         },
     )?;
     let Shared {
-        queued,
         in_progress,
         shutting_down,
     } = shared;
 
     let mut stats = Stats::default();
     let counter = Cell::new(0u64);
-    let mut job_tx = Some(job_tx);
+    // The queue while goals are accepted; `None` from the shutdown on.
+    let mut job_tx = Some(queue.clone());
     let goal_stream = sub_goal.async_stream();
     let goal_ex_stream = sub_goal_ex.async_stream();
     let js_stream = match &sub_joint_states {
@@ -610,7 +610,7 @@ async fn serve(
     // and reason of the answer when it was not queued (REJECTED, BUSY, FAILED).
     let admit = |raw: &MotionGoal,
                  action: Option<Ticket>,
-                 job_tx: &Option<mpsc::SyncSender<Job>>|
+                 job_tx: &Option<Arc<JobQueue>>|
      -> (String, Result<(), (u8, String)>) {
         counter.set(counter.get() + 1);
         let n = counter.get();
@@ -636,11 +636,11 @@ async fn serve(
             received: Instant::now(),
             action,
         };
-        (id, worker::enqueue(tx, &queued, job, params.queue_size))
+        (id, tx.push(job))
     };
 
     // Handles one incoming topic goal: REJECTED/BUSY at once, else queued.
-    let on_goal = |raw: MotionGoal, stats: &mut Stats, job_tx: &Option<mpsc::SyncSender<Job>>| {
+    let on_goal = |raw: MotionGoal, stats: &mut Stats, job_tx: &Option<Arc<JobQueue>>| {
         stats.received += 1;
         let text_echo: String = raw.text.chars().take(1000).collect();
         match admit(&raw, None, job_tx) {
@@ -666,7 +666,7 @@ async fn serve(
          req,
          sg: ros2_client::action::SendGoalRequest<super::msgs::GenerateMotionGoal>,
          stats: &mut Stats,
-         job_tx: &Option<mpsc::SyncSender<Job>>,
+         job_tx: &Option<Arc<JobQueue>>,
          in_queue: &mut BTreeMap<GoalId, QueuedActionGoal>| {
             stats.received += 1;
             let id = sg.goal_id;
@@ -744,13 +744,14 @@ async fn serve(
                                 let gid = action::goal_id_string(&id);
                                 logger.log("INFO", format!("action goal {gid} canceling"));
                                 // Still queued: nothing of it was sampled, so it ends now rather
-                                // than when the goals ahead of it are done; the worker skips it.
+                                // than when the goals ahead of it are done, and leaves the queue
+                                // (its slot is free for the next goal at once).
                                 let claimed =
                                     endpoint.goals.token(&id).is_some_and(|t| t.end_in_queue());
                                 let Some(q) = in_queue.remove(&id).filter(|_| claimed) else {
                                     continue;
                                 };
-                                queued.fetch_sub(1, Ordering::SeqCst);
+                                queue.remove(&id);
                                 let r = empty_result(
                                     clock.now(),
                                     &q.goal_id,
@@ -837,7 +838,7 @@ async fn serve(
             },
             _ = diag_tick.tick() => {
                 let queue = QueueState {
-                    depth: queued.load(Ordering::SeqCst),
+                    depth: queue.len(),
                     size: params.queue_size,
                     in_progress: in_progress.load(Ordering::SeqCst),
                 };
@@ -854,16 +855,22 @@ async fn serve(
             _ = sigint.recv(), if job_tx.is_some() => {
                 logger.log("INFO", "SIGINT: finishing the goal in progress, failing queued ones, then exiting");
                 shutting_down.store(true, Ordering::SeqCst);
-                job_tx = None;
+                if let Some(q) = job_tx.take() {
+                    q.close();
+                }
             },
             _ = sigterm.recv(), if job_tx.is_some() => {
                 logger.log("INFO", "SIGTERM: finishing the goal in progress, failing queued ones, then exiting");
                 shutting_down.store(true, Ordering::SeqCst);
-                job_tx = None;
+                if let Some(q) = job_tx.take() {
+                    q.close();
+                }
             },
             _ = stop_tick.tick(), if job_tx.is_some() && stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst)) => {
                 shutting_down.store(true, Ordering::SeqCst);
-                job_tx = None;
+                if let Some(q) = job_tx.take() {
+                    q.close();
+                }
             },
         }
     }

@@ -1,16 +1,18 @@
-//! The worker thread: owns the [`MotionService`], drains the bounded job queue one goal at a
+//! The worker thread: owns the [`MotionService`], drains the bounded [`JobQueue`] one goal at a
 //! time and sends each [`Outcome`] back to the executor. Goals still queued at shutdown, and a
 //! pipeline that panics, become FAILED results; the worker never takes the node down. An action
 //! goal's progress goes back as [`Event::Progress`], and its cancel token is checked between
 //! denoising steps; a goal cancelled while queued is ended by the executor at once
-//! ([`crate::ros::action::CancelToken::end_in_queue`]) and skipped here.
+//! ([`crate::ros::action::CancelToken::end_in_queue`]) and taken out of the queue
+//! ([`JobQueue::remove`]), so its slot of `queue_size` is free for the next goal at once.
 use crate::ros::action::Ticket;
 use crate::ros::msgs::MotionResult;
 use crate::ros::service::{empty_result, MotionService, Outcome};
 use crate::ros::source::{Control, Goal, Progress};
 use ros2_client::action::GoalId;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::{mpsc, Arc};
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -42,11 +44,128 @@ pub struct Done {
     pub cancel_latency: Option<Duration>,
 }
 
+/// The bounded queue of accepted goals between the executor and the worker. Unlike a channel,
+/// a job can leave it before the worker takes it ([`JobQueue::remove`]): a goal cancelled while
+/// it waits gives its slot back at once instead of holding it until the worker would have
+/// dequeued it.
+#[derive(Debug)]
+pub struct JobQueue {
+    state: Mutex<Pending>,
+    /// Signalled on every push and on close.
+    ready: Condvar,
+    /// The parameter `queue_size`: at most this many jobs wait.
+    capacity: usize,
+}
+
+#[derive(Debug, Default)]
+struct Pending {
+    jobs: VecDeque<Job>,
+    /// The executor sends no more jobs (shutdown): the worker drains the rest and ends.
+    closed: bool,
+    /// The worker thread ended: a push is a FAILED answer.
+    worker_gone: bool,
+}
+
+impl std::fmt::Debug for Job {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Job")
+            .field("goal_id", &self.goal.goal_id)
+            .field("action", &self.action.as_ref().map(|t| t.id))
+            .finish()
+    }
+}
+
+impl JobQueue {
+    /// An empty queue holding at most `capacity` jobs (at least one).
+    pub fn new(capacity: usize) -> Arc<JobQueue> {
+        Arc::new(JobQueue {
+            state: Mutex::default(),
+            ready: Condvar::new(),
+            capacity: capacity.max(1),
+        })
+    }
+
+    fn lock(&self) -> MutexGuard<'_, Pending> {
+        // A panic while holding the lock leaves the deque consistent (every operation is one
+        // push or pop): the poison is ignored.
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Queues an accepted goal. A full queue is a BUSY answer, a stopped worker (or a closed
+    /// queue) a FAILED one: `Err` carries the status and message of that answer.
+    pub fn push(&self, job: Job) -> Result<(), (u8, String)> {
+        let mut s = self.lock();
+        if s.worker_gone || s.closed {
+            return Err((
+                MotionResult::STATUS_FAILED,
+                "generator worker stopped".to_string(),
+            ));
+        }
+        if s.jobs.len() >= self.capacity {
+            return Err((
+                MotionResult::STATUS_BUSY,
+                format!("queue full ({} goals waiting); resend later", self.capacity),
+            ));
+        }
+        s.jobs.push_back(job);
+        self.ready.notify_one();
+        Ok(())
+    }
+
+    /// Takes action goal `id` out of the queue if it still waits there (its slot is free now).
+    pub fn remove(&self, id: &GoalId) -> Option<Job> {
+        let mut s = self.lock();
+        let k = s
+            .jobs
+            .iter()
+            .position(|j| j.action.as_ref().is_some_and(|t| t.id == *id))?;
+        s.jobs.remove(k)
+    }
+
+    /// The next job, waiting for one; `None` once the queue is closed and drained.
+    pub fn pop(&self) -> Option<Job> {
+        let mut s = self.lock();
+        loop {
+            if let Some(j) = s.jobs.pop_front() {
+                return Some(j);
+            }
+            if s.closed {
+                return None;
+            }
+            s = self.ready.wait(s).unwrap_or_else(|e| e.into_inner());
+        }
+    }
+
+    /// No more jobs come: [`JobQueue::pop`] returns the waiting ones, then `None`.
+    pub fn close(&self) {
+        self.lock().closed = true;
+        self.ready.notify_all();
+    }
+
+    /// How many jobs wait.
+    pub fn len(&self) -> usize {
+        self.lock().jobs.len()
+    }
+
+    /// Whether no job waits.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// Marks the queue's worker gone when the worker thread ends (normally or by a panic), so
+/// later pushes are FAILED answers rather than jobs nobody runs.
+struct WorkerGone(Arc<JobQueue>);
+
+impl Drop for WorkerGone {
+    fn drop(&mut self) {
+        self.0.lock().worker_gone = true;
+    }
+}
+
 /// State the executor and the worker share.
 #[derive(Debug, Clone, Default)]
 pub struct Shared {
-    /// Jobs sent and not yet taken by the worker.
-    pub queued: Arc<AtomicUsize>,
     /// Whether the worker is processing a goal.
     pub in_progress: Arc<AtomicBool>,
     /// Set on SIGINT/SIGTERM/stop: jobs still queued are failed, not run.
@@ -68,7 +187,7 @@ pub struct WorkerConfig {
 /// executor stops listening on `out`.
 pub fn spawn(
     mut service: MotionService,
-    jobs: mpsc::Receiver<Job>,
+    jobs: Arc<JobQueue>,
     out: tokio::sync::mpsc::UnboundedSender<Event>,
     shared: Shared,
     config: WorkerConfig,
@@ -76,14 +195,14 @@ pub fn spawn(
     std::thread::Builder::new()
         .name("motion-worker".into())
         .spawn(move || {
+            let _gone = WorkerGone(jobs.clone());
             let generator = service.source.name();
-            for job in jobs {
-                // A job the executor already ended (cancelled in the queue) has its result and
-                // was uncounted then: it is dropped here.
+            while let Some(job) = jobs.pop() {
+                // A job the executor ended (cancelled in the queue) just as it was taken here
+                // has its result already: it is dropped.
                 if job.action.as_ref().is_some_and(|t| !t.cancel.take()) {
                     continue;
                 }
-                shared.queued.fetch_sub(1, Ordering::SeqCst);
                 if let Some(t) = &job.action {
                     let _ = out.send(Event::Started(t.id));
                 }
@@ -154,33 +273,6 @@ pub fn run_job(
     })
 }
 
-/// Queues an accepted goal (counted in `queued` while it waits). A full queue is a BUSY answer, a
-/// stopped worker a FAILED one: `Err` carries the status and message of that answer.
-pub fn enqueue(
-    tx: &mpsc::SyncSender<Job>,
-    queued: &AtomicUsize,
-    job: Job,
-    queue_size: i64,
-) -> Result<(), (u8, String)> {
-    queued.fetch_add(1, Ordering::SeqCst);
-    match tx.try_send(job) {
-        Ok(()) => Ok(()),
-        Err(e) => {
-            queued.fetch_sub(1, Ordering::SeqCst);
-            Err(match e {
-                mpsc::TrySendError::Full(_) => (
-                    MotionResult::STATUS_BUSY,
-                    format!("queue full ({queue_size} goals waiting); resend later"),
-                ),
-                mpsc::TrySendError::Disconnected(_) => (
-                    MotionResult::STATUS_FAILED,
-                    "generator worker stopped".to_string(),
-                ),
-            })
-        }
-    }
-}
-
 /// A FAILED result for `job`, without a trajectory.
 fn failed(job: &Job, message: &str, generator: &str, config: &WorkerConfig) -> Outcome {
     Outcome {
@@ -217,29 +309,79 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_full_queue_is_busy_and_a_stopped_worker_failed() {
-        let job = || Job {
+    fn action_job(n: u8) -> Job {
+        let mut b = [0u8; 16];
+        b[15] = n;
+        Job {
             goal: goal("walk", 1.0),
             received: Instant::now(),
-            action: None,
-        };
-        let (tx, rx) = mpsc::sync_channel::<Job>(1);
-        let queued = AtomicUsize::new(0);
-        assert_eq!(enqueue(&tx, &queued, job(), 1), Ok(()));
-        let (status, msg) = enqueue(&tx, &queued, job(), 1).unwrap_err();
+            action: Some(Ticket {
+                id: serde_json::from_value(serde_json::json!({ "uuid": b })).unwrap(),
+                cancel: Arc::default(),
+            }),
+        }
+    }
+
+    fn id_of(j: &Job) -> GoalId {
+        j.action.as_ref().unwrap().id
+    }
+
+    #[test]
+    fn a_full_queue_is_busy_and_a_stopped_worker_failed() {
+        let q = JobQueue::new(1);
+        assert_eq!(q.push(action_job(1)), Ok(()));
+        let (status, msg) = q.push(action_job(2)).unwrap_err();
         assert_eq!(status, MotionResult::STATUS_BUSY);
         assert_eq!(msg, "queue full (1 goals waiting); resend later");
-        assert_eq!(
-            queued.load(Ordering::SeqCst),
-            1,
-            "the refused job is not counted"
-        );
-        drop(rx);
-        let (status, msg) = enqueue(&tx, &queued, job(), 1).unwrap_err();
+        assert_eq!(q.len(), 1, "the refused job is not queued");
+        drop(WorkerGone(q.clone()));
+        let (status, msg) = q.push(action_job(3)).unwrap_err();
         assert_eq!(status, MotionResult::STATUS_FAILED);
         assert_eq!(msg, "generator worker stopped");
-        assert_eq!(queued.load(Ordering::SeqCst), 1);
+        assert_eq!(q.len(), 1);
+    }
+
+    /// The slot of a job taken out of the queue (a cancelled goal) is free at once; the jobs
+    /// around it keep their order; a closed queue is drained, then ends.
+    #[test]
+    fn a_removed_job_frees_its_slot_and_the_others_keep_their_order() {
+        let q = JobQueue::new(2);
+        let (a, b, c) = (action_job(1), action_job(2), action_job(3));
+        let (ida, idb, idc) = (id_of(&a), id_of(&b), id_of(&c));
+        q.push(a).unwrap();
+        q.push(b).unwrap();
+        assert_eq!(
+            q.push(action_job(4)).unwrap_err().0,
+            MotionResult::STATUS_BUSY
+        );
+        assert_eq!(q.remove(&ida).map(|j| id_of(&j)), Some(ida));
+        assert!(q.remove(&ida).is_none(), "removed once");
+        assert_eq!(q.push(c), Ok(()), "the removed job's slot");
+        q.close();
+        assert_eq!(
+            q.push(action_job(5)).unwrap_err().0,
+            MotionResult::STATUS_FAILED
+        );
+        assert_eq!(q.pop().map(|j| id_of(&j)), Some(idb));
+        assert_eq!(q.pop().map(|j| id_of(&j)), Some(idc));
+        assert!(q.pop().is_none() && q.is_empty());
+    }
+
+    /// The worker blocks on an empty queue and wakes for a job pushed from another thread.
+    #[test]
+    fn pop_waits_for_a_push_from_another_thread() {
+        let q = JobQueue::new(1);
+        let q2 = q.clone();
+        let t = std::thread::spawn(move || q2.pop().map(|j| id_of(&j)));
+        std::thread::sleep(Duration::from_millis(20));
+        let j = action_job(7);
+        let id = id_of(&j);
+        q.push(j).unwrap();
+        assert_eq!(t.join().unwrap(), Some(id));
+        let q2 = q.clone();
+        let t = std::thread::spawn(move || q2.pop().is_none());
+        q.close();
+        assert!(t.join().unwrap(), "close wakes a waiting pop");
     }
 
     #[test]
