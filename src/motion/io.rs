@@ -23,6 +23,8 @@ pub fn read_npy(path: impl AsRef<Path>) -> Result<ArrayD<f32>> {
             path.display()
         );
     }
+    check_npy_sizes(&bytes)
+        .map_err(|e| anyhow::anyhow!("{}: malformed .npy file: {e}", path.display()))?;
     let parsed = match ArrayD::<f32>::read_npy(&bytes[..]) {
         Err(ReadNpyError::WrongDescriptor(_)) => {
             ArrayD::<f64>::read_npy(&bytes[..]).map(|a| a.mapv(|x| x as f32))
@@ -38,6 +40,82 @@ pub fn read_npy(path: impl AsRef<Path>) -> Result<ArrayD<f32>> {
         }
         e => anyhow::anyhow!("{}: malformed .npy file: {e}", path.display()),
     })
+}
+
+/// Checks the sizes an `.npy` header announces against the bytes there are, before
+/// `ndarray-npy` allocates by them: it makes a buffer of the header length and one of the
+/// shape's element count, so a corrupt header (a length or a dimension of 2^40) would abort
+/// the process on the allocation instead of failing. The layout is numpy's (`numpy/lib/format.py`):
+/// the magic, the version (major, minor), the header length (u16 little-endian in 1.0, u32 in
+/// 2.0 and 3.0), the header (a Python dict literal with `descr`, `fortran_order`, `shape`), the
+/// data. A header this cannot read (no `shape` key) is left to `ndarray-npy`, which refuses it.
+fn check_npy_sizes(bytes: &[u8]) -> Result<()> {
+    /// The magic and the two version bytes.
+    const PREAMBLE_BYTES: usize = 8;
+    let major = *bytes.get(6).context("no version after the magic")?;
+    let len_bytes = if major == 1 { 2 } else { 4 };
+    let start = PREAMBLE_BYTES + len_bytes;
+    let len_field = bytes
+        .get(PREAMBLE_BYTES..start)
+        .context("truncated before the header length")?;
+    let header_len = len_field
+        .iter()
+        .rev()
+        .fold(0usize, |n, &b| (n << 8) | b as usize);
+    let header = bytes
+        .get(start..start.saturating_add(header_len))
+        .with_context(|| {
+            format!(
+                "the header length {header_len} runs past the end of the file ({} bytes)",
+                bytes.len()
+            )
+        })?;
+    let data_bytes = bytes.len() - start - header_len;
+    let header = String::from_utf8_lossy(header);
+    let Some(shape) = npy_header_shape(&header) else {
+        return Ok(());
+    };
+    // Every dtype this reads takes at least one byte an element; `<f8` takes 8.
+    let item_bytes = npy_header_item_bytes(&header).unwrap_or(1);
+    let needed = shape.iter().try_fold(item_bytes, |n, &d| n.checked_mul(d));
+    match needed {
+        Some(n) if n <= data_bytes as u64 => Ok(()),
+        _ => bail!(
+            "the header's shape {shape:?} needs more than the {data_bytes} bytes of data after it \
+             (truncated file or corrupt header)"
+        ),
+    }
+}
+
+/// The `shape` tuple of an `.npy` header (`'shape': (170, 22, 3)`); `None` when there is no
+/// `shape` key, and a dimension that is not a non-negative integer reads as `u64::MAX` (so the
+/// size check refuses it).
+fn npy_header_shape(header: &str) -> Option<Vec<u64>> {
+    let at = header
+        .find("'shape'")
+        .or_else(|| header.find("\"shape\""))?;
+    let rest = &header[at + "'shape'".len()..];
+    let open = rest.find('(')?;
+    let close = rest[open..].find(')')? + open;
+    Some(
+        rest[open + 1..close]
+            .split(',')
+            .map(str::trim)
+            .filter(|d| !d.is_empty())
+            .map(|d| d.parse::<u64>().unwrap_or(u64::MAX))
+            .collect(),
+    )
+}
+
+/// The element size of an `.npy` header's `descr` (`'<f4'`: 4 bytes), if it ends in digits.
+fn npy_header_item_bytes(header: &str) -> Option<u64> {
+    let at = header.find("'descr'")?;
+    let rest = &header[at + "'descr'".len()..];
+    let open = rest.find(':')? + 1;
+    let value = rest[open..].trim_start().strip_prefix('\'')?;
+    let value = &value[..value.find('\'')?];
+    let digits = value.trim_start_matches(|c: char| !c.is_ascii_digit());
+    digits.parse().ok().filter(|&n| n > 0)
 }
 
 /// Reads a `[N, D]` matrix (float32 or float64) such as a set of embeddings.
@@ -310,6 +388,49 @@ mod tests {
         let r = read_npy(&p64).unwrap();
         assert_eq!(r.shape(), &[3]);
         assert!((r[1] - 0.2).abs() < 1e-7 && r[2] == 1e10);
+    }
+
+    /// A header announcing more than the file holds fails before `ndarray-npy` allocates by it
+    /// (a 2^40-element shape aborted the process on the allocation; found by
+    /// tests/fuzz_loaders.rs).
+    #[test]
+    fn a_header_larger_than_the_file_is_refused_before_allocating() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("good.npy");
+        let a = ArrayD::<f32>::zeros(IxDyn(&[4, 22, 3]));
+        write_npy(&p, &a).unwrap();
+        let good = std::fs::read(&p).unwrap();
+        let text = String::from_utf8_lossy(&good).into_owned();
+        let header_end = 10 + u16::from_le_bytes([good[8], good[9]]) as usize;
+        let header = &text[10..header_end];
+        let huge = header.replace("(4, 22, 3)", "(1099511627776, 22, 3)");
+        let short = header.replace("(4, 22, 3)", "(5, 22, 3)");
+        let cases: [(&str, Vec<u8>, &str); 3] = [
+            (
+                "huge.npy",
+                [&good[..10], huge.as_bytes(), &good[header_end..]].concat(),
+                "needs more than the",
+            ),
+            (
+                "short.npy",
+                [&good[..10], short.as_bytes(), &good[header_end..]].concat(),
+                "shape [5, 22, 3]",
+            ),
+            (
+                "len.npy",
+                [&good[..8], &[0xff, 0xff], &good[10..]].concat(),
+                "header length 65535 runs past",
+            ),
+        ];
+        for (name, bytes, want) in cases {
+            let p = dir.path().join(name);
+            std::fs::write(&p, bytes).unwrap();
+            let e = format!("{:#}", read_npy(&p).unwrap_err());
+            assert!(
+                e.contains(name) && e.contains("malformed") && e.contains(want),
+                "{e}"
+            );
+        }
     }
 
     #[test]

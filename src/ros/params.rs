@@ -343,9 +343,11 @@ impl NodeParams {
                 serde_yaml_ng::from_str(v).unwrap_or_else(|_| Value::String(v.clone()));
             p.set(k, &value).with_context(|| format!("-p {k}:={v}"))?;
         }
-        p.resolve_names()?;
+        // The cross-parameter checks name where the values came from (a params file or -p).
+        let from = || format!("parameters from {:?} and -p", launch.params_files);
+        p.resolve_names().with_context(from)?;
         p.apply_remaps(&launch.remaps)?;
-        p.validate()?;
+        p.validate().with_context(from)?;
         Ok(p)
     }
 
