@@ -111,6 +111,10 @@ motion_node:
       # reliable | best_effort (the node's goal readers and result writers).
       reliability: reliable
       depth: 10
+    # Request/reply layout of the action's and the parameter services: fastdds (rmw_fastrtps_cpp
+    # clients, ROS 2's default) or cyclonedds (rmw_cyclonedds_cpp clients, e.g. unitree_ros2 on the
+    # G1: RMW_IMPLEMENTATION=rmw_cyclonedds_cpp). One node serves one of them (docs/ros.md).
+    service_mapping: fastdds
     # Replay each new trajectory in real time on /joint_states and /tf (for RViz).
     playback: false
     # Period of /diagnostics, seconds.

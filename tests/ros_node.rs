@@ -1232,6 +1232,95 @@ fn a_goal_cancelled_in_the_queue_ends_at_once_and_frees_its_slot() {
         1,
         "one CANCELED result line: {log}"
     );
+    assert_eq!(
+        log.matches("rejected (BUSY): queue full").count(),
+        1,
+        "{log}"
+    );
+}
+
+/// `service_mapping:=cyclonedds`: a client speaking rmw_cyclonedds_cpp's request/reply layout
+/// (each request and reply sample starts with `cdds_request_header_t { uint64 guid; int64 seq }`,
+/// the reply repeating its request's) calls `list_parameters`, sends a goal that gets its
+/// feedback and SUCCEEDED result, and cancels a goal while it samples; every reply carries one
+/// of the client's own request headers.
+#[test]
+fn a_cyclone_dds_client_calls_the_action_and_the_parameter_services() {
+    let Some(py) = python() else { return };
+    let Some(_slot) = guard() else {
+        return;
+    };
+    let node = NodeProc::start(
+        77,
+        &[
+            "service_mapping:=cyclonedds",
+            "stand_in.delay_s:=1.0",
+            "steps:=10",
+            "num_candidates:=1",
+            "gate.publish_failed:=true",
+        ],
+    );
+    let v = peer(
+        &py,
+        77,
+        &[
+            "cyclone_mapping",
+            "--cancel-after-step",
+            "2",
+            "--timeout",
+            "60",
+        ],
+    );
+    let names: Vec<&str> = v["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap())
+        .collect();
+    // Every parameter the node declares, read independently of the node's own list.
+    let want = reindiffuse::ros::params::NodeParams::default().values();
+    assert!(names.contains(&"service_mapping"), "{names:?}");
+    for (n, _) in &want {
+        assert!(names.contains(n), "list_parameters lacks {n}: {names:?}");
+    }
+    assert_eq!(v["a_accepted"], true, "{v}");
+    let fb = v["a_feedback"].as_array().unwrap();
+    assert_eq!(fb[0][0], "queued", "{fb:?}");
+    let steps: Vec<u64> = fb
+        .iter()
+        .filter(|f| f[0] == "sampling")
+        .map(|f| f[2].as_u64().unwrap())
+        .collect();
+    assert_eq!(steps, (1..=10).collect::<Vec<u64>>(), "{fb:?}");
+    let a = &v["a_result"];
+    assert_eq!(a["action_status"], 4, "SUCCEEDED: {a}");
+    assert_eq!(a["trajectory_points"], 40, "2 s at 20 fps: {a}");
+    assert_eq!(v["b_accepted"], true);
+    assert_eq!(v["b_cancel"][0], 0, "ERROR_NONE: {v}");
+    assert_eq!(v["b_cancel"][1], serde_json::json!([v["ids"]["b"]]));
+    let b = &v["b_result"];
+    assert_eq!(b["action_status"], 5, "CANCELED: {b}");
+    assert!(
+        b["status_message"]
+            .as_str()
+            .unwrap()
+            .starts_with("canceled while sampling"),
+        "{b}"
+    );
+    assert_eq!(b["trajectory_points"], 0);
+    assert_eq!(v["statuses"], serde_json::json!({"a": 4, "b": 5}));
+    assert_eq!(v["unknown_cancel"], 2, "ERROR_UNKNOWN_GOAL_ID");
+    assert_eq!(v["foreign_replies"], 0, "replies without our header: {v}");
+    assert_eq!(v["foreign_parameter_replies"], 0, "{v}");
+    eprintln!(
+        "Cyclone DDS mapping: {} parameters listed; A {} feedback messages; B cancelled, result {:.1} ms after the cancel",
+        names.len(),
+        fb.len(),
+        v["b_cancel_to_result_ms"].as_f64().unwrap()
+    );
+    let (status, log) = node.stop();
+    assert!(status.success(), "{log}");
+    assert!(log.contains("services for cyclonedds clients"), "{log}");
 }
 
 /// rclpy's own `ActionClient` with `reindiffuse_msgs` built by `scripts/build-msgs.sh` (the venv

@@ -364,9 +364,10 @@ pub enum Request {
 impl Endpoint {
     /// Creates the action server `name` (resolved, absolute) with the QoS rclpy's action
     /// clients use: reliable volatile services and feedback (keep-last 10), a transient-local
-    /// status (keep-last 1). Services use the Enhanced request mapping of rmw_fastrtps (ROS 2's
-    /// default RMW).
-    pub fn create(node: &mut Node, name: &str) -> Result<Endpoint> {
+    /// status (keep-last 1). The three services use `mapping` (the parameter `service_mapping`:
+    /// rmw_fastrtps's Enhanced mapping, ROS 2's default, or rmw_cyclonedds's request header,
+    /// [`super::mapping`]).
+    pub fn create(node: &mut Node, name: &str, mapping: ServiceMapping) -> Result<Endpoint> {
         let n =
             Name::parse(name).map_err(|e| anyhow::anyhow!("bad action name {name:?}: {e:?}"))?;
         let volatile = QosProfile::publisher_default()
@@ -384,7 +385,7 @@ impl Endpoint {
         };
         let server = node
             .create_action_server(
-                ServiceMapping::Enhanced,
+                mapping,
                 &n,
                 &ActionTypeName::new(ACTION_TYPE.0, ACTION_TYPE.1),
                 qos,

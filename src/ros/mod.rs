@@ -12,11 +12,13 @@
 //! - [`mdm`]: the MDM checkpoint as the motion source (`model_path`).
 //! - [`service`]: goal validation and the generate -> retarget -> check -> pick loop, DDS-free.
 //! - [`action`]: the action `/generate_motion` (goal table, cancel policy, result requests).
+//! - [`mapping`]: the services' request/reply mapping (Fast DDS's or Cyclone DDS's).
 //! - [`clock`]: the node's ROS time (the wall clock, or `/clock` with `use_sim_time`).
 //! - [`node`]: the ros2-client node, worker thread, bounded queue, signals.
 pub mod action;
 pub mod blend;
 pub mod clock;
+pub mod mapping;
 pub mod mdm;
 pub mod msgs;
 pub mod node;

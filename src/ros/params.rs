@@ -103,6 +103,8 @@ pub struct NodeParams {
     /// The action `reindiffuse_msgs/action/GenerateMotion` (parameter `actions.generate_motion`).
     pub action_generate_motion: String,
     pub qos_reliability: Reliability,
+    /// The services' request/reply mapping (parameter `service_mapping`, [`super::mapping`]).
+    pub service_mapping: ros2_client::ServiceMapping,
     pub qos_depth: i64,
     pub playback: bool,
     pub diagnostics_period_s: f64,
@@ -168,6 +170,7 @@ impl Default for NodeParams {
             topic_joint_states_in: "joint_states".into(),
             action_generate_motion: "generate_motion".into(),
             qos_reliability: Reliability::Reliable,
+            service_mapping: ros2_client::ServiceMapping::Enhanced,
             qos_depth: 10,
             playback: false,
             diagnostics_period_s: 1.0,
@@ -576,6 +579,10 @@ impl NodeParams {
                 }
             }
             "qos.depth" => self.qos_depth = int(name, v, 1, 10_000)?,
+            "service_mapping" => {
+                self.service_mapping = super::mapping::parse(&string(name, v)?)
+                    .map_err(|e| anyhow::anyhow!("parameter {name}: {e}"))?
+            }
             "playback" => self.playback = boolean(name, v)?,
             "diagnostics_period_s" => self.diagnostics_period_s = float(name, v, 0.05, 3600.0)?,
             "domain_id" => self.domain_id = int(name, v, -1, 232)?,
@@ -670,6 +677,10 @@ impl NodeParams {
             ),
             ("qos.reliability", S(reliability.into())),
             ("qos.depth", I(self.qos_depth)),
+            (
+                "service_mapping",
+                S(super::mapping::name(self.service_mapping).into()),
+            ),
             ("playback", B(self.playback)),
             ("diagnostics_period_s", D(self.diagnostics_period_s)),
             ("domain_id", I(self.domain_id)),

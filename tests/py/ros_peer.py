@@ -103,29 +103,55 @@ def sections(path):
     return secs
 
 
-def action_types(pkg, name, path):
+def with_request_header(fields, mapping):
+    """The fields of a service request or reply sample under `mapping`: as they are for
+    "fastdds" (rmw_fastrtps's Enhanced mapping: the request id is the DDS sample identity), and
+    after rmw_cyclonedds_cpp's request header for "cyclonedds": its serdata writes
+    `cdds_request_header_t { uint64_t guid; int64_t seq; }` (the client's id, the request's
+    number) in the sample's CDR stream before the request's own fields, and a reply repeats its
+    request's header. Two leading CDR fields of a struct give exactly those bytes."""
+    from cyclonedds.idl import types as t
+    if mapping == "fastdds":
+        return fields
+    assert mapping == "cyclonedds", mapping
+    return {"cdds_guid": t.uint64, "cdds_seq": t.int64, **fields}
+
+
+def srv_types(pkg, name, mapping):
+    """The request and reply types of service pkg/srv/name (from its .srv in the venv's share),
+    as rosidl names them on the wire: `<pkg>::srv::dds_::<Name>_Request_` / `_Response_`."""
+    from cyclonedds.idl import make_idl_struct
+    path = os.path.join(sys.prefix, "share", pkg, "srv", name + ".srv")
+    req_f, resp_f = (idl_fields(pkg, s) for s in sections(path))
+    ns = f"{pkg}::srv::dds_::{name}"
+    return (make_idl_struct(f"{name}_Request", f"{ns}_Request_", with_request_header(req_f, mapping)),
+            make_idl_struct(f"{name}_Response", f"{ns}_Response_", with_request_header(resp_f, mapping)))
+
+
+def action_types(pkg, name, path, mapping="fastdds"):
     """The DDS types of action pkg/action/name, as ROS 2 (rosidl) names them on the wire:
     `<pkg>::action::dds_::<Name>_SendGoal_Request_` etc. (the types ros2-client's
-    `create_action_server` uses)."""
+    `create_action_server` uses); the services' requests and replies laid out for `mapping`
+    ([`with_request_header`])."""
     from cyclonedds.idl import make_idl_struct
     from cyclonedds.idl import types as t
     goal_f, result_f, feedback_f = (idl_fields(pkg, s) for s in sections(path))
     ns = f"{pkg}::action::dds_::{name}"
     mk = lambda suffix, fields: make_idl_struct(f"{name}{suffix}", f"{ns}{suffix}_", fields)
+    srv = lambda suffix, fields: mk(suffix, with_request_header(fields, mapping))
     goal, result, feedback = mk("_Goal", goal_f), mk("_Result", result_f), mk("_Feedback", feedback_f)
     uuid = idl_type("unique_identifier_msgs", "UUID")
     time_t = idl_type("builtin_interfaces", "Time")
-    share = os.path.join(sys.prefix, "share", "action_msgs", "srv", "CancelGoal.srv")
-    cancel_req_f, cancel_resp_f = (idl_fields("action_msgs", s) for s in sections(share))
+    cancel_req, cancel_resp = srv_types("action_msgs", "CancelGoal", mapping)
     return {
         "goal": goal, "result": result, "feedback": feedback, "uuid": uuid,
-        "send_goal_req": mk("_SendGoal_Request", {"goal_id": uuid, "goal": goal}),
-        "send_goal_resp": mk("_SendGoal_Response", {"accepted": bool, "stamp": time_t}),
-        "get_result_req": mk("_GetResult_Request", {"goal_id": uuid}),
-        "get_result_resp": mk("_GetResult_Response", {"status": t.int8, "result": result}),
+        "send_goal_req": srv("_SendGoal_Request", {"goal_id": uuid, "goal": goal}),
+        "send_goal_resp": srv("_SendGoal_Response", {"accepted": bool, "stamp": time_t}),
+        "get_result_req": srv("_GetResult_Request", {"goal_id": uuid}),
+        "get_result_resp": srv("_GetResult_Response", {"status": t.int8, "result": result}),
         "feedback_msg": mk("_FeedbackMessage", {"goal_id": uuid, "feedback": feedback}),
-        "cancel_req": make_idl_struct("CancelGoal_Request", "action_msgs::srv::dds_::CancelGoal_Request_", cancel_req_f),
-        "cancel_resp": make_idl_struct("CancelGoal_Response", "action_msgs::srv::dds_::CancelGoal_Response_", cancel_resp_f),
+        "cancel_req": cancel_req,
+        "cancel_resp": cancel_resp,
         "status": idl_type("action_msgs", "GoalStatusArray"),
         "goal_info": idl_type("action_msgs", "GoalInfo"),
         "time": time_t,
@@ -162,22 +188,53 @@ def valid(samples):
     return [m for m in samples if not isinstance(m, InvalidSample)]
 
 
+class RequestIds:
+    """The request ids of one client under a service mapping: for "cyclonedds", rmw_cyclonedds's
+    header (a 64-bit client id, as its `pubiid`, and a request counter) put in each request, and
+    the test of a reply against it (the client id is ours, the number one we sent); for
+    "fastdds", nothing to add and nothing to test (the server answers the DDS sample identity)."""
+
+    def __init__(self, mapping):
+        self.mapping = mapping
+        self.guid = int.from_bytes(os.urandom(8), "little")
+        self.seq = 0
+        self.sent = set()
+
+    def make(self, cls, **fields):
+        if self.mapping == "cyclonedds":
+            self.seq += 1
+            self.sent.add(self.seq)
+            fields = {"cdds_guid": self.guid, "cdds_seq": self.seq, **fields}
+        return cls(**fields)
+
+    def ours(self, reply, seqs=None):
+        if self.mapping != "cyclonedds":
+            return True
+        return reply.cdds_guid == self.guid and (reply.cdds_seq in (seqs if seqs is not None else self.sent))
+
+
 class CycloneActionClient:
     """A ROS 2 action client on plain Cyclone DDS, as rcl_action lays an action out on DDS: the
     services send_goal, cancel_goal and get_result as request/reply topic pairs
     (`rq<action>/_action/send_goalRequest`, `rr<action>/_action/send_goalReply`, ...) and the
-    topics `rt<action>/_action/feedback` and `.../status` (transient local). Requests carry no
-    header (the Enhanced mapping of rmw_fastrtps: the server answers the request's sample
-    identity); replies are not matched by identity, so this client keeps one request per service
-    in flight and tells results apart by their MotionResult.goal_id (the goal's UUID in hex)."""
+    topics `rt<action>/_action/feedback` and `.../status` (transient local).
 
-    def __init__(self, dp, action, pkg="reindiffuse_msgs", name="GenerateMotion"):
+    `mapping` "fastdds": requests carry no header (the Enhanced mapping of rmw_fastrtps: the
+    server answers the request's sample identity); replies are not matched by identity, so this
+    client keeps one request per service in flight and tells results apart by their
+    MotionResult.goal_id (the goal's UUID in hex). "cyclonedds": rmw_cyclonedds_cpp's layout
+    ([`with_request_header`]); a reply counts only when its header is one of our requests'."""
+
+    def __init__(self, dp, action, pkg="reindiffuse_msgs", name="GenerateMotion", mapping="fastdds"):
         from cyclonedds.core import Policy, Qos
         from cyclonedds.pub import DataWriter
         from cyclonedds.sub import DataReader
         from cyclonedds.topic import Topic
         from cyclonedds.util import duration
-        self.T = action_types(pkg, name, os.path.join(REPO, "msg", "action", name + ".action"))
+        self.T = action_types(pkg, name, os.path.join(REPO, "msg", "action", name + ".action"), mapping)
+        self.ids = RequestIds(mapping)
+        # Replies of other clients (another guid) or of no request of ours: must stay zero.
+        self.foreign_replies = 0
         base = action + "/_action/"
         qos = cyclone_qos(100)
         self.pairs = {}
@@ -216,6 +273,9 @@ class CycloneActionClient:
             for g, st in self.statuses.items():
                 self.status_times.setdefault((g, st), now)
         for m in valid(self.pairs["get_result"][1].take(N=100)):
+            if not self.ids.ours(m):
+                self.foreign_replies += 1
+                continue
             self.results[m.result.result.goal_id] = (now, int(m.status), m)
 
     def call(self, srv, req, timeout_s, retry_s=None):
@@ -225,14 +285,22 @@ class CycloneActionClient:
         w, r = self.pairs[srv]
         r.take(N=100)
         sent = [0.0]
+        seqs = set()
         got = []
 
         def step():
             now = time.monotonic()
             if not sent[0] or (retry_s and now - sent[0] > retry_s):
-                w.write(req() if callable(req) else req)
+                sample = req() if callable(req) else req
+                if self.ids.mapping == "cyclonedds":
+                    seqs.add(sample.cdds_seq)
+                w.write(sample)
                 sent[0] = now
-            got.extend(valid(r.take(N=1)))
+            for m in valid(r.take(N=1)):
+                if self.ids.ours(m, seqs):
+                    got.append(m)
+                else:
+                    self.foreign_replies += 1
             if not got:
                 self.pump()
                 time.sleep(0.005)
@@ -251,19 +319,19 @@ class CycloneActionClient:
 
         def req():
             ids.append(os.urandom(16))
-            return self.T["send_goal_req"](goal_id=self.T["uuid"](uuid=list(ids[-1])), goal=goal)
+            return self.ids.make(self.T["send_goal_req"], goal_id=self.T["uuid"](uuid=list(ids[-1])), goal=goal)
         resp = self.call("send_goal", req, timeout_s, retry_s)
         return ids[-1].hex(), bool(resp.accepted)
 
     def cancel(self, goal_hex, timeout_s, retry_s=None):
         info = self.T["goal_info"](goal_id=self.T["uuid"](uuid=list(bytes.fromhex(goal_hex))),
                                    stamp=self.T["time"](sec=0, nanosec=0))
-        resp = self.call("cancel_goal", self.T["cancel_req"](goal_info=info), timeout_s, retry_s)
+        resp = self.call("cancel_goal", lambda: self.ids.make(self.T["cancel_req"], goal_info=info), timeout_s, retry_s)
         return int(resp.return_code), [bytes(g.goal_id.uuid).hex() for g in resp.goals_canceling]
 
     def request_result(self, goal_hex):
         w, _ = self.pairs["get_result"]
-        w.write(self.T["get_result_req"](goal_id=self.T["uuid"](uuid=list(bytes.fromhex(goal_hex)))))
+        w.write(self.ids.make(self.T["get_result_req"], goal_id=self.T["uuid"](uuid=list(bytes.fromhex(goal_hex)))))
 
     def wait(self, timeout_s, cond, what):
         def step():
@@ -410,6 +478,73 @@ def cmd_burst(a):
     c.wait(T, lambda: c.statuses is not None and all(g in c.statuses for g in ids)
            and c.statuses[w_id] == 4, "the final goal statuses")
     res["statuses"] = {k: c.statuses[g] for k, g in zip("xyzw", ids)}
+    out(res)
+
+
+def cyclone_list_parameters(dp, node, timeout_s):
+    """`ros2 param list` as an rmw_cyclonedds_cpp client sends it: ListParameters on
+    `rq<node>/list_parametersRequest` with the request header, the reply on
+    `rr<node>/list_parametersReply` kept when its header is ours. Resent each second until the
+    service answers (discovery). Returns (names, foreign replies seen)."""
+    from cyclonedds.pub import DataWriter
+    from cyclonedds.sub import DataReader
+    from cyclonedds.topic import Topic
+    req_t, resp_t = srv_types("rcl_interfaces", "ListParameters", "cyclonedds")
+    w = DataWriter(dp, Topic(dp, f"rq{node}/list_parametersRequest", req_t), qos=cyclone_qos())
+    r = DataReader(dp, Topic(dp, f"rr{node}/list_parametersReply", resp_t), qos=cyclone_qos(100))
+    ids = RequestIds("cyclonedds")
+    got, foreign, sent = [], [0], [0.0]
+
+    def step():
+        now = time.monotonic()
+        if now - sent[0] > 1.0:
+            w.write(ids.make(req_t, prefixes=[], depth=0))
+            sent[0] = now
+        for m in valid(r.take(N=10)):
+            if ids.ours(m):
+                got.append(m)
+            else:
+                foreign[0] += 1
+        if not got:
+            time.sleep(0.01)
+        return bool(got)
+    if not deadline_loop(timeout_s, step):
+        raise SystemExit("no reply from list_parameters in the Cyclone DDS mapping")
+    return sorted(got[0].result.names), foreign[0]
+
+
+def cmd_cyclone_mapping(a):
+    """rmw_cyclonedds_cpp's request/reply layout against a node started with
+    service_mapping:=cyclonedds: list_parameters, a goal with its feedback and result, then a goal
+    cancelled while it samples; every reply must carry one of our request headers."""
+    dp = cyclone_participant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
+    c = CycloneActionClient(dp, a.action, mapping="cyclonedds")
+    if not deadline_loop(a.timeout, lambda: c.matched() or time.sleep(0.02)):
+        raise SystemExit("cyclone action client never matched motion_node's action")
+    T = a.timeout
+    res = {}
+    res["parameters"], res["foreign_parameter_replies"] = cyclone_list_parameters(dp, a.node, T)
+    a_id, ok = c.send_goal(c.goal_msg("a person walks forward", duration_s=2.0), T, retry_s=1.0)
+    res["a_accepted"] = ok
+    c.request_result(a_id)
+    c.wait(T, lambda: a_id in c.results, "the result of goal A")
+    res["a_feedback"] = [list(f[2:]) for f in c.feedback_of(a_id)]
+    res["a_result"] = action_result_summary(c.results[a_id][1], c.results[a_id][2])
+    b_id, b_ok = c.send_goal(c.goal_msg("a person runs", duration_s=2.0), T)
+    res["b_accepted"] = b_ok
+    c.request_result(b_id)
+    c.wait(T, lambda: any(f[2] == "sampling" and f[4] >= a.cancel_after_step for f in c.feedback_of(b_id)),
+           f"goal B at step {a.cancel_after_step}")
+    t_cancel = time.monotonic()
+    res["b_cancel"] = c.cancel(b_id, T)
+    c.wait(T, lambda: b_id in c.results, "the result of the cancelled goal B")
+    res["b_cancel_to_result_ms"] = (c.results[b_id][0] - t_cancel) * 1e3
+    res["b_result"] = action_result_summary(c.results[b_id][1], c.results[b_id][2])
+    c.wait(T, lambda: c.statuses is not None and c.statuses.get(b_id) == 5, "goal B's CANCELED status")
+    res["statuses"] = {"a": c.statuses.get(a_id), "b": c.statuses.get(b_id)}
+    res["unknown_cancel"] = c.cancel(os.urandom(16).hex(), T)[0]
+    res["foreign_replies"] = c.foreign_replies
+    res["ids"] = {"a": a_id, "b": b_id}
     out(res)
 
 
@@ -792,9 +927,15 @@ def main():
     p = sp.add_parser("burst")
     p.add_argument("--action", default="/generate_motion")
     p.add_argument("--timeout", type=float, default=60)
+    p = sp.add_parser("cyclone_mapping")
+    p.add_argument("--action", default="/generate_motion")
+    p.add_argument("--node", default="/motion_node")
+    p.add_argument("--cancel-after-step", type=int, default=3)
+    p.add_argument("--timeout", type=float, default=60)
     a = ap.parse_args()
     {"trajectory": cmd_trajectory, "flood": cmd_flood, "goal_ex": cmd_goal_ex, "playback": cmd_playback,
-     "blend": cmd_blend, "action": cmd_action, "burst": cmd_burst, "params": cmd_params}[a.cmd](a)
+     "blend": cmd_blend, "action": cmd_action, "burst": cmd_burst, "params": cmd_params,
+     "cyclone_mapping": cmd_cyclone_mapping}[a.cmd](a)
 
 
 if __name__ == "__main__":

@@ -476,7 +476,8 @@ async fn serve(
     let options = values.iter().fold(
         NodeOptions::new()
             .enable_rosout(true)
-            .start_parameter_services(true),
+            .start_parameter_services(true)
+            .parameter_service_mapping(params.service_mapping),
         |o, (n, v)| o.declare_parameter(n, v.clone()),
     );
     // ros2-client also validates the declared values at creation: only those pass.
@@ -511,7 +512,11 @@ async fn serve(
         sub_joint_states,
         sub_clock,
     } = Entities::create(&ctx, &mut node, &node_name, &params)?;
-    let mut endpoint = Endpoint::create(&mut node, &params.action_generate_motion)?;
+    let mut endpoint = Endpoint::create(
+        &mut node,
+        &params.action_generate_motion,
+        params.service_mapping,
+    )?;
     pub_desc
         .publish(StringMsg {
             data: robot.urdf_xml.clone(),
@@ -529,13 +534,14 @@ async fn serve(
     let service_joint_names = service.retargeter.joint_names().to_vec();
     let clock = service.clock.clone();
     logger.log("INFO", format!(
-            "ready on domain {domain}{}: generator: {generator}; {}; {}; robot {} ({} joints); queue {}",
+            "ready on domain {domain}{}: generator: {generator}; {}; {}; robot {} ({} joints); queue {}; services for {} clients",
             if localhost { " (localhost only)" } else { "" },
             pipeline.retargeter,
             pipeline.checker,
             robot.name,
             service_joint_names.len(),
-            params.queue_size
+            params.queue_size,
+            super::mapping::name(params.service_mapping)
         ),
     );
 
