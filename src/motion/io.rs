@@ -75,6 +75,18 @@ fn check_npy_sizes(bytes: &[u8]) -> Result<()> {
     let Some(shape) = npy_header_shape(&header) else {
         return Ok(());
     };
+    // ndarray refuses (by a panic inside ndarray-npy) a shape whose non-zero lengths multiply
+    // past isize::MAX, even when a zero length makes the array empty.
+    let nonzero = shape
+        .iter()
+        .filter(|&&d| d != 0)
+        .try_fold(1u64, |n, &d| n.checked_mul(d))
+        .filter(|&n| n <= isize::MAX as u64);
+    ensure!(
+        nonzero.is_some(),
+        "the header's shape {shape:?} is too large for an array (its lengths multiply past \
+         2^63)"
+    );
     // Every dtype this reads takes at least one byte an element; `<f8` takes 8.
     let item_bytes = npy_header_item_bytes(&header).unwrap_or(1);
     let needed = shape.iter().try_fold(item_bytes, |n, &d| n.checked_mul(d));
@@ -405,7 +417,14 @@ mod tests {
         let header = &text[10..header_end];
         let huge = header.replace("(4, 22, 3)", "(1099511627776, 22, 3)");
         let short = header.replace("(4, 22, 3)", "(5, 22, 3)");
-        let cases: [(&str, Vec<u8>, &str); 3] = [
+        // Empty (a zero length) but past isize: ndarray-npy panicked on it (the fuzzer's).
+        let empty_huge = header.replace("(4, 22, 3)", "(0, 9223372036854775807, 21)");
+        let cases: [(&str, Vec<u8>, &str); 4] = [
+            (
+                "empty_huge.npy",
+                [&good[..10], empty_huge.as_bytes(), &good[header_end..]].concat(),
+                "too large for an array",
+            ),
             (
                 "huge.npy",
                 [&good[..10], huge.as_bytes(), &good[header_end..]].concat(),
