@@ -30,6 +30,6 @@ if [ $# -eq 0 ]; then
   echo "test.sh: the tests that read ../shared, again without it (REINDIFFUSE_SHARED=$empty)"
   REINDIFFUSE_SHARED=$empty "${un[@]}" bash -c "$ns" netns cargo test --locked --offline \
     --test eval_kinematic --test cli_motion --test physics_check --test robot_retarget \
-    --test mdm_parity --test mdm_diffusion --test text_minilm --test eval_stats
+    --test mdm_parity --test mdm_diffusion --test text_minilm --test eval_stats --test fuzz_loaders
   rmdir "$empty"
 fi
