@@ -50,6 +50,24 @@ impl ToParameter for Reliability {
     }
 }
 
+/// The words of `service_mapping` ([`super::mapping`]).
+const SERVICE_MAPPING: OneOf<ros2_client::ServiceMapping> = OneOf(&[
+    (
+        super::mapping::FASTDDS,
+        ros2_client::ServiceMapping::Enhanced,
+    ),
+    (
+        super::mapping::CYCLONEDDS,
+        ros2_client::ServiceMapping::Cyclone,
+    ),
+]);
+
+impl ToParameter for ros2_client::ServiceMapping {
+    fn to_parameter(&self) -> ros2_client::ParameterValue {
+        ros2_client::ParameterValue::String(super::mapping::name(*self).into())
+    }
+}
+
 // The one declaration of every parameter: its field (and doc comment, which is also its line in
 // docs/ros.md's table), its default, and the kind that parses and range-checks it. Names, defaults
 // and ranges are the node's contract (params files in params/, `-p name:=value`). A group
@@ -121,6 +139,10 @@ declare_params! {
             playback: bool = false, Bool;
             /// Period of the diagnostics, seconds.
             diagnostics_period_s: f64 = 1.0, Float(0.05, 3600.0);
+            /// The request/reply mapping of the action's and the parameter services: `fastdds`
+            /// (rmw_fastrtps_cpp clients) or `cyclonedds` (rmw_cyclonedds_cpp clients, e.g.
+            /// Unitree's `unitree_ros2`); one node serves one kind ([`super::mapping`]).
+            service_mapping: ros2_client::ServiceMapping = ros2_client::ServiceMapping::Enhanced, SERVICE_MAPPING;
             /// DDS domain; -1: `ROS_DOMAIN_ID` from the environment, else 0.
             domain_id: i64 = -1, Int(-1, 232);
             /// Discovery on loopback only; also on with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`
@@ -391,9 +413,11 @@ impl NodeParams {
                 serde_yaml_ng::from_str(v).unwrap_or_else(|_| Value::String(v.clone()));
             p.set(k, &value).with_context(|| format!("-p {k}:={v}"))?;
         }
-        p.resolve_names()?;
+        // The cross-parameter checks name where the values came from (a params file or -p).
+        let from = || format!("parameters from {:?} and -p", launch.params_files);
+        p.resolve_names().with_context(from)?;
         p.apply_remaps(&launch.remaps)?;
-        p.validate()?;
+        p.validate().with_context(from)?;
         Ok(p)
     }
 
