@@ -212,18 +212,47 @@ impl GaussianDiffusion {
         F: FnMut(&Tensor, &Tensor) -> Tensor,
         P: FnMut(usize) -> ControlFlow<()>,
     {
+        self.chain_until(
+            &mut model,
+            shape,
+            device,
+            rng,
+            &mut on_step,
+            |x0, x, t, i, rng| {
+                let noise = if i > 0 {
+                    rng.randn(shape, device)
+                } else {
+                    x.zeros_like()
+                };
+                self.p_sample(&x0, x, t, &noise)
+            },
+        )
+    }
+
+    /// The chain every sampler walks: pure noise (the first draw of `rng`), then for the steps
+    /// `i = T-1 .. 0` the model's x0 prediction at `t` (the tensor of `i`) and
+    /// `step(x0, x_t, t, i, rng)` for `x_{t-1}`;
+    /// `on_step` after each step as in [`Self::p_sample_loop_until`].
+    pub(crate) fn chain_until<F, P, S>(
+        &self,
+        model: &mut F,
+        shape: &[i64],
+        device: Device,
+        rng: &mut NoiseRng,
+        on_step: &mut P,
+        mut step: S,
+    ) -> Option<Tensor>
+    where
+        F: FnMut(&Tensor, &Tensor) -> Tensor,
+        P: FnMut(usize) -> ControlFlow<()>,
+        S: FnMut(Tensor, &Tensor, &Tensor, usize, &mut NoiseRng) -> Tensor,
+    {
         let b = shape[0];
         let mut x = rng.randn(shape, device);
         for i in (0..self.num_steps()).rev() {
             let t = Tensor::full([b], i as i64, (Kind::Int64, device));
-            let tm = self.model_timesteps(&t);
-            let x0 = model(&x, &tm);
-            let noise = if i > 0 {
-                rng.randn(shape, device)
-            } else {
-                x.zeros_like()
-            };
-            x = self.p_sample(&x0, &x, &t, &noise);
+            let x0 = model(&x, &self.model_timesteps(&t));
+            x = step(x0, &x, &t, i, rng);
             if on_step(self.num_steps() - i).is_break() {
                 return None;
             }

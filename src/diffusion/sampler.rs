@@ -7,7 +7,7 @@ use super::gaussian::GaussianDiffusion;
 use super::noise::NoiseRng;
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
-use tch::{Device, Kind, Tensor};
+use tch::{Device, Tensor};
 
 /// How a motion is drawn from the respaced schedule: one model call per step for each.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
@@ -104,18 +104,17 @@ impl GaussianDiffusion {
         F: FnMut(&Tensor, &Tensor) -> Tensor,
         P: FnMut(usize) -> ControlFlow<()>,
     {
-        let b = shape[0];
-        let mut x = rng.randn(shape, device);
-        for i in (0..self.num_steps()).rev() {
-            let t = Tensor::full([b], i as i64, (Kind::Int64, device));
-            let x0 = model(&x, &self.model_timesteps(&t));
-            let noise = (eta > 0.0 && i > 0).then(|| rng.randn(shape, device));
-            x = self.ddim_step(&x0, &x, i, eta, noise.as_ref());
-            if on_step(self.num_steps() - i).is_break() {
-                return None;
-            }
-        }
-        Some(x)
+        self.chain_until(
+            &mut model,
+            shape,
+            device,
+            rng,
+            &mut on_step,
+            |x0, x, _, i, rng| {
+                let noise = (eta > 0.0 && i > 0).then(|| rng.randn(shape, device));
+                self.ddim_step(&x0, x, i, eta, noise.as_ref())
+            },
+        )
     }
 
     /// DPM-Solver++(2M) from pure noise (Lu et al. 2022, Algorithm 2; k-diffusion's
@@ -137,35 +136,35 @@ impl GaussianDiffusion {
         F: FnMut(&Tensor, &Tensor) -> Tensor,
         P: FnMut(usize) -> ControlFlow<()>,
     {
-        let b = shape[0];
-        let mut x = rng.randn(shape, device);
         let lambda = |ac: f64| 0.5 * (ac / (1.0 - ac)).ln();
         let mut prev: Option<(Tensor, f64)> = None; // (x0 of the step before, its h)
-        for i in (0..self.num_steps()).rev() {
-            let t = Tensor::full([b], i as i64, (Kind::Int64, device));
-            let x0 = model(&x, &self.model_timesteps(&t));
-            let (ac, ac_next) = (self.alphas_cumprod[i], self.alphas_cumprod_prev[i]);
-            if ac_next >= 1.0 {
-                x = x0;
-                prev = None;
-            } else {
-                let h = lambda(ac_next) - lambda(ac);
-                let d = match &prev {
-                    Some((x0_prev, h_prev)) => {
-                        let r = h_prev / h;
-                        &x0 * (1.0 + 0.5 / r) - x0_prev * (0.5 / r)
-                    }
-                    None => x0.shallow_clone(),
-                };
-                let (sigma, sigma_next) = ((1.0 - ac).sqrt(), (1.0 - ac_next).sqrt());
-                x = &x * (sigma_next / sigma) - d * (ac_next.sqrt() * (-h).exp_m1());
-                prev = Some((x0, h));
-            }
-            if on_step(self.num_steps() - i).is_break() {
-                return None;
-            }
-        }
-        Some(x)
+        self.chain_until(
+            &mut model,
+            shape,
+            device,
+            rng,
+            &mut on_step,
+            |x0, x, _, i, _| {
+                let (ac, ac_next) = (self.alphas_cumprod[i], self.alphas_cumprod_prev[i]);
+                if ac_next >= 1.0 {
+                    prev = None;
+                    x0
+                } else {
+                    let h = lambda(ac_next) - lambda(ac);
+                    let d = match &prev {
+                        Some((x0_prev, h_prev)) => {
+                            let r = h_prev / h;
+                            &x0 * (1.0 + 0.5 / r) - x0_prev * (0.5 / r)
+                        }
+                        None => x0.shallow_clone(),
+                    };
+                    let (sigma, sigma_next) = ((1.0 - ac).sqrt(), (1.0 - ac_next).sqrt());
+                    let next = x * (sigma_next / sigma) - d * (ac_next.sqrt() * (-h).exp_m1());
+                    prev = Some((x0, h));
+                    next
+                }
+            },
+        )
     }
 
     /// Sampling from pure noise with `sampler` (see [`Sampler`]); `model`, `rng` and `on_step`
