@@ -54,6 +54,12 @@ motion_node:
       max_residual_fraction: 0.1
       max_effort_ratio: 1.0
       allowed_frame_fraction: 0.05
+    # Prompt coverage (eval::coverage; with a checkpoint that ships captions.json/.npy, as
+    # models/default does): an uncovered goal (nearest training caption under cosine 0.70, or the
+    # motion classifier not finding the family it names) is served with a warning, or with
+    # reject: true failed with the reason before sampling. Every MotionResult says (coverage_*).
+    coverage:
+      reject: false
     # Friction coefficient between sole and floor (dynamics check and balance filter).
     friction_mu: 0.7
     # On a robot_map robot, publish the balance filter's trajectory (robot::balance: the pelvis

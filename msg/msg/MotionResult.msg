@@ -28,3 +28,13 @@ trajectory_msgs/JointTrajectory trajectory
 geometry_msgs/Pose[] root_poses
 PhysicsReport physics
 Timings timings
+# Prompt coverage (eval::coverage), when the checkpoint ships a caption index (captions.json/.npy).
+# false: unknown (no index, e.g. the stand-in generator), and covered is false.
+bool coverage_known
+# The prompt is near a training caption (cosine >= 0.70) and, once sampled, the chosen motion shows
+# the family those captions name (the kinematic classifier).
+bool covered
+# Cosine of the nearest training caption in the model's text encoder space (0 when unknown).
+float32 coverage_nearest_cosine
+# Why the prompt is not covered (empty when covered or unknown).
+string coverage_reason

@@ -8,6 +8,7 @@
 //! ([`crate::motion::recover::recover_from_ric_array`]) to joint positions `[T, 22, 3]`.
 use super::source::{Candidate, Control, Goal, MotionSource, Progress, Stage, StageTimes, FPS};
 use crate::device::{describe, DeviceSpec};
+use crate::eval::coverage::{CaptionIndex, Coverage};
 use crate::model::checkpoint::Checkpoint;
 use crate::motion::recover::recover_from_ric_array;
 use crate::text::TextEncoder;
@@ -30,6 +31,9 @@ pub struct MdmSource {
     device: Device,
     steps: usize,
     method: crate::diffusion::Sampler,
+    /// The training captions' index shipped beside the checkpoint (`captions.json`,
+    /// `captions.npy`); `None`: prompt coverage unknown.
+    index: Option<CaptionIndex>,
     /// The stages of the last batch.
     last_times: Option<StageTimes>,
 }
@@ -59,12 +63,19 @@ impl MdmSource {
             "parameter steps = {steps}: the checkpoint {} was trained with {trained} diffusion steps; use 1..={trained}",
             dir.display()
         );
+        let index = CaptionIndex::load_beside(dir).with_context(|| {
+            format!(
+                "cannot load the caption index beside the checkpoint {} (parameter model_path)",
+                dir.display()
+            )
+        })?;
         Ok(MdmSource {
             checkpoint,
             dir: dir.to_path_buf(),
             device,
             steps,
             method,
+            index,
             last_times: None,
         })
     }
@@ -95,6 +106,20 @@ impl MotionSource for MdmSource {
 
     fn last_stage_times(&self) -> Option<StageTimes> {
         self.last_times
+    }
+
+    fn prompt_coverage(&mut self, text: &str) -> Result<Option<Coverage>> {
+        let Some(index) = &self.index else {
+            return Ok(None);
+        };
+        if self.checkpoint.text.len() >= TEXT_CACHE_MAX {
+            self.checkpoint.text.clear();
+        }
+        // The model's own encoder: the embedding it caches is the one sampling then reuses.
+        index
+            .prompt_coverage(&self.checkpoint.text, text)
+            .map(Some)
+            .with_context(|| format!("prompt coverage of {text:?}"))
     }
 
     fn generate(&mut self, goal: &Goal, attempt: u32) -> Result<Candidate> {

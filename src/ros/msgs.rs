@@ -540,6 +540,16 @@ pub struct MotionResult {
     pub physics: PhysicsReport,
     /// Where the time went.
     pub timings: Timings,
+    /// Whether the prompt's coverage was computed (the checkpoint ships a caption index,
+    /// `eval::coverage::CaptionIndex`); false: unknown, and `covered` is false.
+    pub coverage_known: bool,
+    /// The prompt is near a training caption and, once sampled, the motion shows the family it
+    /// names (`eval::coverage::Coverage::covered`).
+    pub covered: bool,
+    /// Cosine of the nearest training caption in the text encoder's space (0 when unknown).
+    pub coverage_nearest_cosine: f32,
+    /// Why the prompt is not covered (empty when covered or unknown).
+    pub coverage_reason: String,
 }
 
 impl MotionResult {

@@ -172,6 +172,14 @@ declare_params! {
                 /// robots only); off: reported, never gated.
                 dynamics: bool = false, Bool;
             }
+            /// Prompt coverage (`coverage.*`, `eval::coverage`), with a checkpoint that ships a
+            /// caption index (`captions.json`, `captions.npy`): every goal's nearest training
+            /// captions and, after sampling, whether the motion shows the family they name.
+            coverage: CoverageParams {
+                /// Fail an uncovered goal with the reason before sampling it (the node keeps
+                /// serving); `false`: serve it and log a warning with the reason.
+                reject: bool = false, Bool;
+            }
             /// The robot dynamics check's thresholds (`dynamics.*`, `robot::dynamics::Thresholds`).
             dynamics: DynamicsThresholdParams {
                 /// A contact frame's zero-moment point farther than this outside the support

@@ -10,6 +10,7 @@ use super::source::{
     Candidate, CandidateChoice, CheckReport, Control, Gate, Goal, MotionChecker, MotionSource,
     Progress, Retargeter, RobotMotion, Stage, StageTimes,
 };
+use crate::eval::coverage::Coverage;
 use std::time::Instant;
 
 /// Checks a goal and fills in the node's defaults; `Err` is the REJECTED reason.
@@ -172,6 +173,22 @@ pub struct MotionService {
     pub trajectory: TrajectoryOptions,
     /// Stamps results and trajectories (the wall clock, or `/clock` with `use_sim_time`).
     pub clock: crate::ros::clock::Clock,
+    /// Fail a goal whose text the training captions do not cover, before sampling it
+    /// (parameter `coverage.reject`); false: serve it, the result saying why it is uncovered.
+    pub coverage_reject: bool,
+}
+
+/// Writes `coverage` into the result's `coverage_*` fields (unknown when `None`).
+pub fn set_coverage(r: &mut MotionResult, coverage: Option<&Coverage>) {
+    (
+        r.coverage_known,
+        r.covered,
+        r.coverage_nearest_cosine,
+        r.coverage_reason,
+    ) = match coverage {
+        Some(c) => (true, c.covered, c.nearest_cosine, c.reason.clone()),
+        None => (false, false, 0.0, String::new()),
+    };
 }
 
 /// One processed goal: the result (always), the root (floating-base) trajectory, and whether
@@ -252,6 +269,32 @@ impl MotionService {
         // until one passes the gate.
         let t0 = Instant::now();
         let count = goal.num_candidates.max(1);
+        // The text's coverage before sampling: with `coverage.reject` an uncovered goal ends
+        // here, nothing sampled. Its embedding is the model's, cached for the sampling.
+        let coverage = if control.is_cancelled() {
+            None
+        } else {
+            self.source.prompt_coverage(&goal.text).unwrap_or_else(|e| {
+                last_err = Some(format!("prompt coverage unknown: {e:#}"));
+                None
+            })
+        };
+        let coverage_s = t0.elapsed().as_secs_f64();
+        if let Some(c) = coverage
+            .as_ref()
+            .filter(|c| self.coverage_reject && !c.covered)
+        {
+            let mut out = self.no_motion(
+                goal,
+                MotionResult::STATUS_FAILED,
+                format!("not served (coverage.reject): {}", c.reason),
+                &generator,
+                0,
+                timings,
+            );
+            set_coverage(&mut out.result, Some(c));
+            return out;
+        }
         // A goal cancelled while it was queued is not sampled at all.
         let candidates = if control.is_cancelled() {
             Vec::new()
@@ -263,6 +306,7 @@ impl MotionService {
             sampling_s: timings.generate_s,
             ..Default::default()
         });
+        stages.text_s += coverage_s;
         let total_steps = control.last().map_or(0, |p| p.total_steps);
         for (k, cand) in candidates.into_iter().enumerate() {
             let checking = Progress {
@@ -322,7 +366,7 @@ impl MotionService {
                 ),
                 None => "before sampling".to_string(),
             };
-            return self.no_motion(
+            let mut out = self.no_motion(
                 goal,
                 MotionResult::STATUS_CANCELED,
                 format!("canceled {at}"),
@@ -330,9 +374,11 @@ impl MotionService {
                 tried,
                 timings,
             );
+            set_coverage(&mut out.result, coverage.as_ref());
+            return out;
         }
-        let Some(((_cand, robot, report), passed)) = choice.into_chosen() else {
-            return self.no_motion(
+        let Some(((cand, robot, report), passed)) = choice.into_chosen() else {
+            let mut out = self.no_motion(
                 goal,
                 MotionResult::STATUS_FAILED,
                 last_err.unwrap_or_else(|| "no candidate".into()),
@@ -340,7 +386,17 @@ impl MotionService {
                 tried,
                 timings,
             );
+            set_coverage(&mut out.result, coverage.as_ref());
+            return out;
         };
+        // After sampling, as `generate` does: does the chosen motion show the family the
+        // prompt's nearest captions name (the kinematic classifier, `eval::kinematic`)?
+        let coverage = coverage.map(|c| {
+            match crate::eval::kinematic::classify_joints(cand.joints_m.view(), cand.skeleton) {
+                Ok(class) => c.with_motions(&[class]),
+                Err(_) => c,
+            }
+        });
         let t_msg = Instant::now();
         let stamp = self.clock.now();
         let opts = &self.trajectory;
@@ -393,7 +449,7 @@ impl MotionService {
         };
         timings.total_s = received.elapsed().as_secs_f64();
         stages.message_s = t_msg.elapsed().as_secs_f64();
-        let result = MotionResult {
+        let mut result = MotionResult {
             header: Header {
                 stamp,
                 frame_id: self.world_frame.clone(),
@@ -408,7 +464,9 @@ impl MotionService {
             root_poses,
             physics: report.to_msg(passed, self.checker.name()),
             timings,
+            ..Default::default()
         };
+        set_coverage(&mut result, coverage.as_ref());
         Outcome {
             result,
             stages,
@@ -651,6 +709,7 @@ mod tests {
             world_frame: "world".into(),
             trajectory: TrajectoryOptions::default(),
             clock: Default::default(),
+            coverage_reject: false,
         }
     }
 
@@ -895,5 +954,165 @@ mod tests {
             );
             assert!((v.linear.x - 1.0).abs() < 1e-9);
         }
+    }
+
+    /// The stand-in walk with a three-caption index: "walk" prompts embed on the walk caption,
+    /// "jump" prompts on the jump caption, anything else orthogonal to every caption.
+    struct IndexedStandIn {
+        walk: StandInGenerator,
+        index: crate::eval::coverage::CaptionIndex,
+        batches: std::sync::Arc<std::sync::atomic::AtomicUsize>,
+    }
+
+    impl IndexedStandIn {
+        fn new() -> (Self, std::sync::Arc<std::sync::atomic::AtomicUsize>) {
+            let e = ndarray::array![[1.0f32, 0.0, 0.0], [0.0, 1.0, 0.0]];
+            let kin = std::collections::BTreeMap::from([
+                ("walk".to_string(), vec!["walk".to_string()]),
+                ("jump_in_place".to_string(), vec!["jump".to_string()]),
+            ]);
+            let index = crate::eval::coverage::CaptionIndex::build(
+                "minilm",
+                "test",
+                vec![
+                    ("a person walks forward".into(), "walk".into()),
+                    ("a person jumps in place".into(), "jump_in_place".into()),
+                ],
+                e.view(),
+                kin,
+            )
+            .unwrap();
+            let batches = std::sync::Arc::default();
+            let s = IndexedStandIn {
+                walk: StandInGenerator::default(),
+                index,
+                batches: std::sync::Arc::clone(&batches),
+            };
+            (s, batches)
+        }
+    }
+
+    impl MotionSource for IndexedStandIn {
+        fn name(&self) -> String {
+            self.walk.name()
+        }
+        fn device(&self) -> String {
+            self.walk.device()
+        }
+        fn prompt_coverage(&mut self, text: &str) -> anyhow::Result<Option<Coverage>> {
+            let q = if text.contains("walk") {
+                [1.0, 0.0, 0.0]
+            } else if text.contains("jump") {
+                [0.0, 1.0, 0.0]
+            } else {
+                [0.0, 0.0, 1.0]
+            };
+            self.index.text_coverage(&q).map(Some)
+        }
+        fn generate(&mut self, goal: &Goal, attempt: u32) -> anyhow::Result<Candidate> {
+            self.walk.generate(goal, attempt)
+        }
+        fn generate_batch(
+            &mut self,
+            goal: &Goal,
+            count: u32,
+            control: &mut Control<'_>,
+        ) -> Vec<anyhow::Result<Candidate>> {
+            self.batches
+                .fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+            self.walk.generate_batch(goal, count, control)
+        }
+    }
+
+    fn indexed_service(
+        reject: bool,
+    ) -> (
+        MotionService,
+        std::sync::Arc<std::sync::atomic::AtomicUsize>,
+    ) {
+        let (source, batches) = IndexedStandIn::new();
+        let mut s = service(true);
+        s.source = Box::new(source);
+        s.coverage_reject = reject;
+        (s, batches)
+    }
+
+    #[test]
+    fn an_uncovered_goal_is_served_with_the_reason_by_default() {
+        let (mut s, batches) = indexed_service(false);
+        let goal =
+            validate_goal(&raw("a person does a cartwheel", 2.0), &params(), "g", 0).unwrap();
+        let r = s.process(&goal, Instant::now(), false).result;
+        assert_eq!(r.status, MotionResult::STATUS_OK, "{}", r.status_message);
+        assert_eq!(r.trajectory.points.len(), 40);
+        assert_eq!(batches.load(std::sync::atomic::Ordering::SeqCst), 1);
+        assert!(r.coverage_known && !r.covered, "{r:?}");
+        assert!(r.coverage_nearest_cosine.abs() < 0.01);
+        assert!(
+            r.coverage_reason.starts_with("out of reach"),
+            "{}",
+            r.coverage_reason
+        );
+    }
+
+    #[test]
+    fn coverage_reject_fails_an_uncovered_goal_unsampled_and_serves_a_covered_one() {
+        let (mut s, batches) = indexed_service(true);
+        let goal =
+            validate_goal(&raw("a person does a cartwheel", 2.0), &params(), "g", 0).unwrap();
+        let r = s.process(&goal, Instant::now(), false).result;
+        assert_eq!(r.status, MotionResult::STATUS_FAILED);
+        assert_eq!((r.candidates_tried, r.trajectory.points.len()), (0, 0));
+        assert_eq!(
+            batches.load(std::sync::atomic::Ordering::SeqCst),
+            0,
+            "nothing sampled"
+        );
+        assert!(
+            r.status_message.contains("coverage.reject"),
+            "{}",
+            r.status_message
+        );
+        assert!(r.status_message.contains(&r.coverage_reason) && !r.covered);
+        // The same service serves an in-family goal next; the stand-in walk shows a walk.
+        let goal = validate_goal(&raw("a person walks forward", 2.0), &params(), "g2", 0).unwrap();
+        let r = s.process(&goal, Instant::now(), false).result;
+        assert_eq!(r.status, MotionResult::STATUS_OK, "{}", r.status_message);
+        assert!(r.coverage_known && r.covered, "{}", r.coverage_reason);
+        assert!((r.coverage_nearest_cosine - 1.0).abs() < 0.01);
+        assert!(r.coverage_reason.is_empty());
+    }
+
+    #[test]
+    fn a_near_prompt_whose_motion_shows_another_family_is_flagged_after_sampling() {
+        // Reads as a jump (cosine 1), passes the text check, so it is sampled even with
+        // `coverage.reject`; the stand-in's walk is not a jump.
+        let (mut s, batches) = indexed_service(true);
+        let goal = validate_goal(&raw("a person jumps in place", 2.0), &params(), "g", 0).unwrap();
+        let r = s.process(&goal, Instant::now(), false).result;
+        assert_eq!(batches.load(std::sync::atomic::Ordering::SeqCst), 1);
+        assert_eq!(r.status, MotionResult::STATUS_OK, "{}", r.status_message);
+        assert!(r.coverage_known && !r.covered);
+        assert!(
+            r.coverage_reason.starts_with("not shown"),
+            "{}",
+            r.coverage_reason
+        );
+    }
+
+    #[test]
+    fn a_source_without_an_index_leaves_coverage_unknown() {
+        let goal =
+            validate_goal(&raw("a person does a cartwheel", 2.0), &params(), "g", 0).unwrap();
+        let mut s = service(true);
+        s.coverage_reject = true;
+        let r = s.process(&goal, Instant::now(), false).result;
+        assert_eq!(
+            r.status,
+            MotionResult::STATUS_OK,
+            "nothing flagged: {}",
+            r.status_message
+        );
+        assert!(!r.coverage_known && !r.covered && r.coverage_reason.is_empty());
     }
 }

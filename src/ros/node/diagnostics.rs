@@ -23,6 +23,21 @@ pub struct Stats {
     pub last_latency_s: f64,
     /// Where the last answered goal's time went.
     pub last_stages: crate::ros::source::StageTimes,
+    /// The last worker result's prompt coverage ([`coverage_summary`]); empty before any.
+    pub last_coverage: String,
+}
+
+/// A result's prompt coverage in words, for the diagnostics and the log: `unknown` (no caption
+/// index), `covered (nearest cosine C)` or `not covered (nearest cosine C): REASON`.
+pub fn coverage_summary(r: &MotionResult) -> String {
+    match (r.coverage_known, r.covered) {
+        (false, _) => "unknown".into(),
+        (true, true) => format!("covered (nearest cosine {:.2})", r.coverage_nearest_cosine),
+        (true, false) => format!(
+            "not covered (nearest cosine {:.2}): {}",
+            r.coverage_nearest_cosine, r.coverage_reason
+        ),
+    }
 }
 
 impl Stats {
@@ -118,6 +133,7 @@ pub fn diagnostic_array(
                 kv("results_failed", stats.failed.to_string()),
                 kv("results_canceled", stats.canceled.to_string()),
                 kv("last_latency_s", format!("{:.4}", stats.last_latency_s)),
+                kv("last_coverage", stats.last_coverage.clone()),
             ]
             .into_iter()
             .chain(stats.last_stages.named().iter().map(|(name, s)| KeyValue {
@@ -157,6 +173,13 @@ mod tests {
             check_s: 0.0025,
             ..Default::default()
         };
+        let uncovered = MotionResult {
+            coverage_known: true,
+            coverage_nearest_cosine: 0.41,
+            coverage_reason: "out of reach".into(),
+            ..Default::default()
+        };
+        stats.last_coverage = coverage_summary(&uncovered);
         let pipeline = Pipeline {
             node: "motion_node".into(),
             generator: STAND_IN_GENERATOR.into(),
@@ -195,10 +218,11 @@ mod tests {
             ("last_latency_s", "1.2346"),
             ("last_stage_sampling_s", "0.0400"),
             ("last_stage_check_s", "0.0025"),
+            ("last_coverage", "not covered (nearest cosine 0.41): out of reach"),
         ] {
             assert_eq!(value(&a, k), v, "{k}");
         }
-        assert_eq!(s.values.len(), 21);
+        assert_eq!(s.values.len(), 22);
 
         let model = Pipeline {
             generator: "mdm checkpoint".into(),
@@ -206,5 +230,6 @@ mod tests {
         };
         let b = diagnostic_array(&model, queue, &stats, stamp);
         assert_eq!(b.status[0].level, DiagnosticStatus::OK);
+        assert_eq!(coverage_summary(&MotionResult::default()), "unknown");
     }
 }

@@ -248,6 +248,7 @@ fn service_for(params: &NodeParams, robots: Robots) -> Result<MotionService> {
         } else {
             Clock::wall()
         },
+        coverage_reject: params.coverage.reject,
     })
 }
 
@@ -822,6 +823,11 @@ async fn serve(
                 let r = outcome.result;
                 stats.count_outcome(r.status, received.elapsed().as_secs_f64());
                 stats.last_stages = outcome.stages;
+                stats.last_coverage = diagnostics::coverage_summary(&r);
+                if r.coverage_known && !r.covered && r.status != MotionResult::STATUS_FAILED {
+                    // Served anyway (`coverage.reject` false): the reason goes to the log.
+                    logger.log("WARN", format!("goal {} served uncovered: {}", r.goal_id, r.coverage_reason));
+                }
                 if outcome.publish_trajectory {
                     if let Err(e) = pub_traj.publish(r.trajectory.clone()) {
                         logger.log("ERROR", format!("cannot publish a trajectory: {e:?}"));

@@ -401,6 +401,7 @@ mod tests {
             world_frame: "world".into(),
             trajectory: Default::default(),
             clock: Default::default(),
+            coverage_reject: false,
         };
         let job = Job {
             goal: goal("walk", 1.0),

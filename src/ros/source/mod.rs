@@ -375,6 +375,12 @@ pub trait MotionSource: Send {
     fn name(&self) -> String;
     /// Where it runs (`"cpu"`, `"cuda:0"`, `"none"` for procedural stand-ins).
     fn device(&self) -> String;
+    /// The coverage of a goal's text before sampling (`crate::eval::coverage`): its nearest
+    /// training captions in the source's own text encoder space. `Ok(None)`: unknown (no caption
+    /// index, e.g. a procedural source), and nothing is flagged.
+    fn prompt_coverage(&mut self, _text: &str) -> Result<Option<crate::eval::coverage::Coverage>> {
+        Ok(None)
+    }
     /// One candidate for `goal`.
     fn generate(&mut self, goal: &Goal, attempt: u32) -> Result<Candidate>;
     /// The text, sampling and recovery times of the last [`MotionSource::generate_batch`]
