@@ -1479,3 +1479,84 @@ fn parameter_services_list_and_get_the_parameters_read_only() {
     let (status, log) = node.stop();
     assert!(status.success(), "{log}");
 }
+
+/// `reindiffuse goal TEXT --wait --json --duration-s 2` on domain `domain`: the JSON result it
+/// prints (also when the goal did not end OK, which makes the CLI fail).
+fn goal_cli_text(domain: u32, text: &str) -> Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
+        .args(["goal", text, "--wait", "--json", "--duration-s", "2"])
+        .args(["--timeout-s", "120"])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("ROS_LOCALHOST_ONLY", "1")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(stdout.lines().last().unwrap_or("")).unwrap_or_else(|e| {
+        panic!(
+            "goal CLI printed no result ({e}): {stdout}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    })
+}
+
+/// The shipped model with its caption index: with `coverage.reject:=true` an out-of-family goal
+/// is FAILED with the reason and nothing sampled while an in-family goal is served (covered);
+/// with the default the out-of-family goal is served, its result saying covered=false.
+#[test]
+fn an_out_of_family_goal_is_refused_with_coverage_reject_and_served_flagged_by_default() {
+    let Some(_slot) = guard() else {
+        return;
+    };
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default");
+    if common::minilm().is_none() || !model.join("captions.json").exists() {
+        eprintln!("skipped: models/default or its caption index or MiniLM is missing");
+        return;
+    }
+    let model = format!("model_path:={}", model.display());
+    let cartwheel = "a person does a cartwheel";
+    let served = |r: &Value| r["status"] == 0 || r["status"] == 4;
+    let node = NodeProc::start(75, &[&model, "device:=cpu", "coverage.reject:=true"]);
+    let r = goal_cli_text(75, cartwheel);
+    assert_eq!(r["status"], 3, "FAILED: {r}");
+    assert_eq!(r["candidates_tried"], 0, "nothing sampled: {r}");
+    assert_eq!(r["coverage_known"], true, "{r}");
+    assert_eq!(r["covered"], false, "{r}");
+    let reason = r["coverage_reason"].as_str().unwrap();
+    assert!(reason.starts_with("out of reach"), "{r}");
+    assert!(
+        r["status_message"].as_str().unwrap().contains(reason),
+        "{r}"
+    );
+    // The node keeps serving: an in-family goal comes back with a motion, covered.
+    let r = goal_cli_text(75, "a person walks forward");
+    assert!(served(&r), "{r}");
+    assert_eq!(r["trajectory"]["points"].as_array().unwrap().len(), 40);
+    assert_eq!(
+        (&r["coverage_known"], &r["covered"]),
+        (&serde_json::json!(true), &serde_json::json!(true)),
+        "{r}"
+    );
+    assert!(
+        r["coverage_nearest_cosine"].as_f64().unwrap() >= 0.70,
+        "{r}"
+    );
+    let (status, log) = node.stop();
+    assert!(status.success(), "motion_node exit {status}: {log}");
+
+    let node = NodeProc::start(75, &[&model, "device:=cpu"]);
+    let r = goal_cli_text(75, cartwheel);
+    assert!(served(&r), "served by default: {r}");
+    assert_eq!(r["trajectory"]["points"].as_array().unwrap().len(), 40);
+    assert_eq!(
+        (&r["coverage_known"], &r["covered"]),
+        (&serde_json::json!(true), &serde_json::json!(false)),
+        "{r}"
+    );
+    assert!(r["coverage_nearest_cosine"].as_f64().unwrap() < 0.70, "{r}");
+    let (status, log) = node.stop();
+    assert!(status.success(), "motion_node exit {status}: {log}");
+    assert!(
+        log.contains("served uncovered") && log.contains("out of reach"),
+        "{log}"
+    );
+}

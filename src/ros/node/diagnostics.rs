@@ -218,7 +218,10 @@ mod tests {
             ("last_latency_s", "1.2346"),
             ("last_stage_sampling_s", "0.0400"),
             ("last_stage_check_s", "0.0025"),
-            ("last_coverage", "not covered (nearest cosine 0.41): out of reach"),
+            (
+                "last_coverage",
+                "not covered (nearest cosine 0.41): out of reach",
+            ),
         ] {
             assert_eq!(value(&a, k), v, "{k}");
         }
