@@ -1491,12 +1491,17 @@ fn goal_cli_text(domain: u32, text: &str) -> Value {
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    serde_json::from_str(stdout.lines().last().unwrap_or("")).unwrap_or_else(|e| {
+    let r: Value = serde_json::from_str(stdout.lines().last().unwrap_or("")).unwrap_or_else(|e| {
         panic!(
             "goal CLI printed no result ({e}): {stdout}\n{}",
             String::from_utf8_lossy(&out.stderr)
         )
-    })
+    });
+    eprintln!(
+        "{text:?}: status {}, nearest cosine {}, covered {}, {}",
+        r["status"], r["coverage_nearest_cosine"], r["covered"], r["coverage_reason"]
+    );
+    r
 }
 
 /// The shipped model with its caption index: with `coverage.reject:=true` an out-of-family goal
