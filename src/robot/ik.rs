@@ -23,7 +23,7 @@ use ndarray::ArrayView3;
 
 use super::design::ros_points;
 use super::joint_map::{JointMap, Segment};
-use super::model::{JointKind, Robot, Shape};
+use super::model::{JointKind, Robot};
 use super::retarget::{validate_joints, FkError, RootPose, TrajFrame, Trajectory};
 use super::timing::values_at_limits;
 use crate::eval::physical::CONTACT_HEIGHT_M;
@@ -123,37 +123,7 @@ pub fn human_frame(name: &str, p: &[Vector3<f64>]) -> Option<Matrix3<f64>> {
 /// Lowest point of a link's collision geometry in world coordinates (metres): hull vertices,
 /// sphere / capsule bottoms, box corners.
 pub fn lowest_point_z(robot: &Robot, link: usize, pose: &Isometry3<f64>) -> f64 {
-    let mut z = f64::INFINITY;
-    for c in &robot.links[link].collisions {
-        let m = pose * c.origin;
-        let up = m.rotation.inverse() * Vector3::z();
-        let low = |p: Vector3<f64>| (m * nalgebra::Point3::from(p)).z;
-        let v = match &c.shape {
-            Shape::ConvexHull { points_m } => points_m
-                .iter()
-                .map(|q| low(Vector3::from(*q)))
-                .fold(f64::INFINITY, f64::min),
-            Shape::Ball { radius_m } => m.translation.z - radius_m,
-            Shape::Capsule {
-                half_height_m,
-                radius_m,
-            }
-            | Shape::Cylinder {
-                half_height_m,
-                radius_m,
-            } => {
-                let a = low(Vector3::new(0.0, 0.0, *half_height_m));
-                let b = low(Vector3::new(0.0, 0.0, -half_height_m));
-                a.min(b) - radius_m
-            }
-            Shape::Cuboid { half_extents_m: h } => {
-                let d: f64 = (0..3).map(|k| (up[k] * h[k]).abs()).sum();
-                m.translation.z - d
-            }
-        };
-        z = z.min(v);
-    }
-    z
+    lowest_point(robot, link, pose).map_or(f64::INFINITY, |(z, _)| z)
 }
 
 /// The sole contact points of a foot link, in its own frame: the points of its collision

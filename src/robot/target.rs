@@ -65,24 +65,11 @@ impl Target {
     }
 
     /// A joint-mapped robot's IK on already-computed (e.g. balance-shifted) targets at `fps`,
-    /// then the same output stage as [`Self::retarget`]; measured against `targets`.
+    /// warm-started from `warm` where given (a trajectory this returned for nearby targets,
+    /// [`JointMap::retarget_targets_warm`]), then the same output stage as [`Self::retarget`];
+    /// measured against `targets`. Returns the output and the IK's own trajectory at `fps`, the
+    /// next call's warm start.
     pub fn retarget_from_targets(
-        &self,
-        targets: &Targets,
-        fps: f64,
-        rate_hz: f64,
-    ) -> Result<Trajectory> {
-        let Target::Mapped(m) = self else {
-            anyhow::bail!("IK targets need a joint-mapped robot");
-        };
-        let traj = m.retarget_targets(targets, fps)?;
-        self.to_output_rate(traj, &targets.positions, fps, rate_hz)
-    }
-
-    /// [`Self::retarget_from_targets`] with the IK warm-started from `warm` (a trajectory this
-    /// returned for nearby targets, [`JointMap::retarget_targets_warm`]); also returns the IK's
-    /// own trajectory at `fps`, the next call's warm start.
-    pub fn retarget_from_targets_warm(
         &self,
         targets: &Targets,
         fps: f64,

@@ -226,7 +226,7 @@ impl BalanceFilter {
         let mut tm = BalanceTiming::default();
         let (raw, mut warm) = timed(&mut tm.ik_s, || {
             self.target
-                .retarget_from_targets_warm(&targets, fps, rate_hz, None)
+                .retarget_from_targets(&targets, fps, rate_hz, None)
         })?;
         let before = timed(&mut tm.check_s, || {
             self.model.zmp_frames(&raw, &params.dynamics)
@@ -294,7 +294,7 @@ impl BalanceFilter {
             let shifted = shift_targets(self.map(), &targets, &shift_in);
             let (t, ik) = timed(&mut tm.ik_s, || {
                 self.target
-                    .retarget_from_targets_warm(&shifted, fps, rate_hz, Some(&warm))
+                    .retarget_from_targets(&shifted, fps, rate_hz, Some(&warm))
             })?;
             warm = ik;
             let t = timed(&mut tm.output_s, || {
