@@ -12,4 +12,4 @@ test:
 
 # The hand-timed benchmarks whose results docs/robot.md records (release, one thread).
 bench: setup
-	cargo bench --locked --bench robot_physics
+	cargo bench --locked -p reindiffuse-core --bench robot_physics

@@ -18,12 +18,11 @@ pub mod motion;
 pub mod diffusion;
 pub mod eval;
 pub mod model;
-pub mod physics;
-pub mod render;
 pub mod rl;
-pub mod robot;
 pub mod synth;
 pub mod text;
+
+pub use reindiffuse_core::{physics, render, robot};
 
 pub mod cli;
 pub mod ros;

@@ -7,7 +7,7 @@
 //! its range from a limit on more than 5 % of frames, no mapped body more than 10 cm from its
 //! target, every sole contact point of a planted foot within 5 mm of the ground, the rate
 //! limiter on at most 1 % of joint-frames. A second engine (pybullet) poses the same URDFs from
-//! TRAJ.json in tests/robot_pybullet.rs.
+//! TRAJ.json in crates/core/tests/robot_pybullet.rs.
 mod common;
 use rand::SeedableRng;
 use reindiffuse::robot::ik::{lowest_point_z, sole_points};

@@ -2,10 +2,11 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+pub use reindiffuse_core::cli::{check, joints, metrics, render, report, retarget};
+
 pub mod bench_motion;
 pub mod caption_index;
 pub mod chart;
-pub mod check;
 pub mod demo;
 pub mod evaluate;
 pub mod features;
@@ -13,11 +14,7 @@ pub mod fid;
 pub mod finetune;
 pub mod generate;
 pub mod goal;
-pub mod joints;
-pub mod metrics;
 pub mod pretrain;
-pub mod render;
-pub mod retarget;
 pub mod synth;
 pub mod train_evaluator;
 
@@ -37,10 +34,6 @@ pub enum Command {
     Demo(demo::Args),
     /// FID between two [N, D] embedding sets (.npy).
     Fid(fid::Args),
-    /// Physical metrics (skate ratio, float, penetrate, clip) of motion files.
-    Metrics(metrics::Args),
-    /// HumanML3D features -> joint positions.
-    Joints(joints::Args),
     /// Joint positions -> HumanML3D features.
     Features(features::Args),
     /// Benchmark features -> joints and the physical metrics against NumPy.
@@ -51,8 +44,6 @@ pub enum Command {
     Generate(generate::Args),
     /// Generate a procedural text-annotated motion corpus in HumanML3D layout.
     Synth(synth::Args),
-    /// Render joints (.npy) as a stick-figure GIF or PNG.
-    Render(render::Args),
     /// Publish a text goal to a running motion_node and (with --wait) print its result.
     Goal(goal::Args),
     /// The paper's Table 1: FID, R-precision, physical metrics of Real and each model.
@@ -61,16 +52,13 @@ pub enum Command {
     Chart(chart::Args),
     /// Train the T2M text-motion evaluator on a HumanML3D-layout dataset.
     TrainEvaluator(train_evaluator::Args),
-    /// Retarget joint positions to the humanoid URDF, or a robot through its joint map (TRAJ.json).
-    Retarget(retarget::Args),
-    /// Print the folder of the example-robot-data URDFs (G1, TALOS, ...), installing it into the
-    /// per-user cache first if missing.
-    RobotData,
-    /// Check a motion against the ground scene (rapier/parry) and the joint metrics.
-    Check(check::Args),
     /// Index a corpus's training captions beside a checkpoint (captions.json, captions.npy) for
     /// the prompt coverage score that `generate` and `motion_node` report.
     CaptionIndex(caption_index::Args),
+    /// The robot side's subcommands (`reindiffuse-core`'s): metrics, joints, render, retarget,
+    /// robot-data, check.
+    #[command(flatten)]
+    Core(reindiffuse_core::cli::Command),
 }
 
 /// Runs `reindiffuse`; errors are printed as one clear message and exit code 1.
@@ -79,24 +67,17 @@ pub fn main() -> ExitCode {
     report(match cli.command {
         Command::Demo(a) => demo::run(a),
         Command::Fid(a) => fid::run(a),
-        Command::Metrics(a) => metrics::run(a),
-        Command::Joints(a) => joints::run(a),
         Command::Features(a) => features::run(a),
         Command::BenchMotion(a) => bench_motion::run(a),
         Command::Pretrain(a) => pretrain::run(a),
         Command::Generate(a) => generate::run(a),
         Command::Synth(a) => synth::run(a),
-        Command::Render(a) => render::run(a),
         Command::Goal(a) => goal::run(a),
         Command::Evaluate(a) => evaluate::run(a),
         Command::Chart(a) => chart::run(a),
         Command::TrainEvaluator(a) => train_evaluator::run(a),
-        Command::Retarget(a) => retarget::run(a),
-        Command::RobotData => {
-            crate::robot::assets::example_robot_data().map(|d| println!("{}", d.display()))
-        }
-        Command::Check(a) => check::run(a),
         Command::CaptionIndex(a) => caption_index::run(a),
+        Command::Core(c) => c.run(),
     })
 }
 
@@ -125,16 +106,5 @@ impl ThreadsArg {
     /// Sets libtorch's thread count (a no-op for 0).
     pub fn apply(&self) {
         crate::device::set_cpu_threads(self.threads);
-    }
-}
-
-/// Prints an error chain as `error: a: b: c` and maps it to an exit code.
-pub fn report(result: anyhow::Result<()>) -> ExitCode {
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::FAILURE
-        }
     }
 }

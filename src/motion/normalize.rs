@@ -1,7 +1,7 @@
 //! Feature normalisation with a dataset's `Mean.npy` / `Std.npy` (MDM trains on
 //! `(x - mean) / std`).
-use super::io::read_npy;
-use anyhow::{ensure, Result};
+use super::stats::FeatureStats;
+use anyhow::Result;
 use std::path::Path;
 use tch::Tensor;
 
@@ -30,41 +30,20 @@ impl Clone for Normalizer {
 impl Normalizer {
     /// From vectors; both must have the same length, finite values and a positive std.
     pub fn new(mean: &[f32], std: &[f32]) -> Result<Self> {
-        ensure!(!mean.is_empty(), "mean is empty");
-        ensure!(
-            mean.len() == std.len(),
-            "mean has {} values but std has {}",
-            mean.len(),
-            std.len()
-        );
-        ensure!(
-            mean.iter().all(|x| x.is_finite()),
-            "mean has non-finite values"
-        );
-        if let Some(i) = std.iter().position(|&s| !(s.is_finite() && s > 0.0)) {
-            anyhow::bail!("std[{i}] = {} (must be finite and > 0)", std[i]);
+        FeatureStats::new(mean, std).map(|s| Self::from_stats(&s))
+    }
+
+    /// The tensors of `stats`.
+    pub fn from_stats(stats: &FeatureStats) -> Self {
+        Normalizer {
+            mean: Tensor::from_slice(stats.mean()),
+            std: Tensor::from_slice(stats.std()),
         }
-        Ok(Normalizer {
-            mean: Tensor::from_slice(mean),
-            std: Tensor::from_slice(std),
-        })
     }
 
     /// Loads `[F]` mean and std `.npy` files (float32 or float64).
     pub fn load(mean_path: impl AsRef<Path>, std_path: impl AsRef<Path>) -> Result<Self> {
-        let (mp, sp) = (mean_path.as_ref(), std_path.as_ref());
-        let vec = |p: &Path| -> Result<Vec<f32>> {
-            let a = read_npy(p)?;
-            ensure!(
-                a.ndim() == 1,
-                "{}: expected a 1-D array, got shape {:?}",
-                p.display(),
-                a.shape()
-            );
-            Ok(a.iter().copied().collect())
-        };
-        let (m, s) = (vec(mp)?, vec(sp)?);
-        Self::new(&m, &s).map_err(|e| anyhow::anyhow!("{} / {}: {e}", mp.display(), sp.display()))
+        FeatureStats::load(mean_path, std_path).map(|s| Self::from_stats(&s))
     }
 
     /// Loads `Mean.npy` and `Std.npy` from a dataset folder.

@@ -1,7 +1,6 @@
 //! Support shared by the integration tests (`mod common;` in each test crate that needs it).
 #![allow(dead_code)]
 pub mod eval_data;
-pub mod faults;
 
 use std::path::PathBuf;
 use std::process::Command;
