@@ -1,17 +1,20 @@
 //! ReinDiffuse: physically plausible text-to-motion for robots.
 //!
-//! Layers (dependencies point downwards only; every edge below is a real `crate::` use):
-//! - [`motion`]: the floor. Skeletons (HumanML3D t2m, KIT-ML), the 263/251-d feature layout,
-//!   features <-> joints, normalisation, npy io, the dataset reader. [`device`] (CPU/CUDA
-//!   choice) and [`diffusion`] (schedules, q_sample / p_sample) stand beside it, on nothing.
-//! - On `motion` only: [`text`] (MiniLM, CLIP), [`render`], [`robot`].
+//! The robot side (motion on the CPU, joint metrics, [`robot`], [`physics`], [`render`]) is the
+//! `reindiffuse-core` crate, re-exported here under the same paths; this crate adds the model and
+//! everything on it. Layers (dependencies point downwards only; docs/architecture.md draws every
+//! edge and `tools/check_layers.py` checks them):
+//! - [`motion`]: the floor (the core's, plus tensors: features <-> joints, normalisation, the
+//!   dataset reader). [`device`] (CPU/CUDA choice) and [`diffusion`] (schedules, samplers) stand
+//!   beside it, on nothing; [`text`] (MiniLM, CLIP) too.
 //! - [`eval`] on `motion` + `text` (the evaluator's word vectors); [`synth`] on `motion` +
-//!   `eval` (the corpus's quality bar); [`physics`] on `motion` + `robot` + `eval` (the joint
-//!   signals it cross-validates).
+//!   `eval` (the corpus's quality bar).
 //! - [`model`] on `motion` + `diffusion` + `text` + `render` (training charts); [`rl`] on
 //!   `model` + `diffusion` + `text` + `eval` + `motion` + `render`.
-//! - [`ros`] (on `model`, `physics`, `robot`, `eval`, `motion`, `device`) and the binaries
-//!   (`reindiffuse`, `finetune`, `motion_node`, via [`cli`]) on top.
+//! - [`pipeline`] (text goal -> candidates -> retarget -> check -> gate -> choice, no ROS) on
+//!   `model`, `robot`, `physics`, `eval`, `synth`, `text`, `motion`, `device`.
+//! - [`ros`] (the node, on `pipeline` and below) and the binaries (`reindiffuse`, `finetune`,
+//!   `motion_node`, via [`cli`]) on top.
 pub mod device;
 pub mod motion;
 
@@ -23,6 +26,8 @@ pub mod synth;
 pub mod text;
 
 pub use reindiffuse_core::{physics, render, robot};
+
+pub mod pipeline;
 
 pub mod cli;
 pub mod ros;

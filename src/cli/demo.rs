@@ -13,13 +13,12 @@ use crate::motion::io::{write_atomic, write_npy};
 use crate::motion::skeleton::T2M;
 use crate::physics::ContactReport;
 use crate::physics::{GroundParams, GroundScene};
+use crate::pipeline::{CandidateChoice, CheckReport, Gate, DEFAULT_NUM_CANDIDATES};
 use crate::render::figure::{render_figure_gif, Figure};
 use crate::render::{render_gif, RenderOptions};
 use crate::robot::balance::{BalanceFilter, BalanceParams};
 use crate::robot::export::{csv_rate_note, write_csv, write_gmr_pickle, write_npz};
 use crate::robot::{retarget, Humanoid, LimitReport, Target};
-use crate::ros::params::NodeParams;
-use crate::ros::source::{CandidateChoice, CheckReport, Gate};
 use crate::synth::{families::Family, generate_family};
 use anyhow::Context;
 use rand::SeedableRng;
@@ -100,7 +99,7 @@ struct Row {
     self_frames: usize,
     agreement: f64,
     fk_mean_m: f64,
-    /// Whether motion_node's default physics gate (`gate.*` of `NodeParams::default()`) passes it.
+    /// Whether motion_node's default physics gate ([`Gate::DEFAULT`]) passes it.
     gate_passed: bool,
     /// Which candidate this is (1-based) and how many were sampled.
     candidate: (usize, usize),
@@ -123,8 +122,7 @@ struct G1Row {
 
 /// Runs the demo.
 // Over 120 lines: the demo's script (prompts, candidates, gate, G1 retarget, files, summary)
-// in the order it prints; its candidate choice is also the node's (`ros::service`), and one
-// ROS-free home for both would shorten it.
+// in the order it prints; the decisions it makes are the pipeline's (`Gate`, `CandidateChoice`).
 pub fn run(args: Args) -> anyhow::Result<()> {
     anyhow::ensure!(
         args.seconds > 0.0 && args.seconds <= 9.8,
@@ -163,9 +161,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             anyhow::ensure!(args.steps != Some(0), "--steps must be at least 1");
             let steps = ck.sampling_steps(args.steps);
             let method = ck.sampling_method(args.sampler);
-            let n = args
-                .candidates
-                .unwrap_or(NodeParams::default().num_candidates as usize);
+            let n = args.candidates.unwrap_or(DEFAULT_NUM_CANDIDATES);
             anyhow::ensure!(
                 (1..=64).contains(&n),
                 "--candidates must be in 1..=64, got {n}"
@@ -174,7 +170,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let bar = indicatif::ProgressBar::new(prompts.len() as u64).with_message("generating");
             for (i, (text, _)) in prompts.iter().enumerate() {
                 let t0 = Instant::now();
-                // One batch of `n`, as `ros::mdm::MdmSource::generate_batch` samples a goal.
+                // One batch of `n`, as `pipeline::mdm::MdmSource::generate_batch` samples a goal.
                 let cands = ck.sample_joints_with(
                     method,
                     &vec![text.as_str(); n],
@@ -238,7 +234,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     .and_then(BalanceFilter::new)
     .with_context(|| format!("loading the G1 ({G1_MAP})"))?;
     let mut g1_scene = GroundScene::new(GroundParams::default());
-    let gate = NodeParams::default().gate();
+    let gate = Gate::DEFAULT;
     let mut rows = Vec::new();
     let mut chosen = Vec::new();
     let bar = indicatif::ProgressBar::new(motions.len() as u64)
@@ -310,9 +306,9 @@ struct Pick {
     passed: bool,
 }
 
-/// motion_node's choice among a goal's candidates (the [`CandidateChoice`] of
-/// `ros::service::MotionService::process_with`): checked in order, the first that passes `gate`,
-/// else the one with the highest reward.
+/// motion_node's choice among a goal's candidates (the pipeline's [`CandidateChoice`], as
+/// `ros::service::MotionService::process_with` makes it): checked in order, the first that passes
+/// `gate`, else the one with the highest reward.
 fn pick_candidate(
     cands: &[ndarray::Array3<f32>],
     humanoid: &Humanoid,
@@ -501,7 +497,7 @@ mod tests {
     fn the_demo_picks_what_the_node_publishes() {
         let humanoid = Humanoid::t2m();
         let mut scene = GroundScene::new(GroundParams::default());
-        let gate = NodeParams::default().gate();
+        let gate = Gate::DEFAULT;
         let fps = T2M.fps as f64;
         let (walk, sunk) = walk_and_sunk(&[0.2, 0.1]);
         // Checked in order, it stops at the first that passes.

@@ -12,7 +12,7 @@
 //! services only through `&mut` accessors (one at a time), so the node polls them with the
 //! non-blocking `receive_*` calls ([`POLL_PERIOD`]).
 use super::msgs::{GenerateMotionFeedback, GenerateMotionGoal, GenerateMotionResult};
-use super::source::Progress;
+use crate::pipeline::Progress;
 use anyhow::Result;
 use ros2_client::action::{
     ActionServer, ActionServerQosPolicies, CancelGoalRequest, CancelGoalResponse, GoalId, GoalInfo,
@@ -72,7 +72,7 @@ impl CancelToken {
         self.flag.store(true, Ordering::SeqCst);
     }
 
-    /// The flag the worker's [`super::source::Control`] reads.
+    /// The flag the worker's [`crate::pipeline::Control`] reads.
     pub fn flag(&self) -> &AtomicBool {
         &self.flag
     }

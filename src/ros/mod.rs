@@ -6,10 +6,8 @@
 //!
 //! - [`msgs`]: serde wire structs matching the `.msg` files field for field; [`schema`] checks that.
 //! - [`params`]: ROS 2 params-file / `--ros-args` parsing with strict validation.
-//! - [`source`]: the seams ([`source::MotionSource`], [`source::Retargeter`],
-//!   [`source::MotionChecker`]), the real retargeter (`robot::retarget`) and checker (rapier
-//!   ground scene + `eval::physical`), and the labelled stand-in generator used without a model.
-//! - [`mdm`]: the MDM checkpoint as the motion source (`model_path`).
+//! - The motion pipeline the node serves, ROS-free, is [`crate::pipeline`] (sources, retarget,
+//!   check, gate, candidate choice).
 //! - [`service`]: goal validation and the generate -> retarget -> check -> pick loop, DDS-free.
 //! - [`action`]: the action `/generate_motion` (goal table, cancel policy, result requests).
 //! - [`mapping`]: the services' request/reply mapping (Fast DDS's or Cyclone DDS's).
@@ -19,13 +17,11 @@ pub mod action;
 pub mod blend;
 pub mod clock;
 pub mod mapping;
-pub mod mdm;
 pub mod msgs;
 pub mod node;
 pub mod params;
 pub mod schema;
 pub mod service;
-pub mod source;
 
 /// Usage text of the `motion_node` binary.
 pub const USAGE: &str = "\

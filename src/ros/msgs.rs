@@ -492,6 +492,32 @@ pub struct PhysicsReport {
     /// Whether the balance filter's trajectory was published.
     pub balance_filtered: bool,
 }
+
+impl PhysicsReport {
+    /// The message of a pipeline verdict (`passed` by the gate, judged by `checker`): the one
+    /// conversion between the two.
+    pub fn from_check(r: &crate::pipeline::CheckReport, passed: bool, checker: String) -> Self {
+        PhysicsReport {
+            skate_ratio: r.skate_ratio,
+            float_m: r.float_m,
+            penetrate_m: r.penetrate_m,
+            clip_m: r.clip_m,
+            rapier_checked: r.rapier_checked,
+            rapier_penetrating_frames: r.rapier_penetrating_frames,
+            rapier_max_penetration_m: r.rapier_max_penetration_m,
+            rapier_self_collision_frames: r.rapier_self_collision_frames,
+            passed,
+            reward: r.reward,
+            checker,
+            dynamics_checked: r.dynamics_checked,
+            dynamics_feasible: r.dynamics_feasible,
+            zmp_outside_fraction: r.zmp_outside_fraction,
+            residual_over_fraction: r.residual_over_fraction,
+            max_effort_ratio: r.max_effort_ratio,
+            balance_filtered: r.balance_filtered,
+        }
+    }
+}
 ros_msg!(
     PhysicsReport,
     "reindiffuse_msgs",
@@ -655,3 +681,38 @@ pub struct Clock {
     pub clock: Time,
 }
 ros_msg!(Clock, "rosgraph_msgs", "Clock", Clock::default());
+
+#[cfg(test)]
+mod tests {
+    use super::PhysicsReport;
+    use crate::pipeline::CheckReport;
+
+    #[test]
+    fn a_physics_report_carries_the_verdict_field_for_field() {
+        let r = CheckReport {
+            frames: 80,
+            skate_ratio: 0.1,
+            penetrate_m: 0.25,
+            rapier_checked: true,
+            rapier_max_penetration_m: 0.03,
+            dynamics_checked: true,
+            dynamics_feasible: false,
+            zmp_outside_fraction: 0.4,
+            max_effort_ratio: 1.5,
+            reward: -0.2,
+            ..CheckReport::default()
+        };
+        let m = PhysicsReport::from_check(&r, false, "rapier".into());
+        assert!(m.rapier_checked && m.dynamics_checked && !m.dynamics_feasible && !m.passed);
+        assert!(!m.balance_filtered);
+        assert_eq!(
+            (m.skate_ratio, m.penetrate_m, m.rapier_max_penetration_m),
+            (0.1, 0.25, 0.03)
+        );
+        assert_eq!(
+            (m.zmp_outside_fraction, m.max_effort_ratio, m.reward),
+            (0.4, 1.5, -0.2)
+        );
+        assert_eq!(m.checker, "rapier");
+    }
+}

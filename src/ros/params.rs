@@ -3,6 +3,7 @@
 //! Nested YAML maps become dotted names (`gate: {max_skate_ratio: 0.1}` = `gate.max_skate_ratio`).
 //! An unknown name or a value of the wrong type or range stops start-up with a message naming the
 //! parameter (and the file).
+use crate::pipeline::{Gate, DEFAULT_NUM_CANDIDATES};
 use crate::robot::balance::BalanceParams;
 use crate::robot::dynamics::{
     DynamicsParams, Thresholds, ALLOWED_FRAME_FRACTION, DEFAULT_FRICTION_MU, MAX_EFFORT_RATIO,
@@ -101,7 +102,7 @@ declare_params! {
             guidance: f64 = 0.0, Float(0.0, 100.0);
             /// Candidates generated per goal, as one batch; the first that passes the gate is
             /// sent, else the best.
-            num_candidates: i64 = 6, Int(1, 64);
+            num_candidates: i64 = DEFAULT_NUM_CANDIDATES as i64, Int(1, 64);
             /// Length of the motions asked for by plain-text goals, seconds.
             default_duration_s: f64 = 4.0, Float(0.05, MAX_DURATION_S as f64);
             /// Friction coefficient between sole and floor, for the dynamics check and the balance
@@ -154,7 +155,8 @@ declare_params! {
         }
         groups {
             /// The physics gate (`gate.*`): a candidate passes when every metric is within these.
-            /// The joint metrics are `eval::physical`'s, per frame.
+            /// The joint metrics are `eval::physical`'s, per frame. The defaults are
+            /// `pipeline::Gate::DEFAULT`'s (f32 there; a test keeps the two equal).
             gate: GateParams {
                 /// Largest foot-skate ratio (share of contact frames whose foot slides).
                 max_skate_ratio: f64 = 0.2, Float(0.0, 1.0);
@@ -170,7 +172,7 @@ declare_params! {
                 publish_failed: bool = false, Bool;
                 /// Also fail a candidate the robot dynamics check finds infeasible (`robot_map`
                 /// robots only); off: reported, never gated.
-                dynamics: bool = false, Bool;
+                dynamics: bool = Gate::DEFAULT.dynamics, Bool;
             }
             /// Prompt coverage (`coverage.*`, `eval::coverage`), with a checkpoint that ships a
             /// caption index (`captions.json`, `captions.npy`): every goal's nearest training
@@ -344,8 +346,8 @@ pub fn parse_command_line(args: &[String]) -> Result<LaunchArgs> {
 
 impl NodeParams {
     /// The candidate gate of the `gate.*` parameters.
-    pub fn gate(&self) -> super::source::Gate {
-        super::source::Gate {
+    pub fn gate(&self) -> Gate {
+        Gate {
             max_skate_ratio: self.gate.max_skate_ratio as f32,
             max_float_m: self.gate.max_float_m as f32,
             max_penetrate_m: self.gate.max_penetrate_m as f32,
@@ -737,8 +739,10 @@ mod tests {
             (p.blend_s, p.topics.joint_states_in.as_str()),
             (1.5, "/robot/joint_states")
         );
-        // The dynamics check and balance filter: reported, not gated, filter on by default.
+        // The dynamics check and balance filter: reported, not gated, filter on by default; the
+        // gate is the pipeline's.
         let d = NodeParams::default();
+        assert_eq!(d.gate(), Gate::DEFAULT);
         assert!(!d.gate().dynamics && d.balance_filter);
         assert_eq!(d.dynamics_params(), DynamicsParams::default());
         assert_eq!(

@@ -6,11 +6,11 @@ use super::msgs::{
     MultiDofJointTrajectory, MultiDofJointTrajectoryPoint, Pose, Time, Transform, Twist, Vector3,
 };
 use super::params::{NodeParams, MAX_DURATION_S, MAX_TEXT_CHARS};
-use super::source::{
+use crate::eval::coverage::Coverage;
+use crate::pipeline::{
     Candidate, CandidateChoice, CheckReport, Control, Gate, Goal, MotionChecker, MotionSource,
     Progress, Retargeter, RobotMotion, Stage, StageTimes,
 };
-use crate::eval::coverage::Coverage;
 use std::time::Instant;
 
 /// Checks a goal and fills in the node's defaults; `Err` is the REJECTED reason.
@@ -197,7 +197,7 @@ pub struct Outcome {
     /// The goal's result.
     pub result: MotionResult,
     /// Where the goal's time went (not in the message: the node's log and diagnostics).
-    pub stages: super::source::StageTimes,
+    pub stages: crate::pipeline::StageTimes,
     /// The root link's trajectory.
     pub root_trajectory: MultiDofJointTrajectory,
     /// Whether the trajectories go out (passed, or `gate.publish_failed`).
@@ -462,7 +462,7 @@ impl MotionService {
             candidates_tried: tried,
             trajectory,
             root_poses,
-            physics: report.to_msg(passed, self.checker.name()),
+            physics: super::msgs::PhysicsReport::from_check(&report, passed, self.checker.name()),
             timings,
             ..Default::default()
         };
@@ -640,7 +640,7 @@ pub fn to_root_trajectory(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ros::source::*;
+    use crate::pipeline::*;
 
     fn params() -> NodeParams {
         NodeParams::default()

@@ -22,7 +22,7 @@ pub struct Stats {
     /// Receipt to result of the last goal, seconds.
     pub last_latency_s: f64,
     /// Where the last answered goal's time went.
-    pub last_stages: crate::ros::source::StageTimes,
+    pub last_stages: crate::pipeline::StageTimes,
     /// The last worker result's prompt coverage ([`coverage_summary`]); empty before any.
     pub last_coverage: String,
 }
@@ -148,7 +148,7 @@ pub fn diagnostic_array(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ros::source::STAND_IN_GENERATOR;
+    use crate::pipeline::STAND_IN_GENERATOR;
 
     fn value<'a>(a: &'a DiagnosticArray, key: &str) -> &'a str {
         let kv = a.status[0].values.iter().find(|kv| kv.key == key);
@@ -168,7 +168,7 @@ mod tests {
         stats.count_outcome(MotionResult::STATUS_OK, 0.5);
         stats.count_outcome(MotionResult::STATUS_GATE_FAILED, 0.25);
         stats.count_outcome(MotionResult::STATUS_FAILED, 1.23456);
-        stats.last_stages = crate::ros::source::StageTimes {
+        stats.last_stages = crate::pipeline::StageTimes {
             sampling_s: 0.04,
             check_s: 0.0025,
             ..Default::default()

@@ -16,7 +16,7 @@ use super::msgs::{
 };
 use super::params::{NodeParams, Reliability};
 use super::service::{empty_result, goal_from_text, validate_goal, MotionService, Outcome};
-use super::source::{MotionSource, RapierChecker, StandInGenerator, TargetRetargeter, FPS};
+use crate::pipeline::{MotionSource, RapierChecker, StandInGenerator, TargetRetargeter, FPS};
 use crate::robot::{Humanoid, Target};
 use anyhow::{Context as _, Result};
 use diagnostics::{diagnostic_array, Pipeline, QueueState, Stats};
@@ -201,7 +201,7 @@ fn service_for(params: &NodeParams, robots: Robots) -> Result<MotionService> {
         } else {
             Some(params.sampler.parse().context("parameter sampler")?)
         };
-        let mdm = super::mdm::MdmSource::load(
+        let mdm = crate::pipeline::mdm::MdmSource::load(
             Path::new(&params.model_path),
             device,
             (params.steps > 0).then_some(params.steps as usize),
@@ -1025,7 +1025,7 @@ mod tests {
         let names = service.retargeter.joint_names().to_vec();
         assert_eq!(names.len(), 29);
         assert_eq!(names[0], "left_hip_pitch_joint");
-        let goal = crate::ros::source::Goal {
+        let goal = crate::pipeline::Goal {
             goal_id: "g1".into(),
             text: "a person walks forward".into(),
             duration_s: 1.0,

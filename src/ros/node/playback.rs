@@ -2,10 +2,10 @@
 //! in real time at its own rate (the output rate; [`FPS`] before any motion), holding its last
 //! frame. [`Playback`] holds the frames; the frame for a
 //! time and the messages of a frame are pure functions.
+use crate::pipeline::FPS;
 use crate::ros::msgs::{
     Header, JointState, MotionResult, Pose, TfMessage, Time, Transform, TransformStamped, Vector3,
 };
-use crate::ros::source::FPS;
 use std::time::Instant;
 
 /// What the current `/joint_states` playback shows.

@@ -5,10 +5,10 @@
 //! denoising steps; a goal cancelled while queued is ended by the executor at once
 //! ([`crate::ros::action::CancelToken::end_in_queue`]) and taken out of the queue
 //! ([`JobQueue::remove`]), so its slot of `queue_size` is free for the next goal at once.
+use crate::pipeline::{Control, Goal, Progress};
 use crate::ros::action::Ticket;
 use crate::ros::msgs::MotionResult;
 use crate::ros::service::{empty_result, MotionService, Outcome};
-use crate::ros::source::{Control, Goal, Progress};
 use ros2_client::action::GoalId;
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -299,8 +299,8 @@ fn failed(job: &Job, message: &str, generator: &str, config: &WorkerConfig) -> O
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ros::source::test_support::{goal, humanoid};
-    use crate::ros::source::{Candidate, MotionSource, RapierChecker, UrdfRetargeter};
+    use crate::pipeline::test_support::{goal, humanoid};
+    use crate::pipeline::{Candidate, MotionSource, RapierChecker, UrdfRetargeter};
 
     struct Panics;
     impl MotionSource for Panics {

@@ -124,7 +124,7 @@ pub struct Agreement {
 }
 
 /// The rapier contact check of one motion (ground and foot-foot contacts per frame); the node's
-/// verdict on a candidate is `ros::source::CheckReport`, its message `reindiffuse_msgs/PhysicsReport`.
+/// verdict on a candidate is `pipeline::CheckReport`, its message `reindiffuse_msgs/PhysicsReport`.
 #[derive(Debug, Clone, Serialize)]
 pub struct ContactReport {
     /// Number of frames.

@@ -1,12 +1,14 @@
-//! The seams between the ROS plumbing and the motion stack: where motions come from
-//! ([`MotionSource`]), how they become robot joint angles ([`Retargeter`]) and how they are judged
-//! ([`MotionChecker`]). The node only talks to these traits.
+//! The text-to-trajectory pipeline, without ROS: where motions come from ([`MotionSource`]), how
+//! they become robot joint angles ([`Retargeter`]), how they are judged ([`MotionChecker`],
+//! [`CheckReport`], [`Gate`]) and which candidate is kept ([`CandidateChoice`]). `motion_node`
+//! (`crate::ros`) serves it over DDS and `reindiffuse demo` runs it on the command line; both
+//! only talk to these types.
 //!
 //! Retargeting is `crate::robot::Target` onto the humanoid URDF or a joint-mapped robot
 //! ([`TargetRetargeter`]); the check, always on the humanoid, is the rapier ground scene
 //! (`crate::physics::GroundScene`) plus the four joint metrics of `crate::eval::physical`
 //! ([`RapierChecker`]). Motions come from the MDM checkpoint
-//! (`crate::ros::mdm::MdmSource`) or, when no model is configured, from the clearly labelled
+//! ([`mdm::MdmSource`]) or, when no model is configured, from the clearly labelled
 //! [`StandInGenerator`] (a procedural walk, no model), which says so in its `name()`: the node
 //! puts that in logs, diagnostics and every result.
 //!
@@ -14,6 +16,7 @@
 //! - [`retarget`] holds [`TargetRetargeter`] (the node's: `robot::Target`, the humanoid or a
 //!   joint-mapped robot at the output rate) and [`UrdfRetargeter`].
 //! - [`check`] holds [`RapierChecker`].
+//! - [`mdm`] holds [`mdm::MdmSource`], the MDM checkpoint as the motion source.
 use crate::eval::physical::{PhysicalMetrics, CONTACT_HEIGHT_M};
 use crate::motion::skeleton::Skeleton;
 use crate::physics::ContactReport;
@@ -24,6 +27,7 @@ use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 pub mod check;
+pub mod mdm;
 pub mod retarget;
 pub mod stand_in;
 
@@ -33,6 +37,10 @@ pub use stand_in::{StandInGenerator, STAND_IN_GENERATOR};
 
 /// Frames per second of every motion the node publishes (HumanML3D's rate).
 pub const FPS: f32 = crate::motion::skeleton::T2M_FPS;
+
+/// Candidates sampled per goal by default (the node's `num_candidates`, the demo's
+/// `--candidates`): one batch, the first that passes the gate is kept.
+pub const DEFAULT_NUM_CANDIDATES: usize = 6;
 
 /// One validated goal, with the node's defaults filled in.
 #[derive(Debug, Clone, PartialEq)]
@@ -145,29 +153,6 @@ impl CheckReport {
         self.balance_filtered = balance_filtered;
         self
     }
-
-    /// The `reindiffuse_msgs/PhysicsReport` of this verdict: the one conversion between the two.
-    pub fn to_msg(&self, passed: bool, checker: String) -> super::msgs::PhysicsReport {
-        super::msgs::PhysicsReport {
-            skate_ratio: self.skate_ratio,
-            float_m: self.float_m,
-            penetrate_m: self.penetrate_m,
-            clip_m: self.clip_m,
-            rapier_checked: self.rapier_checked,
-            rapier_penetrating_frames: self.rapier_penetrating_frames,
-            rapier_max_penetration_m: self.rapier_max_penetration_m,
-            rapier_self_collision_frames: self.rapier_self_collision_frames,
-            passed,
-            reward: self.reward,
-            checker,
-            dynamics_checked: self.dynamics_checked,
-            dynamics_feasible: self.dynamics_feasible,
-            zmp_outside_fraction: self.zmp_outside_fraction,
-            residual_over_fraction: self.residual_over_fraction,
-            max_effort_ratio: self.max_effort_ratio,
-            balance_filtered: self.balance_filtered,
-        }
-    }
 }
 
 /// Thresholds of the physics gate, from the node parameters `gate.*`. The float, penetrate and
@@ -192,6 +177,18 @@ pub struct Gate {
 }
 
 impl Gate {
+    /// The node's default gate (its `gate.*` parameters' defaults): at most a fifth of the
+    /// contact frames skating, 5 cm floating, 5 cm penetrating and 2 cm clipping per frame, no
+    /// robot link 5 cm in the rapier ground; the dynamics verdict reported, not gated.
+    pub const DEFAULT: Gate = Gate {
+        max_skate_ratio: 0.2,
+        max_float_m: 0.05,
+        max_penetrate_m: 0.05,
+        max_clip_m: 0.02,
+        max_rapier_penetration_m: 0.05,
+        dynamics: false,
+    };
+
     /// Whether a report passes every threshold.
     pub fn passes(&self, r: &CheckReport) -> bool {
         let n = r.frames.max(1) as f32;
@@ -487,14 +484,7 @@ mod tests {
     /// the same report passes; a report without the check (the humanoid) passes either way.
     #[test]
     fn the_dynamics_verdict_gates_only_when_asked() {
-        let off = Gate {
-            max_skate_ratio: 0.2,
-            max_float_m: 0.05,
-            max_penetrate_m: 0.05,
-            max_clip_m: 0.02,
-            max_rapier_penetration_m: 0.05,
-            dynamics: false,
-        };
+        let off = Gate::DEFAULT;
         let on = Gate {
             dynamics: true,
             ..off
@@ -523,9 +513,6 @@ mod tests {
             ..feasible.clone()
         };
         assert!(!on.passes(&skating) && !off.passes(&skating));
-        let m = infeasible.to_msg(false, "c".into());
-        assert!(m.dynamics_checked && !m.dynamics_feasible && !m.balance_filtered);
-        assert_eq!(m.zmp_outside_fraction, 0.4);
     }
 
     #[test]

@@ -6,7 +6,7 @@
 //! ([`crate::model::checkpoint::Sampler::sample`], normalised features), de-normalisation with
 //! the checkpoint's Mean/Std, and HumanML3D `recover_from_ric` on the CPU
 //! ([`crate::motion::recover::recover_from_ric_array`]) to joint positions `[T, 22, 3]`.
-use super::source::{Candidate, Control, Goal, MotionSource, Progress, Stage, StageTimes, FPS};
+use super::{Candidate, Control, Goal, MotionSource, Progress, Stage, StageTimes, FPS};
 use crate::device::{describe, DeviceSpec};
 use crate::eval::coverage::{CaptionIndex, Coverage};
 use crate::model::checkpoint::Checkpoint;

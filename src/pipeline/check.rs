@@ -214,27 +214,20 @@ mod tests {
         use super::super::TargetRetargeter;
         use crate::robot::Target;
         let h = humanoid();
-        let params = crate::ros::params::NodeParams::default();
+        let dynamics = crate::robot::dynamics::DynamicsParams::default();
         let c = corpus_walk(4);
         let g1 = g1();
         let Target::Mapped(map) = &g1 else {
             unreachable!()
         };
         let model = DynamicsModel::from_map(map).unwrap();
-        let mut ck = RapierChecker::new(h.clone()).with_dynamics(
-            model.clone(),
-            params.dynamics_params(),
-            false,
-        );
+        let mut ck = RapierChecker::new(h.clone()).with_dynamics(model.clone(), dynamics, false);
         assert!(ck.name().contains("robot::dynamics on"), "{}", ck.name());
         let traj = TargetRetargeter::new(g1.clone(), Some(50.0), "g1")
             .retarget(&c)
             .unwrap();
         let r = ck.check(&c, &traj).unwrap();
-        let s = model
-            .check(&traj, &params.dynamics_params())
-            .unwrap()
-            .summary;
+        let s = model.check(&traj, &dynamics).unwrap().summary;
         assert!(r.dynamics_checked && !r.balance_filtered, "{r:?}");
         assert_eq!(
             (

@@ -192,13 +192,13 @@ mod tests {
     fn the_g1_walk_is_published_balance_filtered_unless_turned_off() {
         use crate::robot::balance::BalanceSummary;
         use crate::robot::dynamics::DynamicsModel;
-        let params = crate::ros::params::NodeParams::default();
+        // The node's default (`balance_filter: true`, `balance_passes: 6`).
+        let balance = Some(crate::robot::balance::BalanceParams::default());
         let c = corpus_walk(3);
         let plain = TargetRetargeter::new(g1(), Some(50.0), "g1")
             .retarget(&c)
             .unwrap();
-        let on = TargetRetargeter::with_balance(g1(), Some(50.0), "g1", params.balance_params())
-            .unwrap();
+        let on = TargetRetargeter::with_balance(g1(), Some(50.0), "g1", balance.clone()).unwrap();
         let off = TargetRetargeter::with_balance(g1(), Some(50.0), "g1", None).unwrap();
         assert!(on.balance_filtered() && !off.balance_filtered());
         assert!(on.name().contains("balance filter"), "{}", on.name());
@@ -224,7 +224,7 @@ mod tests {
             unreachable!()
         };
         let model = DynamicsModel::from_map(map).unwrap();
-        let dp = params.dynamics_params();
+        let dp = crate::robot::dynamics::DynamicsParams::default();
         let balanced = |t: &RobotMotion| {
             BalanceSummary::of(&model.check(t, &dp).unwrap(), t).zmp_balanced_fraction
         };
@@ -236,7 +236,7 @@ mod tests {
             Target::Humanoid((*humanoid()).clone()),
             Some(50.0),
             "urdf",
-            params.balance_params(),
+            balance,
         )
         .unwrap();
         assert!(!h.balance_filtered());
