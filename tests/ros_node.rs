@@ -4,251 +4,25 @@
 //! in parallel. The peers wait for discovery and matching, never a fixed sleep. Tests needing the
 //! Python peers skip (with a message) when REINDIFFUSE_PYTHON is unset.
 mod common;
+use common::ros::*;
 use serde_json::Value;
-use std::io::Read;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
 
-/// The committed humanoid URDF the node drives by default.
-fn urdf_path() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/humanoid.urdf")
-}
-
-/// The URDF's movable (non-fixed) joints in file order, read independently of the node.
-fn movable_joints() -> Vec<String> {
-    let robot = urdf_rs::read_file(urdf_path()).expect("urdf/humanoid.urdf parses");
-    robot
-        .joints
-        .iter()
-        .filter(|j| !matches!(j.joint_type, urdf_rs::JointType::Fixed))
-        .map(|j| j.name.clone())
-        .collect()
-}
-
-/// The URDF's root link (the one link no joint has as its child).
-fn root_link() -> String {
-    let robot = urdf_rs::read_file(urdf_path()).expect("urdf/humanoid.urdf parses");
-    let children: Vec<&str> = robot.joints.iter().map(|j| j.child.link.as_str()).collect();
-    let roots: Vec<&String> = robot
-        .links
-        .iter()
-        .map(|l| &l.name)
-        .filter(|l| !children.contains(&l.as_str()))
-        .collect();
-    assert_eq!(roots.len(), 1, "{roots:?}");
-    roots[0].clone()
-}
-
-fn python() -> Option<String> {
-    match std::env::var("REINDIFFUSE_PYTHON") {
-        Ok(p) if !p.is_empty() => Some(p),
-        _ => {
-            eprintln!("skipped: REINDIFFUSE_PYTHON is unset (the rclpy/cyclonedds peers run in that venv)");
-            None
-        }
-    }
-}
-
-/// True when this process has no network interface but loopback (the test netns). DDS tests
-/// refuse to run elsewhere so discovery traffic never leaves the machine.
-fn in_loopback_netns() -> bool {
-    let Ok(dev) = std::fs::read_to_string("/proc/net/dev") else {
-        return false;
-    };
-    let ifaces: Vec<&str> = dev
-        .lines()
-        .skip(2)
-        .filter_map(|l| l.split(':').next())
-        .map(str::trim)
-        .collect();
-    ifaces.iter().all(|i| *i == "lo")
-}
-
-/// How many node tests run at once. Each starts a node and Python peers with their DDS
-/// participants; all of them at once on a 2-core machine starve the reliable writers'
-/// heartbeat / retransmission timers (the flood test lost one of its 45 results that way).
-const CONCURRENT_NODE_TESTS: usize = 3;
-
-/// A slot among the [`CONCURRENT_NODE_TESTS`], held for the test's lifetime.
-struct Slot;
-
-static SLOTS: (std::sync::Mutex<usize>, std::sync::Condvar) =
-    (std::sync::Mutex::new(0), std::sync::Condvar::new());
-
-impl Slot {
-    fn take() -> Slot {
-        let (lock, freed) = &SLOTS;
-        let mut busy = lock.lock().unwrap_or_else(|e| e.into_inner());
-        while *busy >= CONCURRENT_NODE_TESTS {
-            busy = freed.wait(busy).unwrap_or_else(|e| e.into_inner());
-        }
-        *busy += 1;
-        Slot
-    }
-}
-
-impl Drop for Slot {
-    fn drop(&mut self) {
-        let (lock, freed) = &SLOTS;
-        *lock.lock().unwrap_or_else(|e| e.into_inner()) -= 1;
-        freed.notify_one();
-    }
-}
-
-/// A test slot inside the loopback-only network namespace; `None` (skip, with the reason
-/// printed) outside it.
-fn guard() -> Option<Slot> {
-    if !in_loopback_netns() {
-        eprintln!("skipped: not inside a loopback-only network namespace (run `bash scripts/test.sh --test ros_node`)");
-        return None;
-    }
-    Some(Slot::take())
-}
-
-struct NodeProc {
-    child: Child,
-    _dir: tempfile::TempDir,
-    stderr_path: PathBuf,
-}
-
-impl NodeProc {
-    fn start(domain: u32, extra: &[&str]) -> NodeProc {
-        Self::start_with(domain, extra, &[])
-    }
-
-    /// [`NodeProc::start`] with more ROS arguments (`-r from:=to`) after the parameters.
-    fn start_with(domain: u32, extra: &[&str], ros_args: &[&str]) -> NodeProc {
-        let dir = tempfile::tempdir().unwrap();
-        let urdf = urdf_path();
-        let stderr_path = dir.path().join("node.err");
-        let mut args = vec![
-            "--ros-args".to_string(),
-            "--params-file".into(),
-            Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("params/motion_node.yaml")
-                .display()
-                .to_string(),
-            "-p".into(),
-            format!("urdf_path:={}", urdf.display()),
-            // The stand-in generator unless a test names a model (a later -p wins).
-            "-p".into(),
-            "model_path:=''".into(),
-        ];
-        for e in extra {
-            args.push("-p".into());
-            args.push(e.to_string());
-        }
-        args.extend(ros_args.iter().map(|a| a.to_string()));
-        let child = Command::new(env!("CARGO_BIN_EXE_motion_node"))
-            .args(&args)
-            .env("ROS_DOMAIN_ID", domain.to_string())
-            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-            .stdout(Stdio::null())
-            .stderr(std::fs::File::create(&stderr_path).unwrap())
-            .spawn()
-            .expect("start motion_node");
-        NodeProc {
-            child,
-            _dir: dir,
-            stderr_path,
-        }
-    }
-
-    /// SIGTERM, then the exit status and the node's log.
-    fn stop(mut self) -> (std::process::ExitStatus, String) {
-        let pid = self.child.id().to_string();
-        Command::new("kill").args(["-TERM", &pid]).status().unwrap();
-        let status = self.child.wait().unwrap();
-        let mut log = String::new();
-        std::fs::File::open(&self.stderr_path)
-            .unwrap()
-            .read_to_string(&mut log)
-            .unwrap();
-        (status, log)
-    }
-}
-
-impl Drop for NodeProc {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn peer(py: &str, domain: u32, args: &[&str]) -> Value {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/py/ros_peer.py");
-    let out = Command::new(py)
-        .arg(&script)
-        .args(args)
-        .env("ROS_DOMAIN_ID", domain.to_string())
-        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        .output()
-        .expect("run the python peer");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "peer {args:?} failed: {}\n{stdout}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_str(stdout.lines().last().unwrap_or(""))
-        .unwrap_or_else(|e| panic!("peer output {stdout}: {e}"))
-}
-
-fn times_ok(times: &[Value], points: usize) {
-    assert_eq!(times.len(), points);
-    for (i, t) in times.iter().enumerate() {
-        let t = t.as_f64().unwrap();
-        assert!(
-            (t - i as f64 / 20.0).abs() < 1e-6,
-            "point {i} at {t} s, not {} (20 fps)",
-            i as f64 / 20.0
-        );
-    }
-}
-
-/// `reindiffuse goal "a person walks forward" --wait --json --duration-s 3 EXTRA` on domain
-/// `domain`: it must succeed; its JSON result.
-fn goal_cli(domain: u32, extra: &[&str]) -> Value {
-    let out = Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
-        .args([
-            "goal",
-            "a person walks forward",
-            "--wait",
-            "--json",
-            "--duration-s",
-            "3",
-        ])
-        .args(extra)
-        .env("ROS_DOMAIN_ID", domain.to_string())
-        .env("ROS_LOCALHOST_ONLY", "1")
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "goal CLI failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
+use std::path::Path;
+use std::process::Command;
 
 #[test]
 fn rclpy_goal_gives_a_checked_trajectory_and_the_graph_shows_the_node() {
-    let Some(py) = python() else { return };
-    let Some(_slot) = guard() else {
+    let Some(h) = Harness::with_python(61) else {
         return;
     };
-    let node = NodeProc::start(61, &[]);
-    let v = peer(
-        &py,
-        61,
-        &[
-            "trajectory",
-            "--text",
-            "a person walks forward",
-            "--timeout",
-            "60",
-        ],
-    );
+    let node = h.start(&[]);
+    let v = h.peer(&[
+        "trajectory",
+        "--text",
+        "a person walks forward",
+        "--timeout",
+        "60",
+    ]);
     let names: Vec<&str> = v["joint_names"]
         .as_array()
         .unwrap()
@@ -349,14 +123,12 @@ fn rclpy_goal_gives_a_checked_trajectory_and_the_graph_shows_the_node() {
 
 #[test]
 fn remapped_topics_under_a_namespace_are_what_rclpy_finds() {
-    let Some(py) = python() else { return };
-    let Some(_slot) = guard() else {
+    let Some(h) = Harness::with_python(68) else {
         return;
     };
     // A namespaced robot: the node's relative topic names, and relative remap rules and
     // targets, resolve under __ns; /diagnostics stays global.
-    let node = NodeProc::start_with(
-        68,
+    let node = h.start_with(
         &[],
         &[
             "-r",
@@ -369,23 +141,19 @@ fn remapped_topics_under_a_namespace_are_what_rclpy_finds() {
             "motion_node:motion_root_trajectory:=root_trajectory",
         ],
     );
-    let v = peer(
-        &py,
-        68,
-        &[
-            "trajectory",
-            "--goal-topic",
-            "/robot1/goal",
-            "--trajectory-topic",
-            "/robot1/trajectory",
-            "--root-topic",
-            "/robot1/root_trajectory",
-            "--description-topic",
-            "/robot1/robot_description",
-            "--timeout",
-            "60",
-        ],
-    );
+    let v = h.peer(&[
+        "trajectory",
+        "--goal-topic",
+        "/robot1/goal",
+        "--trajectory-topic",
+        "/robot1/trajectory",
+        "--root-topic",
+        "/robot1/root_trajectory",
+        "--description-topic",
+        "/robot1/robot_description",
+        "--timeout",
+        "60",
+    ]);
     assert_eq!(v["points"].as_u64(), Some(80));
     assert_eq!(v["root"]["points"].as_u64(), Some(80));
     let types = &v["topic_types"];
@@ -426,12 +194,11 @@ fn remapped_topics_under_a_namespace_are_what_rclpy_finds() {
 
 #[test]
 fn cyclone_decodes_results_and_bad_goals_are_rejected() {
-    let Some(py) = python() else { return };
-    let Some(_slot) = guard() else {
+    let Some(h) = Harness::with_python(62) else {
         return;
     };
-    let node = NodeProc::start(62, &[]);
-    let v = peer(&py, 62, &["goal_ex", "--timeout", "60"]);
+    let node = h.start(&[]);
+    let v = h.peer(&["goal_ex", "--timeout", "60"]);
     let r = &v["results"];
     for (id, why) in [
         ("cyc-zero", "duration_s = 0"),
@@ -474,18 +241,14 @@ fn cyclone_decodes_results_and_bad_goals_are_rejected() {
 
 #[test]
 fn flood_gets_busy_answers_every_goal_one_result_and_the_node_keeps_serving() {
-    let Some(py) = python() else { return };
-    let Some(_slot) = guard() else {
+    let Some(h) = Harness::with_python(63) else {
         return;
     };
     // 50 ms per candidate and a queue of 2: a burst of 40 must overflow. The topics' keep-last
     // depth must hold the burst (45 goals, 45 results): with the default 10 a loaded machine
     // drops a goal or a result before it is taken (seen once in `make test` beside a build).
-    let node = NodeProc::start(
-        63,
-        &["queue_size:=2", "stand_in.delay_s:=0.05", "qos.depth:=100"],
-    );
-    let v = peer(&py, 63, &["flood", "--n", "40", "--timeout", "60"]);
+    let node = h.start(&["queue_size:=2", "stand_in.delay_s:=0.05", "qos.depth:=100"]);
+    let v = h.peer(&["flood", "--n", "40", "--timeout", "60"]);
     let results = v["results"].as_array().unwrap();
     let sent = v["sent"].as_u64().unwrap() as usize;
     if results.len() != sent {
@@ -538,12 +301,11 @@ fn flood_gets_busy_answers_every_goal_one_result_and_the_node_keeps_serving() {
 
 #[test]
 fn playback_publishes_real_time_joint_states_and_tf() {
-    let Some(py) = python() else { return };
-    let Some(_slot) = guard() else {
+    let Some(h) = Harness::with_python(64) else {
         return;
     };
-    let node = NodeProc::start(64, &["playback:=true"]);
-    let v = peer(&py, 64, &["playback", "--timeout", "60"]);
+    let node = h.start(&["playback:=true"]);
+    let v = h.peer(&["playback", "--timeout", "60"]);
     let count = v["count"].as_u64().unwrap();
     let span = v["span_s"].as_f64().unwrap();
     let rate = (count - 1) as f64 / span;
@@ -573,18 +335,18 @@ fn playback_publishes_real_time_joint_states_and_tf() {
 
 #[test]
 fn goal_cli_waits_for_the_result() {
-    let Some(_slot) = guard() else {
+    let Some(h) = Harness::new(65) else {
         return;
     };
-    let node = NodeProc::start(65, &[]);
-    let r = goal_cli(65, &["--goal-id", "cli-1"]);
+    let node = h.start(&[]);
+    let r = h.goal_cli(&["--goal-id", "cli-1"]);
     assert_eq!(r["goal_id"], "cli-1");
     assert_eq!(r["status"], 0);
     assert_eq!(r["trajectory"]["points"].as_array().unwrap().len(), 60);
     // A rejected goal makes the CLI fail with the reason.
     let bad = Command::new(env!("CARGO_BIN_EXE_reindiffuse"))
         .args(["goal", "walk", "--wait", "--duration-s", "20"])
-        .env("ROS_DOMAIN_ID", "65")
+        .env("ROS_DOMAIN_ID", h.domain.to_string())
         .output()
         .unwrap();
     assert!(!bad.status.success());
@@ -600,21 +362,18 @@ fn goal_cli_waits_for_the_result() {
 /// `urdf/g1.yaml`'s robot: `robot_map` retargets onto it, resampled to `output_rate_hz`.
 #[test]
 fn robot_map_g1_at_50_hz_names_its_joints_and_publishes_its_urdf() {
-    let Some(_slot) = guard() else {
+    let Some(h) = Harness::new(67) else {
         return;
     };
     let map = Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/g1.yaml");
     let robot_map = format!("robot_map:={}", map.display());
-    let node = NodeProc::start(
-        67,
-        &[
-            &robot_map,
-            "output_rate_hz:=50",
-            "playback:=true",
-            "trajectory_lead_s:=2.0",
-            "trajectory_accelerations:=true",
-        ],
-    );
+    let node = h.start(&[
+        &robot_map,
+        "output_rate_hz:=50",
+        "playback:=true",
+        "trajectory_lead_s:=2.0",
+        "trajectory_accelerations:=true",
+    ]);
     let g1_joints = |names: Vec<&str>| {
         assert_eq!(names.len(), 29, "{names:?}");
         assert_eq!(names[0], "left_hip_pitch_joint", "{names:?}");
@@ -631,7 +390,7 @@ fn robot_map_g1_at_50_hz_names_its_joints_and_publishes_its_urdf() {
         }
     };
     // Without ROS: the goal CLI's MotionResult.
-    let r = goal_cli(67, &[]);
+    let r = h.goal_cli(&[]);
     assert!(
         r["status"] == 0 || r["status"] == 4,
         "{}",
@@ -671,7 +430,7 @@ fn robot_map_g1_at_50_hz_names_its_joints_and_publishes_its_urdf() {
     if let Some(py) = python() {
         let v = peer(
             &py,
-            67,
+            h.domain,
             &[
                 "trajectory",
                 "--text",
@@ -742,7 +501,7 @@ fn robot_map_g1_at_50_hz_names_its_joints_and_publishes_its_urdf() {
             v["diagnostics"]
         );
         // Playback replays at the output rate with the G1's joints.
-        let v = peer(&py, 67, &["playback", "--timeout", "60"]);
+        let v = h.peer(&["playback", "--timeout", "60"]);
         let rate = (v["count"].as_u64().unwrap() - 1) as f64 / v["span_s"].as_f64().unwrap();
         assert!(
             (30.0..=70.0).contains(&rate),
@@ -849,8 +608,7 @@ fn write_tiny_checkpoint(dir: &Path) -> Option<()> {
 
 #[test]
 fn mdm_checkpoint_goal_gives_a_urdf_trajectory_to_rclpy() {
-    let Some(py) = python() else { return };
-    let Some(_slot) = guard() else {
+    let Some(h) = Harness::with_python(66) else {
         return;
     };
     let ck = tempfile::tempdir().unwrap();
@@ -878,28 +636,21 @@ fn mdm_checkpoint_goal_gives_a_urdf_trajectory_to_rclpy() {
         "{err}"
     );
     // Random weights rarely pass the gate: publish the best candidate anyway.
-    let node = NodeProc::start(
-        66,
-        &[
-            &model,
-            "device:=cpu",
-            "steps:=10",
-            "num_candidates:=2",
-            "default_duration_s:=3.0",
-            "gate.publish_failed:=true",
-        ],
-    );
-    let v = peer(
-        &py,
-        66,
-        &[
-            "trajectory",
-            "--text",
-            "a person jumps in place",
-            "--timeout",
-            "120",
-        ],
-    );
+    let node = h.start(&[
+        &model,
+        "device:=cpu",
+        "steps:=10",
+        "num_candidates:=2",
+        "default_duration_s:=3.0",
+        "gate.publish_failed:=true",
+    ]);
+    let v = h.peer(&[
+        "trajectory",
+        "--text",
+        "a person jumps in place",
+        "--timeout",
+        "120",
+    ]);
     let names: Vec<String> = v["joint_names"]
         .as_array()
         .unwrap()
@@ -935,35 +686,27 @@ fn mdm_checkpoint_goal_gives_a_urdf_trajectory_to_rclpy() {
 /// the motion's first frame (that of the same goal sent before any state: no blend) at `blend_s`.
 #[test]
 fn blend_s_starts_the_replayed_trajectory_at_the_robots_joint_state() {
-    let Some(py) = python() else { return };
-    let Some(_slot) = guard() else {
+    let Some(h) = Harness::with_python(71) else {
         return;
     };
     let blend_s = 0.5;
-    let node = NodeProc::start(
-        71,
-        &[
-            &format!("blend_s:={blend_s}"),
-            // One candidate per goal: published whatever the gate says.
-            "gate.publish_failed:=true",
-        ],
-    );
+    let node = h.start(&[
+        &format!("blend_s:={blend_s}"),
+        // One candidate per goal: published whatever the gate says.
+        "gate.publish_failed:=true",
+    ]);
     let joints = movable_joints().join(",");
-    let v = peer(
-        &py,
-        71,
-        &[
-            "blend",
-            "--joints",
-            &joints,
-            "--value",
-            "0.1",
-            "--blend-s",
-            &blend_s.to_string(),
-            "--timeout",
-            "60",
-        ],
-    );
+    let v = h.peer(&[
+        "blend",
+        "--joints",
+        &joints,
+        "--value",
+        "0.1",
+        "--blend-s",
+        &blend_s.to_string(),
+        "--timeout",
+        "60",
+    ]);
     let floats = |k: &str| -> Vec<f64> {
         v[k].as_array()
             .unwrap_or_else(|| panic!("{k} in {v}"))
@@ -1042,26 +785,18 @@ fn blend_s_starts_the_replayed_trajectory_at_the_robots_joint_state() {
 /// goal, a goal cancelled in the queue is never sampled, a full queue rejects.
 #[test]
 fn action_goals_give_feedback_results_and_cancel_between_steps() {
-    let Some(py) = python() else { return };
-    let Some(_slot) = guard() else {
+    let Some(h) = Harness::with_python(72) else {
         return;
     };
     // The stand-in sleeps its delay in `steps` reported, cancellable steps: 100 ms each.
-    let node = NodeProc::start(
-        72,
-        &[
-            "stand_in.delay_s:=2.0",
-            "steps:=20",
-            "num_candidates:=1",
-            "queue_size:=2",
-            "gate.publish_failed:=true",
-        ],
-    );
-    let v = peer(
-        &py,
-        72,
-        &["action", "--cancel-after-step", "3", "--timeout", "60"],
-    );
+    let node = h.start(&[
+        "stand_in.delay_s:=2.0",
+        "steps:=20",
+        "num_candidates:=1",
+        "queue_size:=2",
+        "gate.publish_failed:=true",
+    ]);
+    let v = h.peer(&["action", "--cancel-after-step", "3", "--timeout", "60"]);
     for (k, accepted) in v["bad"].as_object().unwrap() {
         assert_eq!(accepted, false, "bad goal {k} accepted: {v}");
     }
@@ -1163,22 +898,18 @@ fn action_goals_give_feedback_results_and_cancel_between_steps() {
 fn a_goal_cancelled_in_the_queue_ends_at_once_and_frees_its_slot() {
     /// The issue's bound: the goal ends within this long of the cancel request.
     const QUEUED_CANCEL_MAX_MS: f64 = 50.0;
-    let Some(py) = python() else { return };
-    let Some(_slot) = guard() else {
+    let Some(h) = Harness::with_python(75) else {
         return;
     };
     // The stand-in runs each goal 1 s (10 steps of 100 ms): X is still sampling when Y ends.
-    let node = NodeProc::start(
-        75,
-        &[
-            "stand_in.delay_s:=1.0",
-            "steps:=10",
-            "num_candidates:=1",
-            "queue_size:=2",
-            "gate.publish_failed:=true",
-        ],
-    );
-    let v = peer(&py, 75, &["burst", "--timeout", "60"]);
+    let node = h.start(&[
+        "stand_in.delay_s:=1.0",
+        "steps:=10",
+        "num_candidates:=1",
+        "queue_size:=2",
+        "gate.publish_failed:=true",
+    ]);
+    let v = h.peer(&["burst", "--timeout", "60"]);
     assert_eq!(v["accepted"], serde_json::json!([true, true, true]), "{v}");
     assert_eq!(
         v["full_queue_accepted"], false,
@@ -1246,31 +977,23 @@ fn a_goal_cancelled_in_the_queue_ends_at_once_and_frees_its_slot() {
 /// of the client's own request headers.
 #[test]
 fn a_cyclone_dds_client_calls_the_action_and_the_parameter_services() {
-    let Some(py) = python() else { return };
-    let Some(_slot) = guard() else {
+    let Some(h) = Harness::with_python(77) else {
         return;
     };
-    let node = NodeProc::start(
-        77,
-        &[
-            "service_mapping:=cyclonedds",
-            "stand_in.delay_s:=1.0",
-            "steps:=10",
-            "num_candidates:=1",
-            "gate.publish_failed:=true",
-        ],
-    );
-    let v = peer(
-        &py,
-        77,
-        &[
-            "cyclone_mapping",
-            "--cancel-after-step",
-            "2",
-            "--timeout",
-            "60",
-        ],
-    );
+    let node = h.start(&[
+        "service_mapping:=cyclonedds",
+        "stand_in.delay_s:=1.0",
+        "steps:=10",
+        "num_candidates:=1",
+        "gate.publish_failed:=true",
+    ]);
+    let v = h.peer(&[
+        "cyclone_mapping",
+        "--cancel-after-step",
+        "2",
+        "--timeout",
+        "60",
+    ]);
     let names: Vec<&str> = v["parameters"]
         .as_array()
         .unwrap()
@@ -1335,23 +1058,20 @@ fn rclpy_action_client_gets_feedback_the_result_and_cancels_a_goal() {
             return;
         }
     };
-    let Some(_slot) = guard() else {
+    let Some(h) = Harness::new(76) else {
         return;
     };
-    let node = NodeProc::start(
-        76,
-        &[
-            "stand_in.delay_s:=2.0",
-            "steps:=20",
-            "num_candidates:=1",
-            "gate.publish_failed:=true",
-        ],
-    );
+    let node = h.start(&[
+        "stand_in.delay_s:=2.0",
+        "steps:=20",
+        "num_candidates:=1",
+        "gate.publish_failed:=true",
+    ]);
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/py/rclpy_action.py");
     let out = Command::new(&py)
         .arg(&script)
         .args(["--timeout", "60"])
-        .env("ROS_DOMAIN_ID", "76")
+        .env("ROS_DOMAIN_ID", h.domain.to_string())
         .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         .output()
         .expect("run the rclpy action client");
@@ -1405,16 +1125,11 @@ fn rclpy_action_client_gets_feedback_the_result_and_cancels_a_goal() {
 /// plus the lead; the log goes to `/rosout` too.
 #[test]
 fn sim_time_stamps_come_from_clock_and_the_log_reaches_rosout() {
-    let Some(py) = python() else { return };
-    let Some(_slot) = guard() else {
+    let Some(h) = Harness::with_python(73) else {
         return;
     };
-    let node = NodeProc::start(73, &["use_sim_time:=true", "trajectory_lead_s:=0.5"]);
-    let v = peer(
-        &py,
-        73,
-        &["trajectory", "--clock-sec", "1234", "--timeout", "60"],
-    );
+    let node = h.start(&["use_sim_time:=true", "trajectory_lead_s:=0.5"]);
+    let v = h.peer(&["trajectory", "--clock-sec", "1234", "--timeout", "60"]);
     assert_eq!(v["diag_stamp_s"].as_f64(), Some(1234.0), "{v}");
     assert_eq!(
         v["stamp_s"].as_f64(),
@@ -1437,16 +1152,11 @@ fn sim_time_stamps_come_from_clock_and_the_log_reaches_rosout() {
 /// `ros2 param list/get/set` reach them: all listed with their values, read-only.
 #[test]
 fn parameter_services_list_and_get_the_parameters_read_only() {
-    let Some(py) = python() else { return };
-    let Some(_slot) = guard() else {
+    let Some(h) = Harness::with_python(74) else {
         return;
     };
-    let node = NodeProc::start_with(74, &["queue_size:=3"], &["-r", "__ns:=/robot1"]);
-    let v = peer(
-        &py,
-        74,
-        &["params", "--node", "/robot1/motion_node", "--timeout", "60"],
-    );
+    let node = h.start_with(&["queue_size:=3"], &["-r", "__ns:=/robot1"]);
+    let v = h.peer(&["params", "--node", "/robot1/motion_node", "--timeout", "60"]);
     let names: Vec<&str> = v["names"]
         .as_array()
         .unwrap()
@@ -1509,7 +1219,7 @@ fn goal_cli_text(domain: u32, text: &str) -> Value {
 /// with the default the out-of-family goal is served, its result saying covered=false.
 #[test]
 fn an_out_of_family_goal_is_refused_with_coverage_reject_and_served_flagged_by_default() {
-    let Some(_slot) = guard() else {
+    let Some(h) = Harness::new(75) else {
         return;
     };
     let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default");
@@ -1520,8 +1230,8 @@ fn an_out_of_family_goal_is_refused_with_coverage_reject_and_served_flagged_by_d
     let model = format!("model_path:={}", model.display());
     let cartwheel = "a person does a cartwheel";
     let served = |r: &Value| r["status"] == 0 || r["status"] == 4;
-    let node = NodeProc::start(75, &[&model, "device:=cpu", "coverage.reject:=true"]);
-    let r = goal_cli_text(75, cartwheel);
+    let node = h.start(&[&model, "device:=cpu", "coverage.reject:=true"]);
+    let r = goal_cli_text(h.domain, cartwheel);
     assert_eq!(r["status"], 3, "FAILED: {r}");
     assert_eq!(r["candidates_tried"], 0, "nothing sampled: {r}");
     assert_eq!(r["coverage_known"], true, "{r}");
@@ -1533,7 +1243,7 @@ fn an_out_of_family_goal_is_refused_with_coverage_reject_and_served_flagged_by_d
         "{r}"
     );
     // The node keeps serving: an in-family goal comes back with a motion, covered.
-    let r = goal_cli_text(75, "a person walks forward");
+    let r = goal_cli_text(h.domain, "a person walks forward");
     assert!(served(&r), "{r}");
     assert_eq!(r["trajectory"]["points"].as_array().unwrap().len(), 40);
     assert_eq!(
@@ -1548,8 +1258,8 @@ fn an_out_of_family_goal_is_refused_with_coverage_reject_and_served_flagged_by_d
     let (status, log) = node.stop();
     assert!(status.success(), "motion_node exit {status}: {log}");
 
-    let node = NodeProc::start(75, &[&model, "device:=cpu"]);
-    let r = goal_cli_text(75, cartwheel);
+    let node = h.start(&[&model, "device:=cpu"]);
+    let r = goal_cli_text(h.domain, cartwheel);
     assert!(served(&r), "served by default: {r}");
     assert_eq!(r["trajectory"]["points"].as_array().unwrap().len(), 40);
     assert_eq!(

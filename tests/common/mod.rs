@@ -1,6 +1,14 @@
 //! Support shared by the integration tests (`mod common;` in each test crate that needs it).
 #![allow(dead_code)]
 pub mod eval_data;
+pub mod ros;
+/// The reference data and the repository's root, as the core crate's tests find them.
+#[path = "../../crates/core/tests/common/shared.rs"]
+pub mod shared;
+
+// Each test crate uses some of them.
+#[allow(unused_imports)]
+pub use shared::{shared, shared_root};
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -20,30 +28,6 @@ pub fn minilm() -> Option<PathBuf> {
         eprintln!(
             "skipping: MiniLM not installed at {} (run scripts/setup.sh)",
             d.display()
-        );
-        None
-    }
-}
-
-/// The reference-data folder (`../shared` beside the crate; `$REINDIFFUSE_SHARED` names another,
-/// and an empty one simulates a fresh clone without it: `scripts/test.sh` runs the tests that
-/// read it that way too).
-pub fn shared_root() -> PathBuf {
-    std::env::var_os("REINDIFFUSE_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared"))
-}
-
-/// `rel` inside the reference data, or `None` with the reason printed: a test that needs it
-/// returns early (skips) on a machine without the folder.
-pub fn shared(rel: &str) -> Option<PathBuf> {
-    let p = shared_root().join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!(
-            "skipping: {} is absent (reference data, ../shared)",
-            p.display()
         );
         None
     }

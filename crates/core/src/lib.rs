@@ -9,7 +9,7 @@
 //!   (CSV, pickle, NPZ), the robot's dynamics and the balance filter.
 //! - [`physics`] on `motion` + `robot` + `eval`: the rapier ground scene, cross-checked against
 //!   the joint signals.
-//! - [`render`] on `motion` + `robot`: stick figures and charts.
+//! - [`render`] on `motion` + `robot` + `eval` (the contact thresholds): stick figures and charts.
 //! - [`cli`] on all of them: the `reindiffuse-core` binary's subcommands (`retarget`, `check`,
 //!   `metrics`, `joints`, `render`, `robot-data`), which `reindiffuse` offers too.
 //!

@@ -7,6 +7,7 @@
 pub mod figure;
 pub mod plot;
 
+use crate::eval::physical;
 use crate::motion::skeleton::Skeleton;
 use anyhow::{bail, ensure, Context, Result};
 use image::codecs::gif::{GifEncoder, Repeat};
@@ -15,10 +16,11 @@ use nalgebra::Vector3;
 use ndarray::ArrayView3;
 use std::path::Path;
 
-/// Feet count as in contact below this height (the physical metrics' contact height).
-pub const CONTACT_HEIGHT_M: f32 = 0.05;
-/// ... and below this horizontal speed.
-pub const CONTACT_SPEED_M_S: f32 = 0.5;
+/// Feet count as in contact below this height: the physical metrics' contact height
+/// ([`physical::CONTACT_HEIGHT_M`]), so a green foot is one the skate metric counts.
+pub const CONTACT_HEIGHT_M: f32 = physical::CONTACT_HEIGHT_M as f32;
+/// ... and below this horizontal speed (the skate metric's, [`physical::SKATE_SPEED_M_S`]).
+pub const CONTACT_SPEED_M_S: f32 = physical::SKATE_SPEED_M_S as f32;
 
 /// How to render.
 #[derive(Debug, Clone)]
