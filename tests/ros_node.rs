@@ -501,7 +501,7 @@ fn robot_map_g1_at_50_hz_names_its_joints_and_publishes_its_urdf() {
             v["diagnostics"]
         );
         // Playback replays at the output rate with the G1's joints.
-        let v = h.peer(&["playback", "--timeout", "60"]);
+        let v = peer(&py, h.domain, &["playback", "--timeout", "60"]);
         let rate = (v["count"].as_u64().unwrap() - 1) as f64 / v["span_s"].as_f64().unwrap();
         assert!(
             (30.0..=70.0).contains(&rate),
