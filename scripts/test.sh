@@ -17,6 +17,8 @@ export REINDIFFUSE_MSGS_PYTHON="$root/.deps/msgs-venv/bin/python"
 cargo fmt --all --check
 cargo clippy --workspace --all-targets --locked -- -D warnings
 cargo build --workspace --tests --bins --locked
+# The API docs build without a warning (broken or private intra-doc links, stray HTML).
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --locked --quiet
 # The layers: every module's `crate::` edges as docs/architecture.md draws them, and the core
 # crate free of libtorch and ROS.
 python3 tools/check_layers.py

@@ -31,7 +31,7 @@ pub struct Args {
     /// Guidance scale (0: the node's default).
     #[arg(long, default_value_t = 0.0)]
     pub guidance: f32,
-    /// Goal id echoed in the result (default: cli-<pid>-<ms>).
+    /// Goal id echoed in the result (default: `cli-<pid>-<ms>`).
     #[arg(long)]
     pub goal_id: Option<String>,
     /// Seconds to wait for the node to be discovered.

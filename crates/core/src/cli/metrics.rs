@@ -19,7 +19,7 @@ pub enum Format {
 /// Arguments of `reindiffuse metrics`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Motion `.npy` files: joints [T,22,3] / [T,21,3] or features [T,263] / [T,251]; a folder
+    /// Motion `.npy` files: joints `[T, 22, 3]` / `[T, 21, 3]` or features `[T, 263]` / `[T, 251]`; a folder
     /// stands for the `.npy` files in it.
     #[arg(required = true)]
     pub inputs: Vec<PathBuf>,

@@ -6,7 +6,7 @@
 //!
 //! The residuals and weights follow GMR's IK tasks (per-body position / orientation costs, a
 //! human -> robot scale per body) solved like mink's differential IK, but with a plain
-//! Levenberg-Marquardt step on nalgebra ([`Solver::step`]):
+//! Levenberg-Marquardt step on nalgebra (`Solver::step`):
 //! `(Jᵀ W J + λ I + w_p I + W_l) Δx = Jᵀ W e − w_p (q − q_prev) − W_l (q − q_soft)`, over the
 //! floating base's twist and the free joints, projected onto the bounds, the bound joints
 //! dropped from the next step. `W_l (q − q_soft)` is the soft joint-limit cost: a quadratic
@@ -174,7 +174,7 @@ impl JointMap {
         tg
     }
 
-    /// Scaled targets of joints `[T, 22, 3]` (HumanML3D, y up): [`Self::segment_targets`],
+    /// Scaled targets of joints `[T, 22, 3]` (HumanML3D, y up): `Self::segment_targets`,
     /// all shifted vertically so that a planted human foot puts the robot's sole on the ground.
     pub fn targets(&self, joints: ArrayView3<f32>) -> Result<Targets> {
         validate_joints(&joints, self.skeleton.num_joints())?;

@@ -1,5 +1,5 @@
 //! Robots: URDF trees with forward kinematics ([`Robot`]), the project's t2m humanoid (its URDF
-//! generated from the skeleton, retargeted analytically: [`Humanoid`], [`retarget`]), and any
+//! generated from the skeleton, retargeted analytically: [`Humanoid`], [`retarget()`]), and any
 //! humanoid URDF through a joint map (the Unitree G1, TALOS: [`JointMap`], IK in [`ik`]), with
 //! output rates, velocity limits ([`timing`]) and tracking-pipeline files ([`export`]);
 //! [`Target`] is the one entry point for both kinds. [`dynamics`] checks on the URDF inertias

@@ -5,7 +5,7 @@
 //! - an offset mount (hips, collars) puts the joint centre exactly on its target;
 //! - a ball joint turns its link so that the bone to its primary child points at the child's
 //!   target (aimed from the joint's *reached* position, so errors never accumulate down a
-//!   chain), with the twist about the bone taken from neighbouring joints (see [`twist_ref`]);
+//!   chain), with the twist about the bone taken from neighbouring joints (see `twist_ref`);
 //!   the link rotation relative to its parent is split into the three revolute angles
 //!   ([`ball_decompose`]: Tait-Bryan angles for principal axes, generalised ones for the
 //!   shoulders' oblique chain), choosing among the two solutions and their 2*pi aliases the one
@@ -158,7 +158,7 @@ impl Serialize for FrameView<'_> {
 }
 
 /// JSON layout: `joint_names`, `link_names`, `fps`, `frames` (each `t`, `root` {`position`,
-/// `orientation` [x,y,z,w]}, `positions` {joint: value}, `links` {link: [x,y,z]}), `fk_error`.
+/// `orientation` `[x, y, z, w]`}, `positions` {joint: value}, `links` {link: `[x, y, z]`}), `fk_error`.
 impl Serialize for Trajectory {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         let frames: Vec<FrameView> = self.frames.iter().map(|f| FrameView(self, f)).collect();

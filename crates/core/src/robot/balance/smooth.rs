@@ -72,7 +72,7 @@ fn reflected(x: &[f64], j: i64) -> f64 {
 
 /// Smooths root position, root orientation and joints of `traj` with a Gaussian of `sigma_s`
 /// seconds (no-op below a tenth of a frame or for fewer than 3 frames), the ends continued by
-/// point reflection ([`reflected`]); each joint is held within the range of its own samples
+/// point reflection (`reflected`); each joint is held within the range of its own samples
 /// (so within its position limits), which the reflection could leave. FK link positions are
 /// left stale: measure the result again.
 pub fn smooth(traj: &mut Trajectory, sigma_s: f64) {
