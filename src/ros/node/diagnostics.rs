@@ -79,6 +79,19 @@ pub struct Pipeline {
     pub checker: String,
 }
 
+impl Pipeline {
+    /// The names of `service`'s stages, for node `node`.
+    pub fn of(node: &str, service: &crate::ros::service::MotionService) -> Pipeline {
+        Pipeline {
+            node: node.to_string(),
+            generator: service.source.name(),
+            device: service.source.device(),
+            retargeter: service.retargeter.name(),
+            checker: service.checker.name(),
+        }
+    }
+}
+
 /// The goal queue at one instant.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct QueueState {

@@ -4,40 +4,40 @@
 //!
 //! - this module: the DDS helpers, [`build_service`], [`run`] and `serve` (the entities and the
 //!   select loop);
+//! - `front` holds the select loop's handlers ([`front::Front`]: goals admitted, cancels in the
+//!   queue, results published, diagnostics, playback, shutdown);
 //! - [`worker`] holds the worker thread draining the job queue (a panic becomes a FAILED result);
 //! - [`diagnostics`] holds the counters and the pure `/diagnostics` message builder;
 //! - [`playback`] holds the `/joint_states` and `/tf` playback and its pure frame and message
 //!   choice.
-use super::action::{self, Endpoint, Request, Ticket};
+use super::action::{self, Endpoint, Request};
 use super::clock::Clock;
 use super::msgs::{
     DiagnosticArray, JointState, JointTrajectory, MotionGoal, MotionResult,
     MultiDofJointTrajectory, RosMsg, StringMsg, TfMessage, Time,
 };
 use super::params::{NodeParams, Reliability};
-use super::service::{empty_result, goal_from_text, validate_goal, MotionService, Outcome};
+use super::service::{goal_from_text, MotionService, Outcome};
 use crate::pipeline::{MotionSource, RapierChecker, StandInGenerator, TargetRetargeter, FPS};
 use crate::robot::{Humanoid, Target};
 use anyhow::{Context as _, Result};
-use diagnostics::{diagnostic_array, Pipeline, QueueState, Stats};
+use diagnostics::Pipeline;
+use front::Front;
 use futures::StreamExt;
-use playback::Playback;
-use ros2_client::action::{GoalId, GoalStatusEnum};
 use ros2_client::{
     qos::{Durability, History, WhenFull},
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
     Subscription,
 };
-use std::cell::Cell;
-use std::collections::BTreeMap;
 use std::net::Ipv4Addr;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use worker::{Done, Event, Job, JobQueue, Shared, WorkerConfig};
+use worker::{Event, JobQueue, Shared, WorkerConfig};
 
 pub mod diagnostics;
+mod front;
 pub mod playback;
 pub mod worker;
 
@@ -365,13 +365,9 @@ pub fn run(params: NodeParams, stop: Option<Arc<AtomicBool>>) -> Result<()> {
 struct Entities {
     sub_goal: Subscription<StringMsg>,
     sub_goal_ex: Subscription<MotionGoal>,
-    pub_traj: Publisher<JointTrajectory>,
-    pub_root_traj: Publisher<MultiDofJointTrajectory>,
-    pub_result: Publisher<MotionResult>,
-    pub_diag: Publisher<DiagnosticArray>,
+    /// What the select loop publishes on.
+    out: front::Outputs,
     pub_desc: Publisher<StringMsg>,
-    /// `/joint_states` and `/tf` when `playback` is on.
-    playback_pubs: Option<(Publisher<JointState>, Publisher<TfMessage>)>,
     /// The robot's joint states (`topics.joint_states_in`) when `blend_s` > 0.
     sub_joint_states: Option<Subscription<JointState>>,
     /// The simulator's clock (`topics.clock`) with `use_sim_time`.
@@ -453,39 +449,30 @@ impl Entities {
             sub_clock,
             sub_goal,
             sub_goal_ex,
-            pub_traj,
-            pub_root_traj,
-            pub_result,
-            pub_diag,
+            out: front::Outputs {
+                traj: pub_traj,
+                root_traj: pub_root_traj,
+                result: pub_result,
+                diag: pub_diag,
+                playback: playback_pubs,
+            },
             pub_desc,
-            playback_pubs,
             sub_joint_states,
         })
     }
 }
 
-/// An accepted action goal still in the job queue: what its CANCELED result names if it is
-/// cancelled there.
-struct QueuedActionGoal {
-    goal_id: String,
-    text: String,
-    received: Instant,
-}
-
-async fn serve(
-    params: NodeParams,
-    robot: RobotDescription,
-    service: MotionService,
-    stop: Option<Arc<AtomicBool>>,
-) -> Result<()> {
-    let name = params.node_name.clone();
-    let domain = params.effective_domain_id()?;
-    let localhost = params.effective_localhost_only();
+/// The DDS context (on `domain`, loopback only with `localhost`) and the node, its parameters
+/// declared read-only for `ros2 param list/get` (ros2-client's parameter services): the pipeline
+/// is built from them once at start-up.
+fn create_node(
+    params: &NodeParams,
+    domain: u16,
+    localhost: bool,
+) -> Result<(Context, NodeName, Node)> {
     let ctx = make_context(domain, localhost)?;
     let node_name = NodeName::new(&params.namespace, &params.node_name)
         .map_err(|e| anyhow::anyhow!("bad node name: {e:?}"))?;
-    // The parameters, read-only, for `ros2 param list/get` (ros2-client's parameter services):
-    // the pipeline is built from them once at start-up.
     let values = params.values();
     let options = values.iter().fold(
         NodeOptions::new()
@@ -503,9 +490,85 @@ async fn serve(
             "{name} is read at start-up: restart motion_node with -p {name}:=VALUE"
         ))
     }));
-    let mut node = ctx
+    let node = ctx
         .new_node(node_name.clone(), options)
         .context("cannot create the ROS 2 node")?;
+    Ok((ctx, node_name, node))
+}
+
+/// Logs the node's start: its domain, generator, retargeter, checker, robot and queue.
+fn log_ready(
+    logger: &Logger,
+    params: &NodeParams,
+    domain: u16,
+    pipeline: &Pipeline,
+    robot: &RobotDescription,
+    joints: usize,
+) {
+    let localhost = params.effective_localhost_only();
+    logger.log(
+        "INFO",
+        format!(
+            "ready on domain {domain}{}: generator: {}; {}; {}; robot {} ({joints} joints); queue \
+             {}; services for {} clients",
+            if localhost { " (localhost only)" } else { "" },
+            pipeline.generator,
+            pipeline.retargeter,
+            pipeline.checker,
+            robot.name,
+            params.queue_size,
+            super::mapping::name(params.service_mapping)
+        ),
+    );
+}
+
+/// The select loop's timers and signals.
+struct Timers {
+    /// `/diagnostics`, every `diagnostics_period_s`.
+    diag: tokio::time::Interval,
+    /// The playback's frames, at the output rate (late ticks skipped).
+    play: tokio::time::Interval,
+    /// The check of `serve`'s stop flag (tests and embedders), every 100 ms.
+    stop: tokio::time::Interval,
+    /// The action server's poll ([`action::POLL_PERIOD`]).
+    action: tokio::time::Interval,
+    sigterm: tokio::signal::unix::Signal,
+    sigint: tokio::signal::unix::Signal,
+}
+
+impl Timers {
+    fn new(params: &NodeParams) -> Result<Timers> {
+        use tokio::signal::unix::{signal, SignalKind};
+        use tokio::time::{interval, MissedTickBehavior};
+        let play_rate = params.output_rate().unwrap_or(FPS as f64);
+        let mut play = interval(Duration::from_secs_f64(1.0 / play_rate));
+        play.set_missed_tick_behavior(MissedTickBehavior::Skip);
+        let mut action = interval(action::POLL_PERIOD);
+        action.set_missed_tick_behavior(MissedTickBehavior::Delay);
+        Ok(Timers {
+            diag: interval(Duration::from_secs_f64(params.diagnostics_period_s)),
+            play,
+            stop: interval(Duration::from_millis(100)),
+            action,
+            sigterm: signal(SignalKind::terminate())?,
+            sigint: signal(SignalKind::interrupt())?,
+        })
+    }
+}
+
+/// Runs the node until its worker ends (after SIGINT, SIGTERM or `stop`).
+// Over 120 lines: the start-up in its order (node, entities, action server, worker, front) and
+// the select loop, one arm per event source; each arm's work is one `Front` method (front.rs).
+async fn serve(
+    params: NodeParams,
+    robot: RobotDescription,
+    service: MotionService,
+    stop: Option<Arc<AtomicBool>>,
+) -> Result<()> {
+    let name = params.node_name.clone();
+    let domain = params.effective_domain_id()?;
+    let localhost = params.effective_localhost_only();
+    let (ctx, node_name, mut node) = create_node(&params, domain, localhost)?;
     let logger = Logger::new(&node, &params.node_name, &params.namespace);
     let spinner = node.spinner().context("cannot create the node spinner")?;
     tokio::task::spawn_local(async move {
@@ -517,12 +580,8 @@ async fn serve(
     let Entities {
         sub_goal,
         sub_goal_ex,
-        pub_traj,
-        pub_root_traj,
-        pub_result,
-        pub_diag,
+        out,
         pub_desc,
-        playback_pubs,
         sub_joint_states,
         sub_clock,
     } = Entities::create(&ctx, &mut node, &node_name, &params)?;
@@ -537,52 +596,44 @@ async fn serve(
         })
         .map_err(|e| anyhow::anyhow!("cannot publish the robot description: {e:?}"))?;
 
-    let pipeline = Pipeline {
-        node: name.clone(),
-        generator: service.source.name(),
-        device: service.source.device(),
-        retargeter: service.retargeter.name(),
-        checker: service.checker.name(),
-    };
+    let pipeline = Pipeline::of(&name, &service);
     let generator = pipeline.generator.clone();
     let service_joint_names = service.retargeter.joint_names().to_vec();
     let clock = service.clock.clone();
-    logger.log("INFO", format!(
-            "ready on domain {domain}{}: generator: {generator}; {}; {}; robot {} ({} joints); queue {}; services for {} clients",
-            if localhost { " (localhost only)" } else { "" },
-            pipeline.retargeter,
-            pipeline.checker,
-            robot.name,
-            service_joint_names.len(),
-            params.queue_size,
-            super::mapping::name(params.service_mapping)
-        ),
+    log_ready(
+        &logger,
+        &params,
+        domain,
+        &pipeline,
+        &robot,
+        service_joint_names.len(),
     );
 
     // Worker thread: owns the pipeline, drains the bounded queue.
     let queue = JobQueue::new(params.queue_size as usize);
     let (out_tx, mut out_rx) = tokio::sync::mpsc::unbounded_channel::<Event>();
+    let config = WorkerConfig {
+        publish_failed: params.gate.publish_failed,
+        world_frame: params.world_frame.clone(),
+        clock: clock.clone(),
+    };
     let shared = Shared::default();
-    let worker = worker::spawn(
-        service,
-        queue.clone(),
-        out_tx,
-        shared.clone(),
-        WorkerConfig {
-            publish_failed: params.gate.publish_failed,
-            world_frame: params.world_frame.clone(),
-            clock: clock.clone(),
-        },
-    )?;
+    let worker = worker::spawn(service, queue.clone(), out_tx, shared.clone(), config)?;
     let Shared {
         in_progress,
         shutting_down,
     } = shared;
 
-    let mut stats = Stats::default();
-    let counter = Cell::new(0u64);
-    // The queue while goals are accepted; `None` from the shutdown on.
-    let mut job_tx = Some(queue.clone());
+    let mut front = Front::new(
+        &params,
+        &logger,
+        clock.clone(),
+        generator,
+        out,
+        queue,
+        shutting_down,
+        service_joint_names,
+    );
     let goal_stream = sub_goal.async_stream();
     let goal_ex_stream = sub_goal_ex.async_stream();
     let js_stream = match &sub_joint_states {
@@ -594,155 +645,18 @@ async fn serve(
         None => futures::stream::pending().right_stream(),
     };
     futures::pin_mut!(goal_stream, goal_ex_stream, js_stream, clock_stream);
-    // The robot's last joint state (`blend_s` > 0), and whether "no state yet" was logged.
-    let mut last_state: Option<JointState> = None;
-    let mut warned_no_state = false;
-    let mut diag_tick = tokio::time::interval(Duration::from_secs_f64(params.diagnostics_period_s));
-    let play_rate = params.output_rate().unwrap_or(FPS as f64);
-    let mut play_tick = tokio::time::interval(Duration::from_secs_f64(1.0 / play_rate));
-    play_tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
-    let mut stop_tick = tokio::time::interval(Duration::from_millis(100));
-    let mut action_tick = tokio::time::interval(action::POLL_PERIOD);
-    action_tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
-    let mut sigterm = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
-    let mut sigint = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::interrupt())?;
-    let mut playback = Playback::idle(service_joint_names);
-    // Accepted action goals the worker has not taken yet (a cancel ends them at once).
-    let mut in_queue: BTreeMap<GoalId, QueuedActionGoal> = BTreeMap::new();
+    let mut t = Timers::new(&params)?;
+    let stop_asked = || stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst));
 
-    let answer = |r: MotionResult, stats: &mut Stats| {
-        stats.count_answer(r.status);
-        logger.log(
-            "WARN",
-            format!(
-                "goal {} {}: {}",
-                r.goal_id,
-                MotionResult::status_name(r.status),
-                r.status_message
-            ),
-        );
-        if let Err(e) = pub_result.publish(r) {
-            logger.log("ERROR", format!("cannot publish a result: {e:?}"));
-        }
-    };
-
-    // Validates a goal (topic or action) and queues it: the goal's id, and `Err` with the status
-    // and reason of the answer when it was not queued (REJECTED, BUSY, FAILED).
-    let admit = |raw: &MotionGoal,
-                 action: Option<Ticket>,
-                 job_tx: &Option<Arc<JobQueue>>|
-     -> (String, Result<(), (u8, String)>) {
-        counter.set(counter.get() + 1);
-        let n = counter.get();
-        let fallback_id = format!("goal-{n}");
-        let id = if raw.goal_id.is_empty() {
-            fallback_id.clone()
-        } else {
-            raw.goal_id.clone()
-        };
-        let goal = match validate_goal(raw, &params, &fallback_id, n) {
-            Ok(g) => g,
-            Err(reason) => return (id, Err((MotionResult::STATUS_REJECTED, reason))),
-        };
-        let Some(tx) = job_tx else {
-            let down = (
-                MotionResult::STATUS_FAILED,
-                "node shutting down".to_string(),
-            );
-            return (id, Err(down));
-        };
-        let job = Job {
-            goal,
-            received: Instant::now(),
-            action,
-        };
-        (id, tx.push(job))
-    };
-
-    // Handles one incoming topic goal: REJECTED/BUSY at once, else queued.
-    let on_goal = |raw: MotionGoal, stats: &mut Stats, job_tx: &Option<Arc<JobQueue>>| {
-        stats.received += 1;
-        let text_echo: String = raw.text.chars().take(1000).collect();
-        match admit(&raw, None, job_tx) {
-            (id, Ok(())) => logger.log("INFO", format!("goal {id} queued: {text_echo:?}")),
-            (id, Err((status, msg))) => answer(
-                empty_result(
-                    clock.now(),
-                    &id,
-                    &text_echo,
-                    status,
-                    msg,
-                    &generator,
-                    &params.world_frame,
-                ),
-                stats,
-            ),
-        }
-    };
-
-    // Handles one action goal request: accepted when queued, else rejected (the reason logged).
-    let on_action_goal =
-        |endpoint: &mut Endpoint,
-         req,
-         sg: ros2_client::action::SendGoalRequest<super::msgs::GenerateMotionGoal>,
-         stats: &mut Stats,
-         job_tx: &Option<Arc<JobQueue>>,
-         in_queue: &mut BTreeMap<GoalId, QueuedActionGoal>| {
-            stats.received += 1;
-            let id = sg.goal_id;
-            let mut alog = |m: String| logger.log("WARN", m);
-            if endpoint.goals.contains(&id) {
-                alog(format!(
-                    "action goal {} rejected: its goal id is already in use",
-                    action::goal_id_string(&id)
-                ));
-                stats.count_answer(MotionResult::STATUS_REJECTED);
-                endpoint.reject(req, clock.now(), &mut alog);
-                return;
-            }
-            let ticket = Ticket {
-                id,
-                cancel: Arc::default(),
-            };
-            let raw = sg.goal.to_motion_goal(action::goal_id_string(&id));
-            let text_echo: String = raw.text.chars().take(1000).collect();
-            match admit(&raw, Some(ticket.clone()), job_tx) {
-                (gid, Ok(())) => {
-                    let queued_goal = QueuedActionGoal {
-                        goal_id: gid.clone(),
-                        text: text_echo.clone(),
-                        received: Instant::now(),
-                    };
-                    in_queue.insert(id, queued_goal);
-                    endpoint.accept(req, id, ticket.cancel, clock.now(), &mut alog);
-                    endpoint.feedback(
-                        &id,
-                        super::msgs::GenerateMotionFeedback {
-                            stage: "queued".into(),
-                            ..Default::default()
-                        },
-                    );
-                    logger.log("INFO", format!("action goal {gid} accepted: {text_echo:?}"));
-                }
-                (gid, Err((status, msg))) => {
-                    stats.count_answer(status);
-                    endpoint.reject(req, clock.now(), &mut alog);
-                    alog(format!(
-                        "action goal {gid} rejected ({}): {msg}",
-                        MotionResult::status_name(status)
-                    ));
-                }
-            }
-        };
-
+    // The select loop: each event goes to one `Front` method (front.rs).
     loop {
         tokio::select! {
-            Some(m) = goal_stream.next(), if job_tx.is_some() => match m {
-                Ok((s, _)) => on_goal(goal_from_text(&s.data, &params), &mut stats, &job_tx),
+            Some(m) = goal_stream.next(), if front.accepting() => match m {
+                Ok((s, _)) => front.on_goal(goal_from_text(&s.data, &params)),
                 Err(e) => logger.log("WARN", format!("undecodable /motion_goal sample: {e:?}")),
             },
-            Some(m) = goal_ex_stream.next(), if job_tx.is_some() => match m {
-                Ok((g, _)) => on_goal(g, &mut stats, &job_tx),
+            Some(m) = goal_ex_stream.next(), if front.accepting() => match m {
+                Ok((g, _)) => front.on_goal(g),
                 Err(e) => logger.log("WARN", format!("undecodable MotionGoal sample: {e:?}")),
             },
             Some(m) = clock_stream.next() => match m {
@@ -750,158 +664,38 @@ async fn serve(
                 Err(e) => logger.log("WARN", format!("undecodable Clock sample: {e:?}")),
             },
             Some(m) = js_stream.next() => match m {
-                Ok((js, _)) => last_state = Some(js),
+                Ok((js, _)) => front.set_joint_state(js),
                 Err(e) => logger.log("WARN", format!("undecodable JointState sample: {e:?}")),
             },
-            _ = action_tick.tick() => {
+            _ = t.action.tick() => {
                 for r in endpoint.poll(|m| logger.log("WARN", m)) {
                     match r {
-                        Request::Goal(req, sg) => on_action_goal(
-                            &mut endpoint, req, sg, &mut stats, &job_tx, &mut in_queue,
-                        ),
-                        Request::Canceled(ids) => {
-                            for id in ids {
-                                let gid = action::goal_id_string(&id);
-                                logger.log("INFO", format!("action goal {gid} canceling"));
-                                // Still queued: nothing of it was sampled, so it ends now rather
-                                // than when the goals ahead of it are done, and leaves the queue
-                                // (its slot is free for the next goal at once).
-                                let claimed =
-                                    endpoint.goals.token(&id).is_some_and(|t| t.end_in_queue());
-                                let Some(q) = in_queue.remove(&id).filter(|_| claimed) else {
-                                    continue;
-                                };
-                                queue.remove(&id);
-                                let r = empty_result(
-                                    clock.now(),
-                                    &q.goal_id,
-                                    &q.text,
-                                    MotionResult::STATUS_CANCELED,
-                                    "canceled before sampling, in the queue".into(),
-                                    &generator,
-                                    &params.world_frame,
-                                );
-                                stats.count_outcome(r.status, q.received.elapsed().as_secs_f64());
-                                logger.log("INFO", format!(
-                                    "goal {} CANCELED in {:.3} s (0 points, 0 candidates): {}",
-                                    r.goal_id, stats.last_latency_s, r.status_message
-                                ));
-                                let result = super::msgs::GenerateMotionResult {
-                                    trajectory: JointTrajectory::default(),
-                                    result: r.clone(),
-                                };
-                                endpoint.finish(&id, GoalStatusEnum::Canceled, result,
-                                    &mut |m| logger.log("WARN", m));
-                                if let Err(e) = pub_result.publish(r) {
-                                    logger.log("ERROR", format!("cannot publish a result: {e:?}"));
-                                }
-                            }
-                        }
+                        Request::Goal(req, sg) => front.on_action_goal(&mut endpoint, req, sg),
+                        Request::Canceled(ids) => front.on_cancel(&mut endpoint, ids),
                     }
                 }
             },
             ev = out_rx.recv() => match ev {
                 None => break,
-                Some(Event::Started(id)) => {
-                    in_queue.remove(&id);
-                    endpoint.executing(&id, &mut |m| logger.log("WARN", m))
-                }
+                Some(Event::Started(id)) => front.on_started(&mut endpoint, &id),
                 Some(Event::Progress(id, p)) => endpoint.feedback(&id, action::feedback(&p)),
-                Some(Event::Done(done)) => {
-                let Done { mut outcome, received, action: ticket, cancel_latency } = *done;
-                if params.blend_s > 0.0 && outcome.publish_trajectory {
-                    let note = blend_outcome(&mut outcome, last_state.as_ref(), &params);
-                    if last_state.is_none() && !warned_no_state {
-                        warned_no_state = true;
-                        logger.log("WARN", &note);
-                    }
-                }
-                if let Some(latency) = cancel_latency {
-                    let m = &mut outcome.result.status_message;
-                    *m = format!("{m}; worker free {:.1} ms after the cancel request", latency.as_secs_f64() * 1e3);
-                }
-                let r = outcome.result;
-                stats.count_outcome(r.status, received.elapsed().as_secs_f64());
-                stats.last_stages = outcome.stages;
-                stats.last_coverage = diagnostics::coverage_summary(&r);
-                if r.coverage_known && !r.covered && r.status != MotionResult::STATUS_FAILED {
-                    // Served anyway (`coverage.reject` false): the reason goes to the log.
-                    logger.log("WARN", format!("goal {} served uncovered: {}", r.goal_id, r.coverage_reason));
-                }
-                if outcome.publish_trajectory {
-                    if let Err(e) = pub_traj.publish(r.trajectory.clone()) {
-                        logger.log("ERROR", format!("cannot publish a trajectory: {e:?}"));
-                    }
-                    if let Err(e) = pub_root_traj.publish(outcome.root_trajectory) {
-                        logger.log("ERROR", format!("cannot publish a root trajectory: {e:?}"));
-                    }
-                    if playback_pubs.is_some() {
-                        playback = Playback::of_result(&r);
-                    }
-                }
-                logger.log("INFO", format!(
-                    "goal {} {} in {:.3} s ({} points, {} candidates): {}; stages ms: {}",
-                    r.goal_id, MotionResult::status_name(r.status), stats.last_latency_s,
-                    r.trajectory.points.len(), r.candidates_tried, r.status_message,
-                    stats.last_stages.summary_ms()
-                ));
-                if let Some(t) = ticket {
-                    let canceled = r.status == MotionResult::STATUS_CANCELED;
-                    let status = action::end_status(outcome.publish_trajectory, canceled);
-                    let result = super::msgs::GenerateMotionResult {
-                        trajectory: if outcome.publish_trajectory {
-                            r.trajectory.clone()
-                        } else {
-                            JointTrajectory::default()
-                        },
-                        result: r.clone(),
-                    };
-                    endpoint.finish(&t.id, status, result, &mut |m| logger.log("WARN", m));
-                }
-                if let Err(e) = pub_result.publish(r) {
-                    logger.log("ERROR", format!("cannot publish a result: {e:?}"));
-                }
-                }
+                Some(Event::Done(done)) => front.on_done(&mut endpoint, *done),
             },
-            _ = diag_tick.tick() => {
-                let queue = QueueState {
-                    depth: queue.len(),
-                    size: params.queue_size,
-                    in_progress: in_progress.load(Ordering::SeqCst),
-                };
-                let _ = pub_diag.publish(diagnostic_array(&pipeline, queue, &stats, clock.now()));
-            },
-            _ = play_tick.tick(), if playback_pubs.is_some() => {
-                let (pub_js, pub_tf) = playback_pubs.as_ref().expect("checked");
-                let i = playback.frame_at(playback.started.elapsed().as_secs_f64());
-                let stamp = clock.now();
-                let _ = pub_js.publish(playback.joint_state(i, stamp));
-                let tf = playback.tf(i, stamp, &params.world_frame, &robot.root_link);
-                let _ = pub_tf.publish(tf);
-            },
-            _ = sigint.recv(), if job_tx.is_some() => {
+            _ = t.diag.tick() => front.publish_diagnostics(&pipeline, &in_progress),
+            _ = t.play.tick(), if front.plays_back() => front.play_frame(&robot.root_link),
+            _ = t.sigint.recv(), if front.accepting() => {
                 logger.log("INFO", "SIGINT: finishing the goal in progress, failing queued ones, then exiting");
-                shutting_down.store(true, Ordering::SeqCst);
-                if let Some(q) = job_tx.take() {
-                    q.close();
-                }
+                front.begin_shutdown();
             },
-            _ = sigterm.recv(), if job_tx.is_some() => {
+            _ = t.sigterm.recv(), if front.accepting() => {
                 logger.log("INFO", "SIGTERM: finishing the goal in progress, failing queued ones, then exiting");
-                shutting_down.store(true, Ordering::SeqCst);
-                if let Some(q) = job_tx.take() {
-                    q.close();
-                }
+                front.begin_shutdown();
             },
-            _ = stop_tick.tick(), if job_tx.is_some() && stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst)) => {
-                shutting_down.store(true, Ordering::SeqCst);
-                if let Some(q) = job_tx.take() {
-                    q.close();
-                }
-            },
+            _ = t.stop.tick(), if front.accepting() && stop_asked() => front.begin_shutdown(),
         }
     }
     let _ = worker.join();
+    let stats = &front.stats;
     logger.log(
         "INFO",
         format!(
