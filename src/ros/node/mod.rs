@@ -4,7 +4,7 @@
 //!
 //! - this module: the DDS helpers, [`build_service`], [`run`] and `serve` (the entities and the
 //!   select loop);
-//! - `front` holds the select loop's handlers ([`front::Front`]: goals admitted, cancels in the
+//! - `front` holds the select loop's handlers (`front::Front`: goals admitted, cancels in the
 //!   queue, results published, diagnostics, playback, shutdown);
 //! - [`worker`] holds the worker thread draining the job queue (a panic becomes a FAILED result);
 //! - [`diagnostics`] holds the counters and the pure `/diagnostics` message builder;
