@@ -72,7 +72,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let views: Vec<_> = emb.iter().map(|a| a.view()).collect();
     let all = ndarray::concatenate(ndarray::Axis(0), &views)?;
     let used: BTreeSet<&str> = rows.iter().map(|(_, f)| f.as_str()).collect();
-    let kinematic = Family::ALL
+    let kinematic = Family::EXTENDED
         .iter()
         .filter(|f| used.contains(f.name()) && !f.kinematic_classes().is_empty())
         .map(|f| {

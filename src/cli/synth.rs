@@ -15,7 +15,9 @@ pub struct Args {
     /// Corpus seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Comma-separated families (default: all). See `synth --list-families`.
+    /// Comma-separated families, or `default` (the 19 of the shipped default's corpus, also what
+    /// no --families gives) or `extended` (those and the 13 robot users asked for: the retrained
+    /// default's corpus, scripts/train-default-model.sh FAMILIES=extended).
     #[arg(long)]
     pub families: Option<String>,
     /// Replace an existing non-empty output directory.

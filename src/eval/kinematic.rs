@@ -41,6 +41,86 @@ pub const TURN_MIN_RAD: f32 = std::f32::consts::FRAC_PI_6;
 /// Frames averaged at each end when measuring heading and displacement (smooths generated jitter).
 pub const END_AVERAGE_FRAMES: usize = 5;
 
+// The classes of the families robot users asked for (issue 35), set on the corpus's own motions
+// of them (`tests/eval_kinematic.rs`) with margins to the other families'.
+/// A raised wrist within this of the head joint is at the brow: a salute (arms hanging are
+/// ~0.6 m away, a wave's hand ~0.35 m, a boxing guard's fist ~0.2 m but not raised).
+pub const SALUTE_MAX_WRIST_HEAD_M: f32 = 0.24;
+/// A salute holds a hand at the brow in at least this fraction of the frames.
+pub const SALUTE_MIN_FRACTION: f32 = 0.25;
+/// A raised hand moving slower than this (mean speed relative to its shoulder over the frames
+/// it is raised) is held up, not waving (the corpus's waves swing the hand at ~1 m/s).
+pub const RAISE_MAX_WRIST_SPEED_M_S: f32 = 0.45;
+/// Wrists closer than this have met (a clap; the wrist joints of pressed palms are ~7 cm apart).
+pub const CLAP_MAX_WRIST_GAP_M: f32 = 0.14;
+/// Wrists farther apart than this have parted again between claps.
+pub const CLAP_MIN_OPEN_GAP_M: f32 = 0.3;
+/// A motion claps when its hands meet at least this many times.
+pub const CLAP_MIN_COUNT: u32 = 2;
+/// Forward torso tilt (pelvis to neck, max minus min over the motion) of a bow, rad (26 deg).
+pub const BOW_MIN_TORSO_BEND_RAD: f32 = 0.45;
+/// Sideways torso tilt range of a side stretch, rad.
+pub const STRETCH_MIN_TORSO_SIDE_RAD: f32 = 0.25;
+/// A pointing arm reaches at least this far ahead of its shoulder...
+pub const POINT_MIN_REACH_M: f32 = 0.35;
+/// ... within this of shoulder height ...
+pub const POINT_MAX_HEIGHT_OFF_M: f32 = 0.25;
+/// ... for at least this long without a break, seconds (a punch is out ~0.2 s).
+pub const POINT_MIN_HOLD_S: f32 = 0.6;
+/// A hand held out for a handshake reaches at least this far ahead of its shoulder...
+pub const SHAKE_MIN_REACH_M: f32 = 0.22;
+/// ... and hangs between these depths below the shoulder, metres ...
+pub const SHAKE_DEPTH_RANGE_M: (f32, f32) = (0.15, 0.45);
+/// ... for at least this long without a break, seconds.
+pub const SHAKE_MIN_HOLD_S: f32 = 0.7;
+/// A throw's wind-up: the wrist at least this far behind its shoulder...
+pub const THROW_MIN_WINDUP_BEHIND_M: f32 = 0.12;
+/// ... and above it by at least this ...
+pub const THROW_MIN_WINDUP_ABOVE_M: f32 = 0.05;
+/// ... then at least this far ahead of it within [`THROW_MAX_RELEASE_S`].
+pub const THROW_MIN_RELEASE_REACH_M: f32 = 0.2;
+/// See [`THROW_MIN_RELEASE_REACH_M`], seconds.
+pub const THROW_MAX_RELEASE_S: f32 = 0.8;
+/// Hands on hips: each elbow at least this far out from its shoulder (along the body's left)...
+pub const AKIMBO_MIN_ELBOW_OUT_M: f32 = 0.08;
+/// ... bent at least this much (the angle between upper arm and forearm, rad: arms hanging a
+/// little out are bent ~0.3) ...
+pub const AKIMBO_MIN_ELBOW_BEND_RAD: f32 = 1.0;
+/// ... each wrist between these depths below its shoulder ...
+pub const AKIMBO_WRIST_DEPTH_RANGE_M: (f32, f32) = (0.2, 0.55);
+/// ... and within this of its shoulder along the facing (neither forward nor back) ...
+pub const AKIMBO_MAX_WRIST_REACH_M: f32 = 0.2;
+/// ... in at least this fraction of the frames.
+pub const AKIMBO_MIN_FRACTION: f32 = 0.35;
+/// An ankle this far above its lowest height while the other ankle is down is lifted (a march
+/// step, a leg held up; a turning step lifts it ~8 cm).
+pub const LIFT_MIN_ANKLE_RISE_M: f32 = 0.12;
+/// A march lifts each foot at least this many times.
+pub const MARCH_MIN_LIFTS: u32 = 2;
+/// Standing on one leg holds the other foot lifted for at least this long, seconds.
+pub const ONE_LEG_MIN_HOLD_S: f32 = 1.2;
+/// A lunge's feet apart along the facing, both toes down, metres (a stance is ~0.05 m).
+pub const LUNGE_MIN_SPLIT_M: f32 = 0.45;
+/// A lunge lowers the pelvis at least this far below its start, metres (a brisk walk's double
+/// support ~0.17).
+pub const LUNGE_MIN_DROP_M: f32 = 0.2;
+/// A lunge stays in place: the pelvis never this far from where it started, metres (half a
+/// step out and back; a circle walked travels its diameter).
+pub const LUNGE_MAX_TRAVEL_M: f32 = 0.8;
+/// A crouched pelvis is below this many leg lengths (hip-knee-ankle) above the floor (standing
+/// ~1.12, walking >= 1.0, running >= 0.89 in the corpus, its crouch-walk ~0.8).
+pub const CROUCH_WALK_MAX_PELVIS_LEGS: f32 = 0.88;
+/// A crouch-walk is crouched in at least this fraction of its frames.
+pub const CROUCH_WALK_MIN_FRACTION: f32 = 0.6;
+/// A crouch-walk is slower than this (the corpus's: 0.45-0.8 m/s; its runs are >= 2 m/s).
+pub const CROUCH_WALK_MAX_SPEED_M_S: f32 = 1.3;
+/// The standing gestures (bow, clap, salute, point, raise, hands on hips, handshake, throw,
+/// stretch, one leg) keep the pelvis within this of its starting height, metres (a shallow
+/// squat drops it 0.18 m and more).
+pub const STANDING_MAX_DROP_M: f32 = 0.12;
+/// A toe within this of the lowest foot height is down (lunge stances).
+pub const TOE_DOWN_TOLERANCE_M: f32 = 0.05;
+
 /// Which side of the body.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -73,6 +153,32 @@ pub enum MotionClass {
     Run,
     /// Walks (any direction, turning or circling).
     Walk,
+    /// Bows from the waist.
+    Bow,
+    /// Claps the hands.
+    Clap,
+    /// Salutes with one hand at the brow.
+    Salute(Side),
+    /// Points with one straight arm, held.
+    Point(Side),
+    /// Raises one or both arms and holds them up.
+    Raise(Side),
+    /// Stands with the hands on the hips.
+    HandsOnHips,
+    /// Holds one hand out low in front (a handshake).
+    Handshake(Side),
+    /// Throws overhand with one arm.
+    Throw(Side),
+    /// Marches in place, lifting each foot in turn.
+    March,
+    /// Stands on one leg (the side is the leg stood on).
+    OneLeg(Side),
+    /// Lunges forward (the side is the leg in front).
+    Lunge(Side),
+    /// Stretches both arms overhead, bending to the side.
+    Stretch,
+    /// Walks crouched.
+    CrouchWalk,
     /// None of the above (standing, swaying, ...).
     Other,
 }
@@ -89,17 +195,38 @@ impl MotionClass {
             MotionClass::Turn(_) => "turn",
             MotionClass::Run => "run",
             MotionClass::Walk => "walk",
+            MotionClass::Bow => "bow",
+            MotionClass::Clap => "clap",
+            MotionClass::Salute(_) => "salute",
+            MotionClass::Point(_) => "point",
+            MotionClass::Raise(_) => "raise",
+            MotionClass::HandsOnHips => "hands_on_hips",
+            MotionClass::Handshake(_) => "handshake",
+            MotionClass::Throw(_) => "throw",
+            MotionClass::March => "march",
+            MotionClass::OneLeg(_) => "one_leg",
+            MotionClass::Lunge(_) => "lunge",
+            MotionClass::Stretch => "stretch",
+            MotionClass::CrouchWalk => "crouch_walk",
             MotionClass::Other => "other",
         }
     }
 
-    /// The side of a one-sided class (wave, kick, punch, turn).
+    /// The side of a one-sided class (wave, kick, punch, turn, salute, point, raise,
+    /// handshake, throw, one leg, lunge).
     pub fn side(&self) -> Option<Side> {
         match self {
             MotionClass::Wave(s)
             | MotionClass::Kick(s)
             | MotionClass::Punch(s)
-            | MotionClass::Turn(s) => Some(*s),
+            | MotionClass::Turn(s)
+            | MotionClass::Salute(s)
+            | MotionClass::Point(s)
+            | MotionClass::Raise(s)
+            | MotionClass::Handshake(s)
+            | MotionClass::Throw(s)
+            | MotionClass::OneLeg(s)
+            | MotionClass::Lunge(s) => Some(*s),
             _ => None,
         }
     }
@@ -151,6 +278,71 @@ pub struct KinematicFeatures {
     pub forward_m: f32,
     /// Displacement along the starting left, metres (see `forward_m`).
     pub leftward_m: f32,
+    // Issue 35's gestures; absent (0) in features written before them.
+    /// Fraction of frames with the left wrist raised and at the brow ([`SALUTE_MAX_WRIST_HEAD_M`]).
+    #[serde(default)]
+    pub left_wrist_at_head_fraction: f32,
+    /// The right wrist's, as `left_wrist_at_head_fraction`.
+    #[serde(default)]
+    pub right_wrist_at_head_fraction: f32,
+    /// Mean speed of the left wrist relative to its shoulder over the frames it is raised, m/s.
+    #[serde(default)]
+    pub left_raised_wrist_speed_m_s: f32,
+    /// The right wrist's, as `left_raised_wrist_speed_m_s`.
+    #[serde(default)]
+    pub right_raised_wrist_speed_m_s: f32,
+    /// Times the wrists met ([`CLAP_MAX_WRIST_GAP_M`]) after parting ([`CLAP_MIN_OPEN_GAP_M`]).
+    #[serde(default)]
+    pub claps: u32,
+    /// Forward torso tilt (pelvis to neck from vertical along the facing), max minus min, rad.
+    #[serde(default)]
+    pub torso_bend_rad: f32,
+    /// Sideways torso tilt (along the body's left), max minus min, rad.
+    #[serde(default)]
+    pub torso_side_rad: f32,
+    /// Longest hold of the left arm pointing ([`POINT_MIN_REACH_M`] ahead at shoulder height), s.
+    #[serde(default)]
+    pub left_point_hold_s: f32,
+    /// The right arm's, as `left_point_hold_s`.
+    #[serde(default)]
+    pub right_point_hold_s: f32,
+    /// Longest hold of the left hand out low in front ([`SHAKE_MIN_REACH_M`]), s.
+    #[serde(default)]
+    pub left_shake_hold_s: f32,
+    /// The right hand's, as `left_shake_hold_s`.
+    #[serde(default)]
+    pub right_shake_hold_s: f32,
+    /// Overhand throws of the left arm: wind-ups behind and above the shoulder followed by a
+    /// reach ahead ([`THROW_MIN_RELEASE_REACH_M`]).
+    #[serde(default)]
+    pub left_throws: u32,
+    /// The right arm's, as `left_throws`.
+    #[serde(default)]
+    pub right_throws: u32,
+    /// Fraction of frames with both hands on the hips ([`AKIMBO_MIN_ELBOW_OUT_M`]).
+    #[serde(default)]
+    pub akimbo_fraction: f32,
+    /// Times the left ankle was lifted [`LIFT_MIN_ANKLE_RISE_M`] while the right stayed down.
+    #[serde(default)]
+    pub left_ankle_lifts: u32,
+    /// The right ankle's, as `left_ankle_lifts`.
+    #[serde(default)]
+    pub right_ankle_lifts: u32,
+    /// Longest time the left ankle stayed lifted while the right was down, s.
+    #[serde(default)]
+    pub left_lift_hold_s: f32,
+    /// The right ankle's, as `left_lift_hold_s`.
+    #[serde(default)]
+    pub right_lift_hold_s: f32,
+    /// Largest fore-aft distance of the left toe ahead of the right, both down, metres.
+    #[serde(default)]
+    pub left_ahead_split_m: f32,
+    /// The right toe's ahead of the left, as `left_ahead_split_m`.
+    #[serde(default)]
+    pub right_ahead_split_m: f32,
+    /// Fraction of frames with the pelvis crouched ([`CROUCH_WALK_MAX_PELVIS_LEGS`]).
+    #[serde(default)]
+    pub crouched_fraction: f32,
 }
 
 /// Which way a locomotion went relative to where the body faced at its start.
@@ -335,6 +527,7 @@ pub fn kinematic_features(
             .map(|f| y(f, a) - a_floor)
             .fold(0.0f32, f32::max)
     };
+    let g = gesture_features(joints, skel, &facing)?;
     Ok(KinematicFeatures {
         travel_m,
         mean_speed_m_s: path_m * skel.fps / (t - 1) as f32,
@@ -355,25 +548,278 @@ pub fn kinematic_features(
         forward_m: dx * fx + dz * fz,
         // Left of a facing (fx, fz) is (fz, -fx): facing +z has its left at +x.
         leftward_m: dx * fz - dz * fx,
+        ..g
     })
+}
+
+/// The longest run of consecutive `true`s in `xs`.
+fn longest_run(xs: impl Iterator<Item = bool>) -> usize {
+    let (mut best, mut cur) = (0, 0);
+    for x in xs {
+        cur = if x { cur + 1 } else { 0 };
+        best = best.max(cur);
+    }
+    best
+}
+
+/// Times `xs` enters `hit` after having been in `reset` (or at the start) since the last entry:
+/// a count of events with hysteresis.
+fn count_events(xs: impl Iterator<Item = (bool, bool)>) -> u32 {
+    let (mut n, mut armed) = (0, true);
+    for (hit, reset) in xs {
+        if armed && hit {
+            n += 1;
+            armed = false;
+        } else if reset {
+            armed = true;
+        }
+    }
+    n
+}
+
+/// The features of issue 35's gestures (bow, clap, salute, point, raise, hands on hips,
+/// handshake, throw, march, one leg, lunge, stretch, crouch-walk): every other field of the
+/// result is 0. `facing` is each frame's horizontal facing (x, z) as `kinematic_features` has it.
+// Over 120 lines: one per-frame pass per feature over the same body-frame vectors.
+fn gesture_features(
+    joints: ArrayView3<f32>,
+    skel: &Skeleton,
+    facing: &[(f32, f32)],
+) -> anyhow::Result<KinematicFeatures> {
+    let t = joints.dim().0;
+    let idx = |n: &str| {
+        skel.joint_index(n)
+            .ok_or_else(|| anyhow::anyhow!("{} skeleton has no joint {n}", skel.name))
+    };
+    let (neck, head) = (idx("neck")?, idx("head")?);
+    let sh = [idx("left_shoulder")?, idx("right_shoulder")?];
+    let el = [idx("left_elbow")?, idx("right_elbow")?];
+    let wr = [idx("left_wrist")?, idx("right_wrist")?];
+    let ank = [skel.left_foot[0], skel.right_foot[0]];
+    let toe = [skel.left_foot[1], skel.right_foot[1]];
+    let knee = [idx("left_knee")?, idx("right_knee")?];
+    let p = |f: usize, k: usize| [joints[[f, k, 0]], joints[[f, k, 1]], joints[[f, k, 2]]];
+    let sub = |a: [f32; 3], b: [f32; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let norm = |a: [f32; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    // (left, up, forward) components of a world vector in frame f's body frame.
+    let body = |f: usize, v: [f32; 3]| {
+        let (fx, fz) = facing[f];
+        (v[0] * fz - v[2] * fx, v[1], v[0] * fx + v[2] * fz)
+    };
+    let dt = 1.0 / skel.fps;
+    let secs = |frames: usize| frames as f32 * dt;
+    let frac = |n: usize| n as f32 / t as f32;
+    let mut g = KinematicFeatures::default();
+    let mut wrist_head = [0.0f32; 2];
+    let mut raised_speed = [0.0f32; 2];
+    let mut point_hold = [0.0f32; 2];
+    let mut shake_hold = [0.0f32; 2];
+    let mut throws = [0u32; 2];
+    for s in 0..2 {
+        let rel = |f: usize| body(f, sub(p(f, wr[s]), p(f, sh[s])));
+        wrist_head[s] = frac(
+            (0..t)
+                .filter(|&f| {
+                    rel(f).1 > HAND_RAISED_ABOVE_SHOULDER_M
+                        && norm(sub(p(f, wr[s]), p(f, head))) < SALUTE_MAX_WRIST_HEAD_M
+                })
+                .count(),
+        );
+        let raised: Vec<usize> = (0..t)
+            .filter(|&f| rel(f).1 > HAND_RAISED_ABOVE_SHOULDER_M)
+            .collect();
+        let moved: f32 = raised
+            .iter()
+            .filter(|&&f| f + 1 < t)
+            .map(|&f| {
+                let (a, b) = (
+                    sub(p(f, wr[s]), p(f, sh[s])),
+                    sub(p(f + 1, wr[s]), p(f + 1, sh[s])),
+                );
+                norm(sub(b, a)) / dt
+            })
+            .sum();
+        raised_speed[s] = moved / raised.len().max(1) as f32;
+        point_hold[s] = secs(longest_run((0..t).map(|f| {
+            let (_, up, ahead) = rel(f);
+            ahead >= POINT_MIN_REACH_M && up.abs() <= POINT_MAX_HEIGHT_OFF_M
+        })));
+        shake_hold[s] = secs(longest_run((0..t).map(|f| {
+            let (_, up, ahead) = rel(f);
+            ahead >= SHAKE_MIN_REACH_M
+                && (SHAKE_DEPTH_RANGE_M.0..=SHAKE_DEPTH_RANGE_M.1).contains(&-up)
+        })));
+        let window = (THROW_MAX_RELEASE_S / dt).round() as usize;
+        let mut f = 0;
+        while f < t {
+            let (_, up, ahead) = rel(f);
+            if up >= THROW_MIN_WINDUP_ABOVE_M && ahead <= -THROW_MIN_WINDUP_BEHIND_M {
+                if let Some(r) =
+                    (f + 1..(f + window).min(t)).find(|&r| rel(r).2 >= THROW_MIN_RELEASE_REACH_M)
+                {
+                    throws[s] += 1;
+                    f = r;
+                }
+            }
+            f += 1;
+        }
+    }
+    g.left_wrist_at_head_fraction = wrist_head[0];
+    g.right_wrist_at_head_fraction = wrist_head[1];
+    g.left_raised_wrist_speed_m_s = raised_speed[0];
+    g.right_raised_wrist_speed_m_s = raised_speed[1];
+    g.left_point_hold_s = point_hold[0];
+    g.right_point_hold_s = point_hold[1];
+    g.left_shake_hold_s = shake_hold[0];
+    g.right_shake_hold_s = shake_hold[1];
+    g.left_throws = throws[0];
+    g.right_throws = throws[1];
+    g.claps = count_events((0..t).map(|f| {
+        let gap = norm(sub(p(f, wr[0]), p(f, wr[1])));
+        (gap < CLAP_MAX_WRIST_GAP_M, gap > CLAP_MIN_OPEN_GAP_M)
+    }));
+    // Torso tilt: the pelvis -> neck vector's angle from vertical, forward and sideways.
+    let (mut bend, mut side) = (Vec::with_capacity(t), Vec::with_capacity(t));
+    for f in 0..t {
+        let (l, u, a) = body(f, sub(p(f, neck), p(f, 0)));
+        bend.push(a.atan2(u));
+        side.push(l.atan2(u));
+    }
+    let range = |xs: &[f32]| {
+        xs.iter().cloned().fold(f32::NEG_INFINITY, f32::max)
+            - xs.iter().cloned().fold(f32::INFINITY, f32::min)
+    };
+    g.torso_bend_rad = range(&bend);
+    g.torso_side_rad = range(&side);
+    g.akimbo_fraction = frac(
+        (0..t)
+            .filter(|&f| {
+                (0..2).all(|s| {
+                    let sg = if s == 0 { 1.0 } else { -1.0 };
+                    let upper = sub(p(f, el[s]), p(f, sh[s]));
+                    let fore = sub(p(f, wr[s]), p(f, el[s]));
+                    let dot = upper[0] * fore[0] + upper[1] * fore[1] + upper[2] * fore[2];
+                    let bend = (dot / (norm(upper) * norm(fore)).max(1e-6)).clamp(-1.0, 1.0);
+                    let (el_out, _, _) = body(f, upper);
+                    let (_, up, ahead) = body(f, sub(p(f, wr[s]), p(f, sh[s])));
+                    sg * el_out >= AKIMBO_MIN_ELBOW_OUT_M
+                        && bend.acos() >= AKIMBO_MIN_ELBOW_BEND_RAD
+                        && (AKIMBO_WRIST_DEPTH_RANGE_M.0..=AKIMBO_WRIST_DEPTH_RANGE_M.1)
+                            .contains(&-up)
+                        && ahead.abs() <= AKIMBO_MAX_WRIST_REACH_M
+                })
+            })
+            .count(),
+    );
+    // Feet: lifts with the other ankle down, and splits with both toes down.
+    let floor = |k: usize| (0..t).map(|f| p(f, k)[1]).fold(f32::INFINITY, f32::min);
+    let ank_floor = [floor(ank[0]), floor(ank[1])];
+    let toe_floor = floor(toe[0]).min(floor(toe[1]));
+    let up = |f: usize, s: usize, by: f32| p(f, ank[s])[1] - ank_floor[s] >= by;
+    let down = |f: usize, s: usize| p(f, ank[s])[1] - ank_floor[s] < ANKLE_DOWN_TOLERANCE_M;
+    let mut lifts = [0u32; 2];
+    let mut holds = [0.0f32; 2];
+    for s in 0..2 {
+        let o = 1 - s;
+        lifts[s] = count_events(
+            (0..t).map(|f| (up(f, s, LIFT_MIN_ANKLE_RISE_M) && down(f, o), down(f, s))),
+        );
+        holds[s] = secs(longest_run(
+            (0..t).map(|f| up(f, s, LIFT_MIN_ANKLE_RISE_M) && down(f, o)),
+        ));
+    }
+    g.left_ankle_lifts = lifts[0];
+    g.right_ankle_lifts = lifts[1];
+    g.left_lift_hold_s = holds[0];
+    g.right_lift_hold_s = holds[1];
+    let (mut l_ahead, mut r_ahead) = (0.0f32, 0.0f32);
+    for f in 0..t {
+        if (0..2).all(|s| p(f, toe[s])[1] - toe_floor < TOE_DOWN_TOLERANCE_M) {
+            let (_, _, a) = body(f, sub(p(f, toe[0]), p(f, toe[1])));
+            l_ahead = l_ahead.max(a);
+            r_ahead = r_ahead.max(-a);
+        }
+    }
+    g.left_ahead_split_m = l_ahead;
+    g.right_ahead_split_m = r_ahead;
+    let leg_m = skel.bone_lengths_m[knee[0]] + skel.bone_lengths_m[ank[0]];
+    g.crouched_fraction = frac(
+        (0..t)
+            .filter(|&f| p(f, 0)[1] - toe_floor < CROUCH_WALK_MAX_PELVIS_LEGS * leg_m)
+            .count(),
+    );
+    Ok(g)
+}
+
+/// `Left`, `Right` or `Both` from which of two sides holds.
+fn sides(l: bool, r: bool) -> Side {
+    match (l, r) {
+        (true, true) => Side::Both,
+        (true, false) => Side::Left,
+        _ => Side::Right,
+    }
+}
+
+/// The side whose value is larger (`Left` on a tie).
+fn larger(l: f32, r: f32) -> Side {
+    if l >= r {
+        Side::Left
+    } else {
+        Side::Right
+    }
 }
 
 /// The class of a motion from its features; the first rule that fires wins (a wave while
 /// walking is a wave; running, whose flight phases also lift the pelvis, is told from jumping
 /// by its speed; a jump forward is a jump, not a walk; a punch or a turn only standing).
+/// Raised hands are told apart before waving (a throw's wind-up, a side stretch, a hand at the
+/// brow, a hand held still), a lunge before locomotion (its step forward and back travels), a
+/// crouched walk before walking, marching and a leg held up after kicking, a bow, claps, hands
+/// on hips, a handshake and pointing after crouching and before punching.
+// Over 120 lines: one rule after another, in the order they must be tried.
 pub fn classify(k: &KinematicFeatures) -> MotionClass {
+    let standing_tall = k.pelvis_drop_m < STANDING_MAX_DROP_M;
     let (l, r) = (
         k.left_hand_raised_fraction >= WAVE_MIN_RAISED_FRACTION,
         k.right_hand_raised_fraction >= WAVE_MIN_RAISED_FRACTION,
     );
+    if standing_tall && (k.left_throws > 0) != (k.right_throws > 0) {
+        return MotionClass::Throw(sides(k.left_throws > 0, k.right_throws > 0));
+    }
+    if standing_tall && l && r && k.torso_side_rad >= STRETCH_MIN_TORSO_SIDE_RAD {
+        return MotionClass::Stretch;
+    }
+    let (hl, hr) = (
+        k.left_wrist_at_head_fraction >= SALUTE_MIN_FRACTION,
+        k.right_wrist_at_head_fraction >= SALUTE_MIN_FRACTION,
+    );
+    if standing_tall && hl != hr {
+        return MotionClass::Salute(sides(hl, hr));
+    }
     if l || r {
-        return MotionClass::Wave(match (l, r) {
-            (true, true) => Side::Both,
-            (true, false) => Side::Left,
-            _ => Side::Right,
-        });
+        let still = |raised: bool, speed: f32| !raised || speed < RAISE_MAX_WRIST_SPEED_M_S;
+        if standing_tall
+            && still(l, k.left_raised_wrist_speed_m_s)
+            && still(r, k.right_raised_wrist_speed_m_s)
+        {
+            return MotionClass::Raise(sides(l, r));
+        }
+        return MotionClass::Wave(sides(l, r));
+    }
+    let split = k.left_ahead_split_m.max(k.right_ahead_split_m);
+    if split >= LUNGE_MIN_SPLIT_M
+        && k.pelvis_drop_m >= LUNGE_MIN_DROP_M
+        && k.travel_m < LUNGE_MAX_TRAVEL_M
+    {
+        return MotionClass::Lunge(larger(k.left_ahead_split_m, k.right_ahead_split_m));
     }
     let moving = k.travel_m >= LOCOMOTION_MIN_TRAVEL_M;
+    if moving
+        && k.crouched_fraction >= CROUCH_WALK_MIN_FRACTION
+        && k.mean_speed_m_s < CROUCH_WALK_MAX_SPEED_M_S
+    {
+        return MotionClass::CrouchWalk;
+    }
     if moving && k.mean_speed_m_s >= RUN_MIN_SPEED_M_S {
         return MotionClass::Run;
     }
@@ -391,8 +837,34 @@ pub fn classify(k: &KinematicFeatures) -> MotionClass {
             Side::Right
         });
     }
+    let turning = k.turn_side().is_some();
+    if !turning && k.left_ankle_lifts.min(k.right_ankle_lifts) >= MARCH_MIN_LIFTS {
+        return MotionClass::March;
+    }
+    let hold = k.left_lift_hold_s.max(k.right_lift_hold_s);
+    if standing_tall && hold >= ONE_LEG_MIN_HOLD_S {
+        // The leg stood on is the one not lifted.
+        return MotionClass::OneLeg(larger(k.right_lift_hold_s, k.left_lift_hold_s));
+    }
     if k.pelvis_drop_m >= CROUCH_MIN_DROP_M {
         return MotionClass::Crouch;
+    }
+    if standing_tall && k.torso_bend_rad >= BOW_MIN_TORSO_BEND_RAD {
+        return MotionClass::Bow;
+    }
+    if standing_tall && k.claps >= CLAP_MIN_COUNT {
+        return MotionClass::Clap;
+    }
+    if standing_tall && k.akimbo_fraction >= AKIMBO_MIN_FRACTION {
+        return MotionClass::HandsOnHips;
+    }
+    let shake = k.left_shake_hold_s.max(k.right_shake_hold_s);
+    if standing_tall && shake >= SHAKE_MIN_HOLD_S {
+        return MotionClass::Handshake(larger(k.left_shake_hold_s, k.right_shake_hold_s));
+    }
+    let point = k.left_point_hold_s.max(k.right_point_hold_s);
+    if standing_tall && point >= POINT_MIN_HOLD_S {
+        return MotionClass::Point(larger(k.left_point_hold_s, k.right_point_hold_s));
     }
     let (l, r) = (k.left_reach_m, k.right_reach_m);
     if l.max(r) >= PUNCH_MIN_REACH_M {

@@ -64,7 +64,13 @@ pub fn lift_air_foot(p: &mut Pose, side: usize) {
 
 /// `n` frames of a key-pose timeline at `fps`, with `weight` of the body sway, pelvis kept low
 /// enough for both legs to reach their feet.
-fn play(keys: &[(f64, Pose)], n: usize, fps: f64, sway: &Sway, weight: f64) -> Vec<Pose> {
+pub(crate) fn play(
+    keys: &[(f64, Pose)],
+    n: usize,
+    fps: f64,
+    sway: &Sway,
+    weight: f64,
+) -> Vec<Pose> {
     (0..n)
         .map(|i| {
             let t = i as f64 / fps;
@@ -290,7 +296,7 @@ pub fn hermite(p0: f64, v0: f64, p1: f64, v1: f64, dur: f64, u: f64) -> f64 {
 }
 
 /// Arms of a pose, both from angles.
-fn arms(flex: f64, abd: f64, elbow: f64) -> [ArmPose; 2] {
+pub(crate) fn arms(flex: f64, abd: f64, elbow: f64) -> [ArmPose; 2] {
     [
         ArmPose::from_angles(LEFT, flex, abd, elbow),
         ArmPose::from_angles(RIGHT, flex, abd, elbow),

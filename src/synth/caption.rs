@@ -132,6 +132,35 @@ const VERBS: &[&str] = &[
     "climb",
     "loop",
     "side-shuffle",
+    // The added families' (issue 35).
+    "bow",
+    "clap",
+    "salute",
+    "point",
+    "applaud",
+    "march",
+    "stamp",
+    "balance",
+    "lunge",
+    "sink",
+    "sneak",
+    "creep",
+    "pitch",
+    "wind",
+    "draw",
+    "extend",
+    "offer",
+    "greet",
+    "shake",
+    "place",
+    "toss",
+    "hurl",
+    "smack",
+    "snap",
+    "pose",
+    "indicate",
+    "straighten",
+    "drop",
 ];
 
 /// Third-person and -ing forms of a base verb.
@@ -173,6 +202,10 @@ fn lemma_verb(w: &str) -> Option<&'static str> {
         "stood" => Some("stand"),
         "stretched" => Some("stretch"),
         "made" => Some("make"),
+        "folded" => Some("fold"),
+        "balanced" => Some("balance"),
+        "crouched" => Some("crouch"),
+        "raised" => Some("raise"),
         _ => None,
     }
 }
@@ -240,6 +273,27 @@ fn plural_noun(w: &str) -> Option<&'static str> {
         "shoulder",
         "moment",
         "greeting",
+        "waist",
+        "chest",
+        "forehead",
+        "brow",
+        "finger",
+        "distance",
+        "handshake",
+        "ball",
+        "baseball",
+        "applause",
+        "round",
+        "attention",
+        "elbow",
+        "lunge",
+        "crouch",
+        "palm",
+        "bow",
+        "clap",
+        "salute",
+        "gesture",
+        "top",
     ];
     if NOUNS.contains(&w) {
         return NOUNS.iter().find(|n| **n == w).copied();
@@ -290,9 +344,9 @@ pub fn tag(text: &str) -> Vec<(String, &'static str)> {
             | "sideways" | "twice" | "once" | "still" | "slightly" | "steadily" | "leisurely"
             | "carefully" | "first" | "finally" | "repeatedly" | "gently" | "rapidly" | "fast"
             | "casually" | "away" | "high" | "briefly" | "continuously" | "off" | "together"
-            | "quick" | "here" | "lightly" | "thrice" | "afterwards" | "very" | "hello" => {
-                (w, "ADV")
-            }
+            | "quick" | "here" | "lightly" | "thrice" | "afterwards" | "very" | "hello"
+            | "overhand" | "overhead" | "akimbo" | "deeply" | "politely" | "respectfully"
+            | "quietly" | "out" | "anywhere" => (w, "ADV"),
             "counterclockwise" | "clockwise" => {
                 if plural_noun(next).is_some() {
                     (w, "ADJ")
@@ -311,7 +365,8 @@ pub fn tag(text: &str) -> Vec<(String, &'static str)> {
             | "other" | "small" | "big" | "short" | "long" | "large" | "relaxed" | "steady"
             | "brisk" | "several" | "few" | "half" | "front" | "single" | "consecutive"
             | "opposite" | "new" | "alternating" | "tall" | "same" | "both" | "upright"
-            | "standing" | "seated" | "idle" | "shallow" => {
+            | "standing" | "seated" | "idle" | "shallow" | "military" | "formal" | "index"
+            | "many" => {
                 if *w == "front" && (prev == "in" || prev == "the") {
                     (w, "NOUN")
                 } else {

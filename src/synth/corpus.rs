@@ -535,27 +535,39 @@ pub fn paraphrase_lines(
     out
 }
 
-/// Parse a comma-separated family list (`None` or empty = all).
+/// The family-list name of [`Family::ALL`], the default corpus's families.
+pub const FAMILIES_DEFAULT: &str = "default";
+/// The family-list name of [`Family::EXTENDED`]: every family, the retrained default's corpus.
+pub const FAMILIES_EXTENDED: &str = "extended";
+
+/// Parse a comma-separated family list (`None` or empty: [`Family::ALL`], the default
+/// corpus's). Besides family names it takes [`FAMILIES_DEFAULT`] ([`Family::ALL`]) and
+/// [`FAMILIES_EXTENDED`] ([`Family::EXTENDED`]); each family counts once, in order of mention.
 pub fn parse_families(list: Option<&str>) -> Result<Vec<Family>> {
     let Some(list) = list.filter(|s| !s.trim().is_empty()) else {
         return Ok(Family::ALL.to_vec());
     };
     let mut out = Vec::new();
     for name in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-        match Family::from_name(name) {
-            Some(f) => {
-                if !out.contains(&f) {
-                    out.push(f)
-                }
+        let named: Vec<Family> = match name {
+            FAMILIES_DEFAULT => Family::ALL.to_vec(),
+            FAMILIES_EXTENDED => Family::EXTENDED.to_vec(),
+            _ => match Family::from_name(name) {
+                Some(f) => vec![f],
+                None => bail!(
+                    "unknown family '{name}' (known: {FAMILIES_DEFAULT}, {FAMILIES_EXTENDED}, {})",
+                    Family::EXTENDED
+                        .iter()
+                        .map(|f| f.name())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            },
+        };
+        for f in named {
+            if !out.contains(&f) {
+                out.push(f)
             }
-            None => bail!(
-                "unknown family '{name}' (known: {})",
-                Family::ALL
-                    .iter()
-                    .map(|f| f.name())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
         }
     }
     ensure!(!out.is_empty(), "no families given");

@@ -57,10 +57,40 @@ pub enum Family {
     StepOver,
     /// Two families one after the other.
     Sequence,
+    // The families robot users asked for (issue 35), in `synth::gesture_families`; only in the
+    // extended corpus (`synth --families extended`).
+    /// Bow from the hips.
+    Bow,
+    /// Clap the hands.
+    Clap,
+    /// Salute with the left / right hand.
+    Salute,
+    /// Point with the left / right hand.
+    Point,
+    /// Raise the left / right / both arms.
+    RaiseArms,
+    /// Stand with the hands on the hips.
+    HandsOnHips,
+    /// Hold out the left / right hand and shake hands.
+    ShakeHands,
+    /// Throw overhand with the left / right arm.
+    Throw,
+    /// March in place.
+    MarchInPlace,
+    /// Stand on the left / right leg.
+    StandOnOneLeg,
+    /// Lunge forward with the left / right leg.
+    Lunge,
+    /// Stretch both arms overhead and bend to the sides.
+    Stretch,
+    /// Walk forward crouched.
+    CrouchWalk,
 }
 
 impl Family {
-    /// Every family, in CLI order.
+    /// The families of the default corpus (`synth` without `--families`: the shipped default's,
+    /// generator 1.0), in CLI order. Drawing from another list changes every motion, so this
+    /// one stays as it is until the default is retrained on [`Family::EXTENDED`].
     pub const ALL: [Family; 19] = [
         Family::Walk,
         Family::WalkBackward,
@@ -82,6 +112,39 @@ impl Family {
         Family::StepOver,
         Family::Sequence,
     ];
+
+    /// The families issue 35 adds (robot users' requests), in CLI order.
+    pub const ADDED: [Family; 13] = [
+        Family::Bow,
+        Family::Clap,
+        Family::Salute,
+        Family::Point,
+        Family::RaiseArms,
+        Family::HandsOnHips,
+        Family::ShakeHands,
+        Family::Throw,
+        Family::MarchInPlace,
+        Family::StandOnOneLeg,
+        Family::Lunge,
+        Family::Stretch,
+        Family::CrouchWalk,
+    ];
+
+    /// Every family: [`Family::ALL`] then [`Family::ADDED`] (`synth --families extended`, the
+    /// corpus of the retrained default).
+    pub const EXTENDED: [Family; 32] = {
+        let mut out = [Family::Walk; 32];
+        let mut i = 0;
+        while i < 19 {
+            out[i] = Family::ALL[i];
+            i += 1;
+        }
+        while i < 32 {
+            out[i] = Family::ADDED[i - 19];
+            i += 1;
+        }
+        out
+    };
 
     /// The CLI / manifest name.
     pub fn name(&self) -> &'static str {
@@ -105,6 +168,19 @@ impl Family {
             Family::Idle => "idle",
             Family::StepOver => "step_over",
             Family::Sequence => "sequence",
+            Family::Bow => "bow",
+            Family::Clap => "clap",
+            Family::Salute => "salute",
+            Family::Point => "point",
+            Family::RaiseArms => "raise_arms",
+            Family::HandsOnHips => "hands_on_hips",
+            Family::ShakeHands => "shake_hands",
+            Family::Throw => "throw",
+            Family::MarchInPlace => "march_in_place",
+            Family::StandOnOneLeg => "stand_on_one_leg",
+            Family::Lunge => "lunge",
+            Family::Stretch => "stretch",
+            Family::CrouchWalk => "crouch_walk",
         }
     }
 
@@ -129,12 +205,25 @@ impl Family {
             Family::TurnInPlace => &["turn"],
             Family::Idle => &["other"],
             Family::Sequence => &[],
+            Family::Bow => &["bow"],
+            Family::Clap => &["clap"],
+            Family::Salute => &["salute"],
+            Family::Point => &["point"],
+            Family::RaiseArms => &["raise"],
+            Family::HandsOnHips => &["hands_on_hips"],
+            Family::ShakeHands => &["handshake"],
+            Family::Throw => &["throw"],
+            Family::MarchInPlace => &["march"],
+            Family::StandOnOneLeg => &["one_leg"],
+            Family::Lunge => &["lunge"],
+            Family::Stretch => &["stretch"],
+            Family::CrouchWalk => &["crouch_walk"],
         }
     }
 
     /// Parse a CLI name.
     pub fn from_name(s: &str) -> Option<Family> {
-        Family::ALL.into_iter().find(|f| f.name() == s)
+        Family::EXTENDED.into_iter().find(|f| f.name() == s)
     }
 }
 
@@ -152,7 +241,7 @@ pub struct Segment {
     pub parts: Vec<(usize, usize, String)>,
 }
 
-fn frames(s: f64) -> usize {
+pub(super) fn frames(s: f64) -> usize {
     (s * FPS).round() as usize + 1
 }
 
@@ -171,7 +260,7 @@ fn speed_words(v: f64) -> &'static [&'static str] {
     }
 }
 
-fn join(words: &[&str]) -> String {
+pub(super) fn join(words: &[&str]) -> String {
     words
         .iter()
         .filter(|w| !w.is_empty())
@@ -180,18 +269,18 @@ fn join(words: &[&str]) -> String {
         .join(" ")
 }
 
-fn choose<'a>(rng: &mut impl Rng, xs: &[&'a str]) -> &'a str {
+pub(super) fn choose<'a>(rng: &mut impl Rng, xs: &[&'a str]) -> &'a str {
     xs.choose(rng).copied().unwrap_or("")
 }
 
 /// A fair left/right draw. `mirror` swaps the outcome: a mirrored twin takes exactly the same
 /// random draws as its original and so differs only in the side (`synth --mirror`).
-fn draw_left(rng: &mut impl Rng, mirror: bool) -> bool {
+pub(super) fn draw_left(rng: &mut impl Rng, mirror: bool) -> bool {
     rng.random_bool(0.5) != mirror
 }
 
 /// [`draw_left`] as a side index.
-fn draw_side(rng: &mut impl Rng, mirror: bool) -> usize {
+pub(super) fn draw_side(rng: &mut impl Rng, mirror: bool) -> usize {
     if draw_left(rng, mirror) {
         LEFT
     } else {
@@ -200,7 +289,7 @@ fn draw_side(rng: &mut impl Rng, mirror: bool) -> usize {
 }
 
 /// A draw of one hand or both; `mirror` swaps left and right as in [`draw_left`].
-fn draw_hands(rng: &mut impl Rng, mirror: bool) -> Hands {
+pub(super) fn draw_hands(rng: &mut impl Rng, mirror: bool) -> Hands {
     match [Hands::Left, Hands::Right, Hands::Both][rng.random_range(0..3)] {
         Hands::Left if mirror => Hands::Right,
         Hands::Right if mirror => Hands::Left,
@@ -208,7 +297,7 @@ fn draw_hands(rng: &mut impl Rng, mirror: bool) -> Hands {
     }
 }
 
-fn lr(side: usize) -> &'static str {
+pub(super) fn lr(side: usize) -> &'static str {
     if side == LEFT {
         "left"
     } else {
@@ -233,18 +322,20 @@ fn ramp(t: f64, t0: f64, ramp_s: f64) -> f64 {
 }
 
 /// What every family function gets: the request and the draws `build` makes for all families.
-struct Ctx<'a> {
-    start: &'a Start,
+pub(super) struct Ctx<'a> {
+    pub(super) start: &'a Start,
     /// Frame cap, already clamped to [`MIN_FRAMES`, `MAX_FRAMES`].
-    budget: usize,
+    pub(super) budget: usize,
     /// Longest duration in seconds.
-    max_s: f64,
+    pub(super) max_s: f64,
     /// Seconds before the motion starts.
-    lead: f64,
+    pub(super) lead: f64,
     /// The foot (or side) that leads.
-    lead_side: usize,
-    stop: bool,
-    mirror: bool,
+    pub(super) lead_side: usize,
+    /// Come to rest with both feet planted at the end.
+    pub(super) stop: bool,
+    /// Swap every left/right choice.
+    pub(super) mirror: bool,
 }
 
 /// Build a motion segment of `family` from `start`. `budget` caps its frames; `stop` asks
@@ -292,12 +383,13 @@ pub fn build(
         Family::Idle => idle(&c, rng),
         Family::StepOver => step_over(&c, rng),
         Family::Sequence => sequence(&c, rng),
+        added => super::gesture_families::build(added, &c, rng),
     }
 }
 
 /// Straight-line locomotion at speed `v` along (`dir_fwd`, `dir_left`): draws the duration,
 /// then (after moving) the speed adverb.
-fn straight(
+pub(super) fn straight(
     c: &Ctx,
     rng: &mut impl Rng,
     v: f64,
@@ -1091,7 +1183,7 @@ fn sequence(c: &Ctx, rng: &mut impl Rng) -> Segment {
     s
 }
 
-fn seg(poses: Vec<Pose>, preds: Vec<String>, end: Start) -> Segment {
+pub(super) fn seg(poses: Vec<Pose>, preds: Vec<String>, end: Start) -> Segment {
     Segment {
         poses,
         preds,

@@ -2,14 +2,17 @@
 //!
 //! A small kinematic animation system on the t2m skeleton ([`rig`]: forward kinematics with
 //! exact bone lengths, two-bone IK for legs and arms), stepping locomotion with planted
-//! footholds and ballistic flight ([`locomotion`]), in-place actions ([`actions`]), 19 motion
-//! families with parameters and caption predicates ([`families`]), HumanML3D-format captions
+//! footholds and ballistic flight ([`locomotion`]), in-place actions ([`actions`]) and the
+//! gestures robot users asked for ([`gestures`]), 32 motion families with parameters and caption
+//! predicates ([`families`]; 19 in the default corpus, [`Family::EXTENDED`] with all), HumanML3D-format captions
 //! with POS tags ([`caption`]), quality checks ([`quality`]) and the on-disk writer
 //! ([`corpus`]). Everything is deterministic for a seed.
 pub mod actions;
 pub mod caption;
 pub mod corpus;
 pub mod families;
+mod gesture_families;
+pub mod gestures;
 pub mod locomotion;
 pub mod paraphrase;
 pub mod quality;

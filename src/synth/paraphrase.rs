@@ -466,6 +466,135 @@ pub const RULES: &[Rule] = &[
             "steps across an obstacle",
         ],
     ),
+    // The families robot users asked for (issue 35): phrases only their captions have, so the
+    // default corpus's paraphrases stay what they were.
+    rule(
+        "takes a bow",
+        &["makes a bow", "bows politely", "gives a bow"],
+    ),
+    rule(
+        "bows with {p} arms at {p} sides",
+        &[
+            "bows keeping {p} arms at {p} sides",
+            "bows with arms by {p} sides",
+        ],
+    ),
+    rule(
+        "claps {p} hands together",
+        &["brings {p} palms together", "smacks {p} palms together"],
+    ),
+    rule(
+        "gives a short round of applause",
+        &["applauds briefly", "claps a little"],
+    ),
+    rule(
+        "salutes with the {d} hand",
+        &[
+            "gives a salute with the {d} hand",
+            "does a salute using the {d} hand",
+        ],
+    ),
+    rule(
+        "gives a military salute",
+        &["gives a formal salute", "snaps a salute"],
+    ),
+    rule(
+        "points with the {d} hand",
+        &[
+            "points using the {d} hand",
+            "makes a pointing gesture with the {d} hand",
+        ],
+    ),
+    rule(
+        "points at something",
+        &["points at an object", "indicates something"],
+    ),
+    rule(
+        "raises both arms",
+        &["puts both arms up", "brings both arms up"],
+    ),
+    rule(
+        "puts both hands up in the air",
+        &[
+            "reaches both hands into the air",
+            "holds both hands up high",
+        ],
+    ),
+    rule(
+        "holds {p} {d} arm straight up",
+        &["keeps {p} {d} arm raised straight up"],
+    ),
+    rule(
+        "stands akimbo",
+        &["stands with arms akimbo", "poses with arms akimbo"],
+    ),
+    rule(
+        "puts {p} hands on {p} hips",
+        &["sets {p} hands on {p} hips", "rests both hands on {p} hips"],
+    ),
+    rule(
+        "shakes hands with the {d} hand",
+        &[
+            "shakes hands using the {d} hand",
+            "does a handshake with the {d} hand",
+        ],
+    ),
+    rule(
+        "reaches out {p} {d} hand for a handshake",
+        &[
+            "extends {p} {d} hand for a handshake",
+            "offers a {d} handed handshake",
+        ],
+    ),
+    rule(
+        "throws a ball overhand",
+        &[
+            "tosses a ball overhand",
+            "hurls a ball overhand",
+            "throws a ball over the top",
+        ],
+    ),
+    rule("pitches a ball", &["pitches a baseball", "hurls a ball"]),
+    rule(
+        "marches in place",
+        &[
+            "marches without going anywhere",
+            "does marching steps in place",
+        ],
+    ),
+    rule(
+        "balances on the {d} foot",
+        &[
+            "keeps balance on the {d} foot",
+            "stays balanced on the {d} foot",
+        ],
+    ),
+    rule(
+        "lunges forward with the {d} leg",
+        &[
+            "lunges ahead with the {d} leg",
+            "does a lunge forward with the {d} leg",
+        ],
+    ),
+    rule(
+        "sinks into a lunge",
+        &["drops into a lunge", "lowers into a lunge"],
+    ),
+    rule(
+        "stretches {p} arms over {p} head",
+        &[
+            "stretches {p} arms overhead",
+            "reaches {p} arms above {p} head",
+        ],
+    ),
+    rule(
+        "crouch walks forward",
+        &["walks forward crouching", "creeps forward crouched"],
+    ),
+    rule(
+        "sneaks forward in a crouch",
+        &["creeps forward in a crouch", "sneaks ahead crouching"],
+    ),
 ];
 
 /// The values each placeholder stands for.
@@ -814,7 +943,8 @@ mod tests {
         let mut text = String::new();
         for i in 0..600u64 {
             for m in [false, true] {
-                for c in crate::synth::generate_twin(3, i, &crate::synth::Family::ALL, m).captions {
+                let fams = &crate::synth::Family::EXTENDED;
+                for c in crate::synth::generate_twin(3, i, fams, m).captions {
                     text.push_str(&c.text.to_lowercase());
                     text.push('\n');
                 }
