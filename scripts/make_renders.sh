@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate docs/renders: one motion of every synth family as a GIF and a PNG strip.
-# Usage: scripts/make_renders.sh [path/to/reindiffuse]   (PARTS="families model", the default, or one)
+# Usage: scripts/make_renders.sh [path/to/reindiffuse]   (PARTS="families model", the default, or one;
+#   FAMILIES="a b" some families only)
 set -euo pipefail
 BIN=${1:-target/release/reindiffuse}
 OUT=docs/renders
@@ -8,7 +9,7 @@ TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
 mkdir -p "$OUT"
 PARTS=${PARTS:-families model}
-FAMILIES="walk walk_backward walk_sideways walk_turn walk_circle jog run jump_in_place jump_forward squat sit_stand pick_up wave kick punch turn_in_place idle step_over sequence"
+FAMILIES=${FAMILIES:-"walk walk_backward walk_sideways walk_turn walk_circle jog run jump_in_place jump_forward squat sit_stand pick_up wave kick punch turn_in_place idle step_over sequence bow clap salute point raise_arms hands_on_hips shake_hands throw march_in_place stand_on_one_leg lunge stretch crouch_walk"}
 [[ " $PARTS " == *" families "* ]] && for f in $FAMILIES; do
   "$BIN" synth --out "$TMP/$f" --count 1 --seed 11 --families "$f" 2>/dev/null
   "$BIN" render "$TMP/$f/new_joints/000000.npy" -o "$OUT/$f.gif" --size 160 --step 4

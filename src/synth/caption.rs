@@ -132,7 +132,8 @@ const VERBS: &[&str] = &[
     "climb",
     "loop",
     "side-shuffle",
-    // The added families' (issue 35).
+    // The added families' (issue 35); none is a word of the default corpus's captions, whose
+    // tags stay as they were ("place", "greeting", "out" are).
     "bow",
     "clap",
     "salute",
@@ -150,9 +151,8 @@ const VERBS: &[&str] = &[
     "draw",
     "extend",
     "offer",
-    "greet",
+    "welcome",
     "shake",
-    "place",
     "toss",
     "hurl",
     "smack",
@@ -287,7 +287,6 @@ fn plural_noun(w: &str) -> Option<&'static str> {
         "attention",
         "elbow",
         "lunge",
-        "crouch",
         "palm",
         "bow",
         "clap",
@@ -346,7 +345,7 @@ pub fn tag(text: &str) -> Vec<(String, &'static str)> {
             | "casually" | "away" | "high" | "briefly" | "continuously" | "off" | "together"
             | "quick" | "here" | "lightly" | "thrice" | "afterwards" | "very" | "hello"
             | "overhand" | "overhead" | "akimbo" | "deeply" | "politely" | "respectfully"
-            | "quietly" | "out" | "anywhere" => (w, "ADV"),
+            | "quietly" | "anywhere" => (w, "ADV"),
             "counterclockwise" | "clockwise" => {
                 if plural_noun(next).is_some() {
                     (w, "ADJ")

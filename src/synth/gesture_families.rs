@@ -228,7 +228,7 @@ fn hands_on_hips(c: &Ctx, rng: &mut impl Rng) -> Segment {
         "puts {pos} hands on {pos} hips".into(),
         "stands with {pos} hands on {pos} hips".into(),
         "stands akimbo".into(),
-        "places both hands on {pos} hips and waits".into(),
+        "keeps both hands on {pos} hips and waits".into(),
         "rests {pos} hands on {pos} hips, elbows out".into(),
     ];
     seg(poses, preds, *c.start)
@@ -249,7 +249,7 @@ fn shake_hands(c: &Ctx, rng: &mut impl Rng) -> Segment {
         format!("shakes hands with the {s} hand"),
         format!("reaches out {{pos}} {s} hand for a handshake"),
         format!("holds out {{pos}} {s} hand and shakes someone's hand"),
-        format!("greets someone with a {s} handed handshake"),
+        format!("welcomes someone with a {s} handed handshake"),
         format!("offers {{pos}} {s} hand and shakes it up and down"),
     ];
     seg(poses, preds, *c.start)
@@ -455,9 +455,9 @@ fn crouch_walk(c: &Ctx, rng: &mut impl Rng) -> Segment {
         let t = i as f64 / FPS;
         let w = smoothstep((t - t_down) / 0.6) * (1.0 - smoothstep((t - t_up) / 0.6));
         p.pelvis.y -= w * drop;
-        p.pitch += w * 0.3;
-        p.spine_bend += w * 0.35;
-        p.head_pitch -= w * 0.45;
+        p.pitch += w * 0.2;
+        p.spine_bend += w * 0.25;
+        p.head_pitch -= w * 0.35;
         p.knee_out += w * 0.15;
         for s in [LEFT, RIGHT] {
             p.arms[s] = p.arms[s].lerp(&ArmPose::from_angles(s, 0.5, 0.25, 0.9), 0.6 * w);
