@@ -16,6 +16,11 @@
 #                evaluation (3), FT_CONFIG=file, INSTALL=0 keeps models/ untouched (train and
 #                evaluate only), EVAL=0 skips the evaluations (and implies INSTALL=0;
 #                scripts/check-reproducible.sh)
+#   FAMILIES=set the corpus's families (`synth --families`): unset (or `default`) the 19 of the
+#                shipped default, byte for byte; `extended` the retrain of issue 35: those and
+#                the 13 robot users asked for (docs/corpus.md), with
+#                tests/data/heldout_added.tsv held out too. Set it with HOLD_OUT_MATCH=normalised
+#                and a new WORK (the corpora are not regenerated where they exist).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
@@ -34,15 +39,23 @@ bash scripts/setup.sh
 cargo build --release --locked --bins
 bin=target/release
 mkdir -p "$work"
+families=()
+case "${FAMILIES:-default}" in
+  default) ;;
+  extended) families=(--families extended) ;;
+  *) echo "FAMILIES=$FAMILIES: expected default or extended" >&2; exit 2 ;;
+esac
 
 # 1. The corpus the shipped evaluator was trained on and the model is evaluated on, and the same
 #    corpus with every motion's mirrored twin (captions' sides swapped), which the model learns.
-[ -f "$work/corpus/manifest.json" ] || $bin/reindiffuse synth --out "$work/corpus" --count 3000 --seed 1
+[ -f "$work/corpus/manifest.json" ] ||
+  $bin/reindiffuse synth --out "$work/corpus" --count 3000 --seed 1 "${families[@]}"
 [ -f "$work/corpus-m/manifest.json" ] ||
-  $bin/reindiffuse synth --out "$work/corpus-m" --count 3000 --seed 1 --mirror
+  $bin/reindiffuse synth --out "$work/corpus-m" --count 3000 --seed 1 --mirror "${families[@]}"
 #    The same motions with a paraphrase of every train caption (synth::paraphrase), none of them
 #    a held-out prompt.
 held_out=(tests/data/heldout_sides.tsv tests/data/heldout_sides_blind.tsv tests/data/paraphrases.tsv)
+[ ${#families[@]} -gt 0 ] && held_out+=(tests/data/heldout_added.tsv)
 #    HOLD_OUT_MATCH=exact (the default here): the shipped default's corpus, whose digest
 #    models/default/reproduce.sha256 names; `normalised` (synth's default) also drops the
 #    paraphrases that repeat a held-out prompt in other words (docs/text.md): set it for the
@@ -50,7 +63,7 @@ held_out=(tests/data/heldout_sides.tsv tests/data/heldout_sides_blind.tsv tests/
 hold_out_match=${HOLD_OUT_MATCH:-exact}
 [ -f "$work/corpus-p/manifest.json" ] ||
   $bin/reindiffuse synth --out "$work/corpus-p" --count 3000 --seed 1 --mirror --paraphrases 1 \
-    --hold-out-match "$hold_out_match" "${held_out[@]/#/--hold-out=}"
+    --hold-out-match "$hold_out_match" "${held_out[@]/#/--hold-out=}" "${families[@]}"
 
 # 2. The held-out prompts of tests/default_model.rs must not be training captions.
 cut -d'#' -f1 "$work"/corpus-m/texts/*.txt "$work"/corpus-p/texts/*.txt | sed 's/\.$//' > "$work/captions.txt"
@@ -126,6 +139,11 @@ if [ "${INSTALL:-1}" = 1 ]; then
   # What a rerun must give bit for bit (`AGAINST=models/default/reproduce.sha256
   # scripts/check-reproducible.sh` checks it with one run).
   bash scripts/check-reproducible.sh --fingerprint "$work" > models/default/reproduce.sha256
+  # The extended corpus's families in the coverage index (models/README.md): what
+  # tests/default_model.rs reads to know the default was trained on them.
+  if [ ${#families[@]} -gt 0 ]; then
+    $bin/reindiffuse caption-index --corpus "$work/corpus-p" --checkpoint models/default
+  fi
   echo "installed models/default (see models/README.md); metrics:"
   cat models/default/metrics.md
 fi

@@ -3,7 +3,8 @@
 //! model-free kinematic classifier (`eval::kinematic`), sampled as users sample it: with the
 //! model's own guidance scale (`guidance_param` in config.json). `tests/data/heldout_sides.tsv`
 //! adds the side: wave / kick / punch with either hand or leg, turns, side steps and circles both
-//! ways, walking backwards.
+//! ways, walking backwards. `tests/data/heldout_added.tsv` is for the default retrained on the
+//! families robot users asked for (issue 35): skipped until models/default knows them.
 use reindiffuse::eval::kinematic::{classify, kinematic_features, read_prompt_list, Expectation};
 use reindiffuse::eval::physical::physical_metrics;
 use reindiffuse::model::Checkpoint;
@@ -58,9 +59,20 @@ const HELD_OUT_LISTS: [&str; 3] = [
     "paraphrases.tsv",
 ];
 
+/// The held-out list of the families robot users asked for (issue 35), for the retrained
+/// default (scripts/train-default-model.sh with `FAMILIES=extended` holds it out too): the
+/// shipped default has not seen those families, so [`added_families_follow_their_prompts`]
+/// skips it until models/default/captions.json names them.
+const ADDED_LIST: &str = "heldout_added.tsv";
+
 /// The prompts of every held-out list.
 fn held_out_prompts() -> Vec<(&'static str, String)> {
-    HELD_OUT_LISTS
+    lists_prompts(&HELD_OUT_LISTS)
+}
+
+/// The prompts of the lists `lists`, each with its list.
+fn lists_prompts(lists: &[&'static str]) -> Vec<(&'static str, String)> {
+    lists
         .iter()
         .flat_map(|l| prompt_list(l).into_iter().map(move |(p, _)| (*l, p)))
         .collect()
@@ -71,9 +83,20 @@ fn held_out_prompts() -> Vec<(&'static str, String)> {
 /// corpus of models/pretraining): the generator's own, and every paraphrase `--paraphrases 1
 /// --hold-out` adds under `matching` (of every split: a superset of the train split's).
 fn training_captions(matching: HoldOutMatch) -> (Vec<String>, Vec<String>) {
+    use reindiffuse::synth::Family;
+    corpus_captions(&Family::ALL, &held_out_prompts(), matching)
+}
+
+/// [`training_captions`] of the corpus drawn from `families` with the prompts `held_out` held
+/// out.
+fn corpus_captions(
+    families: &[reindiffuse::synth::Family],
+    held_out: &[(&str, String)],
+    matching: HoldOutMatch,
+) -> (Vec<String>, Vec<String>) {
     use reindiffuse::synth::corpus::paraphrase_lines;
-    use reindiffuse::synth::{generate_twin, Family};
-    let prompts: Vec<String> = held_out_prompts().into_iter().map(|(_, p)| p).collect();
+    use reindiffuse::synth::generate_twin;
+    let prompts: Vec<String> = held_out.iter().map(|(_, p)| p.clone()).collect();
     let hold_out = HoldOut::new(&prompts, matching);
     let (mut own, mut para) = (
         std::collections::BTreeSet::new(),
@@ -81,7 +104,7 @@ fn training_captions(matching: HoldOutMatch) -> (Vec<String>, Vec<String>) {
     );
     for i in 0..3000u64 {
         for m in [false, true] {
-            let c = generate_twin(1, i, &Family::ALL, m).captions;
+            let c = generate_twin(1, i, families, m).captions;
             let item = i + if m { 3000 } else { 0 };
             para.extend(
                 paraphrase_lines(1, item, &c, 1, &hold_out)
@@ -97,8 +120,17 @@ fn training_captions(matching: HoldOutMatch) -> (Vec<String>, Vec<String>) {
 /// The (list, prompt, caption) triples where a caption of `captions` repeats a held-out prompt:
 /// contains it as whole words once both are normalised by `normalise`.
 fn repeats(captions: &[String], normalise: fn(&str) -> String) -> Vec<String> {
+    repeats_of(&held_out_prompts(), captions, normalise)
+}
+
+/// [`repeats`] of the prompts `held_out`.
+fn repeats_of(
+    held_out: &[(&str, String)],
+    captions: &[String],
+    normalise: fn(&str) -> String,
+) -> Vec<String> {
     let mut out = Vec::new();
-    for (list, p) in held_out_prompts() {
+    for (list, p) in held_out.iter().cloned() {
         let key = format!(" {} ", normalise(&p));
         out.extend(
             captions
@@ -144,12 +176,75 @@ fn held_out_lists_are_not_training_captions() {
     );
 }
 
+/// The retrained default's corpus (`synth --families extended`, every motion's twin, one
+/// paraphrase per caption held out by every list, [`ADDED_LIST`] included, under the
+/// `normalised` rule the train script uses with `FAMILIES=extended`): no caption repeats a
+/// held-out prompt up to case, punctuation, subject and possessives, no paraphrase through the
+/// synonyms either, and every added family is in it.
+#[test]
+fn added_held_out_prompts_are_not_extended_training_captions() {
+    use reindiffuse::synth::paraphrase::{normalised_caption, surface_caption};
+    use reindiffuse::synth::Family;
+    let mut lists = HELD_OUT_LISTS.to_vec();
+    lists.push(ADDED_LIST);
+    let held_out = lists_prompts(&lists);
+    let added: Vec<_> = held_out.iter().filter(|(l, _)| *l == ADDED_LIST).collect();
+    assert!(added.len() >= 26, "{ADDED_LIST}: {} prompts", added.len());
+    let (own, para) = corpus_captions(&Family::EXTENDED, &held_out, HoldOutMatch::Normalised);
+    let mut found = repeats_of(&held_out, &own, surface_caption);
+    found.extend(repeats_of(&held_out, &para, surface_caption));
+    found.extend(repeats_of(&held_out, &para, normalised_caption));
+    assert!(found.is_empty(), "{}", found.join("\n"));
+    // Every added family and each of its classifier classes has prompts in the list.
+    let classes: std::collections::BTreeSet<String> = prompt_list(ADDED_LIST)
+        .into_iter()
+        .map(|(_, e)| e.family)
+        .collect();
+    for fam in Family::ADDED {
+        for c in fam.kinematic_classes() {
+            assert!(classes.contains(*c), "{ADDED_LIST} has no {c} prompt");
+        }
+    }
+}
+
+/// Whether the shipped default was trained on the added families: its caption index
+/// (models/default/captions.json, made from its training corpus) names the corpus families it
+/// holds.
+fn default_knows_added_families() -> bool {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default/captions.json");
+    let text = std::fs::read_to_string(&dir).expect("models/default/captions.json");
+    let index: serde_json::Value = serde_json::from_str(&text).expect("captions.json parses");
+    reindiffuse::synth::Family::ADDED
+        .iter()
+        .all(|f| index["kinematic"].get(f.name()).is_some())
+}
+
+/// Issue 35's bar for the retrained default: the held-out prompts of every added family and
+/// side ([`ADDED_LIST`]) at least 90 % right, family and side, 3 seeds each. Skipped (with a
+/// message) while the shipped default has not been trained on the added families.
+#[test]
+fn added_families_follow_their_prompts() {
+    if !default_knows_added_families() {
+        eprintln!(
+            "skipped: models/default was not trained on the added families (its captions.json \
+             names none of them); retrain with FAMILIES=extended scripts/train-default-model.sh"
+        );
+        return;
+    }
+    let (right, n, report) = side_pairs_right(ADDED_LIST);
+    assert!(
+        right as f64 >= 0.9 * n as f64,
+        "{right} of {n} (prompt, seed) pairs right:\n{report}"
+    );
+}
+
 /// The (prompt, seed) pairs of a held-out side list (`tests/data/NAME`) the shipped model gets
 /// right, family and side, 3 seeds each (one batch of different noise), with a report.
 fn side_pairs_right(name: &str) -> (usize, usize, String) {
     let list = prompt_list(name);
+    // The added families' list has unsided families too (a bow, a clap): `-` rows.
     assert!(
-        list.len() >= 16 && list.iter().all(|(_, e)| e.check.is_some()),
+        list.len() >= 16 && (name == ADDED_LIST || list.iter().all(|(_, e)| e.check.is_some())),
         "{name}: 16+ rows, each with a check"
     );
     let ck = default_model();

@@ -48,11 +48,27 @@ pub const END_AVERAGE_FRAMES: usize = 5;
 pub const SALUTE_MAX_WRIST_HEAD_M: f32 = 0.24;
 /// A salute holds a hand at the brow in at least this fraction of the frames.
 pub const SALUTE_MIN_FRACTION: f32 = 0.25;
-/// A raised hand moving slower than this (mean speed relative to its shoulder over the frames
-/// it is raised) is held up, not waving (the corpus's waves swing the hand at ~1 m/s).
-pub const RAISE_MAX_WRIST_SPEED_M_S: f32 = 0.45;
-/// Wrists closer than this have met (a clap; the wrist joints of pressed palms are ~7 cm apart).
-pub const CLAP_MAX_WRIST_GAP_M: f32 = 0.14;
+/// A raised hand moving slower than this (mean speed relative to its shoulder while it is up,
+/// [`RAISE_EDGE_S`] in from either end of each time it is up) is held up, not waving (the
+/// corpus's waves swing the hand at 0.6-1.3 m/s, the shipped default's at 0.4-1.0 m/s; a held
+/// arm sways at a few cm/s).
+pub const RAISE_MAX_WRIST_SPEED_M_S: f32 = 0.3;
+/// Seconds left out at either end of each stretch of frames a hand is raised when measuring
+/// how still it is (the hand going up and coming down).
+pub const RAISE_EDGE_S: f32 = 0.4;
+/// A raised arm is held up high: the wrist this far above its shoulder (median over the same
+/// frames as the speed; the corpus's raised arms 0.38-0.47 m, its low waves ~0.15 m).
+pub const RAISE_MIN_HEIGHT_M: f32 = 0.3;
+/// ... and straight: the elbow bent less than this (median angle between upper arm and forearm
+/// over those frames, rad; the corpus's raised arms ~0.05, the shipped default's waves, whose
+/// hand is held up rather than swung, 0.43-0.52).
+pub const RAISE_MAX_ELBOW_BEND_RAD: f32 = 0.3;
+/// Clapping hands stay this close to the body: each wrist less far ahead of its shoulder than
+/// this (a punch reaches farther, [`PUNCH_MIN_REACH_M`]; the corpus's claps ~0.3 m).
+pub const CLAP_MAX_REACH_M: f32 = PUNCH_MIN_REACH_M;
+/// Wrists closer than this have met (a clap; the wrist joints of pressed palms are ~7 cm apart,
+/// of a boxing guard's fists ~12 cm).
+pub const CLAP_MAX_WRIST_GAP_M: f32 = 0.1;
 /// Wrists farther apart than this have parted again between claps.
 pub const CLAP_MIN_OPEN_GAP_M: f32 = 0.3;
 /// A motion claps when its hands meet at least this many times.
@@ -285,12 +301,26 @@ pub struct KinematicFeatures {
     /// The right wrist's, as `left_wrist_at_head_fraction`.
     #[serde(default)]
     pub right_wrist_at_head_fraction: f32,
-    /// Mean speed of the left wrist relative to its shoulder over the frames it is raised, m/s.
+    /// Mean speed of the left wrist relative to its shoulder while it is raised, the first and
+    /// last [`RAISE_EDGE_S`] of each time it is up left out, m/s.
     #[serde(default)]
     pub left_raised_wrist_speed_m_s: f32,
     /// The right wrist's, as `left_raised_wrist_speed_m_s`.
     #[serde(default)]
     pub right_raised_wrist_speed_m_s: f32,
+    /// Median height of the left wrist above its shoulder over the frames of
+    /// `left_raised_wrist_speed_m_s`, metres (0 when never raised).
+    #[serde(default)]
+    pub left_raised_height_m: f32,
+    /// The right wrist's, as `left_raised_height_m`.
+    #[serde(default)]
+    pub right_raised_height_m: f32,
+    /// Median bend of the left elbow over the frames of `left_raised_wrist_speed_m_s`, rad.
+    #[serde(default)]
+    pub left_raised_elbow_rad: f32,
+    /// The right elbow's, as `left_raised_elbow_rad`.
+    #[serde(default)]
+    pub right_raised_elbow_rad: f32,
     /// Times the wrists met ([`CLAP_MAX_WRIST_GAP_M`]) after parting ([`CLAP_MIN_OPEN_GAP_M`]).
     #[serde(default)]
     pub claps: u32,
@@ -609,9 +639,20 @@ fn gesture_features(
     let dt = 1.0 / skel.fps;
     let secs = |frames: usize| frames as f32 * dt;
     let frac = |n: usize| n as f32 / t as f32;
+    // The angle between upper arm and forearm of side s in frame f (0: straight).
+    let elbow_bend = |f: usize, s: usize| {
+        let upper = sub(p(f, el[s]), p(f, sh[s]));
+        let fore = sub(p(f, wr[s]), p(f, el[s]));
+        let dot = upper[0] * fore[0] + upper[1] * fore[1] + upper[2] * fore[2];
+        (dot / (norm(upper) * norm(fore)).max(1e-6))
+            .clamp(-1.0, 1.0)
+            .acos()
+    };
     let mut g = KinematicFeatures::default();
     let mut wrist_head = [0.0f32; 2];
     let mut raised_speed = [0.0f32; 2];
+    let mut raised_height = [0.0f32; 2];
+    let mut raised_elbow = [0.0f32; 2];
     let mut point_hold = [0.0f32; 2];
     let mut shake_hold = [0.0f32; 2];
     let mut throws = [0u32; 2];
@@ -628,7 +669,23 @@ fn gesture_features(
         let raised: Vec<usize> = (0..t)
             .filter(|&f| rel(f).1 > HAND_RAISED_ABOVE_SHOULDER_M)
             .collect();
-        let moved: f32 = raised
+        // The raised frames without the first and last RAISE_EDGE_S of each stretch of them
+        // (all of them where every stretch is shorter).
+        let edge = (RAISE_EDGE_S / dt).round() as usize;
+        let mut inner = Vec::new();
+        let mut a = 0;
+        while a < raised.len() {
+            let mut b = a + 1;
+            while b < raised.len() && raised[b] == raised[b - 1] + 1 {
+                b += 1;
+            }
+            if b - a > 2 * edge {
+                inner.extend_from_slice(&raised[a + edge..b - edge]);
+            }
+            a = b;
+        }
+        let held = if inner.is_empty() { &raised } else { &inner };
+        let moved: f32 = held
             .iter()
             .filter(|&&f| f + 1 < t)
             .map(|&f| {
@@ -639,7 +696,13 @@ fn gesture_features(
                 norm(sub(b, a)) / dt
             })
             .sum();
-        raised_speed[s] = moved / raised.len().max(1) as f32;
+        raised_speed[s] = moved / held.len().max(1) as f32;
+        let mut heights: Vec<f32> = held.iter().map(|&f| rel(f).1).collect();
+        heights.sort_by(f32::total_cmp);
+        raised_height[s] = heights.get(heights.len() / 2).copied().unwrap_or(0.0);
+        let mut bends: Vec<f32> = held.iter().map(|&f| elbow_bend(f, s)).collect();
+        bends.sort_by(f32::total_cmp);
+        raised_elbow[s] = bends.get(bends.len() / 2).copied().unwrap_or(0.0);
         point_hold[s] = secs(longest_run((0..t).map(|f| {
             let (_, up, ahead) = rel(f);
             ahead >= POINT_MIN_REACH_M && up.abs() <= POINT_MAX_HEIGHT_OFF_M
@@ -668,6 +731,10 @@ fn gesture_features(
     g.right_wrist_at_head_fraction = wrist_head[1];
     g.left_raised_wrist_speed_m_s = raised_speed[0];
     g.right_raised_wrist_speed_m_s = raised_speed[1];
+    g.left_raised_height_m = raised_height[0];
+    g.right_raised_height_m = raised_height[1];
+    g.left_raised_elbow_rad = raised_elbow[0];
+    g.right_raised_elbow_rad = raised_elbow[1];
     g.left_point_hold_s = point_hold[0];
     g.right_point_hold_s = point_hold[1];
     g.left_shake_hold_s = shake_hold[0];
@@ -696,14 +763,10 @@ fn gesture_features(
             .filter(|&f| {
                 (0..2).all(|s| {
                     let sg = if s == 0 { 1.0 } else { -1.0 };
-                    let upper = sub(p(f, el[s]), p(f, sh[s]));
-                    let fore = sub(p(f, wr[s]), p(f, el[s]));
-                    let dot = upper[0] * fore[0] + upper[1] * fore[1] + upper[2] * fore[2];
-                    let bend = (dot / (norm(upper) * norm(fore)).max(1e-6)).clamp(-1.0, 1.0);
-                    let (el_out, _, _) = body(f, upper);
+                    let (el_out, _, _) = body(f, sub(p(f, el[s]), p(f, sh[s])));
                     let (_, up, ahead) = body(f, sub(p(f, wr[s]), p(f, sh[s])));
                     sg * el_out >= AKIMBO_MIN_ELBOW_OUT_M
-                        && bend.acos() >= AKIMBO_MIN_ELBOW_BEND_RAD
+                        && elbow_bend(f, s) >= AKIMBO_MIN_ELBOW_BEND_RAD
                         && (AKIMBO_WRIST_DEPTH_RANGE_M.0..=AKIMBO_WRIST_DEPTH_RANGE_M.1)
                             .contains(&-up)
                         && ahead.abs() <= AKIMBO_MAX_WRIST_REACH_M
@@ -774,8 +837,9 @@ fn larger(l: f32, r: f32) -> Side {
 /// by its speed; a jump forward is a jump, not a walk; a punch or a turn only standing).
 /// Raised hands are told apart before waving (a throw's wind-up, a side stretch, a hand at the
 /// brow, a hand held still), a lunge before locomotion (its step forward and back travels), a
-/// crouched walk before walking, marching and a leg held up after kicking, a bow, claps, hands
-/// on hips, a handshake and pointing after crouching and before punching.
+/// crouched walk before walking, marching and a leg held up after kicking, a bow, hands on hips,
+/// claps (hands that meet close to the chest, not reaching out as a punch does), a handshake and
+/// pointing after crouching and before punching.
 // Over 120 lines: one rule after another, in the order they must be tried.
 pub fn classify(k: &KinematicFeatures) -> MotionClass {
     let standing_tall = k.pelvis_drop_m < STANDING_MAX_DROP_M;
@@ -797,10 +861,19 @@ pub fn classify(k: &KinematicFeatures) -> MotionClass {
         return MotionClass::Salute(sides(hl, hr));
     }
     if l || r {
-        let still = |raised: bool, speed: f32| !raised || speed < RAISE_MAX_WRIST_SPEED_M_S;
+        let held = |raised: bool, speed: f32, height: f32, elbow: f32| {
+            !raised
+                || (speed < RAISE_MAX_WRIST_SPEED_M_S
+                    && height >= RAISE_MIN_HEIGHT_M
+                    && elbow < RAISE_MAX_ELBOW_BEND_RAD)
+        };
+        let (ls, rs) = (
+            k.left_raised_wrist_speed_m_s,
+            k.right_raised_wrist_speed_m_s,
+        );
         if standing_tall
-            && still(l, k.left_raised_wrist_speed_m_s)
-            && still(r, k.right_raised_wrist_speed_m_s)
+            && held(l, ls, k.left_raised_height_m, k.left_raised_elbow_rad)
+            && held(r, rs, k.right_raised_height_m, k.right_raised_elbow_rad)
         {
             return MotionClass::Raise(sides(l, r));
         }
@@ -852,11 +925,12 @@ pub fn classify(k: &KinematicFeatures) -> MotionClass {
     if standing_tall && k.torso_bend_rad >= BOW_MIN_TORSO_BEND_RAD {
         return MotionClass::Bow;
     }
-    if standing_tall && k.claps >= CLAP_MIN_COUNT {
-        return MotionClass::Clap;
-    }
     if standing_tall && k.akimbo_fraction >= AKIMBO_MIN_FRACTION {
         return MotionClass::HandsOnHips;
+    }
+    let close = k.left_reach_m.max(k.right_reach_m) < CLAP_MAX_REACH_M;
+    if standing_tall && close && k.claps >= CLAP_MIN_COUNT {
+        return MotionClass::Clap;
     }
     let shake = k.left_shake_hold_s.max(k.right_shake_hold_s);
     if standing_tall && shake >= SHAKE_MIN_HOLD_S {
