@@ -2,8 +2,10 @@
 //! and prints their kinematic class and features. Guidance: `$G`, else the model's own; length:
 //! `$SECONDS` (default 4).
 //! `cargo run --release --example classify_prompts -- CKPT TRIES "prompt" ...`, or with a
-//! `prompt<TAB>family[<TAB>check]` file (tests/data/heldout_sides.tsv, paraphrases.tsv) in place of the prompts:
+//! `prompt<TAB>family[<TAB>check]` file (tests/data/heldout_sides.tsv, paraphrases.tsv,
+//! heldout_added.tsv for a default retrained on the added families) in place of the prompts:
 //! then each motion is judged (`eval::kinematic::Expectation`) and the right ones counted.
+//! `VERBOSE=1` prints each motion's features too.
 use reindiffuse::eval::kinematic::{classify, kinematic_features, read_prompt_list, Expectation};
 use reindiffuse::model::Checkpoint;
 
