@@ -81,14 +81,15 @@ pub const STRETCH_MIN_TORSO_SIDE_RAD: f32 = 0.25;
 pub const POINT_MIN_REACH_M: f32 = 0.35;
 /// ... within this of shoulder height ...
 pub const POINT_MAX_HEIGHT_OFF_M: f32 = 0.25;
-/// ... for at least this long without a break, seconds (a punch is out ~0.2 s).
-pub const POINT_MIN_HOLD_S: f32 = 0.6;
+/// ... for at least this long without a break, seconds (the corpus's punches are out ~0.3 s, the
+/// shipped default's up to 0.75 s; its points 1.2 s and more).
+pub const POINT_MIN_HOLD_S: f32 = 1.0;
 /// A hand held out for a handshake reaches at least this far ahead of its shoulder...
 pub const SHAKE_MIN_REACH_M: f32 = 0.22;
 /// ... and hangs between these depths below the shoulder, metres ...
 pub const SHAKE_DEPTH_RANGE_M: (f32, f32) = (0.15, 0.45);
 /// ... for at least this long without a break, seconds.
-pub const SHAKE_MIN_HOLD_S: f32 = 0.7;
+pub const SHAKE_MIN_HOLD_S: f32 = 1.0;
 /// A throw's wind-up: the wrist at least this far behind its shoulder...
 pub const THROW_MIN_WINDUP_BEHIND_M: f32 = 0.12;
 /// ... and above it by at least this ...

@@ -127,7 +127,8 @@ fn clap(c: &Ctx, rng: &mut impl Rng) -> Segment {
 fn hold_spec(c: &Ctx, rng: &mut impl Rng, hold: std::ops::Range<f64>) -> (HoldSpec, usize) {
     let side = draw_side(rng, c.mirror);
     let raise = rng.random_range(0.4..0.8);
-    let hold = rng.random_range(hold.start..hold.end.min((c.max_s - c.lead - 2.0).max(1.1)));
+    let longest = hold.end.min(c.max_s - c.lead - 2.0).max(hold.start + 0.1);
+    let hold = rng.random_range(hold.start..longest);
     let spec = HoldSpec {
         side,
         raise_s: raise,
@@ -243,7 +244,13 @@ fn shake_hands(c: &Ctx, rng: &mut impl Rng) -> Segment {
     let need = c.lead + 1.8 * spec.raise_s + 0.2 + pumps as f64 / hz + spec.hold_s.min(0.6);
     let n = n_frames(c, need + rng.random_range(0.4..1.2));
     let sway = Sway::sample(rng, 0.3);
-    let poses = gestures::shake_hands(c.start, n, FPS, &spec, pumps, hz, amp, &sway);
+    let shake = gestures::ShakeSpec {
+        hold: spec,
+        pumps,
+        pump_hz: hz,
+        pump_m: amp,
+    };
+    let poses = gestures::shake_hands(c.start, n, FPS, &shake, &sway);
     let s = lr(spec.side);
     let preds = vec![
         format!("shakes hands with the {s} hand"),
@@ -473,4 +480,39 @@ fn crouch_walk(c: &Ctx, rng: &mut impl Rng) -> Segment {
         "moves forward in a low crouching walk".into(),
     ];
     seg(loco.poses, preds, loco.end)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::families::{build, MAX_FRAMES, MIN_FRAMES};
+    use crate::synth::locomotion::Start;
+    use rand::SeedableRng;
+
+    #[test]
+    fn every_added_family_fits_any_budget() {
+        let start = Start::neutral(V3::zeros(), 0.3, 0.1, 0.15);
+        for fam in Family::ADDED {
+            for budget in [MIN_FRAMES, 80, MAX_FRAMES] {
+                for seed in 0..8 {
+                    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+                    let s = build(fam, &start, budget, &mut rng, seed % 2 == 0, seed % 3 == 0);
+                    // Walking families (crouch-walk too) take at least 2.5 s, whatever the
+                    // budget, as `families::straight` draws it.
+                    let most = if fam == Family::CrouchWalk {
+                        budget.max(frames(2.6))
+                    } else {
+                        budget
+                    };
+                    assert!(
+                        (MIN_FRAMES..=most).contains(&s.poses.len()),
+                        "{} budget {budget}: {} frames",
+                        fam.name(),
+                        s.poses.len()
+                    );
+                    assert!(s.preds.len() >= 4, "{}: {:?}", fam.name(), s.preds);
+                }
+            }
+        }
+    }
 }

@@ -73,7 +73,7 @@ fn play_lifting(keys: &[(f64, Pose)], n: usize, fps: f64, sway: &Sway, weight: f
         .collect()
 }
 
-/// A foot lifted [`FOOT_CLEAR_M`] straight above `f`.
+/// The foot `f` lifted `by_m` straight up.
 fn raised(f: FootPose, by_m: f64) -> FootPose {
     FootPose {
         toe: f.toe + V3::new(0.0, by_m, 0.0),
@@ -245,20 +245,25 @@ pub fn point(
     play(&hold_keys(base, up, spec), n, fps, sway, 0.3)
 }
 
-/// A handshake: the hand held out forward at waist height, pumped up and down `pumps` times at
-/// `pump_hz` by `pump_m`.
-pub fn shake_hands(
-    start: &Start,
-    n: usize,
-    fps: f64,
-    spec: &HoldSpec,
-    pumps: usize,
-    pump_hz: f64,
-    pump_m: f64,
-    sway: &Sway,
-) -> Vec<Pose> {
+/// A handshake: the hand of `hold.side` held out forward at waist height and pumped.
+#[derive(Debug, Clone, Copy)]
+pub struct ShakeSpec {
+    /// The arm and its timing (`hold_s`: how long the hand stays out after the pumps, at most
+    /// 0.6 s).
+    pub hold: HoldSpec,
+    /// Number of up-and-down pumps.
+    pub pumps: usize,
+    /// Pumps per second.
+    pub pump_hz: f64,
+    /// Pump amplitude, metres.
+    pub pump_m: f64,
+}
+
+/// Shakes hands: reaches the hand out, pumps it `pumps` times, brings it back.
+pub fn shake_hands(start: &Start, n: usize, fps: f64, spec: &ShakeSpec, sway: &Sway) -> Vec<Pose> {
     let base = stand(start);
-    let s = spec.side;
+    let h = &spec.hold;
+    let s = h.side;
     let sg = side_sign(s);
     let out = |dy: f64| {
         let mut p = base;
@@ -270,19 +275,19 @@ pub fn shake_hands(
         p.head_pitch = 0.05;
         p
     };
-    let (t1, half) = (spec.lead_s + spec.raise_s, 0.5 / pump_hz);
-    let mut keys = vec![(0.0, base), (spec.lead_s, base), (t1, out(0.0))];
+    let (t1, half) = (h.lead_s + h.raise_s, 0.5 / spec.pump_hz);
+    let mut keys = vec![(0.0, base), (h.lead_s, base), (t1, out(0.0))];
     let mut t = t1 + 0.2;
     keys.push((t, out(0.0)));
-    for _ in 0..pumps {
-        keys.push((t + 0.5 * half, out(pump_m)));
-        keys.push((t + 1.5 * half, out(-pump_m)));
+    for _ in 0..spec.pumps {
+        keys.push((t + 0.5 * half, out(spec.pump_m)));
+        keys.push((t + 1.5 * half, out(-spec.pump_m)));
         t += 2.0 * half;
     }
     keys.push((t + 0.5 * half, out(0.0)));
-    let t = t + 0.5 * half + spec.hold_s.min(0.6);
+    let t = t + 0.5 * half + h.hold_s.min(0.6);
     keys.push((t, out(0.0)));
-    keys.push((t + 0.8 * spec.raise_s, base));
+    keys.push((t + 0.8 * h.raise_s, base));
     play(&keys, n, fps, sway, 0.3)
 }
 
