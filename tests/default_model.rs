@@ -130,8 +130,8 @@ fn repeats_of(
     normalise: fn(&str) -> String,
 ) -> Vec<String> {
     let mut out = Vec::new();
-    for (list, p) in held_out.iter().cloned() {
-        let key = format!(" {} ", normalise(&p));
+    for (list, p) in held_out {
+        let key = format!(" {} ", normalise(p));
         out.extend(
             captions
                 .iter()
