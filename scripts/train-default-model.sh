@@ -20,7 +20,9 @@
 #                shipped default, byte for byte; `extended` the retrain of issue 35: those and
 #                the 13 robot users asked for (docs/corpus.md), with
 #                tests/data/heldout_added.tsv held out too. Set it with HOLD_OUT_MATCH=normalised
-#                and a new WORK (the corpora are not regenerated where they exist).
+#                and a new WORK (the corpora are not regenerated where they exist). The shipped
+#                evaluator (models/evaluator) learnt the default corpus only: step 5's FID and
+#                R-precision on the extended corpus compare with nothing before it.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
