@@ -11,6 +11,7 @@ use super::source::{
     Progress, Retargeter, RobotMotion, Stage, StageTimes,
 };
 use crate::eval::coverage::Coverage;
+use crate::robot::Trajectory;
 use std::time::Instant;
 
 /// Checks a goal and fills in the node's defaults; `Err` is the REJECTED reason.
@@ -377,7 +378,7 @@ impl MotionService {
             set_coverage(&mut out.result, coverage.as_ref());
             return out;
         }
-        let Some(((cand, robot, report), passed)) = choice.into_chosen() else {
+        let Some(((cand, motion, report), passed)) = choice.into_chosen() else {
             let mut out = self.no_motion(
                 goal,
                 MotionResult::STATUS_FAILED,
@@ -398,12 +399,13 @@ impl MotionService {
             }
         });
         let t_msg = Instant::now();
+        let robot = &motion.trajectory;
         let stamp = self.clock.now();
         let opts = &self.trajectory;
         let traj_stamp = opts.stamp(stamp);
-        let trajectory = to_trajectory(&robot, traj_stamp, &self.world_frame, opts.accelerations);
+        let trajectory = to_trajectory(robot, traj_stamp, &self.world_frame, opts.accelerations);
         let root_trajectory = to_root_trajectory(
-            &robot,
+            robot,
             traj_stamp,
             &opts.odom_frame,
             &opts.root_link,
@@ -506,7 +508,7 @@ fn frame_times(n: usize, fps: f64) -> Vec<f64> {
 /// rate), velocities by central differences (one-sided at the ends), and with `accelerations`
 /// the central differences of those velocities (else no accelerations).
 pub fn to_trajectory(
-    robot: &RobotMotion,
+    robot: &Trajectory,
     stamp: Time,
     frame: &str,
     accelerations: bool,
@@ -552,7 +554,7 @@ pub fn to_trajectory(
 /// `q(i+1) * q(i-1)^-1`, both in `frame`) and, with `accelerations`, the differences of the
 /// twists.
 pub fn to_root_trajectory(
-    robot: &RobotMotion,
+    robot: &Trajectory,
     stamp: Time,
     frame: &str,
     root_link: &str,

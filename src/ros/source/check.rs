@@ -5,7 +5,7 @@ use super::{Candidate, CheckReport, MotionChecker, RobotMotion};
 use crate::eval::physical::physical_metrics;
 use crate::physics::{GroundParams, GroundScene};
 use crate::robot::dynamics::{DynamicsModel, DynamicsParams};
-use crate::robot::{retarget, Humanoid};
+use crate::robot::{retarget, Humanoid, Trajectory};
 use anyhow::{Context, Result};
 use std::sync::Arc;
 
@@ -70,7 +70,7 @@ impl RapierChecker {
 
 impl RapierChecker {
     /// Whether `robot` is `c` on this checker's humanoid at `c`'s frames.
-    fn is_humanoid_motion(&self, c: &Candidate, robot: &RobotMotion) -> bool {
+    fn is_humanoid_motion(&self, c: &Candidate, robot: &Trajectory) -> bool {
         robot.joint_names == self.humanoid.joint_names
             && robot.frames.len() == c.joints_m.shape()[0]
             && (robot.fps - c.fps as f64).abs() < 1e-9
@@ -86,17 +86,25 @@ impl MotionChecker for RapierChecker {
         }
     }
 
-    fn check(&mut self, c: &Candidate, robot: &RobotMotion) -> Result<CheckReport> {
+    fn check(&mut self, c: &Candidate, motion: &RobotMotion) -> Result<CheckReport> {
         let m = physical_metrics(c.joints_m.view(), c.skeleton);
-        // The dynamics of what is published: the trajectory as it is, on its own robot.
+        let robot = &motion.trajectory;
+        // The dynamics of what is published: the trajectory as it is, on its own robot; the
+        // retargeter's check of it when it ran one with these parameters (the balance filter
+        // does), else checked here.
         let dynamics = match &self.dynamics {
-            Some(d) if robot.joint_names == d.model.robot.joint_names => Some((
-                d.model
-                    .check(robot, &d.params)
-                    .with_context(|| format!("dynamics check on {}", d.model.robot.name))?
-                    .summary,
-                d.balance_filtered,
-            )),
+            Some(d) if robot.joint_names == d.model.robot.joint_names => {
+                let summary = match &motion.dynamics {
+                    Some(done) if done.params == d.params => done.summary.clone(),
+                    _ => {
+                        d.model
+                            .check(robot, &d.params)
+                            .with_context(|| format!("dynamics check on {}", d.model.robot.name))?
+                            .summary
+                    }
+                };
+                Some((summary, d.balance_filtered))
+            }
             _ => None,
         };
         // The gate judges the human motion on the humanoid, frame for frame with the joint
@@ -134,10 +142,11 @@ mod tests {
             .generate(&goal("a person walks forward", 4.0), 0)
             .unwrap();
         let m = rt.retarget(&a).unwrap();
-        assert_eq!(m.frames.len(), 80);
-        assert_eq!(m.joint_names, h.joint_names);
+        assert_eq!(m.trajectory.frames.len(), 80);
+        assert_eq!(m.trajectory.joint_names, h.joint_names);
         assert_eq!(rt.joint_names(), h.joint_names.as_slice());
         assert!(m
+            .trajectory
             .frames
             .iter()
             .all(|f| f.positions.iter().all(|v| v.is_finite())));
@@ -198,7 +207,7 @@ mod tests {
         let at_50 = TargetRetargeter::new(Target::Humanoid((*h).clone()), Some(50.0), "urdf")
             .retarget(&a)
             .unwrap();
-        assert_eq!(at_50.frames.len(), 98);
+        assert_eq!(at_50.trajectory.frames.len(), 98);
         let r20 = ck.check(&a, &at_20).unwrap();
         let r50 = ck.check(&a, &at_50).unwrap();
         assert_eq!(r50.frames, 40);
@@ -231,8 +240,12 @@ mod tests {
             .retarget(&c)
             .unwrap();
         let r = ck.check(&c, &traj).unwrap();
+        assert!(
+            traj.dynamics.is_none(),
+            "the plain retarget checks no dynamics"
+        );
         let s = model
-            .check(&traj, &params.dynamics_params())
+            .check(&traj.trajectory, &params.dynamics_params())
             .unwrap()
             .summary;
         assert!(r.dynamics_checked && !r.balance_filtered, "{r:?}");
@@ -271,5 +284,57 @@ mod tests {
         let rh = ck.check(&c, &on_humanoid).unwrap();
         assert!(!rh.dynamics_checked && !rh.dynamics_feasible, "{rh:?}");
         assert_eq!((rh.zmp_outside_fraction, rh.max_effort_ratio), (0.0, 0.0));
+    }
+
+    /// Behind the balance filter the published trajectory arrives with the filter's dynamics
+    /// check, and the checker reports that one instead of checking again: the same summary as a
+    /// fresh check of the trajectory; a carried check with other parameters is not used.
+    #[test]
+    fn the_balance_filters_dynamics_check_is_used_not_repeated() {
+        use super::super::test_support::{corpus_walk, g1};
+        use super::super::TargetRetargeter;
+        use crate::robot::Target;
+        let h = humanoid();
+        let params = crate::ros::params::NodeParams::default();
+        let dp = params.dynamics_params();
+        let c = corpus_walk(4);
+        let g1 = g1();
+        let Target::Mapped(map) = &g1 else {
+            unreachable!()
+        };
+        let model = DynamicsModel::from_map(map).unwrap();
+        let rt =
+            TargetRetargeter::with_balance(g1.clone(), Some(50.0), "g1", params.balance_params())
+                .unwrap();
+        let mut motion = rt.retarget(&c).unwrap();
+        let carried = motion.dynamics.clone().expect("the filter's check");
+        assert_eq!(carried.params, dp);
+        let fresh = model.check(&motion.trajectory, &dp).unwrap().summary;
+        assert_eq!(
+            (
+                carried.summary.feasible,
+                carried.summary.zmp_outside_fraction
+            ),
+            (fresh.feasible, fresh.zmp_outside_fraction)
+        );
+        assert_eq!(carried.summary.max_effort_ratio, fresh.max_effort_ratio);
+        let mut ck = RapierChecker::new(h.clone()).with_dynamics(model.clone(), dp, true);
+        let r = ck.check(&c, &motion).unwrap();
+        assert!(r.dynamics_checked && r.balance_filtered, "{r:?}");
+        assert_eq!(r.zmp_outside_fraction, fresh.zmp_outside_fraction as f32);
+        // The checker reads what travels with the motion (marked here so it shows) ...
+        let marked = 0.5 + fresh.zmp_outside_fraction / 2.0;
+        motion
+            .dynamics
+            .as_mut()
+            .unwrap()
+            .summary
+            .zmp_outside_fraction = marked;
+        let r = ck.check(&c, &motion).unwrap();
+        assert_eq!(r.zmp_outside_fraction, marked as f32);
+        // ... unless it was checked with other parameters: then it checks again.
+        motion.dynamics.as_mut().unwrap().params.friction_mu = 0.3;
+        let r = ck.check(&c, &motion).unwrap();
+        assert_eq!(r.zmp_outside_fraction, fresh.zmp_outside_fraction as f32);
     }
 }

@@ -63,8 +63,36 @@ pub struct Candidate {
 }
 
 /// A motion on the robot: `crate::robot::retarget`'s trajectory (REP 103 root pose, URDF joint
-/// values and FK link positions per frame).
-pub type RobotMotion = crate::robot::Trajectory;
+/// values and FK link positions per frame) and, when the retargeter already checked its dynamics
+/// (the balance filter runs the full check on the trajectory it keeps), that check, so that the
+/// [`MotionChecker`] need not run it again.
+#[derive(Debug, Clone)]
+pub struct RobotMotion {
+    /// What is published.
+    pub trajectory: crate::robot::Trajectory,
+    /// The dynamics check of `trajectory`, when the retargeter ran it.
+    pub dynamics: Option<CheckedDynamics>,
+}
+
+/// A dynamics check the retargeter ran on the trajectory it returns, with the parameters it ran
+/// with (a checker with other parameters checks again).
+#[derive(Debug, Clone)]
+pub struct CheckedDynamics {
+    /// The check's parameters (friction, contact tolerance, thresholds).
+    pub params: crate::robot::dynamics::DynamicsParams,
+    /// Its summary and verdict.
+    pub summary: DynamicsSummary,
+}
+
+impl From<crate::robot::Trajectory> for RobotMotion {
+    /// A trajectory whose dynamics nobody has checked yet.
+    fn from(trajectory: crate::robot::Trajectory) -> Self {
+        RobotMotion {
+            trajectory,
+            dynamics: None,
+        }
+    }
+}
 
 /// The physics verdict on one candidate (see `reindiffuse_msgs/PhysicsReport`).
 #[derive(Debug, Clone, Default, PartialEq)]

@@ -2,7 +2,7 @@
 //! joint-mapped robot, at the output rate, through the balance filter on a joint-mapped robot
 //! when asked; what the node runs) and [`UrdfRetargeter`] (`crate::robot::retarget` onto the
 //! humanoid URDF at the motion's rate).
-use super::{Candidate, Retargeter, RobotMotion};
+use super::{Candidate, CheckedDynamics, Retargeter, RobotMotion};
 use crate::robot::balance::{BalanceFilter, BalanceParams};
 use crate::robot::{retarget, Humanoid, Target};
 use anyhow::{bail, Context, Result};
@@ -40,7 +40,7 @@ impl Retargeter for UrdfRetargeter {
                 self.humanoid.skeleton.name
             );
         }
-        retarget(&self.humanoid, c.joints_m.view(), c.fps as f64)
+        retarget(&self.humanoid, c.joints_m.view(), c.fps as f64).map(RobotMotion::from)
     }
 }
 
@@ -148,13 +148,24 @@ impl Retargeter for TargetRetargeter {
             );
         }
         match &self.how {
-            How::Plain(t) => t.retarget(c.joints_m.view(), c.fps as f64, self.rate_hz),
+            How::Plain(t) => t
+                .retarget(c.joints_m.view(), c.fps as f64, self.rate_hz)
+                .map(RobotMotion::from),
             How::Balanced(f, params) => {
                 // The filter works at one rate: the output rate, else the motion's own.
                 let rate_hz = self.rate_hz.unwrap_or(c.fps as f64);
-                let (traj, _report) =
+                let (trajectory, report) =
                     f.retarget(c.joints_m.view(), c.fps as f64, rate_hz, params)?;
-                Ok(traj)
+                // The filter's full check of the kept trajectory travels with it: the checker
+                // uses it instead of checking the same trajectory again (~19 ms per G1 goal).
+                let dynamics = report.dynamics.map(|d| CheckedDynamics {
+                    params: params.dynamics,
+                    summary: d.summary,
+                });
+                Ok(RobotMotion {
+                    trajectory,
+                    dynamics,
+                })
             }
         }
     }
@@ -173,7 +184,7 @@ mod tests {
         let c = StandInGenerator::default()
             .generate(&goal("a person walks forward", 2.0), 0)
             .unwrap();
-        let m = rt.retarget(&c).unwrap();
+        let m = rt.retarget(&c).unwrap().trajectory;
         assert_eq!(m.fps, 50.0);
         assert_eq!(m.joint_names, h.joint_names);
         assert_eq!(rt.joint_names(), h.joint_names.as_slice());
@@ -182,7 +193,7 @@ mod tests {
         assert!(m.limits.is_some());
         assert!(rt.name().contains("at 50 Hz"), "{}", rt.name());
         let same = TargetRetargeter::new(Target::Humanoid((*h).clone()), None, "urdf");
-        assert_eq!(same.retarget(&c).unwrap().frames.len(), 40);
+        assert_eq!(same.retarget(&c).unwrap().trajectory.frames.len(), 40);
     }
 
     /// On the G1 with `balance_filter` on (the node's default parameters), the published walk
@@ -196,14 +207,15 @@ mod tests {
         let c = corpus_walk(3);
         let plain = TargetRetargeter::new(g1(), Some(50.0), "g1")
             .retarget(&c)
-            .unwrap();
+            .unwrap()
+            .trajectory;
         let on = TargetRetargeter::with_balance(g1(), Some(50.0), "g1", params.balance_params())
             .unwrap();
         let off = TargetRetargeter::with_balance(g1(), Some(50.0), "g1", None).unwrap();
         assert!(on.balance_filtered() && !off.balance_filtered());
         assert!(on.name().contains("balance filter"), "{}", on.name());
-        let filtered = on.retarget(&c).unwrap();
-        let unfiltered = off.retarget(&c).unwrap();
+        let filtered = on.retarget(&c).unwrap().trajectory;
+        let unfiltered = off.retarget(&c).unwrap().trajectory;
         assert_eq!(filtered.fps, 50.0);
         assert_eq!(filtered.frames.len(), plain.frames.len());
         assert_eq!(filtered.joint_names, plain.joint_names);
@@ -225,7 +237,7 @@ mod tests {
         };
         let model = DynamicsModel::from_map(map).unwrap();
         let dp = params.dynamics_params();
-        let balanced = |t: &RobotMotion| {
+        let balanced = |t: &crate::robot::Trajectory| {
             BalanceSummary::of(&model.check(t, &dp).unwrap(), t).zmp_balanced_fraction
         };
         let (before, after) = (balanced(&plain), balanced(&filtered));
