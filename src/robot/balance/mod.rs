@@ -27,8 +27,8 @@ use super::joint_map::JointMap;
 use super::retarget::Trajectory;
 use super::target::Target;
 use super::timing::{limit_report, resampled_times};
-pub use qp::{com_shift, ShiftFrame, ShiftParams};
-pub use smooth::{smooth, smooth_envelope, SMOOTHING_SIGMA_S};
+pub use qp::{com_shift, com_shift_in, ShiftBasis, ShiftFrame, ShiftParams};
+pub use smooth::{smooth, smooth_envelope, smooth_series, SMOOTHING_SIGMA_S};
 
 /// A contact frame counts as balanced when its ZMP is within this distance of the support
 /// polygon (metres): the acceptance bound, and the verdict of [`BalanceSummary`].
@@ -223,6 +223,10 @@ impl BalanceFilter {
         let n_in = targets.positions.len();
         let times = resampled_times(n_in, fps, rate_hz)?;
         let mut shift_in = vec![[0.0f64; 2]; n_in];
+        // The programme's variables are the shift at the IK's input frames, seen at the output
+        // frames through the pipeline that realises it: a shift the interpolation and the
+        // smoothing would remove is not asked for.
+        let basis = shift_basis(n_in, fps, &times, rate_hz, params.smoothing_sigma_s);
         let mut tm = BalanceTiming::default();
         let (raw, mut warm) = timed(&mut tm.ik_s, || {
             self.target
@@ -254,30 +258,35 @@ impl BalanceFilter {
             if let Some(prev) = &prev_com {
                 ratio = measured_ratio(prev, &com, &last_applied).unwrap_or(ratio);
             }
-            // The pelvis shift so far, at the output frames: what the CoM may still move.
-            let current = to_output_frames(&shift_in, fps, &times);
             let frames: Vec<ShiftFrame> = report
                 .iter()
-                .zip(&current)
-                .map(|(f, s)| ShiftFrame {
+                .map(|f| ShiftFrame {
                     zmp_m: if f.flight { None } else { f.zmp_m },
                     support_m: f.support_polygon_m.clone(),
                     com_height_m: f.com_m[2] - params.dynamics.ground_height_m,
                     com_accel_z_mps2: f.com_acceleration_mps2[2],
                     com_accel_xy_mps2: [f.com_acceleration_mps2[0], f.com_acceleration_mps2[1]],
-                    shift_bounds_m: [
-                        [(-max - s[0]) * ratio, (-max - s[1]) * ratio],
-                        [(max - s[0]) * ratio, (max - s[1]) * ratio],
-                    ],
+                    shift_bounds_m: [[-max * ratio; 2], [max * ratio; 2]],
                 })
                 .collect();
-            let delta = timed(&mut tm.qp_s, || {
-                com_shift(&frames, 1.0 / rate_hz, &params.shift)
+            // The pelvis shift so far, at the input frames: what the CoM may still move.
+            let bounds: Vec<[[f64; 2]; 2]> = shift_in
+                .iter()
+                .map(|s| {
+                    [
+                        [(-max - s[0]) * ratio, (-max - s[1]) * ratio],
+                        [(max - s[0]) * ratio, (max - s[1]) * ratio],
+                    ]
+                })
+                .collect();
+            let delta_in = timed(&mut tm.qp_s, || {
+                com_shift_in(&frames, &basis, &bounds, 1.0 / rate_hz, &params.shift)
             })?;
             // The pelvis shift that moves the CoM by delta, at the input frames.
-            let step_out: Vec<[f64; 2]> =
-                delta.iter().map(|d| [d[0] / ratio, d[1] / ratio]).collect();
-            let step_in = to_input_frames(&step_out, &times, fps, n_in);
+            let step_in: Vec<[f64; 2]> = delta_in
+                .iter()
+                .map(|d| [d[0] / ratio, d[1] / ratio])
+                .collect();
             let old = shift_in.clone();
             for (s, d) in shift_in.iter_mut().zip(&step_in) {
                 for a in 0..2 {
@@ -289,7 +298,7 @@ impl BalanceFilter {
                 .zip(&old)
                 .map(|(n, o)| [n[0] - o[0], n[1] - o[1]])
                 .collect();
-            last_applied = to_output_frames(&applied, fps, &times);
+            last_applied = apply_basis(&basis, &applied);
             prev_com = Some(com);
             let shifted = shift_targets(self.map(), &targets, &shift_in);
             let (t, ik) = timed(&mut tm.ik_s, || {
@@ -429,20 +438,41 @@ fn to_output_frames(values: &[[f64; 2]], fps: f64, times: &[f64]) -> Vec<[f64; 2
         .collect()
 }
 
-/// Linear interpolation of per-output-frame values (at `times`) back to the input frames.
-fn to_input_frames(values: &[[f64; 2]], times: &[f64], fps: f64, n_in: usize) -> Vec<[f64; 2]> {
-    (0..n_in)
-        .map(|i| {
-            let t = i as f64 / fps;
-            let j = times.partition_point(|&x| x <= t).max(1) - 1;
-            if j + 1 >= times.len() {
-                return values[values.len() - 1];
+/// How a shift of the pelvis at the `n_in` input frames (at `fps`) reaches the output frames at
+/// `times` (`rate_hz`): linearly interpolated, as the root is ([`to_output_frames`]), then
+/// smoothed with `sigma_s` ([`smooth_series`], as [`BalanceFilter`]'s output stage smooths the
+/// root). Row `k` holds the weights of the input frames in output frame `k`.
+pub fn shift_basis(n_in: usize, fps: f64, times: &[f64], rate_hz: f64, sigma_s: f64) -> ShiftBasis {
+    let mut rows: Vec<Vec<(usize, f64)>> = vec![vec![]; times.len()];
+    for j in 0..n_in {
+        let mut unit = vec![[0.0; 2]; n_in];
+        unit[j][0] = 1.0;
+        let lin: Vec<f64> = to_output_frames(&unit, fps, times)
+            .iter()
+            .map(|v| v[0])
+            .collect();
+        for (k, w) in smooth_series(&lin, rate_hz, sigma_s)
+            .into_iter()
+            .enumerate()
+        {
+            // Weights below a micrometre per metre change nothing the IK can realise.
+            if w.abs() > 1e-6 {
+                rows[k].push((j, w));
             }
-            let u = ((t - times[j]) / (times[j + 1] - times[j])).clamp(0.0, 1.0);
-            [
-                values[j][0] + u * (values[j + 1][0] - values[j][0]),
-                values[j][1] + u * (values[j + 1][1] - values[j][1]),
-            ]
+        }
+    }
+    ShiftBasis { rows, vars: n_in }
+}
+
+/// Per-variable values `[x, y]` seen at the basis's frames.
+fn apply_basis(basis: &ShiftBasis, values: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    basis
+        .rows
+        .iter()
+        .map(|row| {
+            row.iter().fold([0.0; 2], |acc, &(j, w)| {
+                [acc[0] + w * values[j][0], acc[1] + w * values[j][1]]
+            })
         })
         .collect()
 }

@@ -154,10 +154,59 @@ fn second_difference(k: usize, n: usize, dt: f64) -> Vec<(usize, f64)> {
 /// Clarabel's gap and feasibility tolerances for the shift programme.
 const QP_TOLERANCE: f64 = 1e-6;
 
+/// How the programme's variables make each frame's shift: `δ_k = Σ_j w_kj x_j` per axis (sparse
+/// rows, one per frame). The identity lets every frame move on its own; the balance filter's
+/// basis is its own pipeline (the shift applied at the IK's input frames, interpolated to the
+/// output rate and smoothed), so the programme only asks for shifts that pipeline can realise.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShiftBasis {
+    /// Per frame, `(variable, weight)`.
+    pub rows: Vec<Vec<(usize, f64)>>,
+    /// Number of variables per axis.
+    pub vars: usize,
+}
+
+impl ShiftBasis {
+    /// One variable per frame.
+    pub fn identity(n: usize) -> Self {
+        ShiftBasis {
+            rows: (0..n).map(|k| vec![(k, 1.0)]).collect(),
+            vars: n,
+        }
+    }
+
+    /// Frame `k`'s shift as a sparse row over the variables of one axis, offset by `off`.
+    fn row(&self, k: usize, off: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.rows[k].iter().map(move |&(j, w)| (off + j, w))
+    }
+}
+
 /// The horizontal centre-of-mass shift `δ_k = [x, y]` (metres) for every frame: least squares of
 /// the weights in `params`, the shifted ZMP (eq. in the module docs) inside each contact frame's
-/// support polygon up to a penalised slack, `|δ|` within `max_shift_m` per axis.
+/// support polygon up to a penalised slack, `|δ|` within `max_shift_m` per axis and within each
+/// frame's `shift_bounds_m`.
 pub fn com_shift(frames: &[ShiftFrame], dt_s: f64, params: &ShiftParams) -> Result<Vec<[f64; 2]>> {
+    let bounds: Vec<[[f64; 2]; 2]> = frames.iter().map(|f| f.shift_bounds_m).collect();
+    com_shift_in(
+        frames,
+        &ShiftBasis::identity(frames.len()),
+        &bounds,
+        dt_s,
+        params,
+    )
+}
+
+/// [`com_shift`] over the variables of `basis` (`frames.len()` rows): returns the variables
+/// `[x, y]` (metres of centre-of-mass shift), each within `var_bounds_m` (per variable
+/// `[[x_min, y_min], [x_max, y_max]]`, clamped to `±max_shift_m`). The weights apply to the
+/// frames' shifts `δ_k`, the second differences at `dt_s`.
+pub fn com_shift_in(
+    frames: &[ShiftFrame],
+    basis: &ShiftBasis,
+    var_bounds_m: &[[[f64; 2]; 2]],
+    dt_s: f64,
+    params: &ShiftParams,
+) -> Result<Vec<[f64; 2]>> {
     let n = frames.len();
     if n == 0 {
         return Ok(vec![]);
@@ -165,26 +214,53 @@ pub fn com_shift(frames: &[ShiftFrame], dt_s: f64, params: &ShiftParams) -> Resu
     if !(dt_s > 0.0 && dt_s.is_finite()) {
         bail!("balance: the frame period must be positive, got {dt_s}");
     }
+    if basis.rows.len() != n || var_bounds_m.len() != basis.vars {
+        bail!(
+            "balance: {} frames, a basis of {} rows over {} variables, {} bounds",
+            n,
+            basis.rows.len(),
+            basis.vars,
+            var_bounds_m.len()
+        );
+    }
+    let m = basis.vars;
     let contact: Vec<usize> = (0..n)
         .filter(|&k| frames[k].zmp_m.is_some() && !frames[k].support_m.is_empty())
         .collect();
-    // Variables: δx (n), δy (n), one slack per contact frame.
-    let nv = 2 * n + contact.len();
-    let (ix, iy) = (|k: usize| k, |k: usize| n + k);
+    // Variables: x (m), y (m), one slack per contact frame.
+    let nv = 2 * m + contact.len();
+    // δ̈_k over the variables of the axis at `off`.
+    let accel = |k: usize, off: usize| -> Vec<(usize, f64)> {
+        let mut row: BTreeMap<usize, f64> = BTreeMap::new();
+        for (c, v) in second_difference(k, n, dt_s) {
+            for (j, w) in basis.row(c, off) {
+                *row.entry(j).or_insert(0.0) += v * w;
+            }
+        }
+        row.into_iter().filter(|(_, v)| *v != 0.0).collect()
+    };
     let mut obj = Quadratic::new(nv);
     for (k, frame) in frames.iter().enumerate() {
-        for axis in [ix(k), iy(k)] {
-            obj.add(params.w_shift, &[(axis, 1.0)], 0.0);
+        for off in [0, m] {
+            let row: Vec<(usize, f64)> = basis.row(k, off).collect();
+            obj.add(params.w_shift, &row, 0.0);
         }
         if k + 1 < n {
             let v = 1.0 / dt_s;
-            for off in [0, n] {
-                obj.add(params.w_velocity, &[(off + k + 1, v), (off + k, -v)], 0.0);
+            for off in [0, m] {
+                let mut row: BTreeMap<usize, f64> = BTreeMap::new();
+                for (j, w) in basis.row(k + 1, off) {
+                    *row.entry(j).or_insert(0.0) += v * w;
+                }
+                for (j, w) in basis.row(k, off) {
+                    *row.entry(j).or_insert(0.0) -= v * w;
+                }
+                let row: Vec<(usize, f64)> = row.into_iter().collect();
+                obj.add(params.w_velocity, &row, 0.0);
             }
         }
-        let d2 = second_difference(k, n, dt_s);
-        for (off, a) in [(0, 0), (n, 1)] {
-            let row: Vec<(usize, f64)> = d2.iter().map(|&(c, v)| (off + c, v)).collect();
+        for (off, a) in [(0, 0), (m, 1)] {
+            let row = accel(k, off);
             obj.add(params.w_accel, &row, 0.0);
             if frame.zmp_m.is_none() {
                 // Ballistic flight: the shifted horizontal acceleration is zero.
@@ -195,32 +271,33 @@ pub fn com_shift(frames: &[ShiftFrame], dt_s: f64, params: &ShiftParams) -> Resu
     let mut rows: Vec<(Vec<(usize, f64)>, f64)> = vec![];
     for (ci, &k) in contact.iter().enumerate() {
         let f = &frames[k];
-        let s = 2 * n + ci;
+        let s = 2 * m + ci;
         obj.add(params.w_outside, &[(s, 1.0)], 0.0);
         let p = f.zmp_m.expect("contact frames have a ZMP");
         let gain = f.com_height_m / (GRAVITY_MPS2 + f.com_accel_z_mps2).max(1.0);
         // p'_axis = p_axis + δ_k − gain δ̈_k, as coefficients over one axis's variables.
         let mut e: BTreeMap<usize, f64> = BTreeMap::new();
-        *e.entry(k).or_insert(0.0) += 1.0;
-        for (c, v) in second_difference(k, n, dt_s) {
-            *e.entry(c).or_insert(0.0) -= gain * v;
+        for (j, w) in basis.row(k, 0) {
+            *e.entry(j).or_insert(0.0) += w;
+        }
+        for (j, v) in accel(k, 0) {
+            *e.entry(j).or_insert(0.0) -= gain * v;
         }
         let hull = convex_hull_2d(&f.support_m);
         for (nrm, d) in half_planes(&hull, params.margin_m) {
             let mut row: Vec<(usize, f64)> = vec![];
             for (&c, &v) in &e {
-                row.push((ix(c), nrm[0] * v));
-                row.push((iy(c), nrm[1] * v));
+                row.push((c, nrm[0] * v));
+                row.push((m + c, nrm[1] * v));
             }
             row.push((s, -1.0));
             rows.push((row, d - nrm[0] * p[0] - nrm[1] * p[1]));
         }
         rows.push((vec![(s, -1.0)], 0.0));
     }
-    for (k, f) in frames.iter().enumerate() {
-        for (a, axis) in [ix(k), iy(k)].into_iter().enumerate() {
-            let [lo, hi] = [0, 1]
-                .map(|b| f.shift_bounds_m[b][a].clamp(-params.max_shift_m, params.max_shift_m));
+    for (j, b) in var_bounds_m.iter().enumerate() {
+        for (a, axis) in [j, m + j].into_iter().enumerate() {
+            let [lo, hi] = [0, 1].map(|i| b[i][a].clamp(-params.max_shift_m, params.max_shift_m));
             rows.push((vec![(axis, 1.0)], hi));
             rows.push((vec![(axis, -1.0)], -lo.min(hi)));
         }
@@ -261,7 +338,7 @@ pub fn com_shift(frames: &[ShiftFrame], dt_s: f64, params: &ShiftParams) -> Resu
         s => bail!("balance: the QP ended {s:?}"),
     }
     let x = &solver.solution.x;
-    Ok((0..n).map(|k| [x[ix(k)], x[iy(k)]]).collect())
+    Ok((0..m).map(|j| [x[j], x[m + j]]).collect())
 }
 
 #[cfg(test)]

@@ -70,6 +70,26 @@ fn reflected(x: &[f64], j: i64) -> f64 {
     }
 }
 
+/// Sample `k` of `x` under the kernel `w` ([`kernel`]), the ends continued by [`reflected`].
+fn smoothed_at(x: &[f64], w: &[(i64, f64)], k: usize) -> f64 {
+    w.iter()
+        .map(|&(d, wd)| wd * reflected(x, k as i64 + d))
+        .sum()
+}
+
+/// The series `x` (samples at `fps`) smoothed as [`smooth`] smooths each root coordinate: the
+/// Gaussian of `sigma_s` seconds, the ends continued by point reflection; unchanged where
+/// [`smooth`] leaves a trajectory unchanged (fewer than 3 samples, under a tenth of a frame).
+/// It is linear in `x`: the balance filter builds its shift basis from it.
+pub fn smooth_series(x: &[f64], fps: f64, sigma_s: f64) -> Vec<f64> {
+    let sigma_frames = sigma_s * fps;
+    if x.len() < 3 || sigma_frames < 0.1 {
+        return x.to_vec();
+    }
+    let w = kernel(sigma_frames);
+    (0..x.len()).map(|k| smoothed_at(x, &w, k)).collect()
+}
+
 /// Smooths root position, root orientation and joints of `traj` with a Gaussian of `sigma_s`
 /// seconds (no-op below a tenth of a frame or for fewer than 3 frames), the ends continued by
 /// point reflection ([`reflected`]); each joint is held within the range of its own samples
@@ -103,11 +123,7 @@ pub fn smooth(traj: &mut Trajectory, sigma_s: f64) {
                 })
         })
         .collect();
-    let at = |x: &[f64], k: usize| -> f64 {
-        w.iter()
-            .map(|&(d, wd)| wd * reflected(x, k as i64 + d))
-            .sum()
-    };
+    let at = |x: &[f64], k: usize| -> f64 { smoothed_at(x, &w, k) };
     for (k, f) in traj.frames.iter_mut().enumerate() {
         for (a, x) in root.iter().enumerate() {
             f.root.position[a] = at(x, k);
