@@ -1,7 +1,8 @@
 //! The balance filter (`robot::balance`) on the Unitree G1 at 50 Hz: after it, the ZMP of the real
 //! HumanML3D 012314 and of the shipped model's walk, wave and kick stays within 2 cm of the
-//! support polygon on at least 90 % of the contact frames (the aim is 95 %: docs/robot.md says
-//! where it stands), the mapped bodies stay within reach of their (unshifted) targets, the
+//! support polygon on at least 95 % of the contact frames (the bound; the kick's
+//! one-legged stance 80 %: docs/robot.md says why), the mapped bodies stay within reach of their
+//! (unshifted) targets, the
 //! filter never makes the balance worse than the plain kinematic retarget, and what it reports
 //! is what the dynamics check finds on the trajectory it returns. The numbers are printed for
 //! docs/robot.md (`cargo test --release --test robot_balance -- --nocapture --test-threads 1`).
@@ -14,12 +15,12 @@ use std::path::Path;
 
 const RATE_HZ: f64 = 50.0;
 /// Share of contact frames with the ZMP within 2 cm of the support that the filter reaches on
-/// the real motion, the walk and the wave (measured 93-100 % with the default passes; the
-/// issue's aim is 95 %).
-const MIN_BALANCED_FRACTION: f64 = 0.9;
-/// The same on one-legged stances (the kick: measured 75 %, from 58 %): the shift the tracking
+/// the real motion, the walk and the wave (the bound; measured 99-100 % with the default
+/// passes).
+const MIN_BALANCED_FRACTION: f64 = 0.95;
+/// The same on one-legged stances (the kick: measured 82 %, from 58 %): the shift the tracking
 /// tolerance allows does not carry the centre of mass over the stance foot on every frame.
-const MIN_BALANCED_FRACTION_ONE_LEG: f64 = 0.7;
+const MIN_BALANCED_FRACTION_ONE_LEG: f64 = 0.8;
 /// The body-tracking tolerance: after the filter no mapped body is farther than this from its
 /// target, metres ...
 const MAX_TRACKING_M: f64 = 0.10;

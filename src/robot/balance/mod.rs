@@ -5,11 +5,13 @@
 //!
 //! In the spirit of ZMP preview control (Kajita et al. 2003) and of the dynamics filter of Yamane
 //! and Nakamura (2003): the robot's own dynamics check ([`super::dynamics`]) gives, per output
-//! frame, the ZMP, the support polygon and the centre of mass; [`qp::com_shift`] finds the
+//! frame, the ZMP, the support polygon and the centre of mass; [`qp::com_shift_in`] finds the
 //! smallest smooth centre-of-mass shift that puts the ZMP inside (the cart-table relation is
-//! exact for a horizontal translation of the whole body); the shift moves the IK targets of
-//! every body above the feet (the knees by half), the IK runs again, and the check measures the
-//! result. The centre of mass does not move one for one with the pelvis (the legs stay behind),
+//! exact for a horizontal translation of the whole body), its variables the shift at the IK's
+//! input frames as the pipeline carries it to the output frames ([`shift_basis`]: interpolated,
+//! smoothed); the shift moves the IK targets of every body above the feet (the knees by half, a
+//! swinging foot with the body, a planted one not: [`body_shares`]), the IK runs again, and the
+//! check measures the result. The centre of mass does not move one for one with the pelvis (the legs stay behind),
 //! so the ratio is measured on each pass and the next pass corrects what is left
 //! ([`BalanceParams::passes`]). The best pass (most contact frames within
 //! [`BALANCED_ZMP_DISTANCE_M`] of the support) is kept, with the check before and after.
@@ -37,11 +39,23 @@ pub const BALANCED_ZMP_DISTANCE_M: f64 = 0.02;
 /// Share of the pelvis shift the knees' targets take (the feet stay planted: the shank tilts).
 pub const KNEE_SHIFT_SHARE: f64 = 0.5;
 
+/// A foot counts as swinging at an input frame when it is off the floor on every output frame
+/// within this time of it (seconds): its target then moves with the body, and it is back in place
+/// before it lands.
+pub const SWING_MARGIN_S: f64 = 0.1;
+
 /// What the filter does.
 #[derive(Debug, Clone)]
 pub struct BalanceParams {
     /// The shift programme's weights and bounds.
     pub shift: ShiftParams,
+    /// Share of the pelvis shift the upper body's targets (spine, chest, arms) take: 1 moves
+    /// them with the pelvis, more leans the trunk towards the shift (the upper body's mass
+    /// moves the centre of mass farther for the same pelvis travel).
+    pub upper_body_share: f64,
+    /// Share of the pelvis shift a swinging foot's target takes ([`SWING_MARGIN_S`]; 0: the
+    /// feet stay where the human has them; a planted foot never moves).
+    pub swing_foot_share: f64,
     /// Re-targeting passes after the first check (each: solve, shift, IK, check).
     pub passes: usize,
     /// The dynamics check's parameters (friction, contact tolerance, thresholds).
@@ -55,6 +69,8 @@ impl Default for BalanceParams {
     fn default() -> Self {
         BalanceParams {
             shift: ShiftParams::default(),
+            upper_body_share: 1.0,
+            swing_foot_share: 1.0,
             passes: 6,
             dynamics: DynamicsParams::default(),
             smoothing_sigma_s: SMOOTHING_SIGMA_S,
@@ -243,6 +259,10 @@ impl BalanceFilter {
             self.model.zmp_frames(&traj, &params.dynamics)
         })?;
         let start = BalanceSummary::of_zmp(&report, &traj);
+        // Which feet swing, from the smoothed retarget (before any shift): fixed over the
+        // passes, so that each pass's ratio measures the same kind of step.
+        let swing = swing_weights(&report, &times, fps, n_in);
+        let shares = body_shares(self.map(), &swing, params);
         let mut best = (start.zmp_balanced_fraction, 0usize, traj, report.clone());
         let mut best_shift = 0.0f64;
         // CoM displacement per unit pelvis displacement; measured after the first pass.
@@ -300,7 +320,7 @@ impl BalanceFilter {
                 .collect();
             last_applied = apply_basis(&basis, &applied);
             prev_com = Some(com);
-            let shifted = shift_targets(self.map(), &targets, &shift_in);
+            let shifted = shift_targets(&targets, &shift_in, &shares);
             let (t, ik) = timed(&mut tm.ik_s, || {
                 self.target
                     .retarget_from_targets(&shifted, fps, rate_hz, Some(&warm))
@@ -376,28 +396,91 @@ impl BalanceFilter {
     }
 }
 
-/// The targets with every body but the feet moved horizontally by `shift` (per input frame),
-/// the knees by [`KNEE_SHIFT_SHARE`] of it.
-pub fn shift_targets(map: &JointMap, targets: &Targets, shift: &[[f64; 2]]) -> Targets {
-    let sk = map.skeleton;
-    let feet: Vec<usize> = sk.left_foot.iter().chain(&sk.right_foot).copied().collect();
-    let knees = [sk.joint_index("left_knee"), sk.joint_index("right_knee")];
-    let share: Vec<f64> = map
-        .bodies
-        .iter()
-        .map(|b| {
-            if feet.contains(&b.joint) {
-                0.0
-            } else if knees.contains(&Some(b.joint)) {
-                KNEE_SHIFT_SHARE
-            } else {
-                1.0
+/// Per input frame (at `fps`) and foot (left, right), 1 where the foot swings: off the floor on
+/// every output frame (at `times`) within [`SWING_MARGIN_S`], else 0, averaged with its two
+/// neighbours (a swing's first and last input frames take half: they are a margin away from any
+/// contact).
+fn swing_weights(report: &[ZmpFrame], times: &[f64], fps: f64, n_in: usize) -> Vec<[f64; 2]> {
+    let off: Vec<[f64; 2]> = (0..n_in)
+        .map(|j| {
+            let t = j as f64 / fps;
+            let near = times
+                .iter()
+                .zip(report)
+                .filter(|(tk, _)| (**tk - t).abs() <= SWING_MARGIN_S);
+            let mut w = [1.0, 1.0];
+            for (_, f) in near {
+                for (foot, wf) in w.iter_mut().enumerate() {
+                    if f.feet_in_contact[foot] || f.flight {
+                        *wf = 0.0;
+                    }
+                }
             }
+            w
         })
         .collect();
+    (0..n_in)
+        .map(|j| {
+            let at = |i: usize| off[i.min(n_in - 1)];
+            let (a, b, c) = (at(j.saturating_sub(1)), at(j), at(j + 1));
+            [0, 1].map(|f| 0.25 * a[f] + 0.5 * b[f] + 0.25 * c[f])
+        })
+        .collect()
+}
+
+/// Per input frame, the share of the pelvis shift each mapped body's target takes: the upper
+/// body (every joint that is neither the root nor on a leg) [`BalanceParams::upper_body_share`],
+/// the pelvis and hips 1, the knees [`KNEE_SHIFT_SHARE`], the feet
+/// [`BalanceParams::swing_foot_share`] while they swing (`swing`, [`swing_weights`]) and 0 when
+/// planted; a swinging foot's knee moves halfway between.
+pub fn body_shares(map: &JointMap, swing: &[[f64; 2]], params: &BalanceParams) -> Vec<Vec<f64>> {
+    let sk = map.skeleton;
+    // The legs: from each ankle up to (not including) the root.
+    let leg_of = |ankle: usize| -> Vec<usize> {
+        let mut out = vec![];
+        let mut j = Some(ankle);
+        while let Some(k) = j {
+            if sk.parents[k].is_none() {
+                break;
+            }
+            out.push(k);
+            j = sk.parents[k];
+        }
+        out
+    };
+    let legs = [leg_of(sk.left_foot[0]), leg_of(sk.right_foot[0])];
+    let feet = [sk.left_foot, sk.right_foot];
+    let knees = [sk.joint_index("left_knee"), sk.joint_index("right_knee")];
+    swing
+        .iter()
+        .map(|sw| {
+            map.bodies
+                .iter()
+                .map(|b| {
+                    let foot_share = |f: usize| params.swing_foot_share * sw[f];
+                    if let Some(f) = (0..2).find(|&f| feet[f].contains(&b.joint)) {
+                        foot_share(f)
+                    } else if let Some(f) = (0..2).find(|&f| knees[f] == Some(b.joint)) {
+                        KNEE_SHIFT_SHARE + (1.0 - KNEE_SHIFT_SHARE) * foot_share(f)
+                    } else if legs.iter().any(|l| l.contains(&b.joint))
+                        || sk.parents[b.joint].is_none()
+                    {
+                        1.0
+                    } else {
+                        params.upper_body_share
+                    }
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The targets with every mapped body moved horizontally by its share (`shares`, per input frame
+/// and body: [`body_shares`]) of `shift` (per input frame).
+pub fn shift_targets(targets: &Targets, shift: &[[f64; 2]], shares: &[Vec<f64>]) -> Targets {
     let mut out = targets.clone();
-    for (frame, s) in out.positions.iter_mut().zip(shift) {
-        for (p, w) in frame.iter_mut().zip(&share) {
+    for ((frame, s), share) in out.positions.iter_mut().zip(shift).zip(shares) {
+        for (p, w) in frame.iter_mut().zip(share) {
             p.x += w * s[0];
             p.y += w * s[1];
         }
@@ -415,7 +498,7 @@ fn measured_ratio(before: &[[f64; 3]], after: &[[f64; 3]], step: &[[f64; 2]]) ->
             den += s[k] * s[k];
         }
     }
-    (den > 1e-8).then(|| (num / den).clamp(0.3, 1.2))
+    (den > 1e-8).then(|| (num / den).clamp(0.3, 2.0))
 }
 
 /// Linear interpolation of per-input-frame values (at `fps`) to the output `times`.
