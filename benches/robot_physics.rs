@@ -60,6 +60,49 @@ fn time<F: FnMut()>(name: &str, reps: usize, mut f: F) {
     );
 }
 
+/// The node's retarget + check stage on one G1 goal (`TargetRetargeter` with the balance filter,
+/// `RapierChecker` with the dynamics check): the filter's dynamics check reused by the checker,
+/// and, as before it travelled with the motion, run again by the checker.
+fn node_stage(g1: &Target, model: &DynamicsModel, four_s: &ndarray::Array3<f32>) {
+    use reindiffuse::ros::source::{
+        Candidate, MotionChecker, RapierChecker, Retargeter, TargetRetargeter,
+    };
+    let c = Candidate {
+        joints_m: four_s.clone(),
+        skeleton: &reindiffuse::motion::skeleton::T2M,
+        fps: 20.0,
+    };
+    let rt = TargetRetargeter::with_balance(
+        g1.clone(),
+        Some(50.0),
+        "g1",
+        Some(BalanceParams::default()),
+    )
+    .unwrap();
+    let mut ck = RapierChecker::new(std::sync::Arc::new(Humanoid::t2m())).with_dynamics(
+        model.clone(),
+        DynamicsParams::default(),
+        true,
+    );
+    time(
+        "node retarget + check stage, G1 goal of 4 s (the filter's dynamics check reused)",
+        10,
+        || {
+            let m = rt.retarget(&c).unwrap();
+            std::hint::black_box(ck.check(&c, &m).unwrap());
+        },
+    );
+    time(
+        "node retarget + check stage, G1 goal of 4 s (dynamics checked again, as before)",
+        10,
+        || {
+            let mut m = rt.retarget(&c).unwrap();
+            m.dynamics = None;
+            std::hint::black_box(ck.check(&c, &m).unwrap());
+        },
+    );
+}
+
 fn main() {
     let j = motion();
     assert_eq!(j.shape()[0], 196);
@@ -119,6 +162,7 @@ fn main() {
     // a goal's length), with the time of each stage summed over its passes.
     let four_s = j.slice(ndarray::s![..80, .., ..]).to_owned();
     let filter = BalanceFilter::new(g1.clone()).unwrap();
+    node_stage(&g1, &model, &four_s);
     for passes in [1, 2, 3, 6] {
         let bp = BalanceParams {
             passes,

@@ -339,6 +339,10 @@ impl BalanceFilter {
                     .map(|s| s[0].hypot(s[1]))
                     .fold(0.0, f64::max);
                 best = (s.zmp_balanced_fraction, pass, t.clone(), r.clone());
+            } else {
+                // A pass that balances no more frames than the best: what is left is beyond
+                // the shift's reach (its bounds); further passes repeat it.
+                break;
             }
             report = r;
         }
