@@ -23,8 +23,9 @@ use std::sync::Arc;
 /// With [`Self::with_dynamics`] (a joint-mapped robot), the published trajectory itself, on
 /// that robot at its published rate, also gets the dynamics check
 /// (`crate::robot::dynamics::DynamicsModel::check`: residual wrench, zero-moment point in the
-/// support polygon, joint torques against the effort limits); the report carries its summary
-/// and verdict, which the gate uses when `gate.dynamics` is on. It does not enter the reward:
+/// support polygon, joint torques against the effort limits), or the check that came with it
+/// ([`RobotMotion::dynamics`]: the balance filter's, when its parameters are these); the report
+/// carries its summary and verdict, which the gate uses when `gate.dynamics` is on. It does not enter the reward:
 /// the reward ranks the human motion, the same for every robot.
 pub struct RapierChecker {
     humanoid: Arc<Humanoid>,
