@@ -25,8 +25,8 @@ use std::sync::Arc;
 /// (`crate::robot::dynamics::DynamicsModel::check`: residual wrench, zero-moment point in the
 /// support polygon, joint torques against the effort limits), or the check that came with it
 /// ([`RobotMotion::dynamics`]: the balance filter's, when its parameters are these); the report
-/// carries its summary and verdict, which the gate uses when `gate.dynamics` is on. It does not enter the reward:
-/// the reward ranks the human motion, the same for every robot.
+/// carries its summary and verdict, which the gate uses when `gate.dynamics` is on. It does not
+/// enter the reward: the reward ranks the human motion, the same for every robot.
 pub struct RapierChecker {
     humanoid: Arc<Humanoid>,
     scene: GroundScene,
