@@ -10,6 +10,7 @@ demo: setup
 test:
 	bash scripts/test.sh
 
-# The hand-timed benchmarks whose results docs/robot.md records (release, one thread).
+# The benchmarks whose results docs/robot.md records (divan, release, one thread).
 bench: setup
 	cargo bench --locked -p reindiffuse-core --bench robot_physics
+	cargo bench --locked --bench node_stage
