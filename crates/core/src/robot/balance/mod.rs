@@ -435,7 +435,7 @@ fn swing_weights(report: &[ZmpFrame], times: &[f64], fps: f64, n_in: usize) -> V
 /// Per input frame, the share of the pelvis shift each mapped body's target takes: the upper
 /// body (every joint that is neither the root nor on a leg) [`BalanceParams::upper_body_share`],
 /// the pelvis and hips 1, the knees [`KNEE_SHIFT_SHARE`], the feet
-/// [`BalanceParams::swing_foot_share`] while they swing (`swing`, [`swing_weights`]) and 0 when
+/// [`BalanceParams::swing_foot_share`] while they swing (`swing`, `swing_weights`) and 0 when
 /// planted; a swinging foot's knee moves halfway between.
 pub fn body_shares(map: &JointMap, swing: &[[f64; 2]], params: &BalanceParams) -> Vec<Vec<f64>> {
     let sk = map.skeleton;
@@ -526,7 +526,7 @@ fn to_output_frames(values: &[[f64; 2]], fps: f64, times: &[f64]) -> Vec<[f64; 2
 }
 
 /// How a shift of the pelvis at the `n_in` input frames (at `fps`) reaches the output frames at
-/// `times` (`rate_hz`): linearly interpolated, as the root is ([`to_output_frames`]), then
+/// `times` (`rate_hz`): linearly interpolated, as the root is (`to_output_frames`), then
 /// smoothed with `sigma_s` ([`smooth_series`], as [`BalanceFilter`]'s output stage smooths the
 /// root). Row `k` holds the weights of the input frames in output frame `k`.
 pub fn shift_basis(n_in: usize, fps: f64, times: &[f64], rate_hz: f64, sigma_s: f64) -> ShiftBasis {
