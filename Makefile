@@ -12,5 +12,4 @@ test:
 
 # The benchmarks whose results docs/robot.md records (divan, release, one thread).
 bench: setup
-	cargo bench --locked -p reindiffuse-core --bench robot_physics
-	cargo bench --locked --bench node_stage
+	cargo bench --locked --bench robot_physics --bench node_stage

@@ -281,73 +281,10 @@ impl JointMap {
         let robot = Robot::load(&urdf_path, packages)?;
         let skeleton = &T2M;
         let link = |name: &str| robot.link_index(name);
-        let unknown_links: Vec<&str> = f
-            .bodies
-            .values()
-            .map(|b| b.link.as_str())
-            .chain([
-                f.feet.left.as_str(),
-                f.feet.right.as_str(),
-                f.root_link.as_str(),
-            ])
-            .filter(|n| link(n).is_none())
-            .collect();
-        if !unknown_links.is_empty() {
-            bail!("{}: no links named {unknown_links:?}", robot.name);
-        }
-        let unknown_joints: Vec<&str> = f
-            .bodies
-            .keys()
-            .map(String::as_str)
-            .filter(|n| skeleton.joint_index(n).is_none())
-            .collect();
-        if !unknown_joints.is_empty() {
-            bail!(
-                "bodies: {unknown_joints:?} are not t2m joints (those are {:?})",
-                skeleton.joint_names
-            );
-        }
-        if link(&f.root_link) != Some(0) {
-            bail!(
-                "root_link {} is not the URDF's root link {}",
-                f.root_link,
-                robot.links[0].name
-            );
-        }
-        if !f.bodies.contains_key("pelvis") {
-            bail!("bodies must map `pelvis` (it places the floating base)");
-        }
-        let soles = [link(&f.feet.left).unwrap(), link(&f.feet.right).unwrap()];
-        let mut feet = [0; 2];
-        for (side, (&sole, name)) in soles.iter().zip(["left", "right"]).enumerate() {
-            feet[side] =
-                foot_geometry_link(&robot, sole).with_context(|| format!("feet.{name}"))?;
-            let geometry = &robot.links[feet[side]].name;
-            if !f.bodies.values().any(|b| &b.link == geometry) {
-                bail!(
-                    "feet.{name}: the foot's collision geometry is on {geometry}, which no body \
-                     maps (map the ankle to it: the ground check follows that body)"
-                );
-            }
-        }
-        let mut locked = vec![];
-        for (j, &v) in &f.locked_joints {
-            match robot.joint_names.iter().position(|n| n == j) {
-                Some(d) => locked.push((d, v)),
-                None => bail!("locked_joints: {} has no movable joint {j}", robot.name),
-            }
-        }
-        for (name, b) in &f.bodies {
-            if b.orientation > 0.0 && !ORIENTABLE_JOINTS.contains(&name.as_str()) {
-                bail!(
-                    "bodies.{name}: an orientation target needs a joint whose frame the positions \
-                     define, one of {ORIENTABLE_JOINTS:?}"
-                );
-            }
-            if b.position < 0.0 || b.orientation < 0.0 {
-                bail!("bodies.{name}: weights must be >= 0");
-            }
-        }
+        check_names(&f, &robot, skeleton)?;
+        let (soles, feet) = feet_links(&f, &robot)?;
+        let locked = locked_joints(&f, &robot)?;
+        check_bodies(&f)?;
         let resolved: Vec<(usize, usize, &BodyFile)> = f
             .bodies
             .iter()
@@ -399,23 +336,7 @@ impl JointMap {
                 bail!("{key} must be positive, got {v}")
             }
         };
-        let weights = [
-            ("stance.position", map.stance_position_weight),
-            ("stance.orientation", map.stance_orientation_weight),
-            ("stance.horizontal", map.stance_horizontal_weight),
-            ("soft_limits.weight", map.soft_limit_weight),
-            ("posture", map.posture_weight),
-            ("rest_posture", map.rest_weight),
-        ];
-        for (key, w) in weights {
-            if !(w >= 0.0 && w.is_finite()) {
-                bail!("{key} must be a finite weight >= 0, got {w}");
-            }
-        }
-        let frac = map.soft_limit_fraction;
-        if !(frac > 0.0 && frac <= 1.0) {
-            bail!("soft_limits.fraction must be in (0, 1], got {frac}");
-        }
+        map.check_weights()?;
         map.height_scale = match f.height_scale {
             Some(s) => positive("height_scale", s)?,
             None => map.standing_height_ratio(),
@@ -440,9 +361,42 @@ impl JointMap {
             })
             .collect();
         bodies.sort_by_key(|b| b.joint);
+        map.link_segments(&mut bodies, &f)?;
+        map.bodies = bodies;
+        Ok(map)
+    }
+
+    /// The stance, soft-limit and posture weights are finite and >= 0, the soft-limit fraction
+    /// in (0, 1].
+    fn check_weights(&self) -> Result<()> {
+        let weights = [
+            ("stance.position", self.stance_position_weight),
+            ("stance.orientation", self.stance_orientation_weight),
+            ("stance.horizontal", self.stance_horizontal_weight),
+            ("soft_limits.weight", self.soft_limit_weight),
+            ("posture", self.posture_weight),
+            ("rest_posture", self.rest_weight),
+        ];
+        for (key, w) in weights {
+            if !(w >= 0.0 && w.is_finite()) {
+                bail!("{key} must be a finite weight >= 0, got {w}");
+            }
+        }
+        let frac = self.soft_limit_fraction;
+        if !(frac > 0.0 && frac <= 1.0) {
+            bail!("soft_limits.fraction must be in (0, 1], got {frac}");
+        }
+        Ok(())
+    }
+
+    /// Hangs each body from its nearest mapped ancestor: its rest offset from it on the robot, its
+    /// scale (robot over human segment length) unless the map sets one, and whether the segment
+    /// is rigid.
+    fn link_segments(&self, bodies: &mut [MappedBody], f: &MapFile) -> Result<()> {
         // Segments: each body hangs from its nearest mapped ancestor (t2m joints are in tree
         // order, so that ancestor is sorted before it).
-        let rest = map.rest_poses();
+        let rest = self.rest_poses();
+        let skeleton = self.skeleton;
         let human = human_rest_positions(skeleton);
         for i in 0..bodies.len() {
             let mut a = skeleton.parents[bodies[i].joint];
@@ -477,8 +431,7 @@ impl JointMap {
                 }
             }
         }
-        map.bodies = bodies;
-        Ok(map)
+        Ok(())
     }
 
     /// The zero configuration with the locked joints at their values.
@@ -580,6 +533,96 @@ pub fn foot_geometry_link(robot: &Robot, frame: usize) -> Result<usize> {
         }
     }
     Ok(l)
+}
+
+/// Every link the map names is the URDF's, every body a t2m joint, `root_link` the URDF's root,
+/// and `pelvis` mapped (it places the floating base).
+fn check_names(f: &MapFile, robot: &Robot, skeleton: &Skeleton) -> Result<()> {
+    let link = |name: &str| robot.link_index(name);
+    let unknown_links: Vec<&str> = f
+        .bodies
+        .values()
+        .map(|b| b.link.as_str())
+        .chain([
+            f.feet.left.as_str(),
+            f.feet.right.as_str(),
+            f.root_link.as_str(),
+        ])
+        .filter(|n| link(n).is_none())
+        .collect();
+    if !unknown_links.is_empty() {
+        bail!("{}: no links named {unknown_links:?}", robot.name);
+    }
+    let unknown_joints: Vec<&str> = f
+        .bodies
+        .keys()
+        .map(String::as_str)
+        .filter(|n| skeleton.joint_index(n).is_none())
+        .collect();
+    if !unknown_joints.is_empty() {
+        bail!(
+            "bodies: {unknown_joints:?} are not t2m joints (those are {:?})",
+            skeleton.joint_names
+        );
+    }
+    if link(&f.root_link) != Some(0) {
+        bail!(
+            "root_link {} is not the URDF's root link {}",
+            f.root_link,
+            robot.links[0].name
+        );
+    }
+    if !f.bodies.contains_key("pelvis") {
+        bail!("bodies must map `pelvis` (it places the floating base)");
+    }
+    Ok(())
+}
+
+/// The feet's sole links (`feet.left` / `feet.right`, frames or links) and the links holding
+/// their collision geometry, which a mapped body must follow.
+fn feet_links(f: &MapFile, robot: &Robot) -> Result<([usize; 2], [usize; 2])> {
+    let link = |name: &str| robot.link_index(name);
+    let soles = [link(&f.feet.left).unwrap(), link(&f.feet.right).unwrap()];
+    let mut feet = [0; 2];
+    for (side, (&sole, name)) in soles.iter().zip(["left", "right"]).enumerate() {
+        feet[side] = foot_geometry_link(robot, sole).with_context(|| format!("feet.{name}"))?;
+        let geometry = &robot.links[feet[side]].name;
+        if !f.bodies.values().any(|b| &b.link == geometry) {
+            bail!(
+                "feet.{name}: the foot's collision geometry is on {geometry}, which no body \
+                     maps (map the ankle to it: the ground check follows that body)"
+            );
+        }
+    }
+    Ok((soles, feet))
+}
+
+/// The locked joints' indices among the URDF's movable joints, with their values.
+fn locked_joints(f: &MapFile, robot: &Robot) -> Result<Vec<(usize, f64)>> {
+    let mut locked = vec![];
+    for (j, &v) in &f.locked_joints {
+        match robot.joint_names.iter().position(|n| n == j) {
+            Some(d) => locked.push((d, v)),
+            None => bail!("locked_joints: {} has no movable joint {j}", robot.name),
+        }
+    }
+    Ok(locked)
+}
+
+/// Each body's weights are >= 0, and an orientation target is only on a joint with a frame.
+fn check_bodies(f: &MapFile) -> Result<()> {
+    for (name, b) in &f.bodies {
+        if b.orientation > 0.0 && !ORIENTABLE_JOINTS.contains(&name.as_str()) {
+            bail!(
+                "bodies.{name}: an orientation target needs a joint whose frame the positions \
+                     define, one of {ORIENTABLE_JOINTS:?}"
+            );
+        }
+        if b.position < 0.0 || b.orientation < 0.0 {
+            bail!("bodies.{name}: weights must be >= 0");
+        }
+    }
+    Ok(())
 }
 
 /// Hips in the pelvis, shoulders in the chest: rigid unless the map says otherwise.
