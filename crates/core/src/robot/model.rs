@@ -272,58 +272,15 @@ impl Robot {
         let mut queue = std::collections::VecDeque::from([(root, None::<usize>)]);
         while let Some((name, parent)) = queue.pop_front() {
             let l = link_by_name[name];
-            let (joint_name, kind, origin, axis, limits, velocity_limit, effort_limit) =
-                match parent_joint.get(name) {
-                    None => (
-                        String::new(),
-                        JointKind::Fixed,
-                        Isometry3::identity(),
-                        Vector3::z_axis(),
-                        [0.0, 0.0],
-                        f64::INFINITY,
-                        f64::INFINITY,
-                    ),
-                    Some(j) => {
-                        let kind = match j.joint_type {
-                            urdf_rs::JointType::Fixed => JointKind::Fixed,
-                            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
-                                JointKind::Revolute
-                            }
-                            urdf_rs::JointType::Prismatic => JointKind::Prismatic,
-                            ref t => bail!("joint {}: unsupported type {t:?}", j.name),
-                        };
-                        let a = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
-                        if kind != JointKind::Fixed && a.norm() < 1e-9 {
-                            bail!("joint {} has a zero axis", j.name);
-                        }
-                        let limits = if matches!(j.joint_type, urdf_rs::JointType::Continuous) {
-                            [f64::NEG_INFINITY, f64::INFINITY]
-                        } else {
-                            [j.limit.lower, j.limit.upper]
-                        };
-                        let v = j.limit.velocity;
-                        let velocity_limit = if v > 0.0 && v.is_finite() {
-                            v
-                        } else {
-                            f64::INFINITY
-                        };
-                        let e = j.limit.effort;
-                        let effort_limit = if kind != JointKind::Fixed && e > 0.0 && e.is_finite() {
-                            e
-                        } else {
-                            f64::INFINITY
-                        };
-                        (
-                            j.name.clone(),
-                            kind,
-                            iso(&j.origin),
-                            Unit::new_normalize(a + Vector3::zeros()),
-                            limits,
-                            velocity_limit,
-                            effort_limit,
-                        )
-                    }
-                };
+            let JointSpec {
+                joint_name,
+                kind,
+                origin,
+                axis,
+                limits,
+                velocity_limit,
+                effort_limit,
+            } = JointSpec::of(parent_joint.get(name).copied())?;
             let collisions = collisions_of(l, meshes)
                 .with_context(|| format!("collision geometry of link {name}"))?;
             let inertial = inertial_of(l).with_context(|| format!("<inertial> of link {name}"))?;
@@ -518,4 +475,68 @@ fn collisions_of(l: &urdf_rs::Link, meshes: &MeshFiles) -> Result<Vec<Collision>
         });
     }
     Ok(out)
+}
+
+/// What a link's parent joint says of it (the root's: fixed, at the identity, unlimited).
+struct JointSpec {
+    joint_name: String,
+    kind: JointKind,
+    origin: Isometry3<f64>,
+    axis: Unit<Vector3<f64>>,
+    limits: [f64; 2],
+    velocity_limit: f64,
+    effort_limit: f64,
+}
+
+impl JointSpec {
+    /// The URDF joint `j`'s type, origin, axis and limits (`None`: the root link's).
+    fn of(j: Option<&urdf_rs::Joint>) -> Result<JointSpec> {
+        let Some(j) = j else {
+            return Ok(JointSpec {
+                joint_name: String::new(),
+                kind: JointKind::Fixed,
+                origin: Isometry3::identity(),
+                axis: Vector3::z_axis(),
+                limits: [0.0, 0.0],
+                velocity_limit: f64::INFINITY,
+                effort_limit: f64::INFINITY,
+            });
+        };
+        let kind = match j.joint_type {
+            urdf_rs::JointType::Fixed => JointKind::Fixed,
+            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => JointKind::Revolute,
+            urdf_rs::JointType::Prismatic => JointKind::Prismatic,
+            ref t => bail!("joint {}: unsupported type {t:?}", j.name),
+        };
+        let a = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
+        if kind != JointKind::Fixed && a.norm() < 1e-9 {
+            bail!("joint {} has a zero axis", j.name);
+        }
+        let limits = if matches!(j.joint_type, urdf_rs::JointType::Continuous) {
+            [f64::NEG_INFINITY, f64::INFINITY]
+        } else {
+            [j.limit.lower, j.limit.upper]
+        };
+        let v = j.limit.velocity;
+        let velocity_limit = if v > 0.0 && v.is_finite() {
+            v
+        } else {
+            f64::INFINITY
+        };
+        let e = j.limit.effort;
+        let effort_limit = if kind != JointKind::Fixed && e > 0.0 && e.is_finite() {
+            e
+        } else {
+            f64::INFINITY
+        };
+        Ok(JointSpec {
+            joint_name: j.name.clone(),
+            kind,
+            origin: iso(&j.origin),
+            axis: Unit::new_normalize(a + Vector3::zeros()),
+            limits,
+            velocity_limit,
+            effort_limit,
+        })
+    }
 }
