@@ -494,6 +494,103 @@ fn minimal_twist(
     (e, parent.column(k).into_owned())
 }
 
+/// One ball joint of the analytic retarget: skeleton joint `c` (its three revolute DOFs,
+/// `plan`), its targets `p` (REP 103, metres), on frame `t` of a motion at `fps`.
+struct Ball<'a> {
+    h: &'a Humanoid,
+    plan: &'a Plan,
+    c: usize,
+    p: &'a [Vector3<f64>],
+    t: usize,
+    fps: f64,
+}
+
+impl Ball<'_> {
+    /// Solves the joint from its parent's pose `cur`: the bone's direction and its twist
+    /// (`twist_ref`), decomposed on the joint's axes nearest the previous frame's values, a
+    /// twist flip turned towards the human's by at most a velocity-limited step, a branch flip
+    /// repaired; writes the clamped values into `q` (counting clamps in `clamped`) and returns
+    /// the pose after the joint.
+    fn solve(
+        &self,
+        mut cur: Isometry3<f64>,
+        prev: &Prev,
+        prev_pose: &Isometry3<f64>,
+        q: &mut [f64],
+        clamped: &mut usize,
+    ) -> Isometry3<f64> {
+        let Ball {
+            h,
+            plan,
+            c,
+            p,
+            t,
+            fps,
+        } = *self;
+        let (l0, _) = plan.revolute[0];
+        let pre = cur * h.links[l0].origin;
+        let (child, b0) = plan.child.expect("ball joints have a child");
+        let bone = p[child] - pre.translation.vector;
+        let parent_rot = *pre.rotation.to_rotation_matrix().matrix();
+        let (r0, r) = twist_ref(c, p, &parent_rot, &b0, &bone);
+        let target = frame_or(&b0, &r0, &bone, &r, &parent_rot);
+        let rel = parent_rot.transpose() * target;
+        let ax = [plan.revolute[0].1, plan.revolute[1].1, plan.revolute[2].1];
+        let dofs: Vec<usize> = plan
+            .revolute
+            .iter()
+            .map(|r| h.links[r.0].dof.unwrap())
+            .collect();
+        let limits: Vec<[f64; 2]> = plan.revolute.iter().map(|r| h.links[r.0].limits).collect();
+        let prev_vals: Vec<f64> = (0..3).map(|m| prev.q[dofs[m]]).collect();
+        let sols = ball_decompose(&rel, &ax, prev_vals[0]);
+        let mut best = choose(&sols, &prev_vals, &limits);
+        let mut rel = rel;
+        if t > 0 {
+            let steps: Vec<f64> = plan
+                .revolute
+                .iter()
+                .map(|r| CONTINUITY_VELOCITY_FRACTION * h.links[r.0].velocity_limit / fps)
+                .collect();
+            let jump = |s: &[f64; 3]| {
+                (0..3)
+                    .map(|m| (s[m] - prev_vals[m]).abs() / steps[m])
+                    .fold(0.0, f64::max)
+            };
+            if jump(&best) > 1.0 {
+                // The twist about the bone flips (a straightening limb's bend plane
+                // vanishes): the bone's direction exactly, its twist turned from the
+                // previous frame's towards the human's by at most a step.
+                let prev_rot = *prev_pose.rotation.to_rotation_matrix().matrix();
+                let twist_step = steps.iter().cloned().fold(f64::INFINITY, f64::min);
+                let alt = parent_rot.transpose()
+                    * twist_towards(&prev_rot, &target, &b0, &bone, twist_step);
+                let alt_best = choose(
+                    &ball_decompose(&alt, &ax, prev_vals[0]),
+                    &prev_vals,
+                    &limits,
+                );
+                if jump(&alt_best) < jump(&best) {
+                    (best, rel) = (alt_best, alt);
+                }
+            }
+            if let Some(held) = repair_flip(&rel, &ax, &best, &prev_vals, &steps) {
+                best = held;
+            }
+        }
+        for m in 0..3 {
+            let v = best[m];
+            let vc = v.clamp(limits[m][0], limits[m][1]);
+            *clamped += (vc != v) as usize;
+            q[dofs[m]] = vc;
+        }
+        for &(l, _) in &plan.revolute {
+            cur = h.link_pose_from_parent(l, &cur, q);
+        }
+        cur
+    }
+}
+
 /// State carried between frames for continuity.
 struct Prev {
     q: Vec<f64>,
@@ -564,70 +661,16 @@ pub fn retarget(h: &Humanoid, joints: ArrayView3<f32>, fps: f64) -> Result<Traje
                 }
             }
             if plan.revolute.len() == 3 {
-                let (l0, _) = plan.revolute[0];
-                let pre = cur * h.links[l0].origin;
-                let (child, b0) = plan.child.expect("ball joints have a child");
-                let bone = p[child] - pre.translation.vector;
-                let parent_rot = *pre.rotation.to_rotation_matrix().matrix();
-                let (r0, r) = twist_ref(c, &p, &parent_rot, &b0, &bone);
-                let target = frame_or(&b0, &r0, &bone, &r, &parent_rot);
-                let rel = parent_rot.transpose() * target;
-                let ax = [plan.revolute[0].1, plan.revolute[1].1, plan.revolute[2].1];
-                let dofs: Vec<usize> = plan
-                    .revolute
-                    .iter()
-                    .map(|r| h.links[r.0].dof.unwrap())
-                    .collect();
-                let limits: Vec<[f64; 2]> =
-                    plan.revolute.iter().map(|r| h.links[r.0].limits).collect();
-                let prev_vals: Vec<f64> = (0..3).map(|m| prev.q[dofs[m]]).collect();
-                let sols = ball_decompose(&rel, &ax, prev_vals[0]);
-                let mut best = choose(&sols, &prev_vals, &limits);
-                let mut rel = rel;
-                if t > 0 {
-                    let steps: Vec<f64> = plan
-                        .revolute
-                        .iter()
-                        .map(|r| CONTINUITY_VELOCITY_FRACTION * h.links[r.0].velocity_limit / fps)
-                        .collect();
-                    let jump = |s: &[f64; 3]| {
-                        (0..3)
-                            .map(|m| (s[m] - prev_vals[m]).abs() / steps[m])
-                            .fold(0.0, f64::max)
-                    };
-                    if jump(&best) > 1.0 {
-                        // The twist about the bone flips (a straightening limb's bend plane
-                        // vanishes): the bone's direction exactly, its twist turned from the
-                        // previous frame's towards the human's by at most a step.
-                        let prev_rot = *prev_poses[h.skeleton_links[c]]
-                            .rotation
-                            .to_rotation_matrix()
-                            .matrix();
-                        let twist_step = steps.iter().cloned().fold(f64::INFINITY, f64::min);
-                        let alt = parent_rot.transpose()
-                            * twist_towards(&prev_rot, &target, &b0, &bone, twist_step);
-                        let alt_best = choose(
-                            &ball_decompose(&alt, &ax, prev_vals[0]),
-                            &prev_vals,
-                            &limits,
-                        );
-                        if jump(&alt_best) < jump(&best) {
-                            (best, rel) = (alt_best, alt);
-                        }
-                    }
-                    if let Some(held) = repair_flip(&rel, &ax, &best, &prev_vals, &steps) {
-                        best = held;
-                    }
-                }
-                for m in 0..3 {
-                    let v = best[m];
-                    let vc = v.clamp(limits[m][0], limits[m][1]);
-                    clamped += (vc != v) as usize;
-                    q[dofs[m]] = vc;
-                }
-                for &(l, _) in &plan.revolute {
-                    cur = h.link_pose_from_parent(l, &cur, &q);
-                }
+                let prev_pose = &prev_poses[h.skeleton_links[c]];
+                let ball = Ball {
+                    h,
+                    plan,
+                    c,
+                    p: &p,
+                    t,
+                    fps,
+                };
+                cur = ball.solve(cur, &prev, prev_pose, &mut q, &mut clamped);
             } else {
                 // Fixed frame (a leaf): follow the chain.
                 for l in h.chain(parent_link, h.skeleton_links[c]).unwrap() {
