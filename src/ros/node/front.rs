@@ -56,8 +56,7 @@ pub(super) struct Front<'a> {
     generator: String,
     out: Outputs,
     queue: Arc<JobQueue>,
-    /// The queue while goals are accepted; `None` from the shutdown on.
-    job_tx: Option<Arc<JobQueue>>,
+    /// Set from the shutdown on (the worker reads it too): goals are no longer accepted.
     shutting_down: Arc<AtomicBool>,
     /// The counters of `/diagnostics`.
     pub stats: Stats,
@@ -90,7 +89,6 @@ impl<'a> Front<'a> {
             clock,
             generator,
             out,
-            job_tx: Some(queue.clone()),
             queue,
             shutting_down,
             stats: Stats::default(),
@@ -104,7 +102,7 @@ impl<'a> Front<'a> {
 
     /// Whether goals are still accepted (not shutting down).
     pub fn accepting(&self) -> bool {
-        self.job_tx.is_some()
+        !self.shutting_down.load(Ordering::SeqCst)
     }
 
     /// Whether `/joint_states` and `/tf` are replayed.
@@ -158,19 +156,19 @@ impl<'a> Front<'a> {
             Ok(g) => g,
             Err(reason) => return (id, Err((MotionResult::STATUS_REJECTED, reason))),
         };
-        let Some(tx) = &self.job_tx else {
+        if !self.accepting() {
             let down = (
                 MotionResult::STATUS_FAILED,
                 "node shutting down".to_string(),
             );
             return (id, Err(down));
-        };
+        }
         let job = Job {
             goal,
             received: Instant::now(),
             action,
         };
-        (id, tx.push(job))
+        (id, self.queue.push(job))
     }
 
     /// A result with no trajectory for goal `id` (`text` echoed), stamped now.
@@ -413,9 +411,8 @@ impl<'a> Front<'a> {
     /// Stops accepting goals: the one in progress finishes, queued ones fail, then the worker
     /// ends and the loop with it.
     pub fn begin_shutdown(&mut self) {
-        self.shutting_down.store(true, Ordering::SeqCst);
-        if let Some(q) = self.job_tx.take() {
-            q.close();
+        if !self.shutting_down.swap(true, Ordering::SeqCst) {
+            self.queue.close();
         }
     }
 }

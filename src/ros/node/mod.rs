@@ -496,16 +496,17 @@ fn create_node(
     Ok((ctx, node_name, node))
 }
 
-/// Logs the node's start: its domain, generator, retargeter, checker, robot and queue.
+/// Logs the node's start: its domain (loopback only with `localhost`), generator, retargeter,
+/// checker, robot and queue.
 fn log_ready(
     logger: &Logger,
     params: &NodeParams,
     domain: u16,
+    localhost: bool,
     pipeline: &Pipeline,
     robot: &RobotDescription,
     joints: usize,
 ) {
-    let localhost = params.effective_localhost_only();
     logger.log(
         "INFO",
         format!(
@@ -604,6 +605,7 @@ async fn serve(
         &logger,
         &params,
         domain,
+        localhost,
         &pipeline,
         &robot,
         service_joint_names.len(),
