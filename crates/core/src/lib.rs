@@ -24,5 +24,7 @@ pub mod robot;
 
 pub mod cli;
 
+// The unit tests find the reference data as the integration tests do.
 #[cfg(test)]
+#[path = "../tests/common/shared.rs"]
 pub(crate) mod testing;

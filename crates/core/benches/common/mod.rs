@@ -1,13 +1,12 @@
 //! What the benches share: the motion they time and the G1's joint map.
 use reindiffuse_core::robot::{JointMap, Target};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-/// The repository (the workspace root, holding Cargo.lock), from either crate's benches.
-pub fn repo() -> PathBuf {
-    let mut d = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    while !d.join("Cargo.lock").exists() && d.pop() {}
-    d
-}
+// The repository's root and the reference data, as the tests find them.
+#[allow(dead_code)] // the benches read the reference data through `repo`, not `shared`
+#[path = "../../tests/common/shared.rs"]
+mod shared;
+use shared::repo;
 
 /// The benches' motion, 196 frames at 20 fps: MDM's running_in_circle_0 from ../shared when
 /// present, else the rest pose swaying.

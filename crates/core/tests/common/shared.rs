@@ -1,5 +1,5 @@
-//! The reference data (`../shared` beside the repository) for the tests of both crates
-//! (`tests/common` includes this file).
+//! The repository's root and the reference data (`../shared` beside it), for both crates' tests,
+//! the core's unit tests (`reindiffuse_core::testing`) and the benches: each includes this file.
 use std::path::PathBuf;
 
 /// The repository (the workspace root, holding Cargo.lock: `urdf/`, `scripts/`, `tests/data/`),
