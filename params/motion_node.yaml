@@ -67,7 +67,7 @@ motion_node:
     # false, or the humanoid: the plain retarget.
     balance_filter: true
     # The balance filter's re-targeting passes (0..=20; more: closer balance, slower).
-    balance_passes: 6
+    balance_passes: 3
     # Goals waiting for the generator at most; more get a BUSY result.
     queue_size: 4
     # The humanoid URDF: the physics gate checks every candidate on it and, without robot_map, it is

@@ -15,10 +15,10 @@ use std::path::Path;
 
 const RATE_HZ: f64 = 50.0;
 /// Share of contact frames with the ZMP within 2 cm of the support that the filter reaches on
-/// the real motion, the walk and the wave (the bound; measured 99-100 % with the default
-/// passes).
+/// the real motion, the walk and the wave (the bound; measured 97-100 % with the default
+/// 3 passes).
 const MIN_BALANCED_FRACTION: f64 = 0.95;
-/// The same on one-legged stances (the kick: measured 82 %, from 58 %): the shift the tracking
+/// The same on one-legged stances (the kick: measured 84 %, from 58 %): the shift the tracking
 /// tolerance allows does not carry the centre of mass over the stance foot on every frame.
 const MIN_BALANCED_FRACTION_ONE_LEG: f64 = 0.8;
 /// The body-tracking tolerance: after the filter no mapped body is farther than this from its

@@ -112,7 +112,7 @@ declare_params! {
             /// `false`, or the humanoid: the plain retarget.
             balance_filter: bool = true, Bool;
             /// The balance filter's re-targeting passes (`BalanceParams::passes`).
-            balance_passes: i64 = 6, Int(0, 20);
+            balance_passes: i64 = 3, Int(0, 20);
             /// Goals waiting for the generator at most; more get a BUSY result.
             queue_size: i64 = 4, Int(1, 10_000);
             /// The humanoid URDF: the physics gate checks every candidate on it and, without

@@ -71,7 +71,7 @@ impl Default for BalanceParams {
             shift: ShiftParams::default(),
             upper_body_share: 1.0,
             swing_foot_share: 1.0,
-            passes: 6,
+            passes: 3,
             dynamics: DynamicsParams::default(),
             smoothing_sigma_s: SMOOTHING_SIGMA_S,
         }

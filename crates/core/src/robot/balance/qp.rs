@@ -19,7 +19,6 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, SupportedConeT,
 };
-use std::collections::BTreeMap;
 
 use super::super::dynamics::{convex_hull_2d, GRAVITY_MPS2};
 
@@ -54,8 +53,12 @@ pub struct ShiftParams {
     pub w_velocity: f64,
     /// Weight of `|δ̈|²` ((m/s²)⁻²).
     pub w_accel: f64,
-    /// Weight of the ZMP's squared distance outside the (shrunk) polygon (m⁻²).
-    pub w_outside: f64,
+    /// Weight of the ZMP's distance outside the (shrunk) polygon, per metre and frame: an exact
+    /// (L1) penalty, so a frame the shift can bring inside is brought inside, and a frame beyond
+    /// its reach costs in proportion to its distance, not its square (a squared penalty spent the
+    /// shift budget on the frames it cannot save: on 012314 balanced 93 % of the contact frames
+    /// after 2 passes, against 96 %, docs/robot.md).
+    pub w_outside_per_m: f64,
     /// Weight of the squared horizontal centre-of-mass acceleration in flight ((m/s²)⁻²).
     pub w_flight: f64,
 }
@@ -68,7 +71,7 @@ impl Default for ShiftParams {
             w_shift: 1.0,
             w_velocity: 1e-2,
             w_accel: 1e-4,
-            w_outside: 1e5,
+            w_outside_per_m: 1.0,
             w_flight: 1e-2,
         }
     }
@@ -111,31 +114,68 @@ pub fn half_planes(hull: &[[f64; 2]], margin_m: f64) -> Vec<([f64; 2], f64)> {
     }
 }
 
-/// Sparse rows `Σ coef·x[col]` with the upper triangle of `P` accumulated as it grows.
+/// `½xᵀPx + qᵀx` built from squared sparse rows: `P` is dense over the first `nq` variables
+/// (the shifts; the slacks enter linearly), its upper triangle handed to Clarabel.
 struct Quadratic {
-    p: BTreeMap<(usize, usize), f64>,
+    nq: usize,
+    p: Vec<f64>,
     q: Vec<f64>,
 }
 
 impl Quadratic {
-    fn new(n: usize) -> Self {
+    fn new(nq: usize, n: usize) -> Self {
         Quadratic {
-            p: BTreeMap::new(),
+            nq,
+            p: vec![0.0; nq * nq],
             q: vec![0.0; n],
         }
     }
 
-    /// Adds `w (row·x − target)²` (as ½xᵀPx + qᵀx: P += 2w rowᵀrow, q −= 2w target row).
+    /// Adds `w (row·x − target)²` (as ½xᵀPx + qᵀx: P += 2w rowᵀrow, q −= 2w target row); the
+    /// row's variables are shifts.
     fn add(&mut self, w: f64, row: &[(usize, f64)], target: f64) {
         for &(i, a) in row {
             self.q[i] -= 2.0 * w * target * a;
             for &(j, b) in row {
                 if i <= j {
-                    *self.p.entry((i, j)).or_insert(0.0) += 2.0 * w * a * b;
+                    self.p[i * self.nq + j] += 2.0 * w * a * b;
                 }
             }
         }
     }
+
+    /// The upper triangle of `P` (`n` × `n`) in compressed columns.
+    fn upper(&self, n: usize) -> CscMatrix<f64> {
+        let (mut colptr, mut rowval, mut nzval) = (vec![0usize], vec![], vec![]);
+        for j in 0..n {
+            if j < self.nq {
+                for i in 0..=j {
+                    let v = self.p[i * self.nq + j];
+                    if v != 0.0 {
+                        rowval.push(i);
+                        nzval.push(v);
+                    }
+                }
+            }
+            colptr.push(rowval.len());
+        }
+        CscMatrix::new(n, n, colptr, rowval, nzval)
+    }
+}
+
+/// `Σ c_i · row_i` of sparse rows, merged by variable (rows of a few entries: a linear scan).
+fn combine<'a>(terms: impl IntoIterator<Item = (f64, &'a [(usize, f64)])>) -> Vec<(usize, f64)> {
+    let mut out: Vec<(usize, f64)> = vec![];
+    for (c, row) in terms {
+        for &(j, w) in row {
+            match out.iter_mut().find(|(i, _)| *i == j) {
+                Some((_, v)) => *v += c * w,
+                None => out.push((j, c * w)),
+            }
+        }
+    }
+    out.retain(|(_, v)| *v != 0.0);
+    out
 }
 
 /// Coefficients of `δ̈_k` over frames (second difference at `dt`; the ends mirror their
@@ -144,11 +184,11 @@ fn second_difference(k: usize, n: usize, dt: f64) -> Vec<(usize, f64)> {
     let s = 1.0 / (dt * dt);
     let prev = k.saturating_sub(1);
     let next = (k + 1).min(n - 1);
-    let mut row: BTreeMap<usize, f64> = BTreeMap::new();
-    *row.entry(prev).or_insert(0.0) += s;
-    *row.entry(k).or_insert(0.0) -= 2.0 * s;
-    *row.entry(next).or_insert(0.0) += s;
-    row.into_iter().filter(|(_, v)| *v != 0.0).collect()
+    combine([
+        (s, &[(prev, 1.0)][..]),
+        (-2.0 * s, &[(k, 1.0)]),
+        (s, &[(next, 1.0)]),
+    ])
 }
 
 /// Clarabel's gap and feasibility tolerances for the shift programme.
@@ -229,64 +269,49 @@ pub fn com_shift_in(
         .collect();
     // Variables: x (m), y (m), one slack per contact frame.
     let nv = 2 * m + contact.len();
-    // δ̈_k over the variables of the axis at `off`.
-    let accel = |k: usize, off: usize| -> Vec<(usize, f64)> {
-        let mut row: BTreeMap<usize, f64> = BTreeMap::new();
-        for (c, v) in second_difference(k, n, dt_s) {
-            for (j, w) in basis.row(c, off) {
-                *row.entry(j).or_insert(0.0) += v * w;
-            }
-        }
-        row.into_iter().filter(|(_, v)| *v != 0.0).collect()
+    // Per frame, over the x variables (the y row is the same at offset m): δ_k, δ̇_k, δ̈_k.
+    let shift: Vec<Vec<(usize, f64)>> = (0..n).map(|k| basis.row(k, 0).collect()).collect();
+    let accel: Vec<Vec<(usize, f64)>> = (0..n)
+        .map(|k| {
+            let sd = second_difference(k, n, dt_s);
+            combine(sd.iter().map(|&(c, v)| (v, &shift[c][..])))
+        })
+        .collect();
+    let y = |row: &[(usize, f64)]| -> Vec<(usize, f64)> {
+        row.iter().map(|&(j, w)| (m + j, w)).collect()
     };
-    let mut obj = Quadratic::new(nv);
+    let mut obj = Quadratic::new(2 * m, nv);
     for (k, frame) in frames.iter().enumerate() {
-        for off in [0, m] {
-            let row: Vec<(usize, f64)> = basis.row(k, off).collect();
-            obj.add(params.w_shift, &row, 0.0);
-        }
+        let mut terms = vec![(params.w_shift, shift[k].clone())];
         if k + 1 < n {
             let v = 1.0 / dt_s;
-            for off in [0, m] {
-                let mut row: BTreeMap<usize, f64> = BTreeMap::new();
-                for (j, w) in basis.row(k + 1, off) {
-                    *row.entry(j).or_insert(0.0) += v * w;
-                }
-                for (j, w) in basis.row(k, off) {
-                    *row.entry(j).or_insert(0.0) -= v * w;
-                }
-                let row: Vec<(usize, f64)> = row.into_iter().collect();
-                obj.add(params.w_velocity, &row, 0.0);
-            }
+            let vel = combine([(v, &shift[k + 1][..]), (-v, &shift[k][..])]);
+            terms.push((params.w_velocity, vel));
         }
-        for (off, a) in [(0, 0), (m, 1)] {
-            let row = accel(k, off);
-            obj.add(params.w_accel, &row, 0.0);
-            if frame.zmp_m.is_none() {
-                // Ballistic flight: the shifted horizontal acceleration is zero.
-                obj.add(params.w_flight, &row, -frame.com_accel_xy_mps2[a]);
-            }
+        terms.push((params.w_accel, accel[k].clone()));
+        for (w, row) in &terms {
+            obj.add(*w, row, 0.0);
+            obj.add(*w, &y(row), 0.0);
+        }
+        if frame.zmp_m.is_none() {
+            // Ballistic flight: the shifted horizontal acceleration is zero.
+            obj.add(params.w_flight, &accel[k], -frame.com_accel_xy_mps2[0]);
+            obj.add(params.w_flight, &y(&accel[k]), -frame.com_accel_xy_mps2[1]);
         }
     }
     let mut rows: Vec<(Vec<(usize, f64)>, f64)> = vec![];
     for (ci, &k) in contact.iter().enumerate() {
         let f = &frames[k];
         let s = 2 * m + ci;
-        obj.add(params.w_outside, &[(s, 1.0)], 0.0);
+        obj.q[s] += params.w_outside_per_m;
         let p = f.zmp_m.expect("contact frames have a ZMP");
         let gain = f.com_height_m / (GRAVITY_MPS2 + f.com_accel_z_mps2).max(1.0);
         // p'_axis = p_axis + δ_k − gain δ̈_k, as coefficients over one axis's variables.
-        let mut e: BTreeMap<usize, f64> = BTreeMap::new();
-        for (j, w) in basis.row(k, 0) {
-            *e.entry(j).or_insert(0.0) += w;
-        }
-        for (j, v) in accel(k, 0) {
-            *e.entry(j).or_insert(0.0) -= gain * v;
-        }
+        let e = combine([(1.0, &shift[k][..]), (-gain, &accel[k][..])]);
         let hull = convex_hull_2d(&f.support_m);
         for (nrm, d) in half_planes(&hull, params.margin_m) {
             let mut row: Vec<(usize, f64)> = vec![];
-            for (&c, &v) in &e {
+            for &(c, v) in &e {
                 row.push((c, nrm[0] * v));
                 row.push((m + c, nrm[1] * v));
             }
@@ -302,13 +327,7 @@ pub fn com_shift_in(
             rows.push((vec![(axis, -1.0)], -lo.min(hi)));
         }
     }
-    let (mut pi, mut pj, mut pv) = (vec![], vec![], vec![]);
-    for (&(i, j), &v) in &obj.p {
-        pi.push(i);
-        pj.push(j);
-        pv.push(v);
-    }
-    let p = CscMatrix::new_from_triplets(nv, nv, pi, pj, pv);
+    let p = obj.upper(nv);
     let (mut ai, mut aj, mut av, mut b) = (vec![], vec![], vec![], vec![]);
     for (r, (row, rhs)) in rows.iter().enumerate() {
         for &(c, v) in row {
@@ -321,9 +340,11 @@ pub fn com_shift_in(
     let a = CscMatrix::new_from_triplets(rows.len(), nv, ai, aj, av);
     let cones: [SupportedConeT<f64>; 1] = [NonnegativeConeT(rows.len())];
     // A micrometre of shift is far below what the IK realises: tolerances of 1e-6 instead of
-    // Clarabel's 1e-8 save a third of the iterations.
+    // Clarabel's 1e-8 save a third of the iterations. Iterative refinement of each KKT solve
+    // doubled the solve time and changed no shift the filter applies (docs/robot.md).
     let settings = DefaultSettings {
         verbose: false,
+        iterative_refinement_enable: false,
         tol_gap_abs: QP_TOLERANCE,
         tol_gap_rel: QP_TOLERANCE,
         tol_feas: QP_TOLERANCE,

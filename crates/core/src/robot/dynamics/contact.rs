@@ -238,8 +238,11 @@ impl ContactProblem {
         let a_mat = CscMatrix::new(nx, nx, colptr, rowval, nzval);
         let b = vec![0.0; nx];
         let cones = vec![SupportedConeT::SecondOrderConeT(3); np];
+        // Iterative refinement of each KKT solve cost a third of the check's time and no digit
+        // the cross-checks read (tests/robot_dynamics.rs: every frame against the reference).
         let settings = DefaultSettingsBuilder::default()
             .verbose(false)
+            .iterative_refinement_enable(false)
             .build()
             .expect("valid Clarabel settings");
         let mut solver = DefaultSolver::new(&p_mat, &q, &a_mat, &b, &cones, settings)
