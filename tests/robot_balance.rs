@@ -1,7 +1,7 @@
 //! The balance filter (`robot::balance`) on the Unitree G1 at 50 Hz: after it, the ZMP of the real
 //! HumanML3D 012314 and of the shipped model's walk, wave and kick stays within 2 cm of the
-//! support polygon on at least 95 % of the contact frames (the issue's bound; the kick's
-//! one-legged stance 80 %: docs/robot.md says why), the mapped bodies stay within reach of their
+//! support polygon on at least 95 % of the contact frames (the issue's bound), the mapped bodies
+//! stay within reach of their
 //! (unshifted) targets, the
 //! filter never makes the balance worse than the plain kinematic retarget, and what it reports
 //! is what the dynamics check finds on the trajectory it returns. The numbers are printed for
@@ -15,12 +15,9 @@ use std::path::Path;
 
 const RATE_HZ: f64 = 50.0;
 /// Share of contact frames with the ZMP within 2 cm of the support that the filter reaches on
-/// the real motion, the walk and the wave (the issue's bound; measured 97-100 % with the default
-/// 3 passes).
+/// the real motion, the walk, the wave and the kick (the issue's bound; measured 97-100 % with
+/// the default 3 passes, the kick's one-legged stance with its foot moved 7.4 cm).
 const MIN_BALANCED_FRACTION: f64 = 0.95;
-/// The same on one-legged stances (the kick: measured 84 %, from 58 %): the shift the tracking
-/// tolerance allows does not carry the centre of mass over the stance foot on every frame.
-const MIN_BALANCED_FRACTION_ONE_LEG: f64 = 0.8;
 /// The body-tracking tolerance: after the filter no mapped body is farther than this from its
 /// target, metres ...
 const MAX_TRACKING_M: f64 = 0.10;
@@ -60,7 +57,8 @@ fn balance(
     eprintln!(
         "{what}: contact frames {} | ZMP within 2 cm {:.1} % -> smoothed {:.1} % -> {:.1} % | \
          outside p95 {:.3} -> {:.3} m, max {:.3} -> {:.3} m | tracking max {:.3} -> {:.3} m, \
-         mean {:.3} -> {:.3} m | pass {}, pelvis shift max {:.3} m | flight frames {}, residual \
+         mean {:.3} -> {:.3} m | pass {}, pelvis shift max {:.3} m, foot offset max {:.3} m | flight \
+         frames {}, residual \
          {:.2} -> {:.2} m g",
         a.contact_frames,
         100.0 * b.zmp_balanced_fraction,
@@ -76,6 +74,7 @@ fn balance(
         a.tracking_mean_m,
         r.pass,
         r.max_pelvis_shift_m,
+        r.max_foot_offset_m,
         a.flight_frames,
         b.flight_residual_mean,
         a.flight_residual_mean,
@@ -118,23 +117,19 @@ fn the_shipped_models_motions_are_balanced_on_the_g1() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default");
     tch::set_num_threads(1);
     let ck = reindiffuse::model::Checkpoint::load(&dir, tch::Device::Cpu).unwrap();
-    let prompts = [
-        ("a person walks forward", MIN_BALANCED_FRACTION),
-        ("a person waves with the right hand", MIN_BALANCED_FRACTION),
-        (
-            "a man kicks with his left leg",
-            MIN_BALANCED_FRACTION_ONE_LEG,
-        ),
+    let texts = [
+        "a person walks forward",
+        "a person waves with the right hand",
+        "a man kicks with his left leg",
     ];
-    let texts: Vec<&str> = prompts.iter().map(|p| p.0).collect();
     let frames = 4 * ck.skeleton.fps as usize;
     let motions = ck
         .sample_joints(&texts, &[frames; 3], 11, 50, ck.guidance(None))
         .unwrap();
     let g1 = g1();
-    for ((p, min_fraction), m) in prompts.iter().zip(&motions) {
+    for (p, m) in texts.iter().zip(&motions) {
         let (_, r) = balance(&g1, m, &format!("`{p}` -> G1"));
-        assert_balanced(&r, p, *min_fraction);
+        assert_balanced(&r, p, MIN_BALANCED_FRACTION);
     }
 }
 

@@ -96,8 +96,8 @@ pub fn run(args: Args) -> Result<()> {
         line("smoothed", &r.smoothed);
         line("after", &r.after);
         println!(
-            "balance: kept pass {} of {}, pelvis moved up to {:.3} m",
-            r.pass, params.passes, r.max_pelvis_shift_m
+            "balance: kept pass {} of {}, pelvis moved up to {:.3} m, a planted foot up to {:.3} m",
+            r.pass, params.passes, r.max_pelvis_shift_m, r.max_foot_offset_m
         );
         traj
     } else {

@@ -14,7 +14,8 @@ use super::joint_map::JointMap;
 use super::model::Robot;
 use super::retarget::{retarget, FkError, Trajectory};
 use super::timing::{
-    limit_report, limit_velocity, resample, resample_points, resampled_times, values_at_limits,
+    limit_report, limit_velocity, resample, resample_joints, resample_points, resampled_times,
+    values_at_limits,
 };
 
 /// A retargeting target.
@@ -53,6 +54,17 @@ impl Target {
         fps: f64,
         rate_hz: Option<f64>,
     ) -> Result<Trajectory> {
+        let rate = rate_hz.unwrap_or(fps);
+        if let (Target::Humanoid(h), true) = (self, (rate - fps).abs() > 1e-9) {
+            // The analytic retarget is exact and cheap (~15 µs a frame): solved at the output
+            // rate on the linearly interpolated joints, every output frame meets its target.
+            // Interpolating its joint angles between the input frames instead left a fast
+            // swing's wrist 5.4 cm off at 50 Hz (012314, docs/robot.md).
+            let times = resampled_times(joints.shape()[0], fps, rate)?;
+            let dense = resample_joints(joints, fps, &times);
+            let traj = retarget(h, dense.view(), rate)?;
+            return self.to_output_rate(traj, &ros_points(dense.view()), rate, rate);
+        }
         // What the output is measured against: the joints themselves, or the map's targets.
         let (traj, reference) = match self {
             Target::Humanoid(h) => (retarget(h, joints, fps)?, ros_points(joints)),
@@ -61,7 +73,7 @@ impl Target {
                 (traj, targets.positions)
             }
         };
-        self.to_output_rate(traj, &reference, fps, rate_hz.unwrap_or(fps))
+        self.to_output_rate(traj, &reference, fps, rate)
     }
 
     /// A joint-mapped robot's IK on already-computed (e.g. balance-shifted) targets at `fps`,

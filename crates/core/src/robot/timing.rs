@@ -5,6 +5,7 @@
 
 use anyhow::{bail, Result};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use ndarray::{Array3, ArrayView3};
 use serde::Serialize;
 
 use super::model::Robot;
@@ -63,6 +64,27 @@ pub fn resample_points(
                 .collect()
         })
         .collect()
+}
+
+/// Joints `[T, J, 3]` at `fps` linearly interpolated to `times` (seconds): `[times.len(), J, 3]`.
+pub fn resample_joints(joints: ArrayView3<f32>, fps: f64, times: &[f64]) -> Array3<f32> {
+    let (t_in, nj) = (joints.shape()[0], joints.shape()[1]);
+    let mut out = Array3::<f32>::zeros((times.len(), nj, 3));
+    for (k, &t) in times.iter().enumerate() {
+        let (i, u) = if t_in < 2 {
+            (0, 0.0)
+        } else {
+            locate(t, fps, t_in)
+        };
+        let next = (i + 1).min(t_in - 1);
+        for j in 0..nj {
+            for a in 0..3 {
+                let (x0, x1) = (joints[[i, j, a]] as f64, joints[[next, j, a]] as f64);
+                out[[k, j, a]] = (x0 + (x1 - x0) * u) as f32;
+            }
+        }
+    }
+    out
 }
 
 /// PCHIP slopes of uniformly spaced samples `y` (spacing `h`): harmonic mean of neighbouring

@@ -11,7 +11,10 @@
 //! input frames as the pipeline carries it to the output frames ([`shift_basis`]: interpolated,
 //! smoothed); the shift moves the IK targets of every body above the feet (the knees by half, a
 //! swinging foot with the body, a planted one not: [`body_shares`]), the IK runs again, and the
-//! check measures the result. The centre of mass does not move one for one with the pelvis (the legs stay behind),
+//! check measures the result. Where the shift cannot reach (a one-legged stance), the programme
+//! moves the planted foot instead, by one offset per stance phase ([`stance_phases`],
+//! [`FootOffsets`]): constant while it stands, blended while it swings ([`foot_displacements`]).
+//! The centre of mass does not move one for one with the pelvis (the legs stay behind),
 //! so the ratio is measured on each pass and the next pass corrects what is left
 //! ([`BalanceParams::passes`]). The best pass (most contact frames within
 //! [`BALANCED_ZMP_DISTANCE_M`] of the support) is kept, with the check before and after.
@@ -29,7 +32,9 @@ use super::joint_map::JointMap;
 use super::retarget::Trajectory;
 use super::target::Target;
 use super::timing::{limit_report, resampled_times};
-pub use qp::{com_shift, com_shift_in, ShiftBasis, ShiftFrame, ShiftParams};
+pub use qp::{
+    com_shift, com_shift_in, FootOffsets, ShiftBasis, ShiftFrame, ShiftParams, ShiftSolution,
+};
 pub use smooth::{smooth, smooth_envelope, smooth_series, SMOOTHING_SIGMA_S};
 
 /// A contact frame counts as balanced when its ZMP is within this distance of the support
@@ -56,6 +61,10 @@ pub struct BalanceParams {
     /// Share of the pelvis shift a swinging foot's target takes ([`SWING_MARGIN_S`]; 0: the
     /// feet stay where the human has them; a planted foot never moves).
     pub swing_foot_share: f64,
+    /// Largest offset of a planted foot per axis, metres ([`FootOffsets`]: a stance phase's foot
+    /// moved towards the centre of mass where the shift cannot reach; 0 keeps the feet where
+    /// the human has them).
+    pub max_foot_offset_m: f64,
     /// Re-targeting passes after the first check (each: solve, shift, IK, check).
     pub passes: usize,
     /// The dynamics check's parameters (friction, contact tolerance, thresholds).
@@ -71,6 +80,7 @@ impl Default for BalanceParams {
             shift: ShiftParams::default(),
             upper_body_share: 1.0,
             swing_foot_share: 1.0,
+            max_foot_offset_m: 0.08,
             passes: 3,
             dynamics: DynamicsParams::default(),
             smoothing_sigma_s: SMOOTHING_SIGMA_S,
@@ -184,6 +194,8 @@ pub struct BalanceReport {
     pub pass: usize,
     /// Largest horizontal pelvis shift applied, metres.
     pub max_pelvis_shift_m: f64,
+    /// Largest horizontal offset of a planted foot applied, metres.
+    pub max_foot_offset_m: f64,
     /// Where the time went.
     pub timing: BalanceTiming,
     /// The dynamics check of the kept trajectory.
@@ -263,8 +275,12 @@ impl BalanceFilter {
         // passes, so that each pass's ratio measures the same kind of step.
         let swing = swing_weights(&report, &times, fps, n_in);
         let shares = body_shares(self.map(), &swing, params);
+        let stances = stance_phases(&report, &times, fps, n_in);
+        let foot_shares = foot_offset_shares(self.map());
+        let mut offsets = vec![[0.0f64; 2]; stances.iter().map(Vec::len).sum()];
+        let fmax = params.max_foot_offset_m;
         let mut best = (start.zmp_balanced_fraction, 0usize, traj, report.clone());
-        let mut best_shift = 0.0f64;
+        let (mut best_shift, mut best_foot) = (0.0f64, 0.0f64);
         // CoM displacement per unit pelvis displacement; measured after the first pass.
         let mut ratio = 0.8f64;
         let mut prev_com: Option<Vec<[f64; 3]>> = None;
@@ -280,7 +296,9 @@ impl BalanceFilter {
             }
             let frames: Vec<ShiftFrame> = report
                 .iter()
-                .map(|f| ShiftFrame {
+                .zip(&times)
+                .map(|(f, &t)| ShiftFrame {
+                    stance: stance_of(f, t * fps, &stances),
                     zmp_m: if f.flight { None } else { f.zmp_m },
                     support_m: f.support_polygon_m.clone(),
                     com_height_m: f.com_m[2] - params.dynamics.ground_height_m,
@@ -299,9 +317,28 @@ impl BalanceFilter {
                     ]
                 })
                 .collect();
-            let delta_in = timed(&mut tm.qp_s, || {
-                com_shift_in(&frames, &basis, &bounds, 1.0 / rate_hz, &params.shift)
+            let feet = FootOffsets {
+                bounds_m: offsets
+                    .iter()
+                    .map(|o| [[-fmax - o[0], -fmax - o[1]], [fmax - o[0], fmax - o[1]]])
+                    .collect(),
+            };
+            let sol = timed(&mut tm.qp_s, || {
+                com_shift_in(
+                    &frames,
+                    &basis,
+                    &bounds,
+                    &feet,
+                    1.0 / rate_hz,
+                    &params.shift,
+                )
             })?;
+            for (o, d) in offsets.iter_mut().zip(&sol.foot_offsets_m) {
+                for a in 0..2 {
+                    o[a] = (o[a] + d[a]).clamp(-fmax, fmax);
+                }
+            }
+            let delta_in = sol.shift_m;
             // The pelvis shift that moves the CoM by delta, at the input frames.
             let step_in: Vec<[f64; 2]> = delta_in
                 .iter()
@@ -320,7 +357,8 @@ impl BalanceFilter {
                 .collect();
             last_applied = apply_basis(&basis, &applied);
             prev_com = Some(com);
-            let shifted = shift_targets(&targets, &shift_in, &shares);
+            let feet_in = foot_displacements(&stances, &offsets, n_in);
+            let shifted = shift_targets(&targets, &shift_in, &shares, &feet_in, &foot_shares);
             let (t, ik) = timed(&mut tm.ik_s, || {
                 self.target
                     .retarget_from_targets(&shifted, fps, rate_hz, Some(&warm))
@@ -338,6 +376,7 @@ impl BalanceFilter {
                     .iter()
                     .map(|s| s[0].hypot(s[1]))
                     .fold(0.0, f64::max);
+                best_foot = offsets.iter().map(|o| o[0].hypot(o[1])).fold(0.0, f64::max);
                 best = (s.zmp_balanced_fraction, pass, t.clone(), r.clone());
             } else {
                 // A pass that balances no more frames than the best: what is left is beyond
@@ -360,6 +399,7 @@ impl BalanceFilter {
                 after,
                 pass,
                 max_pelvis_shift_m: best_shift,
+                max_foot_offset_m: best_foot,
                 timing: tm,
                 dynamics: Some(report),
             },
@@ -480,16 +520,120 @@ pub fn body_shares(map: &JointMap, swing: &[[f64; 2]], params: &BalanceParams) -
 }
 
 /// The targets with every mapped body moved horizontally by its share (`shares`, per input frame
-/// and body: [`body_shares`]) of `shift` (per input frame).
-pub fn shift_targets(targets: &Targets, shift: &[[f64; 2]], shares: &[Vec<f64>]) -> Targets {
+/// and body: [`body_shares`]) of `shift` (per input frame), and by its share (`foot_shares`, per
+/// body: [`foot_offset_shares`]) of each foot's displacement (`feet`, per input frame:
+/// [`foot_displacements`]).
+pub fn shift_targets(
+    targets: &Targets,
+    shift: &[[f64; 2]],
+    shares: &[Vec<f64>],
+    feet: &[[[f64; 2]; 2]],
+    foot_shares: &[[f64; 2]],
+) -> Targets {
     let mut out = targets.clone();
-    for ((frame, s), share) in out.positions.iter_mut().zip(shift).zip(shares) {
-        for (p, w) in frame.iter_mut().zip(share) {
-            p.x += w * s[0];
-            p.y += w * s[1];
+    for (((frame, s), share), f) in out.positions.iter_mut().zip(shift).zip(shares).zip(feet) {
+        for ((p, w), fw) in frame.iter_mut().zip(share).zip(foot_shares) {
+            p.x += w * s[0] + fw[0] * f[0][0] + fw[1] * f[1][0];
+            p.y += w * s[1] + fw[0] * f[0][1] + fw[1] * f[1][1];
         }
     }
     out
+}
+
+/// Per foot (left, right), its stance phases: maximal runs of input frames (at `fps`, inclusive
+/// `(first, last)`) on which it touches the floor on every output frame (at `times`) within
+/// [`SWING_MARGIN_S`]. Their offsets are numbered left's first, then right's.
+pub fn stance_phases(
+    report: &[ZmpFrame],
+    times: &[f64],
+    fps: f64,
+    n_in: usize,
+) -> [Vec<(usize, usize)>; 2] {
+    [0, 1].map(|foot| {
+        let planted = |j: usize| {
+            let t = j as f64 / fps;
+            times
+                .iter()
+                .zip(report)
+                .filter(|(tk, _)| (**tk - t).abs() <= SWING_MARGIN_S)
+                .all(|(_, f)| f.feet_in_contact[foot])
+        };
+        let mut phases: Vec<(usize, usize)> = vec![];
+        for j in (0..n_in).filter(|&j| planted(j)) {
+            match phases.last_mut() {
+                Some((_, last)) if *last + 1 == j => *last = j,
+                _ => phases.push((j, j)),
+            }
+        }
+        phases
+    })
+}
+
+/// The offset (numbered as [`stance_phases`]) whose foot alone carries output frame `f`, at
+/// input frame position `x` (fractional): `None` on two feet, in flight, or outside a phase.
+fn stance_of(f: &ZmpFrame, x: f64, stances: &[Vec<(usize, usize)>; 2]) -> Option<usize> {
+    let foot = match f.feet_in_contact {
+        [true, false] => 0,
+        [false, true] => 1,
+        _ => return None,
+    };
+    let j = x.round().max(0.0) as usize;
+    let i = stances[foot].iter().position(|&(a, b)| a <= j && j <= b)?;
+    Some(if foot == 0 { i } else { stances[0].len() + i })
+}
+
+/// Per input frame, each foot's displacement `[x, y]`: its phase's offset while it stands, a
+/// smooth blend (cubic smoothstep) from the last phase's offset to the next one's while it swings
+/// (the first or last held where there is no other), 0 for a foot that never stands.
+pub fn foot_displacements(
+    stances: &[Vec<(usize, usize)>; 2],
+    offsets: &[[f64; 2]],
+    n_in: usize,
+) -> Vec<[[f64; 2]; 2]> {
+    let mut out = vec![[[0.0; 2]; 2]; n_in];
+    let mut first = 0;
+    for (foot, phases) in stances.iter().enumerate() {
+        let off = &offsets[first..first + phases.len()];
+        first += phases.len();
+        for (j, o) in out.iter_mut().enumerate() {
+            let before = phases.iter().rposition(|&(a, _)| a <= j);
+            o[foot] = match before {
+                Some(i) if j <= phases[i].1 => off[i],
+                Some(i) if i + 1 < phases.len() => {
+                    let (end, start) = (phases[i].1, phases[i + 1].0);
+                    let u = (j - end) as f64 / (start - end) as f64;
+                    let u = u * u * (3.0 - 2.0 * u);
+                    [0, 1].map(|a| off[i][a] + u * (off[i + 1][a] - off[i][a]))
+                }
+                Some(i) => off[i],
+                None if !phases.is_empty() => off[0],
+                None => [0.0; 2],
+            };
+        }
+    }
+    out
+}
+
+/// Per mapped body, its share of the left and right foot's displacement: the foot's bodies all
+/// of it, its knee [`KNEE_SHIFT_SHARE`].
+pub fn foot_offset_shares(map: &JointMap) -> Vec<[f64; 2]> {
+    let sk = map.skeleton;
+    let feet = [sk.left_foot, sk.right_foot];
+    let knees = [sk.joint_index("left_knee"), sk.joint_index("right_knee")];
+    map.bodies
+        .iter()
+        .map(|b| {
+            [0, 1].map(|f| {
+                if feet[f].contains(&b.joint) {
+                    1.0
+                } else if knees[f] == Some(b.joint) {
+                    KNEE_SHIFT_SHARE
+                } else {
+                    0.0
+                }
+            })
+        })
+        .collect()
 }
 
 /// Least-squares ratio of the CoM's horizontal displacement to the pelvis step that caused it;
@@ -562,4 +706,27 @@ fn apply_basis(basis: &ShiftBasis, values: &[[f64; 2]]) -> Vec<[f64; 2]> {
             })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A foot's displacement is its phase's offset on every frame it stands (no slide), moves
+    /// between two phases' offsets only while it swings, monotonically, and a foot that never
+    /// stands is not moved.
+    #[test]
+    fn a_planted_foot_holds_its_offset_and_moves_only_in_the_air() {
+        let stances = [vec![(0, 9), (20, 29)], vec![]];
+        let offsets = [[0.02, -0.01], [0.06, 0.03]];
+        let d = foot_displacements(&stances, &offsets, 30);
+        for (j, f) in d.iter().enumerate() {
+            assert_eq!(f[1], [0.0; 2], "frame {j}");
+            match j {
+                0..=9 => assert_eq!(f[0], offsets[0], "frame {j}"),
+                20..=29 => assert_eq!(f[0], offsets[1], "frame {j}"),
+                _ => assert!(d[j - 1][0][0] < f[0][0] && f[0][0] < d[j + 1][0][0]),
+            }
+        }
+    }
 }

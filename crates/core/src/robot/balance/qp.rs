@@ -38,6 +38,29 @@ pub struct ShiftFrame {
     /// Bounds of this frame's shift per axis, `[[x_min, y_min], [x_max, y_max]]` metres
     /// (within `±max_shift_m` whatever they say).
     pub shift_bounds_m: [[f64; 2]; 2],
+    /// The foot offset ([`FootOffsets`]) that translates this frame's whole support polygon: a
+    /// frame on one foot, in one of its stance phases; `None` elsewhere (two feet, flights, a
+    /// foot landing or lifting).
+    pub stance: Option<usize>,
+}
+
+/// Offsets of the planted feet the programme may choose besides the shift: one per stance phase
+/// (a foot planted on consecutive input frames), constant while the foot stands, so it moves
+/// the support polygon without a slide. A one-legged stance whose centre of mass the shift
+/// cannot carry over the foot within the tracking tolerance has its foot moved towards it.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FootOffsets {
+    /// Per offset `[[x_min, y_min], [x_max, y_max]]`, metres.
+    pub bounds_m: Vec<[[f64; 2]; 2]>,
+}
+
+/// What [`com_shift_in`] chose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShiftSolution {
+    /// The shift's variables `[x, y]`, metres of centre-of-mass shift.
+    pub shift_m: Vec<[f64; 2]>,
+    /// The feet's offsets `[x, y]`, metres (as [`FootOffsets::bounds_m`]).
+    pub foot_offsets_m: Vec<[f64; 2]>,
 }
 
 /// Weights and bounds of the programme.
@@ -61,6 +84,9 @@ pub struct ShiftParams {
     pub w_outside_per_m: f64,
     /// Weight of the squared horizontal centre-of-mass acceleration in flight ((m/s²)⁻²).
     pub w_flight: f64,
+    /// Weight of a foot offset's square per frame it moves the support of (m⁻²): ten times the
+    /// shift's, so the shift balances what it can and a foot moves only where it cannot.
+    pub w_foot_offset: f64,
 }
 
 impl Default for ShiftParams {
@@ -73,6 +99,7 @@ impl Default for ShiftParams {
             w_accel: 1e-4,
             w_outside_per_m: 1.0,
             w_flight: 1e-2,
+            w_foot_offset: 10.0,
         }
     }
 }
@@ -227,29 +254,30 @@ impl ShiftBasis {
 /// frame's `shift_bounds_m`.
 pub fn com_shift(frames: &[ShiftFrame], dt_s: f64, params: &ShiftParams) -> Result<Vec<[f64; 2]>> {
     let bounds: Vec<[[f64; 2]; 2]> = frames.iter().map(|f| f.shift_bounds_m).collect();
-    com_shift_in(
-        frames,
-        &ShiftBasis::identity(frames.len()),
-        &bounds,
-        dt_s,
-        params,
-    )
+    let basis = ShiftBasis::identity(frames.len());
+    let none = FootOffsets::default();
+    Ok(com_shift_in(frames, &basis, &bounds, &none, dt_s, params)?.shift_m)
 }
 
-/// [`com_shift`] over the variables of `basis` (`frames.len()` rows): returns the variables
-/// `[x, y]` (metres of centre-of-mass shift), each within `var_bounds_m` (per variable
-/// `[[x_min, y_min], [x_max, y_max]]`, clamped to `±max_shift_m`). The weights apply to the
-/// frames' shifts `δ_k`, the second differences at `dt_s`.
+/// [`com_shift`] over the variables of `basis` (`frames.len()` rows) and the `feet`'s offsets:
+/// the variables `[x, y]` (metres of centre-of-mass shift), each within `var_bounds_m` (per
+/// variable `[[x_min, y_min], [x_max, y_max]]`, clamped to `±max_shift_m`), and the offsets
+/// within theirs. The weights apply to the frames' shifts `δ_k`, the second differences at
+/// `dt_s`; a frame's support polygon moves with the offset its [`ShiftFrame::stance`] names.
 pub fn com_shift_in(
     frames: &[ShiftFrame],
     basis: &ShiftBasis,
     var_bounds_m: &[[[f64; 2]; 2]],
+    feet: &FootOffsets,
     dt_s: f64,
     params: &ShiftParams,
-) -> Result<Vec<[f64; 2]>> {
+) -> Result<ShiftSolution> {
     let n = frames.len();
     if n == 0 {
-        return Ok(vec![]);
+        return Ok(ShiftSolution {
+            shift_m: vec![[0.0; 2]; basis.vars],
+            foot_offsets_m: vec![[0.0; 2]; feet.bounds_m.len()],
+        });
     }
     if !(dt_s > 0.0 && dt_s.is_finite()) {
         bail!("balance: the frame period must be positive, got {dt_s}");
@@ -264,11 +292,19 @@ pub fn com_shift_in(
         );
     }
     let m = basis.vars;
+    let no = feet.bounds_m.len();
+    if let Some(k) = (0..n).find(|&k| frames[k].stance.is_some_and(|i| i >= no)) {
+        bail!(
+            "balance: frame {k} names foot offset {:?} of {no}",
+            frames[k].stance
+        );
+    }
     let contact: Vec<usize> = (0..n)
         .filter(|&k| frames[k].zmp_m.is_some() && !frames[k].support_m.is_empty())
         .collect();
-    // Variables: x (m), y (m), one slack per contact frame.
-    let nv = 2 * m + contact.len();
+    // Variables: x (m), y (m), the feet's offsets x, y (no each), one slack per contact frame.
+    let (ox, oy, slack) = (2 * m, 2 * m + no, 2 * m + 2 * no);
+    let nv = slack + contact.len();
     // Per frame, over the x variables (the y row is the same at offset m): δ_k, δ̇_k, δ̈_k.
     let shift: Vec<Vec<(usize, f64)>> = (0..n).map(|k| basis.row(k, 0).collect()).collect();
     let accel: Vec<Vec<(usize, f64)>> = (0..n)
@@ -280,7 +316,13 @@ pub fn com_shift_in(
     let y = |row: &[(usize, f64)]| -> Vec<(usize, f64)> {
         row.iter().map(|&(j, w)| (m + j, w)).collect()
     };
-    let mut obj = Quadratic::new(2 * m, nv);
+    let mut obj = Quadratic::new(slack, nv);
+    for f in frames {
+        if let Some(i) = f.stance {
+            obj.add(params.w_foot_offset, &[(ox + i, 1.0)], 0.0);
+            obj.add(params.w_foot_offset, &[(oy + i, 1.0)], 0.0);
+        }
+    }
     for (k, frame) in frames.iter().enumerate() {
         let mut terms = vec![(params.w_shift, shift[k].clone())];
         if k + 1 < n {
@@ -302,7 +344,7 @@ pub fn com_shift_in(
     let mut rows: Vec<(Vec<(usize, f64)>, f64)> = vec![];
     for (ci, &k) in contact.iter().enumerate() {
         let f = &frames[k];
-        let s = 2 * m + ci;
+        let s = slack + ci;
         obj.q[s] += params.w_outside_per_m;
         let p = f.zmp_m.expect("contact frames have a ZMP");
         let gain = f.com_height_m / (GRAVITY_MPS2 + f.com_accel_z_mps2).max(1.0);
@@ -315,6 +357,11 @@ pub fn com_shift_in(
                 row.push((c, nrm[0] * v));
                 row.push((m + c, nrm[1] * v));
             }
+            if let Some(i) = f.stance {
+                // The polygon translated by the offset: n·(p' − o) ≤ d.
+                row.push((ox + i, -nrm[0]));
+                row.push((oy + i, -nrm[1]));
+            }
             row.push((s, -1.0));
             rows.push((row, d - nrm[0] * p[0] - nrm[1] * p[1]));
         }
@@ -325,6 +372,12 @@ pub fn com_shift_in(
             let [lo, hi] = [0, 1].map(|i| b[i][a].clamp(-params.max_shift_m, params.max_shift_m));
             rows.push((vec![(axis, 1.0)], hi));
             rows.push((vec![(axis, -1.0)], -lo.min(hi)));
+        }
+    }
+    for (i, b) in feet.bounds_m.iter().enumerate() {
+        for (a, var) in [ox + i, oy + i].into_iter().enumerate() {
+            rows.push((vec![(var, 1.0)], b[1][a]));
+            rows.push((vec![(var, -1.0)], -b[0][a].min(b[1][a])));
         }
     }
     let p = obj.upper(nv);
@@ -359,7 +412,10 @@ pub fn com_shift_in(
         s => bail!("balance: the QP ended {s:?}"),
     }
     let x = &solver.solution.x;
-    Ok((0..m).map(|j| [x[j], x[m + j]]).collect())
+    Ok(ShiftSolution {
+        shift_m: (0..m).map(|j| [x[j], x[m + j]]).collect(),
+        foot_offsets_m: (0..no).map(|i| [x[ox + i], x[oy + i]]).collect(),
+    })
 }
 
 #[cfg(test)]
@@ -385,6 +441,7 @@ mod tests {
             com_accel_z_mps2: 0.0,
             com_accel_xy_mps2: [0.0, 0.0],
             shift_bounds_m: [[-1.0; 2], [1.0; 2]],
+            stance: None,
         }
     }
 
@@ -452,5 +509,52 @@ mod tests {
             "{:?}",
             (d[5], d[n - 5])
         );
+    }
+
+    /// A one-legged stance whose ZMP is 10 cm in front of the foot, beyond the shift's 6 cm:
+    /// without a foot offset it stays outside; with one for its stance phase the foot moves
+    /// forward by the rest and the ZMP is inside the moved polygon. Within the shift's reach the
+    /// foot moves by a tenth of the shift (its weight is ten times the shift's).
+    #[test]
+    fn a_foot_moves_where_the_shift_cannot_reach() {
+        let (n, dt) = (60, 0.02);
+        let p = ShiftParams::default();
+        let stance = |zmp_x: f64| -> Vec<ShiftFrame> {
+            (0..n)
+                .map(|_| ShiftFrame {
+                    stance: Some(0),
+                    ..on_the_foot([zmp_x, 0.0])
+                })
+                .collect()
+        };
+        let basis = ShiftBasis::identity(n);
+        let bounds = vec![[[-1.0; 2], [1.0; 2]]; n];
+        let feet = FootOffsets {
+            bounds_m: vec![[[-0.06; 2], [0.06; 2]]],
+        };
+        let frames = stance(0.2);
+        let unmoved: Vec<ShiftFrame> = frames
+            .iter()
+            .map(|f| ShiftFrame {
+                stance: None,
+                ..f.clone()
+            })
+            .collect();
+        let alone = com_shift(&unmoved, dt, &p).unwrap();
+        assert!(
+            alone.iter().all(|d| (d[0] + p.max_shift_m).abs() < 1e-4),
+            "{alone:?}"
+        );
+        let sol = com_shift_in(&frames, &basis, &bounds, &feet, dt, &p).unwrap();
+        let o = sol.foot_offsets_m[0];
+        for (k, d) in sol.shift_m.iter().enumerate() {
+            // The ZMP (moved by the shift) against the foot (moved by the offset).
+            let rel = 0.2 + d[0] - o[0];
+            assert!(rel <= 0.1 - p.margin_m + 1e-4, "frame {k}: {d:?} {o:?}");
+        }
+        assert!(o[0] > 0.035 && o[0] <= 0.06 + 1e-9, "{o:?}");
+        let near = com_shift_in(&stance(0.13), &basis, &bounds, &feet, dt, &p).unwrap();
+        let (d, o) = (near.shift_m[n / 2][0], near.foot_offsets_m[0][0]);
+        assert!(d < -0.025 && o > 0.0 && o < -d / 5.0, "shift {d}, foot {o}");
     }
 }
