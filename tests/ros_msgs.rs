@@ -2,7 +2,9 @@
 //! standard ones in the ROS packages installed in the test venv (`$REINDIFFUSE_PYTHON`'s prefix
 //! `share/<pkg>/msg/`). The layout is read through serde, i.e. what the CDR encoder writes.
 use reindiffuse::ros::msgs::*;
-use reindiffuse::ros::schema::{layout, parse_msg};
+#[path = "common/schema.rs"]
+mod schema;
+use schema::{layout, parse_msg};
 use std::path::{Path, PathBuf};
 
 fn check<M: RosMsg + serde::Serialize>(dir: &Path) {

@@ -9,8 +9,8 @@
 //! - [`normalize`]: Mean/Std normalisation on tensors; [`stats`]: the same statistics on the CPU.
 //! - [`padding`]: padding/masking to at most 196 frames.
 //! - [`dataset`]: the HumanML3D / KIT-ML reader; [`batch`]: random padded training batches.
-//! - [`io`]: `.npy` read/write.
-pub use reindiffuse_core::motion::{features, io, skeleton, stats};
+//! - [`io`]: `.npy` read/write; [`side`]: which side of the body.
+pub use reindiffuse_core::motion::{features, io, side, skeleton, stats};
 
 pub mod batch;
 pub mod dataset;

@@ -130,14 +130,15 @@ impl MotionChecker for RapierChecker {
 #[cfg(test)]
 mod tests {
     use super::super::test_support::{goal, humanoid};
-    use super::super::{Gate, MotionSource, Retargeter, StandInGenerator, UrdfRetargeter};
+    use super::super::{Gate, MotionSource, Retargeter, StandInGenerator, TargetRetargeter};
     use super::*;
     use crate::motion::skeleton::T2M;
+    use crate::robot::Target;
 
     #[test]
     fn real_retarget_and_rapier_check_of_the_stand_in_walk() {
         let h = humanoid();
-        let rt = UrdfRetargeter::new(h.clone());
+        let rt = TargetRetargeter::new(Target::Humanoid((*h).clone()), None, "the t2m humanoid");
         let mut ck = RapierChecker::new(h.clone());
         let a = StandInGenerator::default()
             .generate(&goal("a person walks forward", 4.0), 0)
@@ -204,7 +205,9 @@ mod tests {
         let a = StandInGenerator::default()
             .generate(&goal("a person walks forward", 2.0), 0)
             .unwrap();
-        let at_20 = UrdfRetargeter::new(h.clone()).retarget(&a).unwrap();
+        let at_20 = TargetRetargeter::new(Target::Humanoid((*h).clone()), None, "the t2m humanoid")
+            .retarget(&a)
+            .unwrap();
         let at_50 = TargetRetargeter::new(Target::Humanoid((*h).clone()), Some(50.0), "urdf")
             .retarget(&a)
             .unwrap();
@@ -274,7 +277,10 @@ mod tests {
         );
         assert!(!plain.dynamics_checked);
         // The humanoid's own trajectory is not the G1's: not checked, fields empty.
-        let on_humanoid = UrdfRetargeter::new(h.clone()).retarget(&c).unwrap();
+        let on_humanoid =
+            TargetRetargeter::new(Target::Humanoid((*h).clone()), None, "the t2m humanoid")
+                .retarget(&c)
+                .unwrap();
         let rh = ck.check(&c, &on_humanoid).unwrap();
         assert!(!rh.dynamics_checked && !rh.dynamics_feasible, "{rh:?}");
         assert_eq!((rh.zmp_outside_fraction, rh.max_effort_ratio), (0.0, 0.0));

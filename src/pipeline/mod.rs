@@ -9,12 +9,12 @@
 //! (`crate::physics::GroundScene`) plus the four joint metrics of `crate::eval::physical`
 //! ([`RapierChecker`]). Motions come from the MDM checkpoint
 //! ([`mdm::MdmSource`]) or, when no model is configured, from the clearly labelled
-//! [`StandInGenerator`] (a procedural walk, no model), which says so in its `name()`: the node
+//! [`StandInGenerator`] (the procedural generator's motions, no model), which says so in its `name()`: the node
 //! puts that in logs, diagnostics and every result.
 //!
-//! - [`stand_in`] holds [`StandInGenerator`], its gait and forward kinematics.
-//! - [`retarget`] holds [`TargetRetargeter`] (the node's: `robot::Target`, the humanoid or a
-//!   joint-mapped robot at the output rate) and [`UrdfRetargeter`].
+//! - [`stand_in`] holds [`StandInGenerator`] (the generator's motions, by keyword).
+//! - [`retarget`] holds [`TargetRetargeter`] (`robot::Target`, the humanoid or a joint-mapped
+//!   robot at the output rate).
 //! - [`check`] holds [`RapierChecker`].
 //! - [`mdm`] holds [`mdm::MdmSource`], the MDM checkpoint as the motion source.
 use crate::eval::physical::{PhysicalMetrics, CONTACT_HEIGHT_M};
@@ -32,7 +32,7 @@ pub mod retarget;
 pub mod stand_in;
 
 pub use check::RapierChecker;
-pub use retarget::{TargetRetargeter, UrdfRetargeter};
+pub use retarget::TargetRetargeter;
 pub use stand_in::{StandInGenerator, STAND_IN_GENERATOR};
 
 /// Frames per second of every motion the node publishes (HumanML3D's rate).

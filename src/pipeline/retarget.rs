@@ -1,48 +1,10 @@
-//! The node's [`Retargeter`]s: [`TargetRetargeter`] (`crate::robot::Target`: the humanoid or a
+//! The node's [`Retargeter`]: [`TargetRetargeter`] (`crate::robot::Target`: the humanoid or a
 //! joint-mapped robot, at the output rate, through the balance filter on a joint-mapped robot
-//! when asked; what the node runs) and [`UrdfRetargeter`] (`crate::robot::retarget` onto the
-//! humanoid URDF at the motion's rate).
+//! when asked).
 use super::{Candidate, CheckedDynamics, Retargeter, RobotMotion};
 use crate::robot::balance::{BalanceFilter, BalanceParams};
-use crate::robot::{retarget, Humanoid, Target};
+use crate::robot::Target;
 use anyhow::{bail, Context, Result};
-use std::sync::Arc;
-
-/// `crate::robot::retarget` onto the humanoid URDF (`urdf/humanoid.urdf`, the t2m skeleton's
-/// robot): analytic joint-by-joint fit, limits respected, FK-checked.
-pub struct UrdfRetargeter {
-    humanoid: Arc<Humanoid>,
-}
-
-impl UrdfRetargeter {
-    /// For `humanoid` (shared with the [`super::RapierChecker`]).
-    pub fn new(humanoid: Arc<Humanoid>) -> Self {
-        UrdfRetargeter { humanoid }
-    }
-}
-
-impl Retargeter for UrdfRetargeter {
-    fn name(&self) -> String {
-        format!(
-            "robot::retarget onto {} ({} joints)",
-            self.humanoid.name,
-            self.humanoid.num_dofs()
-        )
-    }
-    fn joint_names(&self) -> &[String] {
-        &self.humanoid.joint_names
-    }
-    fn retarget(&self, c: &Candidate) -> Result<RobotMotion> {
-        if c.skeleton.name != self.humanoid.skeleton.name {
-            bail!(
-                "candidate is on the {} skeleton, the robot on {}",
-                c.skeleton.name,
-                self.humanoid.skeleton.name
-            );
-        }
-        retarget(&self.humanoid, c.joints_m.view(), c.fps as f64).map(RobotMotion::from)
-    }
-}
 
 /// `crate::robot::Target::retarget`: onto the t2m humanoid or, through a joint map, any URDF
 /// (parameter `robot_map`), resampled to `rate_hz` (parameter `output_rate_hz`; `None`: the

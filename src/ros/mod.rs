@@ -4,7 +4,8 @@
 //! (`/motion_trajectory`, `/motion_result`), plus `/diagnostics`, a latched `/robot_description`
 //! and, with `playback: true`, real-time `/joint_states` and `/tf`.
 //!
-//! - [`msgs`]: serde wire structs matching the `.msg` files field for field; [`schema`] checks that.
+//! - [`msgs`]: serde wire structs matching the `.msg` files field for field (`tests/ros_msgs.rs`
+//!   checks that through serde itself).
 //! - [`params`]: ROS 2 params-file / `--ros-args` parsing with strict validation.
 //! - The motion pipeline the node serves, ROS-free, is [`crate::pipeline`] (sources, retarget,
 //!   check, gate, candidate choice).
@@ -20,7 +21,6 @@ pub mod mapping;
 pub mod msgs;
 pub mod node;
 pub mod params;
-pub mod schema;
 pub mod service;
 
 /// Usage text of the `motion_node` binary.

@@ -643,6 +643,7 @@ pub fn to_root_trajectory(
 mod tests {
     use super::*;
     use crate::pipeline::*;
+    use crate::robot::Target;
 
     fn params() -> NodeParams {
         NodeParams::default()
@@ -698,7 +699,11 @@ mod tests {
         let lim = if num_ok { 1.0 } else { -1.0 };
         MotionService {
             source: Box::new(StandInGenerator::default()),
-            retargeter: Box::new(UrdfRetargeter::new(h.clone())),
+            retargeter: Box::new(TargetRetargeter::new(
+                Target::Humanoid((*h).clone()),
+                None,
+                "the t2m humanoid",
+            )),
             checker: Box::new(RapierChecker::new(h)),
             gate: Gate {
                 max_skate_ratio: lim,

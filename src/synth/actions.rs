@@ -4,6 +4,7 @@
 //! the supporting legs so planted feet stay exactly on their footholds.
 use super::locomotion::{Start, GRAVITY_M_S2};
 use super::rig::*;
+use crate::motion::side::Side;
 use rand::Rng;
 
 /// Small standing sway: weight shifts and a little forward/back drift.
@@ -409,41 +410,11 @@ pub fn sit(start: &Start, n: usize, fps: f64, spec: &SitSpec, sway: &Sway) -> Ve
     play(&keys, n, fps, sway, 0.3)
 }
 
-/// Which hand(s).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Hands {
-    /// Left hand.
-    Left,
-    /// Right hand.
-    Right,
-    /// Both hands.
-    Both,
-}
-
-impl Hands {
-    /// The sides used.
-    pub fn sides(&self) -> Vec<usize> {
-        match self {
-            Hands::Left => vec![LEFT],
-            Hands::Right => vec![RIGHT],
-            Hands::Both => vec![LEFT, RIGHT],
-        }
-    }
-    /// Word for captions.
-    pub fn word(&self) -> &'static str {
-        match self {
-            Hands::Left => "left",
-            Hands::Right => "right",
-            Hands::Both => "both",
-        }
-    }
-}
-
 /// Crouch and pick something up from the floor in front.
 #[derive(Debug, Clone, Copy)]
 pub struct PickSpec {
     /// Hand(s) used.
-    pub hands: Hands,
+    pub hands: Side,
     /// Object distance in front of the feet, metres.
     pub dist_m: f64,
     /// Object height (where the wrist grabs), metres.
@@ -464,9 +435,9 @@ pub fn pick_up(start: &Start, n: usize, fps: f64, spec: &PickSpec, sway: &Sway) 
     let f = fwd(start.yaw);
     let l = left(start.yaw);
     let lat = match spec.hands {
-        Hands::Left => 0.12,
-        Hands::Right => -0.12,
-        Hands::Both => 0.0,
+        Side::Left => 0.12,
+        Side::Right => -0.12,
+        Side::Both => 0.0,
     };
     let obj = start.root + (0.15 + spec.dist_m) * f + lat * l + V3::new(0.0, spec.height_m, 0.0);
     let mut down = up;
@@ -478,8 +449,8 @@ pub fn pick_up(start: &Start, n: usize, fps: f64, spec: &PickSpec, sway: &Sway) 
     down.knee_out = 0.4;
     down.spine_side = -0.5 * lat;
     down.arms = arms(0.6, 0.15, 0.2);
-    for s in spec.hands.sides() {
-        let off = if spec.hands == Hands::Both {
+    for s in spec.hands.indices().iter().copied() {
+        let off = if spec.hands == Side::Both {
             side_sign(s) * 0.13 * l
         } else {
             V3::zeros()
@@ -488,9 +459,9 @@ pub fn pick_up(start: &Start, n: usize, fps: f64, spec: &PickSpec, sway: &Sway) 
     }
     let mut hold = up;
     hold.spine_bend = 0.05;
-    for s in spec.hands.sides() {
+    for s in spec.hands.indices().iter().copied() {
         hold.arms[s] = ArmPose::from_angles(s, 0.55, 0.05, 1.25);
-        if spec.hands == Hands::Both {
+        if spec.hands == Side::Both {
             hold.arms[s] = ArmPose::from_angles(s, 0.65, -0.05, 1.1);
         }
     }
@@ -517,7 +488,7 @@ pub fn pick_up(start: &Start, n: usize, fps: f64, spec: &PickSpec, sway: &Sway) 
 #[derive(Debug, Clone, Copy)]
 pub struct WaveSpec {
     /// Hand(s).
-    pub hands: Hands,
+    pub hands: Side,
     /// Hand above the head (else at shoulder/face height).
     pub high: bool,
     /// Wave frequency, Hz.
@@ -538,7 +509,7 @@ pub fn wave(start: &Start, n: usize, fps: f64, spec: &WaveSpec, sway: &Sway) -> 
             let mut p = base;
             sway.apply(&mut p, t, 1.0);
             let w = smoothstep((t - t0) / 0.5) * (1.0 - smoothstep((t - t1) / 0.5));
-            for s in spec.hands.sides() {
+            for s in spec.hands.indices().iter().copied() {
                 let sg = side_sign(s);
                 let (flex, abd) = if spec.high { (2.5, 0.45) } else { (1.1, 0.75) };
                 let up = ArmPose::from_angles(s, flex, abd, 0.0);

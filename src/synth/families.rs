@@ -1,9 +1,10 @@
 //! Motion families: parameter sampling, the motion itself (via [`super::locomotion`] and
 //! [`super::actions`]) and caption predicates that say what was generated.
-use super::actions::{self, Hands, Sway};
+use super::actions::{self, Sway};
 use super::caption::{number_word, times_word};
 use super::locomotion::{locomote, Command, Gait, Locomotion, Obstacle, Start};
 use super::rig::*;
+use crate::motion::side::Side;
 use rand::seq::IndexedRandom;
 use rand::Rng;
 use std::f64::consts::PI;
@@ -289,10 +290,10 @@ pub(super) fn draw_side(rng: &mut impl Rng, mirror: bool) -> usize {
 }
 
 /// A draw of one hand or both; `mirror` swaps left and right as in [`draw_left`].
-pub(super) fn draw_hands(rng: &mut impl Rng, mirror: bool) -> Hands {
-    match [Hands::Left, Hands::Right, Hands::Both][rng.random_range(0..3)] {
-        Hands::Left if mirror => Hands::Right,
-        Hands::Right if mirror => Hands::Left,
+pub(super) fn draw_hands(rng: &mut impl Rng, mirror: bool) -> Side {
+    match [Side::Left, Side::Right, Side::Both][rng.random_range(0..3)] {
+        Side::Left if mirror => Side::Right,
+        Side::Right if mirror => Side::Left,
         h => h,
     }
 }
@@ -913,10 +914,10 @@ fn pick_up(c: &Ctx, rng: &mut impl Rng) -> Segment {
     let dur = need.min(c.max_s).max(2.0);
     let sway = Sway::sample(rng, 0.4);
     let poses = actions::pick_up(c.start, frames(dur), FPS, &spec, &sway);
-    let with = if hands == Hands::Both {
+    let with = if hands == Side::Both {
         "with both hands".to_string()
     } else {
-        format!("with {{pos}} {} hand", hands.word())
+        format!("with {{pos}} {} hand", hands.name())
     };
     let back = if put_back {
         " and puts it back down"
@@ -951,7 +952,7 @@ fn wave(c: &Ctx, rng: &mut impl Rng) -> Segment {
         .max(2.0);
     let sway = Sway::sample(rng, 0.6);
     let poses = actions::wave(c.start, frames(dur), FPS, &spec, &sway);
-    let preds = if hands == Hands::Both {
+    let preds = if hands == Side::Both {
         vec![
             "waves with both hands".into(),
             if high {
@@ -963,7 +964,7 @@ fn wave(c: &Ctx, rng: &mut impl Rng) -> Segment {
             "lifts both arms and waves hello".into(),
         ]
     } else {
-        let h = hands.word();
+        let h = hands.name();
         vec![
             format!("waves with the {h} hand"),
             format!("raises {{pos}} {h} hand and waves"),

@@ -4,7 +4,7 @@
 //! is the other side with the same draws, its captions saying so. Sides in captions: the hand
 //! or arm that acts, the leg stood on (`stand_on_one_leg`), the leg that steps forward
 //! (`lunge`).
-use super::actions::{Hands, Sway};
+use super::actions::Sway;
 use super::caption::{number_word, times_word};
 use super::families::{
     choose, draw_hands, draw_left, draw_side, frames, lr, seg, straight, Ctx, Family, Segment, FPS,
@@ -12,6 +12,7 @@ use super::families::{
 use super::gestures::{self, HoldSpec};
 use super::locomotion::Gait;
 use super::rig::*;
+use crate::motion::side::Side;
 use rand::Rng;
 
 /// Builds a segment of one of [`Family::ADDED`] (`families::build` dispatches here).
@@ -197,7 +198,7 @@ fn raise_arms(c: &Ctx, rng: &mut impl Rng) -> Segment {
     let sway = Sway::sample(rng, 0.4);
     let poses = gestures::raise_arms(c.start, n, FPS, &spec, &sway);
     let again = if reps > 1 { " twice" } else { "" };
-    let preds = if hands == Hands::Both {
+    let preds = if hands == Side::Both {
         vec![
             format!("raises both arms{again}"),
             "lifts both arms up above {pos} head".into(),
@@ -205,7 +206,7 @@ fn raise_arms(c: &Ctx, rng: &mut impl Rng) -> Segment {
             "raises both hands over {pos} head and lowers them".into(),
         ]
     } else {
-        let s = hands.word();
+        let s = hands.name();
         vec![
             format!("raises {{pos}} {s} arm{again}"),
             format!("lifts {{pos}} {s} arm up above {{pos}} head"),

@@ -6,9 +6,10 @@
 //! ground lifts straight up before it travels and travels before it sets down (no sliding by
 //! `eval::physical`'s skate rule: a toe under 5 cm moves slower than 0.5 m/s). Crouch-walking is
 //! [`super::locomotion`] with a lowered pelvis (`families::crouch_walk`).
-use super::actions::{arms, clamp_reach, keyframes, lift_air_foot, play, stand, Hands, Sway};
+use super::actions::{arms, clamp_reach, keyframes, lift_air_foot, play, stand, Sway};
 use super::locomotion::Start;
 use super::rig::*;
+use crate::motion::side::Side;
 
 /// Height a swinging foot is lifted to before it moves sideways or forward, metres (above the
 /// 5 cm contact band of the skate metric).
@@ -295,7 +296,7 @@ pub fn shake_hands(start: &Start, n: usize, fps: f64, spec: &ShakeSpec, sway: &S
 #[derive(Debug, Clone, Copy)]
 pub struct RaiseSpec {
     /// Which arm(s).
-    pub hands: Hands,
+    pub hands: Side,
     /// Shoulder flexion up, rad (pi/2 forward, about 2.8 overhead).
     pub flex_rad: f64,
     /// Abduction, rad.
@@ -314,7 +315,7 @@ pub struct RaiseSpec {
 pub fn raise_arms(start: &Start, n: usize, fps: f64, spec: &RaiseSpec, sway: &Sway) -> Vec<Pose> {
     let base = stand(start);
     let mut up = base;
-    for s in spec.hands.sides() {
+    for s in spec.hands.indices().iter().copied() {
         up.arms[s] = ArmPose::from_angles(s, spec.flex_rad, spec.abd_rad, 0.05);
         up.head_pitch = -0.1;
     }

@@ -134,6 +134,19 @@ pub fn generate_family_mirrored(family: Family, rng: &mut impl Rng, mirror: bool
     }
 }
 
+/// One motion of `family`, `frames` long (at most [`families::MAX_FRAMES`]), from a neutral
+/// stance, in HumanML3D's canonical frame (facing +Z): the corpus's motion without captions, as
+/// the node's stand-in source serves it. A family whose motion ends earlier holds its last pose.
+pub fn family_motion(family: Family, frames: usize, rng: &mut impl Rng) -> Array3<f32> {
+    let start = Start::neutral(V3::zeros(), 0.0, 0.1, 0.15);
+    let seg = families::build(family, &start, frames, rng, false, false);
+    let joints = canonical_joints(&seg.poses);
+    let have = joints.shape()[0];
+    Array3::from_shape_fn((frames, joints.shape()[1], 3), |(t, j, a)| {
+        joints[[t.min(have - 1), j, a]]
+    })
+}
+
 /// Solve every pose and move the result into HumanML3D's canonical frame (what
 /// `process_file` does after `uniform_skeleton`: floor to y = 0, frame-0 root to the x/z
 /// origin, frame-0 facing from hips and shoulders to +Z). Being canonical already, the joints

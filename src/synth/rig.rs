@@ -39,10 +39,7 @@ pub mod j {
     pub const WRIST: [usize; 2] = [20, 21];
 }
 
-/// Side index: 0 = left, 1 = right.
-pub const LEFT: usize = 0;
-/// Side index: 0 = left, 1 = right.
-pub const RIGHT: usize = 1;
+pub use crate::motion::side::{LEFT, RIGHT};
 
 /// +1 for the left side (+x), -1 for the right.
 pub fn side_sign(side: usize) -> f64 {

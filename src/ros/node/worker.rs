@@ -300,7 +300,8 @@ fn failed(job: &Job, message: &str, generator: &str, config: &WorkerConfig) -> O
 mod tests {
     use super::*;
     use crate::pipeline::test_support::{goal, humanoid};
-    use crate::pipeline::{Candidate, MotionSource, RapierChecker, UrdfRetargeter};
+    use crate::pipeline::{Candidate, MotionSource, RapierChecker, TargetRetargeter};
+    use crate::robot::Target;
 
     struct Panics;
     impl MotionSource for Panics {
@@ -395,7 +396,11 @@ mod tests {
         let h = humanoid();
         let mut service = MotionService {
             source: Box::new(Panics),
-            retargeter: Box::new(UrdfRetargeter::new(h.clone())),
+            retargeter: Box::new(TargetRetargeter::new(
+                Target::Humanoid((*h).clone()),
+                None,
+                "the t2m humanoid",
+            )),
             checker: Box::new(RapierChecker::new(h)),
             gate: crate::ros::params::NodeParams::default().gate(),
             world_frame: "world".into(),

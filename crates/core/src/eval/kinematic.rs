@@ -5,6 +5,7 @@
 //! interpretable where the learned evaluator's retrieval is a black box, and independent of it.
 //! Thresholds are set on the procedural corpus's families (`tests/eval_kinematic.rs`); the real
 //! MDM output in `../shared` ("a person is running in circle") is locomotion too.
+pub use crate::motion::side::Side;
 use crate::motion::skeleton::Skeleton;
 use ndarray::ArrayView3;
 use serde::{Deserialize, Serialize};
@@ -137,18 +138,6 @@ pub const CROUCH_WALK_MAX_SPEED_M_S: f32 = 1.3;
 pub const STANDING_MAX_DROP_M: f32 = 0.12;
 /// A toe within this of the lowest foot height is down (lunge stances).
 pub const TOE_DOWN_TOLERANCE_M: f32 = 0.05;
-
-/// Which side of the body.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Side {
-    /// The left side.
-    Left,
-    /// The right side.
-    Right,
-    /// Both sides (or neither side more).
-    Both,
-}
 
 /// What a motion does, coarsely.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -398,17 +387,6 @@ impl Direction {
             Direction::Backward => "backward",
             Direction::Left => "left",
             Direction::Right => "right",
-        }
-    }
-}
-
-impl Side {
-    /// `left`, `right`, `both`.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Side::Left => "left",
-            Side::Right => "right",
-            Side::Both => "both",
         }
     }
 }

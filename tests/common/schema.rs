@@ -1,5 +1,5 @@
 //! The wire layout of a serde message struct, read back through serde itself, and a parser for
-//! ROS 2 `.msg` files, so a test can compare the two field for field.
+//! ROS 2 `.msg` files, so `tests/ros_msgs.rs` can compare the two field for field.
 //!
 //! [`layout`] runs a value through a recording `serde::Serializer`: the field order and the
 //! primitive each field serialises as are exactly what the CDR encoder would write, so this checks
@@ -316,7 +316,7 @@ impl ser::SerializeStruct for Struct<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ros::msgs::{JointTrajectory, RosMsg};
+    use reindiffuse::ros::msgs::{JointTrajectory, RosMsg};
 
     #[test]
     fn layout_follows_serde_order_and_types() {
