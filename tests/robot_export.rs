@@ -377,7 +377,7 @@ fn talos_with_its_sole_frames_stands_on_the_ground_like_its_ankle_map() {
     // Feet on the ground: no collision point below it; on frames where the human foot is planted
     // (the map's own contact test on the 20 fps input; 20 fps frame t is 50 Hz frame 2.5 t) the
     // foot's lowest point is at the ground; the sole frames ride with their ankle links.
-    let contact = soles.targets(j.view()).unwrap().contact;
+    let contact = soles.targets(j.view(), 20.0).unwrap().contact;
     let mut heights = vec![];
     let mut poses = vec![];
     let (mut lowest, mut planted, mut worst_planted) = (f64::INFINITY, 0, 0.0f64);

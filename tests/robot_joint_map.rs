@@ -40,15 +40,16 @@ const MAX_AT_LIMIT_FRAMES: f64 = 0.05;
 const MAX_BODY_ERROR_M: f64 = 0.10;
 /// How far a planted foot's sole contact point may be from the ground, metres (issue 33).
 const MAX_SOLE_HEIGHT_M: f64 = 0.005;
-/// Not met yet on real 012314 (docs/robot.md, "Measured"): the right knee 12.6 cm off on one
-/// frame (a stance the G1's ankle roll, +-15 degrees, cannot make flat under the human's hips),
-/// a planted sole point 1.7 cm up where a foot lands; bounded at what the IK gives now.
-const REAL_MAX_BODY_ERROR_M: f64 = 0.13;
-const REAL_MAX_SOLE_HEIGHT_M: f64 = 0.02;
+/// Not met yet on real 012314 (docs/robot.md, "Measured"): the right knee 10.9 cm off in one
+/// deep stance (the human's knee 5 cm beside its foot's line, which the G1's ankle roll, +-15
+/// degrees, cannot follow with the sole flat), a planted sole point 7.3 mm up; bounded at what
+/// the IK gives now.
+const REAL_MAX_BODY_ERROR_M: f64 = 0.115;
+const REAL_MAX_SOLE_HEIGHT_M: f64 = 0.008;
 /// Not met yet on the shipped model's jump and run (landing frames; the run's right ankle
 /// 10.3 cm off on one): bounded at what the IK gives now.
 const JUMP_MAX_SOLE_HEIGHT_M: f64 = 0.015;
-const RUN_MAX_SOLE_HEIGHT_M: f64 = 0.008;
+const RUN_MAX_SOLE_HEIGHT_M: f64 = 0.0065;
 const RUN_MAX_BODY_ERROR_M: f64 = 0.11;
 /// The most joint-frames the rate limiter may hold back (issue 33).
 const MAX_HELD_BACK: f64 = 0.01;
@@ -71,7 +72,7 @@ struct Posture {
 
 /// Measures `traj` (at `RATE_HZ`, from `joints` at 20 fps) against issue 33's posture bounds.
 fn posture(m: &JointMap, joints: &ndarray::Array3<f32>, traj: &Trajectory) -> Posture {
-    let targets = m.targets(joints.view()).unwrap();
+    let targets = m.targets(joints.view(), 20.0).unwrap();
     let dofs = m.robot.num_dofs();
     let mut out = Posture::default();
     let mut counts = vec![0usize; dofs];

@@ -26,7 +26,7 @@ use super::joint_map::{JointMap, Segment};
 use super::model::{JointKind, Robot};
 use super::retarget::{validate_joints, FkError, RootPose, TrajFrame, Trajectory};
 use super::timing::values_at_limits;
-use crate::eval::physical::CONTACT_HEIGHT_M;
+use crate::eval::physical::{CONTACT_HEIGHT_M, SKATE_SPEED_M_S};
 use crate::motion::skeleton::T2M;
 
 /// Levenberg-Marquardt damping `λ` (units of the squared residual).
@@ -43,9 +43,10 @@ pub const IK_RESTART_ERROR_M: f64 = 0.1;
 /// running_in_circle_0, 16 on walk_pick_up_toolbox_2. Without it an upright human's pelvis frame
 /// leans back, and the robot's trunk lean became pelvis back + waist at its limit.
 pub const PELVIS_SPINE1_REST_PITCH_RAD: f64 = 15.0 * std::f64::consts::PI / 180.0;
-/// A human foot is planted (flat on the ground) when in contact ([`CONTACT_HEIGHT_M`]) with its
-/// heel-toe line, levelled by the rest pitch, within this of horizontal: heel strike and toe-off
-/// roll the foot and are left to the position targets.
+/// A human foot is planted (flat on the ground) when in contact ([`CONTACT_HEIGHT_M`]), slower
+/// than [`SKATE_SPEED_M_S`] (the paper's sliding threshold: a foot skimming the floor in a swing
+/// is not standing), with its heel-toe line, levelled by the rest pitch, within this of
+/// horizontal: heel strike and toe-off roll the foot and are left to the position targets.
 pub const PLANTED_MAX_PITCH_RAD: f64 = 20.0 * std::f64::consts::PI / 180.0;
 /// A planted foot holds one horizontal position per stance; a stance whose human foot drifts
 /// further than this from where it started is split (a shuffle, a slide of the generator).
@@ -174,9 +175,13 @@ impl JointMap {
         tg
     }
 
-    /// Scaled targets of joints `[T, 22, 3]` (HumanML3D, y up): `Self::segment_targets`,
-    /// all shifted vertically so that a planted human foot puts the robot's sole on the ground.
-    pub fn targets(&self, joints: ArrayView3<f32>) -> Result<Targets> {
+    /// Scaled targets of joints `[T, 22, 3]` (HumanML3D, y up) at `fps`:
+    /// `Self::segment_targets`, all shifted vertically so that a planted human foot puts the
+    /// robot's sole on the ground.
+    pub fn targets(&self, joints: ArrayView3<f32>, fps: f64) -> Result<Targets> {
+        if fps.is_nan() || fps <= 0.0 {
+            bail!("fps must be positive, got {fps}");
+        }
         validate_joints(&joints, self.skeleton.num_joints())?;
         let rest = self.rest_poses();
         let sk = self.skeleton;
@@ -262,14 +267,14 @@ impl JointMap {
         };
         if self.stance_position_weight > 0.0 || self.stance_orientation_weight > 0.0 {
             for side in 0..2 {
-                self.plant_foot(&mut targets, &frames, &rest, side);
+                self.plant_foot(&mut targets, &frames, fps, &rest, side);
             }
         }
         Ok(targets)
     }
 
     /// Flat stance feet for foot `side`: on each frame where the human foot is planted
-    /// ([`PLANTED_MAX_PITCH_RAD`]), the foot link's pose with its rest (flat) orientation turned
+    /// ([`PLANTED_MAX_PITCH_RAD`]; `frames` at `fps`), the foot link's pose with its rest (flat) orientation turned
     /// to the human heel-toe yaw, its lowest collision point at z = 0, its horizontal position
     /// the mean over the stance (split where the foot drifts [`STANCE_MAX_DRIFT_M`]); the
     /// mapped ankle / foot body's targets are moved with it (rigidly, at the zero pose's offset).
@@ -277,6 +282,7 @@ impl JointMap {
         &self,
         targets: &mut Targets,
         frames: &[Vec<Vector3<f64>>],
+        fps: f64,
         rest: &[Isometry3<f64>],
         side: usize,
     ) {
@@ -300,6 +306,21 @@ impl JointMap {
             .min(1.0)
             .asin();
         let mut yaw_prev = 0.0;
+        // The human foot's horizontal speed (the faster of ankle and toe, central differences).
+        let n = frames.len();
+        let speed: Vec<f64> = (0..n)
+            .map(|t| {
+                let (a, b) = (t.saturating_sub(1), (t + 1).min(n - 1));
+                if a == b {
+                    return 0.0;
+                }
+                let dt = (b - a) as f64 / fps;
+                [ankle, toe]
+                    .iter()
+                    .map(|&j| (frames[b][j] - frames[a][j]).xy().norm() / dt)
+                    .fold(0.0, f64::max)
+            })
+            .collect();
         // Per frame: the flat pose with the unheld horizontal position, if planted.
         let flat: Vec<Option<Isometry3<f64>>> = frames
             .iter()
@@ -314,7 +335,10 @@ impl JointMap {
                 };
                 yaw_prev = yaw;
                 let pitch = (-d.z).atan2(horizontal) - rest_pitch;
-                if !targets.contact[t][side] || pitch.abs() > PLANTED_MAX_PITCH_RAD {
+                if !targets.contact[t][side]
+                    || speed[t] > SKATE_SPEED_M_S
+                    || pitch.abs() > PLANTED_MAX_PITCH_RAD
+                {
                     return None;
                 }
                 let rot =
@@ -381,7 +405,7 @@ impl JointMap {
         joints: ArrayView3<f32>,
         fps: f64,
     ) -> Result<(Trajectory, Targets)> {
-        let targets = self.targets(joints)?;
+        let targets = self.targets(joints, fps)?;
         Ok((self.retarget_targets(&targets, fps)?, targets))
     }
 

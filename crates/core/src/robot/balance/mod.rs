@@ -247,7 +247,7 @@ impl BalanceFilter {
         rate_hz: f64,
         params: &BalanceParams,
     ) -> Result<(Trajectory, BalanceReport)> {
-        let targets = self.map().targets(joints)?;
+        let targets = self.map().targets(joints, fps)?;
         let n_in = targets.positions.len();
         let times = resampled_times(n_in, fps, rate_hz)?;
         let mut shift_in = vec![[0.0f64; 2]; n_in];
