@@ -374,30 +374,43 @@ fn robot_map_g1_at_50_hz_names_its_joints_and_publishes_its_urdf() {
         "trajectory_lead_s:=2.0",
         "trajectory_accelerations:=true",
     ]);
-    let g1_joints = |names: Vec<&str>| {
-        assert_eq!(names.len(), 29, "{names:?}");
-        assert_eq!(names[0], "left_hip_pitch_joint", "{names:?}");
-        assert!(!names.contains(&movable_joints()[0].as_str()), "{names:?}");
-    };
-    let spaced_50_hz = |times: Vec<f64>| {
-        // 3 s at 20 fps span 2.95 s: 148 points at 50 Hz.
-        for (i, t) in times.iter().enumerate() {
-            assert!(
-                (t - i as f64 * 0.02).abs() < 1e-6,
-                "point {i} at {t} s, not {} (50 Hz)",
-                i as f64 * 0.02
-            );
-        }
-    };
-    // Without ROS: the goal CLI's MotionResult.
-    let r = h.goal_cli(&[]);
+    g1_goal_result(&h.goal_cli(&[]));
+    if let Some(py) = python() {
+        g1_over_rclpy(&py, h.domain);
+    }
+    let (status, log) = node.stop();
+    assert!(status.success(), "motion_node exit {status}: {log}");
+    assert!(log.contains("robot g1_29dof_rev_1_0 (29 joints)"), "{log}");
+}
+
+/// The G1's 29 joints, in URDF order, none of the humanoid's.
+fn assert_g1_joints(names: Vec<&str>) {
+    assert_eq!(names.len(), 29, "{names:?}");
+    assert_eq!(names[0], "left_hip_pitch_joint", "{names:?}");
+    assert!(!names.contains(&movable_joints()[0].as_str()), "{names:?}");
+}
+
+/// Points 0.02 s apart from 0 (50 Hz).
+fn assert_spaced_50_hz(times: Vec<f64>) {
+    for (i, t) in times.iter().enumerate() {
+        assert!(
+            (t - i as f64 * 0.02).abs() < 1e-6,
+            "point {i} at {t} s, not {} (50 Hz)",
+            i as f64 * 0.02
+        );
+    }
+}
+
+/// Without ROS: the goal CLI's MotionResult of a 3 s goal on the G1 at 50 Hz (2.95 s at 20 fps:
+/// 148 points), balance-filtered and checked.
+fn g1_goal_result(r: &Value) {
     assert!(
         r["status"] == 0 || r["status"] == 4,
         "{}",
         r["status_message"]
     );
     let tr = &r["trajectory"];
-    g1_joints(
+    assert_g1_joints(
         tr["joint_names"]
             .as_array()
             .unwrap()
@@ -408,7 +421,7 @@ fn robot_map_g1_at_50_hz_names_its_joints_and_publishes_its_urdf() {
     let points = tr["points"].as_array().unwrap();
     assert_eq!(points.len(), 148);
     assert_eq!(r["root_poses"].as_array().unwrap().len(), 148);
-    spaced_50_hz(
+    assert_spaced_50_hz(
         points
             .iter()
             .map(|p| {
@@ -425,100 +438,99 @@ fn robot_map_g1_at_50_hz_names_its_joints_and_publishes_its_urdf() {
     assert_eq!(r["physics"]["dynamics_checked"], Value::Bool(true));
     assert_eq!(r["physics"]["balance_filtered"], Value::Bool(true));
     assert!(r["physics"]["max_effort_ratio"].as_f64().unwrap() > 0.0);
+}
 
-    // rclpy: /motion_trajectory and the latched /robot_description.
-    if let Some(py) = python() {
-        let v = peer(
-            &py,
-            h.domain,
-            &[
-                "trajectory",
-                "--text",
-                "a person walks forward",
-                "--timeout",
-                "60",
-            ],
-        );
-        g1_joints(
-            v["joint_names"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|n| n.as_str().unwrap())
-                .collect(),
-        );
-        // Default duration 4 s: 80 frames at 20 fps span 3.95 s, 198 points at 50 Hz.
-        assert_eq!(v["points"].as_u64(), Some(198));
-        spaced_50_hz(
-            v["times"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|t| t.as_f64().unwrap())
-                .collect(),
-        );
-        assert!(v["n_positions"]
+/// rclpy on `domain`: /motion_trajectory (the default 4 s goal: 198 points at 50 Hz, stamped
+/// the publish time + 2 s), the latched /robot_description, diagnostics and playback at the
+/// output rate.
+fn g1_over_rclpy(py: &str, domain: u32) {
+    let v = peer(
+        py,
+        domain,
+        &[
+            "trajectory",
+            "--text",
+            "a person walks forward",
+            "--timeout",
+            "60",
+        ],
+    );
+    assert_g1_joints(
+        v["joint_names"]
             .as_array()
             .unwrap()
             .iter()
-            .all(|n| n.as_u64() == Some(29)));
-        assert!(
-            v["accelerations"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .all(|n| n.as_u64() == Some(29)),
-            "trajectory_accelerations:=true fills the accelerations"
-        );
-        assert_eq!(v["finite"], Value::Bool(true));
-        // trajectory_lead_s:=2.0: stamped the time of publishing + 2 s, both trajectories.
-        let now = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
+            .map(|n| n.as_str().unwrap())
+            .collect(),
+    );
+    // Default duration 4 s: 80 frames at 20 fps span 3.95 s, 198 points at 50 Hz.
+    assert_eq!(v["points"].as_u64(), Some(198));
+    assert_spaced_50_hz(
+        v["times"]
+            .as_array()
             .unwrap()
-            .as_secs_f64();
-        let stamp = v["stamp_s"].as_f64().unwrap();
-        let since_publish = now + 2.0 - stamp;
-        assert!(
-            (0.0..30.0).contains(&since_publish),
-            "stamp {stamp}, now {now}: not the publish time + 2 s"
-        );
-        assert_eq!(v["root"]["stamp_s"], v["stamp_s"]);
-        assert_eq!(v["root"]["joint_names"], serde_json::json!(["pelvis"]));
-        assert_eq!(v["root"]["points"].as_u64(), Some(198));
-        let desc = v["robot_description"].as_str().unwrap();
-        assert!(
-            desc.contains("g1_29dof_rev_1_0"),
-            "{}",
-            &desc[..desc.len().min(300)]
-        );
-        assert!(desc.contains("left_hip_pitch_joint"));
-        let retargeter = v["diagnostics"]["values"]["retargeter"]
-            .as_str()
-            .unwrap_or("");
-        assert!(
-            retargeter.contains("g1.yaml") && retargeter.contains("50 Hz"),
-            "{}",
-            v["diagnostics"]
-        );
-        // Playback replays at the output rate with the G1's joints.
-        let v = peer(&py, h.domain, &["playback", "--timeout", "60"]);
-        let rate = (v["count"].as_u64().unwrap() - 1) as f64 / v["span_s"].as_f64().unwrap();
-        assert!(
-            (30.0..=70.0).contains(&rate),
-            "joint_states at {rate:.1} Hz, expected ~50 (the output rate)"
-        );
-        g1_joints(
-            v["names"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|n| n.as_str().unwrap())
-                .collect(),
-        );
-    }
-    let (status, log) = node.stop();
-    assert!(status.success(), "motion_node exit {status}: {log}");
-    assert!(log.contains("robot g1_29dof_rev_1_0 (29 joints)"), "{log}");
+            .iter()
+            .map(|t| t.as_f64().unwrap())
+            .collect(),
+    );
+    assert!(v["n_positions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|n| n.as_u64() == Some(29)));
+    assert!(
+        v["accelerations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|n| n.as_u64() == Some(29)),
+        "trajectory_accelerations:=true fills the accelerations"
+    );
+    assert_eq!(v["finite"], Value::Bool(true));
+    // trajectory_lead_s:=2.0: stamped the time of publishing + 2 s, both trajectories.
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64();
+    let stamp = v["stamp_s"].as_f64().unwrap();
+    let since_publish = now + 2.0 - stamp;
+    assert!(
+        (0.0..30.0).contains(&since_publish),
+        "stamp {stamp}, now {now}: not the publish time + 2 s"
+    );
+    assert_eq!(v["root"]["stamp_s"], v["stamp_s"]);
+    assert_eq!(v["root"]["joint_names"], serde_json::json!(["pelvis"]));
+    assert_eq!(v["root"]["points"].as_u64(), Some(198));
+    let desc = v["robot_description"].as_str().unwrap();
+    assert!(
+        desc.contains("g1_29dof_rev_1_0"),
+        "{}",
+        &desc[..desc.len().min(300)]
+    );
+    assert!(desc.contains("left_hip_pitch_joint"));
+    let retargeter = v["diagnostics"]["values"]["retargeter"]
+        .as_str()
+        .unwrap_or("");
+    assert!(
+        retargeter.contains("g1.yaml") && retargeter.contains("50 Hz"),
+        "{}",
+        v["diagnostics"]
+    );
+    // Playback replays at the output rate with the G1's joints.
+    let v = peer(py, domain, &["playback", "--timeout", "60"]);
+    let rate = (v["count"].as_u64().unwrap() - 1) as f64 / v["span_s"].as_f64().unwrap();
+    assert!(
+        (30.0..=70.0).contains(&rate),
+        "joint_states at {rate:.1} Hz, expected ~50 (the output rate)"
+    );
+    assert_g1_joints(
+        v["names"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|n| n.as_str().unwrap())
+            .collect(),
+    );
 }
 
 #[test]

@@ -174,20 +174,47 @@ impl DynamicsModel {
         Ok(finite_difference_states(traj))
     }
 
-    /// Runs the check on a trajectory of this robot.
+    /// Runs the check on a trajectory of this robot. The frames are independent (each its own
+    /// inverse dynamics and contact problem), so they are split over up to
+    /// [`CHECK_THREADS`] threads; the report is the same whatever the split.
     pub fn check(&self, traj: &Trajectory, params: &DynamicsParams) -> Result<DynamicsReport> {
         let states = self.states(traj)?;
-        let mut ws = Workspace::default();
+        let threads = std::thread::available_parallelism()
+            .map_or(1, |n| n.get())
+            .clamp(1, CHECK_THREADS);
+        let chunk = states.len().div_ceil(threads).max(1);
+        let check_part = |first: usize, part: &[OwnedState]| -> Result<Vec<DynamicsFrame>> {
+            let mut ws = Workspace::default();
+            part.iter()
+                .enumerate()
+                .map(|(i, s)| {
+                    let k = first + i;
+                    let f = self
+                        .check_state(&s.view(), params, &mut ws)
+                        .with_context(|| format!("dynamics of frame {k}"))?;
+                    Ok(DynamicsFrame {
+                        frame: k,
+                        t_s: traj.frames[k].t_s,
+                        ..f
+                    })
+                })
+                .collect()
+        };
+        let check_part = &check_part;
+        let parts: Vec<Result<Vec<DynamicsFrame>>> = std::thread::scope(|scope| {
+            let handles: Vec<_> = states
+                .chunks(chunk)
+                .enumerate()
+                .map(|(c, part)| scope.spawn(move || check_part(c * chunk, part)))
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().expect("a dynamics check thread panicked"))
+                .collect()
+        });
         let mut frames = Vec::with_capacity(states.len());
-        for (k, s) in states.iter().enumerate() {
-            let f = self
-                .check_state(&s.view(), params, &mut ws)
-                .with_context(|| format!("dynamics of frame {k}"))?;
-            frames.push(DynamicsFrame {
-                frame: k,
-                t_s: traj.frames[k].t_s,
-                ..f
-            });
+        for part in parts {
+            frames.extend(part?);
         }
         Ok(DynamicsReport::from_frames(
             frames,
@@ -349,6 +376,11 @@ impl DynamicsModel {
         })
     }
 }
+
+/// Most threads [`DynamicsModel::check`] splits a trajectory's frames over: this box's two
+/// cores (the node checks after sampling, when the other core is free); measured in
+/// docs/robot.md.
+pub const CHECK_THREADS: usize = 2;
 
 /// The balance part of one frame's check ([`DynamicsModel::zmp_frames`]): the same values as
 /// the [`DynamicsFrame`] fields of the same names.
