@@ -16,7 +16,7 @@ use std::path::Path;
 const RATE_HZ: f64 = 50.0;
 /// Share of contact frames with the ZMP within 2 cm of the support that the filter reaches on
 /// the real motion, the walk, the wave and the kick (the bound; measured 97-100 % with
-/// the default 3 passes, the kick's one-legged stance with its foot moved 7.4 cm).
+/// the default 3 passes, the kick's one-legged stance with its foot moved 3.3 cm).
 const MIN_BALANCED_FRACTION: f64 = 0.95;
 /// The body-tracking tolerance: after the filter no mapped body is farther than this from its
 /// target, metres ...

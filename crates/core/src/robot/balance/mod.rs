@@ -522,7 +522,7 @@ pub fn body_shares(map: &JointMap, swing: &[[f64; 2]], params: &BalanceParams) -
 /// The targets with every mapped body moved horizontally by its share (`shares`, per input frame
 /// and body: [`body_shares`]) of `shift` (per input frame), and by its share (`foot_shares`, per
 /// body: [`foot_offset_shares`]) of each foot's displacement (`feet`, per input frame:
-/// [`foot_displacements`]).
+/// [`foot_displacements`]), its planted feet's flat poses (`Targets::stance`) with them.
 pub fn shift_targets(
     targets: &Targets,
     shift: &[[f64; 2]],
@@ -535,6 +535,15 @@ pub fn shift_targets(
         for ((p, w), fw) in frame.iter_mut().zip(share).zip(foot_shares) {
             p.x += w * s[0] + fw[0] * f[0][0] + fw[1] * f[1][0];
             p.y += w * s[1] + fw[0] * f[0][1] + fw[1] * f[1][1];
+        }
+    }
+    // A planted foot's flat pose (the IK's stance task) moves with it.
+    for (stance, f) in out.stance.iter_mut().zip(feet) {
+        for (pose, d) in stance.iter_mut().zip(f) {
+            if let Some(pose) = pose {
+                pose.translation.vector.x += d[0];
+                pose.translation.vector.y += d[1];
+            }
         }
     }
     out
