@@ -240,6 +240,9 @@ impl BalanceFilter {
     /// Retargets `joints` `[T, 22, 3]` at `fps` to `rate_hz` and balances the result: returns
     /// the kept trajectory (its `fk_error` measured against the unshifted targets) and the
     /// report.
+    // Over 120 lines: the first retarget and check, then the passes, which share their state
+    // (the shift and the feet's offsets so far, the measured ratio, the best pass) from one to
+    // the next; each step of a pass is a call.
     pub fn retarget(
         &self,
         joints: ArrayView3<f32>,
@@ -294,34 +297,19 @@ impl BalanceFilter {
             if let Some(prev) = &prev_com {
                 ratio = measured_ratio(prev, &com, &last_applied).unwrap_or(ratio);
             }
+            let ground_m = params.dynamics.ground_height_m;
             let frames: Vec<ShiftFrame> = report
                 .iter()
                 .zip(&times)
                 .map(|(f, &t)| ShiftFrame {
                     stance: stance_of(f, t * fps, &stances),
-                    zmp_m: if f.flight { None } else { f.zmp_m },
-                    support_m: f.support_polygon_m.clone(),
-                    com_height_m: f.com_m[2] - params.dynamics.ground_height_m,
-                    com_accel_z_mps2: f.com_acceleration_mps2[2],
-                    com_accel_xy_mps2: [f.com_acceleration_mps2[0], f.com_acceleration_mps2[1]],
-                    shift_bounds_m: [[-max * ratio; 2], [max * ratio; 2]],
+                    ..ShiftFrame::of(f, ground_m, max * ratio)
                 })
                 .collect();
             // The pelvis shift so far, at the input frames: what the CoM may still move.
-            let bounds: Vec<[[f64; 2]; 2]> = shift_in
-                .iter()
-                .map(|s| {
-                    [
-                        [(-max - s[0]) * ratio, (-max - s[1]) * ratio],
-                        [(max - s[0]) * ratio, (max - s[1]) * ratio],
-                    ]
-                })
-                .collect();
+            let bounds = remaining_bounds(&shift_in, max, ratio);
             let feet = FootOffsets {
-                bounds_m: offsets
-                    .iter()
-                    .map(|o| [[-fmax - o[0], -fmax - o[1]], [fmax - o[0], fmax - o[1]]])
-                    .collect(),
+                bounds_m: remaining_bounds(&offsets, fmax, 1.0),
             };
             let sol = timed(&mut tm.qp_s, || {
                 com_shift_in(
@@ -333,28 +321,9 @@ impl BalanceFilter {
                     &params.shift,
                 )
             })?;
-            for (o, d) in offsets.iter_mut().zip(&sol.foot_offsets_m) {
-                for a in 0..2 {
-                    o[a] = (o[a] + d[a]).clamp(-fmax, fmax);
-                }
-            }
-            let delta_in = sol.shift_m;
+            add_clamped(&mut offsets, &sol.foot_offsets_m, 1.0, fmax);
             // The pelvis shift that moves the CoM by delta, at the input frames.
-            let step_in: Vec<[f64; 2]> = delta_in
-                .iter()
-                .map(|d| [d[0] / ratio, d[1] / ratio])
-                .collect();
-            let old = shift_in.clone();
-            for (s, d) in shift_in.iter_mut().zip(&step_in) {
-                for a in 0..2 {
-                    s[a] = (s[a] + d[a]).clamp(-max, max);
-                }
-            }
-            let applied: Vec<[f64; 2]> = shift_in
-                .iter()
-                .zip(&old)
-                .map(|(n, o)| [n[0] - o[0], n[1] - o[1]])
-                .collect();
+            let applied = add_clamped(&mut shift_in, &sol.shift_m, 1.0 / ratio, max);
             last_applied = apply_basis(&basis, &applied);
             prev_com = Some(com);
             let feet_in = foot_displacements(&stances, &offsets, n_in);
@@ -372,11 +341,7 @@ impl BalanceFilter {
             })?;
             let s = BalanceSummary::of_zmp(&r, &t);
             if s.zmp_balanced_fraction > best.0 {
-                best_shift = shift_in
-                    .iter()
-                    .map(|s| s[0].hypot(s[1]))
-                    .fold(0.0, f64::max);
-                best_foot = offsets.iter().map(|o| o[0].hypot(o[1])).fold(0.0, f64::max);
+                (best_shift, best_foot) = (largest(&shift_in), largest(&offsets));
                 best = (s.zmp_balanced_fraction, pass, t.clone(), r.clone());
             } else {
                 // A pass that balances no more frames than the best: what is left is beyond
@@ -438,6 +403,55 @@ impl BalanceFilter {
         traj.limits = Some(limit_report(&self.map().robot, &traj, held));
         Ok(traj)
     }
+}
+
+impl ShiftFrame {
+    /// The programme's view of a checked frame: its ZMP (none in flight), support and centre of
+    /// mass above `ground_m`, its shift within `±bound_m` per axis, no foot offset.
+    fn of(f: &ZmpFrame, ground_m: f64, bound_m: f64) -> Self {
+        let a = f.com_acceleration_mps2;
+        ShiftFrame {
+            zmp_m: if f.flight { None } else { f.zmp_m },
+            support_m: f.support_polygon_m.clone(),
+            com_height_m: f.com_m[2] - ground_m,
+            com_accel_z_mps2: a[2],
+            com_accel_xy_mps2: [a[0], a[1]],
+            shift_bounds_m: [[-bound_m; 2], [bound_m; 2]],
+            stance: None,
+        }
+    }
+}
+
+/// Per value, how far it may still move within `±max` per axis (`[[x_min, y_min], [x_max,
+/// y_max]]`), times `scale`.
+fn remaining_bounds(acc: &[[f64; 2]], max: f64, scale: f64) -> Vec<[[f64; 2]; 2]> {
+    acc.iter()
+        .map(|v| {
+            [
+                [0, 1].map(|a| (-max - v[a]) * scale),
+                [0, 1].map(|a| (max - v[a]) * scale),
+            ]
+        })
+        .collect()
+}
+
+/// Adds `scale` times `step` to `acc`, each axis held within `±max`; returns what was added.
+fn add_clamped(acc: &mut [[f64; 2]], step: &[[f64; 2]], scale: f64, max: f64) -> Vec<[f64; 2]> {
+    acc.iter_mut()
+        .zip(step)
+        .map(|(v, d)| {
+            [0, 1].map(|a| {
+                let old = v[a];
+                v[a] = (old + scale * d[a]).clamp(-max, max);
+                v[a] - old
+            })
+        })
+        .collect()
+}
+
+/// The largest horizontal length among `values`.
+fn largest(values: &[[f64; 2]]) -> f64 {
+    values.iter().map(|v| v[0].hypot(v[1])).fold(0.0, f64::max)
 }
 
 /// Per input frame (at `fps`) and foot (left, right), 1 where the foot swings: off the floor on

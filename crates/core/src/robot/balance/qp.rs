@@ -313,34 +313,7 @@ pub fn com_shift_in(
             combine(sd.iter().map(|&(c, v)| (v, &shift[c][..])))
         })
         .collect();
-    let y = |row: &[(usize, f64)]| -> Vec<(usize, f64)> {
-        row.iter().map(|&(j, w)| (m + j, w)).collect()
-    };
-    let mut obj = Quadratic::new(slack, nv);
-    for f in frames {
-        if let Some(i) = f.stance {
-            obj.add(params.w_foot_offset, &[(ox + i, 1.0)], 0.0);
-            obj.add(params.w_foot_offset, &[(oy + i, 1.0)], 0.0);
-        }
-    }
-    for (k, frame) in frames.iter().enumerate() {
-        let mut terms = vec![(params.w_shift, shift[k].clone())];
-        if k + 1 < n {
-            let v = 1.0 / dt_s;
-            let vel = combine([(v, &shift[k + 1][..]), (-v, &shift[k][..])]);
-            terms.push((params.w_velocity, vel));
-        }
-        terms.push((params.w_accel, accel[k].clone()));
-        for (w, row) in &terms {
-            obj.add(*w, row, 0.0);
-            obj.add(*w, &y(row), 0.0);
-        }
-        if frame.zmp_m.is_none() {
-            // Ballistic flight: the shifted horizontal acceleration is zero.
-            obj.add(params.w_flight, &accel[k], -frame.com_accel_xy_mps2[0]);
-            obj.add(params.w_flight, &y(&accel[k]), -frame.com_accel_xy_mps2[1]);
-        }
-    }
+    let mut obj = smoothness(frames, &shift, &accel, m, (ox, oy, slack), nv, dt_s, params);
     let mut rows: Vec<(Vec<(usize, f64)>, f64)> = vec![];
     for (ci, &k) in contact.iter().enumerate() {
         let f = &frames[k];
@@ -380,6 +353,62 @@ pub fn com_shift_in(
             rows.push((vec![(var, -1.0)], -b[0][a].min(b[1][a])));
         }
     }
+    let x = solve(&obj, &rows, nv)?;
+    Ok(ShiftSolution {
+        shift_m: (0..m).map(|j| [x[j], x[m + j]]).collect(),
+        foot_offsets_m: (0..no).map(|i| [x[ox + i], x[oy + i]]).collect(),
+    })
+}
+
+/// The programme's quadratic terms: each frame's shift, its rate and its acceleration over the
+/// `m` variables per axis (`shift`, `accel`: the x rows), the horizontal acceleration in flight,
+/// the feet's offsets (at `ox`, `oy`) per frame they move; the slacks (from `slack`) enter
+/// linearly and are added by the caller.
+#[allow(clippy::too_many_arguments)]
+fn smoothness(
+    frames: &[ShiftFrame],
+    shift: &[Vec<(usize, f64)>],
+    accel: &[Vec<(usize, f64)>],
+    m: usize,
+    (ox, oy, slack): (usize, usize, usize),
+    nv: usize,
+    dt_s: f64,
+    params: &ShiftParams,
+) -> Quadratic {
+    let n = frames.len();
+    let y = |row: &[(usize, f64)]| -> Vec<(usize, f64)> {
+        row.iter().map(|&(j, w)| (m + j, w)).collect()
+    };
+    let mut obj = Quadratic::new(slack, nv);
+    for f in frames {
+        if let Some(i) = f.stance {
+            obj.add(params.w_foot_offset, &[(ox + i, 1.0)], 0.0);
+            obj.add(params.w_foot_offset, &[(oy + i, 1.0)], 0.0);
+        }
+    }
+    for (k, frame) in frames.iter().enumerate() {
+        let mut terms = vec![(params.w_shift, shift[k].clone())];
+        if k + 1 < n {
+            let v = 1.0 / dt_s;
+            let vel = combine([(v, &shift[k + 1][..]), (-v, &shift[k][..])]);
+            terms.push((params.w_velocity, vel));
+        }
+        terms.push((params.w_accel, accel[k].clone()));
+        for (w, row) in &terms {
+            obj.add(*w, row, 0.0);
+            obj.add(*w, &y(row), 0.0);
+        }
+        if frame.zmp_m.is_none() {
+            // Ballistic flight: the shifted horizontal acceleration is zero.
+            obj.add(params.w_flight, &accel[k], -frame.com_accel_xy_mps2[0]);
+            obj.add(params.w_flight, &y(&accel[k]), -frame.com_accel_xy_mps2[1]);
+        }
+    }
+    obj
+}
+
+/// Minimises `obj` over `nv` variables subject to `rows` (`row·x ≤ rhs`) with Clarabel.
+fn solve(obj: &Quadratic, rows: &[(Vec<(usize, f64)>, f64)], nv: usize) -> Result<Vec<f64>> {
     let p = obj.upper(nv);
     let (mut ai, mut aj, mut av, mut b) = (vec![], vec![], vec![], vec![]);
     for (r, (row, rhs)) in rows.iter().enumerate() {
@@ -411,11 +440,7 @@ pub fn com_shift_in(
         SolverStatus::Solved | SolverStatus::AlmostSolved => {}
         s => bail!("balance: the QP ended {s:?}"),
     }
-    let x = &solver.solution.x;
-    Ok(ShiftSolution {
-        shift_m: (0..m).map(|j| [x[j], x[m + j]]).collect(),
-        foot_offsets_m: (0..no).map(|i| [x[ox + i], x[oy + i]]).collect(),
-    })
+    Ok(solver.solution.x)
 }
 
 #[cfg(test)]
