@@ -223,17 +223,14 @@ mod tests {
     /// humanoid's trajectory, and a checker without dynamics, leave them empty.
     #[test]
     fn the_dynamics_fields_are_filled_for_the_g1_not_for_the_humanoid() {
-        use super::super::test_support::{corpus_walk, g1};
+        use super::super::test_support::{corpus_walk, dynamics_model, g1};
         use super::super::TargetRetargeter;
         use crate::robot::Target;
         let h = humanoid();
         let dynamics = crate::robot::dynamics::DynamicsParams::default();
         let c = corpus_walk(4);
         let g1 = g1();
-        let Target::Mapped(map) = &g1 else {
-            unreachable!()
-        };
-        let model = DynamicsModel::from_map(map).unwrap();
+        let model = dynamics_model(&g1);
         let mut ck = RapierChecker::new(h.clone()).with_dynamics(model.clone(), dynamics, false);
         assert!(ck.name().contains("robot::dynamics on"), "{}", ck.name());
         let traj = TargetRetargeter::new(g1.clone(), Some(50.0), "g1")
@@ -291,17 +288,13 @@ mod tests {
     /// fresh check of the trajectory; a carried check with other parameters is not used.
     #[test]
     fn the_balance_filters_dynamics_check_is_used_not_repeated() {
-        use super::super::test_support::{corpus_walk, g1};
+        use super::super::test_support::{corpus_walk, dynamics_model, g1};
         use super::super::TargetRetargeter;
-        use crate::robot::Target;
         let h = humanoid();
         let dp = crate::robot::dynamics::DynamicsParams::default();
         let c = corpus_walk(4);
         let g1 = g1();
-        let Target::Mapped(map) = &g1 else {
-            unreachable!()
-        };
-        let model = DynamicsModel::from_map(map).unwrap();
+        let model = dynamics_model(&g1);
         let rt = TargetRetargeter::with_balance(
             g1.clone(),
             Some(50.0),

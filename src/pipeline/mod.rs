@@ -491,6 +491,16 @@ pub(crate) mod test_support {
         crate::robot::Target::load(None, Some(&map)).expect("urdf/g1.yaml")
     }
 
+    /// The dynamics model of a joint-mapped target such as [`g1`]'s.
+    pub(crate) fn dynamics_model(
+        target: &crate::robot::Target,
+    ) -> crate::robot::dynamics::DynamicsModel {
+        let crate::robot::Target::Mapped(map) = target else {
+            panic!("the dynamics model needs a joint-mapped robot")
+        };
+        crate::robot::dynamics::DynamicsModel::from_map(map).expect("its dynamics model")
+    }
+
     /// A corpus walk (`synth::generate_family`) at 20 fps.
     pub(crate) fn corpus_walk(seed: u64) -> super::Candidate {
         use rand::SeedableRng;

@@ -135,7 +135,7 @@ impl Retargeter for TargetRetargeter {
 
 #[cfg(test)]
 mod tests {
-    use super::super::test_support::{corpus_walk, g1, goal, humanoid};
+    use super::super::test_support::{corpus_walk, dynamics_model, g1, goal, humanoid};
     use super::super::{MotionSource, StandInGenerator};
     use super::*;
 
@@ -164,7 +164,6 @@ mod tests {
     #[test]
     fn the_g1_walk_is_published_balance_filtered_unless_turned_off() {
         use crate::robot::balance::BalanceSummary;
-        use crate::robot::dynamics::DynamicsModel;
         // The node's default (`balance_filter: true`, `balance_passes: 6`).
         let balance = Some(crate::robot::balance::BalanceParams::default());
         let c = corpus_walk(3);
@@ -194,10 +193,7 @@ mod tests {
             })
             .fold(0.0f64, f64::max);
         assert!(moved_m > 0.005, "the pelvis moved at most {moved_m} m");
-        let Target::Mapped(map) = on.target() else {
-            unreachable!()
-        };
-        let model = DynamicsModel::from_map(map).unwrap();
+        let model = dynamics_model(on.target());
         let dp = crate::robot::dynamics::DynamicsParams::default();
         let balanced = |t: &crate::robot::Trajectory| {
             BalanceSummary::of(&model.check(t, &dp).unwrap(), t).zmp_balanced_fraction

@@ -454,6 +454,47 @@ fn largest(values: &[[f64; 2]]) -> f64 {
     values.iter().map(|v| v[0].hypot(v[1])).fold(0.0, f64::max)
 }
 
+/// The output frames (at `times`) within [`SWING_MARGIN_S`] of time `t_s`.
+fn frames_near<'a>(
+    report: &'a [ZmpFrame],
+    times: &'a [f64],
+    t_s: f64,
+) -> impl Iterator<Item = &'a ZmpFrame> {
+    times
+        .iter()
+        .zip(report)
+        .filter(move |(tk, _)| (**tk - t_s).abs() <= SWING_MARGIN_S)
+        .map(|(_, f)| f)
+}
+
+/// A foot's end of a leg: one of its joints (ankle, toe) or its knee, with its side (0 left,
+/// 1 right).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum LegEnd {
+    Foot(usize),
+    Knee(usize),
+}
+
+/// Which [`LegEnd`] each mapped body is, if any.
+fn leg_ends(map: &JointMap) -> Vec<Option<LegEnd>> {
+    let sk = map.skeleton;
+    let feet = [sk.left_foot, sk.right_foot];
+    let knees = [sk.joint_index("left_knee"), sk.joint_index("right_knee")];
+    map.bodies
+        .iter()
+        .map(|b| {
+            let foot = (0..2)
+                .find(|&f| feet[f].contains(&b.joint))
+                .map(LegEnd::Foot);
+            foot.or_else(|| {
+                (0..2)
+                    .find(|&f| knees[f] == Some(b.joint))
+                    .map(LegEnd::Knee)
+            })
+        })
+        .collect()
+}
+
 /// Per input frame (at `fps`) and foot (left, right), 1 where the foot swings: off the floor on
 /// every output frame (at `times`) within [`SWING_MARGIN_S`], else 0, averaged with its two
 /// neighbours (a swing's first and last input frames take half: they are a margin away from any
@@ -461,13 +502,8 @@ fn largest(values: &[[f64; 2]]) -> f64 {
 fn swing_weights(report: &[ZmpFrame], times: &[f64], fps: f64, n_in: usize) -> Vec<[f64; 2]> {
     let off: Vec<[f64; 2]> = (0..n_in)
         .map(|j| {
-            let t = j as f64 / fps;
-            let near = times
-                .iter()
-                .zip(report)
-                .filter(|(tk, _)| (**tk - t).abs() <= SWING_MARGIN_S);
             let mut w = [1.0, 1.0];
-            for (_, f) in near {
+            for f in frames_near(report, times, j as f64 / fps) {
                 for (foot, wf) in w.iter_mut().enumerate() {
                     if f.feet_in_contact[foot] || f.flight {
                         *wf = 0.0;
@@ -507,25 +543,26 @@ pub fn body_shares(map: &JointMap, swing: &[[f64; 2]], params: &BalanceParams) -
         out
     };
     let legs = [leg_of(sk.left_foot[0]), leg_of(sk.right_foot[0])];
-    let feet = [sk.left_foot, sk.right_foot];
-    let knees = [sk.joint_index("left_knee"), sk.joint_index("right_knee")];
+    let ends = leg_ends(map);
     swing
         .iter()
         .map(|sw| {
             map.bodies
                 .iter()
-                .map(|b| {
+                .zip(&ends)
+                .map(|(b, end)| {
                     let foot_share = |f: usize| params.swing_foot_share * sw[f];
-                    if let Some(f) = (0..2).find(|&f| feet[f].contains(&b.joint)) {
-                        foot_share(f)
-                    } else if let Some(f) = (0..2).find(|&f| knees[f] == Some(b.joint)) {
-                        KNEE_SHIFT_SHARE + (1.0 - KNEE_SHIFT_SHARE) * foot_share(f)
-                    } else if legs.iter().any(|l| l.contains(&b.joint))
-                        || sk.parents[b.joint].is_none()
-                    {
-                        1.0
-                    } else {
-                        params.upper_body_share
+                    match end {
+                        Some(LegEnd::Foot(f)) => foot_share(*f),
+                        Some(LegEnd::Knee(f)) => {
+                            KNEE_SHIFT_SHARE + (1.0 - KNEE_SHIFT_SHARE) * foot_share(*f)
+                        }
+                        None if legs.iter().any(|l| l.contains(&b.joint))
+                            || sk.parents[b.joint].is_none() =>
+                        {
+                            1.0
+                        }
+                        None => params.upper_body_share,
                     }
                 })
                 .collect()
@@ -573,14 +610,8 @@ pub fn stance_phases(
     n_in: usize,
 ) -> [Vec<(usize, usize)>; 2] {
     [0, 1].map(|foot| {
-        let planted = |j: usize| {
-            let t = j as f64 / fps;
-            times
-                .iter()
-                .zip(report)
-                .filter(|(tk, _)| (**tk - t).abs() <= SWING_MARGIN_S)
-                .all(|(_, f)| f.feet_in_contact[foot])
-        };
+        let planted =
+            |j: usize| frames_near(report, times, j as f64 / fps).all(|f| f.feet_in_contact[foot]);
         let mut phases: Vec<(usize, usize)> = vec![];
         for j in (0..n_in).filter(|&j| planted(j)) {
             match phases.last_mut() {
@@ -640,20 +671,13 @@ pub fn foot_displacements(
 /// Per mapped body, its share of the left and right foot's displacement: the foot's bodies all
 /// of it, its knee [`KNEE_SHIFT_SHARE`].
 pub fn foot_offset_shares(map: &JointMap) -> Vec<[f64; 2]> {
-    let sk = map.skeleton;
-    let feet = [sk.left_foot, sk.right_foot];
-    let knees = [sk.joint_index("left_knee"), sk.joint_index("right_knee")];
-    map.bodies
-        .iter()
-        .map(|b| {
-            [0, 1].map(|f| {
-                if feet[f].contains(&b.joint) {
-                    1.0
-                } else if knees[f] == Some(b.joint) {
-                    KNEE_SHIFT_SHARE
-                } else {
-                    0.0
-                }
+    leg_ends(map)
+        .into_iter()
+        .map(|end| {
+            [0, 1].map(|side| match end {
+                Some(LegEnd::Foot(f)) if f == side => 1.0,
+                Some(LegEnd::Knee(f)) if f == side => KNEE_SHIFT_SHARE,
+                _ => 0.0,
             })
         })
         .collect()

@@ -241,11 +241,6 @@ impl ShiftBasis {
             vars: n,
         }
     }
-
-    /// Frame `k`'s shift as a sparse row over the variables of one axis, offset by `off`.
-    fn row(&self, k: usize, off: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
-        self.rows[k].iter().map(move |&(j, w)| (off + j, w))
-    }
 }
 
 /// The horizontal centre-of-mass shift `δ_k = [x, y]` (metres) for every frame: least squares of
@@ -306,14 +301,14 @@ pub fn com_shift_in(
     let (ox, oy, slack) = (2 * m, 2 * m + no, 2 * m + 2 * no);
     let nv = slack + contact.len();
     // Per frame, over the x variables (the y row is the same at offset m): δ_k, δ̇_k, δ̈_k.
-    let shift: Vec<Vec<(usize, f64)>> = (0..n).map(|k| basis.row(k, 0).collect()).collect();
+    let shift = &basis.rows;
     let accel: Vec<Vec<(usize, f64)>> = (0..n)
         .map(|k| {
             let sd = second_difference(k, n, dt_s);
             combine(sd.iter().map(|&(c, v)| (v, &shift[c][..])))
         })
         .collect();
-    let mut obj = smoothness(frames, &shift, &accel, m, (ox, oy, slack), nv, dt_s, params);
+    let mut obj = smoothness(frames, shift, &accel, m, (ox, oy, slack), nv, dt_s, params);
     let mut rows: Vec<(Vec<(usize, f64)>, f64)> = vec![];
     for (ci, &k) in contact.iter().enumerate() {
         let f = &frames[k];

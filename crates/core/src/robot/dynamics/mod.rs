@@ -179,9 +179,11 @@ impl DynamicsModel {
     /// [`CHECK_THREADS`] threads; the report is the same whatever the split.
     pub fn check(&self, traj: &Trajectory, params: &DynamicsParams) -> Result<DynamicsReport> {
         let states = self.states(traj)?;
-        let threads = std::thread::available_parallelism()
-            .map_or(1, |n| n.get())
-            .clamp(1, CHECK_THREADS);
+        // Asked once: on Linux the answer reads the cgroup's CPU quota from /proc.
+        static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+        let cores =
+            *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+        let threads = cores.clamp(1, CHECK_THREADS);
         let chunk = states.len().div_ceil(threads).max(1);
         let check_part = |first: usize, part: &[OwnedState]| -> Result<Vec<DynamicsFrame>> {
             let mut ws = Workspace::default();
