@@ -7,10 +7,10 @@
 //! Retargeting is `crate::robot::Target` onto the humanoid URDF or a joint-mapped robot
 //! ([`TargetRetargeter`]); the check, always on the humanoid, is the rapier ground scene
 //! (`crate::physics::GroundScene`) plus the four joint metrics of `crate::eval::physical`
-//! ([`RapierChecker`]). Motions come from the MDM checkpoint
-//! ([`mdm::MdmSource`]) or, when no model is configured, from the clearly labelled
-//! [`StandInGenerator`] (the procedural generator's motions, no model), which says so in its `name()`: the node
-//! puts that in logs, diagnostics and every result.
+//! ([`RapierChecker`]). Motions come from the MDM checkpoint ([`mdm::MdmSource`]) or, when no
+//! model is configured, from the clearly labelled [`StandInGenerator`] (the procedural
+//! generator's motions, no model), which says so in its `name()`: the node puts that in logs,
+//! diagnostics and every result.
 //!
 //! - [`stand_in`] holds [`StandInGenerator`] (the generator's motions, by keyword).
 //! - [`retarget`] holds [`TargetRetargeter`] (`robot::Target`, the humanoid or a joint-mapped

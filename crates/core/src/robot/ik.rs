@@ -273,11 +273,12 @@ impl JointMap {
         Ok(targets)
     }
 
-    /// Flat stance feet for foot `side`: on each frame where the human foot is planted
-    /// ([`PLANTED_MAX_PITCH_RAD`]; `frames` at `fps`), the foot link's pose with its rest (flat) orientation turned
-    /// to the human heel-toe yaw, its lowest collision point at z = 0, its horizontal position
-    /// the mean over the stance (split where the foot drifts [`STANCE_MAX_DRIFT_M`]); the
-    /// mapped ankle / foot body's targets are moved with it (rigidly, at the zero pose's offset).
+    /// Flat stance feet for foot `side`: on each frame (of `frames`, at `fps`) where the human
+    /// foot is planted ([`PLANTED_MAX_PITCH_RAD`]), the foot link's pose with its rest (flat)
+    /// orientation turned to the human heel-toe yaw, its lowest collision point at z = 0, its
+    /// horizontal position the mean over the stance (split where the foot drifts
+    /// [`STANCE_MAX_DRIFT_M`]); the mapped ankle / foot body's targets are moved with it
+    /// (rigidly, at the zero pose's offset).
     fn plant_foot(
         &self,
         targets: &mut Targets,

@@ -55,25 +55,29 @@ impl Target {
         rate_hz: Option<f64>,
     ) -> Result<Trajectory> {
         let rate = rate_hz.unwrap_or(fps);
-        if let (Target::Humanoid(h), true) = (self, (rate - fps).abs() > 1e-9) {
-            // The analytic retarget is exact and cheap (~15 µs a frame): solved at the output
-            // rate on the linearly interpolated joints, every output frame meets its target.
-            // Interpolating its joint angles between the input frames instead left a fast
-            // swing's wrist 5.4 cm off at 50 Hz (012314, docs/robot.md).
-            let times = resampled_times(joints.shape()[0], fps, rate)?;
-            let dense = resample_joints(joints, fps, &times);
-            let traj = retarget(h, dense.view(), rate)?;
-            return self.to_output_rate(traj, &ros_points(dense.view()), rate, rate);
-        }
-        // What the output is measured against: the joints themselves, or the map's targets.
-        let (traj, reference) = match self {
-            Target::Humanoid(h) => (retarget(h, joints, fps)?, ros_points(joints)),
+        // What the output is measured against (the joints themselves, or the map's targets),
+        // and the rate the retarget ran at.
+        let (traj, reference, solved_at) = match self {
+            Target::Humanoid(h) if (rate - fps).abs() > 1e-9 => {
+                // The analytic retarget is exact and cheap (~15 µs a frame): solved at the
+                // output rate on the linearly interpolated joints, every output frame meets its
+                // target. Interpolating its joint angles between the input frames instead left a
+                // fast swing's wrist 5.4 cm off at 50 Hz (012314, docs/robot.md).
+                let times = resampled_times(joints.shape()[0], fps, rate)?;
+                let dense = resample_joints(joints, fps, &times);
+                (
+                    retarget(h, dense.view(), rate)?,
+                    ros_points(dense.view()),
+                    rate,
+                )
+            }
+            Target::Humanoid(h) => (retarget(h, joints, fps)?, ros_points(joints), fps),
             Target::Mapped(m) => {
                 let (traj, targets) = m.retarget_with_targets(joints, fps)?;
-                (traj, targets.positions)
+                (traj, targets.positions, fps)
             }
         };
-        self.to_output_rate(traj, &reference, fps, rate)
+        self.to_output_rate(traj, &reference, solved_at, rate)
     }
 
     /// A joint-mapped robot's IK on already-computed (e.g. balance-shifted) targets at `fps`,
