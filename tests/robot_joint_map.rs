@@ -42,14 +42,12 @@ const MAX_BODY_ERROR_M: f64 = 0.10;
 const MAX_SOLE_HEIGHT_M: f64 = 0.005;
 /// Not met yet on real 012314 (docs/robot.md, "Measured"): the right knee 10.9 cm off in one
 /// deep stance (the human's knee 5 cm beside its foot's line, which the G1's ankle roll, +-15
-/// degrees, cannot follow with the sole flat), a planted sole point 7.3 mm up; bounded at what
-/// the IK gives now.
+/// degrees, cannot follow with the sole flat); bounded at what the IK gives now.
 const REAL_MAX_BODY_ERROR_M: f64 = 0.115;
-const REAL_MAX_SOLE_HEIGHT_M: f64 = 0.008;
-/// Not met yet on the shipped model's jump and run (landing frames; the run's right ankle
-/// 10.3 cm off on one): bounded at what the IK gives now.
+/// Not met yet on the shipped model's jump (its landing input frame: the planted sole 12.8 mm
+/// up, the other foot at the ground; 3.7 mm after 500 iterations instead of 25, too slow to
+/// keep) and run (the right ankle 10.3 cm off on one frame): bounded at what the IK gives now.
 const JUMP_MAX_SOLE_HEIGHT_M: f64 = 0.015;
-const RUN_MAX_SOLE_HEIGHT_M: f64 = 0.0065;
 const RUN_MAX_BODY_ERROR_M: f64 = 0.11;
 /// The most joint-frames the rate limiter may hold back (issue 33).
 const MAX_HELD_BACK: f64 = 0.01;
@@ -233,7 +231,7 @@ fn g1_follows_the_real_motion_within_its_limits() {
         &traj,
         "G1 012314",
         REAL_MAX_BODY_ERROR_M,
-        REAL_MAX_SOLE_HEIGHT_M,
+        MAX_SOLE_HEIGHT_M,
     );
     assert_eq!(traj.joint_names.len(), 29);
     assert_eq!(traj.joint_names[0], "left_hip_pitch_joint"); // URDF order
@@ -372,7 +370,7 @@ fn the_shipped_models_motions_retarget_within_limits() {
         let (body_m, sole_m) = if p.contains("jumps") {
             (MAX_BODY_ERROR_M, JUMP_MAX_SOLE_HEIGHT_M)
         } else if p.contains("runs") {
-            (RUN_MAX_BODY_ERROR_M, RUN_MAX_SOLE_HEIGHT_M)
+            (RUN_MAX_BODY_ERROR_M, MAX_SOLE_HEIGHT_M)
         } else {
             (MAX_BODY_ERROR_M, MAX_SOLE_HEIGHT_M)
         };

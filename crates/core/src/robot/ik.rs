@@ -25,7 +25,7 @@ use super::design::ros_points;
 use super::joint_map::{JointMap, Segment};
 use super::model::{JointKind, Robot};
 use super::retarget::{validate_joints, FkError, RootPose, TrajFrame, Trajectory};
-use super::timing::values_at_limits;
+use super::timing::{resample_points, values_at_limits};
 use crate::eval::physical::{CONTACT_HEIGHT_M, SKATE_SPEED_M_S};
 use crate::motion::skeleton::T2M;
 
@@ -54,6 +54,10 @@ pub const STANCE_MAX_DRIFT_M: f64 = 0.05;
 /// Points of a foot's collision geometry within this of its lowest point (flat, rest pose) are
 /// its sole contact points ([`sole_points`]).
 pub const SOLE_POINT_TOLERANCE_M: f64 = 2e-3;
+/// An output frame between input frames is re-solved ([`JointMap::refine_planted`]) only
+/// where its interpolated configuration leaves a planted sole point further than this from
+/// the ground, or a foot below it: most are within it, and the re-solve then costs nothing.
+pub const PLANTED_SOLE_RESOLVE_M: f64 = 2e-3;
 /// Fraction of a joint's URDF velocity limit the per-frame bounds allow at the input rate: with
 /// 0.5 the monotone cubic resampling (slopes at most twice the largest step) stays within the
 /// limit at any output rate, so the rate limiter has nothing left to hold back.
@@ -526,6 +530,86 @@ impl JointMap {
         Ok(traj)
     }
 
+    /// Re-solves the output frames of `traj` (resampled from this map's IK at `fps`, e.g. by
+    /// `timing::resample`) that lie between two input frames planting the same foot: the joint
+    /// values interpolated between two flat-footed solutions do not keep the foot flat (on real
+    /// 012314 at 50 Hz a planted sole rose 7.3 mm between input frames that held it within
+    /// 2.1 mm). Each such frame starts from its interpolated configuration and aims at the
+    /// targets interpolated to its time (the planted foot's pose: its two input frames' stance
+    /// poses), within the position limits and the velocity limits from its neighbours, for at
+    /// most [`IK_ITERATIONS`]`[1]` steps.
+    pub fn refine_planted(&self, traj: &mut Trajectory, targets: &Targets, fps: f64) {
+        let n_in = targets.stance.len();
+        let frames_n = traj.frames.len();
+        if n_in < 2 || frames_n < 3 || traj.fps.is_nan() || traj.fps <= 0.0 {
+            return;
+        }
+        let solver = Solver::new(self);
+        let times: Vec<f64> = traj.frames.iter().map(|f| f.t_s).collect();
+        let pos = resample_points(&targets.positions, fps, &times);
+        let dt = 1.0 / traj.fps;
+        for k in 1..frames_n - 1 {
+            let x = times[k] * fps;
+            let i0 = (x.floor() as usize).min(n_in - 2);
+            let u = x - i0 as f64;
+            if !(1e-9..=1.0 - 1e-9).contains(&u) {
+                continue; // an input frame: solved by the IK itself
+            }
+            let (s0, s1) = (&targets.stance[i0], &targets.stance[i0 + 1]);
+            let stance = [0, 1].map(|side| match (s0[side], s1[side]) {
+                (Some(a), Some(b)) => Some(a.lerp_slerp(&b, u)),
+                _ => None,
+            });
+            if stance.iter().all(Option::is_none) {
+                continue;
+            }
+            let (o0, o1) = (&targets.orientations[i0], &targets.orientations[i0 + 1]);
+            let rot: Vec<Option<UnitQuaternion<f64>>> = o0
+                .iter()
+                .zip(o1)
+                .map(|(a, b)| match (a, b) {
+                    (Some(a), Some(b)) => Some(a.slerp(b, u)),
+                    (a, b) => a.or(*b),
+                })
+                .collect();
+            let (prev, next) = (&traj.frames[k - 1].positions, &traj.frames[k + 1].positions);
+            let mut q = traj.frames[k].positions.clone();
+            let (mut lo, mut hi) = (vec![0.0; q.len()], vec![0.0; q.len()]);
+            for d in 0..q.len() {
+                let step = solver.vmax[d] * dt;
+                let [l, h] = solver.limits[d];
+                lo[d] = l.max(prev[d] - step).max(next[d] - step);
+                hi[d] = h.min(prev[d] + step).min(next[d] + step);
+                if lo[d] > hi[d] {
+                    // The neighbours are further apart than one step allows each way (the
+                    // rate limiter's case): the joint stays where the resampling put it.
+                    (lo[d], hi[d]) = (q[d], q[d]);
+                }
+                q[d] = q[d].clamp(lo[d], hi[d]);
+            }
+            let mut root = traj.frames[k].root.isometry();
+            let goal = FrameGoal {
+                q_prev: prev,
+                pos: &pos[k],
+                rot: &rot,
+                stance: &stance,
+                lo: &lo,
+                hi: &hi,
+            };
+            if solver.ground_error_m(&root, &q, &goal) <= PLANTED_SOLE_RESOLVE_M {
+                continue;
+            }
+            solver.solve(&mut root, &mut q, &goal, IK_ITERATIONS[1]);
+            let qc = root.rotation.coords;
+            let f = &mut traj.frames[k];
+            f.root = RootPose {
+                position: root.translation.vector.into(),
+                orientation: [qc.x, qc.y, qc.z, qc.w],
+            };
+            f.positions = q;
+        }
+    }
+
     /// Lifts the root wherever a foot's geometry is below the ground (z = 0), so that no frame
     /// goes through it; planted frames were already aimed at the ground by the targets.
     pub fn put_feet_on_ground(&self, traj: &mut Trajectory) {
@@ -623,6 +707,8 @@ struct Solver<'a> {
     foot_chains: [Vec<usize>; 2],
     /// The rest configuration.
     rest: Vec<f64>,
+    /// Per foot: its sole contact points in the foot link's frame ([`sole_points`]).
+    soles: [Vec<Vector3<f64>>; 2],
 }
 
 impl<'a> Solver<'a> {
@@ -663,6 +749,10 @@ impl<'a> Solver<'a> {
             chains: map.bodies.iter().map(|b| chain(b.link)).collect(),
             foot_chains: map.feet.map(chain),
             rest: map.rest_configuration(),
+            soles: {
+                let rest = map.rest_poses();
+                map.feet.map(|l| sole_points(r, l, &rest[l].rotation))
+            },
         }
     }
 
@@ -767,6 +857,29 @@ impl<'a> Solver<'a> {
                 break;
             }
         }
+    }
+
+    /// How far the feet are from where the ground wants them, metres: the largest distance of
+    /// a planted foot's sole point from z = 0, or of any foot's geometry below it (which
+    /// [`JointMap::put_feet_on_ground`] would answer by lifting the planted foot too).
+    fn ground_error_m(&self, root: &Isometry3<f64>, q: &[f64], goal: &FrameGoal) -> f64 {
+        let mut poses = vec![];
+        self.map.robot.forward_kinematics(root, q, &mut poses);
+        let below = self
+            .map
+            .feet
+            .iter()
+            .map(|&l| -lowest_point_z(&self.map.robot, l, &poses[l]))
+            .fold(0.0, f64::max);
+        (0..2)
+            .filter(|&side| goal.stance[side].is_some())
+            .flat_map(|side| {
+                let pose = poses[self.map.feet[side]];
+                self.soles[side]
+                    .iter()
+                    .map(move |p| (pose * nalgebra::Point3::from(*p)).z.abs())
+            })
+            .fold(below, f64::max)
     }
 
     /// The mapped bodies' points at a configuration.

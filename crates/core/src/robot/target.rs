@@ -55,49 +55,76 @@ impl Target {
         rate_hz: Option<f64>,
     ) -> Result<Trajectory> {
         let rate = rate_hz.unwrap_or(fps);
-        // What the output is measured against (the joints themselves, or the map's targets),
-        // and the rate the retarget ran at.
-        let (traj, reference, solved_at) = match self {
+        match self {
             Target::Humanoid(h) if (rate - fps).abs() > 1e-9 => {
                 // The analytic retarget is exact and cheap (~15 µs a frame): solved at the
-                // output rate on the linearly interpolated joints, every output frame meets its
+                // output rate on the joints resampled bone by bone, every output frame meets its
                 // target. Interpolating its joint angles between the input frames instead left a
                 // fast swing's wrist 5.4 cm off at 50 Hz (012314, docs/robot.md).
                 let times = resampled_times(joints.shape()[0], fps, rate)?;
-                let dense = resample_joints(joints, fps, &times);
-                (
-                    retarget(h, dense.view(), rate)?,
-                    ros_points(dense.view()),
+                let dense = resample_joints(joints, fps, &times, h.skeleton.parents);
+                let traj = retarget(h, dense.view(), rate)?;
+                let points = ros_points(dense.view());
+                self.to_output_rate(traj, Reference::Points(&points), rate, rate)
+            }
+            Target::Humanoid(h) => {
+                let points = ros_points(joints);
+                self.to_output_rate(
+                    retarget(h, joints, fps)?,
+                    Reference::Points(&points),
+                    fps,
                     rate,
                 )
             }
-            Target::Humanoid(h) => (retarget(h, joints, fps)?, ros_points(joints), fps),
             Target::Mapped(m) => {
                 let (traj, targets) = m.retarget_with_targets(joints, fps)?;
-                (traj, targets.positions, fps)
+                self.to_output_rate(traj, Reference::Targets(&targets), fps, rate)
             }
-        };
-        self.to_output_rate(traj, &reference, solved_at, rate)
+        }
     }
 
     /// A joint-mapped robot's IK on already-computed (e.g. balance-shifted) targets at `fps`,
     /// warm-started from `warm` where given (a trajectory this returned for nearby targets,
-    /// [`JointMap::retarget_targets_warm`]), then the same output stage as [`Self::retarget`];
-    /// measured against `targets`. Returns the output and the IK's own trajectory at `fps`, the
-    /// next call's warm start.
+    /// [`JointMap::retarget_targets_warm`]), then the same output stage as [`Self::retarget`]
+    /// ([`Self::output_from_ik`]; `refine`: its planted frames re-solved); measured against
+    /// `targets`. Returns the output and the IK's own trajectory at `fps`, the next call's warm
+    /// start.
     pub fn retarget_from_targets(
         &self,
         targets: &Targets,
         fps: f64,
         rate_hz: f64,
         warm: Option<&Trajectory>,
+        refine: bool,
     ) -> Result<(Trajectory, Trajectory)> {
         let Target::Mapped(m) = self else {
             anyhow::bail!("IK targets need a joint-mapped robot");
         };
         let traj = m.retarget_targets_warm(targets, fps, warm)?;
-        let out = self.to_output_rate(traj.clone(), &targets.positions, fps, rate_hz)?;
+        let out = self.output_from_ik(traj.clone(), targets, fps, rate_hz, refine)?;
         Ok((out, traj))
+    }
+
+    /// The output stage of a joint-mapped robot's IK trajectory `ik` at `fps` (from
+    /// [`Self::retarget_from_targets`]): resampled to `rate_hz`, with `refine` its frames between
+    /// two input frames that plant a foot re-solved ([`JointMap::refine_planted`]; what
+    /// [`Self::retarget`] always does), the velocity limits held, measured against `targets`.
+    /// A balance filter's intermediate passes leave `refine` off (only their balance is
+    /// looked at) and refine the pass they keep.
+    pub fn output_from_ik(
+        &self,
+        ik: Trajectory,
+        targets: &Targets,
+        fps: f64,
+        rate_hz: f64,
+        refine: bool,
+    ) -> Result<Trajectory> {
+        let reference = if refine {
+            Reference::Targets(targets)
+        } else {
+            Reference::Points(&targets.positions)
+        };
+        self.to_output_rate(ik, reference, fps, rate_hz)
     }
 
     /// Measures a joint-mapped robot's trajectory (at any rate) against `targets` at `fps`:
@@ -117,23 +144,31 @@ impl Target {
         Ok(())
     }
 
-    /// Resamples `traj` (at `fps`) to `rate`, holds the velocity limits, and measures it against
-    /// `reference` (points per input frame) where either changed it.
+    /// Resamples `traj` (at `fps`) to `rate` (a map's planted frames re-solved,
+    /// [`JointMap::refine_planted`]), holds the velocity limits, and measures it against
+    /// `reference` where either changed it.
     fn to_output_rate(
         &self,
         mut traj: Trajectory,
-        reference: &[Vec<Vector3<f64>>],
+        reference: Reference,
         fps: f64,
         rate: f64,
     ) -> Result<Trajectory> {
         let same_rate = (rate - fps).abs() < 1e-9;
         if !same_rate {
             traj = resample(&traj, rate)?;
+            if let (Target::Mapped(m), Reference::Targets(t)) = (self, &reference) {
+                m.refine_planted(&mut traj, t, fps);
+            }
         }
         let held = limit_velocity(self.robot(), &mut traj);
         if !same_rate || held > 0 {
-            let times = resampled_times(reference.len(), fps, rate)?;
-            let p = resample_points(reference, fps, &times);
+            let points = match reference {
+                Reference::Points(p) => p,
+                Reference::Targets(t) => &t.positions,
+            };
+            let times = resampled_times(points.len(), fps, rate)?;
+            let p = resample_points(points, fps, &times);
             traj.fk_error = match self {
                 Target::Humanoid(h) => humanoid_error(h, &mut traj, &p),
                 Target::Mapped(m) => {
@@ -145,6 +180,13 @@ impl Target {
         traj.limits = Some(limit_report(self.robot(), &traj, held));
         Ok(traj)
     }
+}
+
+/// What an output is measured against, per input frame: the humanoid's joints, or a map's IK
+/// targets (whose planted feet the output stage also keeps).
+enum Reference<'a> {
+    Points(&'a [Vec<Vector3<f64>>]),
+    Targets(&'a Targets),
 }
 
 /// Refills the humanoid's skeleton links by FK and measures them against `p`.

@@ -4,7 +4,7 @@
 //! its URDF velocity limit at the output rate, with a report of what it had to do.
 
 use anyhow::{bail, Result};
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{Quaternion, Unit, UnitQuaternion, Vector3};
 use ndarray::{Array3, ArrayView3};
 use serde::Serialize;
 
@@ -66,10 +66,29 @@ pub fn resample_points(
         .collect()
 }
 
-/// Joints `[T, J, 3]` at `fps` linearly interpolated to `times` (seconds): `[times.len(), J, 3]`.
-pub fn resample_joints(joints: ArrayView3<f32>, fps: f64, times: &[f64]) -> Array3<f32> {
+/// Joints `[T, J, 3]` of a skeleton (`parents`, in tree order) at `fps` resampled to `times`
+/// (seconds): `[times.len(), J, 3]`. The root moves linearly; every bone turns on the great
+/// circle between its two samples' directions (slerp) with its length interpolated, so bones
+/// keep their lengths. Interpolating the positions instead cuts a fast-swinging limb's chord:
+/// on real 012314 at 50 Hz a forearm straightening at ~20 rad/s came out 4.5 cm short between
+/// two 20 fps samples, a pose no rigid skeleton reaches.
+pub fn resample_joints(
+    joints: ArrayView3<f32>,
+    fps: f64,
+    times: &[f64],
+    parents: &[Option<usize>],
+) -> Array3<f32> {
     let (t_in, nj) = (joints.shape()[0], joints.shape()[1]);
+    assert_eq!(parents.len(), nj, "one parent entry per joint");
+    let at = |i: usize, j: usize| {
+        Vector3::new(
+            joints[[i, j, 0]] as f64,
+            joints[[i, j, 1]] as f64,
+            joints[[i, j, 2]] as f64,
+        )
+    };
     let mut out = Array3::<f32>::zeros((times.len(), nj, 3));
+    let mut pos = vec![Vector3::zeros(); nj];
     for (k, &t) in times.iter().enumerate() {
         let (i, u) = if t_in < 2 {
             (0, 0.0)
@@ -78,13 +97,32 @@ pub fn resample_joints(joints: ArrayView3<f32>, fps: f64, times: &[f64]) -> Arra
         };
         let next = (i + 1).min(t_in - 1);
         for j in 0..nj {
+            pos[j] = match parents[j] {
+                None => at(i, j).lerp(&at(next, j), u),
+                Some(p) => {
+                    pos[p] + slerp_bone(&(at(i, j) - at(i, p)), &(at(next, j) - at(next, p)), u)
+                }
+            };
             for a in 0..3 {
-                let (x0, x1) = (joints[[i, j, a]] as f64, joints[[next, j, a]] as f64);
-                out[[k, j, a]] = (x0 + (x1 - x0) * u) as f32;
+                out[[k, j, a]] = pos[j][a] as f32;
             }
         }
     }
     out
+}
+
+/// The bone `u` of the way from `b0` to `b1`: its direction on their great circle, its length
+/// interpolated (the chord where either is degenerate or the two are opposite).
+fn slerp_bone(b0: &Vector3<f64>, b1: &Vector3<f64>, u: f64) -> Vector3<f64> {
+    let (l0, l1) = (b0.norm(), b1.norm());
+    match (Unit::try_new(*b0, 1e-9), Unit::try_new(*b1, 1e-9)) {
+        (Some(d0), Some(d1)) => {
+            let len = l0 + (l1 - l0) * u;
+            d0.try_slerp(&d1, u, 1e-9)
+                .map_or_else(|| b0.lerp(b1, u), |d| d.into_inner() * len)
+        }
+        _ => b0.lerp(b1, u),
+    }
 }
 
 /// PCHIP slopes of uniformly spaced samples `y` (spacing `h`): harmonic mean of neighbouring
@@ -252,6 +290,41 @@ mod tests {
         assert_eq!(m[3], 0.0);
         assert_eq!(m[4], 0.0);
         assert!(m[2] == 0.0 && m[5] > 0.0);
+    }
+
+    #[test]
+    fn resampled_joints_keep_bone_lengths_and_the_samples() {
+        // A root that moves and a 0.3 m bone that turns a right angle between two frames.
+        let parents = [None, Some(0)];
+        let joints = ndarray::array![
+            [[0.0f32, 0.0, 0.0], [0.3, 0.0, 0.0]],
+            [[0.2, 0.0, 0.0], [0.2, 0.3, 0.0]]
+        ];
+        let times = resampled_times(2, 1.0, 4.0).unwrap();
+        let out = resample_joints(joints.view(), 1.0, &times, &parents);
+        assert_eq!(out.shape(), &[5, 2, 3]);
+        for k in 0..5 {
+            let bone = (0..3)
+                .map(|a| (out[[k, 1, a]] - out[[k, 0, a]]).powi(2))
+                .sum::<f32>();
+            assert!(
+                (bone.sqrt() - 0.3).abs() < 1e-6,
+                "frame {k}: bone {}",
+                bone.sqrt()
+            );
+            assert!(
+                (out[[k, 0, 0]] - 0.05 * k as f32).abs() < 1e-6,
+                "root moves linearly"
+            );
+        }
+        // Halfway the bone points at 45 degrees (the chord would be 0.21 m long).
+        assert!((out[[2, 1, 0]] - (0.1 + 0.3 * 0.5f32.sqrt())).abs() < 1e-6);
+        for (k, i) in [(0, 0), (4, 1)] {
+            assert_eq!(
+                out.slice(ndarray::s![k, .., ..]),
+                joints.slice(ndarray::s![i, .., ..])
+            );
+        }
     }
 
     #[test]

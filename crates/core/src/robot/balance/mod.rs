@@ -261,7 +261,7 @@ impl BalanceFilter {
         let mut tm = BalanceTiming::default();
         let (raw, mut warm) = timed(&mut tm.ik_s, || {
             self.target
-                .retarget_from_targets(&targets, fps, rate_hz, None)
+                .retarget_from_targets(&targets, fps, rate_hz, None, true)
         })?;
         let before = timed(&mut tm.check_s, || {
             self.model.zmp_frames(&raw, &params.dynamics)
@@ -283,6 +283,9 @@ impl BalanceFilter {
         let mut offsets = vec![[0.0f64; 2]; stances.iter().map(Vec::len).sum()];
         let fmax = params.max_foot_offset_m;
         let mut best = (start.zmp_balanced_fraction, 0usize, traj, report.clone());
+        // The best pass's IK trajectory and targets: its output is made again with the planted
+        // frames re-solved, which the passes skip.
+        let mut kept_ik: Option<(Trajectory, Targets)> = None;
         let (mut best_shift, mut best_foot) = (0.0f64, 0.0f64);
         // CoM displacement per unit pelvis displacement; measured after the first pass.
         let mut ratio = 0.8f64;
@@ -330,7 +333,7 @@ impl BalanceFilter {
             let shifted = shift_targets(&targets, &shift_in, &shares, &feet_in, &foot_shares);
             let (t, ik) = timed(&mut tm.ik_s, || {
                 self.target
-                    .retarget_from_targets(&shifted, fps, rate_hz, Some(&warm))
+                    .retarget_from_targets(&shifted, fps, rate_hz, Some(&warm), false)
             })?;
             warm = ik;
             let t = timed(&mut tm.output_s, || {
@@ -343,6 +346,7 @@ impl BalanceFilter {
             if s.zmp_balanced_fraction > best.0 {
                 (best_shift, best_foot) = (largest(&shift_in), largest(&offsets));
                 best = (s.zmp_balanced_fraction, pass, t.clone(), r.clone());
+                kept_ik = Some((warm.clone(), shifted));
             } else {
                 // A pass that balances no more frames than the best: what is left is beyond
                 // the shift's reach (its bounds); further passes repeat it.
@@ -350,7 +354,18 @@ impl BalanceFilter {
             }
             report = r;
         }
-        let (_, pass, traj, zmp) = best;
+        let (_, pass, mut traj, mut zmp) = best;
+        if let Some((ik, shifted)) = kept_ik {
+            traj = timed(&mut tm.output_s, || {
+                let out = self
+                    .target
+                    .output_from_ik(ik, &shifted, fps, rate_hz, true)?;
+                self.executable(out, &targets, fps, params)
+            })?;
+            zmp = timed(&mut tm.check_s, || {
+                self.model.zmp_frames(&traj, &params.dynamics)
+            })?;
+        }
         let after = BalanceSummary::of_zmp(&zmp, &traj);
         // The full check (contact forces, torques) once, on the kept trajectory.
         let report = timed(&mut tm.check_s, || {
