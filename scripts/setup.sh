@@ -15,6 +15,9 @@ PIP=${PIP:-python3 -m pip}
 
 link() { ln -sfn "$1" "$2.tmp" && mv -Tf "$2.tmp" "$2"; }
 
+# --- the pinned Rust toolchain (rust-toolchain.toml) ------------------------------------------
+bash "$root/scripts/toolchain.sh"
+
 # --- libtorch -----------------------------------------------------------------------------
 if [ -n "${LIBTORCH:-}" ]; then
   [ -f "$LIBTORCH/lib/libtorch.so" ] || { echo "setup: LIBTORCH=$LIBTORCH has no lib/libtorch.so" >&2; exit 1; }
