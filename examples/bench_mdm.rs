@@ -4,8 +4,9 @@
 //! sampling of 196 frames at batch 1 and 32; prints the peak resident memory (VmHWM).
 //! `BENCH_THREADS` sets libtorch's intra-op threads, `BENCH_REPS` the repetitions.
 use reindiffuse::diffusion::{masked_l2, GaussianDiffusion, NoiseRng};
-use reindiffuse::model::{AdamW, Config, Mdm};
+use reindiffuse::model::{Config, Mdm};
 use reindiffuse::motion::padding::length_mask;
+use reindiffuse::optim::AdamW;
 use std::time::Instant;
 use tch::{Device, Kind, Tensor};
 

@@ -31,11 +31,12 @@ use reindiffuse::motion::dataset::{Dataset, Split};
 use reindiffuse::motion::padding::MAX_FRAMES;
 use reindiffuse::motion::recover::recover_from_ric;
 use reindiffuse::motion::skeleton::T2M;
+use reindiffuse::optim::clip_grad_norm;
 use reindiffuse::rl::config::{FinetuneConfig, States};
 use reindiffuse::rl::ppo::ppo_clip_loss;
 use reindiffuse::rl::reward_grad::chain_state;
 use reindiffuse::rl::rewards::frame_rewards;
-use reindiffuse::rl::trainer::{clip_grad_norm, ReinDiffuse};
+use reindiffuse::rl::trainer::ReinDiffuse;
 use std::path::PathBuf;
 use std::time::Instant;
 use tch::{Device, Kind, Tensor};
@@ -224,7 +225,7 @@ fn profile(rd: &mut ReinDiffuse, data: &Dataset, reps: usize) -> anyhow::Result<
         "rewards (denormalise, recover_from_ric, frame_rewards)",
         "one inner epoch: forward + losses",
         "one inner epoch: zero_grad + backward",
-        "one inner epoch: grad-norm clip (trainer::clip_grad_norm)",
+        "one inner epoch: grad-norm clip (optim::clip_grad_norm)",
         "one inner epoch: AdamW step",
     ];
     for r in 0..reps {

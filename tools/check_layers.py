@@ -58,9 +58,10 @@ def table():
             continue
         crate = cells[0].strip("`")
         # Backticked names before any parenthesis (which names an item, not an edge); "every
-        # module" is every other module the crate sees.
+        # module" is every other module the crate sees, "every module but `x`" all but those.
         cell = re.sub(r"\([^)]*\)", "", cells[2])
-        used = {"*"} if "every module" in cell else set(re.findall(r"`([a-z_]+)`", cell))
+        names = set(re.findall(r"`([a-z_]+)`", cell))
+        used = {"*"} | {"-" + n for n in names} if "every module" in cell else names
         for mod in re.findall(r"`([a-z_]+)`", cells[1]):
             rows[(crate, mod)] = used
     return rows
@@ -91,8 +92,8 @@ def main():
             if "--print" in sys.argv:
                 print(f"{crate} {mod}: {', '.join(sorted(got)) or '-'}")
             want = rows.get((crate, mod))
-            if want == {"*"}:
-                want = names - {mod}
+            if want is not None and "*" in want:
+                want = names - {mod} - {n[1:] for n in want if n.startswith("-")}
             if want is None:
                 ok = False
                 print(f"docs/architecture.md has no row for {crate} `{mod}` (uses {sorted(got)})")

@@ -6,7 +6,8 @@
 //! 0.001 x L1 smoothness of the snippet latents). Stage 2 freezes it and trains the text and motion
 //! encoders with the contrastive margin loss (`ContrastiveLoss`, margin 10): positive pairs pulled
 //! together (`d^2`), negatives made by shifting the batch's motions by a random offset pushed
-//! beyond the margin (`max(0, margin - d)^2`). Adam (lr 1e-4), gradient norm clipped at 0.5.
+//! beyond the margin (`max(0, margin - d)^2`). Adam (lr 1e-4; `optim::AdamW` without weight
+//! decay), gradient norm clipped at 0.5.
 //! The folder keeps the weights with the lowest validation loss (`finest`), like the reference.
 use super::data::{motion_batch, pairs, Pair};
 use super::evaluator::{Config, Evaluator, MovementConvDecoder, WordVectors, WordVectorsSpec};
@@ -16,11 +17,12 @@ use crate::motion::{
     normalize::Normalizer,
     skeleton::Skeleton,
 };
+use crate::optim::{clip_grad_norm, AdamW};
 use anyhow::{Context, Result};
 use rand::{rngs::StdRng, Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use tch::{nn, nn::OptimizerConfig, Device, Kind, Tensor};
+use tch::{nn, Device, Kind, Tensor};
 
 /// Evaluator sizes for training.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
@@ -304,8 +306,8 @@ fn train_movement_autoencoder(
         * config.unit_length as usize;
     let mut final_ae_loss = f64::NAN;
     if opts.ae_steps > 0 {
-        let mut opt_enc = nn::Adam::default().build(&ev.vs, opts.ae_lr)?;
-        let mut opt_dec = nn::Adam::default().build(&dec_vs, opts.ae_lr)?;
+        let mut opt_enc = AdamW::new(&ev.vs, opts.ae_lr, 0.0);
+        let mut opt_dec = AdamW::new(&dec_vs, opts.ae_lr, 0.0);
         let pb = progress_bar(opts.ae_steps, "autoencoder", opts.progress);
         let f = config.dim_pose - 4;
         for step in 0..opts.ae_steps {
@@ -365,7 +367,7 @@ fn train_matching(
     opts: &TrainOptions,
     rng: &mut StdRng,
 ) -> Result<Matching> {
-    let mut opt = nn::Adam::default().build(&ev.vs, opts.lr)?;
+    let mut opt = AdamW::new(&ev.vs, opts.lr, 0.0);
     let pb = progress_bar(opts.steps, "contrastive", opts.progress);
     let (mut best, mut best_step, mut final_loss) = (f64::INFINITY, 0usize, f64::NAN);
     let mut log = Vec::new();
@@ -384,7 +386,7 @@ fn train_matching(
         let loss = &pos + &neg;
         opt.zero_grad();
         loss.backward();
-        opt.clip_grad_norm(0.5);
+        clip_grad_norm(&ev.vs, 0.5);
         opt.step();
         final_loss = loss.double_value(&[]);
         pb.inc(1);

@@ -15,7 +15,7 @@ pub mod transformer;
 pub use checkpoint::{Checkpoint, Sampler};
 pub use config::{Config, DEFAULT_SAMPLE_STEPS};
 pub use net::MdmNet;
-pub use train::{AdamW, Draws, LossTerms, TrainOptions, Trainer};
+pub use train::{Draws, LossTerms, TrainOptions, Trainer};
 
 use anyhow::Context;
 use std::path::Path;

@@ -17,10 +17,11 @@
 //! scored x0 (the path and pace, which sliding less must not cost).
 use super::config::FinetuneConfig;
 use super::rewards::frame_costs;
-use super::trainer::{backward_two, clip_grad_norm, ReinDiffuse, StepStats};
+use super::trainer::{backward_two, ReinDiffuse, StepStats};
 use crate::diffusion::{masked_l2, GaussianDiffusion, NoiseRng};
 use crate::model::Mdm;
 use crate::motion::{dataset::Dataset, recover::recover_from_ric};
+use crate::optim::clip_grad_norm;
 use anyhow::ensure;
 use tch::{Kind, Tensor};
 

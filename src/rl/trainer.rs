@@ -13,11 +13,12 @@ use super::rewards::{frame_rewards, RewardParts};
 use crate::diffusion::{masked_l2, GaussianDiffusion, NoiseRng};
 use crate::eval::physical::{physical_metrics, PhysicalMetrics};
 use crate::model::checkpoint::{save_normalizer, Checkpoint};
-use crate::model::{AdamW, Mdm};
+use crate::model::Mdm;
 use crate::motion::io::write_atomic;
 use crate::motion::{
     batch::sample_batch, dataset::Dataset, padding::MAX_FRAMES, recover::recover_from_ric,
 };
+use crate::optim::{clip_grad_norm, AdamW};
 use crate::text::TextEncoder;
 use anyhow::{ensure, Context};
 use serde::{Deserialize, Serialize};
@@ -743,33 +744,6 @@ pub(super) fn backward_two(
             .sum();
         (na.sqrt(), nb.sqrt())
     })
-}
-
-/// Scales all gradients of `vs` so that their global L2 norm is at most `max_norm`.
-pub fn clip_grad_norm(vs: &tch::nn::VarStore, max_norm: f64) {
-    tch::no_grad(|| {
-        let grads: Vec<Tensor> = vs
-            .trainable_variables()
-            .iter()
-            .map(|p| p.grad())
-            .filter(|g| g.defined())
-            .collect();
-        if grads.is_empty() {
-            return;
-        }
-        let total = grads
-            .iter()
-            .map(|g| g.square().sum(Kind::Float))
-            .fold(Tensor::from(0f32), |a, b| a + b)
-            .sqrt()
-            .double_value(&[]);
-        if total > max_norm {
-            let scale = max_norm / (total + 1e-6);
-            for mut g in grads {
-                let _ = g.g_mul_scalar_(scale);
-            }
-        }
-    });
 }
 
 #[cfg(test)]
