@@ -44,11 +44,24 @@ const MAX_SOLE_HEIGHT_M: f64 = 0.005;
 /// deep stance (the human's knee 5 cm beside its foot's line, which the G1's ankle roll, +-15
 /// degrees, cannot follow with the sole flat); bounded at what the IK gives now.
 const REAL_MAX_BODY_ERROR_M: f64 = 0.115;
-/// Not met yet on the shipped model's jump (its landing input frame: the planted sole 12.8 mm
-/// up, the other foot at the ground; 3.7 mm after 500 iterations instead of 25, too slow to
-/// keep) and run (the right ankle 10.3 cm off on one frame): bounded at what the IK gives now.
-const JUMP_MAX_SOLE_HEIGHT_M: f64 = 0.015;
+/// Not met yet on the shipped model's run (the right ankle 10.3 cm off on one frame): bounded at
+/// what the IK gives now.
 const RUN_MAX_BODY_ERROR_M: f64 = 0.11;
+/// The least share of the human's contact time (output frames) whose planted feet the sole bound
+/// measures: a stricter stance test must not pass it by planting nothing. The shipped model's
+/// run is exempt: its feet slide faster than `SKATE_SPEED_M_S` on most contact frames.
+const MIN_PLANTED_SHARE: f64 = 0.75;
+
+/// Asserts that `p`'s planted frames cover at least [`MIN_PLANTED_SHARE`] of its contact time.
+fn assert_planted_share(p: &Posture, what: &str) {
+    let share = p.planted_frames as f64 / (p.contact_frames as f64 * RATE_HZ / 20.0);
+    assert!(
+        share >= MIN_PLANTED_SHARE,
+        "{what}: planted on {:.0} % of the contact time",
+        100.0 * share
+    );
+}
+
 /// The most joint-frames the rate limiter may hold back (issue 33).
 const MAX_HELD_BACK: f64 = 0.01;
 
@@ -226,8 +239,10 @@ fn g1() -> Target {
 fn g1_follows_the_real_motion_within_its_limits() {
     let t = g1();
     let (traj, p) = check(&t, &real_or_synthetic(), "G1 012314", MAX_MEAN_ERROR_M);
+    let p = p.unwrap();
+    assert_planted_share(&p, "G1 012314");
     assert_posture(
-        &p.unwrap(),
+        &p,
         &traj,
         "G1 012314",
         REAL_MAX_BODY_ERROR_M,
@@ -367,14 +382,16 @@ fn the_shipped_models_motions_retarget_within_limits() {
     for (p, m) in prompts.iter().zip(&motions) {
         let what = format!("G1 `{p}`");
         let (traj, posture) = check(&g1, m, &what, MAX_MEAN_ERROR_M);
-        let (body_m, sole_m) = if p.contains("jumps") {
-            (MAX_BODY_ERROR_M, JUMP_MAX_SOLE_HEIGHT_M)
-        } else if p.contains("runs") {
-            (RUN_MAX_BODY_ERROR_M, MAX_SOLE_HEIGHT_M)
+        let body_m = if p.contains("runs") {
+            RUN_MAX_BODY_ERROR_M
         } else {
-            (MAX_BODY_ERROR_M, MAX_SOLE_HEIGHT_M)
+            MAX_BODY_ERROR_M
         };
-        assert_posture(&posture.unwrap(), &traj, &what, body_m, sole_m);
+        let posture = posture.unwrap();
+        if !p.contains("runs") {
+            assert_planted_share(&posture, &what);
+        }
+        assert_posture(&posture, &traj, &what, body_m, MAX_SOLE_HEIGHT_M);
         check(&t2m, m, &format!("t2m humanoid `{p}`"), 0.01);
     }
 }

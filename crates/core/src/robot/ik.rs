@@ -44,8 +44,8 @@ pub const IK_RESTART_ERROR_M: f64 = 0.1;
 /// leans back, and the robot's trunk lean became pelvis back + waist at its limit.
 pub const PELVIS_SPINE1_REST_PITCH_RAD: f64 = 15.0 * std::f64::consts::PI / 180.0;
 /// A human foot is planted (flat on the ground) when in contact ([`CONTACT_HEIGHT_M`]), slower
-/// than [`SKATE_SPEED_M_S`] (the paper's sliding threshold: a foot skimming the floor in a swing
-/// is not standing), with its heel-toe line, levelled by the rest pitch, within this of
+/// than [`SKATE_SPEED_M_S`] in any direction (the paper's sliding threshold: a foot skimming the
+/// floor in a swing, or landing from a jump, is not standing), with its heel-toe line, levelled by the rest pitch, within this of
 /// horizontal: heel strike and toe-off roll the foot and are left to the position targets.
 pub const PLANTED_MAX_PITCH_RAD: f64 = 20.0 * std::f64::consts::PI / 180.0;
 /// A planted foot holds one horizontal position per stance; a stance whose human foot drifts
@@ -311,7 +311,8 @@ impl JointMap {
             .min(1.0)
             .asin();
         let mut yaw_prev = 0.0;
-        // The human foot's horizontal speed (the faster of ankle and toe, central differences).
+        // The human foot's speed (the faster of ankle and toe, central differences): vertical
+        // too, so that a foot still coming down from a jump is not held flat on its landing frame.
         let n = frames.len();
         let speed: Vec<f64> = (0..n)
             .map(|t| {
@@ -322,7 +323,7 @@ impl JointMap {
                 let dt = (b - a) as f64 / fps;
                 [ankle, toe]
                     .iter()
-                    .map(|&j| (frames[b][j] - frames[a][j]).xy().norm() / dt)
+                    .map(|&j| (frames[b][j] - frames[a][j]).norm() / dt)
                     .fold(0.0, f64::max)
             })
             .collect();
