@@ -44,9 +44,6 @@ const MAX_SOLE_HEIGHT_M: f64 = 0.005;
 /// deep stance (the human's knee 5 cm beside its foot's line, which the G1's ankle roll, +-15
 /// degrees, cannot follow with the sole flat); bounded at what the IK gives now.
 const REAL_MAX_BODY_ERROR_M: f64 = 0.115;
-/// Not met yet on the shipped model's run (the right ankle 10.3 cm off on one frame): bounded at
-/// what the IK gives now.
-const RUN_MAX_BODY_ERROR_M: f64 = 0.11;
 /// The least share of the human's contact time (output frames) whose planted feet the sole bound
 /// measures: a stricter stance test must not pass it by planting nothing. The shipped model's
 /// run is exempt: its feet slide faster than `SKATE_SPEED_M_S` on most contact frames.
@@ -382,16 +379,11 @@ fn the_shipped_models_motions_retarget_within_limits() {
     for (p, m) in prompts.iter().zip(&motions) {
         let what = format!("G1 `{p}`");
         let (traj, posture) = check(&g1, m, &what, MAX_MEAN_ERROR_M);
-        let body_m = if p.contains("runs") {
-            RUN_MAX_BODY_ERROR_M
-        } else {
-            MAX_BODY_ERROR_M
-        };
         let posture = posture.unwrap();
         if !p.contains("runs") {
             assert_planted_share(&posture, &what);
         }
-        assert_posture(&posture, &traj, &what, body_m, MAX_SOLE_HEIGHT_M);
+        assert_posture(&posture, &traj, &what, MAX_BODY_ERROR_M, MAX_SOLE_HEIGHT_M);
         check(&t2m, m, &format!("t2m humanoid `{p}`"), 0.01);
     }
 }

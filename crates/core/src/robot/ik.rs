@@ -13,7 +13,8 @@
 //! penalty on the part of a joint beyond [`JointMap::soft_limit_fraction`] of its range (as
 //! BeyondMimic's soft joint-limit reward, 0.9 of the range). A planted foot (human contact with
 //! a level foot) gets a 6-D task on its link: sole parallel to the ground, yaw from the human's
-//! heel-toe line, lowest collision point at z = 0, horizontal position held over the stance.
+//! heel-toe line, lowest collision point at z = 0, horizontal position held over the stance. A
+//! swing foot's orientation residual is robust (Huber, [`IK_ORIENTATION_HUBER_RAD`]).
 
 use anyhow::{bail, Result};
 use nalgebra::{
@@ -35,6 +36,13 @@ pub const IK_DAMPING: f64 = 1e-4;
 pub const IK_ITERATIONS: [usize; 2] = [200, 25];
 /// A step this small (metres / radians, max norm) ends a frame's iterations.
 pub const IK_STEP_TOLERANCE: f64 = 1e-6;
+/// Orientation error (radians) beyond which a foot body's orientation residual weighs linearly
+/// (Huber): a swing foot's target the robot cannot reach (the G1's ankle at its soft pitch
+/// limit short of a running human's pointed toes) otherwise made the IK give up the foot's
+/// position to turn it (the shipped model's run: the right ankle 10.3 cm low, 9.4 cm with it;
+/// 0.2 rad changed nothing). Planted feet keep their quadratic stance task, the trunk its
+/// quadratic orientation targets.
+pub const IK_ORIENTATION_HUBER_RAD: f64 = 0.05;
 /// A body this far from its target after the warm-started solve triggers a solve from rest.
 pub const IK_RESTART_ERROR_M: f64 = 0.1;
 /// Pitch of the human pelvis -> spine1 bone behind the pelvis's own vertical: SMPL puts spine1
@@ -687,6 +695,9 @@ struct Task<'b> {
     rot: Option<UnitQuaternion<f64>>,
     sqrt_wp: f64,
     sqrt_wr: f64,
+    /// Whether the orientation residual is robust (Huber beyond [`IK_ORIENTATION_HUBER_RAD`]):
+    /// a foot body's.
+    robust: bool,
     /// Per world axis, whether the position residual counts (a ground task pushes up only).
     axes: [f64; 3],
     chain: &'b [usize],
@@ -786,6 +797,7 @@ impl<'a> Solver<'a> {
                 rot: goal.rot[i],
                 sqrt_wp: b.position_weight.sqrt(),
                 sqrt_wr: b.orientation_weight.sqrt(),
+                robust: m.feet.contains(&b.link),
                 axes: [1.0; 3],
                 chain: &self.chains[i],
             })
@@ -804,6 +816,7 @@ impl<'a> Solver<'a> {
                     rot: (m.stance_orientation_weight > 0.0).then_some(pose.rotation),
                     sqrt_wp: m.stance_position_weight.sqrt(),
                     sqrt_wr: m.stance_orientation_weight.sqrt(),
+                    robust: false,
                     axes: [h, h, 1.0],
                     chain: &self.foot_chains[side],
                 });
@@ -841,6 +854,7 @@ impl<'a> Solver<'a> {
                         rot: None,
                         sqrt_wp: w,
                         sqrt_wr: 0.0,
+                        robust: false,
                         axes: [0.0, 0.0, 1.0],
                         chain: &self.foot_chains[side],
                     }
@@ -924,7 +938,7 @@ impl<'a> Solver<'a> {
                 let pose = poses[t.link];
                 let p = (pose * nalgebra::Point3::from(t.point)).coords;
                 let r = t.rot.map_or(0.0, |g| {
-                    (g * pose.rotation.inverse()).scaled_axis().norm_squared()
+                    huber_cost(t.robust, (g * pose.rotation.inverse()).scaled_axis().norm())
                 });
                 let d = (p - t.pos).component_mul(&Vector3::from(t.axes));
                 t.sqrt_wp.powi(2) * d.norm_squared() + t.sqrt_wr.powi(2) * r
@@ -975,7 +989,12 @@ impl<'a> Solver<'a> {
             let point = (pose * nalgebra::Point3::from(task.point)).coords;
             let w = Vector3::from(task.axes) * task.sqrt_wp;
             let err = task.pos - point;
-            let rw = task.rot.map(|_| task.sqrt_wr);
+            let er = task
+                .rot
+                .map(|target| (target * pose.rotation.inverse()).scaled_axis());
+            // A robust task's orientation error beyond the Huber threshold weighs linearly
+            // (iteratively reweighted: sqrt(delta / |e|) on its rows).
+            let rw = er.map(|er| task.sqrt_wr * huber_scale(task.robust, er.norm()));
             for k in 0..3 {
                 e[row + k] = w[k] * err[k];
                 j[(row + k, k)] = w[k];
@@ -985,8 +1004,7 @@ impl<'a> Solver<'a> {
             let skew = -lever.cross_matrix();
             j.view_mut((row, 3), (3, 3))
                 .copy_from(&(Matrix3::from_diagonal(&w) * skew));
-            if let (Some(target), Some(rw)) = (task.rot, rw) {
-                let er = (target * pose.rotation.inverse()).scaled_axis();
+            if let (Some(er), Some(rw)) = (er, rw) {
                 for k in 0..3 {
                     e[row + 3 + k] = rw * er[k];
                     j[(row + 3 + k, 3 + k)] = rw;
@@ -1053,6 +1071,25 @@ impl<'a> Solver<'a> {
             }
         }
         size
+    }
+}
+
+/// The IRLS row scale of a residual of norm `e` (1 inside the threshold).
+fn huber_scale(robust: bool, e: f64) -> f64 {
+    if robust && e > IK_ORIENTATION_HUBER_RAD {
+        (IK_ORIENTATION_HUBER_RAD / e).sqrt()
+    } else {
+        1.0
+    }
+}
+
+/// The Huber cost of a residual of norm `e` (`e^2` inside the threshold).
+fn huber_cost(robust: bool, e: f64) -> f64 {
+    let d = IK_ORIENTATION_HUBER_RAD;
+    if robust && e > d {
+        2.0 * d * e - d * d
+    } else {
+        e * e
     }
 }
 
