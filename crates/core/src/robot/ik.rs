@@ -53,8 +53,9 @@ pub const IK_RESTART_ERROR_M: f64 = 0.1;
 pub const PELVIS_SPINE1_REST_PITCH_RAD: f64 = 15.0 * std::f64::consts::PI / 180.0;
 /// A human foot is planted (flat on the ground) when in contact ([`CONTACT_HEIGHT_M`]), slower
 /// than [`SKATE_SPEED_M_S`] in any direction (the paper's sliding threshold: a foot skimming the
-/// floor in a swing, or landing from a jump, is not standing), with its heel-toe line, levelled by the rest pitch, within this of
-/// horizontal: heel strike and toe-off roll the foot and are left to the position targets.
+/// floor in a swing, or landing from a jump, is not standing), with its heel-toe line, levelled
+/// by the rest pitch, within this of horizontal: heel strike and toe-off roll the foot and are
+/// left to the position targets.
 pub const PLANTED_MAX_PITCH_RAD: f64 = 20.0 * std::f64::consts::PI / 180.0;
 /// A planted foot holds one horizontal position per stance; a stance whose human foot drifts
 /// further than this from where it started is split (a shuffle, a slide of the generator).
@@ -569,7 +570,12 @@ impl JointMap {
                 (Some(a), Some(b)) => Some(a.lerp_slerp(&b, u)),
                 _ => None,
             });
-            if stance.iter().all(Option::is_none) {
+            let mut root = traj.frames[k].root.isometry();
+            let mut q = traj.frames[k].positions.clone();
+            // Most resampled frames keep their planted soles: only the others are solved.
+            if stance.iter().all(Option::is_none)
+                || solver.ground_error_m(&root, &q, &stance) <= PLANTED_SOLE_RESOLVE_M
+            {
                 continue;
             }
             let (o0, o1) = (&targets.orientations[i0], &targets.orientations[i0 + 1]);
@@ -582,7 +588,6 @@ impl JointMap {
                 })
                 .collect();
             let (prev, next) = (&traj.frames[k - 1].positions, &traj.frames[k + 1].positions);
-            let mut q = traj.frames[k].positions.clone();
             let (mut lo, mut hi) = (vec![0.0; q.len()], vec![0.0; q.len()]);
             for d in 0..q.len() {
                 let step = solver.vmax[d] * dt;
@@ -596,7 +601,6 @@ impl JointMap {
                 }
                 q[d] = q[d].clamp(lo[d], hi[d]);
             }
-            let mut root = traj.frames[k].root.isometry();
             let goal = FrameGoal {
                 q_prev: prev,
                 pos: &pos[k],
@@ -605,9 +609,6 @@ impl JointMap {
                 lo: &lo,
                 hi: &hi,
             };
-            if solver.ground_error_m(&root, &q, &goal) <= PLANTED_SOLE_RESOLVE_M {
-                continue;
-            }
             solver.solve(&mut root, &mut q, &goal, IK_ITERATIONS[1]);
             let qc = root.rotation.coords;
             let f = &mut traj.frames[k];
@@ -877,7 +878,12 @@ impl<'a> Solver<'a> {
     /// How far the feet are from where the ground wants them, metres: the largest distance of
     /// a planted foot's sole point from z = 0, or of any foot's geometry below it (which
     /// [`JointMap::put_feet_on_ground`] would answer by lifting the planted foot too).
-    fn ground_error_m(&self, root: &Isometry3<f64>, q: &[f64], goal: &FrameGoal) -> f64 {
+    fn ground_error_m(
+        &self,
+        root: &Isometry3<f64>,
+        q: &[f64],
+        stance: &[Option<Isometry3<f64>>; 2],
+    ) -> f64 {
         let mut poses = vec![];
         self.map.robot.forward_kinematics(root, q, &mut poses);
         let below = self
@@ -887,7 +893,7 @@ impl<'a> Solver<'a> {
             .map(|&l| -lowest_point_z(&self.map.robot, l, &poses[l]))
             .fold(0.0, f64::max);
         (0..2)
-            .filter(|&side| goal.stance[side].is_some())
+            .filter(|&side| stance[side].is_some())
             .flat_map(|side| {
                 let pose = poses[self.map.feet[side]];
                 self.soles[side]
