@@ -1,5 +1,6 @@
 //! Calibrates the prompt coverage score (`eval::coverage`): the in-family held-out prompts of
-//! `tests/data` (paraphrases.tsv, heldout_sides.tsv, heldout_sides_blind.tsv) against the
+//! `tests/data` (paraphrases.tsv, heldout_sides.tsv, heldout_sides_blind.tsv, and
+//! heldout_added.tsv for a model trained on the added families) against the
 //! out-of-family ones (out_of_family.txt), TRIES samples each (one batch, seed 7, 4 s, the
 //! model's guidance, as tests/default_model.rs samples). Prints each prompt's nearest caption,
 //! the family it reads as and what the classifier found, the fraction flagged on each side, and
@@ -15,6 +16,8 @@ const IN_FAMILY: [&str; 3] = [
     "tests/data/heldout_sides.tsv",
     "tests/data/heldout_sides_blind.tsv",
 ];
+/// The held-out prompts of the families robot users asked for (`synth --families extended`).
+const ADDED: &str = "tests/data/heldout_added.tsv";
 const OUT_OF_FAMILY: &str = "tests/data/out_of_family.txt";
 
 fn main() -> anyhow::Result<()> {
@@ -27,7 +30,15 @@ fn main() -> anyhow::Result<()> {
         .ok_or_else(|| anyhow::anyhow!("{} has no caption index", dir.display()))?;
     let tries: usize = a[2].parse()?;
     let mut prompts: Vec<(String, bool)> = Vec::new();
-    for l in IN_FAMILY {
+    // The added families' held-out prompts are in-family for a model trained on them.
+    let mut in_family = IN_FAMILY.to_vec();
+    if reindiffuse::synth::Family::ADDED
+        .iter()
+        .all(|f| index.meta.kinematic.contains_key(f.name()))
+    {
+        in_family.push(ADDED);
+    }
+    for l in in_family {
         prompts.extend(read_prompt_list(l)?.into_iter().map(|(p, _)| (p, true)));
     }
     prompts.extend(

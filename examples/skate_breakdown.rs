@@ -6,7 +6,10 @@
 //! the height of the floating frame's lowest joint and by the length of the airborne stretch it
 //! is part of. Tells a reward which sliding and floating to target. CKPT `data` reads the corpus
 //! motions themselves (the reference). `$STEPS` sets the denoising steps (50), `$FAMILIES`
-//! (comma-separated) keeps only those families.
+//! (comma-separated) keeps only those families, `$SECONDS` samples every caption at that length
+//! (4: the node's default goal) instead of its motion's, `$REPS` samples each caption that many
+//! times (seeds 7, 8, ...). Per family it also prints the share of frames airborne (lowest joint
+//! above [`AIRBORNE_M`]) and the float per frame, which compare motions of different lengths.
 //! `cargo run --release --example skate_breakdown -- CKPT CORPUS [N]`
 use reindiffuse::eval::physical::{skating_transitions, CONTACT_HEIGHT_M, FLOAT_HEIGHT_M};
 use reindiffuse::model::Checkpoint;
@@ -23,6 +26,9 @@ const SPEED_BINS_M_S: [f64; 4] = [0.75, 1.0, 1.5, f64::INFINITY];
 const FLOAT_BINS_M: [f64; 5] = [0.075, 0.10, 0.15, 0.25, f64::INFINITY];
 /// Bins (upper edges, frames) of the airborne stretch a floating frame belongs to.
 const STRETCH_BINS: [f64; 5] = [2.0, 4.0, 7.0, 12.0, f64::INFINITY];
+/// A frame is airborne when its lowest joint is above this: the 1 cm snap tolerance of a joint
+/// resting on the ground (docs/results.md "Runs float").
+const AIRBORNE_M: f64 = 0.01;
 
 /// The float metric of one corpus family's motions.
 #[derive(Default)]
@@ -33,6 +39,9 @@ struct FamilyFloat {
     peak_sum_m: f64,
     /// Longest airborne stretch (frames above the float height).
     longest_frames: usize,
+    /// Frames, and frames whose lowest joint is above [`AIRBORNE_M`].
+    frames: usize,
+    airborne_frames: usize,
 }
 
 fn bin(x: f64, edges: &[f64]) -> usize {
@@ -78,16 +87,29 @@ fn main() -> anyhow::Result<()> {
         .map(|s| s.parse())
         .transpose()?
         .unwrap_or(50);
+    let env_parse = |k: &str| std::env::var(k).ok().map(|v| v.parse::<f64>()).transpose();
+    let seconds = env_parse("SECONDS")?;
+    let reps = env_parse("REPS")?.map_or(1, |r| r.max(1.0) as usize);
     let (joints, source) = match &ck {
         Some(ck) => {
             let texts: Vec<&str> = samples
                 .iter()
                 .map(|s| s.captions[0].text.as_str())
                 .collect();
-            let lengths: Vec<usize> = samples.iter().map(|s| s.len()).collect();
+            let lengths: Vec<usize> = samples
+                .iter()
+                .map(|s| seconds.map_or(s.len(), |x| (x * skel.fps as f64).round() as usize))
+                .collect();
             let guidance = ck.guidance(std::env::var("G").ok().map(|g| g.parse()).transpose()?);
-            let j = ck.sample_joints(&texts, &lengths, 7, steps, guidance)?;
-            (j, format!("guidance {guidance}, {steps} steps"))
+            let mut j = Vec::new();
+            for r in 0..reps {
+                j.extend(ck.sample_joints(&texts, &lengths, 7 + r as u64, steps, guidance)?);
+            }
+            let len = seconds.map_or("their motions' lengths".into(), |x| format!("{x} s"));
+            (
+                j,
+                format!("guidance {guidance}, {steps} steps, {len}, {reps} seed(s) each"),
+            )
         }
         None => {
             let j = samples
@@ -107,6 +129,9 @@ fn main() -> anyhow::Result<()> {
     let mut float_family: BTreeMap<String, FamilyFloat> = BTreeMap::new();
     let (mut float_height, mut float_stretch) = ([0f64; 5], [0f64; 5]);
     let feet = skel.toes();
+    let samples: Vec<_> = (0..joints.len() / samples.len().max(1))
+        .flat_map(|_| samples.iter().copied())
+        .collect();
     for (s, j) in samples.iter().zip(&joints) {
         let t = j.shape()[0];
         let p = |i: usize, f: usize, c: usize| j[[i, f, c]] as f64;
@@ -142,6 +167,8 @@ fn main() -> anyhow::Result<()> {
             .collect();
         let e = float_family.entry(family(&s.name)).or_default();
         e.motions += 1;
+        e.frames += t;
+        e.airborne_frames += lowest.iter().filter(|&&h| h > AIRBORNE_M).count();
         e.peak_sum_m += lowest.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let mut i = 0;
         while i < t {
@@ -192,21 +219,28 @@ fn main() -> anyhow::Result<()> {
 
     let motions = samples.len().max(1) as f64;
     let float_total: f64 = float_family.values().map(|e| e.float_m).sum();
+    let frames: usize = float_family.values().map(|e| e.frames).sum();
+    let airborne: usize = float_family.values().map(|e| e.airborne_frames).sum();
     println!(
-        "\nfloat {:.3} m per motion; by family (share of all float, family's own m per motion, \
-         mean peak of the lowest joint m, longest airborne stretch frames):",
-        float_total / motions
+        "\nfloat {:.3} m per motion, {:.4} m per frame, {:.1} % of frames airborne; by family \
+         (share of all float, family's own m per motion, m per frame, mean peak of the lowest \
+         joint m, longest stretch over the float height frames, frames airborne):",
+        float_total / motions,
+        float_total / frames.max(1) as f64,
+        100.0 * airborne as f64 / frames.max(1) as f64
     );
     let mut fam: Vec<_> = float_family.into_iter().collect();
     fam.sort_by(|a, b| b.1.float_m.total_cmp(&a.1.float_m));
     for (f, e) in fam {
         let n = e.motions.max(1) as f64;
         println!(
-            "  {f:<16} {:5.1} %  {:.3}  peak {:.3}  longest {}",
+            "  {f:<16} {:5.1} %  {:.3}  {:.4}/frame  peak {:.3}  longest {}  airborne {:.1} %",
             100.0 * e.float_m / float_total.max(1e-12),
             e.float_m / n,
+            e.float_m / e.frames.max(1) as f64,
             e.peak_sum_m / n,
-            e.longest_frames
+            e.longest_frames,
+            100.0 * e.airborne_frames as f64 / e.frames.max(1) as f64
         );
     }
     for (name, rows, edges) in [

@@ -6,23 +6,26 @@
 #   copy. Same seed, same checkpoints: every random draw is seeded, `--workers 2` included
 #   (tests/mdm_pretrain.rs and tests/rl_finetune.rs check it across processes and resumes).
 # On the 2-core CPU box pre-training takes about 3.4 h (58 k + 16 k steps at 0.155-0.165 s a step
-# alone, 2026-12-18; rerunning the script resumes it exactly), fine-tuning ~17 min,
-# each evaluation ~10 min (models/README.md).
+# alone; rerunning the script resumes it exactly), fine-tuning ~17 min, each evaluation ~10 min
+# (models/README.md).
 #   WORK=dir     where the corpora and the runs go (default ~/.cache/reindiffuse/default-model)
 #   PRE_STEPS=n  pre-training steps on the mirrored corpus (default 58000), PARA_STEPS=n the step
 #                the pre-training continues to on the paraphrased one (default 74000: the
 #                shipped models/default/pretrained; PARA_STEPS=PRE_STEPS: none), FT_STEPS=n
-#                fine-tuning steps (default: the config's), REPS=n sampling repetitions of the
-#                evaluation (3), FT_CONFIG=file, INSTALL=0 keeps models/ untouched (train and
-#                evaluate only), EVAL=0 skips the evaluations (and implies INSTALL=0;
-#                scripts/check-reproducible.sh)
+#                fine-tuning steps (default: the config's), SEEDS=n fine-tuning seeds 0 .. n-1
+#                (default 3, 1 with EVAL=0; seed 0 is the one installed), REPS=n sampling
+#                repetitions of the evaluation (3), FT_CONFIG=file, INSTALL=0 keeps models/
+#                untouched (train and evaluate only), EVAL=0 skips the evaluations (and implies
+#                INSTALL=0; scripts/check-reproducible.sh)
+#   COUNT=n      motions of each corpus before their twins (default 3000, the shipped default's)
+#   MDM_CONFIG=c the MDM's `pretrain --config` (default small-tokens, the shipped default's; a
+#                preset name or a JSON file such as models/pretraining/medium-tokens.json)
 #   FAMILIES=set the corpus's families (`synth --families`): unset (or `default`) the 19 of the
-#                shipped default, byte for byte; `extended` the retrain of issue 35: those and
-#                the 13 robot users asked for (docs/corpus.md), with
-#                tests/data/heldout_added.tsv held out too. Set it with HOLD_OUT_MATCH=normalised
-#                and a new WORK (the corpora are not regenerated where they exist). The shipped
-#                evaluator (models/evaluator) learnt the default corpus only: step 5's FID and
-#                R-precision on the extended corpus compare with nothing before it.
+#                shipped default, byte for byte; `extended`: those and the 13 families robot
+#                users asked for (docs/corpus.md), with tests/data/heldout_added.tsv held out
+#                too. Set it with HOLD_OUT_MATCH=normalised and a new WORK (the corpora are not
+#                regenerated where they exist). Its evaluation uses an evaluator trained on the
+#                extended corpus (step 5), which the install puts in models/evaluator.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
@@ -35,6 +38,8 @@ cd "$root"
 # (device::cap_cpu_kernels_for_training); the export puts the evaluations on the same path.
 export ATEN_CPU_CAPABILITY=${ATEN_CPU_CAPABILITY:-avx2} ONEDNN_MAX_CPU_ISA=${ONEDNN_MAX_CPU_ISA:-AVX2}
 work=${WORK:-$HOME/.cache/reindiffuse/default-model}
+count=${COUNT:-3000}
+mdm_config=${MDM_CONFIG:-small-tokens}
 pre_steps=${PRE_STEPS:-58000}
 para_steps=${PARA_STEPS:-74000}
 bash scripts/setup.sh
@@ -51,20 +56,20 @@ esac
 # 1. The corpus the shipped evaluator was trained on and the model is evaluated on, and the same
 #    corpus with every motion's mirrored twin (captions' sides swapped), which the model learns.
 [ -f "$work/corpus/manifest.json" ] ||
-  $bin/reindiffuse synth --out "$work/corpus" --count 3000 --seed 1 "${families[@]}"
+  $bin/reindiffuse synth --out "$work/corpus" --count "$count" --seed 1 "${families[@]}"
 [ -f "$work/corpus-m/manifest.json" ] ||
-  $bin/reindiffuse synth --out "$work/corpus-m" --count 3000 --seed 1 --mirror "${families[@]}"
+  $bin/reindiffuse synth --out "$work/corpus-m" --count "$count" --seed 1 --mirror "${families[@]}"
 #    The same motions with a paraphrase of every train caption (synth::paraphrase), none of them
 #    a held-out prompt.
 held_out=(tests/data/heldout_sides.tsv tests/data/heldout_sides_blind.tsv tests/data/paraphrases.tsv)
-[ ${#families[@]} -gt 0 ] && held_out+=(tests/data/heldout_added.tsv)
+[ ${#families[@]} -gt 0 ] && held_out+=(tests/data/heldout_added.tsv tests/data/heldout_people.tsv)
 #    HOLD_OUT_MATCH=exact (the default here): the shipped default's corpus, whose digest
 #    models/default/reproduce.sha256 names; `normalised` (synth's default) also drops the
 #    paraphrases that repeat a held-out prompt in other words (docs/text.md): set it for the
 #    next retrain, together with a new fingerprint.
 hold_out_match=${HOLD_OUT_MATCH:-exact}
 [ -f "$work/corpus-p/manifest.json" ] ||
-  $bin/reindiffuse synth --out "$work/corpus-p" --count 3000 --seed 1 --mirror --paraphrases 1 \
+  $bin/reindiffuse synth --out "$work/corpus-p" --count "$count" --seed 1 --mirror --paraphrases 1 \
     --hold-out-match "$hold_out_match" "${held_out[@]/#/--hold-out=}" "${families[@]}"
 
 # 2. The held-out prompts of tests/default_model.rs must not be training captions.
@@ -79,7 +84,7 @@ done
 # 3. Pre-training (resumable: rerunning continues the checkpoint in $work/pretrained-m), then
 #    on from its last step on the paraphrased corpus ($work/pretrained, the same seed and flags).
 pretrain() { # CORPUS OUT STEPS [--resume]: one stage, the flags both stages share
-  $bin/reindiffuse pretrain --data "$work/$1" --out "$work/$2" --config small-tokens \
+  $bin/reindiffuse pretrain --data "$work/$1" --out "$work/$2" --config "$mdm_config" \
     --workers 2 --micro-batch 8 --steps "$3" --save-every 500 --seed 0 "${@:4}"
 }
 resume=(); [ -f "$work/pretrained-m/model.safetensors" ] && resume=(--resume)
@@ -93,25 +98,53 @@ pretrain corpus-p pretrained "$para_steps" --resume
 # 4. ReinDiffuse fine-tuning with the shipped config (models/finetune-default.yaml, the rewards'
 #    gradient; FT_CONFIG=models/finetune-ppo.yaml: the effective PPO of docs/results.md,
 #    FT_CONFIG=models/finetune-paper-ppo.yaml: the paper's PPO as the first default used it).
-resume=(); [ -f "$work/finetuned/model.safetensors" ] && resume=(--resume)
 steps=(); [ -n "${FT_STEPS:-}" ] && steps=(--steps "$FT_STEPS")
-$bin/finetune --pretrained "$work/pretrained" --data "$work/corpus-p" --out "$work/finetuned" \
-  --config "${FT_CONFIG:-models/finetune-default.yaml}" --eval-every 250 --eval-num 32 --save-every 250 \
-  "${steps[@]}" "${resume[@]}"
+finetune() { # OUT SEED: one fine-tuning run of the shipped recipe (resumed where it stopped)
+  local resume=(); [ -f "$work/$1/model.safetensors" ] && resume=(--resume)
+  $bin/finetune --pretrained "$work/pretrained" --data "$work/corpus-p" --out "$work/$1" \
+    --config "${FT_CONFIG:-models/finetune-default.yaml}" --eval-every 250 --eval-num 32 --save-every 250 \
+    --seed "$2" "${steps[@]}" "${resume[@]}"
+}
+finetune finetuned 0
+#    SEEDS=n (default 3): the same recipe with --seed 1 .. n-1, for the seed-level intervals of
+#    the model card (the fine-tuning seed is the unit; tools/seed_intervals.py). Their rows are
+#    named finetuned_s1 ..., one recipe with seed 0's `finetuned`.
+seeds=${SEEDS:-3}; [ "${EVAL:-1}" = 0 ] && seeds=${SEEDS:-1} # the check fingerprints seed 0
+seed_models=()
+for ((s = 1; s < seeds; s++)); do
+  finetune "finetuned_s$s" "$s"
+  seed_models+=(--model "$work/finetuned_s$s")
+done
 
 if [ "${EVAL:-1}" = 0 ]; then
   echo "trained $work/pretrained and $work/finetuned (EVAL=0: not evaluated, not installed)"
   exit 0
 fi
 
-# 5. Table 1 (real corpus, pretrained, fine-tuned) on the test split of the corpus without twins
-#    (the 450 motions of every earlier table) with the shipped evaluator, at MDM's guidance 2.5
+# 5. The evaluator: the shipped one (models/evaluator) learnt the default corpus. For another
+#    corpus, the same recipe (models/evaluator/README.md) on it, in float16 like the shipped one.
+evaluator=models/evaluator
+if [ ${#families[@]} -gt 0 ]; then
+  evaluator=$work/evaluator
+  if [ ! -f "$evaluator/model.safetensors" ]; then
+    $bin/reindiffuse train-evaluator --data "$work/corpus" --out "$work/evaluator-f32" --size small \
+      --steps 1000 --ae-steps 200 --lr 1e-3 --ae-lr 1e-3 --device cpu
+    py=.deps/pyenv/bin/python; [ -x "$py" ] || py=python3
+    rm -rf "$evaluator.tmp" && "$py" tools/evaluator_to_f16.py "$work/evaluator-f32" "$evaluator.tmp"
+    cp "$work/evaluator-f32/train_report.json" "$evaluator.tmp"/ && mv "$evaluator.tmp" "$evaluator"
+  fi
+fi
+
+#    Table 1 (real corpus, pretrained, fine-tuned) on the test split of the corpus without twins
+#    (450 motions at the default COUNT) with that evaluator, at MDM's guidance 2.5
 #    (the protocol of docs/results.md). The model's Mean/Std are the mirrored corpus's, hence
 #    --allow-stats-mismatch: samples are de-normalised with the model's statistics and
-#    normalised with the corpus's for the evaluator.
-$bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator \
-  --model "$work/pretrained" --model "$work/finetuned" --reps "${REPS:-3}" --mm-generations 0 \
-  --allow-stats-mismatch --device cpu --out "$work/metrics"
+#    normalised with the corpus's for the evaluator. A rerun keeps a table that exists (delete
+#    $work/metrics.json to evaluate again), so INSTALL=1 after INSTALL=0 only installs.
+[ -f "$work/metrics.json" ] ||
+  $bin/reindiffuse evaluate --data "$work/corpus" --evaluator "$evaluator" \
+    --model "$work/pretrained" --model "$work/finetuned" "${seed_models[@]}" --reps "${REPS:-3}" \
+    --mm-generations 0 --allow-stats-mismatch --device cpu --out "$work/metrics"
 
 # 5b. The same at the scale the fine-tuned model samples with by default (its guidance_param,
 #     set by the finetune config; models/README.md says why it is not MDM's 2.5).
@@ -119,10 +152,10 @@ $bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator \
 g=$(grep -o '"guidance_param": [0-9.]*' "$work/finetuned/config.json" | awk '{print $2}')
 if awk -v g="${g:-2.5}" 'BEGIN { exit !(g == 2.5) }'; then
   for ext in md json png; do cp "$work/metrics.$ext" "$work/metrics_guidance_param.$ext"; done
-else
-  $bin/reindiffuse evaluate --data "$work/corpus" --evaluator models/evaluator \
-    --model "$work/pretrained" --model "$work/finetuned" --reps "${REPS:-3}" --mm-generations 0 \
-    --allow-stats-mismatch --device cpu --guidance "$g" --out "$work/metrics_guidance_param"
+elif [ ! -f "$work/metrics_guidance_param.json" ]; then
+  $bin/reindiffuse evaluate --data "$work/corpus" --evaluator "$evaluator" \
+    --model "$work/pretrained" --model "$work/finetuned" "${seed_models[@]}" --reps "${REPS:-3}" \
+    --mm-generations 0 --allow-stats-mismatch --device cpu --guidance "$g" --out "$work/metrics_guidance_param"
 fi
 
 # 6. Install: weights, config, statistics and logs (no optimizer state) into models/default.
@@ -144,6 +177,9 @@ if [ "${INSTALL:-1}" = 1 ]; then
   # The extended corpus's families in the coverage index (models/README.md): what
   # tests/default_model.rs reads to know the default was trained on them.
   if [ ${#families[@]} -gt 0 ]; then
+    rm -rf models/evaluator.tmp && cp -r "$evaluator" models/evaluator.tmp
+    cp models/evaluator/README.md models/evaluator.tmp/
+    rm -rf models/evaluator && mv models/evaluator.tmp models/evaluator
     $bin/reindiffuse caption-index --corpus "$work/corpus-p" --checkpoint models/default
   fi
   echo "installed models/default (see models/README.md); metrics:"

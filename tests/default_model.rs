@@ -65,6 +65,10 @@ const HELD_OUT_LISTS: [&str; 3] = [
 /// skips it until models/default/captions.json names them.
 const ADDED_LIST: &str = "heldout_added.tsv";
 
+/// People's own wording for every family and side of the extended corpus, written blind: the
+/// final test list of a default retrained on it (held out of its corpus like [`ADDED_LIST`]).
+const PEOPLE_LIST: &str = "heldout_people.tsv";
+
 /// The prompts of every held-out list.
 fn held_out_prompts() -> Vec<(&'static str, String)> {
     lists_prompts(&HELD_OUT_LISTS)
@@ -177,16 +181,16 @@ fn held_out_lists_are_not_training_captions() {
 }
 
 /// The retrained default's corpus (`synth --families extended`, every motion's twin, one
-/// paraphrase per caption held out by every list, [`ADDED_LIST`] included, under the
-/// `normalised` rule the train script uses with `FAMILIES=extended`): no caption repeats a
-/// held-out prompt up to case, punctuation, subject and possessives, no paraphrase through the
-/// synonyms either, and every added family is in it.
+/// paraphrase per caption held out by every list, [`ADDED_LIST`] and [`PEOPLE_LIST`] included,
+/// under the `normalised` rule the train script uses with `FAMILIES=extended`): no caption
+/// repeats a held-out prompt up to case, punctuation, subject and possessives, no paraphrase
+/// through the synonyms either, and every added family is in it.
 #[test]
 fn added_held_out_prompts_are_not_extended_training_captions() {
     use reindiffuse::synth::paraphrase::{normalised_caption, surface_caption};
     use reindiffuse::synth::Family;
     let mut lists = HELD_OUT_LISTS.to_vec();
-    lists.push(ADDED_LIST);
+    lists.extend([ADDED_LIST, PEOPLE_LIST]);
     let held_out = lists_prompts(&lists);
     let added: Vec<_> = held_out.iter().filter(|(l, _)| *l == ADDED_LIST).collect();
     assert!(added.len() >= 26, "{ADDED_LIST}: {} prompts", added.len());
@@ -502,8 +506,12 @@ fn prompt_coverage_flags_out_of_family_prompts_and_keeps_the_held_out_ones() {
         "{} out-of-family prompts",
         outside.len()
     );
-    let mut list: Vec<(String, Expectation)> =
-        HELD_OUT_LISTS.iter().flat_map(|l| prompt_list(l)).collect();
+    // The added families' held-out prompts are in-family once the default knows them.
+    let mut lists = HELD_OUT_LISTS.to_vec();
+    if default_knows_added_families() {
+        lists.push(ADDED_LIST);
+    }
+    let mut list: Vec<(String, Expectation)> = lists.iter().flat_map(|l| prompt_list(l)).collect();
     let inside = list.len();
     let none = Expectation::parse("other", "-").unwrap();
     list.extend(outside.into_iter().map(|p| (p, none.clone())));

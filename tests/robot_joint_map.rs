@@ -270,19 +270,16 @@ fn g1_follows_every_corpus_family() {
     assert!(pooled < MAX_MEAN_ERROR_M, "pooled mean error {pooled:.4} m");
 }
 
-/// The t2m humanoid's largest FK error on 012314 at 50 Hz (see the test).
-const T2M_MAX_ERROR_50_HZ_M: f64 = 0.05;
+/// The t2m humanoid's largest FK error on 012314 at 50 Hz (issue 33: 1 cm on every frame).
+const T2M_MAX_ERROR_50_HZ_M: f64 = 0.01;
 
 #[test]
 fn the_t2m_humanoid_meets_the_same_limits_at_50_hz() {
     let t = Target::load(None, None).unwrap();
     let j = real_or_synthetic();
     let (traj, _) = check(&t, &j, "t2m humanoid 012314", 0.01);
-    // Issue 33: the analytic retarget runs at the output rate on the interpolated joints (mean
-    // 0.2 mm) and its branch flips are held within the velocity limits. The target, 1 cm on
-    // every frame at 50 Hz, is not met yet: where the right arm straightens fast (frame 66) the
-    // limiter holds one value back and the wrist is 4.5 cm off (5.4 cm when the joint angles
-    // were interpolated from 20 Hz, 9.5 cm before the continuity repair).
+    // The analytic retarget solves at the output rate on joints resampled bone by bone
+    // (`timing::resample_joints`), so every output frame is a pose with the skeleton's lengths.
     assert!(
         traj.fk_error.max_m < T2M_MAX_ERROR_50_HZ_M,
         "t2m humanoid 012314: {:.4} m at {:?}",

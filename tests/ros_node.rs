@@ -39,16 +39,8 @@ fn rclpy_goal_gives_a_checked_trajectory_and_the_graph_shows_the_node() {
     assert_eq!(points, 80);
     times_ok(v["times"].as_array().unwrap(), points);
     let dofs = Some(movable.len() as u64);
-    assert!(v["n_positions"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .all(|n| n.as_u64() == dofs));
-    assert!(v["n_velocities"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .all(|n| n.as_u64() == dofs));
+    assert!(all_counts(&v["n_positions"], dofs));
+    assert!(all_counts(&v["n_velocities"], dofs));
     assert_eq!(v["finite"], Value::Bool(true));
     assert_eq!(v["frame_id"], "world");
     assert_eq!(
@@ -57,11 +49,7 @@ fn rclpy_goal_gives_a_checked_trajectory_and_the_graph_shows_the_node() {
         "header stamp 0: a joint_trajectory_controller starts it on receipt"
     );
     assert!(
-        v["accelerations"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .all(|n| n.as_u64() == Some(0)),
+        all_counts(&v["accelerations"], Some(0)),
         "no accelerations by default"
     );
     // The floating base on /motion_root_trajectory: one point per joint-trajectory point.
@@ -72,14 +60,7 @@ fn rclpy_goal_gives_a_checked_trajectory_and_the_graph_shows_the_node() {
     assert_eq!(root["points"].as_u64(), Some(points as u64));
     times_ok(root["times"].as_array().unwrap(), points);
     for k in ["n_transforms", "n_velocities"] {
-        assert!(
-            root[k]
-                .as_array()
-                .unwrap()
-                .iter()
-                .all(|n| n.as_u64() == Some(1)),
-            "{k}: {root}"
-        );
+        assert!(all_counts(&root[k], Some(1)), "{k}: {root}");
     }
     assert_eq!(root["finite"], Value::Bool(true));
     let urdf = std::fs::read_to_string(urdf_path()).unwrap();
@@ -473,17 +454,9 @@ fn g1_over_rclpy(py: &str, domain: u32) {
             .map(|t| t.as_f64().unwrap())
             .collect(),
     );
-    assert!(v["n_positions"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .all(|n| n.as_u64() == Some(29)));
+    assert!(all_counts(&v["n_positions"], Some(29)));
     assert!(
-        v["accelerations"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .all(|n| n.as_u64() == Some(29)),
+        all_counts(&v["accelerations"], Some(29)),
         "trajectory_accelerations:=true fills the accelerations"
     );
     assert_eq!(v["finite"], Value::Bool(true));

@@ -210,6 +210,15 @@ pub fn times_ok(times: &[Value], points: usize) {
     }
 }
 
+/// Every entry of the peer's count array `counts` (one count per trajectory point) equals `n`.
+pub fn all_counts(counts: &Value, n: Option<u64>) -> bool {
+    counts
+        .as_array()
+        .unwrap_or_else(|| panic!("not an array of counts: {counts}"))
+        .iter()
+        .all(|c| c.as_u64() == n)
+}
+
 /// `reindiffuse goal "a person walks forward" --wait --json --duration-s 3 EXTRA` on domain
 /// `domain`: it must succeed; its JSON result.
 pub fn goal_cli(domain: u32, extra: &[&str]) -> Value {
