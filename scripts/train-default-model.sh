@@ -130,8 +130,9 @@ if [ ${#families[@]} -gt 0 ]; then
     $bin/reindiffuse train-evaluator --data "$work/corpus" --out "$work/evaluator-f32" --size small \
       --steps 1000 --ae-steps 200 --lr 1e-3 --ae-lr 1e-3 --device cpu
     py=.deps/pyenv/bin/python; [ -x "$py" ] || py=python3
+    # (the converter copies config.json, mean.npy, std.npy and train_report.json too)
     rm -rf "$evaluator.tmp" && "$py" tools/evaluator_to_f16.py "$work/evaluator-f32" "$evaluator.tmp"
-    cp "$work/evaluator-f32/train_report.json" "$evaluator.tmp"/ && mv "$evaluator.tmp" "$evaluator"
+    mv "$evaluator.tmp" "$evaluator"
   fi
 fi
 
