@@ -7,6 +7,8 @@ cd "$root"
 bash scripts/setup.sh
 bash scripts/setup-test.sh
 export REINDIFFUSE_PYTHON="$root/.deps/pyenv/bin/python"
+# One build from scratch on a clean clone: incremental caches would only double its disk use.
+export CARGO_INCREMENTAL=${CARGO_INCREMENTAL:-0}
 # reindiffuse_msgs for rclpy (the rclpy ActionClient test), from the PyPI wheels while there is
 # network: built once per user (~2 min on 2 cores), then only when msg/ or its inputs change.
 msgs_venv="${REINDIFFUSE_CACHE:-$HOME/.cache/reindiffuse}/msgs-venv"

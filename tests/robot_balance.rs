@@ -19,11 +19,14 @@ const RATE_HZ: f64 = 50.0;
 /// the default 3 passes, the kick's one-legged stance with its foot moved 3.3 cm).
 const MIN_BALANCED_FRACTION: f64 = 0.95;
 /// The body-tracking tolerance: after the filter no mapped body is farther than this from its
-/// target, metres ...
+/// target, metres (the bound; the filter's own `balance::MAX_TRACKING_M` is the same
+/// number, kept apart so that a change there cannot loosen the test).
 const MAX_TRACKING_M: f64 = 0.10;
-/// ... or, where the plain retarget is already beyond it (012314: a stance the G1's ankle roll
-/// cannot keep flat), no more than this farther than the plain retarget has it.
-const MAX_EXTRA_TRACKING_M: f64 = 0.02;
+
+/// Largest share of the kinematic retarget's mean flight residual that is left after the filter
+/// (measured 0.20-0.23 on the corpus's jumps and the model's: the lift is bounded by the
+/// tracking tolerance the bodies leave).
+const MAX_FLIGHT_RESIDUAL_SHARE: f64 = 0.5;
 
 fn g1() -> Target {
     let map = Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/g1.yaml");
@@ -93,8 +96,7 @@ fn assert_balanced(r: &BalanceReport, what: &str, min_fraction: f64) {
         100.0 * r.after.zmp_balanced_fraction
     );
     assert!(
-        r.after.tracking_max_m
-            <= MAX_TRACKING_M.max(r.before.tracking_max_m + MAX_EXTRA_TRACKING_M),
+        r.after.tracking_max_m <= MAX_TRACKING_M,
         "{what}: a body {:.3} m from its target (before the filter {:.3} m)",
         r.after.tracking_max_m,
         r.before.tracking_max_m
@@ -133,9 +135,58 @@ fn the_shipped_models_motions_are_balanced_on_the_g1() {
     }
 }
 
+/// Flights are made ballistic vertically: on the corpus's jumps and the shipped model's jump the
+/// mean flight residual (the force no contact can supply, over m g; ~1-2 on the kinematic
+/// retarget) falls to [`MAX_FLIGHT_RESIDUAL_SHARE`] of the kinematic retarget's or less, the
+/// bodies within the tolerance, the balance no worse than the retarget's (`balance`).
+#[test]
+fn flights_are_ballistic_on_the_g1() {
+    let g1 = g1();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+    let mut jumps = vec![
+        (
+            "corpus jump_in_place",
+            generate_family(Family::JumpInPlace, &mut rng).joints,
+        ),
+        (
+            "corpus jump_forward",
+            generate_family(Family::JumpForward, &mut rng).joints,
+        ),
+    ];
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default");
+    tch::set_num_threads(1);
+    let ck = reindiffuse::model::Checkpoint::load(&dir, tch::Device::Cpu).unwrap();
+    let frames = 4 * ck.skeleton.fps as usize;
+    let m = ck
+        .sample_joints(
+            &["someone jumps in place"],
+            &[frames],
+            11,
+            50,
+            ck.guidance(None),
+        )
+        .unwrap();
+    jumps.push(("model `someone jumps in place`", m[0].clone()));
+    for (what, joints) in &jumps {
+        let (_, r) = balance(&g1, joints, &format!("{what} -> G1"));
+        eprintln!("{what}: flight lift max {:.3} m", r.max_flight_lift_m);
+        assert!(r.after.flight_frames > 0, "{what}: no flight");
+        assert!(
+            r.after.flight_residual_mean
+                <= MAX_FLIGHT_RESIDUAL_SHARE * r.before.flight_residual_mean,
+            "{what}: flight residual {:.2} -> {:.2} m g",
+            r.before.flight_residual_mean,
+            r.after.flight_residual_mean
+        );
+        assert!(r.max_flight_lift_m > 0.0, "{what}: no lift");
+        assert!(r.after.tracking_max_m <= MAX_TRACKING_M.max(r.before.tracking_max_m));
+    }
+}
+
 /// The report is the truth about the returned trajectory: checking it again gives the same
 /// balance, and it is a valid trajectory (inside every position limit, no velocity above its
-/// limit); with no passes and no smoothing the filter returns the plain retarget.
+/// limit); with no passes, no smoothing and no flight lift the filter returns the plain
+/// retarget.
 #[test]
 fn the_report_is_what_the_returned_trajectory_does() {
     use reindiffuse::robot::balance::BalanceSummary;
@@ -157,6 +208,7 @@ fn the_report_is_what_the_returned_trajectory_does() {
     let off = BalanceParams {
         passes: 0,
         smoothing_sigma_s: 0.0,
+        ballistic_flights: false,
         ..BalanceParams::default()
     };
     let (plain, r0) = filter.retarget(walk.view(), 20.0, RATE_HZ, &off).unwrap();

@@ -5,8 +5,9 @@
 //! and never put a foot more than 1 cm into the ground. On the G1, real 012314 and the shipped
 //! model's motions also give a posture a tracker can follow (issue 33): no joint within 1 % of
 //! its range from a limit on more than 5 % of frames, no mapped body more than 10 cm from its
-//! target, every sole contact point of a planted foot within 5 mm of the ground, the rate
-//! limiter on at most 1 % of joint-frames. A second engine (pybullet) poses the same URDFs from
+//! target, every sole contact point of a planted foot within 5 mm of the ground and its yaw
+//! within 10 degrees of the human's heel-toe line, the rate limiter on at most 1 % of
+//! joint-frames. A second engine (pybullet) poses the same URDFs from
 //! TRAJ.json in crates/core/tests/robot_pybullet.rs.
 mod common;
 use rand::SeedableRng;
@@ -40,10 +41,10 @@ const MAX_AT_LIMIT_FRAMES: f64 = 0.05;
 const MAX_BODY_ERROR_M: f64 = 0.10;
 /// How far a planted foot's sole contact point may be from the ground, metres (issue 33).
 const MAX_SOLE_HEIGHT_M: f64 = 0.005;
-/// Not met yet on real 012314 (docs/robot.md, "Measured"): the right knee 10.9 cm off in one
-/// deep stance (the human's knee 5 cm beside its foot's line, which the G1's ankle roll, +-15
-/// degrees, cannot follow with the sole flat); bounded at what the IK gives now.
-const REAL_MAX_BODY_ERROR_M: f64 = 0.115;
+/// How far a planted foot may turn about the vertical from the human's heel-toe line, radians:
+/// the line is an estimate from two joints, and turning the foot a little is how the IK reaches
+/// a knee beside the foot's line (`urdf/g1.yaml`'s `stance.yaw`); a free yaw turns it 71 degrees.
+const MAX_STANCE_YAW_RAD: f64 = 0.175;
 /// The least share of the human's contact time (output frames) whose planted feet the sole bound
 /// measures: a stricter stance test must not pass it by planting nothing. The shipped model's
 /// run is exempt: its feet slide faster than `SKATE_SPEED_M_S` on most contact frames.
@@ -71,6 +72,9 @@ struct Posture {
     at_limit_joint: String,
     /// Largest |height| of a planted foot's sole contact point, metres.
     sole_m: f64,
+    /// Largest turn of a planted foot about the vertical away from its stance target (the
+    /// human's heel-toe line), radians.
+    yaw_rad: f64,
     /// Output frames with a planted foot, and the human's contact frames (input rate).
     planted_frames: usize,
     contact_frames: usize,
@@ -113,6 +117,9 @@ fn posture(m: &JointMap, joints: &ndarray::Array3<f32>, traj: &Trajectory) -> Po
             }
             any = true;
             let pose = poses[m.feet[side]];
+            let target = targets.stance[i0][side].unwrap().rotation;
+            let yaw = (pose.rotation * target.inverse()).scaled_axis().z.abs();
+            out.yaw_rad = out.yaw_rad.max(yaw);
             for p in &soles[side] {
                 let z = (pose * nalgebra::Point3::from(*p)).z;
                 out.sole_m = out.sole_m.max(z.abs());
@@ -126,8 +133,8 @@ fn posture(m: &JointMap, joints: &ndarray::Array3<f32>, traj: &Trajectory) -> Po
     out
 }
 
-/// Asserts issue 33's posture bounds (bodies within `max_body_m`, planted soles `max_sole_m`).
-fn assert_posture(p: &Posture, traj: &Trajectory, what: &str, max_body_m: f64, max_sole_m: f64) {
+/// Asserts issue 33's posture bounds.
+fn assert_posture(p: &Posture, traj: &Trajectory, what: &str) {
     assert!(
         p.at_limit <= MAX_AT_LIMIT_FRAMES,
         "{what}: {} within 1 % of a limit on {:.1} % of frames",
@@ -136,15 +143,20 @@ fn assert_posture(p: &Posture, traj: &Trajectory, what: &str, max_body_m: f64, m
     );
     let e = &traj.fk_error;
     assert!(
-        e.max_m <= max_body_m,
+        e.max_m <= MAX_BODY_ERROR_M,
         "{what}: a body {:.3} m from its target ({:?})",
         e.max_m,
         e.max_at
     );
     assert!(
-        p.sole_m <= max_sole_m,
+        p.sole_m <= MAX_SOLE_HEIGHT_M,
         "{what}: a planted sole point {:.4} m from the ground",
         p.sole_m
+    );
+    assert!(
+        p.yaw_rad <= MAX_STANCE_YAW_RAD,
+        "{what}: a planted foot {:.1} degrees off the human's heel-toe yaw",
+        p.yaw_rad.to_degrees()
     );
     assert!(
         p.held <= MAX_HELD_BACK,
@@ -214,11 +226,13 @@ fn check(
         );
         let p = posture(m, joints, &traj);
         eprintln!(
-            "  posture: {} at a limit on {:.1} % of frames, planted sole points within {:.4} m \
-             ({} frames planted, {} input frames in contact), held back {:.2} %",
+            "  posture: {} at a limit on {:.1} % of frames, planted sole points within {:.4} m, \
+             planted feet within {:.1} degrees of the human's heel-toe yaw ({} frames planted, {} \
+             input frames in contact), held back {:.2} %",
             p.at_limit_joint,
             100.0 * p.at_limit,
             p.sole_m,
+            p.yaw_rad.to_degrees(),
             p.planted_frames,
             p.contact_frames,
             100.0 * p.held
@@ -238,13 +252,7 @@ fn g1_follows_the_real_motion_within_its_limits() {
     let (traj, p) = check(&t, &real_or_synthetic(), "G1 012314", MAX_MEAN_ERROR_M);
     let p = p.unwrap();
     assert_planted_share(&p, "G1 012314");
-    assert_posture(
-        &p,
-        &traj,
-        "G1 012314",
-        REAL_MAX_BODY_ERROR_M,
-        MAX_SOLE_HEIGHT_M,
-    );
+    assert_posture(&p, &traj, "G1 012314");
     assert_eq!(traj.joint_names.len(), 29);
     assert_eq!(traj.joint_names[0], "left_hip_pitch_joint"); // URDF order
 }
@@ -326,10 +334,7 @@ fn bad_maps_are_refused_with_the_names_at_fault() {
             "root link",
         ),
         (
-            good.replace(
-                "root_link: pelvis",
-                "root_link: pelvis\nstance: {heel: 1.0}",
-            ),
+            good.replace("stance: {yaw: 0.03}", "stance: {heel: 1.0}"),
             "heel",
         ),
         (
@@ -340,11 +345,12 @@ fn bad_maps_are_refused_with_the_names_at_fault() {
             "soft_limits.fraction",
         ),
         (
-            good.replace(
-                "root_link: pelvis",
-                "root_link: pelvis\nstance: {position: -1.0}",
-            ),
+            good.replace("stance: {yaw: 0.03}", "stance: {position: -1.0}"),
             "stance.position",
+        ),
+        (
+            good.replace("stance: {yaw: 0.03}", "stance: {yaw: -0.5}"),
+            "stance.yaw",
         ),
     ];
     for (text, needle) in cases {
@@ -380,7 +386,7 @@ fn the_shipped_models_motions_retarget_within_limits() {
         if !p.contains("runs") {
             assert_planted_share(&posture, &what);
         }
-        assert_posture(&posture, &traj, &what, MAX_BODY_ERROR_M, MAX_SOLE_HEIGHT_M);
+        assert_posture(&posture, &traj, &what);
         check(&t2m, m, &format!("t2m humanoid `{p}`"), 0.01);
     }
 }

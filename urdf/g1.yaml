@@ -24,3 +24,8 @@ bodies:
   left_wrist:     {link: left_wrist_yaw_link, position: 1.0}
   right_wrist:    {link: right_wrist_yaw_link, position: 1.0}
 feet: {left: left_ankle_roll_link, right: right_ankle_roll_link}
+# A planted foot's yaw weighs 0.03 of its tilt: the G1's ankle roll (+-15 degrees) cannot follow a
+# knee beside the foot's line with the sole flat, so the foot turns a little instead (real 012314:
+# the right knee 10.9 cm off its target at 1, 9.6 cm at 0.03 with the planted feet within 6
+# degrees of the human's heel-toe line; at 0 the yaw is free and one foot turns 71 degrees).
+stance: {yaw: 0.03}

@@ -84,20 +84,24 @@ pub fn run(args: Args) -> Result<()> {
         let line = |what: &str, s: &BalanceSummary| {
             println!(
                 "balance {what}: ZMP within 2 cm of the support on {:.1} % of {} contact frames \
-                 (outside p95 {:.3} m), bodies max {:.3} m / mean {:.3} m from their targets",
+                 (outside p95 {:.3} m), bodies max {:.3} m / mean {:.3} m from their targets, \
+                 {} flight frames (residual {:.2} m g)",
                 100.0 * s.zmp_balanced_fraction,
                 s.contact_frames,
                 s.zmp_outside_p95_m,
                 s.tracking_max_m,
-                s.tracking_mean_m
+                s.tracking_mean_m,
+                s.flight_frames,
+                s.flight_residual_mean
             )
         };
         line("before", &r.before);
         line("smoothed", &r.smoothed);
         line("after", &r.after);
         println!(
-            "balance: kept pass {} of {}, pelvis moved up to {:.3} m, a planted foot up to {:.3} m",
-            r.pass, params.passes, r.max_pelvis_shift_m, r.max_foot_offset_m
+            "balance: kept pass {} of {}, pelvis moved up to {:.3} m, a planted foot up to {:.3} m, \
+             the body in flight up to {:.3} m vertically",
+            r.pass, params.passes, r.max_pelvis_shift_m, r.max_foot_offset_m, r.max_flight_lift_m
         );
         traj
     } else {

@@ -651,9 +651,8 @@ impl JointMap {
             .iter()
             .map(|b| self.skeleton.joint_names[b.joint].to_string())
             .collect();
-        let mut errs = vec![];
         let mut poses = vec![];
-        for (f, tg) in traj.frames.iter_mut().zip(targets) {
+        for f in traj.frames.iter_mut() {
             self.robot
                 .forward_kinematics(&f.root.isometry(), &f.positions, &mut poses);
             f.links = self
@@ -661,18 +660,31 @@ impl JointMap {
                 .iter()
                 .map(|b| poses[b.link].translation.vector.into())
                 .collect();
-            errs.push(
+        }
+        let errs = self.body_errors_m(traj, targets);
+        let at_limit = values_at_limits(&self.robot, traj);
+        FkError::from_errors(&names, &errs, at_limit, self.robot.num_dofs())
+    }
+
+    /// Per frame of `traj`, per mapped body: its point's distance from its target (`targets`:
+    /// per frame, per body), metres.
+    pub fn body_errors_m(&self, traj: &Trajectory, targets: &[Vec<Vector3<f64>>]) -> Vec<Vec<f64>> {
+        let mut poses = vec![];
+        traj.frames
+            .iter()
+            .zip(targets)
+            .map(|(f, tg)| {
+                self.robot
+                    .forward_kinematics(&f.root.isometry(), &f.positions, &mut poses);
                 self.bodies
                     .iter()
                     .zip(tg)
                     .map(|(b, t)| {
                         ((poses[b.link] * nalgebra::Point3::from(b.offset_m)).coords - t).norm()
                     })
-                    .collect::<Vec<f64>>(),
-            );
-        }
-        let at_limit = values_at_limits(&self.robot, traj);
-        FkError::from_errors(&names, &errs, at_limit, self.robot.num_dofs())
+                    .collect()
+            })
+            .collect()
     }
 }
 
@@ -701,6 +713,9 @@ struct Task<'b> {
     robust: bool,
     /// Per world axis, whether the position residual counts (a ground task pushes up only).
     axes: [f64; 3],
+    /// Per world axis, the scale of the orientation residual (a planted foot's yaw:
+    /// `sqrt(JointMap::stance_yaw_weight)`).
+    rot_axes: [f64; 3],
     chain: &'b [usize],
 }
 
@@ -787,20 +802,28 @@ impl<'a> Solver<'a> {
     /// The frame's residuals: the mapped bodies, then the planted feet.
     fn tasks<'b>(&'b self, goal: &FrameGoal) -> Vec<Task<'b>> {
         let m = self.map;
+        let planted = [1.0, 1.0, m.stance_yaw_weight.sqrt()];
         let mut out: Vec<Task> = m
             .bodies
             .iter()
             .enumerate()
-            .map(|(i, b)| Task {
-                link: b.link,
-                point: b.offset_m,
-                pos: goal.pos[i],
-                rot: goal.rot[i],
-                sqrt_wp: b.position_weight.sqrt(),
-                sqrt_wr: b.orientation_weight.sqrt(),
-                robust: m.feet.contains(&b.link),
-                axes: [1.0; 3],
-                chain: &self.chains[i],
+            .map(|(i, b)| {
+                let foot = m.feet.iter().position(|&f| f == b.link);
+                Task {
+                    link: b.link,
+                    point: b.offset_m,
+                    pos: goal.pos[i],
+                    rot: goal.rot[i],
+                    sqrt_wp: b.position_weight.sqrt(),
+                    sqrt_wr: b.orientation_weight.sqrt(),
+                    robust: foot.is_some(),
+                    axes: [1.0; 3],
+                    rot_axes: match foot {
+                        Some(side) if goal.stance[side].is_some() => planted,
+                        _ => [1.0; 3],
+                    },
+                    chain: &self.chains[i],
+                }
             })
             .collect();
         let h = if m.stance_position_weight > 0.0 {
@@ -819,6 +842,7 @@ impl<'a> Solver<'a> {
                     sqrt_wr: m.stance_orientation_weight.sqrt(),
                     robust: false,
                     axes: [h, h, 1.0],
+                    rot_axes: planted,
                     chain: &self.foot_chains[side],
                 });
             }
@@ -857,6 +881,7 @@ impl<'a> Solver<'a> {
                         sqrt_wr: 0.0,
                         robust: false,
                         axes: [0.0, 0.0, 1.0],
+                        rot_axes: [1.0; 3],
                         chain: &self.foot_chains[side],
                     }
                 })
@@ -944,7 +969,11 @@ impl<'a> Solver<'a> {
                 let pose = poses[t.link];
                 let p = (pose * nalgebra::Point3::from(t.point)).coords;
                 let r = t.rot.map_or(0.0, |g| {
-                    huber_cost(t.robust, (g * pose.rotation.inverse()).scaled_axis().norm())
+                    let er = (g * pose.rotation.inverse()).scaled_axis();
+                    huber_cost(
+                        t.robust,
+                        er.component_mul(&Vector3::from(t.rot_axes)).norm(),
+                    )
                 });
                 let d = (p - t.pos).component_mul(&Vector3::from(t.axes));
                 t.sqrt_wp.powi(2) * d.norm_squared() + t.sqrt_wr.powi(2) * r
@@ -995,9 +1024,12 @@ impl<'a> Solver<'a> {
             let point = (pose * nalgebra::Point3::from(task.point)).coords;
             let w = Vector3::from(task.axes) * task.sqrt_wp;
             let err = task.pos - point;
-            let er = task
-                .rot
-                .map(|target| (target * pose.rotation.inverse()).scaled_axis());
+            let ra = Vector3::from(task.rot_axes);
+            let er = task.rot.map(|target| {
+                (target * pose.rotation.inverse())
+                    .scaled_axis()
+                    .component_mul(&ra)
+            });
             // A robust task's orientation error beyond the Huber threshold weighs linearly
             // (iteratively reweighted: sqrt(delta / |e|) on its rows).
             let rw = er.map(|er| task.sqrt_wr * huber_scale(task.robust, er.norm()));
@@ -1013,7 +1045,7 @@ impl<'a> Solver<'a> {
             if let (Some(er), Some(rw)) = (er, rw) {
                 for k in 0..3 {
                     e[row + 3 + k] = rw * er[k];
-                    j[(row + 3 + k, 3 + k)] = rw;
+                    j[(row + 3 + k, 3 + k)] = rw * ra[k];
                 }
             }
             for &d in task.chain {
@@ -1031,7 +1063,7 @@ impl<'a> Solver<'a> {
                 }
                 if let Some(rw) = rw {
                     for k in 0..3 {
-                        j[(row + 3 + k, c)] = rw * dr[k];
+                        j[(row + 3 + k, c)] = rw * ra[k] * dr[k];
                     }
                 }
             }

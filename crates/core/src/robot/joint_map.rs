@@ -87,6 +87,12 @@ struct StanceFile {
     orientation: f64,
     #[serde(default = "default_stance_horizontal")]
     horizontal: f64,
+    #[serde(default = "default_stance_yaw")]
+    yaw: f64,
+}
+
+fn default_stance_yaw() -> f64 {
+    DEFAULT_STANCE_YAW_WEIGHT
 }
 
 fn default_stance_horizontal() -> f64 {
@@ -169,6 +175,11 @@ pub const DEFAULT_STANCE_POSITION_WEIGHT: f64 = 100.0;
 pub const DEFAULT_STANCE_HORIZONTAL_WEIGHT: f64 = 10.0;
 /// Default weight of a planted foot's orientation task (radians).
 pub const DEFAULT_STANCE_ORIENTATION_WEIGHT: f64 = 10.0;
+/// Default weight of a planted foot's yaw (its turn about the vertical) relative to its tilt:
+/// held like the tilt. The sole must lie flat, but the human heel-toe line the yaw comes from
+/// is an estimate; a map whose ankle cannot follow a knee beside the foot's line lowers it
+/// (`urdf/g1.yaml`: 0.03).
+pub const DEFAULT_STANCE_YAW_WEIGHT: f64 = 1.0;
 /// Default fraction of a joint's range outside which the soft limit cost starts.
 pub const DEFAULT_SOFT_LIMIT_FRACTION: f64 = 0.9;
 /// Default weight of the soft limit cost (radians beyond the soft range, squared).
@@ -248,6 +259,8 @@ pub struct JointMap {
     /// Weight of a planted foot's horizontal position (the vertical one is
     /// `stance_position_weight`).
     pub stance_horizontal_weight: f64,
+    /// Weight of a planted foot's yaw relative to its tilt ([`DEFAULT_STANCE_YAW_WEIGHT`]).
+    pub stance_yaw_weight: f64,
     /// The middle fraction of each joint's range inside which the soft limit cost is 0.
     pub soft_limit_fraction: f64,
     /// Weight of the soft limit cost.
@@ -318,6 +331,10 @@ impl JointMap {
                 .stance
                 .as_ref()
                 .map_or(DEFAULT_STANCE_HORIZONTAL_WEIGHT, |s| s.horizontal),
+            stance_yaw_weight: f
+                .stance
+                .as_ref()
+                .map_or(DEFAULT_STANCE_YAW_WEIGHT, |s| s.yaw),
             soft_limit_fraction: f
                 .soft_limits
                 .as_ref()
@@ -373,6 +390,7 @@ impl JointMap {
             ("stance.position", self.stance_position_weight),
             ("stance.orientation", self.stance_orientation_weight),
             ("stance.horizontal", self.stance_horizontal_weight),
+            ("stance.yaw", self.stance_yaw_weight),
             ("soft_limits.weight", self.soft_limit_weight),
             ("posture", self.posture_weight),
             ("rest_posture", self.rest_weight),

@@ -1,7 +1,7 @@
 //! The balance filter: makes a kinematically retargeted trajectory one the robot can balance, by
 //! moving what the human motion leaves free, the pelvis's horizontal path (the upper body with
 //! it, the planted feet fixed), so that the zero-moment point stays inside the support polygon
-//! and flights stay ballistic horizontally.
+//! and flights stay ballistic (the vertical part: [`flight`]).
 //!
 //! In the spirit of ZMP preview control (Kajita et al. 2003) and of the dynamics filter of Yamane
 //! and Nakamura (2003): the robot's own dynamics check ([`super::dynamics`]) gives, per output
@@ -16,9 +16,13 @@
 //! [`FootOffsets`]): constant while it stands, blended while it swings ([`foot_displacements`]).
 //! The centre of mass does not move one for one with the pelvis (the legs stay behind),
 //! so the ratio is measured on each pass and the next pass corrects what is left
-//! ([`BalanceParams::passes`]). The best pass (most contact frames within
-//! [`BALANCED_ZMP_DISTANCE_M`] of the support) is kept, with the check before and after.
+//! ([`BalanceParams::passes`]). Before the passes the flights are made ballistic vertically
+//! ([`flight::ballistic_lifts_m`]: the whole robot lifted onto the parabola, a lift every pass's
+//! output carries, so that the programme sees its vertical accelerations). The best pass (most
+//! contact frames within [`BALANCED_ZMP_DISTANCE_M`] of the support) is kept, with the check
+//! before and after.
 
+pub mod flight;
 pub mod qp;
 pub mod smooth;
 
@@ -31,7 +35,8 @@ use super::ik::Targets;
 use super::joint_map::JointMap;
 use super::retarget::Trajectory;
 use super::target::Target;
-use super::timing::{limit_report, resampled_times};
+use super::timing::{limit_report, resample_points, resampled_times};
+use flight::{ballistic_lifts_m, LiftBounds};
 pub use qp::{
     com_shift, com_shift_in, FootOffsets, ShiftBasis, ShiftFrame, ShiftParams, ShiftSolution,
 };
@@ -40,6 +45,10 @@ pub use smooth::{smooth, smooth_envelope, smooth_series, SMOOTHING_SIGMA_S};
 /// A contact frame counts as balanced when its ZMP is within this distance of the support
 /// polygon (metres): the acceptance bound, and the verdict of [`BalanceSummary`].
 pub const BALANCED_ZMP_DISTANCE_M: f64 = 0.02;
+
+/// The body-tracking tolerance a balanced pass keeps (metres): no mapped body farther than this
+/// from its target ([`BalanceParams::max_tracking_m`]).
+pub const MAX_TRACKING_M: f64 = 0.10;
 
 /// Share of the pelvis shift the knees' targets take (the feet stay planted: the shank tilts).
 pub const KNEE_SHIFT_SHARE: f64 = 0.5;
@@ -67,6 +76,13 @@ pub struct BalanceParams {
     pub max_foot_offset_m: f64,
     /// Re-targeting passes after the first check (each: solve, shift, IK, check).
     pub passes: usize,
+    /// The body-tracking tolerance, metres: a pass that takes a mapped body farther than this
+    /// from its (unshifted) target, or than the smoothed retarget has it where that is farther,
+    /// is not kept, and ends the passes (BeyondMimic's trackers hold bodies to ~10 cm).
+    pub max_tracking_m: f64,
+    /// Whether the flights are made ballistic vertically before the passes ([`flight`]; within
+    /// the tracking tolerance, kept where the flight residual falls).
+    pub ballistic_flights: bool,
     /// The dynamics check's parameters (friction, contact tolerance, thresholds).
     pub dynamics: DynamicsParams,
     /// Standard deviation of the Gaussian that smooths the output ([`smooth::smooth`]), seconds;
@@ -82,6 +98,8 @@ impl Default for BalanceParams {
             swing_foot_share: 1.0,
             max_foot_offset_m: 0.08,
             passes: 3,
+            max_tracking_m: MAX_TRACKING_M,
+            ballistic_flights: true,
             dynamics: DynamicsParams::default(),
             smoothing_sigma_s: SMOOTHING_SIGMA_S,
         }
@@ -196,6 +214,9 @@ pub struct BalanceReport {
     pub max_pelvis_shift_m: f64,
     /// Largest horizontal offset of a planted foot applied, metres.
     pub max_foot_offset_m: f64,
+    /// Largest vertical translation of the robot in flight applied, metres
+    /// ([`BalanceParams::ballistic_flights`]; 0 when none was kept).
+    pub max_flight_lift_m: f64,
     /// Where the time went.
     pub timing: BalanceTiming,
     /// The dynamics check of the kept trajectory.
@@ -268,12 +289,30 @@ impl BalanceFilter {
         })?;
         let before = BalanceSummary::of_zmp(&before, &raw);
         let traj = timed(&mut tm.output_s, || {
-            self.executable(raw, &targets, fps, params)
+            self.executable(raw, &targets, fps, params, None)
         })?;
         let mut report = timed(&mut tm.check_s, || {
             self.model.zmp_frames(&traj, &params.dynamics)
         })?;
         let start = BalanceSummary::of_zmp(&report, &traj);
+        // The flights made ballistic first, so that every pass's programme sees the vertical
+        // accelerations the output will have (the lift changes the take-off and landing
+        // frames' normal force, hence their ZMP); the same lift goes into every pass's output.
+        let (mut traj, mut lift, mut max_flight_lift_m) = (traj, None, 0.0);
+        if params.ballistic_flights && report.iter().any(|f| f.flight) {
+            let (lifted, l) = timed(&mut tm.output_s, || {
+                self.lifted_flights(&traj, &report, &targets, fps, params)
+            })?;
+            let r = timed(&mut tm.check_s, || {
+                self.model.zmp_frames(&lifted, &params.dynamics)
+            })?;
+            if BalanceSummary::of_zmp(&r, &lifted).flight_residual_mean < start.flight_residual_mean
+            {
+                max_flight_lift_m = l.iter().map(|v| v.abs()).fold(0.0, f64::max);
+                (traj, report, lift) = (lifted, r, Some(l));
+            }
+        }
+        let lifted = BalanceSummary::of_zmp(&report, &traj);
         // Which feet swing, from the smoothed retarget (before any shift): fixed over the
         // passes, so that each pass's ratio measures the same kind of step.
         let swing = swing_weights(&report, &times, fps, n_in);
@@ -281,8 +320,24 @@ impl BalanceFilter {
         let stances = stance_phases(&report, &times, fps, n_in);
         let foot_shares = foot_offset_shares(self.map());
         let mut offsets = vec![[0.0f64; 2]; stances.iter().map(Vec::len).sum()];
-        let fmax = params.max_foot_offset_m;
-        let mut best = (start.zmp_balanced_fraction, 0usize, traj, report.clone());
+        let fmax = vec![params.max_foot_offset_m; offsets.len()];
+        let mut errors = self.map().body_errors_m(&warm, &targets.positions);
+        if let Some(l) = &lift {
+            // The lift moves every body vertically: what it takes of the tolerance is not the
+            // shift's (the triangle inequality; at the output frames around each input frame).
+            for (j, e) in errors.iter_mut().enumerate() {
+                let t = j as f64 / fps;
+                let near = times
+                    .iter()
+                    .zip(l)
+                    .filter(|(tk, _)| (**tk - t).abs() <= 1.0 / fps)
+                    .map(|(_, v)| v.abs())
+                    .fold(0.0, f64::max);
+                e.iter_mut().for_each(|e| *e += near);
+            }
+        }
+        let max = tracking_budgets_m(&errors, &shares, fps, params);
+        let mut best = (lifted.zmp_balanced_fraction, 0usize, traj, report.clone());
         // The best pass's IK trajectory and targets: its output is made again with the planted
         // frames re-solved, which the passes skip.
         let mut kept_ik: Option<(Trajectory, Targets)> = None;
@@ -291,7 +346,6 @@ impl BalanceFilter {
         let mut ratio = 0.8f64;
         let mut prev_com: Option<Vec<[f64; 3]>> = None;
         let mut last_applied: Vec<[f64; 2]> = vec![];
-        let max = params.shift.max_shift_m;
         for pass in 1..=params.passes {
             if best.0 >= 1.0 {
                 break; // every contact frame balanced: nothing left to move
@@ -306,13 +360,13 @@ impl BalanceFilter {
                 .zip(&times)
                 .map(|(f, &t)| ShiftFrame {
                     stance: stance_of(f, t * fps, &stances),
-                    ..ShiftFrame::of(f, ground_m, max * ratio)
+                    ..ShiftFrame::of(f, ground_m, params.shift.max_shift_m * ratio)
                 })
                 .collect();
             // The pelvis shift so far, at the input frames: what the CoM may still move.
-            let bounds = remaining_bounds(&shift_in, max, ratio);
+            let bounds = remaining_bounds(&shift_in, &max, ratio);
             let feet = FootOffsets {
-                bounds_m: remaining_bounds(&offsets, fmax, 1.0),
+                bounds_m: remaining_bounds(&offsets, &fmax, 1.0),
             };
             let sol = timed(&mut tm.qp_s, || {
                 com_shift_in(
@@ -324,9 +378,9 @@ impl BalanceFilter {
                     &params.shift,
                 )
             })?;
-            add_clamped(&mut offsets, &sol.foot_offsets_m, 1.0, fmax);
+            add_clamped(&mut offsets, &sol.foot_offsets_m, 1.0, &fmax);
             // The pelvis shift that moves the CoM by delta, at the input frames.
-            let applied = add_clamped(&mut shift_in, &sol.shift_m, 1.0 / ratio, max);
+            let applied = add_clamped(&mut shift_in, &sol.shift_m, 1.0 / ratio, &max);
             last_applied = apply_basis(&basis, &applied);
             prev_com = Some(com);
             let feet_in = foot_displacements(&stances, &offsets, n_in);
@@ -337,19 +391,21 @@ impl BalanceFilter {
             })?;
             warm = ik;
             let t = timed(&mut tm.output_s, || {
-                self.executable(t, &targets, fps, params)
+                self.executable(t, &targets, fps, params, lift.as_deref())
             })?;
             let r = timed(&mut tm.check_s, || {
                 self.model.zmp_frames(&t, &params.dynamics)
             })?;
             let s = BalanceSummary::of_zmp(&r, &t);
-            if s.zmp_balanced_fraction > best.0 {
+            let tolerance = params.max_tracking_m.max(lifted.tracking_max_m);
+            if s.zmp_balanced_fraction > best.0 && s.tracking_max_m <= tolerance {
                 (best_shift, best_foot) = (largest(&shift_in), largest(&offsets));
                 best = (s.zmp_balanced_fraction, pass, t.clone(), r.clone());
                 kept_ik = Some((warm.clone(), shifted));
             } else {
                 // A pass that balances no more frames than the best: what is left is beyond
-                // the shift's reach (its bounds); further passes repeat it.
+                // the shift's reach (its bounds); further passes repeat it. One that leaves
+                // the tracking tolerance: further passes shift more.
                 break;
             }
             report = r;
@@ -360,7 +416,7 @@ impl BalanceFilter {
                 let out = self
                     .target
                     .output_from_ik(ik, &shifted, fps, rate_hz, true)?;
-                self.executable(out, &targets, fps, params)
+                self.executable(out, &targets, fps, params, lift.as_deref())
             })?;
             zmp = timed(&mut tm.check_s, || {
                 self.model.zmp_frames(&traj, &params.dynamics)
@@ -380,6 +436,7 @@ impl BalanceFilter {
                 pass,
                 max_pelvis_shift_m: best_shift,
                 max_foot_offset_m: best_foot,
+                max_flight_lift_m,
                 timing: tm,
                 dynamics: Some(report),
             },
@@ -388,14 +445,16 @@ impl BalanceFilter {
 
     /// The output stage of every pass: smoothed ([`smooth::smooth`]), lifted where a foot went
     /// below the floor by a smooth envelope of the depth (a per-frame lift would be a step in
-    /// the root's height, i.e. an acceleration spike), measured against the human's `targets`
-    /// (not the shifted ones), limits reported again.
+    /// the root's height, i.e. an acceleration spike), raised by `lift` (per output frame, the
+    /// flights' [`Self::lifted_flights`]), measured against the human's `targets` (not the
+    /// shifted ones), limits reported again.
     fn executable(
         &self,
         mut traj: Trajectory,
         targets: &Targets,
         fps: f64,
         params: &BalanceParams,
+        lift: Option<&[f64]>,
     ) -> Result<Trajectory> {
         if params.smoothing_sigma_s > 0.0 {
             smooth(&mut traj, params.smoothing_sigma_s);
@@ -413,10 +472,57 @@ impl BalanceFilter {
                 f.root.position[2] += l;
             }
         }
+        for (f, l) in traj.frames.iter_mut().zip(lift.unwrap_or_default()) {
+            f.root.position[2] += l;
+        }
         self.target.measure_against(&mut traj, targets, fps)?;
         let held = traj.limits.as_ref().map_or(0, |l| l.velocity_limited);
         traj.limits = Some(limit_report(&self.map().robot, &traj, held));
         Ok(traj)
+    }
+}
+
+impl BalanceFilter {
+    /// `traj` with its flights lifted onto their ballistic parabolas ([`ballistic_lifts_m`],
+    /// `zmp`: its check), each frame within the tracking tolerance its bodies leave and with
+    /// its feet above the contact band; measured against `targets` again. Returns it and the
+    /// lift per frame, metres.
+    fn lifted_flights(
+        &self,
+        traj: &Trajectory,
+        zmp: &[ZmpFrame],
+        targets: &Targets,
+        fps: f64,
+        params: &BalanceParams,
+    ) -> Result<(Trajectory, Vec<f64>)> {
+        let map = self.map();
+        let times: Vec<f64> = traj.frames.iter().map(|f| f.t_s).collect();
+        let at_output = resample_points(&targets.positions, fps, &times);
+        let errors = map.body_errors_m(traj, &at_output);
+        let floor_m = params.dynamics.ground_height_m + params.dynamics.contact_tolerance_m;
+        let mut poses = vec![];
+        let bounds: Vec<LiftBounds> = traj
+            .frames
+            .iter()
+            .zip(&errors)
+            .map(|(f, e)| {
+                // A vertical translation moves every body by its length: what the worst body
+                // leaves of the tolerance.
+                let left = (params.max_tracking_m - e.iter().copied().fold(0.0, f64::max)).max(0.0);
+                let clearance = (map.lowest_foot_z(f, &mut poses) - floor_m).max(0.0);
+                LiftBounds {
+                    up_m: left,
+                    down_m: left.min(clearance),
+                }
+            })
+            .collect();
+        let lift = ballistic_lifts_m(zmp, &times, &bounds);
+        let mut out = traj.clone();
+        for (f, l) in out.frames.iter_mut().zip(&lift) {
+            f.root.position[2] += l;
+        }
+        self.target.measure_against(&mut out, targets, fps)?;
+        Ok((out, lift))
     }
 }
 
@@ -437,11 +543,12 @@ impl ShiftFrame {
     }
 }
 
-/// Per value, how far it may still move within `±max` per axis (`[[x_min, y_min], [x_max,
+/// Per value, how far it may still move within its `±max` per axis (`[[x_min, y_min], [x_max,
 /// y_max]]`), times `scale`.
-fn remaining_bounds(acc: &[[f64; 2]], max: f64, scale: f64) -> Vec<[[f64; 2]; 2]> {
+fn remaining_bounds(acc: &[[f64; 2]], max: &[f64], scale: f64) -> Vec<[[f64; 2]; 2]> {
     acc.iter()
-        .map(|v| {
+        .zip(max)
+        .map(|(v, &max)| {
             [
                 [0, 1].map(|a| (-max - v[a]) * scale),
                 [0, 1].map(|a| (max - v[a]) * scale),
@@ -450,16 +557,53 @@ fn remaining_bounds(acc: &[[f64; 2]], max: f64, scale: f64) -> Vec<[[f64; 2]; 2]
         .collect()
 }
 
-/// Adds `scale` times `step` to `acc`, each axis held within `±max`; returns what was added.
-fn add_clamped(acc: &mut [[f64; 2]], step: &[[f64; 2]], scale: f64, max: f64) -> Vec<[f64; 2]> {
+/// Adds `scale` times `step` to `acc`, each axis held within its `±max`; returns what was
+/// added.
+fn add_clamped(acc: &mut [[f64; 2]], step: &[[f64; 2]], scale: f64, max: &[f64]) -> Vec<[f64; 2]> {
     acc.iter_mut()
         .zip(step)
-        .map(|(v, d)| {
+        .zip(max)
+        .map(|((v, d), &max)| {
             [0, 1].map(|a| {
                 let old = v[a];
                 v[a] = (old + scale * d[a]).clamp(-max, max);
                 v[a] - old
             })
+        })
+        .collect()
+}
+
+/// Per input frame, the largest pelvis shift per axis ([`ShiftParams::max_shift_m`] at most)
+/// that keeps every body it carries within [`BalanceParams::max_tracking_m`] of its target:
+/// a body `e` from its target and moved at `share` of the shift has `(tolerance - e) / share`
+/// left (`errors`: the plain retarget's, per input frame and body; `shares`: [`body_shares`]).
+/// Each frame's budget is the least over the frames whose shift the interpolation and the
+/// smoothing carry into it (two standard deviations and one input frame, at `fps`). A bound,
+/// not the exact reach: the shift may also bring a body closer.
+fn tracking_budgets_m(
+    errors: &[Vec<f64>],
+    shares: &[Vec<f64>],
+    fps: f64,
+    params: &BalanceParams,
+) -> Vec<f64> {
+    let own: Vec<f64> = errors
+        .iter()
+        .zip(shares)
+        .map(|(e, sh)| {
+            e.iter()
+                .zip(sh)
+                .filter(|(_, &w)| w > 0.0)
+                .map(|(&e, &w)| (params.max_tracking_m - e).max(0.0) / w)
+                .fold(params.shift.max_shift_m, f64::min)
+        })
+        .collect();
+    let reach = (2.0 * params.smoothing_sigma_s * fps).ceil() as usize + 1;
+    (0..own.len())
+        .map(|i| {
+            own[i.saturating_sub(reach)..(i + reach + 1).min(own.len())]
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min)
         })
         .collect()
 }
