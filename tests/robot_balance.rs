@@ -277,3 +277,90 @@ fn the_cli_writes_the_balanced_trajectory() {
         .unwrap();
     assert!(!o.status.success());
 }
+
+/// The full dynamics check on the filtered trajectory (`BalanceReport::dynamics`) of real 012314
+/// and of every corpus family, the 13 added ones included (the seeds of
+/// `tests/robot_dynamics.rs`), against the same check on the plain retarget: more motions are
+/// feasible after the filter, and the motions that stand in place (`IN_PLACE`: no step, no
+/// flight) all are. The table is printed for docs/robot.md.
+#[test]
+fn the_check_passes_the_filtered_motions() {
+    let g1 = g1();
+    let filter = BalanceFilter::new(g1.clone()).unwrap();
+    let params = BalanceParams::default();
+    let mut motions = vec![("HumanML3D 012314".to_string(), None, real_or_synthetic())];
+    for (i, fam) in Family::EXTENDED.into_iter().enumerate() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(100 + i as u64);
+        let name = format!("corpus {}", fam.name());
+        motions.push((name, Some(fam), generate_family(fam, &mut rng).joints));
+    }
+    eprintln!(
+        "| motion | frames | flight | ZMP > 2 cm | residual over | effort max (joint) | frames \
+         over effort | feasible |"
+    );
+    let mut infeasible_in_place = vec![];
+    let mut feasible = [0usize; 2];
+    for (what, fam, j) in &motions {
+        let plain = g1.retarget(j.view(), 20.0, Some(RATE_HZ)).unwrap();
+        let before = filter
+            .model()
+            .check(&plain, &params.dynamics)
+            .unwrap()
+            .summary;
+        let (_, r) = filter.retarget(j.view(), 20.0, RATE_HZ, &params).unwrap();
+        let s = &r.dynamics.as_ref().unwrap().summary;
+        let pct = |b: f64, a: f64| format!("{:.0} -> {:.0} %", 100.0 * b, 100.0 * a);
+        eprintln!(
+            "| {what} | {} | {} | {} | {} | {:.2} -> {:.2} ({}) | {} | {} -> {} |",
+            s.frames,
+            s.flight_frames,
+            pct(before.zmp_outside_fraction, s.zmp_outside_fraction),
+            pct(before.residual_over_fraction, s.residual_over_fraction),
+            before.max_effort_ratio,
+            s.max_effort_ratio,
+            s.max_effort_joint.trim_end_matches("_joint"),
+            pct(before.effort_over_fraction, s.effort_over_fraction),
+            if before.feasible { "yes" } else { "no" },
+            if s.feasible { "yes" } else { "no" }
+        );
+        feasible[0] += before.feasible as usize;
+        feasible[1] += s.feasible as usize;
+        if fam.is_some_and(|f| IN_PLACE.contains(&f)) && !s.feasible {
+            infeasible_in_place.push(what.clone());
+        }
+    }
+    eprintln!(
+        "feasible: {} of {} motions on the plain retarget, {} after the filter",
+        feasible[0],
+        motions.len(),
+        feasible[1]
+    );
+    assert!(feasible[1] > feasible[0], "{feasible:?}");
+    assert!(
+        infeasible_in_place.is_empty(),
+        "in place, judged infeasible after the filter: {infeasible_in_place:?}"
+    );
+}
+
+/// The corpus's families that stand in place on both feet (a kick or a marching step lifts one
+/// briefly): no walk, no flight (sit_stand is not one: it sits on a chair the scene does not
+/// have). The one-legged stances (stand_on_one_leg, lunge) are what the filter cannot balance
+/// within the body tolerance yet (docs/robot.md), and are not asserted.
+const IN_PLACE: [Family; 16] = [
+    Family::Idle,
+    Family::Wave,
+    Family::Punch,
+    Family::PickUp,
+    Family::Squat,
+    Family::TurnInPlace,
+    Family::Kick,
+    Family::Bow,
+    Family::Clap,
+    Family::Salute,
+    Family::Point,
+    Family::RaiseArms,
+    Family::HandsOnHips,
+    Family::ShakeHands,
+    Family::Stretch,
+    Family::MarchInPlace,
+];

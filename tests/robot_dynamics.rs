@@ -482,13 +482,12 @@ const TABLE_HEADER: &str =
 p95 | residual flight p50 | ZMP outside p50 (m) | p95 (m) | contact frames ZMP > 2 cm | effort \
 max | frames over effort | feasible |";
 
-/// What is robust with today's retarget (stance feet on an edge of the sole, IK jumps; see
-/// docs/robot.md), on the motions that stay on the ground (flight on under a tenth of the
+/// What holds on the plain kinematic retarget (docs/robot.md), on the motions that stay on the ground (flight on under a tenth of the
 /// frames): on the median contact frame the floor supplies the force the motion needs to within
 /// `MEDIAN_CONTACT_RESIDUAL` of m g, and on the median frame no joint is beyond its effort
-/// limit. The ZMP is outside the (edge-sized) support on most frames, and the flights of runs
-/// and jumps and the frames around IK jumps ask for many g: none of that is asserted until the
-/// posture is fixed; the table shows it.
+/// limit. The ZMP is outside the support on most frames of the plain retarget, and the flights
+/// of runs and jumps ask for about 1 m g: the table shows it; what the check passes after the
+/// balance filter is `tests/robot_balance.rs::the_check_passes_the_filtered_motions`.
 const MEDIAN_CONTACT_RESIDUAL: f64 = 0.15;
 
 fn assert_clean(what: &str, r: &DynamicsReport) {

@@ -50,6 +50,10 @@ pub const BALANCED_ZMP_DISTANCE_M: f64 = 0.02;
 /// from its target ([`BalanceParams::max_tracking_m`]).
 pub const MAX_TRACKING_M: f64 = 0.10;
 
+/// Smallest share of the programme's step a pass tries (halving from 1) before it gives up on
+/// staying within the tracking tolerance.
+pub const MIN_PASS_STEP: f64 = 0.25;
+
 /// Share of the pelvis shift the knees' targets take (the feet stay planted: the shank tilts).
 pub const KNEE_SHIFT_SHARE: f64 = 0.5;
 
@@ -337,6 +341,11 @@ impl BalanceFilter {
             }
         }
         let max = tracking_budgets_m(&errors, &shares, fps, params);
+        // What a pass may not do: take a body farther from its target than the tolerance, or
+        // than the pass's start has it where that is farther (an arm the robot cannot reach
+        // with is not the shift's doing), per output frame.
+        let at_output = resample_points(&targets.positions, fps, &times);
+        let start_errors = self.map().body_errors_m(&traj, &at_output);
         let mut best = (lifted.zmp_balanced_fraction, 0usize, traj, report.clone());
         // The best pass's IK trajectory and targets: its output is made again with the planted
         // frames re-solved, which the passes skip.
@@ -378,34 +387,56 @@ impl BalanceFilter {
                     &params.shift,
                 )
             })?;
-            add_clamped(&mut offsets, &sol.foot_offsets_m, 1.0, &fmax);
-            // The pelvis shift that moves the CoM by delta, at the input frames.
-            let applied = add_clamped(&mut shift_in, &sol.shift_m, 1.0 / ratio, &max);
+            // The step the programme asks for, halved while the pass it makes leaves the
+            // tracking tolerance (the budgets bound the shift, not the IK's realisation of
+            // it): a one-legged stance whose full step takes a body past 10 cm keeps half.
+            let (offsets0, shift0) = (offsets.clone(), shift_in.clone());
+            let mut step = 1.0;
+            let (applied, shifted, t, ik, r, s, within) = loop {
+                offsets.clone_from(&offsets0);
+                shift_in.clone_from(&shift0);
+                add_clamped(&mut offsets, &sol.foot_offsets_m, step, &fmax);
+                // The pelvis shift that moves the CoM by delta, at the input frames.
+                let applied = add_clamped(&mut shift_in, &sol.shift_m, step / ratio, &max);
+                let feet_in = foot_displacements(&stances, &offsets, n_in);
+                let shifted = shift_targets(&targets, &shift_in, &shares, &feet_in, &foot_shares);
+                let (t, ik) = timed(&mut tm.ik_s, || {
+                    self.target
+                        .retarget_from_targets(&shifted, fps, rate_hz, Some(&warm), false)
+                })?;
+                let t = timed(&mut tm.output_s, || {
+                    self.executable(t, &targets, fps, params, lift.as_deref())
+                })?;
+                let r = timed(&mut tm.check_s, || {
+                    self.model.zmp_frames(&t, &params.dynamics)
+                })?;
+                let s = BalanceSummary::of_zmp(&r, &t);
+                let within = self
+                    .map()
+                    .body_errors_m(&t, &at_output)
+                    .iter()
+                    .zip(&start_errors)
+                    .all(|(e, e0)| {
+                        e.iter()
+                            .zip(e0)
+                            .all(|(e, e0)| *e <= params.max_tracking_m.max(*e0))
+                    });
+                if within || step <= MIN_PASS_STEP {
+                    break (applied, shifted, t, ik, r, s, within);
+                }
+                step *= 0.5;
+            };
             last_applied = apply_basis(&basis, &applied);
             prev_com = Some(com);
-            let feet_in = foot_displacements(&stances, &offsets, n_in);
-            let shifted = shift_targets(&targets, &shift_in, &shares, &feet_in, &foot_shares);
-            let (t, ik) = timed(&mut tm.ik_s, || {
-                self.target
-                    .retarget_from_targets(&shifted, fps, rate_hz, Some(&warm), false)
-            })?;
             warm = ik;
-            let t = timed(&mut tm.output_s, || {
-                self.executable(t, &targets, fps, params, lift.as_deref())
-            })?;
-            let r = timed(&mut tm.check_s, || {
-                self.model.zmp_frames(&t, &params.dynamics)
-            })?;
-            let s = BalanceSummary::of_zmp(&r, &t);
-            let tolerance = params.max_tracking_m.max(lifted.tracking_max_m);
-            if s.zmp_balanced_fraction > best.0 && s.tracking_max_m <= tolerance {
+            if s.zmp_balanced_fraction > best.0 && within {
                 (best_shift, best_foot) = (largest(&shift_in), largest(&offsets));
                 best = (s.zmp_balanced_fraction, pass, t.clone(), r.clone());
                 kept_ik = Some((warm.clone(), shifted));
             } else {
                 // A pass that balances no more frames than the best: what is left is beyond
                 // the shift's reach (its bounds); further passes repeat it. One that leaves
-                // the tracking tolerance: further passes shift more.
+                // the tracking tolerance at its smallest step: further passes shift more.
                 break;
             }
             report = r;
