@@ -342,11 +342,9 @@ fn the_check_passes_the_filtered_motions() {
     );
 }
 
-/// The corpus's families that stand in place on both feet (a kick or a marching step lifts one
-/// briefly): no walk, no flight (sit_stand is not one: it sits on a chair the scene does not
-/// have). The one-legged stances (stand_on_one_leg, lunge) are what the filter cannot balance
-/// within the body tolerance yet (docs/robot.md), and are not asserted.
-const IN_PLACE: [Family; 16] = [
+/// The corpus's families that stand in place, on both feet or on one: no walk, no flight
+/// (sit_stand is not one: it sits on a chair the scene does not have; a lunge steps forward).
+const IN_PLACE: [Family; 17] = [
     Family::Idle,
     Family::Wave,
     Family::Punch,
@@ -363,4 +361,5 @@ const IN_PLACE: [Family; 16] = [
     Family::ShakeHands,
     Family::Stretch,
     Family::MarchInPlace,
+    Family::StandOnOneLeg,
 ];

@@ -50,9 +50,9 @@ pub const BALANCED_ZMP_DISTANCE_M: f64 = 0.02;
 /// from its target ([`BalanceParams::max_tracking_m`]).
 pub const MAX_TRACKING_M: f64 = 0.10;
 
-/// Smallest share of the programme's step a pass tries (halving from 1) before it gives up on
-/// staying within the tracking tolerance.
-pub const MIN_PASS_STEP: f64 = 0.25;
+/// Smallest share of the pelvis's reach (the tracking budgets) a pass's programme is solved with
+/// (halving from 1) before the pass gives up on staying within the tracking tolerance.
+pub const MIN_PASS_REACH: f64 = 0.25;
 
 /// Share of the pelvis shift the knees' targets take (the feet stay planted: the shank tilts).
 pub const KNEE_SHIFT_SHARE: f64 = 0.5;
@@ -372,32 +372,38 @@ impl BalanceFilter {
                     ..ShiftFrame::of(f, ground_m, params.shift.max_shift_m * ratio)
                 })
                 .collect();
-            // The pelvis shift so far, at the input frames: what the CoM may still move.
-            let bounds = remaining_bounds(&shift_in, &max, ratio);
             let feet = FootOffsets {
                 bounds_m: remaining_bounds(&offsets, &fmax, 1.0),
             };
-            let sol = timed(&mut tm.qp_s, || {
-                com_shift_in(
-                    &frames,
-                    &basis,
-                    &bounds,
-                    &feet,
-                    1.0 / rate_hz,
-                    &params.shift,
-                )
-            })?;
-            // The step the programme asks for, halved while the pass it makes leaves the
-            // tracking tolerance (the budgets bound the shift, not the IK's realisation of
-            // it): a one-legged stance whose full step takes a body past 10 cm keeps half.
+            // The programme, with the pelvis's reach narrowed while the pass it makes leaves
+            // the tracking tolerance (the budgets bound the shift, not the IK's realisation of
+            // it): the planted feet's offsets then take more of the balance, as a one-legged
+            // stance needs.
             let (offsets0, shift0) = (offsets.clone(), shift_in.clone());
             let mut step = 1.0;
             let (applied, shifted, t, ik, r, s, within) = loop {
+                let reach: Vec<f64> = max.iter().map(|m| m * step).collect();
+                // The pelvis shift so far, at the input frames: what the CoM may still move
+                // (never bounds that exclude staying where it is).
+                let bounds: Vec<[[f64; 2]; 2]> = remaining_bounds(&shift0, &reach, ratio)
+                    .into_iter()
+                    .map(|[lo, hi]| [lo.map(|v| v.min(0.0)), hi.map(|v| v.max(0.0))])
+                    .collect();
+                let sol = timed(&mut tm.qp_s, || {
+                    com_shift_in(
+                        &frames,
+                        &basis,
+                        &bounds,
+                        &feet,
+                        1.0 / rate_hz,
+                        &params.shift,
+                    )
+                })?;
                 offsets.clone_from(&offsets0);
                 shift_in.clone_from(&shift0);
-                add_clamped(&mut offsets, &sol.foot_offsets_m, step, &fmax);
+                add_clamped(&mut offsets, &sol.foot_offsets_m, 1.0, &fmax);
                 // The pelvis shift that moves the CoM by delta, at the input frames.
-                let applied = add_clamped(&mut shift_in, &sol.shift_m, step / ratio, &max);
+                let applied = add_clamped(&mut shift_in, &sol.shift_m, 1.0 / ratio, &max);
                 let feet_in = foot_displacements(&stances, &offsets, n_in);
                 let shifted = shift_targets(&targets, &shift_in, &shares, &feet_in, &foot_shares);
                 let (t, ik) = timed(&mut tm.ik_s, || {
@@ -421,7 +427,9 @@ impl BalanceFilter {
                             .zip(e0)
                             .all(|(e, e0)| *e <= params.max_tracking_m.max(*e0))
                     });
-                if within || step <= MIN_PASS_STEP {
+                // Narrower only where the wide pass balances more (else there is nothing to
+                // keep of it).
+                if within || step <= MIN_PASS_REACH || s.zmp_balanced_fraction <= best.0 {
                     break (applied, shifted, t, ik, r, s, within);
                 }
                 step *= 0.5;
