@@ -80,9 +80,10 @@ pub struct BalanceParams {
     pub max_foot_offset_m: f64,
     /// Re-targeting passes after the first check (each: solve, shift, IK, check).
     pub passes: usize,
-    /// The body-tracking tolerance, metres: a pass that takes a mapped body farther than this
-    /// from its (unshifted) target, or than the smoothed retarget has it where that is farther,
-    /// is not kept, and ends the passes (BeyondMimic's trackers hold bodies to ~10 cm).
+    /// The body-tracking tolerance, metres: a pass that takes a mapped body on a frame farther
+    /// than this from its (unshifted) target, or than the pass's start has it there where that
+    /// is farther, is solved again with a narrower reach ([`MIN_PASS_REACH`]), and if it still
+    /// does is not kept and ends the passes (BeyondMimic's trackers hold bodies to ~10 cm).
     pub max_tracking_m: f64,
     /// Whether the flights are made ballistic vertically before the passes ([`flight`]; within
     /// the tracking tolerance, kept where the flight residual falls).
@@ -380,9 +381,9 @@ impl BalanceFilter {
             // it): the planted feet's offsets then take more of the balance, as a one-legged
             // stance needs.
             let (offsets0, shift0) = (offsets.clone(), shift_in.clone());
-            let mut step = 1.0;
+            let mut reach_share = 1.0;
             let (applied, shifted, t, ik, r, s, within) = loop {
-                let reach: Vec<f64> = max.iter().map(|m| m * step).collect();
+                let reach: Vec<f64> = max.iter().map(|m| m * reach_share).collect();
                 // The pelvis shift so far, at the input frames: what the CoM may still move
                 // (never bounds that exclude staying where it is).
                 let bounds: Vec<[[f64; 2]; 2]> = remaining_bounds(&shift0, &reach, ratio)
@@ -429,10 +430,10 @@ impl BalanceFilter {
                     });
                 // Narrower only where the wide pass balances more (else there is nothing to
                 // keep of it).
-                if within || step <= MIN_PASS_REACH || s.zmp_balanced_fraction <= best.0 {
+                if within || reach_share <= MIN_PASS_REACH || s.zmp_balanced_fraction <= best.0 {
                     break (applied, shifted, t, ik, r, s, within);
                 }
-                step *= 0.5;
+                reach_share *= 0.5;
             };
             last_applied = apply_basis(&basis, &applied);
             prev_com = Some(com);
@@ -444,7 +445,7 @@ impl BalanceFilter {
             } else {
                 // A pass that balances no more frames than the best: what is left is beyond
                 // the shift's reach (its bounds); further passes repeat it. One that leaves
-                // the tracking tolerance at its smallest step: further passes shift more.
+                // the tracking tolerance at its narrowest reach: further passes shift more.
                 break;
             }
             report = r;
