@@ -652,7 +652,8 @@ impl JointMap {
             .map(|b| self.skeleton.joint_names[b.joint].to_string())
             .collect();
         let mut poses = vec![];
-        for f in traj.frames.iter_mut() {
+        let mut errs = Vec::with_capacity(targets.len());
+        for (k, f) in traj.frames.iter_mut().enumerate() {
             self.robot
                 .forward_kinematics(&f.root.isometry(), &f.positions, &mut poses);
             f.links = self
@@ -660,8 +661,10 @@ impl JointMap {
                 .iter()
                 .map(|b| poses[b.link].translation.vector.into())
                 .collect();
+            if let Some(tg) = targets.get(k) {
+                errs.push(self.errors_at(&poses, tg));
+            }
         }
-        let errs = self.body_errors_m(traj, targets);
         let at_limit = values_at_limits(&self.robot, traj);
         FkError::from_errors(&names, &errs, at_limit, self.robot.num_dofs())
     }
@@ -676,14 +679,17 @@ impl JointMap {
             .map(|(f, tg)| {
                 self.robot
                     .forward_kinematics(&f.root.isometry(), &f.positions, &mut poses);
-                self.bodies
-                    .iter()
-                    .zip(tg)
-                    .map(|(b, t)| {
-                        ((poses[b.link] * nalgebra::Point3::from(b.offset_m)).coords - t).norm()
-                    })
-                    .collect()
+                self.errors_at(&poses, tg)
             })
+            .collect()
+    }
+
+    /// Each mapped body's point's distance from its target in one frame's FK `poses`, metres.
+    fn errors_at(&self, poses: &[Isometry3<f64>], targets: &[Vector3<f64>]) -> Vec<f64> {
+        self.bodies
+            .iter()
+            .zip(targets)
+            .map(|(b, t)| ((poses[b.link] * nalgebra::Point3::from(b.offset_m)).coords - t).norm())
             .collect()
     }
 }

@@ -303,10 +303,12 @@ impl BalanceFilter {
         // The flights made ballistic first, so that every pass's programme sees the vertical
         // accelerations the output will have (the lift changes the take-off and landing
         // frames' normal force, hence their ZMP); the same lift goes into every pass's output.
+        // The human's targets at the output frames, what every pass's tracking is checked on.
+        let at_output = resample_points(&targets.positions, fps, &times);
         let (mut traj, mut lift, mut max_flight_lift_m) = (traj, None, 0.0);
         if params.ballistic_flights && report.iter().any(|f| f.flight) {
             let (lifted, l) = timed(&mut tm.output_s, || {
-                self.lifted_flights(&traj, &report, &targets, fps, params)
+                self.lifted_flights(&traj, &report, &targets, &at_output, fps, params)
             })?;
             let r = timed(&mut tm.check_s, || {
                 self.model.zmp_frames(&lifted, &params.dynamics)
@@ -345,7 +347,6 @@ impl BalanceFilter {
         // What a pass may not do: take a body farther from its target than the tolerance, or
         // than the pass's start has it where that is farther (an arm the robot cannot reach
         // with is not the shift's doing), per output frame.
-        let at_output = resample_points(&targets.positions, fps, &times);
         let start_errors = self.map().body_errors_m(&traj, &at_output);
         let mut best = (lifted.zmp_balanced_fraction, 0usize, traj, report.clone());
         // The best pass's IK trajectory and targets: its output is made again with the planted
@@ -524,21 +525,21 @@ impl BalanceFilter {
 
 impl BalanceFilter {
     /// `traj` with its flights lifted onto their ballistic parabolas ([`ballistic_lifts_m`],
-    /// `zmp`: its check), each frame within the tracking tolerance its bodies leave and with
-    /// its feet above the contact band; measured against `targets` again. Returns it and the
-    /// lift per frame, metres.
+    /// `zmp`: its check), each frame within the tracking tolerance its bodies leave (from
+    /// `at_output`, the targets at its frames) and with its feet above the contact band;
+    /// measured against `targets` again. Returns it and the lift per frame, metres.
     fn lifted_flights(
         &self,
         traj: &Trajectory,
         zmp: &[ZmpFrame],
         targets: &Targets,
+        at_output: &[Vec<nalgebra::Vector3<f64>>],
         fps: f64,
         params: &BalanceParams,
     ) -> Result<(Trajectory, Vec<f64>)> {
         let map = self.map();
         let times: Vec<f64> = traj.frames.iter().map(|f| f.t_s).collect();
-        let at_output = resample_points(&targets.positions, fps, &times);
-        let errors = map.body_errors_m(traj, &at_output);
+        let errors = map.body_errors_m(traj, at_output);
         let floor_m = params.dynamics.ground_height_m + params.dynamics.contact_tolerance_m;
         let mut poses = vec![];
         let bounds: Vec<LiftBounds> = traj
